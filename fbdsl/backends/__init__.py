@@ -1,0 +1,27 @@
+"""Backend registry: one name -> evaluator factory and code generator."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fbdsl.evaluator import Evaluator
+from fbdsl.ir import Controller
+
+BACKENDS = ("ref", "numpy", "c")
+
+
+def evaluator(ctl: Controller, backend: str = "numpy", **options: Any) -> Evaluator:
+    """An :class:`~fbdsl.evaluator.Evaluator` for ``ctl`` on the named backend."""
+    if backend == "ref":
+        from fbdsl.reference import ReferenceEvaluator
+
+        return ReferenceEvaluator(ctl)
+    if backend == "numpy":
+        from fbdsl.backends.numpy_backend import load
+
+        return load(ctl)
+    if backend == "c":
+        from fbdsl.backends.cbuild import load as load_c
+
+        return load_c(ctl, **options)
+    raise ValueError(f"unknown backend '{backend}' (choose from {', '.join(BACKENDS)})")

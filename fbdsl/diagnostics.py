@@ -1,0 +1,105 @@
+"""Source spans, diagnostics and their rendering (``path:line:col: error: ...`` + caret)."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True, slots=True)
+class Span:
+    """A location in a source file; lines and columns are 1-based."""
+
+    file: str
+    line: int
+    col: int
+    end_line: int = 0
+    end_col: int = 0
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.col}"
+
+
+NOWHERE = Span("<builtin>", 0, 0)
+
+
+@dataclass(frozen=True, slots=True)
+class Diagnostic:
+    severity: str          # "error" | "warning" | "note"
+    message: str
+    span: Span
+
+    def render(self, sources: dict[str, str] | None = None) -> str:
+        """Render as ``file:line:col: severity: message``, the source line and a caret."""
+        head = f"{self.span}: {self.severity}: {self.message}"
+        text = (sources or {}).get(self.span.file)
+        if text is None:
+            text = _read(self.span.file)
+        lines = text.splitlines() if text is not None else []
+        if not 1 <= self.span.line <= len(lines):
+            return head
+        src = lines[self.span.line - 1].expandtabs(1)
+        width = 1
+        if self.span.end_line == self.span.line and self.span.end_col > self.span.col:
+            width = self.span.end_col - self.span.col
+        caret = " " * (self.span.col - 1) + "^" + "~" * (width - 1)
+        return f"{head}\n    {src}\n    {caret}"
+
+
+def _read(path: str) -> str | None:
+    try:
+        with open(path, encoding="utf-8") as f:
+            return f.read()
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+@dataclass
+class Diagnostics:
+    """Collects every diagnostic of a compilation so all are reported at once."""
+
+    items: list[Diagnostic] = field(default_factory=list)
+    sources: dict[str, str] = field(default_factory=dict)
+
+    def error(self, message: str, span: Span) -> None:
+        self.items.append(Diagnostic("error", message, span))
+
+    def warning(self, message: str, span: Span) -> None:
+        self.items.append(Diagnostic("warning", message, span))
+
+    @property
+    def errors(self) -> list[Diagnostic]:
+        return [d for d in self.items if d.severity == "error"]
+
+    @property
+    def warnings(self) -> list[Diagnostic]:
+        return [d for d in self.items if d.severity == "warning"]
+
+    def sorted(self) -> list[Diagnostic]:
+        return sorted(self.items, key=lambda d: (d.span.file, d.span.line, d.span.col))
+
+    def render(self) -> str:
+        return "\n".join(d.render(self.sources) for d in self.sorted())
+
+
+class FbdslError(Exception):
+    """Raised for any problem in a ``.rules`` file; carries every diagnostic found."""
+
+    def __init__(self, diagnostics: Iterable[Diagnostic], sources: dict[str, str] | None = None):
+        self.diagnostics = list(diagnostics)
+        self.sources = dict(sources or {})
+        super().__init__(self.render())
+
+    def render(self) -> str:
+        return "\n".join(d.render(self.sources) for d in self.diagnostics)
+
+
+def did_you_mean(name: str, candidates: Iterable[str]) -> str:
+    """A ``" (did you mean 'X'?)"`` suffix, or the empty string when nothing is close."""
+    close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)
+    if not close:
+        lowered = {c.lower(): c for c in candidates}
+        if name.lower() in lowered:
+            close = [lowered[name.lower()]]
+    return f" (did you mean '{close[0]}'?)" if close else ""

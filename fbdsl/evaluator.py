@@ -1,0 +1,40 @@
+"""The one evaluator interface every backend implements: batch in, batch out."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from fbdsl.ir import Controller
+
+
+class Evaluator(Protocol):
+    """A compiled controller.
+
+    ``evaluate`` takes one array (or scalar) per crisp input name — all broadcast to a
+    common 1-D length N — and returns one float64 array of length N per result name
+    (``Controller.result_names``).  Missing inputs are an error (KeyError naming them);
+    extra keys are ignored.  NaN/±inf/out-of-range values follow the IR's documented
+    sanitization (NaN -> the input's nan value, then clamp to the universe).
+    """
+
+    backend: str
+    controller: Controller
+
+    def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]: ...
+
+
+def as_batch(ctl: Controller, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
+    """Check and broadcast caller inputs to contiguous float64 1-D arrays of one length."""
+    names = [i.name for i in ctl.crisp_inputs]
+    missing = [n for n in names if n not in inputs]
+    if missing:
+        raise KeyError(f"missing input(s) for controller '{ctl.name}': {', '.join(missing)}")
+    arrays = [np.atleast_1d(np.asarray(inputs[n], dtype=np.float64)) for n in names]
+    if any(a.ndim != 1 for a in arrays):
+        raise ValueError("inputs must be scalars or 1-D arrays")
+    shape = np.broadcast_shapes(*(a.shape for a in arrays)) if arrays else (1,)
+    return {n: np.ascontiguousarray(np.broadcast_to(a, shape)) for n, a in zip(names, arrays)}

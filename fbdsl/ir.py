@@ -1,0 +1,301 @@
+"""The frozen, located intermediate representation every backend reads.
+
+Lowering (``fbdsl.lower``) produces one :class:`Controller` per ``.rules`` file.  By then
+constants are folded to floats, set families are instantiated per sensor angle, the
+Braitenberg connections are expanded to ordinary rules and derived inputs are explicit.
+Backends see nothing else: no Lark trees, no constants, no families.
+
+Numeric semantics of every node are defined once, by ``fbdsl.reference``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from fbdsl.diagnostics import Span
+
+
+class Shape(Enum):
+    """Membership-function shapes.  Parameters (``FuzzySet.params``) in order:
+
+    TRIANGLE (a, b, c); TRAPEZOID (a, b, c, d); LEFT_SHOULDER (a, b): 1 up to a, 0 from b;
+    RIGHT_SHOULDER (a, b): 0 up to a, 1 from b; RECTANGLE (a, b); GAUSSIAN (mean, sigma);
+    SINGLETON (v,); POINTS (x0, y0, x1, y1, ...): piecewise linear, constant beyond the ends.
+    """
+
+    TRIANGLE = "triangle"
+    TRAPEZOID = "trapezoid"
+    LEFT_SHOULDER = "left_shoulder"
+    RIGHT_SHOULDER = "right_shoulder"
+    RECTANGLE = "rectangle"
+    GAUSSIAN = "gaussian"
+    SINGLETON = "singleton"
+    POINTS = "points"
+
+
+PIECEWISE_LINEAR = frozenset(
+    {Shape.TRIANGLE, Shape.TRAPEZOID, Shape.LEFT_SHOULDER, Shape.RIGHT_SHOULDER,
+     Shape.RECTANGLE, Shape.POINTS}
+)
+
+
+class Hedge(Enum):
+    VERY = "very"          # mu ** 2
+    SOMEWHAT = "somewhat"  # sqrt(mu)
+
+
+class AndOp(Enum):
+    MIN = "min"
+    PRODUCT = "product"
+
+
+class OrOp(Enum):
+    MAX = "max"
+    PROBSUM = "probsum"    # a + b - a*b
+
+
+class Implication(Enum):
+    MIN = "min"            # clip the consequent at the firing degree
+    PRODUCT = "product"    # scale the consequent by the firing degree
+
+
+class Aggregation(Enum):
+    SUM = "sum"            # fuzzy sum: pointwise sum of the implied sets (unbounded)
+    MAX = "max"
+    BOUNDED_SUM = "bounded_sum"  # min(1, a + b)
+    PROBSUM = "probsum"    # a + b - a*b
+
+
+class Defuzz(Enum):
+    CENTROID = "centroid"
+    BISECTOR = "bisector"
+    MEAN_OF_MAXIMA = "mean_of_maxima"
+    WEIGHTED_AVERAGE = "weighted_average"  # sum(w_i * p_i) / sum(w_i), p_i = set's centroid
+
+
+class Method(Enum):
+    """How a defuzzifier is computed; chosen by lowering, never by a backend."""
+
+    EXACT = "exact"        # closed form (centroid with sum aggregation and product/min)
+    SAMPLED = "sampled"    # ``samples`` midpoint cells over the output universe
+    DIRECT = "direct"      # weighted average: no universe sampling at all
+
+
+class Side(Enum):
+    LEFT = "left"
+    RIGHT = "right"
+
+    @property
+    def other(self) -> Side:
+        return Side.RIGHT if self is Side.LEFT else Side.LEFT
+
+
+class Area(Enum):
+    I = "I"        # front        # noqa: E741
+    II = "II"      # front-side
+    III = "III"    # rear-side
+    IV = "IV"      # rear
+
+
+class Connection(Enum):
+    CROSSED = "crossed"    # acts on the motor of the opposite side
+    DIRECT = "direct"      # acts on the motor of the same side
+
+
+# ----------------------------------------------------------------------------- expressions
+
+
+@dataclass(frozen=True, slots=True)
+class Num:
+    value: float
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Var:
+    """A reference to an input, derived input or output variable (by name)."""
+
+    name: str
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Neg:
+    operand: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class BinOp:
+    op: str                # one of + - * /
+    left: Expr
+    right: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Call:
+    func: str              # one of FUNCTIONS
+    args: tuple[Expr, ...]
+    span: Span
+
+
+Expr = Num | Var | Neg | BinOp | Call
+
+#: Functions usable in expressions, with their arity.  Trigonometric functions take degrees.
+FUNCTIONS: dict[str, int] = {
+    "min": 2, "max": 2, "abs": 1, "sqrt": 1, "exp": 1, "cos": 1, "sin": 1, "clamp": 3,
+}
+
+# ----------------------------------------------------------------------------- fuzzy sets
+
+
+@dataclass(frozen=True, slots=True)
+class FuzzySet:
+    name: str
+    shape: Shape
+    params: tuple[float, ...]
+    span: Span
+    family: str | None = None  # the family it was instantiated from, for `explain`
+
+
+@dataclass(frozen=True, slots=True)
+class Sensor:
+    """An obstacle sensor: geometry for the harness, angle and area for lowering."""
+
+    name: str
+    side: Side
+    angle: float           # distributive angle alpha in [0, 180] degrees
+    area: Area
+    x: float | None        # mounting position in mm, x forward, y left (None: not given)
+    y: float | None
+    theta: float           # ray direction from the heading, CCW positive, degrees
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Input:
+    """A crisp input.  Values are sanitized before use: NaN -> ``nan_value``, then clamped
+    to ``[lo, hi]`` (so ±inf become the bounds).  A derived input has ``expr`` set; its
+    value is computed from sanitized inputs and sanitized the same way."""
+
+    name: str
+    lo: float
+    hi: float
+    nan_value: float
+    sets: tuple[FuzzySet, ...]
+    span: Span
+    expr: Expr | None = None
+    side: Side | None = None
+    sensor: Sensor | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Output:
+    """A fuzzy output variable, defuzzified over its universe ``[lo, hi]``."""
+
+    name: str
+    lo: float
+    hi: float
+    default: float         # value when no rule fires (total activation zero)
+    sets: tuple[FuzzySet, ...]
+    span: Span
+    side: Side | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """A crisp result computed from outputs/inputs: ``clamp(expr, lo, hi)``."""
+
+    name: str
+    expr: Expr
+    lo: float
+    hi: float
+    span: Span
+
+
+# ----------------------------------------------------------------------------- rules
+
+
+@dataclass(frozen=True, slots=True)
+class Is:
+    """``var is [hedge ...] set``; hedges are applied right to left (innermost first)."""
+
+    var: str
+    set: str
+    hedges: tuple[Hedge, ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Not:
+    operand: Antecedent
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class And:
+    operands: tuple[Antecedent, ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Or:
+    operands: tuple[Antecedent, ...]
+    span: Span
+
+
+Antecedent = Is | Not | And | Or
+
+
+@dataclass(frozen=True, slots=True)
+class Rule:
+    antecedent: Antecedent
+    output: str
+    set: str
+    weight: float
+    span: Span
+    origin: str            # human-readable provenance, e.g. "connection: L0 (area I) crossed"
+
+
+@dataclass(frozen=True, slots=True)
+class Operators:
+    and_op: AndOp
+    or_op: OrOp
+    implication: Implication
+    aggregation: Aggregation
+    defuzz: Defuzz
+    method: Method
+    samples: int           # midpoint cells for Method.SAMPLED
+
+
+@dataclass(frozen=True, slots=True)
+class Controller:
+    name: str              # from the file name; used for generated module/identifier names
+    inputs: tuple[Input, ...]    # crisp inputs first, then derived inputs in dependency order
+    outputs: tuple[Output, ...]
+    commands: tuple[Command, ...]
+    rules: tuple[Rule, ...]
+    operators: Operators
+    sensors: tuple[Sensor, ...]
+    constants: tuple[tuple[str, float], ...]  # folded constants, for explain/sweeps
+    span: Span
+
+    @property
+    def crisp_inputs(self) -> tuple[Input, ...]:
+        """The inputs a caller supplies (not derived)."""
+        return tuple(i for i in self.inputs if i.expr is None)
+
+    @property
+    def result_names(self) -> tuple[str, ...]:
+        """What evaluation returns: the commands, or the outputs when there are none."""
+        if self.commands:
+            return tuple(c.name for c in self.commands)
+        return tuple(o.name for o in self.outputs)
+
+    def input(self, name: str) -> Input:
+        return next(i for i in self.inputs if i.name == name)
+
+    def output(self, name: str) -> Output:
+        return next(o for o in self.outputs if o.name == name)
