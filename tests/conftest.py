@@ -1,0 +1,15 @@
+"""Shared test configuration.  Test modules own their fixtures; keep this file small."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+RULES = ROOT / "rules"
+
+
+@pytest.fixture
+def koala_path() -> Path:
+    return RULES / "koala_fb.rules"
