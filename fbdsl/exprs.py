@@ -1,0 +1,239 @@
+"""Expression resolution: constant folding and variable-expression lowering.
+
+Two contexts share one walker:
+
+* **constant** (``fold``): constants, set parameters, curve bodies — must reduce to a
+  finite float; naming a variable is an error;
+* **variable** (``lower``): derived inputs and commands — constants and curve calls with
+  constant arguments are folded, the named variables stay as ``ir.Var``.
+
+Semantics of the functions (NaN handling, degrees) are those of ``fbdsl.reference``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+from fbdsl import ir
+from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
+
+
+def _min(a: float, b: float) -> float:
+    return b if b < a else a
+
+
+def _max(a: float, b: float) -> float:
+    return b if b > a else a
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
+def _div(a: float, b: float) -> float:
+    if b == 0.0:
+        if a == 0.0 or math.isnan(a):
+            return math.nan
+        return math.copysign(math.inf, a) * math.copysign(1.0, b)
+    return a / b
+
+
+def _sqrt(x: float) -> float:
+    return math.sqrt(x) if x >= 0 else math.nan
+
+
+def _exp(x: float) -> float:
+    try:
+        return math.exp(x)
+    except OverflowError:
+        return math.inf
+
+
+#: Scalar implementations of ``ir.FUNCTIONS`` — the definition used by every backend.
+FUNCTION_IMPLS: dict[str, Callable[..., float]] = {
+    "min": _min,
+    "max": _max,
+    "abs": abs,
+    "sqrt": _sqrt,
+    "exp": _exp,
+    "cos": lambda x: math.cos(math.radians(x)),
+    "sin": lambda x: math.sin(math.radians(x)),
+    "clamp": _clamp,
+}
+
+BINARY_IMPLS: dict[str, Callable[[float, float], float]] = {
+    "+": lambda a, b: a + b,
+    "-": lambda a, b: a - b,
+    "*": lambda a, b: a * b,
+    "/": _div,
+}
+
+
+@dataclass(frozen=True, slots=True)
+class CurveDef:
+    """A resolved curve: an expression over one parameter, or a table of knots."""
+
+    name: str
+    param: str
+    body: ir.Expr | None
+    knots: tuple[tuple[float, float], ...]
+    span: Span
+
+
+def table_value(knots: tuple[tuple[float, float], ...], x: float) -> float:
+    """Piecewise-linear interpolation through ``knots``, constant beyond the ends."""
+    if x <= knots[0][0]:
+        return knots[0][1]
+    for (x0, y0), (x1, y1) in zip(knots, knots[1:]):
+        if x0 < x1 and x0 <= x <= x1:
+            return y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+    return knots[-1][1]
+
+
+class _Failed(Exception):
+    """An error was reported; abandon this expression."""
+
+
+class Resolver:
+    """Resolves names in expressions against constants, curves and (optionally) variables."""
+
+    def __init__(self, diags: Diagnostics, constants: Mapping[str, float],
+                 curves: Mapping[str, CurveDef], kinds: Mapping[str, str]):
+        self.diags = diags
+        self.constants = constants
+        self.curves = curves
+        self.kinds = kinds      # every declared top-level name -> what it is ("input", ...)
+
+    # ------------------------------------------------------------------ constant context
+    def fold(self, expr: ir.Expr, local: Mapping[str, float] | None = None,
+             what: str = "this expression") -> float | None:
+        """The value of a constant expression, or None after reporting an error."""
+        try:
+            value = self._fold(expr, local or {}, what)
+        except _Failed:
+            return None
+        if not math.isfinite(value):
+            self.diags.error(f"{what} evaluates to {value} (must be finite)", expr.span)
+            return None
+        return value
+
+    def _fold(self, e: ir.Expr, local: Mapping[str, float], what: str) -> float:
+        if isinstance(e, ir.Num):
+            return e.value
+        if isinstance(e, ir.Var):
+            if e.name in local:
+                return local[e.name]
+            if e.name in self.constants:
+                return self.constants[e.name]
+            self._bad_name(e.name, e.span, local, what, allow_vars=False)
+        if isinstance(e, ir.Neg):
+            return -self._fold(e.operand, local, what)
+        if isinstance(e, ir.BinOp):
+            return BINARY_IMPLS[e.op](self._fold(e.left, local, what),
+                                      self._fold(e.right, local, what))
+        if isinstance(e, ir.Call):
+            args = [self._fold(a, local, what) for a in e.args]
+            return self._call_value(e, args)
+        raise AssertionError(f"unknown expression node {e!r}")
+
+    def _call_value(self, e: ir.Call, args: list[float]) -> float:
+        if e.func in self.curves:
+            curve = self.curves[e.func]
+            self._arity(e, 1)
+            if curve.body is None:
+                return table_value(curve.knots, args[0])
+            return self._fold(curve.body, {curve.param: args[0]}, f"curve '{curve.name}'")
+        if e.func in ir.FUNCTIONS:
+            self._arity(e, ir.FUNCTIONS[e.func])
+            return FUNCTION_IMPLS[e.func](*args)
+        self._bad_call(e)
+        raise _Failed
+
+    # ------------------------------------------------------------------ variable context
+    def lower(self, expr: ir.Expr, variables: Mapping[str, str],
+              what: str = "this expression") -> ir.Expr | None:
+        """``expr`` with constants folded; ``variables`` maps usable variable names to kinds."""
+        try:
+            return self._lower(expr, {}, variables, what)
+        except _Failed:
+            return None
+
+    def _lower(self, e: ir.Expr, local: Mapping[str, ir.Expr], variables: Mapping[str, str],
+               what: str) -> ir.Expr:
+        if isinstance(e, ir.Num):
+            return e
+        if isinstance(e, ir.Var):
+            if e.name in local:
+                return local[e.name]
+            if e.name in self.constants:
+                return ir.Num(self.constants[e.name], e.span)
+            if e.name in variables:
+                return e
+            self._bad_name(e.name, e.span, {}, what, allow_vars=True, variables=variables)
+        if isinstance(e, ir.Neg):
+            inner = self._lower(e.operand, local, variables, what)
+            if isinstance(inner, ir.Num):
+                return ir.Num(-inner.value, e.span)
+            return ir.Neg(inner, e.span)
+        if isinstance(e, ir.BinOp):
+            left = self._lower(e.left, local, variables, what)
+            right = self._lower(e.right, local, variables, what)
+            if isinstance(left, ir.Num) and isinstance(right, ir.Num):
+                return ir.Num(BINARY_IMPLS[e.op](left.value, right.value), e.span)
+            return ir.BinOp(e.op, left, right, e.span)
+        if isinstance(e, ir.Call):
+            args = tuple(self._lower(a, local, variables, what) for a in e.args)
+            if all(isinstance(a, ir.Num) for a in args):
+                return ir.Num(self._call_value(e, [a.value for a in args]), e.span)
+            if e.func in self.curves:
+                curve = self.curves[e.func]
+                self._arity(e, 1)
+                if curve.body is None:
+                    self.diags.error(f"table curve '{e.func}' can only be called with a "
+                                     "constant argument", e.span)
+                    raise _Failed
+                return self._lower(curve.body, {curve.param: args[0]}, variables, what)
+            if e.func in ir.FUNCTIONS:
+                self._arity(e, ir.FUNCTIONS[e.func])
+                return ir.Call(e.func, args, e.span)
+            self._bad_call(e)
+        raise AssertionError(f"unknown expression node {e!r}")
+
+    # ------------------------------------------------------------------ errors
+    def _arity(self, e: ir.Call, n: int) -> None:
+        if len(e.args) != n:
+            s = "" if n == 1 else "s"
+            self.diags.error(f"'{e.func}' takes {n} argument{s}, got {len(e.args)}", e.span)
+            raise _Failed
+
+    def _bad_call(self, e: ir.Call) -> None:
+        kind = self.kinds.get(e.func)
+        if kind == "family":
+            self.diags.error(f"family '{e.func}' makes a fuzzy set; it can only be used as "
+                             "a set definition (NAME = family(...))", e.span)
+        elif kind is not None:
+            self.diags.error(f"{kind} '{e.func}' is not a function", e.span)
+        else:
+            names = list(ir.FUNCTIONS) + list(self.curves)
+            self.diags.error(f"unknown function '{e.func}'{did_you_mean(e.func, names)}",
+                             e.span)
+        raise _Failed
+
+    def _bad_name(self, name: str, span: Span, local: Mapping[str, object], what: str,
+                  allow_vars: bool, variables: Mapping[str, str] | None = None) -> None:
+        kind = self.kinds.get(name)
+        if kind in ("input", "sensor", "output", "command") and not allow_vars:
+            self.diags.error(f"{kind} '{name}' cannot be used in {what}: only constants can",
+                             span)
+        elif kind in ("input", "sensor", "output", "command"):
+            self.diags.error(f"{kind} '{name}' cannot be used in {what}", span)
+        elif kind in ("curve", "family"):
+            self.diags.error(f"{kind} '{name}' is not a value (call it: {name}(...))", span)
+        elif name in ir.FUNCTIONS:
+            self.diags.error(f"function '{name}' is not a value (call it: {name}(...))", span)
+        else:
+            candidates = list(self.constants) + list(local) + list(variables or {})
+            self.diags.error(f"undefined name '{name}'{did_you_mean(name, candidates)}", span)
+        raise _Failed

@@ -1,0 +1,139 @@
+"""The front end as one call: read, follow includes, parse, lower, check.
+
+``compile_file``/``compile_text`` raise :class:`~fbdsl.diagnostics.FbdslError` carrying every
+error; ``check_file`` returns the diagnostics (warnings included) without raising.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from fbdsl import ir
+from fbdsl import syntax as S
+from fbdsl.check import check
+from fbdsl.diagnostics import Diagnostics, FbdslError, Span
+from fbdsl.lower import Lowering
+from fbdsl.parse import parse_expr, parse_text
+
+Overrides = Mapping[str, "float | str"]
+
+
+@dataclass
+class Compilation:
+    """The outcome of compiling one file: a controller unless there were errors."""
+
+    controller: ir.Controller | None
+    diagnostics: Diagnostics
+
+    def raise_for_errors(self) -> ir.Controller:
+        if self.controller is None or self.diagnostics.errors:
+            raise FbdslError(sorted(self.diagnostics.errors, key=_order),
+                             self.diagnostics.sources)
+        return self.controller
+
+
+def _order(d):  # noqa: ANN001, ANN202 - sort key
+    return (d.span.file, d.span.line, d.span.col)
+
+
+def controller_name(path: str) -> str:
+    """The controller's name: the file stem (backends mangle it into identifiers)."""
+    return Path(path).stem or "controller"
+
+
+class _Reader:
+    def __init__(self, diags: Diagnostics):
+        self.d = diags
+
+    def read(self, display: str, text: str, stack: tuple[str, ...]) -> list[S.Statement]:
+        self.d.sources[display] = text
+        try:
+            stmts = parse_text(text, display)
+        except FbdslError as err:
+            self.d.items.extend(err.diagnostics)
+            return []
+        out: list[S.Statement] = []
+        for st in stmts:
+            if isinstance(st, S.Include):
+                out += self._include(st, display, stack)
+            else:
+                out.append(st)
+        return out
+
+    def _include(self, st: S.Include, parent: str, stack: tuple[str, ...]) -> list[S.Statement]:
+        base = os.path.dirname(parent) if not parent.startswith("<") else ""
+        display = os.path.normpath(os.path.join(base, st.path))
+        real = os.path.realpath(display)
+        if real in stack:
+            chain = " -> ".join(os.path.relpath(p) for p in (*stack[stack.index(real):], real))
+            self.d.error(f"include cycle: {chain}", st.span)
+            return []
+        try:
+            text = Path(display).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+            self.d.error(f"cannot include '{st.path}': {reason}", st.span)
+            return []
+        return self.read(display, text, (*stack, real))
+
+
+def _parse_overrides(overrides: Overrides | None, diags: Diagnostics) -> dict[str, ir.Expr]:
+    result: dict[str, ir.Expr] = {}
+    for name, value in (overrides or {}).items():
+        where = f"<--set {name}>"
+        if isinstance(value, (int, float)):
+            result[name] = ir.Num(float(value), Span(where, 1, 1))
+            continue
+        diags.sources[where] = str(value)
+        try:
+            result[name] = parse_expr(str(value), where)
+        except FbdslError as err:
+            diags.items.extend(err.diagnostics)
+    return result
+
+
+def compile_source(text: str, filename: str, overrides: Overrides | None = None,
+                   real_path: str | None = None) -> Compilation:
+    """Compile ``text`` (the contents of ``filename``); never raises for user errors."""
+    diags = Diagnostics()
+    over = _parse_overrides(overrides, diags)
+    stack = (os.path.realpath(real_path),) if real_path else ()
+    stmts = _Reader(diags).read(filename, text, stack)
+    if diags.errors:
+        return Compilation(None, diags)
+    span = Span(filename, 1, 1)
+    ctl = Lowering(diags, over).run(controller_name(filename), stmts, span)
+    if ctl is not None:
+        check(ctl, diags)
+    return Compilation(ctl if not diags.errors else None, diags)
+
+
+def check_file(path: str | os.PathLike[str], overrides: Overrides | None = None) -> Compilation:
+    """Compile a file, returning every diagnostic; unreadable files are diagnostics too."""
+    display = os.fspath(path)
+    try:
+        text = Path(display).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        diags = Diagnostics()
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        diags.error(f"cannot read file: {reason}", Span(display, 0, 0))
+        return Compilation(None, diags)
+    return compile_source(text, display, overrides, real_path=display)
+
+
+def compile_file(path: str | os.PathLike[str],
+                 overrides: Overrides | None = None) -> ir.Controller:
+    """Compile a ``.rules`` file to IR; raises FbdslError with every error."""
+    return check_file(path, overrides).raise_for_errors()
+
+
+def compile_text(text: str, filename: str = "<string>",
+                 overrides: Overrides | None = None) -> ir.Controller:
+    """Compile ``.rules`` source held in memory; includes resolve relative to the cwd."""
+    if not re.fullmatch(r"<.*>", filename) and not filename:
+        filename = "<string>"
+    return compile_source(text, filename, overrides).raise_for_errors()

@@ -1,0 +1,102 @@
+"""Building and validating fuzzy sets from their declarations (``NAME = shape(...)``)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from fbdsl import ir
+from fbdsl import syntax as S
+from fbdsl.diagnostics import Diagnostics, did_you_mean
+
+#: Shape name -> (IR shape, number of scalar parameters; None = a list of points).
+SHAPES: dict[str, tuple[ir.Shape, int | None]] = {
+    "triangle": (ir.Shape.TRIANGLE, 3),
+    "trapezoid": (ir.Shape.TRAPEZOID, 4),
+    "left_shoulder": (ir.Shape.LEFT_SHOULDER, 2),
+    "right_shoulder": (ir.Shape.RIGHT_SHOULDER, 2),
+    "rectangle": (ir.Shape.RECTANGLE, 2),
+    "gaussian": (ir.Shape.GAUSSIAN, 2),
+    "singleton": (ir.Shape.SINGLETON, 1),
+    "points": (ir.Shape.POINTS, None),
+}
+
+_PARAM_NAMES = {
+    ir.Shape.TRIANGLE: "a <= b <= c",
+    ir.Shape.TRAPEZOID: "a <= b <= c <= d",
+    ir.Shape.LEFT_SHOULDER: "a <= b",
+    ir.Shape.RIGHT_SHOULDER: "a <= b",
+    ir.Shape.RECTANGLE: "a <= b",
+}
+
+Fold = Callable[[ir.Expr], float | None]
+
+
+def breakpoints(shape: ir.Shape, params: tuple[float, ...]) -> tuple[float, ...]:
+    """The x positions that must lie inside the universe for the set to make sense."""
+    if shape is ir.Shape.POINTS:
+        return params[0::2]
+    if shape is ir.Shape.GAUSSIAN:
+        return params[:1]
+    return params
+
+
+def build_shape(diags: Diagnostics, call: S.ShapeCall, fold: Fold) -> tuple[ir.Shape,
+                                                                           tuple[float, ...]] | None:
+    """Fold a shape call's arguments and check arity and ordering; None after an error."""
+    fname = call.func.text
+    if fname not in SHAPES:
+        diags.error(f"unknown shape '{fname}'{did_you_mean(fname, SHAPES)}", call.func.span)
+        return None
+    shape, arity = SHAPES[fname]
+    if arity is None:
+        if len(call.args) < 1 or not all(isinstance(a, S.PointArg) for a in call.args):
+            diags.error("points(...) takes one or more (x, y) pairs", call.span)
+            return None
+        values: list[float] = []
+        ok = True
+        for p in call.args:
+            assert isinstance(p, S.PointArg)
+            x, y = fold(p.x), fold(p.y)
+            if x is None or y is None:
+                ok = False
+                continue
+            if not 0.0 <= y <= 1.0:
+                diags.error(f"membership degree {y:g} is outside [0, 1]", p.y.span)
+                ok = False
+            if values and x < values[-2]:
+                diags.error(f"points must have non-decreasing x ({x:g} after {values[-2]:g})",
+                            p.x.span)
+                ok = False
+            values += [x, y]
+        return (shape, tuple(values)) if ok else None
+    if len(call.args) != arity or any(isinstance(a, S.PointArg) for a in call.args):
+        s = "" if arity == 1 else "s"
+        diags.error(f"{fname} takes {arity} number{s}, got {len(call.args)} argument"
+                    f"{'' if len(call.args) == 1 else 's'}", call.span)
+        return None
+    folded = [fold(a) for a in call.args]  # type: ignore[arg-type]
+    if any(v is None for v in folded):
+        return None
+    params = tuple(float(v) for v in folded)  # type: ignore[arg-type]
+    if shape is ir.Shape.GAUSSIAN:
+        if params[1] <= 0:
+            diags.error(f"gaussian sigma must be positive, got {params[1]:g}",
+                        call.args[1].span)
+            return None
+    elif shape in _PARAM_NAMES and any(a > b for a, b in zip(params, params[1:])):
+        diags.error(f"inverted {fname}: parameters must satisfy {_PARAM_NAMES[shape]}, got "
+                    f"({', '.join(f'{p:g}' for p in params)})", call.span)
+        return None
+    return shape, params
+
+
+def check_universe(diags: Diagnostics, fs: ir.FuzzySet, lo: float, hi: float,
+                   var: str) -> None:
+    """Error when a set's breakpoints lie outside its variable's universe."""
+    outside = [x for x in breakpoints(fs.shape, fs.params) if not lo <= x <= hi]
+    if outside and not all(math.isfinite(x) for x in outside):  # pragma: no cover
+        return
+    if outside:
+        diags.error(f"set '{fs.name}' of '{var}' reaches {outside[0]:g}, outside the universe "
+                    f"[{lo:g}, {hi:g}]", fs.span)

@@ -1,0 +1,198 @@
+"""The located AST built from the Lark tree: one frozen node per statement.
+
+Expressions reuse the IR's node classes (``ir.Num``, ``ir.Var``, ...):
+before lowering, a ``Var`` may name a constant, a curve parameter or a variable, and a
+``Call`` may call a curve; lowering resolves and folds them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from fbdsl.diagnostics import Span
+from fbdsl.ir import Expr, Hedge
+
+
+@dataclass(frozen=True, slots=True)
+class Name:
+    text: str
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Include:
+    path: str
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Const:
+    name: Name
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Curve:
+    name: Name
+    param: Name
+    body: Expr | None                      # expression curve
+    knots: tuple[tuple[Expr, Expr], ...]   # table curve (when body is None)
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class PointArg:
+    x: Expr
+    y: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class ShapeCall:
+    """``triangle(a, b, c)``, ``points((x, y), ...)`` or a family instantiation ``NEAR(30)``."""
+
+    func: Name
+    args: tuple[Expr | PointArg, ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Family:
+    name: Name
+    param: Name
+    shape: ShapeCall
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class SetDef:
+    name: Name
+    shape: ShapeCall
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Range:
+    lo: Expr
+    hi: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class SensorDecl:
+    name: Name
+    side: Name
+    area: Name
+    angle: Expr
+    at: tuple[Expr, Expr] | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class SensorsDecl:
+    universe: Range
+    nan: Expr | None
+    sets: tuple[SetDef, ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class InputDecl:
+    name: Name
+    side: Name | None
+    expr: Expr | None
+    universe: Range
+    nan: Expr | None
+    sets: tuple[SetDef, ...]
+    like: Name | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class OutputDecl:
+    name: Name
+    side: Name | None
+    universe: Range
+    default: Expr | None
+    sets: tuple[SetDef, ...]
+    like: Name | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class CommandDecl:
+    name: Name
+    expr: Expr
+    clamp: Range | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Setting:
+    """``implication product``, ``defuzzify centroid sampled 200`` ..."""
+
+    key: str                               # conjunction|disjunction|implication|aggregation|defuzzify
+    value: Name
+    method: str | None                     # defuzzify only: "exact" | "sampled" | None
+    samples: Expr | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class IsCond:
+    var: Name
+    set: Name
+    hedges: tuple[Hedge, ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class NotCond:
+    operand: Cond
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class AndCond:
+    operands: tuple[Cond, ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class OrCond:
+    operands: tuple[Cond, ...]
+    span: Span
+
+
+Cond = IsCond | NotCond | AndCond | OrCond
+
+
+@dataclass(frozen=True, slots=True)
+class Consequent:
+    output: Name
+    set: Name
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class RuleDecl:
+    antecedent: Cond
+    consequents: tuple[Consequent, ...]
+    weight: Expr | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class ConnectDecl:
+    area: Name | None                      # connect area I ...
+    sources: tuple[Name, ...]              # connect phi_left, phi_right ...
+    set: Name
+    target_set: Name
+    kind: Name
+    weight: Expr | None
+    span: Span
+
+
+Statement = (Include | Const | Curve | Family | SensorDecl | SensorsDecl | InputDecl
+             | OutputDecl | CommandDecl | Setting | RuleDecl | ConnectDecl)
