@@ -97,7 +97,10 @@ class FbdslError(Exception):
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str:
     """A ``" (did you mean 'X'?)"`` suffix, or the empty string when nothing is close."""
-    close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)
+    pool = sorted(set(candidates))
+    close = difflib.get_close_matches(name, pool, n=3, cutoff=0.6)
+    prefixed = [c for c in close if name.startswith(c) or c.startswith(name)]
+    close = prefixed[:1] or close[:1]
     if not close:
         lowered = {c.lower(): c for c in candidates}
         if name.lower() in lowered:

@@ -1,0 +1,2 @@
+# part of include_cycle.rules
+include "include_cycle.rules"
