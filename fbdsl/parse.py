@@ -123,6 +123,12 @@ class _Build(Transformer):
         return ir.Call(str(ch[0]), args, _span(self.f, ch[0]))
 
     @v_args(meta=True)
+    def clamp_call(self, meta, ch):
+        args = tuple(a for a in ch if a is not None)
+        return ir.Call("clamp", args, Span(self.f, meta.line, meta.column, meta.line,
+                                           meta.column + 5))
+
+    @v_args(meta=True)
     def neg(self, meta, ch):
         return ir.Neg(ch[0], self._sp(meta))
 
