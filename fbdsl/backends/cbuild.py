@@ -1,0 +1,175 @@
+"""Compile a controller's generated C into a cached shared library and call it via ctypes.
+
+``load(ctl)`` is the ``c`` backend of :func:`fbdsl.backends.evaluator`: it generates the C
+(:mod:`fbdsl.backends.c_backend`), compiles it with ``$CC`` (default ``cc``) into a shared
+library cached by content hash, and returns an :class:`~fbdsl.evaluator.Evaluator` whose
+``evaluate`` runs ``<name>_step_batch`` over numpy arrays.
+
+* Cache: ``$FBDSL_CACHE``, else ``$XDG_CACHE_HOME/fbdsl``, else ``~/.cache/fbdsl``.  The key
+  hashes the sources, the flags and the compiler (command, resolved path, size, mtime), so
+  a changed compiler or controller never reuses a stale library.  Libraries are written
+  to a temporary name and renamed into place, so concurrent builds and interrupted ones
+  never leave a half-written library.
+* Flags: ``-std=c99 -O2 -fPIC -ffp-contract=off -fno-fast-math`` always (no fused
+  multiply-add, so the double build reproduces the reference bit for bit).
+* ``$FBDSL_SANITIZE`` (e.g. ``address,undefined``) or ``load(..., sanitize=...)`` adds
+  ``-fsanitize=...`` with ``-fno-sanitize-recover=all``; loading such a library into
+  Python needs the sanitizer runtime preloaded (``LD_PRELOAD``), see
+  ``tests/test_c_sanitizers.py``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shlex
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from fbdsl import ir
+from fbdsl.backends import c_backend
+from fbdsl.evaluator import as_batch
+
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-ffp-contract=off", "-fno-fast-math")
+SANITIZE_EXTRA = ("-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
+_CTYPES_REAL = {"double": ctypes.c_double, "float": ctypes.c_float}
+_NUMPY_REAL = {"double": np.float64, "float": np.float32}
+
+
+class CompilerNotFound(Exception):
+    """No usable C compiler: ``$CC`` (or ``cc``) is not an executable on this system."""
+
+
+class CompileError(Exception):
+    """The C compiler rejected the generated code (a bug in fbdsl: please report it)."""
+
+
+def compiler() -> list[str]:
+    """The compiler command: ``$CC`` split like a shell would, or ``cc``."""
+    cc = os.environ.get("CC", "").strip() or "cc"
+    argv = shlex.split(cc)
+    if not argv or shutil.which(argv[0]) is None:
+        source = "$CC" if os.environ.get("CC", "").strip() else "the default 'cc'"
+        raise CompilerNotFound(
+            f"no C compiler found: {source} is {cc!r}, which is not an executable "
+            "(install gcc or clang, or set CC to your C compiler)")
+    return argv
+
+
+def cache_dir() -> Path:
+    """Where compiled controllers are kept (created on demand)."""
+    if os.environ.get("FBDSL_CACHE"):
+        return Path(os.environ["FBDSL_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "fbdsl"
+
+
+def _compiler_identity(argv: list[str]) -> str:
+    path = Path(shutil.which(argv[0]) or argv[0]).resolve()
+    st = path.stat()
+    return f"{' '.join(argv)}\0{path}\0{st.st_size}\0{st.st_mtime_ns}"
+
+
+def _flags(sanitize: str | None) -> list[str]:
+    flags = list(CFLAGS)
+    if sanitize:
+        flags += [f"-fsanitize={sanitize}", *SANITIZE_EXTRA]
+    return flags
+
+
+def build(ctl: ir.Controller, real: str = "double", sanitize: str | None = None) -> Path:
+    """The path of the shared library for ``ctl``, compiling it unless already cached."""
+    argv = compiler()
+    files = c_backend.generate(ctl, real)
+    flags = _flags(sanitize)
+    h = hashlib.sha256()
+    for part in [_compiler_identity(argv), *flags, *(f"{n}\0{t}" for n, t in files.items())]:
+        h.update(part.encode("utf-8"))
+        h.update(b"\0\0")
+    prefix = c_backend.prefix_of(ctl)
+    cache = cache_dir()
+    lib = cache / f"{prefix}-{real}-{h.hexdigest()[:24]}.so"
+    if lib.exists():
+        return lib
+    cache.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f".{prefix}-", dir=cache) as tmp:
+        for name, text in files.items():
+            Path(tmp, name).write_text(text, encoding="utf-8")
+        out = Path(tmp) / "lib.so"
+        cmd = [*argv, *flags, "-shared", "-o", str(out), str(Path(tmp) / f"{prefix}.c"), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
+        if proc.returncode != 0 or not out.exists():
+            raise CompileError(f"{' '.join(cmd)} failed (exit {proc.returncode}):\n"
+                               f"{proc.stderr.strip()}")
+        os.replace(out, lib)
+    return lib
+
+
+class CEvaluator:
+    """The :class:`~fbdsl.evaluator.Evaluator` of a compiled controller (ctypes)."""
+
+    backend = "c"
+
+    def __init__(self, ctl: ir.Controller, library: Path, real: str = "double"):
+        self.controller = ctl
+        self.library = library
+        self.real = real
+        self.prefix = c_backend.prefix_of(ctl)
+        self.lib = ctypes.CDLL(str(library))
+        self.dtype = _NUMPY_REAL[real]
+        creal = _CTYPES_REAL[real]
+        members_in, members_out = c_backend.members(ctl)
+        self._in_names = [i.name for i in ctl.crisp_inputs]
+        self._out_names = list(ctl.result_names)
+        self._members_in = members_in
+        self._members_out = members_out
+        fields_in = [(members_in[n], creal) for n in self._in_names] or [
+            ("fbdsl_no_inputs", creal)]
+        self.Inputs = type("Inputs", (ctypes.Structure,), {"_fields_": fields_in})
+        self.Outputs = type("Outputs", (ctypes.Structure,),
+                            {"_fields_": [(members_out[n], creal) for n in self._out_names]})
+        self._step = getattr(self.lib, f"{self.prefix}_step")
+        self._step.argtypes = [ctypes.POINTER(self.Inputs), ctypes.POINTER(self.Outputs)]
+        self._step.restype = None
+        self._batch = getattr(self.lib, f"{self.prefix}_step_batch")
+        self._batch.argtypes = [ctypes.c_size_t, ctypes.POINTER(ctypes.c_void_p),
+                                ctypes.POINTER(ctypes.c_void_p)]
+        self._batch.restype = None
+
+    def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
+        """Results for a batch of rows via ``<name>_step_batch`` (float64 arrays)."""
+        batch = as_batch(self.controller, inputs)
+        n = len(next(iter(batch.values()))) if batch else 1
+        arrays = [np.ascontiguousarray(batch[name], dtype=self.dtype) for name in self._in_names]
+        outs = [np.empty(n, dtype=self.dtype) for _ in self._out_names]
+        ins = (ctypes.c_void_p * max(1, len(arrays)))(*[a.ctypes.data for a in arrays])
+        res = (ctypes.c_void_p * max(1, len(outs)))(*[a.ctypes.data for a in outs])
+        self._batch(n, ins, res)
+        return {name: a.astype(np.float64, copy=False) for name, a in zip(self._out_names, outs)}
+
+    def step(self, values: Mapping[str, float]) -> dict[str, float]:
+        """One row through ``<name>_step`` and the header's structs (scalar floats)."""
+        x = self.Inputs(**{self._members_in[n]: float(values[n]) for n in self._in_names})
+        y = self.Outputs()
+        self._step(ctypes.byref(x), ctypes.byref(y))
+        return {n: float(getattr(y, self._members_out[n])) for n in self._out_names}
+
+
+def load(ctl: ir.Controller, real: str = "double", sanitize: str | None = None) -> CEvaluator:
+    """Compile (or reuse from the cache) and load ``ctl``; the ``c`` backend's evaluator.
+
+    Raises :class:`CompilerNotFound` when there is no C compiler.  ``sanitize`` defaults
+    to ``$FBDSL_SANITIZE``.
+    """
+    if real not in c_backend.REAL_TYPES:
+        raise ValueError(f"real must be one of {', '.join(c_backend.REAL_TYPES)}, got {real!r}")
+    if sanitize is None:
+        sanitize = os.environ.get("FBDSL_SANITIZE") or None
+    return CEvaluator(ctl, build(ctl, real, sanitize), real)
