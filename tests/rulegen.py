@@ -1,0 +1,217 @@
+"""Random but valid ``.rules`` files, and input rows, for backend equivalence tests.
+
+Shared by every backend's test suite; the API is deliberately small:
+
+* ``random_rules(seed)`` -> the text of one small controller (deterministic per seed);
+* ``rules_files()`` -> a hypothesis strategy of such texts;
+* ``input_rows(ctl)`` -> a hypothesis strategy of one row ``{input name: float}`` that
+  mixes in-range values, set breakpoints, universe bounds, out-of-range values, NaN, ±inf;
+* ``input_batches(ctl, max_rows)`` -> the same as a batch ``{input name: [floats]}``.
+
+A generated file exercises, across seeds, every shape as an input and as an output set,
+the hedges very/somewhat, ``not`` (both ``not (...)`` and ``is not``), and/or, every
+conjunction, disjunction, implication and aggregation, every defuzzifier with every method
+(exact, sampled N, direct, and lowering's automatic choice), rule weights, multiple
+consequents, derived inputs and commands with and without clamps.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+from hypothesis import strategies as st
+
+from fbdsl import ir
+
+SHAPES = ("triangle", "trapezoid", "left_shoulder", "right_shoulder", "rectangle",
+          "gaussian", "singleton", "points")
+PIECEWISE_LINEAR = ("triangle", "trapezoid", "left_shoulder", "right_shoulder", "rectangle",
+                    "points")
+DERIVED = ("max({a}, 0)", "min({a}, {b}) + 1", "{a} - {b}", "abs({a}) * 2", "sqrt({a})",
+           "{a} / {b}", "clamp({a}, -5, 5)", "exp({a} / 50)", "cos({a}) * 10",
+           "sin({b} * 3) + {a}", "-{a}")
+
+
+def _num(v: float) -> str:
+    """A literal the grammar reads back as the same float (negatives are unary minus)."""
+    text = repr(round(v, 3) + 0.0)
+    return text
+
+
+def _sorted_points(rng: random.Random, lo: float, hi: float, n: int) -> list[float]:
+    """n sorted positions in [lo, hi], rounded, with occasional coincident neighbours."""
+    xs = sorted(round(rng.uniform(lo, hi), 3) for _ in range(n))
+    for i in range(1, n):
+        if rng.random() < 0.15:
+            xs[i] = xs[i - 1]
+    if rng.random() < 0.1:
+        xs[0] = lo
+    if rng.random() < 0.1:
+        xs[-1] = hi
+    return [min(max(x, lo), hi) for x in xs]
+
+
+def _shape(rng: random.Random, shape: str, lo: float, hi: float) -> str:
+    width = hi - lo
+    if shape == "gaussian":
+        return (f"gaussian({_num(rng.uniform(lo, hi))}, "
+                f"{_num(max(0.001, rng.uniform(0.02, 0.5) * width))})")
+    if shape == "singleton":
+        v = rng.choice([lo, hi, rng.uniform(lo, hi)])
+        return f"singleton({_num(v)})"
+    if shape == "points":
+        n = rng.randint(1, 5)
+        xs = _sorted_points(rng, lo, hi, n)
+        ys = [rng.choice([0.0, 1.0, round(rng.random(), 3)]) for _ in xs]
+        return "points(" + ", ".join(f"({_num(x)}, {_num(y)})" for x, y in zip(xs, ys)) + ")"
+    arity = {"triangle": 3, "trapezoid": 4, "left_shoulder": 2, "right_shoulder": 2,
+             "rectangle": 2}[shape]
+    return f"{shape}({', '.join(_num(x) for x in _sorted_points(rng, lo, hi, arity))})"
+
+
+def _universe(rng: random.Random) -> tuple[float, float]:
+    lo = round(rng.choice([0.0, -1.0, rng.uniform(-100, 50)]), 3)
+    return lo, round(lo + rng.choice([1.0, rng.uniform(0.5, 200)]), 3)
+
+
+def _setblock(rng: random.Random, lo: float, hi: float, shapes: tuple[str, ...],
+              n: int) -> tuple[str, list[str]]:
+    names = [f"S{k}" for k in range(n)]
+    body = "\n".join(f"    {name} = {_shape(rng, rng.choice(shapes), lo, hi)}"
+                     for name in names)
+    return "{\n" + body + "\n}", names
+
+
+def _antecedent(rng: random.Random, sets: dict[str, list[str]], depth: int = 0) -> str:
+    r = rng.random()
+    if depth >= 2 or r < 0.45:
+        var = rng.choice(sorted(sets))
+        hedges = " ".join(rng.choice(["very", "somewhat"]) for _ in range(rng.choice(
+            [0, 0, 1, 2])))
+        neg = "not " if rng.random() < 0.15 else ""
+        return f"{var} is {neg}{hedges + ' ' if hedges else ''}{rng.choice(sets[var])}"
+    if r < 0.55:
+        return f"not ({_antecedent(rng, sets, depth + 1)})"
+    op = rng.choice(["and", "or"])
+    parts = [_antecedent(rng, sets, depth + 1) for _ in range(rng.randint(2, 3))]
+    return f"({f' {op} '.join(parts)})" if depth else f" {op} ".join(parts)
+
+
+def _defuzzify(rng: random.Random, aggregation: str, implication: str) -> tuple[str, bool]:
+    """A defuzzify line (or none) and whether output sets must be piecewise linear."""
+    n = rng.randint(5, 150)
+    options = ["", "defuzzify centroid", f"defuzzify centroid sampled {n}",
+               "defuzzify bisector", f"defuzzify bisector samples {n}",
+               f"defuzzify mean_of_maxima samples {n}", "defuzzify weighted_average"]
+    if aggregation == "sum":
+        options += ["defuzzify centroid exact"] * 2
+    line = rng.choice(options)
+    return line, line.endswith("exact") and implication == "min"
+
+
+def random_rules(seed: int | random.Random) -> str:
+    """The text of a small random controller that compiles without errors."""
+    rng = seed if isinstance(seed, random.Random) else random.Random(seed)
+    out: list[str] = [f"# random controller (tests/rulegen.py)"]
+    sets: dict[str, list[str]] = {}
+    crisp = [f"x{k}" for k in range(rng.randint(1, 3))]
+    for name in crisp:
+        lo, hi = _universe(rng)
+        nan = _num(rng.choice([lo, hi, rng.uniform(lo, hi)]))
+        block, sets[name] = _setblock(rng, lo, hi, SHAPES, rng.randint(1, 3))
+        out.append(f"input {name} in [{_num(lo)}, {_num(hi)}] nan {nan} {block}")
+    if rng.random() < 0.5:
+        form = rng.choice(DERIVED)
+        expr = form.format(a=rng.choice(crisp), b=rng.choice(crisp))
+        lo, hi = _universe(rng)
+        nan = f" nan {_num(rng.uniform(lo, hi))}" if rng.random() < 0.5 else ""
+        block, sets["d0"] = _setblock(rng, lo, hi, SHAPES, rng.randint(1, 3))
+        out.append(f"input d0 = {expr} in [{_num(lo)}, {_num(hi)}]{nan} {block}")
+
+    conjunction = rng.choice(["min", "product"])
+    disjunction = rng.choice(["max", "probsum"])
+    implication = rng.choice(["min", "product"])
+    aggregation = rng.choice(["sum", "max", "bounded_sum", "probsum"])
+    defuzzify, linear_only = _defuzzify(rng, aggregation, implication)
+    weighted = defuzzify.endswith("weighted_average")
+    out_shapes = tuple(s for s in SHAPES if s != "singleton" or weighted)
+    if linear_only:
+        out_shapes = PIECEWISE_LINEAR
+    for key, value in (("conjunction", conjunction), ("disjunction", disjunction),
+                       ("implication", implication), ("aggregation", aggregation)):
+        if value != {"conjunction": "min", "disjunction": "max", "implication": "min",
+                     "aggregation": "max"}[key] or rng.random() < 0.5:
+            out.append(f"{key} {value}")
+    if defuzzify:
+        out.append(defuzzify)
+
+    outputs = [f"y{k}" for k in range(rng.randint(1, 2))]
+    out_sets: dict[str, list[str]] = {}
+    for name in outputs:
+        lo, hi = _universe(rng)
+        default = _num(rng.choice([lo, hi, rng.uniform(lo, hi)]))
+        block, out_sets[name] = _setblock(rng, lo, hi, out_shapes, rng.randint(1, 3))
+        out.append(f"output {name} in [{_num(lo)}, {_num(hi)}] default {default} {block}")
+    for name in outputs:
+        for _ in range(rng.randint(1, 4)):
+            then = f"{name} is {rng.choice(out_sets[name])}"
+            other = [o for o in outputs if o != name]
+            if other and rng.random() < 0.2:
+                then += f" and {other[0]} is {rng.choice(out_sets[other[0]])}"
+            weight = f" with {_num(rng.choice([0.5, 1.0, rng.random()]))}" \
+                if rng.random() < 0.3 else ""
+            out.append(f"if {_antecedent(rng, sets)} then {then}{weight}")
+    if rng.random() < 0.6:
+        for k, name in enumerate(outputs):
+            expr = rng.choice([f"{name} * 2 + {crisp[0]}", f"{name} - 1", f"-{name}",
+                               f"max({name}, {crisp[-1]})", f"{name} / 2"])
+            clamp = ""
+            if rng.random() < 0.6:
+                lo, hi = _universe(rng)
+                clamp = f" clamp [{_num(lo)}, {_num(hi)}]"
+            out.append(f"command c{k} = {expr}{clamp}")
+    return "\n".join(out) + "\n"
+
+
+def rules_files() -> st.SearchStrategy[str]:
+    """Hypothesis strategy: texts of random valid controllers."""
+    return st.randoms(use_true_random=False).map(random_rules)
+
+
+def _breakpoints(inp: ir.Input) -> list[float]:
+    points: list[float] = []
+    for fs in inp.sets:
+        if fs.shape is ir.Shape.POINTS:
+            points += fs.params[0::2]
+        elif fs.shape is ir.Shape.GAUSSIAN:
+            points.append(fs.params[0])
+        else:
+            points += fs.params
+    return points
+
+
+def _values(inp: ir.Input) -> st.SearchStrategy[float]:
+    lo, hi = inp.lo, inp.hi
+    width = hi - lo
+    special = [lo, hi, inp.nan_value, math.nan, math.inf, -math.inf, -0.0,
+               lo - width, hi + width, *_breakpoints(inp)]
+    return st.one_of(
+        st.floats(lo, hi),
+        st.sampled_from(special),
+        st.floats(lo - 2 * width, hi + 2 * width),
+        st.floats(allow_nan=True, allow_infinity=True),
+    )
+
+
+def input_rows(ctl: ir.Controller) -> st.SearchStrategy[dict[str, float]]:
+    """Hypothesis strategy: one row of crisp inputs, with NaN, ±inf, edges, out of range."""
+    return st.fixed_dictionaries({i.name: _values(i) for i in ctl.crisp_inputs})
+
+
+def input_batches(ctl: ir.Controller, max_rows: int = 20
+                  ) -> st.SearchStrategy[dict[str, list[float]]]:
+    """Hypothesis strategy: a batch ``{name: [values]}`` of 1..max_rows such rows."""
+    def columns(rows: list[dict[str, float]]) -> dict[str, list[float]]:
+        return {i.name: [r[i.name] for r in rows] for i in ctl.crisp_inputs}
+    return st.lists(input_rows(ctl), min_size=1, max_size=max_rows).map(columns)
