@@ -1,0 +1,133 @@
+"""Turning a controller's results into wheel-speed commands, one control period at a time.
+
+Two kinds of controller, told apart by their result names (one table, below):
+
+* ``v_left, v_right`` — direct drive (the Fuzzy–Braitenberg controller): the results are
+  the motor speeds.
+* ``steer, speed`` — the typical fuzzy navigator's watch–turn–go (SPEC §3, paper Fig 1):
+  each period the robot *watches* (evaluates the rules: a steering angle, degrees, positive
+  = left, and a forward speed); if the angle exceeds the dead band it *turns* in place (zero
+  radius, wheels ±turn_speed) until its odometry heading is within the tolerance of the
+  new direction, without re-evaluating; then it *goes* straight with both motors at the
+  speed for one period, and watches again.  Its parameters are constants of the .rules
+  file (``turn_speed``, ``turn_tolerance``, ``turn_deadband``), not Python values.
+
+Each step reports a mode id ("drive", "watch", "turn", "go") that the trajectory records,
+so later mode machines (switching, issue 5) can add their own.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+from fbdsl.evaluator import Evaluator
+from fbdsl.ir import Controller
+
+
+class ExecutorError(ValueError):
+    """A controller that no executor knows how to drive."""
+
+
+def _wrap_deg(a: float) -> float:
+    """Wrap an angle to (-180, 180]."""
+    a = math.fmod(a, 360.0)
+    if a > 180.0:
+        a -= 360.0
+    elif a <= -180.0:
+        a += 360.0
+    return a
+
+
+def _scalar(out: Mapping[str, object], name: str) -> float:
+    return float(out[name][0])  # type: ignore[index]
+
+
+@dataclass
+class Step:
+    """One period's wheel command and what produced it."""
+
+    v_left: float
+    v_right: float
+    mode: str
+    outputs: dict[str, float]
+
+
+class DirectDrive:
+    """Results are the motor speeds (``v_left``, ``v_right``)."""
+
+    kind = "direct"
+
+    def __init__(self, ev: Evaluator) -> None:
+        self.ev = ev
+
+    def step(self, reading: Mapping[str, float], odo_heading_deg: float) -> Step:
+        out = self.ev.evaluate(reading)
+        v_left, v_right = _scalar(out, "v_left"), _scalar(out, "v_right")
+        return Step(v_left, v_right, "drive", {"v_left": v_left, "v_right": v_right})
+
+
+class WatchTurnGo:
+    """The typical navigator's executor; state (phase, target heading, speed) explicit."""
+
+    kind = "watch_turn_go"
+    PARAMS = ("turn_speed", "turn_tolerance", "turn_deadband")
+
+    def __init__(self, ev: Evaluator) -> None:
+        self.ev = ev
+        consts = dict(ev.controller.constants)
+        missing = [p for p in self.PARAMS if p not in consts]
+        if missing:
+            raise ExecutorError(
+                f"controller '{ev.controller.name}' has results steer/speed (watch-turn-go) "
+                f"but lacks the constant(s) {', '.join(missing)}")
+        self.turn_speed = float(consts["turn_speed"])
+        self.tolerance = float(consts["turn_tolerance"])
+        self.deadband = float(consts["turn_deadband"])
+        self.phase = "watch"
+        self.target_deg = 0.0
+        self.speed = 0.0
+        self.last = {"steer": 0.0, "speed": 0.0}
+
+    def step(self, reading: Mapping[str, float], odo_heading_deg: float) -> Step:
+        if self.phase == "turn":
+            err = _wrap_deg(self.target_deg - odo_heading_deg)
+            if abs(err) > self.tolerance:
+                return self._turn(err)
+            self.phase = "go"
+            return Step(self.speed, self.speed, "go", dict(self.last))
+        out = self.ev.evaluate(reading)
+        steer, speed = _scalar(out, "steer"), _scalar(out, "speed")
+        self.last = {"steer": steer, "speed": speed}
+        self.speed = speed
+        if abs(steer) > self.deadband:
+            self.phase = "turn"
+            self.target_deg = odo_heading_deg + steer
+            return self._turn(steer)
+        self.phase = "go"
+        return Step(speed, speed, "go", dict(self.last))
+
+    def _turn(self, err: float) -> Step:
+        w = self.turn_speed if err > 0 else -self.turn_speed
+        return Step(-w, w, "turn", dict(self.last))
+
+
+#: result names -> executor; the first whose names a controller has wins.
+EXECUTORS: tuple[tuple[frozenset[str], Callable[[Evaluator], DirectDrive | WatchTurnGo]], ...] = (
+    (frozenset({"v_left", "v_right"}), DirectDrive),
+    (frozenset({"steer", "speed"}), WatchTurnGo),
+)
+
+
+def make_executor(ev: Evaluator) -> DirectDrive | WatchTurnGo:
+    """The executor for the evaluator's controller, chosen by its result names."""
+    ctl: Controller = ev.controller
+    names = set(ctl.result_names)
+    for needed, cls in EXECUTORS:
+        if needed <= names:
+            return cls(ev)
+    raise ExecutorError(
+        f"controller '{ctl.name}' has results {', '.join(ctl.result_names)}; the harness "
+        "drives controllers with results v_left/v_right (direct) or steer/speed "
+        "(watch-turn-go)")

@@ -1,0 +1,131 @@
+"""Run metrics (SPEC §5), computed from the control-period trajectory samples.
+
+* success — the centre came within the goal radius (100 mm) before the time limit, with no
+  collision;  time_s — when it did (else the time simulated);
+* path_length_mm — polyline length of the true centre;  collisions — robot/obstacle contacts
+  begun;  min_clearance_mm — smallest robot-to-obstacle distance seen;
+* heading_change_deg — Σ|Δheading| (true heading);
+* oscillation_per_m — reversals of the turning direction per metre travelled: the heading's
+  running extreme must be left by more than ``TURN_HYSTERESIS_DEG`` in the other sense to
+  count (so noise-level jitter is not counted);
+* winding — net turns of the bearing from the robot to the goal, accumulated over samples
+  while the robot is within ``WINDING_RADIUS_MM`` of the goal (circling the goal: |w| ≥ 1);
+* energy_j, battery_drop_mv — from :mod:`fbdsl.sim.battery`;
+* avg_speed_mm_s — path length / time;
+* in a scenario's marked corridor region: corridor_wiggle_deg_per_m (Σ|Δheading| per metre
+  travelled inside) and lateral_oscillation_per_m (sign changes of the offset from the
+  centreline, ``LATERAL_HYSTERESIS_MM`` hysteresis, per metre inside).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from fbdsl.sim.battery import Battery
+from fbdsl.sim.scenario import Scenario
+
+TURN_HYSTERESIS_DEG = 5.0
+WINDING_RADIUS_MM = 600.0
+LATERAL_HYSTERESIS_MM = 10.0
+
+
+def _wrap(a: float) -> float:
+    return (a + 180.0) % 360.0 - 180.0
+
+
+def reversals(values: list[float], hysteresis: float) -> int:
+    """Direction changes of a signal, each needing a swing of more than ``hysteresis``
+    back from the running extreme."""
+    if not values:
+        return 0
+    count = 0
+    direction = 0                 # +1 rising, -1 falling, 0 not yet known
+    hi = lo = values[0]
+    for v in values[1:]:
+        hi, lo = max(hi, v), min(lo, v)
+        if direction >= 0 and v < hi - hysteresis:
+            count += direction > 0
+            direction, lo = -1, v
+        elif direction <= 0 and v > lo + hysteresis:
+            count += direction < 0
+            direction, hi = 1, v
+    return count
+
+
+def sign_changes(values: list[float], hysteresis: float) -> int:
+    """Crossings of zero, each needing the signal to reach ±hysteresis on the new side."""
+    count = 0
+    side = 0
+    for v in values:
+        s = 1 if v > hysteresis else (-1 if v < -hysteresis else 0)
+        if s and side and s != side:
+            count += 1
+        if s:
+            side = s
+    return count
+
+
+def compute_metrics(traj: list[dict[str, Any]], sc: Scenario, reached: bool, collisions: int,
+                    battery: Battery) -> dict[str, Any]:
+    """The metrics dictionary of a run (see the module docstring)."""
+    xs = [s["x"] for s in traj]
+    ys = [s["y"] for s in traj]
+    steps = [math.hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i]) for i in range(len(xs) - 1)]
+    path = sum(steps)
+    # Unwrapped true heading.
+    heading = [traj[0]["heading_deg"]]
+    for s in traj[1:]:
+        heading.append(heading[-1] + _wrap(s["heading_deg"] - heading[-1]))
+    dtheta = [abs(heading[i + 1] - heading[i]) for i in range(len(heading) - 1)]
+    gx, gy = sc.goal
+    winding = 0.0
+    prev = None
+    for x, y in zip(xs, ys):
+        if math.hypot(gx - x, gy - y) > WINDING_RADIUS_MM:
+            prev = None
+            continue
+        bearing = math.degrees(math.atan2(gy - y, gx - x))
+        if prev is not None:
+            winding += _wrap(bearing - prev)
+        prev = bearing
+    time_s = traj[-1]["t"]
+    metres = path / 1000.0
+    metrics: dict[str, Any] = {
+        "success": bool(reached and collisions == 0),
+        "reached": bool(reached),
+        "time_s": round(time_s, 4),
+        "path_length_mm": round(path, 3),
+        "collisions": collisions,
+        "min_clearance_mm": round(min(s["clearance_mm"] for s in traj), 3),
+        "heading_change_deg": round(sum(dtheta), 3),
+        "oscillation_per_m": round(reversals(heading, TURN_HYSTERESIS_DEG) / metres, 4)
+        if metres > 0 else 0.0,
+        "winding": round(winding / 360.0, 4),
+        "energy_j": round(battery.energy_j, 4),
+        "battery_drop_mv": round(battery.drop_mv, 4),
+        "avg_speed_mm_s": round(path / time_s, 4) if time_s > 0 else 0.0,
+    }
+    if sc.corridor is not None:
+        metrics.update(_corridor_metrics(traj, sc, heading, steps))
+    return metrics
+
+
+def _corridor_metrics(traj: list[dict[str, Any]], sc: Scenario, heading: list[float],
+                      steps: list[float]) -> dict[str, Any]:
+    assert sc.corridor is not None
+    offsets = [sc.corridor.offset((s["x"], s["y"])) for s in traj]
+    inside_len = 0.0
+    inside_turn = 0.0
+    for i, step in enumerate(steps):
+        if offsets[i] is not None and offsets[i + 1] is not None:
+            inside_len += step
+            inside_turn += abs(heading[i + 1] - heading[i])
+    lateral = [o for o in offsets if o is not None]
+    metres = inside_len / 1000.0
+    return {
+        "corridor_length_mm": round(inside_len, 3),
+        "corridor_wiggle_deg_per_m": round(inside_turn / metres, 4) if metres > 0 else 0.0,
+        "lateral_oscillation_per_m": round(
+            sign_changes(lateral, LATERAL_HYSTERESIS_MM) / metres, 4) if metres > 0 else 0.0,
+    }

@@ -1,0 +1,186 @@
+"""Figures in the paper's style (Figures 15-21), drawn with matplotlib's Agg backend.
+
+``plot_run``: the arena with obstacles, start, goal, path and elapsed time on top; below it
+time series of the left and right front/side/rear sensor readings (minimum d over the
+sensors of area I; II and III; IV), the distance to the goal, the target angle φ and both
+motor speeds.  ``plot_compare``: navigation time and battery drop against the number of
+insertions for each controller (the analogue of Figure 21).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.patches import Circle, Polygon  # noqa: E402
+
+from fbdsl.sim.run import RunResult  # noqa: E402
+from fbdsl.sim.scenario import ObstacleSpec  # noqa: E402
+
+GROUPS = (("front", ("I",)), ("side", ("II", "III")), ("rear", ("IV",)))
+
+
+def _outline(spec: ObstacleSpec, at: tuple[float, float] | None = None,
+             angle_deg: float = 0.0) -> list[tuple[float, float]]:
+    """Polygon outline of a non-circular obstacle, optionally moved to ``at``/rotated."""
+    cx, cy = spec.center if at is None else at
+    if spec.shape == "box":
+        w, h = spec.size
+        local = [(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)]
+        a = math.radians(spec.angle_deg + angle_deg)
+    elif spec.shape == "polygon":
+        ox, oy = spec.center
+        local = [(x - ox, y - oy) for x, y in spec.points]
+        a = math.radians(angle_deg)
+    else:  # segment: a thin rectangle
+        (ax, ay), (bx, by) = spec.points
+        length = math.hypot(bx - ax, by - ay)
+        r = spec.radius
+        local = [(-length / 2, -r), (length / 2, -r), (length / 2, r), (-length / 2, r)]
+        a = math.atan2(by - ay, bx - ax)
+        cx, cy = (ax + bx) / 2, (ay + by) / 2
+    c, s = math.cos(a), math.sin(a)
+    return [(cx + c * x - s * y, cy + s * x + c * y) for x, y in local]
+
+
+def _draw(ax: Axes, spec: ObstacleSpec, at: tuple[float, float] | None = None,
+          angle_deg: float = 0.0, **style: Any) -> None:
+    style = {"facecolor": "0.55", "edgecolor": "0.2", "linewidth": 0.8, **style}
+    if spec.shape == "circle":
+        centre = spec.center if at is None else at
+        ax.add_patch(Circle(centre, spec.radius, **style))
+    else:
+        ax.add_patch(Polygon(_outline(spec, at, angle_deg), closed=True, **style))
+
+
+def _robot(ax: Axes, x: float, y: float, heading_deg: float, side: float, **style: Any) -> None:
+    a = math.radians(heading_deg)
+    c, s = math.cos(a), math.sin(a)
+    h = side / 2
+    pts = [(x + c * px - s * py, y + s * px + c * py)
+           for px, py in ((-h, -h), (h, -h), (h, h), (-h, h))]
+    ax.add_patch(Polygon(pts, closed=True, fill=False, **style))
+    ax.plot([x, x + c * h], [y, y + s * h], color=style.get("edgecolor", "k"), linewidth=1)
+
+
+def draw_arena(ax: Axes, result: RunResult) -> None:
+    """The top panel: arena, obstacles, events, path, start and goal."""
+    sc = result.scenario
+    traj = result.trajectory
+    w, h = sc.arena
+    ax.add_patch(Polygon([(0, 0), (w, 0), (w, h), (0, h)], closed=True, fill=False,
+                         edgecolor="k", linewidth=1.5))
+    for spec in sc.obstacles:
+        rho = spec.reflectivity
+        style = {} if rho is None or rho == 1.0 else {"facecolor": str(0.35 + 0.4 * min(rho, 1))}
+        _draw(ax, spec, **style)
+    for mover, mspec in zip(result.movers, sc.movers):
+        path = mover["path"]
+        _draw(ax, mspec.obstacle, tuple(path[0]), facecolor="none", linestyle="--")
+        _draw(ax, mspec.obstacle, tuple(path[-1]))
+        xs, ys = zip(*path)
+        ax.annotate("", xy=path[-1], xytext=path[0],
+                    arrowprops={"arrowstyle": "->", "color": "0.3", "linestyle": "--"})
+        for label, p in zip(mover["labels"], path):
+            ax.text(p[0] + 40, p[1] + 40, label, fontsize=10, weight="bold")
+        tx, ty = mover["trigger_at"]
+        ax.plot(tx, ty, "k+", markersize=8)
+        ax.text(tx + 40, ty - 120, mover["trigger_label"], fontsize=10, weight="bold")
+    for i, ins in enumerate(result.insertions, start=1):
+        _draw(ax, sc.insertions.obstacle, (ins["x"], ins["y"]), ins["heading_deg"],
+              facecolor="tab:orange", alpha=0.6)
+        ax.text(ins["x"], ins["y"], str(i), ha="center", va="center", fontsize=8)
+    if sc.corridor is not None:
+        (ax_, ay_), (bx_, by_) = sc.corridor.a, sc.corridor.b
+        ax.plot([ax_, bx_], [ay_, by_], color="tab:green", linestyle=":", linewidth=1)
+    xs = [s["x"] for s in traj]
+    ys = [s["y"] for s in traj]
+    ax.plot(xs, ys, color="tab:blue", linewidth=1.2)
+    side = result.body_mm
+    _robot(ax, xs[0], ys[0], traj[0]["heading_deg"], side, edgecolor="tab:green")
+    _robot(ax, xs[-1], ys[-1], traj[-1]["heading_deg"], side, edgecolor="tab:red")
+    gx, gy = sc.goal
+    ax.add_patch(Circle((gx, gy), sc.goal_radius_mm, fill=False, edgecolor="tab:red"))
+    ax.plot(gx, gy, "r*", markersize=12)
+    ax.text(gx - 150, gy + 130, "GOAL", fontsize=9, weight="bold")
+    ax.text(sc.start[0] - 150, sc.start[1] - 230, "START", fontsize=9, weight="bold")
+    m = result.metrics
+    status = "reached" if m["success"] else ("reached, collided" if m["reached"]
+                                             else "not reached")
+    ax.text(40, h - 120, f"Elapsed Time (s): {m['time_s']:.4f}   ({status})", fontsize=9)
+    ax.text(40, h - 250, f"Battery Drop (mV): {m['battery_drop_mv']:.0f}   "
+            f"collisions: {m['collisions']}", fontsize=9)
+    ax.set_xlim(-50, w + 50)
+    ax.set_ylim(-50, h + 50)
+    ax.set_aspect("equal")
+    ax.set_title(f"{sc.name}: {result.controller} ({result.backend}, seed {result.seed})",
+                 fontsize=10)
+
+
+def _sensor_series(result: RunResult, side: str, areas: Sequence[str]) -> list[float]:
+    names = [s["name"] for s in result.sensors if s["side"] == side and s["area"] in areas]
+    return [min((smp["d"][n] for n in names), default=1.0) for smp in result.trajectory]
+
+
+def plot_run(result: RunResult, path: str | Path) -> None:
+    """Write the paper-style figure of one run to ``path`` (PNG)."""
+    traj = result.trajectory
+    t = [s["t"] for s in traj]
+    fig = plt.figure(figsize=(7.5, 13))
+    grid = fig.add_gridspec(6, 1, height_ratios=[4.2, 1, 1, 0.8, 0.8, 1], hspace=0.35)
+    draw_arena(fig.add_subplot(grid[0]), result)
+    axes = [fig.add_subplot(grid[i]) for i in range(1, 6)]
+    for ax, side in zip(axes[:2], ("left", "right")):
+        for (label, areas), color in zip(GROUPS, ("tab:blue", "tab:orange", "tab:green")):
+            ax.plot(t, _sensor_series(result, side, areas), label=f"{label} sensor",
+                    color=color, linewidth=0.9)
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_ylabel(f"{side.capitalize()}\nreadings d", fontsize=8)
+        ax.legend(loc="lower left", fontsize=7, ncol=3)
+    axes[2].plot(t, [s["goal_mm"] for s in traj], color="k", linewidth=0.9)
+    axes[2].set_ylabel("distance to\ngoal (mm)", fontsize=8)
+    axes[3].plot(t, [s["phi_deg"] for s in traj], color="k", linewidth=0.9)
+    axes[3].set_ylabel("target angle\nφ (deg)", fontsize=8)
+    axes[4].plot(t, [s["v_left"] for s in traj], label="left motor", linewidth=0.9)
+    axes[4].plot(t, [s["v_right"] for s in traj], label="right motor", linewidth=0.9,
+                 linestyle="--")
+    axes[4].axhline(0, color="0.6", linewidth=0.5)
+    axes[4].set_ylabel("v (mm/s)", fontsize=8)
+    axes[4].set_xlabel("time (s)")
+    axes[4].legend(loc="lower left", fontsize=7, ncol=2)
+    for ax in axes:
+        ax.set_xlim(0, max(t[-1], 1e-9))
+        ax.tick_params(labelsize=7)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def plot_compare(rows: Sequence[dict[str, Any]], path: str | Path,
+                 x_label: str = "Number of obstacles") -> None:
+    """Figure 21's analogue: time and battery drop per run parameter, one line per
+    controller.  ``rows``: dicts with controller, k, time_s, battery_drop_mv, success."""
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6, 6.5), sharex=True)
+    for name in sorted({r["controller"] for r in rows}):
+        mine = sorted((r for r in rows if r["controller"] == name), key=lambda r: r["k"])
+        ks = [r["k"] for r in mine]
+        top.plot(ks, [r["time_s"] for r in mine], marker="o", label=name)
+        bottom.plot(ks, [r["battery_drop_mv"] for r in mine], marker="s", label=name)
+        for r in mine:
+            if not r["success"]:
+                top.plot(r["k"], r["time_s"], "rx", markersize=10)
+    top.set_ylabel("Navigation Time (s)")
+    bottom.set_ylabel("Battery Drop (mV)")
+    bottom.set_xlabel(x_label)
+    top.legend(fontsize=8)
+    bottom.legend(fontsize=8)
+    top.grid(alpha=0.3)
+    bottom.grid(alpha=0.3)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)

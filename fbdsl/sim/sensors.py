@@ -1,0 +1,86 @@
+"""The IR ring, mounted from the compiled controller's sensor table (never a second copy).
+
+Each sensor is a ray cast (``Space.segment_query_first`` with a ``ShapeFilter`` excluding the
+robot's own group) from its mounting point along its direction.  The model (SPEC §4):
+the true range r to the first surface; apparent range r/√ρ for the surface's reflectivity ρ
+(IR return ∝ ρ/r²); plus seeded Gaussian noise σ on readings that have a return; then
+d = clip((r_app − r_min)/(r_max − r_min), 0, 1), and d = 1 with no return within range.
+A sensor whose mounting point is already inside an obstacle reads r = 0.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+
+from fbdsl.ir import Controller, Sensor
+from fbdsl.sim.robot import ROBOT_GROUP, Koala
+from fbdsl.sim.scenario import SensingConfig
+from fbdsl.sim.world import World
+
+
+class SensorError(ValueError):
+    """A controller whose sensor table cannot be mounted."""
+
+
+class IRRing:
+    """The sixteen (or however many the controller declares) IR range sensors."""
+
+    def __init__(self, ctl: Controller, cfg: SensingConfig, rng: np.random.Generator) -> None:
+        missing = [s.name for s in ctl.sensors if s.x is None or s.y is None]
+        if missing:
+            raise SensorError(
+                f"controller '{ctl.name}': sensor(s) {', '.join(missing)} have no mounting "
+                "position ('at (x, y)' in the robot description)")
+        self.sensors: tuple[Sensor, ...] = ctl.sensors
+        self.cfg = cfg
+        self.rng = rng
+        self._filter = pymunk.ShapeFilter(group=ROBOT_GROUP)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.sensors)
+
+    def ranges(self, world: World, robot: Koala) -> list[float]:
+        """True range (mm) and reflectivity-scaled apparent range of each sensor, without
+        noise; ``inf`` where nothing is hit within the cast length."""
+        cfg = self.cfg
+        rho_max = max([1.0, *world.reflectivity.values()])
+        cast = cfg.max_range_mm * math.sqrt(rho_max) + 6.0 * cfg.noise_sigma_mm
+        body = robot.body
+        out = []
+        for s in self.sensors:
+            origin = body.local_to_world((s.x, s.y))
+            direction = body.angle + math.radians(s.theta)
+            end = (origin.x + cast * math.cos(direction), origin.y + cast * math.sin(direction))
+            inside = world.space.point_query_nearest(origin, 0.0, self._filter)
+            if inside is not None and inside.distance <= 0.0:
+                out.append(0.0)
+                continue
+            hit = world.space.segment_query_first(origin, end, 0.0, self._filter)
+            if hit is None:
+                out.append(math.inf)
+                continue
+            r = hit.alpha * cast
+            rho = world.reflectivity.get(hit.shape, cfg.default_reflectivity)
+            out.append(r / math.sqrt(rho))
+        return out
+
+    def read(self, world: World, robot: Koala) -> dict[str, float]:
+        """Normalized readings d in [0, 1], noise drawn from the seeded generator.
+
+        One normal draw per sensor per reading, whether or not it has a return, so the
+        random stream does not depend on what the robot sees."""
+        cfg = self.cfg
+        noise = self.rng.normal(0.0, cfg.noise_sigma_mm, len(self.sensors))
+        span = cfg.max_range_mm - cfg.min_range_mm
+        out = {}
+        for s, r, n in zip(self.sensors, self.ranges(world, robot), noise):
+            if math.isinf(r):
+                out[s.name] = 1.0
+                continue
+            r_app = max(0.0, r + n)
+            out[s.name] = min(1.0, max(0.0, (r_app - cfg.min_range_mm) / span))
+        return out

@@ -1,0 +1,192 @@
+"""The pymunk world of a scenario: arena walls, obstacles, moving obstacles, insertions.
+
+Every obstacle shape carries collision type ``OBSTACLE`` and a reflectivity ρ (read by the
+IR model); the robot's shape has type ``ROBOT``.  Contacts between the two are counted by
+a pymunk 7 ``Space.on_collision`` begin callback: one collision per new contact.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import pymunk
+
+from fbdsl.sim.scenario import MoverSpec, ObstacleSpec, Point, Scenario
+
+ROBOT = 1
+OBSTACLE = 2
+WALL_RADIUS = 10.0      # mm, half-thickness of the arena walls
+
+
+def make_shape(body: pymunk.Body, spec: ObstacleSpec, local: bool) -> pymunk.Shape:
+    """A pymunk shape for ``spec``; with ``local`` the shape is built around the body's
+    origin (moving/inserted obstacles whose body carries the position)."""
+    cx, cy = (0.0, 0.0) if local else spec.center
+    if spec.shape == "circle":
+        return pymunk.Circle(body, spec.radius, (cx, cy))
+    if spec.shape == "box":
+        w, h = spec.size
+        a = math.radians(spec.angle_deg)
+        c, s = math.cos(a), math.sin(a)
+        corners = [(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)]
+        return pymunk.Poly(body, [(cx + c * x - s * y, cy + s * x + c * y) for x, y in corners])
+    if spec.shape == "polygon":
+        ox, oy = spec.center
+        pts = [(x - ox + cx, y - oy + cy) for x, y in spec.points]
+        return pymunk.Poly(body, pts)
+    if spec.shape == "segment":
+        a, b = spec.points
+        return pymunk.Segment(body, a, b, spec.radius)
+    raise ValueError(f"unknown obstacle shape '{spec.shape}'")
+
+
+@dataclass
+class Mover:
+    """A kinematic obstacle that follows its path at constant speed once triggered."""
+
+    spec: MoverSpec
+    body: pymunk.Body
+    leg: int = 0
+    started_at: float | None = None
+
+    def trigger(self, t: float, robot_xy: Point) -> None:
+        """Start moving once the robot comes within reach of the trigger point (C)."""
+        if self.started_at is None:
+            tx, ty = self.spec.trigger_at
+            if math.hypot(robot_xy[0] - tx, robot_xy[1] - ty) <= self.spec.trigger_within_mm:
+                self.started_at = t
+
+    def step(self, dt: float) -> None:
+        """Set the velocity for the next physics step: toward the next waypoint, landing
+        exactly on it; zero before the trigger and after the last waypoint."""
+        path = self.spec.path
+        if self.started_at is None or self.leg >= len(path) - 1:
+            self.body.velocity = (0.0, 0.0)
+            return
+        tx, ty = path[self.leg + 1]
+        px, py = self.body.position
+        dist = math.hypot(tx - px, ty - py)
+        travel = self.spec.speed_mm_s * dt
+        if travel >= dist:
+            self.leg += 1
+            self.body.velocity = ((tx - px) / dt, (ty - py) / dt)
+        else:
+            self.body.velocity = ((tx - px) / dist * self.spec.speed_mm_s,
+                                  (ty - py) / dist * self.spec.speed_mm_s)
+
+
+class World:
+    """The space with everything but the robot, plus reflectivity and clearance queries."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.space = pymunk.Space()
+        self.space.iterations = 20
+        self.reflectivity: dict[pymunk.Shape, float] = {}
+        self.obstacle_shapes: list[pymunk.Shape] = []
+        self.collisions = 0
+        self.movers: list[Mover] = []
+        self._default_rho = scenario.sensing.default_reflectivity
+        self._build()
+        self.space.on_collision(ROBOT, OBSTACLE, begin=self._on_begin)
+
+    # -- construction ---------------------------------------------------------------
+
+    def _register(self, shape: pymunk.Shape, rho: float | None) -> None:
+        shape.collision_type = OBSTACLE
+        shape.friction = self.scenario.robot.friction
+        self.reflectivity[shape] = self._default_rho if rho is None else rho
+        self.obstacle_shapes.append(shape)
+
+    def _build(self) -> None:
+        sc = self.scenario
+        w, h = sc.arena
+        static = self.space.static_body
+        r = WALL_RADIUS
+        for a, b in (((-r, -r), (w + r, -r)), ((w + r, -r), (w + r, h + r)),
+                     ((w + r, h + r), (-r, h + r)), ((-r, h + r), (-r, -r))):
+            seg = pymunk.Segment(static, a, b, r)
+            self._register(seg, sc.wall_reflectivity)
+            self.space.add(seg)
+        for spec in sc.obstacles:
+            shape = make_shape(static, spec, local=False)
+            self._register(shape, spec.reflectivity)
+            self.space.add(shape)
+        for mspec in sc.movers:
+            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            body.position = mspec.path[0]
+            shape = make_shape(body, mspec.obstacle, local=True)
+            self._register(shape, mspec.obstacle.reflectivity)
+            self.space.add(body, shape)
+            self.movers.append(Mover(mspec, body))
+
+    def _on_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self.collisions += 1
+
+    # -- dynamic content ------------------------------------------------------------
+
+    def add_obstacle(self, spec: ObstacleSpec, position: Point, angle: float) -> pymunk.Shape:
+        """Place a (kinematic, immovable) obstacle, e.g. an insertion, and return it."""
+        body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        body.position = position
+        body.angle = angle
+        shape = make_shape(body, spec, local=True)
+        self._register(shape, spec.reflectivity)
+        self.space.add(body, shape)
+        self.space.reindex_shapes_for_body(body)
+        return shape
+
+    def remove_obstacle(self, shape: pymunk.Shape) -> None:
+        self.space.remove(shape, shape.body)
+        self.obstacle_shapes.remove(shape)
+        del self.reflectivity[shape]
+
+    def is_free(self, shape: pymunk.Shape, margin: float) -> bool:
+        """True when ``shape`` is at least ``margin`` mm from every other shape."""
+        for other in self.space.shapes:
+            if other is shape or other.body is shape.body:
+                continue
+            if clearance(shape, other) < margin:
+                return False
+        return True
+
+    def min_clearance(self, robot_shape: pymunk.Shape, within: float = 600.0) -> float:
+        """Smallest distance (mm) from the robot's shape to any obstacle (negative when
+        penetrating); obstacles farther than ``within`` are not looked at."""
+        bb = robot_shape.bb
+        query = pymunk.BB(bb.left - within, bb.bottom - within, bb.right + within, bb.top + within)
+        best = within
+        for other in self.space.bb_query(query, pymunk.ShapeFilter()):
+            if other.collision_type == OBSTACLE:
+                best = min(best, clearance(robot_shape, other))
+        return best
+
+
+def _vertices(shape: pymunk.Shape) -> tuple[list[pymunk.Vec2d], float]:
+    """World-space vertices of a polygon or segment, and the shape's rounding radius."""
+    t = shape.body.local_to_world
+    if isinstance(shape, pymunk.Poly):
+        return [t(v) for v in shape.get_vertices()], shape.radius
+    if isinstance(shape, pymunk.Segment):
+        return [t(shape.a), t(shape.b)], shape.radius
+    return [], 0.0
+
+
+def clearance(a: pymunk.Shape, b: pymunk.Shape) -> float:
+    """Distance between two convex shapes (negative when they overlap).
+
+    For convex shapes the closest pair always includes a vertex of one of them (or a
+    circle's centre), so point queries from the vertices of each against the other suffice.
+    """
+    if isinstance(b, pymunk.Circle) and not isinstance(a, pymunk.Circle):
+        a, b = b, a
+    if isinstance(a, pymunk.Circle):
+        centre = a.body.local_to_world(a.offset)
+        return b.point_query(centre).distance - a.radius
+    best = math.inf
+    for this, other in ((a, b), (b, a)):
+        verts, radius = _vertices(this)
+        for v in verts:
+            best = min(best, other.point_query(v).distance - radius)
+    return best
