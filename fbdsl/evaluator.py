@@ -38,3 +38,19 @@ def as_batch(ctl: Controller, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, 
         raise ValueError("inputs must be scalars or 1-D arrays")
     shape = np.broadcast_shapes(*(a.shape for a in arrays)) if arrays else (1,)
     return {n: np.ascontiguousarray(np.broadcast_to(a, shape)) for n, a in zip(names, arrays)}
+
+
+class StatefulEvaluator(Protocol):
+    """A compiled switching controller (``Controller.machine`` set): a batch of
+    independent states, one float64 array per ``Machine.state`` variable.
+
+    ``step`` advances every row by one control period (the ``dt`` input) in place and
+    returns ``v_left``, ``v_right`` and ``mode`` arrays."""
+
+    backend: str
+    controller: Controller
+
+    def new_state(self, n: int = 1) -> dict[str, np.ndarray]: ...
+
+    def step(self, state: dict[str, np.ndarray],
+             inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]: ...

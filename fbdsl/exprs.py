@@ -18,57 +18,12 @@ from dataclasses import dataclass
 
 from fbdsl import ir
 from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
+from fbdsl.reference import BINARY, FUNCTIONS
 
 
-def _min(a: float, b: float) -> float:
-    return b if b < a else a
-
-
-def _max(a: float, b: float) -> float:
-    return b if b > a else a
-
-
-def _clamp(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else (hi if x > hi else x)
-
-
-def _div(a: float, b: float) -> float:
-    if b == 0.0:
-        if a == 0.0 or math.isnan(a):
-            return math.nan
-        return math.copysign(math.inf, a) * math.copysign(1.0, b)
-    return a / b
-
-
-def _sqrt(x: float) -> float:
-    return math.sqrt(x) if x >= 0 else math.nan
-
-
-def _exp(x: float) -> float:
-    try:
-        return math.exp(x)
-    except OverflowError:
-        return math.inf
-
-
-#: Scalar implementations of ``ir.FUNCTIONS`` — the definition used by every backend.
-FUNCTION_IMPLS: dict[str, Callable[..., float]] = {
-    "min": _min,
-    "max": _max,
-    "abs": abs,
-    "sqrt": _sqrt,
-    "exp": _exp,
-    "cos": lambda x: math.cos(math.radians(x)),
-    "sin": lambda x: math.sin(math.radians(x)),
-    "clamp": _clamp,
-}
-
-BINARY_IMPLS: dict[str, Callable[[float, float], float]] = {
-    "+": lambda a, b: a + b,
-    "-": lambda a, b: a - b,
-    "*": lambda a, b: a * b,
-    "/": _div,
-}
+# One definition of every function's numeric semantics: the reference interpreter's.
+FUNCTION_IMPLS = FUNCTIONS
+BINARY_IMPLS = BINARY
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,6 +60,9 @@ class Resolver:
         self.constants = constants
         self.curves = curves
         self.kinds = kinds      # every declared top-level name -> what it is ("input", ...)
+        # Lowers nodes that only some contexts allow (degree(...) in transition conditions);
+        # None means such nodes are errors here.
+        self.hook: Callable[[object], ir.Expr | None] | None = None
 
     # ------------------------------------------------------------------ constant context
     def fold(self, expr: ir.Expr, local: Mapping[str, float] | None = None,
@@ -136,6 +94,7 @@ class Resolver:
         if isinstance(e, ir.Call):
             args = [self._fold(a, local, what) for a in e.args]
             return self._call_value(e, args)
+        self._not_here(e)
         raise AssertionError(f"unknown expression node {e!r}")
 
     def _call_value(self, e: ir.Call, args: list[float]) -> float:
@@ -199,9 +158,21 @@ class Resolver:
                 self._arity(e, ir.FUNCTIONS[e.func])
                 return ir.Call(e.func, args, e.span)
             self._bad_call(e)
+        if self.hook is not None:
+            lowered = self.hook(e)
+            if lowered is None:
+                raise _Failed
+            return lowered
+        self._not_here(e)
         raise AssertionError(f"unknown expression node {e!r}")
 
     # ------------------------------------------------------------------ errors
+    def _not_here(self, e: object) -> None:
+        if type(e).__name__ == "DegreeExpr":
+            self.diags.error("degree(...) can only be used in transition conditions",
+                             e.span)  # type: ignore[attr-defined]
+            raise _Failed
+
     def _arity(self, e: ir.Call, n: int) -> None:
         if len(e.args) != n:
             s = "" if n == 1 else "s"

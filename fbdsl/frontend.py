@@ -96,18 +96,45 @@ def _parse_overrides(overrides: Overrides | None, diags: Diagnostics) -> dict[st
     return result
 
 
+def _sub_loader(diags: Diagnostics, parent: str, stack: tuple[str, ...]):  # noqa: ANN202
+    """Compile the controller file a mode uses; its diagnostics join the parent's."""
+
+    def load(rel: str, span: Span) -> ir.Controller | None:
+        base = os.path.dirname(parent) if not parent.startswith("<") else ""
+        display = os.path.normpath(os.path.join(base, rel))
+        real = os.path.realpath(display)
+        if real in stack:
+            diags.error(f"mode cycle: '{rel}' uses a file that uses it", span)
+            return None
+        try:
+            text = Path(display).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+            diags.error(f"cannot read controller '{rel}': {reason}", span)
+            return None
+        sub = compile_source(text, display, None, real_path=display, _stack=stack)
+        diags.items.extend(sub.diagnostics.items)
+        diags.sources.update(sub.diagnostics.sources)
+        if sub.controller is None and not sub.diagnostics.errors:  # pragma: no cover
+            diags.error(f"controller '{rel}' did not compile", span)
+        return sub.controller
+
+    return load
+
+
 def compile_source(text: str, filename: str, overrides: Overrides | None = None,
-                   real_path: str | None = None) -> Compilation:
+                   real_path: str | None = None, _stack: tuple[str, ...] = ()) -> Compilation:
     """Compile ``text`` (the contents of ``filename``); never raises for user errors."""
     diags = Diagnostics()
     over = _parse_overrides(overrides, diags)
-    stack = (os.path.realpath(real_path),) if real_path else ()
+    stack = _stack + ((os.path.realpath(real_path),) if real_path else ())
     stmts = _Reader(diags).read(filename, text, stack)
     if diags.errors:
         return Compilation(None, diags)
     span = Span(filename, 1, 1)
-    ctl = Lowering(diags, over).run(controller_name(filename), stmts, span)
-    if ctl is not None:
+    lowering = Lowering(diags, over, _sub_loader(diags, filename, stack))
+    ctl = lowering.run(controller_name(filename), stmts, span)
+    if ctl is not None and ctl.machine is None:
         check(ctl, diags)
     return Compilation(ctl if not diags.errors else None, diags)
 

@@ -274,6 +274,8 @@ class Operators:
 class Controller:
     name: str              # from the file name; used for generated module/identifier names
     inputs: tuple[Input, ...]    # crisp inputs first, then derived inputs in dependency order
+                                 # (a switching controller: its own inputs, then every mode's
+                                 # crisp inputs not already present)
     outputs: tuple[Output, ...]
     commands: tuple[Command, ...]
     rules: tuple[Rule, ...]
@@ -281,6 +283,7 @@ class Controller:
     sensors: tuple[Sensor, ...]
     constants: tuple[tuple[str, float], ...]  # folded constants, for explain/sweeps
     span: Span
+    machine: Machine | None = None  # set for switching controllers (see Machine)
 
     @property
     def crisp_inputs(self) -> tuple[Input, ...]:
@@ -288,8 +291,15 @@ class Controller:
         return tuple(i for i in self.inputs if i.expr is None)
 
     @property
+    def stateful(self) -> bool:
+        return self.machine is not None
+
+    @property
     def result_names(self) -> tuple[str, ...]:
-        """What evaluation returns: the commands, or the outputs when there are none."""
+        """What evaluation returns: the commands, or the outputs when there are none
+        (a switching controller: v_left, v_right, mode)."""
+        if self.machine is not None:
+            return Machine.RESULTS
         if self.commands:
             return tuple(c.name for c in self.commands)
         return tuple(o.name for o in self.outputs)
@@ -299,3 +309,118 @@ class Controller:
 
     def output(self, name: str) -> Output:
         return next(o for o in self.outputs if o.name == name)
+
+
+# ----------------------------------------------------------------------------- mode machines
+#
+# A switching controller (a file with ``mode`` declarations) lowers to a Controller whose
+# ``machine`` is set.  Its rules/outputs are empty; each mode carries its own sub-controller.
+# Step semantics (defined by fbdsl.machine, the reference):
+#
+#   dt = sanitized input 'dt';  time_in_mode += dt
+#   unless the mode is terminal (halt): for each transition from the current mode, in
+#   declaration order, hold_k = hold_k + dt if its condition holds else 0; the first one
+#   whose condition holds with hold_k >= after and time_in_mode >= the mode's dwell fires:
+#   mode = target, time_in_mode = 0, every hold_k = 0, tg_phase = 0 (watch).
+#   Then the (new) mode produces v_left, v_right: DIRECT -> its controller's results;
+#   TURN_GO -> the watch-turn-go executor below; HALT -> 0, 0.
+#
+#   watch-turn-go (state tg_phase 0 = watch/go, 1 = turn; tg_target; tg_speed):
+#   if tg_phase == 1: err = wrap(tg_target - heading); if |err| > tolerance: turn, else
+#   tg_phase = 0 and go at tg_speed.  Otherwise (watch): evaluate steer, speed; tg_speed =
+#   speed; if |steer| > deadband: tg_phase = 1, tg_target = heading + steer, turn by steer;
+#   else go at speed.  turn(e): w = turn_speed if e > 0 else -turn_speed; (v_left, v_right)
+#   = (-w, w).  wrap(a): while a > 180: a -= 360; while a <= -180: a += 360.
+
+
+class ModeKind(Enum):
+    DIRECT = "direct"      # the controller's results are v_left, v_right
+    TURN_GO = "turn_go"    # the controller's results are steer, speed (watch-turn-go)
+    HALT = "halt"          # terminal: both motors 0
+
+
+@dataclass(frozen=True, slots=True)
+class TurnGo:
+    heading: str           # the parent input holding the odometry heading (degrees)
+    turn_speed: float      # wheel speed while turning in place, mm/s
+    tolerance: float       # degrees: the turn ends within this of the target
+    deadband: float        # degrees: smaller steering angles go straight at once
+
+
+@dataclass(frozen=True, slots=True)
+class Mode:
+    name: str
+    id: int                # index in Machine.modes; the value of the 'mode' result
+    kind: ModeKind
+    controller: Controller | None   # None for HALT
+    turn_go: TurnGo | None
+    dwell: float           # minimum seconds in this mode before any transition out
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class ScopedVar:
+    """A value in a transition condition: a parent input (scope None) or a sanitized input
+    (crisp or derived) of a mode's controller (scope = mode name)."""
+
+    scope: str | None
+    name: str
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Degree:
+    """``degree(antecedent)``: its truth in [0, 1], with the sets of mode ``scope``."""
+
+    scope: str
+    antecedent: Antecedent
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Compare:
+    op: str                # one of < <= > >=
+    left: CondExpr
+    right: CondExpr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class BoolOp:
+    op: str                # "and" | "or" | "not" (one operand)
+    operands: tuple[Condition, ...]
+    span: Span
+
+
+#: Expressions inside conditions: the ordinary ones, whose Var nodes are ScopedVar, plus Degree.
+CondExpr = Num | ScopedVar | Degree | Neg | BinOp | Call
+Condition = Compare | BoolOp
+
+
+@dataclass(frozen=True, slots=True)
+class Transition:
+    source: int            # mode ids
+    target: int
+    condition: Condition
+    after: float           # seconds the condition must hold continuously
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class StateVar:
+    name: str
+    initial: float
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Machine:
+    modes: tuple[Mode, ...]
+    transitions: tuple[Transition, ...]
+    initial: int
+    inputs: tuple[Input, ...]      # the parent file's own inputs (dt, heading, dist, ...)
+    state: tuple[StateVar, ...]    # every state variable, in order: mode, time_in_mode,
+                                   # hold_0.., then tg_phase, tg_target, tg_speed if needed
+    span: Span
+
+    RESULTS = ("v_left", "v_right", "mode")

@@ -16,6 +16,7 @@ from fbdsl import ir
 from fbdsl import syntax as S
 from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
 from fbdsl.exprs import CurveDef, Resolver
+from fbdsl.lower_modes import LoadSub, is_switching, lower_machine
 from fbdsl.shapes import build_shape, check_universe
 
 DEFAULT_SAMPLES = 1000
@@ -43,8 +44,10 @@ def _enum_by_value(enum: type[ir.Enum], text: str) -> ir.Enum | None:
 class Lowering:
     """One lowering run over the statements of a file and its includes."""
 
-    def __init__(self, diags: Diagnostics, overrides: Mapping[str, ir.Expr]):
+    def __init__(self, diags: Diagnostics, overrides: Mapping[str, ir.Expr],
+                 load_sub: LoadSub | None = None):
         self.d = diags
+        self.load_sub = load_sub
         self.overrides = dict(overrides)
         self.constants: dict[str, float] = {}
         self.curves: dict[str, CurveDef] = {}
@@ -66,6 +69,14 @@ class Lowering:
         for oname, oexpr in self.overrides.items():
             self.d.error(f"--set: no constant named '{oname}'"
                          f"{did_you_mean(oname, self.constants)}", oexpr.span)
+        if is_switching(stmts):
+            if self.load_sub is None:
+                raise ValueError("lowering a switching file needs a load_sub callback")
+            return lower_machine(self, name, stmts, span, self.load_sub)
+        for st in stmts:
+            if isinstance(st, (S.InitialDecl, S.TransitionDecl)):
+                self.d.error("'initial' and 'transition' need modes (mode NAME uses "
+                             "\"file.rules\")", st.span)
         sensors = [s for s in (self._sensor(st) for st in stmts
                                if isinstance(st, S.SensorDecl)) if s is not None]
         blocks = [st for st in stmts if isinstance(st, S.SensorsDecl)]

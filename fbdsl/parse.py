@@ -22,7 +22,7 @@ _TERMINAL_TEXT = {
     "LPAR": "'('", "RPAR": "')'", "LSQB": "'['", "RSQB": "']'", "LBRACE": "'{'",
     "RBRACE": "'}'", "COMMA": "','", "EQUAL": "'='", "COLON": "':'", "PLUS": "'+'",
     "MINUS": "'-'", "STAR": "'*'", "SLASH": "'/'", "_AT": "'at'", "_IN": "'in'",
-    "NOT": "'not'", "$END": "end of file",
+    "NOT": "'not'", "CMP": "a comparison (< <= > >=)", "$END": "end of file",
 }
 
 
@@ -305,6 +305,63 @@ class _Build(Transformer):
         sources = src if kind == "vars" else ()
         return S.ConnectDecl(area, sources, self._name(set_), self._name(target),
                              self._name(conn), weight, self._sp(meta))
+
+    # --- switching ---------------------------------------------------------------------
+    @v_args(meta=True)
+    def degree(self, meta, ch):
+        return S.DegreeExpr(ch[0], self._sp(meta))
+
+    @v_args(meta=True)
+    def comparison(self, meta, ch):
+        return S.CompareCond(str(ch[1]), ch[0], ch[2], self._sp(meta))
+
+    def _bool(op):  # noqa: N805 - helper building the boolean-condition methods
+        @v_args(meta=True)
+        def build(self, meta, ch):
+            return S.BoolCond(op, tuple(ch), self._sp(meta))
+        return build
+
+    w_or, w_and, w_not = _bool("or"), _bool("and"), _bool("not")
+
+    def uses(self, ch):
+        return ("uses", str(ch[0])[1:-1], _span(self.f, ch[0]), self._name(ch[1]))
+
+    def halt(self, ch):
+        return ("halt",)
+
+    def turn_go(self, ch):
+        return ch[0]
+
+    def dwell(self, ch):
+        return ch[0]
+
+    def after(self, ch):
+        return ch[0]
+
+    @v_args(meta=True)
+    def mode(self, meta, ch):
+        name, body, dwell = self._name(ch[0]), ch[1], ch[2]
+        uses = uses_span = turn_go = None
+        halt = False
+        if body is not None and body[0] == "uses":
+            _, uses, uses_span, turn_go = body
+        elif body is not None:
+            halt = True
+        return S.ModeDecl(name, uses, uses_span, halt, turn_go, dwell, self._sp(meta))
+
+    @v_args(meta=True)
+    def initial(self, meta, ch):
+        return S.InitialDecl(self._name(ch[0]), self._sp(meta))
+
+    def named_source(self, ch):
+        return self._name(ch[0])
+
+    def any_source(self, ch):
+        return None
+
+    @v_args(meta=True)
+    def transition(self, meta, ch):
+        return S.TransitionDecl(ch[0], self._name(ch[1]), ch[2], ch[3], self._sp(meta))
 
     def start(self, ch):
         return tuple(ch)

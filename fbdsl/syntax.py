@@ -196,3 +196,61 @@ class ConnectDecl:
 
 Statement = (Include | Const | Curve | Family | SensorDecl | SensorsDecl | InputDecl
              | OutputDecl | CommandDecl | Setting | RuleDecl | ConnectDecl)
+
+
+# ----------------------------------------------------------------------------- switching
+
+
+@dataclass(frozen=True, slots=True)
+class DegreeExpr:
+    """``degree(<antecedent>)`` inside a transition condition's expression."""
+
+    cond: Cond
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class CompareCond:
+    op: str
+    left: Expr
+    right: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class BoolCond:
+    op: str                                # "and" | "or" | "not"
+    operands: tuple[WhenCond, ...]
+    span: Span
+
+
+WhenCond = CompareCond | BoolCond
+
+
+@dataclass(frozen=True, slots=True)
+class ModeDecl:
+    name: Name
+    uses: str | None                       # controller file, relative to this file
+    uses_span: Span | None
+    halt: bool
+    turn_go: Name | None                   # heading input of a watch-turn-go mode
+    dwell: Expr | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class InitialDecl:
+    name: Name
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class TransitionDecl:
+    source: Name | None                    # None: '*' (every other mode)
+    target: Name
+    cond: WhenCond
+    after: Expr | None
+    span: Span
+
+
+SwitchStatement = ModeDecl | InitialDecl | TransitionDecl

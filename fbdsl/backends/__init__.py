@@ -12,6 +12,10 @@ BACKENDS = ("ref", "numpy", "c")
 
 def evaluator(ctl: Controller, backend: str = "numpy", **options: Any) -> Evaluator:
     """An :class:`~fbdsl.evaluator.Evaluator` for ``ctl`` on the named backend."""
+    if backend == "ref" and ctl.machine is not None:
+        from fbdsl.machine import ReferenceMachine
+
+        return ReferenceMachine(ctl)  # type: ignore[return-value]
     if backend == "ref":
         from fbdsl.reference import ReferenceEvaluator
 

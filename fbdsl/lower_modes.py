@@ -1,0 +1,257 @@
+"""Lowering of switching files (paper §5): modes, transitions and the explicit state.
+
+A switching file declares its own crisp inputs (at least ``dt``, the seconds since the
+previous step, and whatever its conditions need: goal distance, heading, ...), modes that
+each use one compiled controller file, and transitions with conditions.  Everything the
+step function keeps between calls is listed in ``Machine.state``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+from fbdsl import ir
+from fbdsl import syntax as S
+from fbdsl.diagnostics import Span, did_you_mean
+
+if TYPE_CHECKING:
+    from fbdsl.lower import Lowering
+
+#: (relative path, span of the path, span of the mode) -> compiled sub-controller or None.
+LoadSub = Callable[[str, Span], "ir.Controller | None"]
+
+_TURN_GO_CONSTANTS = ("turn_speed", "turn_tolerance", "turn_deadband")
+_DIRECT_RESULTS = ("v_left", "v_right")
+_TURN_GO_RESULTS = ("steer", "speed")
+_NOT_IN_SWITCHING = (S.RuleDecl, S.ConnectDecl, S.OutputDecl, S.CommandDecl, S.Setting)
+
+
+def is_switching(stmts: Sequence[S.Statement]) -> bool:
+    return any(isinstance(st, S.ModeDecl) for st in stmts)
+
+
+def lower_machine(lw: Lowering, name: str, stmts: Sequence[S.Statement], span: Span,
+                  load_sub: LoadSub) -> ir.Controller | None:
+    """The switching controller of ``stmts`` (which contain at least one ModeDecl)."""
+    d = lw.d
+    for st in stmts:
+        if isinstance(st, _NOT_IN_SWITCHING):
+            d.error("a file with modes only switches between controllers: put rules, "
+                    "outputs, commands and operators in the modes' controller files", st.span)
+    blocks = [st for st in stmts if isinstance(st, S.SensorsDecl)]
+    own = lw._inputs(stmts, [], blocks[0] if blocks else None)
+    own_names = {i.name: i for i in own}
+    if "dt" not in own_names:
+        d.error("a controller with modes needs an input 'dt' (seconds since the previous "
+                "step), e.g. input dt in [0, 1] nan 0.05", span)
+
+    decls = [st for st in stmts if isinstance(st, S.ModeDecl)]
+    modes: list[ir.Mode] = []
+    by_name: dict[str, S.ModeDecl] = {}
+    for st in decls:
+        if st.name.text in by_name:
+            d.error(f"duplicate mode '{st.name.text}' (first at {by_name[st.name.text].span})",
+                    st.name.span)
+            continue
+        by_name[st.name.text] = st
+        mode = _mode(lw, st, len(modes), own_names, load_sub)
+        if mode is not None:
+            modes.append(mode)
+    if d.errors:
+        return None
+    ids = {m.name: m for m in modes}
+
+    initial = _initial(lw, stmts, modes)
+    transitions: list[ir.Transition] = []
+    for st in stmts:
+        if isinstance(st, S.TransitionDecl):
+            transitions += _transitions(lw, st, ids, own_names)
+    if initial is None or d.errors:
+        return None
+    _reachability(lw, modes, transitions, initial, by_name)
+    if d.errors:
+        return None
+
+    state = [ir.StateVar("mode", float(initial), span), ir.StateVar("time_in_mode", 0.0, span)]
+    state += [ir.StateVar(f"hold_{k}", 0.0, t.span) for k, t in enumerate(transitions)]
+    if any(m.kind is ir.ModeKind.TURN_GO for m in modes):
+        state += [ir.StateVar(n, 0.0, span) for n in ("tg_phase", "tg_target", "tg_speed")]
+    machine = ir.Machine(tuple(modes), tuple(transitions), initial, tuple(own), tuple(state),
+                         span)
+    inputs = list(own)
+    sensors: list[ir.Sensor] = []
+    for m in modes:
+        if m.controller is None:
+            continue
+        for inp in m.controller.crisp_inputs:
+            if inp.name not in {i.name for i in inputs}:
+                inputs.append(inp)
+        sensors += [s for s in m.controller.sensors if s.name not in {x.name for x in sensors}]
+    ops = ir.Operators(ir.AndOp.MIN, ir.OrOp.MAX, ir.Implication.MIN, ir.Aggregation.MAX,
+                       ir.Defuzz.CENTROID, ir.Method.DIRECT, 0)
+    return ir.Controller(name, tuple(inputs), (), (), (), ops, tuple(sensors),
+                         tuple(lw.constants.items()), span, machine)
+
+
+def _mode(lw: Lowering, st: S.ModeDecl, index: int, own: dict[str, ir.Input],
+          load_sub: LoadSub) -> ir.Mode | None:
+    d, name = lw.d, st.name.text
+    dwell = 0.0
+    if st.dwell is not None:
+        value = lw.r.fold(st.dwell, what=f"the dwell of mode '{name}'")
+        if value is not None and value < 0:
+            d.error(f"dwell must be >= 0 seconds, got {value:g}", st.dwell.span)
+        dwell = value if value is not None else 0.0
+    if st.halt:
+        return ir.Mode(name, index, ir.ModeKind.HALT, None, None, dwell, st.span)
+    if st.uses is None:
+        d.error(f"mode '{name}' has no controller: write 'mode {name} uses \"file.rules\"' "
+                f"or 'mode {name} halt'", st.span)
+        return None
+    assert st.uses_span is not None
+    sub = load_sub(st.uses, st.uses_span)
+    if sub is None:
+        return None
+    if sub.machine is not None:
+        d.error(f"mode '{name}' uses a switching controller; modes cannot nest", st.uses_span)
+        return None
+    results = set(sub.result_names)
+    if st.turn_go is None:
+        if not set(_DIRECT_RESULTS) <= results:
+            d.error(f"mode '{name}': controller '{sub.name}' has results "
+                    f"{', '.join(sub.result_names)}; a direct mode needs v_left, v_right "
+                    "(for steer, speed add 'turn_go on HEADING')", st.uses_span)
+            return None
+        return ir.Mode(name, index, ir.ModeKind.DIRECT, sub, None, dwell, st.span)
+    heading = st.turn_go.text
+    if heading not in own:
+        d.error(f"turn_go heading '{heading}' must be an input of this file"
+                f"{did_you_mean(heading, own)}", st.turn_go.span)
+        return None
+    if not set(_TURN_GO_RESULTS) <= results:
+        d.error(f"mode '{name}': a turn_go mode needs a controller with results steer, speed; "
+                f"'{sub.name}' has {', '.join(sub.result_names)}", st.uses_span)
+        return None
+    consts = dict(sub.constants)
+    missing = [c for c in _TURN_GO_CONSTANTS if c not in consts]
+    if missing:
+        d.error(f"mode '{name}': watch-turn-go needs the constant(s) {', '.join(missing)} in "
+                f"'{st.uses}'", st.uses_span)
+        return None
+    tg = ir.TurnGo(heading, consts["turn_speed"], consts["turn_tolerance"],
+                   consts["turn_deadband"])
+    return ir.Mode(name, index, ir.ModeKind.TURN_GO, sub, tg, dwell, st.span)
+
+
+def _initial(lw: Lowering, stmts: Sequence[S.Statement], modes: list[ir.Mode]) -> int | None:
+    decls = [st for st in stmts if isinstance(st, S.InitialDecl)]
+    for extra in decls[1:]:
+        lw.d.error(f"'initial' is declared twice (first at {decls[0].span})", extra.span)
+    if not decls:
+        return modes[0].id if modes else None
+    names = {m.name: m.id for m in modes}
+    want = decls[0].name
+    if want.text not in names:
+        lw.d.error(f"undefined mode '{want.text}'{did_you_mean(want.text, names)}", want.span)
+        return None
+    return names[want.text]
+
+
+def _transitions(lw: Lowering, st: S.TransitionDecl, modes: dict[str, ir.Mode],
+                 own: dict[str, ir.Input]) -> list[ir.Transition]:
+    d = lw.d
+    if st.target.text not in modes:
+        d.error(f"transition to undefined mode '{st.target.text}'"
+                f"{did_you_mean(st.target.text, modes)}", st.target.span)
+        return []
+    target = modes[st.target.text]
+    if st.source is None:
+        sources = [m for m in modes.values() if m is not target and m.kind is not ir.ModeKind.HALT]
+    elif st.source.text not in modes:
+        d.error(f"transition from undefined mode '{st.source.text}'"
+                f"{did_you_mean(st.source.text, modes)}", st.source.span)
+        return []
+    else:
+        sources = [modes[st.source.text]]
+        if sources[0].kind is ir.ModeKind.HALT:
+            d.error(f"mode '{st.source.text}' halts: it is terminal and has no transitions out",
+                    st.source.span)
+            return []
+    after = 0.0
+    if st.after is not None:
+        value = lw.r.fold(st.after, what="'after'")
+        if value is not None and value < 0:
+            d.error(f"'after' must be >= 0 seconds, got {value:g}", st.after.span)
+        after = value if value is not None else 0.0
+    out = []
+    for src in sources:
+        cond = _condition(lw, st.cond, src, own)
+        if cond is not None:
+            out.append(ir.Transition(src.id, target.id, cond, after, st.span))
+    return out
+
+
+def _condition(lw: Lowering, c: S.WhenCond, mode: ir.Mode,
+               own: dict[str, ir.Input]) -> ir.Condition | None:
+    if isinstance(c, S.BoolCond):
+        parts = [_condition(lw, p, mode, own) for p in c.operands]
+        if any(p is None for p in parts):
+            return None
+        return ir.BoolOp(c.op, tuple(parts), c.span)  # type: ignore[arg-type]
+    left, right = _cexpr(lw, c.left, mode, own), _cexpr(lw, c.right, mode, own)
+    if left is None or right is None:
+        return None
+    return ir.Compare(c.op, left, right, c.span)
+
+
+def _cexpr(lw: Lowering, e: S.Expr, mode: ir.Mode, own: dict[str, ir.Input]) -> ir.CondExpr | None:
+    sub = mode.controller
+    sub_inputs = {i.name: i for i in sub.inputs} if sub is not None else {}
+    variables = {n: "input" for n in own} | {n: "input" for n in sub_inputs if n not in own}
+
+    def degree(node: object) -> ir.Expr | None:
+        if not isinstance(node, S.DegreeExpr):
+            return None
+        if sub is None:
+            lw.d.error(f"degree(...) needs the sets of a controller; mode '{mode.name}' has "
+                       "none", node.span)
+            return None
+        ante = lw._cond(node.cond, sub_inputs, {o.name: o for o in sub.outputs})
+        return ir.Degree(mode.name, ante, node.span) if ante is not None else None  # type: ignore
+
+    lw.r.hook = degree
+    try:
+        lowered = lw.r.lower(e, variables, "a transition condition")
+    finally:
+        lw.r.hook = None
+    return _scope(lowered, mode.name, own) if lowered is not None else None
+
+
+def _scope(e: ir.Expr, mode: str, own: dict[str, ir.Input]) -> ir.CondExpr:
+    """Replace each Var by a ScopedVar: the file's own input, else the mode's."""
+    if isinstance(e, ir.Var):
+        return ir.ScopedVar(None if e.name in own else mode, e.name, e.span)
+    if isinstance(e, ir.Neg):
+        return ir.Neg(_scope(e.operand, mode, own), e.span)  # type: ignore[arg-type]
+    if isinstance(e, ir.BinOp):
+        return ir.BinOp(e.op, _scope(e.left, mode, own), _scope(e.right, mode, own),  # type: ignore
+                        e.span)
+    if isinstance(e, ir.Call):
+        return ir.Call(e.func, tuple(_scope(a, mode, own) for a in e.args), e.span)  # type: ignore
+    return e  # Num, Degree
+
+
+def _reachability(lw: Lowering, modes: list[ir.Mode], transitions: list[ir.Transition],
+                  initial: int, decls: dict[str, S.ModeDecl]) -> None:
+    seen, todo = {initial}, [initial]
+    while todo:
+        m = todo.pop()
+        for t in transitions:
+            if t.source == m and t.target not in seen:
+                seen.add(t.target)
+                todo.append(t.target)
+    for m in modes:
+        if m.id not in seen:
+            lw.d.error(f"mode '{m.name}' is unreachable from the initial mode "
+                       f"'{modes[initial].name}'", decls[m.name].name.span)

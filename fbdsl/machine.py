@@ -1,0 +1,204 @@
+"""The reference mode machine: the living definition of switching controllers' semantics.
+
+Scalar and pure Python like ``fbdsl.reference`` (which evaluates each mode's controller);
+the NumPy and C backends are tested against it.  The step is documented on
+``fbdsl.ir.Machine``; this module is that text as code.
+
+State is a mapping ``name -> value`` over ``Machine.state`` (all plain floats; the mode
+id is stored as a float holding an integer).  A batch of independent states is one
+float64 array per state variable (see :class:`ReferenceMachine`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, MutableMapping
+
+import numpy as np
+import numpy.typing as npt
+
+from fbdsl import ir
+from fbdsl.evaluator import as_batch
+from fbdsl.reference import BINARY, FUNCTIONS, clamp, degree, sanitize, trace
+
+TURN, WATCH = 1.0, 0.0
+
+COMPARE = {
+    "<": lambda a, b: a < b,
+    "<=": lambda a, b: a <= b,
+    ">": lambda a, b: a > b,
+    ">=": lambda a, b: a >= b,
+}
+
+
+def wrap_deg(a: float) -> float:
+    """Wrap to (-180, 180] by whole turns (exact for the angles a step can produce)."""
+    while a > 180.0:
+        a -= 360.0
+    while a <= -180.0:
+        a += 360.0
+    return a
+
+
+def initial_state(m: ir.Machine) -> dict[str, float]:
+    return {v.name: v.initial for v in m.state}
+
+
+class _Scope:
+    """Sanitized values of one step, computed lazily per mode controller."""
+
+    def __init__(self, ctl: ir.Controller, inputs: Mapping[str, float]):
+        m = ctl.machine
+        assert m is not None
+        self.m = m
+        self.inputs = inputs
+        self.own = {i.name: sanitize(i, float(inputs[i.name])) for i in m.inputs}
+        self._traces: dict[str, object] = {}
+
+    def trace(self, mode: ir.Mode):  # noqa: ANN201 - fbdsl.reference.Trace
+        if mode.name not in self._traces:
+            assert mode.controller is not None
+            sub = mode.controller
+            self._traces[mode.name] = trace(sub, {i.name: self.inputs[i.name]
+                                                  for i in sub.crisp_inputs})
+        return self._traces[mode.name]
+
+    def mode(self, name: str) -> ir.Mode:
+        return next(md for md in self.m.modes if md.name == name)
+
+
+def _value(e: ir.CondExpr, scope: _Scope) -> float:
+    if isinstance(e, ir.Num):
+        return e.value
+    if isinstance(e, ir.ScopedVar):
+        if e.scope is None:
+            return scope.own[e.name]
+        return scope.trace(scope.mode(e.scope)).inputs[e.name]
+    if isinstance(e, ir.Degree):
+        mode = scope.mode(e.scope)
+        assert mode.controller is not None
+        return degree(mode.controller, e.antecedent, scope.trace(mode).inputs)
+    if isinstance(e, ir.Neg):
+        return -_value(e.operand, scope)
+    if isinstance(e, ir.BinOp):
+        return BINARY[e.op](_value(e.left, scope), _value(e.right, scope))
+    if isinstance(e, ir.Call):
+        return FUNCTIONS[e.func](*(_value(a, scope) for a in e.args))
+    raise NotImplementedError(f"machine: unhandled condition expression {e!r}")
+
+
+def holds(c: ir.Condition, scope: _Scope) -> bool:
+    """Truth of a transition condition (comparisons with NaN are false)."""
+    if isinstance(c, ir.Compare):
+        return bool(COMPARE[c.op](_value(c.left, scope), _value(c.right, scope)))
+    if c.op == "not":
+        return not holds(c.operands[0], scope)
+    if c.op == "and":
+        return all(holds(p, scope) for p in c.operands)
+    if c.op == "or":
+        return any(holds(p, scope) for p in c.operands)
+    raise NotImplementedError(f"machine: unhandled condition {c!r}")
+
+
+def step(ctl: ir.Controller, state: MutableMapping[str, float],
+         inputs: Mapping[str, float]) -> dict[str, float]:
+    """Advance ``state`` by one step and return ``v_left``, ``v_right`` and ``mode``."""
+    m = ctl.machine
+    assert m is not None
+    scope = _Scope(ctl, inputs)
+    dt = scope.own["dt"]
+    state["time_in_mode"] += dt
+    mode = m.modes[int(state["mode"])]
+    if mode.kind is not ir.ModeKind.HALT:
+        fired = None
+        for k, t in enumerate(m.transitions):
+            if t.source != mode.id:
+                continue
+            ok = holds(t.condition, scope)
+            state[f"hold_{k}"] = state[f"hold_{k}"] + dt if ok else 0.0
+            if fired is None and ok and state[f"hold_{k}"] >= t.after \
+                    and state["time_in_mode"] >= mode.dwell:
+                fired = t
+        if fired is not None:
+            mode = m.modes[fired.target]
+            state["mode"] = float(mode.id)
+            state["time_in_mode"] = 0.0
+            for k in range(len(m.transitions)):
+                state[f"hold_{k}"] = 0.0
+            if "tg_phase" in state:
+                state["tg_phase"] = WATCH
+    v_left, v_right = _drive(mode, state, scope)
+    return {"v_left": v_left, "v_right": v_right, "mode": float(mode.id)}
+
+
+def _drive(mode: ir.Mode, state: MutableMapping[str, float], scope: _Scope) -> tuple[float,
+                                                                                     float]:
+    if mode.kind is ir.ModeKind.HALT:
+        return 0.0, 0.0
+    if mode.kind is ir.ModeKind.DIRECT:
+        res = scope.trace(mode).results
+        return res["v_left"], res["v_right"]
+    tg = mode.turn_go
+    assert tg is not None
+    heading = scope.own[tg.heading]
+    if state["tg_phase"] == TURN:
+        err = wrap_deg(state["tg_target"] - heading)
+        if abs(err) > tg.tolerance:
+            return _turn(err, tg)
+        state["tg_phase"] = WATCH
+        return state["tg_speed"], state["tg_speed"]
+    res = scope.trace(mode).results
+    steer, speed = res["steer"], res["speed"]
+    state["tg_speed"] = speed
+    if abs(steer) > tg.deadband:
+        state["tg_phase"] = TURN
+        state["tg_target"] = heading + steer
+        return _turn(steer, tg)
+    return speed, speed
+
+
+def _turn(err: float, tg: ir.TurnGo) -> tuple[float, float]:
+    w = tg.turn_speed if err > 0 else -tg.turn_speed
+    return -w, w
+
+
+class ReferenceMachine:
+    """Batch of independent states stepped row by row with the reference semantics.
+
+    ``new_state(n)`` gives one float64 array per state variable; ``step(state, inputs)``
+    advances every row and returns ``v_left``, ``v_right``, ``mode`` arrays.  The NumPy
+    and C backends offer the same two methods."""
+
+    backend = "ref"
+
+    def __init__(self, ctl: ir.Controller):
+        if ctl.machine is None:
+            raise ValueError(f"controller '{ctl.name}' has no modes")
+        self.controller = ctl
+
+    def new_state(self, n: int = 1) -> dict[str, np.ndarray]:
+        m = self.controller.machine
+        assert m is not None
+        return {v.name: np.full(n, v.initial) for v in m.state}
+
+    def step(self, state: MutableMapping[str, np.ndarray],
+             inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
+        batch = as_batch(self.controller, inputs)
+        n = len(next(iter(state.values())))
+        batch = {k: np.broadcast_to(v, (n,)) for k, v in batch.items()}
+        out = {r: np.empty(n) for r in ir.Machine.RESULTS}
+        for k in range(n):
+            row_state = {name: float(arr[k]) for name, arr in state.items()}
+            res = step(self.controller, row_state, {name: float(a[k]) for name, a in
+                                                   batch.items()})
+            for name, value in row_state.items():
+                state[name][k] = value
+            for r, v in res.items():
+                out[r][k] = v
+        return out
+
+    def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
+        raise TypeError(f"controller '{self.controller.name}' has modes (state): use "
+                        "new_state() and step()")
+
+
+__all__ = ["ReferenceMachine", "clamp", "holds", "initial_state", "step", "wrap_deg"]
