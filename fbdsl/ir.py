@@ -320,7 +320,8 @@ class Controller:
 #   dt = sanitized input 'dt';  time_in_mode += dt
 #   unless the mode is terminal (halt): for each transition from the current mode, in
 #   declaration order, hold_k = hold_k + dt if its condition holds else 0; the first one
-#   whose condition holds with hold_k >= after and time_in_mode >= the mode's dwell fires:
+#   whose condition holds with hold_k >= after and time_in_mode >= the mode's dwell (dwell
+#   does not delay a transition into a HALT mode: reaching the goal stops at once) fires:
 #   mode = target, time_in_mode = 0, every hold_k = 0, tg_phase = 0 (watch).
 #   Then the (new) mode produces v_left, v_right: DIRECT -> its controller's results;
 #   TURN_GO -> the watch-turn-go executor below; HALT -> 0, 0.

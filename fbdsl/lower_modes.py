@@ -1,5 +1,9 @@
 """Lowering of switching files (paper §5): modes, transitions and the explicit state.
 
+Names in a transition condition resolve in the switching file's own inputs, then in the
+source mode's controller, then in the other modes' controllers in declaration order
+(``degree(...)`` takes the first of those controllers that defines all its sets).
+
 A switching file declares its own crisp inputs (at least ``dt``, the seconds since the
 previous step, and whatever its conditions need: goal distance, heading, ...), modes that
 each use one compiled controller file, and transitions with conditions.  Everything the
@@ -186,59 +190,92 @@ def _transitions(lw: Lowering, st: S.TransitionDecl, modes: dict[str, ir.Mode],
         after = value if value is not None else 0.0
     out = []
     for src in sources:
-        cond = _condition(lw, st.cond, src, own)
+        cond = _condition(lw, st.cond, src, own, list(modes.values()))
         if cond is not None:
             out.append(ir.Transition(src.id, target.id, cond, after, st.span))
     return out
 
 
-def _condition(lw: Lowering, c: S.WhenCond, mode: ir.Mode,
-               own: dict[str, ir.Input]) -> ir.Condition | None:
+def _condition(lw: Lowering, c: S.WhenCond, mode: ir.Mode, own: dict[str, ir.Input],
+               modes: Sequence[ir.Mode]) -> ir.Condition | None:
     if isinstance(c, S.BoolCond):
-        parts = [_condition(lw, p, mode, own) for p in c.operands]
+        parts = [_condition(lw, p, mode, own, modes) for p in c.operands]
         if any(p is None for p in parts):
             return None
         return ir.BoolOp(c.op, tuple(parts), c.span)  # type: ignore[arg-type]
-    left, right = _cexpr(lw, c.left, mode, own), _cexpr(lw, c.right, mode, own)
+    left = _cexpr(lw, c.left, mode, own, modes)
+    right = _cexpr(lw, c.right, mode, own, modes)
     if left is None or right is None:
         return None
     return ir.Compare(c.op, left, right, c.span)
 
 
-def _cexpr(lw: Lowering, e: S.Expr, mode: ir.Mode, own: dict[str, ir.Input]) -> ir.CondExpr | None:
-    sub = mode.controller
-    sub_inputs = {i.name: i for i in sub.inputs} if sub is not None else {}
-    variables = {n: "input" for n in own} | {n: "input" for n in sub_inputs if n not in own}
+def _search_order(mode: ir.Mode, modes: Sequence[ir.Mode]) -> list[ir.Mode]:
+    """Where names in a condition resolve: the source mode, then the others in order."""
+    return [m for m in (mode, *modes) if m.controller is not None
+            and (m is mode or m.id != mode.id)]
+
+
+def _tests(c: S.Cond) -> list[S.IsCond]:
+    if isinstance(c, S.IsCond):
+        return [c]
+    if isinstance(c, S.NotCond):
+        return _tests(c.operand)
+    return [t for p in c.operands for t in _tests(p)]
+
+
+def _cexpr(lw: Lowering, e: S.Expr, mode: ir.Mode, own: dict[str, ir.Input],
+           modes: Sequence[ir.Mode]) -> ir.CondExpr | None:
+    order = _search_order(mode, modes)
+    scopes: dict[str, str] = {}
+    for m in order:
+        assert m.controller is not None
+        for inp in m.controller.inputs:
+            scopes.setdefault(inp.name, m.name)
+    variables = {n: "input" for n in own} | {n: "input" for n in scopes if n not in own}
 
     def degree(node: object) -> ir.Expr | None:
         if not isinstance(node, S.DegreeExpr):
             return None
-        if sub is None:
-            lw.d.error(f"degree(...) needs the sets of a controller; mode '{mode.name}' has "
-                       "none", node.span)
+        if not order:
+            lw.d.error("degree(...) needs the sets of a mode's controller; no mode has one",
+                       node.span)
             return None
-        ante = lw._cond(node.cond, sub_inputs, {o.name: o for o in sub.outputs})
-        return ir.Degree(mode.name, ante, node.span) if ante is not None else None  # type: ignore
+        tests = _tests(node.cond)
+
+        def defines(m: ir.Mode) -> bool:
+            ins = {i.name: i for i in m.controller.inputs}  # type: ignore[union-attr]
+            return all(t.var.text in ins and t.set.text in [s.name for s in
+                                                            ins[t.var.text].sets]
+                       for t in tests)
+
+        home = next((m for m in order if defines(m)), order[0])
+        sub = home.controller
+        assert sub is not None
+        ante = lw._cond(node.cond, {i.name: i for i in sub.inputs},
+                        {o.name: o for o in sub.outputs})
+        return ir.Degree(home.name, ante, node.span) if ante is not None else None  # type: ignore
 
     lw.r.hook = degree
     try:
         lowered = lw.r.lower(e, variables, "a transition condition")
     finally:
         lw.r.hook = None
-    return _scope(lowered, mode.name, own) if lowered is not None else None
+    return _scope(lowered, scopes, own) if lowered is not None else None
 
 
-def _scope(e: ir.Expr, mode: str, own: dict[str, ir.Input]) -> ir.CondExpr:
-    """Replace each Var by a ScopedVar: the file's own input, else the mode's."""
+def _scope(e: ir.Expr, scopes: dict[str, str], own: dict[str, ir.Input]) -> ir.CondExpr:
+    """Replace each Var by a ScopedVar: the file's own input, else a mode's."""
     if isinstance(e, ir.Var):
-        return ir.ScopedVar(None if e.name in own else mode, e.name, e.span)
+        return ir.ScopedVar(None if e.name in own else scopes[e.name], e.name, e.span)
     if isinstance(e, ir.Neg):
-        return ir.Neg(_scope(e.operand, mode, own), e.span)  # type: ignore[arg-type]
+        return ir.Neg(_scope(e.operand, scopes, own), e.span)  # type: ignore[arg-type]
     if isinstance(e, ir.BinOp):
-        return ir.BinOp(e.op, _scope(e.left, mode, own), _scope(e.right, mode, own),  # type: ignore
-                        e.span)
+        return ir.BinOp(e.op, _scope(e.left, scopes, own),  # type: ignore[arg-type]
+                        _scope(e.right, scopes, own), e.span)  # type: ignore[arg-type]
     if isinstance(e, ir.Call):
-        return ir.Call(e.func, tuple(_scope(a, mode, own) for a in e.args), e.span)  # type: ignore
+        return ir.Call(e.func, tuple(_scope(a, scopes, own) for a in e.args),  # type: ignore
+                       e.span)
     return e  # Num, Degree
 
 

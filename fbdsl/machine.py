@@ -115,8 +115,9 @@ def step(ctl: ir.Controller, state: MutableMapping[str, float],
                 continue
             ok = holds(t.condition, scope)
             state[f"hold_{k}"] = state[f"hold_{k}"] + dt if ok else 0.0
-            if fired is None and ok and state[f"hold_{k}"] >= t.after \
-                    and state["time_in_mode"] >= mode.dwell:
+            dwelt = state["time_in_mode"] >= mode.dwell \
+                or m.modes[t.target].kind is ir.ModeKind.HALT
+            if fired is None and ok and state[f"hold_{k}"] >= t.after and dwelt:
                 fired = t
         if fired is not None:
             mode = m.modes[fired.target]
