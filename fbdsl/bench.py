@@ -1,0 +1,273 @@
+"""``fbdsl bench``: the performance figures the README quotes, measured in one run.
+
+Timings are wall-clock medians over repeats on a shared machine: compare them as ratios
+within one run.  The C instruction count comes from ``valgrind --tool=callgrind``, which
+counts instructions rather than seconds and is therefore stable on a noisy machine.
+Every figure that cannot be measured is ``None`` with the reason printed to stderr.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fbdsl import ir
+
+SIZES = (1, 1_000, 1_000_000)
+
+
+def koala_rows(ctl: ir.Controller, n: int, seed: int = 0) -> dict[str, np.ndarray]:
+    """``n`` seeded random rows over the controller's universes (obstacles near half the time)."""
+    rng = np.random.default_rng(seed)
+    rows = {}
+    for inp in ctl.crisp_inputs:
+        if inp.sensor is not None:
+            d = rng.uniform(0.0, 1.0, n)
+            rows[inp.name] = np.where(rng.random(n) < 0.5, 1.0, d)
+        else:
+            rows[inp.name] = rng.uniform(inp.lo, inp.hi, n)
+    return rows
+
+
+def _median_time(fn: Callable[[], object], repeat: int, budget_s: float) -> float:
+    times: list[float] = []
+    deadline = time.perf_counter() + budget_s
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+        if time.perf_counter() > deadline and len(times) >= 1:
+            break
+    return float(np.median(times))
+
+
+def eval_rate(ev: Any, rows: dict[str, np.ndarray], repeat: int = 5,
+              budget_s: float = 5.0) -> float:
+    """Evaluations per second of one batched ``evaluate`` call over ``rows``."""
+    n = len(next(iter(rows.values())))
+    ev.evaluate({k: v[:1] for k, v in rows.items()})  # warm-up (compile, caches)
+    return n / _median_time(lambda: ev.evaluate(rows), repeat, budget_s)
+
+
+def latency_us(ev: Any, rows: dict[str, np.ndarray], calls: int = 2000) -> float:
+    """Median microseconds of one single-row ``evaluate`` call from Python."""
+    row = {k: float(v[0]) for k, v in rows.items()}
+    ev.evaluate(row)
+    per = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            ev.evaluate(row)
+        per.append((time.perf_counter() - t0) / calls)
+    return float(np.median(per)) * 1e6
+
+
+_CALLGRIND_MAIN = r"""
+#include "{name}.h"
+int main(void) {{
+    {name}_inputs in;
+    {name}_outputs out;
+    volatile double sink = 0.0;
+    unsigned s = 12345u;
+    for (int k = 0; k < {steps}; ++k) {{
+{assign}
+        {name}_step(&in, &out);
+        sink += (double)out.{first};
+    }}
+    return sink > 1e300;
+}}
+"""
+
+
+def c_instructions_per_step(ctl: ir.Controller, steps: int = 2000) -> tuple[float | None, str]:
+    """Instructions inside ``<name>_step`` per call, counted by callgrind (or why not)."""
+    if shutil.which("valgrind") is None:
+        return None, "valgrind is not installed: no instruction count"
+    from fbdsl.backends import c_backend
+    from fbdsl.backends.cbuild import compiler
+
+    files = c_backend.generate(ctl)
+    cname = c_backend.prefix_of(ctl)
+    in_members, out_members = c_backend.members(ctl)
+    lines = []
+    for inp in ctl.crisp_inputs:
+        span = inp.hi - inp.lo
+        lines.append(f"        s = s * 1103515245u + 12345u; in.{in_members[inp.name]} = "
+                     f"{inp.lo!r} + {span!r} * (double)((s >> 8) & 0xffffu) / 65535.0;")
+    first = out_members[ctl.result_names[0]]
+    with tempfile.TemporaryDirectory() as tmp:
+        for fname, text in files.items():
+            Path(tmp, fname).write_text(text)
+        Path(tmp, "main.c").write_text(_CALLGRIND_MAIN.format(
+            name=cname, steps=steps, assign="\n".join(lines), first=first))
+        exe = Path(tmp, "bench")
+        cc = compiler()
+        build = subprocess.run([*cc, "-std=c99", "-O2", "-ffp-contract=off", "-o", str(exe),
+                                str(Path(tmp, "main.c")), str(Path(tmp, f"{cname}.c"))],
+                               capture_output=True, text=True)
+        if build.returncode != 0:
+            return None, f"could not build the callgrind driver: {build.stderr.strip()}"
+        out = Path(tmp, "cg.out")
+        run = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
+                              f"--toggle-collect={cname}_step", str(exe)],
+                             capture_output=True, text=True)
+        if run.returncode != 0 or not out.exists():
+            return None, f"valgrind failed: {run.stderr.strip()[-300:]}"
+        text = out.read_text()
+        m = re.search(r"^summary:\s*(\d+)", text, re.M) or re.search(r"^totals:\s*(\d+)",
+                                                                    text, re.M)
+        if not m:
+            return None, "callgrind wrote no summary"
+        return int(m.group(1)) / steps, ""
+
+
+def compile_seconds(rules: Path, repeat: int = 3) -> float:
+    """Wall seconds of ``fbdsl compile RULES --target all`` as a fresh process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "fbdsl.cli", "compile", str(rules), "--target", "all",
+               "--out", tmp, "-q"]
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True)
+            times.append(time.perf_counter() - t0)
+        return float(np.median(times))
+
+
+def sim_rate(ctl: ir.Controller, backend: str, scenario: str = "static") -> tuple[float, dict]:
+    """Simulated seconds per wall second of one run, and the run's metrics."""
+    from fbdsl.sim.run import simulate
+    from fbdsl.sim.scenario import load_scenario
+
+    sc = load_scenario(scenario)
+    t0 = time.perf_counter()
+    result = simulate(ctl, sc, backend=backend, seed=0)
+    wall = time.perf_counter() - t0
+    return result.metrics["time_s"] / wall, result.metrics
+
+
+def batch_sim_rate(ctl: ir.Controller, robots: int, scenario: str = "static"
+                   ) -> tuple[float | None, str]:
+    """Robot-seconds per wall second of ``robots`` worlds stepped together (or why not)."""
+    try:
+        from fbdsl.sim.batch import simulate_batch
+    except ImportError:
+        return None, "batched simulator not available in this build"
+    from fbdsl.sim.scenario import load_scenario
+
+    sc = load_scenario(scenario)
+    t0 = time.perf_counter()
+    results = simulate_batch(ctl, [sc] * robots, seeds=list(range(robots)), backend="c")
+    wall = time.perf_counter() - t0
+    return sum(r.metrics["time_s"] for r in results) / wall, ""
+
+
+def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = None
+        ) -> dict[str, Any]:
+    """Measure everything; returns the ``--json`` document."""
+    from fbdsl.backends import evaluator
+    from fbdsl.frontend import compile_file
+
+    def why(msg: str) -> None:
+        print(f"fbdsl bench: {msg}", file=sys.stderr)
+
+    say = log or (lambda s: None)
+    ctl = compile_file(rules)
+    result: dict[str, Any] = {"eval": {}, "latency_us": {}, "c_instructions_per_step": None,
+                              "compile_s": None, "sim": {}}
+    big = koala_rows(ctl, SIZES[-1])
+    evs: dict[str, Any] = {}
+    for backend in ("ref", "numpy", "c"):
+        try:
+            evs[backend] = evaluator(ctl, backend)
+        except Exception as exc:  # noqa: BLE001 - a missing compiler is a reason, not a crash
+            why(f"{backend} backend unavailable: {exc}")
+    for backend in ("ref", "numpy", "c"):
+        rates: dict[str, float | None] = {}
+        for n in SIZES:
+            key = str(n)
+            if backend not in evs:
+                rates[key] = None
+                continue
+            if backend == "ref" and n > (1_000 if quick else 10_000):
+                why(f"ref at N={n}: skipped (row-by-row Python: its rate does not depend "
+                    f"on N; see N=1000){'' if quick else ', run without --quick for 1e4'}")
+                rates[key] = None
+                continue
+            rows = {k: v[:n] for k, v in big.items()}
+            repeat = 3 if quick else 7
+            rates[key] = eval_rate(evs[backend], rows, repeat=repeat,
+                                   budget_s=3.0 if quick else 10.0)
+            say(f"eval {backend:<5} N={n:<8} {rates[key]:>14,.0f} evals/s")
+        result["eval"][backend] = rates
+    for backend in ("numpy", "c"):
+        if backend in evs:
+            result["latency_us"][backend] = latency_us(evs[backend], big,
+                                                       calls=300 if quick else 3000)
+            say(f"latency {backend:<5} {result['latency_us'][backend]:.2f} us")
+        else:
+            result["latency_us"][backend] = None
+    if "c" in evs:
+        count, reason = c_instructions_per_step(ctl, steps=500 if quick else 5000)
+        if count is None:
+            why(reason)
+        else:
+            say(f"C instructions per step (callgrind) {count:.0f}")
+        result["c_instructions_per_step"] = count
+    result["compile_s"] = compile_seconds(rules, repeat=1 if quick else 3)
+    say(f"compile (CLI, both targets) {result['compile_s']:.3f} s")
+    for backend in ("numpy", "c"):
+        if backend not in evs:
+            result["sim"][backend] = None
+            continue
+        try:
+            rate, _ = sim_rate(ctl, backend)
+        except ImportError as exc:
+            why(f"simulator unavailable: {exc}")
+            rate = None
+        result["sim"][backend] = rate
+        if rate is not None:
+            say(f"sim static {backend:<5} {rate:.1f} x real time")
+    robots = 4 if quick else 32
+    rate, reason = batch_sim_rate(ctl, robots)
+    if rate is None:
+        why(reason)
+    else:
+        say(f"sim batch of {robots} robots {rate:.0f} robot-s per wall s")
+    result["sim"]["batch_robot_s_per_wall_s"] = rate
+    return result
+
+
+def table(result: dict[str, Any]) -> str:
+    """The human-readable table ``fbdsl bench`` prints."""
+
+    def f(v: float | None, fmt: str = "{:,.0f}") -> str:
+        return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else fmt.format(v)
+
+    lines = ["evaluations per second (both motors = one evaluation)",
+             f"  {'backend':<8}" + "".join(f"{'N=' + str(n):>16}" for n in SIZES)]
+    for backend, rates in result["eval"].items():
+        lines.append(f"  {backend:<8}" + "".join(f"{f(rates.get(str(n))):>16}" for n in SIZES))
+    lines.append("single-step latency from Python: " + ", ".join(
+        f"{b} {f(v, '{:.2f}')} us" for b, v in result["latency_us"].items()))
+    lines.append(f"C instructions per step (callgrind): {f(result['c_instructions_per_step'])}")
+    lines.append(f"fbdsl compile, both targets, CLI start-up included: "
+                 f"{f(result['compile_s'], '{:.3f}')} s")
+    sim = result["sim"]
+    lines.append("simulated seconds per wall second, one robot in 'static': " + ", ".join(
+        f"{b} {f(sim.get(b), '{:.1f}')}" for b in ("numpy", "c")))
+    lines.append(f"batched simulation: {f(sim.get('batch_robot_s_per_wall_s'))} robot-s per "
+                 "wall s")
+    return "\n".join(lines)
+
+
