@@ -8,9 +8,15 @@ Two kinds of controller, told apart by their result names (one table, below):
   each period the robot *watches* (evaluates the rules: a steering angle, degrees, positive
   = left, and a forward speed); if the angle exceeds the dead band it *turns* in place (zero
   radius, wheels ±turn_speed) until its odometry heading is within the tolerance of the
-  new direction, without re-evaluating; then it *goes* straight with both motors at the
-  speed for one period, and watches again.  Its parameters are constants of the .rules
-  file (``turn_speed``, ``turn_tolerance``, ``turn_deadband``), not Python values.
+  new direction, without re-evaluating; then it *goes* straight with both motors equal.
+  After a turn it goes for at least ``go_step`` seconds before it may turn again (still
+  evaluating every period, and taking the speed from the rules, so it stops when blocked;
+  a stopped robot may turn at once); otherwise each period is a new watch.  The
+  parameters are constants of the .rules file (``turn_speed``, ``turn_tolerance``,
+  ``turn_deadband``, ``go_step``; ``track`` from the robot description), not Python values.
+  A turn that an obstacle blocks (still unfinished after twice its nominal duration plus
+  half a second, as a motor controller's stall detection would tell) is given up and the
+  robot goes instead.
 
 Each step reports a mode id ("drive", "watch", "turn", "go") that the trajectory records,
 so later mode machines (switching, issue 5) can add their own.
@@ -62,7 +68,8 @@ class DirectDrive:
     def __init__(self, ev: Evaluator) -> None:
         self.ev = ev
 
-    def step(self, reading: Mapping[str, float], odo_heading_deg: float) -> Step:
+    def step(self, reading: Mapping[str, float], odo_heading_deg: float,
+             period_s: float) -> Step:
         out = self.ev.evaluate(reading)
         v_left, v_right = _scalar(out, "v_left"), _scalar(out, "v_right")
         return Step(v_left, v_right, "drive", {"v_left": v_left, "v_right": v_right})
@@ -72,7 +79,7 @@ class WatchTurnGo:
     """The typical navigator's executor; state (phase, target heading, speed) explicit."""
 
     kind = "watch_turn_go"
-    PARAMS = ("turn_speed", "turn_tolerance", "turn_deadband")
+    PARAMS = ("turn_speed", "turn_tolerance", "turn_deadband", "go_step")
 
     def __init__(self, ev: Evaluator) -> None:
         self.ev = ev
@@ -85,25 +92,33 @@ class WatchTurnGo:
         self.turn_speed = float(consts["turn_speed"])
         self.tolerance = float(consts["turn_tolerance"])
         self.deadband = float(consts["turn_deadband"])
+        self.go_step = float(consts["go_step"])
+        track = float(consts.get("track", 285.0))
+        self.turn_rate = math.degrees(2.0 * self.turn_speed / track)   # deg/s in place
+        self.turn_left = 0.0      # seconds before a blocked turn is given up
         self.phase = "watch"
+        self.go_left = 0.0        # seconds of going still owed after the last turn
         self.target_deg = 0.0
-        self.speed = 0.0
         self.last = {"steer": 0.0, "speed": 0.0}
 
-    def step(self, reading: Mapping[str, float], odo_heading_deg: float) -> Step:
+    def step(self, reading: Mapping[str, float], odo_heading_deg: float,
+             period_s: float) -> Step:
         if self.phase == "turn":
             err = _wrap_deg(self.target_deg - odo_heading_deg)
-            if abs(err) > self.tolerance:
+            self.turn_left -= period_s
+            if abs(err) > self.tolerance and self.turn_left > 0.0:
                 return self._turn(err)
             self.phase = "go"
-            return Step(self.speed, self.speed, "go", dict(self.last))
+            self.go_left = self.go_step
         out = self.ev.evaluate(reading)
         steer, speed = _scalar(out, "steer"), _scalar(out, "speed")
         self.last = {"steer": steer, "speed": speed}
-        self.speed = speed
-        if abs(steer) > self.deadband:
+        going = self.go_left > 0.0 and speed > 0.0
+        self.go_left -= period_s
+        if not going and abs(steer) > self.deadband:
             self.phase = "turn"
             self.target_deg = odo_heading_deg + steer
+            self.turn_left = 2.0 * abs(steer) / self.turn_rate + 0.5
             return self._turn(steer)
         self.phase = "go"
         return Step(speed, speed, "go", dict(self.last))

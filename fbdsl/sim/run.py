@@ -117,7 +117,7 @@ def simulate(ctl: Controller, scenario: Scenario, backend: str = "numpy", seed: 
         pending.append(reading)
         mode = "wait"
         if len(pending) > sc.sensing.latency_periods:
-            step = executor.step(pending.popleft(), odo_heading)
+            step = executor.step(pending.popleft(), odo_heading, sc.control_period_s)
             command = (robot.quantize(step.v_left), robot.quantize(step.v_right))
             mode = step.mode
         trajectory.append({
