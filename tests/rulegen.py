@@ -39,11 +39,12 @@ def _num(v: float) -> str:
     return text
 
 
-def _sorted_points(rng: random.Random, lo: float, hi: float, n: int) -> list[float]:
+def _sorted_points(rng: random.Random, lo: float, hi: float, n: int,
+                   jumps: float = 0.15) -> list[float]:
     """n sorted positions in [lo, hi], rounded, with occasional coincident neighbours."""
     xs = sorted(round(rng.uniform(lo, hi), 3) for _ in range(n))
     for i in range(1, n):
-        if rng.random() < 0.15:
+        if rng.random() < jumps:
             xs[i] = xs[i - 1]
     if rng.random() < 0.1:
         xs[0] = lo
@@ -62,7 +63,7 @@ def _shape(rng: random.Random, shape: str, lo: float, hi: float) -> str:
         return f"singleton({_num(v)})"
     if shape == "points":
         n = rng.randint(1, 5)
-        xs = _sorted_points(rng, lo, hi, n)
+        xs = _sorted_points(rng, lo, hi, n, jumps=0.3)
         ys = [rng.choice([0.0, 1.0, round(rng.random(), 3)]) for _ in xs]
         return "points(" + ", ".join(f"({_num(x)}, {_num(y)})" for x, y in zip(xs, ys)) + ")"
     arity = {"triangle": 3, "trapezoid": 4, "left_shoulder": 2, "right_shoulder": 2,
@@ -195,10 +196,12 @@ def _values(inp: ir.Input) -> st.SearchStrategy[float]:
     lo, hi = inp.lo, inp.hi
     width = hi - lo
     special = [lo, hi, inp.nan_value, math.nan, math.inf, -math.inf, -0.0,
-               lo - width, hi + width, *_breakpoints(inp)]
+               lo - width, hi + width]
     return st.one_of(
         st.floats(lo, hi),
         st.sampled_from(special),
+        st.sampled_from(_breakpoints(inp) or [lo]),     # where the shapes have edges:
+        st.sampled_from(_breakpoints(inp) or [hi]),     # twice as likely as the others
         st.floats(lo - 2 * width, hi + 2 * width),
         st.floats(allow_nan=True, allow_infinity=True),
     )
