@@ -18,9 +18,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from fbdsl import ir  # noqa: E402
-from fbdsl.backends import evaluator  # noqa: E402
-from fbdsl.frontend import compile_file  # noqa: E402
+from fbdsl import ir
+from fbdsl.backends import evaluator
+from fbdsl.frontend import compile_file
 
 
 def sample_inputs(ctl: ir.Controller, n: int, seed: int = 0) -> dict[str, np.ndarray]:

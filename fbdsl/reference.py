@@ -46,6 +46,7 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    and the outputs.  Results are ``Controller.result_names``.
 """
 
+# ruff: noqa: FURB136 - min/max/clamp are spelled out: the text is the definition (NaN order)
 from __future__ import annotations
 
 import math

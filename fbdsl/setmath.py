@@ -8,8 +8,10 @@ linear piece clipped at a firing degree, ``∫ min(w, mu)``, for the exact centr
 implication.  Pure Python floats; nothing here sees an input value.
 """
 
+# ruff: noqa: FURB136 - min/max/clamp are spelled out: the text is the definition (NaN order)
 from __future__ import annotations
 
+import itertools
 import math
 from functools import lru_cache
 
@@ -55,7 +57,7 @@ def pieces(fs: FuzzySet, lo: float, hi: float) -> tuple[Piece, ...]:
     """
     pts, left, right = knots(fs)
     full: list[Piece] = [(-math.inf, pts[0][0], left, left)]
-    full += [(x0, x1, y0, y1) for (x0, y0), (x1, y1) in zip(pts, pts[1:]) if x0 < x1]
+    full += [(x0, x1, y0, y1) for (x0, y0), (x1, y1) in itertools.pairwise(pts) if x0 < x1]
     full.append((pts[-1][0], math.inf, right, right))
     out: list[Piece] = []
     for x0, x1, y0, y1 in full:

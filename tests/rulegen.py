@@ -114,7 +114,7 @@ def _defuzzify(rng: random.Random, aggregation: str, implication: str) -> tuple[
 def random_rules(seed: int | random.Random) -> str:
     """The text of a small random controller that compiles without errors."""
     rng = seed if isinstance(seed, random.Random) else random.Random(seed)
-    out: list[str] = [f"# random controller (tests/rulegen.py)"]
+    out: list[str] = ["# random controller (tests/rulegen.py)"]
     sets: dict[str, list[str]] = {}
     crisp = [f"x{k}" for k in range(rng.randint(1, 3))]
     for name in crisp:

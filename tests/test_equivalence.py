@@ -27,7 +27,7 @@ from fbdsl.frontend import compile_file, compile_text
 from fbdsl.reference import ReferenceEvaluator
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from rulegen import input_batches, random_rules, rules_files  # noqa: E402
+from rulegen import input_batches, random_rules, rules_files
 
 ROOT = Path(__file__).resolve().parent.parent
 KOALA = ROOT / "rules" / "koala_fb.rules"
@@ -42,13 +42,13 @@ FAST = [
 FILE_EXAMPLES = {"numpy": 120, "c": 40}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def koala() -> ir.Controller:
     return compile_file(str(KOALA))
 
 
-@functools.lru_cache(maxsize=None)
-def koala_evaluator(backend: str):  # noqa: ANN201 - an Evaluator
+@functools.cache
+def koala_evaluator(backend: str):
     return evaluator(koala(), backend)
 
 
@@ -174,7 +174,7 @@ def test_points_jumps_follow_the_documented_rule():
 # ----------------------------------------------------------------------------- rule files
 
 
-def _check_file(backend: str, text: str, batch_of) -> None:  # noqa: ANN001 - a draw
+def _check_file(backend: str, text: str, batch_of) -> None:
     ctl = compile_text(text, filename="random.rules")
     batch = batch_of(input_batches(ctl, max_rows=8))
     want = ReferenceEvaluator(ctl).evaluate(batch)
@@ -243,7 +243,7 @@ def test_rulegen_covers_every_feature():
     assert not missing, missing
 
 
-def _nodes(a: ir.Antecedent):  # noqa: ANN202 - a generator
+def _nodes(a: ir.Antecedent):
     yield a
     if isinstance(a, ir.Not):
         yield from _nodes(a.operand)

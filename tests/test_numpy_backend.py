@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
+import itertools
 import re
 from pathlib import Path
 
@@ -12,7 +13,8 @@ import numpy as np
 import pytest
 
 from fbdsl import ir, setmath
-from fbdsl.backends import evaluator, numpy_backend as nb
+from fbdsl.backends import evaluator
+from fbdsl.backends import numpy_backend as nb
 from fbdsl.frontend import compile_file, compile_text
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -59,7 +61,7 @@ def test_set_constants_are_folded_as_exact_literals(koala):
         assert repr(b) in src and repr(b - a) in src
     out = koala.output("dV_left")
     for fs in out.sets:
-        area, moment = setmath.area_moment(fs, out.lo, out.hi)
+        area, _ = setmath.area_moment(fs, out.lo, out.hi)
         assert repr(area) in src
     assert "NEAR" in src and "koala_fb" in src
 
@@ -152,7 +154,7 @@ def test_write_is_atomic_and_leaves_unchanged_files_alone(koala, tmp_path):
 def test_sampled_controllers_bound_the_block(koala):
     ctl = _with(koala, method=ir.Method.SAMPLED, samples=5000)
     src = nb.generate(ctl)
-    rows = int(re.search(r"^BLOCK = (\d+)", src, re.M).group(1))
+    rows = int(re.search(r"^BLOCK = (\d+)", src, re.MULTILINE).group(1))
     assert rows * 5000 <= 4_000_000
     out = nb.load(ctl).evaluate(_batch(ctl, rows * 2 + 3))
     assert out["v_left"].shape == (rows * 2 + 3,)
@@ -172,7 +174,7 @@ def test_exact_centroid_is_the_limit_of_the_sampled_centroid(koala, implication)
         sampled = nb.load(_with(ctl, method=ir.Method.SAMPLED, samples=n)).evaluate(batch)
         errors.append(max(float(np.abs(sampled[k] - exact[k]).max()) for k in exact))
     # The midpoint rule converges like 1/N^2: each tenfold N cuts the error tenfold or more.
-    assert all(b < a / 10 for a, b in zip(errors, errors[1:])), errors
+    assert all(b < a / 10 for a, b in itertools.pairwise(errors)), errors
     assert errors[-1] < 1e-4, errors          # mm/s, on a universe 180 mm/s wide
 
 

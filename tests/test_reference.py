@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from fbdsl import reference as ref
+from fbdsl.diagnostics import Span
 from fbdsl.frontend import compile_file, compile_text
 from fbdsl.ir import FuzzySet, Shape
-from fbdsl.diagnostics import Span
 
 ROOT = Path(__file__).resolve().parent.parent
 KOALA = ROOT / "rules" / "koala_fb.rules"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import random
 
@@ -62,7 +63,7 @@ def test_pieces_cover_the_universe_and_follow_the_membership(fs, lo, hi):
         return
     pieces = setmath.pieces(fs, lo, hi)
     assert pieces[0][0] == lo and pieces[-1][1] == hi
-    assert all(p[1] == q[0] for p, q in zip(pieces, pieces[1:]))
+    assert all(p[1] == q[0] for p, q in itertools.pairwise(pieces))
     for x0, x1, y0, y1 in pieces:
         assert x0 < x1
         for t in (0.25, 0.5, 0.75):      # strictly inside: away from any jump

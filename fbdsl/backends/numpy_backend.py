@@ -340,13 +340,13 @@ class _Gen:
         if isinstance(a, ir.Not):
             return f"(1.0 - {self.antecedent(a.operand)})"
         if isinstance(a, ir.And | ir.Or):
-            table: Mapping[object, Binary] = AND_OPS if isinstance(a, ir.And) else OR_OPS
-            op = self.ops.and_op if isinstance(a, ir.And) else self.ops.or_op
-            if op not in table:
+            op: ir.AndOp | ir.OrOp = self.ops.and_op if isinstance(a, ir.And) else self.ops.or_op
+            render = AND_OPS.get(op) if isinstance(op, ir.AndOp) else OR_OPS.get(op)
+            if render is None:
                 raise unsupported(op)
             acc = self.antecedent(a.operands[0])
             for operand in a.operands[1:]:
-                acc = table[op](self.w, acc, self.antecedent(operand))
+                acc = render(self.w, acc, self.antecedent(operand))
             return acc
         raise unsupported(a)
 
@@ -559,10 +559,10 @@ def generate(ctl: ir.Controller) -> str:
         "# Do not edit: regenerate with `fbdsl compile`.  Semantics: fbdsl.reference.",
         f'"""Vectorized NumPy evaluator of the fbdsl controller \'{ctl.name}\'.',
         "",
-        f"Operators: conjunction {ops.and_op.value}, disjunction {ops.or_op.value}, "
-        f"implication {ops.implication.value},",
-        f"aggregation {ops.aggregation.value}, defuzzify {ops.defuzz.value} "
-        f"({ops.method.value}{f', {ops.samples} samples' if sampled else ''}).",
+        (f"Operators: conjunction {ops.and_op.value}, disjunction {ops.or_op.value}, "
+         f"implication {ops.implication.value},"),
+        (f"aggregation {ops.aggregation.value}, defuzzify {ops.defuzz.value} "
+         f"({ops.method.value}{f', {ops.samples} samples' if sampled else ''})."),
         '"""',
         "",
         "import numpy as np",
