@@ -137,7 +137,7 @@ def simulate(ctl: Controller, scenario: Scenario, backend: str = "numpy", seed: 
         insertions.update(t, world, robot)
         for _ in range(substeps):
             for mover in world.movers:
-                mover.step(dt)
+                mover.step(dt, robot.shape)
             robot.drive(command, dt)
             world.space.step(dt)
             robot.after_step(dt)

@@ -90,7 +90,9 @@ class ObstacleSpec:
 @dataclass(frozen=True, slots=True)
 class MoverSpec:
     """An obstacle that moves along ``path`` at ``speed_mm_s`` once the robot comes within
-    ``trigger_within_mm`` of ``trigger_at`` (the paper's point C), then stops at the end."""
+    ``trigger_within_mm`` of ``trigger_at`` (the paper's point C), then stops at the end.
+    With ``yield_mm`` > 0 it waits while the robot is closer than that (a person pushing a
+    cylinder toward a robot stops short of ramming it)."""
 
     obstacle: ObstacleSpec
     path: tuple[Point, ...]
@@ -99,6 +101,7 @@ class MoverSpec:
     trigger_within_mm: float
     labels: tuple[str, ...] = ()
     trigger_label: str = "C"
+    yield_mm: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -237,7 +240,11 @@ def _pt(v: Any) -> Point:
     return (float(x), float(y))
 
 
-def _obstacle(d: dict[str, Any]) -> ObstacleSpec:
+def _obstacle(d: dict[str, Any], center: Point | None = None) -> ObstacleSpec:
+    """An obstacle table; ``center`` is the default position (movers: the path's start;
+    insertions: the origin, placed at run time)."""
+    if center is not None and "center" not in d:
+        d = {**d, "center": list(center)}
     shape = d["shape"]
     refl = d.get("reflectivity")
     common = {"reflectivity": None if refl is None else float(refl),
@@ -279,21 +286,22 @@ def _build(raw: dict[str, Any], src: str, params: tuple[tuple[str, float], ...])
     movers = []
     for m in raw.get("movers", []):
         movers.append(MoverSpec(
-            obstacle=_obstacle(m),
+            obstacle=_obstacle(m, _pt(m["path"][0])),
             path=tuple(_pt(p) for p in m["path"]),
             speed_mm_s=float(m["speed_mm_s"]),
             trigger_at=_pt(m["trigger"]["at"]),
             trigger_within_mm=float(m["trigger"]["within_mm"]),
             labels=tuple(m.get("labels", ())),
             trigger_label=str(m["trigger"].get("label", "C")),
+            yield_mm=float(m.get("yield_mm", 0.0)),
         ))
     ins = raw.get("insertions")
     insertions = InsertionSpec()
     if ins:
         insertions = InsertionSpec(
             count=int(ins.get("count", 0)),
-            obstacle=_obstacle(ins.get("obstacle", {"shape": "box", "size": [200, 200],
-                                                    "center": [0, 0]})),
+            obstacle=_obstacle(ins.get("obstacle", {"shape": "box", "size": [200, 200]}),
+                               (0.0, 0.0)),
             ahead_mm=float(ins.get("ahead_mm", 100.0)),
             hold_s=float(ins.get("hold_s", 4.0)),
             gap_s=float(ins.get("gap_s", 2.0)),

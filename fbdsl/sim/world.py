@@ -47,6 +47,7 @@ class Mover:
 
     spec: MoverSpec
     body: pymunk.Body
+    shape: pymunk.Shape
     leg: int = 0
     started_at: float | None = None
 
@@ -57,11 +58,14 @@ class Mover:
             if math.hypot(robot_xy[0] - tx, robot_xy[1] - ty) <= self.spec.trigger_within_mm:
                 self.started_at = t
 
-    def step(self, dt: float) -> None:
+    def step(self, dt: float, robot_shape: pymunk.Shape) -> None:
         """Set the velocity for the next physics step: toward the next waypoint, landing
-        exactly on it; zero before the trigger and after the last waypoint."""
+        exactly on it; zero before the trigger, after the last waypoint, and while the
+        robot is within ``yield_mm`` (a person pushing it does not ram the robot)."""
         path = self.spec.path
-        if self.started_at is None or self.leg >= len(path) - 1:
+        if self.started_at is None or self.leg >= len(path) - 1 or (
+                self.spec.yield_mm > 0 and clearance(self.shape, robot_shape)
+                < self.spec.yield_mm):
             self.body.velocity = (0.0, 0.0)
             return
         tx, ty = path[self.leg + 1]
@@ -119,7 +123,7 @@ class World:
             shape = make_shape(body, mspec.obstacle, local=True)
             self._register(shape, mspec.obstacle.reflectivity)
             self.space.add(body, shape)
-            self.movers.append(Mover(mspec, body))
+            self.movers.append(Mover(mspec, body, shape))
 
     def _on_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         self.collisions += 1
