@@ -9,9 +9,11 @@ Two kinds of controller, told apart by their result names (one table, below):
   = left, and a forward speed); if the angle exceeds the dead band it *turns* in place (zero
   radius, wheels ±turn_speed) until its odometry heading is within the tolerance of the
   new direction, without re-evaluating; then it *goes* straight with both motors equal.
-  After a turn it goes for at least ``go_step`` seconds before it may turn again (still
-  evaluating every period, and taking the speed from the rules, so it stops when blocked;
-  a stopped robot may turn at once); otherwise each period is a new watch.  The
+  After a turn decided while blocked (the rules' speed was 0: an avoidance turn) it goes
+  for at least ``go_step`` seconds before it may turn again — it commits to moving away
+  (still evaluating every period and taking the speed from the rules, so it stops when
+  blocked again, and a stopped robot may turn at once); otherwise each period is a new
+  watch.  The
   parameters are constants of the .rules file (``turn_speed``, ``turn_tolerance``,
   ``turn_deadband``, ``go_step``; ``track`` from the robot description), not Python values.
   A turn that an obstacle blocks (still unfinished after twice its nominal duration plus
@@ -96,6 +98,7 @@ class WatchTurnGo:
         track = float(consts.get("track", 285.0))
         self.turn_rate = math.degrees(2.0 * self.turn_speed / track)   # deg/s in place
         self.turn_left = 0.0      # seconds before a blocked turn is given up
+        self.blocked = False      # the current turn was decided with speed 0 (avoidance)
         self.phase = "watch"
         self.go_left = 0.0        # seconds of going still owed after the last turn
         self.target_deg = 0.0
@@ -109,7 +112,7 @@ class WatchTurnGo:
             if abs(err) > self.tolerance and self.turn_left > 0.0:
                 return self._turn(err)
             self.phase = "go"
-            self.go_left = self.go_step
+            self.go_left = self.go_step if self.blocked else 0.0
         out = self.ev.evaluate(reading)
         steer, speed = _scalar(out, "steer"), _scalar(out, "speed")
         self.last = {"steer": steer, "speed": speed}
@@ -118,6 +121,7 @@ class WatchTurnGo:
         if not going and abs(steer) > self.deadband:
             self.phase = "turn"
             self.target_deg = odo_heading_deg + steer
+            self.blocked = speed <= 0.0
             self.turn_left = 2.0 * abs(steer) / self.turn_rate + 0.5
             return self._turn(steer)
         self.phase = "go"
