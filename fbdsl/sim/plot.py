@@ -103,6 +103,16 @@ def draw_arena(ax: Axes, result: RunResult) -> None:
     xs = [s["x"] for s in traj]
     ys = [s["y"] for s in traj]
     ax.plot(xs, ys, color="tab:blue", linewidth=1.2)
+    if result.movers:
+        # The paper's point D: where the robot has drawn back to (end of its first
+        # stretch with both motors negative).
+        back = [i for i, s in enumerate(traj) if s["v_left"] < 0 and s["v_right"] < 0]
+        if back:
+            end = back[0]
+            while end + 1 < len(traj) and end + 1 in back:
+                end += 1
+            ax.plot(xs[end], ys[end], "k.", markersize=6)
+            ax.text(xs[end] - 140, ys[end] + 60, "D", fontsize=10, weight="bold")
     side = result.body_mm
     _robot(ax, xs[0], ys[0], traj[0]["heading_deg"], side, edgecolor="tab:green")
     _robot(ax, xs[-1], ys[-1], traj[-1]["heading_deg"], side, edgecolor="tab:red")
