@@ -91,6 +91,7 @@ class Koala:
         self.wheels = [0.0, 0.0]          # current (slewed) wheel speeds, mm/s
         self.accel = [0.0, 0.0]           # wheel accelerations of the last step, mm/s^2
         self.odometry = Odometry(start[0], start[1], self.body.angle)
+        self._step_wheels = (0.0, 0.0)
 
     # -- state ------------------------------------------------------------------------
 
@@ -120,6 +121,9 @@ class Koala:
             dv = max(-limit, min(limit, command[i] - self.wheels[i]))
             self.wheels[i] += dv
             self.accel[i] = dv / dt
+        # pymunk moves bodies with the velocities they have when the step begins: those
+        # are the wheel motions the encoders will count during this step.
+        self._step_wheels = self.measured_wheels()
         v_left, v_right = self.wheels
         v = 0.5 * (v_left + v_right)
         theta = self.body.angle
@@ -139,5 +143,5 @@ class Koala:
         if self.cfg.odometry == "commanded":
             v_left, v_right = self.wheels
         else:
-            v_left, v_right = self.measured_wheels()
+            v_left, v_right = self._step_wheels
         self.odometry.integrate(v_left, v_right, self.geometry.track_mm, dt)
