@@ -23,7 +23,6 @@ from fbdsl.sim.robot import Geometry, Koala
 from fbdsl.sim.scenario import (
     BatteryConfig,
     ScenarioError,
-    SensingConfig,
     available,
     load_scenario,
 )

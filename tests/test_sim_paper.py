@@ -115,7 +115,7 @@ def test_insertions_fb_average_path_speed_per_k(capsys):
     with capsys.disabled():
         print("\nF-B insertions: k, time_s, path_mm, avg path speed mm/s")
         for row in rows:
-            print("  %d  %7.2f  %7.0f  %6.1f" % row)
+            print(f"  {row[0]}  {row[1]:7.2f}  {row[2]:7.0f}  {row[3]:6.1f}")
     speeds = [r[3] for r in rows]
     assert max(speeds) > min(speeds) > 0
 

@@ -150,7 +150,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(f"{'controller':<16}{param:>4}{'success':>9}{'time_s':>9}{'path_mm':>9}"
           f"{'mV':>8}{'mm/s':>8}")
     for r in rows:
-        print(f"{r['controller']:<16}{r['k']:>4g}{str(r['success']):>9}{r['time_s']:>9.2f}"
+        print(f"{r['controller']:<16}{r['k']:>4g}{r['success']!s:>9}{r['time_s']:>9.2f}"
               f"{r['path_length_mm']:>9.0f}{r['battery_drop_mv']:>8.1f}"
               f"{r['avg_speed_mm_s']:>8.1f}")
     if args.json:

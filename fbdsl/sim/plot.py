@@ -17,12 +17,12 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.patches import Circle, Polygon  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.axes import Axes
+from matplotlib.patches import Circle, Polygon
 
-from fbdsl.sim.run import RunResult  # noqa: E402
-from fbdsl.sim.scenario import ObstacleSpec  # noqa: E402
+from fbdsl.sim.run import RunResult
+from fbdsl.sim.scenario import ObstacleSpec
 
 GROUPS = (("front", ("I",)), ("side", ("II", "III")), ("rear", ("IV",)))
 
@@ -79,13 +79,13 @@ def draw_arena(ax: Axes, result: RunResult) -> None:
                          edgecolor="k", linewidth=1.5))
     for spec in sc.obstacles:
         rho = spec.reflectivity
-        style = {} if rho is None or rho == 1.0 else {"facecolor": str(0.35 + 0.4 * min(rho, 1))}
+        style: dict[str, Any] = ({} if rho is None or rho == 1.0
+                                 else {"facecolor": str(0.25 + 0.5 * min(rho, 1.5) / 1.5)})
         _draw(ax, spec, **style)
     for mover, mspec in zip(result.movers, sc.movers):
         path = mover["path"]
         _draw(ax, mspec.obstacle, tuple(path[0]), facecolor="none", linestyle="--")
         _draw(ax, mspec.obstacle, tuple(path[-1]))
-        xs, ys = zip(*path)
         ax.annotate("", xy=path[-1], xytext=path[0],
                     arrowprops={"arrowstyle": "->", "color": "0.3", "linestyle": "--"})
         for label, p in zip(mover["labels"], path):

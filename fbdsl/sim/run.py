@@ -102,7 +102,7 @@ def simulate(ctl: Controller, scenario: Scenario, backend: str = "numpy", seed: 
     reached = False
     t = 0.0
     tick = 0
-    max_ticks = int(round(sc.time_limit_s / sc.control_period_s))
+    max_ticks = round(sc.time_limit_s / sc.control_period_s)
     while True:
         x, y = robot.xy
         goal_mm = math.hypot(gx - x, gy - y)

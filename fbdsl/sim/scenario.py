@@ -247,21 +247,24 @@ def _obstacle(d: dict[str, Any], center: Point | None = None) -> ObstacleSpec:
         d = {**d, "center": list(center)}
     shape = d["shape"]
     refl = d.get("reflectivity")
-    common = {"reflectivity": None if refl is None else float(refl),
-              "label": str(d.get("label", ""))}
+    rho = None if refl is None else float(refl)
+    label = str(d.get("label", ""))
     if shape == "circle":
-        return ObstacleSpec("circle", center=_pt(d["center"]), radius=float(d["radius"]), **common)
+        return ObstacleSpec("circle", center=_pt(d["center"]), radius=float(d["radius"]),
+                            reflectivity=rho, label=label)
     if shape == "box":
         return ObstacleSpec("box", center=_pt(d["center"]), size=_pt(d["size"]),
-                            angle_deg=float(d.get("angle_deg", 0.0)), **common)
+                            angle_deg=float(d.get("angle_deg", 0.0)), reflectivity=rho,
+                            label=label)
     if shape == "polygon":
         pts = tuple(_pt(p) for p in d["points"])
         cx = sum(p[0] for p in pts) / len(pts)
         cy = sum(p[1] for p in pts) / len(pts)
-        return ObstacleSpec("polygon", center=(cx, cy), points=pts, **common)
+        return ObstacleSpec("polygon", center=(cx, cy), points=pts, reflectivity=rho,
+                            label=label)
     if shape == "segment":
         return ObstacleSpec("segment", points=(_pt(d["a"]), _pt(d["b"])),
-                            radius=float(d.get("radius", 10.0)), **common)
+                            radius=float(d.get("radius", 10.0)), reflectivity=rho, label=label)
     raise ScenarioError(f"unknown obstacle shape '{shape}' (circle, box, polygon, segment)")
 
 

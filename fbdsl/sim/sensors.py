@@ -52,7 +52,7 @@ class IRRing:
         body = robot.body
         out = []
         for s in self.sensors:
-            origin = body.local_to_world((s.x, s.y))
+            origin = body.local_to_world((float(s.x or 0.0), float(s.y or 0.0)))
             direction = body.angle + math.radians(s.theta)
             end = (origin.x + cast * math.cos(direction), origin.y + cast * math.sin(direction))
             inside = world.space.point_query_nearest(origin, 0.0, self._filter)

@@ -36,8 +36,8 @@ def make_shape(body: pymunk.Body, spec: ObstacleSpec, local: bool) -> pymunk.Sha
         pts = [(x - ox + cx, y - oy + cy) for x, y in spec.points]
         return pymunk.Poly(body, pts)
     if spec.shape == "segment":
-        a, b = spec.points
-        return pymunk.Segment(body, a, b, spec.radius)
+        end_a, end_b = spec.points
+        return pymunk.Segment(body, end_a, end_b, spec.radius)
     raise ValueError(f"unknown obstacle shape '{spec.shape}'")
 
 
@@ -142,6 +142,7 @@ class World:
         return shape
 
     def remove_obstacle(self, shape: pymunk.Shape) -> None:
+        assert shape.body is not None
         self.space.remove(shape, shape.body)
         self.obstacle_shapes.remove(shape)
         del self.reflectivity[shape]
@@ -169,6 +170,7 @@ class World:
 
 def _vertices(shape: pymunk.Shape) -> tuple[list[pymunk.Vec2d], float]:
     """World-space vertices of a polygon or segment, and the shape's rounding radius."""
+    assert shape.body is not None
     t = shape.body.local_to_world
     if isinstance(shape, pymunk.Poly):
         return [t(v) for v in shape.get_vertices()], shape.radius
@@ -186,6 +188,7 @@ def clearance(a: pymunk.Shape, b: pymunk.Shape) -> float:
     if isinstance(b, pymunk.Circle) and not isinstance(a, pymunk.Circle):
         a, b = b, a
     if isinstance(a, pymunk.Circle):
+        assert a.body is not None
         centre = a.body.local_to_world(a.offset)
         return b.point_query(centre).distance - a.radius
     best = math.inf
