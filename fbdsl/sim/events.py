@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
+import numpy as np
 import pymunk
 
 from fbdsl.sim.robot import Koala
@@ -28,12 +30,13 @@ class Insertions:
     spec: InsertionSpec
     goal: Point
     initial_distance: float
+    rng: np.random.Generator
     fractions: tuple[float, ...] = ()
     done: int = 0
     current: pymunk.Shape | None = None
     placed_at: float = 0.0
     removed_at: float = -math.inf
-    log: list[dict[str, float]] = field(default_factory=list)
+    log: list[dict[str, Any]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.fractions = self.spec.fractions()
@@ -57,8 +60,12 @@ class Insertions:
         depth = ob.radius if ob.shape == "circle" else 0.5 * ob.size[0]
         reach = 0.5 * robot.geometry.body_mm + self.spec.ahead_mm + depth
         theta = robot.heading
-        pos = (x + reach * math.cos(theta), y + reach * math.sin(theta))
-        shape = world.add_obstacle(ob, pos, theta)
+        side, turn = self.rng.normal(0.0, 1.0, 2)      # drawn even with no jitter
+        side *= self.spec.lateral_jitter_mm
+        turn = math.radians(turn * self.spec.angle_jitter_deg)
+        pos = (x + reach * math.cos(theta) - side * math.sin(theta),
+               y + reach * math.sin(theta) + side * math.cos(theta))
+        shape = world.add_obstacle(ob, pos, theta + turn)
         if not world.is_free(shape, PLACE_MARGIN_MM):
             world.remove_obstacle(shape)
             return
@@ -66,4 +73,4 @@ class Insertions:
         self.placed_at = t
         self.done += 1
         self.log.append({"placed_s": t, "x": pos[0], "y": pos[1],
-                         "heading_deg": math.degrees(theta), "removed_s": math.nan})
+                         "heading_deg": math.degrees(theta + turn), "removed_s": None})

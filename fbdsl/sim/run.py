@@ -46,7 +46,7 @@ class RunResult:
     metrics: dict[str, Any]
     trajectory: list[dict[str, Any]]
     sensors: list[dict[str, Any]]
-    insertions: list[dict[str, float]] = field(default_factory=list)
+    insertions: list[dict[str, Any]] = field(default_factory=list)
     movers: list[dict[str, Any]] = field(default_factory=list)
     final_xy: tuple[float, float] = (0.0, 0.0)
     body_mm: float = 320.0
@@ -92,8 +92,11 @@ def simulate(ctl: Controller, scenario: Scenario, backend: str = "numpy", seed: 
     executor = make_executor(ev)
     battery = Battery(sc.battery, sc.robot.mass_kg, geometry.track_mm)
     gx, gy = sc.goal
+    # A separate stream for the person placing obstacles, so sensor noise does not
+    # depend on whether a scenario has insertions.
     insertions = Insertions(sc.insertions, sc.goal,
-                            math.hypot(gx - sc.start[0], gy - sc.start[1]))
+                            math.hypot(gx - sc.start[0], gy - sc.start[1]),
+                            np.random.default_rng([seed, 1]))
     substeps = max(1, round(sc.control_period_s / sc.physics_dt_s))
     dt = sc.control_period_s / substeps
     pending: deque[dict[str, float]] = deque()

@@ -110,7 +110,9 @@ class InsertionSpec:
     time, ``ahead_mm`` in front of its front face, taken away after ``hold_s``.  Insertion i
     happens once the robot has covered fraction ``progress[0] + i * step`` of the initial
     straight-line distance to the goal (evenly spread over ``progress``), at least ``gap_s``
-    after the previous one was removed — so both controllers meet them at the same places."""
+    after the previous one was removed — so both controllers meet them at the same places.
+    ``lateral_jitter_mm`` / ``angle_jitter_deg`` (default 0: exactly square in front) add a
+    seeded Gaussian offset across the heading and a turn, as a person's hand would."""
 
     count: int = 0
     obstacle: ObstacleSpec = ObstacleSpec("box", size=(200.0, 200.0))
@@ -118,6 +120,8 @@ class InsertionSpec:
     hold_s: float = 4.0
     gap_s: float = 2.0
     progress: Point = (0.1, 0.8)
+    lateral_jitter_mm: float = 0.0
+    angle_jitter_deg: float = 0.0
 
     def fractions(self) -> tuple[float, ...]:
         """The progress fractions at which the insertions are due."""
@@ -309,6 +313,8 @@ def _build(raw: dict[str, Any], src: str, params: tuple[tuple[str, float], ...])
             hold_s=float(ins.get("hold_s", 4.0)),
             gap_s=float(ins.get("gap_s", 2.0)),
             progress=_pt(ins.get("progress", (0.1, 0.8))),
+            lateral_jitter_mm=float(ins.get("lateral_jitter_mm", 0.0)),
+            angle_jitter_deg=float(ins.get("angle_jitter_deg", 0.0)),
         )
     cor = raw.get("corridor")
     corridor = None
