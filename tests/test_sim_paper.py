@@ -92,8 +92,10 @@ def test_insertions_fb_battery_drop_below_typical_at_every_k():
 
 @pytest.mark.xfail(strict=True, reason=(
     "not reproduced: k=0->6 the typical navigator's time grows by about 40 s and F-B's by "
-    "about 33 s (ratio ~1.2, the paper's Fig 21 shows ~60 s vs ~0): each insertion stops "
-    "F-B too (it backs up from a box 150 mm ahead, then goes round it)"))
+    "about 33 s (ratio ~1.2; the paper's Fig 21 shows ~60 s vs ~0): with a box 150 mm "
+    "ahead F-B's front sensors are NEAR on both sides, both motors drop to about zero or "
+    "below and it creeps until the box is taken away (~5 s per insertion; a seeded "
+    "placement jitter of 60 mm / 15 deg gives the same)"))
 def test_insertions_typical_time_grows_twice_as_much_as_fb():
     """Fig 21 (top): the typical navigator's time grows with k, F-B's hardly."""
     def growth(name):
