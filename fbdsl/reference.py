@@ -393,6 +393,9 @@ class Trace:
 
 def trace(ctl: ir.Controller, inputs: Mapping[str, float]) -> Trace:
     """Evaluate one row and keep every intermediate value."""
+    if ctl.machine is not None:
+        raise NotImplementedError(f"reference: '{ctl.name}' is a switching controller; "
+                                  "evaluate it with fbdsl.machine")
     missing = [i.name for i in ctl.crisp_inputs if i.name not in inputs]
     if missing:
         raise KeyError(f"missing input(s) for controller '{ctl.name}': {', '.join(missing)}")

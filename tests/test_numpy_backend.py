@@ -99,6 +99,12 @@ def test_unhandled_nodes_fail_loudly_naming_backend_and_node(koala):
         nb.generate(_with(koala, defuzz=ir.Defuzz.BISECTOR, method=ir.Method.DIRECT))
 
 
+def test_switching_controllers_are_refused_loudly(koala):
+    machine = dataclasses.replace(koala, machine=object())
+    with pytest.raises(NotImplementedError, match="numpy backend.*mode machine"):
+        nb.generate(machine)
+
+
 # ----------------------------------------------------------------------------- loading
 
 

@@ -529,6 +529,9 @@ def _clipped(w, x0, x1, y0, y1):
 
 def generate(ctl: ir.Controller) -> str:
     """The source of the NumPy module for ``ctl`` (byte-identical for the same IR)."""
+    if ctl.machine is not None:
+        raise NotImplementedError(f"{BACKEND} backend: no rendering for the mode machine of "
+                                  f"switching controller '{ctl.name}'")
     g = _Gen(ctl)
     w = g.w
     crisp = [g.names[i.name] for i in ctl.crisp_inputs]
