@@ -409,8 +409,10 @@ class _Gen:
                 self.constants.append(f"{g} = {SHAPES[fs.shape](xs, fs.params)}"
                                       f"  # {out.name} is {fs.name}")
             g = self.grids[key]
-            implied = IMPLICATIONS[self.ops.implication](self.w, f"{d}[:, None]", g)
-            acc = self.w.bind(AGGREGATIONS[self.ops.aggregation](self.w, acc, implied), "agg")
+            # Fixed names, rebound rule after rule: one (rows, N) accumulator stays alive.
+            self.w.emit(f"imp = {IMPLICATIONS[self.ops.implication](self.w, f'{d}[:, None]', g)}")
+            self.w.emit(f"agg = {AGGREGATIONS[self.ops.aggregation](self.w, acc, 'imp')}")
+            acc = "agg"
         return acc
 
 
