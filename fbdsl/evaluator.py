@@ -34,6 +34,9 @@ def as_batch(ctl: Controller, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, 
     if missing:
         raise KeyError(f"missing input(s) for controller '{ctl.name}': {', '.join(missing)}")
     arrays = [np.atleast_1d(np.asarray(inputs[n], dtype=np.float64)) for n in names]
+    if arrays and all(a.ndim == 1 and a.shape == arrays[0].shape
+                      and a.flags.c_contiguous for a in arrays):
+        return dict(zip(names, arrays))          # fast path: nothing to broadcast
     if any(a.ndim != 1 for a in arrays):
         raise ValueError("inputs must be scalars or 1-D arrays")
     shape = np.broadcast_shapes(*(a.shape for a in arrays)) if arrays else (1,)
