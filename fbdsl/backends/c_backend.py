@@ -85,9 +85,9 @@ def is_safe_ident(name: str) -> bool:
 def mangle(names: Sequence[str]) -> dict[str, str]:
     """Map each name to a distinct, safe C identifier, deterministically.
 
-    Safe names keep their spelling.  Others become a safe spelling (``int`` -> ``int_``,
-    ``_Bool`` -> ``v_Bool``, ``a__b`` -> ``a_0_b``) and, if that is taken, get ``_2``,
-    ``_3``, ... in the order given.  Safe names are placed first so a mangled name never
+    Safe names keep their spelling.  Others become a safe spelling (``int`` -> ``v_int_``,
+    ``_Bool`` -> ``v_Bool``, ``a__b`` -> ``a_0_b``) and, if that is taken, get ``2``,
+    ``3``, ... (``_2`` after a letter) in the order given.  Safe names are placed first so a mangled name never
     displaces a name the user wrote verbatim.
     """
     taken: set[str] = {n for n in names if is_safe_ident(n)}
@@ -102,10 +102,12 @@ def mangle(names: Sequence[str]) -> dict[str, str]:
         if base.endswith("_t") or base in RESERVED or RESERVED_PATTERN.search(base):
             base = "v_" + base + "_"
         base = base.replace("__", "_0_")
+        if not is_safe_ident(base):
+            raise AssertionError(f"{BACKEND} backend: cannot mangle {name!r} (got {base!r})")
         candidate, k = base, 1
-        while candidate in taken or not is_safe_ident(candidate):
+        while candidate in taken:
             k += 1
-            candidate = f"{base}_{k}"
+            candidate = f"{base}{k}" if base.endswith("_") else f"{base}_{k}"
         taken.add(candidate)
         result[name] = candidate
     return result

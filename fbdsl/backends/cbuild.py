@@ -147,7 +147,9 @@ class CEvaluator:
         """Results for a batch of rows via ``<name>_step_batch`` (float64 arrays)."""
         batch = as_batch(self.controller, inputs)
         n = len(next(iter(batch.values()))) if batch else 1
-        arrays = [np.ascontiguousarray(batch[name], dtype=self.dtype) for name in self._in_names]
+        with np.errstate(over="ignore"):   # float mode: beyond FLT_MAX is +-inf, then clamped
+            arrays = [np.ascontiguousarray(batch[name], dtype=self.dtype)
+                      for name in self._in_names]
         outs = [np.empty(n, dtype=self.dtype) for _ in self._out_names]
         ins = (ctypes.c_void_p * max(1, len(arrays)))(*[a.ctypes.data for a in arrays])
         res = (ctypes.c_void_p * max(1, len(outs)))(*[a.ctypes.data for a in outs])
