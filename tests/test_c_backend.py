@@ -25,6 +25,7 @@ import random
 import re
 import struct
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -173,6 +174,20 @@ def test_every_controller_compiles_warning_free(tmp_path, real):
     for ctl in ctls:
         files.update(c_backend.generate(ctl, real))
     assert len(files) == 2 * len(ctls)
+    proc = compile_c(files, tmp_path, WARNINGS)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+
+
+@pytest.mark.parametrize("real", c_backend.REAL_TYPES)
+def test_random_rule_files_compile_warning_free(tmp_path, real):
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from rulegen import random_rules
+
+    files: dict[str, str] = {}
+    for seed in range(60):
+        files.update(c_backend.generate(
+            compile_text(random_rules(seed), filename=f"random{seed}.rules"), real))
     proc = compile_c(files, tmp_path, WARNINGS)
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""

@@ -102,8 +102,8 @@ def test_float_driver_builds_and_prints_float_results(tmp_path):
     text, data = rows_csv(200, seed=3)
     got = parse(run(exe, text).stdout)
     ref = cbuild.load(compile_file(KOALA), real="float").evaluate(data)
-    for name in ref:
-        np.testing.assert_array_equal(got[name], ref[name])   # %.9g round-trips a float
+    for name in ref:   # %.9g round-trips a float: read it back as one
+        np.testing.assert_array_equal(got[name].astype(np.float32), ref[name])
 
 
 @pytest.mark.parametrize("text, message", [
