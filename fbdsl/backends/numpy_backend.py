@@ -20,6 +20,7 @@ import math
 import os
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -27,6 +28,9 @@ import numpy.typing as npt
 from fbdsl import ir, reference, setmath
 from fbdsl.evaluator import as_batch
 from fbdsl.fsutil import write_atomic
+
+if TYPE_CHECKING:
+    from fbdsl.backends.numpy_machine import NumpyMachine
 
 BACKEND = "numpy"
 #: Rows per block (temporaries of 128 KiB stay in cache; measured best on the Koala rules).
@@ -277,10 +281,14 @@ def expr(w: Writer, e: ir.Expr, names: Mapping[str, str]) -> str:
 
 
 class _Gen:
-    """Generates the block function of one controller."""
+    """Generates the block function of one controller.
 
-    def __init__(self, ctl: ir.Controller):
+    ``prefix`` keeps the module-level names (sample grids) of several controllers apart
+    when one module holds them all (a switching controller's modes)."""
+
+    def __init__(self, ctl: ir.Controller, prefix: str = ""):
         self.ctl = ctl
+        self.prefix = prefix
         self.ops = ctl.operators
         self.w = Writer()
         self.names = {i.name: f"x_{i.name}" for i in ctl.inputs}
@@ -288,6 +296,32 @@ class _Gen:
         self.memberships: dict[tuple[str, str], str] = {}
         self.constants: list[str] = []   # module-level lines (sample grids)
         self.grids: dict[tuple[str, str], str] = {}
+
+    def body(self) -> list[str]:
+        """Emit the whole evaluation (inputs, rules, outputs, commands); return the names
+        holding the results, in ``result_names`` order (the caller emits the return)."""
+        w = self.w
+        self.inputs()
+        degrees = self.rules()
+        self.outputs(degrees)
+        w.emit("# results")
+        results = []
+        for c in self.ctl.commands:
+            if not c.lo <= c.hi:
+                raise ValueError(f"command '{c.name}' has an empty clamp range")
+            value = expr(w, c.expr, self.names)
+            name = f"c_{c.name}"
+            w.emit(f"{name} = np.clip({value}, {lit(c.lo)}, {lit(c.hi)})  # NaN passes through")
+            results.append(name)
+        if not self.ctl.commands:
+            results = [self.names[o.name] for o in self.ctl.outputs]
+        return results
+
+    def block_rows(self) -> int:
+        """Rows per block: bounded by BLOCK_CELLS for sampled defuzzification."""
+        if self.ops.method is ir.Method.SAMPLED:
+            return max(1, min(BLOCK_ROWS, BLOCK_CELLS // self.ops.samples))
+        return BLOCK_ROWS
 
     # -- inputs and antecedents
     def inputs(self) -> None:
@@ -388,7 +422,7 @@ class _Gen:
     def grid(self, out: ir.Output) -> tuple[str, float]:
         """Module-level cell centres of an output (``lo + (k + 0.5) * dx``) and dx."""
         dx = (out.hi - out.lo) / self.ops.samples
-        name = f"X_{out.name}"
+        name = f"X_{self.prefix}{out.name}"
         line = f"{name} = {lit(out.lo)} + (np.arange({self.ops.samples}) + 0.5) * {lit(dx)}"
         if line not in self.constants:
             self.constants.append(line)
@@ -405,7 +439,7 @@ class _Gen:
         for fs, d in fired:
             key = (out.name, fs.name)
             if key not in self.grids:
-                self.grids[key] = g = f"G{len(self.grids)}"
+                self.grids[key] = g = f"G{self.prefix}{len(self.grids)}"
                 self.constants.append(f"{g} = {SHAPES[fs.shape](xs, fs.params)}"
                                       f"  # {out.name} is {fs.name}")
             g = self.grids[key]
@@ -532,31 +566,18 @@ def _clipped(w, x0, x1, y0, y1):
 def generate(ctl: ir.Controller) -> str:
     """The source of the NumPy module for ``ctl`` (byte-identical for the same IR)."""
     if ctl.machine is not None:
-        raise NotImplementedError(f"{BACKEND} backend: no rendering for the mode machine of "
-                                  f"switching controller '{ctl.name}'")
+        from fbdsl.backends import numpy_machine
+
+        return numpy_machine.generate(ctl)
     g = _Gen(ctl)
     w = g.w
     crisp = [g.names[i.name] for i in ctl.crisp_inputs]
     w.indent = 1
-    g.inputs()
-    degrees = g.rules()
-    g.outputs(degrees)
-    w.emit("# results")
-    results = []
-    for c in ctl.commands:
-        if not c.lo <= c.hi:
-            raise ValueError(f"command '{c.name}' has an empty clamp range")
-        value = expr(w, c.expr, g.names)
-        name = f"c_{c.name}"
-        w.emit(f"{name} = np.clip({value}, {lit(c.lo)}, {lit(c.hi)})  # NaN passes through")
-        results.append(name)
-    if not ctl.commands:
-        results = [g.names[o.name] for o in ctl.outputs]
+    results = g.body()
     w.emit(f"return ({', '.join(results)}{',' if len(results) == 1 else ''})")
 
     sampled = ctl.operators.method is ir.Method.SAMPLED
-    rows = max(1, min(BLOCK_ROWS, BLOCK_CELLS // ctl.operators.samples)) if sampled \
-        else BLOCK_ROWS
+    rows = g.block_rows()
     src = os.path.basename(ctl.span.file)
     ops = ctl.operators
     out = [
@@ -610,6 +631,15 @@ def generate(ctl: ir.Controller) -> str:
     return "\n".join(out) + "\n"
 
 
+def exec_source(ctl: ir.Controller, source: str) -> dict[str, object]:
+    """Run generated source as an in-memory module (tracebacks show its lines)."""
+    filename = f"<fbdsl-numpy:{ctl.name}>"
+    linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
+    namespace: dict[str, object] = {"__name__": f"fbdsl_generated_{ctl.name}"}
+    exec(compile(source, filename, "exec"), namespace)  # noqa: S102 - our own output
+    return namespace
+
+
 class NumpyEvaluator:
     """An :class:`~fbdsl.evaluator.Evaluator` running generated NumPy code in memory."""
 
@@ -618,18 +648,19 @@ class NumpyEvaluator:
     def __init__(self, ctl: ir.Controller, source: str):
         self.controller = ctl
         self.source = source
-        filename = f"<fbdsl-numpy:{ctl.name}>"
-        linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
-        namespace: dict[str, object] = {"__name__": f"fbdsl_generated_{ctl.name}"}
-        exec(compile(source, filename, "exec"), namespace)  # noqa: S102 - our own output
-        self._evaluate = namespace["evaluate"]
+        self._evaluate = exec_source(ctl, source)["evaluate"]
 
     def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
         return self._evaluate(as_batch(self.controller, inputs))  # type: ignore[operator]
 
 
-def load(ctl: ir.Controller) -> NumpyEvaluator:
-    """Generate and load the NumPy evaluator of ``ctl`` without writing any file."""
+def load(ctl: ir.Controller) -> NumpyEvaluator | NumpyMachine:
+    """Generate and load the NumPy evaluator of ``ctl`` without writing any file (for a
+    switching controller: a :class:`~fbdsl.evaluator.StatefulEvaluator`)."""
+    if ctl.machine is not None:
+        from fbdsl.backends.numpy_machine import NumpyMachine
+
+        return NumpyMachine(ctl, generate(ctl))
     return NumpyEvaluator(ctl, generate(ctl))
 
 

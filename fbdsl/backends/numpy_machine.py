@@ -1,0 +1,505 @@
+"""The NumPy backend for switching controllers: one module running the mode machine over a
+batch of N independent states.
+
+The generated module holds every mode's sub-controller as a ``_block_<mode>`` function
+(the stateless backend's straight-line code, with names kept apart per mode) that also
+returns what the transition conditions read from that mode: sanitized input values and
+``degree(...)`` antecedents.  ``step(state, inputs)`` is the reference step
+(``fbdsl.machine``) vectorized over the rows with masks: every row's transitions, holds,
+dwell and watch-turn-go phase are decided at once with ``np.where``, rows in different
+modes side by side.  A mode's block runs (over all rows) only when some row needs it in
+this step: a condition of a transition out of a mode that some row is in reads it, or
+some row drives with it.
+
+Closed vocabularies have one table each: ``MODE_KINDS`` (how a mode drives),
+``COMPARE_OPS``, ``BOOL_OPS``; expressions reuse the stateless backend's ``FUNCTIONS`` and
+``BINARY``.  A node without an entry raises NotImplementedError naming backend and node.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from fbdsl import ir, reference
+from fbdsl.backends.numpy_backend import (
+    _CLIPPED,
+    BACKEND,
+    BINARY,
+    FUNCTIONS,
+    Writer,
+    _Gen,
+    exec_source,
+    expr,
+    lit,
+    unsupported,
+)
+from fbdsl.machine import COMPARE, TURN, WATCH
+
+# ----------------------------------------------------------------------------- tables
+
+#: Comparison operator -> NumPy operator (NaN compares false, as in the reference).
+COMPARE_OPS: dict[str, str] = {"<": "<", "<=": "<=", ">": ">", ">=": ">="}
+
+
+def _and(parts: list[str]) -> str:
+    return "(" + " & ".join(parts) + ")"
+
+
+def _or(parts: list[str]) -> str:
+    return "(" + " | ".join(parts) + ")"
+
+
+def _not(parts: list[str]) -> str:
+    if len(parts) != 1:
+        raise ValueError("'not' takes one operand")
+    return f"(~{parts[0]})"
+
+
+#: Boolean operator -> rendering of its (boolean array) operands.
+BOOL_OPS: dict[str, Callable[[list[str]], str]] = {"and": _and, "or": _or, "not": _not}
+
+# ----------------------------------------------------------------------------- module text
+
+_HELPERS = '''
+def _wrap(a):
+    """wrap(a) of fbdsl.machine (while a > 180: a -= 360; while a <= -180: a += 360),
+    exactly: for finite |a| < 2**53 every step of those loops is exact, so the result is
+    the one value in (-180, 180] congruent to a modulo 360, which fmod gives exactly too.
+    NaN stays NaN; the loops never end for +-inf, so no caller can rely on those."""
+    r = np.fmod(a, 360.0)
+    r = np.where(r > 180.0, r - 360.0, np.where(r <= -180.0, r + 360.0, r)) + 0.0
+    return np.where(a == 0.0, a, r)   # the loops keep -0.0, fmod makes -360 -> -0.0
+
+
+def _column(value, n):
+    """One input as a float64 array of length n (scalars and length-1 arrays broadcast)."""
+    if type(value) is np.ndarray and value.shape == (n,) and value.dtype == np.float64:
+        return value
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape == (n,):
+        return a
+    if a.ndim > 1:
+        raise ValueError("inputs must be scalars or 1-D arrays")
+    return np.broadcast_to(a, (n,))
+
+
+def _run(block, rows, n, *columns):
+    """A mode's block over all n rows, in slices of at most `rows` (bounded memory)."""
+    if n <= rows:
+        return block(*columns)
+    parts = [block(*(c[s:s + rows] for c in columns)) for s in range(0, n, rows)]
+    return tuple(np.concatenate([np.broadcast_to(v, (min(rows, n - k * rows),))
+                                 for k, v in enumerate(values)]) for values in zip(*parts))
+'''
+
+
+@dataclass
+class _Block:
+    """One mode's generated block and where its returned values sit."""
+
+    mode: ir.Mode
+    name: str                      # the Python name holding its results in step()
+    function: str                  # _block_<mode>
+    params: list[str]              # raw input columns it takes (r_<input>)
+    rows: int                      # rows per slice
+    lines: list[str]
+    constants: list[str]
+    index: dict[object, int] = field(default_factory=dict)  # result/input/degree -> slot
+
+
+def _cond_nodes(c: ir.Condition) -> list[ir.CondExpr]:
+    """Every expression leaf-or-node a condition reads (ScopedVar/Degree included)."""
+    if isinstance(c, ir.Compare):
+        return [*_expr_nodes(c.left), *_expr_nodes(c.right)]
+    if isinstance(c, ir.BoolOp):
+        return [n for p in c.operands for n in _cond_nodes(p)]
+    raise unsupported(c)
+
+
+def _expr_nodes(e: ir.CondExpr) -> list[ir.CondExpr]:
+    if isinstance(e, ir.Neg):
+        return [e, *_expr_nodes(e.operand)]
+    if isinstance(e, ir.BinOp):
+        return [e, *_expr_nodes(e.left), *_expr_nodes(e.right)]
+    if isinstance(e, ir.Call):
+        return [e, *(n for a in e.args for n in _expr_nodes(a))]
+    return [e]
+
+
+def _reads(e: ir.CondExpr) -> bool:
+    """Whether an expression reads a value (else it is a constant, folded at compile time)."""
+    return any(isinstance(n, ir.ScopedVar | ir.Degree) for n in _expr_nodes(e))
+
+
+def _degree_key(d: ir.Degree) -> tuple[str, str]:
+    return ("degree", repr(_strip(d.antecedent)))
+
+
+def _strip(a: ir.Antecedent) -> object:
+    """An antecedent without spans, so equal tests share one computed degree."""
+    if isinstance(a, ir.Is):
+        return ("is", a.var, a.set, tuple(h.value for h in a.hedges))
+    if isinstance(a, ir.Not):
+        return ("not", _strip(a.operand))
+    if isinstance(a, ir.And | ir.Or):
+        return (type(a).__name__, tuple(_strip(o) for o in a.operands))
+    raise unsupported(a)
+
+
+class _MachineGen:
+    """Generates the module of one switching controller."""
+
+    def __init__(self, ctl: ir.Controller):
+        m = ctl.machine
+        if not isinstance(m, ir.Machine):
+            raise NotImplementedError(f"{BACKEND} backend: no rendering for the mode machine "
+                                      f"{m!r} of switching controller '{ctl.name}'")
+        self.ctl, self.m = ctl, m
+        self.w = Writer()
+        self.own = {i.name: f"p_{i.name}" for i in m.inputs}
+        self.blocks: dict[str, _Block] = {}
+        reads = [n for t in m.transitions for n in _cond_nodes(t.condition)]
+        for mode in m.modes:
+            if mode.kind not in MODE_KINDS:
+                raise unsupported(mode.kind)
+            if mode.controller is not None:
+                self.blocks[mode.name] = self._block(mode, reads)
+
+    # -- the per-mode blocks
+    def _block(self, mode: ir.Mode, reads: list[ir.CondExpr]) -> _Block:
+        sub = mode.controller
+        assert sub is not None
+        g = _Gen(sub, prefix=f"m{mode.id}_")
+        g.w.indent = 1
+        values = g.body()
+        blk = _Block(mode, f"b{mode.id}", f"_block_{mode.name}",
+                     [f"r_{i.name}" for i in sub.crisp_inputs], g.block_rows(), [], [])
+        for k, name in enumerate(sub.result_names):
+            blk.index[("result", name)] = k
+        exported = False
+        for node in reads:
+            if isinstance(node, ir.ScopedVar) and node.scope == mode.name:
+                key: object = ("input", node.name)
+                if key not in blk.index:
+                    if not exported:
+                        g.w.emit("# what the transition conditions read")
+                        exported = True
+                    blk.index[key] = len(values)
+                    values.append(g.names[node.name])
+            elif isinstance(node, ir.Degree) and node.scope == mode.name:
+                key = _degree_key(node)
+                if key not in blk.index:
+                    if not exported:
+                        g.w.emit("# what the transition conditions read")
+                        exported = True
+                    name = f"deg{len(values)}"
+                    g.w.emit(f"{name} = {g.antecedent(node.antecedent)}  # degree")
+                    blk.index[key] = len(values)
+                    values.append(name)
+        g.w.emit(f"return ({', '.join(values)}{',' if len(values) == 1 else ''})")
+        params = [g.names[i.name] for i in sub.crisp_inputs]
+        src = os.path.basename(sub.span.file)
+        blk.lines = [
+            f"def {blk.function}({', '.join(params)}):",
+            f'    """Mode \'{mode.name}\' ({mode.kind.value}): controller \'{sub.name}\' '
+            f'({src}); returns',
+            f"    {', '.join(sub.result_names)}, then what the conditions read.\"\"\"",
+            *g.w.lines,
+        ]
+        blk.constants = g.constants
+        return blk
+
+    def need(self, mode_name: str) -> str:
+        """Emit the (lazy) evaluation of a mode's block; return the name holding it."""
+        blk = self.blocks[mode_name]
+        self.w.emit(f"if {blk.name} is None:")
+        self.w.emit(f"    {blk.name} = _run({blk.function}, {blk.rows}, n"
+                    f"{''.join(', ' + p for p in blk.params)})")
+        return blk.name
+
+    # -- conditions
+    def cexpr(self, e: ir.CondExpr) -> str:
+        w = self.w
+        if not _reads(e):
+            return lit(reference.eval_expr(e, {}))   # type: ignore[arg-type]
+        if isinstance(e, ir.ScopedVar):
+            if e.scope is None:
+                return self.own[e.name]
+            blk = self.blocks[e.scope]
+            return f"{blk.name}[{blk.index[('input', e.name)]}]"
+        if isinstance(e, ir.Degree):
+            blk = self.blocks[e.scope]
+            return f"{blk.name}[{blk.index[_degree_key(e)]}]"
+        if isinstance(e, ir.Neg):
+            return f"(-{self.cexpr(e.operand)})"
+        if isinstance(e, ir.BinOp):
+            if e.op not in BINARY:
+                raise unsupported(e)
+            return f"({self.cexpr(e.left)} {BINARY[e.op]} {self.cexpr(e.right)})"
+        if isinstance(e, ir.Call):
+            if e.func not in FUNCTIONS:
+                raise unsupported(e)
+            return FUNCTIONS[e.func](w, *(self.cexpr(a) for a in e.args))
+        raise unsupported(e)
+
+    def condition(self, c: ir.Condition) -> str:
+        if isinstance(c, ir.Compare):
+            if c.op not in COMPARE_OPS:
+                raise unsupported(c)
+            if not (_reads(c.left) or _reads(c.right)):
+                value = COMPARE[c.op](reference.eval_expr(c.left, {}),  # type: ignore[arg-type]
+                                      reference.eval_expr(c.right, {}))  # type: ignore[arg-type]
+                return "np.True_" if value else "np.False_"
+            return f"({self.cexpr(c.left)} {COMPARE_OPS[c.op]} {self.cexpr(c.right)})"
+        if isinstance(c, ir.BoolOp):
+            if c.op not in BOOL_OPS:
+                raise unsupported(c)
+            return BOOL_OPS[c.op]([self.condition(p) for p in c.operands])
+        raise unsupported(c)
+
+    def scopes(self, c: ir.Condition) -> list[str]:
+        """The modes whose blocks a condition reads, in first-use order."""
+        out: list[str] = []
+        for node in _cond_nodes(c):
+            scope = node.scope if isinstance(node, ir.ScopedVar | ir.Degree) else None
+            if scope is not None and scope not in out:
+                out.append(scope)
+        return out
+
+    # -- the step
+    def step_body(self) -> None:
+        w, m = self.w, self.m
+        w.emit("# this file's own inputs, sanitized by its own definitions")
+        for inp in m.inputs:
+            name = self.own[inp.name]
+            if inp.expr is not None:
+                value = expr(w, inp.expr, self.own)
+                w.emit(f"{name} = np.broadcast_to({value}, (n,))  # derived")
+                w.emit(f"{name} = {_Gen.sanitize(inp, name)}")
+            else:
+                w.emit(f"{name} = {_Gen.sanitize(inp, f'r_{inp.name}')}")
+        w.emit(" = ".join(b.name for b in self.blocks.values()) + " = None"
+               if self.blocks else "pass")
+        w.emit("np.add(s_time_in_mode, p_dt, out=s_time_in_mode)")
+        sources = [md for md in m.modes if md.kind is not ir.ModeKind.HALT
+                   and any(t.source == md.id for t in m.transitions)]
+        if sources:
+            self.transitions(sources)
+        self.drive()
+
+    def transitions(self, sources: list[ir.Mode]) -> None:
+        w, m = self.w, self.m
+        w.emit("# transitions: holds in declaration order, the first firing wins")
+        w.emit("fired = np.zeros(n, dtype=bool)")
+        w.emit("target = s_mode")
+        for md in sources:
+            w.emit(f"in{md.id} = s_mode == {lit(md.id)}  # in mode '{md.name}'")
+        for md in sources:
+            w.emit(f"if in{md.id}.any():")
+            w.indent += 1
+            for k, t in enumerate(m.transitions):
+                if t.source != md.id:
+                    continue
+                tgt = m.modes[t.target]
+                w.emit(f"# transition {k}: {md.name} -> {tgt.name} "
+                       f"(line {t.span.line}) after {t.after!r}")
+                for scope in self.scopes(t.condition):
+                    self.need(scope)
+                w.emit(f"ok = {self.condition(t.condition)}")
+                hold = f"s_hold_{k}"
+                w.emit(f"{hold}[...] = np.where(in{md.id}, np.where(ok, {hold} + p_dt, 0.0), "
+                       f"{hold})")
+                fire = f"in{md.id} & ok & ({hold} >= {lit(t.after)}) & ~fired"
+                if tgt.kind is not ir.ModeKind.HALT:   # dwell never delays a halt
+                    fire += f" & (s_time_in_mode >= {lit(md.dwell)})"
+                w.emit(f"fire = {fire}")
+                w.emit(f"target = np.where(fire, {lit(tgt.id)}, target)")
+                w.emit("fired |= fire")
+            w.indent -= 1
+        w.emit("if fired.any():")
+        w.indent += 1
+        w.emit("s_mode[...] = target")
+        resets = ["s_time_in_mode", *(f"s_hold_{k}" for k in range(len(m.transitions)))]
+        if self._turn_go:
+            resets.append("s_tg_phase")
+        for name in resets:
+            w.emit(f"{name}[...] = np.where(fired, 0.0, {name})")
+        w.indent -= 1
+
+    @property
+    def _turn_go(self) -> bool:
+        return any(md.kind is ir.ModeKind.TURN_GO for md in self.m.modes)
+
+    def drive(self) -> None:
+        w = self.w
+        w.emit("# the (new) mode drives; a halting mode stops both motors")
+        w.emit("v_left = np.zeros(n)")
+        w.emit("v_right = np.zeros(n)")
+        for md in self.m.modes:
+            MODE_KINDS[md.kind](self, md)
+        w.emit("return {'v_left': v_left, 'v_right': v_right, 'mode': s_mode.copy()}")
+
+    def result(self, md: ir.Mode, name: str) -> str:
+        blk = self.blocks[md.name]
+        return f"{blk.name}[{blk.index[('result', name)]}]"
+
+
+def _drive_direct(g: _MachineGen, md: ir.Mode) -> None:
+    w = g.w
+    w.emit(f"at = s_mode == {lit(md.id)}  # mode '{md.name}' (direct)")
+    w.emit("if at.any():")
+    w.indent += 1
+    g.need(md.name)
+    w.emit(f"v_left = np.where(at, {g.result(md, 'v_left')}, v_left)")
+    w.emit(f"v_right = np.where(at, {g.result(md, 'v_right')}, v_right)")
+    w.indent -= 1
+
+
+def _drive_halt(g: _MachineGen, md: ir.Mode) -> None:
+    g.w.emit(f"# mode '{md.name}' halts: v_left = v_right = 0")
+
+
+def _drive_turn_go(g: _MachineGen, md: ir.Mode) -> None:
+    w, tg = g.w, md.turn_go
+    assert tg is not None
+    heading = g.own[tg.heading]
+    speed = lit(tg.turn_speed)
+    w.emit(f"at = s_mode == {lit(md.id)}  # mode '{md.name}' (watch-turn-go on "
+           f"{tg.heading})")
+    w.emit("if at.any():")
+    w.indent += 1
+    w.emit(f"turning = at & (s_tg_phase == {lit(TURN)})")
+    w.emit("watching = at & ~turning")
+    w.emit("if turning.any():")
+    w.indent += 1
+    w.emit(f"err = _wrap(s_tg_target - {heading})")
+    w.emit(f"keep = turning & (np.abs(err) > {lit(tg.tolerance)})")
+    w.emit("done = turning & ~keep")
+    w.emit(f"spin = np.where(err > 0, {speed}, {lit(-tg.turn_speed)})")
+    w.emit("v_left = np.where(keep, -spin, np.where(done, s_tg_speed, v_left))")
+    w.emit("v_right = np.where(keep, spin, np.where(done, s_tg_speed, v_right))")
+    w.emit(f"s_tg_phase[...] = np.where(done, {lit(WATCH)}, s_tg_phase)")
+    w.indent -= 1
+    w.emit("if watching.any():")
+    w.indent += 1
+    g.need(md.name)
+    w.emit(f"steer = {g.result(md, 'steer')}")
+    w.emit(f"speed = {g.result(md, 'speed')}")
+    w.emit("s_tg_speed[...] = np.where(watching, speed, s_tg_speed)")
+    w.emit(f"big = watching & (np.abs(steer) > {lit(tg.deadband)})")
+    w.emit("go = watching & ~big")
+    w.emit(f"s_tg_phase[...] = np.where(big, {lit(TURN)}, s_tg_phase)")
+    w.emit(f"s_tg_target[...] = np.where(big, {heading} + steer, s_tg_target)")
+    w.emit(f"spin = np.where(steer > 0, {speed}, {lit(-tg.turn_speed)})")
+    w.emit("v_left = np.where(big, -spin, np.where(go, speed, v_left))")
+    w.emit("v_right = np.where(big, spin, np.where(go, speed, v_right))")
+    w.indent -= 2
+
+
+#: How each kind of mode produces v_left, v_right (fbdsl.machine._drive).
+MODE_KINDS: dict[ir.ModeKind, Callable[[_MachineGen, ir.Mode], None]] = {
+    ir.ModeKind.DIRECT: _drive_direct,
+    ir.ModeKind.TURN_GO: _drive_turn_go,
+    ir.ModeKind.HALT: _drive_halt,
+}
+
+
+def generate(ctl: ir.Controller) -> str:
+    """The source of the NumPy module of switching controller ``ctl`` (byte-identical for
+    the same IR)."""
+    g = _MachineGen(ctl)
+    m = g.m
+    crisp = [i.name for i in ctl.crisp_inputs]
+    state = [v.name for v in m.state]
+    g.w.indent = 2
+    g.step_body()
+    src = os.path.basename(ctl.span.file)
+    out = [
+        f"# Generated by fbdsl (numpy backend) from switching controller '{ctl.name}' "
+        f"({src}).",
+        "# Do not edit: regenerate with `fbdsl compile`.  Semantics: fbdsl.machine.",
+        f'"""Vectorized NumPy mode machine of the fbdsl switching controller \'{ctl.name}\'.',
+        "",
+        "new_state(n) gives one float64 array per name in STATE; step(state, inputs) advances",
+        "every row by one step in place and returns v_left, v_right and mode arrays.",
+        "",
+        "Modes (id: name, kind, controller):",
+        *(f"  {md.id}: {md.name}, {md.kind.value}"
+          + (f", {os.path.basename(md.controller.span.file)}" if md.controller else "")
+          + (f", dwell {md.dwell!r}" if md.dwell else "")
+          for md in m.modes),
+        '"""',
+        "",
+        "import numpy as np",
+        "",
+        f"INPUTS = {tuple(crisp)!r}",
+        f"RESULTS = {tuple(ir.Machine.RESULTS)!r}",
+        f"STATE = {tuple(state)!r}",
+        f"INITIAL = ({', '.join(lit(v.initial) for v in m.state)}"
+        f"{',' if len(m.state) == 1 else ''})",
+        f"MODES = {tuple(md.name for md in m.modes)!r}",
+    ]
+    constants = [line for b in g.blocks.values() for line in b.constants]
+    if constants:
+        out += ["", "# output cells and the consequent sets' memberships on them", *constants]
+    out += ["", *_HELPERS.strip("\n").splitlines()]
+    if any("_clipped(" in line for b in g.blocks.values() for line in b.lines):
+        out += ["", "", *_CLIPPED.strip("\n").splitlines()]
+    for b in g.blocks.values():
+        out += ["", "", *b.lines]
+    out += [
+        "",
+        "",
+        "def new_state(n=1):",
+        '    """n independent initial states: one float64 array per name in STATE."""',
+        "    return {name: np.full(n, value) for name, value in zip(STATE, INITIAL)}",
+        "",
+        "",
+        "def step(state, inputs):",
+        '    """Advance every row of `state` (mutated in place) by one step; `inputs` has one',
+        '    array (or scalar) per name in INPUTS.  Returns v_left, v_right, mode arrays."""',
+        *(f"    s_{name} = state[{name!r}]" for name in state),
+        "    n = s_mode.shape[0]",
+        "    try:",
+        *(f"        r_{name} = _column(inputs[{name!r}], n)" for name in crisp),
+        "    except KeyError:",
+        "        missing = [name for name in INPUTS if name not in inputs]",
+        "        if not missing:",
+        "            raise",
+        "        raise KeyError('missing input(s): ' + ', '.join(missing)) from None",
+        "    with np.errstate(all='ignore'):",
+        *g.w.lines,
+    ]
+    return "\n".join(out) + "\n"
+
+
+class NumpyMachine:
+    """A :class:`~fbdsl.evaluator.StatefulEvaluator` running a generated mode machine."""
+
+    backend = BACKEND
+
+    def __init__(self, ctl: ir.Controller, source: str):
+        self.controller = ctl
+        self.source = source
+        self.namespace = exec_source(ctl, source)
+        self._new_state = self.namespace["new_state"]
+        self._step = self.namespace["step"]
+
+    def new_state(self, n: int = 1) -> dict[str, np.ndarray]:
+        return self._new_state(n)  # type: ignore[operator, no-any-return]
+
+    def step(self, state: dict[str, np.ndarray],
+             inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
+        return self._step(state, inputs)  # type: ignore[operator, no-any-return]
+
+    def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
+        raise TypeError(f"controller '{self.controller.name}' has modes (state): use "
+                        "new_state() and step()")
+
+
+__all__ = ["BOOL_OPS", "COMPARE_OPS", "MODE_KINDS", "NumpyMachine", "generate"]
