@@ -322,16 +322,24 @@ class Controller:
 #   declaration order, hold_k = hold_k + dt if its condition holds else 0; the first one
 #   whose condition holds with hold_k >= after and time_in_mode >= the mode's dwell (dwell
 #   does not delay a transition into a HALT mode: reaching the goal stops at once) fires:
-#   mode = target, time_in_mode = 0, every hold_k = 0, tg_phase = 0 (watch).
+#   mode = target, time_in_mode = 0, every hold_k = 0, every tg_* = 0 (watch).
 #   Then the (new) mode produces v_left, v_right: DIRECT -> its controller's results;
 #   TURN_GO -> the watch-turn-go executor below; HALT -> 0, 0.
 #
-#   watch-turn-go (state tg_phase 0 = watch/go, 1 = turn; tg_target; tg_speed):
-#   if tg_phase == 1: err = wrap(tg_target - heading); if |err| > tolerance: turn, else
-#   tg_phase = 0 and go at tg_speed.  Otherwise (watch): evaluate steer, speed; tg_speed =
-#   speed; if |steer| > deadband: tg_phase = 1, tg_target = heading + steer, turn by steer;
-#   else go at speed.  turn(e): w = turn_speed if e > 0 else -turn_speed; (v_left, v_right)
-#   = (-w, w).  wrap(a): while a > 180: a -= 360; while a <= -180: a += 360.
+#   watch-turn-go (the typical navigator's executor, SPEC §3; state tg_phase 0 = watch/go,
+#   1 = turn; tg_target; tg_blocked; tg_turn_left; tg_go_left):
+#     if tg_phase == 1: err = wrap(tg_target - heading); tg_turn_left -= dt;
+#        if |err| > tolerance and tg_turn_left > 0: turn(err) and stop here;
+#        else tg_phase = 0, tg_go_left = go_step if tg_blocked else 0.
+#     watch: evaluate steer, speed; going = tg_go_left > 0 and speed > 0; tg_go_left -= dt;
+#        if not going and |steer| > deadband: tg_phase = 1, tg_target = heading + steer,
+#        tg_blocked = (speed <= 0), tg_turn_left = 2*|steer|/turn_rate + 0.5, turn(steer);
+#        else go: (v_left, v_right) = (speed, speed).
+#   turn(e): w = turn_speed if e > 0 else -turn_speed; (v_left, v_right) = (-w, w).
+#   turn_rate = degrees(2*turn_speed/track) (deg/s in place).  A turn still unfinished after
+#   twice its nominal time plus 0.5 s (blocked by an obstacle) is given up.  After a turn
+#   decided while blocked (speed 0: an avoidance turn) the robot goes at least go_step s.
+#   wrap(a): while a > 180: a -= 360; while a <= -180: a += 360.
 
 
 class ModeKind(Enum):
@@ -346,6 +354,8 @@ class TurnGo:
     turn_speed: float      # wheel speed while turning in place, mm/s
     tolerance: float       # degrees: the turn ends within this of the target
     deadband: float        # degrees: smaller steering angles go straight at once
+    go_step: float         # seconds: after an avoidance turn, go at least this long
+    turn_rate: float       # degrees per second while turning in place
 
 
 @dataclass(frozen=True, slots=True)
@@ -421,7 +431,8 @@ class Machine:
     initial: int
     inputs: tuple[Input, ...]      # the parent file's own inputs (dt, heading, dist, ...)
     state: tuple[StateVar, ...]    # every state variable, in order: mode, time_in_mode,
-                                   # hold_0.., then tg_phase, tg_target, tg_speed if needed
+                                   # hold_0.., then tg_phase, tg_target, tg_blocked,
+                                   # tg_turn_left, tg_go_left if a mode is TURN_GO
     span: Span
 
     RESULTS = ("v_left", "v_right", "mode")

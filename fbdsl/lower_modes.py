@@ -12,6 +12,7 @@ step function keeps between calls is listed in ``Machine.state``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
@@ -25,7 +26,10 @@ if TYPE_CHECKING:
 #: (relative path, span of the path, span of the mode) -> compiled sub-controller or None.
 LoadSub = Callable[[str, Span], "ir.Controller | None"]
 
-_TURN_GO_CONSTANTS = ("turn_speed", "turn_tolerance", "turn_deadband")
+_TURN_GO_CONSTANTS = ("turn_speed", "turn_tolerance", "turn_deadband", "go_step")
+#: The executor's turn-state variables (see the watch-turn-go text in fbdsl/ir.py).
+TURN_GO_STATE = ("tg_phase", "tg_target", "tg_blocked", "tg_turn_left", "tg_go_left")
+DEFAULT_TRACK_MM = 285.0
 _DIRECT_RESULTS = ("v_left", "v_right")
 _TURN_GO_RESULTS = ("steer", "speed")
 _NOT_IN_SWITCHING = (S.RuleDecl, S.ConnectDecl, S.OutputDecl, S.CommandDecl, S.Setting)
@@ -80,7 +84,7 @@ def lower_machine(lw: Lowering, name: str, stmts: Sequence[S.Statement], span: S
     state = [ir.StateVar("mode", float(initial), span), ir.StateVar("time_in_mode", 0.0, span)]
     state += [ir.StateVar(f"hold_{k}", 0.0, t.span) for k, t in enumerate(transitions)]
     if any(m.kind is ir.ModeKind.TURN_GO for m in modes):
-        state += [ir.StateVar(n, 0.0, span) for n in ("tg_phase", "tg_target", "tg_speed")]
+        state += [ir.StateVar(n, 0.0, span) for n in TURN_GO_STATE]
     machine = ir.Machine(tuple(modes), tuple(transitions), initial, tuple(own), tuple(state),
                          span)
     inputs = list(own)
@@ -143,8 +147,13 @@ def _mode(lw: Lowering, st: S.ModeDecl, index: int, own: dict[str, ir.Input],
         d.error(f"mode '{name}': watch-turn-go needs the constant(s) {', '.join(missing)} in "
                 f"'{st.uses}'", st.uses_span)
         return None
-    tg = ir.TurnGo(heading, consts["turn_speed"], consts["turn_tolerance"],
-                   consts["turn_deadband"])
+    turn_speed, track = consts["turn_speed"], consts.get("track", DEFAULT_TRACK_MM)
+    if turn_speed <= 0 or track <= 0:
+        d.error(f"mode '{name}': watch-turn-go needs turn_speed > 0 and track > 0",
+                st.uses_span)
+        return None
+    tg = ir.TurnGo(heading, turn_speed, consts["turn_tolerance"], consts["turn_deadband"],
+                   consts["go_step"], math.degrees(2.0 * turn_speed / track))
     return ir.Mode(name, index, ir.ModeKind.TURN_GO, sub, tg, dwell, st.span)
 
 

@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from fbdsl import ir
 from fbdsl.evaluator import as_batch
+from fbdsl.lower_modes import TURN_GO_STATE
 from fbdsl.reference import BINARY, FUNCTIONS, clamp, degree, sanitize, trace
 
 TURN, WATCH = 1.0, 0.0
@@ -125,8 +126,9 @@ def step(ctl: ir.Controller, state: MutableMapping[str, float],
             state["time_in_mode"] = 0.0
             for k in range(len(m.transitions)):
                 state[f"hold_{k}"] = 0.0
-            if "tg_phase" in state:
-                state["tg_phase"] = WATCH
+            for name in TURN_GO_STATE:
+                if name in state:
+                    state[name] = 0.0
     v_left, v_right = _drive(mode, state, scope)
     return {"v_left": v_left, "v_right": v_right, "mode": float(mode.id)}
 
@@ -141,18 +143,23 @@ def _drive(mode: ir.Mode, state: MutableMapping[str, float], scope: _Scope) -> t
     tg = mode.turn_go
     assert tg is not None
     heading = scope.own[tg.heading]
+    dt = scope.own["dt"]
     if state["tg_phase"] == TURN:
         err = wrap_deg(state["tg_target"] - heading)
-        if abs(err) > tg.tolerance:
+        state["tg_turn_left"] -= dt
+        if abs(err) > tg.tolerance and state["tg_turn_left"] > 0.0:
             return _turn(err, tg)
         state["tg_phase"] = WATCH
-        return state["tg_speed"], state["tg_speed"]
+        state["tg_go_left"] = tg.go_step if state["tg_blocked"] != 0.0 else 0.0
     res = scope.trace(mode).results
     steer, speed = res["steer"], res["speed"]
-    state["tg_speed"] = speed
-    if abs(steer) > tg.deadband:
+    going = state["tg_go_left"] > 0.0 and speed > 0.0
+    state["tg_go_left"] -= dt
+    if not going and abs(steer) > tg.deadband:
         state["tg_phase"] = TURN
         state["tg_target"] = heading + steer
+        state["tg_blocked"] = 1.0 if speed <= 0.0 else 0.0
+        state["tg_turn_left"] = 2.0 * abs(steer) / tg.turn_rate + 0.5
         return _turn(steer, tg)
     return speed, speed
 

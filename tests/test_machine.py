@@ -32,7 +32,7 @@ def test_lowered_machine_shape(machine):
     assert [(t.source, t.target) for t in m.transitions] == [(0, 1), (1, 0), (0, 2), (1, 2)]
     assert [v.name for v in m.state] == ["mode", "time_in_mode", "hold_0", "hold_1",
                                          "hold_2", "hold_3", "tg_phase", "tg_target",
-                                         "tg_speed"]
+                                         "tg_blocked", "tg_turn_left", "tg_go_left"]
     assert machine.controller.result_names == ("v_left", "v_right", "mode")
     assert set(machine.controller.input_names if hasattr(machine.controller, "input_names")
                else [i.name for i in machine.controller.crisp_inputs]) == {
@@ -84,8 +84,23 @@ def test_watch_turn_go(machine):
     out = machine.step(s, _inputs(x=10.0, heading=target / 2))   # still turning
     assert out["v_left"][0] == -100.0
     out = machine.step(s, _inputs(x=10.0, heading=target - 1.0))  # within tolerance: go
-    assert out["v_left"][0] == out["v_right"][0] == s["tg_speed"][0] > 0
+    assert out["v_left"][0] == out["v_right"][0] == 50.0
     assert s["tg_phase"][0] == 0.0
+
+
+def test_blocked_turn_is_given_up(machine):
+    s = machine.new_state(1)
+    for _ in range(3):
+        machine.step(s, _inputs(x=10.0))
+    machine.step(s, _inputs(x=10.0, phi=90.0))          # starts a 90-degree turn
+    tg = machine.controller.machine.modes[1].turn_go
+    budget = 2 * 90 / tg.turn_rate + 0.5                  # seconds before giving up
+    steps = 0
+    while s["tg_phase"][0] == 1.0:                        # heading never changes: blocked
+        machine.step(s, _inputs(x=10.0, phi=0.0))
+        steps += 1
+        assert steps < 1000
+    assert steps == pytest.approx(budget / 0.1, abs=1.0)
 
 
 def test_batch_rows_are_independent(machine):
