@@ -24,6 +24,8 @@
  * The numerics follow fbdsl's reference interpreter operation for operation: compile
  * with -ffp-contract=off (no fused multiply-add) and never with -ffast-math to
  * reproduce it exactly.
+ * real = double: the same IEEE operations as the reference interpreter, so results
+ * are equal to it (to the last bit where no libm function is involved).
  *
  * State: this controller is stateless, so there is no koala_fb_state.  A stateful
  * controller (mode switching) gets a  NAME_state  struct, a  void NAME_init(NAME_state *s)

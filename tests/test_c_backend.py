@@ -250,9 +250,10 @@ def test_every_feature_matches_the_reference(case):
     rows = random_rows(ctl, 400, seed=11)
     ref = ReferenceEvaluator(ctl).evaluate(rows)
     got = cbuild.load(ctl).evaluate(rows)
-    for name, width in widths(ctl).items():
-        diff = np.abs(got[name] - ref[name])
-        assert np.all(diff <= DOUBLE_BOUND * width), (name, diff.max())
+    for name in ctl.result_names:
+        # Stronger than the shared suite's 1e-9 x width: the same IEEE operations in the
+        # same order (no FMA), and libm shared with Python, give the very same bits.
+        np.testing.assert_array_equal(got[name], ref[name])
         assert np.all(np.isfinite(got[name]))
 
 

@@ -460,7 +460,7 @@ class _Code:
     body: list[str]
     batch_in: list[str]
     batch_out: list[str]
-    doc: list[str] = field(default_factory=list)
+    real_note: list[str] = field(default_factory=list)
 
 
 class _Gen:
@@ -923,9 +923,23 @@ def _code(ctl: ir.Controller, real: str) -> _Code:
         batch_in=[f"x.{f.member} = in[{prefix}_IN_{f.member}][i];" for f in inputs]
         or [f"x.fbdsl_no_inputs = {c_literal(0.0, real)};"],
         batch_out=[f"out[{prefix}_OUT_{f.member}][i] = y.{f.member};" for f in outputs],
-        doc=[comment_text(f"{o.name}: {o.lo!r} .. {o.hi!r}, default {o.default!r}")
-             for o in ctl.outputs],
+        real_note=REAL_NOTES[real],
     )
+
+
+#: What the real type promises, for the header (the float bound is asserted by the tests).
+REAL_NOTES: dict[str, list[str]] = {
+    "double": [
+        "real = double: the same IEEE operations as the reference interpreter, so results",
+        "are equal to it (to the last bit where no libm function is involved).",
+    ],
+    "float": [
+        "real = float: every constant rounded to the nearest float and every operation in",
+        "single precision.  Centroid and weighted-average results stay within 2e-6 of the",
+        "output universe's width of the double reference (tested on the Koala controller);",
+        "sampled bisector and mean-of-maxima can move by a sample step where values tie.",
+    ],
+}
 
 
 def _helper_literals(real: str) -> dict[str, str]:
