@@ -256,4 +256,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Run the package's own module, not this file's __main__ copy, so exceptions raised by
+    # subcommand modules (fbdsl.cli.UsageError) are the ones main() catches.
+    from fbdsl.cli import main as _main
+
+    sys.exit(_main())

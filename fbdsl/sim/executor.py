@@ -132,6 +132,33 @@ class WatchTurnGo:
         return Step(-w, w, "turn", dict(self.last))
 
 
+class MachineDrive:
+    """A switching controller (modes, compiled with its state): one ``step`` per period.
+
+    The harness supplies ``dt`` (the control period) and ``heading`` (odometry, degrees)
+    besides the sensors, ``phi`` and ``goal_dist``; the step's ``mode`` result names the
+    active mode."""
+
+    kind = "machine"
+
+    def __init__(self, ev: Evaluator) -> None:
+        machine = ev.controller.machine
+        if machine is None or not hasattr(ev, "step"):
+            raise ExecutorError(f"controller '{ev.controller.name}' is not a switching "
+                                "controller (or its backend cannot step one)")
+        self.ev = ev
+        self.names = [m.name for m in machine.modes]
+        self.state = ev.new_state(1)  # type: ignore[attr-defined]
+
+    def step(self, reading: Mapping[str, float], odo_heading_deg: float,
+             period_s: float) -> Step:
+        inputs = {**reading, "dt": period_s, "heading": odo_heading_deg}
+        out = self.ev.step(self.state, inputs)  # type: ignore[attr-defined]
+        v_left, v_right = _scalar(out, "v_left"), _scalar(out, "v_right")
+        mode = self.names[int(_scalar(out, "mode"))]
+        return Step(v_left, v_right, mode, {"v_left": v_left, "v_right": v_right})
+
+
 #: result names -> executor; the first whose names a controller has wins.
 EXECUTORS: tuple[tuple[frozenset[str], Callable[[Evaluator], DirectDrive | WatchTurnGo]], ...] = (
     (frozenset({"v_left", "v_right"}), DirectDrive),
@@ -139,9 +166,11 @@ EXECUTORS: tuple[tuple[frozenset[str], Callable[[Evaluator], DirectDrive | Watch
 )
 
 
-def make_executor(ev: Evaluator) -> DirectDrive | WatchTurnGo:
+def make_executor(ev: Evaluator) -> DirectDrive | WatchTurnGo | MachineDrive:
     """The executor for the evaluator's controller, chosen by its result names."""
     ctl: Controller = ev.controller
+    if ctl.machine is not None:
+        return MachineDrive(ev)
     names = set(ctl.result_names)
     for needed, cls in EXECUTORS:
         if needed <= names:

@@ -129,3 +129,22 @@ def _corridor_metrics(traj: list[dict[str, Any]], sc: Scenario, heading: list[fl
         "lateral_oscillation_per_m": round(
             sign_changes(lateral, LATERAL_HYSTERESIS_MM) / metres, 4) if metres > 0 else 0.0,
     }
+
+
+def switch_log(traj: list[dict[str, Any]], modes: set[str]) -> list[dict[str, Any]]:
+    """Each change of the active mode of a switching controller: when, where, from, to.
+
+    Only names in ``modes`` (the controller's declared modes) count, so the executor
+    phases of a plain controller ("drive", "turn", "go") and the latency warm-up ("wait")
+    are not switches."""
+    log: list[dict[str, Any]] = []
+    last = None
+    for sample in traj:
+        mode = sample.get("mode")
+        if mode not in modes:
+            continue
+        if last is not None and mode != last:
+            log.append({"t": sample["t"], "x": sample["x"], "y": sample["y"],
+                        "from": last, "to": mode})
+        last = mode
+    return log

@@ -28,7 +28,7 @@ from fbdsl.ir import Controller
 from fbdsl.sim.battery import Battery
 from fbdsl.sim.events import Insertions
 from fbdsl.sim.executor import _wrap_deg, make_executor
-from fbdsl.sim.metrics import compute_metrics
+from fbdsl.sim.metrics import compute_metrics, switch_log
 from fbdsl.sim.robot import Geometry, Koala
 from fbdsl.sim.scenario import Scenario
 from fbdsl.sim.sensors import IRRing
@@ -50,6 +50,7 @@ class RunResult:
     movers: list[dict[str, Any]] = field(default_factory=list)
     final_xy: tuple[float, float] = (0.0, 0.0)
     body_mm: float = 320.0
+    switches: list[dict[str, Any]] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         """The JSON document of ``fbdsl simulate --json`` (issue 4), plus ``config``:
@@ -64,6 +65,7 @@ class RunResult:
             "physics_dt_s": sc.physics_dt_s,
             "metrics": self.metrics,
             "trajectory": self.trajectory,
+            "switches": self.switches,
             "config": {
                 "params": dict(sc.params),
                 "sensing": asdict(sc.sensing),
@@ -148,9 +150,13 @@ def simulate(ctl: Controller, scenario: Scenario, backend: str = "numpy", seed: 
         tick += 1
         t = tick * sc.control_period_s
     metrics = compute_metrics(trajectory, sc, reached, world.collisions, battery)
+    switches: list[dict[str, Any]] = []
+    if ctl.machine is not None:
+        switches = switch_log(trajectory, {m.name for m in ctl.machine.modes})
+        metrics["switches"] = len(switches)
     sensors = [{"name": s.name, "side": s.side.value, "area": s.area.value} for s in ctl.sensors]
     movers = [{"path": [list(p) for p in m.spec.path], "labels": list(m.spec.labels),
                "trigger_at": list(m.spec.trigger_at), "trigger_label": m.spec.trigger_label,
                "started_s": m.started_at} for m in world.movers]
     return RunResult(sc, ctl.name, ev.backend, seed, metrics, trajectory, sensors,
-                     insertions.log, movers, robot.xy, geometry.body_mm)
+                     insertions.log, movers, robot.xy, geometry.body_mm, switches)
