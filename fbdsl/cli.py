@@ -221,7 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a constant")
     c.set_defaults(func=cmd_plot)
 
-    for module in ("fbdsl.sim.cli", "fbdsl.bench_cli"):
+    for module in ("fbdsl.sim.cli", "fbdsl.bench_cli", "fbdsl.sweep"):
         try:
             mod = __import__(module, fromlist=["register"])
         except ImportError:
