@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib
+import importlib.util
 import io
 import os
 import sys
@@ -222,11 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_plot)
 
     for module in ("fbdsl.sim.cli", "fbdsl.bench_cli", "fbdsl.sweep"):
-        try:
-            mod = __import__(module, fromlist=["register"])
-        except ImportError:
-            continue
-        mod.register(sub)
+        if importlib.util.find_spec(module) is not None:   # optional parts of a build
+            importlib.import_module(module).register(sub)
     return p
 
 
