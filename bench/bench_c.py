@@ -28,8 +28,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from fbdsl.backends import c_backend, cbuild  # noqa: E402
-from fbdsl.frontend import compile_file  # noqa: E402
+from fbdsl.backends import c_backend, cbuild
+from fbdsl.frontend import compile_file
 
 KOALA = ROOT / "rules" / "koala_fb.rules"
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off"]

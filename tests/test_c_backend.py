@@ -134,7 +134,7 @@ def compile_c(files: dict[str, str], tmp: Path, flags: list[str]) -> subprocess.
         (tmp / name).write_text(text)
     sources = [str(tmp / n) for n in files if n.endswith(".c")]
     return subprocess.run([*cc(), *flags, "-c", *sources], cwd=tmp, capture_output=True,
-                          text=True)
+                          text=True, check=False)
 
 
 def widths(ctl: ir.Controller) -> dict[str, float]:
@@ -221,7 +221,7 @@ def test_math_header_only_when_needed():
     assert "cos(" in text and "sqrt(" in text and "exp(" in text
     floats = c_backend.generate(ctl, "float")["features_weighted_average.c"]
     assert "cosf(" in floats and "sqrtf(" in floats and "expf(" in floats
-    code = re.sub(r"/\*.*?\*/", "", floats, flags=re.S)
+    code = re.sub(r"/\*.*?\*/", "", floats, flags=re.DOTALL)
     assert not re.search(r"\b(cos|sqrt|exp|sin)\(", code)
 
 
@@ -463,7 +463,7 @@ def test_nothing_from_a_rules_file_injects_text(tmp_path):
     for text in files.values():
         assert "/abs/" not in text                          # no absolute paths
         assert "??" not in text and "\\\n" not in text
-        code = re.sub(r"/\*.*?\*/", "", text, flags=re.S)   # comments closed where opened
+        code = re.sub(r"/\*.*?\*/", "", text, flags=re.DOTALL)   # comments closed where opened
         assert "*/" not in code
         assert "#include <stdio.h>" not in code and "int evil;" not in code
     proc = compile_c(files, tmp_path, [*WARNINGS, "-trigraphs"])

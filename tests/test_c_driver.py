@@ -63,7 +63,7 @@ def rows_csv(n: int, seed: int, shuffle_columns: bool = True) -> tuple[str, dict
 
 
 def run(exe: Path, text: str) -> subprocess.CompletedProcess:
-    return subprocess.run([str(exe)], input=text, capture_output=True, text=True)
+    return subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=False)
 
 
 def parse(out: str) -> dict[str, np.ndarray]:

@@ -41,10 +41,10 @@ def sanitizer_problem() -> str | None:
     tmp.mkdir(parents=True, exist_ok=True)
     (tmp / "probe.c").write_text("int main(void) { return 0; }\n")
     proc = subprocess.run([*cc, *FLAGS, "probe.c", "-o", "probe"], cwd=tmp,
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         return f"{' '.join(cc)} cannot build with -fsanitize={SANITIZERS}: {proc.stderr[:300]}"
-    run = subprocess.run([str(tmp / "probe")], capture_output=True, text=True)
+    run = subprocess.run([str(tmp / "probe")], capture_output=True, text=True, check=False)
     if run.returncode != 0:
         return f"sanitized probe program does not run: {run.stderr[:300]}"
     return None
@@ -69,7 +69,7 @@ def test_sanitizers_catch_a_bug_in_this_setup(tmp_path):
     (tmp_path / "bug.c").write_text(
         "int main(int argc, char **argv) { int a[2] = {0, 1}; (void)argv; return a[argc + 1]; }\n")
     subprocess.run([*cbuild.compiler(), *FLAGS, "bug.c", "-o", "bug"], cwd=tmp_path, check=True)
-    proc = subprocess.run([str(tmp_path / "bug")], capture_output=True, text=True)
+    proc = subprocess.run([str(tmp_path / "bug")], capture_output=True, text=True, check=False)
     assert proc.returncode != 0
     assert "AddressSanitizer" in proc.stderr or "runtime error" in proc.stderr
 
@@ -84,7 +84,7 @@ def test_equivalence_suite_under_sanitizers(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-x",
          "-k", "not numpy", str(ROOT / "tests" / "test_equivalence.py")],
-        cwd=ROOT, env=env, capture_output=True, text=True)
+        cwd=ROOT, env=env, capture_output=True, text=True, check=False)
     tail = (proc.stdout + proc.stderr)[-4000:]
     assert proc.returncode == 0, tail
     assert " passed" in proc.stdout and "error" not in proc.stdout.splitlines()[-1], tail

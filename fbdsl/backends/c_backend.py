@@ -23,10 +23,11 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from decimal import Decimal
 from pathlib import Path
+from typing import TypeVar
 
 import jinja2
 import numpy as np
@@ -42,7 +43,7 @@ REAL_TYPES = ("double", "float")
 #: C99/C11 keywords, C++ keywords (the header is usable from C++) and identifiers that
 #: <stddef.h>, <stdint.h> and <math.h> define as typedefs or object-like macros: none of
 #: them may be a struct member or part of an enum constant.
-RESERVED = frozenset("""
+_RESERVED_WORDS = """
 auto break case char const continue default do double else enum extern float for goto if
 inline int long register restrict return short signed sizeof static struct switch typedef
 union unsigned void volatile while _Bool _Complex _Imaginary _Alignas _Alignof _Atomic
@@ -56,7 +57,8 @@ wchar_t xor xor_eq
 NULL offsetof size_t ptrdiff_t max_align_t wint_t errno math_errhandling
 HUGE_VAL HUGE_VALF HUGE_VALL INFINITY NAN DECIMAL_DIG EDOM ERANGE EILSEQ
 float_t double_t fpclassify isfinite isinf isnan isnormal signbit
-""".split())
+"""
+RESERVED = frozenset(_RESERVED_WORDS.split())
 
 #: Name patterns reserved by the C standard or taken by the headers / this generator:
 #: leading underscore, double underscore, ``*_t`` typedefs, <stdint.h> / <math.h> macro
@@ -423,7 +425,11 @@ def unsupported(what: object) -> NotImplementedError:
     return NotImplementedError(f"{BACKEND} backend: unsupported {what!r}")
 
 
-def _lookup(table: dict, key: object, what: str):  # noqa: ANN202 - generic table lookup
+K = TypeVar("K")
+V = TypeVar("V")
+
+
+def _lookup(table: Mapping[K, V], key: K, what: str) -> V:
     try:
         return table[key]
     except KeyError:

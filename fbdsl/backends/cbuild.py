@@ -104,7 +104,7 @@ def build(ctl: ir.Controller, real: str = "double", sanitize: str | None = None)
             Path(tmp, name).write_text(text, encoding="utf-8")
         out = Path(tmp) / "lib.so"
         cmd = [*argv, *flags, "-shared", "-o", str(out), str(Path(tmp) / f"{prefix}.c"), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp, check=False)
         if proc.returncode != 0 or not out.exists():
             raise CompileError(f"{' '.join(cmd)} failed (exit {proc.returncode}):\n"
                                f"{proc.stderr.strip()}")
