@@ -23,6 +23,7 @@ import math
 import os
 import random
 import re
+import shutil
 import struct
 import subprocess
 import sys
@@ -319,6 +320,57 @@ def test_registry_and_evaluator_protocol():
     assert out["v_left"].shape == (1,) and out["v_left"][0] == 60.0   # idle: exactly V0
     with pytest.raises(KeyError, match="phi"):
         ev.evaluate({f"L{k}": 1.0 for k in range(8)})
+
+
+def test_empty_batch():
+    ctl = compile_file(KOALA)
+    out = cbuild.load(ctl).evaluate({i.name: np.array([]) for i in ctl.crisp_inputs})
+    assert {k: v.shape for k, v in out.items()} == {"v_left": (0,), "v_right": (0,)}
+
+
+CPP_MAIN = r"""
+#include "koala_fb.h"
+#include <cstdio>
+int main()
+{
+    koala_fb_real v[koala_fb_NUM_INPUTS], r[koala_fb_NUM_OUTPUTS];
+    const koala_fb_real *in[koala_fb_NUM_INPUTS];
+    koala_fb_real *out[koala_fb_NUM_OUTPUTS];
+    for (int j = 0; j < koala_fb_NUM_INPUTS; ++j) { v[j] = 1.0; in[j] = &v[j]; }
+    for (int j = 0; j < koala_fb_NUM_OUTPUTS; ++j) { out[j] = &r[j]; }
+    v[koala_fb_IN_phi] = 30.0;
+    koala_fb_step_batch(1, in, out);
+    koala_fb_inputs s = {};
+    s.phi = 30.0;
+    koala_fb_outputs o;
+    koala_fb_step(&s, &o);
+    std::printf("%s=%.17g %s=%.17g %.17g\n", koala_fb_output_names[koala_fb_OUT_v_left],
+                r[koala_fb_OUT_v_left], koala_fb_output_names[koala_fb_OUT_v_right],
+                r[koala_fb_OUT_v_right], o.v_left);
+    return 0;
+}
+"""
+
+
+def test_header_is_usable_from_cpp(tmp_path):
+    cxx = shutil.which("c++") or shutil.which("g++") or shutil.which("clang++")
+    if cxx is None:
+        pytest.skip("no C++ compiler installed (the header's extern \"C\" is untested)")
+    c_backend.write(compile_file(KOALA), tmp_path)
+    (tmp_path / "main.cpp").write_text(CPP_MAIN)
+    subprocess.run([*cc(), *WARNINGS, "-c", "koala_fb.c"], cwd=tmp_path, check=True)
+    subprocess.run([cxx, "-std=c++11", "-Wall", "-Wextra", "-Werror", "-pedantic", "main.cpp",
+                    "koala_fb.o", "-o", "main"], cwd=tmp_path, check=True)
+    out = subprocess.run(["./main"], cwd=tmp_path, capture_output=True, text=True, check=True)
+    ref = ReferenceEvaluator(compile_file(KOALA)).evaluate(
+        {**{f"{s}{k}": 1.0 for s in "LR" for k in range(8)}, "phi": 30.0})
+    zero = ReferenceEvaluator(compile_file(KOALA)).evaluate(
+        {**{f"{s}{k}": 0.0 for s in "LR" for k in range(8)}, "phi": 30.0})
+    left, right, single = out.stdout.split()
+    assert left.split("=")[0] == "v_left" and right.split("=")[0] == "v_right"
+    assert float(left.split("=")[1]) == ref["v_left"][0]
+    assert float(right.split("=")[1]) == ref["v_right"][0]
+    assert float(single) == zero["v_left"][0]     # {} initializes every input to 0
 
 
 # ----------------------------------------------------------------------------- literals
