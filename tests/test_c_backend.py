@@ -472,8 +472,11 @@ if NULL is very A and x__y is not somewhat A then out is B
 
 def test_reserved_names_compile_and_evaluate(tmp_path):
     ctl = compile_text(RESERVED_RULES, filename="int.rules")
-    assert c_backend.prefix_of(ctl) != "int"
+    assert c_backend.prefix_of(ctl) == "v_int"
     files = c_backend.generate(ctl)
+    code = re.sub(r'/\*.*?\*/|"[^"]*"', "", "".join(files.values()), flags=re.DOTALL)
+    assert not [w for w in re.findall(r"\w*__\w*", code)
+                if w not in ("__cplusplus", "__FAST_MATH__")]     # no reserved identifiers
     proc = compile_c(files, tmp_path, WARNINGS)
     assert proc.returncode == 0, proc.stderr
     rows = random_rows(ctl, 300, seed=1)

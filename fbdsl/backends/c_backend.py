@@ -873,8 +873,11 @@ def _rule_text(rule: ir.Rule) -> str:
 
 
 def prefix_of(ctl: ir.Controller) -> str:
-    """The C identifier prefix (and file stem) of a controller's generated code."""
-    return mangle([ctl.name])[ctl.name]
+    """The C identifier prefix (and file stem) of a controller's generated code.
+
+    Trailing underscores are dropped so ``<prefix>_step`` never contains ``__`` (reserved
+    in C++, which may include the header)."""
+    return mangle([ctl.name])[ctl.name].rstrip("_") or "fb"
 
 
 def members(ctl: ir.Controller) -> tuple[dict[str, str], dict[str, str]]:
