@@ -31,12 +31,10 @@ from rulegen import input_batches, random_rules, rules_files
 
 ROOT = Path(__file__).resolve().parent.parent
 KOALA = ROOT / "rules" / "koala_fb.rules"
-C_BUILT = (ROOT / "fbdsl" / "backends" / "cbuild.py").exists()
 
 FAST = [
     pytest.param("numpy", id="numpy"),
-    pytest.param("c", id="c",
-                 marks=pytest.mark.skipif(not C_BUILT, reason="C backend not yet built")),
+    pytest.param("c", id="c"),
 ]
 #: Random rule files per backend run (the C backend compiles each one).
 FILE_EXAMPLES = {"numpy": 120, "c": 40}
