@@ -5,7 +5,9 @@ Cross-backend equivalence on random rule files lives in ``tests/test_equivalence
 (one suite over the fast backends); here the C build is also checked against the reference
 on a hand-written controller that uses every shape, hedge, operator and defuzzifier.
 
-Float mode bound (``real=float``), asserted below on the Koala controller: every result
+Float mode bound (``real=float``), asserted below on every centroid / weighted-average
+controller in rules/ (10,000 rows each) and on the Koala controller (100,000 seeded rows
+and hypothesis rows with NaN, ±inf, huge and out-of-range values): every result
 is within ``FLOAT_BOUND = 2e-6`` of the width of the fuzzy output universe it comes from
 (0.00036 mm/s for Koala's 180 mm/s-wide dV universe).  Why that bound: single precision
 has eps = 6e-8; the exact centroid sums at most a few dozen terms of |moment| <= max|x| *
@@ -279,6 +281,20 @@ def test_koala_float_within_documented_bound_on_100k_rows():
         # The double build equals the reference bit for bit (test above), so the other
         # 80,000 rows are checked against it.
         assert np.max(np.abs(flt[name] - dbl[name])) <= FLOAT_BOUND * width
+
+
+@pytest.mark.parametrize("path", rules_files(), ids=lambda p: p.stem)
+def test_every_rules_controller_float_within_bound_and_double_identical(path):
+    ctl = compile_file(path)
+    if ctl.operators.defuzz not in (ir.Defuzz.CENTROID, ir.Defuzz.WEIGHTED_AVERAGE):
+        pytest.skip(f"{ctl.operators.defuzz.value}: no float bound is promised (see above)")
+    rows = random_rows(ctl, 10_000, seed=42)
+    ref = ReferenceEvaluator(ctl).evaluate(rows)
+    dbl = cbuild.load(ctl).evaluate(rows)
+    flt = cbuild.load(ctl, real="float").evaluate(rows)
+    for name, width in widths(ctl).items():
+        np.testing.assert_array_equal(dbl[name], ref[name])
+        assert np.max(np.abs(flt[name] - ref[name])) <= FLOAT_BOUND * width
 
 
 KOALA_CTL = compile_file(KOALA)
