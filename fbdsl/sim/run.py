@@ -27,7 +27,7 @@ from fbdsl.evaluator import Evaluator
 from fbdsl.ir import Controller
 from fbdsl.sim.battery import Battery
 from fbdsl.sim.events import Insertions
-from fbdsl.sim.executor import _wrap_deg, make_executor
+from fbdsl.sim.executor import Step, _wrap_deg, make_executor
 from fbdsl.sim.metrics import compute_metrics, switch_log
 from fbdsl.sim.robot import Geometry, Koala
 from fbdsl.sim.scenario import Scenario
@@ -81,82 +81,154 @@ def _round(v: float) -> float:
     return round(v, 4)
 
 
-def simulate(ctl: Controller, scenario: Scenario, backend: str = "numpy", seed: int = 0,
-             ev: Evaluator | None = None) -> RunResult:
-    """Run ``ctl`` (compiled on ``backend`` unless an evaluator is given) in ``scenario``."""
-    ev = ev if ev is not None else make_evaluator(ctl, backend)
-    sc = scenario
-    rng = np.random.default_rng(seed)
-    world = World(sc)
-    geometry = Geometry.from_controller(ctl, sc.robot)
-    robot = Koala(world, geometry, sc.robot, sc.start, sc.start_heading_deg)
-    ring = IRRing(ctl, sc.sensing, rng)
-    executor = make_executor(ev)
-    battery = Battery(sc.battery, sc.robot.mass_kg, geometry.track_mm)
-    gx, gy = sc.goal
-    # A separate stream for the person placing obstacles, so sensor noise does not
-    # depend on whether a scenario has insertions.
-    insertions = Insertions(sc.insertions, sc.goal,
-                            math.hypot(gx - sc.start[0], gy - sc.start[1]),
-                            np.random.default_rng([seed, 1]))
-    substeps = max(1, round(sc.control_period_s / sc.physics_dt_s))
-    dt = sc.control_period_s / substeps
-    pending: deque[dict[str, float]] = deque()
-    command = (0.0, 0.0)
-    trajectory: list[dict[str, Any]] = []
-    reached = False
-    t = 0.0
-    tick = 0
-    max_ticks = round(sc.time_limit_s / sc.control_period_s)
-    while True:
+class WorldRun:
+    """One world of a run, stepped one control period at a time.
+
+    The loop of :func:`simulate` is split into its three phases so a batched runner
+    (:mod:`fbdsl.sim.batch`) can step many worlds together and evaluate the controller once
+    for all of them between ``sense`` and ``act``:
+
+    * :meth:`sense` reads the IR ring and the odometry target angle and returns the reading
+      due for the controller now (taken ``latency_periods`` ago), or ``None`` while the
+      latency pipeline fills;
+    * :meth:`act` applies the executor's :class:`~fbdsl.sim.executor.Step` for that reading
+      (``None`` when there was none), records the trajectory sample and says whether the
+      run is over;
+    * :meth:`advance` fires scenario events and simulates the period in physics steps.
+
+    The executor is the caller's: it turns the due reading into a ``Step``
+    (``executor.step(reading, wr.odo_heading, wr.period)``).
+    """
+
+    def __init__(self, ctl: Controller, scenario: Scenario, seed: int = 0) -> None:
+        sc = scenario
+        self.ctl = ctl
+        self.scenario = sc
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self.world = World(sc)
+        self.geometry = Geometry.from_controller(ctl, sc.robot)
+        self.robot = Koala(self.world, self.geometry, sc.robot, sc.start, sc.start_heading_deg)
+        self.ring = IRRing(ctl, sc.sensing, self.rng)
+        self.names = self.ring.names
+        self.battery = Battery(sc.battery, sc.robot.mass_kg, self.geometry.track_mm)
+        self.goal = sc.goal
+        gx, gy = sc.goal
+        # A separate stream for the person placing obstacles, so sensor noise does not
+        # depend on whether a scenario has insertions.
+        self.insertions = Insertions(sc.insertions, sc.goal,
+                                     math.hypot(gx - sc.start[0], gy - sc.start[1]),
+                                     np.random.default_rng([seed, 1]))
+        self.substeps = max(1, round(sc.control_period_s / sc.physics_dt_s))
+        self.dt = sc.control_period_s / self.substeps
+        self.period = sc.control_period_s
+        self.latency = sc.sensing.latency_periods
+        self.pending: deque[dict[str, float]] = deque()
+        self.command = (0.0, 0.0)
+        self.trajectory: list[dict[str, Any]] = []
+        self.reached = False
+        self.done = False
+        self.t = 0.0
+        self.tick = 0
+        self.max_ticks = round(sc.time_limit_s / sc.control_period_s)
+        # Set by sense() for act():
+        self.odo_heading = 0.0
+        self._sample: tuple[float, float, float, float, dict[str, float]] | None = None
+
+    def sense(self) -> dict[str, float] | None:
+        """Read the sensors now; the reading due for the controller, or None (latency)."""
+        robot = self.robot
+        gx, gy = self.goal
         x, y = robot.xy
         goal_mm = math.hypot(gx - x, gy - y)
-        if goal_mm <= sc.goal_radius_mm:
-            reached = True
+        if goal_mm <= self.scenario.goal_radius_mm:
+            self.reached = True
         odo = robot.odometry
-        odo_heading = math.degrees(odo.theta)
-        phi = _wrap_deg(math.degrees(math.atan2(gy - odo.y, gx - odo.x)) - odo_heading)
-        reading = ring.read(world, robot)
+        self.odo_heading = math.degrees(odo.theta)
+        phi = _wrap_deg(math.degrees(math.atan2(gy - odo.y, gx - odo.x)) - self.odo_heading)
+        reading = self.ring.read(self.world, robot)
         reading["phi"] = phi
         reading["goal_dist"] = math.hypot(gx - odo.x, gy - odo.y)
-        pending.append(reading)
+        self._sample = (x, y, goal_mm, phi, reading)
+        self.pending.append(reading)
+        if len(self.pending) > self.latency:
+            return self.pending.popleft()
+        return None
+
+    def act(self, step: Step | None) -> bool:
+        """Apply the period's step (None: still waiting), record the sample; True when the
+        run is over (goal reached or time limit)."""
+        assert self._sample is not None, "act() without sense()"
+        x, y, goal_mm, phi, reading = self._sample
+        self._sample = None
+        robot = self.robot
         mode = "wait"
-        if len(pending) > sc.sensing.latency_periods:
-            step = executor.step(pending.popleft(), odo_heading, sc.control_period_s)
-            command = (robot.quantize(step.v_left), robot.quantize(step.v_right))
+        if step is not None:
+            self.command = (robot.quantize(step.v_left), robot.quantize(step.v_right))
             mode = step.mode
-        trajectory.append({
-            "t": _round(t), "x": _round(x), "y": _round(y),
+        command = self.command
+        self.trajectory.append({
+            "t": _round(self.t), "x": _round(x), "y": _round(y),
             "heading_deg": _round(math.degrees(robot.heading)),
             "phi_deg": _round(phi), "goal_mm": _round(goal_mm),
             "v_left": _round(command[0]), "v_right": _round(command[1]),
             "mode": mode,
-            "clearance_mm": _round(world.min_clearance(robot.shape)),
-            "collisions": world.collisions,
-            "d": {name: _round(reading[name]) for name in ring.names},
+            "clearance_mm": _round(self.world.min_clearance(robot.shape)),
+            "collisions": self.world.collisions,
+            "d": {name: _round(reading[name]) for name in self.names},
         })
-        if reached or tick >= max_ticks:
-            break
-        for mover in world.movers:
+        self.done = self.reached or self.tick >= self.max_ticks
+        return self.done
+
+    def advance(self) -> None:
+        """Fire scenario events and simulate one control period in physics steps."""
+        world, robot, battery = self.world, self.robot, self.battery
+        t = self.t
+        movers = world.movers
+        for mover in movers:
             mover.trigger(t, robot.xy)
-        insertions.update(t, world, robot)
-        for _ in range(substeps):
-            for mover in world.movers:
+        self.insertions.update(t, world, robot)
+        command, dt, space = self.command, self.dt, world.space
+        for _ in range(self.substeps):
+            for mover in movers:
                 mover.step(dt, robot.shape)
             robot.drive(command, dt)
-            world.space.step(dt)
+            space.step(dt)
             robot.after_step(dt)
             battery.step(robot.wheels, robot.accel, dt)
-        tick += 1
-        t = tick * sc.control_period_s
-    metrics = compute_metrics(trajectory, sc, reached, world.collisions, battery)
-    switches: list[dict[str, Any]] = []
-    if ctl.machine is not None:
-        switches = switch_log(trajectory, {m.name for m in ctl.machine.modes})
-        metrics["switches"] = len(switches)
-    sensors = [{"name": s.name, "side": s.side.value, "area": s.area.value} for s in ctl.sensors]
-    movers = [{"path": [list(p) for p in m.spec.path], "labels": list(m.spec.labels),
-               "trigger_at": list(m.spec.trigger_at), "trigger_label": m.spec.trigger_label,
-               "started_s": m.started_at} for m in world.movers]
-    return RunResult(sc, ctl.name, ev.backend, seed, metrics, trajectory, sensors,
-                     insertions.log, movers, robot.xy, geometry.body_mm, switches)
+        self.tick += 1
+        self.t = self.tick * self.period
+
+    def result(self, backend: str) -> RunResult:
+        """The finished run's :class:`RunResult` (metrics, trajectory, events)."""
+        sc, ctl, world = self.scenario, self.ctl, self.world
+        metrics = compute_metrics(self.trajectory, sc, self.reached, world.collisions,
+                                  self.battery)
+        switches: list[dict[str, Any]] = []
+        if ctl.machine is not None:
+            switches = switch_log(self.trajectory, {m.name for m in ctl.machine.modes})
+            metrics["switches"] = len(switches)
+        sensors = [{"name": s.name, "side": s.side.value, "area": s.area.value}
+                   for s in ctl.sensors]
+        movers = [{"path": [list(p) for p in m.spec.path], "labels": list(m.spec.labels),
+                   "trigger_at": list(m.spec.trigger_at),
+                   "trigger_label": m.spec.trigger_label,
+                   "started_s": m.started_at} for m in world.movers]
+        return RunResult(sc, ctl.name, backend, self.seed, metrics, self.trajectory, sensors,
+                         self.insertions.log, movers, self.robot.xy, self.geometry.body_mm,
+                         switches)
+
+
+def simulate(ctl: Controller, scenario: Scenario, backend: str = "numpy", seed: int = 0,
+             ev: Evaluator | None = None) -> RunResult:
+    """Run ``ctl`` (compiled on ``backend`` unless an evaluator is given) in ``scenario``."""
+    ev = ev if ev is not None else make_evaluator(ctl, backend)
+    run = WorldRun(ctl, scenario, seed)
+    executor = make_executor(ev)
+    while True:
+        due = run.sense()
+        step = None if due is None else executor.step(due, run.odo_heading, run.period)
+        if run.act(step):
+            break
+        run.advance()
+    return run.result(ev.backend)

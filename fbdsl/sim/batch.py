@@ -1,0 +1,241 @@
+"""Batched simulation: N independent worlds stepped together, one controller call per tick.
+
+Each world is a :class:`~fbdsl.sim.run.WorldRun` (its own pymunk space, robot, seeded noise,
+scenario events).  Per control tick every unfinished world *senses*; the readings due for
+the controller are stacked into one array per input and evaluated in **one** call of the
+backend's batch API (``evaluate`` for a stateless controller; ``step`` on the rows of a
+``new_state(N)`` for a switching one); then every world *acts* on its row and *advances*
+one period.  The executors are the single-run ones (:mod:`fbdsl.sim.executor`), each
+handed a :class:`_Prefetched` stand-in for the evaluator that returns its world's row, so
+the watch-turn-go phases, the mode names and the wheel commands come from the same code
+as :func:`~fbdsl.sim.run.simulate` and every world's result equals a single run of it.
+
+Worlds finish at different ticks and simply drop out of the batch.  With ``workers`` > 1
+the worlds are split into chunks run by worker processes (the physics is per world and
+Python-bound, so processes are what use a second core); each worker builds the evaluator
+once.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from fbdsl.backends import evaluator as make_evaluator
+from fbdsl.evaluator import Evaluator
+from fbdsl.ir import Controller
+from fbdsl.sim.executor import make_executor
+from fbdsl.sim.run import RunResult, WorldRun
+from fbdsl.sim.scenario import Scenario
+
+#: Fewest worlds worth a worker process of their own.
+MIN_CHUNK = 2
+
+
+class _Prefetched:
+    """The evaluator one world's executor sees inside a batch: ``evaluate``/``step`` return
+    the row the batched call computed for this world's due reading."""
+
+    def __init__(self, ev: Evaluator) -> None:
+        self.controller = ev.controller
+        self.backend = ev.backend
+        self.reading: Mapping[str, float] | None = None
+        self.out: dict[str, Any] = {}
+
+    def evaluate(self, inputs: Mapping[str, float]) -> dict[str, Any]:
+        if inputs is not self.reading:
+            raise RuntimeError("batched executor evaluated a reading it was not given")
+        return self.out
+
+    def new_state(self, n: int = 1) -> dict[str, np.ndarray]:
+        return {}          # the batch holds the states, one row per world
+
+    def step(self, state: object, inputs: Mapping[str, float]) -> dict[str, Any]:
+        return self.out
+
+
+class _Batch:
+    """The worlds of one chunk and their executors, stepped tick by tick."""
+
+    def __init__(self, ev: Evaluator, runs: Sequence[WorldRun]) -> None:
+        make_executor(ev)      # the same errors as a single run, before any world moves
+        self.ev = ev
+        self.runs = list(runs)
+        self.shims = [_Prefetched(ev) for _ in self.runs]
+        self.executors = [make_executor(s) for s in self.shims]  # type: ignore[arg-type]
+        ctl = ev.controller
+        self.stateful = ctl.machine is not None
+        self.state = ev.new_state(len(self.runs)) if self.stateful else None  # type: ignore
+        self.inputs = [i.name for i in ctl.crisp_inputs]
+        self.results = list(ctl.result_names) if not self.stateful else None
+
+    def _evaluate(self, idx: list[int], readings: list[dict[str, float]]
+                  ) -> dict[str, np.ndarray]:
+        """One backend call for the due rows ``idx`` (world indices) of this tick."""
+        if not self.stateful:
+            columns = {}
+            for name in self.inputs:
+                try:
+                    columns[name] = np.array([r[name] for r in readings], dtype=np.float64)
+                except KeyError:
+                    return self.ev.evaluate(readings[0])   # raises as a single run would
+            return self.ev.evaluate(columns)
+        runs = self.runs
+        rows = [{**r, "dt": runs[i].period, "heading": runs[i].odo_heading}
+                for i, r in zip(idx, readings)]
+        columns = {name: np.array([r[name] for r in rows], dtype=np.float64)
+                   for name in self.inputs if name in rows[0]}
+        assert self.state is not None
+        if len(idx) == len(runs):
+            return self.ev.step(self.state, columns)  # type: ignore[attr-defined]
+        sub = {k: v[idx] for k, v in self.state.items()}
+        out = self.ev.step(sub, columns)  # type: ignore[attr-defined]
+        for k, v in sub.items():
+            self.state[k][idx] = v
+        return out
+
+    def tick(self, active: list[int]) -> tuple[list[int], list[int]]:
+        """Step the ``active`` worlds one control period: (still active, finished now)."""
+        runs = self.runs
+        due_idx: list[int] = []
+        due: list[dict[str, float]] = []
+        for i in active:
+            reading = runs[i].sense()
+            if reading is not None:
+                due_idx.append(i)
+                due.append(reading)
+        steps: dict[int, Any] = {}
+        if due_idx:
+            out = self._evaluate(due_idx, due)
+            names = list(out)
+            for j, (i, reading) in enumerate(zip(due_idx, due)):
+                shim = self.shims[i]
+                shim.reading = reading
+                shim.out = {name: out[name][j:j + 1] for name in names}
+                steps[i] = self.executors[i].step(reading, runs[i].odo_heading,
+                                                  runs[i].period)
+        still, finished = [], []
+        for i in active:
+            if runs[i].act(steps.get(i)):
+                finished.append(i)
+            else:
+                runs[i].advance()
+                still.append(i)
+        return still, finished
+
+
+def run_chunk(ev: Evaluator, scenarios: Sequence[Scenario], seeds: Sequence[int]
+              ) -> Iterator[tuple[int, RunResult]]:
+    """Step the worlds (scenario, seed) together in this process; yields (index in the
+    chunk, result) as each world finishes."""
+    ctl = ev.controller
+    runs = [WorldRun(ctl, sc, seed) for sc, seed in zip(scenarios, seeds)]
+    batch = _Batch(ev, runs)
+    active = list(range(len(runs)))
+    while active:
+        active, finished = batch.tick(active)
+        for i in finished:
+            yield i, runs[i].result(ev.backend)
+
+
+# ----------------------------------------------------------------------------- workers
+
+_WORKER: dict[str, Any] = {}
+
+
+def _worker_init(ctl: Controller, backend: str) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C
+    _WORKER["ev"] = make_evaluator(ctl, backend)
+
+
+def _worker_chunk(task: tuple[int, list[Scenario], list[int]]
+                  ) -> tuple[int, list[tuple[int, RunResult]]]:
+    start, scenarios, seeds = task
+    return start, list(run_chunk(_WORKER["ev"], scenarios, seeds))
+
+
+def cpu_count() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:      # not on Linux
+        return os.cpu_count() or 1
+
+
+def default_workers(n: int) -> int:
+    """Worker processes for ``n`` worlds: one per core, at least MIN_CHUNK worlds each."""
+    return max(1, min(cpu_count(), n // MIN_CHUNK))
+
+
+def chunks(n: int, parts: int) -> list[tuple[int, int]]:
+    """``n`` indices cut into ``parts`` contiguous (start, stop) ranges of near-equal size."""
+    parts = max(1, min(parts, n))
+    size = math.ceil(n / parts) if n else 0
+    return [(s, min(s + size, n)) for s in range(0, n, size)] if n else []
+
+
+def _normalize(scenarios: Scenario | Sequence[Scenario], seeds: Sequence[int]
+               ) -> tuple[list[Scenario], list[int]]:
+    scs = [scenarios] * len(seeds) if isinstance(scenarios, Scenario) else list(scenarios)
+    if len(scs) != len(seeds):
+        raise ValueError(f"simulate_batch: {len(scs)} scenarios but {len(seeds)} seeds")
+    return scs, [int(s) for s in seeds]
+
+
+def iter_batch(ctl: Controller, scenarios: Scenario | Sequence[Scenario],
+               seeds: Sequence[int], backend: str = "c", workers: int | None = None,
+               chunk: int | None = None, ev: Evaluator | None = None
+               ) -> Iterator[tuple[int, RunResult]]:
+    """Run the worlds ``(scenarios[i], seeds[i])``; yields ``(i, result)`` as they finish
+    (in completion order).  ``workers`` processes (default: one per core when there are
+    enough worlds; 1 = this process), each stepping chunks of at most ``chunk`` worlds
+    (default: an equal share).  Stopping the iteration (or Ctrl-C) terminates the
+    workers."""
+    scs, sds = _normalize(scenarios, seeds)
+    n = len(scs)
+    if n == 0:
+        return
+    nworkers = default_workers(n) if workers is None else max(1, int(workers))
+    if nworkers == 1:
+        ev = ev if ev is not None else make_evaluator(ctl, backend)
+        for start, stop in chunks(n, math.ceil(n / chunk) if chunk else 1):
+            for i, res in run_chunk(ev, scs[start:stop], sds[start:stop]):
+                yield start + i, res
+        return
+    parts = math.ceil(n / chunk) if chunk else nworkers
+    tasks = [(a, scs[a:b], sds[a:b]) for a, b in chunks(n, max(parts, nworkers))]
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    pool = ctx.Pool(min(nworkers, len(tasks)), initializer=_worker_init,
+                    initargs=(ctl, backend))
+    try:
+        for start, results in pool.imap_unordered(_worker_chunk, tasks):
+            for i, res in results:
+                yield start + i, res
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def simulate_batch(ctl: Controller, scenarios: Scenario | Sequence[Scenario],
+                   seeds: Sequence[int], backend: str = "c", workers: int | None = None,
+                   on_result: Callable[[int, RunResult], None] | None = None
+                   ) -> list[RunResult]:
+    """Simulate N independent worlds — ``scenarios[i]`` (or one scenario for all) with
+    ``seeds[i]`` — stepped together with one batched controller call per control tick;
+    results in input order, each equal to ``simulate(ctl, scenarios[i], backend,
+    seeds[i])``.  ``on_result(i, result)`` is called as each world finishes."""
+    scs, sds = _normalize(scenarios, seeds)
+    out: list[RunResult | None] = [None] * len(scs)
+    for i, res in iter_batch(ctl, scs, sds, backend, workers):
+        out[i] = res
+        if on_result is not None:
+            on_result(i, res)
+    return [r for r in out if r is not None]
