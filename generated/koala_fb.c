@@ -5,6 +5,9 @@
 #if defined(__FAST_MATH__)
 #error "fbdsl generated code must not be compiled with -ffast-math"
 #endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "fbdsl generated code must not be compiled with -ffinite-math-only"
+#endif
 
 const char *const koala_fb_input_names[] = {
     "L0",

@@ -128,6 +128,12 @@ def rules_files() -> list[Path]:
     return sorted(p for p in RULES.glob("*.rules"))
 
 
+def stateless_rules_files() -> list[Path]:
+    """The controllers in rules/ the C backend compiles: switching controllers (mode
+    machines) are not supported by it yet, see test_switching_controllers_fail_loudly."""
+    return [p for p in rules_files() if compile_file(p).machine is None]
+
+
 def cc() -> list[str]:
     return cbuild.compiler()
 
@@ -173,7 +179,7 @@ def random_rows(ctl: ir.Controller, n: int, seed: int) -> dict[str, np.ndarray]:
 @pytest.mark.parametrize("real", c_backend.REAL_TYPES)
 def test_every_controller_compiles_warning_free(tmp_path, real):
     files: dict[str, str] = {}
-    ctls = [compile_file(p) for p in rules_files()] + [features(c) for c in CASES]
+    ctls = [compile_file(p) for p in stateless_rules_files()] + [features(c) for c in CASES]
     for ctl in ctls:
         files.update(c_backend.generate(ctl, real))
     assert len(files) == 2 * len(ctls)
@@ -228,11 +234,12 @@ def test_math_header_only_when_needed():
     assert not re.search(r"\b(cos|sqrt|exp|sin)\(", code)
 
 
-def test_generated_code_refuses_fast_math(tmp_path):
+@pytest.mark.parametrize("flag", ["-ffast-math", "-ffinite-math-only"])
+def test_generated_code_refuses_fast_math(tmp_path, flag):
     files = c_backend.generate(compile_file(KOALA))
-    proc = compile_c(files, tmp_path, ["-std=c99", "-O2", "-ffast-math"])
+    proc = compile_c(files, tmp_path, ["-std=c99", "-O2", flag])
     assert proc.returncode != 0
-    assert "-ffast-math" in proc.stderr
+    assert f"must not be compiled with {flag}" in proc.stderr
 
 
 # ----------------------------------------------------------------------------- equivalence
@@ -283,7 +290,7 @@ def test_koala_float_within_documented_bound_on_100k_rows():
         assert np.max(np.abs(flt[name] - dbl[name])) <= FLOAT_BOUND * width
 
 
-@pytest.mark.parametrize("path", rules_files(), ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", stateless_rules_files(), ids=lambda p: p.stem)
 def test_every_rules_controller_float_within_bound_and_double_identical(path):
     ctl = compile_file(path)
     if ctl.operators.defuzz not in (ir.Defuzz.CENTROID, ir.Defuzz.WEIGHTED_AVERAGE):
@@ -492,7 +499,7 @@ def test_reserved_names_compile_and_evaluate(tmp_path):
     files = c_backend.generate(ctl)
     code = re.sub(r'/\*.*?\*/|"[^"]*"', "", "".join(files.values()), flags=re.DOTALL)
     assert not [w for w in re.findall(r"\w*__\w*", code)
-                if w not in ("__cplusplus", "__FAST_MATH__")]     # no reserved identifiers
+                if w not in ("__cplusplus", "__FAST_MATH__", "__FINITE_MATH_ONLY__")]
     proc = compile_c(files, tmp_path, WARNINGS)
     assert proc.returncode == 0, proc.stderr
     rows = random_rows(ctl, 300, seed=1)
@@ -598,6 +605,16 @@ def test_cache_is_keyed_by_content_and_reused(monkeypatch, tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]   # no temp left
     assert cbuild.load(compile_file(KOALA, overrides={"V0": 80})).evaluate(
         {i.name: 1.0 for i in KOALA_CTL.crisp_inputs})["v_left"][0] == 80.0
+
+
+def test_switching_controllers_fail_loudly():
+    switching = [p for p in rules_files() if compile_file(p).machine is not None]
+    for path in switching:
+        with pytest.raises(NotImplementedError, match="c backend.*switching controller"):
+            c_backend.generate(compile_file(path))
+        with pytest.raises(NotImplementedError, match="c backend.*switching controller"):
+            cbuild.load(compile_file(path))
+    assert len(stateless_rules_files()) + len(switching) == len(rules_files())
 
 
 def test_unsupported_nodes_fail_loudly():

@@ -897,6 +897,9 @@ def _environment() -> jinja2.Environment:
 
 
 def _code(ctl: ir.Controller, real: str) -> _Code:
+    if ctl.machine is not None:
+        raise unsupported(f"switching controller '{ctl.name}' (mode machine): the C backend "
+                          "compiles stateless controllers only so far")
     gen = _Gen(ctl, real)
     prefix = prefix_of(ctl)
     crisp = [i.name for i in ctl.crisp_inputs]
