@@ -22,7 +22,10 @@ import math
 import multiprocessing
 import os
 import signal
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections import OrderedDict
+from collections.abc import Callable, Generator, Iterator, Mapping, Sequence
+from contextlib import closing
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -144,20 +147,76 @@ def run_chunk(ev: Evaluator, scenarios: Sequence[Scenario], seeds: Sequence[int]
             yield i, runs[i].result(ev.backend)
 
 
-# ----------------------------------------------------------------------------- workers
-
-_WORKER: dict[str, Any] = {}
+# ----------------------------------------------------------------------------- tasks
 
 
-def _worker_init(ctl: Controller, backend: str) -> None:
+@dataclass(frozen=True)
+class Task:
+    """Worlds that one process steps together: one controller on one backend, the
+    (scenario, seed) of each world.  Picklable, so a pool or a Dask cluster can run it."""
+
+    ctl: Controller
+    backend: str
+    scenarios: tuple[Scenario, ...]
+    seeds: tuple[int, ...]
+
+
+#: Evaluators built in this process, by (controller, backend): a worker compiles (or loads
+#: from the C cache) each controller of a sweep once, not once per task.
+_EVALUATORS: OrderedDict[tuple[Controller, str], Evaluator] = OrderedDict()
+_EVALUATORS_KEPT = 8
+
+
+def cached_evaluator(ctl: Controller, backend: str) -> Evaluator:
+    """The evaluator of ``ctl`` on ``backend``, built once per process (a few kept)."""
+    key = (ctl, backend)
+    if key in _EVALUATORS:
+        _EVALUATORS.move_to_end(key)
+        return _EVALUATORS[key]
+    ev = _EVALUATORS[key] = make_evaluator(ctl, backend)
+    while len(_EVALUATORS) > _EVALUATORS_KEPT:
+        _EVALUATORS.popitem(last=False)
+    return ev
+
+
+def run_task(task: Task) -> list[tuple[int, RunResult]]:
+    """Run one task to the end: (index in the task, result) for each of its worlds."""
+    return list(run_chunk(cached_evaluator(task.ctl, task.backend), task.scenarios,
+                          task.seeds))
+
+
+def _pool_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C
-    _WORKER["ev"] = make_evaluator(ctl, backend)
 
 
-def _worker_chunk(task: tuple[int, list[Scenario], list[int]]
-                  ) -> tuple[int, list[tuple[int, RunResult]]]:
-    start, scenarios, seeds = task
-    return start, list(run_chunk(_WORKER["ev"], scenarios, seeds))
+def _pool_run(item: tuple[int, Task]) -> tuple[int, list[tuple[int, RunResult]]]:
+    k, task = item
+    return k, run_task(task)
+
+
+def iter_tasks(tasks: Sequence[Task], workers: int = 1
+               ) -> Generator[tuple[int, int, RunResult], None, None]:
+    """Run ``tasks``; yields ``(task index, world index in the task, result)`` in completion
+    order.  In this process (``workers`` = 1) each world is yielded as it finishes; with
+    worker processes, each task when it is done.  Closing the iterator (or Ctrl-C)
+    terminates the workers."""
+    if workers <= 1:
+        for k, task in enumerate(tasks):
+            ev = cached_evaluator(task.ctl, task.backend)
+            for i, res in run_chunk(ev, task.scenarios, task.seeds):
+                yield k, i, res
+        return
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    pool = ctx.Pool(min(workers, len(tasks)), initializer=_pool_init)
+    try:
+        for k, results in pool.imap_unordered(_pool_run, enumerate(tasks)):
+            for i, res in results:
+                yield k, i, res
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
 
 
 def cpu_count() -> int:
@@ -193,35 +252,23 @@ def iter_batch(ctl: Controller, scenarios: Scenario | Sequence[Scenario],
                chunk: int | None = None, ev: Evaluator | None = None
                ) -> Iterator[tuple[int, RunResult]]:
     """Run the worlds ``(scenarios[i], seeds[i])``; yields ``(i, result)`` as they finish
-    (in completion order).  ``workers`` processes (default: one per core when there are
-    enough worlds; 1 = this process), each stepping chunks of at most ``chunk`` worlds
-    (default: an equal share).  Stopping the iteration (or Ctrl-C) terminates the
-    workers."""
+    (completion order).  ``workers`` processes (default: one per core when there are
+    enough worlds; 1 = this process) step chunks of at most ``chunk`` worlds (default:
+    one equal share per worker); ``ev`` reuses an evaluator in this process."""
     scs, sds = _normalize(scenarios, seeds)
     n = len(scs)
     if n == 0:
         return
+    backend = ev.backend if ev is not None else backend
     nworkers = default_workers(n) if workers is None else max(1, int(workers))
-    if nworkers == 1:
-        ev = ev if ev is not None else make_evaluator(ctl, backend)
-        for start, stop in chunks(n, math.ceil(n / chunk) if chunk else 1):
-            for i, res in run_chunk(ev, scs[start:stop], sds[start:stop]):
-                yield start + i, res
-        return
     parts = math.ceil(n / chunk) if chunk else nworkers
-    tasks = [(a, scs[a:b], sds[a:b]) for a, b in chunks(n, max(parts, nworkers))]
-    methods = multiprocessing.get_all_start_methods()
-    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    pool = ctx.Pool(min(nworkers, len(tasks)), initializer=_worker_init,
-                    initargs=(ctl, backend))
-    try:
-        for start, results in pool.imap_unordered(_worker_chunk, tasks):
-            for i, res in results:
-                yield start + i, res
-        pool.close()
-    finally:
-        pool.terminate()
-        pool.join()
+    bounds = chunks(n, parts)
+    tasks = [Task(ctl, backend, tuple(scs[a:b]), tuple(sds[a:b])) for a, b in bounds]
+    if ev is not None and nworkers == 1:
+        _EVALUATORS[(ctl, backend)] = ev
+    with closing(iter_tasks(tasks, nworkers)) as results:
+        for k, i, res in results:
+            yield bounds[k][0] + i, res
 
 
 def simulate_batch(ctl: Controller, scenarios: Scenario | Sequence[Scenario],
