@@ -630,6 +630,17 @@ def test_unsupported_nodes_fail_loudly():
         c_backend.generate(ctl, "long double")
 
 
+def test_cache_keeps_the_most_recently_used(monkeypatch, tmp_path):
+    monkeypatch.setenv("FBDSL_CACHE", str(tmp_path))
+    monkeypatch.setattr(cbuild, "MAX_CACHED", 2)
+    libs = [cbuild.build(compile_file(KOALA, overrides={"V0": v})) for v in (50, 60)]
+    os.utime(libs[0], ns=(1, 1))                       # V0=50 used long ago
+    os.utime(libs[1], ns=(2, 2))
+    cbuild.build(compile_file(KOALA, overrides={"V0": 50}))  # reuse refreshes it
+    newest = cbuild.build(compile_file(KOALA, overrides={"V0": 70}))
+    assert sorted(tmp_path.glob("*.so")) == sorted([libs[0], newest])
+
+
 def test_cache_dir_follows_environment(monkeypatch, tmp_path):
     monkeypatch.setenv("FBDSL_CACHE", str(tmp_path / "x"))
     assert cbuild.cache_dir() == tmp_path / "x"

@@ -9,7 +9,7 @@ library cached by content hash, and returns an :class:`~fbdsl.evaluator.Evaluato
   hashes the sources, the flags and the compiler (command, resolved path, size, mtime), so
   a changed compiler or controller never reuses a stale library.  Libraries are written
   to a temporary name and renamed into place, so concurrent builds and interrupted ones
-  never leave a half-written library.
+  never leave a half-written library; only the ``MAX_CACHED`` most recently used are kept.
 * Flags: ``-std=c99 -O2 -fPIC -ffp-contract=off -fno-fast-math`` always (no fused
   multiply-add, so the double build reproduces the reference bit for bit).
 * ``$FBDSL_SANITIZE`` (e.g. ``address,undefined``) or ``load(..., sanitize=...)`` adds
@@ -39,6 +39,8 @@ from fbdsl.evaluator import as_batch
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-ffp-contract=off", "-fno-fast-math")
 SANITIZE_EXTRA = ("-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
+#: Compiled libraries kept in the cache (least recently used ones are deleted beyond it).
+MAX_CACHED = 512
 _CTYPES_REAL = {"double": ctypes.c_double, "float": ctypes.c_float}
 _NUMPY_REAL = {"double": np.float64, "float": np.float32}
 
@@ -97,7 +99,11 @@ def build(ctl: ir.Controller, real: str = "double", sanitize: str | None = None)
     cache = cache_dir()
     lib = cache / f"{prefix}-{real}-{h.hexdigest()[:24]}.so"
     if lib.exists():
-        return lib
+        try:
+            os.utime(lib)          # recently used: kept by _prune
+            return lib
+        except OSError:            # pruned by another process meanwhile: rebuild
+            pass
     cache.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f".{prefix}-", dir=cache) as tmp:
         for name, text in files.items():
@@ -109,7 +115,25 @@ def build(ctl: ir.Controller, real: str = "double", sanitize: str | None = None)
             raise CompileError(f"{' '.join(cmd)} failed (exit {proc.returncode}):\n"
                                f"{proc.stderr.strip()}")
         os.replace(out, lib)
+    _prune(cache, keep=lib)
     return lib
+
+
+def _prune(cache: Path, keep: Path) -> None:
+    """Keep the cache bounded: delete all but the MAX_CACHED most recently used libraries
+    (random rule files in the tests would otherwise grow it without end)."""
+    libs = []
+    for p in cache.glob("*.so"):
+        try:
+            libs.append((p.stat().st_mtime_ns, p))
+        except OSError:
+            continue
+    for _, p in sorted(libs, reverse=True)[MAX_CACHED:]:
+        if p != keep:
+            try:
+                p.unlink()
+            except OSError:
+                pass
 
 
 class CEvaluator:
@@ -174,4 +198,11 @@ def load(ctl: ir.Controller, real: str = "double", sanitize: str | None = None) 
         raise ValueError(f"real must be one of {', '.join(c_backend.REAL_TYPES)}, got {real!r}")
     if sanitize is None:
         sanitize = os.environ.get("FBDSL_SANITIZE") or None
-    return CEvaluator(ctl, build(ctl, real, sanitize), real)
+    lib = build(ctl, real, sanitize)
+    try:
+        return CEvaluator(ctl, lib, real)
+    except OSError:
+        if lib.exists():
+            raise
+        # Pruned by a concurrent process between build and load: build it again.
+        return CEvaluator(ctl, build(ctl, real, sanitize), real)
