@@ -1,0 +1,311 @@
+"""``fbdsl sweep``: a grid of constant overrides × seeds on the batched simulator, to CSV.
+
+    fbdsl sweep RULES --scenario NAME --set a0=0.4:0.8:5 --set V0=40,60,80 --seeds 10 \\
+        [--workers N] [--executor local|dask --scheduler ADDRESS] --out results.csv
+
+* ``--set NAME=LO:HI:COUNT`` is ``COUNT`` evenly spaced values from LO to HI inclusive
+  (printed with 12 significant digits, so 0.4:0.8:5 gives 0.6, not 0.6000000000000001);
+  ``--set NAME=A,B,C`` a list (each item an expression of the language, e.g. ``2*40``).
+  The grid is the product of all ``--set`` options, first one slowest.  Every grid point is
+  compiled through the same checker as the file (:func:`fbdsl.frontend.compile_file` with
+  overrides) before any run starts, so a bad value is reported as ``file:line:col``
+  diagnostics with exit status 2 and nothing runs.
+* Each grid point runs ``--seeds`` worlds (seeds 0..N-1) of the scenario; the runs of a
+  grid point are stepped together by :func:`fbdsl.sim.batch.iter_tasks` (one batched
+  controller call per tick), in worker processes (``--workers``, default one per core), or
+  on a Dask cluster (``--executor dask --scheduler ADDRESS``, the optional ``fbdsl[dist]``
+  extra) — the same task function either way, so the results are identical.
+* The CSV has one row per run: ``run`` (its index in the grid × seeds order), the swept
+  constants, ``seed``, then the run's metrics.  Rows are written as runs finish (so not
+  necessarily in ``run`` order), each with a single ``write`` of a complete line followed
+  by ``fsync``: an interrupted sweep (Ctrl-C) leaves a valid CSV of every finished run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import itertools
+import os
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import closing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+from fbdsl.diagnostics import FbdslError
+
+
+class SweepError(Exception):
+    """A command-line mistake in a sweep; printed as ``fbdsl: error: ...``, status 2."""
+
+
+# ----------------------------------------------------------------------------- grid
+
+
+def parse_values(spec: str) -> list[str]:
+    """The values of one ``--set`` right-hand side, as override texts."""
+    spec = spec.strip()
+    if ":" in spec:
+        parts = spec.split(":")
+        try:
+            if len(parts) != 3:
+                raise ValueError
+            lo, hi, count = float(parts[0]), float(parts[1]), int(parts[2])
+        except ValueError:
+            raise SweepError(f"--set range expects LO:HI:COUNT (numbers, COUNT an integer), "
+                             f"got {spec!r}") from None
+        if count < 1:
+            raise SweepError(f"--set range: COUNT must be at least 1, got {count}")
+        if count == 1:
+            return [f"{lo:.12g}"]
+        return [f"{lo + (hi - lo) * i / (count - 1):.12g}" for i in range(count)]
+    values = [v.strip() for v in spec.split(",")]
+    if not spec or any(not v for v in values):
+        raise SweepError(f"--set expects NAME=LO:HI:COUNT or NAME=A,B,..., got {spec!r}")
+    return values
+
+
+def parse_grid(items: Sequence[str] | None) -> dict[str, list[str]]:
+    """``--set`` options -> constant name -> its values (in option order)."""
+    grid: dict[str, list[str]] = {}
+    for item in items or ():
+        name, sep, spec = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise SweepError(f"--set expects NAME=VALUES, got {item!r}")
+        if name in grid:
+            raise SweepError(f"--set {name} given twice")
+        grid[name] = parse_values(spec)
+    return grid
+
+
+def grid_points(grid: dict[str, list[str]]) -> list[dict[str, str]]:
+    """Every combination of the grid's values, the first constant varying slowest."""
+    names = list(grid)
+    return [dict(zip(names, combo)) for combo in itertools.product(*grid.values())]
+
+
+# ----------------------------------------------------------------------------- running
+
+
+@dataclass(frozen=True)
+class Run:
+    """One row of the sweep: its index, grid point and seed."""
+
+    index: int
+    point: dict[str, str]
+    seed: int
+
+
+def plan(rules: str | os.PathLike[str], grid: dict[str, list[str]], scenario: Any,
+         seeds: int, backend: str, chunk: int) -> tuple[list[Any], list[list[Run]]]:
+    """Compile every grid point (raising FbdslError on the first bad one) and cut its seeds
+    into tasks of at most ``chunk`` worlds stepped together; ``runs[k]`` are task k's."""
+    from fbdsl.frontend import compile_file
+    from fbdsl.sim.batch import Task, chunks
+
+    tasks, runs = [], []
+    for p, point in enumerate(grid_points(grid)):
+        ctl = compile_file(rules, point)
+        for a, b in chunks(seeds, -(-seeds // max(1, chunk))):
+            tasks.append(Task(ctl, backend, (scenario,) * (b - a), tuple(range(a, b))))
+            runs.append([Run(p * seeds + s, point, s) for s in range(a, b)])
+    return tasks, runs
+
+
+def auto_chunk(total: int, seeds: int, workers: int) -> int:
+    """Worlds per task: about four tasks per worker (load balance, and an interrupted
+    sweep loses little), at least two worlds each (one controller call serves them)."""
+    return max(2, min(seeds, -(-total // (4 * workers))))
+
+
+def local_results(tasks: Sequence[Any], workers: int) -> Iterator[tuple[int, int, Any]]:
+    """(task, world, result) from worker processes on this machine."""
+    from fbdsl.sim.batch import iter_tasks
+
+    return iter_tasks(tasks, workers)
+
+
+def dask_results(tasks: Sequence[Any], scheduler: str) -> Iterator[tuple[int, int, Any]]:
+    """(task, world, result) from a Dask cluster: every task submitted at once, results
+    taken as they complete.  The cluster runs the same :func:`fbdsl.sim.batch.run_task`."""
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError:
+        raise SweepError("--executor dask needs Dask: pip install 'fbdsl[dist]' "
+                         "(dask[distributed])") from None
+    from fbdsl.sim.batch import run_task
+
+    try:
+        client = Client(scheduler, timeout="10s")
+    except OSError as exc:
+        raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    try:
+        futures = {client.submit(run_task, task, pure=False): k for k, task in enumerate(tasks)}
+        for future in as_completed(futures):
+            k = futures[future]
+            for i, res in future.result():
+                yield k, i, res
+    finally:
+        client.close()
+
+
+# ----------------------------------------------------------------------------- output
+
+
+class RowWriter:
+    """CSV rows appended to a file, each line in one ``write`` call, then ``fsync``."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        self.fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self.header: list[str] | None = None
+
+    def _line(self, cells: Sequence[object]) -> bytes:
+        buf = io.StringIO()
+        csv.writer(buf, lineterminator="\n").writerow(cells)
+        return buf.getvalue().encode("utf-8")
+
+    def _write(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:              # a regular file takes it in one call; loop on disk full
+            view = view[os.write(self.fd, view):]
+        os.fsync(self.fd)
+
+    def row(self, run: Run, metrics: dict[str, Any]) -> None:
+        if self.header is None:
+            self.header = ["run", *run.point, "seed", *metrics]
+            self._write(self._line(self.header))
+        values = {"run": run.index, **run.point, "seed": run.seed, **metrics}
+        self._write(self._line([_cell(values.get(k, "")) for k in self.header]))
+
+    def close(self) -> None:
+        os.close(self.fd)
+
+
+def _cell(v: object) -> object:
+    return repr(v) if isinstance(v, float) else v
+
+
+class Progress:
+    """A one-line progress bar on stderr (a line per tenth when stderr is not a terminal)."""
+
+    def __init__(self, total: int, stream: TextIO | None = None) -> None:
+        stream = stream if stream is not None else sys.stderr
+        self.total, self.stream, self.done = total, stream, 0
+        self.start = time.monotonic()
+        self.tty = stream.isatty()
+        self._last_tenth = -1
+
+    def update(self, failures: int) -> None:
+        self.done += 1
+        elapsed = time.monotonic() - self.start
+        eta = elapsed / self.done * (self.total - self.done)
+        width = 30
+        full = round(width * self.done / self.total)
+        text = (f"sweep [{'#' * full}{'.' * (width - full)}] {self.done}/{self.total} runs, "
+                f"{failures} unsuccessful, {elapsed:.0f} s, eta {eta:.0f} s")
+        if self.tty:
+            self.stream.write("\r" + text)
+            if self.done == self.total:
+                self.stream.write("\n")
+        elif self.done * 10 // self.total != self._last_tenth or self.done == self.total:
+            self._last_tenth = self.done * 10 // self.total
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+def sweep(rules: str, scenario: Any, grid: dict[str, list[str]], seeds: int, out: str,
+          backend: str = "c", workers: int | None = None, executor: str = "local",
+          scheduler: str | None = None, chunk: int | None = None,
+          progress: bool = True) -> int:
+    """Run the sweep and write ``out``; returns the number of rows written."""
+    from fbdsl.sim.batch import cpu_count
+
+    if seeds < 1:
+        raise SweepError(f"--seeds must be at least 1, got {seeds}")
+    if executor == "dask" and not scheduler:
+        raise SweepError("--executor dask needs --scheduler ADDRESS")
+    total = len(grid_points(grid)) * seeds
+    nworkers = max(1, workers if workers is not None else min(cpu_count(), total))
+    if chunk is None:
+        chunk = seeds if executor == "dask" else auto_chunk(total, seeds, nworkers)
+    tasks, runs = plan(rules, grid, scenario, seeds, backend, chunk)
+    if executor == "dask":
+        results = dask_results(tasks, scheduler)  # type: ignore[arg-type]
+    else:
+        results = local_results(tasks, min(nworkers, len(tasks)))
+    bar = Progress(total) if progress else None
+    writer = RowWriter(out)
+    written = failures = 0
+    try:
+        with closing(results):   # type: ignore[type-var]
+            for k, i, res in results:
+                writer.row(runs[k][i], res.metrics)
+                written += 1
+                failures += not res.metrics.get("success", False)
+                if bar is not None:
+                    bar.update(failures)
+    finally:
+        writer.close()
+    return written
+
+
+# ----------------------------------------------------------------------------- command
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from fbdsl.sim.scenario import ScenarioError, load_scenario
+
+    try:
+        grid = parse_grid(args.set)
+        params = {}
+        for item in args.param or ():
+            name, sep, value = item.partition("=")
+            try:
+                params[name.strip()] = float(value)
+            except ValueError:
+                raise SweepError(f"--param expects NAME=NUMBER, got {item!r}") from None
+            if not sep or not name.strip():
+                raise SweepError(f"--param expects NAME=NUMBER, got {item!r}")
+        try:
+            sc = load_scenario(args.scenario, params or None)
+        except ScenarioError as exc:
+            raise SweepError(str(exc)) from None
+        n = sweep(args.rules, sc, grid, args.seeds, args.out, backend=args.backend,
+                  workers=args.workers, executor=args.executor, scheduler=args.scheduler,
+                  chunk=args.chunk, progress=not args.quiet)
+    except SweepError as exc:
+        print(f"fbdsl: error: {exc}", file=sys.stderr)
+        return 2
+    except FbdslError:
+        raise                 # fbdsl.cli prints the diagnostics, status 2
+    if not args.quiet:
+        print(f"wrote {n} rows to {args.out}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sweep", help="run a grid of constant overrides x seeds to CSV")
+    p.add_argument("rules", metavar="RULES")
+    p.add_argument("--scenario", required=True, metavar="NAME|PATH")
+    p.add_argument("--set", action="append", metavar="NAME=LO:HI:COUNT|A,B,...",
+                   help="sweep a constant (checked like the file); repeat for a grid")
+    p.add_argument("--seeds", type=int, default=1, metavar="N",
+                   help="runs per grid point, seeds 0..N-1 (default 1)")
+    p.add_argument("--param", action="append", metavar="NAME=VALUE",
+                   help="a scenario parameter (e.g. k=3 for insertions)")
+    p.add_argument("--backend", choices=("numpy", "c", "ref"), default="c")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local worker processes (default: one per core)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--chunk", type=int, metavar="N",
+                   help="worlds stepped together per task (default: automatic)")
+    p.add_argument("--out", required=True, metavar="OUT.csv")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
