@@ -5,6 +5,9 @@ time series of the left and right front/side/rear sensor readings (minimum d ove
 sensors of area I; II and III; IV), the distance to the goal, the target angle φ and both
 motor speeds.  ``plot_compare``: navigation time and battery drop against the number of
 insertions for each controller (the analogue of Figure 21).
+
+A switching controller's run (issue 5) draws its path coloured by the active mode, with a
+legend of the modes and a marker at every switch, and shades the motor-speed panel by mode.
 """
 
 from __future__ import annotations
@@ -25,6 +28,60 @@ from fbdsl.sim.run import RunResult
 from fbdsl.sim.scenario import ObstacleSpec
 
 GROUPS = (("front", ("I",)), ("side", ("II", "III")), ("rear", ("IV",)))
+#: Mode colours, in order of first appearance (blue stays the plain path's colour).
+MODE_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink",
+               "tab:olive", "tab:cyan", "tab:gray")
+#: Trajectory "mode" of the samples before the first command (sensing latency).
+WARMUP = "wait"
+
+
+def is_switching(result: RunResult) -> bool:
+    """A switching controller's run: the harness lists its switches in the metrics."""
+    return "switches" in result.metrics
+
+
+def mode_runs(result: RunResult) -> list[tuple[str, int, int]]:
+    """Maximal stretches of one active mode: (mode, first sample, last sample), in order.
+    The latency warm-up samples join the first mode's stretch."""
+    traj = result.trajectory
+    runs: list[tuple[str, int, int]] = []
+    for i, sample in enumerate(traj):
+        mode = sample.get("mode", WARMUP)
+        if runs and (mode == runs[-1][0] or mode == WARMUP):
+            runs[-1] = (runs[-1][0], runs[-1][1], i)
+        elif runs and runs[-1][0] == WARMUP:
+            runs[-1] = (mode, runs[-1][1], i)
+        else:
+            runs.append((mode, i, i))
+    return runs
+
+
+def mode_colors(result: RunResult) -> dict[str, str]:
+    """One colour per mode, in order of first activation."""
+    colors: dict[str, str] = {}
+    for mode, _, _ in mode_runs(result):
+        if mode not in colors:
+            colors[mode] = MODE_COLORS[len(colors) % len(MODE_COLORS)]
+    return colors
+
+
+def _draw_modes(ax: Axes, result: RunResult) -> None:
+    """The path coloured by mode (each stretch joined to the next), switch markers, legend."""
+    traj = result.trajectory
+    colors = mode_colors(result)
+    labelled: set[str] = set()
+    for mode, first, last in mode_runs(result):
+        stop = min(last + 1, len(traj) - 1)
+        xs = [s["x"] for s in traj[first:stop + 1]]
+        ys = [s["y"] for s in traj[first:stop + 1]]
+        ax.plot(xs, ys, color=colors[mode], linewidth=1.6,
+                label=None if mode in labelled else f"mode {mode}")
+        labelled.add(mode)
+    for k, sw in enumerate(result.switches):
+        ax.plot(sw["x"], sw["y"], marker="D", markersize=5, markerfacecolor="white",
+                markeredgecolor="k", linestyle="none",
+                label="switch" if k == 0 else None)
+    ax.legend(loc="lower right", fontsize=7, framealpha=0.85)
 
 
 def _outline(spec: ObstacleSpec, at: tuple[float, float] | None = None,
@@ -102,7 +159,10 @@ def draw_arena(ax: Axes, result: RunResult) -> None:
         ax.plot([ax_, bx_], [ay_, by_], color="tab:green", linestyle=":", linewidth=1)
     xs = [s["x"] for s in traj]
     ys = [s["y"] for s in traj]
-    ax.plot(xs, ys, color="tab:blue", linewidth=1.2)
+    if is_switching(result):
+        _draw_modes(ax, result)
+    else:
+        ax.plot(xs, ys, color="tab:blue", linewidth=1.2)
     if result.movers:
         # The paper's point D: where the robot has drawn back to (end of its first
         # stretch with both motors negative).
@@ -125,8 +185,9 @@ def draw_arena(ax: Axes, result: RunResult) -> None:
     status = "reached" if m["success"] else ("reached, collided" if m["reached"]
                                              else "not reached")
     ax.text(40, h - 120, f"Elapsed Time (s): {m['time_s']:.4f}   ({status})", fontsize=9)
+    switches = f"   switches: {m['switches']}" if is_switching(result) else ""
     ax.text(40, h - 250, f"Battery Drop (mV): {m['battery_drop_mv']:.0f}   "
-            f"collisions: {m['collisions']}", fontsize=9)
+            f"collisions: {m['collisions']}{switches}", fontsize=9)
     ax.set_xlim(-50, w + 50)
     ax.set_ylim(-50, h + 50)
     ax.set_aspect("equal")
@@ -165,6 +226,12 @@ def plot_run(result: RunResult, path: str | Path) -> None:
     axes[4].set_ylabel("v (mm/s)", fontsize=8)
     axes[4].set_xlabel("time (s)")
     axes[4].legend(loc="lower left", fontsize=7, ncol=2)
+    if is_switching(result):
+        colors = mode_colors(result)
+        for mode, first, last in mode_runs(result):
+            end = t[min(last + 1, len(t) - 1)]
+            axes[4].axvspan(t[first], end, color=colors[mode], alpha=0.12, linewidth=0)
+        axes[4].set_title("background: active mode (colours as in the path)", fontsize=7)
     for ax in axes:
         ax.set_xlim(0, max(t[-1], 1e-9))
         ax.tick_params(labelsize=7)
