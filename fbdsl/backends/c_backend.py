@@ -176,187 +176,26 @@ def c_literal(value: float, real: str = "double") -> str:
 
 # ----------------------------------------------------------------------------- tables
 
-#: Run-time helper functions, by name: (C source with {R} for the real type, {z}, {one},
-#: {two}, {six}, {h} for the literals 0, 1, 2, 6 and 0.5 and {exp} for the real type's
-#: exp, names of helpers it calls).  Emitted only if used, in this order.
-HELPERS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "fb_sanitize": ("""\
-/* NaN -> the input's nan value, then clamp to [lo, hi] (x != x: NaN without <math.h>). */
-static {R} fb_sanitize({R} x, {R} nan_value, {R} lo, {R} hi)
-{{
-    if (x != x) {{
-        x = nan_value;
-    }}
-    return x < lo ? lo : (x > hi ? hi : x);
-}}""", ()),
-    "fb_min": ("""\
-/* min(a, b) = b if b < a else a: not fmin (which differs on NaN). */
-static {R} fb_min({R} a, {R} b)
-{{
-    return b < a ? b : a;
-}}""", ()),
-    "fb_max": ("""\
-static {R} fb_max({R} a, {R} b)
-{{
-    return b > a ? b : a;
-}}""", ()),
-    "fb_clamp": ("""\
-static {R} fb_clamp({R} x, {R} lo, {R} hi)
-{{
-    return x < lo ? lo : (x > hi ? hi : x);
-}}""", ()),
-    "fb_abs": ("""\
-/* |x| with abs(-0) = +0 and NaN passing through, like fabs, without <math.h>. */
-static {R} fb_abs({R} x)
-{{
-    return x < {z} ? -x : x + {z};
-}}""", ()),
-    "fb_probsum": ("""\
-static {R} fb_probsum({R} a, {R} b)
-{{
-    return a + b - a * b;
-}}""", ()),
-    "fb_bounded_sum": ("""\
-static {R} fb_bounded_sum({R} a, {R} b)
-{{
-    const {R} s = a + b;
-    return s < {one} ? s : {one};
-}}""", ()),
-    "fb_triangle": ("""\
-static {R} fb_triangle({R} x, {R} a, {R} b, {R} c)
-{{
-    if (x < a || x > c) {{
-        return {z};
-    }}
-    if (x < b) {{
-        return (x - a) / (b - a);
-    }}
-    if (x == b) {{
-        return {one};
-    }}
-    return (c - x) / (c - b);
-}}""", ()),
-    "fb_trapezoid": ("""\
-static {R} fb_trapezoid({R} x, {R} a, {R} b, {R} c, {R} d)
-{{
-    if (x < a || x > d) {{
-        return {z};
-    }}
-    if (x < b) {{
-        return (x - a) / (b - a);
-    }}
-    if (x <= c) {{
-        return {one};
-    }}
-    return (d - x) / (d - c);
-}}""", ()),
-    "fb_left_shoulder": ("""\
-static {R} fb_left_shoulder({R} x, {R} a, {R} b)
-{{
-    if (x <= a) {{
-        return {one};
-    }}
-    if (x >= b) {{
-        return {z};
-    }}
-    return (b - x) / (b - a);
-}}""", ()),
-    "fb_right_shoulder": ("""\
-static {R} fb_right_shoulder({R} x, {R} a, {R} b)
-{{
-    if (x <= a) {{
-        return {z};
-    }}
-    if (x >= b) {{
-        return {one};
-    }}
-    return (x - a) / (b - a);
-}}""", ()),
-    "fb_rectangle": ("""\
-static {R} fb_rectangle({R} x, {R} a, {R} b)
-{{
-    return (a <= x && x <= b) ? {one} : {z};
-}}""", ()),
-    "fb_singleton": ("""\
-static {R} fb_singleton({R} x, {R} v)
-{{
-    return x == v ? {one} : {z};
-}}""", ()),
-    "fb_gaussian": ("""\
-static {R} fb_gaussian({R} x, {R} m, {R} s)
-{{
-    const {R} z = (x - m) / s;
-    return {exp}(-{h} * (z * z));
-}}""", ()),
-    "fb_points": ("""\
-/* Piecewise linear through n knots k[i] = {{x, y}}, constant beyond the ends; on the
-   first segment with x_i < x_i+1 and x_i <= x <= x_i+1 (vertical jumps: first wins). */
-static {R} fb_points({R} x, const {R} (*k)[2], int n)
-{{
-    int i;
-    if (x <= k[0][0]) {{
-        return k[0][1];
-    }}
-    if (x >= k[n - 1][0]) {{
-        return k[n - 1][1];
-    }}
-    for (i = 0; i + 1 < n; ++i) {{
-        if (k[i][0] < k[i + 1][0] && k[i][0] <= x && x <= k[i + 1][0]) {{
-            return k[i][1] + (k[i + 1][1] - k[i][1]) * (x - k[i][0]) / (k[i + 1][0] - k[i][0]);
-        }}
-    }}
-    return k[n - 1][1];
-}}""", ()),
-    "fb_trapezoid_integrals": ("""\
-/* Area and moment of the line from (xa, ya) to (xb, yb) (setmath.trapezoid_integrals). */
-static void fb_trapezoid_integrals({R} xa, {R} xb, {R} ya, {R} yb, {R} *area, {R} *moment)
-{{
-    const {R} len = xb - xa;
-    *area = len * (ya + yb) / {two};
-    *moment = len / {six} * (xa * ({two} * ya + yb) + xb * (ya + {two} * yb));
-}}""", ()),
-    "fb_clipped": ("""\
-/* Adds the area and moment of min(w, mu) over a set's linear pieces p[i] = {{x0, x1, y0,
-   y1}} to *area, *moment (setmath.clipped_piece / clipped_area_moment, same operations). */
-static void fb_clipped({R} w, const {R} (*p)[4], int n, {R} *area, {R} *moment)
-{{
-    {R} a = {z};
-    {R} m = {z};
-    int i;
-    for (i = 0; i < n; ++i) {{
-        const {R} x0 = p[i][0];
-        const {R} x1 = p[i][1];
-        const {R} y0 = p[i][2];
-        const {R} y1 = p[i][3];
-        const {R} m0 = y0 < w ? y0 : w;
-        const {R} m1 = y1 < w ? y1 : w;
-        {R} a1;
-        {R} mo1;
-        if (y0 == y1) {{
-            fb_trapezoid_integrals(x0, x1, m0, m1, &a1, &mo1);
-        }} else {{
-            const {R} dy = y1 - y0;
-            {R} t = (w - y0) / dy;
-            {R} yc;
-            {R} mc;
-            {R} xc;
-            {R} a2;
-            {R} mo2;
-            t = t < {z} ? {z} : (t > {one} ? {one} : t);
-            yc = y0 + dy * t;
-            mc = yc < w ? yc : w;
-            xc = x0 + (x1 - x0) * t;
-            fb_trapezoid_integrals(x0, xc, m0, mc, &a1, &mo1);
-            fb_trapezoid_integrals(xc, x1, mc, m1, &a2, &mo2);
-            a1 = a1 + a2;
-            mo1 = mo1 + mo2;
-        }}
-        a += a1;
-        m += mo1;
-    }}
-    *area += a;
-    *moment += m;
-}}""", ("fb_trapezoid_integrals",)),
+#: Run-time helper functions (templates/helpers.c.j2, one macro each, emitted in this
+#: order and only when used) and the helpers each one calls.
+HELPERS: dict[str, tuple[str, ...]] = {
+    "fb_sanitize": (),
+    "fb_min": (),
+    "fb_max": (),
+    "fb_clamp": (),
+    "fb_abs": (),
+    "fb_probsum": (),
+    "fb_bounded_sum": (),
+    "fb_triangle": (),
+    "fb_trapezoid": (),
+    "fb_left_shoulder": (),
+    "fb_right_shoulder": (),
+    "fb_rectangle": (),
+    "fb_singleton": (),
+    "fb_gaussian": (),
+    "fb_points": (),
+    "fb_trapezoid_integrals": (),
+    "fb_clipped": ('fb_trapezoid_integrals',),
 }
 
 #: Membership shapes -> helper (its parameters follow ``x`` in FuzzySet.params order).
@@ -491,7 +330,7 @@ class _Gen:
         if helper is None or helper in self.helpers:
             return
         self.helpers.add(helper)
-        for dep in HELPERS[helper][1]:
+        for dep in HELPERS[helper]:
             self.use(dep)
 
     def math(self) -> dict[str, str]:
@@ -912,8 +751,9 @@ def _code(ctl: ir.Controller, real: str) -> _Code:
         inputs_fields = [_Field("fbdsl_no_inputs", "placeholder: the controller has no inputs")]
     else:
         inputs_fields = inputs
-    helpers = [HELPERS[h][0].format(R=real, **_helper_literals(real))
-               for h in HELPERS if h in gen.helpers]
+    module = _environment().get_template("helpers.c.j2").make_module(
+        {"R": real, **_helper_literals(real)})
+    helpers = [str(getattr(module, h)()).strip("\n") for h in HELPERS if h in gen.helpers]
     source = comment_text(Path(ctl.span.file).name)
     return _Code(
         prefix=prefix,
