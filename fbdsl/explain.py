@@ -1,4 +1,11 @@
-"""``fbdsl explain``: what lowering decided, and (for given inputs) what each rule did."""
+"""``fbdsl explain``: what lowering decided, and (for given inputs) what each rule did.
+
+For a switching controller (a file with modes): its own inputs, the modes (kind, controller,
+watch-turn-go parameters, dwell), every transition after ``*`` expansion in the order the
+machine checks them, and the state; with input values, the truth of every transition
+condition (the reference, :func:`fbdsl.machine.holds`, with both sides of each comparison)
+and what one step from the initial state does (:func:`fbdsl.machine.step`).
+"""
 
 from __future__ import annotations
 
@@ -78,6 +85,11 @@ def explain(ctl: ir.Controller, inputs: Mapping[str, float] | None = None) -> st
     """The text ``fbdsl explain`` prints; with ``inputs``, also a trace of one evaluation.
 
     Inputs not given are taken as their NaN value (e.g. a sensor seeing nothing)."""
+    if ctl.machine is not None:
+        lines = describe_machine(ctl)
+        if inputs is not None:
+            lines += ["", *evaluate_machine(ctl, inputs)]
+        return "\n".join(lines)
     lines = describe(ctl)
     if inputs is not None:
         from fbdsl.reference import trace
@@ -97,3 +109,135 @@ def explain(ctl: ir.Controller, inputs: Mapping[str, float] | None = None) -> st
         for name, value in t.commands.items():
             lines.append(f"  {name} = {_fmt(value)}")
     return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- switching
+
+#: Precedence of condition-expression operators, for minimal parentheses.
+_PREC = {"+": 1, "-": 1, "*": 2, "/": 2}
+
+
+def _cexpr(e: ir.CondExpr, parent: int = 0) -> str:
+    """A condition expression as source-like text; a mode's value shows its mode."""
+    if isinstance(e, ir.Num):
+        return _fmt(e.value)
+    if isinstance(e, ir.ScopedVar):
+        return e.name if e.scope is None else f"{e.name}[{e.scope}]"
+    if isinstance(e, ir.Degree):
+        return f"degree({_ante(e.antecedent)})[{e.scope}]"
+    if isinstance(e, ir.Neg):
+        return "-" + _cexpr(e.operand, 3)  # type: ignore[arg-type]
+    if isinstance(e, ir.BinOp):
+        prec = _PREC[e.op]
+        text = f"{_cexpr(e.left, prec)} {e.op} {_cexpr(e.right, prec + 1)}"  # type: ignore
+        return f"({text})" if prec < parent else text
+    if isinstance(e, ir.Call):
+        return f"{e.func}({', '.join(_cexpr(a) for a in e.args)})"  # type: ignore[arg-type]
+    raise NotImplementedError(f"explain: unhandled condition expression {e!r}")
+
+
+def _cond(c: ir.Condition) -> str:
+    if isinstance(c, ir.Compare):
+        return f"{_cexpr(c.left)} {c.op} {_cexpr(c.right)}"
+    if c.op == "not":
+        return f"not {_cond(c.operands[0])}"
+    return f" {c.op} ".join(_cond(p) for p in c.operands)
+
+
+def _mode_line(m: ir.Mode) -> str:
+    dwell = f", dwell {_fmt(m.dwell)} s" if m.dwell else ""
+    if m.kind is ir.ModeKind.HALT:
+        return f"  #{m.id} {m.name:<10} halt (terminal: both motors 0){dwell}"
+    assert m.controller is not None
+    sub = m.controller
+    head = (f"  #{m.id} {m.name:<10} {m.kind.value:<8} uses {sub.name} "
+            f"({len(sub.rules)} rules; results {', '.join(sub.result_names)}){dwell}")
+    if m.turn_go is None:
+        return head
+    tg = m.turn_go
+    return (head + f"\n      watch-turn-go on {tg.heading}: turn_speed {_fmt(tg.turn_speed)} mm/s"
+            f" ({_fmt(tg.turn_rate)} deg/s), tolerance {_fmt(tg.tolerance)} deg, deadband "
+            f"{_fmt(tg.deadband)} deg, go_step {_fmt(tg.go_step)} s")
+
+
+def describe_machine(ctl: ir.Controller) -> list[str]:
+    """The static part of a switching controller: inputs, modes, transitions, state."""
+    m = ctl.machine
+    assert m is not None
+    lines = [f"controller {ctl.name} (switching: {len(m.modes)} modes, initial "
+             f"{m.modes[m.initial].name}; results {', '.join(ctl.result_names)})", "",
+             "inputs of this file"]
+    for inp in m.inputs:
+        lines.append(f"  {inp.name} in [{_fmt(inp.lo)}, {_fmt(inp.hi)}] nan "
+                     f"{_fmt(inp.nan_value)}")
+    others = [i.name for i in ctl.crisp_inputs if i.name not in {j.name for j in m.inputs}]
+    if others:
+        lines.append(f"  (the modes also read: {', '.join(others)})")
+    lines += ["", "modes"]
+    lines += [_mode_line(md) for md in m.modes]
+    lines += ["", f"transitions ({len(m.transitions)} after expanding '*'; from the current "
+              "mode, checked in this order; the first that holds for 'after' s fires)"]
+    for k, t in enumerate(m.transitions):
+        after = f" after {_fmt(t.after)} s" if t.after else ""
+        lines.append(f"  t{k:<3} {m.modes[t.source].name} -> {m.modes[t.target].name} when "
+                     f"{_cond(t.condition)}{after}    [{t.span}]")
+    lines += ["", "state: " + ", ".join(f"{v.name}={_fmt(v.initial)}" for v in m.state)]
+    return lines
+
+
+def _truth(c: ir.Condition, scope: object, indent: str) -> list[str]:
+    """Each comparison of a condition with the values of both sides and its truth."""
+    from fbdsl.machine import _value, holds
+
+    if isinstance(c, ir.Compare):
+        left, right = _value(c.left, scope), _value(c.right, scope)  # type: ignore[arg-type]
+        return [f"{indent}{_cond(c)}:  {_fmt(left)} {c.op} {_fmt(right)} -> "
+                f"{str(holds(c, scope)).lower()}"]  # type: ignore[arg-type]
+    out = [f"{indent}{c.op}: {str(holds(c, scope)).lower()}"]  # type: ignore[arg-type]
+    for p in c.operands:
+        out += _truth(p, scope, indent + "  ")
+    return out
+
+
+def evaluate_machine(ctl: ir.Controller, inputs: Mapping[str, float]) -> list[str]:
+    """Every transition condition's truth for ``inputs`` (missing inputs: NaN), and one
+    reference step from the initial state: which transition fires and what it drives."""
+    from fbdsl.machine import _Scope, holds, initial_state, step
+
+    m = ctl.machine
+    assert m is not None
+    values = {i.name: float(inputs.get(i.name, float("nan"))) for i in ctl.crisp_inputs}
+    scope = _Scope(ctl, values)
+    lines = ["evaluation", "  inputs (this file's, sanitized): " + ", ".join(
+        f"{k}={_fmt(v)}" for k, v in scope.own.items())]
+    for k, t in enumerate(m.transitions):
+        ok = holds(t.condition, scope)
+        lines.append(f"  t{k:<3} {m.modes[t.source].name} -> {m.modes[t.target].name}: "
+                     f"{'holds' if ok else 'does not hold'}")
+        lines += _truth(t.condition, scope, "        ")
+    state = initial_state(m)
+    before = m.modes[int(state["mode"])]
+    out = step(ctl, state, values)
+    after = m.modes[int(out["mode"])]
+    lines += ["", f"one step from the initial state (mode {before.name}, dt "
+              f"{_fmt(scope.own['dt'])} s):"]
+    candidates = [(k, t) for k, t in enumerate(m.transitions) if t.source == before.id]
+    if after.id != before.id:
+        k, t = next((k, t) for k, t in candidates if t.target == after.id
+                    and holds(t.condition, scope))
+        lines.append(f"  t{k} fires: {before.name} -> {after.name}")
+    else:
+        held = [(k, t) for k, t in candidates if holds(t.condition, scope)]
+        if not held:
+            lines.append(f"  no transition from {before.name} holds: stays in {before.name}")
+        for k, t in held:
+            why = []
+            if t.after > scope.own["dt"]:
+                why.append(f"must hold {_fmt(t.after)} s (after)")
+            if before.dwell > scope.own["dt"] and m.modes[t.target].kind is not \
+                    ir.ModeKind.HALT:
+                why.append(f"{before.name} dwells {_fmt(before.dwell)} s")
+            lines.append(f"  t{k} holds but does not fire yet: {'; '.join(why)}")
+    lines.append(f"  drives ({after.name}): v_left = {_fmt(out['v_left'])}, v_right = "
+                 f"{_fmt(out['v_right'])}")
+    return lines
