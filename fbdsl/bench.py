@@ -1,7 +1,8 @@
 """``fbdsl bench``: the performance figures the README quotes, measured in one run.
 
-Timings are wall-clock medians over repeats on a shared machine: compare them as ratios
-within one run.  The C instruction count comes from ``valgrind --tool=callgrind``, which
+Timings are the best (minimum) wall-clock time over repeats: on a shared, noisy machine
+other processes only ever add time, so the minimum is the least disturbed estimate of what
+the code costs (as ``timeit`` recommends); compare figures as ratios within one run.  The C instruction count comes from ``valgrind --tool=callgrind``, which
 counts instructions rather than seconds and is therefore stable on a noisy machine.
 Every figure that cannot be measured is ``None`` with the reason printed to stderr.
 """
@@ -39,7 +40,7 @@ def koala_rows(ctl: ir.Controller, n: int, seed: int = 0) -> dict[str, np.ndarra
     return rows
 
 
-def _median_time(fn: Callable[[], object], repeat: int, budget_s: float) -> float:
+def _best_time(fn: Callable[[], object], repeat: int, budget_s: float) -> float:
     times: list[float] = []
     deadline = time.perf_counter() + budget_s
     for _ in range(repeat):
@@ -48,7 +49,7 @@ def _median_time(fn: Callable[[], object], repeat: int, budget_s: float) -> floa
         times.append(time.perf_counter() - t0)
         if time.perf_counter() > deadline and len(times) >= 1:
             break
-    return float(np.median(times))
+    return min(times)
 
 
 def eval_rate(ev: Any, rows: dict[str, np.ndarray], repeat: int = 5,
@@ -56,11 +57,11 @@ def eval_rate(ev: Any, rows: dict[str, np.ndarray], repeat: int = 5,
     """Evaluations per second of one batched ``evaluate`` call over ``rows``."""
     n = len(next(iter(rows.values())))
     ev.evaluate({k: v[:1] for k, v in rows.items()})  # warm-up (compile, caches)
-    return n / _median_time(lambda: ev.evaluate(rows), repeat, budget_s)
+    return n / _best_time(lambda: ev.evaluate(rows), repeat, budget_s)
 
 
 def latency_us(ev: Any, rows: dict[str, np.ndarray], calls: int = 2000) -> float:
-    """Median microseconds of one single-row ``evaluate`` call from Python."""
+    """Microseconds of one single-row ``evaluate`` call from Python (best of 5 loops)."""
     row = {k: float(v[0]) for k, v in rows.items()}
     ev.evaluate(row)
     per = []
@@ -69,7 +70,7 @@ def latency_us(ev: Any, rows: dict[str, np.ndarray], calls: int = 2000) -> float
         for _ in range(calls):
             ev.evaluate(row)
         per.append((time.perf_counter() - t0) / calls)
-    return float(np.median(per)) * 1e6
+    return min(per) * 1e6
 
 
 _CALLGRIND_MAIN = r"""
@@ -114,18 +115,18 @@ def c_instructions_per_step(ctl: ir.Controller, steps: int = 2000) -> tuple[floa
         cc = compiler()
         build = subprocess.run([*cc, "-std=c99", "-O2", "-ffp-contract=off", "-o", str(exe),
                                 str(Path(tmp, "main.c")), str(Path(tmp, f"{cname}.c"))],
-                               capture_output=True, text=True)
+                               check=False, capture_output=True, text=True)
         if build.returncode != 0:
             return None, f"could not build the callgrind driver: {build.stderr.strip()}"
         out = Path(tmp, "cg.out")
         run = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
                               f"--toggle-collect={cname}_step", str(exe)],
-                             capture_output=True, text=True)
+                             check=False, capture_output=True, text=True)
         if run.returncode != 0 or not out.exists():
             return None, f"valgrind failed: {run.stderr.strip()[-300:]}"
         text = out.read_text()
-        m = re.search(r"^summary:\s*(\d+)", text, re.M) or re.search(r"^totals:\s*(\d+)",
-                                                                    text, re.M)
+        m = (re.search(r"^summary:\s*(\d+)", text, re.MULTILINE)
+             or re.search(r"^totals:\s*(\d+)", text, re.MULTILINE))
         if not m:
             return None, "callgrind wrote no summary"
         return int(m.group(1)) / steps, ""
@@ -141,24 +142,29 @@ def compile_seconds(rules: Path, repeat: int = 3) -> float:
             t0 = time.perf_counter()
             subprocess.run(cmd, check=True, capture_output=True)
             times.append(time.perf_counter() - t0)
-        return float(np.median(times))
+        return min(times)
 
 
 def sim_rate(ctl: ir.Controller, backend: str, scenario: str = "static") -> tuple[float, dict]:
-    """Simulated seconds per wall second of one run, and the run's metrics."""
+    """Simulated seconds per wall second of one run (evaluator built beforehand), and the
+    run's metrics."""
+    from fbdsl.backends import evaluator
     from fbdsl.sim.run import simulate
     from fbdsl.sim.scenario import load_scenario
 
     sc = load_scenario(scenario)
+    ev = evaluator(ctl, backend)
     t0 = time.perf_counter()
-    result = simulate(ctl, sc, backend=backend, seed=0)
+    result = simulate(ctl, sc, backend=backend, seed=0, ev=ev)
     wall = time.perf_counter() - t0
     return result.metrics["time_s"] / wall, result.metrics
 
 
-def batch_sim_rate(ctl: ir.Controller, robots: int, scenario: str = "static"
-                   ) -> tuple[float | None, str]:
-    """Robot-seconds per wall second of ``robots`` worlds stepped together (or why not)."""
+def batch_sim_rate(ctl: ir.Controller, robots: int, scenario: str = "static",
+                   workers: int | None = None) -> tuple[float | None, str]:
+    """Robot-seconds per wall second of ``robots`` worlds (seeds 0..robots-1) stepped
+    together on the C backend, worker processes by default one per core (or why not).
+    The wall time includes starting the workers and loading the controller in each."""
     try:
         from fbdsl.sim.batch import simulate_batch
     except ImportError:
@@ -167,7 +173,8 @@ def batch_sim_rate(ctl: ir.Controller, robots: int, scenario: str = "static"
 
     sc = load_scenario(scenario)
     t0 = time.perf_counter()
-    results = simulate_batch(ctl, [sc] * robots, seeds=list(range(robots)), backend="c")
+    results = simulate_batch(ctl, [sc] * robots, seeds=list(range(robots)), backend="c",
+                             workers=workers)
     wall = time.perf_counter() - t0
     return sum(r.metrics["time_s"] for r in results) / wall, ""
 
@@ -239,11 +246,18 @@ def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = No
         if rate is not None:
             say(f"sim static {backend:<5} {rate:.1f} x real time")
     robots = 4 if quick else 32
-    rate, reason = batch_sim_rate(ctl, robots)
-    if rate is None:
-        why(reason)
+    if "c" in evs:
+        from fbdsl.sim.batch import default_workers
+
+        rate, reason = batch_sim_rate(ctl, robots)
+        if rate is None:
+            why(reason)
+        else:
+            say(f"sim batch of {robots} robots in 'static', {default_workers(robots)} worker "
+                f"process(es): {rate:.0f} robot-s per wall s")
     else:
-        say(f"sim batch of {robots} robots {rate:.0f} robot-s per wall s")
+        rate = None
+        why("batched simulation: C backend unavailable")
     result["sim"]["batch_robot_s_per_wall_s"] = rate
     return result
 

@@ -1,0 +1,69 @@
+"""``fbdsl bench --quick --json`` runs end to end and gives the documented JSON shape.
+
+No timing is asserted (the machine is shared and noisy): only that every figure of the
+issue's shape is there, a positive number or null, and that a null comes with its reason
+on stderr.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SIZES = ("1", "1000", "1000000")
+
+
+def _number_or_null(v: object) -> bool:
+    return v is None or (isinstance(v, int | float) and not isinstance(v, bool) and v > 0)
+
+
+@pytest.fixture(scope="module")
+def bench():
+    proc = subprocess.run([sys.executable, "-m", "fbdsl.cli", "bench", "--quick", "--json"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300, check=False)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout), proc.stderr
+
+
+def test_json_shape(bench):
+    doc, _ = bench
+    assert set(doc) == {"eval", "latency_us", "c_instructions_per_step", "compile_s", "sim"}
+    assert set(doc["eval"]) == {"ref", "numpy", "c"}
+    for rates in doc["eval"].values():
+        assert set(rates) == set(SIZES)
+        assert all(_number_or_null(v) for v in rates.values())
+    assert set(doc["latency_us"]) == {"numpy", "c"}
+    assert all(_number_or_null(v) for v in doc["latency_us"].values())
+    assert _number_or_null(doc["c_instructions_per_step"])
+    assert _number_or_null(doc["compile_s"])
+    assert set(doc["sim"]) == {"numpy", "c", "batch_robot_s_per_wall_s"}
+    assert all(_number_or_null(v) for v in doc["sim"].values())
+    assert doc["eval"]["numpy"]["1000000"] is not None and doc["sim"]["numpy"] is not None
+
+
+def test_every_null_has_a_reason(bench):
+    doc, err = bench
+    reasons = [line for line in err.splitlines() if line.startswith("fbdsl bench: ")]
+    nulls = [v for rates in doc["eval"].values() for v in rates.values() if v is None]
+    nulls += [v for v in (*doc["latency_us"].values(), doc["c_instructions_per_step"],
+                          doc["compile_s"], *doc["sim"].values()) if v is None]
+    assert len(reasons) >= len(nulls)
+    if doc["eval"]["ref"]["1000000"] is None:        # quick mode skips the slow reference
+        assert any("ref at N=1000000" in r for r in reasons)
+
+
+def test_table_has_every_figure():
+    from fbdsl.bench import table
+
+    doc = {"eval": {b: {n: 1.0 for n in SIZES} for b in ("ref", "numpy", "c")},
+           "latency_us": {"numpy": 2.0, "c": None}, "c_instructions_per_step": 470.0,
+           "compile_s": 0.5, "sim": {"numpy": 60.0, "c": 100.0,
+                                     "batch_robot_s_per_wall_s": None}}
+    text = table(doc)
+    assert "c n/a us" in text and "470" in text and "0.500 s" in text
+    assert "numpy 60.0, c 100.0" in text and "batched simulation: n/a" in text
