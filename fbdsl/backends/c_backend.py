@@ -21,6 +21,7 @@ Stateful controllers (the switching issue) will get a ``<name>_state`` struct, a
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -195,7 +196,7 @@ HELPERS: dict[str, tuple[str, ...]] = {
     "fb_gaussian": (),
     "fb_points": (),
     "fb_trapezoid_integrals": (),
-    "fb_clipped": ('fb_trapezoid_integrals',),
+    "fb_clipped": ("fb_trapezoid_integrals",),
 }
 
 #: Membership shapes -> helper (its parameters follow ``x`` in FuzzySet.params order).
@@ -724,6 +725,7 @@ def members(ctl: ir.Controller) -> tuple[dict[str, str], dict[str, str]]:
     return mangle([i.name for i in ctl.crisp_inputs]), mangle(list(ctl.result_names))
 
 
+@functools.cache
 def _environment() -> jinja2.Environment:
     return jinja2.Environment(
         loader=jinja2.PackageLoader("fbdsl.backends", "templates"),
