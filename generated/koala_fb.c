@@ -8,6 +8,13 @@
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "fbdsl generated code must not be compiled with -ffinite-math-only"
 #endif
+/* No fused multiply-add: a*b + c rounds twice, as in the reference (GCC's default in GNU
+   mode, -ffp-contract=fast, would fuse on FMA hardware). */
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#elif defined(__GNUC__)
+#pragma GCC optimize ("fp-contract=off")
+#endif
 
 const char *const koala_fb_input_names[] = {
     "L0",

@@ -234,6 +234,27 @@ def test_math_header_only_when_needed():
     assert not re.search(r"\b(cos|sqrt|exp|sin)\(", code)
 
 
+def test_no_fused_multiply_add_even_in_gnu_mode_on_fma_hardware(tmp_path):
+    # Without -std=c99 or -ffp-contract=off GCC would contract a*b + c into an FMA; the
+    # generated source turns that off itself.
+    files = c_backend.generate(features("sampled_product_sum"))
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    proc = subprocess.run([*cc(), "-O2", "-march=haswell", "-S", "-o", "-",
+                           "features_sampled_product_sum.c"], cwd=tmp_path, capture_output=True,
+                          text=True, check=False)
+    if proc.returncode != 0:
+        pytest.skip(f"compiler cannot target x86-64 haswell (FMA): {proc.stderr[:200]}")
+    assert "vfmadd" not in proc.stdout and "vfmsub" not in proc.stdout
+    plain = re.sub(r"#pragma (STDC FP_CONTRACT|GCC optimize).*", "",
+                   files["features_sampled_product_sum.c"])
+    (tmp_path / "features_sampled_product_sum.c").write_text(plain)
+    fused = subprocess.run([*cc(), "-O2", "-march=haswell", "-S", "-o", "-",
+                            "features_sampled_product_sum.c"], cwd=tmp_path,
+                           capture_output=True, text=True, check=True).stdout
+    assert "vfmadd" in fused or "vfmsub" in fused    # the check above can fail
+
+
 @pytest.mark.parametrize("flag", ["-ffast-math", "-ffinite-math-only"])
 def test_generated_code_refuses_fast_math(tmp_path, flag):
     files = c_backend.generate(compile_file(KOALA))
@@ -498,8 +519,9 @@ def test_reserved_names_compile_and_evaluate(tmp_path):
     assert c_backend.prefix_of(ctl) == "v_int"
     files = c_backend.generate(ctl)
     code = re.sub(r'/\*.*?\*/|"[^"]*"', "", "".join(files.values()), flags=re.DOTALL)
-    assert not [w for w in re.findall(r"\w*__\w*", code)
-                if w not in ("__cplusplus", "__FAST_MATH__", "__FINITE_MATH_ONLY__")]
+    predefined = {"__cplusplus", "__FAST_MATH__", "__FINITE_MATH_ONLY__", "__clang__",
+                  "__GNUC__"}                                  # compiler macros tested
+    assert not [w for w in re.findall(r"\w*__\w*", code) if w not in predefined]
     proc = compile_c(files, tmp_path, WARNINGS)
     assert proc.returncode == 0, proc.stderr
     rows = random_rows(ctl, 300, seed=1)
