@@ -9,6 +9,9 @@ The loop, per control period (``control_period_s``, default 50 ms):
    odometry and battery integrate, contacts are counted.
 
 The run ends when the robot's true centre is within the goal radius, or at the time limit.
+:class:`WorldRun` holds one world and its three phases (sense; act on the executor's step;
+advance), so :mod:`fbdsl.sim.batch` can step many worlds with one controller call per tick
+and give each exactly the result :func:`simulate` gives.
 Inputs the harness offers a controller: every sensor by name (d in [0, 1]), ``phi``
 (degrees, positive = goal to the left) and ``goal_dist`` (mm), both from odometry.
 """
