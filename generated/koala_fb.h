@@ -21,9 +21,9 @@
  *   in index order (for CSV headers and bindings).
  *
  * Results are the controller's commands, or its fuzzy outputs when it has no command.
- * The numerics follow fbdsl's reference interpreter operation for operation: compile
- * with -ffp-contract=off (no fused multiply-add) and never with -ffast-math to
- * reproduce it exactly.
+ * The numerics follow fbdsl's reference interpreter operation for operation.  No fused
+ * multiply-add: the .c turns contraction off itself for GCC and clang (elsewhere use
+ * your compiler's -ffp-contract=off); never -ffast-math (the .c refuses it).
  * real = double: the same IEEE operations as the reference interpreter, so results
  * are equal to it (to the last bit where no libm function is involved).
  *
