@@ -5,8 +5,9 @@ The generated code needs no heap, no stdio and no mutable globals; it includes o
 (gaussian ``exp``, the ``somewhat`` hedge's ``sqrt``, ``sqrt``/``exp``/``cos``/``sin`` in a
 derived input or command).  Every set constant (areas, moments, clipped-integral pieces,
 centroids) comes from :mod:`fbdsl.setmath` and is folded here; the run-time arithmetic
-mirrors :mod:`fbdsl.reference` operation for operation (same order, same association), so
-with ``-ffp-contract=off`` the double build reproduces the reference bit for bit.
+mirrors :mod:`fbdsl.reference` operation for operation (same order, same association) and
+the generated file turns FMA contraction off itself, so the double build reproduces the
+reference bit for bit (tested: Koala, every feature, random rule files).
 
 Everything that reaches the C text from a ``.rules`` file goes through this module:
 numbers through :func:`c_literal` (exact: short decimals or hexadecimal floats), names
