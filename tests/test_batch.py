@@ -162,10 +162,7 @@ def test_full_static_runs_batched_equal_single_runs():
 @pytest.mark.parametrize("name, scenario", [("koala_fb_wall", "corridor"),
                                             ("koala_fb_improved", "near_goal")])
 def test_shipped_switching_controllers_batch_exactly(name, scenario):
-    path = RULES / f"{name}.rules"
-    if not path.exists():
-        pytest.skip(f"{path.name} is not in this build")
-    c = compile_file(path)
+    c = compile_file(RULES / f"{name}.rules")
     scs = [short(scenario, 30), short(scenario, 20)]
     batch = assert_batch_equals_single(c, scs, [0, 1], "numpy")
     assert all(r.metrics["switches"] >= 1 for r in batch)
