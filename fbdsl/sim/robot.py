@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 import pymunk
+from pymunk._chipmunk import lib as _cp
 
 from fbdsl.ir import Controller
 from fbdsl.sim.scenario import RobotConfig
@@ -117,18 +118,27 @@ class Koala:
     def drive(self, command: tuple[float, float], dt: float) -> None:
         """Slew the wheels toward ``command`` and set the control body's velocity."""
         limit = self.cfg.accel_mm_s2 * dt
+        wheels, accel = self.wheels, self.accel
         for i in range(2):
-            dv = max(-limit, min(limit, command[i] - self.wheels[i]))
-            self.wheels[i] += dv
-            self.accel[i] = dv / dt
+            dv = max(-limit, min(limit, command[i] - wheels[i]))
+            wheels[i] += dv
+            accel[i] = dv / dt
         # pymunk moves bodies with the velocities they have when the step begins: those
-        # are the wheel motions the encoders will count during this step.
-        self._step_wheels = self.measured_wheels()
-        v_left, v_right = self.wheels
+        # are the wheel motions the encoders will count during this step.  (Chipmunk is
+        # called directly: pymunk's property wrappers cost more than the physics.)
+        body = self.body._body
+        theta = _cp.cpBodyGetAngle(body)
+        vel = _cp.cpBodyGetVelocity(body)
+        c, s = math.cos(theta), math.sin(theta)
+        v = vel.x * c + vel.y * s
+        track = self.geometry.track_mm
+        half = 0.5 * track * _cp.cpBodyGetAngularVelocity(body)
+        self._step_wheels = (v - half, v + half)
+        v_left, v_right = wheels
         v = 0.5 * (v_left + v_right)
-        theta = self.body.angle
-        self.control.velocity = (v * math.cos(theta), v * math.sin(theta))
-        self.control.angular_velocity = (v_right - v_left) / self.geometry.track_mm
+        control = self.control._body
+        _cp.cpBodySetVelocity(control, (v * c, v * s))
+        _cp.cpBodySetAngularVelocity(control, (v_right - v_left) / track)
 
     def measured_wheels(self) -> tuple[float, float]:
         """Wheel speeds the body realized (what encoders on non-slipping wheels read)."""

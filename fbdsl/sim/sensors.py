@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk import ffi as _ffi
+from pymunk._chipmunk import lib as _cp
 
 from fbdsl.ir import Controller, Sensor
 from fbdsl.sim.robot import ROBOT_GROUP, Koala
@@ -38,6 +40,10 @@ class IRRing:
         self.cfg = cfg
         self.rng = rng
         self._filter = pymunk.ShapeFilter(group=ROBOT_GROUP)
+        self._mounts = [((float(s.x or 0.0), float(s.y or 0.0)), math.radians(s.theta))
+                        for s in self.sensors]
+        self._pinfo = _ffi.new("cpPointQueryInfo *")
+        self._sinfo = _ffi.new("cpSegmentQueryInfo *")
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -49,22 +55,30 @@ class IRRing:
         cfg = self.cfg
         rho_max = max([1.0, *world.reflectivity.values()])
         cast = cfg.max_range_mm * math.sqrt(rho_max) + 6.0 * cfg.noise_sigma_mm
-        body = robot.body
+        # Chipmunk's queries called directly (pymunk's wrappers allocate a result object,
+        # vectors and a query struct per call); the same calls with the same arguments.
+        body = robot.body._body
+        space = world.space._space
+        filt = self._filter
+        pinfo, sinfo = self._pinfo, self._sinfo
+        angle = _cp.cpBodyGetAngle(body)
         out = []
-        for s in self.sensors:
-            origin = body.local_to_world((float(s.x or 0.0), float(s.y or 0.0)))
-            direction = body.angle + math.radians(s.theta)
-            end = (origin.x + cast * math.cos(direction), origin.y + cast * math.sin(direction))
-            inside = world.space.point_query_nearest(origin, 0.0, self._filter)
-            if inside is not None and inside.distance <= 0.0:
+        for mount, theta in self._mounts:
+            origin = _cp.cpBodyLocalToWorld(body, mount)
+            ox, oy = origin.x, origin.y
+            direction = angle + theta
+            end = (ox + cast * math.cos(direction), oy + cast * math.sin(direction))
+            inside = _cp.cpSpacePointQueryNearest(space, (ox, oy), 0.0, filt, pinfo)
+            if inside and pinfo.distance <= 0.0:
                 out.append(0.0)
                 continue
-            hit = world.space.segment_query_first(origin, end, 0.0, self._filter)
-            if hit is None:
+            hit = _cp.cpSpaceSegmentQueryFirst(space, (ox, oy), end, 0.0, filt, sinfo)
+            if not hit:
                 out.append(math.inf)
                 continue
-            r = hit.alpha * cast
-            rho = world.reflectivity.get(hit.shape, cfg.default_reflectivity)
+            r = sinfo.alpha * cast
+            shape = _ffi.from_handle(_cp.cpShapeGetUserData(hit))
+            rho = world.reflectivity.get(shape, cfg.default_reflectivity)
             out.append(r / math.sqrt(rho))
         return out
 

@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass
 
 import pymunk
+from pymunk._chipmunk import ffi as _ffi
+from pymunk._chipmunk import lib as _cp
 
 from fbdsl.sim.scenario import MoverSpec, ObstacleSpec, Point, Scenario
 
@@ -168,14 +170,23 @@ class World:
         return best
 
 
-def _vertices(shape: pymunk.Shape) -> tuple[list[pymunk.Vec2d], float]:
+_INFO = _ffi.new("cpPointQueryInfo *")
+
+
+def _vertices(shape: pymunk.Shape) -> tuple[list[tuple[float, float]], float]:
     """World-space vertices of a polygon or segment, and the shape's rounding radius."""
     assert shape.body is not None
-    t = shape.body.local_to_world
+    body, cp_shape = shape.body._body, shape._shape
     if isinstance(shape, pymunk.Poly):
-        return [t(v) for v in shape.get_vertices()], shape.radius
+        verts = []
+        for i in range(_cp.cpPolyShapeGetCount(cp_shape)):
+            w = _cp.cpBodyLocalToWorld(body, _cp.cpPolyShapeGetVert(cp_shape, i))
+            verts.append((w.x, w.y))
+        return verts, _cp.cpPolyShapeGetRadius(cp_shape)
     if isinstance(shape, pymunk.Segment):
-        return [t(shape.a), t(shape.b)], shape.radius
+        a = _cp.cpBodyLocalToWorld(body, _cp.cpSegmentShapeGetA(cp_shape))
+        b = _cp.cpBodyLocalToWorld(body, _cp.cpSegmentShapeGetB(cp_shape))
+        return [(a.x, a.y), (b.x, b.y)], _cp.cpSegmentShapeGetRadius(cp_shape)
     return [], 0.0
 
 
@@ -184,16 +195,18 @@ def clearance(a: pymunk.Shape, b: pymunk.Shape) -> float:
 
     For convex shapes the closest pair always includes a vertex of one of them (or a
     circle's centre), so point queries from the vertices of each against the other suffice.
+    (Chipmunk's point query is called directly: pymunk's wrapper allocates per call.)
     """
     if isinstance(b, pymunk.Circle) and not isinstance(a, pymunk.Circle):
         a, b = b, a
     if isinstance(a, pymunk.Circle):
         assert a.body is not None
-        centre = a.body.local_to_world(a.offset)
-        return b.point_query(centre).distance - a.radius
+        c = _cp.cpBodyLocalToWorld(a.body._body, _cp.cpCircleShapeGetOffset(a._shape))
+        return _cp.cpShapePointQuery(b._shape, (c.x, c.y), _INFO) - a.radius
     best = math.inf
     for this, other in ((a, b), (b, a)):
         verts, radius = _vertices(this)
+        target = other._shape
         for v in verts:
-            best = min(best, other.point_query(v).distance - radius)
+            best = min(best, _cp.cpShapePointQuery(target, v, _INFO) - radius)
     return best
