@@ -38,6 +38,7 @@ from fbdsl.backends.numpy_backend import (
     lit,
     unsupported,
 )
+from fbdsl.lower_modes import TURN_GO_STATE
 from fbdsl.machine import COMPARE, TURN, WATCH
 
 # ----------------------------------------------------------------------------- tables
@@ -162,6 +163,7 @@ class _MachineGen:
         self.ctl, self.m = ctl, m
         self.w = Writer()
         self.own = {i.name: f"p_{i.name}" for i in m.inputs}
+        self.state = [v.name for v in m.state]
         self.blocks: dict[str, _Block] = {}
         reads = [n for t in m.transitions for n in _cond_nodes(t.condition)]
         for mode in m.modes:
@@ -325,15 +327,10 @@ class _MachineGen:
         w.indent += 1
         w.emit("s_mode[...] = target")
         resets = ["s_time_in_mode", *(f"s_hold_{k}" for k in range(len(m.transitions)))]
-        if self._turn_go:
-            resets.append("s_tg_phase")
+        resets += [f"s_{name}" for name in TURN_GO_STATE if name in self.state]
         for name in resets:
             w.emit(f"{name}[...] = np.where(fired, 0.0, {name})")
         w.indent -= 1
-
-    @property
-    def _turn_go(self) -> bool:
-        return any(md.kind is ir.ModeKind.TURN_GO for md in self.m.modes)
 
     def drive(self) -> None:
         w = self.w
@@ -365,10 +362,10 @@ def _drive_halt(g: _MachineGen, md: ir.Mode) -> None:
 
 
 def _drive_turn_go(g: _MachineGen, md: ir.Mode) -> None:
+    """The watch-turn-go executor (fbdsl.machine._drive), row masks for its branches."""
     w, tg = g.w, md.turn_go
     assert tg is not None
     heading = g.own[tg.heading]
-    speed = lit(tg.turn_speed)
     w.emit(f"at = s_mode == {lit(md.id)}  # mode '{md.name}' (watch-turn-go on "
            f"{tg.heading})")
     w.emit("if at.any():")
@@ -378,24 +375,33 @@ def _drive_turn_go(g: _MachineGen, md: ir.Mode) -> None:
     w.emit("if turning.any():")
     w.indent += 1
     w.emit(f"err = _wrap(s_tg_target - {heading})")
-    w.emit(f"keep = turning & (np.abs(err) > {lit(tg.tolerance)})")
-    w.emit("done = turning & ~keep")
-    w.emit(f"spin = np.where(err > 0, {speed}, {lit(-tg.turn_speed)})")
-    w.emit("v_left = np.where(keep, -spin, np.where(done, s_tg_speed, v_left))")
-    w.emit("v_right = np.where(keep, spin, np.where(done, s_tg_speed, v_right))")
+    w.emit("s_tg_turn_left[...] = np.where(turning, s_tg_turn_left - p_dt, s_tg_turn_left)")
+    w.emit(f"keep = turning & (np.abs(err) > {lit(tg.tolerance)}) & (s_tg_turn_left > 0.0)")
+    w.emit(f"spin = np.where(err > 0, {lit(tg.turn_speed)}, {lit(-tg.turn_speed)})")
+    w.emit("v_left = np.where(keep, -spin, v_left)")
+    w.emit("v_right = np.where(keep, spin, v_right)")
+    w.emit("done = turning & ~keep  # reached, or given up: watch at once")
     w.emit(f"s_tg_phase[...] = np.where(done, {lit(WATCH)}, s_tg_phase)")
+    w.emit(f"s_tg_go_left[...] = np.where(done, np.where(s_tg_blocked != 0.0, "
+           f"{lit(tg.go_step)}, 0.0), s_tg_go_left)")
+    w.emit("watching = watching | done")
     w.indent -= 1
     w.emit("if watching.any():")
     w.indent += 1
     g.need(md.name)
     w.emit(f"steer = {g.result(md, 'steer')}")
     w.emit(f"speed = {g.result(md, 'speed')}")
-    w.emit("s_tg_speed[...] = np.where(watching, speed, s_tg_speed)")
-    w.emit(f"big = watching & (np.abs(steer) > {lit(tg.deadband)})")
+    w.emit("going = (s_tg_go_left > 0.0) & (speed > 0.0)")
+    w.emit("s_tg_go_left[...] = np.where(watching, s_tg_go_left - p_dt, s_tg_go_left)")
+    w.emit(f"big = watching & ~going & (np.abs(steer) > {lit(tg.deadband)})")
     w.emit("go = watching & ~big")
     w.emit(f"s_tg_phase[...] = np.where(big, {lit(TURN)}, s_tg_phase)")
     w.emit(f"s_tg_target[...] = np.where(big, {heading} + steer, s_tg_target)")
-    w.emit(f"spin = np.where(steer > 0, {speed}, {lit(-tg.turn_speed)})")
+    w.emit("s_tg_blocked[...] = np.where(big, np.where(speed <= 0.0, 1.0, 0.0), "
+           "s_tg_blocked)")
+    w.emit(f"s_tg_turn_left[...] = np.where(big, 2.0 * np.abs(steer) / {lit(tg.turn_rate)} "
+           "+ 0.5, s_tg_turn_left)")
+    w.emit(f"spin = np.where(steer > 0, {lit(tg.turn_speed)}, {lit(-tg.turn_speed)})")
     w.emit("v_left = np.where(big, -spin, np.where(go, speed, v_left))")
     w.emit("v_right = np.where(big, spin, np.where(go, speed, v_right))")
     w.indent -= 2
