@@ -164,8 +164,8 @@ def describe_machine(ctl: ir.Controller) -> list[str]:
     """The static part of a switching controller: inputs, modes, transitions, state."""
     m = ctl.machine
     assert m is not None
-    lines = [f"controller {ctl.name} (switching: {len(m.modes)} modes, initial "
-             f"{m.modes[m.initial].name}; results {', '.join(ctl.result_names)})", "",
+    lines = [(f"controller {ctl.name} (switching: {len(m.modes)} modes, initial "
+              f"{m.modes[m.initial].name}; results {', '.join(ctl.result_names)})"), "",
              "inputs of this file"]
     for inp in m.inputs:
         lines.append(f"  {inp.name} in [{_fmt(inp.lo)}, {_fmt(inp.hi)}] nan "
@@ -175,8 +175,9 @@ def describe_machine(ctl: ir.Controller) -> list[str]:
         lines.append(f"  (the modes also read: {', '.join(others)})")
     lines += ["", "modes"]
     lines += [_mode_line(md) for md in m.modes]
-    lines += ["", f"transitions ({len(m.transitions)} after expanding '*'; from the current "
-              "mode, checked in this order; the first that holds for 'after' s fires)"]
+    lines += ["", (f"transitions ({len(m.transitions)} after expanding '*'; from the "
+                   "current mode, checked in this order; the first that holds for 'after' "
+                   "s fires)")]
     for k, t in enumerate(m.transitions):
         after = f" after {_fmt(t.after)} s" if t.after else ""
         lines.append(f"  t{k:<3} {m.modes[t.source].name} -> {m.modes[t.target].name} when "
@@ -191,8 +192,8 @@ def _truth(c: ir.Condition, scope: object, indent: str) -> list[str]:
 
     if isinstance(c, ir.Compare):
         left, right = _value(c.left, scope), _value(c.right, scope)  # type: ignore[arg-type]
-        return [f"{indent}{_cond(c)}:  {_fmt(left)} {c.op} {_fmt(right)} -> "
-                f"{str(holds(c, scope)).lower()}"]  # type: ignore[arg-type]
+        return [(f"{indent}{_cond(c)}:  {_fmt(left)} {c.op} {_fmt(right)} -> "
+                 f"{str(holds(c, scope)).lower()}")]  # type: ignore[arg-type]
     out = [f"{indent}{c.op}: {str(holds(c, scope)).lower()}"]  # type: ignore[arg-type]
     for p in c.operands:
         out += _truth(p, scope, indent + "  ")
@@ -219,8 +220,8 @@ def evaluate_machine(ctl: ir.Controller, inputs: Mapping[str, float]) -> list[st
     before = m.modes[int(state["mode"])]
     out = step(ctl, state, values)
     after = m.modes[int(out["mode"])]
-    lines += ["", f"one step from the initial state (mode {before.name}, dt "
-              f"{_fmt(scope.own['dt'])} s):"]
+    lines += ["", (f"one step from the initial state (mode {before.name}, dt "
+                   f"{_fmt(scope.own['dt'])} s):")]
     candidates = [(k, t) for k, t in enumerate(m.transitions) if t.source == before.id]
     if after.id != before.id:
         k, t = next((k, t) for k, t in candidates if t.target == after.id
