@@ -33,7 +33,7 @@ from fbdsl.frontend import compile_file, compile_text
 from fbdsl.machine import COMPARE, ReferenceMachine, wrap_deg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from machinegen import input_sequences, random_machine, seeded_steps  # noqa: E402
+from machinegen import input_sequences, random_machine, seeded_steps
 
 ROOT = Path(__file__).resolve().parent.parent
 MODES = ROOT / "tests" / "data" / "modes"
@@ -103,7 +103,7 @@ def closed_loop(ctl: ir.Controller, rows: int, steps: int, seed: int):
     for t in range(steps):
         x = np.where(rng.random(rows) < 0.15, rng.choice([0.0, 0.5, 3.0, 7.0, 10.0, 12.0,
                                                           np.nan], rows), x)
-        phi = np.where(rng.random(rows) < 0.1, rng.choice(
+        phi = np.where(rng.random(rows) < 0.25, rng.choice(
             [0.0, 5.0, -12.0, 90.0, -90.0, 179.0, 180.0, -180.0, 200.0, np.inf, np.nan],
             rows), phi)
         dt = np.where(rng.random(rows) < 0.97, rng.uniform(0.02, 0.15, rows),
@@ -169,6 +169,26 @@ def test_turn_go_wrap_edges_match_the_reference():
         if want_turn:   # 540 - 0 wraps to 180: a full-speed left turn, as the loops say
             assert got["v_right"][pairs.index((540.0, 0.0))] == 100.0
             assert got["v_right"][pairs.index((-540.0, 0.0))] == 100.0
+
+
+def test_after_an_avoidance_turn_the_robot_goes_for_go_step():
+    # speed 0 (phi = 180) makes the turn an avoidance turn (blocked); once it ends, the
+    # robot goes straight for go_step = 1 s even though |steer| = 90 > deadband.
+    ctl = switch()
+    go = {"dt": 0.1, "dist": 50.0, "heading": 179.0, "x": 10.0, "phi": 90.0}
+    steps = [{**go, "heading": 0.0, "phi": 0.0}] * 3 + [{**go, "heading": 0.0, "phi": 180.0}] + [go] * 14
+    ref, fast = ReferenceMachine(ctl), evaluator(ctl, "numpy")
+    rs, ns = ref.new_state(1), fast.new_state(1)
+    wheels = []
+    for t, inputs in enumerate(steps):
+        want, got = ref.step(rs, inputs), fast.step(ns, inputs)
+        assert_same_step(want, got, rs, ns, f"avoidance step {t}")
+        wheels.append((got["v_left"][0], got["v_right"][0]))
+        if t == 3:
+            assert ns["tg_blocked"][0] == 1.0 and ns["tg_phase"][0] == 1.0
+    straight = [k for k, w in enumerate(wheels) if k > 3 and w == (50.0, 50.0)]
+    assert straight == list(range(4, 4 + len(straight))) and 9 <= len(straight) <= 11
+    assert wheels[4 + len(straight)] == (-100.0, 100.0)         # then it turns again
 
 
 def test_generated_wrap_equals_the_while_loops():
