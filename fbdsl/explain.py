@@ -188,10 +188,10 @@ def describe_machine(ctl: ir.Controller) -> list[str]:
 
 def _truth(c: ir.Condition, scope: object, indent: str) -> list[str]:
     """Each comparison of a condition with the values of both sides and its truth."""
-    from fbdsl.machine import _value, holds
+    from fbdsl.machine import holds, value
 
     if isinstance(c, ir.Compare):
-        left, right = _value(c.left, scope), _value(c.right, scope)  # type: ignore[arg-type]
+        left, right = value(c.left, scope), value(c.right, scope)  # type: ignore[arg-type]
         return [(f"{indent}{_cond(c)}:  {_fmt(left)} {c.op} {_fmt(right)} -> "
                  f"{str(holds(c, scope)).lower()}")]  # type: ignore[arg-type]
     out = [f"{indent}{c.op}: {str(holds(c, scope)).lower()}"]  # type: ignore[arg-type]
@@ -203,12 +203,12 @@ def _truth(c: ir.Condition, scope: object, indent: str) -> list[str]:
 def evaluate_machine(ctl: ir.Controller, inputs: Mapping[str, float]) -> list[str]:
     """Every transition condition's truth for ``inputs`` (missing inputs: NaN), and one
     reference step from the initial state: which transition fires and what it drives."""
-    from fbdsl.machine import _Scope, holds, initial_state, step
+    from fbdsl.machine import Scope, holds, initial_state, step
 
     m = ctl.machine
     assert m is not None
     values = {i.name: float(inputs.get(i.name, float("nan"))) for i in ctl.crisp_inputs}
-    scope = _Scope(ctl, values)
+    scope = Scope(ctl, values)
     lines = ["evaluation", "  inputs (this file's, sanitized): " + ", ".join(
         f"{k}={_fmt(v)}" for k, v in scope.own.items())]
     for k, t in enumerate(m.transitions):

@@ -44,7 +44,7 @@ def initial_state(m: ir.Machine) -> dict[str, float]:
     return {v.name: v.initial for v in m.state}
 
 
-class _Scope:
+class Scope:
     """Sanitized values of one step, computed lazily per mode controller."""
 
     def __init__(self, ctl: ir.Controller, inputs: Mapping[str, float]):
@@ -67,7 +67,7 @@ class _Scope:
         return next(md for md in self.m.modes if md.name == name)
 
 
-def _value(e: ir.CondExpr, scope: _Scope) -> float:
+def value(e: ir.CondExpr, scope: Scope) -> float:
     if isinstance(e, ir.Num):
         return e.value
     if isinstance(e, ir.ScopedVar):
@@ -79,18 +79,18 @@ def _value(e: ir.CondExpr, scope: _Scope) -> float:
         assert mode.controller is not None
         return degree(mode.controller, e.antecedent, scope.trace(mode).inputs)
     if isinstance(e, ir.Neg):
-        return -_value(e.operand, scope)
+        return -value(e.operand, scope)
     if isinstance(e, ir.BinOp):
-        return BINARY[e.op](_value(e.left, scope), _value(e.right, scope))
+        return BINARY[e.op](value(e.left, scope), value(e.right, scope))
     if isinstance(e, ir.Call):
-        return FUNCTIONS[e.func](*(_value(a, scope) for a in e.args))
+        return FUNCTIONS[e.func](*(value(a, scope) for a in e.args))
     raise NotImplementedError(f"machine: unhandled condition expression {e!r}")
 
 
-def holds(c: ir.Condition, scope: _Scope) -> bool:
+def holds(c: ir.Condition, scope: Scope) -> bool:
     """Truth of a transition condition (comparisons with NaN are false)."""
     if isinstance(c, ir.Compare):
-        return bool(COMPARE[c.op](_value(c.left, scope), _value(c.right, scope)))
+        return bool(COMPARE[c.op](value(c.left, scope), value(c.right, scope)))
     if c.op == "not":
         return not holds(c.operands[0], scope)
     if c.op == "and":
@@ -105,7 +105,7 @@ def step(ctl: ir.Controller, state: MutableMapping[str, float],
     """Advance ``state`` by one step and return ``v_left``, ``v_right`` and ``mode``."""
     m = ctl.machine
     assert m is not None
-    scope = _Scope(ctl, inputs)
+    scope = Scope(ctl, inputs)
     dt = scope.own["dt"]
     state["time_in_mode"] += dt
     mode = m.modes[int(state["mode"])]
@@ -133,7 +133,7 @@ def step(ctl: ir.Controller, state: MutableMapping[str, float],
     return {"v_left": v_left, "v_right": v_right, "mode": float(mode.id)}
 
 
-def _drive(mode: ir.Mode, state: MutableMapping[str, float], scope: _Scope) -> tuple[float,
+def _drive(mode: ir.Mode, state: MutableMapping[str, float], scope: Scope) -> tuple[float,
                                                                                      float]:
     if mode.kind is ir.ModeKind.HALT:
         return 0.0, 0.0

@@ -142,9 +142,6 @@ def test_corridor_fb_oscillates_side_to_side():
     assert fb["corridor_wiggle_deg_per_m"] > 3 * max(ty["corridor_wiggle_deg_per_m"], 10.0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "not reproduced: with the goal 300 mm to its left F-B makes one wide loop "
-    "(about 2.7 m) and reaches the goal in about 40 s instead of circling it for ever"))
 def test_near_goal_fb_circles_and_never_reaches_the_goal():
     """Fig 26: F-B cannot turn on the spot, so it circles a goal close to its side."""
     assert not run(FB, "near_goal").metrics["reached"]

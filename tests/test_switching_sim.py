@@ -101,13 +101,6 @@ def test_corridor_switches_in_and_out_of_the_corridor():
 # ----------------------------------------------------------------------------- near goal
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "not reproduced in near_goal: pure F-B makes one wide loop (about 2.7 m, up to 850 mm "
-    "from the goal, winding 0.20) and reaches the goal in 40.1 s; the loop's top passes "
-    "within sensor range of the arena's north wall (y = 2230 of 2500), whose readings "
-    "bend it back to the goal.  In an open field the same start circles the goal for ever "
-    "(see test_fb_circles_a_side_goal_in_an_open_field: winding 1.13 in 120 s, never "
-    "closer than about 480 mm)"))
 def test_near_goal_fb_circles_and_fails():
     """Fig 26: F–B cannot turn on the spot, so it circles a goal close to its side and
     never reaches it within the time limit."""
