@@ -18,11 +18,13 @@ import os
 import re
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from fbdsl import ir
 from fbdsl.backends import evaluator
@@ -213,6 +215,17 @@ def test_random_switching_files(seed, tmp_path):
     ctl = compile_file(random_machine(seed, tmp_path))
     run_both(ctl, seeded_steps(ctl, steps=30, rows=4, seed=seed), 4, f"machinegen {seed}:\n"
              + (tmp_path / "machine.rules").read_text())
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                 HealthCheck.data_too_large])
+@given(seed=st.integers(0, 2**32 - 1), data=st.data())
+def test_random_switching_files_hypothesis_sequences(seed, data):
+    with tempfile.TemporaryDirectory() as tmp:
+        ctl = compile_file(random_machine(seed, tmp))
+        steps = data.draw(input_sequences(ctl, max_steps=15, max_rows=3))
+        run_both(ctl, steps, len(steps[0]["dt"]), f"machinegen {seed} (hypothesis):\n"
+                 + (Path(tmp) / "machine.rules").read_text())
 
 
 def test_machinegen_covers_what_it_claims(tmp_path):
