@@ -237,7 +237,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FbdslError as err:
         print(err.render(), file=sys.stderr)
         return 2
-    except UsageError as err:
+    except (UsageError, NotImplementedError) as err:  # NotImplementedError: a backend gap
         print(f"fbdsl: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
