@@ -34,17 +34,27 @@ from fbdsl import ir
 from fbdsl.frontend import compile_text
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from rulegen import _num, input_rows, random_rules  # noqa: E402
+from rulegen import _num, input_rows, random_rules
 
 OPS = ("<", "<=", ">", ">=")
 
 
 def _sub_text(rng: random.Random, turn_go: bool) -> str:
-    """A rulegen controller plus the results a mode needs."""
-    text = random_rules(rng)
-    ctl = compile_text(text, filename="sub.rules")
+    """A rulegen controller plus the results a mode needs.
+
+    Controllers defuzzified by mean_of_maxima are drawn again: which cells tie for the
+    maximum can change with a last-bit difference of a gaussian (np.exp vs math.exp), so
+    its results are not bit-stable between backends, and a mode machine turns such a
+    difference into a different decision.  The stateless equivalence suite covers it."""
+    while True:
+        text = random_rules(rng)
+        ctl = compile_text(text, filename="sub.rules")
+        if ctl.operators.defuzz is not ir.Defuzz.MEAN_OF_MAXIMA:
+            break
     out = ctl.outputs[0]
-    mid, half = (out.lo + out.hi) / 2, max((out.hi - out.lo) / 2, 1e-3)
+    # steer = 0 away from the universe's middle, where a saturated set's centroid lies
+    # (there, last-bit differences would decide turn or go with a zero deadband)
+    mid, half = out.lo + 0.37 * (out.hi - out.lo), max((out.hi - out.lo) / 2, 1e-3)
     x = ctl.crisp_inputs[0].name
     lines = [text.rstrip("\n")]
     if turn_go:

@@ -30,6 +30,7 @@ from fbdsl.backends.numpy_backend import (
     _CLIPPED,
     BACKEND,
     BINARY,
+    BLOCK_ROWS,
     FUNCTIONS,
     Writer,
     _Gen,
@@ -105,16 +106,62 @@ def _run(block, rows, n, *columns):
 
 @dataclass
 class _Block:
-    """One mode's generated block and where its returned values sit."""
+    """One mode's generated functions and where their returned values sit.
+
+    ``_block_<mode>`` returns the results, then the reads (what conditions read: sanitized
+    inputs and degrees); ``_reads_<mode>`` returns the reads alone.  In step() they are
+    held in ``b<id>`` and ``c<id>`` (the reads, whichever function gave them)."""
 
     mode: ir.Mode
-    name: str                      # the Python name holding its results in step()
-    function: str                  # _block_<mode>
-    params: list[str]              # raw input columns it takes (r_<input>)
-    rows: int                      # rows per slice
-    lines: list[str]
-    constants: list[str]
-    index: dict[object, int] = field(default_factory=dict)  # result/input/degree -> slot
+    id: int
+    params: list[str]              # raw input columns both take (r_<input>)
+    rows: int                      # rows per slice of _block_<mode>
+    n_results: int
+    lines: list[str] = field(default_factory=list)
+    reads_lines: list[str] = field(default_factory=list)
+    constants: list[str] = field(default_factory=list)
+    results: dict[str, int] = field(default_factory=dict)
+    reads: dict[object, int] = field(default_factory=dict)
+
+    @property
+    def full(self) -> str:
+        return f"b{self.id}"
+
+    @property
+    def cond(self) -> str:
+        return f"c{self.id}"
+
+
+def _wanted(mode: ir.Mode, reads: list[Node]) -> list[object]:
+    """The keys of what conditions read from ``mode``, in first-use order."""
+    out: list[object] = []
+    for node in reads:
+        key: object
+        if isinstance(node, ir.ScopedVar) and node.scope == mode.name:
+            key = ("input", node.name)
+        elif isinstance(node, ir.Degree) and node.scope == mode.name:
+            key = ("degree", _strip(node.antecedent), node.antecedent)
+            if any(k[:2] == key[:2] for k in out if isinstance(k, tuple)):
+                continue
+        else:
+            continue
+        if key not in out:
+            out.append(key)
+    return out
+
+
+def _emit_reads(g: _Gen, wanted: list[object]) -> list[str]:
+    """Emit what conditions read into ``g``'s code; return the names holding them."""
+    values = []
+    for k, key in enumerate(wanted):
+        assert isinstance(key, tuple)
+        if key[0] == "input":
+            values.append(g.names[key[1]])
+        else:
+            name = f"deg{k}"
+            g.w.emit(f"{name} = {g.antecedent(key[2])}  # degree")
+            values.append(name)
+    return values
 
 
 def _cond_nodes(c: ir.Condition) -> list[Node]:
@@ -148,10 +195,6 @@ def _text(name: str) -> str:
 
 def _file(span_file: str) -> str:
     return _text(os.path.basename(span_file))
-
-
-def _degree_key(d: ir.Degree) -> tuple[str, str]:
-    return ("degree", repr(_strip(d.antecedent)))
 
 
 def _strip(a: ir.Antecedent) -> object:
@@ -191,51 +234,61 @@ class _MachineGen:
         assert sub is not None
         g = _Gen(sub, prefix=f"m{mode.id}_")
         g.w.indent = 1
-        values = g.body()
-        blk = _Block(mode, f"b{mode.id}", f"_block_{mode.name}",
-                     [f"r_{i.name}" for i in sub.crisp_inputs], g.block_rows(), [], [])
-        for k, name in enumerate(sub.result_names):
-            blk.index[("result", name)] = k
-        exported = False
-        for node in reads:
-            if isinstance(node, ir.ScopedVar) and node.scope == mode.name:
-                key: object = ("input", node.name)
-                if key not in blk.index:
-                    if not exported:
-                        g.w.emit("# what the transition conditions read")
-                        exported = True
-                    blk.index[key] = len(values)
-                    values.append(g.names[node.name])
-            elif isinstance(node, ir.Degree) and node.scope == mode.name:
-                key = _degree_key(node)
-                if key not in blk.index:
-                    if not exported:
-                        g.w.emit("# what the transition conditions read")
-                        exported = True
-                    name = f"deg{len(values)}"
-                    g.w.emit(f"{name} = {g.antecedent(node.antecedent)}  # degree")
-                    blk.index[key] = len(values)
-                    values.append(name)
+        results = g.body()
+        blk = _Block(mode, mode.id, [f"r_{i.name}" for i in sub.crisp_inputs],
+                     g.block_rows(), len(results))
+        wanted = _wanted(mode, reads)
+        if wanted:
+            g.w.emit("# what the transition conditions read")
+        values = results + _emit_reads(g, wanted)
         g.w.emit(f"return ({', '.join(values)}{',' if len(values) == 1 else ''})")
         params = [g.names[i.name] for i in sub.crisp_inputs]
         src = _file(sub.span.file)
         blk.lines = [
-            f"def {blk.function}({', '.join(params)}):",
+            f"def _block_{mode.name}({', '.join(params)}):",
             (f'    """Mode \'{mode.name}\' ({mode.kind.value}): controller \'{_text(sub.name)}\' '
              f'({src}); returns'),
             f"    {', '.join(sub.result_names)}, then what the conditions read.\"\"\"",
             *g.w.lines,
         ]
         blk.constants = g.constants
+        blk.results = {name: k for k, name in enumerate(sub.result_names)}
+        blk.reads = {key: k for k, key in enumerate(wanted)}
+        if wanted:   # the cheap twin: only sanitized inputs and degrees, same operations
+            r = _Gen(sub, prefix=f"m{mode.id}_")
+            r.w.indent = 1
+            r.inputs()
+            values = _emit_reads(r, wanted)
+            r.w.emit(f"return ({', '.join(values)}{',' if len(values) == 1 else ''})")
+            blk.reads_lines = [
+                f"def _reads_{mode.name}({', '.join(params)}):",
+                f'    """Mode \'{mode.name}\': only what the conditions read (as _block_{mode.name})."""',
+                *r.w.lines,
+            ]
         return blk
 
     def need(self, mode_name: str) -> str:
-        """Emit the (lazy) evaluation of a mode's block; return the name holding it."""
+        """Emit the (lazy) evaluation of a mode's whole block; return the name holding it."""
         blk = self.blocks[mode_name]
-        self.w.emit(f"if {blk.name} is None:")
-        self.w.emit(f"    {blk.name} = _run({blk.function}, {blk.rows}, n"
+        self.w.emit(f"if {blk.full} is None:")
+        self.w.emit(f"    {blk.full} = _run(_block_{mode_name}, {blk.rows}, n"
                     f"{''.join(', ' + p for p in blk.params)})")
-        return blk.name
+        return blk.full
+
+    def need_reads(self, mode_name: str, full: bool) -> None:
+        """Emit the (lazy) evaluation of what conditions read from a mode: from its whole
+        block when ``full`` (it will likely drive too) or already computed, else from the
+        cheap reads-only function."""
+        blk = self.blocks[mode_name]
+        if full:
+            self.need(mode_name)
+            self.w.emit(f"if {blk.cond} is None:")
+            self.w.emit(f"    {blk.cond} = {blk.full}[{blk.n_results}:]")
+            return
+        self.w.emit(f"if {blk.cond} is None:")
+        self.w.emit(f"    {blk.cond} = {blk.full}[{blk.n_results}:] if {blk.full} is not None "
+                    f"else _run(_reads_{mode_name}, {BLOCK_ROWS}, n"
+                    f"{''.join(', ' + p for p in blk.params)})")
 
     # -- conditions
     def cexpr(self, e: Node) -> str:
@@ -246,10 +299,12 @@ class _MachineGen:
             if e.scope is None:
                 return self.own[e.name]
             blk = self.blocks[e.scope]
-            return f"{blk.name}[{blk.index[('input', e.name)]}]"
+            return f"{blk.cond}[{blk.reads[('input', e.name)]}]"
         if isinstance(e, ir.Degree):
             blk = self.blocks[e.scope]
-            return f"{blk.name}[{blk.index[_degree_key(e)]}]"
+            key = next(k for k in blk.reads if isinstance(k, tuple) and k[0] == "degree"
+                       and k[1] == _strip(e.antecedent))
+            return f"{blk.cond}[{blk.reads[key]}]"
         if isinstance(e, ir.Neg):
             return f"(-{self.cexpr(e.operand)})"
         if isinstance(e, ir.BinOp):
@@ -298,8 +353,8 @@ class _MachineGen:
                 w.emit(f"{name} = {_Gen.sanitize(inp, name)}")
             else:
                 w.emit(f"{name} = {_Gen.sanitize(inp, f'r_{inp.name}')}")
-        w.emit(" = ".join(b.name for b in self.blocks.values()) + " = None"
-               if self.blocks else "pass")
+        names = [n for b in self.blocks.values() for n in (b.full, b.cond)]
+        w.emit(" = ".join(names) + " = None" if names else "pass")
         w.emit("np.add(s_time_in_mode, p_dt, out=s_time_in_mode)")
         sources = [md for md in m.modes if md.kind is not ir.ModeKind.HALT
                    and any(t.source == md.id for t in m.transitions)]
@@ -324,7 +379,7 @@ class _MachineGen:
                 w.emit(f"# transition {k}: {md.name} -> {tgt.name} "
                        f"(line {t.span.line}) after {t.after!r}")
                 for scope in self.scopes(t.condition):
-                    self.need(scope)
+                    self.need_reads(scope, full=scope == md.name)
                 w.emit(f"ok = {self.condition(t.condition)}")
                 hold = f"s_hold_{k}"
                 w.emit(f"{hold}[...] = np.where(in{md.id}, np.where(ok, {hold} + p_dt, 0.0), "
@@ -356,7 +411,7 @@ class _MachineGen:
 
     def result(self, md: ir.Mode, name: str) -> str:
         blk = self.blocks[md.name]
-        return f"{blk.name}[{blk.index[('result', name)]}]"
+        return f"{blk.full}[{blk.results[name]}]"
 
 
 def _drive_direct(g: _MachineGen, md: ir.Mode) -> None:
@@ -471,6 +526,8 @@ def generate(ctl: ir.Controller) -> str:
         out += ["", "", *_CLIPPED.strip("\n").splitlines()]
     for b in g.blocks.values():
         out += ["", "", *b.lines]
+        if b.reads_lines:
+            out += ["", "", *b.reads_lines]
     out += [
         "",
         "",
