@@ -89,6 +89,8 @@ def _column(value, n):
     a = np.asarray(value, dtype=np.float64)
     if a.shape == (n,):
         return a
+    if a.ndim == 0 and n == 1:
+        return a.reshape(1)          # a Python float for one robot: cheaper than broadcasting
     if a.ndim > 1:
         raise ValueError("inputs must be scalars or 1-D arrays")
     return np.broadcast_to(a, (n,))
@@ -186,6 +188,19 @@ def _expr_nodes(e: Node) -> list[Node]:
 def _reads(e: Node) -> bool:
     """Whether an expression reads a value (else it is a constant, folded at compile time)."""
     return any(isinstance(n, ir.ScopedVar | ir.Degree) for n in _expr_nodes(e))
+
+
+def _sanitize(inp: ir.Input, name: str) -> str:
+    """NaN -> the nan value, then clamp: the stateless backend's rendering, with
+    np.minimum/np.maximum for np.clip (the same values once NaN is gone, and cheaper on
+    the one-row batches a robot steps)."""
+    lo, hi, nv = lit(inp.lo), lit(inp.hi), inp.nan_value
+    if not inp.lo <= inp.hi:
+        raise ValueError(f"input '{inp.name}' has an empty universe")
+    if nv >= inp.hi or nv <= inp.lo:
+        return _Gen.sanitize(inp, name)
+    return (f"np.minimum(np.maximum(np.where(np.isnan({name}), {lit(nv)}, {name}), {lo}), "
+            f"{hi})")
 
 
 def _text(name: str) -> str:
@@ -350,9 +365,9 @@ class _MachineGen:
             if inp.expr is not None:
                 value = expr(w, inp.expr, self.own)
                 w.emit(f"{name} = np.broadcast_to({value}, (n,))  # derived")
-                w.emit(f"{name} = {_Gen.sanitize(inp, name)}")
+                w.emit(f"{name} = {_sanitize(inp, name)}")
             else:
-                w.emit(f"{name} = {_Gen.sanitize(inp, f'r_{inp.name}')}")
+                w.emit(f"{name} = {_sanitize(inp, f'r_{inp.name}')}")
         names = [n for b in self.blocks.values() for n in (b.full, b.cond)]
         w.emit(" = ".join(names) + " = None" if names else "pass")
         w.emit("np.add(s_time_in_mode, p_dt, out=s_time_in_mode)")
