@@ -293,6 +293,35 @@ def test_own_inputs_are_sanitized_by_the_switching_file():
     assert out["mode"][0] == 0.0 and out["v_left"][0] == pytest.approx(10 + 11 / 3)  # (0.9 * 50/3 + 0.1 * 100/3) / 1
 
 
+SIGNED_ZERO = """
+input b in [0, 10] nan 5 { B = triangle(0, 5, 10) }
+input d = 1 / b in [-100, 100] { D = right_shoulder(-100, 100) }
+output y in [-100, 100] { Y = triangle(-100, 0, 100) }
+if b is B then y is Y
+command c = d
+"""
+
+
+@pytest.mark.parametrize("rows", [1, 2, 3, 8, 17, 100])
+def test_sanitized_negative_zero_stays_negative_zero(rows, tmp_path):
+    # -0.0 clamped to [0, 10] stays -0.0 in the reference, so 1 / b = -inf -> -100 and a
+    # condition 1 / x < 0 holds; NumPy's fmax may return either zero (by array length).
+    from fbdsl.reference import ReferenceEvaluator
+    ctl = compile_text(SIGNED_ZERO, filename="zero.rules")
+    batch = {"b": np.full(rows, -0.0)}
+    want = ReferenceEvaluator(ctl).evaluate(batch)["c"]
+    assert (want == -100.0).all()
+    assert np.array_equal(evaluator(ctl, "numpy").evaluate(batch)["c"], want)
+    (tmp_path / "drive.rules").write_text((MODES / "drive.rules").read_text())
+    (tmp_path / "steer.rules").write_text((MODES / "steer.rules").read_text())
+    text = SHADOW.replace("x > 2.5", "1 / x < 0 and 1 / heading > 0")
+    (tmp_path / "zero.rules").write_text(text)
+    mctl = compile_file(tmp_path / "zero.rules")
+    modes = run_both(mctl, [{"dt": 0.1, "x": -0.0, "heading": 0.0, "phi": 0.0}] * 2, rows,
+                     "signed zero")
+    assert (modes == 1.0).all()
+
+
 def test_derived_inputs_of_the_switching_file():
     # The reference reads every own input from the caller (a derived one is never
     # supplied, so it cannot step this file); the backend follows SPEC item 1:

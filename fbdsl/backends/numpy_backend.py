@@ -341,18 +341,40 @@ class _Gen:
                     first = self.names[self.ctl.crisp_inputs[0].name]
                     value = f"np.full_like({first}, {value})"
                 w.emit(f"{name} = {value}  # derived")
-            w.emit(f"{name} = {self.sanitize(inp, name)}")
+            for step in self.sanitize(inp, name):
+                w.emit(f"{name} = {step}")
 
     @staticmethod
-    def sanitize(inp: ir.Input, name: str) -> str:
+    def sanitize(inp: ir.Input, name: str) -> list[str]:
+        """Expressions that, assigned to ``name`` in turn, sanitize it like the reference.
+
+        np.fmin/np.fmax return the non-NaN operand, so the clamp order can map NaN
+        straight to a nan value on either bound (the usual case for sensors).  They return
+        x or the bound, the same float unless the bound is a zero and x the other zero:
+        for those, NumPy picks either (even depending on the array's length), while the
+        reference's clamp keeps x.  So a bound that is zero is applied with np.where,
+        which keeps -0.0 exactly as the reference does (it decides x / 0 = +-inf)."""
         lo, hi, nv = inp.lo, inp.hi, inp.nan_value
-        # np.fmin/np.fmax return the non-NaN operand, so the clamp order can map NaN
-        # straight to a nan value on either bound (the usual case for sensors).
-        if nv >= hi:
-            return f"np.fmax(np.fmin({name}, {lit(hi)}), {lit(lo)})"
-        if nv <= lo:
-            return f"np.fmin(np.fmax({name}, {lit(lo)}), {lit(hi)})"
-        return f"np.clip(np.where(np.isnan({name}), {lit(nv)}, {name}), {lit(lo)}, {lit(hi)})"
+
+        def lower(v: str) -> str:
+            return f"np.fmax({v}, {lit(lo)})" if lo != 0.0 else \
+                f"np.where({v} < {lit(lo)}, {lit(lo)}, {v})"
+
+        def upper(v: str) -> str:
+            return f"np.fmin({v}, {lit(hi)})" if hi != 0.0 else \
+                f"np.where({v} > {lit(hi)}, {lit(hi)}, {v})"
+
+        if nv >= hi and hi != 0.0:
+            first = f"np.fmin({name}, {lit(hi)})"
+            return [lower(first)] if lo != 0.0 else [first, lower(name)]
+        if nv <= lo and lo != 0.0:
+            first = f"np.fmax({name}, {lit(lo)})"
+            return [upper(first)] if hi != 0.0 else [first, upper(name)]
+        if lo != 0.0 and hi != 0.0:
+            return [(f"np.clip(np.where(np.isnan({name}), {lit(nv)}, {name}), {lit(lo)}, "
+                     f"{lit(hi)})")]
+        return [f"np.where(np.isnan({name}), {lit(reference.clamp(nv, lo, hi))}, {name})",
+                lower(name), upper(name)]
 
     def membership(self, var: str, set_name: str) -> str:
         key = (var, set_name)

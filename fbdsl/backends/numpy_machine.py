@@ -190,17 +190,13 @@ def _reads(e: Node) -> bool:
     return any(isinstance(n, ir.ScopedVar | ir.Degree) for n in _expr_nodes(e))
 
 
-def _sanitize(inp: ir.Input, name: str) -> str:
-    """NaN -> the nan value, then clamp: the stateless backend's rendering, with
-    np.minimum/np.maximum for np.clip (the same values once NaN is gone, and cheaper on
-    the one-row batches a robot steps)."""
-    lo, hi, nv = lit(inp.lo), lit(inp.hi), inp.nan_value
+def _sanitize(w: Writer, inp: ir.Input, name: str, raw: str) -> None:
+    """Emit ``name = `` the sanitized ``raw`` (the stateless backend's rendering)."""
     if not inp.lo <= inp.hi:
         raise ValueError(f"input '{inp.name}' has an empty universe")
-    if nv >= inp.hi or nv <= inp.lo:
-        return _Gen.sanitize(inp, name)
-    return (f"np.minimum(np.maximum(np.where(np.isnan({name}), {lit(nv)}, {name}), {lo}), "
-            f"{hi})")
+    w.emit(f"{name} = {_Gen.sanitize(inp, raw)[0]}")   # the first step reads the raw value
+    for step in _Gen.sanitize(inp, name)[1:]:
+        w.emit(f"{name} = {step}")
 
 
 def _text(name: str) -> str:
@@ -365,9 +361,9 @@ class _MachineGen:
             if inp.expr is not None:
                 value = expr(w, inp.expr, self.own)
                 w.emit(f"{name} = np.broadcast_to({value}, (n,))  # derived")
-                w.emit(f"{name} = {_sanitize(inp, name)}")
+                _sanitize(w, inp, name, name)
             else:
-                w.emit(f"{name} = {_sanitize(inp, f'r_{inp.name}')}")
+                _sanitize(w, inp, name, f"r_{inp.name}")
         names = [n for b in self.blocks.values() for n in (b.full, b.cond)]
         w.emit(" = ".join(names) + " = None" if names else "pass")
         w.emit("np.add(s_time_in_mode, p_dt, out=s_time_in_mode)")
