@@ -207,6 +207,25 @@ def test_generated_wrap_equals_the_while_loops():
     assert np.isnan(ns["_wrap"](np.array([np.nan]))).all()
 
 
+@pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "rules").glob("*.rules")
+                                         if "\nmode " in p.read_text()))
+def test_switching_files_in_rules_match_the_reference(name):
+    # The project's own switching controllers, with the goal distance drifting through
+    # the vicinity and the sensors persisting (so corridors last): they do switch.
+    ctl = compile_file(ROOT / "rules" / f"{name}.rules")
+    rows = 6
+    steps = seeded_steps(ctl, steps=100, rows=rows, seed=7)
+    rng = np.random.default_rng(7)
+    goal = rng.uniform(0, 2000, rows)
+    for inputs in steps:
+        goal = np.clip(goal + rng.normal(0, 60, rows), 0, 3000)
+        inputs["goal_dist"] = goal.copy()
+        inputs["dt"] = np.full(rows, 0.1)
+    modes = run_both(ctl, steps, rows, name)
+    if name in ("koala_fb_improved", "koala_fb_wall"):     # the inputs above make them switch
+        assert (np.diff(modes, axis=0) != 0).any()
+
+
 # ----------------------------------------------------------------------------- random files
 
 
