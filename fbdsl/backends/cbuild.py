@@ -3,7 +3,9 @@
 ``load(ctl)`` is the ``c`` backend of :func:`fbdsl.backends.evaluator`: it generates the C
 (:mod:`fbdsl.backends.c_backend`), compiles it with ``$CC`` (default ``cc``) into a shared
 library cached by content hash, and returns an :class:`~fbdsl.evaluator.Evaluator` whose
-``evaluate`` runs ``<name>_step_batch`` over numpy arrays.
+``evaluate`` runs ``<name>_step_batch`` over numpy arrays -- or, for a switching
+controller, a :class:`~fbdsl.evaluator.StatefulEvaluator` (:class:`CMachine`) whose
+``step`` runs the mode machine's ``<name>_step_batch`` over an array of C states.
 
 * Cache: ``$FBDSL_CACHE``, else ``$XDG_CACHE_HOME/fbdsl``, else ``~/.cache/fbdsl``.  The key
   hashes the sources, the flags and the compiler (command, resolved path, size, mtime), so
@@ -188,8 +190,80 @@ class CEvaluator:
         return {n: float(getattr(y, self._members_out[n])) for n in self._out_names}
 
 
-def load(ctl: ir.Controller, real: str = "double", sanitize: str | None = None) -> CEvaluator:
-    """Compile (or reuse from the cache) and load ``ctl``; the ``c`` backend's evaluator.
+class CMachine:
+    """The :class:`~fbdsl.evaluator.StatefulEvaluator` of a compiled switching controller.
+
+    ``new_state(n)`` is one float64 array per ``Machine.state`` variable (initial values);
+    ``step(state, inputs)`` packs the rows into the C layout (an array of n
+    ``<name>_state`` structs: n x NUM_STATE reals, row-major), runs ``<name>_step_batch``
+    and writes the advanced values back into the same arrays (in place)."""
+
+    backend = "c"
+
+    def __init__(self, ctl: ir.Controller, library: Path, real: str = "double"):
+        m = ctl.machine
+        if m is None:
+            raise ValueError(f"controller '{ctl.name}' has no modes")
+        self.controller = ctl
+        self.library = library
+        self.real = real
+        self.prefix = c_backend.prefix_of(ctl)
+        self.lib = ctypes.CDLL(str(library))
+        self.dtype = _NUMPY_REAL[real]
+        self._in_names = [i.name for i in ctl.crisp_inputs]
+        self._state_names = [v.name for v in m.state]
+        self._initial = np.array([v.initial for v in m.state], dtype=np.float64)
+        creal = _CTYPES_REAL[real]
+        self.State = type("State", (ctypes.Structure,), {"_fields_": [
+            (name, creal) for name in c_backend.mangle(self._state_names).values()]})
+        assert ctypes.sizeof(self.State) == len(self._state_names) * ctypes.sizeof(creal)
+        self._batch = getattr(self.lib, f"{self.prefix}_step_batch")
+        self._batch.argtypes = [ctypes.c_size_t, ctypes.c_void_p,
+                                ctypes.POINTER(ctypes.c_void_p),
+                                ctypes.POINTER(ctypes.c_void_p)]
+        self._batch.restype = None
+        self._init = getattr(self.lib, f"{self.prefix}_init")
+        self._init.argtypes = [ctypes.POINTER(self.State)]
+        self._init.restype = None
+
+    def new_state(self, n: int = 1) -> dict[str, np.ndarray]:
+        return {name: np.full(n, v) for name, v in zip(self._state_names, self._initial)}
+
+    def initial_c_state(self) -> dict[str, float]:
+        """What ``<name>_init`` writes (for tests: it equals ``new_state``)."""
+        s = self.State()
+        self._init(ctypes.byref(s))
+        return {name: float(getattr(s, f)) for name, (f, _) in zip(self._state_names,
+                                                                  self.State._fields_)}
+
+    def step(self, state: dict[str, np.ndarray],
+             inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
+        batch = as_batch(self.controller, inputs)
+        arrays = [state[name] for name in self._state_names]
+        n = len(arrays[0])
+        with np.errstate(over="ignore"):   # float mode: beyond FLT_MAX is +-inf
+            packed = np.empty((n, len(arrays)), dtype=self.dtype)
+            for k, a in enumerate(arrays):
+                packed[:, k] = a
+            columns = [np.ascontiguousarray(np.broadcast_to(batch[name], (n,)),
+                                            dtype=self.dtype) for name in self._in_names]
+        outs = [np.empty(n, dtype=self.dtype) for _ in ir.Machine.RESULTS]
+        ins = (ctypes.c_void_p * len(columns))(*[a.ctypes.data for a in columns])
+        res = (ctypes.c_void_p * len(outs))(*[a.ctypes.data for a in outs])
+        self._batch(n, packed.ctypes.data, ins, res)
+        for k, a in enumerate(arrays):
+            a[...] = packed[:, k]
+        return {name: a.astype(np.float64) for name, a in zip(ir.Machine.RESULTS, outs)}
+
+    def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
+        raise TypeError(f"controller '{self.controller.name}' has modes (state): use "
+                        "new_state() and step()")
+
+
+def load(ctl: ir.Controller, real: str = "double",
+         sanitize: str | None = None) -> CEvaluator | CMachine:
+    """Compile (or reuse from the cache) and load ``ctl``; the ``c`` backend's evaluator
+    (a :class:`CMachine` for a switching controller).
 
     Raises :class:`CompilerNotFound` when there is no C compiler.  ``sanitize`` defaults
     to ``$FBDSL_SANITIZE``.
@@ -198,11 +272,12 @@ def load(ctl: ir.Controller, real: str = "double", sanitize: str | None = None) 
         raise ValueError(f"real must be one of {', '.join(c_backend.REAL_TYPES)}, got {real!r}")
     if sanitize is None:
         sanitize = os.environ.get("FBDSL_SANITIZE") or None
+    cls = CEvaluator if ctl.machine is None else CMachine
     lib = build(ctl, real, sanitize)
     try:
-        return CEvaluator(ctl, lib, real)
+        return cls(ctl, lib, real)
     except OSError:
         if lib.exists():
             raise
         # Pruned by a concurrent process between build and load: build it again.
-        return CEvaluator(ctl, build(ctl, real, sanitize), real)
+        return cls(ctl, build(ctl, real, sanitize), real)
