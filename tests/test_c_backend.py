@@ -129,8 +129,8 @@ def rules_files() -> list[Path]:
 
 
 def stateless_rules_files() -> list[Path]:
-    """The controllers in rules/ the C backend compiles: switching controllers (mode
-    machines) are not supported by it yet, see test_switching_controllers_fail_loudly."""
+    """The controllers in rules/ without a mode machine (switching controllers have their
+    own stateful evaluator and tests: fbdsl.backends.c_machine)."""
     return [p for p in rules_files() if compile_file(p).machine is None]
 
 
@@ -179,7 +179,8 @@ def random_rows(ctl: ir.Controller, n: int, seed: int) -> dict[str, np.ndarray]:
 @pytest.mark.parametrize("real", c_backend.REAL_TYPES)
 def test_every_controller_compiles_warning_free(tmp_path, real):
     files: dict[str, str] = {}
-    ctls = [compile_file(p) for p in stateless_rules_files()] + [features(c) for c in CASES]
+    ctls = [compile_file(p) for p in rules_files()] + [features(c) for c in CASES]
+    assert any(c.machine is not None for c in ctls)          # switching controllers too
     for ctl in ctls:
         files.update(c_backend.generate(ctl, real))
     assert len(files) == 2 * len(ctls)
@@ -627,16 +628,6 @@ def test_cache_is_keyed_by_content_and_reused(monkeypatch, tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]   # no temp left
     assert cbuild.load(compile_file(KOALA, overrides={"V0": 80})).evaluate(
         {i.name: 1.0 for i in KOALA_CTL.crisp_inputs})["v_left"][0] == 80.0
-
-
-def test_switching_controllers_fail_loudly():
-    switching = [p for p in rules_files() if compile_file(p).machine is not None]
-    for path in switching:
-        with pytest.raises(NotImplementedError, match="c backend.*switching controller"):
-            c_backend.generate(compile_file(path))
-        with pytest.raises(NotImplementedError, match="c backend.*switching controller"):
-            cbuild.load(compile_file(path))
-    assert len(stateless_rules_files()) + len(switching) == len(rules_files())
 
 
 def test_unsupported_nodes_fail_loudly():
