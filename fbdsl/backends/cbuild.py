@@ -169,8 +169,35 @@ class CEvaluator:
                                 ctypes.POINTER(ctypes.c_void_p)]
         self._batch.restype = None
 
+    def _one_row(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray] | None:
+        """One row of Python floats (the simulator's case) through preallocated buffers and
+        pointer arrays: the same ``step_batch`` call without per-call array building."""
+        if self.real != "double":
+            return None
+        try:
+            values = [float(inputs[name]) for name in self._in_names]  # type: ignore[arg-type]
+        except (TypeError, KeyError):
+            return None
+        if not hasattr(self, "_row_in"):
+            k, m = max(1, len(self._in_names)), len(self._out_names)
+            self._row_in = np.zeros(k)
+            self._row_out = np.zeros(m)
+            base_in, base_out = self._row_in.ctypes.data, self._row_out.ctypes.data
+            self._row_in_ptrs = (ctypes.c_void_p * k)(*(base_in + 8 * i for i in range(k)))
+            self._row_out_ptrs = (ctypes.c_void_p * max(1, m))(
+                *(base_out + 8 * i for i in range(m)))
+        if values:
+            self._row_in[:len(values)] = values
+        self._batch(1, self._row_in_ptrs, self._row_out_ptrs)
+        out = self._row_out.copy()
+        return {name: out[i:i + 1] for i, name in enumerate(self._out_names)}
+
     def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
         """Results for a batch of rows via ``<name>_step_batch`` (float64 arrays)."""
+        if inputs and not isinstance(next(iter(inputs.values())), np.ndarray):
+            fast = self._one_row(inputs)
+            if fast is not None:
+                return fast
         batch = as_batch(self.controller, inputs)
         n = len(next(iter(batch.values()))) if batch else 1
         with np.errstate(over="ignore"):   # float mode: beyond FLT_MAX is +-inf, then clamped
