@@ -29,6 +29,7 @@ import shlex
 import shutil
 import subprocess
 import tempfile
+import threading
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -45,6 +46,12 @@ SANITIZE_EXTRA = ("-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
 MAX_CACHED = 512
 _CTYPES_REAL = {"double": ctypes.c_double, "float": ctypes.c_float}
 _NUMPY_REAL = {"double": np.float64, "float": np.float32}
+
+
+#: Large batches are split over this many threads (the C step is reentrant and ctypes
+#: releases the GIL); rows are independent, so results do not depend on the split.
+THREADS = max(1, min(4, os.cpu_count() or 1))
+THREAD_MIN_ROWS = 100_000
 
 
 class CompilerNotFound(Exception):
@@ -204,9 +211,24 @@ class CEvaluator:
             arrays = [np.ascontiguousarray(batch[name], dtype=self.dtype)
                       for name in self._in_names]
         outs = [np.empty(n, dtype=self.dtype) for _ in self._out_names]
-        ins = (ctypes.c_void_p * max(1, len(arrays)))(*[a.ctypes.data for a in arrays])
-        res = (ctypes.c_void_p * max(1, len(outs)))(*[a.ctypes.data for a in outs])
-        self._batch(n, ins, res)
+        chunks = THREADS if n >= THREAD_MIN_ROWS else 1
+        bounds = [n * k // chunks for k in range(chunks + 1)]
+        size = np.dtype(self.dtype).itemsize
+        calls = []
+        for lo, hi in zip(bounds, bounds[1:]):
+            ins = (ctypes.c_void_p * max(1, len(arrays)))(
+                *[a.ctypes.data + lo * size for a in arrays])
+            res = (ctypes.c_void_p * max(1, len(outs)))(
+                *[a.ctypes.data + lo * size for a in outs])
+            calls.append((hi - lo, ins, res))
+        if len(calls) == 1:
+            self._batch(*calls[0])
+        else:  # ctypes releases the GIL during the call: rows split over threads
+            workers = [threading.Thread(target=self._batch, args=c) for c in calls]
+            for w in workers:
+                w.start()
+            for w in workers:
+                w.join()
         return {name: a.astype(np.float64, copy=False) for name, a in zip(self._out_names, outs)}
 
     def step(self, values: Mapping[str, float]) -> dict[str, float]:
