@@ -133,8 +133,17 @@ def cmd_eval(args: argparse.Namespace) -> int:
             raise UsageError(f"cannot read {args.input}: {exc.strerror}") from None
     ev = evaluator(ctl, args.backend)
     n = len(next(iter(columns.values()))) if columns else 0
-    results = ev.evaluate({k: np.asarray(v, dtype=np.float64) for k, v in columns.items()}) \
-        if n else {r: np.empty(0) for r in ctl.result_names}
+    arrays = {k: np.asarray(v, dtype=np.float64) for k, v in columns.items()}
+    if not n:
+        results = {r: np.empty(0) for r in ctl.result_names}
+    elif ctl.machine is not None:
+        # A switching controller has state: the rows are consecutive steps of one robot.
+        state = ev.new_state(1)  # type: ignore[attr-defined]
+        steps = [ev.step(state, {k: a[i:i + 1] for k, a in arrays.items()})  # type: ignore
+                 for i in range(n)]
+        results = {r: np.concatenate([s[r] for s in steps]) for r in ctl.result_names}
+    else:
+        results = ev.evaluate(arrays)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(ctl.result_names)
@@ -201,7 +210,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("-q", "--quiet", action="store_true")
     c.set_defaults(func=cmd_compile)
 
-    c = sub.add_parser("eval", help="evaluate CSV input rows")
+    c = sub.add_parser("eval", help="evaluate CSV input rows (a switching controller: "
+                       "consecutive steps of one robot)")
     c.add_argument("file", metavar="FILE")
     c.add_argument("--backend", choices=("ref", "numpy", "c"), default="numpy")
     c.add_argument("--input", metavar="IN.csv")

@@ -19,7 +19,7 @@ import numpy.typing as npt
 from fbdsl import ir
 from fbdsl.evaluator import as_batch
 from fbdsl.lower_modes import TURN_GO_STATE
-from fbdsl.reference import BINARY, FUNCTIONS, clamp, degree, sanitize, trace
+from fbdsl.reference import BINARY, FUNCTIONS, clamp, degree, eval_expr, sanitize, trace
 
 TURN, WATCH = 1.0, 0.0
 
@@ -52,7 +52,10 @@ class Scope:
         assert m is not None
         self.m = m
         self.inputs = inputs
-        self.own = {i.name: sanitize(i, float(inputs[i.name])) for i in m.inputs}
+        self.own: dict[str, float] = {}
+        for i in m.inputs:     # crisp inputs, then derived ones (semantics item 1)
+            raw = float(inputs[i.name]) if i.expr is None else eval_expr(i.expr, self.own)
+            self.own[i.name] = sanitize(i, raw)
         self._traces: dict[str, object] = {}
 
     def trace(self, mode: ir.Mode):  # noqa: ANN201 - fbdsl.reference.Trace

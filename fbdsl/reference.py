@@ -208,7 +208,7 @@ def membership(fs: ir.FuzzySet, x: float) -> float:
 
 HEDGES: dict[ir.Hedge, Callable[[float], float]] = {
     ir.Hedge.VERY: lambda mu: mu * mu,
-    ir.Hedge.SOMEWHAT: math.sqrt,
+    ir.Hedge.SOMEWHAT: sqrt,   # IEEE: NaN below zero (an interpolation can give -5e-17)
 }
 
 AND: dict[ir.AndOp, Callable[[float, float], float]] = {

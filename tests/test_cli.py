@@ -110,3 +110,15 @@ def test_console_script_runs_without_traceback(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.startswith(f"{bad}:1:25: error: inverted triangle")
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("backend", ["ref", "numpy"])
+def test_eval_switching_controller_steps_rows_in_order(tmp_path, backend, capsys):
+    modes = Path(__file__).parent / "data" / "modes"
+    src = tmp_path / "in.csv"
+    src.write_text("dt,dist,heading,x,phi\n" + "0.1,50,0,10,0\n" * 4 + "0.1,0.5,0,0,0\n")
+    assert main(["eval", str(modes / "switch.rules"), "--backend", backend,
+                 "--input", str(src)]) == 0
+    rows = list(csv.reader(io.StringIO(capsys.readouterr().out)))
+    assert rows[0] == ["v_left", "v_right", "mode"]
+    assert [float(r[2]) for r in rows[1:]] == [0.0, 0.0, 1.0, 1.0, 2.0]  # dwell, turn, halt

@@ -118,3 +118,16 @@ def test_stateless_evaluate_is_refused(machine):
                                  (180.0, 180.0), (-190.0, 170.0), (0.0, 0.0)])
 def test_wrap(a, w):
     assert wrap_deg(a) == w
+
+
+def test_derived_inputs_of_a_switching_file(tmp_path):
+    (tmp_path / "drive.rules").write_text((MODES / "drive.rules").read_text())
+    (tmp_path / "sw.rules").write_text(
+        "input dt in [0, 1] nan 0.1\ninput x0 in [0, 10]\n"
+        "input twice = x0 * 2 in [0, 5]\n"
+        'mode a uses "drive.rules"\nmode stop halt\n'
+        "transition a -> stop when twice >= 5\n")
+    m = ReferenceMachine(compile_file(tmp_path / "sw.rules"))
+    s = m.new_state(2)
+    out = m.step(s, {"dt": 0.1, "x0": np.array([1.0, 4.0]), "x": 0.0})
+    assert list(out["mode"]) == [0.0, 1.0]      # twice = 2 (stays), 8 clamped to 5 (halts)
