@@ -116,7 +116,7 @@ def test_console_script_runs_without_traceback(tmp_path):
 def test_eval_switching_controller_steps_rows_in_order(tmp_path, backend, capsys):
     modes = Path(__file__).parent / "data" / "modes"
     src = tmp_path / "in.csv"
-    src.write_text("dt,dist,heading,x,phi\n" + "0.1,50,0,10,0\n" * 4 + "0.1,0.5,0,0,0\n")
+    src.write_text("dt,dist,heading,x,phi\n" + "0.1,50,0,10,0\n" * 4 + "0.1,0.5,0,10,0\n")
     assert main(["eval", str(modes / "switch.rules"), "--backend", backend,
                  "--input", str(src)]) == 0
     rows = list(csv.reader(io.StringIO(capsys.readouterr().out)))
