@@ -206,9 +206,10 @@ def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = No
             if backend not in evs:
                 rates[key] = None
                 continue
-            if backend == "ref" and n > (1_000 if quick else 10_000):
-                why(f"ref at N={n}: skipped (row-by-row Python: its rate does not depend "
-                    f"on N; see N=1000){'' if quick else ', run without --quick for 1e4'}")
+            if backend == "ref" and n > 1_000:
+                why(f"ref at N={n}: not measured (the reference interpreter goes row by row "
+                    "in Python, so its rate does not depend on N: see N=1000; a million "
+                    "rows would take minutes)")
                 rates[key] = None
                 continue
             rows = {k: v[:n] for k, v in big.items()}
