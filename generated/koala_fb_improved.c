@@ -140,6 +140,9 @@ static double fb_right_shoulder(double x, double a, double b)
    |a| / 360.  NaN passes through; +-inf gives NaN (the loops would never end). */
 static double fb_wrap(double a)
 {
+    if (a - a != a - a) {
+        return a - a;
+    }
     while (a > 180.0) {
         double t = 360.0;
         while (t + t < a) {
