@@ -34,7 +34,7 @@ from hypothesis import strategies as st
 from fbdsl import ir
 from fbdsl.backends import c_backend, c_machine, cbuild, evaluator
 from fbdsl.cli import main
-from fbdsl.frontend import compile_file
+from fbdsl.frontend import compile_file, compile_text
 from fbdsl.machine import COMPARE, ReferenceMachine, wrap_deg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -288,6 +288,38 @@ def test_random_switching_files_hypothesis_sequences(seed, data):
                  + (Path(tmp) / "machine.rules").read_text())
 
 
+SHADOW = """
+input dt in [0, 1] nan 0.1
+input x in [0, 3] nan 0
+mode drive uses "drive.rules"
+mode turn uses "steer.rules" turn_go on heading
+input heading in [-180, 180] nan 0
+transition drive -> turn when x > 2.5
+"""
+
+
+def test_own_inputs_are_sanitized_by_the_switching_file():
+    # x is clamped to [0, 3] for the condition, but to [0, 10] for drive's controller.
+    ctl = compile_text(SHADOW, filename=str(SWITCH.parent / "shadow.rules"))
+    steps = [{"dt": 0.1, "x": v, "heading": 0.0, "phi": 0.0} for v in (10.0, 2.0, 10.0)]
+    modes = run_both(ctl, steps, 1, "shadow")
+    assert modes[:, 0].tolist() == [1.0, 1.0, 1.0]
+    fast = evaluator(ctl, "c")
+    out = fast.step(fast.new_state(1), {"dt": 0.1, "x": 1.0, "heading": 0.0, "phi": 0.0})
+    assert out["mode"][0] == 0.0 and out["v_left"][0] == pytest.approx(10 + 11 / 3)
+
+
+def test_derived_inputs_of_the_switching_file():
+    text = SHADOW.replace("transition drive -> turn when x > 2.5",
+                          "input twice = x * 2 in [0, 5]\n"
+                          "transition drive -> turn when twice >= 5")
+    ctl = compile_text(text, filename=str(SWITCH.parent / "derived.rules"))
+    x = np.array([1.0, 2.4, 2.6, np.nan, np.inf, -np.inf])
+    steps = [{"dt": 0.1, "x": x, "heading": 0.0, "phi": 0.0}] * 2
+    modes = run_both(ctl, steps, len(x), "derived")
+    assert modes[0].tolist() == [0.0, 0.0, 1.0, 0.0, 1.0, 0.0]
+
+
 # ----------------------------------------------------------------------------- rules/
 
 
@@ -404,6 +436,25 @@ def test_random_switching_files_compile_with_warnings_as_errors(tmp_path):
             d.mkdir()
             proc = _compile(c_backend.generate(ctl, real), d, WARNINGS)
             assert proc.returncode == 0, f"seed {seed} ({real}):\n{proc.stderr}"
+
+
+def test_freestanding_and_cplusplus(tmp_path):
+    files = c_backend.generate(compile_file(SWITCH))
+    proc = _compile(files, tmp_path, [*WARNINGS, "-ffreestanding", "-fno-pic", "-fno-pie"])
+    assert proc.returncode == 0, proc.stderr
+    import shutil
+
+    cxx = shutil.which("c++") or shutil.which("g++")
+    if cxx is None:
+        return
+    (tmp_path / "main.cpp").write_text(
+        '#include "v_switch.h"\nint main() { v_switch_state s; v_switch_init(&s); '
+        "return s.mode == 0.0 ? 0 : 1; }\n")
+    subprocess.run([*cbuild.compiler(), *WARNINGS, "-c", "v_switch.c"], cwd=tmp_path,
+                   check=True)
+    subprocess.run([cxx, "-std=c++11", "-Wall", "-Wextra", "-Werror", "-pedantic", "main.cpp",
+                    "v_switch.o", "-o", "main"], cwd=tmp_path, check=True)
+    assert subprocess.run([str(tmp_path / "main")], check=False).returncode == 0
 
 
 def test_koala_switching_files_need_no_libm():
