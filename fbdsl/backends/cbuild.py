@@ -271,6 +271,8 @@ class CMachine:
                                 ctypes.POINTER(ctypes.c_void_p),
                                 ctypes.POINTER(ctypes.c_void_p)]
         self._batch.restype = None
+        self._in_ptrs = ctypes.c_void_p * max(1, len(self._in_names))
+        self._out_ptrs = ctypes.c_void_p * len(ir.Machine.RESULTS)
         self._init = getattr(self.lib, f"{self.prefix}_init")
         self._init.argtypes = [ctypes.POINTER(self.State)]
         self._init.restype = None
@@ -287,22 +289,37 @@ class CMachine:
 
     def step(self, state: dict[str, np.ndarray],
              inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
-        batch = as_batch(self.controller, inputs)
+        missing = [name for name in self._in_names if name not in inputs]
+        if missing:
+            raise KeyError(f"missing input(s) for controller '{self.controller.name}': "
+                           f"{', '.join(missing)}")
         arrays = [state[name] for name in self._state_names]
         n = len(arrays[0])
+        # One block per direction, row-major, so one pointer arithmetic gives every row:
+        # inputs (NUM_INPUTS, n), states (n, NUM_STATE) = n C structs, results (3, n).
         with np.errstate(over="ignore"):   # float mode: beyond FLT_MAX is +-inf
-            packed = np.empty((n, len(arrays)), dtype=self.dtype)
-            for k, a in enumerate(arrays):
-                packed[:, k] = a
-            columns = [np.ascontiguousarray(np.broadcast_to(batch[name], (n,)),
-                                            dtype=self.dtype) for name in self._in_names]
-        outs = [np.empty(n, dtype=self.dtype) for _ in ir.Machine.RESULTS]
-        ins = (ctypes.c_void_p * len(columns))(*[a.ctypes.data for a in columns])
-        res = (ctypes.c_void_p * len(outs))(*[a.ctypes.data for a in outs])
-        self._batch(n, packed.ctypes.data, ins, res)
+            packed = np.stack(arrays, axis=1).astype(self.dtype, copy=False)
+            columns = np.empty((len(self._in_names), n), dtype=self.dtype)
+            for k, name in enumerate(self._in_names):
+                value = np.asarray(inputs[name], dtype=np.float64)
+                if value.ndim > 1:
+                    raise ValueError("inputs must be scalars or 1-D arrays")
+                columns[k] = value           # broadcasts a scalar or a length-1 array
+        outs = np.empty((len(ir.Machine.RESULTS), n), dtype=self.dtype)
+        self._batch(n, packed.ctypes.data, self._rows(self._in_ptrs, columns),
+                    self._rows(self._out_ptrs, outs))
         for k, a in enumerate(arrays):
             a[...] = packed[:, k]
-        return {name: a.astype(np.float64) for name, a in zip(ir.Machine.RESULTS, outs)}
+        if self.dtype is not np.float64:
+            outs = outs.astype(np.float64)
+        return dict(zip(ir.Machine.RESULTS, outs))
+
+    @staticmethod
+    def _rows(kind: type, block: np.ndarray) -> ctypes.Array:
+        """The row pointers of a C-contiguous 2-D block, as a ctypes pointer array."""
+        base, stride = block.ctypes.data, block.strides[0]
+        return kind(*range(base, base + stride * block.shape[0], stride)) if stride else \
+            kind(*([base] * block.shape[0]))
 
     def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
         raise TypeError(f"controller '{self.controller.name}' has modes (state): use "
