@@ -496,8 +496,8 @@ static void fb_run_1_nav(const koala_fb_improved_inputs *in, fb_results_1_nav *o
     out->speed = o1;
 }
 
-/* What the conditions out of mode fb read from mode nav: r[j] in order. */
-static void fb_reads_0_1_nav(const koala_fb_improved_inputs *in, double *r)
+/* What transition conditions read from mode nav: r[j] in order. */
+static void fb_reads_1_0_nav(const koala_fb_improved_inputs *in, double *r)
 {
     /* Inputs, sanitized: NaN -> nan value, then clamped to the universe. */
     const double x4 = fb_sanitize(in->L4, 1.0, 0.0, 1.0);  /* L4 */
@@ -514,7 +514,7 @@ static void fb_reads_0_1_nav(const koala_fb_improved_inputs *in, double *r)
     r[0] = fb_min(m22_0, m23_0);  /* degree((left is BLOCKED and right is BLOCKED)) */
 }
 
-/* What the conditions out of mode nav read from mode nav: r[j] in order. */
+/* What transition conditions read from mode nav: r[j] in order. */
 static void fb_reads_1_1_nav(const koala_fb_improved_inputs *in, double *r)
 {
     /* Inputs, sanitized: NaN -> nan value, then clamped to the universe. */
@@ -565,7 +565,7 @@ void koala_fb_improved_step(koala_fb_improved_state *s, const koala_fb_improved_
     if (s->mode == 0.0) {  /* mode fb, dwell 2.0 */
         double c1[1];
         int ok;
-        fb_reads_0_1_nav(in, c1);
+        fb_reads_1_0_nav(in, c1);
         /* transition 0 (line 34): fb -> nav after 0.0 */
         ok = (p2 < 500.0);
         s->hold_0 = ok ? s->hold_0 + p0 : 0.0;

@@ -382,8 +382,8 @@ static void fb_run_1_wall(const koala_fb_wall_inputs *in, fb_results_1_wall *out
     out->v_right = fb_clamp((60.0 + o0), (-500.0), 500.0);
 }
 
-/* What the conditions out of mode fb read from mode wall: r[j] in order. */
-static void fb_reads_0_1_wall(const koala_fb_wall_inputs *in, double *r)
+/* What transition conditions read from mode wall: r[j] in order. */
+static void fb_reads_1_0_wall(const koala_fb_wall_inputs *in, double *r)
 {
     /* Inputs, sanitized: NaN -> nan value, then clamped to the universe. */
     const double x4 = fb_sanitize(in->L4, 1.0, 0.0, 1.0);  /* L4 */
@@ -400,48 +400,8 @@ static void fb_reads_0_1_wall(const koala_fb_wall_inputs *in, double *r)
     r[0] = fb_min(m18_3, m19_3);  /* degree((left_wall is SEEN and right_wall is SEEN)) */
 }
 
-/* What the conditions out of mode fb read from mode fb: r[j] in order. */
+/* What transition conditions read from mode fb: r[j] in order. */
 static void fb_reads_0_0_fb(const koala_fb_wall_inputs *in, double *r)
-{
-    /* Inputs, sanitized: NaN -> nan value, then clamped to the universe. */
-    const double x0 = fb_sanitize(in->L0, 1.0, 0.0, 1.0);  /* L0 */
-    const double x1 = fb_sanitize(in->L1, 1.0, 0.0, 1.0);  /* L1 */
-    const double x2 = fb_sanitize(in->L2, 1.0, 0.0, 1.0);  /* L2 */
-    const double x8 = fb_sanitize(in->R0, 1.0, 0.0, 1.0);  /* R0 */
-    const double x9 = fb_sanitize(in->R1, 1.0, 0.0, 1.0);  /* R1 */
-    const double x10 = fb_sanitize(in->R2, 1.0, 0.0, 1.0);  /* R2 */
-
-    /* Memberships of the input sets the rules use. */
-    const double m0_0 = fb_left_shoulder(x0, 0x1.32843829ee352p-1, 0x1.fedc5d9b37adep-1);  /* L0 is NEAR: left_shoulder(0.5986650038895311, 0.9977750064825519) */
-    const double m1_0 = fb_left_shoulder(x1, 0x1.306cbf1d28f6fp-1, 0x1.fb5fe930999bap-1);  /* L1 is NEAR: left_shoulder(0.5945796702476239, 0.9909661170793733) */
-    const double m2_0 = fb_left_shoulder(x2, 0x1.2d0486ba42fa5p-1, 0x1.f5b235e11a4bep-1);  /* L2 is NEAR: left_shoulder(0.5879251577730328, 0.9798752629550547) */
-    const double m8_0 = fb_left_shoulder(x8, 0x1.32843829ee352p-1, 0x1.fedc5d9b37adep-1);  /* R0 is NEAR: left_shoulder(0.5986650038895311, 0.9977750064825519) */
-    const double m9_0 = fb_left_shoulder(x9, 0x1.306cbf1d28f6fp-1, 0x1.fb5fe930999bap-1);  /* R1 is NEAR: left_shoulder(0.5945796702476239, 0.9909661170793733) */
-    const double m10_0 = fb_left_shoulder(x10, 0x1.2d0486ba42fa5p-1, 0x1.f5b235e11a4bep-1);  /* R2 is NEAR: left_shoulder(0.5879251577730328, 0.9798752629550547) */
-
-    r[0] = fb_max(fb_max(fb_max(fb_max(fb_max(m0_0, m8_0), m1_0), m9_0), m2_0), m10_0);  /* degree((L0 is NEAR or R0 is NEAR or L1 is NEAR or R1 is NEAR or L2 is NEAR or R2 is NEAR)) */
-}
-
-/* What the conditions out of mode wall read from mode wall: r[j] in order. */
-static void fb_reads_1_1_wall(const koala_fb_wall_inputs *in, double *r)
-{
-    /* Inputs, sanitized: NaN -> nan value, then clamped to the universe. */
-    const double x4 = fb_sanitize(in->L4, 1.0, 0.0, 1.0);  /* L4 */
-    const double x5 = fb_sanitize(in->L5, 1.0, 0.0, 1.0);  /* L5 */
-    const double x12 = fb_sanitize(in->R4, 1.0, 0.0, 1.0);  /* R4 */
-    const double x13 = fb_sanitize(in->R5, 1.0, 0.0, 1.0);  /* R5 */
-    const double x18 = fb_sanitize((0.5 * (x4 + x5)), 0.0, 0.0, 1.0);  /* left_wall = (0.5 * (L4 + L5)) */
-    const double x19 = fb_sanitize((0.5 * (x12 + x13)), 0.0, 0.0, 1.0);  /* right_wall = (0.5 * (R4 + R5)) */
-
-    /* Memberships of the input sets the rules use. */
-    const double m18_3 = fb_left_shoulder(x18, 0x1.999999999999ap-1, 0x1.e666666666666p-1);  /* left_wall is SEEN: left_shoulder(0.8, 0.95) */
-    const double m19_3 = fb_left_shoulder(x19, 0x1.999999999999ap-1, 0x1.e666666666666p-1);  /* right_wall is SEEN: left_shoulder(0.8, 0.95) */
-
-    r[0] = fb_min(m18_3, m19_3);  /* degree((left_wall is SEEN and right_wall is SEEN)) */
-}
-
-/* What the conditions out of mode wall read from mode fb: r[j] in order. */
-static void fb_reads_1_0_fb(const koala_fb_wall_inputs *in, double *r)
 {
     /* Inputs, sanitized: NaN -> nan value, then clamped to the universe. */
     const double x0 = fb_sanitize(in->L0, 1.0, 0.0, 1.0);  /* L0 */
@@ -490,7 +450,7 @@ void koala_fb_wall_step(koala_fb_wall_state *s, const koala_fb_wall_inputs *in,
         double c1[1];
         double c0[1];
         int ok;
-        fb_reads_0_1_wall(in, c1);
+        fb_reads_1_0_wall(in, c1);
         fb_reads_0_0_fb(in, c0);
         /* transition 0 (line 31): fb -> wall after 1.0 */
         ok = ((c1[0] >= 0.5) && (c0[0] < 0x1.3333333333333p-2));
@@ -510,8 +470,8 @@ void koala_fb_wall_step(koala_fb_wall_state *s, const koala_fb_wall_inputs *in,
         double c1[1];
         double c0[1];
         int ok;
-        fb_reads_1_1_wall(in, c1);
-        fb_reads_1_0_fb(in, c0);
+        fb_reads_1_0_wall(in, c1);
+        fb_reads_0_0_fb(in, c0);
         /* transition 1 (line 35): wall -> fb after 0.3 */
         ok = (c1[0] < 0.5);
         s->hold_1 = ok ? s->hold_1 + p0 : 0.0;

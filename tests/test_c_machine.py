@@ -489,8 +489,12 @@ def test_step_runs_only_the_active_mode():
         < drive.index("s->mode == 1.0") < drive.index("fb_run_1_turn")
     trans = step[:step.index("The (new) mode drives")]
     assert trans.index("s->mode == 0.0") < trans.index("fb_reads_0_0_drive(in") \
-        < trans.index("s->mode == 1.0") < trans.index("fb_reads_1_0_drive(in")
+        < trans.index("s->mode == 1.0") < trans.index("fb_reads_0_1_drive(in")
     assert "fb_run_" not in trans
+    # sources reading the same values share one function
+    wall = c_backend.generate(compile_file(ROOT / "rules" / "koala_fb_wall.rules"))
+    text = wall["koala_fb_wall.c"]
+    assert len(re.findall(r"^static void fb_reads_", text, re.M)) == 2
     # while turning in place no controller runs: the call sits under `if (watch)`
     assert drive.index("if (watch)") < drive.index("fb_run_1_turn")
 

@@ -8,8 +8,9 @@ Layout of the generated ``.c`` (templates ``machine.h.j2`` / ``machine.c.j2``):
   :mod:`fbdsl.backends.c_backend`, tables kept apart per mode) into a
   ``fb_results_<id>_<mode>`` struct;
 * every (current mode, read mode) pair whose transition conditions read a mode's sanitized
-  inputs or ``degree(...)`` gets ``static void fb_reads_<src>_<id>_<mode>(in, r)``: only
-  those values (no defuzzification), into ``r[]``;
+  inputs or ``degree(...)`` gets ``static void fb_reads_<id>_<k>_<mode>(in, r)``: only
+  those values (no defuzzification), into ``r[]`` (pairs reading the same values from a
+  mode share one);
 * ``<name>_step(s, in, out)``: this file's own inputs sanitized, ``time_in_mode += dt``, the
   transitions out of the *current* mode only (holds in declaration order, the first firing
   wins), then the (new) mode drives: its ``fb_run_*`` (direct), the watch-turn-go executor
@@ -237,15 +238,23 @@ class _MachineGen:
                 mode = self.mode(node.scope)  # type: ignore[arg-type]
                 rd = self.reads.get((src.id, mode.id))
                 if rd is None:
-                    rd = _Reads(src, mode, f"fb_reads_{src.id}_{mode.id}_"
-                                f"{self.mode_names[mode.name]}")
+                    rd = _Reads(src, mode, "")
                     self.reads[src.id, mode.id] = rd
                 if key not in rd.keys:
                     rd.keys.append(key)
                     if isinstance(node, ir.Degree):
                         rd.antecedents[key] = node.antecedent
+        # Sources reading the same values from a mode share one function (code size).
+        shared: dict[tuple[int, tuple[object, ...]], str] = {}
         for rd in self.reads.values():
-            self._reads_function(rd)
+            key = (rd.mode.id, tuple(rd.keys))
+            if key not in shared:
+                count = sum(1 for k in shared if k[0] == rd.mode.id)
+                shared[key] = (f"fb_reads_{rd.mode.id}_{count}_"
+                               f"{self.mode_names[rd.mode.name]}")
+                rd.name = shared[key]
+                self._reads_function(rd)
+            rd.name = shared[key]
 
     def mode(self, name: str) -> ir.Mode:
         return next(md for md in self.m.modes if md.name == name)
@@ -305,8 +314,8 @@ class _MachineGen:
                 g.emit(f"r[{j}] = {g.antecedent(ante, mu)};  /* degree("
                        f"{comment_text(_ante(ante))}) */")
         self.functions.append([
-            f"/* What the conditions out of mode {comment_text(rd.source.name)} read from "
-            f"mode {comment_text(rd.mode.name)}: r[j] in order. */",
+            f"/* What transition conditions read from mode {comment_text(rd.mode.name)}: "
+            "r[j] in order. */",
             f"static void {rd.name}(const {self.prefix}_inputs *in, {self.real} *r)",
             "{",
             *g.lines,
