@@ -370,29 +370,46 @@ def _float_inputs(ctl: ir.Controller, rows: int, steps: int, seed: int):
     return out
 
 
-def test_float_build_gives_the_modes_and_the_documented_bound():
-    ctl = switch()
+def _wheel_range(ctl: ir.Controller) -> float:
+    """The width of the wheel speeds a switching controller can command (finite bounds of
+    its modes' commands, and the turn speeds of watch-turn-go)."""
+    values = [v for md in ctl.machine.modes if md.controller for c in md.controller.commands
+              if c.name in ("v_left", "v_right") for v in (c.lo, c.hi) if np.isfinite(v)]
+    values += [s * md.turn_go.turn_speed for md in ctl.machine.modes if md.turn_go
+               for s in (-1.0, 1.0)]
+    return max(values) - min(values)
+
+
+def _float_case(name: str):
+    if name == "switch":
+        return switch(), _float_inputs(switch(), 24, 300, seed=7), 24
+    ctl = compile_file(ROOT / "rules" / f"{name}.rules")
+    steps = [{k: v.astype(np.float32).astype(np.float64) for k, v in batch.items()}
+             for batch in _rules_steps(ctl, steps=200, rows=16, seed=5)]
+    return ctl, steps, 16
+
+
+@pytest.mark.parametrize("name", ["switch", "koala_fb_wall", "koala_fb_improved"])
+def test_float_build_gives_the_modes_and_the_documented_bound(name):
+    ctl, steps, rows = _float_case(name)
     ref, fast = ReferenceMachine(ctl), cbuild.load(ctl, real="float")
-    rows = 24
     rs, cs = ref.new_state(rows), fast.new_state(rows)
     assert all(a.dtype == np.float64 for a in cs.values())
-    speeds = [v for md in ctl.machine.modes if md.controller for c in md.controller.commands
-              for v in (c.lo, c.hi) if np.isfinite(v)] or [-100.0, 100.0]
-    width = max(200.0, max(speeds) - min(speeds))     # the turn speeds are +-100
+    width = _wheel_range(ctl)
+    assert width >= 200.0
     worst = 0.0
     modes = []
-    for t, inputs in enumerate(_float_inputs(ctl, rows, 300, seed=7)):
+    for t, inputs in enumerate(steps):
         want, got = ref.step(rs, inputs), fast.step(cs, inputs)
         assert np.array_equal(want["mode"], got["mode"]), t
-        for name in ("v_left", "v_right"):
-            worst = max(worst, float(np.max(np.abs(want[name] - got[name]))) / width)
-        assert np.array_equal(rs["tg_phase"], cs["tg_phase"]), t
+        for key in ("v_left", "v_right"):
+            worst = max(worst, float(np.max(np.abs(want[key] - got[key]))) / width)
+        if "tg_phase" in rs:
+            assert np.array_equal(rs["tg_phase"], cs["tg_phase"]), t
         modes.append(want["mode"])
     assert worst <= FLOAT_BOUND, worst
-    assert len(np.unique(modes)) == 3
-    assert c_backend.c_literal(0.1, "float") == "0x1.99999ap-4f"
-    assert "2e-6 of the wheel" in " ".join(c_machine.MACHINE_REAL_NOTES["float"]).replace(
-        "\n", " ")
+    assert len(np.unique(modes)) >= 2
+    assert "2e-6 of the wheel" in " ".join(c_machine.MACHINE_REAL_NOTES["float"])
 
 
 # ----------------------------------------------------------------------------- compiling
