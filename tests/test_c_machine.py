@@ -511,7 +511,7 @@ def test_step_runs_only_the_active_mode():
     # sources reading the same values share one function
     wall = c_backend.generate(compile_file(ROOT / "rules" / "koala_fb_wall.rules"))
     text = wall["koala_fb_wall.c"]
-    assert len(re.findall(r"^static void fb_reads_", text, re.M)) == 2
+    assert len(re.findall(r"^static void fb_reads_", text, re.MULTILINE)) == 2
     # while turning in place no controller runs: the call sits under `if (watch)`
     assert drive.index("if (watch)") < drive.index("fb_run_1_turn")
 
@@ -616,8 +616,8 @@ def test_machine_suite_under_sanitizers(tmp_path):
                PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-x", "-k",
-         "closed_loop or wrap_edges or avoidance or (random_switching_files and not "
-         "hypothesis and not compile) or rules_switching or float_build",
+         ("closed_loop or wrap_edges or avoidance or (random_switching_files and not "
+          "hypothesis and not compile) or rules_switching or float_build"),
          str(Path(__file__).resolve())],
         cwd=ROOT, env=env, capture_output=True, text=True, check=False)
     tail = (proc.stdout + proc.stderr)[-4000:]

@@ -831,7 +831,7 @@ def _result_doc(ctl: ir.Controller, name: str) -> str:
 def generate(ctl: ir.Controller, real: str = "double") -> dict[str, str]:
     """The generated files, ``{"<name>.h": text, "<name>.c": text}``, byte-deterministic."""
     if ctl.machine is not None:
-        from fbdsl.backends import c_machine   # imports this module: not at the top
+        from fbdsl.backends import c_machine  # imports this module: not at the top
 
         return c_machine.generate(ctl, real)
     code = _code(ctl, real)

@@ -38,6 +38,7 @@ from fbdsl.backends.c_backend import (
     FUNCTION_C,
     HELPERS,
     REAL_NOTES,
+    _ante_text,
     _environment,
     _expr_text,
     _expr_vars,
@@ -312,10 +313,10 @@ class _MachineGen:
             else:
                 ante = rd.antecedents[key]
                 g.emit(f"r[{j}] = {g.antecedent(ante, mu)};  /* degree("
-                       f"{comment_text(_ante(ante))}) */")
+                       f"{comment_text(_ante_text(ante))}) */")
         self.functions.append([
-            f"/* What transition conditions read from mode {comment_text(rd.mode.name)}: "
-            "r[j] in order. */",
+            (f"/* What transition conditions read from mode {comment_text(rd.mode.name)}: "
+             "r[j] in order. */"),
             f"static void {rd.name}(const {self.prefix}_inputs *in, {self.real} *r)",
             "{",
             *g.lines,
@@ -534,12 +535,6 @@ MODE_KINDS: dict[ir.ModeKind, Callable[[_MachineGen, ir.Mode], None]] = {
     ir.ModeKind.TURN_GO: _drive_turn_go,
     ir.ModeKind.HALT: _drive_halt,
 }
-
-
-def _ante(a: ir.Antecedent) -> str:
-    from fbdsl.backends.c_backend import _ante_text
-
-    return _ante_text(a)
 
 
 def _mode_doc(m: ir.Machine) -> Iterable[str]:

@@ -284,8 +284,8 @@ class CMachine:
         """What ``<name>_init`` writes (for tests: it equals ``new_state``)."""
         s = self.State()
         self._init(ctypes.byref(s))
-        return {name: float(getattr(s, f)) for name, (f, _) in zip(self._state_names,
-                                                                  self.State._fields_)}
+        fields = c_backend.mangle(self._state_names)
+        return {name: float(getattr(s, fields[name])) for name in self._state_names}
 
     def step(self, state: dict[str, np.ndarray],
              inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
