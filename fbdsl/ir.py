@@ -436,3 +436,35 @@ class Machine:
     span: Span
 
     RESULTS = ("v_left", "v_right", "mode")
+
+
+# ----------------------------------------------------------------------------- walking
+
+
+CondNode = CondExpr | Expr
+
+
+def condition_nodes(c: Condition) -> list[CondNode]:
+    """Every expression node a transition condition reads, in order (ScopedVar/Degree
+    included); shared by the backends that generate mode machines."""
+    if isinstance(c, Compare):
+        return [*expr_nodes(c.left), *expr_nodes(c.right)]
+    if isinstance(c, BoolOp):
+        return [n for p in c.operands for n in condition_nodes(p)]
+    raise TypeError(f"not a condition node: {c!r}")
+
+
+def expr_nodes(e: CondNode) -> list[CondNode]:
+    """``e`` and its sub-expressions, pre-order."""
+    if isinstance(e, Neg):
+        return [e, *expr_nodes(e.operand)]
+    if isinstance(e, BinOp):
+        return [e, *expr_nodes(e.left), *expr_nodes(e.right)]
+    if isinstance(e, Call):
+        return [e, *(n for a in e.args for n in expr_nodes(a))]
+    return [e]
+
+
+def reads_values(e: CondNode) -> bool:
+    """Whether an expression reads a value (else it is a constant and can be folded)."""
+    return any(isinstance(n, ScopedVar | Degree) for n in expr_nodes(e))

@@ -102,28 +102,9 @@ MACHINE_REAL_NOTES: dict[str, list[str]] = {
 # ----------------------------------------------------------------------------- IR walking
 
 
-def _cond_nodes(c: ir.Condition) -> list[Node]:
-    """Every expression node a condition reads, in order (ScopedVar/Degree included)."""
-    if isinstance(c, ir.Compare):
-        return [*_expr_nodes(c.left), *_expr_nodes(c.right)]
-    if isinstance(c, ir.BoolOp):
-        return [n for p in c.operands for n in _cond_nodes(p)]
-    raise unsupported(c)
-
-
-def _expr_nodes(e: Node) -> list[Node]:
-    if isinstance(e, ir.Neg):
-        return [e, *_expr_nodes(e.operand)]
-    if isinstance(e, ir.BinOp):
-        return [e, *_expr_nodes(e.left), *_expr_nodes(e.right)]
-    if isinstance(e, ir.Call):
-        return [e, *(n for a in e.args for n in _expr_nodes(a))]
-    return [e]
-
-
-def _reads(e: Node) -> bool:
-    """Whether an expression reads a value (else it is a constant, folded here)."""
-    return any(isinstance(n, ir.ScopedVar | ir.Degree) for n in _expr_nodes(e))
+_cond_nodes = ir.condition_nodes
+_expr_nodes = ir.expr_nodes
+_reads = ir.reads_values
 
 
 def _strip(a: ir.Antecedent) -> object:
