@@ -251,33 +251,33 @@ BINARY: dict[str, str] = {"+": "+", "-": "-", "*": "*", "/": "/"}
 
 
 def _has_var(e: ir.Expr) -> bool:
-    if isinstance(e, ir.Var):
-        return True
-    if isinstance(e, ir.Neg):
-        return _has_var(e.operand)
-    if isinstance(e, ir.BinOp):
-        return _has_var(e.left) or _has_var(e.right)
-    if isinstance(e, ir.Call):
-        return any(_has_var(a) for a in e.args)
-    return False
+    """Whether ``e`` reads any value (a variable, or a condition's ScopedVar/Degree)."""
+    return any(isinstance(n, ir.Var | ir.ScopedVar | ir.Degree) for n in ir.expr_nodes(e))
 
 
-def expr(w: Writer, e: ir.Expr, names: Mapping[str, str]) -> str:
-    """Render an expression; ``names`` maps IR variable names to generated names."""
+Leaf = Callable[[object], str]
+
+
+def expr(w: Writer, e: ir.Expr, names: Mapping[str, str], leaf: Leaf | None = None) -> str:
+    """Render an expression; ``names`` maps IR variable names to generated names and
+    ``leaf`` renders the leaves only transition conditions have (ScopedVar, Degree)."""
     if not _has_var(e):
         return lit(reference.eval_expr(e, {}))
     if isinstance(e, ir.Var):
         return names[e.name]
+    if leaf is not None and isinstance(e, ir.ScopedVar | ir.Degree):
+        return leaf(e)
     if isinstance(e, ir.Neg):
-        return f"(-{expr(w, e.operand, names)})"
+        return f"(-{expr(w, e.operand, names, leaf)})"
     if isinstance(e, ir.BinOp):
         if e.op not in BINARY:
             raise unsupported(e)
-        return f"({expr(w, e.left, names)} {BINARY[e.op]} {expr(w, e.right, names)})"
+        return (f"({expr(w, e.left, names, leaf)} {BINARY[e.op]} "
+                f"{expr(w, e.right, names, leaf)})")
     if isinstance(e, ir.Call):
         if e.func not in FUNCTIONS:
             raise unsupported(e)
-        return FUNCTIONS[e.func](w, *(expr(w, a, names) for a in e.args))
+        return FUNCTIONS[e.func](w, *(expr(w, a, names, leaf) for a in e.args))
     raise unsupported(e)
 
 

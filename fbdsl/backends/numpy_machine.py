@@ -29,9 +29,7 @@ from fbdsl import ir, reference
 from fbdsl.backends.numpy_backend import (
     _CLIPPED,
     BACKEND,
-    BINARY,
     BLOCK_ROWS,
-    FUNCTIONS,
     Writer,
     _Gen,
     exec_source,
@@ -284,30 +282,20 @@ class _MachineGen:
 
     # -- conditions
     def cexpr(self, e: Node) -> str:
-        w = self.w
-        if not _reads(e):
-            return lit(reference.eval_expr(e, {}))   # type: ignore[arg-type]
+        return expr(self.w, e, {}, self._leaf)  # type: ignore[arg-type]
+
+    def _leaf(self, e: object) -> str:
+        """A condition's ScopedVar or Degree: this file's input or a mode's read."""
         if isinstance(e, ir.ScopedVar):
             if e.scope is None:
                 return self.own[e.name]
             blk = self.blocks[e.scope]
             return f"{blk.cond}[{blk.reads[('input', e.name)]}]"
-        if isinstance(e, ir.Degree):
-            blk = self.blocks[e.scope]
-            key = next(k for k in blk.reads if isinstance(k, tuple) and k[0] == "degree"
-                       and k[1] == _strip(e.antecedent))
-            return f"{blk.cond}[{blk.reads[key]}]"
-        if isinstance(e, ir.Neg):
-            return f"(-{self.cexpr(e.operand)})"
-        if isinstance(e, ir.BinOp):
-            if e.op not in BINARY:
-                raise unsupported(e)
-            return f"({self.cexpr(e.left)} {BINARY[e.op]} {self.cexpr(e.right)})"
-        if isinstance(e, ir.Call):
-            if e.func not in FUNCTIONS:
-                raise unsupported(e)
-            return FUNCTIONS[e.func](w, *(self.cexpr(a) for a in e.args))
-        raise unsupported(e)
+        assert isinstance(e, ir.Degree)
+        blk = self.blocks[e.scope]
+        key = next(k for k in blk.reads if isinstance(k, tuple) and k[0] == "degree"
+                   and k[1] == _strip(e.antecedent))
+        return f"{blk.cond}[{blk.reads[key]}]"
 
     def condition(self, c: ir.Condition) -> str:
         if isinstance(c, ir.Compare):
