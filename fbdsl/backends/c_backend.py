@@ -346,23 +346,27 @@ class _Gen:
         self.lines.append(("    " * depth + line) if line else "")
 
     # -------------------------------------------------------------- expressions
-    def expr(self, e: ir.Expr) -> str:
+    def expr(self, e: ir.Expr, leaf: Callable[[object], str] | None = None) -> str:
+        """Render ``e``; ``leaf`` renders the leaves only transition conditions have
+        (ScopedVar, Degree)."""
         if isinstance(e, ir.Num):
             return self.lit(e.value)
         if isinstance(e, ir.Var):
             if e.name not in self.var:
                 raise unsupported(f"reference to {e.name!r} before it is computed")
             return self.var[e.name]
+        if leaf is not None and isinstance(e, ir.ScopedVar | ir.Degree):
+            return leaf(e)
         if isinstance(e, ir.Neg):
-            return f"(-{self.expr(e.operand)})"
+            return f"(-{self.expr(e.operand, leaf)})"
         if isinstance(e, ir.BinOp):
             op = _lookup(BINOP_C, e.op, "binary operator")
-            return f"({self.expr(e.left)} {op} {self.expr(e.right)})"
+            return f"({self.expr(e.left, leaf)} {op} {self.expr(e.right, leaf)})"
         if isinstance(e, ir.Call):
             fmt, helper, needs = _lookup(FUNCTION_C, e.func, "function")
             self.use(helper)
             extra = self.math() if needs else {}
-            return fmt.format(*(self.expr(a) for a in e.args), **extra)
+            return fmt.format(*(self.expr(a, leaf) for a in e.args), **extra)
         raise unsupported(e)
 
     # -------------------------------------------------------------- memberships

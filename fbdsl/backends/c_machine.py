@@ -34,8 +34,6 @@ from pathlib import Path
 
 from fbdsl import ir, reference
 from fbdsl.backends.c_backend import (
-    BINOP_C,
-    FUNCTION_C,
     HELPERS,
     REAL_NOTES,
     _ante_text,
@@ -309,22 +307,16 @@ class _MachineGen:
         g = self.top
         if not _reads(e):
             return self.lit(reference.eval_expr(e, {}))  # type: ignore[arg-type]
-        if isinstance(e, ir.ScopedVar | ir.Degree):
-            if isinstance(e, ir.ScopedVar) and e.scope is None:
-                return g.var[e.name]
-            rd = self.reads[src.id, self.mode(e.scope).id]  # type: ignore[arg-type]
-            return f"{rd.array}[{rd.keys.index(_key(e))}]"
-        if isinstance(e, ir.Neg):
-            return f"(-{self.cexpr(e.operand, src)})"
-        if isinstance(e, ir.BinOp):
-            op = _lookup(BINOP_C, e.op, "binary operator")
-            return f"({self.cexpr(e.left, src)} {op} {self.cexpr(e.right, src)})"
-        if isinstance(e, ir.Call):
-            fmt, helper, needs = _lookup(FUNCTION_C, e.func, "function")
-            g.use(helper)
-            extra = g.math() if needs else {}
-            return fmt.format(*(self.cexpr(a, src) for a in e.args), **extra)
-        raise unsupported(e)
+
+        def leaf(node: object) -> str:
+            """This file's input, or what a mode's read function stored for ``src``."""
+            assert isinstance(node, ir.ScopedVar | ir.Degree)
+            if isinstance(node, ir.ScopedVar) and node.scope is None:
+                return g.var[node.name]
+            rd = self.reads[src.id, self.mode(node.scope).id]  # type: ignore[arg-type]
+            return f"{rd.array}[{rd.keys.index(_key(node))}]"
+
+        return g.expr(e, leaf)  # type: ignore[arg-type]
 
     def condition(self, c: ir.Condition, src: ir.Mode) -> str:
         if isinstance(c, ir.Compare):
