@@ -33,7 +33,7 @@ import numpy as np
 from fbdsl.backends import evaluator as make_evaluator
 from fbdsl.evaluator import Evaluator
 from fbdsl.ir import Controller
-from fbdsl.sim.executor import make_executor
+from fbdsl.sim.executor import machine_inputs, make_executor
 from fbdsl.sim.run import RunResult, WorldRun
 from fbdsl.sim.scenario import Scenario
 
@@ -90,7 +90,7 @@ class _Batch:
                     return self.ev.evaluate(readings[0])   # raises as a single run would
             return self.ev.evaluate(columns)
         runs = self.runs
-        rows = [{**r, "dt": runs[i].period, "heading": runs[i].odo_heading}
+        rows = [machine_inputs(r, runs[i].odo_heading, runs[i].period)
                 for i, r in zip(idx, readings)]
         columns = {name: np.array([r[name] for r in rows], dtype=np.float64)
                    for name in self.inputs if name in rows[0]}

@@ -132,6 +132,13 @@ class WatchTurnGo:
         return Step(-w, w, "turn", dict(self.last))
 
 
+def machine_inputs(reading: Mapping[str, float], odo_heading_deg: float,
+                   period_s: float) -> dict[str, float]:
+    """What the harness gives a switching controller: the reading plus ``dt`` and
+    ``heading`` (odometry, wrapped to (-180, 180] to fit a heading input's universe)."""
+    return {**reading, "dt": period_s, "heading": _wrap_deg(odo_heading_deg)}
+
+
 class MachineDrive:
     """A switching controller (modes, compiled with its state): one ``step`` per period.
 
@@ -152,7 +159,7 @@ class MachineDrive:
 
     def step(self, reading: Mapping[str, float], odo_heading_deg: float,
              period_s: float) -> Step:
-        inputs = {**reading, "dt": period_s, "heading": odo_heading_deg}
+        inputs = machine_inputs(reading, odo_heading_deg, period_s)
         out = self.ev.step(self.state, inputs)  # type: ignore[attr-defined]
         v_left, v_right = _scalar(out, "v_left"), _scalar(out, "v_right")
         mode = self.names[int(_scalar(out, "mode"))]
