@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import itertools
 import os
 import shlex
 import shutil
@@ -145,8 +146,8 @@ def _prune(cache: Path, keep: Path) -> None:
                 pass
 
 
-class CEvaluator:
-    """The :class:`~fbdsl.evaluator.Evaluator` of a compiled controller (ctypes)."""
+class _Loaded:
+    """A compiled controller's shared library, loaded with ctypes."""
 
     backend = "c"
 
@@ -157,9 +158,16 @@ class CEvaluator:
         self.prefix = c_backend.prefix_of(ctl)
         self.lib = ctypes.CDLL(str(library))
         self.dtype = _NUMPY_REAL[real]
+        self._in_names = [i.name for i in ctl.crisp_inputs]
+
+
+class CEvaluator(_Loaded):
+    """The :class:`~fbdsl.evaluator.Evaluator` of a compiled controller (ctypes)."""
+
+    def __init__(self, ctl: ir.Controller, library: Path, real: str = "double"):
+        super().__init__(ctl, library, real)
         creal = _CTYPES_REAL[real]
         members_in, members_out = c_backend.members(ctl)
-        self._in_names = [i.name for i in ctl.crisp_inputs]
         self._out_names = list(ctl.result_names)
         self._members_in = members_in
         self._members_out = members_out
@@ -215,7 +223,7 @@ class CEvaluator:
         bounds = [n * k // chunks for k in range(chunks + 1)]
         size = np.dtype(self.dtype).itemsize
         calls = []
-        for lo, hi in zip(bounds, bounds[1:]):
+        for lo, hi in itertools.pairwise(bounds):
             ins = (ctypes.c_void_p * max(1, len(arrays)))(
                 *[a.ctypes.data + lo * size for a in arrays])
             res = (ctypes.c_void_p * max(1, len(outs)))(
@@ -239,7 +247,7 @@ class CEvaluator:
         return {n: float(getattr(y, self._members_out[n])) for n in self._out_names}
 
 
-class CMachine:
+class CMachine(_Loaded):
     """The :class:`~fbdsl.evaluator.StatefulEvaluator` of a compiled switching controller.
 
     ``new_state(n)`` is one float64 array per ``Machine.state`` variable (initial values);
@@ -247,19 +255,11 @@ class CMachine:
     ``<name>_state`` structs: n x NUM_STATE reals, row-major), runs ``<name>_step_batch``
     and writes the advanced values back into the same arrays (in place)."""
 
-    backend = "c"
-
     def __init__(self, ctl: ir.Controller, library: Path, real: str = "double"):
         m = ctl.machine
         if m is None:
             raise ValueError(f"controller '{ctl.name}' has no modes")
-        self.controller = ctl
-        self.library = library
-        self.real = real
-        self.prefix = c_backend.prefix_of(ctl)
-        self.lib = ctypes.CDLL(str(library))
-        self.dtype = _NUMPY_REAL[real]
-        self._in_names = [i.name for i in ctl.crisp_inputs]
+        super().__init__(ctl, library, real)
         self._state_names = [v.name for v in m.state]
         self._initial = np.array([v.initial for v in m.state], dtype=np.float64)
         creal = _CTYPES_REAL[real]
