@@ -7,15 +7,14 @@ over N rows, best of ``--repeat``; also the bare ctypes call without numpy conve
 single-step latency from Python (raw ctypes ``koala_fb_step`` on prebuilt structs,
 ``CEvaluator.step`` with a dict, ``evaluate`` on one row), ``size`` of the object file
 compiled with ``cc -c -O2`` (double and float), and with ``--callgrind`` the instructions
-per ``koala_fb_step`` counted by valgrind's callgrind over a C loop of 10,000 steps.
+per ``koala_fb_step`` (``fbdsl.bench.c_instructions_per_step``, 10,000 steps).  The
+figures ``fbdsl bench`` also prints come from the same functions.
 """
 
 from __future__ import annotations
 
 import argparse
 import ctypes
-import re
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -29,38 +28,11 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from fbdsl.backends import c_backend, cbuild
+from fbdsl.bench import c_instructions_per_step, koala_rows
 from fbdsl.frontend import compile_file
 
 KOALA = ROOT / "rules" / "koala_fb.rules"
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off"]
-
-CALLGRIND_MAIN = r"""
-#include "koala_fb.h"
-int main(void)
-{
-    koala_fb_inputs in;
-    koala_fb_outputs out;
-    volatile double sink = 0.0;
-    long k;
-    for (k = 0; k < 10000; ++k) {
-        in.L0 = 0.3 + (double)(k % 7) * 0.1; in.L1 = 0.9; in.L2 = 0.5; in.L3 = 1.0;
-        in.L4 = 0.4; in.L5 = 1.0; in.L6 = 0.2; in.L7 = 1.0;
-        in.R0 = 1.0; in.R1 = 0.6; in.R2 = 1.0; in.R3 = 0.45; in.R4 = 1.0; in.R5 = 0.3;
-        in.R6 = 1.0; in.R7 = 0.05; in.phi = (double)(k % 360) - 180.0;
-        koala_fb_step(&in, &out);
-        sink += out.v_left + out.v_right;
-    }
-    return sink > 1e300;
-}
-"""
-
-
-def rows(ctl, n: int, seed: int = 1) -> dict[str, np.ndarray]:
-    rng = np.random.default_rng(seed)
-    batch = {i.name: rng.uniform(0.0, 1.0, n) for i in ctl.crisp_inputs}
-    batch["phi"] = rng.uniform(-180.0, 180.0, n)
-    return batch
-
 
 def bench_batch(ev, batch: dict[str, np.ndarray], repeat: int) -> tuple[float, float]:
     n = len(next(iter(batch.values())))
@@ -80,7 +52,7 @@ def _time(fn) -> float:
 
 
 def bench_step(ev, number: int = 20000) -> dict[str, float]:
-    row = {k: float(v[0]) for k, v in rows(ev.controller, 1).items()}
+    row = {k: float(v[0]) for k, v in koala_rows(ev.controller, 1).items()}
     x = ev.Inputs(**{ev._members_in[n]: row[n] for n in row})
     y = ev.Outputs()
     px, py = ctypes.byref(x), ctypes.byref(y)
@@ -110,27 +82,6 @@ def object_sizes(ctl, tmp: Path) -> dict[str, str]:
     return sizes
 
 
-def callgrind(ctl, tmp: Path) -> str:
-    if shutil.which("valgrind") is None:
-        return "valgrind not installed"
-    d = tmp / "callgrind"
-    c_backend.write(ctl, d)
-    (d / "main.c").write_text(CALLGRIND_MAIN)
-    cc = cbuild.compiler()
-    subprocess.run([*cc, *CFLAGS, "-fno-inline-functions-called-once", "-g", "main.c",
-                    "koala_fb.c", "-o", "main"], cwd=d, check=True)
-    subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=cg.out", "./main"],
-                   cwd=d, check=True, capture_output=True)
-    ann = subprocess.run(["callgrind_annotate", "--inclusive=yes", "cg.out"], cwd=d,
-                         capture_output=True, text=True, check=True).stdout
-    for line in ann.splitlines():
-        if "koala_fb_step" in line and "batch" not in line:
-            ir = int(re.sub(r"[,\s].*", "", line.strip().replace(",", "", 3)) or 0)
-            return (f"{ir:,} Ir inclusive over 10,000 calls = {ir / 10000:.0f} "
-                    f"instructions per koala_fb_step\n    ({line.strip()})")
-    return "koala_fb_step not found in callgrind output"
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1_000_000)
@@ -140,7 +91,7 @@ def main() -> None:
     ctl = compile_file(KOALA)
     ev = cbuild.load(ctl)
     print(f"library: {ev.library}")
-    batch = rows(ctl, args.n)
+    batch = koala_rows(ctl, args.n)
     per_s, bare = bench_batch(ev, batch, args.repeat)
     print(f"batch API, N={args.n:,}: {per_s:,.0f} evaluations/s via evaluate(); "
           f"{bare:,.0f}/s bare koala_fb_step_batch call")
@@ -153,8 +104,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for real, text in object_sizes(ctl, Path(tmp)).items():
             print(f"object size ({real}):\n{text}")
-        if args.callgrind:
-            print("callgrind: " + callgrind(ctl, Path(tmp)))
+    if args.callgrind:
+        count, why = c_instructions_per_step(ctl, steps=10_000)
+        print(f"callgrind: {count:.0f} instructions per koala_fb_step" if count is not None
+              else f"callgrind: {why}")
 
 
 if __name__ == "__main__":
