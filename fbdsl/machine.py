@@ -19,7 +19,7 @@ import numpy.typing as npt
 from fbdsl import ir
 from fbdsl.evaluator import as_batch
 from fbdsl.lower_modes import TURN_GO_STATE
-from fbdsl.reference import BINARY, FUNCTIONS, clamp, degree, eval_expr, sanitize, trace
+from fbdsl.reference import clamp, degree, eval_expr, sanitize, trace
 
 TURN, WATCH = 1.0, 0.0
 
@@ -58,7 +58,7 @@ class Scope:
             self.own[i.name] = sanitize(i, raw)
         self._traces: dict[str, object] = {}
 
-    def trace(self, mode: ir.Mode):  # noqa: ANN201 - fbdsl.reference.Trace
+    def trace(self, mode: ir.Mode):
         if mode.name not in self._traces:
             assert mode.controller is not None
             sub = mode.controller
@@ -71,23 +71,19 @@ class Scope:
 
 
 def value(e: ir.CondExpr, scope: Scope) -> float:
-    if isinstance(e, ir.Num):
-        return e.value
-    if isinstance(e, ir.ScopedVar):
-        if e.scope is None:
-            return scope.own[e.name]
-        return scope.trace(scope.mode(e.scope)).inputs[e.name]
-    if isinstance(e, ir.Degree):
-        mode = scope.mode(e.scope)
+    """The value of a condition's expression (the reference's arithmetic)."""
+
+    def leaf(node: object) -> float:
+        if isinstance(node, ir.ScopedVar):
+            if node.scope is None:
+                return scope.own[node.name]
+            return scope.trace(scope.mode(node.scope)).inputs[node.name]
+        assert isinstance(node, ir.Degree)
+        mode = scope.mode(node.scope)
         assert mode.controller is not None
-        return degree(mode.controller, e.antecedent, scope.trace(mode).inputs)
-    if isinstance(e, ir.Neg):
-        return -value(e.operand, scope)
-    if isinstance(e, ir.BinOp):
-        return BINARY[e.op](value(e.left, scope), value(e.right, scope))
-    if isinstance(e, ir.Call):
-        return FUNCTIONS[e.func](*(value(a, scope) for a in e.args))
-    raise NotImplementedError(f"machine: unhandled condition expression {e!r}")
+        return degree(mode.controller, node.antecedent, scope.trace(mode).inputs)
+
+    return eval_expr(e, {}, leaf)  # type: ignore[arg-type]
 
 
 def holds(c: ir.Condition, scope: Scope) -> bool:

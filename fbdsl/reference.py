@@ -123,18 +123,22 @@ BINARY: dict[str, Callable[[float, float], float]] = {
 }
 
 
-def eval_expr(e: ir.Expr, env: Mapping[str, float]) -> float:
-    """The value of an IR expression over variable values ``env``."""
+def eval_expr(e: ir.Expr, env: Mapping[str, float],
+              leaf: Callable[[object], float] | None = None) -> float:
+    """The value of an IR expression over variable values ``env``; ``leaf`` gives the
+    values of the leaves only transition conditions have (ScopedVar, Degree)."""
     if isinstance(e, ir.Num):
         return e.value
     if isinstance(e, ir.Var):
         return env[e.name]
+    if leaf is not None and isinstance(e, ir.ScopedVar | ir.Degree):
+        return leaf(e)
     if isinstance(e, ir.Neg):
-        return -eval_expr(e.operand, env)
+        return -eval_expr(e.operand, env, leaf)
     if isinstance(e, ir.BinOp):
-        return BINARY[e.op](eval_expr(e.left, env), eval_expr(e.right, env))
+        return BINARY[e.op](eval_expr(e.left, env, leaf), eval_expr(e.right, env, leaf))
     if isinstance(e, ir.Call):
-        return FUNCTIONS[e.func](*(eval_expr(a, env) for a in e.args))
+        return FUNCTIONS[e.func](*(eval_expr(a, env, leaf) for a in e.args))
     raise NotImplementedError(f"reference: unhandled expression node {e!r}")
 
 
