@@ -7,7 +7,7 @@ over N rows, best of ``--repeat``; also the bare ctypes call without numpy conve
 single-step latency from Python (raw ctypes ``koala_fb_step`` on prebuilt structs,
 ``CEvaluator.step`` with a dict, ``evaluate`` on one row), ``size`` of the object file
 compiled with ``cc -c -O2`` (double and float), and with ``--callgrind`` the instructions
-per ``koala_fb_step`` (``fbdsl.bench.c_instructions_per_step``, 10,000 steps).  The
+per ``koala_fb_step`` (``fbdsl.tools.bench.c_instructions_per_step``, 10,000 steps).  The
 figures ``fbdsl bench`` also prints come from the same functions.
 """
 
@@ -27,9 +27,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from fbdsl.backends import c_backend, cbuild
-from fbdsl.bench import c_instructions_per_step, koala_rows
-from fbdsl.frontend import compile_file
+from fbdsl.backends.c import controller as c_backend
+from fbdsl.backends.c import build as cbuild
+from fbdsl.tools.bench import c_instructions_per_step, koala_rows
+from fbdsl.lang.frontend import compile_file
 
 KOALA = ROOT / "rules" / "koala_fb.rules"
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off"]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from fbdsl.frontend import compile_file
+from fbdsl.lang.frontend import compile_file
 from fbdsl.sim.batch import simulate_batch
 from fbdsl.sim.plot import plot_run
 from fbdsl.sim.scenario import load_scenario

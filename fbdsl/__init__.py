@@ -64,7 +64,7 @@ class Controller:
 def load(path: str | os.PathLike[str], overrides: Mapping[str, float | str] | None = None
          ) -> Controller:
     """Compile a ``.rules`` file; raises :class:`FbdslError` carrying every diagnostic."""
-    from fbdsl.frontend import compile_file
+    from fbdsl.lang.frontend import compile_file
 
     return Controller(compile_file(path, overrides))
 
@@ -72,6 +72,6 @@ def load(path: str | os.PathLike[str], overrides: Mapping[str, float | str] | No
 def loads(text: str, filename: str = "<string>",
           overrides: Mapping[str, float | str] | None = None) -> Controller:
     """Compile ``.rules`` source text (includes resolve relative to the working directory)."""
-    from fbdsl.frontend import compile_text
+    from fbdsl.lang.frontend import compile_text
 
     return Controller(compile_text(text, filename, overrides))

@@ -39,7 +39,7 @@ def _parse_assignments(items: Sequence[str] | None) -> dict[str, str]:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from fbdsl.frontend import check_file
+    from fbdsl.lang.frontend import check_file
 
     status = 0
     for path in args.files:
@@ -61,12 +61,12 @@ def generate(ctl, target: str, real: str = "double") -> dict[str, str]:  # noqa:
     """File name -> generated text for one controller and target (numpy, c or all)."""
     files: dict[str, str] = {}
     if target in ("numpy", "all"):
-        from fbdsl.backends import numpy_backend
+        from fbdsl.backends.numpy import controller as numpy_backend
 
         files[f"{ctl.name}.py"] = numpy_backend.generate(ctl)
     if target in ("c", "all"):
         try:
-            from fbdsl.backends import c_backend
+            from fbdsl.backends.c import controller as c_backend
         except ImportError:
             raise UsageError("the C target is not available in this build") from None
         files.update(c_backend.generate(ctl, real=real))
@@ -74,7 +74,7 @@ def generate(ctl, target: str, real: str = "double") -> dict[str, str]:  # noqa:
 
 
 def cmd_compile(args: argparse.Namespace) -> int:
-    from fbdsl.frontend import compile_file
+    from fbdsl.lang.frontend import compile_file
     from fbdsl.fsutil import write_atomic
 
     overrides = _parse_assignments(args.set)
@@ -119,7 +119,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     import numpy as np
 
     from fbdsl.backends import evaluator
-    from fbdsl.frontend import compile_file
+    from fbdsl.lang.frontend import compile_file
 
     ctl = compile_file(args.file, _parse_assignments(args.set))
     names = [i.name for i in ctl.crisp_inputs]
@@ -159,8 +159,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def cmd_explain(args: argparse.Namespace) -> int:
-    from fbdsl.explain import explain
-    from fbdsl.frontend import compile_file
+    from fbdsl.tools.explain import explain
+    from fbdsl.lang.frontend import compile_file
 
     assignments = _parse_assignments(args.set)
     ctl = compile_file(args.file)
@@ -177,8 +177,8 @@ def cmd_explain(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from fbdsl.frontend import compile_file
-    from fbdsl.plot_sets import plot_controller
+    from fbdsl.lang.frontend import compile_file
+    from fbdsl.tools.set_plots import plot_controller
 
     ctl = compile_file(args.file, _parse_assignments(args.set))
     for path in plot_controller(ctl, Path(args.out)):
@@ -233,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a constant")
     c.set_defaults(func=cmd_plot)
 
-    for module in ("fbdsl.sim.cli", "fbdsl.bench_cli", "fbdsl.sweep"):
+    for module in ("fbdsl.sim.cli", "fbdsl.tools.bench_cli", "fbdsl.tools.sweep"):
         if importlib.util.find_spec(module) is not None:   # optional parts of a build
             importlib.import_module(module).register(sub)
     return p

@@ -1,11 +1,11 @@
 """The frozen, located intermediate representation every backend reads.
 
-Lowering (``fbdsl.lower``) produces one :class:`Controller` per ``.rules`` file.  By then
+Lowering (``fbdsl.lang.lower``) produces one :class:`Controller` per ``.rules`` file.  By then
 constants are folded to floats, set families are instantiated per sensor angle, the
 Braitenberg connections are expanded to ordinary rules and derived inputs are explicit.
 Backends see nothing else: no Lark trees, no constants, no families.
 
-Numeric semantics of every node are defined once, by ``fbdsl.reference``.
+Numeric semantics of every node are defined once, by ``fbdsl.semantics.reference``.
 """
 
 from __future__ import annotations
@@ -315,7 +315,7 @@ class Controller:
 #
 # A switching controller (a file with ``mode`` declarations) lowers to a Controller whose
 # ``machine`` is set.  Its rules/outputs are empty; each mode carries its own sub-controller.
-# Step semantics (defined by fbdsl.machine, the reference):
+# Step semantics (defined by fbdsl.semantics.machine, the reference):
 #
 #   dt = sanitized input 'dt';  time_in_mode += dt
 #   unless the mode is terminal (halt): for each transition from the current mode, in
@@ -415,6 +415,10 @@ class Transition:
     condition: Condition
     after: float           # seconds the condition must hold continuously
     span: Span
+
+
+#: The watch-turn-go executor's state variables (see the watch-turn-go text above).
+TURN_GO_STATE = ("tg_phase", "tg_target", "tg_blocked", "tg_turn_left", "tg_go_left")
 
 
 @dataclass(frozen=True, slots=True)

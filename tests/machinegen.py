@@ -31,7 +31,7 @@ import numpy as np
 from hypothesis import strategies as st
 
 from fbdsl import ir
-from fbdsl.frontend import compile_text
+from fbdsl.lang.frontend import compile_text
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from rulegen import _num, input_rows, random_rules

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from fbdsl.backends import evaluator
-from fbdsl.frontend import compile_file
+from fbdsl.lang.frontend import compile_file
 from fbdsl.sim.batch import chunks, default_workers, iter_batch, simulate_batch
 from fbdsl.sim.executor import ExecutorError
 from fbdsl.sim.run import RunResult, WorldRun, simulate

@@ -58,7 +58,7 @@ def test_every_null_has_a_reason(bench):
 
 
 def test_table_has_every_figure():
-    from fbdsl.bench import table
+    from fbdsl.tools.bench import table
 
     doc = {"eval": {b: {n: 1.0 for n in SIZES} for b in ("ref", "numpy", "c")},
            "latency_us": {"numpy": 2.0, "c": None}, "c_instructions_per_step": 470.0,

@@ -37,9 +37,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fbdsl import ir
-from fbdsl.backends import c_backend, cbuild, evaluator
-from fbdsl.frontend import compile_file, compile_text
-from fbdsl.reference import ReferenceEvaluator
+from fbdsl.backends import evaluator
+from fbdsl.backends.c import controller as c_backend
+from fbdsl.backends.c import build as cbuild
+from fbdsl.lang.frontend import compile_file, compile_text
+from fbdsl.semantics.reference import ReferenceEvaluator
 
 ROOT = Path(__file__).resolve().parent.parent
 RULES = ROOT / "rules"
@@ -130,7 +132,7 @@ def rules_files() -> list[Path]:
 
 def stateless_rules_files() -> list[Path]:
     """The controllers in rules/ without a mode machine (switching controllers have their
-    own stateful evaluator and tests: fbdsl.backends.c_machine)."""
+    own stateful evaluator and tests: fbdsl.backends.c.machine)."""
     return [p for p in rules_files() if compile_file(p).machine is None]
 
 

@@ -1,4 +1,4 @@
-"""The standalone C driver (fbdsl/backends/driver/fbdsl_driver.c): built with cc next to
+"""The standalone C driver (fbdsl/backends/c/driver/fbdsl_driver.c): built with cc next to
 the generated controller, fed CSV on stdin, its output equals the NumPy backend's."""
 
 from __future__ import annotations
@@ -11,13 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fbdsl.backends import c_backend, cbuild
-from fbdsl.backends.numpy_backend import load as load_numpy
-from fbdsl.frontend import compile_file
+from fbdsl.backends.c import controller as c_backend
+from fbdsl.backends.c import build as cbuild
+from fbdsl.backends.numpy.controller import load as load_numpy
+from fbdsl.lang.frontend import compile_file
 
 ROOT = Path(__file__).resolve().parent.parent
 KOALA = ROOT / "rules" / "koala_fb.rules"
-DRIVER = ROOT / "fbdsl" / "backends" / "driver" / "fbdsl_driver.c"
+DRIVER = ROOT / "fbdsl" / "backends" / "c" / "driver" / "fbdsl_driver.c"
 WARNINGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow",
             "-Wconversion", "-Wdouble-promotion", "-ffp-contract=off"]
 

@@ -1,5 +1,5 @@
 """The C backend's mode machine (fbdsl/backends/c_machine.py) equals the reference
-(fbdsl.machine) step by step.
+(fbdsl.semantics.machine) step by step.
 
 Double: the same mode on every row and step (so the same switch steps), the discrete state
 (mode, time_in_mode, holds, phase, blocked flag) bit for bit, results and the continuous
@@ -11,7 +11,7 @@ bound.  Plus: the generated wrap equals the reference's loops, every rules/ swit
 file compiles with warnings as errors (double and float), the StatefulEvaluator protocol,
 `fbdsl compile --target c`, and the same runs under -fsanitize=address,undefined.
 
-The standalone CSV driver (fbdsl/backends/driver/fbdsl_driver.c) is stateless-only: it
+The standalone CSV driver (fbdsl/backends/c/driver/fbdsl_driver.c) is stateless-only: it
 has no state to carry between rows, so switching controllers are not covered by it.
 """
 
@@ -32,10 +32,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fbdsl import ir
-from fbdsl.backends import c_backend, c_machine, cbuild, evaluator
+from fbdsl.backends import evaluator
+from fbdsl.backends.c import controller as c_backend
+from fbdsl.backends.c import machine as c_machine
+from fbdsl.backends.c import build as cbuild
 from fbdsl.cli import main
-from fbdsl.frontend import compile_file, compile_text
-from fbdsl.machine import COMPARE, ReferenceMachine, wrap_deg
+from fbdsl.lang.frontend import compile_file, compile_text
+from fbdsl.semantics.machine import COMPARE, ReferenceMachine, wrap_deg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machinegen import input_sequences, random_machine, seeded_steps

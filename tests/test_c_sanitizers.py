@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fbdsl.backends import cbuild
+from fbdsl.backends.c import build as cbuild
 
 ROOT = Path(__file__).resolve().parent.parent
 SANITIZERS = "address,undefined"
@@ -105,7 +105,7 @@ def test_driver_under_sanitizers(tmp_path):
     proc = run(exe, text)
     assert proc.returncode == 0, proc.stderr
     assert "runtime error" not in proc.stderr and "Sanitizer" not in proc.stderr
-    from fbdsl.frontend import compile_file
+    from fbdsl.lang.frontend import compile_file
 
     ref = cbuild.load(compile_file(ROOT / "rules" / "koala_fb.rules")).evaluate(data)
     got = parse(proc.stdout)

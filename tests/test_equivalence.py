@@ -23,8 +23,8 @@ from hypothesis import strategies as st
 
 from fbdsl import ir
 from fbdsl.backends import evaluator
-from fbdsl.frontend import compile_file, compile_text
-from fbdsl.reference import ReferenceEvaluator
+from fbdsl.lang.frontend import compile_file, compile_text
+from fbdsl.semantics.reference import ReferenceEvaluator
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from rulegen import input_batches, random_rules, rules_files

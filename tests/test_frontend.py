@@ -8,7 +8,7 @@ import pytest
 
 from fbdsl import ir
 from fbdsl.diagnostics import FbdslError
-from fbdsl.frontend import compile_file, compile_text
+from fbdsl.lang.frontend import compile_file, compile_text
 
 BASE = """
 input x in [0, 10] { LOW = left_shoulder(2, 5) HIGH = right_shoulder(5, 8) }

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from fbdsl.cli import main
-from fbdsl.frontend import check_file
+from fbdsl.lang.frontend import check_file
 
 BROKEN = Path(__file__).parent / "data" / "broken"
 FILES = sorted(BROKEN.glob("*.rules"))

@@ -1,4 +1,4 @@
-"""The reference mode machine (fbdsl.machine): dwell, after, halt, watch-turn-go, '*'."""
+"""The reference mode machine (fbdsl.semantics.machine): dwell, after, halt, watch-turn-go, '*'."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from fbdsl import ir
-from fbdsl.frontend import compile_file
-from fbdsl.machine import ReferenceMachine, wrap_deg
+from fbdsl.lang.frontend import compile_file
+from fbdsl.semantics.machine import ReferenceMachine, wrap_deg
 
 MODES = Path(__file__).parent / "data" / "modes"
 

@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fbdsl import ir, setmath
+from fbdsl import ir
+from fbdsl.semantics import setmath
 from fbdsl.backends import evaluator
-from fbdsl.backends import numpy_backend as nb
-from fbdsl.frontend import compile_file, compile_text
+from fbdsl.backends.numpy import controller as nb
+from fbdsl.lang.frontend import compile_file, compile_text
 
 ROOT = Path(__file__).resolve().parent.parent
 KOALA = ROOT / "rules" / "koala_fb.rules"
@@ -50,8 +51,8 @@ def test_generated_source_is_deterministic(koala):
 
 
 def test_generated_source_does_not_depend_on_the_process(koala):
-    code = ("import sys; from fbdsl.frontend import compile_file; "
-            "from fbdsl.backends.numpy_backend import generate; "
+    code = ("import sys; from fbdsl.lang.frontend import compile_file; "
+            "from fbdsl.backends.numpy.controller import generate; "
             f"sys.stdout.write(generate(compile_file({str(KOALA)!r})))")
     for seed in ("1", "2"):
         env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(ROOT)}

@@ -1,4 +1,4 @@
-"""The NumPy backend's mode machine equals the reference (fbdsl.machine) step by step.
+"""The NumPy backend's mode machine equals the reference (fbdsl.semantics.machine) step by step.
 
 Same modes on every row and step (so the same switch steps), the same discrete state
 (mode, phase, blocked flag) and timers bit for bit, the results and the continuous state
@@ -28,11 +28,11 @@ from hypothesis import strategies as st
 
 from fbdsl import ir
 from fbdsl.backends import evaluator
-from fbdsl.backends import numpy_backend as nb
-from fbdsl.backends import numpy_machine as nm
+from fbdsl.backends.numpy import controller as nb
+from fbdsl.backends.numpy import machine as nm
 from fbdsl.cli import main
-from fbdsl.frontend import compile_file, compile_text
-from fbdsl.machine import COMPARE, ReferenceMachine, wrap_deg
+from fbdsl.lang.frontend import compile_file, compile_text
+from fbdsl.semantics.machine import COMPARE, ReferenceMachine, wrap_deg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machinegen import input_sequences, random_machine, seeded_steps
@@ -325,7 +325,7 @@ command c = d
 def test_sanitized_negative_zero_stays_negative_zero(rows, tmp_path):
     # -0.0 clamped to [0, 10] stays -0.0 in the reference, so 1 / b = -inf -> -100 and a
     # condition 1 / x < 0 holds; NumPy's fmax may return either zero (by array length).
-    from fbdsl.reference import ReferenceEvaluator
+    from fbdsl.semantics.reference import ReferenceEvaluator
     ctl = compile_text(SIGNED_ZERO, filename="zero.rules")
     batch = {"b": np.full(rows, -0.0)}
     want = ReferenceEvaluator(ctl).evaluate(batch)["c"]
@@ -475,8 +475,8 @@ def test_source_is_deterministic_and_self_describing():
     for name in ("def _block_drive(", "def _block_turn(", "def new_state(", "def step("):
         assert src.count(name) == 1
     assert "STATE = " + repr(tuple(v.name for v in switch().machine.state)) in src
-    code = ("import sys; from fbdsl.frontend import compile_file; "
-            "from fbdsl.backends.numpy_backend import generate; "
+    code = ("import sys; from fbdsl.lang.frontend import compile_file; "
+            "from fbdsl.backends.numpy.controller import generate; "
             f"sys.stdout.write(generate(compile_file({str(SWITCH)!r})))")
     for seed in ("1", "2"):
         env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(ROOT)}

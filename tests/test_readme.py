@@ -6,7 +6,7 @@ import re
 import shutil
 from pathlib import Path
 
-from fbdsl.frontend import compile_file
+from fbdsl.lang.frontend import compile_file
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fbdsl import reference as ref
+from fbdsl.semantics import reference as ref
 from fbdsl.diagnostics import Span
-from fbdsl.frontend import compile_file, compile_text
+from fbdsl.lang.frontend import compile_file, compile_text
 from fbdsl.ir import FuzzySet, Shape
 
 ROOT = Path(__file__).resolve().parent.parent

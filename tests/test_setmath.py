@@ -9,7 +9,8 @@ import random
 import numpy as np
 import pytest
 
-from fbdsl import reference, setmath
+from fbdsl.semantics import reference
+from fbdsl.semantics import setmath
 from fbdsl.diagnostics import Span
 from fbdsl.ir import FuzzySet, Shape
 

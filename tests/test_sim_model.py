@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fbdsl.frontend import compile_file
+from fbdsl.lang.frontend import compile_file
 from fbdsl.sim import metrics as mx
 from fbdsl.sim.battery import Battery
 from fbdsl.sim.executor import DirectDrive, ExecutorError, WatchTurnGo, make_executor

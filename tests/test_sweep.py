@@ -18,10 +18,10 @@ from pathlib import Path
 import pytest
 
 from fbdsl.cli import main
-from fbdsl.frontend import compile_file
+from fbdsl.lang.frontend import compile_file
 from fbdsl.sim.run import simulate
 from fbdsl.sim.scenario import load_scenario
-from fbdsl.sweep import SweepError, dask_results, grid_points, parse_grid, parse_values
+from fbdsl.tools.sweep import SweepError, dask_results, grid_points, parse_grid, parse_values
 
 ROOT = Path(__file__).resolve().parent.parent
 KOALA = ROOT / "rules" / "koala_fb.rules"

@@ -13,10 +13,10 @@ from types import SimpleNamespace
 import pytest
 
 from fbdsl import ir
-from fbdsl.explain import describe, explain
-from fbdsl.frontend import compile_file
-from fbdsl.machine import ReferenceMachine
-from fbdsl.reference import ReferenceEvaluator
+from fbdsl.tools.explain import describe, explain
+from fbdsl.lang.frontend import compile_file
+from fbdsl.semantics.machine import ReferenceMachine
+from fbdsl.semantics.reference import ReferenceEvaluator
 from fbdsl.sim.plot import is_switching, mode_colors, mode_runs
 
 RULES = Path(__file__).resolve().parent.parent / "rules"

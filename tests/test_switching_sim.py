@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from fbdsl.backends import evaluator
-from fbdsl.frontend import compile_file
+from fbdsl.lang.frontend import compile_file
 from fbdsl.sim.run import RunResult, simulate
 from fbdsl.sim.scenario import load_scenario
 

@@ -13,19 +13,19 @@ BACKENDS = ("ref", "numpy", "c")
 def evaluator(ctl: Controller, backend: str = "numpy", **options: Any) -> Evaluator:
     """An :class:`~fbdsl.evaluator.Evaluator` for ``ctl`` on the named backend."""
     if backend == "ref" and ctl.machine is not None:
-        from fbdsl.machine import ReferenceMachine
+        from fbdsl.semantics.machine import ReferenceMachine
 
         return ReferenceMachine(ctl)  # type: ignore[return-value]
     if backend == "ref":
-        from fbdsl.reference import ReferenceEvaluator
+        from fbdsl.semantics.reference import ReferenceEvaluator
 
         return ReferenceEvaluator(ctl)
     if backend == "numpy":
-        from fbdsl.backends.numpy_backend import load
+        from fbdsl.backends.numpy.controller import load
 
         return load(ctl)
     if backend == "c":
-        from fbdsl.backends.cbuild import load as load_c
+        from fbdsl.backends.c.build import load as load_c
 
         return load_c(ctl, **options)
     raise ValueError(f"unknown backend '{backend}' (choose from {', '.join(BACKENDS)})")

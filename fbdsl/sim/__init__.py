@@ -1,6 +1,6 @@
 """The pymunk simulation harness: the Koala robot driven by a compiled controller.
 
-    from fbdsl.frontend import compile_file
+    from fbdsl.lang.frontend import compile_file
     from fbdsl.sim.scenario import load_scenario
     from fbdsl.sim.run import simulate
 

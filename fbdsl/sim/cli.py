@@ -99,7 +99,7 @@ def format_metrics(metrics: dict[str, Any]) -> str:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from fbdsl.frontend import compile_file
+    from fbdsl.lang.frontend import compile_file
     from fbdsl.sim.run import simulate
 
     sc = _scenario(args.scenario, _params(args.param), args)
@@ -121,7 +121,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from fbdsl.backends import evaluator
-    from fbdsl.frontend import compile_file
+    from fbdsl.lang.frontend import compile_file
     from fbdsl.sim.run import simulate
 
     base = _scenario(args.scenario, {}, args)

@@ -13,11 +13,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fbdsl import ir
-from fbdsl import syntax as S
-from fbdsl.check import check
+from fbdsl.lang import syntax as S
+from fbdsl.lang.check import check
 from fbdsl.diagnostics import Diagnostics, FbdslError, Span
-from fbdsl.lower import Lowering
-from fbdsl.parse import parse_expr, parse_text
+from fbdsl.lang.lower import Lowering
+from fbdsl.lang.parse import parse_expr, parse_text
 
 Overrides = Mapping[str, "float | str"]
 

@@ -5,7 +5,7 @@ The generated module holds every mode's sub-controller as a ``_block_<mode>`` fu
 (the stateless backend's straight-line code, with names kept apart per mode) that also
 returns what the transition conditions read from that mode: sanitized input values and
 ``degree(...)`` antecedents.  ``step(state, inputs)`` is the reference step
-(``fbdsl.machine``) vectorized over the rows with masks: every row's transitions, holds,
+(``fbdsl.semantics.machine``) vectorized over the rows with masks: every row's transitions, holds,
 dwell and watch-turn-go phase are decided at once with ``np.where``, rows in different
 modes side by side.  A mode's block runs (over all rows) only when some row needs it in
 this step: a condition of a transition out of a mode that some row is in reads it, or
@@ -25,8 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from fbdsl import ir, reference
-from fbdsl.backends.numpy_backend import (
+from fbdsl import ir
+from fbdsl.semantics import reference
+from fbdsl.backends.numpy.controller import (
     _CLIPPED,
     BACKEND,
     BLOCK_ROWS,
@@ -37,8 +38,8 @@ from fbdsl.backends.numpy_backend import (
     lit,
     unsupported,
 )
-from fbdsl.lower_modes import TURN_GO_STATE
-from fbdsl.machine import COMPARE, TURN, WATCH
+from fbdsl.ir import TURN_GO_STATE
+from fbdsl.semantics.machine import COMPARE, TURN, WATCH
 
 #: A node of a condition's expression (the IR types the operands of Neg/BinOp/Call as
 #: plain expressions; inside conditions they may be ScopedVar or Degree too).
@@ -410,7 +411,7 @@ def _drive_halt(g: _MachineGen, md: ir.Mode) -> None:
 
 
 def _drive_turn_go(g: _MachineGen, md: ir.Mode) -> None:
-    """The watch-turn-go executor (fbdsl.machine._drive), row masks for its branches."""
+    """The watch-turn-go executor (fbdsl.semantics.machine._drive), row masks for its branches."""
     w, tg = g.w, md.turn_go
     assert tg is not None
     heading = g.own[tg.heading]
@@ -455,7 +456,7 @@ def _drive_turn_go(g: _MachineGen, md: ir.Mode) -> None:
     w.indent -= 2
 
 
-#: How each kind of mode produces v_left, v_right (fbdsl.machine._drive).
+#: How each kind of mode produces v_left, v_right (fbdsl.semantics.machine._drive).
 MODE_KINDS: dict[ir.ModeKind, Callable[[_MachineGen, ir.Mode], None]] = {
     ir.ModeKind.DIRECT: _drive_direct,
     ir.ModeKind.TURN_GO: _drive_turn_go,

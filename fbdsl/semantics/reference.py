@@ -26,7 +26,7 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
 
    * centroid, EXACT (aggregation sum): product implication gives
      ``sum(w_i*M_i) / sum(w_i*A_i)`` with ``A_i, M_i`` the area and moment of set i over
-     the universe (``fbdsl.setmath.area_moment``); min implication uses the clipped
+     the universe (``fbdsl.semantics.setmath.area_moment``); min implication uses the clipped
      ``A_i(w_i), M_i(w_i)`` of ``min(w_i, mu_i)`` (``setmath.clipped_area_moment``).
      Sums run over the rules in order, starting from 0.0.
    * SAMPLED with N cells: ``dx = (hi-lo)/N``, ``x_k = lo + (k+0.5)*dx``;
@@ -57,7 +57,8 @@ from functools import lru_cache
 import numpy as np
 import numpy.typing as npt
 
-from fbdsl import ir, setmath
+from fbdsl import ir
+from fbdsl.semantics import setmath
 from fbdsl.evaluator import as_batch
 
 # ----------------------------------------------------------------------------- scalars
@@ -399,7 +400,7 @@ def trace(ctl: ir.Controller, inputs: Mapping[str, float]) -> Trace:
     """Evaluate one row and keep every intermediate value."""
     if ctl.machine is not None:
         raise NotImplementedError(f"reference: '{ctl.name}' is a switching controller; "
-                                  "evaluate it with fbdsl.machine")
+                                  "evaluate it with fbdsl.semantics.machine")
     missing = [i.name for i in ctl.crisp_inputs if i.name not in inputs]
     if missing:
         raise KeyError(f"missing input(s) for controller '{ctl.name}': {', '.join(missing)}")

@@ -94,8 +94,8 @@ def c_instructions_per_step(ctl: ir.Controller, steps: int = 2000) -> tuple[floa
     """Instructions inside ``<name>_step`` per call, counted by callgrind (or why not)."""
     if shutil.which("valgrind") is None:
         return None, "valgrind is not installed: no instruction count"
-    from fbdsl.backends import c_backend
-    from fbdsl.backends.cbuild import compiler
+    from fbdsl.backends.c import controller as c_backend
+    from fbdsl.backends.c.build import compiler
 
     files = c_backend.generate(ctl)
     cname = c_backend.prefix_of(ctl)
@@ -183,7 +183,7 @@ def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = No
         ) -> dict[str, Any]:
     """Measure everything; returns the ``--json`` document."""
     from fbdsl.backends import evaluator
-    from fbdsl.frontend import compile_file
+    from fbdsl.lang.frontend import compile_file
 
     def why(msg: str) -> None:
         print(f"fbdsl bench: {msg}", file=sys.stderr)

@@ -1,4 +1,4 @@
-"""Lark front end: ``.rules`` text -> located AST (``fbdsl.syntax``).
+"""Lark front end: ``.rules`` text -> located AST (``fbdsl.lang.syntax``).
 
 Nothing downstream of this module sees a Lark tree.  Syntax errors become one
 :class:`~fbdsl.diagnostics.Diagnostic` pointing at the offending token.
@@ -13,7 +13,7 @@ from lark import Lark, Token, Transformer, Tree, UnexpectedInput, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken, VisitError
 
 from fbdsl import ir
-from fbdsl import syntax as S
+from fbdsl.lang import syntax as S
 from fbdsl.diagnostics import Diagnostic, FbdslError, Span
 
 # How terminals are named in "expected ..." messages.
@@ -28,8 +28,9 @@ _TERMINAL_TEXT = {
 
 def grammar_path() -> Path:
     """``grammar/fbdsl.lark`` in a source checkout, else the copy installed as package data."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here.parent / "grammar" / "fbdsl.lark", here / "_grammar" / "fbdsl.lark"):
+    package = Path(__file__).resolve().parent.parent
+    for candidate in (package.parent / "grammar" / "fbdsl.lark",
+                      package / "_grammar" / "fbdsl.lark"):
         if candidate.is_file():
             return candidate
     raise FileNotFoundError("fbdsl grammar not found (broken installation?)")

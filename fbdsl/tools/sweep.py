@@ -7,7 +7,7 @@
   (printed with 12 significant digits, so 0.4:0.8:5 gives 0.6, not 0.6000000000000001);
   ``--set NAME=A,B,C`` a list (each item an expression of the language, e.g. ``2*40``).
   The grid is the product of all ``--set`` options, first one slowest.  Every grid point is
-  compiled through the same checker as the file (:func:`fbdsl.frontend.compile_file` with
+  compiled through the same checker as the file (:func:`fbdsl.lang.frontend.compile_file` with
   overrides) before any run starts, so a bad value is reported as ``file:line:col``
   diagnostics with exit status 2 and nothing runs.
 * Each grid point runs ``--seeds`` worlds (seeds 0..N-1) of the scenario; the runs of a
@@ -105,7 +105,7 @@ def plan(rules: str | os.PathLike[str], grid: dict[str, list[str]], scenario: An
          seeds: int, backend: str, chunk: int) -> tuple[list[Any], list[list[Run]]]:
     """Compile every grid point (raising FbdslError on the first bad one) and cut its seeds
     into tasks of at most ``chunk`` worlds stepped together; ``runs[k]`` are task k's."""
-    from fbdsl.frontend import compile_file
+    from fbdsl.lang.frontend import compile_file
     from fbdsl.sim.batch import Task, chunks
 
     tasks, runs = [], []

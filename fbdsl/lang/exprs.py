@@ -7,7 +7,7 @@ Two contexts share one walker:
 * **variable** (``lower``): derived inputs and commands — constants and curve calls with
   constant arguments are folded, the named variables stay as ``ir.Var``.
 
-Semantics of the functions (NaN handling, degrees) are those of ``fbdsl.reference``.
+Semantics of the functions (NaN handling, degrees) are those of ``fbdsl.semantics.reference``.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 from fbdsl import ir
 from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
-from fbdsl.reference import BINARY, FUNCTIONS
+from fbdsl.semantics.reference import BINARY, FUNCTIONS
 
 
 # One definition of every function's numeric semantics: the reference interpreter's.

@@ -1,11 +1,11 @@
 """The C backend for switching controllers: one freestanding C99 unit running the mode
-machine of :mod:`fbdsl.machine` (the reference) on a ``<name>_state`` struct.
+machine of :mod:`fbdsl.semantics.machine` (the reference) on a ``<name>_state`` struct.
 
 Layout of the generated ``.c`` (templates ``machine.h.j2`` / ``machine.c.j2``):
 
 * every mode with a controller gets ``static void fb_run_<id>_<mode>(in, out)``: its
   sub-controller's straight-line step (the stateless generator of
-  :mod:`fbdsl.backends.c_backend`, tables kept apart per mode) into a
+  :mod:`fbdsl.backends.c.controller`, tables kept apart per mode) into a
   ``fb_results_<id>_<mode>`` struct;
 * every (current mode, read mode) pair whose transition conditions read a mode's sanitized
   inputs or ``degree(...)`` gets ``static void fb_reads_<id>_<k>_<mode>(in, r)``: only
@@ -32,8 +32,9 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fbdsl import ir, reference
-from fbdsl.backends.c_backend import (
+from fbdsl import ir
+from fbdsl.semantics import reference
+from fbdsl.backends.c.controller import (
     HELPERS,
     REAL_NOTES,
     _ante_text,
@@ -54,8 +55,8 @@ from fbdsl.backends.c_backend import (
     prefix_of,
     unsupported,
 )
-from fbdsl.lower_modes import TURN_GO_STATE
-from fbdsl.machine import COMPARE, TURN, WATCH
+from fbdsl.ir import TURN_GO_STATE
+from fbdsl.semantics.machine import COMPARE, TURN, WATCH
 
 #: A node of a condition's expression (ScopedVar/Degree or an ordinary expression node).
 Node = ir.CondExpr | ir.Expr
@@ -455,7 +456,7 @@ def _drive_halt(mg: _MachineGen, md: ir.Mode) -> None:
 
 
 def _drive_turn_go(mg: _MachineGen, md: ir.Mode) -> None:
-    """The watch-turn-go executor (fbdsl.machine._drive), statement for statement."""
+    """The watch-turn-go executor (fbdsl.semantics.machine._drive), statement for statement."""
     g, tg, s, lit = mg.top, md.turn_go, mg.s, mg.lit
     assert tg is not None
     fn, typ, res = mg.run[md.id]
@@ -502,7 +503,7 @@ def _drive_turn_go(mg: _MachineGen, md: ir.Mode) -> None:
     g.emit("}", 2)
 
 
-#: How each kind of mode produces v_left, v_right (fbdsl.machine._drive).
+#: How each kind of mode produces v_left, v_right (fbdsl.semantics.machine._drive).
 MODE_KINDS: dict[ir.ModeKind, Callable[[_MachineGen, ir.Mode], None]] = {
     ir.ModeKind.DIRECT: _drive_direct,
     ir.ModeKind.TURN_GO: _drive_turn_go,

@@ -17,18 +17,16 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 from fbdsl import ir
-from fbdsl import syntax as S
+from fbdsl.lang import syntax as S
 from fbdsl.diagnostics import Span, did_you_mean
 
 if TYPE_CHECKING:
-    from fbdsl.lower import Lowering
+    from fbdsl.lang.lower import Lowering
 
 #: (relative path, span of the path, span of the mode) -> compiled sub-controller or None.
 LoadSub = Callable[[str, Span], "ir.Controller | None"]
 
 _TURN_GO_CONSTANTS = ("turn_speed", "turn_tolerance", "turn_deadband", "go_step")
-#: The executor's turn-state variables (see the watch-turn-go text in fbdsl/ir.py).
-TURN_GO_STATE = ("tg_phase", "tg_target", "tg_blocked", "tg_turn_left", "tg_go_left")
 DEFAULT_TRACK_MM = 285.0
 _DIRECT_RESULTS = ("v_left", "v_right")
 _TURN_GO_RESULTS = ("steer", "speed")
@@ -84,7 +82,7 @@ def lower_machine(lw: Lowering, name: str, stmts: Sequence[S.Statement], span: S
     state = [ir.StateVar("mode", float(initial), span), ir.StateVar("time_in_mode", 0.0, span)]
     state += [ir.StateVar(f"hold_{k}", 0.0, t.span) for k, t in enumerate(transitions)]
     if any(m.kind is ir.ModeKind.TURN_GO for m in modes):
-        state += [ir.StateVar(n, 0.0, span) for n in TURN_GO_STATE]
+        state += [ir.StateVar(n, 0.0, span) for n in ir.TURN_GO_STATE]
     machine = ir.Machine(tuple(modes), tuple(transitions), initial, tuple(own), tuple(state),
                          span)
     inputs = list(own)

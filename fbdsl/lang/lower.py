@@ -13,11 +13,11 @@ import math
 from collections.abc import Mapping, Sequence
 
 from fbdsl import ir
-from fbdsl import syntax as S
+from fbdsl.lang import syntax as S
 from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
-from fbdsl.exprs import CurveDef, Resolver
-from fbdsl.lower_modes import LoadSub, is_switching, lower_machine
-from fbdsl.shapes import build_shape, check_universe
+from fbdsl.lang.exprs import CurveDef, Resolver
+from fbdsl.lang.lower_modes import LoadSub, is_switching, lower_machine
+from fbdsl.lang.shapes import build_shape, check_universe
 
 DEFAULT_SAMPLES = 1000
 MAX_SAMPLES = 1_000_000

@@ -1,7 +1,7 @@
 """Compile a controller's generated C into a cached shared library and call it via ctypes.
 
 ``load(ctl)`` is the ``c`` backend of :func:`fbdsl.backends.evaluator`: it generates the C
-(:mod:`fbdsl.backends.c_backend`), compiles it with ``$CC`` (default ``cc``) into a shared
+(:mod:`fbdsl.backends.c.controller`), compiles it with ``$CC`` (default ``cc``) into a shared
 library cached by content hash, and returns an :class:`~fbdsl.evaluator.Evaluator` whose
 ``evaluate`` runs ``<name>_step_batch`` over numpy arrays -- or, for a switching
 controller, a :class:`~fbdsl.evaluator.StatefulEvaluator` (:class:`CMachine`) whose
@@ -38,7 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fbdsl import ir
-from fbdsl.backends import c_backend
+from fbdsl.backends.c import controller as c_backend
 from fbdsl.evaluator import as_batch
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-ffp-contract=off", "-fno-fast-math")

@@ -1,6 +1,6 @@
 """The reference mode machine: the living definition of switching controllers' semantics.
 
-Scalar and pure Python like ``fbdsl.reference`` (which evaluates each mode's controller);
+Scalar and pure Python like ``fbdsl.semantics.reference`` (which evaluates each mode's controller);
 the NumPy and C backends are tested against it.  The step is documented on
 ``fbdsl.ir.Machine``; this module is that text as code.
 
@@ -18,8 +18,8 @@ import numpy.typing as npt
 
 from fbdsl import ir
 from fbdsl.evaluator import as_batch
-from fbdsl.lower_modes import TURN_GO_STATE
-from fbdsl.reference import clamp, degree, eval_expr, sanitize, trace
+from fbdsl.ir import TURN_GO_STATE
+from fbdsl.semantics.reference import clamp, degree, eval_expr, sanitize, trace
 
 TURN, WATCH = 1.0, 0.0
 

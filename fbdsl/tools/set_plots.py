@@ -19,7 +19,7 @@ import numpy as np  # noqa: E402
 
 from fbdsl import ir  # noqa: E402
 from fbdsl.fsutil import write_atomic  # noqa: E402
-from fbdsl.reference import membership  # noqa: E402
+from fbdsl.semantics.reference import membership  # noqa: E402
 
 
 def _curve(fs: ir.FuzzySet, lo: float, hi: float, n: int = 1201) -> tuple[np.ndarray, list]:
@@ -82,7 +82,7 @@ def _probe(ctl: ir.Controller, angles: list[float]) -> dict[float, ir.Input]:
 
     Compiles the controller's own file plus one probe sensor per angle, so the figures
     come from the same family definition the compiler used (one source of truth)."""
-    from fbdsl.frontend import compile_source
+    from fbdsl.lang.frontend import compile_source
 
     src = ctl.span.file
     if not Path(src).is_file():

@@ -6,7 +6,7 @@ import math
 from collections.abc import Callable
 
 from fbdsl import ir
-from fbdsl import syntax as S
+from fbdsl.lang import syntax as S
 from fbdsl.diagnostics import Diagnostics, did_you_mean
 
 #: Shape name -> (IR shape, number of scalar parameters; None = a list of points).

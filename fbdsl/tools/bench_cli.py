@@ -9,7 +9,7 @@ from pathlib import Path
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from fbdsl.bench import run, table
+    from fbdsl.tools.bench import run, table
 
     result = run(Path(args.rules), quick=args.quick,
                  log=None if args.json else (lambda s: print(s, file=sys.stderr)))

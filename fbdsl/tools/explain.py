@@ -3,8 +3,8 @@
 For a switching controller (a file with modes): its own inputs, the modes (kind, controller,
 watch-turn-go parameters, dwell), every transition after ``*`` expansion in the order the
 machine checks them, and the state; with input values, the truth of every transition
-condition (the reference, :func:`fbdsl.machine.holds`, with both sides of each comparison)
-and what one step from the initial state does (:func:`fbdsl.machine.step`).
+condition (the reference, :func:`fbdsl.semantics.machine.holds`, with both sides of each comparison)
+and what one step from the initial state does (:func:`fbdsl.semantics.machine.step`).
 """
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def explain(ctl: ir.Controller, inputs: Mapping[str, float] | None = None) -> st
         return "\n".join(lines)
     lines = describe(ctl)
     if inputs is not None:
-        from fbdsl.reference import trace
+        from fbdsl.semantics.reference import trace
 
         values = {i.name: inputs.get(i.name, float("nan")) for i in ctl.crisp_inputs}
         t = trace(ctl, values)
@@ -188,7 +188,7 @@ def describe_machine(ctl: ir.Controller) -> list[str]:
 
 def _truth(c: ir.Condition, scope: object, indent: str) -> list[str]:
     """Each comparison of a condition with the values of both sides and its truth."""
-    from fbdsl.machine import holds, value
+    from fbdsl.semantics.machine import holds, value
 
     if isinstance(c, ir.Compare):
         left, right = value(c.left, scope), value(c.right, scope)  # type: ignore[arg-type]
@@ -203,7 +203,7 @@ def _truth(c: ir.Condition, scope: object, indent: str) -> list[str]:
 def evaluate_machine(ctl: ir.Controller, inputs: Mapping[str, float]) -> list[str]:
     """Every transition condition's truth for ``inputs`` (missing inputs: NaN), and one
     reference step from the initial state: which transition fires and what it drives."""
-    from fbdsl.machine import Scope, holds, initial_state, step
+    from fbdsl.semantics.machine import Scope, holds, initial_state, step
 
     m = ctl.machine
     assert m is not None

@@ -1,0 +1,1 @@
+"""Tools over compiled controllers: bench, sweep, explain, plots of fuzzy sets."""
