@@ -1,0 +1,421 @@
+"""IR -> freestanding integer-only C99 (``<name>_fixed.h`` / ``<name>_fixed.c``).
+
+For microcontrollers without an FPU (the paper's Motorola 68331, Cortex-M0): the unit uses
+``int32_t``/``int64_t`` arithmetic only — no ``float`` or ``double`` type, literal, cast or
+libm call — and has the API shape of :mod:`fbdsl.backends.c.controller` (inputs and
+outputs structs, ``_step``, ``_step_batch``, names), with every input and result an
+``int32_t`` in a documented format.  The formats and the stated error bound of each
+result come from :mod:`fbdsl.backends.c.fixed_range`; this module only renders them, with
+one table per IR enum (``FX_SHAPE`` is generic: every piecewise-linear shape is compiled
+to its linear pieces with precomputed reciprocal slopes).
+
+Names reach the C text through the C writer's :func:`mangle`, comments through
+:func:`comment_text` and strings through :func:`c_string`; templates only lay out the file.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import jinja2
+
+from fbdsl import ir
+from fbdsl.backends.c import fixed_range as fr
+from fbdsl.backends.c.controller import c_string, comment_text, members, prefix_of
+from fbdsl.fsutil import write_atomic
+
+BACKEND = "c-fixed"
+
+#: Run-time helpers (templates/fixed_helpers.c.j2), in emission order, and what each calls.
+FX_HELPERS: dict[str, tuple[str, ...]] = {
+    "fx_rshift": (),
+    "fx_clamp32": (),
+    "fx_min": (),
+    "fx_max": (),
+    "fx_min64": (),
+    "fx_max64": (),
+    "fx_clamp64": (),
+    "fx_abs64": (),
+    "fx_mul": ("fx_rshift",),
+    "fx_sq": ("fx_mul",),
+    "fx_probsum": ("fx_mul",),
+    "fx_ramp": ("fx_clamp32", "fx_rshift"),
+    "fx_ratio": ("fx_clamp32",),
+}
+
+#: Fold operators over Q30 degrees -> (C format over accumulated and next operand, helper).
+FX_AND: dict[ir.AndOp, tuple[str, str]] = {
+    ir.AndOp.MIN: ("fx_min({0}, {1})", "fx_min"),
+    ir.AndOp.PRODUCT: ("fx_mul({0}, {1})", "fx_mul"),
+}
+FX_OR: dict[ir.OrOp, tuple[str, str]] = {
+    ir.OrOp.MAX: ("fx_max({0}, {1})", "fx_max"),
+    ir.OrOp.PROBSUM: ("fx_probsum({0}, {1})", "fx_probsum"),
+}
+#: Hedges with an integer form (``somewhat`` is refused by the analysis).
+FX_HEDGE: dict[ir.Hedge, tuple[str, str]] = {
+    ir.Hedge.VERY: ("fx_sq({0})", "fx_sq"),
+}
+#: Expression functions -> 64-bit helper over aligned operands (abs keeps its format).
+FX_FUNCTION: dict[str, str] = {
+    "min": "fx_min64",
+    "max": "fx_max64",
+    "clamp": "fx_clamp64",
+    "abs": "fx_abs64",
+}
+
+
+def unsupported(what: object) -> NotImplementedError:
+    """The loud failure for an IR node this backend has no rendering for."""
+    return NotImplementedError(f"{BACKEND} backend: unsupported {what!r}")
+
+
+def lit(n: int) -> str:
+    """An integer literal (parenthesized when negative); int64 beyond the int32 range."""
+    text = str(n) if -(1 << 31) < n < (1 << 31) else f"INT64_C({n})"
+    return f"({text})" if n < 0 else text
+
+
+def up(x: str, bits: int) -> str:
+    """``x`` as an int64 scaled by ``2**bits`` (multiplication: no shift of a negative)."""
+    return f"(int64_t){x}" if bits == 0 else f"(int64_t){x} * {lit(1 << bits)}"
+
+
+@dataclass
+class _Field:
+    member: str
+    doc: str
+
+
+class _Gen:
+    """Renders one controller's fixed-point step from its :class:`~fr.Plan`."""
+
+    def __init__(self, p: fr.Plan):
+        self.p = p
+        self.ctl = p.ctl
+        self.lines: list[str] = []
+        self.helpers: set[str] = set()
+        self.var: dict[str, str] = {}
+        self.temps = 0
+
+    def emit(self, line: str = "", depth: int = 1) -> None:
+        self.lines.append("    " * depth + line if line else "")
+
+    def use(self, helper: str) -> None:
+        if helper not in self.helpers:
+            self.helpers.add(helper)
+            for dep in FX_HELPERS[helper]:
+                self.use(dep)
+
+    def temp(self, text: str, v: fr.Fixed, doc: str) -> str:
+        name = f"t{self.temps}"
+        self.temps += 1
+        self.emit(f"const int32_t {name} = {text};  /* Q{v.frac}: {comment_text(doc)} */")
+        return name
+
+    def rescale(self, text: str, frac: int, to: int) -> str:
+        """An int64 expression in Q``frac`` as an int32 in Q``to`` (in range by analysis)."""
+        if to == frac:
+            return f"(int32_t)({text})"
+        if to > frac:
+            return f"(int32_t)(({text}) * {lit(1 << (to - frac))})"
+        self.use("fx_rshift")
+        return f"(int32_t)fx_rshift({text}, {frac - to})"
+
+    def rescale64(self, text: str, frac: int, to: int) -> str:
+        """An int64 expression in Q``frac`` as an int64 in Q``to``."""
+        if to == frac:
+            return text
+        if to > frac:
+            return f"({text}) * {lit(1 << (to - frac))}"
+        self.use("fx_rshift")
+        return f"fx_rshift({text}, {frac - to})"
+
+    # -------------------------------------------------------------- expressions
+    def expr(self, e: ir.Expr) -> str:
+        """A local (or literal) holding ``e`` in its analysed format."""
+        v = self.p.exprs.value(e)
+        if isinstance(e, ir.Num):
+            return lit(fr.quantize(e.value, v.frac))
+        if isinstance(e, ir.Var):
+            return self.var[e.name]
+        if isinstance(e, ir.Neg):
+            return self.temp(f"-{self.expr(e.operand)}", v, "negation")
+        if isinstance(e, ir.BinOp):
+            return self._binop(e, v)
+        if isinstance(e, ir.Call):
+            args = [(self.expr(a), self.p.exprs.value(a)) for a in e.args]
+            helper = FX_FUNCTION.get(e.func)
+            if helper is None:
+                raise unsupported(f"function {e.func}")
+            self.use(helper)
+            top = max(a.frac for _, a in args)
+            inner = ", ".join(up(x, top - a.frac) for x, a in args)
+            return self.temp(self.rescale(f"{helper}({inner})", top, v.frac), v, e.func)
+        raise unsupported(e)
+
+    def _binop(self, e: ir.BinOp, v: fr.Fixed) -> str:
+        if e.op in "+-":
+            a, b = self.p.exprs.value(e.left), self.p.exprs.value(e.right)
+            x, y = self.expr(e.left), self.expr(e.right)
+            top = max(a.frac, b.frac)
+            text = f"{up(x, top - a.frac)} {e.op} {up(y, top - b.frac)}"
+            return self.temp(self.rescale(text, top, v.frac), v, f"sum '{e.op}'")
+        k = fr.constant_value(e.right)
+        operand = e.left
+        if e.op == "*" and k is None and fr.constant_value(e.left) is not None:
+            operand, k = e.right, fr.constant_value(e.left)
+        if k is not None:
+            c = k if e.op == "*" else 1.0 / k
+            fk = fr.constant_format(c)
+            a = self.p.exprs.value(operand)
+            text = f"(int64_t){self.expr(operand)} * {lit(fr.quantize(c, fk))}"
+            return self.temp(self.rescale(text, a.frac + fk, v.frac), v,
+                             f"times {c!r} (Q{fk})")
+        if e.op != "*":
+            raise unsupported(f"operator {e.op}")
+        a, b = self.p.exprs.value(e.left), self.p.exprs.value(e.right)
+        text = f"(int64_t){self.expr(e.left)} * {self.expr(e.right)}"
+        return self.temp(self.rescale(text, a.frac + b.frac, v.frac), v, "product")
+
+    # -------------------------------------------------------------- inputs
+    def inputs(self, members_in: Mapping[str, str]) -> None:
+        ctl, p = self.ctl, self.p
+        if not any(i.name in p.used for i in ctl.crisp_inputs):
+            self.emit("(void)in;")
+        self.emit("/* Inputs clamped to their universes (saturation). */")
+        for k, inp in enumerate(ctl.inputs):
+            if inp.name not in p.used:
+                continue
+            s = p.inputs[inp.name]
+            lo, hi = fr.universe_bounds(inp.lo, inp.hi, s.frac)
+            self.use("fx_clamp32")
+            if inp.expr is None:
+                raw = f"in->{members_in[inp.name]}"
+                doc = inp.name
+            else:
+                v = p.raw[inp.name]
+                raw = self.rescale64(f"(int64_t){self.expr(inp.expr)}", v.frac, s.frac)
+                doc = f"{inp.name} (derived)"
+            self.emit(f"const int32_t x{k} = fx_clamp32({raw}, {lit(lo)}, {lit(hi)});"
+                      f"  /* {comment_text(doc)}: Q{s.frac} */")
+            self.var[inp.name] = f"x{k}"
+
+    # -------------------------------------------------------------- memberships
+    def membership(self, m: fr.Membership, x: str) -> str:
+        """The piece chain of one compiled membership over the input local ``x``."""
+        parts = [f"{x} == {lit(X)} ? {lit(Y)} : " for X, Y in m.points]
+        for piece in m.pieces:
+            if piece.constant:
+                value = lit(piece.y0)
+            else:
+                self.use("fx_ramp")
+                value = (f"fx_ramp({x} - {lit(piece.x0)}, {lit(piece.k)}, {piece.shift}, "
+                         f"{lit(piece.y0)}, {lit(piece.ylo)}, {lit(piece.yhi)})")
+            parts.append(value if piece.end is None else f"{x} < {lit(piece.end)} ? {value} : ")
+        return "".join(parts)
+
+    def memberships(self) -> dict[tuple[str, str], str]:
+        mu: dict[tuple[str, str], str] = {}
+        if self.p.memberships:
+            self.emit()
+            self.emit("/* Memberships (Q30) of the input sets the rules use. */")
+        for k, inp in enumerate(self.ctl.inputs):
+            for s, fs in enumerate(inp.sets):
+                m = self.p.memberships.get((inp.name, fs.name))
+                if m is None:
+                    continue
+                local = f"m{k}_{s}"
+                params = ", ".join(repr(v) for v in fs.params)
+                self.emit(f"const int32_t {local} = {self.membership(m, self.var[inp.name])};"
+                          f"  /* {comment_text(f'{inp.name} is {fs.name}: {fs.shape.value}({params})')} */")
+                mu[inp.name, fs.name] = local
+        return mu
+
+    # -------------------------------------------------------------- antecedents
+    def antecedent(self, a: ir.Antecedent, mu: Mapping[tuple[str, str], str]) -> str:
+        if isinstance(a, ir.Is):
+            value = mu[a.var, a.set]
+            for hedge in reversed(a.hedges):
+                fmt, helper = _lookup(FX_HEDGE, hedge, "hedge")
+                self.use(helper)
+                value = fmt.format(value)
+            return value
+        if isinstance(a, ir.Not):
+            return f"({lit(fr.ONE)} - {self.antecedent(a.operand, mu)})"
+        if isinstance(a, ir.And | ir.Or):
+            ops = self.ctl.operators
+            fmt, helper = (_lookup(FX_AND, ops.and_op, "and operator") if isinstance(a, ir.And)
+                           else _lookup(FX_OR, ops.or_op, "or operator"))
+            self.use(helper)
+            acc = self.antecedent(a.operands[0], mu)
+            for operand in a.operands[1:]:
+                acc = fmt.format(acc, self.antecedent(operand, mu))
+            return acc
+        raise unsupported(a)
+
+    def firing(self, mu: Mapping[tuple[str, str], str]) -> list[str]:
+        if self.ctl.rules:
+            self.emit()
+            self.emit("/* Firing degree of each rule (Q30): weight * antecedent degree. */")
+        names = []
+        for r, rule in enumerate(self.ctl.rules):
+            degree = self.antecedent(rule.antecedent, mu)
+            if rule.weight != 1.0:
+                self.use("fx_mul")
+                degree = f"fx_mul({lit(fr.quantize(rule.weight, fr.DEG_FRAC))}, {degree})"
+            self.emit(f"const int32_t f{r} = {degree};  /* {comment_text(rule.origin)} */")
+            names.append(f"f{r}")
+        return names
+
+    # -------------------------------------------------------------- outputs
+    def output(self, j: int, out: ir.Output, firing: list[str]) -> None:
+        self.emit()
+        r = self.p.outputs.get(out.name)
+        if r is None:
+            v = self.p.inputs[out.name]
+            self.emit(f"const int32_t o{j} = {lit(fr.quantize(out.default, v.frac))};"
+                      f"  /* {comment_text(out.name)}: no rules, default (Q{v.frac}) */")
+            return
+        self.use("fx_ratio")
+        lo, hi = fr.universe_bounds(out.lo, out.hi, r.value.frac)
+        self.emit(f"/* Output {comment_text(out.name)} (Q{r.value.frac}) = sum f*M / sum f*A: "
+                  f"M in Q{r.m_frac}, A in Q{r.a_frac}. */")
+        self.emit(f"int32_t o{j};")
+        self.emit("{")
+        self.emit("int64_t num = 0;", 2)
+        self.emit("int64_t den = 0;", 2)
+        for i, m, a in r.rules:
+            f = firing[i]
+            name = comment_text(self.ctl.rules[i].set)
+            if m != 0:
+                self.emit(f"num += (int64_t){f} * {lit(m)};  /* {name} */", 2)
+            if a == 1:
+                self.emit(f"den += {f};", 2)
+            elif a != 0:
+                self.emit(f"den += (int64_t){f} * {lit(a)};", 2)
+        den = "den" if r.shift == 0 else f"den >> {r.shift}"
+        self.emit(f"o{j} = fx_ratio(num, {den}, {lit(lo)}, {lit(hi)}, {lit(r.default)});", 2)
+        self.emit("}")
+
+    def body(self, members_in: Mapping[str, str], members_out: Mapping[str, str]) -> list[str]:
+        ctl = self.ctl
+        self.inputs(members_in)
+        mu = self.memberships()
+        firing = self.firing(mu)
+        for j, out in enumerate(ctl.outputs):
+            self.output(j, out, firing)
+            self.var[out.name] = f"o{j}"
+        self.emit()
+        if ctl.commands:
+            self.use("fx_clamp32")
+            self.emit("/* Commands: clamp(expr, lo, hi). */")
+            for c in ctl.commands:
+                v, res = self.p.exprs.value(c.expr), self.p.results[c.name]
+                lo, hi = fr.universe_bounds(res.lo, res.hi, res.frac)
+                raw = self.rescale64(f"(int64_t){self.expr(c.expr)}", v.frac, res.frac)
+                self.emit(f"out->{members_out[c.name]} = fx_clamp32({raw}, {lit(lo)}, "
+                          f"{lit(hi)});  /* Q{res.frac} */")
+        else:
+            for j, out in enumerate(ctl.outputs):
+                self.emit(f"out->{members_out[out.name]} = o{j};")
+        return self.lines
+
+
+def _lookup(table: Mapping, key: object, what: str):  # noqa: ANN202 - generic table lookup
+    try:
+        return table[key]
+    except KeyError:
+        raise unsupported(f"{what} {key}") from None
+
+
+@functools.cache
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.PackageLoader("fbdsl.backends.c", "templates"),
+        trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True,
+        undefined=jinja2.StrictUndefined, autoescape=False)
+
+
+def fixed_prefix(ctl: ir.Controller) -> str:
+    """Identifier prefix and file stem of the fixed-point unit: ``<prefix>_fixed``."""
+    return f"{prefix_of(ctl)}_fixed"
+
+
+def _formats(p: fr.Plan) -> list[str]:
+    ctl = p.ctl
+    lines = ["Inputs (int32_t X, x = X / 2^f):"]
+    for inp in ctl.crisp_inputs:
+        v = p.inputs[inp.name]
+        lo, hi = fr.universe_bounds(inp.lo, inp.hi, v.frac)
+        nan = fr.quantize(min(max(inp.nan_value, inp.lo), inp.hi), v.frac)
+        lines.append(f"  {inp.name}: Q{v.frac}, universe [{inp.lo!r}, {inp.hi!r}] = "
+                     f"[{lo}, {hi}], nan value {nan}")
+    lines.append("Results (int32_t X, x = X / 2^f), worst-case absolute error:")
+    for name, v in p.results.items():
+        lines.append(f"  {name}: Q{v.frac}, range [{v.lo!r}, {v.hi!r}], "
+                     f"error <= {fr.error_text(v.err)}")
+    return [comment_text(line) for line in lines]
+
+
+def generate(ctl: ir.Controller) -> dict[str, str]:
+    """The generated files, ``{"<name>_fixed.h": text, "<name>_fixed.c": text}``.
+
+    Raises :class:`~fbdsl.backends.c.fixed_range.FixedPointError` (located) for a construct
+    without an integer form."""
+    p = fr.plan(ctl)
+    gen = _Gen(p)
+    prefix = fixed_prefix(ctl)
+    crisp = [i.name for i in ctl.crisp_inputs]
+    results = list(ctl.result_names)
+    members_in, members_out = members(ctl)
+    body = gen.body(members_in, members_out)
+    inputs = [_Field(members_in[n], comment_text(f"{n}: Q{p.inputs[n].frac}")) for n in crisp]
+    outputs = [_Field(members_out[n], comment_text(
+        f"{n}: Q{p.results[n].frac}, error <= {fr.error_text(p.results[n].err)}"))
+        for n in results]
+    module = _environment().get_template("fixed_helpers.c.j2").make_module({})
+    helpers = [str(getattr(module, h)()).strip("\n") for h in FX_HELPERS if h in gen.helpers]
+    code = {
+        "prefix": prefix,
+        "guard": f"FBDSL_{prefix.upper()}_H",
+        "banner": f"Generated by fbdsl from {comment_text(Path(ctl.span.file).name)} "
+                  f"(controller {comment_text(ctl.name)}, fixed point). Do not edit: edit "
+                  "the .rules file and regenerate.",
+        "header_name": f"{prefix}.h",
+        "inputs": inputs or [_Field("fbdsl_no_inputs", "placeholder: no inputs")],
+        "index_inputs": inputs,
+        "outputs": outputs,
+        "input_names": [c_string(n) for n in crisp] or ["NULL"],
+        "output_names": [c_string(n) for n in results] or ["NULL"],
+        "input_fracs": ", ".join(str(p.inputs[n].frac) for n in crisp) or "0",
+        "output_fracs": ", ".join(str(p.results[n].frac) for n in results),
+        "formats": _formats(p),
+        "helpers": helpers,
+        "body": body,
+        "batch_in": [f"x.{f.member} = in[{prefix}_IN_{f.member}][i];" for f in inputs]
+        or ["x.fbdsl_no_inputs = 0;"],
+        "batch_out": [f"out[{prefix}_OUT_{f.member}][i] = y.{f.member};" for f in outputs],
+    }
+    env = _environment()
+    c = _Namespace(code)
+    return {f"{prefix}.h": env.get_template("fixed.h.j2").render(c=c),
+            f"{prefix}.c": env.get_template("fixed.c.j2").render(c=c)}
+
+
+class _Namespace:
+    def __init__(self, values: Mapping[str, object]):
+        self.__dict__.update(values)
+
+
+def write(ctl: ir.Controller, out_dir: str | Path) -> list[Path]:
+    """Write the fixed-point unit into ``out_dir`` atomically; the paths written."""
+    paths = []
+    for name, text in generate(ctl).items():
+        write_atomic(Path(out_dir) / name, text)
+        paths.append(Path(out_dir) / name)
+    return paths
+

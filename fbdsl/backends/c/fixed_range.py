@@ -1,0 +1,608 @@
+"""Range and error analysis for the fixed-point C backend: formats chosen from the IR.
+
+Every universe, set parameter and constant is known at compile time, so each value the
+fixed-point step computes has a known real interval.  From it this module picks the value's
+*format*: an ``int32_t`` ``X`` standing for ``X / 2**frac``, with ``frac`` the largest (at
+most :data:`FRAC_MAX`) for which the interval, widened by the value's error bound, stays
+within ``±2**30`` — half the ``int32_t`` range, so no sum of two aligned values and no
+rounding can overflow.  Products are formed in ``int64_t`` (``|X·Y| < 2**60``).
+
+Alongside, it propagates a worst-case bound on the absolute error of each value against the
+exact real-valued semantics of :mod:`fbdsl.semantics.reference`, starting from the input
+conversion (one unit of the input's format: rounding to nearest plus the inward-rounded
+universe clamp).  The bound of each result is what the generated header states and what
+``fbdsl explain --real fixed`` prints; the tests measure the fixed-point unit against the
+reference on a million random rows and every universe end and check it holds.
+
+What cannot be bounded honestly is refused with a located diagnostic
+(:class:`FixedPointError`): gaussian sets, the ``somewhat`` hedge, sampled defuzzifiers,
+min implication with the exact centroid, division by a non-constant, ``sqrt``/``exp``/
+``cos``/``sin`` of a run-time value, and switching controllers (not yet).
+
+Degrees (memberships, firing strengths) are Q30: ``2**30`` is 1.  A centroid is
+``Σ wᵢ·Mᵢ / Σ wᵢ·Aᵢ`` with the moments ``Mᵢ`` and areas ``Aᵢ`` as ``int32_t`` constants in
+their own formats (chosen so the 64-bit sums cannot overflow) and one 64-bit division per
+output; the weighted average is the same ratio with ``Aᵢ = 1``, ``Mᵢ = pᵢ``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+from fbdsl import ir
+from fbdsl.diagnostics import Diagnostic, FbdslError, Span
+from fbdsl.semantics import reference, setmath
+
+#: Fractional bits of degrees (memberships and firing strengths): 1.0 is 2**30.
+DEG_FRAC = 30
+ONE = 1 << DEG_FRAC
+#: Largest fractional-bit count of any value; every |X| stays within LIMIT.
+FRAC_MAX = 30
+LIMIT = 1 << 30
+INT32_MAX = (1 << 31) - 1
+#: Largest magnitude of a 64-bit accumulator (num, den): one bit of headroom below 2**63.
+ACC_LIMIT = 1 << 62
+
+
+class FixedPointError(FbdslError):
+    """A construct the fixed-point backend cannot express within a stated error bound."""
+
+
+def refuse(message: str, span: Span) -> FixedPointError:
+    """The located compile-time error for an inexpressible construct."""
+    return FixedPointError([Diagnostic("error", f"fixed-point backend: {message}", span)])
+
+
+def quantize(value: float, frac: int) -> int:
+    """``value · 2**frac`` rounded to the nearest integer, ties away from zero."""
+    scaled = abs(value) * 2.0 ** frac
+    q = math.floor(scaled + 0.5)
+    return -q if value < 0 else q
+
+
+def frac_for(maxabs: float, span: Span, what: str) -> int:
+    """The most fractional bits (<= FRAC_MAX) with ``maxabs · 2**frac <= LIMIT``."""
+    if not math.isfinite(maxabs) or maxabs > LIMIT:
+        raise refuse(f"{what} reaches {maxabs:g}, beyond the fixed-point range ±2^30", span)
+    if maxabs == 0.0:
+        return FRAC_MAX
+    frac = min(FRAC_MAX, math.floor(math.log2(LIMIT / maxabs)))
+    while frac > 0 and maxabs * 2.0 ** frac > LIMIT:
+        frac -= 1
+    return frac
+
+
+@dataclass(frozen=True, slots=True)
+class Fixed:
+    """A value held as ``int32_t X`` meaning ``X / 2**frac``: its real interval (exact
+    semantics) and a bound on ``|X / 2**frac - exact|``."""
+
+    frac: int
+    lo: float
+    hi: float
+    err: float
+
+    @property
+    def ulp(self) -> float:
+        return 2.0 ** -self.frac
+
+    def doc(self) -> str:
+        return (f"Q{self.frac}: x = X / 2^{self.frac}, range [{self.lo:.6g}, {self.hi:.6g}], "
+                f"error <= {self.err:.3g}")
+
+
+def fixed(lo: float, hi: float, err: float, span: Span, what: str) -> Fixed:
+    """The format of a value with real interval ``[lo, hi]`` and error bound ``err``."""
+    return Fixed(frac_for(max(abs(lo), abs(hi)) + err, span, what), lo, hi, err)
+
+
+def rounding(from_frac: int, to_frac: int) -> float:
+    """Error of rescaling from ``from_frac`` to ``to_frac`` bits (round to nearest)."""
+    return 0.5 * 2.0 ** -to_frac if to_frac < from_frac else 0.0
+
+
+# ----------------------------------------------------------------------------- inputs
+
+
+def universe_bounds(lo: float, hi: float, frac: int) -> tuple[int, int]:
+    """The universe in a format, rounded inward (so a clamped value lies in [lo, hi])."""
+    return math.ceil(lo * 2.0 ** frac), math.floor(hi * 2.0 ** frac)
+
+
+def input_format(inp: ir.Input, err: float) -> Fixed:
+    """A sanitized input's format: its universe (and width, for differences) in range."""
+    width = inp.hi - inp.lo
+    maxabs = max(abs(inp.lo), abs(inp.hi), width)
+    frac = frac_for(maxabs + err, inp.span, f"input '{inp.name}' (universe)")
+    # Clamping to the inward-rounded universe moves a value by at most one unit.
+    return Fixed(frac, inp.lo, inp.hi, err + 2.0 ** -frac)
+
+
+# ----------------------------------------------------------------------------- expressions
+
+
+def _interval_mul(a: Fixed, b: Fixed) -> tuple[float, float]:
+    products = [a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi]
+    return min(products), max(products)
+
+
+def constant_format(value: float) -> int:
+    """Fractional bits of a multiplier constant: ``|K| <= 2**30`` with the most precision."""
+    return frac_for(abs(value), ir_nowhere(), "a constant")
+
+
+def ir_nowhere() -> Span:
+    from fbdsl.diagnostics import NOWHERE
+
+    return NOWHERE
+
+
+def constant_value(e: ir.Expr) -> float | None:
+    """The value of a constant expression (lowering folds most; this folds the rest)."""
+    if isinstance(e, ir.Num):
+        return e.value
+    if isinstance(e, ir.Neg):
+        v = constant_value(e.operand)
+        return None if v is None else -v
+    return None
+
+
+@dataclass
+class ExprAnalysis:
+    """Formats of every expression node of one controller (keyed by the node)."""
+
+    env: dict[str, Fixed]
+    nodes: dict[object, Fixed] = field(default_factory=dict)
+
+    def value(self, e: ir.Expr) -> Fixed:
+        """The format of ``e`` (computed once per node)."""
+        if e not in self.nodes:
+            self.nodes[e] = self._value(e)
+        return self.nodes[e]
+
+    def _value(self, e: ir.Expr) -> Fixed:
+        if isinstance(e, ir.Num):
+            f = frac_for(abs(e.value), e.span, "a constant")
+            return Fixed(f, e.value, e.value, abs(quantize(e.value, f) * 2.0 ** -f - e.value))
+        if isinstance(e, ir.Var):
+            if e.name not in self.env:
+                raise refuse(f"'{e.name}' is read before it is computed", e.span)
+            return self.env[e.name]
+        if isinstance(e, ir.Neg):
+            a = self.value(e.operand)
+            return Fixed(a.frac, -a.hi, -a.lo, a.err)
+        if isinstance(e, ir.BinOp):
+            return self._binop(e)
+        if isinstance(e, ir.Call):
+            return self._call(e)
+        raise refuse(f"unsupported expression node {type(e).__name__}", e.span)
+
+    def _binop(self, e: ir.BinOp) -> Fixed:
+        a = self.value(e.left)
+        k = constant_value(e.right)
+        if e.op in "+-":
+            b = self.value(e.right)
+            lo, hi = ((a.lo + b.lo, a.hi + b.hi) if e.op == "+"
+                      else (a.lo - b.hi, a.hi - b.lo))
+            top = max(a.frac, b.frac)
+            err = a.err + b.err
+            r = fixed(lo, hi, err + 0.5 * 2.0 ** -top, e.span, "a sum")
+            return Fixed(r.frac, lo, hi, err + rounding(top, r.frac))
+        if e.op == "/" and k is None:
+            raise refuse("division by a run-time value (only division by a constant has a "
+                         "bounded integer form)", e.span)
+        if e.op == "/" and k == 0.0:
+            raise refuse("division by zero", e.span)
+        if e.op == "*" and k is None and constant_value(e.left) is not None:
+            a, k = self.value(e.right), constant_value(e.left)
+        if k is not None:
+            c = k if e.op == "*" else 1.0 / k
+            fk = constant_format(c)
+            kq = quantize(c, fk) * 2.0 ** -fk
+            lo, hi = sorted((a.lo * c, a.hi * c))
+            maxabs = max(abs(a.lo), abs(a.hi))
+            err = a.err * abs(kq) + maxabs * abs(kq - c)
+            r = fixed(lo, hi, err + 0.5 * 2.0 ** -(a.frac + fk), e.span, "a product")
+            return Fixed(r.frac, lo, hi, err + rounding(a.frac + fk, r.frac))
+        if e.op != "*":
+            raise refuse(f"operator '{e.op}'", e.span)
+        b = self.value(e.right)
+        lo, hi = _interval_mul(a, b)
+        amax, bmax = max(abs(a.lo), abs(a.hi)), max(abs(b.lo), abs(b.hi))
+        err = (amax + a.err) * b.err + bmax * a.err
+        r = fixed(lo, hi, err + 0.5 * 2.0 ** -(a.frac + b.frac), e.span, "a product")
+        return Fixed(r.frac, lo, hi, err + rounding(a.frac + b.frac, r.frac))
+
+    def _call(self, e: ir.Call) -> Fixed:
+        args = [self.value(a) for a in e.args]
+        if e.func in ("min", "max", "clamp"):
+            if e.func == "min":
+                lo, hi = min(a.lo for a in args), min(a.hi for a in args)
+            elif e.func == "max":
+                lo, hi = max(a.lo for a in args), max(a.hi for a in args)
+            else:
+                x, lo_arg, hi_arg = args
+                lo, hi = (min(max(x.lo, lo_arg.lo), hi_arg.lo),
+                          max(min(x.hi, hi_arg.hi), lo_arg.hi))
+                lo, hi = min(lo, hi), max(lo, hi)
+            top = max(a.frac for a in args)
+            err = max(a.err for a in args)
+            r = fixed(lo, hi, err, e.span, f"{e.func}(...)")
+            return Fixed(r.frac, lo, hi, err + rounding(top, r.frac))
+        if e.func == "abs":
+            (a,) = args
+            lo = 0.0 if a.lo <= 0.0 <= a.hi else min(abs(a.lo), abs(a.hi))
+            return Fixed(a.frac, lo, max(abs(a.lo), abs(a.hi)), a.err)
+        raise refuse(f"function '{e.func}' of a run-time value (no integer form with a "
+                     "stated error bound)", e.span)
+
+
+# ----------------------------------------------------------------------------- memberships
+
+
+@dataclass(frozen=True, slots=True)
+class Piece:
+    """One linear piece of a membership in the input's format: for ``X`` below ``end``
+    (the last piece: any ``X``), ``clamp(y0 + (X - x0)·k / 2**shift, ylo, yhi)`` (Q30)."""
+
+    end: int | None
+    x0: int
+    y0: int
+    k: int
+    shift: int
+    ylo: int
+    yhi: int
+
+    @property
+    def constant(self) -> bool:
+        return self.k == 0
+
+
+@dataclass(frozen=True, slots=True)
+class Membership:
+    """A membership function compiled for one input format, with its error bound."""
+
+    pieces: tuple[Piece, ...]
+    points: tuple[tuple[int, int], ...]   # exactly representable jump points: (X, degree)
+    err: float                            # bound on the degree's error (real units)
+    lipschitz: float                      # max |slope| (inf with a jump inside)
+
+
+def _jumps(fs: ir.FuzzySet, lo: float, hi: float) -> list[float]:
+    """Points of ``(lo, hi]`` where the membership is discontinuous."""
+    pieces = setmath.pieces(fs, lo, hi)
+    out = []
+    for p, q in zip(pieces, pieces[1:]):
+        x = p[1]
+        if p[3] != q[2] or reference.membership(fs, x) != p[3]:
+            out.append(x)
+    if pieces and reference.membership(fs, hi) != pieces[-1][3]:
+        out.append(hi)
+    if pieces and reference.membership(fs, lo) != pieces[0][2]:
+        out.append(lo)
+    return out
+
+
+def membership(fs: ir.FuzzySet, x: Fixed) -> Membership:
+    """The set ``fs`` over an input held in format ``x`` (pieces clipped to its universe)."""
+    if fs.shape not in ir.PIECEWISE_LINEAR and fs.shape is not ir.Shape.SINGLETON:
+        raise refuse(f"set '{fs.name}' is {fs.shape.value}: not piecewise linear, no integer "
+                     "form with a stated error bound", fs.span)
+    if fs.shape is ir.Shape.SINGLETON:
+        pieces_real: tuple[setmath.Piece, ...] = ((x.lo, x.hi, 0.0, 0.0),)
+    else:
+        pieces_real = setmath.pieces(fs, x.lo, x.hi)
+    f = x.frac
+    out: list[Piece] = []
+    arith = 0.0
+    lipschitz = 0.0
+    for i, (x0, x1, y0, y1) in enumerate(pieces_real):
+        end = None if i == len(pieces_real) - 1 else quantize(x1, f)
+        X0, Y0 = quantize(x0, f), quantize(y0, DEG_FRAC)
+        ylo, yhi = sorted((quantize(y0, DEG_FRAC), quantize(y1, DEG_FRAC)))
+        if y0 == y1:
+            out.append(Piece(end, X0, Y0, 0, 0, ylo, yhi))
+            arith = max(arith, 0.5 * 2.0 ** -DEG_FRAC)
+            continue
+        slope = (y1 - y0) / (x1 - x0)
+        lipschitz = max(lipschitz, abs(slope))
+        per_unit = slope * 2.0 ** (DEG_FRAC - f)       # Q30 units per input unit
+        shift = 31
+        while shift > 0 and abs(per_unit) * 2.0 ** shift > INT32_MAX - 1:
+            shift -= 1
+        k = quantize(per_unit, shift)
+        if abs(k) > INT32_MAX:
+            raise refuse(f"set '{fs.name}' is too steep for its input's format", fs.span)
+        span_units = (x1 - x0) * 2.0 ** f + 2.0
+        # K rounding over the piece, y0 rounding, the shift's rounding (Q30 units).
+        arith = max(arith, (0.5 * span_units * 2.0 ** -shift + 1.0) * 2.0 ** -DEG_FRAC)
+        out.append(Piece(end, X0, Y0, k, shift, ylo, yhi))
+    jumps = _jumps(fs, x.lo, x.hi) if fs.shape is not ir.Shape.SINGLETON else (
+        [fs.params[0]] if x.lo <= fs.params[0] <= x.hi else [])
+    points = tuple((quantize(p, f), quantize(reference.membership(fs, p), DEG_FRAC))
+                   for p in jumps if quantize(p, f) * 2.0 ** -f == p)
+    if jumps:
+        return Membership(tuple(out), points, 1.0, math.inf)
+    # Input error, anchor rounding (half a unit) and a piece chosen up to a unit early.
+    err = lipschitz * (x.err + 2.5 * 2.0 ** -f) + arith
+    return Membership(tuple(out), points, min(1.0, err), lipschitz)
+
+
+# ----------------------------------------------------------------------------- degrees
+
+
+def degree_error(a: ir.Antecedent, ops: ir.Operators, mu: Mapping[tuple[str, str], float]
+                 ) -> float:
+    """Bound on the error of an antecedent's degree (Q30 rounding included)."""
+    q = 0.5 * 2.0 ** -DEG_FRAC
+    if isinstance(a, ir.Is):
+        e = mu[a.var, a.set]
+        for hedge in reversed(a.hedges):
+            if hedge is not ir.Hedge.VERY:
+                raise refuse(f"hedge '{hedge.value}' (square root: no Lipschitz bound at "
+                             "0)", a.span)
+            e = min(1.0, 2.0 * e + e * e + q)
+        return e
+    if isinstance(a, ir.Not):
+        return degree_error(a.operand, ops, mu)
+    if isinstance(a, ir.And | ir.Or):
+        errs = [degree_error(o, ops, mu) for o in a.operands]
+        acc = errs[0]
+        exact_fold = (ops.and_op is ir.AndOp.MIN if isinstance(a, ir.And)
+                      else ops.or_op is ir.OrOp.MAX)
+        for e in errs[1:]:
+            acc = max(acc, e) if exact_fold else min(1.0, acc + e + acc * e + q)
+        return acc
+    raise refuse(f"unsupported antecedent {type(a).__name__}", a.span)
+
+
+def antecedent_leaves(a: ir.Antecedent) -> Iterable[ir.Is]:
+    """The ``Is`` leaves of an antecedent, left to right."""
+    if isinstance(a, ir.Is):
+        yield a
+    elif isinstance(a, ir.Not):
+        yield from antecedent_leaves(a.operand)
+    else:
+        for o in a.operands:
+            yield from antecedent_leaves(o)
+
+
+# ----------------------------------------------------------------------------- outputs
+
+
+@dataclass(frozen=True, slots=True)
+class Ratio:
+    """An output as ``Σ wᵢ·Mᵢ / Σ wᵢ·Aᵢ``: per fired rule (rule index, M, A) as integers in
+    Q``m_frac`` and Q``a_frac``; ``den`` is shifted right by ``shift`` before the division
+    so the quotient is the output in Q``value.frac``."""
+
+    rules: tuple[tuple[int, int, int], ...]
+    m_frac: int
+    a_frac: int
+    shift: int
+    den_lo: float            # proven lower bound of Σ wᵢ·Aᵢ (exact), 0 when none found
+    value: Fixed
+    default: int
+
+
+def _piece_min_at(fs: ir.FuzzySet, lo: float, hi: float, p: float) -> float:
+    """The least of the membership and its one-sided limits at ``p``."""
+    values = [reference.membership(fs, p)]
+    for x0, x1, y0, y1 in setmath.pieces(fs, lo, hi):
+        if x0 == p:
+            values.append(y0)
+        if x1 == p:
+            values.append(y1)
+    return min(values)
+
+
+def activation_floor(ctl: ir.Controller, out: ir.Output, weights: Mapping[int, float]
+                     ) -> float:
+    """A proven lower bound of ``Σ wᵢ·Aᵢ`` over all inputs: for each input variable, the
+    rules ``var is SET`` (no hedge) of this output form a piecewise-linear function of the
+    variable whose minimum over the universe is at a knot; the other rules add >= 0."""
+    groups: dict[str, list[tuple[float, ir.FuzzySet]]] = {}
+    for i, rule in enumerate(ctl.rules):
+        a = rule.antecedent
+        if rule.output != out.name or not isinstance(a, ir.Is) or a.hedges:
+            continue
+        fs = next(s for s in ctl.input(a.var).sets if s.name == a.set)
+        if fs.shape not in ir.PIECEWISE_LINEAR:
+            continue
+        groups.setdefault(a.var, []).append((rule.weight * weights[i], fs))
+    total = 0.0
+    for var, terms in groups.items():
+        inp = ctl.input(var)
+        knots = {inp.lo, inp.hi}
+        for _, fs in terms:
+            for x0, x1, _, _ in setmath.pieces(fs, inp.lo, inp.hi):
+                knots |= {x0, x1}
+        total += min(sum(c * _piece_min_at(fs, inp.lo, inp.hi, p) for c, fs in terms)
+                     for p in sorted(knots))
+    return total
+
+
+def _acc_frac(values: list[float], span: Span, what: str) -> int:
+    """Fractional bits for constants whose Q30-weighted sum must stay below ACC_LIMIT."""
+    total = sum(abs(v) for v in values)
+    top = max(abs(v) for v in values)
+    if total == 0.0:
+        return FRAC_MAX
+    f = math.floor(math.log2(ACC_LIMIT / ONE / total))
+    while f > -30 and (top * 2.0 ** f > INT32_MAX - 1 or total * 2.0 ** f * ONE > ACC_LIMIT):
+        f -= 1
+    if f < 0:
+        raise refuse(f"{what} too large for 64-bit accumulation", span)
+    return min(f, 40)
+
+
+def ratio(ctl: ir.Controller, out: ir.Output, fired: list[int], w_err: Mapping[int, float]
+          ) -> Ratio:
+    """Plan one output's defuzzification and bound its error."""
+    ops = ctl.operators
+    key = (ops.defuzz, ops.method)
+    sets = {s.name: s for s in out.sets}
+    value_fmt = fixed(out.lo, out.hi, 0.0, out.span, f"output '{out.name}'")
+    fo = value_fmt.frac
+    if key == (ir.Defuzz.CENTROID, ir.Method.EXACT):
+        if ops.aggregation is not ir.Aggregation.SUM or \
+                ops.implication is not ir.Implication.PRODUCT:
+            raise refuse(f"exact centroid with {ops.implication.value} implication and "
+                         f"{ops.aggregation.value} aggregation (only product/sum has a "
+                         "closed form linear in the firing degrees)", out.span)
+        for i in fired:
+            if sets[ctl.rules[i].set].shape not in ir.PIECEWISE_LINEAR | {ir.Shape.SINGLETON}:
+                raise refuse(f"output set '{ctl.rules[i].set}' is not piecewise linear",
+                             sets[ctl.rules[i].set].span)
+        am = [setmath.area_moment(sets[ctl.rules[i].set], out.lo, out.hi) for i in fired]
+    elif key == (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.DIRECT):
+        am = [(1.0, setmath.centroid(sets[ctl.rules[i].set], out.lo, out.hi)) for i in fired]
+    else:
+        raise refuse(f"defuzzifier {ops.defuzz.value} ({ops.method.value}): no integer form "
+                     "with a stated error bound (use centroid or weighted_average)", out.span)
+    areas, moments = [a for a, _ in am], [m for _, m in am]
+    fa = _acc_frac(areas, out.span, f"areas of '{out.name}'")
+    fm = min(_acc_frac(moments, out.span, f"moments of '{out.name}'"), fa + fo)
+    shift = fa + fo - fm
+    rules = tuple((i, quantize(m, fm), quantize(a, fa)) for i, (a, m) in zip(fired, am))
+    den_lo = activation_floor(ctl, out, {i: a for i, (a, _) in zip(fired, am)})
+    C = max(abs(out.lo), abs(out.hi))
+    width = out.hi - out.lo
+    dA, dM = 0.5 * 2.0 ** -fa, 0.5 * 2.0 ** -fm
+    num_err = 0.0
+    den_err = 0.0
+    for i, (a, m) in zip(fired, am):
+        e = w_err[i]
+        c_i = m / a if a > 0 else 0.0
+        spread = a * max(abs(c_i - out.lo), abs(c_i - out.hi)) if a > 0 else 0.0
+        num_err += e * spread + (1.0 + e) * (dM + C * dA)
+        den_err += e * a + (1.0 + e) * dA
+    den_floor = den_lo - den_err
+    den_unit = 2.0 ** (shift - DEG_FRAC - fa)      # the shifted denominator's unit, real
+    dflt = max(abs(out.default - out.lo), abs(out.default - out.hi))
+    if den_floor <= 2.0 * den_unit:
+        err = max(width, dflt)          # no proven activation: anything in range, or default
+    else:
+        e1 = num_err / den_floor
+        e2 = (C + e1) * den_unit / (den_floor - den_unit)
+        err = min(max(width, dflt), e1 + e2 + 1.5 * 2.0 ** -fo)
+    value = Fixed(fo, out.lo, out.hi, err)
+    return Ratio(rules, fm, fa, shift, den_lo, value, quantize(out.default, fo))
+
+
+# ----------------------------------------------------------------------------- the plan
+
+
+@dataclass
+class Plan:
+    """Everything the fixed-point generator needs, decided once from the IR."""
+
+    ctl: ir.Controller
+    used: set[str]
+    inputs: dict[str, Fixed]                     # sanitized inputs (crisp and derived)
+    raw: dict[str, Fixed]                        # derived inputs' expression values
+    memberships: dict[tuple[str, str], Membership]
+    rule_err: dict[int, float]
+    outputs: dict[str, Ratio]
+    results: dict[str, Fixed]
+    exprs: ExprAnalysis
+
+
+def used_variables(ctl: ir.Controller) -> set[str]:
+    """Inputs the rules or commands need, directly or through derived inputs."""
+    used = {leaf.var for r in ctl.rules for leaf in antecedent_leaves(r.antecedent)}
+    used |= {n.name for c in ctl.commands for n in ir.expr_nodes(c.expr)
+             if isinstance(n, ir.Var)}
+    for inp in reversed(ctl.inputs):
+        if inp.name in used and inp.expr is not None:
+            used |= {n.name for n in ir.expr_nodes(inp.expr) if isinstance(n, ir.Var)}
+    return used
+
+
+def plan(ctl: ir.Controller) -> Plan:
+    """Range-analyse ``ctl`` and choose every format; raises :class:`FixedPointError`."""
+    if ctl.machine is not None:
+        raise refuse(f"switching controller '{ctl.name}' (mode machine): not supported by "
+                     "the fixed-point backend yet", ctl.machine.span)
+    used = used_variables(ctl)
+    env: dict[str, Fixed] = {}
+    exprs = ExprAnalysis(env)
+    raw: dict[str, Fixed] = {}
+    for inp in ctl.inputs:
+        if inp.expr is None:
+            env[inp.name] = input_format(inp, 0.0)
+        elif inp.name in used:
+            raw[inp.name] = v = exprs.value(inp.expr)
+            # Rescaling to the sanitized format rounds once: one unit of the coarser
+            # format covers it (the clamp's unit is added by input_format).
+            coarse = min(v.frac, input_format(inp, v.err).frac)
+            env[inp.name] = input_format(inp, v.err + 2.0 ** -coarse)
+    wanted = {(leaf.var, leaf.set) for r in ctl.rules for leaf in antecedent_leaves(r.antecedent)}
+    mu: dict[tuple[str, str], Membership] = {}
+    for inp in ctl.inputs:
+        for fs in inp.sets:
+            if (inp.name, fs.name) in wanted:
+                mu[inp.name, fs.name] = membership(fs, env[inp.name])
+    mu_err = {k: m.err for k, m in mu.items()}
+    rule_err = {}
+    for i, rule in enumerate(ctl.rules):
+        e = degree_error(rule.antecedent, ctl.operators, mu_err)
+        if rule.weight != 1.0:
+            wq = quantize(rule.weight, DEG_FRAC) * 2.0 ** -DEG_FRAC
+            e = rule.weight * e + abs(wq - rule.weight) + 0.5 * 2.0 ** -DEG_FRAC
+        rule_err[i] = min(1.0, e)
+    outputs: dict[str, Ratio] = {}
+    for out in ctl.outputs:
+        fired = [i for i, r in enumerate(ctl.rules) if r.output == out.name]
+        if fired:
+            outputs[out.name] = ratio(ctl, out, fired, rule_err)
+            env[out.name] = outputs[out.name].value
+        else:
+            f = frac_for(abs(out.default), out.span, f"output '{out.name}'")
+            env[out.name] = Fixed(f, out.default, out.default,
+                                  abs(quantize(out.default, f) * 2.0 ** -f - out.default))
+    results: dict[str, Fixed] = {}
+    if ctl.commands:
+        for c in ctl.commands:
+            v = exprs.value(c.expr)
+            lo, hi = max(c.lo, min(v.lo, c.hi)), min(c.hi, max(v.hi, c.lo))
+            r = fixed(lo, hi, v.err, c.span, f"command '{c.name}'")
+            results[c.name] = Fixed(r.frac, lo, hi,
+                                    v.err + rounding(max(v.frac, r.frac) + 1, r.frac)
+                                    + 2.0 ** -r.frac)
+    else:
+        results = {o.name: env[o.name] for o in ctl.outputs}
+    return Plan(ctl, used, env, raw, mu, rule_err, outputs, results, exprs)
+
+
+def describe(p: Plan) -> str:
+    """What the analysis decided, for ``fbdsl explain --real fixed`` and the header."""
+    lines = [f"fixed-point plan of '{p.ctl.name}': degrees Q{DEG_FRAC} (1.0 = 2^{DEG_FRAC})",
+             "inputs (int32 X = round(x * 2^frac), clamped to the universe):"]
+    for inp in p.ctl.crisp_inputs:
+        v = p.inputs[inp.name]
+        lines.append(f"  {inp.name}: Q{v.frac}, universe [{inp.lo:g}, {inp.hi:g}]")
+    for name, v in p.raw.items():
+        s = p.inputs[name]
+        lines.append(f"  {name} (derived): expression Q{v.frac}, sanitized Q{s.frac}, "
+                     f"error <= {s.err:.3g}")
+    lines.append("outputs (sum w*M / sum w*A, 64-bit accumulators, one division):")
+    for name, r in p.outputs.items():
+        floor = f"{r.den_lo:.6g}" if r.den_lo > 0 else "none proven"
+        lines.append(f"  {name}: Q{r.value.frac}, M in Q{r.m_frac}, A in Q{r.a_frac}, den "
+                     f">> {r.shift}, activation floor {floor}, error <= {r.value.err:.3g}")
+    lines.append("results (int32 X, value x = X / 2^frac) and worst-case absolute error:")
+    for name, v in p.results.items():
+        lines.append(f"  {name}: Q{v.frac}, range [{v.lo:g}, {v.hi:g}], "
+                     f"error <= {error_text(v.err)}")
+    return "\n".join(lines)
+
+
+def error_text(err: float) -> str:
+    """An error bound rounded up to three significant digits."""
+    if err == 0.0:
+        return "0"
+    exp10 = math.floor(math.log10(err)) - 2
+    return f"{math.ceil(err / 10.0 ** exp10) * 10.0 ** exp10:.3g}"
