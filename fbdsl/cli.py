@@ -69,7 +69,12 @@ def generate(ctl, target: str, real: str = "double") -> dict[str, str]:  # noqa:
             from fbdsl.backends.c import controller as c_backend
         except ImportError:
             raise UsageError("the C target is not available in this build") from None
-        files.update(c_backend.generate(ctl, real=real))
+        if real == "fixed":
+            from fbdsl.backends.c import fixed
+
+            files.update(fixed.generate(ctl))
+        else:
+            files.update(c_backend.generate(ctl, real=real))
     return files
 
 
@@ -172,6 +177,11 @@ def cmd_explain(args: argparse.Namespace) -> int:
         values = {n: float(v) for n, v in inputs.items()}
     except ValueError as exc:
         raise UsageError(f"--set: input values must be numbers ({exc})") from None
+    if args.real == "fixed":
+        from fbdsl.backends.c import fixed_range
+
+        print(fixed_range.describe(fixed_range.plan(ctl)))
+        return 0
     print(explain(ctl, values if assignments else None))
     return 0
 
@@ -203,8 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("files", nargs="+", metavar="FILE")
     c.add_argument("--target", choices=TARGETS, default="numpy")
     c.add_argument("--out", default="generated", metavar="DIR")
-    c.add_argument("--real", choices=("double", "float"), default="double",
-                   help="C real type (default double)")
+    c.add_argument("--real", choices=("double", "float", "fixed"), default="double",
+                   help="C real type (default double; fixed: integer-only fixed point)")
     c.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a constant (checked like the file)")
     c.add_argument("-q", "--quiet", action="store_true")
@@ -213,7 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("eval", help="evaluate CSV input rows (a switching controller: "
                        "consecutive steps of one robot)")
     c.add_argument("file", metavar="FILE")
-    c.add_argument("--backend", choices=("ref", "numpy", "c"), default="numpy")
+    c.add_argument("--backend", choices=("ref", "numpy", "c", "c-fixed"), default="numpy")
     c.add_argument("--input", metavar="IN.csv")
     c.add_argument("--output", metavar="OUT.csv")
     c.add_argument("--set", action="append", metavar="NAME=VALUE",
@@ -224,6 +234,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("file", metavar="FILE")
     c.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="an input value to trace (or a constant to override)")
+    c.add_argument("--real", choices=("double", "fixed"), default="double",
+                   help="fixed: the fixed-point formats and each result's error bound")
     c.set_defaults(func=cmd_explain)
 
     c = sub.add_parser("plot", help="PNG figures of the fuzzy sets")

@@ -7,7 +7,7 @@ from typing import Any
 from fbdsl.evaluator import Evaluator
 from fbdsl.ir import Controller
 
-BACKENDS = ("ref", "numpy", "c")
+BACKENDS = ("ref", "numpy", "c", "c-fixed")
 
 
 def evaluator(ctl: Controller, backend: str = "numpy", **options: Any) -> Evaluator:
@@ -28,4 +28,8 @@ def evaluator(ctl: Controller, backend: str = "numpy", **options: Any) -> Evalua
         from fbdsl.backends.c.build import load as load_c
 
         return load_c(ctl, **options)
+    if backend == "c-fixed":
+        from fbdsl.backends.c.fixed_build import load as load_fixed
+
+        return load_fixed(ctl, **options)
     raise ValueError(f"unknown backend '{backend}' (choose from {', '.join(BACKENDS)})")

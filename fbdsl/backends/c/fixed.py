@@ -42,8 +42,8 @@ FX_HELPERS: dict[str, tuple[str, ...]] = {
     "fx_mul": ("fx_rshift",),
     "fx_sq": ("fx_mul",),
     "fx_probsum": ("fx_mul",),
-    "fx_ramp": ("fx_clamp32", "fx_rshift"),
-    "fx_ratio": ("fx_clamp32",),
+    "fx_member": ("fx_clamp32", "fx_rshift"),
+    "fx_centroid": ("fx_clamp32",),
 }
 
 #: Fold operators over Q30 degrees -> (C format over accumulated and next operand, helper).
@@ -100,6 +100,17 @@ class _Gen:
         self.helpers: set[str] = set()
         self.var: dict[str, str] = {}
         self.temps = 0
+        self.tables: dict[tuple, tuple[str, str]] = {}   # content -> (name, C text)
+
+    def table(self, kind: str, ctype: str, rows: list[tuple[int, ...]], doc: str) -> str:
+        """A ``static const`` table, shared by equal contents (NEAR of equal angles)."""
+        key = (kind, tuple(rows))
+        if key not in self.tables:
+            name = f"fx_{kind}{len(self.tables)}"
+            body = ",\n    ".join("{" + ", ".join(lit(v) for v in r) + "}" for r in rows)
+            self.tables[key] = (name, f"/* {comment_text(doc)} */\nstatic const {ctype} "
+                                      f"{name}[{len(rows)}] = {{\n    {body}\n}};")
+        return self.tables[key][0]
 
     def emit(self, line: str = "", depth: int = 1) -> None:
         self.lines.append("    " * depth + line if line else "")
@@ -205,18 +216,15 @@ class _Gen:
             self.var[inp.name] = f"x{k}"
 
     # -------------------------------------------------------------- memberships
-    def membership(self, m: fr.Membership, x: str) -> str:
-        """The piece chain of one compiled membership over the input local ``x``."""
-        parts = [f"{x} == {lit(X)} ? {lit(Y)} : " for X, Y in m.points]
-        for piece in m.pieces:
-            if piece.constant:
-                value = lit(piece.y0)
-            else:
-                self.use("fx_ramp")
-                value = (f"fx_ramp({x} - {lit(piece.x0)}, {lit(piece.k)}, {piece.shift}, "
-                         f"{lit(piece.y0)}, {lit(piece.ylo)}, {lit(piece.yhi)})")
-            parts.append(value if piece.end is None else f"{x} < {lit(piece.end)} ? {value} : ")
-        return "".join(parts)
+    def membership(self, m: fr.Membership, x: str, doc: str) -> str:
+        """A call of ``fx_member`` on the set's piece table (jump points tested first)."""
+        self.use("fx_member")
+        last = (1 << 31) - 1
+        rows = [(last if p.end is None else p.end, p.x0, p.y0, p.k, p.shift)
+                for p in m.pieces]
+        name = self.table("set", "fx_piece", rows, f"pieces {{end, x0, y0, k, shift}}: {doc}")
+        jumps = "".join(f"{x} == {lit(X)} ? {lit(Y)} : " for X, Y in m.points)
+        return f"{jumps}fx_member({x}, {name}, {len(rows)})"
 
     def memberships(self) -> dict[tuple[str, str], str]:
         mu: dict[tuple[str, str], str] = {}
@@ -230,8 +238,9 @@ class _Gen:
                     continue
                 local = f"m{k}_{s}"
                 params = ", ".join(repr(v) for v in fs.params)
-                self.emit(f"const int32_t {local} = {self.membership(m, self.var[inp.name])};"
-                          f"  /* {comment_text(f'{inp.name} is {fs.name}: {fs.shape.value}({params})')} */")
+                doc = f"{inp.name} is {fs.name}: {fs.shape.value}({params})"
+                call = self.membership(m, self.var[inp.name], doc)
+                self.emit(f"const int32_t {local} = {call};  /* {comment_text(doc)} */")
                 mu[inp.name, fs.name] = local
         return mu
 
@@ -261,14 +270,15 @@ class _Gen:
         if self.ctl.rules:
             self.emit()
             self.emit("/* Firing degree of each rule (Q30): weight * antecedent degree. */")
+            self.emit(f"int32_t f[{len(self.ctl.rules)}];")
         names = []
         for r, rule in enumerate(self.ctl.rules):
             degree = self.antecedent(rule.antecedent, mu)
             if rule.weight != 1.0:
                 self.use("fx_mul")
                 degree = f"fx_mul({lit(fr.quantize(rule.weight, fr.DEG_FRAC))}, {degree})"
-            self.emit(f"const int32_t f{r} = {degree};  /* {comment_text(rule.origin)} */")
-            names.append(f"f{r}")
+            self.emit(f"f[{r}] = {degree};  /* {comment_text(rule.origin)} */")
+            names.append(f"f[{r}]")
         return names
 
     # -------------------------------------------------------------- outputs
@@ -280,26 +290,14 @@ class _Gen:
             self.emit(f"const int32_t o{j} = {lit(fr.quantize(out.default, v.frac))};"
                       f"  /* {comment_text(out.name)}: no rules, default (Q{v.frac}) */")
             return
-        self.use("fx_ratio")
+        self.use("fx_centroid")
         lo, hi = fr.universe_bounds(out.lo, out.hi, r.value.frac)
-        self.emit(f"/* Output {comment_text(out.name)} (Q{r.value.frac}) = sum f*M / sum f*A: "
-                  f"M in Q{r.m_frac}, A in Q{r.a_frac}. */")
-        self.emit(f"int32_t o{j};")
-        self.emit("{")
-        self.emit("int64_t num = 0;", 2)
-        self.emit("int64_t den = 0;", 2)
-        for i, m, a in r.rules:
-            f = firing[i]
-            name = comment_text(self.ctl.rules[i].set)
-            if m != 0:
-                self.emit(f"num += (int64_t){f} * {lit(m)};  /* {name} */", 2)
-            if a == 1:
-                self.emit(f"den += {f};", 2)
-            elif a != 0:
-                self.emit(f"den += (int64_t){f} * {lit(a)};", 2)
-        den = "den" if r.shift == 0 else f"den >> {r.shift}"
-        self.emit(f"o{j} = fx_ratio(num, {den}, {lit(lo)}, {lit(hi)}, {lit(r.default)});", 2)
-        self.emit("}")
+        rows = [(i, m, a) for i, m, a in r.rules]
+        name = self.table("terms", "fx_term", rows,
+                          f"{out.name}: fired rules {{rule, M (Q{r.m_frac}), A (Q{r.a_frac})}}")
+        self.emit(f"/* Output {comment_text(out.name)} (Q{r.value.frac}) = sum f*M / sum f*A. */")
+        self.emit(f"const int32_t o{j} = fx_centroid(f, {name}, {len(rows)}, {r.shift}, "
+                  f"{lit(lo)}, {lit(hi)}, {lit(r.default)});")
 
     def body(self, members_in: Mapping[str, str], members_out: Mapping[str, str]) -> list[str]:
         ctl = self.ctl
@@ -395,6 +393,7 @@ def generate(ctl: ir.Controller) -> dict[str, str]:
         "output_fracs": ", ".join(str(p.results[n].frac) for n in results),
         "formats": _formats(p),
         "helpers": helpers,
+        "tables": [text for _, text in gen.tables.values()],
         "body": body,
         "batch_in": [f"x.{f.member} = in[{prefix}_IN_{f.member}][i];" for f in inputs]
         or ["x.fbdsl_no_inputs = 0;"],

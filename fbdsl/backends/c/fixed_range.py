@@ -294,6 +294,8 @@ def membership(fs: ir.FuzzySet, x: Fixed) -> Membership:
         pieces_real: tuple[setmath.Piece, ...] = ((x.lo, x.hi, 0.0, 0.0),)
     else:
         pieces_real = setmath.pieces(fs, x.lo, x.hi)
+    if any(not 0.0 <= y <= 1.0 for p in pieces_real for y in p[2:]):
+        raise refuse(f"set '{fs.name}' has degrees outside [0, 1]", fs.span)
     f = x.frac
     out: list[Piece] = []
     arith = 0.0
@@ -310,10 +312,10 @@ def membership(fs: ir.FuzzySet, x: Fixed) -> Membership:
         lipschitz = max(lipschitz, abs(slope))
         per_unit = slope * 2.0 ** (DEG_FRAC - f)       # Q30 units per input unit
         shift = 31
-        while shift > 0 and abs(per_unit) * 2.0 ** shift > INT32_MAX - 1:
+        while shift > 1 and abs(per_unit) * 2.0 ** shift > INT32_MAX - 1:
             shift -= 1
         k = quantize(per_unit, shift)
-        if abs(k) > INT32_MAX:
+        if abs(k) > INT32_MAX - 1 or k == 0:
             raise refuse(f"set '{fs.name}' is too steep for its input's format", fs.span)
         span_units = (x1 - x0) * 2.0 ** f + 2.0
         # K rounding over the piece, y0 rounding, the shift's rounding (Q30 units).
