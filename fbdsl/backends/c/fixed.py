@@ -41,6 +41,7 @@ FX_HELPERS: dict[str, tuple[str, ...]] = {
     "fx_abs64": (),
     "fx_mul": ("fx_rshift",),
     "fx_sq": ("fx_mul",),
+    "fx_sqrt": (),
     "fx_probsum": ("fx_mul",),
     "fx_member": ("fx_clamp32", "fx_rshift"),
     "fx_centroid": ("fx_clamp32",),
@@ -55,9 +56,10 @@ FX_OR: dict[ir.OrOp, tuple[str, str]] = {
     ir.OrOp.MAX: ("fx_max({0}, {1})", "fx_max"),
     ir.OrOp.PROBSUM: ("fx_probsum({0}, {1})", "fx_probsum"),
 }
-#: Hedges with an integer form (``somewhat`` is refused by the analysis).
+#: Hedges -> (C format over the inner degree, helper).
 FX_HEDGE: dict[ir.Hedge, tuple[str, str]] = {
     ir.Hedge.VERY: ("fx_sq({0})", "fx_sq"),
+    ir.Hedge.SOMEWHAT: ("fx_sqrt({0})", "fx_sqrt"),
 }
 #: Expression functions -> 64-bit helper over aligned operands (abs keeps its format).
 FX_FUNCTION: dict[str, str] = {

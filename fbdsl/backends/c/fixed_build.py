@@ -58,7 +58,7 @@ def build(ctl: ir.Controller, sanitize: str | None = None) -> Path:
 
 def to_fixed(inp: ir.Input, frac: int, x: np.ndarray) -> np.ndarray:
     """Real readings as the API's integers: NaN -> nan value, clamp, round to nearest."""
-    x = np.where(np.isnan(x), inp.nan_value, x)
+    x = np.clip(np.where(np.isnan(x), inp.nan_value, x), inp.lo, inp.hi)
     lo, hi = fr.universe_bounds(inp.lo, inp.hi, frac)
     scaled = np.clip(x * 2.0 ** frac, lo, hi)
     return (np.sign(scaled) * np.floor(np.abs(scaled) + 0.5)).astype(np.int32)

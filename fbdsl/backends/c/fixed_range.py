@@ -15,7 +15,7 @@ universe clamp).  The bound of each result is what the generated header states a
 reference on a million random rows and every universe end and check it holds.
 
 What cannot be bounded honestly is refused with a located diagnostic
-(:class:`FixedPointError`): gaussian sets, the ``somewhat`` hedge, sampled defuzzifiers,
+(:class:`FixedPointError`): gaussian sets, sampled defuzzifiers,
 min implication with the exact centroid, division by a non-constant, ``sqrt``/``exp``/
 ``cos``/``sin`` of a run-time value, and switching controllers (not yet).
 
@@ -335,6 +335,15 @@ def membership(fs: ir.FuzzySet, x: Fixed) -> Membership:
 # ----------------------------------------------------------------------------- degrees
 
 
+#: Hedge -> error of the hedged degree from the error e of the degree (Q30 rounding
+#: included): very = a*a is 2-Lipschitz on [0, 1]; somewhat = sqrt is 1/2-Hölder,
+#: |sqrt(a') - sqrt(a)| <= sqrt(|a' - a|), and the integer square root floors (one unit).
+_HEDGE_ERROR = {
+    ir.Hedge.VERY: lambda e: 2.0 * e + e * e + 0.5 * 2.0 ** -DEG_FRAC,
+    ir.Hedge.SOMEWHAT: lambda e: math.sqrt(e) + 2.0 ** -DEG_FRAC,
+}
+
+
 def degree_error(a: ir.Antecedent, ops: ir.Operators, mu: Mapping[tuple[str, str], float]
                  ) -> float:
     """Bound on the error of an antecedent's degree (Q30 rounding included)."""
@@ -342,10 +351,7 @@ def degree_error(a: ir.Antecedent, ops: ir.Operators, mu: Mapping[tuple[str, str
     if isinstance(a, ir.Is):
         e = mu[a.var, a.set]
         for hedge in reversed(a.hedges):
-            if hedge is not ir.Hedge.VERY:
-                raise refuse(f"hedge '{hedge.value}' (square root: no Lipschitz bound at "
-                             "0)", a.span)
-            e = min(1.0, 2.0 * e + e * e + q)
+            e = min(1.0, _HEDGE_ERROR[hedge](e))
         return e
     if isinstance(a, ir.Not):
         return degree_error(a.operand, ops, mu)
