@@ -1,0 +1,115 @@
+"""The fixed-point unit on the paper's CPU: cross-compiled for the CPU32 core of the Koala's
+Motorola 68331 (no FPU) and run under qemu's 68020 user-mode emulation.
+
+Needs Debian's ``gcc-m68k-linux-gnu`` and ``qemu-user`` (``.ci/run`` installs them); the
+tests skip, saying so, only where those tools are absent."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fbdsl.backends.c import fixed, fixed_build
+from fbdsl.lang.frontend import compile_file
+from test_c_fixed import STRICT, build_driver, integer_rows, read_csv, to_csv
+
+ROOT = Path(__file__).resolve().parent.parent
+DRIVER = ROOT / "fbdsl" / "backends" / "c" / "driver" / "fbdsl_fixed_driver.c"
+CROSS = "m68k-linux-gnu-gcc"
+TARGET = ["-mcpu=cpu32", "-msoft-float", "-O2"]
+QEMU = ["qemu-m68k", "-cpu", "m68020"]
+#: libgcc's soft-float entry points (double and single precision, conversions, compares).
+FLOAT_HELPER = re.compile(r"^__(add|sub|mul|div|neg|cmp|eq|ne|lt|le|gt|ge|unord)[sdtx]f[23]$|"
+                          r"^__(fix|fixuns)[sdtx]f[sd]i$|^__float(un)?[sd]i[sdtx]f$|"
+                          r"^__(extend|trunc)[sdtx]f[sdtx]f2$")
+
+
+def fpu_instructions(disassembly: str) -> list[str]:
+    """The 68881/68882 instructions of an objdump listing (every FPU mnemonic starts
+    with 'f' on the 68k, and no integer one does)."""
+    out = []
+    for line in disassembly.splitlines():
+        fields = line.split("\t")
+        if len(fields) >= 3 and re.match(r"^\s*[0-9a-f]+:$", fields[0]):
+            mnemonic = fields[2].split()[0] if fields[2].split() else ""
+            if mnemonic.startswith("f"):
+                out.append(line)
+    return out
+
+pytestmark = pytest.mark.skipif(
+    shutil.which(CROSS) is None or shutil.which(QEMU[0]) is None,
+    reason="m68k cross tools absent: install Debian's gcc-m68k-linux-gnu and qemu-user "
+           "(.ci/run does)")
+
+NAMES = ("koala_fb", "typical_fuzzy")
+
+
+def cross(tmp: Path, name: str) -> tuple[Path, Path]:
+    """The unit's CPU32 object and the static CPU32 driver, both with the strict flags."""
+    fixed.write(compile_file(ROOT / "rules" / f"{name}.rules"), tmp)
+    src = tmp / f"{name}_fixed.c"
+    obj, exe = tmp / f"{name}_fixed.o", tmp / f"{name}_fixed_m68k"
+    for cmd in ([CROSS, *STRICT, *TARGET, "-c", str(src), "-o", str(obj)],
+                [CROSS, *STRICT, *TARGET, "-static", "-I", str(tmp),
+                 f"-DFBDSL_CONTROLLER={name}_fixed", str(DRIVER), str(src), "-o", str(exe)]):
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+    return obj, exe
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_emulated_cpu32_is_bit_identical_to_the_host(name: str, tmp_path: Path) -> None:
+    ctl = compile_file(ROOT / "rules" / f"{name}.rules")
+    _, exe = cross(tmp_path / "m68k", name)
+    host = build_driver(tmp_path / "host", name)
+    cols = integer_rows(ctl, fixed_build.load(ctl).input_fracs(), 4000, seed=11)
+    text = to_csv(cols)
+    emulated = subprocess.run([*QEMU, str(exe)], input=text, capture_output=True, text=True,
+                              timeout=300)
+    native = subprocess.run([str(host)], input=text, capture_output=True, text=True)
+    assert emulated.returncode == 0 and native.returncode == 0, emulated.stderr
+    assert emulated.stdout == native.stdout
+    got = read_csv(emulated.stdout)
+    expect = fixed_build.load(ctl).evaluate_fixed(cols)
+    assert all(np.array_equal(got[r], expect[r]) for r in ctl.result_names)
+    assert len(got[ctl.result_names[0]]) == 4000
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_cpu32_object_uses_no_floating_point(name: str, tmp_path: Path) -> None:
+    obj, _ = cross(tmp_path, name)
+    nm = subprocess.run(["m68k-linux-gnu-nm", "-u", str(obj)], capture_output=True,
+                        text=True, check=True).stdout
+    undefined = [line.split()[-1] for line in nm.splitlines() if line.strip()]
+    assert not [u for u in undefined if FLOAT_HELPER.match(u)], undefined
+    assert set(undefined) <= {"__divdi3", "__udivdi3", "__muldi3", "__ashldi3", "__ashrdi3",
+                              "__lshrdi3", "__moddi3", "__umoddi3"}, undefined
+    dis = subprocess.run(["m68k-linux-gnu-objdump", "-d", str(obj)], capture_output=True,
+                         text=True, check=True).stdout
+    assert "koala" in dis or "typical" in dis          # the disassembly is really there
+    assert not fpu_instructions(dis)
+
+
+def test_the_checks_can_see_floating_point(tmp_path: Path) -> None:
+    """The same nm and objdump checks flag the double-precision C build for the same CPU."""
+    from fbdsl.backends.c import controller as c_backend
+
+    ctl = compile_file(ROOT / "rules" / "koala_fb.rules")
+    c_backend.write(ctl, tmp_path)
+    soft, hard = tmp_path / "soft.o", tmp_path / "hard.o"
+    subprocess.run([CROSS, "-std=c99", *TARGET, "-c", str(tmp_path / "koala_fb.c"), "-o",
+                    str(soft)], check=True, capture_output=True)
+    subprocess.run([CROSS, "-std=c99", "-mcpu=68020", "-m68881", "-O2", "-c",
+                    str(tmp_path / "koala_fb.c"), "-o", str(hard)], check=True,
+                   capture_output=True)
+    nm = subprocess.run(["m68k-linux-gnu-nm", "-u", str(soft)], capture_output=True,
+                        text=True, check=True).stdout
+    assert any(FLOAT_HELPER.match(line.split()[-1]) for line in nm.splitlines() if line)
+    dis = subprocess.run(["m68k-linux-gnu-objdump", "-d", str(hard)], capture_output=True,
+                         text=True, check=True).stdout
+    assert fpu_instructions(dis)
