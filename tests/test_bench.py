@@ -32,7 +32,12 @@ def bench():
 
 def test_json_shape(bench):
     doc, _ = bench
-    assert set(doc) == {"eval", "latency_us", "c_instructions_per_step", "compile_s", "sim"}
+    assert set(doc) == {"eval", "latency_us", "c_instructions_per_step", "cpu32", "compile_s",
+                        "sim"}
+    if doc["cpu32"] is not None:
+        for kind in ("fixed", "double_soft_float"):
+            assert all(_number_or_null(v) for v in doc["cpu32"][kind].values())
+        assert doc["cpu32"]["ratio_double_over_fixed"]["instructions_per_step"] > 1
     assert set(doc["eval"]) == {"ref", "numpy", "c"}
     for rates in doc["eval"].values():
         assert set(rates) == set(SIZES)
@@ -51,7 +56,7 @@ def test_every_null_has_a_reason(bench):
     reasons = [line for line in err.splitlines() if line.startswith("fbdsl bench: ")]
     nulls = [v for rates in doc["eval"].values() for v in rates.values() if v is None]
     nulls += [v for v in (*doc["latency_us"].values(), doc["c_instructions_per_step"],
-                          doc["compile_s"], *doc["sim"].values()) if v is None]
+                          doc["cpu32"], doc["compile_s"], *doc["sim"].values()) if v is None]
     assert len(reasons) >= len(nulls)
     if doc["eval"]["ref"]["1000000"] is None:        # quick mode skips the slow reference
         assert any("ref at N=1000000" in r for r in reasons)

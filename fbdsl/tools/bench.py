@@ -179,6 +179,24 @@ def batch_sim_rate(ctl: ir.Controller, robots: int, scenario: str = "static",
     return sum(r.metrics["time_s"] for r in results) / wall, ""
 
 
+def cpu32_figures(ctl: ir.Controller, why: Callable[[str], None]) -> dict[str, Any] | None:
+    """The fixed-point unit and the soft-float double unit on an emulated CPU32
+    (:mod:`fbdsl.tools.bench_cpu32`): object size, instructions and estimated time per
+    step at 16 MHz, and the ratios double / fixed; None with the reason when unavailable."""
+    from fbdsl.backends.c.fixed_range import FixedPointError
+    from fbdsl.tools import bench_cpu32
+
+    reason = bench_cpu32.available()
+    if reason is not None:
+        why(reason)
+        return None
+    try:
+        return bench_cpu32.measure(ctl, koala_rows(ctl, bench_cpu32.ROWS, seed=0))
+    except FixedPointError as exc:
+        why(f"CPU32 figures: {exc.diagnostics[0].message}")
+        return None
+
+
 def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = None
         ) -> dict[str, Any]:
     """Measure everything; returns the ``--json`` document."""
@@ -191,7 +209,7 @@ def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = No
     say = log or (lambda s: None)
     ctl = compile_file(rules)
     result: dict[str, Any] = {"eval": {}, "latency_us": {}, "c_instructions_per_step": None,
-                              "compile_s": None, "sim": {}}
+                              "cpu32": None, "compile_s": None, "sim": {}}
     big = koala_rows(ctl, SIZES[-1])
     evs: dict[str, Any] = {}
     for backend in ("ref", "numpy", "c"):
@@ -232,6 +250,13 @@ def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = No
         else:
             say(f"C instructions per step (callgrind) {count:.0f}")
         result["c_instructions_per_step"] = count
+    result["cpu32"] = cpu32_figures(ctl, why)
+    if result["cpu32"] is not None:
+        fx, ratio = result["cpu32"]["fixed"], result["cpu32"]["ratio_double_over_fixed"]
+        say(f"CPU32 fixed point: {fx['text_bytes']} B, {fx['instructions_per_step']:.0f} "
+            f"instructions/step, ~{fx['us_per_step_at_16mhz_estimate']:.0f} us at 16 MHz; "
+            f"double soft-float / fixed: size x{ratio['text_bytes']:.1f}, instructions "
+            f"x{ratio['instructions_per_step']:.1f}")
     result["compile_s"] = compile_seconds(rules, repeat=1 if quick else 3)
     say(f"compile (CLI, both targets) {result['compile_s']:.3f} s")
     for backend in ("numpy", "c"):
@@ -276,6 +301,18 @@ def table(result: dict[str, Any]) -> str:
     lines.append("single-step latency from Python: " + ", ".join(
         f"{b} {f(v, '{:.2f}')} us" for b, v in result["latency_us"].items()))
     lines.append(f"C instructions per step (callgrind): {f(result['c_instructions_per_step'])}")
+    cpu = result.get("cpu32")
+    if cpu is None:
+        lines.append("CPU32 (68331, emulated): n/a")
+    else:
+        for kind, label in (("fixed", "fixed point"), ("double_soft_float", "double, soft float")):
+            c = cpu[kind]
+            lines.append(f"CPU32 (68331, emulated), {label}: {c['text_bytes']} B text, "
+                         f"{f(c['instructions_per_step'])} instructions/step, "
+                         f"~{f(c['us_per_step_at_16mhz_estimate'])} us/step at 16 MHz (est.)")
+        r = cpu["ratio_double_over_fixed"]
+        lines.append(f"CPU32 double / fixed: size x{r['text_bytes']:.2f}, instructions "
+                     f"x{r['instructions_per_step']:.2f}, clocks x{r['clocks_per_step_estimate']:.2f}")
     lines.append(f"fbdsl compile, both targets, CLI start-up included: "
                  f"{f(result['compile_s'], '{:.3f}')} s")
     sim = result["sim"]
