@@ -14,8 +14,7 @@ import pytest
 
 from fbdsl.backends import evaluator
 from fbdsl.backends.c import build as cbuild
-from fbdsl.backends.c import fixed
-from fbdsl.backends.c import fixed_build
+from fbdsl.backends.c import fixed, fixed_build
 from fbdsl.backends.c import fixed_range as fr
 from fbdsl.cli import main
 from fbdsl.lang.frontend import compile_file, compile_text
@@ -29,15 +28,15 @@ STATELESS = ("koala_fb", "typical_fuzzy", "improved_fuzzy", "wall_follow")
 INT32_MIN, INT32_MAX = -(1 << 31), (1 << 31) - 1
 
 
-def controller(name: str):  # noqa: ANN201
+def controller(name: str):
     return compile_file(RULES / f"{name}.rules")
 
 
 def strip_comments(text: str) -> str:
-    return re.sub(r"/\*.*?\*/", "", text, flags=re.S)
+    return re.sub(r"/\*.*?\*/", "", text, flags=re.DOTALL)
 
 
-def random_rows(ctl, n: int, seed: int) -> dict[str, np.ndarray]:  # noqa: ANN001
+def random_rows(ctl, n: int, seed: int) -> dict[str, np.ndarray]:
     """Uniform over each universe widened by 20 % each side, with 1 % NaN and ±inf."""
     rng = np.random.default_rng(seed)
     rows = {}
@@ -52,7 +51,7 @@ def random_rows(ctl, n: int, seed: int) -> dict[str, np.ndarray]:  # noqa: ANN00
     return rows
 
 
-def edge_rows(ctl, n: int, seed: int) -> dict[str, np.ndarray]:  # noqa: ANN001
+def edge_rows(ctl, n: int, seed: int) -> dict[str, np.ndarray]:
     """Every input drawn from its universe ends, just beyond them, far beyond, the set
     breakpoints, NaN and ±inf; plus each input alone at each edge, the others mid-range."""
     rng = np.random.default_rng(seed)
@@ -100,7 +99,7 @@ def test_strict_warning_flags_on_the_host(name: str, tmp_path: Path) -> None:
     fixed.write(controller(name), tmp_path)
     src = tmp_path / f"{name}_fixed.c"
     proc = subprocess.run([*cbuild.compiler(), *STRICT, "-O2", "-c", str(src), "-o",
-                           str(tmp_path / "unit.o")], capture_output=True, text=True)
+                           str(tmp_path / "unit.o")], capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
 
 
@@ -196,22 +195,23 @@ def test_random_rule_files_stay_inside_their_bounds() -> None:
 # ----------------------------------------------------------------------------- refusals
 
 REFUSED = [
-    ("input x in [0, 10] { A = gaussian(5, 1) }\noutput y in [0, 1] default 0 "
-     "{ L = triangle(0, 0, 1) }\nif x is A then y is L\n", 1, "gaussian"),
-    ("input x in [0, 10] { A = triangle(0, 5, 10) }\noutput y in [0, 1] default 0 "
-     "{ L = triangle(0, 0, 1) }\ndefuzzify bisector\nif x is A then y is L\n", 2, "bisector"),
-    ("input x in [1, 10]\ninput z in [1, 2]\ninput d = x / z in [0, 10] "
-     "{ A = triangle(0, 5, 10) }\noutput y in [0, 1] default 0 { L = triangle(0, 0, 1) }\n"
-     "if d is A then y is L\n", 3, "division by a run-time value"),
-    ("input x in [0, 10]\ninput d = sqrt(x) in [0, 4] { A = triangle(0, 2, 4) }\n"
-     "output y in [0, 1] default 0 { L = triangle(0, 0, 1) }\nif d is A then y is L\n",
+    (("input x in [0, 10] { A = gaussian(5, 1) }\noutput y in [0, 1] default 0 "
+     "{ L = triangle(0, 0, 1) }\nif x is A then y is L\n"), 1, "gaussian"),
+    (("input x in [0, 10] { A = triangle(0, 5, 10) }\noutput y in [0, 1] default 0 "
+      "{ L = triangle(0, 0, 1) }\ndefuzzify bisector\nif x is A then y is L\n"), 2,
+     "bisector"),
+    (("input x in [1, 10]\ninput z in [1, 2]\ninput d = x / z in [0, 10] "
+      "{ A = triangle(0, 5, 10) }\noutput y in [0, 1] default 0 { L = triangle(0, 0, 1) }\n"
+      "if d is A then y is L\n"), 3, "division by a run-time value"),
+    (("input x in [0, 10]\ninput d = sqrt(x) in [0, 4] { A = triangle(0, 2, 4) }\n"
+      "output y in [0, 1] default 0 { L = triangle(0, 0, 1) }\nif d is A then y is L\n"),
      2, "function 'sqrt'"),
 ]
 
 
 @pytest.mark.parametrize("text,line,what", REFUSED)
 def test_inexpressible_constructs_are_located_errors(text: str, line: int, what: str,
-                                                     tmp_path: Path, capsys) -> None:  # noqa: ANN001
+                                                     tmp_path: Path, capsys) -> None:
     src = tmp_path / "bad.rules"
     src.write_text(text, encoding="utf-8")
     status = main(["compile", str(src), "--target", "c", "--real", "fixed", "--out",
@@ -224,7 +224,7 @@ def test_inexpressible_constructs_are_located_errors(text: str, line: int, what:
     assert not (tmp_path / "out").exists()
 
 
-def test_switching_controller_is_refused_with_a_location(capsys) -> None:  # noqa: ANN001
+def test_switching_controller_is_refused_with_a_location(capsys) -> None:
     status = main(["compile", str(RULES / "koala_fb_wall.rules"), "--target", "c", "--real",
                    "fixed", "--out", "/nonexistent/never-written"])
     err = capsys.readouterr().err
@@ -241,12 +241,12 @@ def build_driver(tmp: Path, name: str, extra: tuple[str, ...] = ()) -> Path:
     proc = subprocess.run([*cbuild.compiler(), *STRICT, "-O2", *extra, "-I", str(tmp),
                            f"-DFBDSL_CONTROLLER={name}_fixed", str(DRIVER),
                            str(tmp / f"{name}_fixed.c"), "-o", str(exe)],
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
     return exe
 
 
-def integer_rows(ctl, fracs: dict[str, int], n: int, seed: int) -> dict[str, np.ndarray]:  # noqa: ANN001
+def integer_rows(ctl, fracs: dict[str, int], n: int, seed: int) -> dict[str, np.ndarray]:
     """In-format rows plus every input at the int32 extremes and its universe ends ±1."""
     rng = np.random.default_rng(seed)
     cols = {}
@@ -284,7 +284,7 @@ def test_every_input_at_its_extremes_under_ubsan(name: str, tmp_path: Path) -> N
                                         "-g"))
     fracs = fixed_build.load(ctl).input_fracs()
     cols = integer_rows(ctl, fracs, 3000, seed=7)
-    proc = subprocess.run([str(exe)], input=to_csv(cols), capture_output=True, text=True)
+    proc = subprocess.run([str(exe)], input=to_csv(cols), capture_output=True, text=True, check=False)
     assert proc.returncode == 0 and "runtime error" not in proc.stderr, proc.stderr[:2000]
     got = read_csv(proc.stdout)
     expect = fixed_build.load(ctl).evaluate_fixed(cols)
@@ -292,7 +292,7 @@ def test_every_input_at_its_extremes_under_ubsan(name: str, tmp_path: Path) -> N
         assert np.array_equal(got[r], expect[r].astype(np.int64)), r
 
 
-def test_eval_cli_converts_through_the_documented_formats(tmp_path: Path, capsys) -> None:  # noqa: ANN001
+def test_eval_cli_converts_through_the_documented_formats(tmp_path: Path, capsys) -> None:
     ctl = controller("koala_fb")
     rows = random_rows(ctl, 200, seed=4)
     src = tmp_path / "rows.csv"
@@ -311,8 +311,29 @@ def test_eval_cli_converts_through_the_documented_formats(tmp_path: Path, capsys
     assert np.abs(got[:, 1] - ref["v_right"]).max() <= fr.plan(ctl).results["v_right"].err
 
 
-def test_explain_prints_formats_and_bounds(capsys) -> None:  # noqa: ANN001
+def test_explain_prints_formats_and_bounds(capsys) -> None:
     assert main(["explain", str(RULES / "koala_fb.rules"), "--real", "fixed"]) == 0
     out = capsys.readouterr().out
     assert re.search(r"v_left: Q\d+, range \[-60, 120\], error <= [0-9.e-]+", out)
     assert "activation floor 15" in out
+
+
+# ----------------------------------------------------------------------------- closed loop
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name,scenario", [("koala_fb", "static"), ("koala_fb", "dynamic"),
+                                           ("koala_fb", "compare"),
+                                           ("typical_fuzzy", "compare")])
+def test_harness_runs_like_the_c_backend(name: str, scenario: str) -> None:
+    from fbdsl.sim.run import simulate
+    from fbdsl.sim.scenario import load_scenario
+
+    ctl, sc = controller(name), load_scenario(scenario, {})
+    c = simulate(ctl, sc, backend="c", seed=0)
+    fx = simulate(ctl, sc, backend="c-fixed", seed=0)
+    assert fx.metrics["success"] and c.metrics["success"]
+    for key in ("success", "collisions", "time_s"):
+        assert fx.metrics[key] == c.metrics[key], key
+    a, b = c.trajectory[-1], fx.trajectory[-1]
+    assert np.hypot(a["x"] - b["x"], a["y"] - b["y"]) < 5.0

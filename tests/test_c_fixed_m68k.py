@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_c_fixed import STRICT, build_driver, integer_rows, read_csv, to_csv
 
 from fbdsl.backends.c import fixed, fixed_build
 from fbdsl.lang.frontend import compile_file
-from test_c_fixed import STRICT, build_driver, integer_rows, read_csv, to_csv
 
 ROOT = Path(__file__).resolve().parent.parent
 DRIVER = ROOT / "fbdsl" / "backends" / "c" / "driver" / "fbdsl_fixed_driver.c"
@@ -57,7 +57,7 @@ def cross(tmp: Path, name: str) -> tuple[Path, Path]:
     for cmd in ([CROSS, *STRICT, *TARGET, "-c", str(src), "-o", str(obj)],
                 [CROSS, *STRICT, *TARGET, "-static", "-I", str(tmp),
                  f"-DFBDSL_CONTROLLER={name}_fixed", str(DRIVER), str(src), "-o", str(exe)]):
-        proc = subprocess.run(cmd, capture_output=True, text=True)
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         assert proc.returncode == 0, proc.stderr
     return obj, exe
 
@@ -70,8 +70,8 @@ def test_emulated_cpu32_is_bit_identical_to_the_host(name: str, tmp_path: Path) 
     cols = integer_rows(ctl, fixed_build.load(ctl).input_fracs(), 4000, seed=11)
     text = to_csv(cols)
     emulated = subprocess.run([*QEMU, str(exe)], input=text, capture_output=True, text=True,
-                              timeout=300)
-    native = subprocess.run([str(host)], input=text, capture_output=True, text=True)
+                              timeout=300, check=False)
+    native = subprocess.run([str(host)], input=text, capture_output=True, text=True, check=False)
     assert emulated.returncode == 0 and native.returncode == 0, emulated.stderr
     assert emulated.stdout == native.stdout
     got = read_csv(emulated.stdout)

@@ -110,8 +110,9 @@ class _Gen:
         if key not in self.tables:
             name = f"fx_{kind}{len(self.tables)}"
             body = ",\n    ".join("{" + ", ".join(lit(v) for v in r) + "}" for r in rows)
-            self.tables[key] = (name, f"/* {comment_text(doc)} */\nstatic const {ctype} "
-                                      f"{name}[{len(rows)}] = {{\n    {body}\n}};")
+            text = (f"/* {comment_text(doc)} */\nstatic const {ctype} {name}[{len(rows)}] = "
+                    f"{{\n    {body}\n}};")
+            self.tables[key] = (name, text)
         return self.tables[key][0]
 
     def emit(self, line: str = "", depth: int = 1) -> None:
@@ -325,7 +326,7 @@ class _Gen:
         return self.lines
 
 
-def _lookup(table: Mapping, key: object, what: str):  # noqa: ANN202 - generic table lookup
+def _lookup(table: Mapping, key: object, what: str):
     try:
         return table[key]
     except KeyError:

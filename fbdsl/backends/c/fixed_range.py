@@ -27,6 +27,7 @@ output; the weighted average is the same ratio with ``Aᵢ = 1``, ``Mᵢ = pᵢ`
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -274,7 +275,7 @@ def _jumps(fs: ir.FuzzySet, lo: float, hi: float) -> list[float]:
     """Points of ``(lo, hi]`` where the membership is discontinuous."""
     pieces = setmath.pieces(fs, lo, hi)
     out = []
-    for p, q in zip(pieces, pieces[1:]):
+    for p, q in itertools.pairwise(pieces):
         x = p[1]
         if p[3] != q[2] or reference.membership(fs, x) != p[3]:
             out.append(x)
