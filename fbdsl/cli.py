@@ -70,9 +70,9 @@ def generate(ctl, target: str, real: str = "double") -> dict[str, str]:  # noqa:
         except ImportError:
             raise UsageError("the C target is not available in this build") from None
         if real == "fixed":
-            from fbdsl.backends.c import fixed
+            from fbdsl.backends.c import fixed_machine
 
-            files.update(fixed.generate(ctl))
+            files.update(fixed_machine.generate_unit(ctl))
         else:
             files.update(c_backend.generate(ctl, real=real))
     return files
@@ -178,9 +178,9 @@ def cmd_explain(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UsageError(f"--set: input values must be numbers ({exc})") from None
     if args.real == "fixed":
-        from fbdsl.backends.c import fixed_range
+        from fbdsl.backends.c import fixed_machine
 
-        print(fixed_range.describe(fixed_range.plan(ctl)))
+        print(fixed_machine.describe_unit(ctl))
         return 0
     print(explain(ctl, values if assignments else None))
     return 0

@@ -224,14 +224,6 @@ def test_inexpressible_constructs_are_located_errors(text: str, line: int, what:
     assert not (tmp_path / "out").exists()
 
 
-def test_switching_controller_is_refused_with_a_location(capsys) -> None:
-    status = main(["compile", str(RULES / "koala_fb_wall.rules"), "--target", "c", "--real",
-                   "fixed", "--out", "/nonexistent/never-written"])
-    err = capsys.readouterr().err
-    assert status == 2 and re.search(r"koala_fb_wall\.rules:\d+:\d+: error: fixed-point "
-                                     r"backend: switching controller", err)
-
-
 # ----------------------------------------------------------------------------- drivers, CLI
 
 

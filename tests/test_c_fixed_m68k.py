@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from test_c_fixed import STRICT, build_driver, integer_rows, read_csv, to_csv
 
-from fbdsl.backends.c import fixed, fixed_build
+from fbdsl.backends.c import fixed_build
 from fbdsl.lang.frontend import compile_file
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -51,11 +51,15 @@ NAMES = ("koala_fb", "typical_fuzzy")
 
 def cross(tmp: Path, name: str) -> tuple[Path, Path]:
     """The unit's CPU32 object and the static CPU32 driver, both with the strict flags."""
-    fixed.write(compile_file(ROOT / "rules" / f"{name}.rules"), tmp)
+    from fbdsl.backends.c import fixed_machine
+
+    ctl = compile_file(ROOT / "rules" / f"{name}.rules")
+    fixed_machine.write(ctl, tmp)
     src = tmp / f"{name}_fixed.c"
     obj, exe = tmp / f"{name}_fixed.o", tmp / f"{name}_fixed_m68k"
+    stateful = ["-DFBDSL_STATEFUL"] if ctl.machine is not None else []
     for cmd in ([CROSS, *STRICT, *TARGET, "-c", str(src), "-o", str(obj)],
-                [CROSS, *STRICT, *TARGET, "-static", "-I", str(tmp),
+                [CROSS, *STRICT, *TARGET, *stateful, "-static", "-I", str(tmp),
                  f"-DFBDSL_CONTROLLER={name}_fixed", str(DRIVER), str(src), "-o", str(exe)]):
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         assert proc.returncode == 0, proc.stderr
@@ -80,7 +84,7 @@ def test_emulated_cpu32_is_bit_identical_to_the_host(name: str, tmp_path: Path) 
     assert len(got[ctl.result_names[0]]) == 4000
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", [*NAMES, "koala_fb_wall", "koala_fb_improved"])
 def test_cpu32_object_uses_no_floating_point(name: str, tmp_path: Path) -> None:
     obj, _ = cross(tmp_path, name)
     nm = subprocess.run(["m68k-linux-gnu-nm", "-u", str(obj)], capture_output=True,
@@ -91,7 +95,7 @@ def test_cpu32_object_uses_no_floating_point(name: str, tmp_path: Path) -> None:
                               "__lshrdi3", "__moddi3", "__umoddi3"}, undefined
     dis = subprocess.run(["m68k-linux-gnu-objdump", "-d", str(obj)], capture_output=True,
                          text=True, check=True).stdout
-    assert "koala" in dis or "typical" in dis          # the disassembly is really there
+    assert "_fixed_step>:" in dis                      # the disassembly is really there
     assert not fpu_instructions(dis)
 
 
@@ -113,3 +117,34 @@ def test_the_checks_can_see_floating_point(tmp_path: Path) -> None:
     dis = subprocess.run(["m68k-linux-gnu-objdump", "-d", str(hard)], capture_output=True,
                          text=True, check=True).stdout
     assert fpu_instructions(dis)
+
+
+def test_emulated_switching_controller_is_bit_identical(tmp_path: Path) -> None:
+    """A mode machine (consecutive steps of one robot) on the CPU32: the same integers."""
+    from test_c_fixed_machine import walks
+
+    from fbdsl.backends.c import fixed_machine
+    from fbdsl.backends.c.fixed_build import to_fixed
+    from fbdsl.backends.c.fixed_range import input_format
+
+    ctl = compile_file(ROOT / "rules" / "koala_fb_improved.rules")
+    fixed_machine.write(ctl, tmp_path)
+    src = tmp_path / "koala_fb_improved_fixed.c"
+    exes = {}
+    for tag, cc, flags in (("m68k", CROSS, [*TARGET, "-static"]), ("host", "cc", ["-O2"])):
+        exes[tag] = tmp_path / f"drv_{tag}"
+        proc = subprocess.run([cc, *STRICT, *flags, "-DFBDSL_STATEFUL", "-I", str(tmp_path),
+                               "-DFBDSL_CONTROLLER=koala_fb_improved_fixed", str(DRIVER),
+                               str(src), "-o", str(exes[tag])], capture_output=True,
+                              text=True, check=False)
+        assert proc.returncode == 0, proc.stderr
+    rows = walks(ctl, 1, 2000, seed=5)
+    cols = {i.name: np.concatenate([to_fixed(i, input_format(i, 0.0).frac, r[i.name])
+                                    for r in rows]) for i in ctl.crisp_inputs}
+    text = to_csv(cols)
+    emulated = subprocess.run([*QEMU, str(exes["m68k"])], input=text, capture_output=True,
+                              text=True, timeout=300, check=False)
+    native = subprocess.run([str(exes["host"])], input=text, capture_output=True, text=True,
+                            check=False)
+    assert emulated.returncode == 0 and emulated.stdout == native.stdout
+    assert len(set(read_csv(native.stdout)["mode"])) > 1

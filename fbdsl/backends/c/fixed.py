@@ -16,7 +16,7 @@ Names reach the C text through the C writer's :func:`mangle`, comments through
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,22 +87,30 @@ def up(x: str, bits: int) -> str:
 
 
 @dataclass
-class _Field:
+class Field:
+    """A struct member of the generated API and its (escaped) comment."""
+
     member: str
     doc: str
 
 
-class _Gen:
-    """Renders one controller's fixed-point step from its :class:`~fr.Plan`."""
+class Generator:
+    """Renders one controller's fixed-point step from its :class:`~fr.Plan` (public: the
+    machine generator runs one per mode)."""
 
-    def __init__(self, p: fr.Plan):
+    def __init__(self, p: fr.Plan, tables: dict[tuple, tuple[str, str]] | None = None,
+                 helpers: set[str] | None = None, api_frac: Mapping[str, int] | None = None):
         self.p = p
         self.ctl = p.ctl
         self.lines: list[str] = []
-        self.helpers: set[str] = set()
+        # Shared by every mode of a switching controller (one unit, one set of each).
+        self.helpers: set[str] = helpers if helpers is not None else set()
+        self.tables: dict[tuple, tuple[str, str]] = tables if tables is not None else {}
+        self.api_frac = dict(api_frac or {})    # an input's API format, when not its own
         self.var: dict[str, str] = {}
         self.temps = 0
-        self.tables: dict[tuple, tuple[str, str]] = {}   # content -> (name, C text)
+        #: C text of the leaves only transition conditions have (ScopedVar, Degree)
+        self.leaf: Callable[[object], str] | None = None
 
     def table(self, kind: str, ctype: str, rows: list[tuple[int, ...]], doc: str) -> str:
         """A ``static const`` table, shared by equal contents (NEAR of equal angles)."""
@@ -151,6 +159,8 @@ class _Gen:
     # -------------------------------------------------------------- expressions
     def expr(self, e: ir.Expr) -> str:
         """A local (or literal) holding ``e`` in its analysed format."""
+        if self.leaf is not None and isinstance(e, ir.ScopedVar | ir.Degree):
+            return self.leaf(e)
         v = self.p.exprs.value(e)
         if isinstance(e, ir.Num):
             return lit(fr.quantize(e.value, v.frac))
@@ -196,19 +206,24 @@ class _Gen:
         return self.temp(self.rescale(text, a.frac + b.frac, v.frac), v, "product")
 
     # -------------------------------------------------------------- inputs
-    def inputs(self, members_in: Mapping[str, str]) -> None:
+    def inputs(self, members_in: Mapping[str, str], only: set[str] | None = None) -> None:
+        """``const x<k>``: the sanitized inputs the plan uses (or ``only`` these)."""
         ctl, p = self.ctl, self.p
-        if not any(i.name in p.used for i in ctl.crisp_inputs):
+        used = p.used if only is None else only
+        if not any(i.name in used for i in ctl.crisp_inputs):
             self.emit("(void)in;")
         self.emit("/* Inputs clamped to their universes (saturation). */")
         for k, inp in enumerate(ctl.inputs):
-            if inp.name not in p.used:
+            if inp.name not in used:
                 continue
             s = p.inputs[inp.name]
             lo, hi = fr.universe_bounds(inp.lo, inp.hi, s.frac)
             self.use("fx_clamp32")
             if inp.expr is None:
                 raw = f"in->{members_in[inp.name]}"
+                api = self.api_frac.get(inp.name, s.frac)
+                if api != s.frac:
+                    raw = self.rescale64(f"(int64_t){raw}", api, s.frac)
                 doc = inp.name
             else:
                 v = p.raw[inp.name]
@@ -302,8 +317,16 @@ class _Gen:
         self.emit(f"const int32_t o{j} = fx_centroid(f, {name}, {len(rows)}, {r.shift}, "
                   f"{lit(lo)}, {lit(hi)}, {lit(r.default)});")
 
-    def body(self, members_in: Mapping[str, str], members_out: Mapping[str, str]) -> list[str]:
+    def body(self, members_in: Mapping[str, str], members_out: Mapping[str, str],
+             sink: str = "out->{member}") -> list[str]:
+        """The step's statements; result ``name`` is written to ``sink`` (``{member}``:
+        its struct member, ``{index}``: its index in ``result_names``)."""
         ctl = self.ctl
+        names = list(ctl.result_names)
+
+        def to(name: str) -> str:
+            return sink.format(member=members_out[name], index=names.index(name))
+
         self.inputs(members_in)
         mu = self.memberships()
         firing = self.firing(mu)
@@ -318,11 +341,11 @@ class _Gen:
                 v, res = self.p.exprs.value(c.expr), self.p.results[c.name]
                 lo, hi = fr.universe_bounds(res.lo, res.hi, res.frac)
                 raw = self.rescale64(f"(int64_t){self.expr(c.expr)}", v.frac, res.frac)
-                self.emit(f"out->{members_out[c.name]} = fx_clamp32({raw}, {lit(lo)}, "
-                          f"{lit(hi)});  /* Q{res.frac} */")
+                self.emit(f"{to(c.name)} = fx_clamp32({raw}, {lit(lo)}, {lit(hi)});"
+                          f"  /* Q{res.frac} */")
         else:
             for j, out in enumerate(ctl.outputs):
-                self.emit(f"out->{members_out[out.name]} = o{j};")
+                self.emit(f"{to(out.name)} = o{j};")
         return self.lines
 
 
@@ -334,7 +357,8 @@ def _lookup(table: Mapping, key: object, what: str):
 
 
 @functools.cache
-def _environment() -> jinja2.Environment:
+def environment() -> jinja2.Environment:
+    """The jinja2 environment of the fixed-point templates."""
     return jinja2.Environment(
         loader=jinja2.PackageLoader("fbdsl.backends.c", "templates"),
         trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True,
@@ -368,17 +392,17 @@ def generate(ctl: ir.Controller) -> dict[str, str]:
     Raises :class:`~fbdsl.backends.c.fixed_range.FixedPointError` (located) for a construct
     without an integer form."""
     p = fr.plan(ctl)
-    gen = _Gen(p)
+    gen = Generator(p)
     prefix = fixed_prefix(ctl)
     crisp = [i.name for i in ctl.crisp_inputs]
     results = list(ctl.result_names)
     members_in, members_out = members(ctl)
     body = gen.body(members_in, members_out)
-    inputs = [_Field(members_in[n], comment_text(f"{n}: Q{p.inputs[n].frac}")) for n in crisp]
-    outputs = [_Field(members_out[n], comment_text(
+    inputs = [Field(members_in[n], comment_text(f"{n}: Q{p.inputs[n].frac}")) for n in crisp]
+    outputs = [Field(members_out[n], comment_text(
         f"{n}: Q{p.results[n].frac}, error <= {fr.error_text(p.results[n].err)}"))
         for n in results]
-    module = _environment().get_template("fixed_helpers.c.j2").make_module({})
+    module = environment().get_template("fixed_helpers.c.j2").make_module({})
     helpers = [str(getattr(module, h)()).strip("\n") for h in FX_HELPERS if h in gen.helpers]
     code = {
         "prefix": prefix,
@@ -387,7 +411,7 @@ def generate(ctl: ir.Controller) -> dict[str, str]:
                   f"(controller {comment_text(ctl.name)}, fixed point). Do not edit: edit "
                   "the .rules file and regenerate.",
         "header_name": f"{prefix}.h",
-        "inputs": inputs or [_Field("fbdsl_no_inputs", "placeholder: no inputs")],
+        "inputs": inputs or [Field("fbdsl_no_inputs", "placeholder: no inputs")],
         "index_inputs": inputs,
         "outputs": outputs,
         "input_names": [c_string(n) for n in crisp] or ["NULL"],
@@ -402,13 +426,15 @@ def generate(ctl: ir.Controller) -> dict[str, str]:
         or ["x.fbdsl_no_inputs = 0;"],
         "batch_out": [f"out[{prefix}_OUT_{f.member}][i] = y.{f.member};" for f in outputs],
     }
-    env = _environment()
-    c = _Namespace(code)
+    env = environment()
+    c = Namespace(code)
     return {f"{prefix}.h": env.get_template("fixed.h.j2").render(c=c),
             f"{prefix}.c": env.get_template("fixed.c.j2").render(c=c)}
 
 
-class _Namespace:
+class Namespace:
+    """Attribute access to the values a template lays out."""
+
     def __init__(self, values: Mapping[str, object]):
         self.__dict__.update(values)
 

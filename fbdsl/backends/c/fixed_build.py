@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fbdsl import ir
-from fbdsl.backends.c import fixed
+from fbdsl.backends.c import fixed, fixed_machine
 from fbdsl.backends.c import fixed_range as fr
 from fbdsl.backends.c.build import CompileError, cache_dir, compiler
 from fbdsl.evaluator import as_batch
@@ -33,7 +33,7 @@ STRICT = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow", "-
 def build(ctl: ir.Controller, sanitize: str | None = None) -> Path:
     """The shared library of ``ctl``'s fixed-point unit, compiled unless cached."""
     argv = compiler()
-    files = fixed.generate(ctl)
+    files = fixed_machine.generate_unit(ctl)
     flags = [*CFLAGS, *([f"-fsanitize={sanitize}", "-fno-sanitize-recover=all"]
                         if sanitize else [])]
     h = hashlib.sha256("\0".join([*argv, *flags, *(f"{n}\0{t}" for n, t in files.items())])
@@ -110,6 +110,64 @@ class CFixedEvaluator:
         return {n: out[n].astype(np.float64) * 2.0 ** -rf[n] for n in self._out}
 
 
-def load(ctl: ir.Controller, sanitize: str | None = None) -> CFixedEvaluator:
+class CFixedMachine:
+    """The :class:`~fbdsl.evaluator.StatefulEvaluator` of a switching controller's
+    fixed-point unit: float64 state arrays (``Machine.state``, in seconds and mode ids)
+    converted to the ``int32`` state structs and back around each ``step_batch``."""
+
+    backend = "c-fixed"
+
+    def __init__(self, ctl: ir.Controller, library: Path):
+        m = ctl.machine
+        if m is None:
+            raise ValueError(f"controller '{ctl.name}' has no modes")
+        self.controller = ctl
+        self.library = library
+        self.plan = fixed_machine.plan(ctl)
+        self.lib = ctypes.CDLL(str(library))
+        prefix = fixed.fixed_prefix(ctl)
+        self._in = list(ctl.crisp_inputs)
+        self._fracs = {i.name: fr.input_format(i, 0.0).frac for i in self._in}
+        self._state = [v.name for v in m.state]
+        self._state_frac = np.array([self.plan.state_frac(n) for n in self._state])
+        self._initial = [v.initial for v in m.state]
+        self._batch = getattr(self.lib, f"{prefix}_step_batch")
+        self._batch.argtypes = [ctypes.c_size_t, ctypes.c_void_p,
+                                ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_void_p)]
+        self._batch.restype = None
+
+    def new_state(self, n: int = 1) -> dict[str, np.ndarray]:
+        """Initial states of ``n`` machines (float64 arrays)."""
+        return {name: np.full(n, v) for name, v in zip(self._state, self._initial)}
+
+    def step(self, state: dict[str, np.ndarray],
+             inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
+        """Advance every row by one step in place; ``v_left``, ``v_right``, ``mode``."""
+        n = len(state[self._state[0]])
+        missing = [i.name for i in self._in if i.name not in inputs]
+        if missing:
+            raise KeyError(f"missing input(s) for controller '{self.controller.name}': "
+                           f"{', '.join(missing)}")
+        packed = np.empty((n, len(self._state)), dtype=np.int32)
+        for k, name in enumerate(self._state):
+            packed[:, k] = np.round(state[name] * 2.0 ** self._state_frac[k]).astype(np.int32)
+        cols = [np.ascontiguousarray(to_fixed(i, self._fracs[i.name], np.broadcast_to(
+            np.asarray(inputs[i.name], dtype=np.float64), (n,)))) for i in self._in]
+        outs = [np.empty(n, dtype=np.int32) for _ in ir.Machine.RESULTS]
+        ins = (ctypes.c_void_p * len(cols))(*[c.ctypes.data for c in cols])
+        res = (ctypes.c_void_p * len(outs))(*[o.ctypes.data for o in outs])
+        self._batch(n, packed.ctypes.data, ins, res)
+        for k, name in enumerate(self._state):
+            state[name][...] = packed[:, k] * 2.0 ** -self._state_frac[k]
+        return {name: o.astype(np.float64) * 2.0 ** -self.plan.results[name].frac
+                for name, o in zip(ir.Machine.RESULTS, outs)}
+
+    def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
+        raise TypeError(f"controller '{self.controller.name}' has modes (state): use "
+                        "new_state() and step()")
+
+
+def load(ctl: ir.Controller, sanitize: str | None = None) -> CFixedEvaluator | CFixedMachine:
     """Compile (or reuse) and load ``ctl``'s fixed-point unit for the host."""
-    return CFixedEvaluator(ctl, build(ctl, sanitize))
+    cls = CFixedEvaluator if ctl.machine is None else CFixedMachine
+    return cls(ctl, build(ctl, sanitize))

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
 from fbdsl import ir
@@ -156,6 +156,8 @@ class ExprAnalysis:
 
     env: dict[str, Fixed]
     nodes: dict[object, Fixed] = field(default_factory=dict)
+    #: formats of the leaves only transition conditions have (ScopedVar, Degree)
+    leaf: Callable[[object], Fixed] | None = None
 
     def value(self, e: ir.Expr) -> Fixed:
         """The format of ``e`` (computed once per node)."""
@@ -167,6 +169,8 @@ class ExprAnalysis:
         if isinstance(e, ir.Num):
             f = frac_for(abs(e.value), e.span, "a constant")
             return Fixed(f, e.value, e.value, abs(quantize(e.value, f) * 2.0 ** -f - e.value))
+        if self.leaf is not None and isinstance(e, ir.ScopedVar | ir.Degree):
+            return self.leaf(e)
         if isinstance(e, ir.Var):
             if e.name not in self.env:
                 raise refuse(f"'{e.name}' is read before it is computed", e.span)
@@ -519,9 +523,10 @@ class Plan:
     exprs: ExprAnalysis
 
 
-def used_variables(ctl: ir.Controller) -> set[str]:
-    """Inputs the rules or commands need, directly or through derived inputs."""
+def used_variables(ctl: ir.Controller, extra: Iterable[str] = ()) -> set[str]:
+    """Inputs the rules or commands (or ``extra``) need, directly or via derived inputs."""
     used = {leaf.var for r in ctl.rules for leaf in antecedent_leaves(r.antecedent)}
+    used |= set(extra)
     used |= {n.name for c in ctl.commands for n in ir.expr_nodes(c.expr)
              if isinstance(n, ir.Var)}
     for inp in reversed(ctl.inputs):
@@ -530,18 +535,25 @@ def used_variables(ctl: ir.Controller) -> set[str]:
     return used
 
 
-def plan(ctl: ir.Controller) -> Plan:
-    """Range-analyse ``ctl`` and choose every format; raises :class:`FixedPointError`."""
+def plan(ctl: ir.Controller, api_frac: Mapping[str, int] | None = None,
+         keep: Iterable[str] = ()) -> Plan:
+    """Range-analyse ``ctl`` and choose every format; raises :class:`FixedPointError`.
+
+    ``api_frac``: crisp inputs that arrive in another format than their own (a mode of a
+    switching controller); ``keep``: inputs to sanitize even if no rule reads them."""
     if ctl.machine is not None:
-        raise refuse(f"switching controller '{ctl.name}' (mode machine): not supported by "
-                     "the fixed-point backend yet", ctl.machine.span)
-    used = used_variables(ctl)
+        raise refuse(f"switching controller '{ctl.name}': plan it with fixed_machine",
+                     ctl.machine.span)
+    used = used_variables(ctl, keep)
     env: dict[str, Fixed] = {}
     exprs = ExprAnalysis(env)
     raw: dict[str, Fixed] = {}
     for inp in ctl.inputs:
         if inp.expr is None:
-            env[inp.name] = input_format(inp, 0.0)
+            env[inp.name] = v = input_format(inp, 0.0)
+            api = (api_frac or {}).get(inp.name, v.frac)
+            if api != v.frac:       # arrives in the API's format: its unit and a rescaling
+                env[inp.name] = Fixed(v.frac, v.lo, v.hi, v.err + 2.0 ** -api + 2.0 ** -v.frac)
         elif inp.name in used:
             raw[inp.name] = v = exprs.value(inp.expr)
             # Rescaling to the sanitized format rounds once: one unit of the coarser

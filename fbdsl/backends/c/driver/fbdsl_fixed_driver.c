@@ -16,6 +16,8 @@
  * saturate.  Output (stdout): the result names, then one line of integers per row
  * (results in their formats, NAME_output_frac).  With an argument N, each row is
  * evaluated N times (the results printed once): for instruction counts per step.
+ * A switching controller (NAME_state, NAME_init): build with -DFBDSL_STATEFUL; the rows
+ * are then consecutive steps of one machine (initialized once; N must be 1).
  * Exit status: 0; 2 with a message on stderr for a bad header or row.
  */
 #include <errno.h>
@@ -112,6 +114,10 @@ int main(int argc, char **argv)
     int32_t *out[FB(_NUM_OUTPUTS) + 1];
     long lineno = 1, repeat = argc > 1 ? strtol(argv[1], NULL, 10) : 1, r;
     int n, j, c;
+#ifdef FBDSL_STATEFUL
+    FB(_state) state;
+    FB(_init)(&state);
+#endif
 
     if (fgets(line, sizeof line, stdin) == NULL) {
         fprintf(stderr, "fbdsl_fixed_driver: no header line on stdin\n");
@@ -152,7 +158,11 @@ int main(int argc, char **argv)
             }
         }
         for (r = 0; r < repeat; ++r) {
+#ifdef FBDSL_STATEFUL
+            FB(_step_batch)(1, &state, in, out);
+#else
             FB(_step_batch)(1, in, out);
+#endif
         }
         for (j = 0; j < FB(_NUM_OUTPUTS); ++j) {
             printf("%ld%s", (long)results[j], j + 1 == FB(_NUM_OUTPUTS) ? "\n" : ",");

@@ -1,0 +1,517 @@
+"""Switching controllers in fixed point: the mode machine of :mod:`fbdsl.semantics.machine`
+on an ``int32_t`` state, timers in integer ticks.
+
+One unit (``<name>_fixed.h`` / ``.c``, templates ``fixed_machine.*.j2``): every mode with a
+controller gets ``static void fx_run_<id>(in, r)``, its sub-controller's fixed-point step
+(:mod:`fbdsl.backends.c.fixed`; set tables and helpers shared by all modes); every mode whose
+sanitized inputs a transition condition reads gets ``static void fx_read_<id>(in, x)``;
+``<name>_step(s, in, out)`` runs the transitions out of the current mode and then the mode.
+
+Times (``dt``, ``time_in_mode``, every ``hold_k``) are integer ticks of ``2**-time_frac``
+seconds, saturating at :data:`TIME_CAP_FACTOR` times the largest threshold (every
+comparison with a dwell or ``after`` is unchanged by the saturation, and no timer can
+overflow).  Conditions compare values aligned to a common format in 64 bits; degrees are
+Q30 as in the stateless unit.  A comparison whose operands come within their error bounds
+of each other, or a timer within a tick of its threshold, can decide a step earlier or
+later than the reference (as the float build can).  Not yet supported, refused with a
+located error: watch-turn-go modes; inputs a mode declares with another universe or nan
+value than the parent's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from fbdsl import ir
+from fbdsl.backends.c import fixed
+from fbdsl.backends.c import fixed_range as fr
+from fbdsl.backends.c.controller import c_string, comment_text, mangle, members, prefix_of
+from fbdsl.backends.c.fixed import Field, Generator, Namespace, environment, lit, up
+
+#: Timers saturate at this many times the largest dwell/after (and at least 1 s).
+TIME_CAP_FACTOR = 2.0
+
+STATE_DOC = {
+    "mode": "(the current mode id)",
+    "tg_phase": "(watch-turn-go: 0 watch/go, 1 turning in place)",
+    "tg_target": "degrees (watch-turn-go: the heading a turn aims for)",
+    "tg_blocked": "(watch-turn-go: 1 when the turn was decided with speed <= 0)",
+    "tg_turn_left": "seconds (watch-turn-go: before the turn is given up)",
+    "tg_go_left": "seconds (watch-turn-go: the robot still goes straight)",
+}
+
+#: Comparison operators -> C (integers aligned to one format).
+FX_COMPARE: dict[str, str] = {"<": "<", "<=": "<=", ">": ">", ">=": ">="}
+#: Boolean operators -> C over int truth values.
+FX_BOOL: dict[str, str] = {"and": " && ", "or": " || "}
+
+
+@dataclass
+class MachinePlan:
+    """Formats of a switching controller: own inputs, times, every mode's plan, results."""
+
+    ctl: ir.Controller
+    own: fr.Plan                      # the parent's own inputs and condition expressions
+    time_frac: int
+    time_cap: int                     # ticks
+    modes: dict[int, fr.Plan]         # mode id -> its controller's plan
+    reads: dict[int, list[str]]       # mode id -> sanitized inputs conditions read
+    v_frac: int
+    results: dict[str, fr.Fixed]
+    angle_frac: int                   # watch-turn-go headings and targets (range ±540°)
+
+    def state_frac(self, name: str) -> int:
+        """The format of a state variable: ids and flags Q0, headings, times."""
+        if name in ("mode", "tg_phase", "tg_blocked"):
+            return 0
+        return self.angle_frac if name == "tg_target" else self.time_frac
+
+
+def _check_inputs(ctl: ir.Controller) -> None:
+    m = ctl.machine
+    assert m is not None
+    for md in m.modes:
+        if md.controller is None:
+            continue
+        for inp in md.controller.crisp_inputs:
+            parent = ctl.input(inp.name)
+            if (parent.lo, parent.hi, parent.nan_value) != (inp.lo, inp.hi, inp.nan_value):
+                raise fr.refuse(f"input '{inp.name}' of mode '{md.name}' has another universe "
+                                "or nan value than the parent's: one integer format cannot "
+                                "serve both", inp.span)
+
+
+def _reads(m: ir.Machine) -> dict[int, list[str]]:
+    """Per mode: the sanitized inputs its scope's ScopedVar/Degree leaves read."""
+    out: dict[int, set[str]] = {}
+    ids = {md.name: md.id for md in m.modes}
+    for t in m.transitions:
+        for node in ir.condition_nodes(t.condition):
+            if isinstance(node, ir.ScopedVar) and node.scope is not None:
+                out.setdefault(ids[node.scope], set()).add(node.name)
+            elif isinstance(node, ir.Degree):
+                names = {leaf.var for leaf in fr.antecedent_leaves(node.antecedent)}
+                out.setdefault(ids[node.scope], set()).update(names)
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def plan(ctl: ir.Controller) -> MachinePlan:
+    """Range-analyse a switching controller; raises :class:`~fr.FixedPointError`."""
+    m = ctl.machine
+    if m is None:
+        raise ValueError(f"controller '{ctl.name}' has no modes")
+    _check_inputs(ctl)
+    reads = _reads(m)
+    api = {i.name: fr.input_format(i, 0.0).frac for i in ctl.crisp_inputs}
+    modes = {md.id: fr.plan(md.controller, api, reads.get(md.id, ()))
+             for md in m.modes if md.controller is not None}
+    env: dict[str, fr.Fixed] = {}
+    by_name = {md.name: md for md in m.modes}
+
+    def leaf(node: object) -> fr.Fixed:
+        if isinstance(node, ir.ScopedVar):
+            if node.scope is None:
+                return env[node.name]
+            return modes[by_name[node.scope].id].inputs[node.name]
+        assert isinstance(node, ir.Degree)
+        sub = modes[by_name[node.scope].id]
+        errs = {}
+        for lf in fr.antecedent_leaves(node.antecedent):
+            fs = next(s for s in sub.ctl.input(lf.var).sets if s.name == lf.set)
+            errs[lf.var, lf.set] = fr.membership(fs, sub.inputs[lf.var]).err
+        e = fr.degree_error(node.antecedent, sub.ctl.operators, errs)
+        return fr.Fixed(fr.DEG_FRAC, 0.0, 1.0, e)
+
+    exprs = fr.ExprAnalysis(env, leaf=leaf)
+    raw = {}
+    for inp in m.inputs:
+        if inp.expr is None:
+            env[inp.name] = fr.input_format(inp, 0.0)
+        else:
+            raw[inp.name] = v = exprs.value(inp.expr)
+            env[inp.name] = fr.input_format(inp, v.err + 2.0 ** -v.frac)
+    for t in m.transitions:
+        for node in ir.condition_nodes(t.condition):
+            exprs.value(node)  # type: ignore[arg-type]
+    own = fr.Plan(ctl, {i.name for i in m.inputs}, env, raw, {}, {}, {}, {}, exprs)
+    dt = ctl.input("dt")
+    top = max([1.0, *(md.dwell for md in m.modes), *(t.after for t in m.transitions)])
+    for md in m.modes:
+        if md.kind is ir.ModeKind.TURN_GO:
+            tg, res = md.turn_go, modes[md.id].results
+            assert tg is not None
+            steer = max(abs(res["steer"].lo), abs(res["steer"].hi))
+            top = max(top, tg.go_step, 2.0 * steer / tg.turn_rate + 0.5)
+    cap = TIME_CAP_FACTOR * top
+    time_frac = fr.frac_for(cap + max(abs(dt.lo), abs(dt.hi)), m.span, "a timer")
+    # What each driving mode gives as wheel speeds: (result, or None for +-turn_speed).
+    speeds: list[tuple[fr.Fixed | None, float]] = []
+    for md in m.modes:
+        if md.kind is ir.ModeKind.DIRECT:
+            speeds += [(modes[md.id].results[n], 0.0) for n in ("v_left", "v_right")]
+        elif md.kind is ir.ModeKind.TURN_GO:
+            assert md.turn_go is not None
+            speeds += [(modes[md.id].results["speed"], 0.0), (None, md.turn_go.turn_speed)]
+    maxabs = max([1.0, *(max(abs(v.lo), abs(v.hi)) if v else w for v, w in speeds)])
+    v_frac = fr.frac_for(maxabs + 1.0, m.span, "a wheel speed")
+    lo = min([0.0, *(v.lo if v else -w for v, w in speeds)])
+    hi = max([0.0, *(v.hi if v else w for v, w in speeds)])
+    err = max([0.0, *(v.err + fr.rounding(v.frac, v_frac) if v else
+                      abs(fr.quantize(w, v_frac) * 2.0 ** -v_frac - w) for v, w in speeds)])
+    results = {name: fr.Fixed(v_frac, lo, hi, err) for name in ("v_left", "v_right")}
+    results["mode"] = fr.Fixed(0, 0.0, float(len(m.modes) - 1), 0.0)
+    angle_frac = fr.frac_for(3.0 * 180.0 + 1.0, m.span, "a heading difference")
+    return MachinePlan(ctl, own, time_frac, fr.quantize(cap, time_frac), modes, reads,
+                       v_frac, results, angle_frac)
+
+
+class _MachineGen:
+    """Renders the machine's step around the modes' fixed-point steps."""
+
+    def __init__(self, mp: MachinePlan):
+        self.mp = mp
+        self.ctl = mp.ctl
+        m = mp.ctl.machine
+        assert m is not None
+        self.m = m
+        self.tables: dict[tuple, tuple[str, str]] = {}
+        self.helpers: set[str] = {"fx_clamp32"}
+        self.functions: list[str] = []
+        self.members_in, _ = members(mp.ctl)
+        self.state = mangle([v.name for v in m.state])
+        self.gen = Generator(mp.own, self.tables, self.helpers)
+        self.gen.leaf = self.leaf
+
+    def s(self, name: str) -> str:
+        return f"s->{self.state[name]}"
+
+    def _sub(self, mid: int) -> Generator:
+        """A generator for mode ``mid``'s controller (its inputs have the API's formats:
+        checked by the plan)."""
+        return Generator(self.mp.modes[mid], self.tables, self.helpers)
+
+    def run_function(self, md: ir.Mode) -> None:
+        sub = md.controller
+        assert sub is not None
+        g = self._sub(md.id)
+        _, mo = members(sub)
+        body = g.body(self.members_in_for(sub), mo, sink="r[{index}]")
+        doc = (f"/* Mode {comment_text(md.name)}: its controller's step; r[] = "
+               f"{comment_text(', '.join(sub.result_names))}. */")
+        self.functions.append("\n".join([
+            doc, f"static void fx_run_{md.id}(const PREFIX_inputs *in, int32_t *r)", "{",
+            *body, "}"]))
+
+    def members_in_for(self, sub: ir.Controller) -> dict[str, str]:
+        """A mode's inputs are members of the parent's inputs struct."""
+        return {i.name: self.members_in[i.name] for i in sub.crisp_inputs}
+
+    def read_function(self, md: ir.Mode, names: list[str]) -> None:
+        sub = md.controller
+        assert sub is not None
+        g = self._sub(md.id)
+        needed = set(names)
+        for inp in reversed(sub.inputs):
+            if inp.name in needed and inp.expr is not None:
+                needed |= {n.name for n in ir.expr_nodes(inp.expr) if isinstance(n, ir.Var)}
+        g.inputs(self.members_in_for(sub), needed)
+        for k, name in enumerate(names):
+            g.emit(f"x[{k}] = {g.var[name]};")
+        self.functions.append("\n".join([
+            f"/* Mode {comment_text(md.name)}: the sanitized inputs its conditions read. */",
+            f"static void fx_read_{md.id}(const PREFIX_inputs *in, int32_t *x)", "{",
+            *g.lines, "}"]))
+
+    # -------------------------------------------------------------- conditions
+    def leaf(self, node: object) -> str:
+        by_name = {md.name: md for md in self.m.modes}
+        if isinstance(node, ir.ScopedVar):
+            if node.scope is None:
+                return self.gen.var[node.name]
+            mid = by_name[node.scope].id
+            return f"rd{mid}[{self.mp.reads[mid].index(node.name)}]"
+        assert isinstance(node, ir.Degree)
+        md = by_name[node.scope]
+        sub = self.mp.modes[md.id]
+        g = self._sub(md.id)
+        mu = {}
+        for lf in fr.antecedent_leaves(node.antecedent):
+            fs = next(s for s in sub.ctl.input(lf.var).sets if s.name == lf.set)
+            x = f"rd{md.id}[{self.mp.reads[md.id].index(lf.var)}]"
+            mu[lf.var, lf.set] = g.membership(fr.membership(fs, sub.inputs[lf.var]), x,
+                                              f"{lf.var} is {lf.set} ({md.name})")
+        return g.antecedent(node.antecedent, mu)
+
+    def condition(self, c: ir.Condition) -> str:
+        if isinstance(c, ir.Compare):
+            a, b = self.mp.own.exprs.value(c.left), self.mp.own.exprs.value(c.right)
+            x, y = self.gen.expr(c.left), self.gen.expr(c.right)
+            top = max(a.frac, b.frac)
+            return f"({up(x, top - a.frac)} {FX_COMPARE[c.op]} {up(y, top - b.frac)})"
+        if c.op == "not":
+            return f"(!{self.condition(c.operands[0])})"
+        return "(" + FX_BOOL[c.op].join(self.condition(p) for p in c.operands) + ")"
+
+    # -------------------------------------------------------------- the step
+    def body(self) -> list[str]:
+        g, m, mp = self.gen, self.m, self.mp
+        own = {"dt"} | {n.name for t in m.transitions for n in ir.condition_nodes(t.condition)
+                        if isinstance(n, ir.ScopedVar) and n.scope is None}
+        own |= {md.turn_go.heading for md in m.modes if md.turn_go is not None}
+        for inp in reversed(m.inputs):
+            if inp.name in own and inp.expr is not None:
+                own |= {n.name for n in ir.expr_nodes(inp.expr) if isinstance(n, ir.Var)}
+        g.inputs(self.members_in, own)
+        dtf = mp.own.inputs["dt"]
+        dt = g.rescale(f"(int64_t){g.var['dt']}", dtf.frac, mp.time_frac)
+        g.emit(f"const int32_t dt = {dt};  /* Q{mp.time_frac} ticks */")
+        g.emit("int fired = -1;")
+        g.emit("int32_t v_left = 0;")
+        g.emit("int32_t v_right = 0;")
+        cap = lit(mp.time_cap)
+        tadd = f"fx_clamp32((int64_t){{0}} + dt, (-{cap}), {cap})"
+        g.emit(f"{self.s('time_in_mode')} = {tadd.format(self.s('time_in_mode'))};")
+        g.emit("/* Transitions out of the current mode: holds in declaration order, the "
+               "first that may fire wins. */")
+        g.emit("switch (s->mode) {")
+        for md in m.modes:
+            outgoing = [(k, t) for k, t in enumerate(m.transitions) if t.source == md.id]
+            if md.kind is ir.ModeKind.HALT or not outgoing:
+                continue
+            g.emit(f"case {md.id}: {{  /* {comment_text(md.name)} */")
+            needed = sorted({mid for _, t in outgoing for mid in self._modes_read(t)})
+            for mid in needed:
+                g.emit(f"int32_t rd{mid}[{len(mp.reads[mid])}];", 2)
+                g.emit(f"fx_read_{mid}(in, rd{mid});", 2)
+            for k, t in outgoing:
+                hold = self.s(f"hold_{k}")
+                g.emit("{", 2)
+                g.emit(f"const int ok = {self.condition(t.condition)};", 3)
+                g.emit(f"{hold} = ok ? {tadd.format(hold)} : 0;", 3)
+                tests = ["fired < 0", "ok"]
+                if t.after > 0.0:
+                    tests.append(f"{hold} >= {lit(fr.quantize(t.after, mp.time_frac))}")
+                if m.modes[t.target].kind is not ir.ModeKind.HALT and md.dwell > 0.0:
+                    tests.append(f"{self.s('time_in_mode')} >= "
+                                 f"{lit(fr.quantize(md.dwell, mp.time_frac))}")
+                g.emit(f"if ({' && '.join(tests)}) {{", 3)
+                g.emit(f"fired = {t.target};  /* -> {comment_text(m.modes[t.target].name)} */",
+                       4)
+                g.emit("}", 3)
+                g.emit("}", 2)
+            g.emit("break;", 2)
+            g.emit("}", 1)
+        g.emit("default:")
+        g.emit("break;", 2)
+        g.emit("}")
+        g.emit("if (fired >= 0) {")
+        g.emit("s->mode = fired;", 2)
+        g.emit(f"{self.s('time_in_mode')} = 0;", 2)
+        for k in range(len(m.transitions)):
+            g.emit(f"{self.s(f'hold_{k}')} = 0;", 2)
+        for name in ir.TURN_GO_STATE:
+            if name in self.state:
+                g.emit(f"{self.s(name)} = 0;", 2)
+        g.emit("}")
+        g.emit("/* The (new) mode drives. */")
+        g.emit("switch (s->mode) {")
+        for md in m.modes:
+            if md.kind is ir.ModeKind.TURN_GO:
+                self.turn_go(md)
+            if md.kind is not ir.ModeKind.DIRECT:
+                continue
+            p = mp.modes[md.id]
+            names = list(p.ctl.result_names)
+            g.emit(f"case {md.id}: {{  /* {comment_text(md.name)} */")
+            g.emit(f"int32_t r[{len(names)}];", 2)
+            g.emit(f"fx_run_{md.id}(in, r);", 2)
+            for v in ("v_left", "v_right"):
+                f = p.results[v].frac
+                g.emit(f"{v} = {g.rescale(f'(int64_t)r[{names.index(v)}]', f, mp.v_frac)};", 2)
+            g.emit("break;", 2)
+            g.emit("}")
+        g.emit("default:  /* halt, or no mode's id: 0, 0 */")
+        g.emit("break;", 2)
+        g.emit("}")
+        g.emit("out->v_left = v_left;")
+        g.emit("out->v_right = v_right;")
+        g.emit("out->mode = s->mode;")
+        return g.lines
+
+    def turn_go(self, md: ir.Mode) -> None:
+        """The watch-turn-go executor around mode ``md``'s controller (ir.Machine's text)."""
+        g, mp, s = self.gen, self.mp, self.s
+        tg, p = md.turn_go, mp.modes[md.id]
+        assert tg is not None
+        A, T, V = mp.angle_frac, mp.time_frac, mp.v_frac
+        names = list(p.ctl.result_names)
+        sf, vf = p.results["steer"], p.results["speed"]
+        hf = mp.own.inputs[tg.heading]
+        cap = lit(mp.time_cap)
+        half, full = lit(fr.quantize(180.0, A)), lit(fr.quantize(360.0, A))
+        ts = lit(fr.quantize(tg.turn_speed, V))
+
+        def turn(err: str, depth: int) -> None:
+            g.emit(f"v_left = {err} > 0 ? (-{ts}) : {ts};", depth)
+            g.emit("v_right = -v_left;", depth)
+
+        heading = f"(int64_t){g.var[tg.heading]} * {lit(1 << (A - hf.frac))}" \
+            if A > hf.frac else g.rescale64(f"(int64_t){g.var[tg.heading]}", hf.frac, A)
+        g.emit(f"case {md.id}: {{  /* {comment_text(md.name)}: watch-turn-go */")
+        g.emit("int32_t r[2];", 2)
+        g.emit("int64_t steer;", 2)
+        g.emit("int going;", 2)
+        g.emit(f"const int64_t heading = {heading};  /* Q{A} degrees */", 2)
+        g.emit(f"if ({s('tg_phase')} == 1) {{  /* turning in place */", 2)
+        g.emit(f"int64_t err = (int64_t){s('tg_target')} - heading;", 3)
+        g.emit(f"while (err > {half}) {{", 3)
+        g.emit(f"err -= {full};", 4)
+        g.emit("}", 3)
+        g.emit(f"while (err <= -{half}) {{", 3)
+        g.emit(f"err += {full};", 4)
+        g.emit("}", 3)
+        g.emit(f"{s('tg_turn_left')} = fx_clamp32((int64_t){s('tg_turn_left')} - dt, "
+               f"(-{cap}), {cap});", 3)
+        tol = lit(fr.quantize(tg.tolerance, A))
+        g.emit(f"if ((err < 0 ? -err : err) > {tol} && {s('tg_turn_left')} > 0) {{", 3)
+        turn("err", 4)
+        g.emit("break;", 4)
+        g.emit("}", 3)
+        g.emit(f"{s('tg_phase')} = 0;", 3)
+        g.emit(f"{s('tg_go_left')} = {s('tg_blocked')} != 0 ? "
+               f"{lit(fr.quantize(tg.go_step, T))} : 0;", 3)
+        g.emit("}", 2)
+        g.emit(f"fx_run_{md.id}(in, r);", 2)
+        speed = f"r[{names.index('speed')}]"
+        g.emit(f"steer = (int64_t)r[{names.index('steer')}];  /* Q{sf.frac} degrees */", 2)
+        g.emit(f"going = {s('tg_go_left')} > 0 && {speed} > 0;", 2)
+        g.emit(f"{s('tg_go_left')} = fx_clamp32((int64_t){s('tg_go_left')} - dt, (-{cap}), "
+               f"{cap});", 2)
+        db = lit(fr.quantize(tg.deadband, sf.frac))
+        g.emit(f"if (!going && (steer < 0 ? -steer : steer) > {db}) {{", 2)
+        g.emit(f"{s('tg_phase')} = 1;", 3)
+        target = g.rescale64("steer", sf.frac, A) if sf.frac >= A else \
+            f"steer * {lit(1 << (A - sf.frac))}"
+        g.emit(f"{s('tg_target')} = (int32_t)(heading + {target});", 3)
+        g.emit(f"{s('tg_blocked')} = {speed} <= 0;", 3)
+        k = 2.0 / tg.turn_rate
+        fk = fr.constant_format(k)
+        ticks = g.rescale64(f"(steer < 0 ? -steer : steer) * {lit(fr.quantize(k, fk))}",
+                            sf.frac + fk, T)
+        g.emit(f"{s('tg_turn_left')} = fx_clamp32({ticks} + {lit(fr.quantize(0.5, T))}, "
+               f"(-{cap}), {cap});", 3)
+        turn("steer", 3)
+        g.emit("} else {", 2)
+        g.emit(f"v_left = {g.rescale(f'(int64_t){speed}', vf.frac, V)};", 3)
+        g.emit("v_right = v_left;", 3)
+        g.emit("}", 2)
+        g.emit("break;", 2)
+        g.emit("}")
+
+    def _modes_read(self, t: ir.Transition) -> set[int]:
+        by_name = {md.name: md.id for md in self.m.modes}
+        out = set()
+        for node in ir.condition_nodes(t.condition):
+            if isinstance(node, ir.ScopedVar) and node.scope is not None or isinstance(node, ir.Degree):
+                out.add(by_name[node.scope])
+        return out
+
+
+def generate(ctl: ir.Controller) -> dict[str, str]:
+    """The fixed-point unit of a switching controller, ``{"<name>_fixed.h", ".c"}``."""
+    mp = plan(ctl)
+    m = ctl.machine
+    assert m is not None
+    mg = _MachineGen(mp)
+    for md in m.modes:
+        if md.controller is not None:
+            mg.run_function(md)
+    for mid, names in mp.reads.items():
+        mg.read_function(m.modes[mid], names)
+    body = mg.body()
+    prefix = fixed.fixed_prefix(ctl)
+    crisp = [i.name for i in ctl.crisp_inputs]
+    members_in, members_out = members(ctl)
+    api = {n: fr.input_format(ctl.input(n), 0.0).frac for n in crisp}
+    state_frac = {v.name: mp.state_frac(v.name) for v in m.state}
+    module = environment().get_template("fixed_helpers.c.j2").make_module({})
+    helpers = [str(getattr(module, h)()).strip("\n") for h in fixed.FX_HELPERS
+               if h in mg.helpers]
+    fields = Field
+    code = {
+        "prefix": prefix,
+        "guard": f"FBDSL_{prefix.upper()}_H",
+        "banner": f"Generated by fbdsl from {comment_text(Path(ctl.span.file).name)} "
+                  f"(switching controller {comment_text(ctl.name)}, fixed point). Do not "
+                  "edit: edit the .rules files and regenerate.",
+        "header_name": f"{prefix}.h",
+        "inputs": [fields(members_in[n], comment_text(f"{n}: Q{api[n]}")) for n in crisp],
+        "outputs": [fields(members_out[n], comment_text(
+            f"{n}: Q{mp.results[n].frac}, error <= {fr.error_text(mp.results[n].err)}"
+            if n != "mode" else "mode: the mode id")) for n in ctl.result_names],
+        "state": [fields(mg.state[v.name], comment_text(
+            f"{v.name}: Q{state_frac[v.name]} " + STATE_DOC.get(v.name, "seconds")))
+            for v in m.state],
+        "state_init": [f"s->{mg.state[v.name]} = "
+                       f"{lit(fr.quantize(v.initial, state_frac[v.name]))};" for v in m.state],
+        "modes": [fields(mangle([md.name for md in m.modes])[md.name],
+                         comment_text(f"{md.name}: {md.kind.value}")) for md in m.modes],
+        "input_names": [c_string(n) for n in crisp],
+        "output_names": [c_string(n) for n in ctl.result_names],
+        "state_names": [c_string(v.name) for v in m.state],
+        "mode_names": [c_string(md.name) for md in m.modes],
+        "input_fracs": ", ".join(str(api[n]) for n in crisp),
+        "output_fracs": ", ".join(str(mp.results[n].frac) for n in ctl.result_names),
+        "state_fracs": ", ".join(str(state_frac[v.name]) for v in m.state),
+        "time_frac": mp.time_frac,
+        "time_cap": fr.error_text(mp.time_cap * 2.0 ** -mp.time_frac),
+        "helpers": helpers,
+        "tables": [text for _, text in mg.tables.values()],
+        "functions": [f.replace("PREFIX_", f"{prefix}_") for f in mg.functions],
+        "body": body,
+        "batch_in": [f"x.{members_in[n]} = in[{prefix}_IN_{members_in[n]}][i];" for n in crisp],
+        "batch_out": [f"out[{prefix}_OUT_{members_out[n]}][i] = y.{members_out[n]};"
+                      for n in ctl.result_names],
+        "controller": prefix_of(ctl),
+    }
+    c = Namespace(code)
+    env = environment()
+    return {f"{prefix}.h": env.get_template("fixed_machine.h.j2").render(c=c),
+            f"{prefix}.c": env.get_template("fixed_machine.c.j2").render(c=c)}
+
+
+def generate_unit(ctl: ir.Controller) -> dict[str, str]:
+    """The fixed-point unit of any controller: stateless (:func:`fixed.generate`) or
+    switching (:func:`generate`)."""
+    return generate(ctl) if ctl.machine is not None else fixed.generate(ctl)
+
+
+def write(ctl: ir.Controller, out_dir: str | Path) -> list[Path]:
+    """Write the fixed-point unit of any controller into ``out_dir`` atomically."""
+    from fbdsl.fsutil import write_atomic
+
+    paths = []
+    for name, text in generate_unit(ctl).items():
+        write_atomic(Path(out_dir) / name, text)
+        paths.append(Path(out_dir) / name)
+    return paths
+
+
+def describe_unit(ctl: ir.Controller) -> str:
+    """What the fixed-point analysis decided, for ``fbdsl explain --real fixed``."""
+    if ctl.machine is None:
+        return fr.describe(fr.plan(ctl))
+    mp = plan(ctl)
+    head = (f"fixed-point plan of switching controller '{ctl.name}': times in ticks of "
+            f"2^-{mp.time_frac} s (saturating at {mp.time_cap * 2.0 ** -mp.time_frac:g} s), "
+            f"wheel speeds Q{mp.v_frac}")
+    lines = [head]
+    for md in ctl.machine.modes:
+        if md.id in mp.modes:
+            lines.append(f"mode {md.name}:")
+            lines += ["  " + line for line in fr.describe(mp.modes[md.id]).splitlines()]
+    lines.append("results and worst-case absolute error (any mode):")
+    for name, v in mp.results.items():
+        lines.append(f"  {name}: Q{v.frac}, error <= {fr.error_text(v.err)}")
+    return "\n".join(lines)
