@@ -95,15 +95,14 @@ def test_against_the_reference_machine() -> None:
         assert np.abs(a["v_left"] - b["v_left"]).max() <= fx.plan.results["v_left"].err
     for name in ("tg_phase", "tg_blocked", "mode"):
         assert np.array_equal(sf[name], sr[name])
-    # a timer drifts by at most one tick's rounding of dt per step (150 steps)
-    drift = np.abs(sf["time_in_mode"] - sr["time_in_mode"]).max()
-    assert drift <= 150 * 2.0 ** -fx.plan.time_frac
+    # dt = 0.05 s is a whole number of microsecond ticks: timers equal the reference's
+    assert np.abs(sf["time_in_mode"] - sr["time_in_mode"]).max() < 1e-9
 
 
 def test_explain_and_header_state_the_formats(capsys) -> None:
     assert main(["explain", str(RULES / "koala_fb_wall.rules"), "--real", "fixed"]) == 0
     out = capsys.readouterr().out
-    assert re.search(r"times in ticks of 2\^-\d+ s", out) and "mode fb:" in out
+    assert "times in integer microseconds" in out and "mode fb:" in out
     header = fixed_machine.generate_unit(controller("koala_fb_wall"))["koala_fb_wall_fixed.h"]
     assert "koala_fb_wall_fixed_init" in header and "_state_frac" in header
 
@@ -151,16 +150,19 @@ def test_driver_runs_consecutive_steps(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_harness_switching_runs_like_the_c_backend() -> None:
+@pytest.mark.parametrize("name", SWITCHING)
+def test_harness_switching_runs_like_the_c_backend(name: str) -> None:
+    """The corridor: both controllers switch (F-B -> wall/nav and back); the switches are
+    at the same steps as the double build's (timers in exact microsecond ticks)."""
     from fbdsl.sim.run import simulate
     from fbdsl.sim.scenario import load_scenario
 
-    ctl, sc = controller("koala_fb_improved"), load_scenario("corridor", {})
+    ctl, sc = controller(name), load_scenario("corridor", {})
     c = simulate(ctl, sc, backend="c", seed=0)
     fx = simulate(ctl, sc, backend="c-fixed", seed=0)
     for key in ("success", "collisions", "time_s"):
         assert fx.metrics[key] == c.metrics[key], key
     a, b = c.trajectory[-1], fx.trajectory[-1]
     assert np.hypot(a["x"] - b["x"], a["y"] - b["y"]) < 5.0
-    assert [s["to"] if isinstance(s, dict) else s for s in fx.to_json()["switches"]] == \
-        [s["to"] if isinstance(s, dict) else s for s in c.to_json()["switches"]]
+    switches = fx.to_json()["switches"]
+    assert switches and switches == c.to_json()["switches"]

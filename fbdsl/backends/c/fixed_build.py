@@ -112,8 +112,9 @@ class CFixedEvaluator:
 
 class CFixedMachine:
     """The :class:`~fbdsl.evaluator.StatefulEvaluator` of a switching controller's
-    fixed-point unit: float64 state arrays (``Machine.state``, in seconds and mode ids)
-    converted to the ``int32`` state structs and back around each ``step_batch``."""
+    fixed-point unit: float64 state arrays (``Machine.state``: seconds, degrees, ids)
+    converted to the ``int32`` state structs (microseconds, Q-format heading, ids) and
+    back around each ``step_batch``."""
 
     backend = "c-fixed"
 
@@ -129,7 +130,7 @@ class CFixedMachine:
         self._in = list(ctl.crisp_inputs)
         self._fracs = {i.name: fr.input_format(i, 0.0).frac for i in self._in}
         self._state = [v.name for v in m.state]
-        self._state_frac = np.array([self.plan.state_frac(n) for n in self._state])
+        self._state_scale = [self.plan.state_scale(n) for n in self._state]
         self._initial = [v.initial for v in m.state]
         self._batch = getattr(self.lib, f"{prefix}_step_batch")
         self._batch.argtypes = [ctypes.c_size_t, ctypes.c_void_p,
@@ -150,7 +151,7 @@ class CFixedMachine:
                            f"{', '.join(missing)}")
         packed = np.empty((n, len(self._state)), dtype=np.int32)
         for k, name in enumerate(self._state):
-            packed[:, k] = np.round(state[name] * 2.0 ** self._state_frac[k]).astype(np.int32)
+            packed[:, k] = np.round(state[name] * self._state_scale[k]).astype(np.int32)
         cols = [np.ascontiguousarray(to_fixed(i, self._fracs[i.name], np.broadcast_to(
             np.asarray(inputs[i.name], dtype=np.float64), (n,)))) for i in self._in]
         outs = [np.empty(n, dtype=np.int32) for _ in ir.Machine.RESULTS]
@@ -158,7 +159,7 @@ class CFixedMachine:
         res = (ctypes.c_void_p * len(outs))(*[o.ctypes.data for o in outs])
         self._batch(n, packed.ctypes.data, ins, res)
         for k, name in enumerate(self._state):
-            state[name][...] = packed[:, k] * 2.0 ** -self._state_frac[k]
+            state[name][...] = packed[:, k] / self._state_scale[k]
         return {name: o.astype(np.float64) * 2.0 ** -self.plan.results[name].frac
                 for name, o in zip(ir.Machine.RESULTS, outs)}
 

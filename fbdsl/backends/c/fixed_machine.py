@@ -7,10 +7,12 @@ controller gets ``static void fx_run_<id>(in, r)``, its sub-controller's fixed-p
 sanitized inputs a transition condition reads gets ``static void fx_read_<id>(in, x)``;
 ``<name>_step(s, in, out)`` runs the transitions out of the current mode and then the mode.
 
-Times (``dt``, ``time_in_mode``, every ``hold_k``) are integer ticks of ``2**-time_frac``
-seconds, saturating at :data:`TIME_CAP_FACTOR` times the largest threshold (every
-comparison with a dwell or ``after`` is unchanged by the saturation, and no timer can
-overflow).  Conditions compare values aligned to a common format in 64 bits; degrees are
+Times (``time_in_mode``, every ``hold_k``, watch-turn-go's) are integer microseconds
+(:data:`TICKS_PER_S`): ``dt`` arrives in its input format and is rounded to whole ticks once
+per step, so the usual control periods and thresholds (0.05 s, 1 s, ...) are exact and a
+timer meets a threshold at exactly the step the decimal arithmetic says.  Timers saturate
+at :data:`TIME_CAP_FACTOR` times the largest threshold (no comparison with a dwell or
+``after`` changes, and no timer can overflow).  Conditions compare values aligned to a common format in 64 bits; degrees are
 Q30 as in the stateless unit.  A comparison whose operands come within their error bounds
 of each other, or a timer within a tick of its threshold, can decide a step earlier or
 later than the reference (as the float build can).  Not yet supported, refused with a
@@ -31,14 +33,21 @@ from fbdsl.backends.c.fixed import Field, Generator, Namespace, environment, lit
 
 #: Timers saturate at this many times the largest dwell/after (and at least 1 s).
 TIME_CAP_FACTOR = 2.0
+#: Timer ticks per second: decimal, so 0.05 s periods and 1 s thresholds are exact.
+TICKS_PER_S = 1_000_000
+
+
+def ticks(seconds: float) -> int:
+    """``seconds`` in whole timer ticks (rounded to nearest)."""
+    return fr.quantize(seconds * TICKS_PER_S, 0)
 
 STATE_DOC = {
-    "mode": "(the current mode id)",
-    "tg_phase": "(watch-turn-go: 0 watch/go, 1 turning in place)",
-    "tg_target": "degrees (watch-turn-go: the heading a turn aims for)",
-    "tg_blocked": "(watch-turn-go: 1 when the turn was decided with speed <= 0)",
-    "tg_turn_left": "seconds (watch-turn-go: before the turn is given up)",
-    "tg_go_left": "seconds (watch-turn-go: the robot still goes straight)",
+    "mode": "the current mode id",
+    "tg_phase": "watch-turn-go: 0 watch/go, 1 turning in place",
+    "tg_target": "watch-turn-go: the heading a turn aims for (degrees, the headings' Q)",
+    "tg_blocked": "watch-turn-go: 1 when the turn was decided with speed <= 0",
+    "tg_turn_left": "watch-turn-go: microseconds before the turn is given up",
+    "tg_go_left": "watch-turn-go: microseconds the robot still goes straight",
 }
 
 #: Comparison operators -> C (integers aligned to one format).
@@ -53,7 +62,6 @@ class MachinePlan:
 
     ctl: ir.Controller
     own: fr.Plan                      # the parent's own inputs and condition expressions
-    time_frac: int
     time_cap: int                     # ticks
     modes: dict[int, fr.Plan]         # mode id -> its controller's plan
     reads: dict[int, list[str]]       # mode id -> sanitized inputs conditions read
@@ -63,9 +71,13 @@ class MachinePlan:
 
     def state_frac(self, name: str) -> int:
         """The format of a state variable: ids and flags Q0, headings, times."""
+        return self.angle_frac if name == "tg_target" else 0
+
+    def state_scale(self, name: str) -> float:
+        """Integer per unit of a state variable (ids 1, heading 2^frac, times ticks/s)."""
         if name in ("mode", "tg_phase", "tg_blocked"):
-            return 0
-        return self.angle_frac if name == "tg_target" else self.time_frac
+            return 1.0
+        return 2.0 ** self.angle_frac if name == "tg_target" else float(TICKS_PER_S)
 
 
 def _check_inputs(ctl: ir.Controller) -> None:
@@ -144,7 +156,9 @@ def plan(ctl: ir.Controller) -> MachinePlan:
             steer = max(abs(res["steer"].lo), abs(res["steer"].hi))
             top = max(top, tg.go_step, 2.0 * steer / tg.turn_rate + 0.5)
     cap = TIME_CAP_FACTOR * top
-    time_frac = fr.frac_for(cap + max(abs(dt.lo), abs(dt.hi)), m.span, "a timer")
+    if (cap + max(abs(dt.lo), abs(dt.hi))) * TICKS_PER_S > fr.LIMIT:
+        raise fr.refuse(f"timers up to {cap:g} s do not fit 32-bit microsecond ticks",
+                        m.span)
     # What each driving mode gives as wheel speeds: (result, or None for +-turn_speed).
     speeds: list[tuple[fr.Fixed | None, float]] = []
     for md in m.modes:
@@ -162,7 +176,7 @@ def plan(ctl: ir.Controller) -> MachinePlan:
     results = {name: fr.Fixed(v_frac, lo, hi, err) for name in ("v_left", "v_right")}
     results["mode"] = fr.Fixed(0, 0.0, float(len(m.modes) - 1), 0.0)
     angle_frac = fr.frac_for(3.0 * 180.0 + 1.0, m.span, "a heading difference")
-    return MachinePlan(ctl, own, time_frac, fr.quantize(cap, time_frac), modes, reads,
+    return MachinePlan(ctl, own, ticks(cap), modes, reads,
                        v_frac, results, angle_frac)
 
 
@@ -264,8 +278,8 @@ class _MachineGen:
                 own |= {n.name for n in ir.expr_nodes(inp.expr) if isinstance(n, ir.Var)}
         g.inputs(self.members_in, own)
         dtf = mp.own.inputs["dt"]
-        dt = g.rescale(f"(int64_t){g.var['dt']}", dtf.frac, mp.time_frac)
-        g.emit(f"const int32_t dt = {dt};  /* Q{mp.time_frac} ticks */")
+        dt = g.rescale(f"(int64_t){g.var['dt']} * {TICKS_PER_S}", dtf.frac, 0)
+        g.emit(f"const int32_t dt = {dt};  /* microseconds */")
         g.emit("int fired = -1;")
         g.emit("int32_t v_left = 0;")
         g.emit("int32_t v_right = 0;")
@@ -291,10 +305,10 @@ class _MachineGen:
                 g.emit(f"{hold} = ok ? {tadd.format(hold)} : 0;", 3)
                 tests = ["fired < 0", "ok"]
                 if t.after > 0.0:
-                    tests.append(f"{hold} >= {lit(fr.quantize(t.after, mp.time_frac))}")
+                    tests.append(f"{hold} >= {lit(ticks(t.after))}")
                 if m.modes[t.target].kind is not ir.ModeKind.HALT and md.dwell > 0.0:
                     tests.append(f"{self.s('time_in_mode')} >= "
-                                 f"{lit(fr.quantize(md.dwell, mp.time_frac))}")
+                                 f"{lit(ticks(md.dwell))}")
                 g.emit(f"if ({' && '.join(tests)}) {{", 3)
                 g.emit(f"fired = {t.target};  /* -> {comment_text(m.modes[t.target].name)} */",
                        4)
@@ -344,7 +358,7 @@ class _MachineGen:
         g, mp, s = self.gen, self.mp, self.s
         tg, p = md.turn_go, mp.modes[md.id]
         assert tg is not None
-        A, T, V = mp.angle_frac, mp.time_frac, mp.v_frac
+        A, V = mp.angle_frac, mp.v_frac
         names = list(p.ctl.result_names)
         sf, vf = p.results["steer"], p.results["speed"]
         hf = mp.own.inputs[tg.heading]
@@ -380,7 +394,7 @@ class _MachineGen:
         g.emit("}", 3)
         g.emit(f"{s('tg_phase')} = 0;", 3)
         g.emit(f"{s('tg_go_left')} = {s('tg_blocked')} != 0 ? "
-               f"{lit(fr.quantize(tg.go_step, T))} : 0;", 3)
+               f"{lit(ticks(tg.go_step))} : 0;", 3)
         g.emit("}", 2)
         g.emit(f"fx_run_{md.id}(in, r);", 2)
         speed = f"r[{names.index('speed')}]"
@@ -395,11 +409,11 @@ class _MachineGen:
             f"steer * {lit(1 << (A - sf.frac))}"
         g.emit(f"{s('tg_target')} = (int32_t)(heading + {target});", 3)
         g.emit(f"{s('tg_blocked')} = {speed} <= 0;", 3)
-        k = 2.0 / tg.turn_rate
+        k = 2.0 / tg.turn_rate * TICKS_PER_S          # ticks per degree of steer
         fk = fr.constant_format(k)
-        ticks = g.rescale64(f"(steer < 0 ? -steer : steer) * {lit(fr.quantize(k, fk))}",
-                            sf.frac + fk, T)
-        g.emit(f"{s('tg_turn_left')} = fx_clamp32({ticks} + {lit(fr.quantize(0.5, T))}, "
+        left = g.rescale64(f"(steer < 0 ? -steer : steer) * {lit(fr.quantize(k, fk))}",
+                           sf.frac + fk, 0)
+        g.emit(f"{s('tg_turn_left')} = fx_clamp32({left} + {lit(ticks(0.5))}, "
                f"(-{cap}), {cap});", 3)
         turn("steer", 3)
         g.emit("} else {", 2)
@@ -451,7 +465,7 @@ def generate(ctl: ir.Controller) -> dict[str, str]:
             f"{n}: Q{mp.results[n].frac}, error <= {fr.error_text(mp.results[n].err)}"
             if n != "mode" else "mode: the mode id")) for n in ctl.result_names],
         "state": [fields(mg.state[v.name], comment_text(
-            f"{v.name}: Q{state_frac[v.name]} " + STATE_DOC.get(v.name, "seconds")))
+            f"{v.name}: " + STATE_DOC.get(v.name, "microseconds")))
             for v in m.state],
         "state_init": [f"s->{mg.state[v.name]} = "
                        f"{lit(fr.quantize(v.initial, state_frac[v.name]))};" for v in m.state],
@@ -464,8 +478,7 @@ def generate(ctl: ir.Controller) -> dict[str, str]:
         "input_fracs": ", ".join(str(api[n]) for n in crisp),
         "output_fracs": ", ".join(str(mp.results[n].frac) for n in ctl.result_names),
         "state_fracs": ", ".join(str(state_frac[v.name]) for v in m.state),
-        "time_frac": mp.time_frac,
-        "time_cap": fr.error_text(mp.time_cap * 2.0 ** -mp.time_frac),
+        "time_cap": f"{mp.time_cap / TICKS_PER_S:g}",
         "helpers": helpers,
         "tables": [text for _, text in mg.tables.values()],
         "functions": [f.replace("PREFIX_", f"{prefix}_") for f in mg.functions],
@@ -503,9 +516,9 @@ def describe_unit(ctl: ir.Controller) -> str:
     if ctl.machine is None:
         return fr.describe(fr.plan(ctl))
     mp = plan(ctl)
-    head = (f"fixed-point plan of switching controller '{ctl.name}': times in ticks of "
-            f"2^-{mp.time_frac} s (saturating at {mp.time_cap * 2.0 ** -mp.time_frac:g} s), "
-            f"wheel speeds Q{mp.v_frac}")
+    head = (f"fixed-point plan of switching controller '{ctl.name}': times in integer "
+            f"microseconds (saturating at {mp.time_cap / TICKS_PER_S:g} s), wheel speeds "
+            f"Q{mp.v_frac}, headings Q{mp.angle_frac}")
     lines = [head]
     for md in ctl.machine.modes:
         if md.id in mp.modes:
