@@ -27,10 +27,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from fbdsl.backends.c import controller as c_backend
+from fbdsl.backends import c as c_backend
 from fbdsl.backends.c import build as cbuild
-from fbdsl.tools.bench import c_instructions_per_step, koala_rows
 from fbdsl.lang.frontend import compile_file
+from fbdsl.tools.bench import c_instructions_per_step, koala_rows
 
 KOALA = ROOT / "rules" / "koala_fb.rules"
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off"]

@@ -61,12 +61,12 @@ def generate(ctl, target: str, real: str = "double") -> dict[str, str]:  # noqa:
     """File name -> generated text for one controller and target (numpy, c or all)."""
     files: dict[str, str] = {}
     if target in ("numpy", "all"):
-        from fbdsl.backends.numpy import controller as numpy_backend
+        from fbdsl.backends import numpy as numpy_backend
 
         files[f"{ctl.name}.py"] = numpy_backend.generate(ctl)
     if target in ("c", "all"):
         try:
-            from fbdsl.backends.c import controller as c_backend
+            from fbdsl.backends import c as c_backend
         except ImportError:
             raise UsageError("the C target is not available in this build") from None
         files.update(c_backend.generate(ctl, real=real))

@@ -10,8 +10,10 @@ Numeric semantics of every node are defined once, by ``fbdsl.semantics.reference
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
+from typing import TypeVar
 
 from fbdsl.diagnostics import Span
 
@@ -92,7 +94,7 @@ class Side(Enum):
 
 
 class Area(Enum):
-    I = "I"        # front        # noqa: E741
+    I = "I"        # front
     II = "II"      # front-side
     III = "III"    # rear-side
     IV = "IV"      # rear
@@ -459,14 +461,130 @@ def condition_nodes(c: Condition) -> list[CondNode]:
 
 
 def expr_nodes(e: CondNode) -> list[CondNode]:
-    """``e`` and its sub-expressions, pre-order."""
+    """``e`` and its sub-expressions, pre-order (iterative: any depth)."""
+    out: list[CondNode] = []
+    stack: list[CondNode] = [e]
+    while stack:
+        node = stack.pop()
+        out.append(node)
+        if isinstance(node, Neg):
+            stack.append(node.operand)
+        elif isinstance(node, BinOp):
+            stack += (node.right, node.left)
+        elif isinstance(node, Call):
+            stack.extend(reversed(node.args))
+    return out
+
+
+T = TypeVar("T")
+
+
+def _expr_children(e: CondNode) -> tuple[CondNode, ...]:
     if isinstance(e, Neg):
-        return [e, *expr_nodes(e.operand)]
+        return (e.operand,)
     if isinstance(e, BinOp):
-        return [e, *expr_nodes(e.left), *expr_nodes(e.right)]
+        return (e.left, e.right)
     if isinstance(e, Call):
-        return [e, *(n for a in e.args for n in expr_nodes(a))]
-    return [e]
+        return e.args
+    return ()
+
+
+def _antecedent_children(a: Antecedent) -> tuple[Antecedent, ...]:
+    if isinstance(a, Not):
+        return (a.operand,)
+    if isinstance(a, And | Or):
+        return a.operands
+    if isinstance(a, Is):
+        return ()
+    raise TypeError(f"not an antecedent node: {a!r}")
+
+
+def _fold(root: object, children: Callable[[object], tuple[object, ...]],
+          visit: Callable[[object, list[T]], T]) -> T:
+    results: list[T] = []
+    stack: list[tuple[object, bool]] = [(root, False)]
+    while stack:
+        node, expanded = stack.pop()
+        kids = children(node)
+        if expanded or not kids:
+            n = len(kids)
+            args = results[len(results) - n:]
+            del results[len(results) - n:]
+            results.append(visit(node, args))
+        else:
+            stack.append((node, True))
+            stack.extend((k, False) for k in reversed(kids))
+    return results[0]
+
+
+def fold_expr(e: CondNode, visit: Callable[[CondNode, list[T]], T]) -> T:
+    """``visit(node, [the results of its operands])`` for every node of ``e``, operands
+    first and left to right (the order a recursive renderer visits them), without
+    recursion: an expression of any depth folds."""
+    return _fold(e, _expr_children, visit)  # type: ignore[arg-type]
+
+
+def fold_antecedent(a: Antecedent, visit: Callable[[Antecedent, list[T]], T]) -> T:
+    """:func:`fold_expr` for antecedents (``Not``/``And``/``Or`` over ``Is`` leaves)."""
+    return _fold(a, _antecedent_children, visit)  # type: ignore[arg-type]
+
+
+def expr_vars(e: CondNode) -> list[str]:
+    """The names of the variables (``Var``) ``e`` reads, in pre-order, repeats included."""
+    return [n.name for n in expr_nodes(e) if isinstance(n, Var)]
+
+
+def antecedent_nodes(a: Antecedent) -> list[Antecedent]:
+    """``a`` and its sub-antecedents, pre-order (iterative: any depth)."""
+    out: list[Antecedent] = []
+    stack: list[Antecedent] = [a]
+    while stack:
+        node = stack.pop()
+        out.append(node)
+        if isinstance(node, Not):
+            stack.append(node.operand)
+        elif isinstance(node, And | Or):
+            stack.extend(reversed(node.operands))
+        elif not isinstance(node, Is):
+            raise TypeError(f"not an antecedent node: {node!r}")
+    return out
+
+
+def antecedent_leaves(a: Antecedent) -> list[Is]:
+    """The ``var is set`` tests of an antecedent, left to right."""
+    return [n for n in antecedent_nodes(a) if isinstance(n, Is)]
+
+
+def antecedent_key(a: Antecedent) -> object:
+    """A hashable value equal for antecedents that differ only in their spans (so equal
+    tests can share one computed degree)."""
+
+    def visit(node: Antecedent, kids: list[object]) -> object:
+        if isinstance(node, Is):
+            return ("is", node.var, node.set, tuple(h.value for h in node.hedges))
+        if isinstance(node, Not):
+            return ("not", kids[0])
+        return (type(node).__name__, tuple(kids))
+
+    return fold_antecedent(a, visit)
+
+
+def derived_closure(inputs: tuple[Input, ...], used: set[str]) -> set[str]:
+    """``used`` plus every input the derived inputs among them are computed from,
+    transitively (a derived input reads only inputs declared before it)."""
+    used = set(used)
+    for inp in reversed(inputs):
+        if inp.name in used and inp.expr is not None:
+            used |= set(expr_vars(inp.expr))
+    return used
+
+
+def used_inputs(ctl: Controller) -> set[str]:
+    """The names of the inputs a controller's rules and commands read, directly or
+    through derived inputs."""
+    used = {leaf.var for r in ctl.rules for leaf in antecedent_leaves(r.antecedent)}
+    used |= {v for c in ctl.commands for v in expr_vars(c.expr)}
+    return derived_closure(ctl.inputs, used)
 
 
 def reads_values(e: CondNode) -> bool:

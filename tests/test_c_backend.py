@@ -37,9 +37,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fbdsl import ir
+from fbdsl.backends import c as c_backend
 from fbdsl.backends import evaluator
-from fbdsl.backends.c import controller as c_backend
 from fbdsl.backends.c import build as cbuild
+from fbdsl.backends.c import writer as c_writer
 from fbdsl.lang.frontend import compile_file, compile_text
 from fbdsl.semantics.reference import ReferenceEvaluator
 
@@ -442,7 +443,7 @@ def test_literals_are_exact(tmp_path, real):
     else:
         expected = [struct.unpack("<Q", struct.pack("<d", v))[0] for v in values]
         ctype, utype, fmt = "double", "uint64_t", "%016llx"
-    lits = ",\n".join(c_backend.c_literal(v, real) for v in values)
+    lits = ",\n".join(c_writer.c_literal(v, real) for v in values)
     cast = "(unsigned long)" if real == "float" else "(unsigned long long)"
     prog = f"""#include <stdio.h>
 #include <stdint.h>
@@ -466,12 +467,12 @@ int main(void) {{
 
 
 def test_short_decimals_stay_readable():
-    assert c_backend.c_literal(60.0) == "60.0"
-    assert c_backend.c_literal(-112.5) == "(-112.5)"
-    assert c_backend.c_literal(0.5, "float") == "0.5f"
-    assert c_backend.c_literal(0.1) == "0x1.999999999999ap-4"     # not exact in decimal
-    assert c_backend.c_literal(0.1, "float") == "0x1.99999ap-4f"
-    assert c_backend.c_literal(math.nan) == "(0.0 / 0.0)"
+    assert c_writer.c_literal(60.0) == "60.0"
+    assert c_writer.c_literal(-112.5) == "(-112.5)"
+    assert c_writer.c_literal(0.5, "float") == "0.5f"
+    assert c_writer.c_literal(0.1) == "0x1.999999999999ap-4"     # not exact in decimal
+    assert c_writer.c_literal(0.1, "float") == "0x1.99999ap-4f"
+    assert c_writer.c_literal(math.nan) == "(0.0 / 0.0)"
 
 
 # ----------------------------------------------------------------------------- names
@@ -480,22 +481,22 @@ def test_short_decimals_stay_readable():
 def test_mangle_is_safe_distinct_and_deterministic():
     names = ["int", "return", "_Bool", "int_", "v_int_", "size_t", "a__b", "NULL", "class",
              "FBDSL_X", "L0", "phi_left", "double", "uint8_t", "INT8_MAX", "errno", "M_PI"]
-    m = c_backend.mangle(names)
-    assert m == c_backend.mangle(list(names))
+    m = c_writer.mangle(names)
+    assert m == c_writer.mangle(list(names))
     assert len(set(m.values())) == len(names)
-    assert all(c_backend.is_safe_ident(v) for v in m.values())
+    assert all(c_writer.is_safe_ident(v) for v in m.values())
     for safe in ["int_", "v_int_", "L0", "phi_left"]:
         assert m[safe] == safe                 # names a user wrote verbatim never move
     assert m["int"] not in names and m["_Bool"] not in names
     # Order-independent for the verbatim names, deterministic for the rest.
-    assert c_backend.mangle(list(reversed(names)))["int_"] == "int_"
+    assert c_writer.mangle(list(reversed(names)))["int_"] == "int_"
 
 
 def test_mangle_collisions_after_mangling():
-    m = c_backend.mangle(["a__b", "a_0_b", "a___b", "v_int_", "int", "v_int__2"])
+    m = c_writer.mangle(["a__b", "a_0_b", "a___b", "v_int_", "int", "v_int__2"])
     assert len(set(m.values())) == 6
     assert m["a_0_b"] == "a_0_b" and m["v_int_"] == "v_int_"
-    assert all(c_backend.is_safe_ident(v) for v in m.values())
+    assert all(c_writer.is_safe_ident(v) for v in m.values())
 
 
 RESERVED_RULES = """\
@@ -519,7 +520,7 @@ if NULL is very A and x__y is not somewhat A then out is B
 
 def test_reserved_names_compile_and_evaluate(tmp_path):
     ctl = compile_text(RESERVED_RULES, filename="int.rules")
-    assert c_backend.prefix_of(ctl) == "v_int"
+    assert c_writer.prefix_of(ctl) == "v_int"
     files = c_backend.generate(ctl)
     code = re.sub(r'/\*.*?\*/|"[^"]*"', "", "".join(files.values()), flags=re.DOTALL)
     predefined = {"__cplusplus", "__FAST_MATH__", "__FINITE_MATH_ONLY__", "__clang__",
@@ -533,7 +534,7 @@ def test_reserved_names_compile_and_evaluate(tmp_path):
     for name in ctl.result_names:
         np.testing.assert_allclose(got[name], ref[name], rtol=0, atol=DOUBLE_BOUND)
     # The original names stay available to C callers as strings.
-    assert '"_Bool"' in files[f"{c_backend.prefix_of(ctl)}.c"]
+    assert '"_Bool"' in files[f"{c_writer.prefix_of(ctl)}.c"]
 
 
 def _rename(node: object, old: str, new: str) -> object:
@@ -579,7 +580,7 @@ def test_nothing_from_a_rules_file_injects_text(tmp_path):
 
 def test_comment_text_neutralizes_comment_syntax():
     for evil in ["*/", "/*", "a*/b", "*//*", "??/", "x\\", "line\nbreak", "\u2028", "**//"]:
-        s = c_backend.comment_text(evil)
+        s = c_writer.comment_text(evil)
         assert "*/" not in s and "/*" not in s and "\\" not in s and "?" not in s
         assert "\n" not in s and s.isascii()
 

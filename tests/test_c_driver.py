@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fbdsl.backends.c import controller as c_backend
+from fbdsl.backends import c as c_backend
 from fbdsl.backends.c import build as cbuild
-from fbdsl.backends.numpy.controller import load as load_numpy
+from fbdsl.backends.numpy import load as load_numpy
 from fbdsl.lang.frontend import compile_file
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -32,10 +32,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fbdsl import ir
+from fbdsl.backends import c as c_backend
 from fbdsl.backends import evaluator
-from fbdsl.backends.c import controller as c_backend
-from fbdsl.backends.c import machine as c_machine
 from fbdsl.backends.c import build as cbuild
+from fbdsl.backends.c import machine as c_machine
+from fbdsl.backends.c import writer as c_writer
 from fbdsl.cli import main
 from fbdsl.lang.frontend import compile_file, compile_text
 from fbdsl.semantics.machine import COMPARE, ReferenceMachine, wrap_deg
@@ -215,8 +216,8 @@ def test_turn_go_wrap_edges_match_the_reference():
 @functools.cache
 def _wrap_library(real: str) -> ctypes.CDLL:
     """fb_wrap of the helpers template, made callable from Python."""
-    module = c_backend._environment().get_template("helpers.c.j2").make_module(
-        {"R": real, **c_backend._helper_literals(real)})
+    module = c_writer.environment().get_template("helpers.c.j2").make_module(
+        {"R": real, **c_writer.helper_literals(real)})
     text = (str(module.fb_wrap()) + f"\n{real} wrap_test({real} a);\n"
             f"{real} wrap_test({real} a) {{ return fb_wrap(a); }}\n")
     tmp = Path(tempfile.mkdtemp(prefix="fbdsl-wrap-"))

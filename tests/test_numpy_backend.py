@@ -16,10 +16,11 @@ import numpy as np
 import pytest
 
 from fbdsl import ir
-from fbdsl.semantics import setmath
 from fbdsl.backends import evaluator
-from fbdsl.backends.numpy import controller as nb
+from fbdsl.backends import numpy as nb
+from fbdsl.backends.numpy import writer as nw
 from fbdsl.lang.frontend import compile_file, compile_text
+from fbdsl.semantics import setmath
 
 ROOT = Path(__file__).resolve().parent.parent
 KOALA = ROOT / "rules" / "koala_fb.rules"
@@ -52,7 +53,7 @@ def test_generated_source_is_deterministic(koala):
 
 def test_generated_source_does_not_depend_on_the_process(koala):
     code = ("import sys; from fbdsl.lang.frontend import compile_file; "
-            "from fbdsl.backends.numpy.controller import generate; "
+            "from fbdsl.backends.numpy import generate; "
             f"sys.stdout.write(generate(compile_file({str(KOALA)!r})))")
     for seed in ("1", "2"):
         env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(ROOT)}
@@ -89,14 +90,14 @@ def test_block_is_straight_line(koala):
 
 
 def test_tables_cover_every_enum_member():
-    assert set(nb.SHAPES) == set(ir.Shape)
-    assert set(nb.HEDGES) == set(ir.Hedge)
-    assert set(nb.AND_OPS) == set(ir.AndOp)
-    assert set(nb.OR_OPS) == set(ir.OrOp)
-    assert set(nb.IMPLICATIONS) == set(ir.Implication)
-    assert set(nb.AGGREGATIONS) == set(ir.Aggregation)
-    assert set(nb.DEFUZZIFIERS) == set(ir.Defuzz)
-    assert set(nb.FUNCTIONS) == set(ir.FUNCTIONS)
+    assert set(nw.SHAPES) == set(ir.Shape)
+    assert set(nw.HEDGES) == set(ir.Hedge)
+    assert set(nw.AND_OPS) == set(ir.AndOp)
+    assert set(nw.OR_OPS) == set(ir.OrOp)
+    assert set(nw.IMPLICATIONS) == set(ir.Implication)
+    assert set(nw.AGGREGATIONS) == set(ir.Aggregation)
+    assert set(nw.DEFUZZIFIERS) == set(ir.Defuzz)
+    assert set(nw.FUNCTIONS) == set(ir.FUNCTIONS)
 
 
 def test_unhandled_nodes_fail_loudly_naming_backend_and_node(koala):
@@ -145,7 +146,7 @@ def test_scalars_broadcast_and_missing_inputs_raise(koala):
 
 
 def test_large_batches_span_several_blocks(koala):
-    n = 3 * nb.BLOCK_ROWS + 7
+    n = 3 * nw.BLOCK_ROWS + 7
     batch = _batch(koala, n, seed=5)
     whole = nb.load(koala).evaluate(batch)
     tail = nb.load(koala).evaluate({k: v[-7:] for k, v in batch.items()})

@@ -28,8 +28,9 @@ from hypothesis import strategies as st
 
 from fbdsl import ir
 from fbdsl.backends import evaluator
-from fbdsl.backends.numpy import controller as nb
+from fbdsl.backends import numpy as nb
 from fbdsl.backends.numpy import machine as nm
+from fbdsl.backends.numpy import writer as nw
 from fbdsl.cli import main
 from fbdsl.lang.frontend import compile_file, compile_text
 from fbdsl.semantics.machine import COMPARE, ReferenceMachine, wrap_deg
@@ -194,7 +195,7 @@ def test_after_an_avoidance_turn_the_robot_goes_for_go_step():
 
 
 def test_generated_wrap_equals_the_while_loops():
-    ns = nb.exec_source(switch(), nb.generate(switch()))
+    ns = nw.exec_source(switch(), nb.generate(switch()))
     edges = [180.0, -180.0, 540.0, -540.0, 900.0, -900.0, 360.0, -360.0, 0.0, -0.0,
              720.0, -720.0, 1e6, -1e6, 1e6 + 0.5, 179.99999999999997]
     rng = np.random.default_rng(0)
@@ -258,12 +259,12 @@ def test_machinegen_covers_what_it_claims(tmp_path):
         text = (tmp_path / str(seed) / "machine.rules").read_text()
         seen.update(md.kind.value for md in m.modes)
         seen.update(f"cond:{type(n).__name__}" for t in m.transitions
-                    for n in nm._cond_nodes(t.condition))
+                    for n in ir.condition_nodes(t.condition))
         seen.update(f"bool:{c.op}" for t in m.transitions for c in _bools(t.condition))
-        seen.update(f"call:{n.func}" for t in m.transitions for n in nm._cond_nodes(t.condition)
+        seen.update(f"call:{n.func}" for t in m.transitions for n in ir.condition_nodes(t.condition)
                     if isinstance(n, ir.Call))
         seen.update(f"scope:{'own' if n.scope is None else 'mode'}" for t in m.transitions
-                    for n in nm._cond_nodes(t.condition) if isinstance(n, ir.ScopedVar))
+                    for n in ir.condition_nodes(t.condition) if isinstance(n, ir.ScopedVar))
         if "*" in text:
             seen.add("star")
         if any(md.dwell for md in m.modes):
@@ -476,7 +477,7 @@ def test_source_is_deterministic_and_self_describing():
         assert src.count(name) == 1
     assert "STATE = " + repr(tuple(v.name for v in switch().machine.state)) in src
     code = ("import sys; from fbdsl.lang.frontend import compile_file; "
-            "from fbdsl.backends.numpy.controller import generate; "
+            "from fbdsl.backends.numpy import generate; "
             f"sys.stdout.write(generate(compile_file({str(SWITCH)!r})))")
     for seed in ("1", "2"):
         env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(ROOT)}

@@ -21,7 +21,7 @@ def evaluator(ctl: Controller, backend: str = "numpy", **options: Any) -> Evalua
 
         return ReferenceEvaluator(ctl)
     if backend == "numpy":
-        from fbdsl.backends.numpy.controller import load
+        from fbdsl.backends.numpy import load
 
         return load(ctl)
     if backend == "c":

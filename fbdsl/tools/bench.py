@@ -94,12 +94,13 @@ def c_instructions_per_step(ctl: ir.Controller, steps: int = 2000) -> tuple[floa
     """Instructions inside ``<name>_step`` per call, counted by callgrind (or why not)."""
     if shutil.which("valgrind") is None:
         return None, "valgrind is not installed: no instruction count"
-    from fbdsl.backends.c import controller as c_backend
+    from fbdsl.backends import c as c_backend
+    from fbdsl.backends.c import writer as c_writer
     from fbdsl.backends.c.build import compiler
 
     files = c_backend.generate(ctl)
-    cname = c_backend.prefix_of(ctl)
-    in_members, out_members = c_backend.members(ctl)
+    cname = c_writer.prefix_of(ctl)
+    in_members, out_members = c_writer.members(ctl)
     lines = []
     for inp in ctl.crisp_inputs:
         span = inp.hi - inp.lo

@@ -12,20 +12,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from fbdsl import ir
+from fbdsl.ir_text import antecedent_text, condition_text
 
 
 def _fmt(x: float) -> str:
     return f"{x:.6g}"
-
-
-def _ante(a: ir.Antecedent) -> str:
-    if isinstance(a, ir.Is):
-        hedges = "".join(h.value + " " for h in a.hedges)
-        return f"{a.var} is {hedges}{a.set}"
-    if isinstance(a, ir.Not):
-        return f"not ({_ante(a.operand)})"
-    word = " and " if isinstance(a, ir.And) else " or "
-    return "(" + word.join(_ante(o) for o in a.operands) + ")"
 
 
 def _set(fs: ir.FuzzySet) -> str:
@@ -44,9 +35,9 @@ def describe(ctl: ir.Controller) -> list[str]:
     method = ops.method.value + (f", {ops.samples} samples" if ops.method is
                                  ir.Method.SAMPLED else "")
     lines = [f"controller {ctl.name}",
-             f"  conjunction {ops.and_op.value}, disjunction {ops.or_op.value}, implication "
+             (f"  conjunction {ops.and_op.value}, disjunction {ops.or_op.value}, implication "
              f"{ops.implication.value}, aggregation {ops.aggregation.value}, defuzzify "
-             f"{ops.defuzz.value} ({method})", ""]
+             f"{ops.defuzz.value} ({method})"), ""]
     if ctl.sensors:
         lines.append("sensors (side, area, alpha, theta, position; NEAR-like sets a_alpha, b_alpha)")
         for inp in ctl.crisp_inputs:
@@ -76,7 +67,7 @@ def describe(ctl: ir.Controller) -> list[str]:
     lines.append(f"rules ({len(ctl.rules)} after expanding connections)")
     for k, r in enumerate(ctl.rules):
         w = "" if r.weight == 1.0 else f" with {_fmt(r.weight)}"
-        lines.append(f"  #{k:<3} if {_ante(r.antecedent)} then {r.output} is {r.set}{w}"
+        lines.append(f"  #{k:<3} if {antecedent_text(r.antecedent)} then {r.output} is {r.set}{w}"
                      f"    [{r.origin}]")
     return lines
 
@@ -113,35 +104,8 @@ def explain(ctl: ir.Controller, inputs: Mapping[str, float] | None = None) -> st
 
 # ----------------------------------------------------------------------------- switching
 
-#: Precedence of condition-expression operators, for minimal parentheses.
-_PREC = {"+": 1, "-": 1, "*": 2, "/": 2}
-
-
-def _cexpr(e: ir.CondExpr, parent: int = 0) -> str:
-    """A condition expression as source-like text; a mode's value shows its mode."""
-    if isinstance(e, ir.Num):
-        return _fmt(e.value)
-    if isinstance(e, ir.ScopedVar):
-        return e.name if e.scope is None else f"{e.name}[{e.scope}]"
-    if isinstance(e, ir.Degree):
-        return f"degree({_ante(e.antecedent)})[{e.scope}]"
-    if isinstance(e, ir.Neg):
-        return "-" + _cexpr(e.operand, 3)  # type: ignore[arg-type]
-    if isinstance(e, ir.BinOp):
-        prec = _PREC[e.op]
-        text = f"{_cexpr(e.left, prec)} {e.op} {_cexpr(e.right, prec + 1)}"  # type: ignore
-        return f"({text})" if prec < parent else text
-    if isinstance(e, ir.Call):
-        return f"{e.func}({', '.join(_cexpr(a) for a in e.args)})"  # type: ignore[arg-type]
-    raise NotImplementedError(f"explain: unhandled condition expression {e!r}")
-
-
 def _cond(c: ir.Condition) -> str:
-    if isinstance(c, ir.Compare):
-        return f"{_cexpr(c.left)} {c.op} {_cexpr(c.right)}"
-    if c.op == "not":
-        return f"not {_cond(c.operands[0])}"
-    return f" {c.op} ".join(_cond(p) for p in c.operands)
+    return condition_text(c, _fmt)
 
 
 def _mode_line(m: ir.Mode) -> str:

@@ -38,7 +38,8 @@ import numpy as np
 import numpy.typing as npt
 
 from fbdsl import ir
-from fbdsl.backends.c import controller as c_backend
+from fbdsl.backends import c as c_backend
+from fbdsl.backends.c import writer as c_writer
 from fbdsl.evaluator import as_batch
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-ffp-contract=off", "-fno-fast-math")
@@ -105,7 +106,7 @@ def build(ctl: ir.Controller, real: str = "double", sanitize: str | None = None)
     for part in [_compiler_identity(argv), *flags, *(f"{n}\0{t}" for n, t in files.items())]:
         h.update(part.encode("utf-8"))
         h.update(b"\0\0")
-    prefix = c_backend.prefix_of(ctl)
+    prefix = c_writer.prefix_of(ctl)
     cache = cache_dir()
     lib = cache / f"{prefix}-{real}-{h.hexdigest()[:24]}.so"
     if lib.exists():
@@ -155,7 +156,7 @@ class _Loaded:
         self.controller = ctl
         self.library = library
         self.real = real
-        self.prefix = c_backend.prefix_of(ctl)
+        self.prefix = c_writer.prefix_of(ctl)
         self.lib = ctypes.CDLL(str(library))
         self.dtype = _NUMPY_REAL[real]
         self._in_names = [i.name for i in ctl.crisp_inputs]
@@ -167,7 +168,7 @@ class CEvaluator(_Loaded):
     def __init__(self, ctl: ir.Controller, library: Path, real: str = "double"):
         super().__init__(ctl, library, real)
         creal = _CTYPES_REAL[real]
-        members_in, members_out = c_backend.members(ctl)
+        members_in, members_out = c_writer.members(ctl)
         self._out_names = list(ctl.result_names)
         self._members_in = members_in
         self._members_out = members_out
@@ -264,7 +265,7 @@ class CMachine(_Loaded):
         self._initial = np.array([v.initial for v in m.state], dtype=np.float64)
         creal = _CTYPES_REAL[real]
         self.State = type("State", (ctypes.Structure,), {"_fields_": [
-            (name, creal) for name in c_backend.mangle(self._state_names).values()]})
+            (name, creal) for name in c_writer.mangle(self._state_names).values()]})
         assert ctypes.sizeof(self.State) == len(self._state_names) * ctypes.sizeof(creal)
         self._batch = getattr(self.lib, f"{self.prefix}_step_batch")
         self._batch.argtypes = [ctypes.c_size_t, ctypes.c_void_p,
@@ -284,7 +285,7 @@ class CMachine(_Loaded):
         """What ``<name>_init`` writes (for tests: it equals ``new_state``)."""
         s = self.State()
         self._init(ctypes.byref(s))
-        fields = c_backend.mangle(self._state_names)
+        fields = c_writer.mangle(self._state_names)
         return {name: float(getattr(s, fields[name])) for name in self._state_names}
 
     def step(self, state: dict[str, np.ndarray],

@@ -33,29 +33,25 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fbdsl import ir
-from fbdsl.semantics import reference
-from fbdsl.backends.c.controller import (
-    HELPERS,
+from fbdsl.backends.c.writer import (
     REAL_NOTES,
-    _ante_text,
-    _environment,
-    _expr_text,
-    _expr_vars,
-    _Field,
-    _Gen,
-    _helper_literals,
-    _input_doc,
-    _leaves,
-    _lookup,
+    Field,
+    StepWriter,
     c_literal,
     c_string,
     comment_text,
+    environment,
+    helper_functions,
+    input_doc,
+    lookup,
     mangle,
     members,
     prefix_of,
     unsupported,
 )
 from fbdsl.ir import TURN_GO_STATE
+from fbdsl.ir_text import antecedent_text, expr_text
+from fbdsl.semantics import reference
 from fbdsl.semantics.machine import COMPARE, TURN, WATCH
 
 #: A node of a condition's expression (ScopedVar/Degree or an ordinary expression node).
@@ -101,38 +97,13 @@ MACHINE_REAL_NOTES: dict[str, list[str]] = {
 # ----------------------------------------------------------------------------- IR walking
 
 
-_cond_nodes = ir.condition_nodes
-_expr_nodes = ir.expr_nodes
-_reads = ir.reads_values
-
-
-def _strip(a: ir.Antecedent) -> object:
-    """An antecedent without spans, so equal tests share one computed degree."""
-    if isinstance(a, ir.Is):
-        return ("is", a.var, a.set, tuple(h.value for h in a.hedges))
-    if isinstance(a, ir.Not):
-        return ("not", _strip(a.operand))
-    if isinstance(a, ir.And | ir.Or):
-        return (type(a).__name__, tuple(_strip(o) for o in a.operands))
-    raise unsupported(a)
-
-
 def _key(node: Node) -> object | None:
     """What a reads function computes for a node: ('input', name) or ('degree', ...)."""
     if isinstance(node, ir.ScopedVar) and node.scope is not None:
         return ("input", node.name)
     if isinstance(node, ir.Degree):
-        return ("degree", _strip(node.antecedent))
+        return ("degree", ir.antecedent_key(node.antecedent))
     return None
-
-
-def _closure(ctl: ir.Controller, used: set[str]) -> set[str]:
-    """``used`` plus the inputs its derived inputs are computed from."""
-    used = set(used)
-    for inp in reversed(ctl.inputs):
-        if inp.name in used and inp.expr is not None:
-            used |= set(_expr_vars(inp.expr))
-    return used
 
 
 def _file(span_file: str) -> str:
@@ -167,10 +138,10 @@ class _MachineCode:
     banner: str
     source_name: str
     header_name: str
-    inputs: list[_Field]
-    outputs: list[_Field]
-    state: list[_Field]
-    modes: list[_Field]
+    inputs: list[Field]
+    outputs: list[Field]
+    state: list[Field]
+    modes: list[Field]
     input_names: list[str]
     output_names: list[str]
     state_names: list[str]
@@ -199,8 +170,8 @@ class _MachineGen:
         self.members_in, self.members_out = members(ctl)
         self.state_members = mangle([v.name for v in m.state])
         self.mode_names = mangle([md.name for md in m.modes])
-        self.top = _Gen(ctl, real)          # the step: own inputs, helpers, conditions
-        self.gens: list[_Gen] = [self.top]
+        self.top = StepWriter(ctl, real)          # the step: own inputs, helpers, conditions
+        self.gens: list[StepWriter] = [self.top]
         self.functions: list[list[str]] = []
         self.run: dict[int, tuple[str, str, dict[str, str]]] = {}  # id -> fn, type, members
         self.reads: dict[tuple[int, int], _Reads] = {}
@@ -211,7 +182,7 @@ class _MachineGen:
                 self._run_function(md)
         for t in m.transitions:
             src = m.modes[t.source]
-            for node in _cond_nodes(t.condition):
+            for node in ir.condition_nodes(t.condition):
                 key = _key(node)
                 if key is None:
                     continue
@@ -252,7 +223,7 @@ class _MachineGen:
         assert sub is not None
         R, P = self.real, self.prefix
         tag = f"{md.id}_{self.mode_names[md.name]}"
-        g = _Gen(sub, R, tag=f"m{md.id}_")
+        g = StepWriter(sub, R, tag=f"m{md.id}_")
         self.gens.append(g)
         res_members = mangle(list(sub.result_names))
         body = g.body(self.members_in, res_members)
@@ -275,16 +246,16 @@ class _MachineGen:
     def _reads_function(self, rd: _Reads) -> None:
         sub = rd.mode.controller
         assert sub is not None
-        g = _Gen(sub, self.real, tag=f"m{rd.mode.id}_")
+        g = StepWriter(sub, self.real, tag=f"m{rd.mode.id}_")
         self.gens.append(g)
-        leaves = [leaf for a in rd.antecedents.values() for leaf in _leaves(a)]
+        leaves = [leaf for a in rd.antecedents.values() for leaf in ir.antecedent_leaves(a)]
         used = {k[1] for k in rd.keys if isinstance(k, tuple) and k[0] == "input"}
         used |= {leaf.var for leaf in leaves}
-        closure = _closure(sub, used)
+        closure = ir.derived_closure(sub.inputs, used)
         if not any(i.name in closure for i in sub.crisp_inputs):
             g.emit("(void)in;")
         g.sanitized_inputs(closure, self.members_in)
-        mu = g._memberships({(leaf.var, leaf.set) for leaf in leaves})
+        mu = g.memberships({(leaf.var, leaf.set) for leaf in leaves})
         g.emit()
         for j, key in enumerate(rd.keys):
             assert isinstance(key, tuple)
@@ -293,7 +264,7 @@ class _MachineGen:
             else:
                 ante = rd.antecedents[key]
                 g.emit(f"r[{j}] = {g.antecedent(ante, mu)};  /* degree("
-                       f"{comment_text(_ante_text(ante))}) */")
+                       f"{comment_text(antecedent_text(ante))}) */")
         self.functions.append([
             (f"/* What transition conditions read from mode {comment_text(rd.mode.name)}: "
              "r[j] in order. */"),
@@ -306,7 +277,7 @@ class _MachineGen:
     # -- conditions
     def cexpr(self, e: Node, src: ir.Mode) -> str:
         g = self.top
-        if not _reads(e):
+        if not ir.reads_values(e):
             return self.lit(reference.eval_expr(e, {}))  # type: ignore[arg-type]
 
         def leaf(node: object) -> str:
@@ -321,14 +292,14 @@ class _MachineGen:
 
     def condition(self, c: ir.Condition, src: ir.Mode) -> str:
         if isinstance(c, ir.Compare):
-            op = _lookup(COMPARE_C, c.op, "comparison")
-            if not (_reads(c.left) or _reads(c.right)):
+            op = lookup(COMPARE_C, c.op, "comparison")
+            if not (ir.reads_values(c.left) or ir.reads_values(c.right)):
                 value = COMPARE[c.op](reference.eval_expr(c.left, {}),  # type: ignore[arg-type]
                                       reference.eval_expr(c.right, {}))  # type: ignore[arg-type]
                 return "1" if value else "0"
             return f"({self.cexpr(c.left, src)} {op} {self.cexpr(c.right, src)})"
         if isinstance(c, ir.BoolOp):
-            render = _lookup(BOOL_C, c.op, "boolean operator")
+            render = lookup(BOOL_C, c.op, "boolean operator")
             return render([self.condition(p, src) for p in c.operands])
         raise unsupported(c)
 
@@ -338,12 +309,10 @@ class _MachineGen:
         g, m = self.top, self.m
         used = {"dt"}
         used |= {md.turn_go.heading for md in m.modes if md.turn_go is not None}
-        used |= {n.name for t in m.transitions for n in _cond_nodes(t.condition)
+        used |= {n.name for t in m.transitions for n in ir.condition_nodes(t.condition)
                  if isinstance(n, ir.ScopedVar) and n.scope is None}
         own = {i.name for i in m.inputs}
-        for inp in reversed(m.inputs):
-            if inp.name in used and inp.expr is not None:
-                used |= set(_expr_vars(inp.expr))
+        used = ir.derived_closure(m.inputs, used)
         g.emit("/* This file's own inputs, sanitized by its own definitions. */")
         g.use("fb_sanitize")
         for k, inp in enumerate(m.inputs):
@@ -353,10 +322,10 @@ class _MachineGen:
             if inp.expr is None:
                 raw, doc = f"in->{self.members_in[inp.name]}", inp.name
             else:
-                bad = set(_expr_vars(inp.expr)) - own
+                bad = set(ir.expr_vars(inp.expr)) - own
                 if bad:
                     raise unsupported(f"derived input {inp.name!r} reading {sorted(bad)}")
-                raw, doc = g.expr(inp.expr), f"{inp.name} = {_expr_text(inp.expr)}"
+                raw, doc = g.expr(inp.expr), f"{inp.name} = {expr_text(inp.expr)}"
             g.emit(f"const {self.real} {local} = fb_sanitize({raw}, {self.lit(inp.nan_value)},"
                    f" {self.lit(inp.lo)}, {self.lit(inp.hi)});  /* {comment_text(doc)} */")
             g.var[inp.name] = local
@@ -548,19 +517,16 @@ def code(ctl: ir.Controller, real: str) -> _MachineCode:
     prefix = gen.prefix
     body = gen.body()
     crisp = [i.name for i in ctl.crisp_inputs]
-    inputs = [_Field(gen.members_in[n], comment_text(_input_doc(ctl.input(n)))) for n in crisp]
+    inputs = [Field(gen.members_in[n], comment_text(input_doc(ctl.input(n)))) for n in crisp]
     outputs = [
-        _Field(gen.members_out["v_left"], "left wheel speed of the active mode"),
-        _Field(gen.members_out["v_right"], "right wheel speed of the active mode"),
-        _Field(gen.members_out["mode"], f"the active mode's id ({prefix}_MODE_...)"),
+        Field(gen.members_out["v_left"], "left wheel speed of the active mode"),
+        Field(gen.members_out["v_right"], "right wheel speed of the active mode"),
+        Field(gen.members_out["mode"], f"the active mode's id ({prefix}_MODE_...)"),
     ]
-    state = [_Field(gen.state_members[v.name], comment_text(_state_doc(v))) for v in m.state]
-    modes = [_Field(gen.mode_names[md.name], comment_text(f"{md.name} ({md.kind.value})"))
+    state = [Field(gen.state_members[v.name], comment_text(_state_doc(v))) for v in m.state]
+    modes = [Field(gen.mode_names[md.name], comment_text(f"{md.name} ({md.kind.value})"))
              for md in m.modes]
-    used = set().union(*(g.helpers for g in gen.gens))
-    module = _environment().get_template("helpers.c.j2").make_module(
-        {"R": real, **_helper_literals(real)})
-    helpers = [str(getattr(module, h)()).strip("\n") for h in HELPERS if h in used]
+    helpers = helper_functions(real, set().union(*(g.helpers for g in gen.gens)))
     tables: dict[str, str] = {}
     for g in gen.gens:
         for name, text in g.tables.items():
@@ -600,7 +566,7 @@ def code(ctl: ir.Controller, real: str) -> _MachineCode:
 def generate(ctl: ir.Controller, real: str = "double") -> dict[str, str]:
     """``{"<name>.h": text, "<name>.c": text}`` of switching controller ``ctl``."""
     c = code(ctl, real)
-    env = _environment()
+    env = environment()
     return {
         c.header_name: env.get_template("machine.h.j2").render(c=c),
         c.source_name: env.get_template("machine.c.j2").render(c=c),

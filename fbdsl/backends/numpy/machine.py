@@ -26,19 +26,19 @@ import numpy as np
 import numpy.typing as npt
 
 from fbdsl import ir
-from fbdsl.semantics import reference
-from fbdsl.backends.numpy.controller import (
-    _CLIPPED,
+from fbdsl.backends.numpy.writer import (
     BACKEND,
     BLOCK_ROWS,
+    CLIPPED_SOURCE,
+    BlockWriter,
     Writer,
-    _Gen,
     exec_source,
     expr,
     lit,
     unsupported,
 )
 from fbdsl.ir import TURN_GO_STATE
+from fbdsl.semantics import reference
 from fbdsl.semantics.machine import COMPARE, TURN, WATCH
 
 #: A node of a condition's expression (the IR types the operands of Neg/BinOp/Call as
@@ -141,7 +141,7 @@ def _wanted(mode: ir.Mode, reads: list[Node]) -> list[object]:
         if isinstance(node, ir.ScopedVar) and node.scope == mode.name:
             key = ("input", node.name)
         elif isinstance(node, ir.Degree) and node.scope == mode.name:
-            key = ("degree", _strip(node.antecedent), node.antecedent)
+            key = ("degree", ir.antecedent_key(node.antecedent), node.antecedent)
             if any(k[:2] == key[:2] for k in out if isinstance(k, tuple)):
                 continue
         else:
@@ -151,7 +151,7 @@ def _wanted(mode: ir.Mode, reads: list[Node]) -> list[object]:
     return out
 
 
-def _emit_reads(g: _Gen, wanted: list[object]) -> list[str]:
+def _emit_reads(g: BlockWriter, wanted: list[object]) -> list[str]:
     """Emit what conditions read into ``g``'s code; return the names holding them."""
     values = []
     for k, key in enumerate(wanted):
@@ -165,17 +165,12 @@ def _emit_reads(g: _Gen, wanted: list[object]) -> list[str]:
     return values
 
 
-_cond_nodes = ir.condition_nodes
-_expr_nodes = ir.expr_nodes
-_reads = ir.reads_values
-
-
 def _sanitize(w: Writer, inp: ir.Input, name: str, raw: str) -> None:
     """Emit ``name = `` the sanitized ``raw`` (the stateless backend's rendering)."""
     if not inp.lo <= inp.hi:
         raise ValueError(f"input '{inp.name}' has an empty universe")
-    w.emit(f"{name} = {_Gen.sanitize(inp, raw)[0]}")   # the first step reads the raw value
-    for step in _Gen.sanitize(inp, name)[1:]:
+    w.emit(f"{name} = {BlockWriter.sanitize(inp, raw)[0]}")   # the first step reads the raw value
+    for step in BlockWriter.sanitize(inp, name)[1:]:
         w.emit(f"{name} = {step}")
 
 
@@ -186,17 +181,6 @@ def _text(name: str) -> str:
 
 def _file(span_file: str) -> str:
     return _text(os.path.basename(span_file))
-
-
-def _strip(a: ir.Antecedent) -> object:
-    """An antecedent without spans, so equal tests share one computed degree."""
-    if isinstance(a, ir.Is):
-        return ("is", a.var, a.set, tuple(h.value for h in a.hedges))
-    if isinstance(a, ir.Not):
-        return ("not", _strip(a.operand))
-    if isinstance(a, ir.And | ir.Or):
-        return (type(a).__name__, tuple(_strip(o) for o in a.operands))
-    raise unsupported(a)
 
 
 class _MachineGen:
@@ -212,7 +196,7 @@ class _MachineGen:
         self.own = {i.name: f"p_{i.name}" for i in m.inputs}
         self.state = [v.name for v in m.state]
         self.blocks: dict[str, _Block] = {}
-        reads = [n for t in m.transitions for n in _cond_nodes(t.condition)]
+        reads = [n for t in m.transitions for n in ir.condition_nodes(t.condition)]
         for mode in m.modes:
             if mode.kind not in MODE_KINDS:
                 raise unsupported(mode.kind)
@@ -223,7 +207,7 @@ class _MachineGen:
     def _block(self, mode: ir.Mode, reads: list[Node]) -> _Block:
         sub = mode.controller
         assert sub is not None
-        g = _Gen(sub, prefix=f"m{mode.id}_")
+        g = BlockWriter(sub, prefix=f"m{mode.id}_")
         g.w.indent = 1
         results = g.body()
         blk = _Block(mode, mode.id, [f"r_{i.name}" for i in sub.crisp_inputs],
@@ -246,7 +230,7 @@ class _MachineGen:
         blk.results = {name: k for k, name in enumerate(sub.result_names)}
         blk.reads = {key: k for k, key in enumerate(wanted)}
         if wanted:   # the cheap twin: only sanitized inputs and degrees, same operations
-            r = _Gen(sub, prefix=f"m{mode.id}_")
+            r = BlockWriter(sub, prefix=f"m{mode.id}_")
             r.w.indent = 1
             r.inputs()
             values = _emit_reads(r, wanted)
@@ -295,14 +279,14 @@ class _MachineGen:
         assert isinstance(e, ir.Degree)
         blk = self.blocks[e.scope]
         key = next(k for k in blk.reads if isinstance(k, tuple) and k[0] == "degree"
-                   and k[1] == _strip(e.antecedent))
+                   and k[1] == ir.antecedent_key(e.antecedent))
         return f"{blk.cond}[{blk.reads[key]}]"
 
     def condition(self, c: ir.Condition) -> str:
         if isinstance(c, ir.Compare):
             if c.op not in COMPARE_OPS:
                 raise unsupported(c)
-            if not (_reads(c.left) or _reads(c.right)):
+            if not (ir.reads_values(c.left) or ir.reads_values(c.right)):
                 value = COMPARE[c.op](reference.eval_expr(c.left, {}),  # type: ignore[arg-type]
                                       reference.eval_expr(c.right, {}))  # type: ignore[arg-type]
                 return "np.True_" if value else "np.False_"
@@ -316,7 +300,7 @@ class _MachineGen:
     def scopes(self, c: ir.Condition) -> list[str]:
         """The modes whose blocks a condition reads, in first-use order."""
         out: list[str] = []
-        for node in _cond_nodes(c):
+        for node in ir.condition_nodes(c):
             scope = node.scope if isinstance(node, ir.ScopedVar | ir.Degree) else None
             if scope is not None and scope not in out:
                 out.append(scope)
@@ -504,7 +488,7 @@ def generate(ctl: ir.Controller) -> str:
         out += ["", "# output cells and the consequent sets' memberships on them", *constants]
     out += ["", *_HELPERS.strip("\n").splitlines()]
     if any("_clipped(" in line for b in g.blocks.values() for line in b.lines):
-        out += ["", "", *_CLIPPED.strip("\n").splitlines()]
+        out += ["", "", *CLIPPED_SOURCE.strip("\n").splitlines()]
     for b in g.blocks.values():
         out += ["", "", *b.lines]
         if b.reads_lines:

@@ -1,0 +1,593 @@
+"""The public NumPy code writer both NumPy generators (stateless controllers and mode
+machines) build on: exact literals, text for comments and docstrings, the line writer with
+fresh temporaries and indentation, the tables of closed vocabularies (``SHAPES``,
+``HEDGES``, ``AND_OPS``, ``OR_OPS``, ``IMPLICATIONS``, ``AGGREGATIONS``, ``DEFUZZIFIERS``,
+``FUNCTIONS``, ``BINARY``), the block writer of one controller and the loader of generated
+source.
+
+The numeric semantics are those of ``fbdsl.semantics.reference``; the renderings below
+mirror its formulas operation for operation.  A node without a table entry raises
+NotImplementedError naming the backend and the node.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import linecache
+import math
+from collections.abc import Callable, Iterator, Mapping
+
+from fbdsl import ir
+from fbdsl.semantics import reference, setmath
+
+BACKEND = "numpy"
+#: Rows per block (temporaries of 128 KiB stay in cache; measured best on the Koala rules).
+BLOCK_ROWS = 16384
+#: Upper bound on rows x samples per block for sampled defuzzification.
+BLOCK_CELLS = 1 << 20
+DEG = math.pi / 180.0   # exactly the factor math.radians uses
+
+
+def unsupported(node: object) -> NotImplementedError:
+    """The error for an IR node this backend has no rendering for."""
+    return NotImplementedError(f"{BACKEND} backend: no rendering for {node!r}")
+
+
+def lit(v: float) -> str:
+    """A float literal that round-trips exactly (parenthesized when negative)."""
+    v = float(v)
+    if math.isnan(v):
+        return "np.nan"
+    if math.isinf(v):
+        return "np.inf" if v > 0 else "(-np.inf)"
+    text = repr(v)
+    return f"({text})" if text.startswith("-") else text
+
+
+class Writer:
+    """Lines of generated code plus fresh temporary names."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+        self.indent = 0
+        self._count = 0
+
+    def emit(self, line: str = "") -> None:
+        """Append one line at the current indentation (an empty line stays empty)."""
+        self.lines.append("    " * self.indent + line if line else "")
+
+    @contextlib.contextmanager
+    def indented(self, levels: int = 1) -> Iterator[None]:
+        """Lines emitted inside the ``with`` block are indented ``levels`` deeper."""
+        self.indent += levels
+        try:
+            yield
+        finally:
+            self.indent -= levels
+
+    def fresh(self, hint: str = "t") -> str:
+        self._count += 1
+        return f"{hint}{self._count}"
+
+    def bind(self, expr: str, hint: str = "t") -> str:
+        """``expr`` as something safe to mention twice: a name or a literal."""
+        if expr.isidentifier() or _is_literal(expr):
+            return expr
+        name = self.fresh(hint)
+        self.emit(f"{name} = {expr}")
+        return name
+
+
+def _is_literal(expr: str) -> bool:
+    try:
+        float(expr.strip("()"))
+        return True
+    except ValueError:
+        return expr in ("np.nan", "np.inf", "(-np.inf)")
+
+
+# ----------------------------------------------------------------------------- shapes
+# Each rendering takes the (finite, sanitized) x as a name or array expression mentioned
+# several times, so callers pass names.  Degenerate parameters (a == b) are decided here,
+# at compile time, exactly as the reference's branches decide them at run time.
+
+
+def _triangle(x: str, p: tuple[float, ...]) -> str:
+    a, b, c = p
+    up = f"({x} - {lit(a)}) / {lit(b - a)}"
+    down = f"({lit(c)} - {x}) / {lit(c - b)}"
+    if a < b < c:
+        return f"np.maximum(np.minimum({up}, {down}), 0.0)"
+    if a < b:     # b == c: vertical right edge
+        return f"np.where({x} > {lit(c)}, 0.0, np.maximum({up}, 0.0))"
+    if b < c:     # a == b: vertical left edge
+        return f"np.where({x} < {lit(a)}, 0.0, np.maximum({down}, 0.0))"
+    return f"np.where({x} == {lit(b)}, 1.0, 0.0)"
+
+
+def _trapezoid(x: str, p: tuple[float, ...]) -> str:
+    a, b, c, d = p
+    up = f"np.minimum(({x} - {lit(a)}) / {lit(b - a)}, 1.0)"
+    down = f"({lit(d)} - {x}) / {lit(d - c)}"
+    if a < b and c < d:
+        return f"np.maximum(np.minimum({up}, {down}), 0.0)"
+    if a < b:     # c == d
+        return f"np.where({x} > {lit(d)}, 0.0, np.maximum({up}, 0.0))"
+    if c < d:     # a == b
+        return f"np.where({x} < {lit(a)}, 0.0, np.maximum(np.minimum({down}, 1.0), 0.0))"
+    return f"np.where(({x} >= {lit(a)}) & ({x} <= {lit(d)}), 1.0, 0.0)"
+
+
+def _left_shoulder(x: str, p: tuple[float, ...]) -> str:
+    a, b = p
+    if a < b:
+        return f"np.clip(({lit(b)} - {x}) / {lit(b - a)}, 0.0, 1.0)"
+    return f"np.where({x} <= {lit(a)}, 1.0, 0.0)"
+
+
+def _right_shoulder(x: str, p: tuple[float, ...]) -> str:
+    a, b = p
+    if a < b:
+        return f"np.clip(({x} - {lit(a)}) / {lit(b - a)}, 0.0, 1.0)"
+    return f"np.where({x} <= {lit(a)}, 0.0, 1.0)"
+
+
+def _rectangle(x: str, p: tuple[float, ...]) -> str:
+    a, b = p
+    return f"np.where(({x} >= {lit(a)}) & ({x} <= {lit(b)}), 1.0, 0.0)"
+
+
+def _singleton(x: str, p: tuple[float, ...]) -> str:
+    return f"np.where({x} == {lit(p[0])}, 1.0, 0.0)"
+
+
+def _gaussian(x: str, p: tuple[float, ...]) -> str:
+    m, s = p
+    return f"np.exp(-0.5 * np.square(({x} - {lit(m)}) / {lit(s)}))"
+
+
+def _points(x: str, p: tuple[float, ...]) -> str:
+    xs, ys = p[0::2], p[1::2]
+    expr = lit(ys[-1])
+    for i in reversed(range(len(xs) - 1)):
+        x0, x1, y0, y1 = xs[i], xs[i + 1], ys[i], ys[i + 1]
+        if x0 < x1:
+            line = f"{lit(y0)} + {lit(y1 - y0)} * ({x} - {lit(x0)}) / {lit(x1 - x0)}"
+            expr = f"np.where(({x} >= {lit(x0)}) & ({x} <= {lit(x1)}), {line}, {expr})"
+    expr = f"np.where({x} >= {lit(xs[-1])}, {lit(ys[-1])}, {expr})"
+    return f"np.where({x} <= {lit(xs[0])}, {lit(ys[0])}, {expr})"
+
+
+SHAPES: dict[ir.Shape, Callable[[str, tuple[float, ...]], str]] = {
+    ir.Shape.TRIANGLE: _triangle,
+    ir.Shape.TRAPEZOID: _trapezoid,
+    ir.Shape.LEFT_SHOULDER: _left_shoulder,
+    ir.Shape.RIGHT_SHOULDER: _right_shoulder,
+    ir.Shape.RECTANGLE: _rectangle,
+    ir.Shape.SINGLETON: _singleton,
+    ir.Shape.GAUSSIAN: _gaussian,
+    ir.Shape.POINTS: _points,
+}
+
+# ----------------------------------------------------------------------------- operators
+# Binary renderings get the Writer so an operand used twice can be bound to a name once.
+# Degrees and aggregates are never NaN (inputs are sanitized), so np.minimum/np.maximum
+# equal the reference's min/max here.
+
+Binary = Callable[[Writer, str, str], str]
+
+HEDGES: dict[ir.Hedge, Callable[[str], str]] = {
+    ir.Hedge.VERY: lambda mu: f"np.square({mu})",
+    ir.Hedge.SOMEWHAT: lambda mu: f"np.sqrt({mu})",
+}
+
+AND_OPS: dict[ir.AndOp, Binary] = {
+    ir.AndOp.MIN: lambda w, a, b: f"np.minimum({a}, {b})",
+    ir.AndOp.PRODUCT: lambda w, a, b: f"({a} * {b})",
+}
+
+
+def _probsum(w: Writer, a: str, b: str) -> str:
+    a, b = w.bind(a), w.bind(b)
+    return f"({a} + {b} - {a} * {b})"
+
+
+OR_OPS: dict[ir.OrOp, Binary] = {
+    ir.OrOp.MAX: lambda w, a, b: f"np.maximum({a}, {b})",
+    ir.OrOp.PROBSUM: _probsum,
+}
+
+IMPLICATIONS: dict[ir.Implication, Binary] = {
+    ir.Implication.MIN: lambda w, deg, mu: f"np.minimum({deg}, {mu})",
+    ir.Implication.PRODUCT: lambda w, deg, mu: f"({deg} * {mu})",
+}
+
+AGGREGATIONS: dict[ir.Aggregation, Binary] = {
+    ir.Aggregation.SUM: lambda w, a, b: f"({a} + {b})",
+    ir.Aggregation.MAX: lambda w, a, b: f"np.maximum({a}, {b})",
+    ir.Aggregation.BOUNDED_SUM: lambda w, a, b: f"np.minimum(1.0, {a} + {b})",
+    ir.Aggregation.PROBSUM: _probsum,
+}
+
+# ----------------------------------------------------------------------------- expressions
+# Expressions (derived inputs, commands) can produce NaN and ±inf, so min/max/clamp use the
+# reference's definitions through np.where; constant subexpressions are folded with the
+# reference's own scalar functions.
+
+
+def _min(w: Writer, a: str, b: str) -> str:
+    a, b = w.bind(a), w.bind(b)
+    return f"np.where({b} < {a}, {b}, {a})"
+
+
+def _max(w: Writer, a: str, b: str) -> str:
+    a, b = w.bind(a), w.bind(b)
+    return f"np.where({b} > {a}, {b}, {a})"
+
+
+def _clamp(w: Writer, x: str, lo: str, hi: str) -> str:
+    x, lo, hi = w.bind(x), w.bind(lo), w.bind(hi)
+    return f"np.where({x} < {lo}, {lo}, np.where({x} > {hi}, {hi}, {x}))"
+
+
+FUNCTIONS: dict[str, Callable[..., str]] = {
+    "min": _min,
+    "max": _max,
+    "clamp": _clamp,
+    "abs": lambda w, x: f"np.abs({x})",
+    "sqrt": lambda w, x: f"np.sqrt({x})",
+    "exp": lambda w, x: f"np.exp({x})",
+    "cos": lambda w, x: f"np.cos({x} * {lit(DEG)})",
+    "sin": lambda w, x: f"np.sin({x} * {lit(DEG)})",
+}
+
+BINARY: dict[str, str] = {"+": "+", "-": "-", "*": "*", "/": "/"}
+
+
+def _has_var(e: ir.Expr) -> bool:
+    """Whether ``e`` reads any value (a variable, or a condition's ScopedVar/Degree)."""
+    return any(isinstance(n, ir.Var | ir.ScopedVar | ir.Degree) for n in ir.expr_nodes(e))
+
+
+Leaf = Callable[[object], str]
+
+
+def expr(w: Writer, e: ir.Expr, names: Mapping[str, str], leaf: Leaf | None = None) -> str:
+    """Render an expression; ``names`` maps IR variable names to generated names and
+    ``leaf`` renders the leaves only transition conditions have (ScopedVar, Degree)."""
+    if not _has_var(e):
+        return lit(reference.eval_expr(e, {}))
+    if isinstance(e, ir.Var):
+        return names[e.name]
+    if leaf is not None and isinstance(e, ir.ScopedVar | ir.Degree):
+        return leaf(e)
+    if isinstance(e, ir.Neg):
+        return f"(-{expr(w, e.operand, names, leaf)})"
+    if isinstance(e, ir.BinOp):
+        if e.op not in BINARY:
+            raise unsupported(e)
+        return (f"({expr(w, e.left, names, leaf)} {BINARY[e.op]} "
+                f"{expr(w, e.right, names, leaf)})")
+    if isinstance(e, ir.Call):
+        if e.func not in FUNCTIONS:
+            raise unsupported(e)
+        return FUNCTIONS[e.func](w, *(expr(w, a, names, leaf) for a in e.args))
+    raise unsupported(e)
+
+
+# ----------------------------------------------------------------------------- generation
+
+
+class BlockWriter:
+    """Generates the block function of one controller.
+
+    ``prefix`` keeps the module-level names (sample grids) of several controllers apart
+    when one module holds them all (a switching controller's modes)."""
+
+    def __init__(self, ctl: ir.Controller, prefix: str = ""):
+        self.ctl = ctl
+        self.prefix = prefix
+        self.ops = ctl.operators
+        self.w = Writer()
+        self.names = {i.name: f"x_{i.name}" for i in ctl.inputs}
+        self.names.update({o.name: f"y_{o.name}" for o in ctl.outputs})
+        self.memberships: dict[tuple[str, str], str] = {}
+        self.constants: list[str] = []   # module-level lines (sample grids)
+        self.grids: dict[tuple[str, str], str] = {}
+
+    def body(self) -> list[str]:
+        """Emit the whole evaluation (inputs, rules, outputs, commands); return the names
+        holding the results, in ``result_names`` order (the caller emits the return)."""
+        w = self.w
+        self.inputs()
+        degrees = self.rules()
+        self.outputs(degrees)
+        w.emit("# results")
+        results = []
+        for c in self.ctl.commands:
+            if not c.lo <= c.hi:
+                raise ValueError(f"command '{c.name}' has an empty clamp range")
+            value = expr(w, c.expr, self.names)
+            name = f"c_{c.name}"
+            w.emit(f"{name} = np.clip({value}, {lit(c.lo)}, {lit(c.hi)})  # NaN passes through")
+            results.append(name)
+        if not self.ctl.commands:
+            results = [self.names[o.name] for o in self.ctl.outputs]
+        return results
+
+    def block_rows(self) -> int:
+        """Rows per block: bounded by BLOCK_CELLS for sampled defuzzification."""
+        if self.ops.method is ir.Method.SAMPLED:
+            return max(1, min(BLOCK_ROWS, BLOCK_CELLS // self.ops.samples))
+        return BLOCK_ROWS
+
+    # -- inputs and antecedents
+    def inputs(self) -> None:
+        w = self.w
+        w.emit("# inputs: NaN -> the nan value, then clamp to the universe")
+        for inp in self.ctl.inputs:
+            if not inp.lo <= inp.hi:
+                raise ValueError(f"input '{inp.name}' has an empty universe")
+            name = self.names[inp.name]
+            if inp.expr is not None:
+                value = expr(w, inp.expr, self.names)
+                if not _has_var(inp.expr) and self.ctl.crisp_inputs:
+                    first = self.names[self.ctl.crisp_inputs[0].name]
+                    value = f"np.full_like({first}, {value})"
+                w.emit(f"{name} = {value}  # derived")
+            for step in self.sanitize(inp, name):
+                w.emit(f"{name} = {step}")
+
+    @staticmethod
+    def sanitize(inp: ir.Input, name: str) -> list[str]:
+        """Expressions that, assigned to ``name`` in turn, sanitize it like the reference.
+
+        np.fmin/np.fmax return the non-NaN operand, so the clamp order can map NaN
+        straight to a nan value on either bound (the usual case for sensors).  They return
+        x or the bound, the same float unless the bound is a zero and x the other zero:
+        for those, NumPy picks either (even depending on the array's length), while the
+        reference's clamp keeps x.  So a bound that is zero is applied with np.where,
+        which keeps -0.0 exactly as the reference does (it decides x / 0 = +-inf)."""
+        lo, hi, nv = inp.lo, inp.hi, inp.nan_value
+
+        def lower(v: str) -> str:
+            return f"np.fmax({v}, {lit(lo)})" if lo != 0.0 else \
+                f"np.where({v} < {lit(lo)}, {lit(lo)}, {v})"
+
+        def upper(v: str) -> str:
+            return f"np.fmin({v}, {lit(hi)})" if hi != 0.0 else \
+                f"np.where({v} > {lit(hi)}, {lit(hi)}, {v})"
+
+        if nv >= hi and hi != 0.0:
+            first = f"np.fmin({name}, {lit(hi)})"
+            return [lower(first)] if lo != 0.0 else [first, lower(name)]
+        if nv <= lo and lo != 0.0:
+            first = f"np.fmax({name}, {lit(lo)})"
+            return [upper(first)] if hi != 0.0 else [first, upper(name)]
+        if lo != 0.0 and hi != 0.0:
+            return [(f"np.clip(np.where(np.isnan({name}), {lit(nv)}, {name}), {lit(lo)}, "
+                     f"{lit(hi)})")]
+        return [f"np.where(np.isnan({name}), {lit(reference.clamp(nv, lo, hi))}, {name})",
+                lower(name), upper(name)]
+
+    def membership(self, var: str, set_name: str) -> str:
+        key = (var, set_name)
+        if key not in self.memberships:
+            inp = self.ctl.input(var)
+            fs = next(s for s in inp.sets if s.name == set_name)
+            if fs.shape not in SHAPES:
+                raise unsupported(fs)
+            name = f"mu{len(self.memberships)}"
+            self.memberships[key] = name
+            self.w.emit(f"{name} = {SHAPES[fs.shape](self.names[var], fs.params)}"
+                        f"  # {var} is {set_name}")
+        return self.memberships[key]
+
+    def antecedent(self, a: ir.Antecedent) -> str:
+        if isinstance(a, ir.Is):
+            mu = self.membership(a.var, a.set)
+            for hedge in reversed(a.hedges):
+                if hedge not in HEDGES:
+                    raise unsupported(hedge)
+                mu = HEDGES[hedge](mu)
+            return mu
+        if isinstance(a, ir.Not):
+            return f"(1.0 - {self.antecedent(a.operand)})"
+        if isinstance(a, ir.And | ir.Or):
+            op: ir.AndOp | ir.OrOp = self.ops.and_op if isinstance(a, ir.And) else self.ops.or_op
+            render = AND_OPS.get(op) if isinstance(op, ir.AndOp) else OR_OPS.get(op)
+            if render is None:
+                raise unsupported(op)
+            acc = self.antecedent(a.operands[0])
+            for operand in a.operands[1:]:
+                acc = render(self.w, acc, self.antecedent(operand))
+            return acc
+        raise unsupported(a)
+
+    def rules(self) -> list[str]:
+        w = self.w
+        w.emit("# firing degrees: weight * antecedent")
+        degrees = []
+        for k, rule in enumerate(self.ctl.rules):
+            d = self.antecedent(rule.antecedent)
+            if rule.weight != 1.0:
+                d = f"{lit(rule.weight)} * {d}"
+            name = f"w{k}"
+            w.emit(f"{name} = {d}  # -> {rule.output} is {rule.set}")
+            degrees.append(name)
+        return degrees
+
+    # -- outputs
+    def outputs(self, degrees: list[str]) -> None:
+        if self.ops.defuzz not in DEFUZZIFIERS:
+            raise unsupported(self.ops.defuzz)
+        for out in self.ctl.outputs:
+            fired = [(next(s for s in out.sets if s.name == r.set), d)
+                     for r, d in zip(self.ctl.rules, degrees) if r.output == out.name]
+            y = self.names[out.name]
+            self.w.emit(f"# output {out.name}: {self.ops.defuzz.value} "
+                        f"({self.ops.method.value})")
+            if not fired:
+                self.w.emit(f"{y} = {lit(out.default)}  # no rules: the default")
+                continue
+            DEFUZZIFIERS[self.ops.defuzz](self, out, fired, y)
+
+    def ratio(self, y: str, num: str, den: str, default: float) -> None:
+        """``y = num / den``, or the default where ``den == 0``."""
+        w = self.w
+        den = w.bind(den, "den")
+        w.emit(f"{y} = np.where({den} != 0.0, {num} / np.where({den} != 0.0, {den}, 1.0), "
+               f"{lit(default)})")
+
+    def grid(self, out: ir.Output) -> tuple[str, float]:
+        """Module-level cell centres of an output (``lo + (k + 0.5) * dx``) and dx."""
+        dx = (out.hi - out.lo) / self.ops.samples
+        name = f"X_{self.prefix}{out.name}"
+        line = f"{name} = {lit(out.lo)} + (np.arange({self.ops.samples}) + 0.5) * {lit(dx)}"
+        if line not in self.constants:
+            self.constants.append(line)
+        return name, dx
+
+    def aggregate(self, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]]) -> str:
+        """Emit the aggregated implied sets of one output on its cells, shape (rows, N)."""
+        for op, table in ((self.ops.implication, IMPLICATIONS),
+                          (self.ops.aggregation, AGGREGATIONS)):
+            if op not in table:
+                raise unsupported(op)
+        xs, _ = self.grid(out)
+        acc = "0.0"
+        for fs, d in fired:
+            key = (out.name, fs.name)
+            if key not in self.grids:
+                self.grids[key] = g = f"G{self.prefix}{len(self.grids)}"
+                self.constants.append(f"{g} = {SHAPES[fs.shape](xs, fs.params)}"
+                                      f"  # {out.name} is {fs.name}")
+            g = self.grids[key]
+            # Fixed names, rebound rule after rule: one (rows, N) accumulator stays alive.
+            self.w.emit(f"imp = {IMPLICATIONS[self.ops.implication](self.w, f'{d}[:, None]', g)}")
+            self.w.emit(f"agg = {AGGREGATIONS[self.ops.aggregation](self.w, acc, 'imp')}")
+            acc = "agg"
+        return acc
+
+
+def _centroid(g: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]], y: str) -> None:
+    w, ops = g.w, g.ops
+    if ops.method is ir.Method.SAMPLED:
+        agg = g.aggregate(out, fired)
+        xs, _ = g.grid(out)
+        g.ratio(y, f"({agg} @ {xs})", f"{agg}.sum(axis=1)", out.default)
+        return
+    if ops.method is not ir.Method.EXACT or ops.aggregation is not ir.Aggregation.SUM:
+        raise unsupported(ops)
+    if ops.implication is ir.Implication.PRODUCT:
+        num, den = [], []
+        for fs, d in fired:
+            area, moment = setmath.area_moment(fs, out.lo, out.hi)
+            # Terms that are exactly zero add nothing (x + 0.0 == x), so they are left out.
+            if moment != 0.0:
+                num.append(f"{d} * {lit(moment)}")
+            if area != 0.0:
+                den.append(f"{d} * {lit(area)}")
+        if not den:
+            w.emit(f"{y} = {lit(out.default)}  # no consequent has area")
+            return
+        g.ratio(y, "(" + (" + ".join(num) or "0.0") + ")", " + ".join(den), out.default)
+        return
+    if ops.implication is not ir.Implication.MIN:
+        raise unsupported(ops.implication)
+    areas, moments = [], []
+    for fs, d in fired:
+        if fs.shape not in ir.PIECEWISE_LINEAR:
+            raise unsupported(fs)
+        for piece in setmath.pieces(fs, out.lo, out.hi):
+            if piece[2] == piece[3] == 0.0:
+                continue   # min(w, 0) = 0 for w >= 0 (weights and degrees are in [0, 1])
+            a, m = w.fresh("ca"), w.fresh("cm")
+            w.emit(f"{a}, {m} = _clipped({d}, {', '.join(lit(v) for v in piece)})")
+            areas.append(a)
+            moments.append(m)
+    if not areas:
+        w.emit(f"{y} = {lit(out.default)}  # no consequent has area")
+        return
+    g.ratio(y, "(" + " + ".join(moments) + ")", " + ".join(areas), out.default)
+
+
+def _bisector(g: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]], y: str) -> None:
+    if g.ops.method is not ir.Method.SAMPLED:
+        raise unsupported(g.ops)
+    w = g.w
+    agg = g.aggregate(out, fired)
+    _, dx = g.grid(out)
+    c, half, k, rows = w.fresh("cum"), w.fresh("half"), w.fresh("k"), w.fresh("rows")
+    w.emit(f"{c} = np.cumsum({agg}, axis=1)")
+    w.emit(f"{half} = {c}[:, -1] / 2.0")
+    w.emit(f"{k} = np.argmax({c} >= {half}[:, None], axis=1)")
+    w.emit(f"{rows} = np.arange({k}.shape[0])")
+    prev = f"np.where({k} > 0, {c}[{rows}, {k} - 1], 0.0)"
+    value = f"{lit(out.lo)} + {lit(dx)} * ({k} + ({half} - {prev}) / {agg}[{rows}, {k}])"
+    w.emit(f"{y} = np.where({c}[:, -1] != 0.0, {value}, {lit(out.default)})")
+
+
+def _mean_of_maxima(g: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+                    y: str) -> None:
+    if g.ops.method is not ir.Method.SAMPLED:
+        raise unsupported(g.ops)
+    w = g.w
+    agg = g.aggregate(out, fired)
+    xs, _ = g.grid(out)
+    top, at_top = w.fresh("top"), w.fresh("at_top")
+    w.emit(f"{top} = {agg}.max(axis=1)")
+    w.emit(f"{at_top} = ({agg} == {top}[:, None]).astype(np.float64)")
+    w.emit(f"{y} = np.where({top} != 0.0, ({at_top} @ {xs}) / {at_top}.sum(axis=1), "
+           f"{lit(out.default)})")
+
+
+def _weighted_average(g: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+                      y: str) -> None:
+    if g.ops.method is not ir.Method.DIRECT:
+        raise unsupported(g.ops)
+    num = " + ".join(f"{d} * {lit(setmath.centroid(fs, out.lo, out.hi))}" for fs, d in fired)
+    g.ratio(y, f"({num})", " + ".join(d for _, d in fired), out.default)
+
+
+DEFUZZIFIERS: dict[ir.Defuzz, Callable[[BlockWriter, ir.Output, list[tuple[ir.FuzzySet, str]], str],
+                                       None]] = {
+    ir.Defuzz.CENTROID: _centroid,
+    ir.Defuzz.BISECTOR: _bisector,
+    ir.Defuzz.MEAN_OF_MAXIMA: _mean_of_maxima,
+    ir.Defuzz.WEIGHTED_AVERAGE: _weighted_average,
+}
+
+# The vectorized twin of setmath.clipped_piece (same operations, so the same numbers).
+CLIPPED_SOURCE = '''
+def _trap(xa, xb, ya, yb):
+    """Area and moment of the linear function from (xa, ya) to (xb, yb)."""
+    length = xb - xa
+    return (length * (ya + yb) / 2.0,
+            length / 6.0 * (xa * (2.0 * ya + yb) + xb * (ya + 2.0 * yb)))
+
+
+def _clipped(w, x0, x1, y0, y1):
+    """Area and moment of min(w, y) on one linear piece (fbdsl.semantics.setmath.clipped_piece)."""
+    m0 = np.minimum(w, y0)
+    m1 = np.minimum(w, y1)
+    if y0 == y1:
+        return _trap(x0, x1, m0, m1)
+    dy = y1 - y0
+    t = np.clip((w - y0) / dy, 0.0, 1.0)
+    mc = np.minimum(y0 + dy * t, w)
+    xc = x0 + (x1 - x0) * t
+    a1, mo1 = _trap(x0, xc, m0, mc)
+    a2, mo2 = _trap(xc, x1, mc, m1)
+    return a1 + a2, mo1 + mo2
+'''
+
+
+def exec_source(ctl: ir.Controller, source: str) -> dict[str, object]:
+    """Run generated source as an in-memory module (tracebacks show its lines)."""
+    filename = f"<fbdsl-numpy:{ctl.name}>"
+    linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
+    namespace: dict[str, object] = {"__name__": f"fbdsl_generated_{ctl.name}"}
+    exec(compile(source, filename, "exec"), namespace)  # noqa: S102 - our own output
+    return namespace
+
