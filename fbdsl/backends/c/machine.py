@@ -94,7 +94,7 @@ MACHINE_REAL_NOTES: dict[str, list[str]] = {
     ],
 }
 
-# ----------------------------------------------------------------------------- IR walking
+# ----------------------------------------------------------------------------- analysis
 
 
 def _key(node: Node) -> object | None:
@@ -110,16 +110,13 @@ def _file(span_file: str) -> str:
     return comment_text(Path(span_file).name)
 
 
-# ----------------------------------------------------------------------------- generator
-
-
 @dataclass
-class _Reads:
+class Reads:
     """One reads function: what the conditions out of ``source`` read from ``mode``."""
 
     source: ir.Mode
     mode: ir.Mode
-    name: str
+    name: str = ""
     keys: list[object] = field(default_factory=list)
     antecedents: dict[object, ir.Antecedent] = field(default_factory=dict)
 
@@ -128,8 +125,47 @@ class _Reads:
         return f"c{self.mode.id}"
 
 
+def plan_reads(m: ir.Machine) -> dict[tuple[int, int], Reads]:
+    """Analysis: for every (current mode, read mode) pair, the values (inputs, degrees)
+    its transition conditions read from that mode, in first-use order."""
+    by_name = {md.name: md for md in m.modes}
+    reads: dict[tuple[int, int], Reads] = {}
+    for t in m.transitions:
+        src = m.modes[t.source]
+        for node in ir.condition_nodes(t.condition):
+            key = _key(node)
+            if key is None:
+                continue
+            assert isinstance(node, ir.ScopedVar | ir.Degree) and node.scope is not None
+            mode = by_name[node.scope]
+            rd = reads.setdefault((src.id, mode.id), Reads(src, mode))
+            if key not in rd.keys:
+                rd.keys.append(key)
+                if isinstance(node, ir.Degree):
+                    rd.antecedents[key] = node.antecedent
+    return reads
+
+
+def name_reads(reads: dict[tuple[int, int], Reads], mode_names: dict[str, str]) -> list[Reads]:
+    """Naming: sources reading the same values from a mode share one function (code size);
+    the distinct reads functions, in order."""
+    shared: dict[tuple[int, tuple[object, ...]], str] = {}
+    distinct = []
+    for rd in reads.values():
+        key = (rd.mode.id, tuple(rd.keys))
+        if key not in shared:
+            count = sum(1 for k in shared if k[0] == rd.mode.id)
+            shared[key] = f"fb_reads_{rd.mode.id}_{count}_{mode_names[rd.mode.name]}"
+            distinct.append(rd)
+        rd.name = shared[key]
+    return distinct
+
+
+# ----------------------------------------------------------------------------- generator
+
+
 @dataclass
-class _MachineCode:
+class MachineCode:
     """What machine.h.j2 / machine.c.j2 lay out; everything here is already C text."""
 
     prefix: str
@@ -158,55 +194,32 @@ class _MachineCode:
     real_note: list[str]
 
 
-class _MachineGen:
-    """Generates the C of one switching controller."""
+class MachineWriter:
+    """Writes the C of one switching controller: the per-mode run and reads functions
+    and the ``<name>_step`` body.  The constructor only analyses and names; emitting
+    is :meth:`functions_text` and :meth:`step_body`."""
 
     def __init__(self, ctl: ir.Controller, real: str):
         m = ctl.machine
         if not isinstance(m, ir.Machine):
             raise unsupported(f"mode machine {m!r} of switching controller '{ctl.name}'")
+        for md in m.modes:
+            if md.kind not in MODE_KINDS:
+                raise unsupported(md.kind)
         self.ctl, self.m, self.real = ctl, m, real
+        # naming
         self.prefix = prefix_of(ctl)
         self.members_in, self.members_out = members(ctl)
         self.state_members = mangle([v.name for v in m.state])
         self.mode_names = mangle([md.name for md in m.modes])
-        self.top = StepWriter(ctl, real)          # the step: own inputs, helpers, conditions
-        self.gens: list[StepWriter] = [self.top]
+        # analysis
+        self.reads = plan_reads(m)
+        self.distinct_reads = name_reads(self.reads, self.mode_names)
+        # emitting state
+        self.step = StepWriter(ctl, real)          # the step: own inputs, helpers, conditions
+        self.writers: list[StepWriter] = [self.step]
         self.functions: list[list[str]] = []
         self.run: dict[int, tuple[str, str, dict[str, str]]] = {}  # id -> fn, type, members
-        self.reads: dict[tuple[int, int], _Reads] = {}
-        for md in m.modes:
-            if md.kind not in MODE_KINDS:
-                raise unsupported(md.kind)
-            if md.controller is not None:
-                self._run_function(md)
-        for t in m.transitions:
-            src = m.modes[t.source]
-            for node in ir.condition_nodes(t.condition):
-                key = _key(node)
-                if key is None:
-                    continue
-                assert isinstance(node, ir.ScopedVar | ir.Degree)
-                mode = self.mode(node.scope)  # type: ignore[arg-type]
-                rd = self.reads.get((src.id, mode.id))
-                if rd is None:
-                    rd = _Reads(src, mode, "")
-                    self.reads[src.id, mode.id] = rd
-                if key not in rd.keys:
-                    rd.keys.append(key)
-                    if isinstance(node, ir.Degree):
-                        rd.antecedents[key] = node.antecedent
-        # Sources reading the same values from a mode share one function (code size).
-        shared: dict[tuple[int, tuple[object, ...]], str] = {}
-        for rd in self.reads.values():
-            key = (rd.mode.id, tuple(rd.keys))
-            if key not in shared:
-                count = sum(1 for k in shared if k[0] == rd.mode.id)
-                shared[key] = (f"fb_reads_{rd.mode.id}_{count}_"
-                               f"{self.mode_names[rd.mode.name]}")
-                rd.name = shared[key]
-                self._reads_function(rd)
-            rd.name = shared[key]
 
     def mode(self, name: str) -> ir.Mode:
         return next(md for md in self.m.modes if md.name == name)
@@ -215,18 +228,28 @@ class _MachineGen:
         return c_literal(value, self.real)
 
     def s(self, name: str) -> str:
+        """A state member, through the state pointer."""
         return f"s->{self.state_members[name]}"
 
     # -- the per-mode functions
+    def functions_text(self) -> list[list[str]]:
+        """Emit every mode's run function, then every distinct reads function."""
+        for md in self.m.modes:
+            if md.controller is not None:
+                self._run_function(md)
+        for rd in self.distinct_reads:
+            self._reads_function(rd)
+        return self.functions
+
     def _run_function(self, md: ir.Mode) -> None:
         sub = md.controller
         assert sub is not None
         R, P = self.real, self.prefix
         tag = f"{md.id}_{self.mode_names[md.name]}"
-        g = StepWriter(sub, R, tag=f"m{md.id}_")
-        self.gens.append(g)
+        writer = StepWriter(sub, R, tag=f"m{md.id}_")
+        self.writers.append(writer)
         res_members = mangle(list(sub.result_names))
-        body = g.body(self.members_in, res_members)
+        body = writer.body(self.members_in, res_members)
         fn, typ = f"fb_run_{tag}", f"fb_results_{tag}"
         doc = (f"/* Mode {comment_text(md.name)} ({md.kind.value}): controller "
                f"{comment_text(sub.name)} ({_file(sub.span.file)}). */")
@@ -243,40 +266,40 @@ class _MachineGen:
         ])
         self.run[md.id] = (fn, typ, res_members)
 
-    def _reads_function(self, rd: _Reads) -> None:
+    def _reads_function(self, rd: Reads) -> None:
         sub = rd.mode.controller
         assert sub is not None
-        g = StepWriter(sub, self.real, tag=f"m{rd.mode.id}_")
-        self.gens.append(g)
+        writer = StepWriter(sub, self.real, tag=f"m{rd.mode.id}_")
+        self.writers.append(writer)
         leaves = [leaf for a in rd.antecedents.values() for leaf in ir.antecedent_leaves(a)]
         used = {k[1] for k in rd.keys if isinstance(k, tuple) and k[0] == "input"}
         used |= {leaf.var for leaf in leaves}
         closure = ir.derived_closure(sub.inputs, used)
         if not any(i.name in closure for i in sub.crisp_inputs):
-            g.emit("(void)in;")
-        g.sanitized_inputs(closure, self.members_in)
-        mu = g.memberships({(leaf.var, leaf.set) for leaf in leaves})
-        g.emit()
+            writer.emit("(void)in;")
+        writer.sanitized_inputs(closure, self.members_in)
+        mu = writer.memberships({(leaf.var, leaf.set) for leaf in leaves})
+        writer.emit()
         for j, key in enumerate(rd.keys):
             assert isinstance(key, tuple)
             if key[0] == "input":
-                g.emit(f"r[{j}] = {g.var[key[1]]};  /* {comment_text(key[1])} */")
+                writer.emit(f"r[{j}] = {writer.var[key[1]]};  /* {comment_text(key[1])} */")
             else:
                 ante = rd.antecedents[key]
-                g.emit(f"r[{j}] = {g.antecedent(ante, mu)};  /* degree("
-                       f"{comment_text(antecedent_text(ante))}) */")
+                writer.emit(f"r[{j}] = {writer.antecedent(ante, mu)};  /* degree("
+                            f"{comment_text(antecedent_text(ante))}) */")
         self.functions.append([
             (f"/* What transition conditions read from mode {comment_text(rd.mode.name)}: "
              "r[j] in order. */"),
             f"static void {rd.name}(const {self.prefix}_inputs *in, {self.real} *r)",
             "{",
-            *g.lines,
+            *writer.lines,
             "}",
         ])
 
     # -- conditions
     def cexpr(self, e: Node, src: ir.Mode) -> str:
-        g = self.top
+        step = self.step
         if not ir.reads_values(e):
             return self.lit(reference.eval_expr(e, {}))  # type: ignore[arg-type]
 
@@ -284,11 +307,12 @@ class _MachineGen:
             """This file's input, or what a mode's read function stored for ``src``."""
             assert isinstance(node, ir.ScopedVar | ir.Degree)
             if isinstance(node, ir.ScopedVar) and node.scope is None:
-                return g.var[node.name]
-            rd = self.reads[src.id, self.mode(node.scope).id]  # type: ignore[arg-type]
+                return step.var[node.name]
+            assert node.scope is not None
+            rd = self.reads[src.id, self.mode(node.scope).id]
             return f"{rd.array}[{rd.keys.index(_key(node))}]"
 
-        return g.expr(e, leaf)  # type: ignore[arg-type]
+        return step.expr(e, leaf)
 
     def condition(self, c: ir.Condition, src: ir.Mode) -> str:
         if isinstance(c, ir.Compare):
@@ -306,15 +330,15 @@ class _MachineGen:
     # -- the step
     def own_inputs(self) -> None:
         """Sanitized locals for this file's inputs the step reads (dt always)."""
-        g, m = self.top, self.m
+        step, m = self.step, self.m
         used = {"dt"}
         used |= {md.turn_go.heading for md in m.modes if md.turn_go is not None}
         used |= {n.name for t in m.transitions for n in ir.condition_nodes(t.condition)
                  if isinstance(n, ir.ScopedVar) and n.scope is None}
         own = {i.name for i in m.inputs}
         used = ir.derived_closure(m.inputs, used)
-        g.emit("/* This file's own inputs, sanitized by its own definitions. */")
-        g.use("fb_sanitize")
+        step.emit("/* This file's own inputs, sanitized by its own definitions. */")
+        step.use("fb_sanitize")
         for k, inp in enumerate(m.inputs):
             if inp.name not in used:
                 continue
@@ -325,155 +349,172 @@ class _MachineGen:
                 bad = set(ir.expr_vars(inp.expr)) - own
                 if bad:
                     raise unsupported(f"derived input {inp.name!r} reading {sorted(bad)}")
-                raw, doc = g.expr(inp.expr), f"{inp.name} = {expr_text(inp.expr)}"
-            g.emit(f"const {self.real} {local} = fb_sanitize({raw}, {self.lit(inp.nan_value)},"
-                   f" {self.lit(inp.lo)}, {self.lit(inp.hi)});  /* {comment_text(doc)} */")
-            g.var[inp.name] = local
+                raw, doc = step.expr(inp.expr), f"{inp.name} = {expr_text(inp.expr)}"
+            step.emit(f"const {self.real} {local} = fb_sanitize({raw}, "
+                      f"{self.lit(inp.nan_value)}, {self.lit(inp.lo)}, {self.lit(inp.hi)});"
+                      f"  /* {comment_text(doc)} */")
+            step.var[inp.name] = local
 
-    def body(self) -> list[str]:
-        g, m = self.top, self.m
+    def step_body(self) -> list[str]:
+        """Emit the body of ``<name>_step``; its lines."""
+        step, m = self.step, self.m
         self.own_inputs()
-        dt = g.var["dt"]
+        dt = step.var["dt"]
         sources = [md for md in m.modes if md.kind is not ir.ModeKind.HALT
                    and any(t.source == md.id for t in m.transitions)]
         if sources:
-            g.emit("int fired = 0;")
-            g.emit(f"{self.real} target = {self.lit(0.0)};")
-        g.emit()
-        g.emit(f"{self.s('time_in_mode')} = {self.s('time_in_mode')} + {dt};")
+            step.emit("int fired = 0;")
+            step.emit(f"{self.real} target = {self.lit(0.0)};")
+        step.emit()
+        step.emit(f"{self.s('time_in_mode')} = {self.s('time_in_mode')} + {dt};")
         if sources:
             self.transitions(sources, dt)
         self.drive()
-        g.emit(f"out->{self.members_out['mode']} = {self.s('mode')};")
-        return g.lines
+        step.emit(f"out->{self.members_out['mode']} = {self.s('mode')};")
+        return step.lines
 
     def transitions(self, sources: list[ir.Mode], dt: str) -> None:
-        g, m, z = self.top, self.m, self.lit(0.0)
-        g.emit()
-        g.emit("/* Transitions out of the current mode: every hold updated in declaration "
-               "order, the first")
-        g.emit("   whose condition holds with hold >= after and time_in_mode >= dwell "
-               "(not for halt) fires. */")
+        step, m, z = self.step, self.m, self.lit(0.0)
+        step.emit()
+        step.emit("/* Transitions out of the current mode: every hold updated in declaration "
+                  "order, the first")
+        step.emit("   whose condition holds with hold >= after and time_in_mode >= dwell "
+                  "(not for halt) fires. */")
         for n, md in enumerate(sources):
             word = "if" if n == 0 else "} else if"
-            g.emit(f"{word} ({self.s('mode')} == {self.lit(float(md.id))}) {{  /* mode "
-                   f"{comment_text(md.name)}, dwell {comment_text(repr(md.dwell))} */")
-            reads = [rd for (src, _), rd in self.reads.items() if src == md.id]
-            for rd in reads:
-                g.emit(f"{self.real} {rd.array}[{len(rd.keys)}];", 2)
-            g.emit("int ok;", 2)
-            for rd in reads:
-                g.emit(f"{rd.name}(in, {rd.array});", 2)
-            for k, t in enumerate(m.transitions):
-                if t.source != md.id:
-                    continue
-                tgt = m.modes[t.target]
-                hold = self.s(f"hold_{k}")
-                g.emit(f"/* transition {k} (line {t.span.line}): {comment_text(md.name)} -> "
-                       f"{comment_text(tgt.name)} after {comment_text(repr(t.after))} */", 2)
-                g.emit(f"ok = {self.condition(t.condition, md)};", 2)
-                g.emit(f"{hold} = ok ? {hold} + {dt} : {z};", 2)
-                fire = f"!fired && ok && {hold} >= {self.lit(t.after)}"
-                if tgt.kind is not ir.ModeKind.HALT:   # dwell never delays a halt
-                    fire += f" && {self.s('time_in_mode')} >= {self.lit(md.dwell)}"
-                g.emit(f"if ({fire}) {{", 2)
-                g.emit("fired = 1;", 3)
-                g.emit(f"target = {self.lit(float(tgt.id))};", 3)
-                g.emit("}", 2)
-        g.emit("}")
-        g.emit("if (fired) {")
-        g.emit(f"{self.s('mode')} = target;", 2)
-        resets = ["time_in_mode", *(f"hold_{k}" for k in range(len(m.transitions)))]
-        resets += [n for n in TURN_GO_STATE if n in self.state_members]
-        for name in resets:
-            g.emit(f"{self.s(name)} = {z};", 2)
-        g.emit("}")
+            step.emit(f"{word} ({self.s('mode')} == {self.lit(float(md.id))}) {{  /* mode "
+                      f"{comment_text(md.name)}, dwell {comment_text(repr(md.dwell))} */")
+            with step.indented():
+                self._transitions_from(md, dt, z)
+        step.emit("}")
+        step.emit("if (fired) {")
+        with step.indented():
+            step.emit(f"{self.s('mode')} = target;")
+            resets = ["time_in_mode", *(f"hold_{k}" for k in range(len(m.transitions)))]
+            resets += [n for n in TURN_GO_STATE if n in self.state_members]
+            for name in resets:
+                step.emit(f"{self.s(name)} = {z};")
+        step.emit("}")
+
+    def _transitions_from(self, md: ir.Mode, dt: str, z: str) -> None:
+        step, m = self.step, self.m
+        reads = [rd for (src, _), rd in self.reads.items() if src == md.id]
+        for rd in reads:
+            step.emit(f"{self.real} {rd.array}[{len(rd.keys)}];")
+        step.emit("int ok;")
+        for rd in reads:
+            step.emit(f"{rd.name}(in, {rd.array});")
+        for k, t in enumerate(m.transitions):
+            if t.source != md.id:
+                continue
+            tgt = m.modes[t.target]
+            hold = self.s(f"hold_{k}")
+            step.emit(f"/* transition {k} (line {t.span.line}): {comment_text(md.name)} -> "
+                      f"{comment_text(tgt.name)} after {comment_text(repr(t.after))} */")
+            step.emit(f"ok = {self.condition(t.condition, md)};")
+            step.emit(f"{hold} = ok ? {hold} + {dt} : {z};")
+            fire = f"!fired && ok && {hold} >= {self.lit(t.after)}"
+            if tgt.kind is not ir.ModeKind.HALT:   # dwell never delays a halt
+                fire += f" && {self.s('time_in_mode')} >= {self.lit(md.dwell)}"
+            step.emit(f"if ({fire}) {{")
+            with step.indented():
+                step.emit("fired = 1;")
+                step.emit(f"target = {self.lit(float(tgt.id))};")
+            step.emit("}")
 
     def drive(self) -> None:
-        g = self.top
-        g.emit()
-        g.emit("/* The (new) mode drives; a halting mode stops both motors. */")
-        g.emit(f"out->{self.members_out['v_left']} = {self.lit(0.0)};")
-        g.emit(f"out->{self.members_out['v_right']} = {self.lit(0.0)};")
+        step = self.step
+        step.emit()
+        step.emit("/* The (new) mode drives; a halting mode stops both motors. */")
+        step.emit(f"out->{self.members_out['v_left']} = {self.lit(0.0)};")
+        step.emit(f"out->{self.members_out['v_right']} = {self.lit(0.0)};")
         first = True
         for md in self.m.modes:
             if md.kind is ir.ModeKind.HALT:
-                g.emit(f"/* mode {comment_text(md.name)} ({md.id}) halts: 0, 0 */")
+                step.emit(f"/* mode {comment_text(md.name)} ({md.id}) halts: 0, 0 */")
         for md in self.m.modes:
             if md.kind is ir.ModeKind.HALT:
                 continue
             word = "if" if first else "} else if"
             first = False
-            g.emit(f"{word} ({self.s('mode')} == {self.lit(float(md.id))}) {{  /* mode "
-                   f"{comment_text(md.name)} ({md.kind.value}) */")
-            MODE_KINDS[md.kind](self, md)
+            step.emit(f"{word} ({self.s('mode')} == {self.lit(float(md.id))}) {{  /* mode "
+                      f"{comment_text(md.name)} ({md.kind.value}) */")
+            with step.indented():
+                MODE_KINDS[md.kind](self, md)
         if not first:
-            g.emit("}")
+            step.emit("}")
 
 
-def _drive_direct(mg: _MachineGen, md: ir.Mode) -> None:
-    g = mg.top
-    fn, typ, res = mg.run[md.id]
-    g.emit(f"{typ} r;", 2)
-    g.emit(f"{fn}(in, &r);", 2)
+def _drive_direct(machine: MachineWriter, md: ir.Mode) -> None:
+    step = machine.step
+    fn, typ, res = machine.run[md.id]
+    step.emit(f"{typ} r;")
+    step.emit(f"{fn}(in, &r);")
     for name in ("v_left", "v_right"):
-        g.emit(f"out->{mg.members_out[name]} = r.{res[name]};", 2)
+        step.emit(f"out->{machine.members_out[name]} = r.{res[name]};")
 
 
-def _drive_halt(mg: _MachineGen, md: ir.Mode) -> None:
-    raise AssertionError("halting modes drive nothing (handled by _MachineGen.drive)")
+def _drive_halt(machine: MachineWriter, md: ir.Mode) -> None:
+    raise AssertionError("halting modes drive nothing (handled by MachineWriter.drive)")
 
 
-def _drive_turn_go(mg: _MachineGen, md: ir.Mode) -> None:
+def _drive_turn_go(machine: MachineWriter, md: ir.Mode) -> None:
     """The watch-turn-go executor (fbdsl.semantics.machine._drive), statement for statement."""
-    g, tg, s, lit = mg.top, md.turn_go, mg.s, mg.lit
+    step, tg, s, lit = machine.step, md.turn_go, machine.s, machine.lit
     assert tg is not None
-    fn, typ, res = mg.run[md.id]
-    heading, dt, z = g.var[tg.heading], g.var["dt"], lit(0.0)
-    vl, vr = (f"out->{mg.members_out[n]}" for n in ("v_left", "v_right"))
-    g.use("fb_abs")
-    g.use("fb_wrap")
+    fn, typ, res = machine.run[md.id]
+    heading, dt, z = step.var[tg.heading], step.var["dt"], lit(0.0)
+    vl, vr = (f"out->{machine.members_out[n]}" for n in ("v_left", "v_right"))
+    step.use("fb_abs")
+    step.use("fb_wrap")
 
-    def turn(err: str, depth: int) -> None:
+    def turn(err: str) -> None:
         # w = turn_speed if err > 0 else -turn_speed; (v_left, v_right) = (-w, w)
-        g.emit(f"{vl} = {err} > {z} ? {lit(-tg.turn_speed)} : {lit(tg.turn_speed)};", depth)
-        g.emit(f"{vr} = {err} > {z} ? {lit(tg.turn_speed)} : {lit(-tg.turn_speed)};", depth)
+        step.emit(f"{vl} = {err} > {z} ? {lit(-tg.turn_speed)} : {lit(tg.turn_speed)};")
+        step.emit(f"{vr} = {err} > {z} ? {lit(tg.turn_speed)} : {lit(-tg.turn_speed)};")
 
-    g.emit("int watch = 1;", 2)
-    g.emit(f"if ({s('tg_phase')} == {lit(TURN)}) {{  /* turning in place */", 2)
-    g.emit(f"const {mg.real} err = fb_wrap({s('tg_target')} - {heading});", 3)
-    g.emit(f"{s('tg_turn_left')} = {s('tg_turn_left')} - {dt};", 3)
-    g.emit(f"if (fb_abs(err) > {lit(tg.tolerance)} && {s('tg_turn_left')} > {z}) {{", 3)
-    turn("err", 4)
-    g.emit("watch = 0;", 4)
-    g.emit("} else {  /* reached, or given up: watch at once */", 3)
-    g.emit(f"{s('tg_phase')} = {lit(WATCH)};", 4)
-    g.emit(f"{s('tg_go_left')} = {s('tg_blocked')} != {z} ? {lit(tg.go_step)} : {z};", 4)
-    g.emit("}", 3)
-    g.emit("}", 2)
-    g.emit("if (watch) {", 2)
-    g.emit(f"{typ} r;", 3)
-    g.emit("int going;", 3)
-    g.emit(f"{fn}(in, &r);", 3)
-    steer, speed = f"r.{res['steer']}", f"r.{res['speed']}"
-    g.emit(f"going = {s('tg_go_left')} > {z} && {speed} > {z};", 3)
-    g.emit(f"{s('tg_go_left')} = {s('tg_go_left')} - {dt};", 3)
-    g.emit(f"if (!going && fb_abs({steer}) > {lit(tg.deadband)}) {{", 3)
-    g.emit(f"{s('tg_phase')} = {lit(TURN)};", 4)
-    g.emit(f"{s('tg_target')} = {heading} + {steer};", 4)
-    g.emit(f"{s('tg_blocked')} = {speed} <= {z} ? {lit(1.0)} : {z};", 4)
-    g.emit(f"{s('tg_turn_left')} = {lit(2.0)} * fb_abs({steer}) / {lit(tg.turn_rate)} + "
-           f"{lit(0.5)};", 4)
-    turn(steer, 4)
-    g.emit("} else {", 3)
-    g.emit(f"{vl} = {speed};", 4)
-    g.emit(f"{vr} = {speed};", 4)
-    g.emit("}", 3)
-    g.emit("}", 2)
+    step.emit("int watch = 1;")
+    step.emit(f"if ({s('tg_phase')} == {lit(TURN)}) {{  /* turning in place */")
+    with step.indented():
+        step.emit(f"const {machine.real} err = fb_wrap({s('tg_target')} - {heading});")
+        step.emit(f"{s('tg_turn_left')} = {s('tg_turn_left')} - {dt};")
+        step.emit(f"if (fb_abs(err) > {lit(tg.tolerance)} && {s('tg_turn_left')} > {z}) {{")
+        with step.indented():
+            turn("err")
+            step.emit("watch = 0;")
+        step.emit("} else {  /* reached, or given up: watch at once */")
+        with step.indented():
+            step.emit(f"{s('tg_phase')} = {lit(WATCH)};")
+            step.emit(f"{s('tg_go_left')} = {s('tg_blocked')} != {z} ? {lit(tg.go_step)} : "
+                      f"{z};")
+        step.emit("}")
+    step.emit("}")
+    step.emit("if (watch) {")
+    with step.indented():
+        step.emit(f"{typ} r;")
+        step.emit("int going;")
+        step.emit(f"{fn}(in, &r);")
+        steer, speed = f"r.{res['steer']}", f"r.{res['speed']}"
+        step.emit(f"going = {s('tg_go_left')} > {z} && {speed} > {z};")
+        step.emit(f"{s('tg_go_left')} = {s('tg_go_left')} - {dt};")
+        step.emit(f"if (!going && fb_abs({steer}) > {lit(tg.deadband)}) {{")
+        with step.indented():
+            step.emit(f"{s('tg_phase')} = {lit(TURN)};")
+            step.emit(f"{s('tg_target')} = {heading} + {steer};")
+            step.emit(f"{s('tg_blocked')} = {speed} <= {z} ? {lit(1.0)} : {z};")
+            step.emit(f"{s('tg_turn_left')} = {lit(2.0)} * fb_abs({steer}) / "
+                      f"{lit(tg.turn_rate)} + {lit(0.5)};")
+            turn(steer)
+        step.emit("} else {")
+        with step.indented():
+            step.emit(f"{vl} = {speed};")
+            step.emit(f"{vr} = {speed};")
+        step.emit("}")
+    step.emit("}")
 
 
 #: How each kind of mode produces v_left, v_right (fbdsl.semantics.machine._drive).
-MODE_KINDS: dict[ir.ModeKind, Callable[[_MachineGen, ir.Mode], None]] = {
+MODE_KINDS: dict[ir.ModeKind, Callable[[MachineWriter, ir.Mode], None]] = {
     ir.ModeKind.DIRECT: _drive_direct,
     ir.ModeKind.TURN_GO: _drive_turn_go,
     ir.ModeKind.HALT: _drive_halt,
@@ -511,11 +552,13 @@ def _state_doc(v: ir.StateVar) -> str:
     return docs.get(v.name, v.name)
 
 
-def code(ctl: ir.Controller, real: str) -> _MachineCode:
-    gen = _MachineGen(ctl, real)
+def code(ctl: ir.Controller, real: str) -> MachineCode:
+    """The C text pieces of switching controller ``ctl`` for the templates."""
+    gen = MachineWriter(ctl, real)
     m = gen.m
     prefix = gen.prefix
-    body = gen.body()
+    functions = gen.functions_text()
+    body = gen.step_body()
     crisp = [i.name for i in ctl.crisp_inputs]
     inputs = [Field(gen.members_in[n], comment_text(input_doc(ctl.input(n)))) for n in crisp]
     outputs = [
@@ -526,13 +569,13 @@ def code(ctl: ir.Controller, real: str) -> _MachineCode:
     state = [Field(gen.state_members[v.name], comment_text(_state_doc(v))) for v in m.state]
     modes = [Field(gen.mode_names[md.name], comment_text(f"{md.name} ({md.kind.value})"))
              for md in m.modes]
-    helpers = helper_functions(real, set().union(*(g.helpers for g in gen.gens)))
+    helpers = helper_functions(real, set().union(*(w.helpers for w in gen.writers)))
     tables: dict[str, str] = {}
-    for g in gen.gens:
-        for name, text in g.tables.items():
+    for writer in gen.writers:
+        for name, text in writer.tables.items():
             tables.setdefault(name, text)
     source = comment_text(Path(ctl.span.file).name)
-    return _MachineCode(
+    return MachineCode(
         prefix=prefix,
         guard=f"FBDSL_{prefix.upper()}_H",
         real=real,
@@ -549,10 +592,10 @@ def code(ctl: ir.Controller, real: str) -> _MachineCode:
         output_names=[c_string(n) for n in ir.Machine.RESULTS],
         state_names=[c_string(v.name) for v in m.state],
         mode_names=[c_string(md.name) for md in m.modes],
-        needs_math=any(g.needs_math for g in gen.gens),
+        needs_math=any(w.needs_math for w in gen.writers),
         helpers=helpers,
         tables=list(tables.values()),
-        functions=gen.functions,
+        functions=functions,
         init=[f"s->{gen.state_members[v.name]} = {c_literal(v.initial, real)};"
               for v in m.state],
         body=body,

@@ -13,10 +13,11 @@ source text put in comments through :func:`comment_text`.  Templates only lay ou
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import re
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from decimal import Decimal
 from typing import TypeVar
@@ -192,58 +193,79 @@ HELPERS: dict[str, tuple[str, ...]] = {
     "fb_wrap": (),
 }
 
-#: Membership shapes -> helper (its parameters follow ``x`` in FuzzySet.params order).
-SHAPE_C: dict[ir.Shape, str] = {
-    ir.Shape.TRIANGLE: "fb_triangle",
-    ir.Shape.TRAPEZOID: "fb_trapezoid",
-    ir.Shape.LEFT_SHOULDER: "fb_left_shoulder",
-    ir.Shape.RIGHT_SHOULDER: "fb_right_shoulder",
-    ir.Shape.RECTANGLE: "fb_rectangle",
-    ir.Shape.GAUSSIAN: "fb_gaussian",
-    ir.Shape.SINGLETON: "fb_singleton",
-    ir.Shape.POINTS: "fb_points",
+
+@dataclass(frozen=True)
+class Form:
+    """One table entry: C text over rendered operands (``str.format``: ``{0}``, ``{1}``, ...
+    and the real type's <math.h> names ``{sqrt}``, ``{exp}``, ``{cos}``, ``{sin}`` and
+    ``{deg}`` = pi/180) and what the generated file then needs: the run-time helpers it
+    calls and whether it calls <math.h>.  :meth:`StepWriter.fill` renders an entry and
+    records its needs, the one place they are merged (as SymPy's printers' ``@requires``)."""
+
+    text: str
+    helpers: tuple[str, ...] = ()
+    math_h: bool = False
+
+
+#: Membership shapes -> the helper call's name (its parameters follow ``x`` in
+#: FuzzySet.params order; ``points`` takes a knot table and its length).
+SHAPE_C: dict[ir.Shape, Form] = {
+    ir.Shape.TRIANGLE: Form("fb_triangle", ("fb_triangle",)),
+    ir.Shape.TRAPEZOID: Form("fb_trapezoid", ("fb_trapezoid",)),
+    ir.Shape.LEFT_SHOULDER: Form("fb_left_shoulder", ("fb_left_shoulder",)),
+    ir.Shape.RIGHT_SHOULDER: Form("fb_right_shoulder", ("fb_right_shoulder",)),
+    ir.Shape.RECTANGLE: Form("fb_rectangle", ("fb_rectangle",)),
+    ir.Shape.GAUSSIAN: Form("fb_gaussian", ("fb_gaussian",), math_h=True),
+    ir.Shape.SINGLETON: Form("fb_singleton", ("fb_singleton",)),
+    ir.Shape.POINTS: Form("fb_points", ("fb_points",)),
 }
 
 #: Binary C operators (the reference's IEEE division is C's ``/``).
-BINOP_C: dict[str, str] = {"+": "+", "-": "-", "*": "*", "/": "/"}
+BINOP_C: dict[str, Form] = {op: Form(f"({{0}} {op} {{1}})") for op in "+-*/"}
 
-#: Expression functions -> (C format over rendered arguments, helper or None, needs <math.h>).
-#: ``{deg}`` is pi/180 as the reference's ``math.radians`` multiplies by it.
-FUNCTION_C: dict[str, tuple[str, str | None, bool]] = {
-    "min": ("fb_min({0}, {1})", "fb_min", False),
-    "max": ("fb_max({0}, {1})", "fb_max", False),
-    "clamp": ("fb_clamp({0}, {1}, {2})", "fb_clamp", False),
-    "abs": ("fb_abs({0})", "fb_abs", False),
-    "sqrt": ("{sqrt}({0})", None, True),
-    "exp": ("{exp}({0})", None, True),
-    "cos": ("{cos}({0} * {deg})", None, True),
-    "sin": ("{sin}({0} * {deg})", None, True),
-}
+#: Unary minus.
+NEG_C = Form("(-{0})")
 
-#: Hedges -> (C format over the inner degree, needs <math.h>).
-HEDGE_C: dict[ir.Hedge, tuple[str, bool]] = {
-    ir.Hedge.VERY: ("({0} * {0})", False),
-    ir.Hedge.SOMEWHAT: ("{sqrt}({0})", True),
+#: Expression functions over their rendered arguments.
+FUNCTION_C: dict[str, Form] = {
+    "min": Form("fb_min({0}, {1})", ("fb_min",)),
+    "max": Form("fb_max({0}, {1})", ("fb_max",)),
+    "clamp": Form("fb_clamp({0}, {1}, {2})", ("fb_clamp",)),
+    "abs": Form("fb_abs({0})", ("fb_abs",)),
+    "sqrt": Form("{sqrt}({0})", math_h=True),
+    "exp": Form("{exp}({0})", math_h=True),
+    "cos": Form("{cos}({0} * {deg})", math_h=True),
+    "sin": Form("{sin}({0} * {deg})", math_h=True),
 }
 
-#: Fold operators -> (C format over accumulated and next operand, helper or None).
-AND_C: dict[ir.AndOp, tuple[str, str | None]] = {
-    ir.AndOp.MIN: ("fb_min({0}, {1})", "fb_min"),
-    ir.AndOp.PRODUCT: ("({0} * {1})", None),
+#: Hedges over the inner degree (``very`` mentions it twice: the writer binds a compound
+#: operand to a local first, so the text stays linear in the number of hedges).
+HEDGE_C: dict[ir.Hedge, Form] = {
+    ir.Hedge.VERY: Form("({0} * {0})"),
+    ir.Hedge.SOMEWHAT: Form("{sqrt}({0})", math_h=True),
 }
-OR_C: dict[ir.OrOp, tuple[str, str | None]] = {
-    ir.OrOp.MAX: ("fb_max({0}, {1})", "fb_max"),
-    ir.OrOp.PROBSUM: ("fb_probsum({0}, {1})", "fb_probsum"),
+
+#: ``not`` over the operand's degree (``{one}`` is 1 in the real type).
+NOT_C = Form("({one} - {0})")
+
+#: Fold operators over the accumulated and the next operand.
+AND_C: dict[ir.AndOp, Form] = {
+    ir.AndOp.MIN: Form("fb_min({0}, {1})", ("fb_min",)),
+    ir.AndOp.PRODUCT: Form("({0} * {1})"),
 }
-IMPLICATION_C: dict[ir.Implication, tuple[str, str | None]] = {
-    ir.Implication.MIN: ("fb_min({0}, {1})", "fb_min"),
-    ir.Implication.PRODUCT: ("{0} * {1}", None),
+OR_C: dict[ir.OrOp, Form] = {
+    ir.OrOp.MAX: Form("fb_max({0}, {1})", ("fb_max",)),
+    ir.OrOp.PROBSUM: Form("fb_probsum({0}, {1})", ("fb_probsum",)),
 }
-AGGREGATION_C: dict[ir.Aggregation, tuple[str, str | None]] = {
-    ir.Aggregation.SUM: ("{0} + {1}", None),
-    ir.Aggregation.MAX: ("fb_max({0}, {1})", "fb_max"),
-    ir.Aggregation.BOUNDED_SUM: ("fb_bounded_sum({0}, {1})", "fb_bounded_sum"),
-    ir.Aggregation.PROBSUM: ("fb_probsum({0}, {1})", "fb_probsum"),
+IMPLICATION_C: dict[ir.Implication, Form] = {
+    ir.Implication.MIN: Form("fb_min({0}, {1})", ("fb_min",)),
+    ir.Implication.PRODUCT: Form("{0} * {1}"),
+}
+AGGREGATION_C: dict[ir.Aggregation, Form] = {
+    ir.Aggregation.SUM: Form("{0} + {1}"),
+    ir.Aggregation.MAX: Form("fb_max({0}, {1})", ("fb_max",)),
+    ir.Aggregation.BOUNDED_SUM: Form("fb_bounded_sum({0}, {1})", ("fb_bounded_sum",)),
+    ir.Aggregation.PROBSUM: Form("fb_probsum({0}, {1})", ("fb_probsum",)),
 }
 
 #: <math.h> function names per real type.
@@ -251,6 +273,10 @@ MATH_C: dict[str, dict[str, str]] = {
     "double": {"sqrt": "sqrt", "exp": "exp", "cos": "cos", "sin": "sin"},
     "float": {"sqrt": "sqrtf", "exp": "expf", "cos": "cosf", "sin": "sinf"},
 }
+
+#: Expressions nested deeper than this are split: the inner part goes to a local first
+#: (C99 guarantees 63 levels of nested parentheses; generated size stays linear).
+MAX_NESTING = 16
 
 
 def unsupported(what: object) -> NotImplementedError:
@@ -263,10 +289,19 @@ V = TypeVar("V")
 
 
 def lookup(table: Mapping[K, V], key: K, what: str) -> V:
+    """``table[key]``, or the backend's loud failure naming ``what`` and the key."""
     try:
         return table[key]
     except KeyError:
         raise unsupported(f"{what} {key}") from None
+
+
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])?$")
+
+
+def _is_simple(text: str) -> bool:
+    """A local, an array element or a literal: safe (and cheap) to mention twice."""
+    return bool(_NAME.match(text)) or bool(re.match(r"^\(?-?[0-9][0-9A-Za-z.+\-]*\)?$", text))
 
 
 # ----------------------------------------------------------------------------- generator
@@ -274,16 +309,21 @@ def lookup(table: Mapping[K, V], key: K, what: str) -> V:
 
 @dataclass
 class Field:
+    """A struct member or enum constant of a generated header and its comment text."""
+
     member: str
     doc: str
 
 
 class StepWriter:
-    """Renders one controller's step function; collects helpers, tables and includes."""
+    """Writes one controller's straight-line step (inputs, memberships, rules, outputs,
+    commands) as C statements; collects the helpers, tables and includes it needs.
+
+    ``tag`` prefixes table names so several controllers (a machine's modes) share a file.
+    Indentation follows :meth:`indented` blocks; the body starts one level in."""
 
     def __init__(self, ctl: ir.Controller, real: str, tag: str = ""):
-        if real not in REAL_TYPES:
-            raise ValueError(f"real must be one of {', '.join(REAL_TYPES)}, got {real!r}")
+        real_check(real)
         self.ctl = ctl
         self.real = real
         self.tag = tag                 # table name prefix: keeps modes' tables apart
@@ -292,55 +332,96 @@ class StepWriter:
         self.tables: dict[str, str] = {}   # static const table name -> definition
         self.var: dict[str, str] = {}          # IR variable name -> C local
         self.lines: list[str] = []
+        self.depth = 1
+        self._temps = 0
+        self._names = {**MATH_C[real], "deg": self.lit(math.pi / 180.0),
+                       "one": self.lit(1.0)}
 
     # -------------------------------------------------------------- small renderings
     def lit(self, value: float) -> str:
+        """``value`` as an exact literal of the real type."""
         return c_literal(value, self.real)
 
     def use(self, helper: str | None) -> None:
+        """Record that the generated code calls ``helper`` (and what it calls)."""
         if helper is None or helper in self.helpers:
             return
         self.helpers.add(helper)
         for dep in HELPERS[helper]:
             self.use(dep)
 
-    def math(self) -> dict[str, str]:
-        self.needs_math = True
-        return {**MATH_C[self.real], "deg": self.lit(math.pi / 180.0)}
+    def require(self, form: Form) -> None:
+        """Record what a table entry needs (helpers, <math.h>)."""
+        for helper in form.helpers:
+            self.use(helper)
+        self.needs_math = self.needs_math or form.math_h
 
-    def emit(self, line: str = "", depth: int = 1) -> None:
-        self.lines.append(("    " * depth + line) if line else "")
+    def fill(self, form: Form, *operands: str) -> str:
+        """A table entry rendered over ``operands``, its needs recorded."""
+        self.require(form)
+        return form.text.format(*operands, **self._names)
+
+    def emit(self, line: str = "") -> None:
+        """Append one statement line at the current depth (an empty line stays empty)."""
+        self.lines.append(("    " * self.depth + line) if line else "")
+
+    @contextlib.contextmanager
+    def indented(self, levels: int = 1) -> Iterator[None]:
+        """Lines emitted inside the ``with`` block are ``levels`` deeper."""
+        self.depth += levels
+        try:
+            yield
+        finally:
+            self.depth -= levels
+
+    def bind(self, text: str, hint: str = "t") -> str:
+        """``text`` as something safe to mention again: itself when it is a name or a
+        literal, else a new ``const`` local holding it."""
+        if _is_simple(text):
+            return text
+        self._temps += 1
+        name = f"{hint}{self._temps}"
+        self.emit(f"const {self.real} {name} = {text};")
+        return name
+
+    def _nest(self, text: str, depth: int) -> tuple[str, int]:
+        """Keep nesting bounded: past MAX_NESTING, the text goes to a local."""
+        if depth > MAX_NESTING:
+            return self.bind(text, "e"), 0
+        return text, depth
 
     # -------------------------------------------------------------- expressions
-    def expr(self, e: ir.Expr, leaf: Callable[[object], str] | None = None) -> str:
-        """Render ``e``; ``leaf`` renders the leaves only transition conditions have
-        (ScopedVar, Degree)."""
-        if isinstance(e, ir.Num):
-            return self.lit(e.value)
-        if isinstance(e, ir.Var):
-            if e.name not in self.var:
-                raise unsupported(f"reference to {e.name!r} before it is computed")
-            return self.var[e.name]
-        if leaf is not None and isinstance(e, ir.ScopedVar | ir.Degree):
-            return leaf(e)
-        if isinstance(e, ir.Neg):
-            return f"(-{self.expr(e.operand, leaf)})"
-        if isinstance(e, ir.BinOp):
-            op = lookup(BINOP_C, e.op, "binary operator")
-            return f"({self.expr(e.left, leaf)} {op} {self.expr(e.right, leaf)})"
-        if isinstance(e, ir.Call):
-            fmt, helper, needs = lookup(FUNCTION_C, e.func, "function")
-            self.use(helper)
-            extra = self.math() if needs else {}
-            return fmt.format(*(self.expr(a, leaf) for a in e.args), **extra)
-        raise unsupported(e)
+    def expr(self, e: ir.CondNode, leaf: Callable[[object], str] | None = None) -> str:
+        """Render ``e`` (iteratively: any depth); ``leaf`` renders the leaves only
+        transition conditions have (ScopedVar, Degree)."""
+
+        def visit(node: ir.CondNode, kids: list[tuple[str, int]]) -> tuple[str, int]:
+            depth = 1 + max((d for _, d in kids), default=0)
+            args = [t for t, _ in kids]
+            if isinstance(node, ir.Num):
+                return self.lit(node.value), 0
+            if isinstance(node, ir.Var):
+                if node.name not in self.var:
+                    raise unsupported(f"reference to {node.name!r} before it is computed")
+                return self.var[node.name], 0
+            if leaf is not None and isinstance(node, ir.ScopedVar | ir.Degree):
+                return leaf(node), 0
+            if isinstance(node, ir.Neg):
+                return self._nest(self.fill(NEG_C, *args), depth)
+            if isinstance(node, ir.BinOp):
+                return self._nest(self.fill(lookup(BINOP_C, node.op, "binary operator"),
+                                            *args), depth)
+            if isinstance(node, ir.Call):
+                return self._nest(self.fill(lookup(FUNCTION_C, node.func, "function"),
+                                            *args), depth)
+            raise unsupported(node)
+
+        return ir.fold_expr(e, visit)[0]
 
     # -------------------------------------------------------------- memberships
     def membership(self, fs: ir.FuzzySet, x: str, table_id: str) -> str:
-        helper = lookup(SHAPE_C, fs.shape, "shape")
-        self.use(helper)
-        if fs.shape is ir.Shape.GAUSSIAN:
-            self.math()
+        """The membership call of set ``fs`` at ``x`` (a points set's knots as a table)."""
+        helper = self.fill(lookup(SHAPE_C, fs.shape, "shape"))
         if fs.shape is ir.Shape.POINTS:
             knots = [(fs.params[i], fs.params[i + 1]) for i in range(0, len(fs.params), 2)]
             name = f"fb_{self.tag}knots_{table_id}"
@@ -352,27 +433,33 @@ class StepWriter:
 
     # -------------------------------------------------------------- antecedents
     def antecedent(self, a: ir.Antecedent, mu: dict[tuple[str, str], str]) -> str:
-        if isinstance(a, ir.Is):
-            value = mu[a.var, a.set]
-            for hedge in reversed(a.hedges):
-                fmt, needs = lookup(HEDGE_C, hedge, "hedge")
-                value = fmt.format(value, **(self.math() if needs else {}))
-            return value
-        if isinstance(a, ir.Not):
-            return f"({self.lit(1.0)} - {self.antecedent(a.operand, mu)})"
-        if isinstance(a, ir.And | ir.Or):
-            ops = self.ctl.operators
-            fmt, helper = (lookup(AND_C, ops.and_op, "and operator") if isinstance(a, ir.And)
-                           else lookup(OR_C, ops.or_op, "or operator"))
-            self.use(helper)
-            acc = self.antecedent(a.operands[0], mu)
-            for operand in a.operands[1:]:
-                acc = fmt.format(acc, self.antecedent(operand, mu))
-            return acc
-        raise unsupported(a)
+        """The degree of ``a`` over the membership locals ``mu`` (iteratively: any depth;
+        compound operands of ``very`` and over-deep nesting go to locals first)."""
+        ops = self.ctl.operators
+
+        def visit(node: ir.Antecedent, kids: list[tuple[str, int]]) -> tuple[str, int]:
+            if isinstance(node, ir.Is):
+                value, depth = mu[node.var, node.set], 0
+                for hedge in reversed(node.hedges):
+                    form = lookup(HEDGE_C, hedge, "hedge")
+                    if form.text.count("{0}") > 1:
+                        value = self.bind(value, "h")
+                    value, depth = self._nest(self.fill(form, value), depth + 1)
+                return value, depth
+            if isinstance(node, ir.Not):
+                return self._nest(self.fill(NOT_C, kids[0][0]), kids[0][1] + 1)
+            form = (lookup(AND_C, ops.and_op, "and operator") if isinstance(node, ir.And)
+                    else lookup(OR_C, ops.or_op, "or operator"))
+            acc, depth = kids[0]
+            for text, d in kids[1:]:
+                acc, depth = self._nest(self.fill(form, acc, text), max(depth, d) + 1)
+            return acc, depth
+
+        return ir.fold_antecedent(a, visit)[0]
 
     # -------------------------------------------------------------- the step body
     def body(self, members_in: dict[str, str], members_out: dict[str, str]) -> list[str]:
+        """Emit the whole step of the controller into ``out->``; the lines so far."""
         ctl = self.ctl
         used = ir.used_inputs(ctl)
         if not any(i.name in used for i in ctl.crisp_inputs):
@@ -412,11 +499,12 @@ class StepWriter:
             self.var[inp.name] = local
 
     def memberships(self, wanted: set[tuple[str, str]] | None = None
-                     ) -> dict[tuple[str, str], str]:
+                    ) -> dict[tuple[str, str], str]:
         """Emit ``const m<k>_<s>`` for the (input, set) pairs wanted (default: the rules')."""
         ctl = self.ctl
         if wanted is None:
-            wanted = {(a.var, a.set) for r in ctl.rules for a in ir.antecedent_leaves(r.antecedent)}
+            wanted = {(a.var, a.set) for r in ctl.rules
+                      for a in ir.antecedent_leaves(r.antecedent)}
         mu: dict[tuple[str, str], str] = {}
         if wanted:
             self.emit()
@@ -433,6 +521,7 @@ class StepWriter:
         return mu
 
     def firing(self, mu: dict[tuple[str, str], str]) -> list[str]:
+        """Emit ``const f<r>``, each rule's firing degree; their names."""
         if self.ctl.rules:
             self.emit()
             self.emit("/* Firing degree of each rule: weight * antecedent degree. */")
@@ -447,6 +536,7 @@ class StepWriter:
 
     # -------------------------------------------------------------- defuzzification
     def output_block(self, j: int, out: ir.Output, firing: list[str]) -> None:
+        """Emit ``o<j>``, output ``out`` defuzzified from the rules firing into it."""
         ops = self.ctl.operators
         fired = [(f, set_of(out, rule.set)) for f, rule in zip(firing, self.ctl.rules)
                  if rule.output == out.name]
@@ -459,43 +549,48 @@ class StepWriter:
         render = lookup(DEFUZZ_C, (ops.defuzz, ops.method), "defuzzifier/method")
         self.emit(f"{self.real} o{j};")
         self.emit("{")
-        render(self, f"o{j}", out, fired)
+        with self.indented():
+            render(self, f"o{j}", out, fired)
         self.emit("}")
 
     def zero(self) -> str:
+        """0 in the real type."""
         return self.lit(0.0)
 
     def ratio(self, target: str, num: str, den: str, out: ir.Output) -> None:
+        """``target = num / den``, or the output's default where ``den`` is 0."""
         self.emit(f"{target} = {den} != {self.zero()} ? {num} / {den} : "
-                  f"{self.lit(out.default)};", 2)
+                  f"{self.lit(out.default)};")
 
     def centroid_exact(self, target: str, out: ir.Output,
                        fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        """The exact centroid from the sets' folded areas and moments."""
         ops = self.ctl.operators
         if ops.aggregation is not ir.Aggregation.SUM:
             raise unsupported(f"exact centroid with aggregation {ops.aggregation}")
         R, z = self.real, self.zero()
-        self.emit(f"{R} num = {z};", 2)
-        self.emit(f"{R} den = {z};", 2)
+        self.emit(f"{R} num = {z};")
+        self.emit(f"{R} den = {z};")
         if ops.implication is ir.Implication.PRODUCT:
             for f, fs in fired:
                 area, moment = setmath.area_moment(fs, out.lo, out.hi)
                 self.emit(f"num += {f} * {self.lit(moment)};  /* {comment_text(fs.name)}: "
-                          f"moment {comment_text(repr(moment))} */", 2)
+                          f"moment {comment_text(repr(moment))} */")
                 self.emit(f"den += {f} * {self.lit(area)};  /* area "
-                          f"{comment_text(repr(area))} */", 2)
+                          f"{comment_text(repr(area))} */")
         elif ops.implication is ir.Implication.MIN:
             self.use("fb_clipped")
             for f, fs in fired:
                 table = self.pieces_table(out, fs)
                 n = len(setmath.pieces(fs, out.lo, out.hi))
                 self.emit(f"fb_clipped({f}, {table}, {n}, &den, &num);"
-                          f"  /* {comment_text(fs.name)} */", 2)
+                          f"  /* {comment_text(fs.name)} */")
         else:
             raise unsupported(ops.implication)
         self.ratio(target, "num", "den", out)
 
     def pieces_table(self, out: ir.Output, fs: ir.FuzzySet) -> str:
+        """The name of the static table of a consequent set's linear pieces."""
         name = f"fb_{self.tag}pieces_o{self.ctl.outputs.index(out)}_s{out.sets.index(fs)}"
         if name not in self.tables:
             pieces = setmath.pieces(fs, out.lo, out.hi)
@@ -504,89 +599,93 @@ class StepWriter:
             rows = ",\n    ".join("{" + ", ".join(self.lit(v) for v in p) + "}"
                                   for p in pieces)
             self.tables[name] = (f"/* Linear pieces {{x0, x1, y0, y1}} of "
-                               f"{comment_text(out.name)}.{comment_text(fs.name)} on its "
-                               f"universe. */\nstatic const {self.real} {name}"
-                               f"[{len(pieces)}][4] = {{\n    {rows}\n}};")
+                                 f"{comment_text(out.name)}.{comment_text(fs.name)} on its "
+                                 f"universe. */\nstatic const {self.real} {name}"
+                                 f"[{len(pieces)}][4] = {{\n    {rows}\n}};")
         return name
 
     def weighted_average(self, target: str, out: ir.Output,
                          fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        """The firing-weighted average of the consequent sets' centroids."""
         R, z = self.real, self.zero()
-        self.emit(f"{R} num = {z};", 2)
-        self.emit(f"{R} den = {z};", 2)
+        self.emit(f"{R} num = {z};")
+        self.emit(f"{R} den = {z};")
         for f, fs in fired:
             p = setmath.centroid(fs, out.lo, out.hi)
-            self.emit(f"num += {f} * {self.lit(p)};  /* {comment_text(fs.name)} */", 2)
-            self.emit(f"den += {f};", 2)
+            self.emit(f"num += {f} * {self.lit(p)};  /* {comment_text(fs.name)} */")
+            self.emit(f"den += {f};")
         self.ratio(target, "num", "den", out)
 
     def sample_loop(self, out: ir.Output, fired: list[tuple[str, ir.FuzzySet]],
-                     body: Iterable[str], depth: int = 2) -> None:
+                    body: Iterable[str]) -> None:
         """``for k``: x = lo + (k + 0.5)*dx, agg = the aggregated implied sets at x."""
         ops = self.ctl.operators
         R = self.real
-        imp, imp_helper = lookup(IMPLICATION_C, ops.implication, "implication")
-        agg, agg_helper = lookup(AGGREGATION_C, ops.aggregation, "aggregation")
-        self.use(imp_helper)
-        self.use(agg_helper)
-        self.emit(f"for (k = 0; k < {ops.samples}L; ++k) {{", depth)
-        self.emit(f"const {R} x = {self.lit(out.lo)} + (({R})k + {self.lit(0.5)}) * dx;",
-                  depth + 1)
-        self.emit(f"{R} agg = {self.zero()};", depth + 1)
-        oi = self.ctl.outputs.index(out)
-        for f, fs in fired:
-            mu = self.membership(fs, "x", f"o{oi}_s{out.sets.index(fs)}")
-            self.emit(f"agg = {agg.format('agg', imp.format(f, mu))};", depth + 1)
-        for line in body:
-            self.emit(line, depth + 1)
-        self.emit("}", depth)
+        imp = lookup(IMPLICATION_C, ops.implication, "implication")
+        agg = lookup(AGGREGATION_C, ops.aggregation, "aggregation")
+        self.emit(f"for (k = 0; k < {ops.samples}L; ++k) {{")
+        with self.indented():
+            self.emit(f"const {R} x = {self.lit(out.lo)} + (({R})k + {self.lit(0.5)}) * dx;")
+            self.emit(f"{R} agg = {self.zero()};")
+            oi = self.ctl.outputs.index(out)
+            for f, fs in fired:
+                mu = self.membership(fs, "x", f"o{oi}_s{out.sets.index(fs)}")
+                self.emit(f"agg = {self.fill(agg, 'agg', self.fill(imp, f, mu))};")
+            for line in body:
+                self.emit(line)
+        self.emit("}")
 
     def sampled_header(self, out: ir.Output) -> None:
+        """``dx`` and ``k`` of a sampled defuzzifier."""
         R = self.real
         n = self.ctl.operators.samples
         if n < 1:
             raise unsupported(f"sampled defuzzification with {n} samples")
         self.emit(f"const {R} dx = ({self.lit(out.hi)} - {self.lit(out.lo)}) / "
-                  f"{self.lit(float(n))};", 2)
-        self.emit("long k;", 2)
+                  f"{self.lit(float(n))};")
+        self.emit("long k;")
 
     def centroid_sampled(self, target: str, out: ir.Output,
                          fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        """The centroid of the aggregate sampled at cell centres."""
         R, z = self.real, self.zero()
         self.sampled_header(out)
-        self.emit(f"{R} num = {z};", 2)
-        self.emit(f"{R} total = {z};", 2)
+        self.emit(f"{R} num = {z};")
+        self.emit(f"{R} total = {z};")
         self.sample_loop(out, fired, ["num += x * agg;", "total += agg;"])
         self.ratio(target, "num", "total", out)
 
     def bisector(self, target: str, out: ir.Output,
                  fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        """The sampled bisector (the reference's interpolation inside the cell)."""
         R, z = self.real, self.zero()
         self.sampled_header(out)
-        self.emit(f"{R} total = {z};", 2)
-        self.emit(f"{R} c = {z};", 2)
-        self.emit(f"{R} half;", 2)
+        self.emit(f"{R} total = {z};")
+        self.emit(f"{R} c = {z};")
+        self.emit(f"{R} half;")
         self.sample_loop(out, fired, ["total += agg;"])
-        self.emit(f"{target} = {self.lit(out.default)};", 2)
-        self.emit(f"if (total != {z}) {{", 2)
-        self.emit(f"half = total / {self.lit(2.0)};", 3)
-        self.sample_loop(out, fired, [
-            f"const {R} prev = c;",
-            "c += agg;",
-            "if (c >= half) {",
-            f"    {target} = {self.lit(out.lo)} + dx * (({R})k + (half - prev) / agg);",
-            "    break;",
-            "}",
-        ], depth=3)
-        self.emit("}", 2)
+        self.emit(f"{target} = {self.lit(out.default)};")
+        self.emit(f"if (total != {z}) {{")
+        with self.indented():
+            self.emit(f"half = total / {self.lit(2.0)};")
+            self.sample_loop(out, fired, [
+                f"const {R} prev = c;",
+                "c += agg;",
+                "if (c >= half) {",
+                f"    {target} = {self.lit(out.lo)} + dx * (({R})k + (half - prev) / agg);",
+                "    break;",
+                "}",
+            ])
+        self.emit("}")
 
     def mean_of_maxima(self, target: str, out: ir.Output,
                        fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        """The mean of the sample points where the aggregate is largest."""
         R, z = self.real, self.zero()
         self.sampled_header(out)
-        self.emit(f"{R} top = {z};", 2)
-        self.emit(f"{R} sum = {z};", 2)
-        self.emit("long count = 0;", 2)
+        self.emit(f"{R} top = {z};")
+        self.emit(f"{R} sum = {z};")
+        self.emit("long count = 0;")
         # One pass: a new maximum restarts the sum, so the x_k at the top are summed left
         # to right exactly as the reference's second pass does.
         self.sample_loop(out, fired, [
@@ -599,7 +698,7 @@ class StepWriter:
             "    count += 1;",
             "}",
         ])
-        self.emit(f"{target} = top != {z} ? sum / ({R})count : {self.lit(out.default)};", 2)
+        self.emit(f"{target} = top != {z} ? sum / ({R})count : {self.lit(out.default)};")
 
 
 #: (defuzzifier, method) -> renderer of the output block.
@@ -614,6 +713,7 @@ DEFUZZ_C: dict[tuple[ir.Defuzz, ir.Method],
 
 
 def set_of(out: ir.Output, name: str) -> ir.FuzzySet:
+    """The set of output ``out`` named ``name``."""
     return next(s for s in out.sets if s.name == name)
 
 # ----------------------------------------------------------------------------- files
