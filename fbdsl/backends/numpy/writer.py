@@ -13,9 +13,13 @@ NotImplementedError naming the backend and the node.
 from __future__ import annotations
 
 import contextlib
+import functools
 import linecache
 import math
+import re
 from collections.abc import Callable, Iterator, Mapping
+
+import jinja2
 
 from fbdsl import ir
 from fbdsl.semantics import reference, setmath
@@ -44,6 +48,10 @@ def lit(v: float) -> str:
     return f"({text})" if text.startswith("-") else text
 
 
+#: Terms per line of a long sum (see Writer.sum).
+SUM_CHUNK = 32
+
+
 class Writer:
     """Lines of generated code plus fresh temporary names."""
 
@@ -68,6 +76,18 @@ class Writer:
     def fresh(self, hint: str = "t") -> str:
         self._count += 1
         return f"{hint}{self._count}"
+
+    def sum(self, terms: list[str], hint: str = "s") -> str:
+        """``terms`` added left to right, as one expression: the terms joined by ``+``
+        when they are few, else accumulated into a temporary a chunk at a time (the same
+        additions in the same order; Python's compiler recurses on long chains)."""
+        if len(terms) <= SUM_CHUNK:
+            return " + ".join(terms)
+        name = self.fresh(hint)
+        self.emit(f"{name} = {' + '.join(terms[:SUM_CHUNK])}")
+        for k in range(SUM_CHUNK, len(terms), SUM_CHUNK):
+            self.emit(f"{name} = {' + '.join([name, *terms[k:k + SUM_CHUNK]])}")
+        return name
 
     def bind(self, expr: str, hint: str = "t") -> str:
         """``expr`` as something safe to mention twice: a name or a literal."""
@@ -147,15 +167,11 @@ def _gaussian(x: str, p: tuple[float, ...]) -> str:
 
 
 def _points(x: str, p: tuple[float, ...]) -> str:
-    xs, ys = p[0::2], p[1::2]
-    expr = lit(ys[-1])
-    for i in reversed(range(len(xs) - 1)):
-        x0, x1, y0, y1 = xs[i], xs[i + 1], ys[i], ys[i + 1]
-        if x0 < x1:
-            line = f"{lit(y0)} + {lit(y1 - y0)} * ({x} - {lit(x0)}) / {lit(x1 - x0)}"
-            expr = f"np.where(({x} >= {lit(x0)}) & ({x} <= {lit(x1)}), {line}, {expr})"
-    expr = f"np.where({x} >= {lit(xs[-1])}, {lit(ys[-1])}, {expr})"
-    return f"np.where({x} <= {lit(xs[0])}, {lit(ys[0])}, {expr})"
+    # Knot tables of any length: the module's _points helper walks the segments at run
+    # time (linear code size; one np.where per segment, as the nested form did).
+    xs = ", ".join(lit(v) for v in p[0::2])
+    ys = ", ".join(lit(v) for v in p[1::2])
+    return f"_points({x}, ({xs},), ({ys},))"
 
 
 SHAPES: dict[ir.Shape, Callable[[str, tuple[float, ...]], str]] = {
@@ -251,31 +267,99 @@ def _has_var(e: ir.Expr) -> bool:
 
 Leaf = Callable[[object], str]
 
+#: Expressions nested deeper than this are split: the inner part goes to a temporary
+#: first (Python's parser allows 200 nested parentheses; code size stays linear).
+MAX_NESTING = 16
 
-def expr(w: Writer, e: ir.Expr, names: Mapping[str, str], leaf: Leaf | None = None) -> str:
-    """Render an expression; ``names`` maps IR variable names to generated names and
-    ``leaf`` renders the leaves only transition conditions have (ScopedVar, Degree)."""
-    if not _has_var(e):
-        return lit(reference.eval_expr(e, {}))
-    if isinstance(e, ir.Var):
-        return names[e.name]
-    if leaf is not None and isinstance(e, ir.ScopedVar | ir.Degree):
-        return leaf(e)
-    if isinstance(e, ir.Neg):
-        return f"(-{expr(w, e.operand, names, leaf)})"
-    if isinstance(e, ir.BinOp):
-        if e.op not in BINARY:
-            raise unsupported(e)
-        return (f"({expr(w, e.left, names, leaf)} {BINARY[e.op]} "
-                f"{expr(w, e.right, names, leaf)})")
-    if isinstance(e, ir.Call):
-        if e.func not in FUNCTIONS:
-            raise unsupported(e)
-        return FUNCTIONS[e.func](w, *(expr(w, a, names, leaf) for a in e.args))
-    raise unsupported(e)
+
+def nest(code: Writer, text: str, depth: int) -> tuple[str, int]:
+    """``(text, depth)``, or a temporary holding ``text`` when it is nested too deeply."""
+    if depth > MAX_NESTING:
+        return code.bind(text, "e"), 0
+    return text, depth
+
+
+def expr(code: Writer, e: ir.CondNode, names: Mapping[str, str],
+         leaf: Leaf | None = None) -> str:
+    """Render an expression (iteratively: any depth); ``names`` maps IR variable names
+    to generated names and ``leaf`` renders the leaves only transition conditions have
+    (ScopedVar, Degree).  Constant sub-expressions are folded with the reference's own
+    scalar functions."""
+
+    def visit(node: ir.CondNode, kids: list[tuple[str, float | None, int]]
+              ) -> tuple[str, float | None, int]:
+        if isinstance(node, ir.Num):
+            return lit(node.value), node.value, 0
+        if isinstance(node, ir.Var):
+            return names[node.name], None, 0
+        if isinstance(node, ir.ScopedVar | ir.Degree):
+            if leaf is None:
+                raise unsupported(node)
+            return leaf(node), None, 0
+        values = [v for _, v, _ in kids]
+        if all(v is not None for v in values):   # a constant: fold it
+            if isinstance(node, ir.Neg):
+                value = -values[0]  # type: ignore[operator]
+            elif isinstance(node, ir.BinOp) and node.op in reference.BINARY:
+                value = reference.BINARY[node.op](*values)  # type: ignore[arg-type]
+            elif isinstance(node, ir.Call) and node.func in reference.FUNCTIONS:
+                value = reference.FUNCTIONS[node.func](*values)
+            else:
+                raise unsupported(node)
+            return lit(value), value, 0
+        args = [t for t, _, _ in kids]
+        depth = 1 + max(d for _, _, d in kids)
+        if isinstance(node, ir.Neg):
+            text = f"(-{args[0]})"
+        elif isinstance(node, ir.BinOp):
+            if node.op not in BINARY:
+                raise unsupported(node)
+            text = f"({args[0]} {BINARY[node.op]} {args[1]})"
+        elif isinstance(node, ir.Call):
+            if node.func not in FUNCTIONS:
+                raise unsupported(node)
+            text = FUNCTIONS[node.func](code, *args)
+        else:
+            raise unsupported(node)
+        text, depth = nest(code, text, depth)
+        return text, None, depth
+
+    return ir.fold_expr(e, visit)[0]
 
 
 # ----------------------------------------------------------------------------- generation
+
+
+def sanitize_steps(inp: ir.Input, name: str) -> list[str]:
+    """Expressions that, assigned to ``name`` in turn, sanitize it like the reference.
+
+    np.fmin/np.fmax return the non-NaN operand, so the clamp order can map NaN
+    straight to a nan value on either bound (the usual case for sensors).  They return
+    x or the bound, the same float unless the bound is a zero and x the other zero:
+    for those, NumPy picks either (even depending on the array's length), while the
+    reference's clamp keeps x.  So a bound that is zero is applied with np.where,
+    which keeps -0.0 exactly as the reference does (it decides x / 0 = +-inf)."""
+    lo, hi, nv = inp.lo, inp.hi, inp.nan_value
+
+    def lower(v: str) -> str:
+        return f"np.fmax({v}, {lit(lo)})" if lo != 0.0 else \
+            f"np.where({v} < {lit(lo)}, {lit(lo)}, {v})"
+
+    def upper(v: str) -> str:
+        return f"np.fmin({v}, {lit(hi)})" if hi != 0.0 else \
+            f"np.where({v} > {lit(hi)}, {lit(hi)}, {v})"
+
+    if nv >= hi and hi != 0.0:
+        first = f"np.fmin({name}, {lit(hi)})"
+        return [lower(first)] if lo != 0.0 else [first, lower(name)]
+    if nv <= lo and lo != 0.0:
+        first = f"np.fmax({name}, {lit(lo)})"
+        return [upper(first)] if hi != 0.0 else [first, upper(name)]
+    if lo != 0.0 and hi != 0.0:
+        return [(f"np.clip(np.where(np.isnan({name}), {lit(nv)}, {name}), {lit(lo)}, "
+                 f"{lit(hi)})")]
+    return [f"np.where(np.isnan({name}), {lit(reference.clamp(nv, lo, hi))}, {name})",
+            lower(name), upper(name)]
 
 
 class BlockWriter:
@@ -288,7 +372,7 @@ class BlockWriter:
         self.ctl = ctl
         self.prefix = prefix
         self.ops = ctl.operators
-        self.w = Writer()
+        self.code = Writer()
         self.names = {i.name: f"x_{i.name}" for i in ctl.inputs}
         self.names.update({o.name: f"y_{o.name}" for o in ctl.outputs})
         self.memberships: dict[tuple[str, str], str] = {}
@@ -298,7 +382,7 @@ class BlockWriter:
     def body(self) -> list[str]:
         """Emit the whole evaluation (inputs, rules, outputs, commands); return the names
         holding the results, in ``result_names`` order (the caller emits the return)."""
-        w = self.w
+        w = self.code
         self.inputs()
         degrees = self.rules()
         self.outputs(degrees)
@@ -323,7 +407,7 @@ class BlockWriter:
 
     # -- inputs and antecedents
     def inputs(self) -> None:
-        w = self.w
+        w = self.code
         w.emit("# inputs: NaN -> the nan value, then clamp to the universe")
         for inp in self.ctl.inputs:
             if not inp.lo <= inp.hi:
@@ -340,35 +424,9 @@ class BlockWriter:
 
     @staticmethod
     def sanitize(inp: ir.Input, name: str) -> list[str]:
-        """Expressions that, assigned to ``name`` in turn, sanitize it like the reference.
+        """The sanitizing steps of ``inp`` (see :func:`sanitize_steps`)."""
+        return sanitize_steps(inp, name)
 
-        np.fmin/np.fmax return the non-NaN operand, so the clamp order can map NaN
-        straight to a nan value on either bound (the usual case for sensors).  They return
-        x or the bound, the same float unless the bound is a zero and x the other zero:
-        for those, NumPy picks either (even depending on the array's length), while the
-        reference's clamp keeps x.  So a bound that is zero is applied with np.where,
-        which keeps -0.0 exactly as the reference does (it decides x / 0 = +-inf)."""
-        lo, hi, nv = inp.lo, inp.hi, inp.nan_value
-
-        def lower(v: str) -> str:
-            return f"np.fmax({v}, {lit(lo)})" if lo != 0.0 else \
-                f"np.where({v} < {lit(lo)}, {lit(lo)}, {v})"
-
-        def upper(v: str) -> str:
-            return f"np.fmin({v}, {lit(hi)})" if hi != 0.0 else \
-                f"np.where({v} > {lit(hi)}, {lit(hi)}, {v})"
-
-        if nv >= hi and hi != 0.0:
-            first = f"np.fmin({name}, {lit(hi)})"
-            return [lower(first)] if lo != 0.0 else [first, lower(name)]
-        if nv <= lo and lo != 0.0:
-            first = f"np.fmax({name}, {lit(lo)})"
-            return [upper(first)] if hi != 0.0 else [first, upper(name)]
-        if lo != 0.0 and hi != 0.0:
-            return [(f"np.clip(np.where(np.isnan({name}), {lit(nv)}, {name}), {lit(lo)}, "
-                     f"{lit(hi)})")]
-        return [f"np.where(np.isnan({name}), {lit(reference.clamp(nv, lo, hi))}, {name})",
-                lower(name), upper(name)]
 
     def membership(self, var: str, set_name: str) -> str:
         key = (var, set_name)
@@ -379,33 +437,40 @@ class BlockWriter:
                 raise unsupported(fs)
             name = f"mu{len(self.memberships)}"
             self.memberships[key] = name
-            self.w.emit(f"{name} = {SHAPES[fs.shape](self.names[var], fs.params)}"
+            self.code.emit(f"{name} = {SHAPES[fs.shape](self.names[var], fs.params)}"
                         f"  # {var} is {set_name}")
         return self.memberships[key]
 
     def antecedent(self, a: ir.Antecedent) -> str:
-        if isinstance(a, ir.Is):
-            mu = self.membership(a.var, a.set)
-            for hedge in reversed(a.hedges):
-                if hedge not in HEDGES:
-                    raise unsupported(hedge)
-                mu = HEDGES[hedge](mu)
-            return mu
-        if isinstance(a, ir.Not):
-            return f"(1.0 - {self.antecedent(a.operand)})"
-        if isinstance(a, ir.And | ir.Or):
-            op: ir.AndOp | ir.OrOp = self.ops.and_op if isinstance(a, ir.And) else self.ops.or_op
-            render = AND_OPS.get(op) if isinstance(op, ir.AndOp) else OR_OPS.get(op)
+        """The degree of ``a`` (iteratively: any depth; over-deep nesting goes to
+        temporaries first)."""
+        code = self.code
+        and_render = AND_OPS.get(self.ops.and_op)
+        or_render = OR_OPS.get(self.ops.or_op)
+
+        def visit(node: ir.Antecedent, kids: list[tuple[str, int]]) -> tuple[str, int]:
+            if isinstance(node, ir.Is):
+                mu, depth = self.membership(node.var, node.set), 0
+                for hedge in reversed(node.hedges):
+                    if hedge not in HEDGES:
+                        raise unsupported(hedge)
+                    mu, depth = nest(code, HEDGES[hedge](mu), depth + 1)
+                return mu, depth
+            if isinstance(node, ir.Not):
+                return nest(code, f"(1.0 - {kids[0][0]})", kids[0][1] + 1)
+            render = and_render if isinstance(node, ir.And) else or_render
             if render is None:
-                raise unsupported(op)
-            acc = self.antecedent(a.operands[0])
-            for operand in a.operands[1:]:
-                acc = render(self.w, acc, self.antecedent(operand))
-            return acc
-        raise unsupported(a)
+                raise unsupported(self.ops.and_op if isinstance(node, ir.And)
+                                  else self.ops.or_op)
+            acc, depth = kids[0]
+            for text, d in kids[1:]:
+                acc, depth = nest(code, render(code, acc, text), max(depth, d) + 1)
+            return acc, depth
+
+        return ir.fold_antecedent(a, visit)[0]
 
     def rules(self) -> list[str]:
-        w = self.w
+        w = self.code
         w.emit("# firing degrees: weight * antecedent")
         degrees = []
         for k, rule in enumerate(self.ctl.rules):
@@ -425,16 +490,16 @@ class BlockWriter:
             fired = [(next(s for s in out.sets if s.name == r.set), d)
                      for r, d in zip(self.ctl.rules, degrees) if r.output == out.name]
             y = self.names[out.name]
-            self.w.emit(f"# output {out.name}: {self.ops.defuzz.value} "
+            self.code.emit(f"# output {out.name}: {self.ops.defuzz.value} "
                         f"({self.ops.method.value})")
             if not fired:
-                self.w.emit(f"{y} = {lit(out.default)}  # no rules: the default")
+                self.code.emit(f"{y} = {lit(out.default)}  # no rules: the default")
                 continue
             DEFUZZIFIERS[self.ops.defuzz](self, out, fired, y)
 
     def ratio(self, y: str, num: str, den: str, default: float) -> None:
         """``y = num / den``, or the default where ``den == 0``."""
-        w = self.w
+        w = self.code
         den = w.bind(den, "den")
         w.emit(f"{y} = np.where({den} != 0.0, {num} / np.where({den} != 0.0, {den}, 1.0), "
                f"{lit(default)})")
@@ -464,18 +529,18 @@ class BlockWriter:
                                       f"  # {out.name} is {fs.name}")
             g = self.grids[key]
             # Fixed names, rebound rule after rule: one (rows, N) accumulator stays alive.
-            self.w.emit(f"imp = {IMPLICATIONS[self.ops.implication](self.w, f'{d}[:, None]', g)}")
-            self.w.emit(f"agg = {AGGREGATIONS[self.ops.aggregation](self.w, acc, 'imp')}")
+            self.code.emit(f"imp = {IMPLICATIONS[self.ops.implication](self.code, f'{d}[:, None]', g)}")
+            self.code.emit(f"agg = {AGGREGATIONS[self.ops.aggregation](self.code, acc, 'imp')}")
             acc = "agg"
         return acc
 
 
-def _centroid(g: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]], y: str) -> None:
-    w, ops = g.w, g.ops
+def _centroid(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]], y: str) -> None:
+    code, ops = block.code, block.ops
     if ops.method is ir.Method.SAMPLED:
-        agg = g.aggregate(out, fired)
-        xs, _ = g.grid(out)
-        g.ratio(y, f"({agg} @ {xs})", f"{agg}.sum(axis=1)", out.default)
+        agg = block.aggregate(out, fired)
+        xs, _ = block.grid(out)
+        block.ratio(y, f"({agg} @ {xs})", f"{agg}.sum(axis=1)", out.default)
         return
     if ops.method is not ir.Method.EXACT or ops.aggregation is not ir.Aggregation.SUM:
         raise unsupported(ops)
@@ -489,9 +554,10 @@ def _centroid(g: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str
             if area != 0.0:
                 den.append(f"{d} * {lit(area)}")
         if not den:
-            w.emit(f"{y} = {lit(out.default)}  # no consequent has area")
+            code.emit(f"{y} = {lit(out.default)}  # no consequent has area")
             return
-        g.ratio(y, "(" + (" + ".join(num) or "0.0") + ")", " + ".join(den), out.default)
+        block.ratio(y, "(" + (code.sum(num, "num") or "0.0") + ")", code.sum(den, "den"),
+                    out.default)
         return
     if ops.implication is not ir.Implication.MIN:
         raise unsupported(ops.implication)
@@ -502,52 +568,54 @@ def _centroid(g: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str
         for piece in setmath.pieces(fs, out.lo, out.hi):
             if piece[2] == piece[3] == 0.0:
                 continue   # min(w, 0) = 0 for w >= 0 (weights and degrees are in [0, 1])
-            a, m = w.fresh("ca"), w.fresh("cm")
-            w.emit(f"{a}, {m} = _clipped({d}, {', '.join(lit(v) for v in piece)})")
+            a, m = code.fresh("ca"), code.fresh("cm")
+            code.emit(f"{a}, {m} = _clipped({d}, {', '.join(lit(v) for v in piece)})")
             areas.append(a)
             moments.append(m)
     if not areas:
-        w.emit(f"{y} = {lit(out.default)}  # no consequent has area")
+        code.emit(f"{y} = {lit(out.default)}  # no consequent has area")
         return
-    g.ratio(y, "(" + " + ".join(moments) + ")", " + ".join(areas), out.default)
+    block.ratio(y, "(" + code.sum(moments, "num") + ")", code.sum(areas, "den"), out.default)
 
 
-def _bisector(g: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]], y: str) -> None:
-    if g.ops.method is not ir.Method.SAMPLED:
-        raise unsupported(g.ops)
-    w = g.w
-    agg = g.aggregate(out, fired)
-    _, dx = g.grid(out)
-    c, half, k, rows = w.fresh("cum"), w.fresh("half"), w.fresh("k"), w.fresh("rows")
-    w.emit(f"{c} = np.cumsum({agg}, axis=1)")
-    w.emit(f"{half} = {c}[:, -1] / 2.0")
-    w.emit(f"{k} = np.argmax({c} >= {half}[:, None], axis=1)")
-    w.emit(f"{rows} = np.arange({k}.shape[0])")
+def _bisector(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]], y: str) -> None:
+    if block.ops.method is not ir.Method.SAMPLED:
+        raise unsupported(block.ops)
+    code = block.code
+    agg = block.aggregate(out, fired)
+    _, dx = block.grid(out)
+    c, half, k, rows = code.fresh("cum"), code.fresh("half"), code.fresh("k"), code.fresh("rows")
+    code.emit(f"{c} = np.cumsum({agg}, axis=1)")
+    code.emit(f"{half} = {c}[:, -1] / 2.0")
+    code.emit(f"{k} = np.argmax({c} >= {half}[:, None], axis=1)")
+    code.emit(f"{rows} = np.arange({k}.shape[0])")
     prev = f"np.where({k} > 0, {c}[{rows}, {k} - 1], 0.0)"
     value = f"{lit(out.lo)} + {lit(dx)} * ({k} + ({half} - {prev}) / {agg}[{rows}, {k}])"
-    w.emit(f"{y} = np.where({c}[:, -1] != 0.0, {value}, {lit(out.default)})")
+    code.emit(f"{y} = np.where({c}[:, -1] != 0.0, {value}, {lit(out.default)})")
 
 
-def _mean_of_maxima(g: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+def _mean_of_maxima(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
                     y: str) -> None:
-    if g.ops.method is not ir.Method.SAMPLED:
-        raise unsupported(g.ops)
-    w = g.w
-    agg = g.aggregate(out, fired)
-    xs, _ = g.grid(out)
-    top, at_top = w.fresh("top"), w.fresh("at_top")
-    w.emit(f"{top} = {agg}.max(axis=1)")
-    w.emit(f"{at_top} = ({agg} == {top}[:, None]).astype(np.float64)")
-    w.emit(f"{y} = np.where({top} != 0.0, ({at_top} @ {xs}) / {at_top}.sum(axis=1), "
+    if block.ops.method is not ir.Method.SAMPLED:
+        raise unsupported(block.ops)
+    code = block.code
+    agg = block.aggregate(out, fired)
+    xs, _ = block.grid(out)
+    top, at_top = code.fresh("top"), code.fresh("at_top")
+    code.emit(f"{top} = {agg}.max(axis=1)")
+    code.emit(f"{at_top} = ({agg} == {top}[:, None]).astype(np.float64)")
+    code.emit(f"{y} = np.where({top} != 0.0, ({at_top} @ {xs}) / {at_top}.sum(axis=1), "
            f"{lit(out.default)})")
 
 
-def _weighted_average(g: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+def _weighted_average(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
                       y: str) -> None:
-    if g.ops.method is not ir.Method.DIRECT:
-        raise unsupported(g.ops)
-    num = " + ".join(f"{d} * {lit(setmath.centroid(fs, out.lo, out.hi))}" for fs, d in fired)
-    g.ratio(y, f"({num})", " + ".join(d for _, d in fired), out.default)
+    if block.ops.method is not ir.Method.DIRECT:
+        raise unsupported(block.ops)
+    code = block.code
+    num = code.sum([f"{d} * {lit(setmath.centroid(fs, out.lo, out.hi))}" for fs, d in fired],
+                   "num")
+    block.ratio(y, f"({num})", code.sum([d for _, d in fired], "den"), out.default)
 
 
 DEFUZZIFIERS: dict[ir.Defuzz, Callable[[BlockWriter, ir.Output, list[tuple[ir.FuzzySet, str]], str],
@@ -558,29 +626,6 @@ DEFUZZIFIERS: dict[ir.Defuzz, Callable[[BlockWriter, ir.Output, list[tuple[ir.Fu
     ir.Defuzz.WEIGHTED_AVERAGE: _weighted_average,
 }
 
-# The vectorized twin of setmath.clipped_piece (same operations, so the same numbers).
-CLIPPED_SOURCE = '''
-def _trap(xa, xb, ya, yb):
-    """Area and moment of the linear function from (xa, ya) to (xb, yb)."""
-    length = xb - xa
-    return (length * (ya + yb) / 2.0,
-            length / 6.0 * (xa * (2.0 * ya + yb) + xb * (ya + 2.0 * yb)))
-
-
-def _clipped(w, x0, x1, y0, y1):
-    """Area and moment of min(w, y) on one linear piece (fbdsl.semantics.setmath.clipped_piece)."""
-    m0 = np.minimum(w, y0)
-    m1 = np.minimum(w, y1)
-    if y0 == y1:
-        return _trap(x0, x1, m0, m1)
-    dy = y1 - y0
-    t = np.clip((w - y0) / dy, 0.0, 1.0)
-    mc = np.minimum(y0 + dy * t, w)
-    xc = x0 + (x1 - x0) * t
-    a1, mo1 = _trap(x0, xc, m0, mc)
-    a2, mo2 = _trap(xc, x1, mc, m1)
-    return a1 + a2, mo1 + mo2
-'''
 
 
 def exec_source(ctl: ir.Controller, source: str) -> dict[str, object]:
@@ -591,3 +636,62 @@ def exec_source(ctl: ir.Controller, source: str) -> dict[str, object]:
     exec(compile(source, filename, "exec"), namespace)  # noqa: S102 - our own output
     return namespace
 
+
+
+# ----------------------------------------------------------------------------- module text
+
+_TEXT_OK = re.compile(r"[^A-Za-z0-9 _.,:;()\[\]{}+\-*/=<>!#%&|^~@$`]")
+
+
+def text(s: str) -> str:
+    """``s`` (a controller or file name, any source text) made safe inside a generated
+    ``#`` comment, a docstring and quotes: printable ASCII without quotes or backslashes
+    survives, everything else (newlines, quotes, backslashes, NUL, non-ASCII) becomes ``?``.
+    The one escaping function for text reaching generated Python."""
+    return _TEXT_OK.sub("?", s)
+
+
+def quoted(s: str) -> str:
+    """``'s'`` for a name mentioned in a comment or docstring (through :func:`text`)."""
+    return f"'{text(s)}'"
+
+
+@functools.cache
+def environment() -> jinja2.Environment:
+    """The jinja environment of this backend's ``templates/`` (plain text: no escaping;
+    every value is already Python text)."""
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("fbdsl.backends.numpy", "templates"),
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        undefined=jinja2.StrictUndefined,
+        autoescape=False,
+    )
+    env.filters["pyrepr"] = repr
+    return env
+
+
+#: Run-time helpers a generated module may need: name -> template (emitted in this order,
+#: only when the generated code calls ``<name>(``).
+MODULE_HELPERS: dict[str, str] = {
+    "_clipped": "clipped.py.j2",
+    "_points": "points.py.j2",
+}
+
+
+def module_helpers(lines: list[str]) -> list[str]:
+    """The source of the helpers the generated ``lines`` call, in MODULE_HELPERS order."""
+    called = [name for name in MODULE_HELPERS
+              if any(f"{name}(" in line for line in lines)]
+    env = environment()
+    return [env.get_template(MODULE_HELPERS[name]).render().strip("\n") for name in called]
+
+
+def constant_lines(constants: list[str]) -> list[str]:
+    """Module-level constant lines (sample grids, memberships on them), computed with
+    floating-point warnings off as the evaluation is (a gaussian of tiny width must not
+    warn on import)."""
+    if not constants:
+        return []
+    return ["with np.errstate(all='ignore'):", *("    " + line for line in constants)]
