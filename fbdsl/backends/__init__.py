@@ -4,18 +4,21 @@ from __future__ import annotations
 
 from typing import Any
 
-from fbdsl.evaluator import Evaluator
+from fbdsl.evaluator import Evaluator, StatefulEvaluator
 from fbdsl.ir import Controller
 
 BACKENDS = ("ref", "numpy", "c")
 
 
-def evaluator(ctl: Controller, backend: str = "numpy", **options: Any) -> Evaluator:
-    """An :class:`~fbdsl.evaluator.Evaluator` for ``ctl`` on the named backend."""
+def evaluator(ctl: Controller, backend: str = "numpy",
+              **options: Any) -> Evaluator | StatefulEvaluator:
+    """An :class:`~fbdsl.evaluator.Evaluator` for ``ctl`` on the named backend (for a
+    switching controller, ``ctl.machine`` set: a
+    :class:`~fbdsl.evaluator.StatefulEvaluator`)."""
     if backend == "ref" and ctl.machine is not None:
         from fbdsl.semantics.machine import ReferenceMachine
 
-        return ReferenceMachine(ctl)  # type: ignore[return-value]
+        return ReferenceMachine(ctl)
     if backend == "ref":
         from fbdsl.semantics.reference import ReferenceEvaluator
 

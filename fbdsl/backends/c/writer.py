@@ -34,9 +34,10 @@ REAL_TYPES = ("double", "float")
 
 # ----------------------------------------------------------------------------- names
 
-#: C99/C11 keywords, C++ keywords (the header is usable from C++) and identifiers that
-#: <stddef.h>, <stdint.h> and <math.h> define as typedefs or object-like macros: none of
-#: them may be a struct member or part of an enum constant.
+#: C99/C11/C23 keywords, C++ keywords (the header is usable from C++), GNU C's ``typeof``,
+#: the system-name macros GCC and Clang predefine in their default GNU modes (``unix``,
+#: ``linux``, ``i386``, ...) and identifiers that <stddef.h>, <stdint.h> and <math.h>
+#: define as typedefs or macros: none of them may be a struct member or an enum constant.
 _RESERVED_WORDS = """
 auto break case char const continue default do double else enum extern float for goto if
 inline int long register restrict return short signed sizeof static struct switch typedef
@@ -51,6 +52,10 @@ wchar_t xor xor_eq
 NULL offsetof size_t ptrdiff_t max_align_t wint_t errno math_errhandling
 HUGE_VAL HUGE_VALF HUGE_VALL INFINITY NAN DECIMAL_DIG EDOM ERANGE EILSEQ
 float_t double_t fpclassify isfinite isinf isnan isnormal signbit
+isgreater isgreaterequal isless islessequal islessgreater isunordered
+typeof typeof_unqual _BitInt _Decimal32 _Decimal64 _Decimal128
+unix linux i386 sun sparc mips vax m68k hp9000 hppa ns32000 pyr sequent gould tahoe
+u3b u3b2 u3b5 u3b15 u3b20d mc68000 sony alpha
 """
 RESERVED = frozenset(_RESERVED_WORDS.split())
 
@@ -723,8 +728,23 @@ def prefix_of(ctl: ir.Controller) -> str:
     """The C identifier prefix (and file stem) of a controller's generated code.
 
     Trailing underscores are dropped so ``<prefix>_step`` never contains ``__`` (reserved
-    in C++, which may include the header)."""
-    return mangle([ctl.name])[ctl.name].rstrip("_") or "fb"
+    in C++, which may include the header).  A prefix starting with ``fb_`` (the namespace
+    of the generated file's own helpers, tables and per-mode functions, e.g.
+    ``fb_run_0_step``) gets a ``v_`` in front, so a public ``<prefix>_...`` name can never
+    be one of them."""
+    prefix = mangle([ctl.name])[ctl.name].rstrip("_") or "fb"
+    if prefix.startswith("fb_"):
+        prefix = "v_" + prefix
+    return prefix
+
+
+def header_guard(prefix: str) -> str:
+    """The include guard of ``<prefix>.h``, distinct for distinct prefixes: ``FBDSL_AB_H``
+    for ``ab``, and for a prefix with capitals the prefix as spelled with a lowercase
+    ``_h`` (``FBDSL_AB_h`` for ``AB``), which no all-lowercase prefix can give."""
+    if prefix == prefix.lower():
+        return f"FBDSL_{prefix.upper()}_H"
+    return f"FBDSL_{prefix}_h"
 
 
 def members(ctl: ir.Controller) -> tuple[dict[str, str], dict[str, str]]:

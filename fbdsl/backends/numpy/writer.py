@@ -630,9 +630,9 @@ DEFUZZIFIERS: dict[ir.Defuzz, Callable[[BlockWriter, ir.Output, list[tuple[ir.Fu
 
 def exec_source(ctl: ir.Controller, source: str) -> dict[str, object]:
     """Run generated source as an in-memory module (tracebacks show its lines)."""
-    filename = f"<fbdsl-numpy:{ctl.name}>"
+    filename = f"<fbdsl-numpy:{text(ctl.name)}>"
     linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
-    namespace: dict[str, object] = {"__name__": f"fbdsl_generated_{ctl.name}"}
+    namespace: dict[str, object] = {"__name__": f"fbdsl_generated_{text(ctl.name)}"}
     exec(compile(source, filename, "exec"), namespace)  # noqa: S102 - our own output
     return namespace
 
