@@ -7,14 +7,20 @@ Nothing downstream of this module sees a Lark tree.  Syntax errors become one
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 from pathlib import Path
 
-from lark import Lark, Token, Transformer, Tree, UnexpectedInput, v_args
+from lark import Lark, Token, Transformer_NonRecursive, Tree, UnexpectedInput, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken, VisitError
+from lark.tree import Meta
 
 from fbdsl import ir
-from fbdsl.lang import syntax as S
 from fbdsl.diagnostics import Diagnostic, FbdslError, Span
+from fbdsl.lang import syntax as S
+
+#: How deep operators may nest inside one another (``1+1+...``, ``- - x``, ``not not ...``).
+#: Deeper input is a located error rather than a recursion failure in a later pass.
+MAX_NESTING = 100
 
 # How terminals are named in "expected ..." messages.
 _TERMINAL_TEXT = {
@@ -39,8 +45,8 @@ def grammar_path() -> Path:
 @functools.cache
 def _parser() -> Lark:
     text = grammar_path().read_text("utf-8")
-    return Lark(text, parser="lalr", lexer="basic", propagate_positions=True, start=["start", "expr"],
-                maybe_placeholders=True, cache=False)
+    return Lark(text, parser="lalr", lexer="basic", propagate_positions=True,
+                start=["start", "expr"], maybe_placeholders=True, cache=False)
 
 
 def _expected_text(expected: set[str]) -> str:
@@ -48,7 +54,7 @@ def _expected_text(expected: set[str]) -> str:
     for term in sorted(expected):
         if term in _TERMINAL_TEXT:
             names.append(_TERMINAL_TEXT[term])
-        elif term.startswith("__ANON") or term.startswith("_"):
+        elif term.startswith(("__ANON", "_")):
             continue
         else:
             names.append(f"'{term.lower()}'")
@@ -88,292 +94,328 @@ def _span(filename: str, node: Tree | Token) -> Span:
     if isinstance(node, Token):
         return Span(filename, node.line or 0, node.column or 0,
                     node.end_line or 0, node.end_column or 0)
-    m = node.meta
-    if getattr(m, "empty", True):
+    return _meta_span(filename, node.meta)
+
+
+def _meta_span(filename: str, meta: Meta) -> Span:
+    if getattr(meta, "empty", True):
         return Span(filename, 0, 0)
-    return Span(filename, m.line, m.column, m.end_line, m.end_column)
+    return Span(filename, meta.line, meta.column, meta.end_line, meta.end_column)
 
 
-class _Build(Transformer):
-    """Bottom-up Lark tree -> AST.  Methods receive (meta, children)."""
+def _too_deep(tree: Tree, filename: str) -> Diagnostic | None:
+    """The first node nested deeper than MAX_NESTING, as an error (an iterative walk)."""
+    todo: list[tuple[Tree, int]] = [(tree, 0)]
+    while todo:
+        node, depth = todo.pop()
+        if depth > MAX_NESTING:
+            return Diagnostic("error", f"nested more than {MAX_NESTING} levels deep (the limit "
+                              "of operators inside one another): split it with constants or "
+                              "derived inputs", _span(filename, node))
+        todo += [(c, depth + 1) for c in node.children if isinstance(c, Tree)]
+    return None
+
+
+@dataclass(frozen=True, slots=True)
+class _Method:
+    """``exact`` or ``sampled N`` after ``defuzzify centroid``."""
+
+    word: str
+    samples: ir.Expr | None
+
+
+@dataclass(frozen=True, slots=True)
+class _Uses:
+    """``uses "file.rules" [turn_go on HEADING]`` in a mode declaration."""
+
+    path: str
+    span: Span
+    turn_go: S.Name | None
+
+
+class _Halt:
+    """``halt`` in a mode declaration."""
+
+
+Knots = tuple[tuple[ir.Expr, ir.Expr], ...]
+SetsOrLike = tuple[S.SetDef, ...] | S.Name | None
+
+
+@v_args(meta=True, inline=True)
+class _Build(Transformer_NonRecursive):
+    """Lark tree -> AST, bottom up and without recursion (deep expressions stay safe).
+
+    Each callback receives the rule's ``meta`` and its children by name; optional parts
+    absent from the text are ``None`` (``maybe_placeholders``)."""
 
     def __init__(self, filename: str):
         super().__init__()
-        self.f = filename
+        self.filename = filename
 
-    def _sp(self, meta) -> Span:
-        return Span(self.f, meta.line, meta.column, meta.end_line, meta.end_column)
+    def _sp(self, meta: Meta) -> Span:
+        return _meta_span(self.filename, meta)
 
-    def _name(self, tok: Token | None) -> S.Name | None:
-        if tok is None:
-            return None
-        return S.Name(str(tok), _span(self.f, tok))
+    def _name(self, tok: Token) -> S.Name:
+        return S.Name(str(tok), _span(self.filename, tok))
+
+    def _opt_name(self, tok: Token | None) -> S.Name | None:
+        return None if tok is None else self._name(tok)
 
     # --- expressions -------------------------------------------------------------------
-    @v_args(meta=True)
-    def number(self, meta, ch):
-        return ir.Num(float(ch[0]), self._sp(meta))
+    def number(self, meta: Meta, value: Token) -> ir.Num:
+        return ir.Num(float(value), self._sp(meta))
 
-    @v_args(meta=True)
-    def name(self, meta, ch):
-        return ir.Var(str(ch[0]), self._sp(meta))
+    def name(self, meta: Meta, name: Token) -> ir.Var:
+        return ir.Var(str(name), self._sp(meta))
 
-    @v_args(meta=True)
-    def call(self, meta, ch):
-        args = tuple(a for a in ch[1:] if a is not None)
-        return ir.Call(str(ch[0]), args, _span(self.f, ch[0]))
+    def call(self, meta: Meta, func: Token, *args: ir.Expr | None) -> ir.Call:
+        return ir.Call(str(func), tuple(a for a in args if a is not None),
+                       _span(self.filename, func))
 
-    @v_args(meta=True)
-    def clamp_call(self, meta, ch):
-        args = tuple(a for a in ch if a is not None)
-        return ir.Call("clamp", args, Span(self.f, meta.line, meta.column, meta.line,
-                                           meta.column + 5))
+    def clamp_call(self, meta: Meta, *args: ir.Expr | None) -> ir.Call:
+        return ir.Call("clamp", tuple(a for a in args if a is not None),
+                       Span(self.filename, meta.line, meta.column, meta.line, meta.column + 5))
 
-    @v_args(meta=True)
-    def neg(self, meta, ch):
-        return ir.Neg(ch[0], self._sp(meta))
+    def neg(self, meta: Meta, operand: ir.Expr) -> ir.Neg:
+        return ir.Neg(operand, self._sp(meta))
 
-    def _bin(op):  # noqa: N805 - helper building the four binary-operator methods
-        @v_args(meta=True)
-        def build(self, meta, ch):
-            return ir.BinOp(op, ch[0], ch[1], self._sp(meta))
-        return build
+    def add(self, meta: Meta, left: ir.Expr, right: ir.Expr) -> ir.BinOp:
+        return ir.BinOp("+", left, right, self._sp(meta))
 
-    add, sub, mul, div = _bin("+"), _bin("-"), _bin("*"), _bin("/")
+    def sub(self, meta: Meta, left: ir.Expr, right: ir.Expr) -> ir.BinOp:
+        return ir.BinOp("-", left, right, self._sp(meta))
+
+    def mul(self, meta: Meta, left: ir.Expr, right: ir.Expr) -> ir.BinOp:
+        return ir.BinOp("*", left, right, self._sp(meta))
+
+    def div(self, meta: Meta, left: ir.Expr, right: ir.Expr) -> ir.BinOp:
+        return ir.BinOp("/", left, right, self._sp(meta))
 
     # --- sets --------------------------------------------------------------------------
-    @v_args(meta=True)
-    def point(self, meta, ch):
-        return S.PointArg(ch[0], ch[1], self._sp(meta))
+    def point(self, meta: Meta, x: ir.Expr, y: ir.Expr) -> S.PointArg:
+        return S.PointArg(x, y, self._sp(meta))
 
-    @v_args(meta=True)
-    def shape(self, meta, ch):
-        args = tuple(a for a in ch[1:] if a is not None)
-        return S.ShapeCall(self._name(ch[0]), args, self._sp(meta))
-
-    @v_args(meta=True)
-    def setdef(self, meta, ch):
-        return S.SetDef(self._name(ch[0]), ch[1], self._sp(meta))
-
-    def setblock(self, ch):
-        return tuple(ch)
-
-    @v_args(meta=True)
-    def range(self, meta, ch):
-        return S.Range(ch[0], ch[1], self._sp(meta))
-
-    def side(self, ch):
-        return self._name(ch[0])
-
-    def like(self, ch):
-        return ("like", self._name(ch[0]))
-
-    def nan(self, ch):
-        return ch[0]
-
-    def default(self, ch):
-        return ch[0]
-
-    def clamp(self, ch):
-        return ch[0]
-
-    def weight(self, ch):
-        return ch[0]
-
-    # --- statements --------------------------------------------------------------------
-    @v_args(meta=True)
-    def include(self, meta, ch):
-        return S.Include(str(ch[0])[1:-1], self._sp(meta))
-
-    @v_args(meta=True)
-    def const(self, meta, ch):
-        return S.Const(self._name(ch[0]), ch[1], self._sp(meta))
-
-    def knot(self, ch):
-        return (ch[0], ch[1])
-
-    def table(self, ch):
-        return ("table", tuple(k for k in ch if k is not None))
-
-    @v_args(meta=True)
-    def curve(self, meta, ch):
-        name, param, body = self._name(ch[0]), self._name(ch[1]), ch[2]
-        if isinstance(body, tuple) and body and body[0] == "table":
-            return S.Curve(name, param, None, body[1], self._sp(meta))
-        return S.Curve(name, param, body, (), self._sp(meta))
-
-    @v_args(meta=True)
-    def family(self, meta, ch):
-        return S.Family(self._name(ch[0]), self._name(ch[1]), ch[2], self._sp(meta))
-
-    @v_args(meta=True)
-    def sensor(self, meta, ch):
-        at = (ch[4], ch[5]) if ch[4] is not None else None
-        return S.SensorDecl(self._name(ch[0]), self._name(ch[1]), self._name(ch[2]), ch[3],
-                            at, self._sp(meta))
-
-    @v_args(meta=True)
-    def sensors(self, meta, ch):
-        return S.SensorsDecl(ch[0], ch[1], ch[2] or (), self._sp(meta))
-
-    @staticmethod
-    def _sets_or_like(x):
-        if isinstance(x, tuple) and len(x) == 2 and x[0] == "like":
-            return (), x[1]
-        return (x or ()), None
-
-    @v_args(meta=True)
-    def input(self, meta, ch):
-        sets, like = self._sets_or_like(ch[5])
-        return S.InputDecl(self._name(ch[0]), ch[1], ch[2], ch[3], ch[4], sets, like,
+    def shape(self, meta: Meta, func: Token, *args: ir.Expr | S.PointArg | None) -> S.ShapeCall:
+        return S.ShapeCall(self._name(func), tuple(a for a in args if a is not None),
                            self._sp(meta))
 
-    @v_args(meta=True)
-    def output(self, meta, ch):
-        sets, like = self._sets_or_like(ch[4])
-        return S.OutputDecl(self._name(ch[0]), ch[1], ch[2], ch[3], sets, like, self._sp(meta))
+    def setdef(self, meta: Meta, name: Token, shape: S.ShapeCall) -> S.SetDef:
+        return S.SetDef(self._name(name), shape, self._sp(meta))
 
-    @v_args(meta=True)
-    def command(self, meta, ch):
-        return S.CommandDecl(self._name(ch[0]), ch[1], ch[2], self._sp(meta))
+    def setblock(self, meta: Meta, *sets: S.SetDef) -> tuple[S.SetDef, ...]:
+        return sets
 
-    def _setting(key):  # noqa: N805 - helper building the setting methods
-        @v_args(meta=True)
-        def build(self, meta, ch):
-            method, samples = None, None
-            if len(ch) > 1 and ch[1] is not None:
-                method, samples = ch[1]
-            return S.Setting(key, self._name(ch[0]), method, samples, self._sp(meta))
-        return build
+    def range(self, meta: Meta, lo: ir.Expr, hi: ir.Expr) -> S.Range:
+        return S.Range(lo, hi, self._sp(meta))
 
-    conjunction = _setting("conjunction")
-    disjunction = _setting("disjunction")
-    implication = _setting("implication")
-    aggregation = _setting("aggregation")
-    defuzzify = _setting("defuzzify")
+    def side(self, meta: Meta, name: Token) -> S.Name:
+        return self._name(name)
 
-    def exact(self, ch):
-        return ("exact", None)
+    def like(self, meta: Meta, name: Token) -> S.Name:
+        return self._name(name)
 
-    def sampled(self, ch):
-        return ("sampled", ch[0])
+    def nan(self, meta: Meta, value: ir.Expr) -> ir.Expr:
+        return value
+
+    def default(self, meta: Meta, value: ir.Expr) -> ir.Expr:
+        return value
+
+    def clamp(self, meta: Meta, universe: S.Range) -> S.Range:
+        return universe
+
+    def weight(self, meta: Meta, value: ir.Expr) -> ir.Expr:
+        return value
+
+    # --- statements --------------------------------------------------------------------
+    def include(self, meta: Meta, path: Token) -> S.Include:
+        return S.Include(str(path)[1:-1], self._sp(meta))
+
+    def const(self, meta: Meta, name: Token, value: ir.Expr) -> S.Const:
+        return S.Const(self._name(name), value, self._sp(meta))
+
+    def knot(self, meta: Meta, x: ir.Expr, y: ir.Expr) -> tuple[ir.Expr, ir.Expr]:
+        return (x, y)
+
+    def table(self, meta: Meta, *knots: tuple[ir.Expr, ir.Expr] | None) -> Knots:
+        return tuple(k for k in knots if k is not None)
+
+    def curve(self, meta: Meta, name: Token, param: Token, body: ir.Expr | Knots) -> S.Curve:
+        if isinstance(body, tuple):
+            return S.Curve(self._name(name), self._name(param), None, body, self._sp(meta))
+        return S.Curve(self._name(name), self._name(param), body, (), self._sp(meta))
+
+    def family(self, meta: Meta, name: Token, param: Token, shape: S.ShapeCall) -> S.Family:
+        return S.Family(self._name(name), self._name(param), shape, self._sp(meta))
+
+    def sensor(self, meta: Meta, name: Token, side: Token, area: Token, angle: ir.Expr,
+               x: ir.Expr | None, y: ir.Expr | None) -> S.SensorDecl:
+        at = (x, y) if x is not None and y is not None else None
+        return S.SensorDecl(self._name(name), self._name(side), self._name(area), angle, at,
+                            self._sp(meta))
+
+    def sensors(self, meta: Meta, universe: S.Range, nan: ir.Expr | None,
+                sets: tuple[S.SetDef, ...] | None) -> S.SensorsDecl:
+        return S.SensorsDecl(universe, nan, sets or (), self._sp(meta))
+
+    def input(self, meta: Meta, name: Token, side: S.Name | None, expr: ir.Expr | None,
+              universe: S.Range, nan: ir.Expr | None, sets: SetsOrLike) -> S.InputDecl:
+        like = sets if isinstance(sets, S.Name) else None
+        setdefs = sets if isinstance(sets, tuple) else ()
+        return S.InputDecl(self._name(name), side, expr, universe, nan, setdefs, like,
+                           self._sp(meta))
+
+    def output(self, meta: Meta, name: Token, side: S.Name | None, universe: S.Range,
+               default: ir.Expr | None, sets: SetsOrLike) -> S.OutputDecl:
+        like = sets if isinstance(sets, S.Name) else None
+        setdefs = sets if isinstance(sets, tuple) else ()
+        return S.OutputDecl(self._name(name), side, universe, default, setdefs, like,
+                            self._sp(meta))
+
+    def command(self, meta: Meta, name: Token, expr: ir.Expr,
+                clamp: S.Range | None) -> S.CommandDecl:
+        return S.CommandDecl(self._name(name), expr, clamp, self._sp(meta))
+
+    def conjunction(self, meta: Meta, value: Token) -> S.Setting:
+        return S.Setting("conjunction", self._name(value), None, None, self._sp(meta))
+
+    def disjunction(self, meta: Meta, value: Token) -> S.Setting:
+        return S.Setting("disjunction", self._name(value), None, None, self._sp(meta))
+
+    def implication(self, meta: Meta, value: Token) -> S.Setting:
+        return S.Setting("implication", self._name(value), None, None, self._sp(meta))
+
+    def aggregation(self, meta: Meta, value: Token) -> S.Setting:
+        return S.Setting("aggregation", self._name(value), None, None, self._sp(meta))
+
+    def defuzzify(self, meta: Meta, value: Token, method: _Method | None) -> S.Setting:
+        word, samples = (method.word, method.samples) if method is not None else (None, None)
+        return S.Setting("defuzzify", self._name(value), word, samples, self._sp(meta))
+
+    def exact(self, meta: Meta) -> _Method:
+        return _Method("exact", None)
+
+    def sampled(self, meta: Meta, samples: ir.Expr) -> _Method:
+        return _Method("sampled", samples)
 
     # --- rules -------------------------------------------------------------------------
-    def very(self, ch):
+    def very(self, meta: Meta) -> ir.Hedge:
         return ir.Hedge.VERY
 
-    def somewhat(self, ch):
+    def somewhat(self, meta: Meta) -> ir.Hedge:
         return ir.Hedge.SOMEWHAT
 
-    @v_args(meta=True)
-    def is_cond(self, meta, ch):
-        var, negated, *hedges, set_ = ch
+    def is_cond(self, meta: Meta, var: Token, negated: Token | None,
+                *hedges_then_set: ir.Hedge | Token) -> S.Cond:
+        *hedges, set_ = hedges_then_set
+        assert isinstance(set_, Token)
         cond = S.IsCond(self._name(var), self._name(set_),
-                        tuple(h for h in hedges if h is not None), self._sp(meta))
+                        tuple(h for h in hedges if isinstance(h, ir.Hedge)), self._sp(meta))
         return S.NotCond(cond, self._sp(meta)) if negated is not None else cond
 
-    @v_args(meta=True)
-    def not_cond(self, meta, ch):
-        return S.NotCond(ch[0], self._sp(meta))
+    def not_cond(self, meta: Meta, operand: S.Cond) -> S.NotCond:
+        return S.NotCond(operand, self._sp(meta))
 
-    @v_args(meta=True)
-    def and_cond(self, meta, ch):
-        return S.AndCond(tuple(ch), self._sp(meta))
+    def and_cond(self, meta: Meta, *operands: S.Cond) -> S.AndCond:
+        return S.AndCond(operands, self._sp(meta))
 
-    @v_args(meta=True)
-    def or_cond(self, meta, ch):
-        return S.OrCond(tuple(ch), self._sp(meta))
+    def or_cond(self, meta: Meta, *operands: S.Cond) -> S.OrCond:
+        return S.OrCond(operands, self._sp(meta))
 
-    @v_args(meta=True)
-    def consequent(self, meta, ch):
-        return S.Consequent(self._name(ch[0]), self._name(ch[1]), self._sp(meta))
+    def consequent(self, meta: Meta, output: Token, set_: Token) -> S.Consequent:
+        return S.Consequent(self._name(output), self._name(set_), self._sp(meta))
 
-    @v_args(meta=True)
-    def rule(self, meta, ch):
-        *cons, weight = ch
-        return S.RuleDecl(ch[0], tuple(cons[1:]), weight, self._sp(meta))
+    def rule(self, meta: Meta, antecedent: S.Cond,
+             *consequents_then_weight: S.Consequent | ir.Expr | None) -> S.RuleDecl:
+        *consequents, weight = consequents_then_weight
+        return S.RuleDecl(antecedent, tuple(c for c in consequents
+                                            if isinstance(c, S.Consequent)),
+                          weight if not isinstance(weight, S.Consequent) else None,
+                          self._sp(meta))
 
-    def area_source(self, ch):
-        return ("area", self._name(ch[0]))
+    def area_source(self, meta: Meta, area: Token) -> S.Name:
+        return self._name(area)
 
-    def var_source(self, ch):
-        return ("vars", tuple(self._name(t) for t in ch))
+    def var_source(self, meta: Meta, *names: Token) -> tuple[S.Name, ...]:
+        return tuple(self._name(t) for t in names)
 
-    @v_args(meta=True)
-    def connect(self, meta, ch):
-        (kind, src), set_, target, conn, weight = ch
-        area = src if kind == "area" else None
-        sources = src if kind == "vars" else ()
+    def connect(self, meta: Meta, source: S.Name | tuple[S.Name, ...], set_: Token,
+                target: Token, kind: Token, weight: ir.Expr | None) -> S.ConnectDecl:
+        area = source if isinstance(source, S.Name) else None
+        sources = source if isinstance(source, tuple) else ()
         return S.ConnectDecl(area, sources, self._name(set_), self._name(target),
-                             self._name(conn), weight, self._sp(meta))
+                             self._name(kind), weight, self._sp(meta))
 
     # --- switching ---------------------------------------------------------------------
-    @v_args(meta=True)
-    def degree(self, meta, ch):
-        return S.DegreeExpr(ch[0], self._sp(meta))
+    def degree(self, meta: Meta, cond: S.Cond) -> S.DegreeExpr:
+        return S.DegreeExpr(cond, self._sp(meta))
 
-    @v_args(meta=True)
-    def comparison(self, meta, ch):
-        return S.CompareCond(str(ch[1]), ch[0], ch[2], self._sp(meta))
+    def comparison(self, meta: Meta, left: ir.Expr, op: Token,
+                   right: ir.Expr) -> S.CompareCond:
+        return S.CompareCond(str(op), left, right, self._sp(meta))
 
-    def _bool(op):  # noqa: N805 - helper building the boolean-condition methods
-        @v_args(meta=True)
-        def build(self, meta, ch):
-            return S.BoolCond(op, tuple(ch), self._sp(meta))
-        return build
+    def w_or(self, meta: Meta, left: S.WhenCond, right: S.WhenCond) -> S.BoolCond:
+        return S.BoolCond("or", (left, right), self._sp(meta))
 
-    w_or, w_and, w_not = _bool("or"), _bool("and"), _bool("not")
+    def w_and(self, meta: Meta, left: S.WhenCond, right: S.WhenCond) -> S.BoolCond:
+        return S.BoolCond("and", (left, right), self._sp(meta))
 
-    def uses(self, ch):
-        return ("uses", str(ch[0])[1:-1], _span(self.f, ch[0]), self._name(ch[1]))
+    def w_not(self, meta: Meta, operand: S.WhenCond) -> S.BoolCond:
+        return S.BoolCond("not", (operand,), self._sp(meta))
 
-    def halt(self, ch):
-        return ("halt",)
+    def uses(self, meta: Meta, path: Token, turn_go: S.Name | None) -> _Uses:
+        return _Uses(str(path)[1:-1], _span(self.filename, path), turn_go)
 
-    def turn_go(self, ch):
-        return ch[0]
+    def halt(self, meta: Meta) -> _Halt:
+        return _Halt()
 
-    def dwell(self, ch):
-        return ch[0]
+    def turn_go(self, meta: Meta, heading: Token) -> S.Name:
+        return self._name(heading)
 
-    def after(self, ch):
-        return ch[0]
+    def dwell(self, meta: Meta, value: ir.Expr) -> ir.Expr:
+        return value
 
-    @v_args(meta=True)
-    def mode(self, meta, ch):
-        name, body, dwell = self._name(ch[0]), ch[1], ch[2]
-        uses = uses_span = turn_go = None
-        halt = False
-        if body is not None and body[0] == "uses":
-            _, uses, uses_span, turn_go = body
-        elif body is not None:
-            halt = True
-        return S.ModeDecl(name, uses, uses_span, halt, turn_go, dwell, self._sp(meta))
+    def after(self, meta: Meta, value: ir.Expr) -> ir.Expr:
+        return value
 
-    @v_args(meta=True)
-    def initial(self, meta, ch):
-        return S.InitialDecl(self._name(ch[0]), self._sp(meta))
+    def mode(self, meta: Meta, name: Token, body: _Uses | _Halt | None,
+             dwell: ir.Expr | None) -> S.ModeDecl:
+        if isinstance(body, _Uses):
+            return S.ModeDecl(self._name(name), body.path, body.span, False, body.turn_go,
+                              dwell, self._sp(meta))
+        return S.ModeDecl(self._name(name), None, None, isinstance(body, _Halt), None, dwell,
+                          self._sp(meta))
 
-    def named_source(self, ch):
-        return self._name(ch[0])
+    def initial(self, meta: Meta, name: Token) -> S.InitialDecl:
+        return S.InitialDecl(self._name(name), self._sp(meta))
 
-    def any_source(self, ch):
+    def named_source(self, meta: Meta, name: Token) -> S.Name:
+        return self._name(name)
+
+    def any_source(self, meta: Meta) -> None:
         return None
 
-    @v_args(meta=True)
-    def transition(self, meta, ch):
-        return S.TransitionDecl(ch[0], self._name(ch[1]), ch[2], ch[3], self._sp(meta))
+    def transition(self, meta: Meta, source: S.Name | None, target: Token, cond: S.WhenCond,
+                   after: ir.Expr | None) -> S.TransitionDecl:
+        return S.TransitionDecl(source, self._name(target), cond, after, self._sp(meta))
 
-    def start(self, ch):
-        return tuple(ch)
+    def start(self, meta: Meta, *statements: S.Statement) -> tuple[S.Statement, ...]:
+        return statements
+
+
+def _parse(text: str, filename: str, start: str) -> Tree:
+    try:
+        tree = _parser().parse(text, start=start)
+    except UnexpectedInput as err:
+        raise FbdslError([_syntax_error(err, filename, text)], {filename: text}) from None
+    deep = _too_deep(tree, filename)
+    if deep is not None:
+        raise FbdslError([deep], {filename: text})
+    return tree
 
 
 def parse_text(text: str, filename: str) -> tuple[S.Statement, ...]:
     """Parse one file's text (includes are *not* followed here)."""
-    try:
-        tree = _parser().parse(text, start="start")
-    except UnexpectedInput as err:
-        raise FbdslError([_syntax_error(err, filename, text)], {filename: text}) from None
+    tree = _parse(text, filename, "start")
     try:
         return _Build(filename).transform(tree)
     except VisitError as err:  # pragma: no cover - a bug in _Build, not in the user's file
@@ -382,8 +424,8 @@ def parse_text(text: str, filename: str) -> tuple[S.Statement, ...]:
 
 def parse_expr(text: str, filename: str = "<command line>") -> ir.Expr:
     """Parse a standalone expression (used for ``--set NAME=EXPR`` overrides)."""
+    tree = _parse(text, filename, "expr")
     try:
-        tree = _parser().parse(text, start="expr")
-    except UnexpectedInput as err:
-        raise FbdslError([_syntax_error(err, filename, text)], {filename: text}) from None
-    return _Build(filename).transform(tree)
+        return _Build(filename).transform(tree)
+    except VisitError as err:  # pragma: no cover - a bug in _Build, not in the user's file
+        raise err.orig_exc from None
