@@ -12,6 +12,7 @@ Semantics of the functions (NaN handling, degrees) are those of ``fbdsl.semantic
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -19,7 +20,6 @@ from dataclasses import dataclass
 from fbdsl import ir
 from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
 from fbdsl.semantics.reference import BINARY, FUNCTIONS
-
 
 # One definition of every function's numeric semantics: the reference interpreter's.
 FUNCTION_IMPLS = FUNCTIONS
@@ -41,10 +41,14 @@ def table_value(knots: tuple[tuple[float, float], ...], x: float) -> float:
     """Piecewise-linear interpolation through ``knots``, constant beyond the ends."""
     if x <= knots[0][0]:
         return knots[0][1]
-    for (x0, y0), (x1, y1) in zip(knots, knots[1:]):
+    for (x0, y0), (x1, y1) in itertools.pairwise(knots):
         if x0 < x1 and x0 <= x <= x1:
             return y0 + (y1 - y0) * (x - x0) / (x1 - x0)
     return knots[-1][1]
+
+
+#: Lowers an expression node that only some contexts allow, or returns None after an error.
+ExtraNodes = Callable[[object], ir.Expr | None]
 
 
 class _Failed(Exception):
@@ -60,9 +64,7 @@ class Resolver:
         self.constants = constants
         self.curves = curves
         self.kinds = kinds      # every declared top-level name -> what it is ("input", ...)
-        # Lowers nodes that only some contexts allow (degree(...) in transition conditions);
-        # None means such nodes are errors here.
-        self.hook: Callable[[object], ir.Expr | None] | None = None
+        self._extra: ExtraNodes | None = None   # set for the duration of one lower() call
 
     # ------------------------------------------------------------------ constant context
     def fold(self, expr: ir.Expr, local: Mapping[str, float] | None = None,
@@ -112,12 +114,18 @@ class Resolver:
 
     # ------------------------------------------------------------------ variable context
     def lower(self, expr: ir.Expr, variables: Mapping[str, str],
-              what: str = "this expression") -> ir.Expr | None:
-        """``expr`` with constants folded; ``variables`` maps usable variable names to kinds."""
+              what: str = "this expression", extra: ExtraNodes | None = None) -> ir.Expr | None:
+        """``expr`` with constants folded; ``variables`` maps usable variable names to kinds.
+
+        ``extra`` lowers the nodes only some contexts allow (``degree(...)`` in transition
+        conditions); without it such nodes are errors."""
+        self._extra = extra
         try:
             return self._lower(expr, {}, variables, what)
         except _Failed:
             return None
+        finally:
+            self._extra = None
 
     def _lower(self, e: ir.Expr, local: Mapping[str, ir.Expr], variables: Mapping[str, str],
                what: str) -> ir.Expr:
@@ -158,8 +166,8 @@ class Resolver:
                 self._arity(e, ir.FUNCTIONS[e.func])
                 return ir.Call(e.func, args, e.span)
             self._bad_call(e)
-        if self.hook is not None:
-            lowered = self.hook(e)
+        if self._extra is not None:
+            lowered = self._extra(e)
             if lowered is None:
                 raise _Failed
             return lowered

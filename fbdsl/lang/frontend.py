@@ -13,9 +13,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fbdsl import ir
+from fbdsl.diagnostics import Diagnostics, FbdslError, Span
 from fbdsl.lang import syntax as S
 from fbdsl.lang.check import check
-from fbdsl.diagnostics import Diagnostics, FbdslError, Span
 from fbdsl.lang.lower import Lowering
 from fbdsl.lang.parse import parse_expr, parse_text
 
@@ -36,7 +36,7 @@ class Compilation:
         return self.controller
 
 
-def _order(d):  # noqa: ANN001, ANN202 - sort key
+def _order(d):
     return (d.span.file, d.span.line, d.span.col)
 
 
@@ -96,7 +96,7 @@ def _parse_overrides(overrides: Overrides | None, diags: Diagnostics) -> dict[st
     return result
 
 
-def _sub_loader(diags: Diagnostics, parent: str, stack: tuple[str, ...]):  # noqa: ANN202
+def _sub_loader(diags: Diagnostics, parent: str, stack: tuple[str, ...]):
     """Compile the controller file a mode uses; its diagnostics join the parent's."""
 
     def load(rel: str, span: Span) -> ir.Controller | None:

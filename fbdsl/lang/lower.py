@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from enum import Enum
+from typing import TypeVar
 
 from fbdsl import ir
-from fbdsl.lang import syntax as S
 from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
+from fbdsl.lang import syntax as S
 from fbdsl.lang.exprs import CurveDef, Resolver
 from fbdsl.lang.lower_modes import LoadSub, is_switching, lower_machine
 from fbdsl.lang.shapes import build_shape, check_universe
@@ -22,14 +25,11 @@ from fbdsl.lang.shapes import build_shape, check_universe
 DEFAULT_SAMPLES = 1000
 MAX_SAMPLES = 1_000_000
 
-_SETTINGS: dict[str, type[ir.Enum]] = {
+E = TypeVar("E", bound=Enum)
+
+_SETTINGS: dict[str, type[Enum]] = {
     "conjunction": ir.AndOp, "disjunction": ir.OrOp, "implication": ir.Implication,
     "aggregation": ir.Aggregation, "defuzzify": ir.Defuzz,
-}
-_DEFAULTS = {
-    "conjunction": ir.AndOp.MIN, "disjunction": ir.OrOp.MAX,
-    "implication": ir.Implication.MIN, "aggregation": ir.Aggregation.MAX,
-    "defuzzify": ir.Defuzz.CENTROID,
 }
 _KIND_OF = {
     S.Const: "constant", S.Curve: "curve", S.Family: "family", S.SensorDecl: "sensor",
@@ -37,7 +37,8 @@ _KIND_OF = {
 }
 
 
-def _enum_by_value(enum: type[ir.Enum], text: str) -> ir.Enum | None:
+def _enum_by_value(enum: type[E], text: str) -> E | None:
+    """The member of ``enum`` whose value is ``text``, if any."""
     return next((m for m in enum if m.value == text), None)
 
 
@@ -46,7 +47,7 @@ class Lowering:
 
     def __init__(self, diags: Diagnostics, overrides: Mapping[str, ir.Expr],
                  load_sub: LoadSub | None = None):
-        self.d = diags
+        self.diags = diags
         self.load_sub = load_sub
         self.overrides = dict(overrides)
         self.constants: dict[str, float] = {}
@@ -54,7 +55,7 @@ class Lowering:
         self.families: dict[str, S.Family] = {}
         self.kinds: dict[str, str] = {}
         self.decls: dict[str, S.Statement] = {}
-        self.r = Resolver(diags, self.constants, self.curves, self.kinds)
+        self.resolver = Resolver(diags, self.constants, self.curves, self.kinds)
 
     # ------------------------------------------------------------------ driver
     def run(self, name: str, stmts: Sequence[S.Statement], span: Span) -> ir.Controller | None:
@@ -67,42 +68,47 @@ class Lowering:
             elif isinstance(st, S.Family):
                 self.families[st.name.text] = st
         for oname, oexpr in self.overrides.items():
-            self.d.error(f"--set: no constant named '{oname}'"
+            self.diags.error(f"--set: no constant named '{oname}'"
                          f"{did_you_mean(oname, self.constants)}", oexpr.span)
         if is_switching(stmts):
             if self.load_sub is None:
                 raise ValueError("lowering a switching file needs a load_sub callback")
-            return lower_machine(self, name, stmts, span, self.load_sub)
+            return self.lower_machine(name, stmts, span, self.load_sub)
         for st in stmts:
             if isinstance(st, (S.InitialDecl, S.TransitionDecl)):
-                self.d.error("'initial' and 'transition' need modes (mode NAME uses "
+                self.diags.error("'initial' and 'transition' need modes (mode NAME uses "
                              "\"file.rules\")", st.span)
         sensors = [s for s in (self._sensor(st) for st in stmts
                                if isinstance(st, S.SensorDecl)) if s is not None]
         blocks = [st for st in stmts if isinstance(st, S.SensorsDecl)]
         for extra in blocks[1:]:
-            self.d.error(f"duplicate 'sensors' declaration (first at {blocks[0].span})",
+            self.diags.error(f"duplicate 'sensors' declaration (first at {blocks[0].span})",
                          extra.span)
-        inputs = self._inputs(stmts, sensors, blocks[0] if blocks else None)
+        inputs = self.lower_inputs(stmts, sensors, blocks[0] if blocks else None)
         outputs = [o for o in (self._output(st) for st in stmts
                                if isinstance(st, S.OutputDecl)) if o is not None]
         commands = [c for c in (self._command(st, inputs, outputs) for st in stmts
                                 if isinstance(st, S.CommandDecl)) if c is not None]
-        ops = self._settings([st for st in stmts if isinstance(st, S.Setting)])
+        settings = self._settings([st for st in stmts if isinstance(st, S.Setting)])
         rules: list[ir.Rule] = []
         for st in stmts:
             if isinstance(st, S.RuleDecl):
                 rules += self._rule(st, inputs, outputs)
             elif isinstance(st, S.ConnectDecl):
                 rules += self._connect(st, inputs, outputs, sensors)
-        if ops is None:
+        if settings is None:
             return None
-        ops = self._method(ops, outputs, rules)
-        if ops is None or self.d.errors:
+        ops = self._method(settings[0], outputs, rules, settings[1])
+        if ops is None or self.diags.errors:
             return None
         return ir.Controller(name, tuple(inputs), tuple(outputs), tuple(commands),
                              tuple(rules), ops, tuple(sensors),
                              tuple(self.constants.items()), span)
+
+    def lower_machine(self, name: str, stmts: Sequence[S.Statement], span: Span,
+                      load_sub: LoadSub) -> ir.Controller | None:
+        """The switching controller of a file with modes (``fbdsl.lang.lower_modes``)."""
+        return lower_machine(self, name, stmts, span, load_sub)
 
     def _declare(self, stmts: Sequence[S.Statement]) -> None:
         for st in stmts:
@@ -112,11 +118,11 @@ class Lowering:
             name = st.name.text  # type: ignore[union-attr]
             if name in self.decls:
                 first = self.decls[name]
-                self.d.error(f"duplicate definition of '{name}' (first defined as "
+                self.diags.error(f"duplicate definition of '{name}' (first defined as "
                              f"{self.kinds[name]} at {first.span})", st.name.span)  # type: ignore
                 continue
             if name in ir.FUNCTIONS:
-                self.d.error(f"'{name}' is a built-in function and cannot be redefined",
+                self.diags.error(f"'{name}' is a built-in function and cannot be redefined",
                              st.name.span)  # type: ignore[union-attr]
                 continue
             self.decls[name] = st
@@ -128,18 +134,18 @@ class Lowering:
         if self.decls.get(name) is not st:
             return
         expr = self.overrides.pop(name, st.value)
-        value = self.r.fold(expr, what=f"constant '{name}'")
+        value = self.resolver.fold(expr, what=f"constant '{name}'")
         if value is not None:
             self.constants[name] = value
 
     def _curve(self, st: S.Curve) -> None:
         knots: list[tuple[float, float]] = []
         for kx, ky in st.knots:
-            x, y = self.r.fold(kx), self.r.fold(ky)
+            x, y = self.resolver.fold(kx), self.resolver.fold(ky)
             if x is None or y is None:
                 return
             if knots and x <= knots[-1][0]:
-                self.d.error(f"table knots must have increasing x ({x:g} after "
+                self.diags.error(f"table knots must have increasing x ({x:g} after "
                              f"{knots[-1][0]:g})", kx.span)
                 return
             knots.append((x, y))
@@ -153,13 +159,13 @@ class Lowering:
         seen: dict[str, S.SetDef] = {}
         for sd in setdefs:
             if sd.name.text in seen:
-                self.d.error(f"duplicate set '{sd.name.text}' in '{var}' (first at "
+                self.diags.error(f"duplicate set '{sd.name.text}' in '{var}' (first at "
                              f"{seen[sd.name.text].span})", sd.name.span)
                 continue
             seen[sd.name.text] = sd
             fs = self._set(sd, local)
             if fs is not None:
-                check_universe(self.d, fs, lo, hi, var)
+                check_universe(self.diags, fs, lo, hi, var)
                 out.append(fs)
         return out
 
@@ -169,25 +175,25 @@ class Lowering:
         fam = self.families.get(call.func.text)
         if fam is not None:
             if len(call.args) != 1 or isinstance(call.args[0], S.PointArg):
-                self.d.error(f"family '{fam.name.text}' takes 1 argument "
+                self.diags.error(f"family '{fam.name.text}' takes 1 argument "
                              f"({fam.param.text}), got {len(call.args)}", call.span)
                 return None
-            arg = self.r.fold(call.args[0], env, f"the argument of '{fam.name.text}'")
+            arg = self.resolver.fold(call.args[0], env, f"the argument of '{fam.name.text}'")
             if arg is None:
                 return None
             env = {fam.param.text: arg}
             call, family = fam.shape, f"{fam.name.text}({arg:g})"
-        built = build_shape(self.d, call, lambda e: self.r.fold(e, env))
+        built = build_shape(self.diags, call, lambda e: self.resolver.fold(e, env))
         if built is None:
             return None
         return ir.FuzzySet(sd.name.text, built[0], built[1], sd.span, family)
 
     def _universe(self, rng: S.Range, what: str) -> tuple[float, float] | None:
-        lo, hi = self.r.fold(rng.lo), self.r.fold(rng.hi)
+        lo, hi = self.resolver.fold(rng.lo), self.resolver.fold(rng.hi)
         if lo is None or hi is None:
             return None
         if not lo < hi:
-            self.d.error(f"empty universe [{lo:g}, {hi:g}] for {what} (need lo < hi)", rng.span)
+            self.diags.error(f"empty universe [{lo:g}, {hi:g}] for {what} (need lo < hi)", rng.span)
             return None
         return lo, hi
 
@@ -195,11 +201,11 @@ class Lowering:
                      fallback: float) -> float:
         if expr is None:
             return fallback
-        value = self.r.fold(expr, what=what)
+        value = self.resolver.fold(expr, what=what)
         if value is None:
             return fallback
         if not lo <= value <= hi:
-            self.d.error(f"{what} {value:g} is outside the universe [{lo:g}, {hi:g}]",
+            self.diags.error(f"{what} {value:g} is outside the universe [{lo:g}, {hi:g}]",
                          expr.span)
         return value
 
@@ -208,12 +214,12 @@ class Lowering:
         if not isinstance(target, kind):
             names = [n for n, st in self.decls.items() if isinstance(st, kind)]
             what = "input" if kind is S.InputDecl else "output"
-            self.d.error(f"'like' needs an {what} with sets; '{like.text}' is not one"
+            self.diags.error(f"'like' needs an {what} with sets; '{like.text}' is not one"
                          f"{did_you_mean(like.text, names)}", like.span)
             return ()
         if target.like is not None:
             if like.text in chain:
-                self.d.error(f"'like' cycle through '{like.text}'", like.span)
+                self.diags.error(f"'like' cycle through '{like.text}'", like.span)
                 return ()
             return self._like(target.like, kind, chain + (like.text,))
         return target.sets
@@ -222,30 +228,30 @@ class Lowering:
     def _sensor(self, st: S.SensorDecl) -> ir.Sensor | None:
         side = _enum_by_value(ir.Side, st.side.text)
         area = _enum_by_value(ir.Area, st.area.text)
-        angle = self.r.fold(st.angle, what="a sensor angle")
+        angle = self.resolver.fold(st.angle, what="a sensor angle")
         ok = True
         if side is None:
-            self.d.error(f"sensor side must be 'left' or 'right', got '{st.side.text}'",
+            self.diags.error(f"sensor side must be 'left' or 'right', got '{st.side.text}'",
                          st.side.span)
             ok = False
         if area is None:
-            self.d.error(f"sensor area must be one of I, II, III, IV, got '{st.area.text}'"
+            self.diags.error(f"sensor area must be one of I, II, III, IV, got '{st.area.text}'"
                          f"{did_you_mean(st.area.text, [a.value for a in ir.Area])}",
                          st.area.span)
             ok = False
         if angle is not None and not 0.0 <= angle <= 180.0:
-            self.d.error(f"distributive angle {angle:g} is outside [0, 180] degrees",
+            self.diags.error(f"distributive angle {angle:g} is outside [0, 180] degrees",
                          st.angle.span)
             ok = False
         x = y = None
         if st.at is not None:
-            x, y = self.r.fold(st.at[0]), self.r.fold(st.at[1])
+            x, y = self.resolver.fold(st.at[0]), self.resolver.fold(st.at[1])
         if not ok or angle is None:
             return None
         theta = angle if side is ir.Side.LEFT else -angle
         return ir.Sensor(st.name.text, side, angle, area, x, y, theta, st.span)  # type: ignore
 
-    def _inputs(self, stmts: Sequence[S.Statement], sensors: Sequence[ir.Sensor],
+    def lower_inputs(self, stmts: Sequence[S.Statement], sensors: Sequence[ir.Sensor],
                 block: S.SensorsDecl | None) -> list[ir.Input]:
         by_name = {s.name: s for s in sensors}
         crisp: list[ir.Input] = []
@@ -274,7 +280,7 @@ class Lowering:
             return None
         side = _enum_by_value(ir.Side, name.text)
         if side is None:
-            self.d.error(f"side must be 'left' or 'right', got '{name.text}'", name.span)
+            self.diags.error(f"side must be 'left' or 'right', got '{name.text}'", name.span)
         return side
 
     def _input(self, st: S.InputDecl, known: Mapping[str, str]) -> ir.Input | None:
@@ -283,7 +289,7 @@ class Lowering:
         side = self._side(st.side)
         expr = None
         if st.expr is not None:
-            expr = self.r.lower(st.expr, known, f"derived input '{name}'")
+            expr = self.resolver.lower(st.expr, known, f"derived input '{name}'")
         if uni is None:
             return None
         lo, hi = uni
@@ -315,7 +321,7 @@ class Lowering:
         if self.decls.get(st.name.text) is not st:
             return None
         usable = {i.name: "input" for i in inputs} | {o.name: "output" for o in outputs}
-        expr = self.r.lower(st.expr, usable, f"command '{st.name.text}'")
+        expr = self.resolver.lower(st.expr, usable, f"command '{st.name.text}'")
         lo, hi = -math.inf, math.inf
         if st.clamp is not None:
             uni = self._universe(st.clamp, f"command '{st.name.text}'")
@@ -327,16 +333,17 @@ class Lowering:
         return ir.Command(st.name.text, expr, lo, hi, st.span)
 
     # ------------------------------------------------------------------ operators
-    def _settings(self, settings: Sequence[S.Setting]) -> ir.Operators | None:
+    def _settings(self, settings: Sequence[S.Setting]
+                  ) -> tuple[ir.Operators, S.Setting | None] | None:
+        """The operators chosen by the file's settings, and its ``defuzzify`` setting."""
         chosen: dict[str, S.Setting] = {}
-        values: dict[str, ir.Enum] = dict(_DEFAULTS)
+        members: dict[str, Enum] = {}
         samples: int | None = None
-        method: str | None = None
         ok = True
         for st in settings:
             if st.key in chosen:
-                self.d.error(f"'{st.key}' is set twice (first at {chosen[st.key].span})",
-                             st.span)
+                self.diags.error(f"'{st.key}' is set twice (first at {chosen[st.key].span})",
+                                 st.span)
                 ok = False
                 continue
             chosen[st.key] = st
@@ -344,87 +351,92 @@ class Lowering:
             member = _enum_by_value(enum, st.value.text)
             if member is None:
                 options = [m.value for m in enum]
-                self.d.error(f"unknown {st.key} '{st.value.text}'"
-                             f"{did_you_mean(st.value.text, options)}; choose from "
-                             f"{', '.join(options)}", st.value.span)
+                self.diags.error(f"unknown {st.key} '{st.value.text}'"
+                                 f"{did_you_mean(st.value.text, options)}; choose from "
+                                 f"{', '.join(options)}", st.value.span)
                 ok = False
                 continue
-            values[st.key] = member
+            members[st.key] = member
             if st.key == "defuzzify":
-                method = st.method
                 if st.samples is not None:
-                    n = self.r.fold(st.samples, what="the number of samples")
+                    n = self.resolver.fold(st.samples, what="the number of samples")
                     if n is not None and (n != int(n) or not 1 <= n <= MAX_SAMPLES):
-                        self.d.error(f"samples must be an integer in [1, {MAX_SAMPLES}], "
-                                     f"got {n:g}", st.samples.span)
+                        self.diags.error(f"samples must be an integer in [1, {MAX_SAMPLES}], "
+                                         f"got {n:g}", st.samples.span)
                         ok = False
                     elif n is not None:
                         samples = int(n)
-                if method == "exact" and member is not ir.Defuzz.CENTROID:
-                    self.d.error(f"'exact' applies to centroid only, not {member.value}",
-                                 st.span)
+                if st.method == "exact" and member is not ir.Defuzz.CENTROID:
+                    self.diags.error(f"'exact' applies to centroid only, not {member.value}",
+                                     st.span)
                     ok = False
-                if member is ir.Defuzz.WEIGHTED_AVERAGE and method is not None:
-                    self.d.error("weighted_average needs no samples", st.span)
+                if member is ir.Defuzz.WEIGHTED_AVERAGE and st.method is not None:
+                    self.diags.error("weighted_average needs no samples", st.span)
                     ok = False
         if not ok:
             return None
-        self._defuzz_setting = chosen.get("defuzzify")
-        self._method_word = method
-        return ir.Operators(values["conjunction"], values["disjunction"],  # type: ignore
-                            values["implication"], values["aggregation"],  # type: ignore
-                            values["defuzzify"], ir.Method.SAMPLED,  # type: ignore
-                            samples or DEFAULT_SAMPLES)
+
+        def pick(key: str, default: E) -> E:
+            member = members.get(key, default)
+            return member if isinstance(member, type(default)) else default
+
+        ops = ir.Operators(pick("conjunction", ir.AndOp.MIN), pick("disjunction", ir.OrOp.MAX),
+                           pick("implication", ir.Implication.MIN),
+                           pick("aggregation", ir.Aggregation.MAX),
+                           pick("defuzzify", ir.Defuzz.CENTROID), ir.Method.SAMPLED,
+                           samples or DEFAULT_SAMPLES)
+        return ops, chosen.get("defuzzify")
 
     def _method(self, ops: ir.Operators, outputs: Sequence[ir.Output],
-                rules: Sequence[ir.Rule]) -> ir.Operators | None:
+                rules: Sequence[ir.Rule], defuzz: S.Setting | None) -> ir.Operators | None:
         """Choose EXACT / SAMPLED / DIRECT; reject consequents the defuzzifier cannot use."""
-        span = self._defuzz_setting.span if self._defuzz_setting else None
+        span = defuzz.span if defuzz else None
+        method_word = defuzz.method if defuzz else None
         sets = {(o.name, s.name): s for o in outputs for s in o.sets}
         used = [sets[(r.output, r.set)] for r in rules if (r.output, r.set) in sets]
         if ops.defuzz is ir.Defuzz.WEIGHTED_AVERAGE:
-            return _replace(ops, method=ir.Method.DIRECT)
+            return replace(ops, method=ir.Method.DIRECT)
         singles = [s for s in used if s.shape is ir.Shape.SINGLETON]
         for s in dict.fromkeys(singles):
-            self.d.error(f"singleton consequent '{s.name}' has no area: use "
-                         "'defuzzify weighted_average' with singleton outputs", s.span)
+            self.diags.error(f"singleton consequent '{s.name}' has no area: use "
+                             "'defuzzify weighted_average' with singleton outputs", s.span)
         if singles:
             return None
         exact_ok = (ops.defuzz is ir.Defuzz.CENTROID and ops.aggregation is ir.Aggregation.SUM
                     and (ops.implication is ir.Implication.PRODUCT
                          or all(s.shape in ir.PIECEWISE_LINEAR for s in used)))
-        if self._method_word == "exact" and not exact_ok:
-            self.d.error("no closed-form centroid for these operators: exact needs "
-                         "'aggregation sum' and 'implication product' (or min with only "
-                         "piecewise-linear consequents)", span or outputs[0].span)
+        if method_word == "exact" and not exact_ok:
+            self.diags.error("no closed-form centroid for these operators: exact needs "
+                             "'aggregation sum' and 'implication product' (or min with only "
+                             "piecewise-linear consequents)", span or outputs[0].span)
             return None
-        if exact_ok and self._method_word != "sampled":
-            return _replace(ops, method=ir.Method.EXACT)
-        return _replace(ops, method=ir.Method.SAMPLED)
+        if exact_ok and method_word != "sampled":
+            return replace(ops, method=ir.Method.EXACT)
+        return replace(ops, method=ir.Method.SAMPLED)
 
     # ------------------------------------------------------------------ rules
-    def _cond(self, c: S.Cond, inputs: Mapping[str, ir.Input],
+    def lower_antecedent(self, c: S.Cond, inputs: Mapping[str, ir.Input],
               outputs: Mapping[str, ir.Output]) -> ir.Antecedent | None:
         if isinstance(c, S.IsCond):
             var, set_ = c.var.text, c.set.text
             if var not in inputs:
                 if var in outputs:
-                    self.d.error(f"'{var}' is an output; rule conditions test inputs",
+                    self.diags.error(f"'{var}' is an output; rule conditions test inputs",
                                  c.var.span)
                 else:
-                    self.d.error(f"undefined input '{var}'{did_you_mean(var, inputs)}",
+                    self.diags.error(f"undefined input '{var}'{did_you_mean(var, inputs)}",
                                  c.var.span)
                 return None
             names = [s.name for s in inputs[var].sets]
             if set_ not in names:
-                self.d.error(f"undefined fuzzy set '{set_}' of '{var}'"
+                self.diags.error(f"undefined fuzzy set '{set_}' of '{var}'"
                              f"{did_you_mean(set_, names)}", c.set.span)
                 return None
             return ir.Is(var, set_, c.hedges, c.span)
         if isinstance(c, S.NotCond):
-            inner = self._cond(c.operand, inputs, outputs)
+            inner = self.lower_antecedent(c.operand, inputs, outputs)
             return ir.Not(inner, c.span) if inner is not None else None
-        parts = [self._cond(p, inputs, outputs) for p in c.operands]
+        parts = [self.lower_antecedent(p, inputs, outputs) for p in c.operands]
         if any(p is None for p in parts):
             return None
         cls = ir.And if isinstance(c, S.AndCond) else ir.Or
@@ -433,9 +445,9 @@ class Lowering:
     def _weight(self, expr: S.Expr | None) -> float | None:
         if expr is None:
             return 1.0
-        w = self.r.fold(expr, what="a rule weight")
+        w = self.resolver.fold(expr, what="a rule weight")
         if w is not None and not 0.0 <= w <= 1.0:
-            self.d.error(f"rule weight {w:g} is outside [0, 1]", expr.span)
+            self.diags.error(f"rule weight {w:g} is outside [0, 1]", expr.span)
             return None
         return w
 
@@ -443,15 +455,15 @@ class Lowering:
                     outputs: Mapping[str, ir.Output], inputs: Mapping[str, ir.Input]) -> bool:
         if output.text not in outputs:
             if output.text in inputs:
-                self.d.error(f"'{output.text}' is an input; a rule can only conclude about "
+                self.diags.error(f"'{output.text}' is an input; a rule can only conclude about "
                              "an output", output.span)
             else:
-                self.d.error(f"undefined output '{output.text}'"
+                self.diags.error(f"undefined output '{output.text}'"
                              f"{did_you_mean(output.text, outputs)}", output.span)
             return False
         names = [s.name for s in outputs[output.text].sets]
         if set_.text not in names:
-            self.d.error(f"undefined fuzzy set '{set_.text}' of '{output.text}'"
+            self.diags.error(f"undefined fuzzy set '{set_.text}' of '{output.text}'"
                          f"{did_you_mean(set_.text, names)}", set_.span)
             return False
         return True
@@ -460,7 +472,7 @@ class Lowering:
               outputs: Sequence[ir.Output]) -> list[ir.Rule]:
         ins = {i.name: i for i in inputs}
         outs = {o.name: o for o in outputs}
-        ante = self._cond(st.antecedent, ins, outs)
+        ante = self.lower_antecedent(st.antecedent, ins, outs)
         weight = self._weight(st.weight)
         ok = [self._consequent(c.output, c.set, outs, ins) for c in st.consequents]
         if ante is None or weight is None or not all(ok):
@@ -474,27 +486,27 @@ class Lowering:
         kind = _enum_by_value(ir.Connection, st.kind.text)
         weight = self._weight(st.weight)
         if kind is None:
-            self.d.error(f"connection must be 'crossed' or 'direct', got '{st.kind.text}'"
+            self.diags.error(f"connection must be 'crossed' or 'direct', got '{st.kind.text}'"
                          f"{did_you_mean(st.kind.text, [c.value for c in ir.Connection])}",
                          st.kind.span)
         sources: list[tuple[ir.Input, S.Name]] = []
         if st.area is not None:
             area = _enum_by_value(ir.Area, st.area.text)
             if area is None:
-                self.d.error(f"area must be one of I, II, III, IV, got '{st.area.text}'",
+                self.diags.error(f"area must be one of I, II, III, IV, got '{st.area.text}'",
                              st.area.span)
                 return []
             sources = [(ins[s.name], st.area) for s in sensors if s.area is area
                        and s.name in ins]
             if not sources:
-                self.d.warning(f"no sensor in area {area.value}: this connection makes no "
+                self.diags.warning(f"no sensor in area {area.value}: this connection makes no "
                                "rules", st.area.span)
         for src in st.sources:
             if src.text not in ins:
-                self.d.error(f"undefined input '{src.text}'{did_you_mean(src.text, ins)}",
+                self.diags.error(f"undefined input '{src.text}'{did_you_mean(src.text, ins)}",
                              src.span)
             elif ins[src.text].side is None:
-                self.d.error(f"input '{src.text}' has no side; a connection needs "
+                self.diags.error(f"input '{src.text}' has no side; a connection needs "
                              "'side left' or 'side right' on its sources", src.span)
             else:
                 sources.append((ins[src.text], src))
@@ -503,7 +515,7 @@ class Lowering:
         rules = []
         for inp, name in sources:
             if st.set.text not in [s.name for s in inp.sets]:
-                self.d.error(f"undefined fuzzy set '{st.set.text}' of '{inp.name}'"
+                self.diags.error(f"undefined fuzzy set '{st.set.text}' of '{inp.name}'"
                              f"{did_you_mean(st.set.text, [s.name for s in inp.sets])}",
                              st.set.span)
                 return []
@@ -513,7 +525,7 @@ class Lowering:
             if len(targets) != 1:
                 what = "no output" if not targets else "several outputs (" + ", ".join(
                     o.name for o in targets) + ")"
-                self.d.error(f"{what} on side {side.value}: a {kind.value} connection from "
+                self.diags.error(f"{what} on side {side.value}: a {kind.value} connection from "
                              f"'{inp.name}' needs exactly one output with 'side {side.value}'",
                              st.span)
                 return []
@@ -527,9 +539,3 @@ class Lowering:
                                  f"connect at line {st.span.line}: {inp.name}{where} "
                                  f"{kind.value}"))
         return rules
-
-
-def _replace(ops: ir.Operators, **changes: object) -> ir.Operators:
-    from dataclasses import replace
-
-    return replace(ops, **changes)  # type: ignore[arg-type]

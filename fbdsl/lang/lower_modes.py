@@ -13,18 +13,16 @@ step function keeps between calls is listed in ``Machine.state``.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Mapping, Sequence
+from typing import Protocol
 
 from fbdsl import ir
+from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
 from fbdsl.lang import syntax as S
-from fbdsl.diagnostics import Span, did_you_mean
-
-if TYPE_CHECKING:
-    from fbdsl.lang.lower import Lowering
+from fbdsl.lang.exprs import Resolver
 
 #: (relative path, span of the path, span of the mode) -> compiled sub-controller or None.
-LoadSub = Callable[[str, Span], "ir.Controller | None"]
+LoadSub = Callable[[str, Span], ir.Controller | None]
 
 _TURN_GO_CONSTANTS = ("turn_speed", "turn_tolerance", "turn_deadband", "go_step")
 DEFAULT_TRACK_MM = 285.0
@@ -33,23 +31,42 @@ _TURN_GO_RESULTS = ("steer", "speed")
 _NOT_IN_SWITCHING = (S.RuleDecl, S.ConnectDecl, S.OutputDecl, S.CommandDecl, S.Setting)
 
 
+class FileLowering(Protocol):
+    """What lowering a switching file needs from the lowering of its file
+    (``fbdsl.lang.lower.Lowering``, which calls :func:`lower_machine`)."""
+
+    diags: Diagnostics
+    resolver: Resolver
+    constants: dict[str, float]
+
+    def lower_inputs(self, stmts: Sequence[S.Statement], sensors: Sequence[ir.Sensor],
+                     block: S.SensorsDecl | None) -> list[ir.Input]:
+        """The file's crisp and derived inputs."""
+        ...
+
+    def lower_antecedent(self, c: S.Cond, inputs: Mapping[str, ir.Input],
+                         outputs: Mapping[str, ir.Output]) -> ir.Antecedent | None:
+        """A rule condition over ``inputs``, or None after reporting an error."""
+        ...
+
+
 def is_switching(stmts: Sequence[S.Statement]) -> bool:
     return any(isinstance(st, S.ModeDecl) for st in stmts)
 
 
-def lower_machine(lw: Lowering, name: str, stmts: Sequence[S.Statement], span: Span,
+def lower_machine(lowering: FileLowering, name: str, stmts: Sequence[S.Statement], span: Span,
                   load_sub: LoadSub) -> ir.Controller | None:
     """The switching controller of ``stmts`` (which contain at least one ModeDecl)."""
-    d = lw.d
+    diags = lowering.diags
     for st in stmts:
         if isinstance(st, _NOT_IN_SWITCHING):
-            d.error("a file with modes only switches between controllers: put rules, "
+            diags.error("a file with modes only switches between controllers: put rules, "
                     "outputs, commands and operators in the modes' controller files", st.span)
     blocks = [st for st in stmts if isinstance(st, S.SensorsDecl)]
-    own = lw._inputs(stmts, [], blocks[0] if blocks else None)
+    own = lowering.lower_inputs(stmts, [], blocks[0] if blocks else None)
     own_names = {i.name: i for i in own}
     if "dt" not in own_names:
-        d.error("a controller with modes needs an input 'dt' (seconds since the previous "
+        diags.error("a controller with modes needs an input 'dt' (seconds since the previous "
                 "step), e.g. input dt in [0, 1] nan 0.05", span)
 
     decls = [st for st in stmts if isinstance(st, S.ModeDecl)]
@@ -57,26 +74,26 @@ def lower_machine(lw: Lowering, name: str, stmts: Sequence[S.Statement], span: S
     by_name: dict[str, S.ModeDecl] = {}
     for st in decls:
         if st.name.text in by_name:
-            d.error(f"duplicate mode '{st.name.text}' (first at {by_name[st.name.text].span})",
+            diags.error(f"duplicate mode '{st.name.text}' (first at {by_name[st.name.text].span})",
                     st.name.span)
             continue
         by_name[st.name.text] = st
-        mode = _mode(lw, st, len(modes), own_names, load_sub)
+        mode = _mode(lowering, st, len(modes), own_names, load_sub)
         if mode is not None:
             modes.append(mode)
-    if d.errors:
+    if diags.errors:
         return None
     ids = {m.name: m for m in modes}
 
-    initial = _initial(lw, stmts, modes)
+    initial = _initial(lowering, stmts, modes)
     transitions: list[ir.Transition] = []
     for st in stmts:
         if isinstance(st, S.TransitionDecl):
-            transitions += _transitions(lw, st, ids, own_names)
-    if initial is None or d.errors:
+            transitions += _transitions(lowering, st, ids, own_names)
+    if initial is None or diags.errors:
         return None
-    _reachability(lw, modes, transitions, initial, by_name)
-    if d.errors:
+    _reachability(lowering, modes, transitions, initial, by_name)
+    if diags.errors:
         return None
 
     state = [ir.StateVar("mode", float(initial), span), ir.StateVar("time_in_mode", 0.0, span)]
@@ -97,22 +114,22 @@ def lower_machine(lw: Lowering, name: str, stmts: Sequence[S.Statement], span: S
     ops = ir.Operators(ir.AndOp.MIN, ir.OrOp.MAX, ir.Implication.MIN, ir.Aggregation.MAX,
                        ir.Defuzz.CENTROID, ir.Method.DIRECT, 0)
     return ir.Controller(name, tuple(inputs), (), (), (), ops, tuple(sensors),
-                         tuple(lw.constants.items()), span, machine)
+                         tuple(lowering.constants.items()), span, machine)
 
 
-def _mode(lw: Lowering, st: S.ModeDecl, index: int, own: dict[str, ir.Input],
+def _mode(lowering: FileLowering, st: S.ModeDecl, index: int, own: dict[str, ir.Input],
           load_sub: LoadSub) -> ir.Mode | None:
-    d, name = lw.d, st.name.text
+    diags, name = lowering.diags, st.name.text
     dwell = 0.0
     if st.dwell is not None:
-        value = lw.r.fold(st.dwell, what=f"the dwell of mode '{name}'")
+        value = lowering.resolver.fold(st.dwell, what=f"the dwell of mode '{name}'")
         if value is not None and value < 0:
-            d.error(f"dwell must be >= 0 seconds, got {value:g}", st.dwell.span)
+            diags.error(f"dwell must be >= 0 seconds, got {value:g}", st.dwell.span)
         dwell = value if value is not None else 0.0
     if st.halt:
         return ir.Mode(name, index, ir.ModeKind.HALT, None, None, dwell, st.span)
     if st.uses is None:
-        d.error(f"mode '{name}' has no controller: write 'mode {name} uses \"file.rules\"' "
+        diags.error(f"mode '{name}' has no controller: write 'mode {name} uses \"file.rules\"' "
                 f"or 'mode {name} halt'", st.span)
         return None
     assert st.uses_span is not None
@@ -120,34 +137,34 @@ def _mode(lw: Lowering, st: S.ModeDecl, index: int, own: dict[str, ir.Input],
     if sub is None:
         return None
     if sub.machine is not None:
-        d.error(f"mode '{name}' uses a switching controller; modes cannot nest", st.uses_span)
+        diags.error(f"mode '{name}' uses a switching controller; modes cannot nest", st.uses_span)
         return None
     results = set(sub.result_names)
     if st.turn_go is None:
         if not set(_DIRECT_RESULTS) <= results:
-            d.error(f"mode '{name}': controller '{sub.name}' has results "
+            diags.error(f"mode '{name}': controller '{sub.name}' has results "
                     f"{', '.join(sub.result_names)}; a direct mode needs v_left, v_right "
                     "(for steer, speed add 'turn_go on HEADING')", st.uses_span)
             return None
         return ir.Mode(name, index, ir.ModeKind.DIRECT, sub, None, dwell, st.span)
     heading = st.turn_go.text
     if heading not in own:
-        d.error(f"turn_go heading '{heading}' must be an input of this file"
+        diags.error(f"turn_go heading '{heading}' must be an input of this file"
                 f"{did_you_mean(heading, own)}", st.turn_go.span)
         return None
     if not set(_TURN_GO_RESULTS) <= results:
-        d.error(f"mode '{name}': a turn_go mode needs a controller with results steer, speed; "
+        diags.error(f"mode '{name}': a turn_go mode needs a controller with results steer, speed; "
                 f"'{sub.name}' has {', '.join(sub.result_names)}", st.uses_span)
         return None
     consts = dict(sub.constants)
     missing = [c for c in _TURN_GO_CONSTANTS if c not in consts]
     if missing:
-        d.error(f"mode '{name}': watch-turn-go needs the constant(s) {', '.join(missing)} in "
+        diags.error(f"mode '{name}': watch-turn-go needs the constant(s) {', '.join(missing)} in "
                 f"'{st.uses}'", st.uses_span)
         return None
     turn_speed, track = consts["turn_speed"], consts.get("track", DEFAULT_TRACK_MM)
     if turn_speed <= 0 or track <= 0:
-        d.error(f"mode '{name}': watch-turn-go needs turn_speed > 0 and track > 0",
+        diags.error(f"mode '{name}': watch-turn-go needs turn_speed > 0 and track > 0",
                 st.uses_span)
         return None
     tg = ir.TurnGo(heading, turn_speed, consts["turn_tolerance"], consts["turn_deadband"],
@@ -155,63 +172,63 @@ def _mode(lw: Lowering, st: S.ModeDecl, index: int, own: dict[str, ir.Input],
     return ir.Mode(name, index, ir.ModeKind.TURN_GO, sub, tg, dwell, st.span)
 
 
-def _initial(lw: Lowering, stmts: Sequence[S.Statement], modes: list[ir.Mode]) -> int | None:
+def _initial(lowering: FileLowering, stmts: Sequence[S.Statement], modes: list[ir.Mode]) -> int | None:
     decls = [st for st in stmts if isinstance(st, S.InitialDecl)]
     for extra in decls[1:]:
-        lw.d.error(f"'initial' is declared twice (first at {decls[0].span})", extra.span)
+        lowering.diags.error(f"'initial' is declared twice (first at {decls[0].span})", extra.span)
     if not decls:
         return modes[0].id if modes else None
     names = {m.name: m.id for m in modes}
     want = decls[0].name
     if want.text not in names:
-        lw.d.error(f"undefined mode '{want.text}'{did_you_mean(want.text, names)}", want.span)
+        lowering.diags.error(f"undefined mode '{want.text}'{did_you_mean(want.text, names)}", want.span)
         return None
     return names[want.text]
 
 
-def _transitions(lw: Lowering, st: S.TransitionDecl, modes: dict[str, ir.Mode],
+def _transitions(lowering: FileLowering, st: S.TransitionDecl, modes: dict[str, ir.Mode],
                  own: dict[str, ir.Input]) -> list[ir.Transition]:
-    d = lw.d
+    diags = lowering.diags
     if st.target.text not in modes:
-        d.error(f"transition to undefined mode '{st.target.text}'"
+        diags.error(f"transition to undefined mode '{st.target.text}'"
                 f"{did_you_mean(st.target.text, modes)}", st.target.span)
         return []
     target = modes[st.target.text]
     if st.source is None:
         sources = [m for m in modes.values() if m is not target and m.kind is not ir.ModeKind.HALT]
     elif st.source.text not in modes:
-        d.error(f"transition from undefined mode '{st.source.text}'"
+        diags.error(f"transition from undefined mode '{st.source.text}'"
                 f"{did_you_mean(st.source.text, modes)}", st.source.span)
         return []
     else:
         sources = [modes[st.source.text]]
         if sources[0].kind is ir.ModeKind.HALT:
-            d.error(f"mode '{st.source.text}' halts: it is terminal and has no transitions out",
+            diags.error(f"mode '{st.source.text}' halts: it is terminal and has no transitions out",
                     st.source.span)
             return []
     after = 0.0
     if st.after is not None:
-        value = lw.r.fold(st.after, what="'after'")
+        value = lowering.resolver.fold(st.after, what="'after'")
         if value is not None and value < 0:
-            d.error(f"'after' must be >= 0 seconds, got {value:g}", st.after.span)
+            diags.error(f"'after' must be >= 0 seconds, got {value:g}", st.after.span)
         after = value if value is not None else 0.0
     out = []
     for src in sources:
-        cond = _condition(lw, st.cond, src, own, list(modes.values()))
+        cond = _condition(lowering, st.cond, src, own, list(modes.values()))
         if cond is not None:
             out.append(ir.Transition(src.id, target.id, cond, after, st.span))
     return out
 
 
-def _condition(lw: Lowering, c: S.WhenCond, mode: ir.Mode, own: dict[str, ir.Input],
+def _condition(lowering: FileLowering, c: S.WhenCond, mode: ir.Mode, own: dict[str, ir.Input],
                modes: Sequence[ir.Mode]) -> ir.Condition | None:
     if isinstance(c, S.BoolCond):
-        parts = [_condition(lw, p, mode, own, modes) for p in c.operands]
+        parts = [_condition(lowering, p, mode, own, modes) for p in c.operands]
         if any(p is None for p in parts):
             return None
         return ir.BoolOp(c.op, tuple(parts), c.span)  # type: ignore[arg-type]
-    left = _cexpr(lw, c.left, mode, own, modes)
-    right = _cexpr(lw, c.right, mode, own, modes)
+    left = _cexpr(lowering, c.left, mode, own, modes)
+    right = _cexpr(lowering, c.right, mode, own, modes)
     if left is None or right is None:
         return None
     return ir.Compare(c.op, left, right, c.span)
@@ -231,7 +248,7 @@ def _tests(c: S.Cond) -> list[S.IsCond]:
     return [t for p in c.operands for t in _tests(p)]
 
 
-def _cexpr(lw: Lowering, e: S.Expr, mode: ir.Mode, own: dict[str, ir.Input],
+def _cexpr(lowering: FileLowering, e: S.Expr, mode: ir.Mode, own: dict[str, ir.Input],
            modes: Sequence[ir.Mode]) -> ir.CondExpr | None:
     order = _search_order(mode, modes)
     scopes: dict[str, str] = {}
@@ -245,7 +262,7 @@ def _cexpr(lw: Lowering, e: S.Expr, mode: ir.Mode, own: dict[str, ir.Input],
         if not isinstance(node, S.DegreeExpr):
             return None
         if not order:
-            lw.d.error("degree(...) needs the sets of a mode's controller; no mode has one",
+            lowering.diags.error("degree(...) needs the sets of a mode's controller; no mode has one",
                        node.span)
             return None
         tests = _tests(node.cond)
@@ -259,15 +276,11 @@ def _cexpr(lw: Lowering, e: S.Expr, mode: ir.Mode, own: dict[str, ir.Input],
         home = next((m for m in order if defines(m)), order[0])
         sub = home.controller
         assert sub is not None
-        ante = lw._cond(node.cond, {i.name: i for i in sub.inputs},
+        ante = lowering.lower_antecedent(node.cond, {i.name: i for i in sub.inputs},
                         {o.name: o for o in sub.outputs})
         return ir.Degree(home.name, ante, node.span) if ante is not None else None  # type: ignore
 
-    lw.r.hook = degree
-    try:
-        lowered = lw.r.lower(e, variables, "a transition condition")
-    finally:
-        lw.r.hook = None
+    lowered = lowering.resolver.lower(e, variables, "a transition condition", extra=degree)
     return _scope(lowered, scopes, own) if lowered is not None else None
 
 
@@ -286,7 +299,7 @@ def _scope(e: ir.Expr, scopes: dict[str, str], own: dict[str, ir.Input]) -> ir.C
     return e  # Num, Degree
 
 
-def _reachability(lw: Lowering, modes: list[ir.Mode], transitions: list[ir.Transition],
+def _reachability(lowering: FileLowering, modes: list[ir.Mode], transitions: list[ir.Transition],
                   initial: int, decls: dict[str, S.ModeDecl]) -> None:
     seen, todo = {initial}, [initial]
     while todo:
@@ -297,5 +310,5 @@ def _reachability(lw: Lowering, modes: list[ir.Mode], transitions: list[ir.Trans
                 todo.append(t.target)
     for m in modes:
         if m.id not in seen:
-            lw.d.error(f"mode '{m.name}' is unreachable from the initial mode "
+            lowering.diags.error(f"mode '{m.name}' is unreachable from the initial mode "
                        f"'{modes[initial].name}'", decls[m.name].name.span)

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 
 from fbdsl import ir
-from fbdsl.lang import syntax as S
 from fbdsl.diagnostics import Diagnostics, did_you_mean
+from fbdsl.lang import syntax as S
 
 #: Shape name -> (IR shape, number of scalar parameters; None = a list of points).
 SHAPES: dict[str, tuple[ir.Shape, int | None]] = {
@@ -84,7 +85,7 @@ def build_shape(diags: Diagnostics, call: S.ShapeCall, fold: Fold) -> tuple[ir.S
             diags.error(f"gaussian sigma must be positive, got {params[1]:g}",
                         call.args[1].span)
             return None
-    elif shape in _PARAM_NAMES and any(a > b for a, b in zip(params, params[1:])):
+    elif shape in _PARAM_NAMES and any(a > b for a, b in itertools.pairwise(params)):
         diags.error(f"inverted {fname}: parameters must satisfy {_PARAM_NAMES[shape]}, got "
                     f"({', '.join(f'{p:g}' for p in params)})", call.span)
         return None

@@ -58,8 +58,8 @@ import numpy as np
 import numpy.typing as npt
 
 from fbdsl import ir
-from fbdsl.semantics import setmath
 from fbdsl.evaluator import as_batch
+from fbdsl.semantics import setmath
 
 # ----------------------------------------------------------------------------- scalars
 
