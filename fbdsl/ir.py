@@ -339,7 +339,9 @@ class Controller:
 #   turn_rate = degrees(2*turn_speed/track) (deg/s in place).  A turn still unfinished after
 #   twice its nominal time plus 0.5 s (blocked by an obstacle) is given up.  After a turn
 #   decided while blocked (speed 0: an avoidance turn) the robot goes at least go_step s.
-#   wrap(a): while a > 180: a -= 360; while a <= -180: a += 360.
+#   wrap(a): while a > 180: a -= 360; while a <= -180: a += 360 (semantics.machine.wrap_deg).
+#   A plain steer/speed controller is driven by the harness as a one-mode TURN_GO machine
+#   (fbdsl.lang.lower_modes.turn_go_machine).
 
 
 class ModeKind(Enum):

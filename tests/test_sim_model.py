@@ -15,10 +15,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fbdsl.lang.frontend import compile_file
+from fbdsl import ir
+from fbdsl.backends import evaluator
+from fbdsl.lang.frontend import compile_file, compile_text
+from fbdsl.lang.lower_modes import is_turn_go_machine, turn_go_machine
 from fbdsl.sim import metrics as mx
 from fbdsl.sim.battery import Battery
-from fbdsl.sim.executor import DirectDrive, ExecutorError, WatchTurnGo, make_executor
+from fbdsl.sim.executor import DirectDrive, ExecutorError, MachineDrive, make_executor
 from fbdsl.sim.robot import Geometry, Koala
 from fbdsl.sim.scenario import (
     BatteryConfig,
@@ -242,7 +245,7 @@ def test_winding_counts_turns_around_the_goal(tmp_path, fb):
 class _Fixed:
     """A stand-in evaluator returning fixed results (to test the executor alone)."""
 
-    backend = "fixed"
+    backend = "ref"
 
     def __init__(self, ctl, **values):
         self.controller = ctl
@@ -252,24 +255,57 @@ class _Fixed:
         return {k: np.array([v]) for k, v in self.values.items()}
 
 
+#: Steering angle and speed straight from two inputs, to drive watch-turn-go by hand.
+STEER_SPEED = """
+const turn_speed = 60
+const turn_tolerance = 2
+const turn_deadband = 8
+const go_step = 1
+const track = 285
+input s in [-180, 180] nan 0
+input v in [0, 100] nan 0
+command steer = s
+command speed = v
+"""
+
+
 def test_executor_is_chosen_by_result_names(fb, typical):
     assert isinstance(make_executor(_Fixed(fb)), DirectDrive)
-    assert isinstance(make_executor(_Fixed(typical)), WatchTurnGo)
+    ex = make_executor(_Fixed(typical))
+    assert isinstance(ex, MachineDrive) and ex.phases
+    assert ex.ev.controller == turn_go_machine(typical)       # compiled as a mode machine
     odd = replace(fb, commands=(), outputs=fb.outputs[:1])
     with pytest.raises(ExecutorError, match="v_left/v_right"):
         make_executor(_Fixed(odd))
+    lacking = replace(typical, constants=tuple((k, v) for k, v in typical.constants
+                                               if k != "go_step"))
+    with pytest.raises(ExecutorError, match="go_step"):
+        make_executor(_Fixed(lacking))
 
 
-def test_watch_turn_go_turns_in_place_then_goes(typical):
-    ex = WatchTurnGo(_Fixed(typical, steer=90.0, speed=0.0))
-    first = ex.step({}, 0.0, 0.05)
+def test_typical_navigator_is_a_one_mode_turn_go_machine(typical):
+    wrapped = turn_go_machine(typical)
+    assert is_turn_go_machine(wrapped) and not is_turn_go_machine(typical)
+    [mode] = wrapped.machine.modes
+    assert mode.kind is ir.ModeKind.TURN_GO and mode.controller is typical
+    assert not wrapped.machine.transitions
+    assert [i.name for i in wrapped.crisp_inputs[:2]] == ["dt", "heading"]
+    assert {i.name for i in typical.crisp_inputs} <= {i.name for i in wrapped.crisp_inputs}
+
+
+@pytest.mark.parametrize("backend", ["ref", "numpy"])
+def test_watch_turn_go_turns_in_place_then_goes(backend):
+    ctl = compile_text(STEER_SPEED, "<steer_speed>")
+    ex = make_executor(evaluator(ctl, backend))
+    first = ex.step({"s": 90.0, "v": 0.0}, 0.0, 0.05)
     assert (first.mode, first.v_left, first.v_right) == ("turn", -60.0, 60.0)
-    assert ex.step({}, 45.0, 0.05).mode == "turn"          # not re-evaluated mid-turn
-    ex.ev = _Fixed(typical, steer=0.0, speed=60.0)
-    done = ex.step({}, 89.0, 0.05)                          # within turn_tolerance
+    assert ex.step({"s": 0.0, "v": 60.0}, 45.0, 0.05).mode == "turn"  # not re-evaluated
+    done = ex.step({"s": 0.0, "v": 60.0}, 89.0, 0.05)                  # within tolerance
     assert (done.mode, done.v_left, done.v_right) == ("go", 60.0, 60.0)
-    ex.ev = _Fixed(typical, steer=40.0, speed=60.0)
-    assert ex.step({}, 89.0, 0.05).mode == "go"             # committed: go_step after avoiding
+    # committed after an avoidance turn (decided with speed 0): go_step before turning again
+    assert ex.step({"s": 40.0, "v": 60.0}, 89.0, 0.05).mode == "go"
+    right = ex.step({"s": -40.0, "v": 0.0}, 89.0, 0.05)                # stopped: may turn
+    assert (right.mode, right.v_left, right.v_right) == ("turn", 60.0, -60.0)
 
 
 # ----------------------------------------------------------------------------- runs, CLI

@@ -69,7 +69,7 @@ class Lowering:
                 self.families[st.name.text] = st
         for oname, oexpr in self.overrides.items():
             self.diags.error(f"--set: no constant named '{oname}'"
-                         f"{did_you_mean(oname, self.constants)}", oexpr.span)
+                             f"{did_you_mean(oname, self.constants)}", oexpr.span)
         if is_switching(stmts):
             if self.load_sub is None:
                 raise ValueError("lowering a switching file needs a load_sub callback")
@@ -77,13 +77,13 @@ class Lowering:
         for st in stmts:
             if isinstance(st, (S.InitialDecl, S.TransitionDecl)):
                 self.diags.error("'initial' and 'transition' need modes (mode NAME uses "
-                             "\"file.rules\")", st.span)
+                                 "\"file.rules\")", st.span)
         sensors = [s for s in (self._sensor(st) for st in stmts
                                if isinstance(st, S.SensorDecl)) if s is not None]
         blocks = [st for st in stmts if isinstance(st, S.SensorsDecl)]
         for extra in blocks[1:]:
             self.diags.error(f"duplicate 'sensors' declaration (first at {blocks[0].span})",
-                         extra.span)
+                             extra.span)
         inputs = self.lower_inputs(stmts, sensors, blocks[0] if blocks else None)
         outputs = [o for o in (self._output(st) for st in stmts
                                if isinstance(st, S.OutputDecl)) if o is not None]
@@ -119,11 +119,12 @@ class Lowering:
             if name in self.decls:
                 first = self.decls[name]
                 self.diags.error(f"duplicate definition of '{name}' (first defined as "
-                             f"{self.kinds[name]} at {first.span})", st.name.span)  # type: ignore
+                                 f"{self.kinds[name]} at {first.span})",
+                                 st.name.span)  # type: ignore[union-attr]
                 continue
             if name in ir.FUNCTIONS:
                 self.diags.error(f"'{name}' is a built-in function and cannot be redefined",
-                             st.name.span)  # type: ignore[union-attr]
+                                 st.name.span)  # type: ignore[union-attr]
                 continue
             self.decls[name] = st
             self.kinds[name] = kind
@@ -146,7 +147,7 @@ class Lowering:
                 return
             if knots and x <= knots[-1][0]:
                 self.diags.error(f"table knots must have increasing x ({x:g} after "
-                             f"{knots[-1][0]:g})", kx.span)
+                                 f"{knots[-1][0]:g})", kx.span)
                 return
             knots.append((x, y))
         self.curves[st.name.text] = CurveDef(st.name.text, st.param.text, st.body,
@@ -160,7 +161,7 @@ class Lowering:
         for sd in setdefs:
             if sd.name.text in seen:
                 self.diags.error(f"duplicate set '{sd.name.text}' in '{var}' (first at "
-                             f"{seen[sd.name.text].span})", sd.name.span)
+                                 f"{seen[sd.name.text].span})", sd.name.span)
                 continue
             seen[sd.name.text] = sd
             fs = self._set(sd, local)
@@ -176,7 +177,7 @@ class Lowering:
         if fam is not None:
             if len(call.args) != 1 or isinstance(call.args[0], S.PointArg):
                 self.diags.error(f"family '{fam.name.text}' takes 1 argument "
-                             f"({fam.param.text}), got {len(call.args)}", call.span)
+                                 f"({fam.param.text}), got {len(call.args)}", call.span)
                 return None
             arg = self.resolver.fold(call.args[0], env, f"the argument of '{fam.name.text}'")
             if arg is None:
@@ -206,7 +207,7 @@ class Lowering:
             return fallback
         if not lo <= value <= hi:
             self.diags.error(f"{what} {value:g} is outside the universe [{lo:g}, {hi:g}]",
-                         expr.span)
+                             expr.span)
         return value
 
     def _like(self, like: S.Name, kind: type, chain: tuple[str, ...] = ()) -> tuple[S.SetDef, ...]:
@@ -215,7 +216,7 @@ class Lowering:
             names = [n for n, st in self.decls.items() if isinstance(st, kind)]
             what = "input" if kind is S.InputDecl else "output"
             self.diags.error(f"'like' needs an {what} with sets; '{like.text}' is not one"
-                         f"{did_you_mean(like.text, names)}", like.span)
+                             f"{did_you_mean(like.text, names)}", like.span)
             return ()
         if target.like is not None:
             if like.text in chain:
@@ -232,16 +233,16 @@ class Lowering:
         ok = True
         if side is None:
             self.diags.error(f"sensor side must be 'left' or 'right', got '{st.side.text}'",
-                         st.side.span)
+                             st.side.span)
             ok = False
         if area is None:
             self.diags.error(f"sensor area must be one of I, II, III, IV, got '{st.area.text}'"
-                         f"{did_you_mean(st.area.text, [a.value for a in ir.Area])}",
-                         st.area.span)
+                             f"{did_you_mean(st.area.text, [a.value for a in ir.Area])}",
+                             st.area.span)
             ok = False
         if angle is not None and not 0.0 <= angle <= 180.0:
             self.diags.error(f"distributive angle {angle:g} is outside [0, 180] degrees",
-                         st.angle.span)
+                             st.angle.span)
             ok = False
         x = y = None
         if st.at is not None:
@@ -422,15 +423,15 @@ class Lowering:
             if var not in inputs:
                 if var in outputs:
                     self.diags.error(f"'{var}' is an output; rule conditions test inputs",
-                                 c.var.span)
+                                     c.var.span)
                 else:
                     self.diags.error(f"undefined input '{var}'{did_you_mean(var, inputs)}",
-                                 c.var.span)
+                                     c.var.span)
                 return None
             names = [s.name for s in inputs[var].sets]
             if set_ not in names:
                 self.diags.error(f"undefined fuzzy set '{set_}' of '{var}'"
-                             f"{did_you_mean(set_, names)}", c.set.span)
+                                 f"{did_you_mean(set_, names)}", c.set.span)
                 return None
             return ir.Is(var, set_, c.hedges, c.span)
         if isinstance(c, S.NotCond):
@@ -456,15 +457,15 @@ class Lowering:
         if output.text not in outputs:
             if output.text in inputs:
                 self.diags.error(f"'{output.text}' is an input; a rule can only conclude about "
-                             "an output", output.span)
+                                 "an output", output.span)
             else:
                 self.diags.error(f"undefined output '{output.text}'"
-                             f"{did_you_mean(output.text, outputs)}", output.span)
+                                 f"{did_you_mean(output.text, outputs)}", output.span)
             return False
         names = [s.name for s in outputs[output.text].sets]
         if set_.text not in names:
             self.diags.error(f"undefined fuzzy set '{set_.text}' of '{output.text}'"
-                         f"{did_you_mean(set_.text, names)}", set_.span)
+                             f"{did_you_mean(set_.text, names)}", set_.span)
             return False
         return True
 
@@ -487,27 +488,27 @@ class Lowering:
         weight = self._weight(st.weight)
         if kind is None:
             self.diags.error(f"connection must be 'crossed' or 'direct', got '{st.kind.text}'"
-                         f"{did_you_mean(st.kind.text, [c.value for c in ir.Connection])}",
-                         st.kind.span)
+                             f"{did_you_mean(st.kind.text, [c.value for c in ir.Connection])}",
+                             st.kind.span)
         sources: list[tuple[ir.Input, S.Name]] = []
         if st.area is not None:
             area = _enum_by_value(ir.Area, st.area.text)
             if area is None:
                 self.diags.error(f"area must be one of I, II, III, IV, got '{st.area.text}'",
-                             st.area.span)
+                                 st.area.span)
                 return []
             sources = [(ins[s.name], st.area) for s in sensors if s.area is area
                        and s.name in ins]
             if not sources:
                 self.diags.warning(f"no sensor in area {area.value}: this connection makes no "
-                               "rules", st.area.span)
+                                   "rules", st.area.span)
         for src in st.sources:
             if src.text not in ins:
                 self.diags.error(f"undefined input '{src.text}'{did_you_mean(src.text, ins)}",
-                             src.span)
+                                 src.span)
             elif ins[src.text].side is None:
                 self.diags.error(f"input '{src.text}' has no side; a connection needs "
-                             "'side left' or 'side right' on its sources", src.span)
+                                 "'side left' or 'side right' on its sources", src.span)
             else:
                 sources.append((ins[src.text], src))
         if kind is None or weight is None:
@@ -516,8 +517,8 @@ class Lowering:
         for inp, name in sources:
             if st.set.text not in [s.name for s in inp.sets]:
                 self.diags.error(f"undefined fuzzy set '{st.set.text}' of '{inp.name}'"
-                             f"{did_you_mean(st.set.text, [s.name for s in inp.sets])}",
-                             st.set.span)
+                                 f"{did_you_mean(st.set.text, [s.name for s in inp.sets])}",
+                                 st.set.span)
                 return []
             assert inp.side is not None
             side = inp.side.other if kind is ir.Connection.CROSSED else inp.side
@@ -526,8 +527,8 @@ class Lowering:
                 what = "no output" if not targets else "several outputs (" + ", ".join(
                     o.name for o in targets) + ")"
                 self.diags.error(f"{what} on side {side.value}: a {kind.value} connection from "
-                             f"'{inp.name}' needs exactly one output with 'side {side.value}'",
-                             st.span)
+                                 f"'{inp.name}' needs exactly one output with 'side {side.value}'",
+                                 st.span)
                 return []
             out = targets[0]
             if not self._consequent(S.Name(out.name, st.span), st.target_set,

@@ -28,6 +28,9 @@ _TURN_GO_CONSTANTS = ("turn_speed", "turn_tolerance", "turn_deadband", "go_step"
 DEFAULT_TRACK_MM = 285.0
 _DIRECT_RESULTS = ("v_left", "v_right")
 _TURN_GO_RESULTS = ("steer", "speed")
+#: A switching controller has no rules of its own; these operators are placeholders.
+_MACHINE_OPERATORS = ir.Operators(ir.AndOp.MIN, ir.OrOp.MAX, ir.Implication.MIN,
+                                  ir.Aggregation.MAX, ir.Defuzz.CENTROID, ir.Method.DIRECT, 0)
 _NOT_IN_SWITCHING = (S.RuleDecl, S.ConnectDecl, S.OutputDecl, S.CommandDecl, S.Setting)
 
 
@@ -61,13 +64,13 @@ def lower_machine(lowering: FileLowering, name: str, stmts: Sequence[S.Statement
     for st in stmts:
         if isinstance(st, _NOT_IN_SWITCHING):
             diags.error("a file with modes only switches between controllers: put rules, "
-                    "outputs, commands and operators in the modes' controller files", st.span)
+                        "outputs, commands and operators in the modes' controller files", st.span)
     blocks = [st for st in stmts if isinstance(st, S.SensorsDecl)]
     own = lowering.lower_inputs(stmts, [], blocks[0] if blocks else None)
     own_names = {i.name: i for i in own}
     if "dt" not in own_names:
         diags.error("a controller with modes needs an input 'dt' (seconds since the previous "
-                "step), e.g. input dt in [0, 1] nan 0.05", span)
+                    "step), e.g. input dt in [0, 1] nan 0.05", span)
 
     decls = [st for st in stmts if isinstance(st, S.ModeDecl)]
     modes: list[ir.Mode] = []
@@ -75,7 +78,7 @@ def lower_machine(lowering: FileLowering, name: str, stmts: Sequence[S.Statement
     for st in decls:
         if st.name.text in by_name:
             diags.error(f"duplicate mode '{st.name.text}' (first at {by_name[st.name.text].span})",
-                    st.name.span)
+                        st.name.span)
             continue
         by_name[st.name.text] = st
         mode = _mode(lowering, st, len(modes), own_names, load_sub)
@@ -111,9 +114,7 @@ def lower_machine(lowering: FileLowering, name: str, stmts: Sequence[S.Statement
             if inp.name not in {i.name for i in inputs}:
                 inputs.append(inp)
         sensors += [s for s in m.controller.sensors if s.name not in {x.name for x in sensors}]
-    ops = ir.Operators(ir.AndOp.MIN, ir.OrOp.MAX, ir.Implication.MIN, ir.Aggregation.MAX,
-                       ir.Defuzz.CENTROID, ir.Method.DIRECT, 0)
-    return ir.Controller(name, tuple(inputs), (), (), (), ops, tuple(sensors),
+    return ir.Controller(name, tuple(inputs), (), (), (), _MACHINE_OPERATORS, tuple(sensors),
                          tuple(lowering.constants.items()), span, machine)
 
 
@@ -130,7 +131,7 @@ def _mode(lowering: FileLowering, st: S.ModeDecl, index: int, own: dict[str, ir.
         return ir.Mode(name, index, ir.ModeKind.HALT, None, None, dwell, st.span)
     if st.uses is None:
         diags.error(f"mode '{name}' has no controller: write 'mode {name} uses \"file.rules\"' "
-                f"or 'mode {name} halt'", st.span)
+                    f"or 'mode {name} halt'", st.span)
         return None
     assert st.uses_span is not None
     sub = load_sub(st.uses, st.uses_span)
@@ -143,45 +144,95 @@ def _mode(lowering: FileLowering, st: S.ModeDecl, index: int, own: dict[str, ir.
     if st.turn_go is None:
         if not set(_DIRECT_RESULTS) <= results:
             diags.error(f"mode '{name}': controller '{sub.name}' has results "
-                    f"{', '.join(sub.result_names)}; a direct mode needs v_left, v_right "
-                    "(for steer, speed add 'turn_go on HEADING')", st.uses_span)
+                        f"{', '.join(sub.result_names)}; a direct mode needs v_left, v_right "
+                        "(for steer, speed add 'turn_go on HEADING')", st.uses_span)
             return None
         return ir.Mode(name, index, ir.ModeKind.DIRECT, sub, None, dwell, st.span)
     heading = st.turn_go.text
     if heading not in own:
         diags.error(f"turn_go heading '{heading}' must be an input of this file"
-                f"{did_you_mean(heading, own)}", st.turn_go.span)
+                    f"{did_you_mean(heading, own)}", st.turn_go.span)
         return None
     if not set(_TURN_GO_RESULTS) <= results:
         diags.error(f"mode '{name}': a turn_go mode needs a controller with results steer, speed; "
-                f"'{sub.name}' has {', '.join(sub.result_names)}", st.uses_span)
+                    f"'{sub.name}' has {', '.join(sub.result_names)}", st.uses_span)
         return None
-    consts = dict(sub.constants)
-    missing = [c for c in _TURN_GO_CONSTANTS if c not in consts]
-    if missing:
-        diags.error(f"mode '{name}': watch-turn-go needs the constant(s) {', '.join(missing)} in "
-                f"'{st.uses}'", st.uses_span)
+    tg = turn_go_params(sub, heading)
+    if isinstance(tg, str):
+        diags.error(f"mode '{name}': {tg} in '{st.uses}'", st.uses_span)
         return None
-    turn_speed, track = consts["turn_speed"], consts.get("track", DEFAULT_TRACK_MM)
-    if turn_speed <= 0 or track <= 0:
-        diags.error(f"mode '{name}': watch-turn-go needs turn_speed > 0 and track > 0",
-                st.uses_span)
-        return None
-    tg = ir.TurnGo(heading, turn_speed, consts["turn_tolerance"], consts["turn_deadband"],
-                   consts["go_step"], math.degrees(2.0 * turn_speed / track))
     return ir.Mode(name, index, ir.ModeKind.TURN_GO, sub, tg, dwell, st.span)
 
 
-def _initial(lowering: FileLowering, stmts: Sequence[S.Statement], modes: list[ir.Mode]) -> int | None:
+def turn_go_params(sub: ir.Controller, heading: str) -> ir.TurnGo | str:
+    """The watch-turn-go parameters of a steer/speed controller (its constants
+    ``turn_speed``, ``turn_tolerance``, ``turn_deadband``, ``go_step`` and ``track``), or
+    what is wrong with them."""
+    consts = dict(sub.constants)
+    missing = [c for c in _TURN_GO_CONSTANTS if c not in consts]
+    if missing:
+        return f"watch-turn-go needs the constant(s) {', '.join(missing)}"
+    turn_speed, track = consts["turn_speed"], consts.get("track", DEFAULT_TRACK_MM)
+    if turn_speed <= 0 or track <= 0:
+        return "watch-turn-go needs turn_speed > 0 and track > 0"
+    return ir.TurnGo(heading, turn_speed, consts["turn_tolerance"], consts["turn_deadband"],
+                     consts["go_step"], math.degrees(2.0 * turn_speed / track))
+
+
+#: The one mode of :func:`turn_go_machine`.
+TURN_GO_MODE = "watch_turn_go"
+
+
+def turn_go_machine(ctl: ir.Controller) -> ir.Controller | str:
+    """A plain steer/speed controller as the switching controller that drives it: one
+    TURN_GO mode using ``ctl``, no transitions, and the inputs ``dt`` (seconds since the
+    previous step) and ``heading`` (odometry, degrees in (-180, 180]) that watch-turn-go
+    reads.  Returns what is wrong instead when ``ctl`` cannot be driven so.
+
+    This is how the harness drives the typical navigator: watch-turn-go exists once, as
+    the mode machine's TURN_GO mode (``fbdsl.semantics.machine`` and the backends)."""
+    if ctl.machine is not None:
+        return f"controller '{ctl.name}' already has modes"
+    if not set(_TURN_GO_RESULTS) <= set(ctl.result_names):
+        return (f"controller '{ctl.name}' has results {', '.join(ctl.result_names)}; "
+                "watch-turn-go needs steer, speed")
+    tg = turn_go_params(ctl, "heading")
+    if isinstance(tg, str):
+        return f"controller '{ctl.name}': {tg}"
+    span = ctl.span
+    own = (ir.Input("dt", 0.0, 1.0, 0.05, (), span),
+           ir.Input("heading", -180.0, 180.0, 0.0, (), span))
+    mode = ir.Mode(TURN_GO_MODE, 0, ir.ModeKind.TURN_GO, ctl, tg, 0.0, span)
+    state = (ir.StateVar("mode", 0.0, span), ir.StateVar("time_in_mode", 0.0, span),
+             *(ir.StateVar(n, 0.0, span) for n in ir.TURN_GO_STATE))
+    machine = ir.Machine((mode,), (), 0, own, state, span)
+    names = {i.name for i in own}
+    inputs = own + tuple(i for i in ctl.crisp_inputs if i.name not in names)
+    return ir.Controller(ctl.name, inputs, (), (), (), _MACHINE_OPERATORS, ctl.sensors,
+                         ctl.constants, span, machine)
+
+
+def is_turn_go_machine(ctl: ir.Controller) -> bool:
+    """Whether ``ctl`` is the result of :func:`turn_go_machine`."""
+    m = ctl.machine
+    return (m is not None and len(m.modes) == 1 and not m.transitions
+            and m.modes[0].name == TURN_GO_MODE and m.modes[0].kind is ir.ModeKind.TURN_GO
+            and m.modes[0].controller is not None and m.modes[0].controller.name == ctl.name)
+
+
+def _initial(lowering: FileLowering, stmts: Sequence[S.Statement],
+             modes: list[ir.Mode]) -> int | None:
     decls = [st for st in stmts if isinstance(st, S.InitialDecl)]
     for extra in decls[1:]:
-        lowering.diags.error(f"'initial' is declared twice (first at {decls[0].span})", extra.span)
+        lowering.diags.error(f"'initial' is declared twice (first at {decls[0].span})",
+                             extra.span)
     if not decls:
         return modes[0].id if modes else None
     names = {m.name: m.id for m in modes}
     want = decls[0].name
     if want.text not in names:
-        lowering.diags.error(f"undefined mode '{want.text}'{did_you_mean(want.text, names)}", want.span)
+        lowering.diags.error(f"undefined mode '{want.text}'{did_you_mean(want.text, names)}",
+                             want.span)
         return None
     return names[want.text]
 
@@ -191,20 +242,20 @@ def _transitions(lowering: FileLowering, st: S.TransitionDecl, modes: dict[str, 
     diags = lowering.diags
     if st.target.text not in modes:
         diags.error(f"transition to undefined mode '{st.target.text}'"
-                f"{did_you_mean(st.target.text, modes)}", st.target.span)
+                    f"{did_you_mean(st.target.text, modes)}", st.target.span)
         return []
     target = modes[st.target.text]
     if st.source is None:
         sources = [m for m in modes.values() if m is not target and m.kind is not ir.ModeKind.HALT]
     elif st.source.text not in modes:
         diags.error(f"transition from undefined mode '{st.source.text}'"
-                f"{did_you_mean(st.source.text, modes)}", st.source.span)
+                    f"{did_you_mean(st.source.text, modes)}", st.source.span)
         return []
     else:
         sources = [modes[st.source.text]]
         if sources[0].kind is ir.ModeKind.HALT:
             diags.error(f"mode '{st.source.text}' halts: it is terminal and has no transitions out",
-                    st.source.span)
+                        st.source.span)
             return []
     after = 0.0
     if st.after is not None:
@@ -262,8 +313,8 @@ def _cexpr(lowering: FileLowering, e: S.Expr, mode: ir.Mode, own: dict[str, ir.I
         if not isinstance(node, S.DegreeExpr):
             return None
         if not order:
-            lowering.diags.error("degree(...) needs the sets of a mode's controller; no mode has one",
-                       node.span)
+            lowering.diags.error("degree(...) needs the sets of a mode's controller; no mode "
+                                 "has one", node.span)
             return None
         tests = _tests(node.cond)
 

@@ -11,6 +11,7 @@ float64 array per state variable (see :class:`ReferenceMachine`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, MutableMapping
 
 import numpy as np
@@ -32,12 +33,21 @@ COMPARE = {
 
 
 def wrap_deg(a: float) -> float:
-    """Wrap to (-180, 180] by whole turns (exact for the angles a step can produce)."""
-    while a > 180.0:
-        a -= 360.0
-    while a <= -180.0:
-        a += 360.0
-    return a
+    """The angle in (-180, 180] congruent to ``a`` modulo 360 (degrees) — the one angle wrap
+    of fbdsl (the mode machine, the harness's heading and bearing, the metrics).
+
+    Exactly the value of the loops ``while a > 180: a -= 360; while a <= -180: a += 360``
+    that ``fbdsl.ir.Machine`` documents (for finite ``a`` every step of them is exact, and so
+    is ``fmod``), without their cost for large ``a``: 180 stays 180, -180 becomes 180, -0.0
+    stays -0.0, 360 and -360 give 0.0.  NaN stays NaN; ±inf gives NaN."""
+    if not math.isfinite(a):
+        return a - a
+    r = math.fmod(a, 360.0)
+    if r > 180.0:
+        r -= 360.0
+    elif r <= -180.0:
+        r += 360.0
+    return a if a == 0.0 else r + 0.0
 
 
 def initial_state(m: ir.Machine) -> dict[str, float]:

@@ -10,6 +10,7 @@
 Modules: ``scenario`` (TOML worlds, shipped in ``scenarios/``), ``world`` (pymunk space,
 obstacles, collisions, clearance), ``robot`` (the Koala body, drive and odometry),
 ``sensors`` (the IR ring from the controller's sensor table), ``events`` (insertions),
-``executor`` (direct drive, watch-turn-go), ``battery``, ``metrics``, ``run``, ``plot``,
-``cli`` (``fbdsl simulate`` / ``fbdsl compare``).
+``executor`` (direct drive, mode machines; steer/speed as a one-mode watch-turn-go
+machine), ``battery``, ``metrics``, ``run``, ``plot``, ``cli`` (``fbdsl simulate`` /
+``fbdsl compare``).
 """

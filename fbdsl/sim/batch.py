@@ -33,7 +33,7 @@ import numpy as np
 from fbdsl.backends import evaluator as make_evaluator
 from fbdsl.evaluator import Evaluator
 from fbdsl.ir import Controller
-from fbdsl.sim.executor import machine_inputs, make_executor
+from fbdsl.sim.executor import harness_controller, machine_inputs, make_executor
 from fbdsl.sim.run import RunResult, WorldRun
 from fbdsl.sim.scenario import Scenario
 
@@ -50,6 +50,7 @@ class _Prefetched:
         self.backend = ev.backend
         self.reading: Mapping[str, float] | None = None
         self.out: dict[str, Any] = {}
+        self.state_row: dict[str, np.ndarray] = {}   # this world's state after the step
 
     def evaluate(self, inputs: Mapping[str, float]) -> dict[str, Any]:
         if inputs is not self.reading:
@@ -59,7 +60,9 @@ class _Prefetched:
     def new_state(self, n: int = 1) -> dict[str, np.ndarray]:
         return {}          # the batch holds the states, one row per world
 
-    def step(self, state: object, inputs: Mapping[str, float]) -> dict[str, Any]:
+    def step(self, state: dict[str, np.ndarray], inputs: Mapping[str, float]
+             ) -> dict[str, Any]:
+        state.update(self.state_row)
         return self.out
 
 
@@ -67,7 +70,9 @@ class _Batch:
     """The worlds of one chunk and their executors, stepped tick by tick."""
 
     def __init__(self, ev: Evaluator, runs: Sequence[WorldRun]) -> None:
-        make_executor(ev)      # the same errors as a single run, before any world moves
+        # The same errors as a single run, before any world moves; and the evaluator the
+        # executors drive (a steer/speed controller's is its watch-turn-go machine's).
+        ev = make_executor(ev).ev
         self.ev = ev
         self.runs = list(runs)
         self.shims = [_Prefetched(ev) for _ in self.runs]
@@ -121,6 +126,8 @@ class _Batch:
                 shim = self.shims[i]
                 shim.reading = reading
                 shim.out = {name: out[name][j:j + 1] for name in names}
+                if self.state is not None:
+                    shim.state_row = {k: v[i:i + 1] for k, v in self.state.items()}
                 steps[i] = self.executors[i].step(reading, runs[i].odo_heading,
                                                   runs[i].period)
         still, finished = [], []
@@ -173,7 +180,7 @@ def cached_evaluator(ctl: Controller, backend: str) -> Evaluator:
     if key in _EVALUATORS:
         _EVALUATORS.move_to_end(key)
         return _EVALUATORS[key]
-    ev = _EVALUATORS[key] = make_evaluator(ctl, backend)
+    ev = _EVALUATORS[key] = make_evaluator(harness_controller(ctl), backend)
     while len(_EVALUATORS) > _EVALUATORS_KEPT:
         _EVALUATORS.popitem(last=False)
     return ev

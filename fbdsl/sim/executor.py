@@ -1,55 +1,48 @@
 """Turning a controller's results into wheel-speed commands, one control period at a time.
 
-Two kinds of controller, told apart by their result names (one table, below):
+Three kinds of controller, told apart by their results:
 
 * ``v_left, v_right`` — direct drive (the Fuzzy–Braitenberg controller): the results are
-  the motor speeds.
-* ``steer, speed`` — the typical fuzzy navigator's watch–turn–go (SPEC §3, paper Fig 1):
-  each period the robot *watches* (evaluates the rules: a steering angle, degrees, positive
-  = left, and a forward speed); if the angle exceeds the dead band it *turns* in place (zero
-  radius, wheels ±turn_speed) until its odometry heading is within the tolerance of the
-  new direction, without re-evaluating; then it *goes* straight with both motors equal.
-  After a turn decided while blocked (the rules' speed was 0: an avoidance turn) it goes
-  for at least ``go_step`` seconds before it may turn again — it commits to moving away
-  (still evaluating every period and taking the speed from the rules, so it stops when
-  blocked again, and a stopped robot may turn at once); otherwise each period is a new
-  watch.  The
-  parameters are constants of the .rules file (``turn_speed``, ``turn_tolerance``,
-  ``turn_deadband``, ``go_step``; ``track`` from the robot description), not Python values.
-  A turn that an obstacle blocks (still unfinished after twice its nominal duration plus
-  half a second, as a motor controller's stall detection would tell) is given up and the
-  robot goes instead.
+  the motor speeds, evaluated once per period.
+* a switching controller (``mode`` declarations) — a mode machine stepped with its state;
+  the harness supplies ``dt`` (the control period) and ``heading`` (odometry, degrees)
+  besides the sensors, ``phi`` and ``goal_dist``.
+* ``steer, speed`` — the typical fuzzy navigator (SPEC §3, paper Fig 1).  Its watch–turn–go
+  executor exists once, as the mode machine's TURN_GO mode (``fbdsl.ir.Machine`` documents
+  it, ``fbdsl.semantics.machine`` defines it, every backend compiles it): the harness drives
+  the controller as the one-mode machine :func:`fbdsl.lang.lower_modes.turn_go_machine`
+  builds, with the constants ``turn_speed``, ``turn_tolerance``, ``turn_deadband``,
+  ``go_step`` (and ``track`` from the robot description) of the ``.rules`` file.
 
-Each step reports a mode id ("drive", "watch", "turn", "go") that the trajectory records,
-so later mode machines (switching, issue 5) can add their own.
+Each step reports a mode name that the trajectory records: "drive" for direct drive, the
+active mode's name for a switching controller, and the phase ("turn" or "go") of the
+typical navigator.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import cast
 
-from fbdsl.evaluator import Evaluator
+import numpy as np
+
+from fbdsl.backends import evaluator as make_evaluator
+from fbdsl.evaluator import Evaluator, StatefulEvaluator
 from fbdsl.ir import Controller
+from fbdsl.lang.lower_modes import is_turn_go_machine, turn_go_machine
+from fbdsl.semantics.machine import TURN, wrap_deg
+
+DIRECT_RESULTS = frozenset({"v_left", "v_right"})
+TURN_GO_RESULTS = frozenset({"steer", "speed"})
 
 
 class ExecutorError(ValueError):
     """A controller that no executor knows how to drive."""
 
 
-def _wrap_deg(a: float) -> float:
-    """Wrap an angle to (-180, 180]."""
-    a = math.fmod(a, 360.0)
-    if a > 180.0:
-        a -= 360.0
-    elif a <= -180.0:
-        a += 360.0
-    return a
-
-
-def _scalar(out: Mapping[str, object], name: str) -> float:
-    return float(out[name][0])  # type: ignore[index]
+def _scalar(out: Mapping[str, np.ndarray], name: str) -> float:
+    return float(out[name][0])
 
 
 @dataclass
@@ -62,6 +55,29 @@ class Step:
     outputs: dict[str, float]
 
 
+def harness_controller(ctl: Controller) -> Controller:
+    """The controller the harness evaluates to drive ``ctl``: ``ctl`` itself, or for a plain
+    steer/speed controller its one-mode watch–turn–go machine."""
+    names = set(ctl.result_names)
+    if ctl.machine is not None or DIRECT_RESULTS <= names:
+        return ctl
+    if TURN_GO_RESULTS <= names:
+        machine = turn_go_machine(ctl)
+        if isinstance(machine, str):
+            raise ExecutorError(machine)
+        return machine
+    raise ExecutorError(
+        f"controller '{ctl.name}' has results {', '.join(ctl.result_names)}; the harness "
+        "drives controllers with results v_left/v_right (direct) or steer/speed "
+        "(watch-turn-go), or with modes")
+
+
+def harness_evaluator(ev: Evaluator) -> Evaluator:
+    """``ev``, or an evaluator of the same backend for :func:`harness_controller`."""
+    ctl = harness_controller(ev.controller)
+    return ev if ctl is ev.controller else make_evaluator(ctl, ev.backend)
+
+
 class DirectDrive:
     """Results are the motor speeds (``v_left``, ``v_right``)."""
 
@@ -72,79 +88,22 @@ class DirectDrive:
 
     def step(self, reading: Mapping[str, float], odo_heading_deg: float,
              period_s: float) -> Step:
+        """Evaluate this period's reading: the motor speeds."""
         out = self.ev.evaluate(reading)
         v_left, v_right = _scalar(out, "v_left"), _scalar(out, "v_right")
         return Step(v_left, v_right, "drive", {"v_left": v_left, "v_right": v_right})
-
-
-class WatchTurnGo:
-    """The typical navigator's executor; state (phase, target heading, speed) explicit."""
-
-    kind = "watch_turn_go"
-    PARAMS = ("turn_speed", "turn_tolerance", "turn_deadband", "go_step")
-
-    def __init__(self, ev: Evaluator) -> None:
-        self.ev = ev
-        consts = dict(ev.controller.constants)
-        missing = [p for p in self.PARAMS if p not in consts]
-        if missing:
-            raise ExecutorError(
-                f"controller '{ev.controller.name}' has results steer/speed (watch-turn-go) "
-                f"but lacks the constant(s) {', '.join(missing)}")
-        self.turn_speed = float(consts["turn_speed"])
-        self.tolerance = float(consts["turn_tolerance"])
-        self.deadband = float(consts["turn_deadband"])
-        self.go_step = float(consts["go_step"])
-        track = float(consts.get("track", 285.0))
-        self.turn_rate = math.degrees(2.0 * self.turn_speed / track)   # deg/s in place
-        self.turn_left = 0.0      # seconds before a blocked turn is given up
-        self.blocked = False      # the current turn was decided with speed 0 (avoidance)
-        self.phase = "watch"
-        self.go_left = 0.0        # seconds of going still owed after the last turn
-        self.target_deg = 0.0
-        self.last = {"steer": 0.0, "speed": 0.0}
-
-    def step(self, reading: Mapping[str, float], odo_heading_deg: float,
-             period_s: float) -> Step:
-        if self.phase == "turn":
-            err = _wrap_deg(self.target_deg - odo_heading_deg)
-            self.turn_left -= period_s
-            if abs(err) > self.tolerance and self.turn_left > 0.0:
-                return self._turn(err)
-            self.phase = "go"
-            self.go_left = self.go_step if self.blocked else 0.0
-        out = self.ev.evaluate(reading)
-        steer, speed = _scalar(out, "steer"), _scalar(out, "speed")
-        self.last = {"steer": steer, "speed": speed}
-        going = self.go_left > 0.0 and speed > 0.0
-        self.go_left -= period_s
-        if not going and abs(steer) > self.deadband:
-            self.phase = "turn"
-            self.target_deg = odo_heading_deg + steer
-            self.blocked = speed <= 0.0
-            self.turn_left = 2.0 * abs(steer) / self.turn_rate + 0.5
-            return self._turn(steer)
-        self.phase = "go"
-        return Step(speed, speed, "go", dict(self.last))
-
-    def _turn(self, err: float) -> Step:
-        w = self.turn_speed if err > 0 else -self.turn_speed
-        return Step(-w, w, "turn", dict(self.last))
 
 
 def machine_inputs(reading: Mapping[str, float], odo_heading_deg: float,
                    period_s: float) -> dict[str, float]:
     """What the harness gives a switching controller: the reading plus ``dt`` and
     ``heading`` (odometry, wrapped to (-180, 180] to fit a heading input's universe)."""
-    return {**reading, "dt": period_s, "heading": _wrap_deg(odo_heading_deg)}
+    return {**reading, "dt": period_s, "heading": wrap_deg(odo_heading_deg)}
 
 
 class MachineDrive:
-    """A switching controller (modes, compiled with its state): one ``step`` per period.
-
-    The harness supplies ``dt`` (the control period) and ``heading`` (odometry, degrees)
-    besides the sensors, ``phi`` and ``goal_dist``; the step's ``mode`` result names the
-    active mode."""
+    """A mode machine (compiled with its state): one ``step`` per period.  Reports the
+    active mode's name, or for the typical navigator's machine the phase, turn or go."""
 
     kind = "machine"
 
@@ -153,36 +112,28 @@ class MachineDrive:
         if machine is None or not hasattr(ev, "step"):
             raise ExecutorError(f"controller '{ev.controller.name}' is not a switching "
                                 "controller (or its backend cannot step one)")
-        self.ev = ev
+        self.ev = cast(StatefulEvaluator, ev)
         self.names = [m.name for m in machine.modes]
-        self.state = ev.new_state(1)  # type: ignore[attr-defined]
+        self.phases = is_turn_go_machine(ev.controller)
+        self.state = self.ev.new_state(1)
 
     def step(self, reading: Mapping[str, float], odo_heading_deg: float,
              period_s: float) -> Step:
+        """Advance the machine by one period."""
         inputs = machine_inputs(reading, odo_heading_deg, period_s)
-        out = self.ev.step(self.state, inputs)  # type: ignore[attr-defined]
+        out = self.ev.step(self.state, inputs)
         v_left, v_right = _scalar(out, "v_left"), _scalar(out, "v_right")
-        mode = self.names[int(_scalar(out, "mode"))]
+        if self.phases:
+            mode = "turn" if float(self.state["tg_phase"][0]) == TURN else "go"
+        else:
+            mode = self.names[int(_scalar(out, "mode"))]
         return Step(v_left, v_right, mode, {"v_left": v_left, "v_right": v_right})
 
 
-#: result names -> executor; the first whose names a controller has wins.
-EXECUTORS: tuple[tuple[frozenset[str], Callable[[Evaluator], DirectDrive | WatchTurnGo]], ...] = (
-    (frozenset({"v_left", "v_right"}), DirectDrive),
-    (frozenset({"steer", "speed"}), WatchTurnGo),
-)
-
-
-def make_executor(ev: Evaluator) -> DirectDrive | WatchTurnGo | MachineDrive:
-    """The executor for the evaluator's controller, chosen by its result names."""
-    ctl: Controller = ev.controller
-    if ctl.machine is not None:
+def make_executor(ev: Evaluator) -> DirectDrive | MachineDrive:
+    """The executor for the evaluator's controller (see the module text); a plain
+    steer/speed controller is driven by its machine, compiled on ``ev``'s backend."""
+    ev = harness_evaluator(ev)
+    if ev.controller.machine is not None:
         return MachineDrive(ev)
-    names = set(ctl.result_names)
-    for needed, cls in EXECUTORS:
-        if needed <= names:
-            return cls(ev)
-    raise ExecutorError(
-        f"controller '{ctl.name}' has results {', '.join(ctl.result_names)}; the harness "
-        "drives controllers with results v_left/v_right (direct) or steer/speed "
-        "(watch-turn-go)")
+    return DirectDrive(ev)

@@ -22,16 +22,13 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from fbdsl.semantics.machine import wrap_deg
 from fbdsl.sim.battery import Battery
 from fbdsl.sim.scenario import Scenario
 
 TURN_HYSTERESIS_DEG = 5.0
 WINDING_RADIUS_MM = 600.0
 LATERAL_HYSTERESIS_MM = 10.0
-
-
-def _wrap(a: float) -> float:
-    return (a + 180.0) % 360.0 - 180.0
 
 
 def reversals(values: list[float], hysteresis: float) -> int:
@@ -76,7 +73,7 @@ def compute_metrics(traj: list[dict[str, Any]], sc: Scenario, reached: bool, col
     # Unwrapped true heading.
     heading = [traj[0]["heading_deg"]]
     for s in traj[1:]:
-        heading.append(heading[-1] + _wrap(s["heading_deg"] - heading[-1]))
+        heading.append(heading[-1] + wrap_deg(s["heading_deg"] - heading[-1]))
     dtheta = [abs(heading[i + 1] - heading[i]) for i in range(len(heading) - 1)]
     gx, gy = sc.goal
     winding = 0.0
@@ -87,7 +84,7 @@ def compute_metrics(traj: list[dict[str, Any]], sc: Scenario, reached: bool, col
             continue
         bearing = math.degrees(math.atan2(gy - y, gx - x))
         if prev is not None:
-            winding += _wrap(bearing - prev)
+            winding += wrap_deg(bearing - prev)
         prev = bearing
     time_s = traj[-1]["t"]
     metres = path / 1000.0

@@ -28,9 +28,11 @@ import numpy as np
 from fbdsl.backends import evaluator as make_evaluator
 from fbdsl.evaluator import Evaluator
 from fbdsl.ir import Controller
+from fbdsl.lang.lower_modes import is_turn_go_machine
+from fbdsl.semantics.machine import wrap_deg
 from fbdsl.sim.battery import Battery
 from fbdsl.sim.events import Insertions
-from fbdsl.sim.executor import Step, _wrap_deg, make_executor
+from fbdsl.sim.executor import Step, harness_controller, make_executor
 from fbdsl.sim.metrics import compute_metrics, switch_log
 from fbdsl.sim.robot import Geometry, Koala
 from fbdsl.sim.scenario import Scenario
@@ -148,7 +150,7 @@ class WorldRun:
             self.reached = True
         odo = robot.odometry
         self.odo_heading = math.degrees(odo.theta)
-        phi = _wrap_deg(math.degrees(math.atan2(gy - odo.y, gx - odo.x)) - self.odo_heading)
+        phi = wrap_deg(math.degrees(math.atan2(gy - odo.y, gx - odo.x)) - self.odo_heading)
         reading = self.ring.read(self.world, robot)
         reading["phi"] = phi
         reading["goal_dist"] = math.hypot(gx - odo.x, gy - odo.y)
@@ -208,7 +210,7 @@ class WorldRun:
         metrics = compute_metrics(self.trajectory, sc, self.reached, world.collisions,
                                   self.battery)
         switches: list[dict[str, Any]] = []
-        if ctl.machine is not None:
+        if ctl.machine is not None and not is_turn_go_machine(ctl):
             switches = switch_log(self.trajectory, {m.name for m in ctl.machine.modes})
             metrics["switches"] = len(switches)
         sensors = [{"name": s.name, "side": s.side.value, "area": s.area.value}
@@ -225,7 +227,7 @@ class WorldRun:
 def simulate(ctl: Controller, scenario: Scenario, backend: str = "numpy", seed: int = 0,
              ev: Evaluator | None = None) -> RunResult:
     """Run ``ctl`` (compiled on ``backend`` unless an evaluator is given) in ``scenario``."""
-    ev = ev if ev is not None else make_evaluator(ctl, backend)
+    ev = ev if ev is not None else make_evaluator(harness_controller(ctl), backend)
     run = WorldRun(ctl, scenario, seed)
     executor = make_executor(ev)
     while True:
