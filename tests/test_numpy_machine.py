@@ -1,12 +1,10 @@
-"""The NumPy backend's mode machine equals the reference (fbdsl.semantics.machine) step by step.
+"""The NumPy backend's mode machine: what only it has.
 
-Same modes on every row and step (so the same switch steps), the same discrete state
-(mode, phase, blocked flag) and timers bit for bit, the results and the continuous state
-within 1e-9 (relative to max(1, |value|)), on: long seeded closed-loop runs of
-tests/data/modes/switch.rules over a batch of rows, hypothesis input sequences (NaN, ±inf,
-out of range, set edges), random switching files from tests/machinegen.py, and the wrap
-edge cases of watch-turn-go.  Plus: deterministic source, the StatefulEvaluator protocol,
-blocks skipped when no row needs them, slicing of big batches, and `fbdsl compile`.
+Its equality with the reference (closed loops, hypothesis sequences, random switching
+files, wrap edges, rules/) is tests/test_machine_equivalence.py, shared with the C backend.
+Here: the generated wrap, signed zeros, blocks skipped when no row needs them, slicing of
+big batches, the StatefulEvaluator protocol, the tables, deterministic source, what the
+machine generator covers, and `fbdsl compile`.
 """
 
 from __future__ import annotations
@@ -18,13 +16,10 @@ import os
 import re
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from fbdsl import ir
 from fbdsl.backends import evaluator
@@ -35,13 +30,12 @@ from fbdsl.lang.frontend import compile_file, compile_text
 from fbdsl.semantics.machine import COMPARE, ReferenceMachine, wrap_deg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from machinegen import input_sequences, random_machine, seeded_steps
+from machinegen import random_machine
+from test_machine_equivalence import assert_same_step, close_enough, run_both
 
 ROOT = Path(__file__).resolve().parent.parent
 MODES = ROOT / "tests" / "data" / "modes"
 SWITCH = MODES / "switch.rules"
-#: State compared bit for bit; the rest (turn target, timers fed by steer) within 1e-9.
-EXACT_STATE = ("mode", "time_in_mode", "tg_phase", "tg_blocked")
 
 
 @functools.cache
@@ -49,148 +43,7 @@ def switch() -> ir.Controller:
     return compile_file(SWITCH)
 
 
-def _close(want: np.ndarray, got: np.ndarray) -> np.ndarray:
-    with np.errstate(invalid="ignore"):
-        return (want == got) | (np.abs(want - got) <= 1e-9 * np.maximum(1.0, np.abs(want))) \
-            | (np.isnan(want) & np.isnan(got))
-
-
-def assert_same_step(want: dict[str, np.ndarray], got: dict[str, np.ndarray],
-                     ref_state: dict[str, np.ndarray], np_state: dict[str, np.ndarray],
-                     label: str) -> None:
-    """Fail naming the first differing row and value."""
-    assert list(got) == list(ir.Machine.RESULTS), label
-    assert np.array_equal(want["mode"], got["mode"]), (label, want["mode"], got["mode"])
-    for name in ("v_left", "v_right"):
-        close = _close(want[name], got[name])
-        k = int(np.argmin(close))
-        assert close.all(), f"{label}: {name} row {k}: ref {want[name][k]!r} numpy {got[name][k]!r}"
-    assert list(np_state) == list(ref_state), label
-    for name, w in ref_state.items():
-        g = np_state[name]
-        ok = (w == g) | (np.isnan(w) & np.isnan(g))
-        if not (name in EXACT_STATE or name.startswith("hold_")):
-            ok = _close(w, g)
-        k = int(np.argmin(ok))
-        assert ok.all(), f"{label}: state {name} row {k}: ref {w[k]!r} numpy {g[k]!r}"
-
-
-def run_both(ctl: ir.Controller, steps: list[dict[str, object]], rows: int,
-             label: str) -> np.ndarray:
-    """Step reference and NumPy side by side; return the (steps, rows) mode ids."""
-    ref, fast = ReferenceMachine(ctl), evaluator(ctl, "numpy")
-    rs, ns = ref.new_state(rows), fast.new_state(rows)
-    modes = []
-    for t, inputs in enumerate(steps):
-        want, got = ref.step(rs, inputs), fast.step(ns, inputs)
-        assert_same_step(want, got, rs, ns, f"{label} step {t}")
-        modes.append(got["mode"])
-    return np.array(modes)
-
-
 # ----------------------------------------------------------------------------- switch.rules
-
-
-def closed_loop(ctl: ir.Controller, rows: int, steps: int, seed: int):
-    """Seeded runs where the heading integrates the wheel speeds (turns do end), some
-    rows are blocked for a while (turns are given up), x and phi persist for a few steps
-    (holds build up), dist rarely drops below 1 (halt), with NaN/inf/out-of-range values."""
-    rng = np.random.default_rng(seed)
-    ref, fast = ReferenceMachine(ctl), evaluator(ctl, "numpy")
-    rs, ns = ref.new_state(rows), fast.new_state(rows)
-    heading = rng.uniform(-180, 180, rows)
-    x = rng.uniform(0, 10, rows)
-    phi = rng.uniform(-180, 180, rows)
-    modes, phases = [], []
-    for t in range(steps):
-        x = np.where(rng.random(rows) < 0.15, rng.choice([0.0, 0.5, 3.0, 7.0, 10.0, 12.0,
-                                                          np.nan], rows), x)
-        phi = np.where(rng.random(rows) < 0.25, rng.choice(
-            [0.0, 5.0, -12.0, 90.0, -90.0, 179.0, 180.0, -180.0, 200.0, np.inf, np.nan],
-            rows), phi)
-        dt = np.where(rng.random(rows) < 0.97, rng.uniform(0.02, 0.15, rows),
-                      rng.choice([0.0, np.nan, np.inf, -1.0, 2.0], rows))
-        dist = np.where(rng.random(rows) < 0.002, 0.5, np.where(rng.random(rows) < 0.01,
-                                                               np.nan, 50.0))
-        inputs = {"dt": dt, "dist": dist, "heading": heading, "x": x, "phi": phi}
-        want, got = ref.step(rs, inputs), fast.step(ns, inputs)
-        assert_same_step(want, got, rs, ns, f"switch seed {seed} step {t}")
-        modes.append(got["mode"])
-        phases.append(ns["tg_phase"].copy())
-        rate = np.degrees((want["v_right"] - want["v_left"]) / 285.0)
-        blocked = rng.random(rows) < 0.3
-        step_dt = np.clip(np.nan_to_num(dt, nan=0.1), 0, 1)
-        heading = np.where(blocked, heading, heading + rate * step_dt + rng.normal(0, 0.5, rows))
-        heading = (heading + 180.0) % 360.0 - 180.0
-    return np.array(modes), np.array(phases)
-
-
-def test_switch_long_closed_loop_runs_match_the_reference():
-    modes, phases = closed_loop(switch(), rows=40, steps=400, seed=2006)
-    switches = np.diff(modes, axis=0) != 0
-    # The run exercises what it claims: every mode, switches both ways, turns.
-    assert set(np.unique(modes)) == {0.0, 1.0, 2.0}
-    assert switches.sum() > 40
-    assert ((modes[:-1] == 1.0) & (modes[1:] == 0.0)).any()
-    assert (phases == 1.0).any() and (phases == 0.0).any()
-
-
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_switch_more_seeds(seed):
-    closed_loop(switch(), rows=16, steps=200, seed=seed)
-
-
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                 HealthCheck.data_too_large])
-@given(steps=input_sequences(switch(), max_steps=25, max_rows=4))
-def test_switch_hypothesis_sequences(steps):
-    run_both(switch(), steps, len(steps[0]["dt"]), "hypothesis")
-
-
-def test_turn_go_wrap_edges_match_the_reference():
-    # err = wrap(tg_target - heading) at +-180 and +-540 (and their neighbours): the
-    # direction of the turn (err > 0) and |err| > tolerance decide the wheels.
-    ctl = switch()
-    pairs = [(360.0, 180.0), (0.0, 180.0), (0.0, -180.0), (360.0, -180.0), (-360.0, 180.0),
-             (180.0, 0.0), (-180.0, 0.0), (540.0, 0.0), (-540.0, 0.0), (183.0, -180.0),
-             (-175.0, 180.0), (178.0, -180.0), (np.nextafter(180.0, 0), 0.0),
-             (np.nextafter(-180.0, 0), 0.0), (1e6, 0.0), (-0.0, 0.0), (3.0, -180.0)]
-    rows = len(pairs)
-    for want_turn in (True, False):
-        ref, fast = ReferenceMachine(ctl), evaluator(ctl, "numpy")
-        rs, ns = ref.new_state(rows), fast.new_state(rows)
-        for s in (rs, ns):
-            s["mode"][:] = 1.0
-            s["tg_phase"][:] = 1.0
-            s["tg_target"][:] = [p[0] for p in pairs]
-            s["tg_turn_left"][:] = 10.0 if want_turn else 0.05
-        inputs = {"dt": 0.1, "dist": 50.0, "heading": np.array([p[1] for p in pairs]),
-                  "x": 5.0, "phi": 30.0}
-        want, got = ref.step(rs, inputs), fast.step(ns, inputs)
-        assert_same_step(want, got, rs, ns, f"wrap edges (turn left {want_turn})")
-        if want_turn:   # 540 - 0 wraps to 180: a full-speed left turn, as the loops say
-            assert got["v_right"][pairs.index((540.0, 0.0))] == 100.0
-            assert got["v_right"][pairs.index((-540.0, 0.0))] == 100.0
-
-
-def test_after_an_avoidance_turn_the_robot_goes_for_go_step():
-    # speed 0 (phi = 180) makes the turn an avoidance turn (blocked); once it ends, the
-    # robot goes straight for go_step = 1 s even though |steer| = 90 > deadband.
-    ctl = switch()
-    go = {"dt": 0.1, "dist": 50.0, "heading": 179.0, "x": 10.0, "phi": 90.0}
-    steps = [{**go, "heading": 0.0, "phi": 0.0}] * 3 + [{**go, "heading": 0.0, "phi": 180.0}] + [go] * 14
-    ref, fast = ReferenceMachine(ctl), evaluator(ctl, "numpy")
-    rs, ns = ref.new_state(1), fast.new_state(1)
-    wheels = []
-    for t, inputs in enumerate(steps):
-        want, got = ref.step(rs, inputs), fast.step(ns, inputs)
-        assert_same_step(want, got, rs, ns, f"avoidance step {t}")
-        wheels.append((got["v_left"][0], got["v_right"][0]))
-        if t == 3:
-            assert ns["tg_blocked"][0] == 1.0 and ns["tg_phase"][0] == 1.0
-    straight = [k for k, w in enumerate(wheels) if k > 3 and w == (50.0, 50.0)]
-    assert straight == list(range(4, 4 + len(straight))) and 9 <= len(straight) <= 11
-    assert wheels[4 + len(straight)] == (-100.0, 100.0)         # then it turns again
 
 
 def test_generated_wrap_equals_the_while_loops():
@@ -207,46 +60,7 @@ def test_generated_wrap_equals_the_while_loops():
     assert np.isnan(ns["_wrap"](np.array([np.nan]))).all()
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "rules").glob("*.rules")
-                                         if "\nmode " in p.read_text()))
-def test_switching_files_in_rules_match_the_reference(name):
-    # The project's own switching controllers, with the goal distance drifting through
-    # the vicinity and the sensors persisting (so corridors last): they do switch.
-    ctl = compile_file(ROOT / "rules" / f"{name}.rules")
-    rows = 6
-    steps = seeded_steps(ctl, steps=100, rows=rows, seed=7)
-    rng = np.random.default_rng(7)
-    goal = rng.uniform(0, 2000, rows)
-    for inputs in steps:
-        goal = np.clip(goal + rng.normal(0, 60, rows), 0, 3000)
-        inputs["goal_dist"] = goal.copy()
-        inputs["dt"] = np.full(rows, 0.1)
-    modes = run_both(ctl, steps, rows, name)
-    if name in ("koala_fb_improved", "koala_fb_wall"):     # the inputs above make them switch
-        assert (np.diff(modes, axis=0) != 0).any()
-
-
 # ----------------------------------------------------------------------------- random files
-
-
-@pytest.mark.parametrize("seed", range(24))
-def test_random_switching_files(seed, tmp_path):
-    ctl = compile_file(random_machine(seed, tmp_path))
-    run_both(ctl, seeded_steps(ctl, steps=30, rows=4, seed=seed), 4, f"machinegen {seed}:\n"
-             + (tmp_path / "machine.rules").read_text())
-
-
-# Derandomized: sub-controller results agree with the reference within 1e-9, not always to
-# the last bit, so a fresh random file could (very rarely) put one on a decision edge.
-@settings(max_examples=25, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-@given(seed=st.integers(0, 2**32 - 1), data=st.data())
-def test_random_switching_files_hypothesis_sequences(seed, data):
-    with tempfile.TemporaryDirectory() as tmp:
-        ctl = compile_file(random_machine(seed, tmp))
-        steps = data.draw(input_sequences(ctl, max_steps=15, max_rows=3))
-        run_both(ctl, steps, len(steps[0]["dt"]), f"machinegen {seed} (hypothesis):\n"
-                 + (Path(tmp) / "machine.rules").read_text())
 
 
 def test_machinegen_covers_what_it_claims(tmp_path):
@@ -301,17 +115,6 @@ transition drive -> turn when x > 2.5
 """
 
 
-def test_own_inputs_are_sanitized_by_the_switching_file():
-    # x is clamped to [0, 3] for the condition, but to [0, 10] for drive's controller.
-    ctl = compile_text(SHADOW, filename=str(MODES / "shadow.rules"))
-    steps = [{"dt": 0.1, "x": v, "heading": 0.0, "phi": 0.0} for v in (10.0, 2.0, 10.0)]
-    modes = run_both(ctl, steps, 1, "shadow")
-    assert modes[:, 0].tolist() == [1.0, 1.0, 1.0]
-    out = evaluator(ctl, "numpy").step(evaluator(ctl, "numpy").new_state(1),
-                                       {"dt": 0.1, "x": 1.0, "heading": 0.0, "phi": 0.0})
-    assert out["mode"][0] == 0.0 and out["v_left"][0] == pytest.approx(10 + 11 / 3)  # (0.9 * 50/3 + 0.1 * 100/3) / 1
-
-
 SIGNED_ZERO = """
 input b in [0, 10] nan 5 { B = triangle(0, 5, 10) }
 input d = 1 / b in [-100, 100] { D = right_shoulder(-100, 100) }
@@ -336,24 +139,10 @@ def test_sanitized_negative_zero_stays_negative_zero(rows, tmp_path):
     text = SHADOW.replace("x > 2.5", "1 / x < 0 and 1 / heading > 0")
     (tmp_path / "zero.rules").write_text(text)
     mctl = compile_file(tmp_path / "zero.rules")
-    modes = run_both(mctl, [{"dt": 0.1, "x": -0.0, "heading": 0.0, "phi": 0.0}] * 2, rows,
+    modes = run_both(mctl, "numpy", [{"dt": 0.1, "x": -0.0, "heading": 0.0, "phi": 0.0}] * 2,
+                     rows,
                      "signed zero")
     assert (modes == 1.0).all()
-
-
-def test_derived_inputs_of_the_switching_file():
-    # The reference reads every own input from the caller (a derived one is never
-    # supplied, so it cannot step this file); the backend follows SPEC item 1:
-    # evaluate over the sanitized inputs, then sanitize.
-    text = SHADOW.replace("transition drive -> turn when x > 2.5",
-                          "input twice = x * 2 in [0, 5]\n"
-                          "transition drive -> turn when twice >= 5")
-    ctl = compile_text(text, filename=str(MODES / "derived.rules"))
-    fast = evaluator(ctl, "numpy")
-    s = fast.new_state(4)
-    out = fast.step(s, {"dt": 0.1, "x": np.array([1.0, 2.4, 2.6, np.nan]), "heading": 0.0,
-                        "phi": 0.0})
-    assert out["mode"].tolist() == [0.0, 0.0, 1.0, 0.0]
 
 
 def test_blocks_run_only_when_some_row_needs_them():
@@ -409,12 +198,12 @@ def test_big_batches_run_in_slices(tmp_path):
                for k, p in enumerate(parts)]
         # (sampled centroids use a matrix product: BLAS may sum in another order per size)
         for name in ir.Machine.RESULTS:
-            assert _close(out[name], np.concatenate([g[name] for g in got])).all()
+            assert close_enough(out[name], np.concatenate([g[name] for g in got])).all()
         assert np.array_equal(out["mode"], np.concatenate([g["mode"] for g in got]))
         assert (out["v_right"] == 0.25).all()
     rows = [0, 1047, 1048, 2499]
     sub = [{"dt": 0.1, "x": v} for v in ([1.0, 9.0, 5.0, 7.0], [9.0, 9.0, 2.0, 1.0])]
-    run_both(ctl, sub, len(rows), "sampled slices")
+    run_both(ctl, "numpy", sub, len(rows), "sampled slices")
 
 
 # ----------------------------------------------------------------------------- the evaluator
