@@ -101,7 +101,7 @@ def test_cpu32_object_uses_no_floating_point(name: str, tmp_path: Path) -> None:
 
 def test_the_checks_can_see_floating_point(tmp_path: Path) -> None:
     """The same nm and objdump checks flag the double-precision C build for the same CPU."""
-    from fbdsl.backends.c import controller as c_backend
+    from fbdsl.backends import c as c_backend
 
     ctl = compile_file(ROOT / "rules" / "koala_fb.rules")
     c_backend.write(ctl, tmp_path)

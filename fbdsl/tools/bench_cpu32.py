@@ -160,9 +160,9 @@ def measure_program(tmp: Path, files: dict[str, str], unit: str, main: str, tag:
 
 
 def _rows_fixed(ctl: ir.Controller, rows: dict[str, np.ndarray], prefix: str) -> str:
-    from fbdsl.backends.c.controller import members
     from fbdsl.backends.c.fixed_build import to_fixed
     from fbdsl.backends.c.fixed_range import plan
+    from fbdsl.backends.c.writer import members
 
     p = plan(ctl)
     mem, _ = members(ctl)
@@ -174,7 +174,7 @@ def _rows_fixed(ctl: ir.Controller, rows: dict[str, np.ndarray], prefix: str) ->
 
 
 def _rows_double(ctl: ir.Controller, rows: dict[str, np.ndarray], prefix: str) -> str:
-    from fbdsl.backends.c.controller import c_literal, members
+    from fbdsl.backends.c.writer import c_literal, members
 
     mem, _ = members(ctl)
     body = ",\n".join("    {" + ", ".join(f".{mem[i.name]} = {c_literal(float(rows[i.name][k]))}"
@@ -186,20 +186,21 @@ def _rows_double(ctl: ir.Controller, rows: dict[str, np.ndarray], prefix: str) -
 def measure(ctl: ir.Controller, rows: dict[str, np.ndarray]) -> dict[str, Any]:
     """CPU32 figures of the fixed-point unit and of the soft-float double unit, and the
     ratios double / fixed (``rows``: at least ROWS rows of real inputs)."""
-    from fbdsl.backends.c import controller as c_backend
+    from fbdsl.backends import c as c_backend
     from fbdsl.backends.c import fixed
+    from fbdsl.backends.c.writer import members, prefix_of
 
     result: dict[str, Any] = {}
     first = ctl.result_names[0]
     with tempfile.TemporaryDirectory(prefix="fbdsl-cpu32-") as tmp:
         t = Path(tmp)
         fp = fixed.fixed_prefix(ctl)
-        _, out_mem = c_backend.members(ctl)
+        _, out_mem = members(ctl)
         result["fixed"] = measure_program(
             t, fixed.generate(ctl), f"{fp}.c",
             _MAIN.format(header=f"{fp}.h", rows=_rows_fixed(ctl, rows, fp), scalar="int32_t",
                          n=ROWS, prefix=fp, first=out_mem[first]), "fixed")
-        dp = c_backend.prefix_of(ctl)
+        dp = prefix_of(ctl)
         result["double_soft_float"] = measure_program(
             t, c_backend.generate(ctl), f"{dp}.c",
             _MAIN.format(header=f"{dp}.h", rows=_rows_double(ctl, rows, dp), scalar="double",

@@ -24,7 +24,7 @@ import jinja2
 
 from fbdsl import ir
 from fbdsl.backends.c import fixed_range as fr
-from fbdsl.backends.c.controller import c_string, comment_text, members, prefix_of
+from fbdsl.backends.c.writer import c_string, comment_text, members, prefix_of
 from fbdsl.fsutil import write_atomic
 
 BACKEND = "c-fixed"

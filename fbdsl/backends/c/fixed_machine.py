@@ -28,8 +28,8 @@ from pathlib import Path
 from fbdsl import ir
 from fbdsl.backends.c import fixed
 from fbdsl.backends.c import fixed_range as fr
-from fbdsl.backends.c.controller import c_string, comment_text, mangle, members, prefix_of
 from fbdsl.backends.c.fixed import Field, Generator, Namespace, environment, lit, up
+from fbdsl.backends.c.writer import c_string, comment_text, mangle, members, prefix_of
 
 #: Timers saturate at this many times the largest dwell/after (and at least 1 s).
 TIME_CAP_FACTOR = 2.0
@@ -103,7 +103,7 @@ def _reads(m: ir.Machine) -> dict[int, list[str]]:
             if isinstance(node, ir.ScopedVar) and node.scope is not None:
                 out.setdefault(ids[node.scope], set()).add(node.name)
             elif isinstance(node, ir.Degree):
-                names = {leaf.var for leaf in fr.antecedent_leaves(node.antecedent)}
+                names = {leaf.var for leaf in ir.antecedent_leaves(node.antecedent)}
                 out.setdefault(ids[node.scope], set()).update(names)
     return {k: sorted(v) for k, v in out.items()}
 
@@ -129,7 +129,7 @@ def plan(ctl: ir.Controller) -> MachinePlan:
         assert isinstance(node, ir.Degree)
         sub = modes[by_name[node.scope].id]
         errs = {}
-        for lf in fr.antecedent_leaves(node.antecedent):
+        for lf in ir.antecedent_leaves(node.antecedent):
             fs = next(s for s in sub.ctl.input(lf.var).sets if s.name == lf.set)
             errs[lf.var, lf.set] = fr.membership(fs, sub.inputs[lf.var]).err
         e = fr.degree_error(node.antecedent, sub.ctl.operators, errs)
@@ -225,10 +225,7 @@ class _MachineGen:
         sub = md.controller
         assert sub is not None
         g = self._sub(md.id)
-        needed = set(names)
-        for inp in reversed(sub.inputs):
-            if inp.name in needed and inp.expr is not None:
-                needed |= {n.name for n in ir.expr_nodes(inp.expr) if isinstance(n, ir.Var)}
+        needed = ir.derived_closure(sub.inputs, set(names))
         g.inputs(self.members_in_for(sub), needed)
         for k, name in enumerate(names):
             g.emit(f"x[{k}] = {g.var[name]};")
@@ -250,7 +247,7 @@ class _MachineGen:
         sub = self.mp.modes[md.id]
         g = self._sub(md.id)
         mu = {}
-        for lf in fr.antecedent_leaves(node.antecedent):
+        for lf in ir.antecedent_leaves(node.antecedent):
             fs = next(s for s in sub.ctl.input(lf.var).sets if s.name == lf.set)
             x = f"rd{md.id}[{self.mp.reads[md.id].index(lf.var)}]"
             mu[lf.var, lf.set] = g.membership(fr.membership(fs, sub.inputs[lf.var]), x,
@@ -273,9 +270,7 @@ class _MachineGen:
         own = {"dt"} | {n.name for t in m.transitions for n in ir.condition_nodes(t.condition)
                         if isinstance(n, ir.ScopedVar) and n.scope is None}
         own |= {md.turn_go.heading for md in m.modes if md.turn_go is not None}
-        for inp in reversed(m.inputs):
-            if inp.name in own and inp.expr is not None:
-                own |= {n.name for n in ir.expr_nodes(inp.expr) if isinstance(n, ir.Var)}
+        own = ir.derived_closure(m.inputs, own)
         g.inputs(self.members_in, own)
         dtf = mp.own.inputs["dt"]
         dt = g.rescale(f"(int64_t){g.var['dt']} * {TICKS_PER_S}", dtf.frac, 0)

@@ -371,17 +371,6 @@ def degree_error(a: ir.Antecedent, ops: ir.Operators, mu: Mapping[tuple[str, str
     raise refuse(f"unsupported antecedent {type(a).__name__}", a.span)
 
 
-def antecedent_leaves(a: ir.Antecedent) -> Iterable[ir.Is]:
-    """The ``Is`` leaves of an antecedent, left to right."""
-    if isinstance(a, ir.Is):
-        yield a
-    elif isinstance(a, ir.Not):
-        yield from antecedent_leaves(a.operand)
-    else:
-        for o in a.operands:
-            yield from antecedent_leaves(o)
-
-
 # ----------------------------------------------------------------------------- outputs
 
 
@@ -523,18 +512,6 @@ class Plan:
     exprs: ExprAnalysis
 
 
-def used_variables(ctl: ir.Controller, extra: Iterable[str] = ()) -> set[str]:
-    """Inputs the rules or commands (or ``extra``) need, directly or via derived inputs."""
-    used = {leaf.var for r in ctl.rules for leaf in antecedent_leaves(r.antecedent)}
-    used |= set(extra)
-    used |= {n.name for c in ctl.commands for n in ir.expr_nodes(c.expr)
-             if isinstance(n, ir.Var)}
-    for inp in reversed(ctl.inputs):
-        if inp.name in used and inp.expr is not None:
-            used |= {n.name for n in ir.expr_nodes(inp.expr) if isinstance(n, ir.Var)}
-    return used
-
-
 def plan(ctl: ir.Controller, api_frac: Mapping[str, int] | None = None,
          keep: Iterable[str] = ()) -> Plan:
     """Range-analyse ``ctl`` and choose every format; raises :class:`FixedPointError`.
@@ -544,7 +521,7 @@ def plan(ctl: ir.Controller, api_frac: Mapping[str, int] | None = None,
     if ctl.machine is not None:
         raise refuse(f"switching controller '{ctl.name}': plan it with fixed_machine",
                      ctl.machine.span)
-    used = used_variables(ctl, keep)
+    used = ir.used_inputs(ctl) | ir.derived_closure(ctl.inputs, set(keep))
     env: dict[str, Fixed] = {}
     exprs = ExprAnalysis(env)
     raw: dict[str, Fixed] = {}
@@ -560,7 +537,8 @@ def plan(ctl: ir.Controller, api_frac: Mapping[str, int] | None = None,
             # format covers it (the clamp's unit is added by input_format).
             coarse = min(v.frac, input_format(inp, v.err).frac)
             env[inp.name] = input_format(inp, v.err + 2.0 ** -coarse)
-    wanted = {(leaf.var, leaf.set) for r in ctl.rules for leaf in antecedent_leaves(r.antecedent)}
+    wanted = {(leaf.var, leaf.set) for r in ctl.rules
+              for leaf in ir.antecedent_leaves(r.antecedent)}
     mu: dict[tuple[str, str], Membership] = {}
     for inp in ctl.inputs:
         for fs in inp.sets:
