@@ -33,6 +33,7 @@ BACKEND = "c-fixed"
 FX_HELPERS: dict[str, tuple[str, ...]] = {
     "fx_rshift": (),
     "fx_clamp32": (),
+    "fx_sat": (),
     "fx_min": (),
     "fx_max": (),
     "fx_min64": (),
@@ -43,7 +44,7 @@ FX_HELPERS: dict[str, tuple[str, ...]] = {
     "fx_sq": ("fx_mul",),
     "fx_sqrt": (),
     "fx_probsum": ("fx_mul",),
-    "fx_member": ("fx_clamp32", "fx_rshift"),
+    "fx_member": ("fx_sat", "fx_rshift"),
     "fx_centroid": ("fx_clamp32",),
 }
 
@@ -218,18 +219,21 @@ class Generator:
                 continue
             s = p.inputs[inp.name]
             lo, hi = fr.universe_bounds(inp.lo, inp.hi, s.frac)
-            self.use("fx_clamp32")
+            clamp = "fx_clamp32"
             if inp.expr is None:
                 raw = f"in->{members_in[inp.name]}"
                 api = self.api_frac.get(inp.name, s.frac)
                 if api != s.frac:
                     raw = self.rescale64(f"(int64_t){raw}", api, s.frac)
+                else:
+                    clamp = "fx_sat"
                 doc = inp.name
             else:
                 v = p.raw[inp.name]
                 raw = self.rescale64(f"(int64_t){self.expr(inp.expr)}", v.frac, s.frac)
                 doc = f"{inp.name} (derived)"
-            self.emit(f"const int32_t x{k} = fx_clamp32({raw}, {lit(lo)}, {lit(hi)});"
+            self.use(clamp)
+            self.emit(f"const int32_t x{k} = {clamp}({raw}, {lit(lo)}, {lit(hi)});"
                       f"  /* {comment_text(doc)}: Q{s.frac} */")
             self.var[inp.name] = f"x{k}"
 

@@ -41,7 +41,11 @@ def build(ctl: ir.Controller, sanitize: str | None = None) -> Path:
     prefix = fixed.fixed_prefix(ctl)
     lib = cache_dir() / f"{prefix}-{h.hexdigest()[:24]}.so"
     if lib.exists():
-        return lib
+        try:
+            os.utime(lib)          # recently used: the C backend's pruning keeps it
+            return lib
+        except OSError:            # pruned by another process meanwhile: rebuild
+            pass
     lib.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f".{prefix}-", dir=lib.parent) as tmp:
         for name, text in files.items():
@@ -171,4 +175,11 @@ class CFixedMachine:
 def load(ctl: ir.Controller, sanitize: str | None = None) -> CFixedEvaluator | CFixedMachine:
     """Compile (or reuse) and load ``ctl``'s fixed-point unit for the host."""
     cls = CFixedEvaluator if ctl.machine is None else CFixedMachine
-    return cls(ctl, build(ctl, sanitize))
+    lib = build(ctl, sanitize)
+    try:
+        return cls(ctl, lib)
+    except OSError:
+        if lib.exists():
+            raise
+        # Pruned by a concurrent process between build and load: build it again.
+        return cls(ctl, build(ctl, sanitize))

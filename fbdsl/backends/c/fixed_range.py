@@ -33,7 +33,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
 from fbdsl import ir
-from fbdsl.diagnostics import Diagnostic, FbdslError, Span
+from fbdsl.diagnostics import NOWHERE, Diagnostic, FbdslError, Span
 from fbdsl.semantics import reference, setmath
 
 #: Fractional bits of degrees (memberships and firing strengths): 1.0 is 2**30.
@@ -131,13 +131,7 @@ def _interval_mul(a: Fixed, b: Fixed) -> tuple[float, float]:
 
 def constant_format(value: float) -> int:
     """Fractional bits of a multiplier constant: ``|K| <= 2**30`` with the most precision."""
-    return frac_for(abs(value), ir_nowhere(), "a constant")
-
-
-def ir_nowhere() -> Span:
-    from fbdsl.diagnostics import NOWHERE
-
-    return NOWHERE
+    return frac_for(abs(value), NOWHERE, "a constant")
 
 
 def constant_value(e: ir.Expr) -> float | None:
