@@ -64,10 +64,11 @@ int main(int argc, char **argv)
     long repeat = argc > 1 ? strtol(argv[1], NULL, 10) : 1, r;
     int i;
     volatile {scalar} sink = 0;
+    {state_decl}
     for (r = 0; r < repeat; ++r) {{
         for (i = 0; i < {n}; ++i) {{
             {prefix}_outputs out;
-            {prefix}_step(&rows[i], &out);
+            {prefix}_step({state_arg}&rows[i], &out);
             sink = out.{first};
         }}
     }}
@@ -161,12 +162,12 @@ def measure_program(tmp: Path, files: dict[str, str], unit: str, main: str, tag:
 
 def _rows_fixed(ctl: ir.Controller, rows: dict[str, np.ndarray], prefix: str) -> str:
     from fbdsl.backends.c.fixed_build import to_fixed
-    from fbdsl.backends.c.fixed_range import plan
+    from fbdsl.backends.c.fixed_range import input_format
     from fbdsl.backends.c.writer import members
 
-    p = plan(ctl)
     mem, _ = members(ctl)
-    cols = {i.name: to_fixed(i, p.inputs[i.name].frac, rows[i.name]) for i in ctl.crisp_inputs}
+    cols = {i.name: to_fixed(i, input_format(i, 0.0).frac, rows[i.name])
+            for i in ctl.crisp_inputs}
     body = ",\n".join("    {" + ", ".join(f".{mem[i.name]} = {int(cols[i.name][k])}"
                                             for i in ctl.crisp_inputs) + "}"
                       for k in range(ROWS))
@@ -187,8 +188,15 @@ def measure(ctl: ir.Controller, rows: dict[str, np.ndarray]) -> dict[str, Any]:
     """CPU32 figures of the fixed-point unit and of the soft-float double unit, and the
     ratios double / fixed (``rows``: at least ROWS rows of real inputs)."""
     from fbdsl.backends import c as c_backend
-    from fbdsl.backends.c import fixed
+    from fbdsl.backends.c import fixed, fixed_machine
     from fbdsl.backends.c.writer import members, prefix_of
+
+    def stateful(prefix: str) -> dict[str, str]:
+        """A switching controller's step takes its state (one machine, initialized once:
+        the rows are then consecutive steps)."""
+        if ctl.machine is None:
+            return {"state_decl": "", "state_arg": ""}
+        return {"state_decl": f"{prefix}_state s; {prefix}_init(&s);", "state_arg": "&s, "}
 
     result: dict[str, Any] = {}
     first = ctl.result_names[0]
@@ -197,14 +205,14 @@ def measure(ctl: ir.Controller, rows: dict[str, np.ndarray]) -> dict[str, Any]:
         fp = fixed.fixed_prefix(ctl)
         _, out_mem = members(ctl)
         result["fixed"] = measure_program(
-            t, fixed.generate(ctl), f"{fp}.c",
+            t, fixed_machine.generate_unit(ctl), f"{fp}.c",
             _MAIN.format(header=f"{fp}.h", rows=_rows_fixed(ctl, rows, fp), scalar="int32_t",
-                         n=ROWS, prefix=fp, first=out_mem[first]), "fixed")
+                         n=ROWS, prefix=fp, first=out_mem[first], **stateful(fp)), "fixed")
         dp = prefix_of(ctl)
         result["double_soft_float"] = measure_program(
             t, c_backend.generate(ctl), f"{dp}.c",
             _MAIN.format(header=f"{dp}.h", rows=_rows_double(ctl, rows, dp), scalar="double",
-                         n=ROWS, prefix=dp, first=out_mem[first]), "double")
+                         n=ROWS, prefix=dp, first=out_mem[first], **stateful(dp)), "double")
     f, d = result["fixed"], result["double_soft_float"]
     result["ratio_double_over_fixed"] = {
         k: d[k] / f[k] for k in ("text_bytes", "instructions_per_step",
