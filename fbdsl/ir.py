@@ -271,6 +271,16 @@ class Operators:
 
 
 @dataclass(frozen=True, slots=True)
+class ConstSite:
+    """Where a constant of the file (or an include) is defined, for tools that edit it:
+    the span of its value expression, and the range declared with ``tune [lo, hi]``."""
+
+    name: str
+    span: Span                                 # the value expression as written
+    tune: tuple[float, float] | None = None    # folded; None when not declared
+
+
+@dataclass(frozen=True, slots=True)
 class Controller:
     name: str              # from the file name; used for generated module/identifier names
     inputs: tuple[Input, ...]    # crisp inputs first, then derived inputs in dependency order
@@ -284,6 +294,7 @@ class Controller:
     constants: tuple[tuple[str, float], ...]  # folded constants, for explain/sweeps
     span: Span
     machine: Machine | None = None  # set for switching controllers (see Machine)
+    const_sites: tuple[ConstSite, ...] = ()   # where each constant is written (fbdsl tune)
 
     @property
     def crisp_inputs(self) -> tuple[Input, ...]:

@@ -50,6 +50,7 @@ class Lowering:
         self.load_sub = load_sub
         self.overrides = dict(overrides)
         self.constants: dict[str, float] = {}
+        self.const_sites: list[ir.ConstSite] = []
         self.curves: dict[str, CurveDef] = {}
         self.families: dict[str, S.Family] = {}
         self.kinds: dict[str, str] = {}
@@ -102,7 +103,8 @@ class Lowering:
             return None
         return ir.Controller(name, tuple(inputs), tuple(outputs), tuple(commands),
                              tuple(rules), ops, tuple(sensors),
-                             tuple(self.constants.items()), span)
+                             tuple(self.constants.items()), span,
+                             const_sites=tuple(self.const_sites))
 
     def _declare(self, stmts: Sequence[S.Statement]) -> None:
         for st in stmts:
@@ -131,6 +133,21 @@ class Lowering:
         value = self.r.fold(expr, what=f"constant '{name}'")
         if value is not None:
             self.constants[name] = value
+        self.const_sites.append(ir.ConstSite(name, st.value.span, self._tune_range(st)))
+
+    def _tune_range(self, st: S.Const) -> tuple[float, float] | None:
+        """The folded ``tune [lo, hi]`` of a constant (lo < hi), None if absent or bad."""
+        if st.tune is None:
+            return None
+        what = f"tune range of '{st.name.text}'"
+        lo, hi = self.r.fold(st.tune.lo, what=what), self.r.fold(st.tune.hi, what=what)
+        if lo is None or hi is None:
+            return None
+        if not lo < hi:
+            self.d.error(f"tune range of '{st.name.text}' is empty: [{lo:g}, {hi:g}] "
+                         "needs lo < hi", st.tune.span)
+            return None
+        return (lo, hi)
 
     def _curve(self, st: S.Curve) -> None:
         knots: list[tuple[float, float]] = []

@@ -97,7 +97,8 @@ def lower_machine(lw: Lowering, name: str, stmts: Sequence[S.Statement], span: S
     ops = ir.Operators(ir.AndOp.MIN, ir.OrOp.MAX, ir.Implication.MIN, ir.Aggregation.MAX,
                        ir.Defuzz.CENTROID, ir.Method.DIRECT, 0)
     return ir.Controller(name, tuple(inputs), (), (), (), ops, tuple(sensors),
-                         tuple(lw.constants.items()), span, machine)
+                         tuple(lw.constants.items()), span, machine,
+                         const_sites=tuple(lw.const_sites))
 
 
 def _mode(lw: Lowering, st: S.ModeDecl, index: int, own: dict[str, ir.Input],

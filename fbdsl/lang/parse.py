@@ -187,7 +187,7 @@ class _Build(Transformer):
 
     @v_args(meta=True)
     def const(self, meta, ch):
-        return S.Const(self._name(ch[0]), ch[1], self._sp(meta))
+        return S.Const(self._name(ch[0]), ch[1], self._sp(meta), ch[2])
 
     def knot(self, ch):
         return (ch[0], ch[1])

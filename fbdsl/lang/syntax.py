@@ -30,6 +30,7 @@ class Const:
     name: Name
     value: Expr
     span: Span
+    tune: Range | None = None       # `tune [lo, hi]`: the range `fbdsl tune` searches
 
 
 @dataclass(frozen=True, slots=True)
