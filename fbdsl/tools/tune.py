@@ -60,6 +60,7 @@ from fbdsl.tools.tune_space import (
 
 SAMPLERS = ("tpe", "cmaes", "random")
 STUDY_NAME = "fbdsl-tune"
+RECORD = "fbdsl"            # the trial user attribute holding fbdsl's record of it
 
 
 @dataclass
@@ -274,7 +275,7 @@ def counted(trials: Sequence[Any]) -> list[Any]:
     from optuna.trial import TrialState
 
     return [t for t in trials if t.state in (TrialState.COMPLETE, TrialState.FAIL)
-            and not t.user_attrs.get("interrupted")]
+            and not record_of(t).get("interrupted")]
 
 
 # ----------------------------------------------------------------------------- progress
@@ -317,23 +318,32 @@ def _best(study: Any) -> Any:
 
 
 def _tell(study: Any, trial: Any, cand: Candidate, objective: Objective) -> None:
+    """Record the candidate on its trial (one user attribute: one storage commit) and
+    tell the study its value, or FAIL."""
     from optuna.trial import TrialState
 
-    trial.set_user_attr("overrides", cand.texts)
-    trial.set_user_attr("seconds", round(cand.seconds, 3))
+    record: dict[str, Any] = {"overrides": cand.texts, "seconds": round(cand.seconds, 3)}
+    value = None
     if cand.error is not None:
-        trial.set_user_attr("diagnostic", cand.error)
+        record["diagnostic"] = cand.error
+    else:
+        summary = objective.summary(cand.runs)
+        record.update(summary=summary, runs=cand.runs)
+        if summary["feasible"]:
+            value = summary["value"]
+        else:
+            record["diagnostic"] = (f"{summary['collisions']} collision(s): infeasible "
+                                    "under --no-collisions")
+    trial.set_user_attr(RECORD, record)
+    if value is None:
         study.tell(trial, state=TrialState.FAIL)
-        return
-    summary = objective.summary(cand.runs)
-    trial.set_user_attr("summary", summary)
-    trial.set_user_attr("runs", cand.runs)
-    if not summary["feasible"]:
-        trial.set_user_attr("diagnostic", f"{summary['collisions']} collision(s): "
-                            "infeasible under --no-collisions")
-        study.tell(trial, state=TrialState.FAIL)
-        return
-    study.tell(trial, summary["value"])
+    else:
+        study.tell(trial, value)
+
+
+def record_of(trial: Any) -> dict[str, Any]:
+    """What fbdsl recorded on a trial (empty for one never evaluated)."""
+    return trial.user_attrs.get(RECORD) or {}
 
 
 def optimise(cfg: TuneConfig, study: Any, params: Sequence[Param], ev: Evaluator,
@@ -364,7 +374,7 @@ def optimise(cfg: TuneConfig, study: Any, params: Sequence[Param], ev: Evaluator
                 told += 1
         except KeyboardInterrupt:
             for trial in asked[told:]:
-                trial.set_user_attr("interrupted", True)
+                trial.set_user_attr(RECORD, {"interrupted": True})
                 study.tell(trial, state=TrialState.FAIL)
             raise Interrupted(f"interrupted: {done + told} trials kept in {cfg.study_path}; "
                               "continue with --resume") from None
@@ -436,14 +446,13 @@ def trial_records(study: Any) -> list[dict[str, Any]]:
     """Every trial of the study as a JSON-ready record."""
     out = []
     for t in study.trials:
+        rec = record_of(t)
         duration = (t.datetime_complete - t.datetime_start).total_seconds() \
             if t.datetime_complete and t.datetime_start else None
         out.append({"number": t.number, "state": t.state.name, "params": t.params,
-                    "overrides": t.user_attrs.get("overrides"), "value": t.value,
-                    "summary": t.user_attrs.get("summary"), "runs": t.user_attrs.get("runs"),
-                    "diagnostic": t.user_attrs.get("diagnostic"),
-                    "interrupted": bool(t.user_attrs.get("interrupted")),
-                    "seconds": t.user_attrs.get("seconds"), "duration_s": duration})
+                    "value": t.value, **{k: rec.get(k) for k in (
+                        "overrides", "summary", "runs", "diagnostic", "seconds")},
+                    "interrupted": bool(rec.get("interrupted")), "duration_s": duration})
     return out
 
 
@@ -578,7 +587,7 @@ def _report(cfg: TuneConfig, study: Any, params: Sequence[Param],
         "tuning_seeds": cfg.tuning_seeds, "holdout_seeds": cfg.holdout_seeds,
         "study": str(cfg.study_path),
         "best": None if best is None else {"number": best.number, "value": best.value,
-                                           "overrides": best.user_attrs.get("overrides")},
+                                           "overrides": record_of(best).get("overrides")},
         "evaluation": evaluation, "throughput": throughput,
         "trials": trial_records(study),
     }

@@ -29,7 +29,7 @@ def draw_history(ax: Axes, study: Any) -> None:
 
     done = [t for t in study.trials if t.state == TrialState.COMPLETE]
     failed = [t.number for t in study.trials if t.state == TrialState.FAIL
-              and not t.user_attrs.get("interrupted")]
+              and not t.user_attrs.get("fbdsl", {}).get("interrupted")]
     xs, ys = [t.number for t in done], [t.value for t in done]
     ax.plot(xs, ys, "o", color="tab:blue", markersize=3, label="trial")
     best, bx, by = float("inf"), [], []
