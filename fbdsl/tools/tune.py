@@ -61,6 +61,7 @@ from fbdsl.tools.tune_space import (
 SAMPLERS = ("tpe", "cmaes", "random")
 STUDY_NAME = "fbdsl-tune"
 RECORD = "fbdsl"            # the trial user attribute holding fbdsl's record of it
+INTERRUPTED = "interrupted"  # the study user attribute listing trials cut short
 
 
 @dataclass
@@ -270,12 +271,13 @@ def open_study(cfg: TuneConfig, params: Sequence[Param]) -> Any:
     return study
 
 
-def counted(trials: Sequence[Any]) -> list[Any]:
+def counted(study: Any) -> list[Any]:
     """The trials that count toward ``--trials``: finished, not interrupted."""
     from optuna.trial import TrialState
 
-    return [t for t in trials if t.state in (TrialState.COMPLETE, TrialState.FAIL)
-            and not record_of(t).get("interrupted")]
+    cut = interrupted(study)
+    return [t for t in study.trials if t.state in (TrialState.COMPLETE, TrialState.FAIL)
+            and t.number not in cut]
 
 
 # ----------------------------------------------------------------------------- progress
@@ -346,6 +348,24 @@ def record_of(trial: Any) -> dict[str, Any]:
     return trial.user_attrs.get(RECORD) or {}
 
 
+def _abandon(study: Any, numbers: Sequence[int]) -> None:
+    """Fail unfinished trials and list them as interrupted: they neither count toward
+    ``--trials`` nor run again."""
+    from optuna.trial import TrialState
+
+    for number in numbers:
+        try:
+            study.tell(number, state=TrialState.FAIL)
+        except (RuntimeError, ValueError):      # already finished when the interrupt came
+            pass
+    study.set_user_attr(INTERRUPTED, sorted({*interrupted(study), *numbers}))
+
+
+def interrupted(study: Any) -> set[int]:
+    """Numbers of the trials an interrupt cut short."""
+    return set(study.user_attrs.get(INTERRUPTED, ()))
+
+
 def optimise(cfg: TuneConfig, study: Any, params: Sequence[Param], ev: Evaluator,
              original: dict[str, float]) -> tuple[int, float]:
     """Run batches until the study holds ``cfg.trials`` counted trials; returns the number
@@ -357,30 +377,34 @@ def optimise(cfg: TuneConfig, study: Any, params: Sequence[Param], ev: Evaluator
     if not study.trials and all(p.lo <= original[p.name] <= p.hi for p in params):
         study.enqueue_trial(original)
     x0 = {p.name: min(max(original[p.name], p.lo), p.hi) for p in params}
+    stale = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+    if stale:                              # left running by a killed run: not counted
+        _abandon(study, [t.number for t in stale])
     bar = Progress(cfg.trials) if cfg.progress else None
     new, start = 0, time.monotonic()
     while True:
-        done = len(counted(study.trials))
+        done = len(counted(study))
         if done >= cfg.trials:
             break
         study.sampler = make_sampler(cfg.sampler, cfg.seed, done, params, x0)
-        asked = [study.ask(dists) for _ in range(min(cfg.batch, cfg.trials - done))]
+        asked: list[Any] = []
         told = 0
         try:
+            for _ in range(min(cfg.batch, cfg.trials - done)):
+                asked.append(study.ask(dists))
             cands = [ev.prepare(dict(t.params)) for t in asked]
             ev.run(cands, cfg.tuning_seeds)
             for trial, cand in zip(asked, cands):
                 _tell(study, trial, cand, cfg.objective)
                 told += 1
         except KeyboardInterrupt:
-            for trial in asked[told:]:
-                trial.set_user_attr(RECORD, {"interrupted": True})
-                study.tell(trial, state=TrialState.FAIL)
+            running = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+            _abandon(study, [trial.number for trial in running])   # incl. one being asked
             raise Interrupted(f"interrupted: {done + told} trials kept in {cfg.study_path}; "
                               "continue with --resume") from None
         new += len(asked)
         if bar is not None:
-            trials = counted(study.trials)
+            trials = counted(study)
             failed = sum(t.state == TrialState.FAIL for t in trials)
             bar.update(len(trials), new, failed, _best(study))
     return new, time.monotonic() - start
@@ -445,6 +469,7 @@ def header_lines(cfg: TuneConfig, params: Sequence[Param], original: dict[str, f
 def trial_records(study: Any) -> list[dict[str, Any]]:
     """Every trial of the study as a JSON-ready record."""
     out = []
+    cut = interrupted(study)
     for t in study.trials:
         rec = record_of(t)
         duration = (t.datetime_complete - t.datetime_start).total_seconds() \
@@ -452,7 +477,7 @@ def trial_records(study: Any) -> list[dict[str, Any]]:
         out.append({"number": t.number, "state": t.state.name, "params": t.params,
                     "value": t.value, **{k: rec.get(k) for k in (
                         "overrides", "summary", "runs", "diagnostic", "seconds")},
-                    "interrupted": bool(rec.get("interrupted")), "duration_s": duration})
+                    "interrupted": t.number in cut, "duration_s": duration})
     return out
 
 
@@ -544,7 +569,7 @@ def tune(cfg: TuneConfig) -> dict[str, Any]:
             print(text)
     else:
         _write_tuned(cfg, ctl, best_texts, header_lines(
-            cfg, params, original, best_texts, evaluation, len(counted(study.trials))))
+            cfg, params, original, best_texts, evaluation, len(counted(study))))
     write_atomic(report_path, json.dumps(report, indent=1) + "\n")
     if cfg.plot:
         from fbdsl.tools.tune_plots import plot_tuning

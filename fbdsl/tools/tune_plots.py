@@ -28,8 +28,9 @@ def draw_history(ax: Axes, study: Any) -> None:
     from optuna.trial import TrialState
 
     done = [t for t in study.trials if t.state == TrialState.COMPLETE]
+    cut = set(study.user_attrs.get("interrupted", ()))
     failed = [t.number for t in study.trials if t.state == TrialState.FAIL
-              and not t.user_attrs.get("fbdsl", {}).get("interrupted")]
+              and t.number not in cut]
     xs, ys = [t.number for t in done], [t.value for t in done]
     ax.plot(xs, ys, "o", color="tab:blue", markersize=3, label="trial")
     best, bx, by = float("inf"), [], []
