@@ -155,6 +155,13 @@ def test_seeded_run_is_reproducible_and_the_seed_matters(work):
     assert first["throughput"]["trials"] == 6
 
 
+def test_cmaes_is_seeded_too(work):
+    first = tune(config(work, "cma1", sampler="cmaes"))
+    second = tune(config(work, "cma2", sampler="cmaes"))
+    assert trials_of(first) == trials_of(second)
+    assert len({tuple(t["params"].values()) for t in first["trials"]}) == 6
+
+
 def test_checker_breaking_and_constraint_breaking_trials_are_recorded(work):
     # b0 above ~1 lifts NEAR out of the sensors' universe [0, 1]: the checker rejects it.
     cfg = config(work, "bad", params=["V0=30:300", "b0=0.6:1.4"], trials=9,
