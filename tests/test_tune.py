@@ -124,11 +124,14 @@ def test_rewrite_keeps_every_other_character():
     sites = [site("a", 2, 11, 14), site("b", 3, 10, 13), site("c", 5, 14, 21)]
     out = tuned_text(text, sites, {"a": "0.75", "c": "3"}, ["what", "evil\nconst a = 9"])
     assert out == ("# tuned: what\n# tuned: evil\\nconst a = 9\n# top comment\n"
-                   "const a = 0.75   # keep me\nconst b=(2*3)\n"
-                   "include \"x.rules\"\nconst  c  =  3 # tail\n")
+                   "const a = 0.75  # keep me\nconst b=(2*3)\n"
+                   "include \"x.rules\"\nconst  c  =  3       # tail\n")
     # Tuning the tuned file replaces its header rather than stacking another.
     again = tuned_text(out, [site("a", 4, 11, 15)], {"a": "0.5"}, ["second"])
     assert again.startswith("# tuned: second\n# top comment\nconst a = 0.5   # keep me\n")
+    long = tuned_text("const a = 1 # c\nconst b = 2\n", [site("a", 1, 11, 12), site("b", 2, 11, 12)],
+                      {"a": "1.2345", "b": "0.5"}, [])
+    assert long == "const a = 1.2345 # c\nconst b = 0.5\n"       # one space kept; no trailing
     assert comment_text("a\rb\x00") == "a\\rb\\x00"
 
 

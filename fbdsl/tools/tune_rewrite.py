@@ -1,7 +1,8 @@
 """``tuned.rules``: the input file with only the tuned constants' values replaced in place.
 
 Each value is replaced at the span of its value expression (``ir.ConstSite``), so comments,
-layout, includes and every other character stay as they were.  A header of comment lines,
+layout, includes and every other character stay as they were (the spaces after a value
+are widened or narrowed so that an aligned trailing comment keeps its column).  A header of comment lines,
 each starting with ``HEADER_PREFIX``, names what was tuned; tuning a tuned file replaces
 its old header instead of stacking a second one.  Text from the user (scenario names and
 paths) reaches the header only through :func:`comment_text`.
@@ -52,8 +53,17 @@ def replace_values(text: str, sites: Sequence[ir.ConstSite], values: Mapping[str
         if a2 < b:
             raise ValueError("overlapping constant spans")
     for a, b, new in reversed(edits):
-        text = text[:a] + new + text[b:]
+        text = text[:a] + new + _realign(text[b:], len(new) - (b - a))
     return text
+
+
+def _realign(rest: str, delta: int) -> str:
+    """The text after a replaced value, its run of spaces widened or narrowed by ``delta``
+    (keeping one) so that an aligned trailing comment stays in its column where it can."""
+    spaces = len(rest) - len(rest.lstrip(" "))
+    if not spaces or rest[spaces:spaces + 1] in ("", "\n", "\r"):
+        return rest
+    return " " * max(1, spaces - delta) + rest[spaces:]
 
 
 def strip_header(text: str) -> str:
