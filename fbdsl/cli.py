@@ -234,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_plot)
 
     for module in ("fbdsl.sim.cli", "fbdsl.tools.bench_cli", "fbdsl.tools.sweep",
-                   "fbdsl.tools.tune"):
+                   "fbdsl.tools.tune_cli"):
         if importlib.util.find_spec(module) is not None:   # optional parts of a build
             importlib.import_module(module).register(sub)
     return p

@@ -33,21 +33,18 @@
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import json
 import os
 import shlex
 import sys
 import time
-import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from fbdsl.diagnostics import FbdslError
 from fbdsl.tools.tune_objective import Objective, per_scenario, run_record
 from fbdsl.tools.tune_space import (
     Constraint,
@@ -57,11 +54,16 @@ from fbdsl.tools.tune_space import (
     parse_constraint,
     resolve_params,
 )
-
-SAMPLERS = ("tpe", "cmaes", "random")
-STUDY_NAME = "fbdsl-tune"
-RECORD = "fbdsl"            # the trial user attribute holding fbdsl's record of it
-INTERRUPTED = "interrupted"  # the study user attribute listing trials cut short
+from fbdsl.tools.tune_study import (
+    abandon,
+    best_trial,
+    counted,
+    finish,
+    make_sampler,
+    open_study,
+    record_of,
+    trial_records,
+)
 
 
 @dataclass
@@ -107,42 +109,6 @@ class TuneConfig:
 
 class Interrupted(Exception):
     """Ctrl-C during tuning: the study is kept; the report says how far it got."""
-
-
-# ----------------------------------------------------------------------------- samplers
-
-
-def batch_seed(seed: int, start: int) -> int:
-    """The sampler seed of the batch whose first trial is number ``start``."""
-    import numpy as np
-
-    return int(np.random.SeedSequence([seed, start]).generate_state(1)[0])
-
-
-def make_sampler(kind: str, seed: int, start: int, params: Sequence[Param],
-                 x0: dict[str, float]) -> Any:
-    """The Optuna sampler for one batch (see the module docstring on seeding)."""
-    import optuna
-
-    if kind == "tpe":
-        return optuna.samplers.TPESampler(seed=batch_seed(seed, start), constant_liar=True)
-    if kind == "random":
-        return optuna.samplers.RandomSampler(seed=batch_seed(seed, start))
-    if kind == "cmaes":
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", FutureWarning)   # deprecated in Optuna 4.9
-                from optuna_integration import PyCmaSampler
-
-                # The cma package (pycma) drives the search; ranges are scaled so sigma0
-                # is a sixth of each range.  pycma takes seed 0 to mean "from the clock".
-                return PyCmaSampler(x0=x0, sigma0=1 / 6, seed=seed + 1,
-                                    cma_stds={p.name: p.hi - p.lo for p in params},
-                                    n_startup_trials=1, warn_independent_sampling=False)
-        except ImportError:
-            raise TuneError("--sampler cmaes needs optuna-integration and cma: "
-                            "pip install 'fbdsl[tune]'") from None
-    raise TuneError(f"--sampler must be one of {', '.join(SAMPLERS)}, got {kind!r}")
 
 
 # ----------------------------------------------------------------------------- evaluation
@@ -232,7 +198,10 @@ class Evaluator:
 # ----------------------------------------------------------------------------- study
 
 
-def _study_config(cfg: TuneConfig, params: Sequence[Param]) -> dict[str, Any]:
+# ----------------------------------------------------------------------------- study
+
+
+def study_settings(cfg: TuneConfig, params: Sequence[Param]) -> dict[str, Any]:
     """What a resumed study must agree on (the sampler's history means nothing otherwise)."""
     return {"rules": os.path.abspath(cfg.rules),
             "params": [[p.name, p.lo, p.hi] for p in params],
@@ -242,42 +211,19 @@ def _study_config(cfg: TuneConfig, params: Sequence[Param]) -> dict[str, Any]:
             "backend": cfg.backend}
 
 
-def open_study(cfg: TuneConfig, params: Sequence[Param]) -> Any:
-    """Create the study's SQLite file, or (``--resume``) reopen it after checking that it
-    was made with the same settings."""
-    import optuna
-
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    path = cfg.study_path
-    exists = path.exists()
-    if exists and not cfg.resume:
-        raise TuneError(f"{path} already holds a study: pass --resume to continue it, or "
-                        "remove it (or choose another --study) to start afresh")
-    if cfg.resume and not exists:
-        raise TuneError(f"--resume: no study at {path}")
-    url = "sqlite:///" + os.path.abspath(path)
-    study = optuna.create_study(study_name=STUDY_NAME, storage=url, direction="minimize",
-                                load_if_exists=cfg.resume)
-    want = _study_config(cfg, params)
-    if cfg.resume:
-        have = study.user_attrs.get("config")
-        if have != json.loads(json.dumps(want)):
-            diff = sorted(k for k in want if (have or {}).get(k) != json.loads(
-                json.dumps(want[k])))
-            raise TuneError(f"--resume: the study in {path} was made with other settings "
-                            f"({', '.join(diff) or 'not by fbdsl tune'}); they must match")
-    else:
-        study.set_user_attr("config", want)
-    return study
-
-
-def counted(study: Any) -> list[Any]:
-    """The trials that count toward ``--trials``: finished, not interrupted."""
-    from optuna.trial import TrialState
-
-    cut = interrupted(study)
-    return [t for t in study.trials if t.state in (TrialState.COMPLETE, TrialState.FAIL)
-            and t.number not in cut]
+def record(cand: Candidate, objective: Objective) -> tuple[dict[str, Any], float | None]:
+    """fbdsl's record of an evaluated candidate, and the value to tell (None: FAIL)."""
+    rec: dict[str, Any] = {"overrides": cand.texts, "seconds": round(cand.seconds, 3)}
+    if cand.error is not None:
+        rec["diagnostic"] = cand.error
+        return rec, None
+    summary = objective.summary(cand.runs)
+    rec.update(summary=summary, runs=cand.runs)
+    if not summary["feasible"]:
+        rec["diagnostic"] = (f"{summary['collisions']} collision(s): infeasible under "
+                             "--no-collisions")
+        return rec, None
+    return rec, summary["value"]
 
 
 # ----------------------------------------------------------------------------- progress
@@ -309,61 +255,7 @@ class Progress:
         self.stream.flush()
 
 
-def _best(study: Any) -> Any:
-    try:
-        return study.best_trial
-    except ValueError:
-        return None
-
-
 # ----------------------------------------------------------------------------- the run
-
-
-def _tell(study: Any, trial: Any, cand: Candidate, objective: Objective) -> None:
-    """Record the candidate on its trial (one user attribute: one storage commit) and
-    tell the study its value, or FAIL."""
-    from optuna.trial import TrialState
-
-    record: dict[str, Any] = {"overrides": cand.texts, "seconds": round(cand.seconds, 3)}
-    value = None
-    if cand.error is not None:
-        record["diagnostic"] = cand.error
-    else:
-        summary = objective.summary(cand.runs)
-        record.update(summary=summary, runs=cand.runs)
-        if summary["feasible"]:
-            value = summary["value"]
-        else:
-            record["diagnostic"] = (f"{summary['collisions']} collision(s): infeasible "
-                                    "under --no-collisions")
-    trial.set_user_attr(RECORD, record)
-    if value is None:
-        study.tell(trial, state=TrialState.FAIL)
-    else:
-        study.tell(trial, value)
-
-
-def record_of(trial: Any) -> dict[str, Any]:
-    """What fbdsl recorded on a trial (empty for one never evaluated)."""
-    return trial.user_attrs.get(RECORD) or {}
-
-
-def _abandon(study: Any, numbers: Sequence[int]) -> None:
-    """Fail unfinished trials and list them as interrupted: they neither count toward
-    ``--trials`` nor run again."""
-    from optuna.trial import TrialState
-
-    for number in numbers:
-        try:
-            study.tell(number, state=TrialState.FAIL)
-        except (RuntimeError, ValueError):      # already finished when the interrupt came
-            pass
-    study.set_user_attr(INTERRUPTED, sorted({*interrupted(study), *numbers}))
-
-
-def interrupted(study: Any) -> set[int]:
-    """Numbers of the trials an interrupt cut short."""
-    return set(study.user_attrs.get(INTERRUPTED, ()))
 
 
 def optimise(cfg: TuneConfig, study: Any, params: Sequence[Param], ev: Evaluator,
@@ -379,7 +271,7 @@ def optimise(cfg: TuneConfig, study: Any, params: Sequence[Param], ev: Evaluator
     x0 = {p.name: min(max(original[p.name], p.lo), p.hi) for p in params}
     stale = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
     if stale:                              # left running by a killed run: not counted
-        _abandon(study, [t.number for t in stale])
+        abandon(study, [t.number for t in stale])
     bar = Progress(cfg.trials) if cfg.progress else None
     new, start = 0, time.monotonic()
     while True:
@@ -395,28 +287,30 @@ def optimise(cfg: TuneConfig, study: Any, params: Sequence[Param], ev: Evaluator
             cands = [ev.prepare(dict(t.params)) for t in asked]
             ev.run(cands, cfg.tuning_seeds)
             for trial, cand in zip(asked, cands):
-                _tell(study, trial, cand, cfg.objective)
+                finish(study, trial, *record(cand, cfg.objective))
                 told += 1
         except KeyboardInterrupt:
             running = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
-            _abandon(study, [trial.number for trial in running])   # incl. one being asked
+            abandon(study, [trial.number for trial in running])   # incl. one being asked
             raise Interrupted(f"interrupted: {done + told} trials kept in {cfg.study_path}; "
                               "continue with --resume") from None
         new += len(asked)
         if bar is not None:
             trials = counted(study)
             failed = sum(t.state == TrialState.FAIL for t in trials)
-            bar.update(len(trials), new, failed, _best(study))
+            bar.update(len(trials), new, failed, best_trial(study))
     return new, time.monotonic() - start
 
 
-def _seed_range(seeds: Sequence[int]) -> str:
+def seed_range(seeds: Sequence[int]) -> str:
+    """Seeds as text: '3', '0-2' or 'none'."""
     if not seeds:
         return "none"
     return f"{seeds[0]}" if len(seeds) == 1 else f"{seeds[0]}-{seeds[-1]}"
 
 
-def _fmt(v: float | None) -> str:
+def show(v: float | None) -> str:
+    """A number for a summary line, 4 significant digits ('n/a' for None)."""
     return "n/a" if v is None else f"{v:.4g}"
 
 
@@ -451,10 +345,10 @@ def header_lines(cfg: TuneConfig, params: Sequence[Param], original: dict[str, f
     def change(part: str) -> str:
         if part not in orig:
             return ""
-        return f"{_fmt(orig[part]['value'])} -> {_fmt(tuned[part]['value'])}"
+        return f"{show(orig[part]['value'])} -> {show(tuned[part]['value'])}"
 
-    seeds = (f"tuning seeds {_seed_range(cfg.tuning_seeds)}, "
-             f"held-out seeds {_seed_range(cfg.holdout_seeds)}")
+    seeds = (f"tuning seeds {seed_range(cfg.tuning_seeds)}, "
+             f"held-out seeds {seed_range(cfg.holdout_seeds)}")
     held = f"; held-out seeds {change('holdout')}" if "holdout" in orig else ""
     lines = [f"fbdsl tune of {Path(cfg.rules).name}: {changes}",
              (f"scenarios {', '.join(cfg.scenarios)}; {seeds}; {trials} trials, "
@@ -464,21 +358,6 @@ def header_lines(cfg: TuneConfig, params: Sequence[Param], original: dict[str, f
     if cfg.constraints:
         lines.append(f"constraints: {'; '.join(cfg.constraints)}")
     return lines
-
-
-def trial_records(study: Any) -> list[dict[str, Any]]:
-    """Every trial of the study as a JSON-ready record."""
-    out = []
-    cut = interrupted(study)
-    for t in study.trials:
-        rec = record_of(t)
-        duration = (t.datetime_complete - t.datetime_start).total_seconds() \
-            if t.datetime_complete and t.datetime_start else None
-        out.append({"number": t.number, "state": t.state.name, "params": t.params,
-                    "value": t.value, **{k: rec.get(k) for k in (
-                        "overrides", "summary", "runs", "diagnostic", "seconds")},
-                    "interrupted": t.number in cut, "duration_s": duration})
-    return out
 
 
 def check_outputs(cfg: TuneConfig, ctl: Any, sources: Sequence[str],
@@ -540,7 +419,7 @@ def tune(cfg: TuneConfig) -> dict[str, Any]:
     constants = dict(ctl.constants)
     original = {p.name: constants[p.name] for p in params}
     ev = Evaluator(cfg, scenarios, constraints)
-    study = open_study(cfg, params)
+    study = open_study(cfg.study_path, cfg.resume, study_settings(cfg, params))
     report_path = Path(cfg.report)
     try:
         new, seconds = optimise(cfg, study, params, ev, original)
@@ -548,7 +427,7 @@ def tune(cfg: TuneConfig) -> dict[str, Any]:
         write_atomic(report_path, json.dumps(_report(cfg, study, params, None, None),
                                              indent=1) + "\n")
         raise
-    best = _best(study)
+    best = best_trial(study)
     if best is None:
         write_atomic(report_path, json.dumps(_report(cfg, study, params, None, None),
                                              indent=1) + "\n")
@@ -603,7 +482,7 @@ def _write_tuned(cfg: TuneConfig, ctl: Any, values: dict[str, str],
 def _report(cfg: TuneConfig, study: Any, params: Sequence[Param],
             evaluation: dict[str, Any] | None, throughput: dict[str, Any] | None
             ) -> dict[str, Any]:
-    best = _best(study)
+    best = best_trial(study)
     return {
         "rules": os.fspath(cfg.rules), "scenarios": list(cfg.scenarios),
         "params": [{"name": p.name, "lo": p.lo, "hi": p.hi} for p in params],
@@ -618,100 +497,3 @@ def _report(cfg: TuneConfig, study: Any, params: Sequence[Param],
     }
 
 
-# ----------------------------------------------------------------------------- command
-
-
-def _summary_text(report: dict[str, Any]) -> str:
-    ev = report["evaluation"]
-    lines = [f"best trial {report['best']['number']}: "
-             + ", ".join(f"{k}={v}" for k, v in report["best"]["overrides"].items())]
-    for part in ("tuning", "holdout"):
-        if part not in ev["original"]:
-            continue
-        o, t = ev["original"][part], ev["tuned"][part]
-        lines.append(f"{part} seeds {_seed_range(o['seeds'])}: objective {_fmt(o['value'])} "
-                     f"-> {_fmt(t['value'])}; mean time {_fmt(o['mean_time_s'])} s -> "
-                     f"{_fmt(t['mean_time_s'])} s; failed {o['failed']} -> {t['failed']}; "
-                     f"collisions {o['collisions']} -> {t['collisions']}")
-    tp = report["throughput"]
-    if tp and tp["trials_per_min"] is not None:
-        lines.append(f"{tp['trials']} trials in {tp['seconds']:.1f} s: "
-                     f"{tp['trials_per_min']:.1f} trials/min ({tp['executor']})")
-    return "\n".join(lines)
-
-
-def cmd_tune(args: argparse.Namespace) -> int:
-    try:
-        objective = Objective(args.objective, args.fail_penalty, args.collision_penalty,
-                              args.energy_weight, args.no_collisions)
-        scenarios = [s.strip() for item in args.scenario for s in item.split(",") if s.strip()]
-        if not scenarios:
-            raise TuneError("--scenario needs at least one name or path")
-        cfg = TuneConfig(args.rules, scenarios, args.param, args.constraint or (), objective,
-                         args.trials, args.seeds, args.holdout, args.sampler, args.seed,
-                         args.batch, args.backend, args.workers, args.executor,
-                         args.scheduler, args.out, args.emit, args.report, args.plot,
-                         args.study, args.resume, not args.quiet)
-        report = tune(cfg)
-    except TuneError as exc:
-        print(f"fbdsl: error: {exc}", file=sys.stderr)
-        return 2
-    except Interrupted as exc:
-        print(f"\nfbdsl tune: {exc}", file=sys.stderr)
-        return 130
-    except FbdslError:
-        raise                 # fbdsl.cli prints the diagnostics, status 2
-    if not args.quiet:
-        print(_summary_text(report), file=sys.stderr)
-        wrote = [p for p in (cfg.out, cfg.report) if p] + list(report.get("plots", ()))
-        print(f"wrote {', '.join(wrote)}", file=sys.stderr)
-    return 0
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("tune", help="optimise constants against scenarios (Optuna)")
-    p.add_argument("rules", metavar="RULES")
-    p.add_argument("--scenario", action="append", required=True, metavar="NAME[,NAME...]",
-                   help="scenario names or paths (comma-separated or repeated)")
-    p.add_argument("--param", action="append", metavar="NAME=LO:HI|NAME",
-                   help="a constant to tune and its range (NAME alone: the file's "
-                        "'tune [lo, hi]'); default: every constant declared with tune")
-    p.add_argument("--constraint", action="append", metavar="'EXPR OP EXPR'",
-                   help="e.g. 'V0 <= 0.5*Vmax' (violating trials fail unsimulated)")
-    p.add_argument("--objective", choices=("time", "energy", "time+energy"), default="time")
-    p.add_argument("--fail-penalty", type=float, default=200.0, metavar="P",
-                   help="added per failed run, averaged over runs (default 200)")
-    p.add_argument("--collision-penalty", type=float, default=50.0, metavar="P",
-                   help="added per collision, averaged over runs (default 50)")
-    p.add_argument("--energy-weight", type=float, default=0.1, metavar="W",
-                   help="s per J in time+energy (default 0.1)")
-    p.add_argument("--no-collisions", action="store_true",
-                   help="a trial with any collision is infeasible (hard constraint)")
-    p.add_argument("--trials", type=int, default=100, metavar="N",
-                   help="trials in the study in total (default 100)")
-    p.add_argument("--seeds", type=int, default=3, metavar="N",
-                   help="tuning seeds 0..N-1 per scenario (default 3)")
-    p.add_argument("--holdout", type=int, metavar="N",
-                   help="fresh seeds N.. for the final report (default: as many as --seeds)")
-    p.add_argument("--sampler", choices=SAMPLERS, default="tpe")
-    p.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
-    p.add_argument("--batch", type=int, default=8, metavar="N",
-                   help="trials suggested and run together (default 8)")
-    p.add_argument("--backend", choices=("numpy", "c", "ref"), default="numpy",
-                   help="default numpy: a new controller per trial builds in milliseconds")
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="local worker processes (default: one per core)")
-    p.add_argument("--executor", choices=("local", "dask"), default="local")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
-    p.add_argument("--out", metavar="TUNED.rules",
-                   help="the input with the tuned values (with --emit overrides: the list)")
-    p.add_argument("--emit", choices=("rules", "overrides"), default="rules")
-    p.add_argument("--report", default="tune.json", metavar="TUNE.json",
-                   help="every trial, the evaluation, the throughput (default tune.json)")
-    p.add_argument("--plot", metavar="TUNE.png",
-                   help="history and trajectories (plus .importance.png, .parallel.png)")
-    p.add_argument("--study", metavar="TUNE.db",
-                   help="Optuna SQLite storage (default: the report's name with .db)")
-    p.add_argument("--resume", action="store_true", help="continue the study in --study")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress line or summary")
-    p.set_defaults(func=cmd_tune)

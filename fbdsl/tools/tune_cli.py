@@ -1,0 +1,110 @@
+"""``fbdsl tune`` on the command line (registered by fbdsl.cli); the work is
+:func:`fbdsl.tools.tune.tune`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from fbdsl.diagnostics import FbdslError
+from fbdsl.tools.tune import Interrupted, TuneConfig, seed_range, show, tune
+from fbdsl.tools.tune_objective import Objective
+from fbdsl.tools.tune_space import TuneError
+from fbdsl.tools.tune_study import SAMPLERS
+
+
+def _summary_text(report: dict[str, Any]) -> str:
+    ev = report["evaluation"]
+    lines = [f"best trial {report['best']['number']}: "
+             + ", ".join(f"{k}={v}" for k, v in report["best"]["overrides"].items())]
+    for part in ("tuning", "holdout"):
+        if part not in ev["original"]:
+            continue
+        o, t = ev["original"][part], ev["tuned"][part]
+        lines.append(f"{part} seeds {seed_range(o['seeds'])}: objective {show(o['value'])} "
+                     f"-> {show(t['value'])}; mean time {show(o['mean_time_s'])} s -> "
+                     f"{show(t['mean_time_s'])} s; failed {o['failed']} -> {t['failed']}; "
+                     f"collisions {o['collisions']} -> {t['collisions']}")
+    tp = report["throughput"]
+    if tp and tp["trials_per_min"] is not None:
+        lines.append(f"{tp['trials']} trials in {tp['seconds']:.1f} s: "
+                     f"{tp['trials_per_min']:.1f} trials/min ({tp['executor']})")
+    return "\n".join(lines)
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    try:
+        objective = Objective(args.objective, args.fail_penalty, args.collision_penalty,
+                              args.energy_weight, args.no_collisions)
+        scenarios = [s.strip() for item in args.scenario for s in item.split(",") if s.strip()]
+        if not scenarios:
+            raise TuneError("--scenario needs at least one name or path")
+        cfg = TuneConfig(args.rules, scenarios, args.param, args.constraint or (), objective,
+                         args.trials, args.seeds, args.holdout, args.sampler, args.seed,
+                         args.batch, args.backend, args.workers, args.executor,
+                         args.scheduler, args.out, args.emit, args.report, args.plot,
+                         args.study, args.resume, not args.quiet)
+        report = tune(cfg)
+    except TuneError as exc:
+        print(f"fbdsl: error: {exc}", file=sys.stderr)
+        return 2
+    except Interrupted as exc:
+        print(f"\nfbdsl tune: {exc}", file=sys.stderr)
+        return 130
+    except FbdslError:
+        raise                 # fbdsl.cli prints the diagnostics, status 2
+    if not args.quiet:
+        print(_summary_text(report), file=sys.stderr)
+        wrote = [p for p in (cfg.out, cfg.report) if p] + list(report.get("plots", ()))
+        print(f"wrote {', '.join(wrote)}", file=sys.stderr)
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("tune", help="optimise constants against scenarios (Optuna)")
+    p.add_argument("rules", metavar="RULES")
+    p.add_argument("--scenario", action="append", required=True, metavar="NAME[,NAME...]",
+                   help="scenario names or paths (comma-separated or repeated)")
+    p.add_argument("--param", action="append", metavar="NAME=LO:HI|NAME",
+                   help="a constant to tune and its range (NAME alone: the file's "
+                        "'tune [lo, hi]'); default: every constant declared with tune")
+    p.add_argument("--constraint", action="append", metavar="'EXPR OP EXPR'",
+                   help="e.g. 'V0 <= 0.5*Vmax' (violating trials fail unsimulated)")
+    p.add_argument("--objective", choices=("time", "energy", "time+energy"), default="time")
+    p.add_argument("--fail-penalty", type=float, default=200.0, metavar="P",
+                   help="added per failed run, averaged over runs (default 200)")
+    p.add_argument("--collision-penalty", type=float, default=50.0, metavar="P",
+                   help="added per collision, averaged over runs (default 50)")
+    p.add_argument("--energy-weight", type=float, default=0.1, metavar="W",
+                   help="s per J in time+energy (default 0.1)")
+    p.add_argument("--no-collisions", action="store_true",
+                   help="a trial with any collision is infeasible (hard constraint)")
+    p.add_argument("--trials", type=int, default=100, metavar="N",
+                   help="trials in the study in total (default 100)")
+    p.add_argument("--seeds", type=int, default=3, metavar="N",
+                   help="tuning seeds 0..N-1 per scenario (default 3)")
+    p.add_argument("--holdout", type=int, metavar="N",
+                   help="fresh seeds N.. for the final report (default: as many as --seeds)")
+    p.add_argument("--sampler", choices=SAMPLERS, default="tpe")
+    p.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
+    p.add_argument("--batch", type=int, default=8, metavar="N",
+                   help="trials suggested and run together (default 8)")
+    p.add_argument("--backend", choices=("numpy", "c", "ref"), default="numpy",
+                   help="default numpy: a new controller per trial builds in milliseconds")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local worker processes (default: one per core)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--out", metavar="TUNED.rules",
+                   help="the input with the tuned values (with --emit overrides: the list)")
+    p.add_argument("--emit", choices=("rules", "overrides"), default="rules")
+    p.add_argument("--report", default="tune.json", metavar="TUNE.json",
+                   help="every trial, the evaluation, the throughput (default tune.json)")
+    p.add_argument("--plot", metavar="TUNE.png",
+                   help="history and trajectories (plus .importance.png, .parallel.png)")
+    p.add_argument("--study", metavar="TUNE.db",
+                   help="Optuna SQLite storage (default: the report's name with .db)")
+    p.add_argument("--resume", action="store_true", help="continue the study in --study")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress line or summary")
+    p.set_defaults(func=cmd_tune)
