@@ -194,7 +194,7 @@ def test_resume_continues_the_study(work, monkeypatch):
 
     # Ctrl-C in the second batch: the first batch is kept, resume finishes the study.
     calls = {"n": 0}
-    real_run = tune_mod.Evaluator.run
+    real_run = tune_mod.TrialRunner.run
 
     def interrupt_second(self, cands, seeds, keep_results=False):
         calls["n"] += 1
@@ -202,12 +202,12 @@ def test_resume_continues_the_study(work, monkeypatch):
             raise KeyboardInterrupt
         return real_run(self, cands, seeds, keep_results)
 
-    monkeypatch.setattr(tune_mod.Evaluator, "run", interrupt_second)
+    monkeypatch.setattr(tune_mod.TrialRunner, "run", interrupt_second)
     with pytest.raises(Interrupted, match="2 trials kept"):
         tune(config(work, "cut", trials=8, batch=2))
     kept = json.loads((work / "cut.json").read_text())
     assert [t["interrupted"] for t in kept["trials"]] == [False, False, True, True]
-    monkeypatch.setattr(tune_mod.Evaluator, "run", real_run)
+    monkeypatch.setattr(tune_mod.TrialRunner, "run", real_run)
     done = tune(config(work, "cut", trials=8, batch=2, resume=True))
     live = [t for t in done["trials"] if not t["interrupted"]]
     assert len(live) == 8 and live[:2] == kept["trials"][:2]

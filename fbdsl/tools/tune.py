@@ -127,7 +127,7 @@ class Candidate:
     seconds: float = 0.0
 
 
-class Evaluator:
+class TrialRunner:
     """Compiles candidates through the checker and runs their worlds on the executor."""
 
     def __init__(self, cfg: TuneConfig, scenarios: Sequence[Any],
@@ -258,7 +258,7 @@ class Progress:
 # ----------------------------------------------------------------------------- the run
 
 
-def optimise(cfg: TuneConfig, study: Any, params: Sequence[Param], ev: Evaluator,
+def optimise(cfg: TuneConfig, study: Any, params: Sequence[Param], runner: TrialRunner,
              original: dict[str, float]) -> tuple[int, float]:
     """Run batches until the study holds ``cfg.trials`` counted trials; returns the number
     of trials evaluated by this call and the seconds they took.  Raises Interrupted."""
@@ -284,8 +284,8 @@ def optimise(cfg: TuneConfig, study: Any, params: Sequence[Param], ev: Evaluator
         try:
             for _ in range(min(cfg.batch, cfg.trials - done)):
                 asked.append(study.ask(dists))
-            cands = [ev.prepare(dict(t.params)) for t in asked]
-            ev.run(cands, cfg.tuning_seeds)
+            cands = [runner.prepare(dict(t.params)) for t in asked]
+            runner.run(cands, cfg.tuning_seeds)
             for trial, cand in zip(asked, cands):
                 finish(study, trial, *record(cand, cfg.objective))
                 told += 1
@@ -314,15 +314,15 @@ def show(v: float | None) -> str:
     return "n/a" if v is None else f"{v:.4g}"
 
 
-def final_evaluation(ev: Evaluator, cfg: TuneConfig, original: dict[str, float],
+def final_evaluation(runner: TrialRunner, cfg: TuneConfig, original: dict[str, float],
                      best: dict[str, float]) -> tuple[dict[str, Any], list[Candidate]]:
     """The original and the tuned values on the tuning and the held-out seeds."""
     seeds = cfg.tuning_seeds + cfg.holdout_seeds
-    cands = [ev.prepare(original), ev.prepare(best)]
+    cands = [runner.prepare(original), runner.prepare(best)]
     for cand, who in zip(cands, ("original", "tuned")):
         if cand.error is not None:
             raise TuneError(f"the {who} values no longer compile: {cand.error}")
-    ev.run(cands, seeds, keep_results=True)
+    runner.run(cands, seeds, keep_results=True)
     out: dict[str, Any] = {}
     for cand, who in zip(cands, ("original", "tuned")):
         entry: dict[str, Any] = {"values": cand.texts}
@@ -418,11 +418,11 @@ def tune(cfg: TuneConfig) -> dict[str, Any]:
         raise TuneError(str(exc)) from None
     constants = dict(ctl.constants)
     original = {p.name: constants[p.name] for p in params}
-    ev = Evaluator(cfg, scenarios, constraints)
+    runner = TrialRunner(cfg, scenarios, constraints)
     study = open_study(cfg.study_path, cfg.resume, study_settings(cfg, params))
     report_path = Path(cfg.report)
     try:
-        new, seconds = optimise(cfg, study, params, ev, original)
+        new, seconds = optimise(cfg, study, params, runner, original)
     except Interrupted:
         write_atomic(report_path, json.dumps(_report(cfg, study, params, None, None),
                                              indent=1) + "\n")
@@ -433,10 +433,10 @@ def tune(cfg: TuneConfig) -> dict[str, Any]:
                                              indent=1) + "\n")
         raise TuneError(f"no trial succeeded (see {report_path}); widen or fix the ranges")
     best_values = {p.name: float(best.params[p.name]) for p in params}
-    evaluation, cands = final_evaluation(ev, cfg, original, best_values)
+    evaluation, cands = final_evaluation(runner, cfg, original, best_values)
     throughput = {"trials": new, "seconds": round(seconds, 3),
                   "trials_per_min": round(new / seconds * 60, 3) if seconds > 0 else None,
-                  "executor": cfg.executor, "workers": ev.workers if cfg.executor == "local"
+                  "executor": cfg.executor, "workers": runner.workers if cfg.executor == "local"
                   else None, "batch": cfg.batch, "backend": cfg.backend}
     report = _report(cfg, study, params, evaluation, throughput)
     best_texts = override_texts(best_values)
