@@ -87,7 +87,7 @@ def _optuna_figure(study: Any, name: str, path: Path) -> list[str]:
         except (ValueError, RuntimeError, ZeroDivisionError):
             return []
     fig = ax.figure if hasattr(ax, "figure") else ax.flat[0].figure
-    fig.set_size_inches(8, 5)
+    fig.set_size_inches(12, 6)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
