@@ -88,6 +88,16 @@ def test_objective_formula():
     assert Objective(hard_collisions=True).summary([bad])["feasible"] is False
 
 
+def test_collisions_as_a_hard_constraint_fail_the_trial():
+    runs = [{"scenario": "s", "seed": 0, "success": False, "reached": True, "time_s": 9.0,
+             "collisions": 1, "energy_j": 1.0, "path_length_mm": 1.0}]
+    cand = tune_mod.Candidate({"V0": 60.0}, {"V0": "60"}, runs=runs)
+    rec, value = tune_mod.record(cand, Objective(hard_collisions=True))
+    assert value is None and "infeasible under --no-collisions" in rec["diagnostic"]
+    rec, value = tune_mod.record(cand, Objective())
+    assert value == pytest.approx(9.0 + 200.0 + 50.0) and "diagnostic" not in rec
+
+
 def test_params_and_constraints():
     ctl = compile_file(ROOT / "rules" / "koala_fb.rules")
     assert parse_param("V0=30:250") == ("V0", (30.0, 250.0))
@@ -262,7 +272,8 @@ def test_tuned_file_is_the_input_with_only_the_tuned_values(work, capsys):
     assert diff == tuned_names
     assert len(report["plots"]) == 3 and all(Path(p).stat().st_size > 0
                                              for p in report["plots"])
-    assert "best trial" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "best trial" in err and "5/5 trials, 0 failed, best " in err
 
 
 def test_outputs_never_overwrite_inputs(work, capsys):
