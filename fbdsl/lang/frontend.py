@@ -6,6 +6,7 @@ error; ``check_file`` returns the diagnostics (warnings included) without raisin
 
 from __future__ import annotations
 
+import functools
 import os
 import re
 from collections.abc import Mapping
@@ -45,6 +46,13 @@ def controller_name(path: str) -> str:
     return Path(path).stem or "controller"
 
 
+@functools.lru_cache(maxsize=32)
+def _parsed(text: str, filename: str) -> tuple[S.Statement, ...]:
+    """``parse_text``, remembered: a sweep or a tuning run compiles the same text once per
+    grid point or trial with other overrides, and the AST is frozen, so it can be shared."""
+    return parse_text(text, filename)
+
+
 class _Reader:
     def __init__(self, diags: Diagnostics):
         self.d = diags
@@ -52,7 +60,7 @@ class _Reader:
     def read(self, display: str, text: str, stack: tuple[str, ...]) -> list[S.Statement]:
         self.d.sources[display] = text
         try:
-            stmts = parse_text(text, display)
+            stmts = _parsed(text, display)
         except FbdslError as err:
             self.d.items.extend(err.diagnostics)
             return []
