@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+from fbdsl.tools.sweep import SweepError
 from fbdsl.tools.tune_objective import Objective, per_scenario, run_record
 from fbdsl.tools.tune_space import (
     Constraint,
@@ -170,11 +171,14 @@ class TrialRunner:
                       tuple(w[1] for w in worlds)) for c in live]
         got: list[dict[int, Any]] = [{} for _ in live]
         start = time.monotonic()
-        with closing(self._results(tasks)) as results:   # type: ignore[type-var]
-            for k, i, res in results:
-                got[k][i] = res
-                if len(got[k]) == len(worlds):
-                    live[k].seconds = time.monotonic() - start
+        try:
+            with closing(self._results(tasks)) as results:   # type: ignore[type-var]
+                for k, i, res in results:
+                    got[k][i] = res
+                    if len(got[k]) == len(worlds):
+                        live[k].seconds = time.monotonic() - start
+        except SweepError as exc:          # the Dask cluster went away (or never was)
+            raise TuneError(str(exc)) from None
         for cand, res in zip(live, got):
             ordered = [res[i] for i in range(len(worlds))]
             cand.runs = [run_record(sc.name, s, r.metrics)
@@ -183,19 +187,25 @@ class TrialRunner:
                 cand.results = ordered
 
     def _results(self, tasks: Sequence[Any]) -> Iterator[tuple[int, int, Any]]:
-        from fbdsl.tools.sweep import SweepError, dask_results, local_results
+        from fbdsl.tools.sweep import dask_results, local_results
 
         if not tasks:
             return iter(())
         if self.cfg.executor == "dask":
-            try:
-                return dask_results(tasks, self.cfg.scheduler)  # type: ignore[arg-type]
-            except SweepError as exc:
-                raise TuneError(str(exc)) from None
+            return dask_results(tasks, self.cfg.scheduler)  # type: ignore[arg-type]
         return local_results(tasks, min(self.workers, len(tasks)))
 
 
-# ----------------------------------------------------------------------------- study
+def check_scheduler(address: str) -> None:
+    """Fail before the study starts when the Dask scheduler cannot be reached."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise TuneError("--executor dask needs Dask: pip install 'fbdsl[dist]'") from None
+    try:
+        Client(address, timeout="10s").close()
+    except OSError as exc:
+        raise TuneError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
 
 
 # ----------------------------------------------------------------------------- study
@@ -418,6 +428,8 @@ def tune(cfg: TuneConfig) -> dict[str, Any]:
         raise TuneError(str(exc)) from None
     constants = dict(ctl.constants)
     original = {p.name: constants[p.name] for p in params}
+    if cfg.executor == "dask":
+        check_scheduler(cfg.scheduler)  # type: ignore[arg-type]
     runner = TrialRunner(cfg, scenarios, constraints)
     study = open_study(cfg.study_path, cfg.resume, study_settings(cfg, params))
     report_path = Path(cfg.report)
