@@ -61,6 +61,7 @@ def config(work: Path, name: str, **kw) -> TuneConfig:
     base = {"rules": str(work / "rules" / "koala_fb.rules"),
             "scenarios": [str(work / "tiny.toml")], "params": ["V0=30:250", "a0=0.3:0.9"],
             "trials": 6, "seeds": 1, "holdout": 1, "batch": 3, "workers": 1, "seed": 7,
+            "backend": "numpy",                       # no C build per trial: fast tests
             "emit": "overrides", "out": str(work / f"{name}.txt"),
             "report": str(work / f"{name}.json"), "progress": False}
     base.update(kw)

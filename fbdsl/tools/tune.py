@@ -82,7 +82,7 @@ class TuneConfig:
     sampler: str = "tpe"
     seed: int = 0
     batch: int = 8
-    backend: str = "numpy"
+    backend: str = "c"
     workers: int | None = None
     executor: str = "local"
     scheduler: str | None = None

@@ -90,8 +90,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
     p.add_argument("--batch", type=int, default=8, metavar="N",
                    help="trials suggested and run together (default 8)")
-    p.add_argument("--backend", choices=("numpy", "c", "ref"), default="numpy",
-                   help="default numpy: a new controller per trial builds in milliseconds")
+    p.add_argument("--backend", choices=("numpy", "c", "ref"), default="c",
+                   help="default c: faster per trial than numpy despite a build per trial "
+                        "(bench/tune_rate.py)")
     p.add_argument("--workers", type=int, metavar="N",
                    help="local worker processes (default: one per core)")
     p.add_argument("--executor", choices=("local", "dask"), default="local")
