@@ -1,0 +1,28 @@
+"""``fbdsl lsp`` subcommand (registered by fbdsl.cli): the language server over stdio."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def cmd_lsp(args: argparse.Namespace) -> int:
+    """Serve LSP on stdin/stdout until the client says exit."""
+    try:
+        from fbdsl.lsp.server import serve
+    except ImportError as exc:
+        print(f"fbdsl: error: the language server needs pygls ({exc}); install it with "
+              "pip install 'fbdsl[lsp]'", file=sys.stderr)
+        return 2
+    serve(debounce_s=args.debounce / 1000.0)
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``fbdsl lsp`` to the command line."""
+    p = sub.add_parser("lsp", help="language server (LSP over stdio) for editors")
+    p.add_argument("--stdio", action="store_true",
+                   help="accepted for clients that pass it; stdio is the only transport")
+    p.add_argument("--debounce", type=float, default=200.0, metavar="MS",
+                   help="wait this long after the last edit before re-checking (default 200)")
+    p.set_defaults(func=cmd_lsp)

@@ -1,0 +1,275 @@
+"""What hovering over a name or statement shows (Markdown).
+
+Names are found in the index (the source as written); values come from the compiled
+controller (folded constants, instantiated families, expanded connections) and, for modes and
+transitions, from ``fbdsl explain``'s description of the machine.
+"""
+
+from __future__ import annotations
+
+from fbdsl import ir
+from fbdsl.diagnostics import Span
+from fbdsl.lang import syntax as S
+from fbdsl.lsp.index import SENSORS, Index, Occurrence, Symbol, contains
+from fbdsl.lsp.words import FUNCTION_PARAMS, SHAPE_PARAMS
+from fbdsl.tools.explain import describe_machine
+
+_MAX_LINES = 40
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def _code(lines: list[str]) -> str:
+    if len(lines) > _MAX_LINES:
+        lines = lines[:_MAX_LINES] + [f"... ({len(lines) - _MAX_LINES} more)"]
+    return "```\n" + "\n".join(lines) + "\n```"
+
+
+def set_text(fs: ir.FuzzySet) -> str:
+    """``NAME = shape(p, ...)`` with folded parameters, and the family it came from."""
+    if fs.shape is ir.Shape.POINTS:
+        args = ", ".join(f"({_fmt(x)}, {_fmt(y)})" for x, y in zip(fs.params[0::2],
+                                                                   fs.params[1::2]))
+    else:
+        args = ", ".join(_fmt(p) for p in fs.params)
+    origin = f"   from {fs.family}" if fs.family else ""
+    return f"{fs.name} = {fs.shape.value}({args}){origin}"
+
+
+def _ante(a: ir.Antecedent) -> str:
+    if isinstance(a, ir.Is):
+        return f"{a.var} is {''.join(h.value + ' ' for h in a.hedges)}{a.set}"
+    if isinstance(a, ir.Not):
+        return f"not ({_ante(a.operand)})"
+    word = " and " if isinstance(a, ir.And) else " or "
+    return "(" + word.join(_ante(o) for o in a.operands) + ")"
+
+
+def rule_text(r: ir.Rule) -> str:
+    """One expanded rule as source-like text."""
+    w = "" if r.weight == 1.0 else f" with {_fmt(r.weight)}"
+    return f"if {_ante(r.antecedent)} then {r.output} is {r.set}{w}"
+
+
+def _variable(ctl: ir.Controller | None, name: str) -> ir.Input | ir.Output | None:
+    if ctl is None:
+        return None
+    for v in (*ctl.inputs, *ctl.outputs):
+        if v.name == name:
+            return v
+    return None
+
+
+def _where(sym: Symbol, path: str) -> str:
+    return "" if sym.span.file == path else f"\n\ndefined in `{sym.span}`"
+
+
+# ----------------------------------------------------------------------------- names
+
+
+def _constant(ix: Index, sym: Symbol, ctl: ir.Controller | None) -> str:
+    st = sym.statement
+    assert isinstance(st, S.Const)
+    src = ix.text_of(st.value.span)
+    value = dict(ctl.constants).get(sym.name) if ctl is not None else None
+    lines = [f"const {sym.name} = {src}"]
+    if value is not None and not _is_number(src, value):
+        lines.append(f"      = {_fmt(value)}")
+    return _code(lines)
+
+
+def _is_number(src: str, value: float) -> bool:
+    try:
+        return float(src) == value
+    except ValueError:
+        return False
+
+
+def _sensor(ix: Index, sym: Symbol, ctl: ir.Controller | None) -> str:
+    st = sym.statement
+    assert isinstance(st, S.SensorDecl)
+    var = _variable(ctl, sym.name)
+    if not isinstance(var, ir.Input) or var.sensor is None:
+        return _code([ix.text_of(st.span)])
+    s = var.sensor
+    pos = f", at ({_fmt(s.x)}, {_fmt(s.y)}) mm" if s.x is not None and s.y is not None else ""
+    lines = [(f"sensor {s.name}: side {s.side.value}, area {s.area.value}, "
+              f"angle α = {_fmt(s.angle)}°, ray θ = {_fmt(s.theta)}°{pos}"),
+             f"reads [{_fmt(var.lo)}, {_fmt(var.hi)}], NaN -> {_fmt(var.nan_value)}"]
+    for fs in var.sets:
+        lines.append(set_text(fs))
+        if len(fs.params) == 2 and fs.shape is not ir.Shape.GAUSSIAN:
+            lines.append(f"    a_α = {_fmt(fs.params[0])}, b_α = {_fmt(fs.params[1])}")
+    return _code(lines)
+
+
+def _variable_text(ix: Index, sym: Symbol, ctl: ir.Controller | None) -> str:
+    st = sym.statement
+    var = _variable(ctl, sym.name)
+    if var is None:
+        return _code([_short_source(ix, st.span)])  # type: ignore[attr-defined]
+    side = f" side {var.side.value}" if var.side is not None else ""
+    if isinstance(var, ir.Input):
+        derived = f" = {ix.text_of(st.expr.span)}" if isinstance(st, S.InputDecl) and \
+            st.expr is not None else ""
+        head = (f"input {var.name}{side}{derived} in [{_fmt(var.lo)}, {_fmt(var.hi)}] "
+                f"nan {_fmt(var.nan_value)}")
+    else:
+        head = f"output {var.name}{side} in [{_fmt(var.lo)}, {_fmt(var.hi)}] default " \
+               f"{_fmt(var.default)}"
+    return _code([head, *("    " + set_text(fs) for fs in var.sets)])
+
+
+def _short_source(ix: Index, span: Span) -> str:
+    text = ix.text_of(span)
+    lines = text.split("\n")
+    return lines[0] + (" ..." if len(lines) > 1 else "")
+
+
+def _set(ix: Index, occ: Occurrence, sym: Symbol | None, ctl: ir.Controller | None) -> str:
+    _, owner, name = occ.key
+    where = "the sensors block" if owner == SENSORS else f"'{owner}'"
+    if ctl is None:
+        src = ix.text_of(sym.statement.span) if sym is not None else name  # type: ignore
+        return _code([f"set of {where}: {src}"])
+    if owner == SENSORS:
+        names = [occ.via] if occ.via and _variable(ctl, occ.via) else [
+            i.name for i in ctl.crisp_inputs if i.sensor is not None and (
+                not (occ.via or "").startswith("area ")
+                or i.sensor.area.value == (occ.via or "")[5:])]
+        if (occ.via or "").startswith("area "):
+            where += f", sensors in {occ.via}"
+
+    else:
+        names = [occ.via] if occ.via else [owner]
+    lines = []
+    for var_name in names:
+        var = _variable(ctl, var_name)
+        fs = next((s for s in var.sets if s.name == name), None) if var else None
+        if fs is not None:
+            lines.append(f"{var_name}: {set_text(fs)}")
+    if not lines:
+        return _code([f"set {name} of {where} (not in the compiled controller)"])
+    return _code([f"set {name} of {where}", *lines])
+
+
+def _mode(sym: Symbol | None, name: str, ctl: ir.Controller | None) -> str:
+    if ctl is None or ctl.machine is None:
+        return _code([f"mode {name}"])
+    lines = describe_machine(ctl)
+    m = next((md for md in ctl.machine.modes if md.name == name), None)
+    if m is None:
+        return _code([f"mode {name} (not in the compiled controller)"])
+    out, keep = [], False
+    for line in lines:
+        if line.startswith(f"  #{m.id} "):
+            keep = True
+        elif not line.startswith("      "):
+            keep = False
+        if keep:
+            out.append(line.strip())
+    for line in lines:
+        parts = line.split()
+        if parts and parts[0].startswith("t") and parts[0][1:].isdigit() and \
+                (parts[1] == name or parts[3] == name):
+            out.append(line.strip())
+    del sym
+    return _code(out)
+
+
+def _builtin(name: str) -> str:
+    if name in SHAPE_PARAMS:
+        doc = " ".join((ir.Shape.__doc__ or "").split())
+        return _code([f"{name}({', '.join(SHAPE_PARAMS[name])})"]) + f"\n\n{doc}"
+    if name in FUNCTION_PARAMS:
+        note = " (degrees)" if name in ("cos", "sin") else ""
+        return _code([f"{name}({', '.join(FUNCTION_PARAMS[name])})"]) + \
+            f"\n\nbuilt-in function{note}"
+    if name == "angle":
+        return "`angle`: the sensor's distributive angle α in degrees (in a `sensors` block)"
+    return f"`{name}`"
+
+
+def _name(ix: Index, occ: Occurrence, ctl: ir.Controller | None, path: str) -> str | None:
+    kind = occ.key[0]
+    sym = ix.symbols.get(occ.key)
+    if kind == "builtin":
+        return _builtin(occ.key[1])
+    if kind == "set":
+        return _set(ix, occ, sym, ctl)
+    if kind == "mode":
+        return _mode(sym, occ.key[1], ctl)
+    if sym is None:
+        return None
+    if kind == "file":
+        return f"file `{sym.name}`"
+    if sym.kind == "parameter":
+        return f"parameter `{sym.name}` of `{ix.text_of(sym.statement.span).split('=')[0]}`"  # type: ignore
+    if sym.kind == "constant":
+        text = _constant(ix, sym, ctl)
+    elif sym.kind == "sensor":
+        text = _sensor(ix, sym, ctl)
+    elif sym.kind in ("input", "output"):
+        text = _variable_text(ix, sym, ctl)
+    else:
+        text = _code([_short_source(ix, sym.statement.span)])  # type: ignore[attr-defined]
+        if sym.kind == "family" and ctl is not None:
+            made = [f"{i.name}: {set_text(fs)}" for i in ctl.inputs for fs in i.sets
+                    if fs.family and fs.family.startswith(sym.name + "(")]
+            if made:
+                text += "\n\ninstances\n" + _code(made)
+    return text + _where(sym, path)
+
+
+# ----------------------------------------------------------------------------- statements
+
+
+def _statement(ix: Index, st: object, ctl: ir.Controller | None, path: str) -> str | None:
+    if isinstance(st, (S.ConnectDecl, S.RuleDecl)):
+        if ctl is None:
+            return None
+        line = st.span.line
+        if isinstance(st, S.ConnectDecl):
+            rules = [r for r in ctl.rules if r.span.file == path and r.span.line == line
+                     and r.origin.startswith(f"connect at line {line}:")]
+            lines = [f"{rule_text(r)}    [{r.origin.split(': ', 1)[-1]}]" for r in rules]
+            head = f"expands to {len(rules)} rule{'s' if len(rules) != 1 else ''}"
+        else:
+            rules = [r for r in ctl.rules if r.span.file == path
+                     and r.origin == f"rule at line {line}"]
+            lines = [rule_text(r) for r in rules]
+            head = f"{len(rules)} rule{'s' if len(rules) != 1 else ''}"
+        return head + "\n" + _code(lines) if lines else head
+    if isinstance(st, S.TransitionDecl) and ctl is not None and ctl.machine is not None:
+        tag = f"[{path}:{st.span.line}:"
+        lines = [x.strip() for x in describe_machine(ctl) if tag in x]
+        return _code(lines) if lines else None
+    if isinstance(st, S.ModeDecl):
+        return _mode(None, st.name.text, ctl)
+    if isinstance(st, S.Setting) and ctl is not None:
+        ops = ctl.operators
+        method = ops.method.value + (f", {ops.samples} samples"
+                                     if ops.method is ir.Method.SAMPLED else "")
+        return _code([f"conjunction {ops.and_op.value}", f"disjunction {ops.or_op.value}",
+                      f"implication {ops.implication.value}",
+                      f"aggregation {ops.aggregation.value}",
+                      f"defuzzify {ops.defuzz.value} ({method})"])
+    return None
+
+
+def hover(ix: Index, ctl: ir.Controller | None, path: str, line: int,
+          col: int) -> tuple[str, Span] | None:
+    """The hover text at 1-based ``line``/``col`` of ``path`` and the span it is about."""
+    occ = ix.at(path, line, col)
+    if occ is not None:
+        text = _name(ix, occ, ctl, path)
+        if text is not None:
+            return text, occ.span
+    for st in ix.statements.get(path, ()):
+        span = st.span  # type: ignore[attr-defined]
+        if contains(span, line, col):
+            text = _statement(ix, st, ctl, path)
+            return (text, span) if text is not None else None
+    return None

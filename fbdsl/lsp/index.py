@@ -1,0 +1,308 @@
+"""Where every name of a ``.rules`` file (and the files it includes) is defined and used.
+
+Built from the located AST (:func:`fbdsl.lang.parse.parse_text`), never from the IR, so it
+exists for files that parse but do not compile.  Keys of the one namespace the language has:
+
+* ``("name", N)``   constants, curves, families, sensors, inputs, outputs, commands;
+* ``("set", OWNER, N)`` a fuzzy set of the variable whose block defines it (``like`` is
+  followed; the ``sensors`` block's sets have the owner ``SENSORS``);
+* ``("mode", N)``   modes of a switching file;
+* ``("file", PATH)`` files named by ``include`` or a mode's ``uses``;
+* ``("local", STATEMENT_LINE, N)`` a curve's or family's parameter;
+* ``("builtin", N)`` shapes and built-in functions (no definition in any file).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fbdsl import ir
+from fbdsl.diagnostics import FbdslError, Span
+from fbdsl.lang import syntax as S
+from fbdsl.lang.parse import parse_text
+from fbdsl.lang.shapes import SHAPES
+
+SENSORS = "<sensors>"
+MAX_INCLUDED_BYTES = 4_000_000     # an included file larger than this is not indexed
+
+Key = tuple[str, ...]
+
+_KIND = {
+    S.Const: "constant", S.Curve: "curve", S.Family: "family", S.SensorDecl: "sensor",
+    S.InputDecl: "input", S.OutputDecl: "output", S.CommandDecl: "command",
+}
+
+
+@dataclass(frozen=True, slots=True)
+class Occurrence:
+    key: Key
+    span: Span
+    definition: bool
+    via: str | None = None     # a set's occurrence: the variable it is tested or concluded on
+
+
+@dataclass(frozen=True, slots=True)
+class Symbol:
+    """A definition: what it is, where its name is, and the statement that makes it."""
+
+    key: Key
+    kind: str              # constant | curve | family | sensor | input | output | command |
+    name: str              # set | mode | file | parameter
+    span: Span             # the name (a file: its first character)
+    statement: object      # the AST node (SetDef for a set, Include/ModeDecl for a file)
+    owner: str | None = None   # a set's variable (SENSORS for the sensors block)
+
+
+@dataclass
+class Index:
+    """Definitions and occurrences of one document and everything it includes."""
+
+    path: str
+    statements: dict[str, tuple[object, ...]] = field(default_factory=dict)  # file -> AST
+    texts: dict[str, str] = field(default_factory=dict)
+    symbols: dict[Key, Symbol] = field(default_factory=dict)
+    occurrences: list[Occurrence] = field(default_factory=list)
+    decls: dict[str, object] = field(default_factory=dict)   # global name -> statement
+
+    def at(self, file: str, line: int, col: int) -> Occurrence | None:
+        """The occurrence under (1-based) ``line``/``col`` of ``file``, innermost first."""
+        best: Occurrence | None = None
+        for occ in self.occurrences:
+            if occ.span.file == file and contains(occ.span, line, col) and (
+                    best is None or _width(occ.span) <= _width(best.span)):
+                best = occ
+        return best
+
+    def references(self, key: Key) -> list[Occurrence]:
+        """Every occurrence of ``key`` (its definition included), in source order."""
+        return sorted((o for o in self.occurrences if o.key == key),
+                      key=lambda o: (o.span.file, o.span.line, o.span.col))
+
+    def owner(self, var: str) -> str:
+        """The variable whose set block ``var``'s sets come from (follows ``like``)."""
+        seen: set[str] = set()
+        while var not in seen:
+            seen.add(var)
+            decl = self.decls.get(var)
+            if isinstance(decl, S.SensorDecl):
+                return SENSORS
+            if isinstance(decl, (S.InputDecl, S.OutputDecl)) and decl.like is not None:
+                var = decl.like.text
+                continue
+            return var
+        return var
+
+    def sets_of(self, var: str) -> list[Symbol]:
+        """The sets ``var`` can be tested against (or concluded to), in definition order."""
+        owner = self.owner(var)
+        return [s for s in self.symbols.values() if s.kind == "set" and s.owner == owner]
+
+    def text_of(self, span: Span) -> str:
+        """The source text ``span`` covers (empty when its file is not indexed)."""
+        text = self.texts.get(span.file)
+        if text is None or span.line <= 0:
+            return ""
+        lines = text.split("\n")
+
+        def offset(line: int, col: int) -> int:
+            line = min(max(line, 1), len(lines))
+            return sum(len(x) + 1 for x in lines[:line - 1]) + max(col - 1, 0)
+
+        end = offset(span.end_line, span.end_col) if span.end_line else offset(span.line,
+                                                                                span.col) + 1
+        return text[offset(span.line, span.col):end]
+
+    def of_kind(self, *kinds: str) -> list[Symbol]:
+        """Global definitions of the given kinds, in definition order."""
+        return [s for s in self.symbols.values() if s.kind in kinds]
+
+
+def contains(span: Span, line: int, col: int) -> bool:
+    """Whether 1-based ``line``/``col`` lies in ``span`` (its end column inclusive, so the
+    cursor right after a name still counts as on it)."""
+    if span.line <= 0:
+        return False
+    end_line = span.end_line or span.line
+    end_col = span.end_col or span.col + 1
+    if (line, col) < (span.line, span.col):
+        return False
+    return (line, col) <= (end_line, end_col)
+
+
+def _width(span: Span) -> tuple[int, int]:
+    return ((span.end_line or span.line) - span.line, (span.end_col or span.col) - span.col)
+
+
+def resolve_path(parent: str, rel: str) -> str:
+    """The display path of ``rel`` named in ``parent``, exactly as the front end forms it."""
+    base = os.path.dirname(parent) if not parent.startswith("<") else ""
+    return os.path.normpath(os.path.join(base, rel))
+
+
+def _children(node: object) -> Iterator[object]:
+    if isinstance(node, tuple):
+        yield from node
+    elif dataclasses.is_dataclass(node) and not isinstance(node, type):
+        for f in dataclasses.fields(node):
+            yield getattr(node, f.name)
+
+
+class _Builder:
+    def __init__(self, index: Index):
+        self.ix = index
+        self.add: Callable[..., None] = (
+            lambda key, span, d, via=None: index.occurrences.append(
+                Occurrence(key, span, d, via)))
+
+    # ---------------------------------------------------------------- files
+    def load(self, path: str, text: str, stack: tuple[str, ...]) -> list[object]:
+        try:
+            stmts = parse_text(text, path)
+        except FbdslError:
+            return []
+        self.ix.texts[path] = text
+        self.ix.statements[path] = stmts
+        out: list[object] = []
+        for st in stmts:
+            out.append(st)
+            if isinstance(st, S.Include):
+                target = resolve_path(path, st.path)
+                self.define_file(target, st)
+                self.add(("file", target), st.span, False)
+                real = os.path.realpath(target)
+                if real in stack:
+                    continue
+                try:
+                    p = Path(target)
+                    if p.stat().st_size > MAX_INCLUDED_BYTES:
+                        continue
+                    inner = p.read_text(encoding="utf-8")
+                except (OSError, UnicodeDecodeError, ValueError):
+                    continue
+                out += self.load(target, inner, (*stack, real))
+        return out
+
+    def define_file(self, target: str, st: object) -> None:
+        key = ("file", target)
+        if key not in self.ix.symbols:
+            self.ix.symbols[key] = Symbol(key, "file", target, Span(target, 1, 1), st)
+
+    def define(self, key: Key, kind: str, name: S.Name, st: object,
+               owner: str | None = None) -> None:
+        self.add(key, name.span, True)
+        if key not in self.ix.symbols:
+            self.ix.symbols[key] = Symbol(key, kind, name.text, name.span, st, owner)
+
+    # ---------------------------------------------------------------- definitions
+    def declare(self, stmts: list[object]) -> None:
+        for st in stmts:
+            kind = _KIND.get(type(st))
+            if kind is not None:
+                name = st.name  # type: ignore[attr-defined]
+                self.ix.decls.setdefault(name.text, st)
+                self.define(("name", name.text), kind, name, st)
+            if isinstance(st, (S.InputDecl, S.OutputDecl)):
+                for sd in st.sets:
+                    self.define(("set", st.name.text, sd.name.text), "set", sd.name, sd,
+                                st.name.text)
+            elif isinstance(st, S.SensorsDecl):
+                for sd in st.sets:
+                    self.define(("set", SENSORS, sd.name.text), "set", sd.name, sd, SENSORS)
+            elif isinstance(st, S.ModeDecl):
+                self.define(("mode", st.name.text), "mode", st.name, st)
+            elif isinstance(st, (S.Curve, S.Family)):
+                self.define(("local", str(st.span.line), st.param.text), "parameter",
+                            st.param, st)
+
+    # ---------------------------------------------------------------- references
+    def refer(self, stmts: list[object]) -> None:
+        for st in stmts:
+            local: dict[str, Key] = {}
+            if isinstance(st, (S.Curve, S.Family)):
+                local = {st.param.text: ("local", str(st.span.line), st.param.text)}
+            elif isinstance(st, S.SensorsDecl):
+                local = {"angle": ("builtin", "angle")}
+            self.statement(st, local)
+
+    def statement(self, st: object, local: dict[str, Key]) -> None:
+        ix = self.ix
+        if isinstance(st, (S.InputDecl, S.OutputDecl)) and st.like is not None:
+            self.add(("name", st.like.text), st.like.span, False)
+        elif isinstance(st, S.ConnectDecl):
+            for src in st.sources:
+                self.add(("name", src.text), src.span, False)
+            owner = SENSORS if st.area is not None else (
+                ix.owner(st.sources[0].text) if st.sources else "")
+            via = f"area {st.area.text}" if st.area is not None else (
+                st.sources[0].text if st.sources else None)
+            self.add(("set", owner, st.set.text), st.set.span, False, via)
+            self.add(("set", self._target_owner(st.target_set.text), st.target_set.text),
+                     st.target_set.span, False)
+        elif isinstance(st, S.ModeDecl):
+            if st.turn_go is not None:
+                self.add(("name", st.turn_go.text), st.turn_go.span, False)
+            if st.uses is not None and st.uses_span is not None:
+                target = resolve_path(st.span.file, st.uses)
+                self.define_file(target, st)
+                self.add(("file", target), st.uses_span, False)
+        elif isinstance(st, S.InitialDecl):
+            self.add(("mode", st.name.text), st.name.span, False)
+        elif isinstance(st, S.TransitionDecl):
+            if st.source is not None:
+                self.add(("mode", st.source.text), st.source.span, False)
+            self.add(("mode", st.target.text), st.target.span, False)
+        self.walk(st, local)
+
+    def _target_owner(self, set_name: str) -> str:
+        for name, decl in self.ix.decls.items():
+            if isinstance(decl, S.OutputDecl) and decl.side is not None:
+                owner = self.ix.owner(name)
+                if ("set", owner, set_name) in self.ix.symbols:
+                    return owner
+        return ""
+
+    def walk(self, node: object, local: dict[str, Key]) -> None:
+        stack = [node]
+        while stack:
+            n = stack.pop()
+            if isinstance(n, ir.Var):
+                self.add(local.get(n.name, ("name", n.name)), n.span, False)
+                continue
+            if isinstance(n, ir.Call):
+                key = ("builtin", n.func) if n.func in ir.FUNCTIONS else ("name", n.func)
+                self.add(key, n.span, False)
+            elif isinstance(n, S.ShapeCall):
+                key = ("builtin", n.func.text) if n.func.text in SHAPES else (
+                    "name", n.func.text)
+                self.add(key, n.func.span, False)
+            elif isinstance(n, S.IsCond):
+                self.add(("name", n.var.text), n.var.span, False)
+                self.add(("set", self.ix.owner(n.var.text), n.set.text), n.set.span, False,
+                         n.var.text)
+                continue
+            elif isinstance(n, S.Consequent):
+                self.add(("name", n.output.text), n.output.span, False)
+                self.add(("set", self.ix.owner(n.output.text), n.set.text), n.set.span,
+                         False, n.output.text)
+                continue
+            if isinstance(n, (ir.Num, S.Name, str, float, int, bool)) or n is None:
+                continue
+            stack.extend(_children(n))
+
+
+def build_index(path: str, text: str) -> Index | None:
+    """The index of ``text`` (the document at display path ``path``), or None when the
+    document itself does not parse.  Included files that do not parse are skipped."""
+    ix = Index(path)
+    b = _Builder(ix)
+    real = os.path.realpath(path) if not path.startswith("<") else path
+    everything = b.load(path, text, (real,))
+    if path not in ix.statements:
+        return None
+    b.declare(everything)
+    b.refer(everything)
+    return ix

@@ -1,0 +1,410 @@
+"""``fbdsl lsp``: the Language Server Protocol server, on pygls.
+
+State per open document: its text, the compilation of its current text (diagnostics as
+``fbdsl check`` reports them, the controller when it compiles), and the name index.  Both
+are computed at most once per document version, lazily: diagnostics after the edits pause
+for ``debounce_s`` (at once on open and save), the index when a request needs it.  While
+the text does not parse (as it mostly does not while one types), requests use the last
+index and controller that were good.
+
+Every handler is guarded: an exception inside one is logged to the client and answered
+with an empty result, so no text a client sends can stop the server.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import functools
+import logging
+import os
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+from lsprotocol import types as T
+from pygls.lsp.server import LanguageServer
+from pygls.uris import from_fs_path, to_fs_path
+
+from fbdsl import ir
+from fbdsl.diagnostics import Span
+from fbdsl.lang.frontend import Compilation
+from fbdsl.lsp import complete, hover, symbols
+from fbdsl.lsp.analysis import Placed, compile_document, place
+from fbdsl.lsp.index import Index, Symbol, build_index
+from fbdsl.lsp.positions import UTF8, UTF16, UTF32, Lines
+
+F = TypeVar("F", bound=Callable[..., Any])
+log = logging.getLogger("fbdsl.lsp")
+
+_SEVERITY = {"error": T.DiagnosticSeverity.Error, "warning": T.DiagnosticSeverity.Warning,
+             "note": T.DiagnosticSeverity.Information}
+_ENCODINGS = {T.PositionEncodingKind.Utf8: UTF8, T.PositionEncodingKind.Utf16: UTF16,
+              T.PositionEncodingKind.Utf32: UTF32}
+
+
+def display_path(uri: str) -> str:
+    """The path diagnostics name a document by: relative to the server's working directory
+    when the file is below it (as ``fbdsl check`` run there names it), else absolute; a
+    document that is not a file is ``<uri>``."""
+    fs = to_fs_path(uri) if uri.startswith("file:") else None
+    if not fs:
+        return f"<{uri}>"
+    cwd = os.getcwd()
+    absolute = os.path.abspath(fs)
+    if absolute.startswith(cwd + os.sep):
+        return os.path.relpath(absolute, cwd)
+    return absolute
+
+
+def file_uri(display: str) -> str:
+    """The URI of a display path (see :func:`display_path`)."""
+    return from_fs_path(os.path.abspath(display)) or display
+
+
+@dataclass
+class Document:
+    uri: str
+    path: str
+    text: str
+    version: int
+    encoding: str
+    _lines: Lines | None = None
+    _compiled: Compilation | None = None
+    _index: Index | None = None
+    _indexed: bool = False
+    good_index: Index | None = None
+    good_controller: ir.Controller | None = None
+    good_version: int = -1
+    timer: asyncio.TimerHandle | None = field(default=None, repr=False)
+    published: int = -1
+
+    @property
+    def lines(self) -> Lines:
+        if self._lines is None:
+            self._lines = Lines(self.text, self.encoding)
+        return self._lines
+
+    def update(self, text: str, version: int) -> None:
+        self.text, self.version = text, version
+        self._lines, self._compiled, self._index, self._indexed = None, None, None, False
+
+    def compiled(self) -> Compilation:
+        if self._compiled is None:
+            self._compiled = compile_document(self.path, self.text)
+            if self._compiled.controller is not None:
+                self.good_controller = self._compiled.controller
+                self.good_version = self.version
+        return self._compiled
+
+    def index(self) -> Index | None:
+        """The index of the current text, else the last good one (None: never parsed)."""
+        if not self._indexed:
+            self._indexed = True
+            try:
+                self._index = build_index(self.path, self.text)
+            except RecursionError:
+                self._index = None
+            if self._index is not None:
+                self.good_index = self._index
+        return self._index or self.good_index
+
+    def controller(self) -> tuple[ir.Controller | None, bool]:
+        """The controller of the current text if it compiles, else the last one that did;
+        and whether it is the current one."""
+        comp = self.compiled()
+        if comp.controller is not None:
+            return comp.controller, True
+        return self.good_controller, False
+
+
+def guarded(default: Any = None) -> Callable[[F], F]:
+    """Decorate a handler: any exception is logged to the client, ``default`` returned."""
+
+    def wrap(fn: F) -> F:
+        @functools.wraps(fn)
+        def inner(ls: FbdslServer, params: Any) -> Any:
+            try:
+                return fn(ls, params)
+            except Exception as exc:  # noqa: BLE001 - the server outlives handler bugs
+                ls.log_error(fn.__name__, exc)
+                return default() if callable(default) else default
+        return inner  # type: ignore[return-value]
+    return wrap
+
+
+class FbdslServer(LanguageServer):
+    """The server: pygls does the protocol; the methods below the answers."""
+
+    def __init__(self, debounce_s: float = 0.2):
+        super().__init__("fbdsl", _version(), text_document_sync_kind=T.TextDocumentSyncKind.Full)
+        self.debounce_s = debounce_s
+        self.docs: dict[str, Document] = {}
+
+    # ------------------------------------------------------------------ helpers
+    def log_error(self, where: str, exc: BaseException) -> None:
+        text = "".join(traceback.format_exception(exc))
+        log.error("%s: %s", where, text)
+        try:
+            self.window_log_message(T.LogMessageParams(T.MessageType.Error,
+                                                       f"fbdsl lsp: {where}: {text}"))
+        except Exception:  # noqa: BLE001 - logging must never raise
+            log.debug("could not send the log message to the client")
+
+    def encoding(self) -> str:
+        try:
+            kind = self.server_capabilities.position_encoding
+        except Exception:  # noqa: BLE001 - before initialize
+            kind = None
+        return _ENCODINGS.get(kind, UTF16)  # type: ignore[arg-type]
+
+    def doc(self, uri: str) -> Document | None:
+        return self.docs.get(uri)
+
+    def range_of(self, doc: Document | None, span: Span) -> T.Range:
+        """The client range of a span in ``doc``'s file (or, elsewhere, in that file)."""
+        lines = doc.lines if doc is not None and span.file == doc.path else \
+            self._file_lines(span.file)
+        (l0, c0), (l1, c1) = lines.span_range(span)
+        return T.Range(T.Position(l0, c0), T.Position(l1, c1))
+
+    def _file_lines(self, path: str) -> Lines:
+        for d in self.docs.values():
+            if d.path == path:
+                return d.lines
+        try:
+            with open(path, encoding="utf-8") as f:
+                return Lines(f.read(1_000_000), self.encoding())
+        except (OSError, UnicodeDecodeError, ValueError):
+            return Lines("", self.encoding())
+
+    def location(self, doc: Document | None, span: Span) -> T.Location:
+        uri = doc.uri if doc is not None and span.file == doc.path else file_uri(span.file)
+        return T.Location(uri, self.range_of(doc, span))
+
+    def at(self, doc: Document, pos: T.Position) -> tuple[int, int]:
+        return doc.lines.from_client(pos.line, pos.character)
+
+    # ------------------------------------------------------------------ diagnostics
+    def lsp_diagnostics(self, doc: Document) -> list[T.Diagnostic]:
+        """The document's diagnostics as LSP objects (what ``publish`` sends)."""
+        out = []
+        for p in place(doc.path, doc.text, doc.compiled()):
+            out.append(self._diagnostic(doc, p))
+        return out
+
+    def _diagnostic(self, doc: Document, p: Placed) -> T.Diagnostic:
+        related = None
+        if p.elsewhere:
+            related = [T.DiagnosticRelatedInformation(self.location(None, p.diagnostic.span),
+                                                      p.diagnostic.message)]
+        return T.Diagnostic(range=self.range_of(doc, p.span), message=p.message,
+                            severity=_SEVERITY.get(p.diagnostic.severity,
+                                                   T.DiagnosticSeverity.Error),
+                            source="fbdsl", related_information=related)
+
+    def publish(self, uri: str) -> None:
+        doc = self.docs.get(uri)
+        if doc is None:
+            return
+        doc.timer = None
+        try:
+            diagnostics = self.lsp_diagnostics(doc)
+        except Exception as exc:  # noqa: BLE001
+            self.log_error("diagnostics", exc)
+            diagnostics = []
+        doc.published = doc.version
+        self.text_document_publish_diagnostics(
+            T.PublishDiagnosticsParams(uri, diagnostics, version=doc.version))
+
+    def schedule(self, doc: Document) -> None:
+        if doc.timer is not None:
+            doc.timer.cancel()
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:
+            self.publish(doc.uri)
+            return
+        doc.timer = loop.call_later(self.debounce_s, self.publish, doc.uri)
+
+    # ------------------------------------------------------------------ answers
+    def symbol_at(self, doc: Document, pos: T.Position) -> tuple[Index, Symbol | None,
+                                                                  tuple] | None:
+        ix = doc.index()
+        if ix is None:
+            return None
+        line, col = self.at(doc, pos)
+        occ = ix.at(doc.path, line, col)
+        if occ is None:
+            return ix, None, ()
+        return ix, ix.symbols.get(occ.key), occ.key
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("fbdsl")
+    except Exception:  # noqa: BLE001 - running from a source tree
+        return "0"
+
+
+def build_server(debounce_s: float = 0.2) -> FbdslServer:
+    """The server with every feature registered (not started)."""
+    server = FbdslServer(debounce_s)
+
+    @server.feature(T.TEXT_DOCUMENT_DID_OPEN)
+    @guarded()
+    def did_open(ls: FbdslServer, params: T.DidOpenTextDocumentParams) -> None:
+        td = params.text_document
+        doc = Document(td.uri, display_path(td.uri), td.text, td.version, ls.encoding())
+        ls.docs[td.uri] = doc
+        ls.publish(td.uri)
+
+    @server.feature(T.TEXT_DOCUMENT_DID_CHANGE)
+    @guarded()
+    def did_change(ls: FbdslServer, params: T.DidChangeTextDocumentParams) -> None:
+        doc = ls.docs.get(params.text_document.uri)
+        if doc is None:
+            return
+        text = doc.text
+        for change in params.content_changes:
+            if isinstance(change, T.TextDocumentContentChangeWholeDocument):
+                text = change.text
+            else:  # an incremental change although we ask for full ones
+                lines = Lines(text, doc.encoding)
+                r = change.range
+                a = lines.offset(*lines.from_client(r.start.line, r.start.character))
+                b = lines.offset(*lines.from_client(r.end.line, r.end.character))
+                text = text[:a] + change.text + text[b:]
+        doc.update(text, params.text_document.version)
+        ls.schedule(doc)
+
+    @server.feature(T.TEXT_DOCUMENT_DID_SAVE)
+    @guarded()
+    def did_save(ls: FbdslServer, params: T.DidSaveTextDocumentParams) -> None:
+        doc = ls.docs.get(params.text_document.uri)
+        if doc is not None:
+            doc.update(doc.text, doc.version)   # included files may have changed on disk
+            if doc.timer is not None:
+                doc.timer.cancel()
+            ls.publish(doc.uri)
+
+    @server.feature(T.TEXT_DOCUMENT_DID_CLOSE)
+    @guarded()
+    def did_close(ls: FbdslServer, params: T.DidCloseTextDocumentParams) -> None:
+        doc = ls.docs.pop(params.text_document.uri, None)
+        if doc is not None and doc.timer is not None:
+            doc.timer.cancel()
+        ls.text_document_publish_diagnostics(
+            T.PublishDiagnosticsParams(params.text_document.uri, []))
+
+    @server.feature(T.TEXT_DOCUMENT_HOVER)
+    @guarded()
+    def on_hover(ls: FbdslServer, params: T.HoverParams) -> T.Hover | None:
+        doc = ls.doc(params.text_document.uri)
+        if doc is None:
+            return None
+        ix = doc.index()
+        if ix is None:
+            return None
+        line, col = ls.at(doc, params.position)
+        ctl, current = doc.controller()
+        found = hover.hover(ix, ctl, doc.path, line, col)
+        if found is None:
+            return None
+        text, span = found
+        if ctl is not None and not current:
+            text += "\n\n*(values from the last version that compiled)*"
+        return T.Hover(T.MarkupContent(T.MarkupKind.Markdown, text), ls.range_of(doc, span))
+
+    @server.feature(T.TEXT_DOCUMENT_DEFINITION)
+    @guarded(list)
+    def on_definition(ls: FbdslServer, params: T.DefinitionParams) -> list[T.Location]:
+        doc = ls.doc(params.text_document.uri)
+        found = ls.symbol_at(doc, params.position) if doc is not None else None
+        if found is None or found[1] is None:
+            return []
+        return [ls.location(doc, found[1].span)]
+
+    @server.feature(T.TEXT_DOCUMENT_REFERENCES)
+    @guarded(list)
+    def on_references(ls: FbdslServer, params: T.ReferenceParams) -> list[T.Location]:
+        doc = ls.doc(params.text_document.uri)
+        found = ls.symbol_at(doc, params.position) if doc is not None else None
+        if found is None or not found[2] or found[2][0] == "builtin":
+            return []
+        ix, _, key = found
+        return [ls.location(doc, o.span) for o in ix.references(key)
+                if params.context.include_declaration or not o.definition]
+
+    @server.feature(T.TEXT_DOCUMENT_COMPLETION,
+                    T.CompletionOptions(trigger_characters=[" ", "(", ",", '"']))
+    @guarded(lambda: T.CompletionList(is_incomplete=False, items=[]))
+    def on_completion(ls: FbdslServer, params: T.CompletionParams) -> T.CompletionList:
+        doc = ls.doc(params.text_document.uri)
+        if doc is None:
+            return T.CompletionList(is_incomplete=False, items=[])
+        line, col = ls.at(doc, params.position)
+        offset = doc.lines.offset(line, col)
+        items = complete.complete(doc.text, offset, doc.index(), doc.path)
+        return T.CompletionList(is_incomplete=False, items=[_item(c) for c in items])
+
+    @server.feature(T.TEXT_DOCUMENT_DOCUMENT_SYMBOL)
+    @guarded(list)
+    def on_symbols(ls: FbdslServer, params: T.DocumentSymbolParams) -> list[T.DocumentSymbol]:
+        doc = ls.doc(params.text_document.uri)
+        ix = doc.index() if doc is not None else None
+        if ix is None or doc is None:
+            return []
+        return [_symbol(ls, doc, s) for s in symbols.outline(ix)]
+
+    return server
+
+
+_ITEM_KIND = {
+    "keyword": T.CompletionItemKind.Keyword, "constant": T.CompletionItemKind.Constant,
+    "curve": T.CompletionItemKind.Function, "function": T.CompletionItemKind.Function,
+    "shape": T.CompletionItemKind.Function, "family": T.CompletionItemKind.Class,
+    "sensor": T.CompletionItemKind.Field, "input": T.CompletionItemKind.Variable,
+    "output": T.CompletionItemKind.Variable, "command": T.CompletionItemKind.Variable,
+    "set": T.CompletionItemKind.EnumMember, "mode": T.CompletionItemKind.Module,
+    "value": T.CompletionItemKind.Value, "file": T.CompletionItemKind.File,
+    "parameter": T.CompletionItemKind.Variable,
+}
+
+
+def _item(c: complete.Item) -> T.CompletionItem:
+    return T.CompletionItem(
+        label=c.label, kind=_ITEM_KIND.get(c.kind, T.CompletionItemKind.Text),
+        detail=c.detail or None, insert_text=c.insert or None,
+        insert_text_format=T.InsertTextFormat.Snippet if c.snippet else None,
+        sort_text=f"{c.rank}{c.label}")
+
+
+_SYMBOL_KIND = {
+    "constant": T.SymbolKind.Constant, "curve": T.SymbolKind.Function,
+    "family": T.SymbolKind.Class, "sensor": T.SymbolKind.Field,
+    "sensors": T.SymbolKind.Struct, "input": T.SymbolKind.Variable,
+    "output": T.SymbolKind.Variable, "command": T.SymbolKind.Function,
+    "set": T.SymbolKind.EnumMember, "mode": T.SymbolKind.Module,
+    "transition": T.SymbolKind.Event, "include": T.SymbolKind.File,
+    "rule": T.SymbolKind.Operator, "connect": T.SymbolKind.Interface,
+    "setting": T.SymbolKind.Property, "initial": T.SymbolKind.Key,
+}
+
+
+def _symbol(ls: FbdslServer, doc: Document, s: symbols.Outline) -> T.DocumentSymbol:
+    full = ls.range_of(doc, s.span)
+    name = ls.range_of(doc, s.name_span)
+    if not (full.start.line, full.start.character) <= (name.start.line, name.start.character):
+        name = full
+    return T.DocumentSymbol(name=s.name or "?", kind=_SYMBOL_KIND.get(s.kind, T.SymbolKind.Key),
+                            range=full, selection_range=name, detail=s.detail or None,
+                            children=[_symbol(ls, doc, c) for c in s.children] or None)
+
+
+def serve(debounce_s: float = 0.2) -> None:
+    """Run the server on stdin/stdout until the client exits."""
+    logging.basicConfig(level=logging.WARNING)
+    build_server(debounce_s).start_io()

@@ -1,0 +1,58 @@
+"""A tolerant tokenizer of ``.rules`` text: works on any text (half-typed, broken), never
+fails, and knows only what completion and diagnostics routing need (words, numbers, quoted
+strings, comments, punctuation), with 1-based line/column positions like the front end's."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+_TOKEN = re.compile(r'(?P<string>"[^"\n]*"?)|(?P<comment>#[^\n]*)'
+                    r'|(?P<word>[A-Za-z_][A-Za-z_0-9]*)'
+                    r'|(?P<number>(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?)'
+                    r'|(?P<op>->|<=|>=|[^\sA-Za-z_0-9"#])|(?P<nl>\n)')
+
+
+@dataclass(frozen=True, slots=True)
+class Token:
+    kind: str              # string | word | number | op
+    text: str
+    offset: int            # index into the text
+    line: int
+    col: int
+
+    @property
+    def end(self) -> int:
+        return self.offset + len(self.text)
+
+
+def tokenize(text: str, start: int = 0, end: int | None = None) -> Iterator[Token]:
+    """Tokens of ``text[start:end]`` (comments skipped); positions refer to all of ``text``."""
+    line = text.count("\n", 0, start) + 1
+    line_start = text.rfind("\n", 0, start) + 1
+    for m in _TOKEN.finditer(text, start, len(text) if end is None else end):
+        kind = m.lastgroup
+        if kind == "nl":
+            line += 1
+            line_start = m.end()
+            continue
+        if kind == "comment":
+            continue
+        yield Token(kind, m.group(), m.start(), line, m.start() - line_start + 1)
+
+
+def file_references(text: str) -> list[tuple[str, str, tuple[int, int, int, int]]]:
+    """``(keyword, quoted path, (line, col, end_line, end_col))`` for every ``include "x"``
+    (span: the statement) and ``uses "x"`` (span: the string) in ``text``."""
+    out = []
+    prev: Token | None = None
+    for tok in tokenize(text):
+        if (tok.kind == "string" and prev is not None and prev.kind == "word"
+                and prev.text in ("include", "uses") and tok.text.endswith('"')
+                and len(tok.text) >= 2):
+            first = prev if prev.text == "include" else tok
+            out.append((prev.text, tok.text[1:-1],
+                        (first.line, first.col, tok.line, tok.col + len(tok.text))))
+        prev = tok
+    return out

@@ -1,0 +1,100 @@
+"""The words of the language, taken from ``grammar/fbdsl.lark`` and the front end's tables.
+
+Highlighters and completion read these, so none of them can drift from the grammar: a keyword
+is a terminal of the grammar whose pattern is a literal word; the statement keywords are what
+the parser accepts at the start of a file; shapes and functions come from the tables lowering
+checks against (``fbdsl.lang.shapes.SHAPES``, ``fbdsl.ir.FUNCTIONS``).
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+
+from lark import Lark
+
+from fbdsl import ir
+from fbdsl.lang.parse import grammar_path
+from fbdsl.lang.shapes import SHAPES
+
+_WORD = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
+
+#: Parameter names shown by completion and hover, per shape (arity checked by a test
+#: against ``SHAPES``; ``points`` takes any number of (x, y) pairs).
+SHAPE_PARAMS: dict[str, tuple[str, ...]] = {
+    "triangle": ("a", "b", "c"),
+    "trapezoid": ("a", "b", "c", "d"),
+    "left_shoulder": ("a", "b"),
+    "right_shoulder": ("a", "b"),
+    "rectangle": ("a", "b"),
+    "gaussian": ("mean", "sigma"),
+    "singleton": ("v",),
+    "points": ("(x0, y0)", "(x1, y1)", "..."),
+}
+
+#: Parameter names of the built-in functions (arity checked by a test against FUNCTIONS).
+FUNCTION_PARAMS: dict[str, tuple[str, ...]] = {
+    "min": ("a", "b"), "max": ("a", "b"), "abs": ("x",), "sqrt": ("x",), "exp": ("x",),
+    "cos": ("degrees",), "sin": ("degrees",), "clamp": ("x", "lo", "hi"),
+}
+
+#: Words that are names to the grammar but have a fixed meaning to lowering.
+SIDES = tuple(s.value for s in ir.Side)
+AREAS = tuple(a.value for a in ir.Area)
+CONNECTIONS = tuple(c.value for c in ir.Connection)
+SETTING_VALUES: dict[str, tuple[str, ...]] = {
+    "conjunction": tuple(m.value for m in ir.AndOp),
+    "disjunction": tuple(m.value for m in ir.OrOp),
+    "implication": tuple(m.value for m in ir.Implication),
+    "aggregation": tuple(m.value for m in ir.Aggregation),
+    "defuzzify": tuple(m.value for m in ir.Defuzz),
+}
+
+
+@functools.cache
+def parser() -> Lark:
+    """A Lark parser of the grammar with the front end's options, for interactive use."""
+    return Lark(grammar_path().read_text("utf-8"), parser="lalr", lexer="basic",
+                propagate_positions=True, start=["start", "expr"], maybe_placeholders=True,
+                cache=False)
+
+
+@functools.cache
+def keyword_terminals() -> dict[str, str]:
+    """Terminal name -> keyword, for every terminal whose pattern is a literal word."""
+    out = {}
+    for term in parser().terminals:
+        if term.pattern.type == "str" and _WORD.match(term.pattern.value):
+            out[term.name] = term.pattern.value
+    return out
+
+
+def keywords() -> frozenset[str]:
+    """Every keyword of the grammar (reserved: never a name)."""
+    return frozenset(keyword_terminals().values())
+
+
+@functools.cache
+def statement_keywords() -> frozenset[str]:
+    """The keywords a statement may start with (what the parser accepts at a file's start)."""
+    terms = keyword_terminals()
+    accepts = parser().parse_interactive("", start="start").accepts()
+    return frozenset(terms[t] for t in accepts if t in terms)
+
+
+def operator_keywords() -> frozenset[str]:
+    """Keywords that combine conditions or modify a test (highlighted as operators)."""
+    return frozenset({"and", "or", "not", "is", "very", "somewhat"}) & keywords()
+
+
+def builtin_names() -> frozenset[str]:
+    """Shape names and built-in function names (``clamp`` is also a keyword)."""
+    return frozenset(SHAPES) | frozenset(ir.FUNCTIONS)
+
+
+def constant_names() -> frozenset[str]:
+    """Names with a fixed meaning: sides, areas, connection kinds and operator choices."""
+    words = set(SIDES) | set(AREAS) | set(CONNECTIONS)
+    for values in SETTING_VALUES.values():
+        words |= set(values)
+    return frozenset(words - builtin_names() - keywords())

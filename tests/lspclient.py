@@ -1,0 +1,128 @@
+"""A minimal LSP client for tests: starts ``fbdsl lsp`` as a subprocess and speaks JSON-RPC
+over its stdin/stdout (Content-Length framing), as an editor does."""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+
+class Client:
+    def __init__(self, cwd: Path, debounce_ms: float = 50.0):
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "fbdsl.cli", "lsp", "--debounce", str(debounce_ms)],
+            cwd=cwd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        self.next_id = 0
+        self.responses: dict[int, dict] = {}
+        self.notifications: queue.Queue[dict] = queue.Queue()
+        self.lock = threading.Condition()
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
+
+    # ------------------------------------------------------------------ framing
+    def _read(self) -> None:
+        out = self.proc.stdout
+        assert out is not None
+        while True:
+            headers = {}
+            while True:
+                line = out.readline()
+                if not line:
+                    with self.lock:
+                        self.lock.notify_all()
+                    return
+                line = line.strip()
+                if not line:
+                    break
+                key, _, value = line.decode("ascii").partition(":")
+                headers[key.strip().lower()] = value.strip()
+            body = out.read(int(headers["content-length"]))
+            msg = json.loads(body)
+            if "id" in msg and "method" not in msg:
+                with self.lock:
+                    self.responses[msg["id"]] = msg
+                    self.lock.notify_all()
+            elif "method" in msg and "id" in msg:     # a request from the server
+                self._send({"jsonrpc": "2.0", "id": msg["id"], "result": None})
+            else:
+                self.notifications.put(msg)
+
+    def _send(self, msg: dict) -> None:
+        body = json.dumps(msg).encode("utf-8")
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(b"Content-Length: %d\r\n\r\n" % len(body) + body)
+        self.proc.stdin.flush()
+
+    # ------------------------------------------------------------------ API
+    def notify(self, method: str, params: Any) -> None:
+        self._send({"jsonrpc": "2.0", "method": method, "params": params})
+
+    def request(self, method: str, params: Any, timeout: float = 30.0) -> Any:
+        """Send a request and return its result (raises on a JSON-RPC error)."""
+        self.next_id += 1
+        rid = self.next_id
+        self._send({"jsonrpc": "2.0", "id": rid, "method": method, "params": params})
+        deadline = time.monotonic() + timeout
+        with self.lock:
+            while rid not in self.responses:
+                left = deadline - time.monotonic()
+                if left <= 0 or self.proc.poll() is not None:
+                    raise TimeoutError(f"no answer to {method} (server "
+                                       f"{'exited' if self.proc.poll() is not None else 'silent'})")
+                self.lock.wait(left)
+            msg = self.responses.pop(rid)
+        if "error" in msg:
+            raise RuntimeError(f"{method}: {msg['error']}")
+        return msg.get("result")
+
+    def diagnostics(self, uri: str, version: int | None = None,
+                    timeout: float = 30.0) -> list[dict]:
+        """The next diagnostics published for ``uri`` (of ``version``, if given)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError(f"no diagnostics for {uri}")
+            try:
+                msg = self.notifications.get(timeout=left)
+            except queue.Empty:
+                continue
+            if msg.get("method") != "textDocument/publishDiagnostics":
+                continue
+            p = msg["params"]
+            if p["uri"] == uri and (version is None or p.get("version") == version):
+                return p["diagnostics"]
+
+    def initialize(self, root: Path) -> dict:
+        result = self.request("initialize", {
+            "processId": os.getpid(), "rootUri": root.as_uri(),
+            "capabilities": {"textDocument": {"hover": {"contentFormat": ["markdown"]}}}})
+        self.notify("initialized", {})
+        return result
+
+    def open(self, uri: str, text: str, version: int = 1) -> None:
+        self.notify("textDocument/didOpen", {"textDocument": {
+            "uri": uri, "languageId": "fbdsl", "version": version, "text": text}})
+
+    def change(self, uri: str, text: str, version: int) -> None:
+        self.notify("textDocument/didChange", {"textDocument": {"uri": uri, "version": version},
+                                               "contentChanges": [{"text": text}]})
+
+    def close(self) -> int:
+        """shutdown + exit; the server's exit status."""
+        try:
+            self.request("shutdown", None, timeout=10)
+            self.notify("exit", None)
+            return self.proc.wait(timeout=10)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+                self.proc.wait()
