@@ -98,3 +98,30 @@ def constant_names() -> frozenset[str]:
     for values in SETTING_VALUES.values():
         words |= set(values)
     return frozenset(words - builtin_names() - keywords())
+
+
+def control_keywords() -> frozenset[str]:
+    """Keywords that structure a rule or transition (``if ... then``, ``when``)."""
+    return frozenset({"if", "then", "when"}) & keywords()
+
+
+def declaration_keywords() -> frozenset[str]:
+    """Statement keywords that declare something (every statement keyword but ``if``)."""
+    return statement_keywords() - control_keywords()
+
+
+def other_keywords() -> frozenset[str]:
+    """Every keyword not in the three groups above."""
+    return keywords() - declaration_keywords() - control_keywords() - operator_keywords()
+
+
+def terminal_regex(name: str) -> str:
+    """The regular expression of one of the grammar's terminals (NAME, NUMBER, ...)."""
+    for term in parser().terminals:
+        if term.name == name:
+            return term.pattern.to_regexp()
+    raise KeyError(name)
+
+
+#: Declarations whose next word is the name they define (highlighted as a definition).
+NAMING_KEYWORDS = ("const", "curve", "family", "sensor", "input", "output", "command", "mode")
