@@ -15,10 +15,9 @@ from pathlib import Path
 import pytest
 
 from fbdsl.lang.frontend import check_file, compile_source
+from fbdsl.lsp.client import Client
 
 pytest.importorskip("pygls")
-
-from lspclient import Client
 
 ROOT = Path(__file__).resolve().parent.parent
 BROKEN = ROOT / "tests" / "data" / "broken"

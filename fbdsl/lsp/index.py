@@ -67,6 +67,7 @@ class Index:
     symbols: dict[Key, Symbol] = field(default_factory=dict)
     occurrences: list[Occurrence] = field(default_factory=list)
     decls: dict[str, object] = field(default_factory=dict)   # global name -> statement
+    broken: int = 0        # the document's statements that do not parse (left out)
 
     def at(self, file: str, line: int, col: int) -> Occurrence | None:
         """The occurrence under (1-based) ``line``/``col`` of ``file``, innermost first."""
@@ -159,11 +160,15 @@ class _Builder:
                 Occurrence(key, span, d, via)))
 
     # ---------------------------------------------------------------- files
-    def load(self, path: str, text: str, stack: tuple[str, ...]) -> list[object]:
-        try:
-            stmts = parse_text(text, path)
-        except FbdslError:
-            return []
+    def load(self, path: str, text: str, stack: tuple[str, ...],
+             chunks: ChunkCache | None = None) -> list[object]:
+        if chunks is not None:
+            stmts, self.ix.broken = chunks.parse(path, text)
+        else:
+            try:
+                stmts = parse_text(text, path)
+            except (FbdslError, RecursionError):
+                return []
         self.ix.texts[path] = text
         self.ix.statements[path] = stmts
         out: list[object] = []
@@ -176,14 +181,9 @@ class _Builder:
                 real = os.path.realpath(target)
                 if real in stack:
                     continue
-                try:
-                    p = Path(target)
-                    if p.stat().st_size > MAX_INCLUDED_BYTES:
-                        continue
-                    inner = p.read_text(encoding="utf-8")
-                except (OSError, UnicodeDecodeError, ValueError):
-                    continue
-                out += self.load(target, inner, (*stack, real))
+                inner = _read_included(target)
+                if inner is not None:
+                    out += self.load(target, inner, (*stack, real))
         return out
 
     def define_file(self, target: str, st: object) -> None:
@@ -294,15 +294,75 @@ class _Builder:
             stack.extend(_children(n))
 
 
-def build_index(path: str, text: str) -> Index | None:
-    """The index of ``text`` (the document at display path ``path``), or None when the
-    document itself does not parse.  Included files that do not parse are skipped."""
+def _read_included(path: str) -> str | None:
+    try:
+        p = Path(path)
+        if p.stat().st_size > MAX_INCLUDED_BYTES:
+            return None
+        return p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+
+
+class ChunkCache:
+    """Parses a document statement by statement, reusing the statements whose text and
+    position did not change since the previous call (typing re-parses one statement).
+
+    Every statement starts with a keyword the grammar reserves, so the text splits into
+    statements at those keywords (outside comments and strings); each chunk is parsed with
+    as many newlines and spaces before it as precede it in the document, so its spans are
+    the document's.  A chunk that does not parse is left out (and counted)."""
+
+    def __init__(self) -> None:
+        self.previous: dict[tuple[int, int, str], tuple[object, ...] | None] = {}
+
+    def parse(self, path: str, text: str) -> tuple[tuple[object, ...], int]:
+        """The statements of ``text`` that parse, and how many chunks did not."""
+        from fbdsl.lsp.tokens import tokenize
+        from fbdsl.lsp.words import statement_keywords
+
+        heads = statement_keywords()
+        starts = [t for t in tokenize(text) if t.kind == "word" and t.text in heads]
+        current: dict[tuple[int, int, str], tuple[object, ...] | None] = {}
+        out: list[object] = []
+        broken = 0
+        if not _blank(text[:starts[0].offset] if starts else text):
+            broken += 1      # text before the first statement
+        for k, tok in enumerate(starts):
+            end = starts[k + 1].offset if k + 1 < len(starts) else len(text)
+            key = (tok.line, tok.col, text[tok.offset:end])
+            if key in current:
+                stmts = current[key]
+            elif key in self.previous:
+                stmts = self.previous[key]
+            else:
+                padded = "\n" * (tok.line - 1) + " " * (tok.col - 1) + key[2]
+                try:
+                    stmts = tuple(parse_text(padded, path))
+                except (FbdslError, RecursionError):
+                    stmts = None
+            current[key] = stmts
+            if stmts is None:
+                broken += 1
+            else:
+                out += stmts
+        self.previous = current
+        return tuple(out), broken
+
+
+def _blank(text: str) -> bool:
+    """Whether ``text`` holds only whitespace and comments."""
+    return all(not line.split("#")[0].strip() for line in text.split("\n"))
+
+
+def build_index(path: str, text: str, chunks: ChunkCache | None = None) -> Index:
+    """The index of ``text`` (the document at display path ``path``).  Statements that do
+    not parse are left out (``Index.broken`` counts them), as are included files that do
+    not parse."""
     ix = Index(path)
     b = _Builder(ix)
     real = os.path.realpath(path) if not path.startswith("<") else path
-    everything = b.load(path, text, (real,))
-    if path not in ix.statements:
-        return None
+    everything = b.load(path, text, (real,), chunks if chunks is not None else ChunkCache())
     b.declare(everything)
     b.refer(everything)
     return ix

@@ -19,6 +19,7 @@ import logging
 import os
 import traceback
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
@@ -31,7 +32,7 @@ from fbdsl.diagnostics import Span
 from fbdsl.lang.frontend import Compilation
 from fbdsl.lsp import complete, hover, symbols
 from fbdsl.lsp.analysis import Placed, compile_document, place
-from fbdsl.lsp.index import Index, Symbol, build_index
+from fbdsl.lsp.index import ChunkCache, Index, Symbol, build_index
 from fbdsl.lsp.positions import UTF8, UTF16, UTF32, Lines
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -77,6 +78,7 @@ class Document:
     good_controller: ir.Controller | None = None
     good_version: int = -1
     timer: asyncio.TimerHandle | None = field(default=None, repr=False)
+    chunks: ChunkCache = field(default_factory=ChunkCache, repr=False)
     published: int = -1
 
     @property
@@ -90,30 +92,38 @@ class Document:
         self._lines, self._compiled, self._index, self._indexed = None, None, None, False
 
     def compiled(self) -> Compilation:
+        """The compilation of the current text (compiled now if it was not yet)."""
         if self._compiled is None:
-            self._compiled = compile_document(self.path, self.text)
-            if self._compiled.controller is not None:
-                self.good_controller = self._compiled.controller
-                self.good_version = self.version
+            self.set_compiled(compile_document(self.path, self.text))
+        assert self._compiled is not None
         return self._compiled
 
+    def set_compiled(self, comp: Compilation) -> None:
+        """Record the compilation of the current text."""
+        self._compiled = comp
+        if comp.controller is not None:
+            self.good_controller = comp.controller
+            self.good_version = self.version
+
     def index(self) -> Index | None:
-        """The index of the current text, else the last good one (None: never parsed)."""
+        """The index of the current text (its statements that parse); while nothing of it
+        parses, the last index that had statements."""
         if not self._indexed:
             self._indexed = True
-            try:
-                self._index = build_index(self.path, self.text)
-            except RecursionError:
-                self._index = None
-            if self._index is not None:
+            self._index = build_index(self.path, self.text, self.chunks)
+            if self._index.statements.get(self.path):
                 self.good_index = self._index
-        return self._index or self.good_index
+        if self._index is not None and (self._index.statements.get(self.path)
+                                        or self.good_index is None):
+            return self._index
+        return self.good_index
 
     def controller(self) -> tuple[ir.Controller | None, bool]:
-        """The controller of the current text if it compiles, else the last one that did;
-        and whether it is the current one."""
-        comp = self.compiled()
-        if comp.controller is not None:
+        """The controller of the current text if it has been checked and compiles, else the
+        last one that did; and whether it is the current one.  Never compiles: requests
+        must answer fast, and the debounced check compiles soon after an edit anyway."""
+        comp = self._compiled
+        if comp is not None and comp.controller is not None:
             return comp.controller, True
         return self.good_controller, False
 
@@ -140,6 +150,8 @@ class FbdslServer(LanguageServer):
         super().__init__("fbdsl", _version(), text_document_sync_kind=T.TextDocumentSyncKind.Full)
         self.debounce_s = debounce_s
         self.docs: dict[str, Document] = {}
+        self._compiler = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fbdsl-check")
+        self._tasks: set[asyncio.Task] = set()
 
     # ------------------------------------------------------------------ helpers
     def log_error(self, where: str, exc: BaseException) -> None:
@@ -204,12 +216,14 @@ class FbdslServer(LanguageServer):
                             source="fbdsl", related_information=related)
 
     def publish(self, uri: str) -> None:
+        """Send the diagnostics of the document's current text (compiling it if needed)."""
         doc = self.docs.get(uri)
         if doc is None:
             return
         doc.timer = None
         try:
             diagnostics = self.lsp_diagnostics(doc)
+            doc.index()     # ready for the requests that follow
         except Exception as exc:  # noqa: BLE001
             self.log_error("diagnostics", exc)
             diagnostics = []
@@ -217,7 +231,11 @@ class FbdslServer(LanguageServer):
         self.text_document_publish_diagnostics(
             T.PublishDiagnosticsParams(uri, diagnostics, version=doc.version))
 
-    def schedule(self, doc: Document) -> None:
+    def schedule(self, doc: Document, delay: float | None = None) -> None:
+        """Check the document after ``delay`` (default: the debounce) without edits.
+
+        The compile runs on a worker thread, so requests are answered meanwhile; its
+        result is used only if no edit came in the meantime (that edit scheduled its own)."""
         if doc.timer is not None:
             doc.timer.cancel()
         try:
@@ -225,7 +243,31 @@ class FbdslServer(LanguageServer):
         except RuntimeError:
             self.publish(doc.uri)
             return
-        doc.timer = loop.call_later(self.debounce_s, self.publish, doc.uri)
+
+        def start() -> None:
+            doc.timer = None
+            task = loop.create_task(self._check(doc.uri, doc.version))
+            self._tasks.add(task)
+            task.add_done_callback(self._tasks.discard)
+
+        doc.timer = loop.call_later(self.debounce_s if delay is None else delay, start)
+
+    async def _check(self, uri: str, version: int) -> None:
+        doc = self.docs.get(uri)
+        if doc is None or doc.version != version:
+            return
+        path, text = doc.path, doc.text
+        loop = asyncio.get_running_loop()
+        try:
+            comp = await loop.run_in_executor(self._compiler, compile_document, path, text)
+        except Exception as exc:  # noqa: BLE001
+            self.log_error("check", exc)
+            return
+        doc = self.docs.get(uri)
+        if doc is None or doc.version != version or doc.text != text:
+            return          # edited meanwhile: the newer check will publish
+        doc.set_compiled(comp)
+        self.publish(uri)
 
     # ------------------------------------------------------------------ answers
     def symbol_at(self, doc: Document, pos: T.Position) -> tuple[Index, Symbol | None,
@@ -249,9 +291,20 @@ def _version() -> str:
         return "0"
 
 
+def warm_up() -> None:
+    """Build both Lark parsers (a few hundred ms) before the first request needs them."""
+    compile_document("<warm-up>", "const a = 1")
+    complete.complete("if ", 3, None, "<warm-up>")
+
+
 def build_server(debounce_s: float = 0.2) -> FbdslServer:
     """The server with every feature registered (not started)."""
     server = FbdslServer(debounce_s)
+
+    @server.feature(T.INITIALIZED)
+    @guarded()
+    def initialized(ls: FbdslServer, params: T.InitializedParams) -> None:
+        warm_up()
 
     @server.feature(T.TEXT_DOCUMENT_DID_OPEN)
     @guarded()
@@ -259,7 +312,7 @@ def build_server(debounce_s: float = 0.2) -> FbdslServer:
         td = params.text_document
         doc = Document(td.uri, display_path(td.uri), td.text, td.version, ls.encoding())
         ls.docs[td.uri] = doc
-        ls.publish(td.uri)
+        ls.schedule(doc, delay=0.0)
 
     @server.feature(T.TEXT_DOCUMENT_DID_CHANGE)
     @guarded()
@@ -286,9 +339,7 @@ def build_server(debounce_s: float = 0.2) -> FbdslServer:
         doc = ls.docs.get(params.text_document.uri)
         if doc is not None:
             doc.update(doc.text, doc.version)   # included files may have changed on disk
-            if doc.timer is not None:
-                doc.timer.cancel()
-            ls.publish(doc.uri)
+            ls.schedule(doc, delay=0.0)
 
     @server.feature(T.TEXT_DOCUMENT_DID_CLOSE)
     @guarded()

@@ -1,5 +1,6 @@
-"""A minimal LSP client for tests: starts ``fbdsl lsp`` as a subprocess and speaks JSON-RPC
-over its stdin/stdout (Content-Length framing), as an editor does."""
+"""A minimal LSP client (for the tests and ``fbdsl bench``): starts ``fbdsl lsp`` as a
+subprocess and speaks JSON-RPC over its stdin/stdout (Content-Length framing), as an editor
+does.  Needs nothing beyond the standard library."""
 
 from __future__ import annotations
 
@@ -15,6 +16,8 @@ from typing import Any
 
 
 class Client:
+    """One server process and the messages it sent."""
+
     def __init__(self, cwd: Path, debounce_ms: float = 50.0):
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "fbdsl.cli", "lsp", "--debounce", str(debounce_ms)],
