@@ -32,7 +32,15 @@ def bench():
 
 def test_json_shape(bench):
     doc, _ = bench
-    assert set(doc) == {"eval", "latency_us", "c_instructions_per_step", "compile_s", "sim"}
+    assert set(doc) == {"eval", "latency_us", "c_instructions_per_step", "compile_s", "sim",
+                        "lsp_ms"}
+    lsp = doc["lsp_ms"]
+    if lsp is not None:
+        assert _number_or_null(lsp["check_ms"]) and lsp["check_ms"] is not None
+        for key in ("warm", "after_edit"):
+            assert set(lsp[key]) == {"hover", "definition", "references", "completion",
+                                     "documentSymbol"}
+            assert all(0 < v["median"] <= v["max"] for v in lsp[key].values())
     assert set(doc["eval"]) == {"ref", "numpy", "c"}
     for rates in doc["eval"].values():
         assert set(rates) == set(SIZES)
@@ -51,7 +59,7 @@ def test_every_null_has_a_reason(bench):
     reasons = [line for line in err.splitlines() if line.startswith("fbdsl bench: ")]
     nulls = [v for rates in doc["eval"].values() for v in rates.values() if v is None]
     nulls += [v for v in (*doc["latency_us"].values(), doc["c_instructions_per_step"],
-                          doc["compile_s"], *doc["sim"].values()) if v is None]
+                          doc["compile_s"], *doc["sim"].values(), doc["lsp_ms"]) if v is None]
     assert len(reasons) >= len(nulls)
     if doc["eval"]["ref"]["1000000"] is None:        # quick mode skips the slow reference
         assert any("ref at N=1000000" in r for r in reasons)

@@ -179,6 +179,20 @@ def batch_sim_rate(ctl: ir.Controller, robots: int, scenario: str = "static",
     return sum(r.metrics["time_s"] for r in results) / wall, ""
 
 
+def lsp_figures(rules: Path, quick: bool = False) -> tuple[dict[str, Any] | None, str]:
+    """``fbdsl lsp`` answer times in ms for the improved fuzzy navigator's file (the size
+    the issue names) next to ``rules``, over a real stdio pipe (or why not)."""
+    import importlib.util
+
+    if importlib.util.find_spec("pygls") is None:
+        return None, ("pygls is not installed: no language-server figures (pip install "
+                      "'fbdsl[lsp]')")
+    from fbdsl.lsp.bench import lsp_latency
+
+    target = rules.parent / "improved_fuzzy.rules"
+    return lsp_latency(target if target.is_file() else rules, rounds=5 if quick else 20), ""
+
+
 def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = None
         ) -> dict[str, Any]:
     """Measure everything; returns the ``--json`` document."""
@@ -260,6 +274,13 @@ def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = No
         rate = None
         why("batched simulation: C backend unavailable")
     result["sim"]["batch_robot_s_per_wall_s"] = rate
+    lsp, reason = lsp_figures(rules, quick)
+    if lsp is None:
+        why(reason)
+    else:
+        say(f"lsp {lsp['file']}: check {lsp['check_ms']:.0f} ms, hover after an edit "
+            f"{lsp['after_edit']['hover']['median']:.0f} ms")
+    result["lsp_ms"] = lsp
     return result
 
 
@@ -283,6 +304,19 @@ def table(result: dict[str, Any]) -> str:
         f"{b} {f(sim.get(b), '{:.1f}')}" for b in ("numpy", "c")))
     lines.append(f"batched simulation: {f(sim.get('batch_robot_s_per_wall_s'))} robot-s per "
                  "wall s")
+    lines += lsp_rows(result.get("lsp_ms"))
     return "\n".join(lines)
+
+
+def lsp_rows(lsp: dict[str, Any] | None) -> list[str]:
+    """The language server's rows of the table (ms, median / max over the positions)."""
+    if lsp is None:
+        return ["language server: n/a"]
+    rows = [(f"language server on {lsp['file']} ({lsp['lines']} lines), ms median / max: "
+             f"check {lsp['check_ms']:.0f}")]
+    for key, what in (("warm", "unchanged text"), ("after_edit", "right after an edit")):
+        rows.append(f"  {what:<20} " + ", ".join(
+            f"{k} {v['median']:.0f}/{v['max']:.0f}" for k, v in lsp[key].items()))
+    return rows
 
 
