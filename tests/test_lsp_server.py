@@ -396,11 +396,16 @@ def test_fuzzed_edits_never_break_the_server(client):
     uri = path.as_uri()
     client.open(uri, source)
     client.diagnostics(uri)
-    sources = [p.read_text() for p in EXAMPLE_FILES]
+    sources = [p.read_text() for p in EXAMPLE_FILES + BROKEN_FILES]
     version = 1
-    for _ in range(60):
+    for k in range(80):
         version += 1
-        text = _mutate(rng, rng.choice(sources))
+        if k % 10 == 9:             # character soup, any code point but surrogates
+            text = "".join(chr(rng.choice([rng.randrange(32, 127), rng.randrange(0x10FFFF)]))
+                           for _ in range(rng.randrange(300)))
+            text = text.encode("utf-8", "replace").decode("utf-8", "replace")
+        else:
+            text = _mutate(rng, rng.choice(sources))
         client.change(uri, text, version)
         lines = text.split("\n")
         line = rng.randrange(len(lines) + 2)

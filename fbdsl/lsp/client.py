@@ -26,6 +26,7 @@ class Client:
         self.next_id = 0
         self.responses: dict[int, dict] = {}
         self.notifications: queue.Queue[dict] = queue.Queue()
+        self.published: list[tuple[str, int | None]] = []   # (uri, version) of every publish
         self.lock = threading.Condition()
         self.reader = threading.Thread(target=self._read, daemon=True)
         self.reader.start()
@@ -56,6 +57,9 @@ class Client:
             elif "method" in msg and "id" in msg:     # a request from the server
                 self._send({"jsonrpc": "2.0", "id": msg["id"], "result": None})
             else:
+                if msg.get("method") == "textDocument/publishDiagnostics":
+                    p = msg.get("params", {})
+                    self.published.append((p.get("uri"), p.get("version")))
                 self.notifications.put(msg)
 
     def _send(self, msg: dict) -> None:

@@ -292,7 +292,9 @@ def _version() -> str:
 
 
 def warm_up() -> None:
-    """Build both Lark parsers (a few hundred ms) before the first request needs them."""
+    """Build both Lark parsers and their lexers' scanners (a few hundred ms) before the
+    first request needs them, and before the check thread and the event loop share them
+    (Lark builds a lexer's scanner on first use; after that, parsing only reads it)."""
     compile_document("<warm-up>", "const a = 1")
     complete.complete("if ", 3, None, "<warm-up>")
 
@@ -300,11 +302,6 @@ def warm_up() -> None:
 def build_server(debounce_s: float = 0.2) -> FbdslServer:
     """The server with every feature registered (not started)."""
     server = FbdslServer(debounce_s)
-
-    @server.feature(T.INITIALIZED)
-    @guarded()
-    def initialized(ls: FbdslServer, params: T.InitializedParams) -> None:
-        warm_up()
 
     @server.feature(T.TEXT_DOCUMENT_DID_OPEN)
     @guarded()
@@ -458,4 +455,5 @@ def _symbol(ls: FbdslServer, doc: Document, s: symbols.Outline) -> T.DocumentSym
 def serve(debounce_s: float = 0.2) -> None:
     """Run the server on stdin/stdout until the client exits."""
     logging.basicConfig(level=logging.WARNING)
+    warm_up()
     build_server(debounce_s).start_io()
