@@ -188,6 +188,21 @@ def test_included_file_error_is_reported_at_the_include(client, tmp_path):
     assert related["range"]["start"] == {"line": 1, "character": 10}
 
 
+def test_saving_an_included_file_rechecks_the_includer(client, tmp_path):
+    part = tmp_path / "part.inc"
+    part.write_text("const b = nope\n")
+    main = tmp_path / "main.rules"
+    text = ('input x in [0, 1] { A = triangle(0, 0.5, 1) }\ninclude "part.inc"\n'
+            'output o in [0, 1] { P = triangle(0, 0.5, 1) }\nif x is A then o is P\n')
+    main.write_text(text)
+    client.open(main.as_uri(), text)
+    assert len(client.diagnostics(main.as_uri())) == 1
+    client.open(part.as_uri(), part.read_text())
+    part.write_text("const b = 1\n")              # the editor saved the fix
+    client.notify("textDocument/didSave", {"textDocument": {"uri": part.as_uri()}})
+    assert client.diagnostics(main.as_uri()) == []
+
+
 def test_change_rechecks_the_new_text(client, tmp_path):
     path = tmp_path / "edit.rules"
     good = SMALL

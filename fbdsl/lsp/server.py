@@ -337,6 +337,10 @@ def build_server(debounce_s: float = 0.2) -> FbdslServer:
         if doc is not None:
             doc.update(doc.text, doc.version)   # included files may have changed on disk
             ls.schedule(doc, delay=0.0)
+        for other in list(ls.docs.values()):    # files that include or use the saved one
+            if other.uri != params.text_document.uri:
+                other.update(other.text, other.version)
+                ls.schedule(other)
 
     @server.feature(T.TEXT_DOCUMENT_DID_CLOSE)
     @guarded()
@@ -373,7 +377,10 @@ def build_server(debounce_s: float = 0.2) -> FbdslServer:
         found = ls.symbol_at(doc, params.position) if doc is not None else None
         if found is None or found[1] is None:
             return []
-        return [ls.location(doc, found[1].span)]
+        sym = found[1]
+        if sym.kind == "file" and not os.path.isfile(sym.span.file):
+            return []
+        return [ls.location(doc, sym.span)]
 
     @server.feature(T.TEXT_DOCUMENT_REFERENCES)
     @guarded(list)
