@@ -43,7 +43,8 @@ def lsp_latency(rules: Path, rounds: int = 20) -> dict[str, Any]:
     re-indexing it; median of 5).
     ``warm``: each request kind on an unchanged document (median, max over ``rounds``
     positions).  ``after_edit``: the same requests sent straight after a didChange, so the
-    answer includes re-indexing (and compiling, for hover) the new text.
+    answer includes re-indexing the new text.  ``parse_ms``: one ``parse_text`` of the file
+    in this process (best of 5), to read the others against on a busy machine.
     """
     text = rules.read_text(encoding="utf-8")
     positions = _positions(text)
@@ -82,9 +83,16 @@ def lsp_latency(rules: Path, rounds: int = 20) -> dict[str, Any]:
         finally:
             client.close()
     lines = text.count("\n") + 1
+    from fbdsl.lang.parse import parse_text
+
+    parses = []
+    for _ in range(5):      # calibration: how fast this machine parses the file right now
+        t0 = time.perf_counter()
+        parse_text(text, str(rules))
+        parses.append((time.perf_counter() - t0) * 1e3)
 
     def summary(d: dict[str, list[float]]) -> dict[str, dict[str, float]]:
         return {k: {"median": statistics.median(v), "max": max(v)} for k, v in d.items()}
 
-    return {"file": str(rules), "lines": lines, "check_ms": check_ms, "warm": summary(warm),
-            "after_edit": summary(cold)}
+    return {"file": str(rules), "lines": lines, "check_ms": check_ms,
+            "parse_ms": min(parses), "warm": summary(warm), "after_edit": summary(cold)}

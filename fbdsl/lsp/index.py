@@ -144,12 +144,20 @@ def resolve_path(parent: str, rel: str) -> str:
     return os.path.normpath(os.path.join(base, rel))
 
 
+_FIELDS: dict[type, tuple[str, ...]] = {}
+
+
 def _children(node: object) -> Iterator[object]:
     if isinstance(node, tuple):
         yield from node
-    elif dataclasses.is_dataclass(node) and not isinstance(node, type):
-        for f in dataclasses.fields(node):
-            yield getattr(node, f.name)
+        return
+    names = _FIELDS.get(type(node))
+    if names is None:
+        is_node = dataclasses.is_dataclass(node) and not isinstance(node, type)
+        names = tuple(f.name for f in dataclasses.fields(node)) if is_node else ()  # type: ignore[arg-type]
+        _FIELDS[type(node)] = names
+    for name in names:
+        yield getattr(node, name)
 
 
 class _Builder:
@@ -165,10 +173,10 @@ class _Builder:
         if chunks is not None:
             stmts, self.ix.broken = chunks.parse(path, text)
         else:
-            try:
-                stmts = parse_text(text, path)
-            except (FbdslError, RecursionError):
+            parsed = _parse_included(path, text)
+            if parsed is None:
                 return []
+            stmts = parsed
         self.ix.texts[path] = text
         self.ix.statements[path] = stmts
         out: list[object] = []
@@ -294,6 +302,23 @@ class _Builder:
             stack.extend(_children(n))
 
 
+_INCLUDED: dict[tuple[str, str], tuple[object, ...] | None] = {}
+_INCLUDED_MAX = 64
+
+
+def _parse_included(path: str, text: str) -> tuple[object, ...] | None:
+    """An included file's statements (None: it does not parse), cached by its text."""
+    key = (path, text)
+    if key not in _INCLUDED:
+        try:
+            _INCLUDED[key] = tuple(parse_text(text, path))
+        except (FbdslError, RecursionError):
+            _INCLUDED[key] = None
+        while len(_INCLUDED) > _INCLUDED_MAX:
+            _INCLUDED.pop(next(iter(_INCLUDED)))
+    return _INCLUDED[key]
+
+
 def _read_included(path: str) -> str | None:
     try:
         p = Path(path)
@@ -318,25 +343,24 @@ class ChunkCache:
 
     def parse(self, path: str, text: str) -> tuple[tuple[object, ...], int]:
         """The statements of ``text`` that parse, and how many chunks did not."""
-        from fbdsl.lsp.tokens import tokenize
+        from fbdsl.lsp.tokens import keyword_starts
         from fbdsl.lsp.words import statement_keywords
 
-        heads = statement_keywords()
-        starts = [t for t in tokenize(text) if t.kind == "word" and t.text in heads]
+        starts = keyword_starts(text, statement_keywords())
         current: dict[tuple[int, int, str], tuple[object, ...] | None] = {}
         out: list[object] = []
         broken = 0
-        if not _blank(text[:starts[0].offset] if starts else text):
+        if not _blank(text[:starts[0][0]] if starts else text):
             broken += 1      # text before the first statement
-        for k, tok in enumerate(starts):
-            end = starts[k + 1].offset if k + 1 < len(starts) else len(text)
-            key = (tok.line, tok.col, text[tok.offset:end])
+        for k, (offset, line, col) in enumerate(starts):
+            end = starts[k + 1][0] if k + 1 < len(starts) else len(text)
+            key = (line, col, text[offset:end])
             if key in current:
                 stmts = current[key]
             elif key in self.previous:
                 stmts = self.previous[key]
             else:
-                padded = "\n" * (tok.line - 1) + " " * (tok.col - 1) + key[2]
+                padded = "\n" * (line - 1) + " " * (col - 1) + key[2]
                 try:
                     stmts = tuple(parse_text(padded, path))
                 except (FbdslError, RecursionError):

@@ -56,3 +56,35 @@ def file_references(text: str) -> list[tuple[str, str, tuple[int, int, int, int]
                         (first.line, first.col, tok.line, tok.col + len(tok.text))))
         prev = tok
     return out
+
+
+def keyword_starts(text: str, keywords: frozenset[str]) -> list[tuple[int, int, int]]:
+    """``(offset, line, col)`` of every occurrence of one of ``keywords`` as a word outside
+    comments and strings (a faster :func:`tokenize` for just these words)."""
+    rx = _keyword_regex(keywords)
+    out = []
+    line, line_start, last = 1, 0, 0
+    for m in rx.finditer(text):
+        if m.lastgroup != "kw":
+            continue
+        pos = m.start()
+        nl = text.count("\n", last, pos)
+        if nl:
+            line += nl
+            line_start = text.rfind("\n", last, pos) + 1
+        last = pos
+        out.append((pos, line, pos - line_start + 1))
+    return out
+
+
+_KEYWORD_RX: dict[frozenset[str], re.Pattern[str]] = {}
+
+
+def _keyword_regex(keywords: frozenset[str]) -> re.Pattern[str]:
+    rx = _KEYWORD_RX.get(keywords)
+    if rx is None:
+        words = "|".join(sorted(keywords, key=lambda w: (-len(w), w)))
+        rx = re.compile(r'"[^"\n]*"?|#[^\n]*|[A-Za-z_0-9]*[0-9_][A-Za-z_0-9]*'
+                        rf"|(?<![A-Za-z_0-9])(?P<kw>{words})(?![A-Za-z_0-9])")
+        _KEYWORD_RX[keywords] = rx
+    return rx

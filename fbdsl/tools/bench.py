@@ -314,7 +314,7 @@ def lsp_rows(lsp: dict[str, Any] | None) -> list[str]:
     if lsp is None:
         return ["language server: n/a"]
     rows = [(f"language server on {lsp['file']} ({lsp['lines']} lines), ms median / max: "
-             f"check {lsp['check_ms']:.0f}")]
+             f"check {lsp['check_ms']:.0f} (one parse of the file: {lsp['parse_ms']:.0f})")]
     for key, what in (("warm", "unchanged text"), ("after_edit", "right after an edit")):
         rows.append(f"  {what:<20} " + ", ".join(
             f"{k} {v['median']:.0f}/{v['max']:.0f}" for k, v in lsp[key].items()))
