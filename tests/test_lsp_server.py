@@ -261,6 +261,14 @@ def test_hover_mode_and_transition(client):
     assert "turn_go" in text and "watch-turn-go on heading" in text
     text = _hover(client, uri, _pos(source, "transition fb -> nav when goal_dist"))
     assert "fb -> nav when goal_dist < 500" in text      # vicinity folded
+    # names in a degree(...) belong to a mode's controller file
+    text = _hover(client, uri, _pos(source, "left is BLOCKED and"))
+    assert "input left = min(L4, L5)" in text and "mode `nav`" in text
+    (loc,) = _definition(client, uri, _pos(source, "BLOCKED and right"))
+    nav = RULES / "improved_fuzzy.rules"
+    assert loc["uri"] == nav.as_uri()
+    line = nav.read_text().split("\n")[loc["range"]["start"]["line"]]
+    assert line.strip().startswith("BLOCKED")
 
 
 def _definition(client, uri, pos) -> list[dict]:

@@ -7,8 +7,11 @@ transitions, from ``fbdsl explain``'s description of the machine.
 
 from __future__ import annotations
 
+import re
+
 from fbdsl import ir
 from fbdsl.diagnostics import Span
+from fbdsl.ir_text import antecedent_text, expr_text
 from fbdsl.lang import syntax as S
 from fbdsl.lsp.index import SENSORS, Index, Occurrence, Symbol, contains
 from fbdsl.lsp.words import FUNCTION_PARAMS, SHAPE_PARAMS
@@ -38,19 +41,10 @@ def set_text(fs: ir.FuzzySet) -> str:
     return f"{fs.name} = {fs.shape.value}({args}){origin}"
 
 
-def _ante(a: ir.Antecedent) -> str:
-    if isinstance(a, ir.Is):
-        return f"{a.var} is {''.join(h.value + ' ' for h in a.hedges)}{a.set}"
-    if isinstance(a, ir.Not):
-        return f"not ({_ante(a.operand)})"
-    word = " and " if isinstance(a, ir.And) else " or "
-    return "(" + word.join(_ante(o) for o in a.operands) + ")"
-
-
 def rule_text(r: ir.Rule) -> str:
     """One expanded rule as source-like text."""
     w = "" if r.weight == 1.0 else f" with {_fmt(r.weight)}"
-    return f"if {_ante(r.antecedent)} then {r.output} is {r.set}{w}"
+    return f"if {antecedent_text(r.antecedent)} then {r.output} is {r.set}{w}"
 
 
 def _variable(ctl: ir.Controller | None, name: str) -> ir.Input | ir.Output | None:
@@ -112,8 +106,8 @@ def _variable_text(ix: Index, sym: Symbol, ctl: ir.Controller | None) -> str:
         return _code([_short_source(ix, st.span)])  # type: ignore[attr-defined]
     side = f" side {var.side.value}" if var.side is not None else ""
     if isinstance(var, ir.Input):
-        derived = f" = {ix.text_of(st.expr.span)}" if isinstance(st, S.InputDecl) and \
-            st.expr is not None else ""
+        derived = f" = {expr_text(var.expr, _fmt, minimal=True)}" if var.expr is not None \
+            else ""
         head = (f"input {var.name}{side}{derived} in [{_fmt(var.lo)}, {_fmt(var.hi)}] "
                 f"nan {_fmt(var.nan_value)}")
     else:
@@ -182,7 +176,9 @@ def _mode(sym: Symbol | None, name: str, ctl: ir.Controller | None) -> str:
 def _builtin(name: str) -> str:
     if name in SHAPE_PARAMS:
         doc = " ".join((ir.Shape.__doc__ or "").split())
-        return _code([f"{name}({', '.join(SHAPE_PARAMS[name])})"]) + f"\n\n{doc}"
+        m = re.search(rf"\b{name.upper()} \(([^;]*)", doc)
+        what = f"\n\n{name.upper()} ({m.group(1).rstrip('.')}" if m else ""
+        return _code([f"{name}({', '.join(SHAPE_PARAMS[name])})"]) + what
     if name in FUNCTION_PARAMS:
         note = " (degrees)" if name in ("cos", "sin") else ""
         return _code([f"{name}({', '.join(FUNCTION_PARAMS[name])})"]) + \
@@ -192,13 +188,29 @@ def _builtin(name: str) -> str:
     return f"`{name}`"
 
 
+def _in_mode(ix: Index, ctl: ir.Controller | None, mode: str) -> tuple[Index, ir.Controller |
+                                                                      None]:
+    """The index and controller of the file mode ``mode`` uses."""
+    sub = next((i for name, i in ix.modes if name == mode), ix)
+    if ctl is None or ctl.machine is None:
+        return sub, None
+    m = next((md for md in ctl.machine.modes if md.name == mode), None)
+    return sub, m.controller if m is not None else None
+
+
 def _name(ix: Index, occ: Occurrence, ctl: ir.Controller | None, path: str) -> str | None:
     kind = occ.key[0]
-    sym = ix.symbols.get(occ.key)
+    sym, mode = ix.lookup(occ.key)
+    note = ""
+    if mode is not None:         # a name in a transition condition: a mode's controller
+        ix, ctl = _in_mode(ix, ctl, mode)
+        note = f"\n\nin the controller of mode `{mode}`"
+        if kind == "set" and sym is not None:
+            occ = Occurrence(sym.key, occ.span, occ.definition, occ.via)
     if kind == "builtin":
         return _builtin(occ.key[1])
     if kind == "set":
-        return _set(ix, occ, sym, ctl)
+        return _set(ix, occ, sym, ctl) + note
     if kind == "mode":
         return _mode(sym, occ.key[1], ctl)
     if sym is None:
@@ -220,7 +232,7 @@ def _name(ix: Index, occ: Occurrence, ctl: ir.Controller | None, path: str) -> s
                     if fs.family and fs.family.startswith(sym.name + "(")]
             if made:
                 text += "\n\ninstances\n" + _code(made)
-    return text + _where(sym, path)
+    return text + (note or _where(sym, path))
 
 
 # ----------------------------------------------------------------------------- statements

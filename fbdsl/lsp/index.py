@@ -68,6 +68,8 @@ class Index:
     occurrences: list[Occurrence] = field(default_factory=list)
     decls: dict[str, object] = field(default_factory=dict)   # global name -> statement
     broken: int = 0        # the document's statements that do not parse (left out)
+    modes: list[tuple[str, Index]] = field(default_factory=list)   # a switching file's
+    #                                      modes that use a file, each with that file's index
 
     def at(self, file: str, line: int, col: int) -> Occurrence | None:
         """The occurrence under (1-based) ``line``/``col`` of ``file``, innermost first."""
@@ -77,6 +79,20 @@ class Index:
                     best is None or _width(occ.span) <= _width(best.span)):
                 best = occ
         return best
+
+    def lookup(self, key: Key) -> tuple[Symbol | None, str | None]:
+        """The definition of ``key`` here, else (in a switching file) in the first mode's
+        controller file that defines it; and that mode's name (None: this file)."""
+        sym = self.symbols.get(key)
+        if sym is not None or key[0] not in ("name", "set"):
+            return sym, None
+        for mode, sub in self.modes:
+            found = sub.symbols.get(key)
+            if found is None and key[0] == "set":       # the owner as the mode file sees it
+                found = sub.symbols.get(("set", sub.owner(key[1]), key[2]))
+            if found is not None:
+                return found, mode
+        return None, None
 
     def references(self, key: Key) -> list[Occurrence]:
         """Every occurrence of ``key`` (its definition included), in source order."""
@@ -379,14 +395,38 @@ def _blank(text: str) -> bool:
     return all(not line.split("#")[0].strip() for line in text.split("\n"))
 
 
-def build_index(path: str, text: str, chunks: ChunkCache | None = None) -> Index:
+def build_index(path: str, text: str, chunks: ChunkCache | None = None,
+                modes: bool = True) -> Index:
     """The index of ``text`` (the document at display path ``path``).  Statements that do
     not parse are left out (``Index.broken`` counts them), as are included files that do
-    not parse."""
+    not parse.  With ``modes``, a switching file's modes' controller files are indexed too
+    (names in transition conditions are defined there)."""
     ix = Index(path)
     b = _Builder(ix)
     real = os.path.realpath(path) if not path.startswith("<") else path
     everything = b.load(path, text, (real,), chunks if chunks is not None else ChunkCache())
     b.declare(everything)
     b.refer(everything)
+    if modes:
+        for st in ix.statements.get(path, ()):
+            if isinstance(st, S.ModeDecl) and st.uses is not None:
+                sub = _mode_index(resolve_path(path, st.uses))
+                if sub is not None:
+                    ix.modes.append((st.name.text, sub))
     return ix
+
+
+_MODE_INDEXES: dict[tuple[str, str], Index] = {}
+
+
+def _mode_index(path: str) -> Index | None:
+    """The index of a file a mode uses (without its own modes), cached by its text."""
+    text = _read_included(path)
+    if text is None:
+        return None
+    key = (path, text)
+    if key not in _MODE_INDEXES:
+        _MODE_INDEXES[key] = build_index(path, text, modes=False)
+        while len(_MODE_INDEXES) > _INCLUDED_MAX:
+            _MODE_INDEXES.pop(next(iter(_MODE_INDEXES)))
+    return _MODE_INDEXES[key]

@@ -279,7 +279,7 @@ class FbdslServer(LanguageServer):
         occ = ix.at(doc.path, line, col)
         if occ is None:
             return ix, None, ()
-        return ix, ix.symbols.get(occ.key), occ.key
+        return ix, ix.lookup(occ.key)[0], occ.key
 
 
 def _version() -> str:
