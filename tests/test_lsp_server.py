@@ -374,6 +374,21 @@ def test_completion(client, tmp_path):
     assert {"crossed", "direct"} <= set(got)
 
 
+def test_completion_in_a_transition_knows_the_modes_names(client):
+    path = RULES / "koala_fb_improved.rules"
+    source = path.read_text()
+    uri = path.as_uri()
+    client.open(uri, source)
+    client.diagnostics(uri)
+    got = _labels(client, uri, source + "transition fb -> ", 50)
+    assert {"fb", "nav", "stop"} <= set(got)
+    got = _labels(client, uri, source + "transition fb -> nav when degree(left is ", 51)
+    assert {"BLOCKED", "CLEAR", "CLOSE", "OPEN"} <= set(got)      # improved_fuzzy's sets
+    got = _labels(client, uri, source + "transition fb -> nav when ", 52)
+    assert {"goal_dist", "heading", "left", "degree", "vicinity"} <= set(got)
+    client.change(uri, source, 53)
+
+
 def test_document_symbols(client, small):
     res = client.request("textDocument/documentSymbol", {"textDocument": {"uri": small}})
     names = [s["name"] for s in res]

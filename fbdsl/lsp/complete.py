@@ -106,8 +106,13 @@ def _sets(ix: Index | None, var: str) -> list[Item]:
         syms = [s for s in ix.symbols.values() if s.kind == "set" and s.owner == SENSORS]
     else:
         syms = ix.sets_of(var)
+    where = ix
+    for _, sub in ix.modes:          # a transition's degree(...): a mode's controller
+        if syms or ("name", var) in ix.symbols:
+            break
+        syms, where = sub.sets_of(var), sub
     return [Item(s.name, "set", f"set of {'the sensors' if s.owner == SENSORS else s.owner}: "
-                 f"{ix.text_of(s.statement.shape.span)}", rank=0)  # type: ignore[attr-defined]
+                 f"{where.text_of(s.statement.shape.span)}", rank=0)  # type: ignore[attr-defined]
             for s in syms]
 
 
@@ -232,7 +237,11 @@ def _context_names(toks: list[str], ix: Index | None, path: str) -> list[Item]:
         var = _set_var(toks)
         if var is not None:
             return _sets(ix, var)
-        return _names(ix, *variables) + _values(ix)
+        items = _names(ix, *variables)
+        for mode, sub in ix.modes if ix else []:       # the modes' inputs, first mode first
+            items += [Item(s.name, s.kind, f"{s.kind} of mode {mode}", rank=2)
+                      for s in sub.of_kind(*variables)]
+        return items + _values(ix)
     del path
     return []
 
