@@ -155,9 +155,10 @@ def _received(diags: list[dict]) -> list[dict]:
 
 BROKEN_FILES = sorted(BROKEN.glob("*.rules"))
 EXAMPLE_FILES = sorted(RULES.glob("*.rules"))
+MODE_FILES = sorted((ROOT / "tests" / "data" / "modes").glob("*.rules"))
 
 
-@pytest.mark.parametrize("path", BROKEN_FILES + EXAMPLE_FILES, ids=lambda p: p.name)
+@pytest.mark.parametrize("path", BROKEN_FILES + EXAMPLE_FILES + MODE_FILES, ids=lambda p: p.name)
 def test_diagnostics_equal_check(client, path):
     expected = _check_as_sent(path)
     if path.parent == BROKEN:
