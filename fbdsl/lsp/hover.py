@@ -50,10 +50,8 @@ def rule_text(r: ir.Rule) -> str:
 def _variable(ctl: ir.Controller | None, name: str) -> ir.Input | ir.Output | None:
     if ctl is None:
         return None
-    for v in (*ctl.inputs, *ctl.outputs):
-        if v.name == name:
-            return v
-    return None
+    variables: tuple[ir.Input | ir.Output, ...] = (*ctl.inputs, *ctl.outputs)
+    return next((v for v in variables if v.name == name), None)
 
 
 def _where(sym: Symbol, path: str) -> str:

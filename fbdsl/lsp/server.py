@@ -40,8 +40,9 @@ log = logging.getLogger("fbdsl.lsp")
 
 _SEVERITY = {"error": T.DiagnosticSeverity.Error, "warning": T.DiagnosticSeverity.Warning,
              "note": T.DiagnosticSeverity.Information}
-_ENCODINGS = {T.PositionEncodingKind.Utf8: UTF8, T.PositionEncodingKind.Utf16: UTF16,
-              T.PositionEncodingKind.Utf32: UTF32}
+_ENCODINGS = {str(T.PositionEncodingKind.Utf8.value): UTF8,
+              str(T.PositionEncodingKind.Utf16.value): UTF16,
+              str(T.PositionEncodingKind.Utf32.value): UTF32}
 
 
 def display_path(uri: str) -> str:
@@ -168,7 +169,7 @@ class FbdslServer(LanguageServer):
             kind = self.server_capabilities.position_encoding
         except Exception:  # noqa: BLE001 - before initialize
             kind = None
-        return _ENCODINGS.get(kind, UTF16)  # type: ignore[arg-type]
+        return _ENCODINGS.get(str(getattr(kind, "value", kind)), UTF16)
 
     def doc(self, uri: str) -> Document | None:
         return self.docs.get(uri)

@@ -32,7 +32,7 @@ def tokenize(text: str, start: int = 0, end: int | None = None) -> Iterator[Toke
     line = text.count("\n", 0, start) + 1
     line_start = text.rfind("\n", 0, start) + 1
     for m in _TOKEN.finditer(text, start, len(text) if end is None else end):
-        kind = m.lastgroup
+        kind = m.lastgroup or "op"
         if kind == "nl":
             line += 1
             line_start = m.end()
