@@ -235,6 +235,9 @@ def test_hover_sensor_shows_side_area_angle_and_folded_near(client, small):
     assert f"a_α = {a:.6g}, b_α = {b:.6g}" in text
     text = _hover(client, small, _pos(SMALL, "L0"))
     assert "a_α = 0.6, b_α = 1" in text           # omega(0) = 1
+    text = _hover(client, small, _pos(SMALL, "sensors in"))       # every sensor at once
+    assert re.search(r"L4 +left +II +α=90 +NEAR = left_shoulder\(0\.33, 0\.55\)", text)
+    assert re.search(r"R0 +right +I +α=0 +NEAR = left_shoulder\(0\.6, 1\)", text)
 
 
 def test_hover_set_constant_connect(client, small):

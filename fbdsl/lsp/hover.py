@@ -236,7 +236,28 @@ def _name(ix: Index, occ: Occurrence, ctl: ir.Controller | None, path: str) -> s
 # ----------------------------------------------------------------------------- statements
 
 
+def _sensors_table(ctl: ir.Controller | None) -> str | None:
+    """Every sensor with its side, area, angle and its sets' folded parameters."""
+    if ctl is None:
+        return None
+    lines = []
+    for inp in ctl.crisp_inputs:
+        s = inp.sensor
+        if s is None:
+            continue
+        sets = "; ".join(set_text(fs).split("   from")[0] for fs in inp.sets)
+        lines.append(f"{s.name:<4} {s.side.value:<5} {s.area.value:<3} α={_fmt(s.angle):<6} {sets}")
+    return _code(lines) if lines else None
+
+
 def _statement(ix: Index, st: object, ctl: ir.Controller | None, path: str) -> str | None:
+    name = getattr(st, "name", None)
+    if isinstance(st, S.SensorsDecl):
+        return _sensors_table(ctl)
+    if isinstance(name, S.Name) and isinstance(st, (S.SensorDecl, S.InputDecl, S.OutputDecl,
+                                                    S.Const, S.CommandDecl, S.Curve,
+                                                    S.Family)):
+        return _name(ix, Occurrence(("name", name.text), name.span, True), ctl, path)
     if isinstance(st, (S.ConnectDecl, S.RuleDecl)):
         if ctl is None:
             return None
