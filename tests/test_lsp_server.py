@@ -154,14 +154,15 @@ def _received(diags: list[dict]) -> list[dict]:
 
 
 BROKEN_FILES = sorted(BROKEN.glob("*.rules"))
+BROKEN_INCLUDES = sorted(BROKEN.glob("*.inc"))     # files the broken ones include or use
 EXAMPLE_FILES = sorted(RULES.glob("*.rules"))
 MODE_FILES = sorted((ROOT / "tests" / "data" / "modes").glob("*.rules"))
 
 
-@pytest.mark.parametrize("path", BROKEN_FILES + EXAMPLE_FILES + MODE_FILES, ids=lambda p: p.name)
+@pytest.mark.parametrize("path", BROKEN_FILES + BROKEN_INCLUDES + EXAMPLE_FILES + MODE_FILES, ids=lambda p: p.name)
 def test_diagnostics_equal_check(client, path):
     expected = _check_as_sent(path)
-    if path.parent == BROKEN:
+    if path in BROKEN_FILES:
         assert any(e["severity"] == 1 for e in expected), "a broken file without an error"
     uri = path.as_uri()
     client.open(uri, path.read_text())
