@@ -66,6 +66,8 @@ def file_uri(display: str) -> str:
 
 @dataclass
 class Document:
+    """An open document: its current text and what was computed from it."""
+
     uri: str
     path: str
     text: str
@@ -77,10 +79,8 @@ class Document:
     _indexed: bool = False
     good_index: Index | None = None
     good_controller: ir.Controller | None = None
-    good_version: int = -1
     timer: asyncio.TimerHandle | None = field(default=None, repr=False)
     chunks: ChunkCache = field(default_factory=ChunkCache, repr=False)
-    published: int = -1
 
     @property
     def lines(self) -> Lines:
@@ -104,7 +104,6 @@ class Document:
         self._compiled = comp
         if comp.controller is not None:
             self.good_controller = comp.controller
-            self.good_version = self.version
 
     def index(self) -> Index | None:
         """The index of the current text (its statements that parse); while nothing of it
@@ -228,7 +227,6 @@ class FbdslServer(LanguageServer):
         except Exception as exc:  # noqa: BLE001
             self.log_error("diagnostics", exc)
             diagnostics = []
-        doc.published = doc.version
         self.text_document_publish_diagnostics(
             T.PublishDiagnosticsParams(uri, diagnostics, version=doc.version))
 
