@@ -51,7 +51,7 @@ from fbdsl.backends.c.writer import (
     unsupported,
 )
 from fbdsl.ir import TURN_GO_STATE
-from fbdsl.ir_text import antecedent_text, expr_text
+from fbdsl.ir_text import antecedent_text
 from fbdsl.semantics import reference
 from fbdsl.semantics.machine import COMPARE, TURN, WATCH
 
@@ -343,18 +343,14 @@ class MachineWriter:
         for k, inp in enumerate(m.inputs):
             if inp.name not in used:
                 continue
-            local = f"p{k}"
             if inp.expr is None:
-                raw, doc = f"in->{self.members_in[inp.name]}", inp.name
+                raw = f"in->{self.members_in[inp.name]}"
             else:
                 bad = set(ir.expr_vars(inp.expr)) - own
                 if bad:
                     raise unsupported(f"derived input {inp.name!r} reading {sorted(bad)}")
-                raw, doc = step.expr(inp.expr), f"{inp.name} = {expr_text(inp.expr)}"
-            step.emit(f"const {self.real} {local} = fb_sanitize({raw}, "
-                      f"{self.lit(inp.nan_value)}, {self.lit(inp.lo)}, {self.lit(inp.hi)});"
-                      f"  /* {comment_text(doc)} */")
-            step.var[inp.name] = local
+                raw = step.expr(inp.expr)
+            step.sanitized(f"p{k}", inp, raw)
 
     def step_body(self) -> list[str]:
         """Emit the body of ``<name>_step``; its lines."""

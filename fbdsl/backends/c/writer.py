@@ -495,13 +495,18 @@ class StepWriter:
         for k, inp in enumerate(ctl.inputs):
             if inp.name not in used:
                 continue
-            local = f"x{k}"
             raw = (f"in->{members_in[inp.name]}" if inp.expr is None else self.expr(inp.expr))
-            doc = inp.name if inp.expr is None else f"{inp.name} = {expr_text(inp.expr)}"
-            self.emit(f"const {self.real} {local} = fb_sanitize({raw}, "
-                      f"{self.lit(inp.nan_value)}, {self.lit(inp.lo)}, {self.lit(inp.hi)});"
-                      f"  /* {comment_text(doc)} */")
-            self.var[inp.name] = local
+            self.sanitized(f"x{k}", inp, raw)
+
+    def sanitized(self, local: str, inp: ir.Input, raw: str) -> None:
+        """Emit ``const <local> = `` ``raw`` sanitized by ``inp``'s definition; from now
+        on the IR name of ``inp`` renders as ``local``."""
+        self.use("fb_sanitize")
+        doc = inp.name if inp.expr is None else f"{inp.name} = {expr_text(inp.expr)}"
+        self.emit(f"const {self.real} {local} = fb_sanitize({raw}, "
+                  f"{self.lit(inp.nan_value)}, {self.lit(inp.lo)}, {self.lit(inp.hi)});"
+                  f"  /* {comment_text(doc)} */")
+        self.var[inp.name] = local
 
     def memberships(self, wanted: set[tuple[str, str]] | None = None
                     ) -> dict[tuple[str, str], str]:

@@ -419,13 +419,8 @@ class BlockWriter:
                     first = self.names[self.ctl.crisp_inputs[0].name]
                     value = f"np.full_like({first}, {value})"
                 w.emit(f"{name} = {value}  # derived")
-            for step in self.sanitize(inp, name):
+            for step in sanitize_steps(inp, name):
                 w.emit(f"{name} = {step}")
-
-    @staticmethod
-    def sanitize(inp: ir.Input, name: str) -> list[str]:
-        """The sanitizing steps of ``inp`` (see :func:`sanitize_steps`)."""
-        return sanitize_steps(inp, name)
 
 
     def membership(self, var: str, set_name: str) -> str:
