@@ -412,3 +412,22 @@ if x is W then y is W
             got = ev.evaluate(rows)
     np.testing.assert_allclose(got["y"], ReferenceEvaluator(ctl).evaluate(rows)["y"],
                                rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["a; import os", "x-y", "caf\u00e9", "", "1st"])
+def test_numpy_rejects_names_that_are_not_identifiers(name):
+    # Names from .rules files are identifiers by the grammar; IR built any other way
+    # (an importer, the API) gets an error, never code.
+    base = compile_text(SMALL, filename="names.rules")
+    inputs = tuple(dataclasses.replace(i, name=name) if i.name == "y" else i
+                   for i in base.inputs)
+    with pytest.raises(ValueError, match="not an identifier"):
+        numpy_backend.generate(dataclasses.replace(base, inputs=inputs))
+
+
+@pytest.mark.parametrize("name", ["../escape", "a/b", "nul\x00", "x/../../y"])
+def test_numpy_write_stays_in_its_directory(name, tmp_path):
+    ctl = _renamed(compile_text(SMALL, filename="w.rules"), name)
+    with pytest.raises(ValueError, match="not a file name"):
+        numpy_backend.write(ctl, tmp_path / "out")
+    assert not any(tmp_path.rglob("*.py"))

@@ -35,7 +35,12 @@ def load(ctl: ir.Controller) -> NumpyEvaluator | NumpyMachine:
 
 
 def write(ctl: ir.Controller, out_dir: str | os.PathLike[str]) -> Path:
-    """Write ``<out_dir>/<ctl.name>.py`` atomically (untouched when unchanged)."""
-    path = Path(out_dir) / f"{ctl.name}.py"
+    """Write ``<out_dir>/<ctl.name>.py`` atomically (untouched when unchanged); a name that
+    is not a plain file name (a separator, NUL, ``..``) is a ValueError."""
+    name = f"{ctl.name}.py"
+    if "\0" in name or Path(name).name != name or os.sep in name or (
+            os.altsep and os.altsep in name):
+        raise ValueError(f"numpy backend: controller name {ctl.name!r} is not a file name")
+    path = Path(out_dir) / name
     write_atomic(path, generate(ctl))
     return path

@@ -31,6 +31,7 @@ from fbdsl.backends.numpy.writer import (
     BLOCK_ROWS,
     BlockWriter,
     Writer,
+    check_identifier,
     constant_lines,
     environment,
     exec_source,
@@ -161,6 +162,9 @@ class MachineModuleWriter:
         for mode in m.modes:
             if mode.kind not in MODE_KINDS:
                 raise unsupported(mode.kind)
+            check_identifier(mode.name, "mode")
+        for name in [i.name for i in (*m.inputs, *ctl.crisp_inputs)] + [v.name for v in m.state]:
+            check_identifier(name, "input or state")
         self.ctl, self.m = ctl, m
         self.code = Writer()
         self.own = {i.name: f"p_{i.name}" for i in m.inputs}

@@ -362,6 +362,17 @@ def sanitize_steps(inp: ir.Input, name: str) -> list[str]:
             lower(name), upper(name)]
 
 
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def check_identifier(name: str, what: str) -> None:
+    """Reject a name that is not an ASCII identifier (the IR's names are, as the grammar's
+    NAME; generated code spells them behind a prefix such as ``x_``), so no name can
+    become code whatever produced the IR."""
+    if not _IDENTIFIER.fullmatch(name):
+        raise ValueError(f"{BACKEND} backend: {what} name {name!r} is not an identifier")
+
+
 class BlockWriter:
     """Generates the block function of one controller.
 
@@ -369,6 +380,13 @@ class BlockWriter:
     when one module holds them all (a switching controller's modes)."""
 
     def __init__(self, ctl: ir.Controller, prefix: str = ""):
+        for what, names in (("input", [i.name for i in ctl.inputs]),
+                            ("output", [o.name for o in ctl.outputs]),
+                            ("command", [c.name for c in ctl.commands]),
+                            ("set", [fs.name for v in (*ctl.inputs, *ctl.outputs)
+                                     for fs in v.sets])):
+            for name in names:
+                check_identifier(name, what)
         self.ctl = ctl
         self.prefix = prefix
         self.ops = ctl.operators
