@@ -44,7 +44,7 @@ def describe(ctl: ir.Controller) -> list[str]:
             s = inp.sensor
             if s is None:
                 continue
-            pos = f"({_fmt(s.x)}, {_fmt(s.y)})" if s.x is not None else "-"
+            pos = f"({_fmt(s.x)}, {_fmt(s.y)})" if s.x is not None and s.y is not None else "-"
             sets = "; ".join(_set(fs) for fs in inp.sets)
             lines.append(f"  {s.name:<6} {s.side.value:<5} {s.area.value:<3} alpha={_fmt(s.angle):<6}"
                          f" theta={_fmt(s.theta):<7} at {pos:<14} {sets}")

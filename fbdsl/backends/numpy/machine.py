@@ -508,11 +508,11 @@ class NumpyMachine:
         self._step = self.namespace["step"]
 
     def new_state(self, n: int = 1) -> dict[str, np.ndarray]:
-        return self._new_state(n)  # type: ignore[operator, no-any-return]
+        return self._new_state(n)  # type: ignore[operator]
 
     def step(self, state: dict[str, np.ndarray],
              inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
-        return self._step(state, inputs)  # type: ignore[operator, no-any-return]
+        return self._step(state, inputs)  # type: ignore[operator]
 
     def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
         raise TypeError(f"controller '{self.controller.name}' has modes (state): use "

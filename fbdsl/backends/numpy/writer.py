@@ -383,8 +383,8 @@ class BlockWriter:
         for what, names in (("input", [i.name for i in ctl.inputs]),
                             ("output", [o.name for o in ctl.outputs]),
                             ("command", [c.name for c in ctl.commands]),
-                            ("set", [fs.name for v in (*ctl.inputs, *ctl.outputs)
-                                     for fs in v.sets])):
+                            ("set", [fs.name for i in ctl.inputs for fs in i.sets]
+                             + [fs.name for o in ctl.outputs for fs in o.sets])):
             for name in names:
                 check_identifier(name, what)
         self.ctl = ctl
