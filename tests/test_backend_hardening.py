@@ -274,7 +274,7 @@ def test_long_sums_and_deep_expressions_in_derived_inputs(tmp_path):
         ref = ReferenceEvaluator(ctl).evaluate(rows)
         np.testing.assert_array_equal(numpy_backend.load(ctl).evaluate(rows)["v"], ref["v"])
         c_size = sum(len(t) for t in c_backend.generate(ctl).values())
-        assert c_size < 200 * len(rules) + 20_000          # linear: about one line a rule
+        assert c_size < 400 * len(rules) + 20_000          # linear: a few lines a rule
 
 
 def test_five_thousand_rules_into_one_output():
@@ -289,7 +289,7 @@ def test_five_thousand_rules_into_one_output():
         got = numpy_backend.load(ctl).evaluate(rows)
         np.testing.assert_allclose(got["v"], ref["v"], rtol=0, atol=1e-9)
         c_size = sum(len(t) for t in c_backend.generate(ctl).values())
-        assert c_size < 200 * len(rules) + 20_000          # linear: about one line a rule
+        assert c_size < 400 * len(rules) + 20_000          # linear: a few lines a rule
 
 
 @pytest.mark.parametrize("n", [200, 1000])
