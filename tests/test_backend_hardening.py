@@ -132,7 +132,7 @@ def test_hostile_controller_name_never_becomes_python(name):
 
 
 @pytest.mark.parametrize("name", HOSTILE[:6], ids=range(6))
-def test_hostile_names_in_a_switching_module(name):
+def test_hostile_names_in_a_switching_module(name, tmp_path):
     base = compile_text((MODES / "switch.rules").read_text(),
                         filename=str(MODES / "switch.rules"))
     m = base.machine
@@ -148,6 +148,8 @@ def test_hostile_names_in_a_switching_module(name):
     finally:
         if hasattr(builtins, "FBDSL_PWNED"):
             delattr(builtins, "FBDSL_PWNED")
+    proc = _compile_c(c_backend.generate(ctl), tmp_path, WARNINGS)
+    assert proc.returncode == 0, proc.stderr
 
 
 def test_hostile_names_never_become_c(tmp_path):
