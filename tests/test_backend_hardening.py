@@ -275,8 +275,7 @@ def test_long_sums_and_deep_expressions_in_derived_inputs(tmp_path):
         rows = _rows(ctl)
         ref = ReferenceEvaluator(ctl).evaluate(rows)
         np.testing.assert_array_equal(numpy_backend.load(ctl).evaluate(rows)["v"], ref["v"])
-        c_size = sum(len(t) for t in c_backend.generate(ctl).values())
-        assert c_size < 400 * len(rules) + 20_000          # linear: a few lines a rule
+        np.testing.assert_array_equal(cbuild.load(ctl).evaluate(rows)["v"], ref["v"])
 
 
 def test_five_thousand_rules_into_one_output():

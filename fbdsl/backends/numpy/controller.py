@@ -74,7 +74,7 @@ def module(ctl: ir.Controller) -> ControllerModule:
         results=repr(tuple(ctl.result_names)),
         rows=block.block_rows(),
         constants=constant_lines(block.constants),
-        helpers=module_helpers(code.lines + block.constants),
+        helpers=module_helpers(block.helpers),
         params=", ".join(block.names[i.name] for i in ctl.crisp_inputs),
         body=code.lines,
     )

@@ -93,6 +93,7 @@ class ModeBlock:
     lines: list[str] = field(default_factory=list)
     reads_lines: list[str] = field(default_factory=list)
     constants: list[str] = field(default_factory=list)
+    helpers: set[str] = field(default_factory=set)
     results: dict[str, int] = field(default_factory=dict)
     reads: dict[object, int] = field(default_factory=dict)
 
@@ -202,6 +203,7 @@ class MachineModuleWriter:
             *writer.code.lines,
         ]
         blk.constants = writer.constants
+        blk.helpers = set(writer.helpers)
         blk.results = {name: k for k, name in enumerate(sub.result_names)}
         blk.reads = {key: k for k, key in enumerate(wanted)}
         if wanted:   # the cheap twin: only sanitized inputs and degrees, same operations
@@ -210,6 +212,7 @@ class MachineModuleWriter:
                 twin.inputs()
                 values = _emit_reads(twin, wanted)
                 twin.code.emit(f"return ({', '.join(values)}{',' if len(values) == 1 else ''})")
+            blk.helpers |= twin.helpers
             blk.reads_lines = [
                 f"def _reads_{mode.name}({', '.join(params)}):",
                 (f'    """Mode \'{mode.name}\': only what the conditions read (as '
@@ -480,8 +483,7 @@ def module(ctl: ir.Controller) -> MachineModule:
                  f"{',' if len(m.state) == 1 else ''})"),
         modes=repr(tuple(md.name for md in m.modes)),
         constants=constant_lines(constants),
-        helpers=module_helpers([line for b in blocks
-                                for line in b.lines + b.reads_lines + b.constants]),
+        helpers=module_helpers(set().union(*(b.helpers for b in blocks))),
         functions=functions,
         state_names=[v.name for v in m.state],
         input_names=[i.name for i in ctl.crisp_inputs],

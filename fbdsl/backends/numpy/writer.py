@@ -174,6 +174,9 @@ def _points(x: str, p: tuple[float, ...]) -> str:
     return f"_points({x}, ({xs},), ({ys},))"
 
 
+#: What a shape's rendering calls besides NumPy (module helpers, see MODULE_HELPERS).
+SHAPE_HELPERS: dict[ir.Shape, tuple[str, ...]] = {ir.Shape.POINTS: ("_points",)}
+
 SHAPES: dict[ir.Shape, Callable[[str, tuple[float, ...]], str]] = {
     ir.Shape.TRIANGLE: _triangle,
     ir.Shape.TRAPEZOID: _trapezoid,
@@ -395,7 +398,12 @@ class BlockWriter:
         self.names.update({o.name: f"y_{o.name}" for o in ctl.outputs})
         self.memberships: dict[tuple[str, str], str] = {}
         self.constants: list[str] = []   # module-level lines (sample grids)
+        self.helpers: set[str] = set()   # module helpers the code calls (MODULE_HELPERS)
         self.grids: dict[tuple[str, str], str] = {}
+
+    def require(self, helpers: tuple[str, ...]) -> None:
+        """Record module helpers the generated code calls (merged by module_helpers)."""
+        self.helpers.update(helpers)
 
     def body(self) -> list[str]:
         """Emit the whole evaluation (inputs, rules, outputs, commands); return the names
@@ -450,6 +458,7 @@ class BlockWriter:
                 raise unsupported(fs)
             name = f"mu{len(self.memberships)}"
             self.memberships[key] = name
+            self.require(SHAPE_HELPERS.get(fs.shape, ()))
             self.code.emit(f"{name} = {SHAPES[fs.shape](self.names[var], fs.params)}"
                         f"  # {var} is {set_name}")
         return self.memberships[key]
@@ -538,6 +547,7 @@ class BlockWriter:
             key = (out.name, fs.name)
             if key not in self.grids:
                 self.grids[key] = g = f"G{self.prefix}{len(self.grids)}"
+                self.require(SHAPE_HELPERS.get(fs.shape, ()))
                 self.constants.append(f"{g} = {SHAPES[fs.shape](xs, fs.params)}"
                                       f"  # {out.name} is {fs.name}")
             g = self.grids[key]
@@ -582,6 +592,7 @@ def _centroid(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet,
             if piece[2] == piece[3] == 0.0:
                 continue   # min(w, 0) = 0 for w >= 0 (weights and degrees are in [0, 1])
             a, m = code.fresh("ca"), code.fresh("cm")
+            block.require(("_clipped",))
             code.emit(f"{a}, {m} = _clipped({d}, {', '.join(lit(v) for v in piece)})")
             areas.append(a)
             moments.append(m)
@@ -686,19 +697,19 @@ def environment() -> jinja2.Environment:
 
 
 #: Run-time helpers a generated module may need: name -> template (emitted in this order,
-#: only when the generated code calls ``<name>(``).
+#: only when a writer required it).
 MODULE_HELPERS: dict[str, str] = {
     "_clipped": "clipped.py.j2",
     "_points": "points.py.j2",
 }
 
 
-def module_helpers(lines: list[str]) -> list[str]:
-    """The source of the helpers the generated ``lines`` call, in MODULE_HELPERS order."""
-    called = [name for name in MODULE_HELPERS
-              if any(f"{name}(" in line for line in lines)]
+def module_helpers(required: set[str]) -> list[str]:
+    """The source of the helpers ``required`` (by every writer of the module, merged), in
+    MODULE_HELPERS order: the one place what generated code needs is put together."""
     env = environment()
-    return [env.get_template(MODULE_HELPERS[name]).render().strip("\n") for name in called]
+    return [env.get_template(MODULE_HELPERS[name]).render().strip("\n")
+            for name in MODULE_HELPERS if name in required]
 
 
 def constant_lines(constants: list[str]) -> list[str]:
