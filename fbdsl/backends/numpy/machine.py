@@ -31,6 +31,7 @@ from fbdsl.backends.numpy.writer import (
     BLOCK_ROWS,
     BlockWriter,
     Writer,
+    check_identifier,
     constant_lines,
     environment,
     exec_source,
@@ -92,6 +93,7 @@ class ModeBlock:
     lines: list[str] = field(default_factory=list)
     reads_lines: list[str] = field(default_factory=list)
     constants: list[str] = field(default_factory=list)
+    helpers: set[str] = field(default_factory=set)
     results: dict[str, int] = field(default_factory=dict)
     reads: dict[object, int] = field(default_factory=dict)
 
@@ -161,6 +163,9 @@ class MachineModuleWriter:
         for mode in m.modes:
             if mode.kind not in MODE_KINDS:
                 raise unsupported(mode.kind)
+            check_identifier(mode.name, "mode")
+        for name in [i.name for i in (*m.inputs, *ctl.crisp_inputs)] + [v.name for v in m.state]:
+            check_identifier(name, "input or state")
         self.ctl, self.m = ctl, m
         self.code = Writer()
         self.own = {i.name: f"p_{i.name}" for i in m.inputs}
@@ -198,6 +203,7 @@ class MachineModuleWriter:
             *writer.code.lines,
         ]
         blk.constants = writer.constants
+        blk.helpers = set(writer.helpers)
         blk.results = {name: k for k, name in enumerate(sub.result_names)}
         blk.reads = {key: k for k, key in enumerate(wanted)}
         if wanted:   # the cheap twin: only sanitized inputs and degrees, same operations
@@ -206,6 +212,7 @@ class MachineModuleWriter:
                 twin.inputs()
                 values = _emit_reads(twin, wanted)
                 twin.code.emit(f"return ({', '.join(values)}{',' if len(values) == 1 else ''})")
+            blk.helpers |= twin.helpers
             blk.reads_lines = [
                 f"def _reads_{mode.name}({', '.join(params)}):",
                 (f'    """Mode \'{mode.name}\': only what the conditions read (as '
@@ -476,8 +483,7 @@ def module(ctl: ir.Controller) -> MachineModule:
                  f"{',' if len(m.state) == 1 else ''})"),
         modes=repr(tuple(md.name for md in m.modes)),
         constants=constant_lines(constants),
-        helpers=module_helpers([line for b in blocks
-                                for line in b.lines + b.reads_lines + b.constants]),
+        helpers=module_helpers(set().union(*(b.helpers for b in blocks))),
         functions=functions,
         state_names=[v.name for v in m.state],
         input_names=[i.name for i in ctl.crisp_inputs],
@@ -504,11 +510,11 @@ class NumpyMachine:
         self._step = self.namespace["step"]
 
     def new_state(self, n: int = 1) -> dict[str, np.ndarray]:
-        return self._new_state(n)  # type: ignore[operator, no-any-return]
+        return self._new_state(n)  # type: ignore[operator]
 
     def step(self, state: dict[str, np.ndarray],
              inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
-        return self._step(state, inputs)  # type: ignore[operator, no-any-return]
+        return self._step(state, inputs)  # type: ignore[operator]
 
     def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
         raise TypeError(f"controller '{self.controller.name}' has modes (state): use "
