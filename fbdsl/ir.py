@@ -22,6 +22,17 @@ class Shape(Enum):
     TRIANGLE (a, b, c); TRAPEZOID (a, b, c, d); LEFT_SHOULDER (a, b): 1 up to a, 0 from b;
     RIGHT_SHOULDER (a, b): 0 up to a, 1 from b; RECTANGLE (a, b); GAUSSIAN (mean, sigma);
     SINGLETON (v,); POINTS (x0, y0, x1, y1, ...): piecewise linear, constant beyond the ends.
+
+    Smooth shapes, with fuzzylite's parameter order and definitions (reference item 3):
+    BELL (center, width, slope); COSINE (center, width); CONCAVE (inflection, end);
+    PI_SHAPE (bottom_left, top_left, top_right, bottom_right); SIGMOID (inflection, slope);
+    SIGMOID_DIFFERENCE and SIGMOID_PRODUCT (left, rising, falling, right); SPIKE (center,
+    width); S_SHAPE and Z_SHAPE (start, end); ARC (start, end); SEMI_ELLIPSE (start, end);
+    GAUSSIAN_PRODUCT (mean_a, sigma_a, mean_b, sigma_b).
+
+    Takagi-Sugeno consequents (output sets of a weighted defuzzifier only): CONSTANT (v,);
+    LINEAR (c_1, ..., c_n, k) with ``FuzzySet.vars`` naming the n inputs: the value
+    ``k + sum(c_i * x_i)`` over the inputs' values.
     """
 
     TRIANGLE = "triangle"
@@ -32,6 +43,21 @@ class Shape(Enum):
     GAUSSIAN = "gaussian"
     SINGLETON = "singleton"
     POINTS = "points"
+    BELL = "bell"
+    COSINE = "cosine"
+    CONCAVE = "concave"
+    PI_SHAPE = "pi_shape"
+    SIGMOID = "sigmoid"
+    SIGMOID_DIFFERENCE = "sigmoid_difference"
+    SIGMOID_PRODUCT = "sigmoid_product"
+    SPIKE = "spike"
+    S_SHAPE = "s_shape"
+    Z_SHAPE = "z_shape"
+    ARC = "arc"
+    SEMI_ELLIPSE = "semi_ellipse"
+    GAUSSIAN_PRODUCT = "gaussian_product"
+    CONSTANT = "constant"
+    LINEAR = "linear"
 
 
 PIECEWISE_LINEAR = frozenset(
@@ -39,25 +65,54 @@ PIECEWISE_LINEAR = frozenset(
      Shape.RECTANGLE, Shape.POINTS}
 )
 
+#: Consequents that are values, not fuzzy sets (Takagi-Sugeno).
+TAKAGI_SUGENO = frozenset({Shape.CONSTANT, Shape.LINEAR})
+
+#: Shapes whose area and moment have a closed form (``setmath.area_moment``).
+CLOSED_FORM_AREA = PIECEWISE_LINEAR | {Shape.GAUSSIAN, Shape.SINGLETON}
+
 
 class Hedge(Enum):
     VERY = "very"          # mu ** 2
     SOMEWHAT = "somewhat"  # sqrt(mu)
+    EXTREMELY = "extremely"  # 2 mu**2 if mu <= 0.5 else 1 - 2 (1 - mu)**2
+    SELDOM = "seldom"      # sqrt(mu / 2) if mu <= 0.5 else 1 - sqrt((1 - mu) / 2)
+
+
+# The t-norms (conjunction, implication) and s-norms (disjunction, aggregation) share their
+# values' spelling; each enum lists the ones that make sense in its place.  Formulas: the
+# reference interpreter's T_NORMS and S_NORMS.
 
 
 class AndOp(Enum):
     MIN = "min"
     PRODUCT = "product"
+    BOUNDED_DIFFERENCE = "bounded_difference"  # max(0, a + b - 1)
+    DRASTIC = "drastic"    # min(a, b) if max(a, b) == 1 else 0
+    EINSTEIN = "einstein"  # a*b / (2 - (a + b - a*b))
+    HAMACHER = "hamacher"  # a*b / (a + b - a*b), 0 if a + b == 0
+    NILPOTENT = "nilpotent"  # min(a, b) if a + b > 1 else 0
 
 
 class OrOp(Enum):
     MAX = "max"
     PROBSUM = "probsum"    # a + b - a*b
+    BOUNDED_SUM = "bounded_sum"  # min(1, a + b)
+    DRASTIC = "drastic"    # max(a, b) if min(a, b) == 0 else 1
+    EINSTEIN = "einstein"  # (a + b) / (1 + a*b)
+    HAMACHER = "hamacher"  # (a + b - 2ab) / (1 - ab), 1 if a*b == 1
+    NILPOTENT = "nilpotent"  # max(a, b) if a + b < 1 else 1
+    NORMALIZED_SUM = "normalized_sum"  # (a + b) / max(1, a + b)
 
 
 class Implication(Enum):
     MIN = "min"            # clip the consequent at the firing degree
     PRODUCT = "product"    # scale the consequent by the firing degree
+    BOUNDED_DIFFERENCE = "bounded_difference"
+    DRASTIC = "drastic"
+    EINSTEIN = "einstein"
+    HAMACHER = "hamacher"
+    NILPOTENT = "nilpotent"
 
 
 class Aggregation(Enum):
@@ -65,13 +120,26 @@ class Aggregation(Enum):
     MAX = "max"
     BOUNDED_SUM = "bounded_sum"  # min(1, a + b)
     PROBSUM = "probsum"    # a + b - a*b
+    DRASTIC = "drastic"
+    EINSTEIN = "einstein"
+    HAMACHER = "hamacher"
+    NILPOTENT = "nilpotent"
+    NORMALIZED_SUM = "normalized_sum"
 
 
 class Defuzz(Enum):
     CENTROID = "centroid"
     BISECTOR = "bisector"
+    BISECTOR_NEAREST = "bisector_nearest"  # fuzzylite's: the cell midpoint(s) nearest half
     MEAN_OF_MAXIMA = "mean_of_maxima"
+    SMALLEST_OF_MAXIMA = "smallest_of_maxima"
+    LARGEST_OF_MAXIMA = "largest_of_maxima"
     WEIGHTED_AVERAGE = "weighted_average"  # sum(w_i * p_i) / sum(w_i), p_i = set's centroid
+    WEIGHTED_SUM = "weighted_sum"          # sum(w_i * p_i)
+
+
+#: Defuzzifiers computed without sampling the universe (Method.DIRECT).
+WEIGHTED = frozenset({Defuzz.WEIGHTED_AVERAGE, Defuzz.WEIGHTED_SUM})
 
 
 class Method(Enum):
@@ -158,6 +226,7 @@ class FuzzySet:
     params: tuple[float, ...]
     span: Span
     family: str | None = None  # the family it was instantiated from, for `explain`
+    vars: tuple[str, ...] = ()  # LINEAR: the inputs its coefficients multiply
 
 
 @dataclass(frozen=True, slots=True)
@@ -178,7 +247,10 @@ class Sensor:
 class Input:
     """A crisp input.  Values are sanitized before use: NaN -> ``nan_value``, then clamped
     to ``[lo, hi]`` (so ±inf become the bounds).  A derived input has ``expr`` set; its
-    value is computed from sanitized inputs and sanitized the same way."""
+    value is computed from sanitized inputs and sanitized the same way.
+
+    ``nan_skip`` (``nan skip``): a NaN stays NaN and no rule that tests the input fires;
+    ``clamp`` False (``unclamped``): the value is not clamped (±inf pass through)."""
 
     name: str
     lo: float
@@ -189,11 +261,15 @@ class Input:
     expr: Expr | None = None
     side: Side | None = None
     sensor: Sensor | None = None
+    nan_skip: bool = False
+    clamp: bool = True
 
 
 @dataclass(frozen=True, slots=True)
 class Output:
-    """A fuzzy output variable, defuzzified over its universe ``[lo, hi]``."""
+    """A fuzzy output variable, defuzzified over its universe ``[lo, hi]``.  ``default``
+    may be NaN (``default nan``); ``clamp`` (``clamped``) clamps the value to the universe
+    (a Takagi-Sugeno value can leave it)."""
 
     name: str
     lo: float
@@ -202,6 +278,7 @@ class Output:
     sets: tuple[FuzzySet, ...]
     span: Span
     side: Side | None = None
+    clamp: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -446,6 +523,15 @@ class Machine:
 
 
 CondNode = CondExpr | Expr
+
+
+def tested_inputs(a: Antecedent) -> tuple[str, ...]:
+    """The input names an antecedent tests, each once, in order of first appearance."""
+    if isinstance(a, Is):
+        return (a.var,)
+    if isinstance(a, Not):
+        return tested_inputs(a.operand)
+    return tuple(dict.fromkeys(v for op in a.operands for v in tested_inputs(op)))
 
 
 def condition_nodes(c: Condition) -> list[CondNode]:

@@ -16,8 +16,9 @@ from fbdsl import ir
 from fbdsl.lang import syntax as S
 from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
 from fbdsl.lang.exprs import CurveDef, Resolver
+from fbdsl.lang.linear import NotLinear, linear_form
 from fbdsl.lang.lower_modes import LoadSub, is_switching, lower_machine
-from fbdsl.lang.shapes import build_shape, check_universe
+from fbdsl.lang.shapes import LINEAR, build_shape, check_universe
 
 DEFAULT_SAMPLES = 1000
 MAX_SAMPLES = 1_000_000
@@ -55,6 +56,7 @@ class Lowering:
         self.kinds: dict[str, str] = {}
         self.decls: dict[str, S.Statement] = {}
         self.r = Resolver(diags, self.constants, self.curves, self.kinds)
+        self._linear_scope: dict[str, str] = {}   # inputs a linear consequent may use
 
     # ------------------------------------------------------------------ driver
     def run(self, name: str, stmts: Sequence[S.Statement], span: Span) -> ir.Controller | None:
@@ -84,6 +86,7 @@ class Lowering:
             self.d.error(f"duplicate 'sensors' declaration (first at {blocks[0].span})",
                          extra.span)
         inputs = self._inputs(stmts, sensors, blocks[0] if blocks else None)
+        self._linear_scope = {i.name: "input" for i in inputs}
         outputs = [o for o in (self._output(st) for st in stmts
                                if isinstance(st, S.OutputDecl)) if o is not None]
         commands = [c for c in (self._command(st, inputs, outputs) for st in stmts
@@ -148,7 +151,8 @@ class Lowering:
 
     # ------------------------------------------------------------------ sets
     def _sets(self, setdefs: Sequence[S.SetDef], var: str, lo: float, hi: float,
-              local: Mapping[str, float]) -> list[ir.FuzzySet]:
+              local: Mapping[str, float], overhang: bool = False,
+              output: bool = False) -> list[ir.FuzzySet]:
         out: list[ir.FuzzySet] = []
         seen: dict[str, S.SetDef] = {}
         for sd in setdefs:
@@ -157,14 +161,46 @@ class Lowering:
                              f"{seen[sd.name.text].span})", sd.name.span)
                 continue
             seen[sd.name.text] = sd
-            fs = self._set(sd, local)
-            if fs is not None:
-                check_universe(self.d, fs, lo, hi, var)
+            fs = self._set(sd, local, output)
+            if fs is not None and fs.shape in ir.TAKAGI_SUGENO and not output:
+                self.d.error(f"{fs.shape.value} is a Takagi-Sugeno consequent: it can only "
+                             f"be a set of an output, not of '{var}'", sd.shape.span)
+            elif fs is not None:
+                if not overhang:
+                    check_universe(self.d, fs, lo, hi, var)
                 out.append(fs)
         return out
 
-    def _set(self, sd: S.SetDef, local: Mapping[str, float]) -> ir.FuzzySet | None:
+    def _linear(self, sd: S.SetDef) -> ir.FuzzySet | None:
+        call = sd.shape
+        if len(call.args) != 1 or isinstance(call.args[0], S.PointArg):
+            self.d.error("linear takes one expression over the inputs, e.g. "
+                         "linear(2*x + y - 1)", call.span)
+            return None
+        expr = self.r.lower(call.args[0], self._linear_scope, "a linear consequent")
+        if expr is None:
+            return None
+        try:
+            coefs, k = linear_form(expr)
+        except NotLinear as err:
+            self.d.error(f"linear consequent: {err}", err.span or call.span)  # type: ignore
+            return None
+        values = (*coefs.values(), k)
+        if not all(math.isfinite(v) for v in values):
+            self.d.error("linear consequent has a coefficient that is not finite", call.span)
+            return None
+        return ir.FuzzySet(sd.name.text, ir.Shape.LINEAR, tuple(values), sd.span,
+                           vars=tuple(coefs))
+
+    def _set(self, sd: S.SetDef, local: Mapping[str, float],
+             output: bool = False) -> ir.FuzzySet | None:
         call, family = sd.shape, None
+        if call.func.text == LINEAR and call.func.text not in self.families:
+            if not output:
+                self.d.error("linear is a Takagi-Sugeno consequent: it can only be a set of "
+                             "an output", call.span)
+                return None
+            return self._linear(sd)
         env = dict(local)
         fam = self.families.get(call.func.text)
         if fam is not None:
@@ -288,12 +324,21 @@ class Lowering:
             return None
         lo, hi = uni
         fallback = min(max(0.0, lo), hi)
-        nan = self._in_universe(st.nan, lo, hi, f"nan value of '{name}'", fallback)
+        self._options(st, {"unclamped", "overhang"}, f"input '{name}'")
+        nan_skip = st.nan is S.NAN_SKIP
+        nan = self._in_universe(None if nan_skip else st.nan, lo, hi,  # type: ignore[arg-type]
+                                f"nan value of '{name}'", fallback)
         setdefs = self._like(st.like, S.InputDecl) if st.like else st.sets
-        sets = self._sets(setdefs, name, lo, hi, {})
+        sets = self._sets(setdefs, name, lo, hi, {}, overhang="overhang" in st.options)
         if st.expr is not None and expr is None:
             return None
-        return ir.Input(name, lo, hi, nan, tuple(sets), st.span, expr=expr, side=side)
+        return ir.Input(name, lo, hi, nan, tuple(sets), st.span, expr=expr, side=side,
+                        nan_skip=nan_skip, clamp="unclamped" not in st.options)
+
+    def _options(self, st: S.InputDecl | S.OutputDecl, allowed: set[str], what: str) -> None:
+        for option in sorted(st.options - allowed):
+            self.d.error(f"'{option}' does not apply to {what} (it takes "
+                         f"{' or '.join(sorted(allowed))})", st.name.span)
 
     def _output(self, st: S.OutputDecl) -> ir.Output | None:
         if self.decls.get(st.name.text) is not st:
@@ -305,10 +350,17 @@ class Lowering:
             return None
         lo, hi = uni
         fallback = 0.0 if lo <= 0.0 <= hi else (lo + hi) / 2
-        default = self._in_universe(st.default, lo, hi, f"default of '{name}'", fallback)
+        self._options(st, {"clamped", "overhang"}, f"output '{name}'")
+        if st.default is S.DEFAULT_NAN:
+            default = math.nan
+        else:
+            default = self._in_universe(st.default, lo, hi,  # type: ignore[arg-type]
+                                        f"default of '{name}'", fallback)
         setdefs = self._like(st.like, S.OutputDecl) if st.like else st.sets
-        sets = self._sets(setdefs, name, lo, hi, {})
-        return ir.Output(name, lo, hi, default, tuple(sets), st.span, side)
+        sets = self._sets(setdefs, name, lo, hi, {}, overhang="overhang" in st.options,
+                          output=True)
+        return ir.Output(name, lo, hi, default, tuple(sets), st.span, side,
+                         clamp="clamped" in st.options)
 
     def _command(self, st: S.CommandDecl, inputs: Sequence[ir.Input],
                  outputs: Sequence[ir.Output]) -> ir.Command | None:
@@ -364,8 +416,8 @@ class Lowering:
                     self.d.error(f"'exact' applies to centroid only, not {member.value}",
                                  st.span)
                     ok = False
-                if member is ir.Defuzz.WEIGHTED_AVERAGE and method is not None:
-                    self.d.error("weighted_average needs no samples", st.span)
+                if member in ir.WEIGHTED and method is not None:
+                    self.d.error(f"{member.value} needs no samples", st.span)
                     ok = False
         if not ok:
             return None
@@ -382,21 +434,35 @@ class Lowering:
         span = self._defuzz_setting.span if self._defuzz_setting else None
         sets = {(o.name, s.name): s for o in outputs for s in o.sets}
         used = [sets[(r.output, r.set)] for r in rules if (r.output, r.set) in sets]
-        if ops.defuzz is ir.Defuzz.WEIGHTED_AVERAGE:
-            return _replace(ops, method=ir.Method.DIRECT)
+        if ops.defuzz in ir.WEIGHTED:
+            smooth = [s for s in used if s.shape not in ir.CLOSED_FORM_AREA
+                      and s.shape not in ir.TAKAGI_SUGENO]
+            for s in dict.fromkeys(smooth):
+                self.d.error(f"consequent '{s.name}' ({s.shape.value}) has no closed-form "
+                             f"centroid for {ops.defuzz.value}: use a constant, linear, "
+                             "singleton, gaussian or piecewise-linear set", s.span)
+            return None if smooth else _replace(ops, method=ir.Method.DIRECT)
         singles = [s for s in used if s.shape is ir.Shape.SINGLETON]
         for s in dict.fromkeys(singles):
             self.d.error(f"singleton consequent '{s.name}' has no area: use "
                          "'defuzzify weighted_average' with singleton outputs", s.span)
-        if singles:
+        values = [s for s in used if s.shape in ir.TAKAGI_SUGENO]
+        for s in dict.fromkeys(values):
+            self.d.error(f"{s.shape.value} consequent '{s.name}' is a value, not a fuzzy "
+                         "set: use 'defuzzify weighted_average' or 'defuzzify weighted_sum'",
+                         s.span)
+        if singles or values:
             return None
         exact_ok = (ops.defuzz is ir.Defuzz.CENTROID and ops.aggregation is ir.Aggregation.SUM
-                    and (ops.implication is ir.Implication.PRODUCT
-                         or all(s.shape in ir.PIECEWISE_LINEAR for s in used)))
+                    and ((ops.implication is ir.Implication.PRODUCT
+                          and all(s.shape in ir.CLOSED_FORM_AREA for s in used))
+                         or (ops.implication is ir.Implication.MIN
+                             and all(s.shape in ir.PIECEWISE_LINEAR for s in used))))
         if self._method_word == "exact" and not exact_ok:
             self.d.error("no closed-form centroid for these operators: exact needs "
-                         "'aggregation sum' and 'implication product' (or min with only "
-                         "piecewise-linear consequents)", span or outputs[0].span)
+                         "'aggregation sum' and 'implication product' with piecewise-linear "
+                         "or gaussian consequents (or min with only piecewise-linear ones)",
+                         span or outputs[0].span)
             return None
         if exact_ok and self._method_word != "sampled":
             return _replace(ops, method=ir.Method.EXACT)

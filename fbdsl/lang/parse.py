@@ -171,8 +171,26 @@ class _Build(Transformer):
     def nan(self, ch):
         return ch[0]
 
+    def nan_skip(self, ch):
+        return S.NAN_SKIP
+
     def default(self, ch):
         return ch[0]
+
+    def default_nan(self, ch):
+        return S.DEFAULT_NAN
+
+    def options(self, ch):
+        return frozenset(ch)
+
+    def unclamped(self, ch):
+        return "unclamped"
+
+    def clamped(self, ch):
+        return "clamped"
+
+    def overhang(self, ch):
+        return "overhang"
 
     def clamp(self, ch):
         return ch[0]
@@ -224,14 +242,15 @@ class _Build(Transformer):
 
     @v_args(meta=True)
     def input(self, meta, ch):
-        sets, like = self._sets_or_like(ch[5])
-        return S.InputDecl(self._name(ch[0]), ch[1], ch[2], ch[3], ch[4], sets, like,
-                           self._sp(meta))
+        sets, like = self._sets_or_like(ch[6])
+        return S.InputDecl(self._name(ch[0]), ch[1], ch[2], ch[3], ch[5], sets, like,
+                           self._sp(meta), ch[4])
 
     @v_args(meta=True)
     def output(self, meta, ch):
-        sets, like = self._sets_or_like(ch[4])
-        return S.OutputDecl(self._name(ch[0]), ch[1], ch[2], ch[3], sets, like, self._sp(meta))
+        sets, like = self._sets_or_like(ch[5])
+        return S.OutputDecl(self._name(ch[0]), ch[1], ch[2], ch[4], sets, like,
+                            self._sp(meta), ch[3])
 
     @v_args(meta=True)
     def command(self, meta, ch):
@@ -264,6 +283,12 @@ class _Build(Transformer):
 
     def somewhat(self, ch):
         return ir.Hedge.SOMEWHAT
+
+    def extremely(self, ch):
+        return ir.Hedge.EXTREMELY
+
+    def seldom(self, ch):
+        return ir.Hedge.SELDOM
 
     @v_args(meta=True)
     def is_cond(self, meta, ch):

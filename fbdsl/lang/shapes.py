@@ -19,7 +19,24 @@ SHAPES: dict[str, tuple[ir.Shape, int | None]] = {
     "gaussian": (ir.Shape.GAUSSIAN, 2),
     "singleton": (ir.Shape.SINGLETON, 1),
     "points": (ir.Shape.POINTS, None),
+    "bell": (ir.Shape.BELL, 3),
+    "cosine": (ir.Shape.COSINE, 2),
+    "concave": (ir.Shape.CONCAVE, 2),
+    "pi_shape": (ir.Shape.PI_SHAPE, 4),
+    "sigmoid": (ir.Shape.SIGMOID, 2),
+    "sigmoid_difference": (ir.Shape.SIGMOID_DIFFERENCE, 4),
+    "sigmoid_product": (ir.Shape.SIGMOID_PRODUCT, 4),
+    "spike": (ir.Shape.SPIKE, 2),
+    "s_shape": (ir.Shape.S_SHAPE, 2),
+    "z_shape": (ir.Shape.Z_SHAPE, 2),
+    "arc": (ir.Shape.ARC, 2),
+    "semi_ellipse": (ir.Shape.SEMI_ELLIPSE, 2),
+    "gaussian_product": (ir.Shape.GAUSSIAN_PRODUCT, 4),
+    "constant": (ir.Shape.CONSTANT, 1),
 }
+
+#: ``linear(expr)``: a Takagi-Sugeno consequent, lowered with the inputs in scope.
+LINEAR = "linear"
 
 _PARAM_NAMES = {
     ir.Shape.TRIANGLE: "a <= b <= c",
@@ -27,7 +44,22 @@ _PARAM_NAMES = {
     ir.Shape.LEFT_SHOULDER: "a <= b",
     ir.Shape.RIGHT_SHOULDER: "a <= b",
     ir.Shape.RECTANGLE: "a <= b",
+    ir.Shape.PI_SHAPE: "a <= b <= c <= d",
 }
+
+#: Parameter validity of the smooth shapes: (parameter indices, test, what it must be).
+_NONZERO = (lambda v: v != 0.0, "non-zero")
+_POSITIVE = (lambda v: v > 0.0, "positive")
+_CHECKS: dict[ir.Shape, tuple[tuple[int, tuple[Callable[[float], bool], str], str], ...]] = {
+    ir.Shape.BELL: ((1, _NONZERO, "width"),),
+    ir.Shape.COSINE: ((1, _POSITIVE, "width"),),
+    ir.Shape.SPIKE: ((1, _NONZERO, "width"),),
+    ir.Shape.GAUSSIAN_PRODUCT: ((1, _POSITIVE, "sigma_a"), (3, _POSITIVE, "sigma_b")),
+}
+#: Two-parameter shapes whose parameters must differ (start/end, inflection/end) or be
+#: increasing.
+_DISTINCT = frozenset({ir.Shape.CONCAVE, ir.Shape.ARC, ir.Shape.SEMI_ELLIPSE})
+_INCREASING = frozenset({ir.Shape.S_SHAPE, ir.Shape.Z_SHAPE})
 
 Fold = Callable[[ir.Expr], float | None]
 
@@ -36,8 +68,14 @@ def breakpoints(shape: ir.Shape, params: tuple[float, ...]) -> tuple[float, ...]
     """The x positions that must lie inside the universe for the set to make sense."""
     if shape is ir.Shape.POINTS:
         return params[0::2]
-    if shape is ir.Shape.GAUSSIAN:
+    if shape in (ir.Shape.GAUSSIAN, ir.Shape.BELL, ir.Shape.COSINE, ir.Shape.SPIKE,
+                 ir.Shape.SIGMOID):
         return params[:1]
+    if shape in (ir.Shape.SIGMOID_DIFFERENCE, ir.Shape.SIGMOID_PRODUCT,
+                 ir.Shape.GAUSSIAN_PRODUCT):
+        return params[0::3] if shape is not ir.Shape.GAUSSIAN_PRODUCT else params[0::2]
+    if shape in ir.TAKAGI_SUGENO:
+        return ()
     return params
 
 
@@ -46,7 +84,8 @@ def build_shape(diags: Diagnostics, call: S.ShapeCall, fold: Fold) -> tuple[ir.S
     """Fold a shape call's arguments and check arity and ordering; None after an error."""
     fname = call.func.text
     if fname not in SHAPES:
-        diags.error(f"unknown shape '{fname}'{did_you_mean(fname, SHAPES)}", call.func.span)
+        names = [*SHAPES, LINEAR]
+        diags.error(f"unknown shape '{fname}'{did_you_mean(fname, names)}", call.func.span)
         return None
     shape, arity = SHAPES[fname]
     if arity is None:
@@ -87,6 +126,19 @@ def build_shape(diags: Diagnostics, call: S.ShapeCall, fold: Fold) -> tuple[ir.S
     elif shape in _PARAM_NAMES and any(a > b for a, b in zip(params, params[1:])):
         diags.error(f"inverted {fname}: parameters must satisfy {_PARAM_NAMES[shape]}, got "
                     f"({', '.join(f'{p:g}' for p in params)})", call.span)
+        return None
+    for index, (test, must), what in _CHECKS.get(shape, ()):
+        if not test(params[index]):
+            diags.error(f"{fname} {what} must be {must}, got {params[index]:g}",
+                        call.args[index].span)
+            return None
+    if shape in _DISTINCT and params[0] == params[1]:
+        diags.error(f"{fname} needs two different parameters, got {params[0]:g} twice",
+                    call.span)
+        return None
+    if shape in _INCREASING and not params[0] < params[1]:
+        diags.error(f"{fname} needs start < end, got ({params[0]:g}, {params[1]:g})",
+                    call.span)
         return None
     return shape, params
 

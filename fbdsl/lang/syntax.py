@@ -97,16 +97,31 @@ class SensorsDecl:
     span: Span
 
 
+class KeywordValue:
+    """A keyword standing where an expression may (``nan skip``, ``default nan``)."""
+
+    def __init__(self, text: str):
+        self.text = text
+
+    def __repr__(self) -> str:
+        return self.text
+
+
+NAN_SKIP = KeywordValue("nan skip")
+DEFAULT_NAN = KeywordValue("default nan")
+
+
 @dataclass(frozen=True, slots=True)
 class InputDecl:
     name: Name
     side: Name | None
     expr: Expr | None
     universe: Range
-    nan: Expr | None
+    nan: Expr | KeywordValue | None             # NAN_SKIP: ``nan skip``
     sets: tuple[SetDef, ...]
     like: Name | None
     span: Span
+    options: frozenset[str] = frozenset()  # "unclamped", "clamped", "overhang"
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,10 +129,11 @@ class OutputDecl:
     name: Name
     side: Name | None
     universe: Range
-    default: Expr | None
+    default: Expr | KeywordValue | None         # DEFAULT_NAN: ``default nan``
     sets: tuple[SetDef, ...]
     like: Name | None
     span: Span
+    options: frozenset[str] = frozenset()
 
 
 @dataclass(frozen=True, slots=True)

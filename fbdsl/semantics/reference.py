@@ -6,6 +6,9 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
 1. **Inputs.**  A crisp value that is NaN becomes the input's ``nan_value``; then it is
    clamped to ``[lo, hi]`` (so ±inf become the bounds).  Derived inputs, in IR order:
    the expression is evaluated over the sanitized values and sanitized the same way.
+   Per-input options change this: ``nan skip`` (``Input.nan_skip``) keeps a NaN as NaN,
+   and a rule that tests an input whose value is NaN does not fire (its firing degree is
+   0); ``unclamped`` (``Input.clamp`` False) skips the clamp, so ±inf pass through.
 2. **Expressions** are IEEE double: ``x/0`` gives ±inf or NaN (never an exception),
    ``sqrt(x<0)`` is NaN, ``exp`` overflows to inf, ``cos``/``sin`` take degrees (NaN for
    ±inf).  ``min(a, b) = b if b < a else a``, ``max(a, b) = b if b > a else a``,
@@ -18,10 +21,33 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    gaussian(m,s) is exp(-0.5*((x-m)/s)**2); points is y0 for x<=x0, yn for x>=xn, else
    y_i + (y_i+1 - y_i)*(x - x_i)/(x_i+1 - x_i) on the first segment with x_i < x_i+1 and
    x_i <= x <= x_i+1 (at a vertical jump the first matching segment wins).
+   The smooth shapes are fuzzylite's (comparisons exact, where fuzzylite allows 1e-6):
+   bell(c,w,s) = 1/(1 + |(x-c)/w|**(2s)); cosine(c,w) = 0 outside [c-w/2, c+w/2], else
+   0.5*(1 + cos(2*pi*(x-c)/w)); concave(i,e) = (e-i)/(2e-i-x) if i<e and x<e,
+   (i-e)/(i-2e+x) if i>e and x>e, else 1; s_shape(s,e) = 0 if x<=s, 2*t*t with
+   t=(x-s)/(e-s) if x<=(s+e)/2, 1-2*u*u with u=(x-e)/(e-s) if x<e, else 1; z_shape(s,e) =
+   1 - s_shape(s,e) with the same branches (1, 1-2t², 2u², 0); pi_shape(a,b,c,d) =
+   s_shape(a,b)(x) * z_shape(c,d)(x); sigmoid(i,s) = 1/(1 + exp(-s*(x-i)));
+   sigmoid_difference(l,r,f,g) = |sig(l,r) - sig(g,f)|; sigmoid_product(l,r,f,g) =
+   1/((1 + exp(-r*(x-l))) * (1 + exp(-f*(x-g)))); spike(c,w) = exp(-|(10/w)*(x-c)|);
+   arc(s,e) (a quarter circle of radius r=e-s centred at e): sqrt(max(0, r²-(x-e)²))/|r|
+   between s and e, 1 beyond e, 0 beyond s; semi_ellipse(s,e) with lo=min, hi=max,
+   r=(hi-lo)/2, c=lo+r: sqrt(max(0, r²-(x-c)²))/r on [lo, hi], else 0;
+   gaussian_product(ma,sa,mb,sb) = g_a*g_b with g_a = exp(-0.5*((x-ma)/sa)**2) if x<ma
+   else 1, g_b = exp(-0.5*((x-mb)/sb)**2) if x>mb else 1.  Every ``exp`` is the overflow-
+   safe one above and every square is ``z*z``.
 4. **Antecedents.**  Hedges apply innermost first (the ``hedges`` tuple right to left):
-   very = mu**2, somewhat = sqrt(mu).  not = 1 - v; and = min or product folded left to
-   right; or = max or probsum ``a + b - a*b`` folded left to right.
-5. **Firing degree** of a rule = ``weight * antecedent degree``.
+   very = mu**2, somewhat = sqrt(mu), extremely = 2mu² if mu <= 0.5 else 1-2(1-mu)²,
+   seldom = sqrt(mu/2) if mu <= 0.5 else 1-sqrt((1-mu)/2) (sqrt: NaN below zero).
+   not = 1 - v; and = the conjunction folded left to right, or = the disjunction
+   (``T_NORMS``, ``S_NORMS``: min, product, bounded_difference max(0, a+b-1), drastic
+   (min(a,b) if max(a,b) == 1 else 0), einstein ab/(2-(a+b-ab)), hamacher (0 if a+b == 0
+   else ab/(a+b-ab)), nilpotent (min(a,b) if a+b > 1 else 0); max, probsum a+b-ab,
+   bounded_sum min(1, a+b), drastic (max(a,b) if min(a,b) == 0 else 1), einstein
+   (a+b)/(1+ab), hamacher (1 if ab == 1 else (a+b-2ab)/(1-ab)), nilpotent (max(a,b) if
+   a+b < 1 else 1), normalized_sum (a+b)/max(1, a+b), sum a+b).
+5. **Firing degree** of a rule = ``weight * antecedent degree`` (0 when it tests a NaN
+   input, see item 1).
 6. **Defuzzification** per output, over its own rules in IR order (``_defuzzify``):
 
    * centroid, EXACT (aggregation sum): product implication gives
@@ -31,17 +57,24 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
      Sums run over the rules in order, starting from 0.0.
    * SAMPLED with N cells: ``dx = (hi-lo)/N``, ``x_k = lo + (k+0.5)*dx``;
      ``agg_k`` = fold over the rules, starting at 0.0, of ``AGG(acc, IMP(w_i, mu_i(x_k)))``
-     with IMP min -> ``min(w, mu)``, product -> ``w*mu`` and AGG sum ``a+b``, max
-     ``max(a, b)``, bounded_sum ``min(1, a+b)``, probsum ``a+b-a*b``.  Cumulative sums
-     ``C_k`` run left to right and ``S = C_{N-1}``.  centroid = ``sum(x_k*agg_k) / S``;
-     bisector: the smallest k with ``C_k >= S/2``, result
-     ``lo + dx*(k + (S/2 - C_{k-1})/agg_k)`` (``C_{-1} = 0``); mean_of_maxima:
-     ``m = max agg_k``, the mean of the ``x_k`` with ``agg_k == m``.
+     with IMP the implication t-norm ``IMP(w, mu)`` (min -> ``min(w, mu)``, product ->
+     ``w*mu``, the others as in item 4) and AGG the aggregation s-norm.
+     Cumulative sums ``C_k`` run left to right and ``S = C_{N-1}``.  centroid =
+     ``sum(x_k*agg_k) / S``; bisector: the smallest k with ``C_k >= S/2``, result
+     ``lo + dx*(k + (S/2 - C_{k-1})/agg_k)`` (``C_{-1} = 0``); bisector_nearest
+     (fuzzylite's): ``d_k = |C_k/S - 0.5|``, the mean of the ``x_k`` with the smallest
+     ``d_k``; mean_of_maxima: ``m = max agg_k``, the mean of the ``x_k`` with
+     ``agg_k == m``; smallest_of_maxima / largest_of_maxima: the first / last such ``x_k``.
    * DIRECT weighted average: ``sum(w_i*p_i) / sum(w_i)`` with ``p_i`` the set's
-     centroid over the universe (a singleton: its value; ``setmath.centroid``).
+     centroid over the universe (a singleton: its value; ``setmath.centroid``), a
+     constant's value, or a linear consequent's ``k + sum(c_j*x_j)`` over the input values
+     of item 1; weighted sum: ``sum(w_i*p_i)`` (when ``sum(w_i) != 0``).  Both sums skip
+     the rules with ``w_i == 0`` (so an unfired rule's NaN ``p_i`` is not read).
 
    A zero denominator (``S == 0``, ``m == 0``, ``sum(w_i*A_i) == 0``, ``sum(w_i) == 0``)
-   gives the output's ``default``.  An output without rules is its default.
+   gives the output's ``default``, as does a NaN weighted value (a linear consequent over
+   a NaN input).  An output without rules is its default.  Then an output with ``clamped``
+   (``Output.clamp``) is clamped to its universe.
 7. **Commands**: ``clamp(expr, lo, hi)`` with the clamp above, over the sanitized inputs
    and the outputs.  Results are ``Controller.result_names``.
 """
@@ -144,10 +177,114 @@ def eval_expr(e: ir.Expr, env: Mapping[str, float],
 
 
 def sanitize(inp: ir.Input, x: float) -> float:
-    """NaN -> the input's nan value, then clamp to its universe."""
+    """NaN -> the input's nan value (kept NaN with ``nan skip``), then clamp to its
+    universe (unless ``unclamped``)."""
     if math.isnan(x):
+        if inp.nan_skip:
+            return x
         x = inp.nan_value
-    return clamp(x, inp.lo, inp.hi)
+    return clamp(x, inp.lo, inp.hi) if inp.clamp else x
+
+
+def power(a: float, b: float) -> float:
+    """IEEE ``a**b`` for ``a >= 0``: overflows to inf instead of raising."""
+    try:
+        return math.pow(a, b)
+    except OverflowError:
+        return math.inf
+    except ValueError:          # 0 ** negative
+        return math.inf
+
+
+def _sig(x: float, inflection: float, slope: float) -> float:
+    return 1.0 / (1.0 + exp(-slope * (x - inflection)))
+
+
+def _s_shape(x: float, s: float, e: float) -> float:
+    if x <= s:
+        return 0.0
+    if x <= 0.5 * (s + e):
+        t = (x - s) / (e - s)
+        return 2.0 * (t * t)
+    if x < e:
+        u = (x - e) / (e - s)
+        return 1.0 - 2.0 * (u * u)
+    return 1.0
+
+
+def _z_shape(x: float, s: float, e: float) -> float:
+    if x <= s:
+        return 1.0
+    if x <= 0.5 * (s + e):
+        t = (x - s) / (e - s)
+        return 1.0 - 2.0 * (t * t)
+    if x < e:
+        u = (x - e) / (e - s)
+        return 2.0 * (u * u)
+    return 0.0
+
+
+def _half_gauss(x: float, m: float, s: float) -> float:
+    z = (x - m) / s
+    return math.exp(-0.5 * (z * z))
+
+
+def _smooth(shape: ir.Shape, p: tuple[float, ...], x: float) -> float:
+    """The smooth shapes of semantics item 3."""
+    if shape is ir.Shape.BELL:
+        c, w, s = p
+        return 1.0 / (1.0 + power(abs((x - c) / w), 2.0 * s))
+    if shape is ir.Shape.COSINE:
+        c, w = p
+        if x < c - 0.5 * w or x > c + 0.5 * w:
+            return 0.0
+        return 0.5 * (1.0 + math.cos(2.0 * math.pi * (x - c) / w))
+    if shape is ir.Shape.CONCAVE:
+        i, e = p
+        if i < e and x < e:
+            return (e - i) / (2.0 * e - i - x)
+        if i > e and x > e:
+            return (i - e) / (i - 2.0 * e + x)
+        return 1.0
+    if shape is ir.Shape.S_SHAPE:
+        return _s_shape(x, *p)
+    if shape is ir.Shape.Z_SHAPE:
+        return _z_shape(x, *p)
+    if shape is ir.Shape.PI_SHAPE:
+        a, b, c, d = p
+        return _s_shape(x, a, b) * _z_shape(x, c, d)
+    if shape is ir.Shape.SIGMOID:
+        return _sig(x, *p)
+    if shape is ir.Shape.SIGMOID_DIFFERENCE:
+        left, rising, falling, right = p
+        return abs(_sig(x, left, rising) - _sig(x, right, falling))
+    if shape is ir.Shape.SIGMOID_PRODUCT:
+        left, rising, falling, right = p
+        return 1.0 / ((1.0 + exp(-rising * (x - left))) * (1.0 + exp(-falling * (x - right))))
+    if shape is ir.Shape.SPIKE:
+        c, w = p
+        return math.exp(-abs((10.0 / w) * (x - c)))
+    if shape is ir.Shape.ARC:
+        s, e = p
+        r = e - s
+        if (s < e and s <= x <= e) or (s > e and e <= x <= s):
+            return math.sqrt(fmax(0.0, r * r - (x - e) * (x - e))) / abs(r)
+        return 1.0 if (s < e and x > e) or (s > e and x < e) else 0.0
+    if shape is ir.Shape.SEMI_ELLIPSE:
+        lo, hi = fmin(p[0], p[1]), fmax(p[0], p[1])
+        r = (hi - lo) / 2.0
+        c = lo + r
+        if lo <= x <= hi:
+            return math.sqrt(fmax(0.0, r * r - (x - c) * (x - c))) / r
+        return 0.0
+    if shape is ir.Shape.GAUSSIAN_PRODUCT:
+        ma, sa, mb, sb = p
+        a = _half_gauss(x, ma, sa) if x < ma else 1.0
+        b = _half_gauss(x, mb, sb) if x > mb else 1.0
+        return a * b
+    if shape is ir.Shape.CONSTANT:
+        return p[0]
+    raise NotImplementedError(f"reference: unhandled shape {shape}")
 
 
 # ----------------------------------------------------------------------------- memberships
@@ -208,35 +345,47 @@ def membership(fs: ir.FuzzySet, x: float) -> float:
             if xs[i] < xs[i + 1] and xs[i] <= x <= xs[i + 1]:
                 return ys[i] + (ys[i + 1] - ys[i]) * (x - xs[i]) / (xs[i + 1] - xs[i])
         raise AssertionError("unreachable: x lies between the first and last knot")
-    raise NotImplementedError(f"reference: unhandled shape {shape}")
+    return _smooth(shape, p, x)
 
 
 HEDGES: dict[ir.Hedge, Callable[[float], float]] = {
     ir.Hedge.VERY: lambda mu: mu * mu,
     ir.Hedge.SOMEWHAT: sqrt,   # IEEE: NaN below zero (an interpolation can give -5e-17)
+    ir.Hedge.EXTREMELY: lambda mu: 2.0 * (mu * mu) if mu <= 0.5
+    else 1.0 - 2.0 * ((1.0 - mu) * (1.0 - mu)),
+    ir.Hedge.SELDOM: lambda mu: sqrt(mu / 2.0) if mu <= 0.5 else 1.0 - sqrt((1.0 - mu) / 2.0),
 }
 
-AND: dict[ir.AndOp, Callable[[float, float], float]] = {
-    ir.AndOp.MIN: fmin,
-    ir.AndOp.PRODUCT: lambda a, b: a * b,
+Norm = Callable[[float, float], float]
+
+#: The t-norms by name (the values of AndOp and Implication), semantics item 4.
+T_NORMS: dict[str, Norm] = {
+    "min": fmin,
+    "product": lambda a, b: a * b,
+    "bounded_difference": lambda a, b: fmax(0.0, a + b - 1.0),
+    "drastic": lambda a, b: fmin(a, b) if fmax(a, b) == 1.0 else 0.0,
+    "einstein": lambda a, b: (a * b) / (2.0 - (a + b - a * b)),
+    "hamacher": lambda a, b: 0.0 if a + b == 0.0 else (a * b) / (a + b - a * b),
+    "nilpotent": lambda a, b: fmin(a, b) if a + b > 1.0 else 0.0,
 }
 
-OR: dict[ir.OrOp, Callable[[float, float], float]] = {
-    ir.OrOp.MAX: fmax,
-    ir.OrOp.PROBSUM: lambda a, b: a + b - a * b,
+#: The s-norms by name (the values of OrOp and Aggregation), semantics item 4.
+S_NORMS: dict[str, Norm] = {
+    "max": fmax,
+    "probsum": lambda a, b: a + b - a * b,
+    "sum": lambda a, b: a + b,
+    "bounded_sum": lambda a, b: fmin(1.0, a + b),
+    "drastic": lambda a, b: fmax(a, b) if fmin(a, b) == 0.0 else 1.0,
+    "einstein": lambda a, b: (a + b) / (1.0 + a * b),
+    "hamacher": lambda a, b: 1.0 if a * b == 1.0 else (a + b - 2.0 * a * b) / (1.0 - a * b),
+    "nilpotent": lambda a, b: fmax(a, b) if a + b < 1.0 else 1.0,
+    "normalized_sum": lambda a, b: (a + b) / fmax(1.0, a + b),
 }
 
-IMPLICATION: dict[ir.Implication, Callable[[float, float], float]] = {
-    ir.Implication.MIN: fmin,
-    ir.Implication.PRODUCT: lambda w, mu: w * mu,
-}
-
-AGGREGATION: dict[ir.Aggregation, Callable[[float, float], float]] = {
-    ir.Aggregation.SUM: lambda a, b: a + b,
-    ir.Aggregation.MAX: fmax,
-    ir.Aggregation.BOUNDED_SUM: lambda a, b: fmin(1.0, a + b),
-    ir.Aggregation.PROBSUM: lambda a, b: a + b - a * b,
-}
+AND: dict[ir.AndOp, Norm] = {m: T_NORMS[m.value] for m in ir.AndOp}
+OR: dict[ir.OrOp, Norm] = {m: S_NORMS[m.value] for m in ir.OrOp}
+IMPLICATION: dict[ir.Implication, Norm] = {m: T_NORMS[m.value] for m in ir.Implication}
+AGGREGATION: dict[ir.Aggregation, Norm] = {m: S_NORMS[m.value] for m in ir.Aggregation}
 
 
 def _set(sets: tuple[ir.FuzzySet, ...], name: str) -> ir.FuzzySet:
@@ -265,6 +414,10 @@ def degree(ctl: ir.Controller, ante: ir.Antecedent, values: Mapping[str, float])
 # ----------------------------------------------------------------------------- defuzzifiers
 
 
+Fired = list[tuple[ir.FuzzySet, float]]
+Values = Mapping[str, float]
+
+
 def _cells(out: ir.Output, n: int) -> tuple[float, list[float]]:
     dx = (out.hi - out.lo) / n
     return dx, [out.lo + (k + 0.5) * dx for k in range(n)]
@@ -290,7 +443,7 @@ def _aggregate(ops: ir.Operators, out: ir.Output, fired: list[tuple[ir.FuzzySet,
 
 
 def _centroid_exact(ops: ir.Operators, out: ir.Output,
-                    fired: list[tuple[ir.FuzzySet, float]]) -> float | None:
+                    fired: Fired, values: Values) -> float | None:
     if ops.aggregation is not ir.Aggregation.SUM:
         raise NotImplementedError("reference: exact centroid needs aggregation sum, got "
                                   f"{ops.aggregation.value}")
@@ -308,7 +461,7 @@ def _centroid_exact(ops: ir.Operators, out: ir.Output,
 
 
 def _centroid_sampled(ops: ir.Operators, out: ir.Output,
-                      fired: list[tuple[ir.FuzzySet, float]]) -> float | None:
+                      fired: Fired, values: Values) -> float | None:
     _, xs = _cells(out, ops.samples)
     agg = _aggregate(ops, out, fired, xs)
     num = total = 0.0
@@ -319,7 +472,7 @@ def _centroid_sampled(ops: ir.Operators, out: ir.Output,
 
 
 def _bisector(ops: ir.Operators, out: ir.Output,
-              fired: list[tuple[ir.FuzzySet, float]]) -> float | None:
+              fired: Fired, values: Values) -> float | None:
     dx, xs = _cells(out, ops.samples)
     agg = _aggregate(ops, out, fired, xs)
     cumulative, c = [], 0.0
@@ -337,38 +490,105 @@ def _bisector(ops: ir.Operators, out: ir.Output,
     raise AssertionError("unreachable: the last cumulative sum is the total")
 
 
-def _mean_of_maxima(ops: ir.Operators, out: ir.Output,
-                    fired: list[tuple[ir.FuzzySet, float]]) -> float | None:
+def _bisector_nearest(ops: ir.Operators, out: ir.Output,
+                      fired: Fired, values: Values) -> float | None:
+    _, xs = _cells(out, ops.samples)
+    agg = _aggregate(ops, out, fired, xs)
+    cumulative, c = [], 0.0
+    for a in agg:
+        c += a
+        cumulative.append(c)
+    total = cumulative[-1]
+    if total == 0.0:
+        return None
+    distance = [abs(ck / total - 0.5) for ck in cumulative]
+    best = distance[0]
+    for d in distance[1:]:
+        best = fmin(best, d)
+    nearest = [x for x, d in zip(xs, distance) if d == best]
+    return sum(nearest) / len(nearest)
+
+
+def _maxima(ops: ir.Operators, out: ir.Output, fired: Fired) -> list[float]:
+    """The cell midpoints where the aggregate is highest (none when it is zero)."""
     _, xs = _cells(out, ops.samples)
     agg = _aggregate(ops, out, fired, xs)
     top = agg[0]
     for a in agg[1:]:
         top = fmax(top, a)
     if top == 0.0:
-        return None
-    at_top = [x for x, a in zip(xs, agg) if a == top]
-    return sum(at_top) / len(at_top)
+        return []
+    return [x for x, a in zip(xs, agg) if a == top]
+
+
+def _mean_of_maxima(ops: ir.Operators, out: ir.Output,
+                    fired: Fired, values: Values) -> float | None:
+    at_top = _maxima(ops, out, fired)
+    return sum(at_top) / len(at_top) if at_top else None
+
+
+def _smallest_of_maxima(ops: ir.Operators, out: ir.Output,
+                        fired: Fired, values: Values) -> float | None:
+    at_top = _maxima(ops, out, fired)
+    return at_top[0] if at_top else None
+
+
+def _largest_of_maxima(ops: ir.Operators, out: ir.Output,
+                       fired: Fired, values: Values) -> float | None:
+    at_top = _maxima(ops, out, fired)
+    return at_top[-1] if at_top else None
+
+
+def consequent_value(fs: ir.FuzzySet, out: ir.Output, values: Values) -> float:
+    """``p_i`` of a weighted defuzzifier: a constant's or linear consequent's value, else
+    the set's centroid over the output's universe (semantics item 6)."""
+    if fs.shape is ir.Shape.CONSTANT:
+        return fs.params[0]
+    if fs.shape is ir.Shape.LINEAR:
+        acc = fs.params[-1]
+        for c, var in zip(fs.params, fs.vars):
+            acc += c * values[var]
+        return acc
+    return setmath.centroid(fs, out.lo, out.hi)
+
+
+def _weighted_sums(out: ir.Output, fired: Fired, values: Values) -> tuple[float, float]:
+    num = den = 0.0
+    for fs, w in fired:
+        if w != 0.0:            # an unfired rule adds nothing, not 0 * NaN
+            num += w * consequent_value(fs, out, values)
+            den += w
+    return num, den
 
 
 def _weighted_average(ops: ir.Operators, out: ir.Output,
-                      fired: list[tuple[ir.FuzzySet, float]]) -> float | None:
-    num = den = 0.0
-    for fs, w in fired:
-        num += w * setmath.centroid(fs, out.lo, out.hi)
-        den += w
-    return num / den if den != 0.0 else None
+                      fired: Fired, values: Values) -> float | None:
+    num, den = _weighted_sums(out, fired, values)
+    if den == 0.0:
+        return None
+    value = num / den
+    return None if math.isnan(value) else value
 
 
-Defuzzifier = Callable[[ir.Operators, ir.Output, list[tuple[ir.FuzzySet, float]]],
-                       float | None]
+def _weighted_sum(ops: ir.Operators, out: ir.Output,
+                  fired: Fired, values: Values) -> float | None:
+    num, den = _weighted_sums(out, fired, values)
+    return None if den == 0.0 or math.isnan(num) else num
+
+
+Defuzzifier = Callable[[ir.Operators, ir.Output, Fired, Values], float | None]
 
 #: (defuzzifier, method) -> implementation; ``None`` from one means "use the default".
 DEFUZZIFIERS: dict[tuple[ir.Defuzz, ir.Method], Defuzzifier] = {
     (ir.Defuzz.CENTROID, ir.Method.EXACT): _centroid_exact,
     (ir.Defuzz.CENTROID, ir.Method.SAMPLED): _centroid_sampled,
     (ir.Defuzz.BISECTOR, ir.Method.SAMPLED): _bisector,
+    (ir.Defuzz.BISECTOR_NEAREST, ir.Method.SAMPLED): _bisector_nearest,
     (ir.Defuzz.MEAN_OF_MAXIMA, ir.Method.SAMPLED): _mean_of_maxima,
+    (ir.Defuzz.SMALLEST_OF_MAXIMA, ir.Method.SAMPLED): _smallest_of_maxima,
+    (ir.Defuzz.LARGEST_OF_MAXIMA, ir.Method.SAMPLED): _largest_of_maxima,
     (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.DIRECT): _weighted_average,
+    (ir.Defuzz.WEIGHTED_SUM, ir.Method.DIRECT): _weighted_sum,
 }
 
 
@@ -408,20 +628,28 @@ def trace(ctl: ir.Controller, inputs: Mapping[str, float]) -> Trace:
     for inp in ctl.inputs:
         raw = float(inputs[inp.name]) if inp.expr is None else eval_expr(inp.expr, values)
         values[inp.name] = sanitize(inp, raw)
-    degrees = tuple(r.weight * degree(ctl, r.antecedent, values) for r in ctl.rules)
+    degrees = tuple(_firing(ctl, r, values) for r in ctl.rules)
     defuzz = defuzzifier(ctl.operators)
     outputs: dict[str, float] = {}
     defaulted: dict[str, bool] = {}
     for out in ctl.outputs:
         fired = [(_set(out.sets, r.set), w) for r, w in zip(ctl.rules, degrees)
                  if r.output == out.name]
-        value = defuzz(ctl.operators, out, fired) if fired else None
+        value = defuzz(ctl.operators, out, fired, values) if fired else None
         defaulted[out.name] = value is None
-        outputs[out.name] = out.default if value is None else value
+        value = out.default if value is None else value
+        outputs[out.name] = clamp(value, out.lo, out.hi) if out.clamp else value
     env = {**values, **outputs}
     commands = {c.name: clamp(eval_expr(c.expr, env), c.lo, c.hi) for c in ctl.commands}
     results = {n: commands[n] if ctl.commands else outputs[n] for n in ctl.result_names}
     return Trace(values, degrees, outputs, defaulted, commands, results)
+
+
+def _firing(ctl: ir.Controller, rule: ir.Rule, values: Values) -> float:
+    """Semantics item 5: 0 when the rule tests a NaN input (only ``nan skip`` keeps one)."""
+    if any(math.isnan(values[v]) for v in ir.tested_inputs(rule.antecedent)):
+        return 0.0
+    return rule.weight * degree(ctl, rule.antecedent, values)
 
 
 def evaluate(ctl: ir.Controller, inputs: Mapping[str, float]) -> dict[str, float]:

@@ -114,7 +114,7 @@ def centroid(fs: FuzzySet, lo: float, hi: float) -> float:
     """The point ``p`` a set stands for in the weighted average: a singleton's value, else
     its centroid ``M/A`` over ``[lo, hi]``.  A set of zero area there (a degenerate
     triangle, say) stands for the middle of its highest knots, clamped to the universe."""
-    if fs.shape is Shape.SINGLETON:
+    if fs.shape in (Shape.SINGLETON, Shape.CONSTANT):
         return fs.params[0]
     area, moment = area_moment(fs, lo, hi)
     if area > 0.0:
