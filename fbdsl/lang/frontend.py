@@ -9,12 +9,13 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from fbdsl import ir
 from fbdsl.lang import syntax as S
 from fbdsl.lang.check import check
+from fbdsl.lang.interchange import import_text, is_interchange
 from fbdsl.diagnostics import Diagnostics, FbdslError, Span
 from fbdsl.lang.lower import Lowering
 from fbdsl.lang.parse import parse_expr, parse_text
@@ -149,7 +150,22 @@ def check_file(path: str | os.PathLike[str], overrides: Overrides | None = None)
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         diags.error(f"cannot read file: {reason}", Span(display, 0, 0))
         return Compilation(None, diags)
+    if is_interchange(display):
+        return _compile_imported(text, display, overrides)
     return compile_source(text, display, overrides, real_path=display)
+
+
+def _compile_imported(text: str, display: str, overrides: Overrides | None) -> Compilation:
+    """An FLL (...) file, imported in memory; the controller is named for the file."""
+    try:
+        rules = import_text(text, display)
+    except FbdslError as err:
+        diags = Diagnostics(list(err.diagnostics), dict(err.sources))
+        return Compilation(None, diags)
+    comp = compile_source(rules, f"{display} (imported)", overrides)
+    if comp.controller is not None:
+        comp.controller = replace(comp.controller, name=controller_name(display))
+    return comp
 
 
 def compile_file(path: str | os.PathLike[str],

@@ -1,0 +1,36 @@
+"""Other front ends to the same IR: fuzzylite FLL (and, later, MATLAB FIS, IEC FCL).
+
+``import_text(text, file)`` turns a source file into readable ``.rules`` text, or raises
+:class:`~fbdsl.diagnostics.FbdslError` with located errors; ``is_interchange(path)`` says
+whether a path has one of the formats' extensions.
+"""
+
+from __future__ import annotations
+
+import os
+
+from fbdsl.diagnostics import Diagnostics, FbdslError
+from fbdsl.lang.interchange import fll
+from fbdsl.lang.interchange.located import ImportFailed
+from fbdsl.lang.interchange.to_rules import to_rules
+
+READERS = {".fll": fll.read}
+
+
+def is_interchange(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` names a file of an importable format (by its extension)."""
+    return os.path.splitext(os.fspath(path))[1].lower() in READERS
+
+
+def import_text(text: str, file: str) -> str:
+    """The ``.rules`` text of a source engine; FbdslError (located) if it cannot be."""
+    diags = Diagnostics()
+    diags.sources[file] = text
+    ext = os.path.splitext(file)[1].lower()
+    read = READERS.get(ext)
+    if read is None:
+        raise ValueError(f"not an importable format: {file}")
+    try:
+        return to_rules(read(text, file, diags), diags)
+    except ImportFailed:
+        raise FbdslError(diags.sorted(), diags.sources) from None

@@ -1,0 +1,234 @@
+"""The FuzzyLite Language (``.fll``) -> the neutral engine model (``model.Engine``).
+
+Two Lark grammars: ``fll.lark`` splits the file into located ``key: value`` lines and
+``fll_rule.lark`` parses each rule.  Everything else (numbers, term parameters, booleans) is
+read here, every mistake a located error.  Semantics (pyfuzzylite 8): an input is clamped
+only with ``lock-range: true``; an integral defuzzifier without a resolution uses 1000.
+"""
+
+from __future__ import annotations
+
+from lark import Token, Transformer, Tree, UnexpectedInput, v_args
+
+from fbdsl.diagnostics import Diagnostics, Span
+from fbdsl.lang.interchange import model as M
+from fbdsl.lang.interchange.located import (ImportFailed, grammar, number, syntax_error,
+                                            words)
+
+FORMAT = "fuzzylite FLL"
+DEFAULT_RESOLUTION = 1000
+SECTIONS = ("Engine", "InputVariable", "OutputVariable", "RuleBlock")
+
+
+class _Rule(Transformer):
+    """fll_rule.lark tree -> model.Rule parts; spans shifted to the rule's place."""
+
+    def __init__(self, at: Span):
+        super().__init__()
+        self.at = at
+
+    def _sp(self, meta) -> Span:  # noqa: ANN001
+        line = self.at.line + meta.line - 1
+        shift = self.at.col - 1 if meta.line == 1 else 0
+        return Span(self.at.file, line, meta.column + shift, line, meta.end_column + shift)
+
+    @v_args(meta=True)
+    def prop(self, meta, ch):  # noqa: ANN001, ANN201
+        var, *hedges, term = ch
+        return M.Prop(str(var), tuple(str(h) for h in hedges), str(term), self._sp(meta))
+
+    @v_args(meta=True)
+    def any_prop(self, meta, ch):  # noqa: ANN001, ANN201
+        var, *hedges, _ = ch
+        return M.Prop(str(var), (*(str(h) for h in hedges), "any"), None, self._sp(meta))
+
+    @v_args(meta=True)
+    def and_(self, meta, ch):  # noqa: ANN001, ANN201
+        return M.Op("and", tuple(ch), self._sp(meta))
+
+    @v_args(meta=True)
+    def or_(self, meta, ch):  # noqa: ANN001, ANN201
+        return M.Op("or", tuple(ch), self._sp(meta))
+
+    def weight(self, ch):  # noqa: ANN001, ANN201
+        return ch[0]
+
+    @v_args(meta=True)
+    def rule(self, meta, ch):  # noqa: ANN001, ANN201
+        ante, *props, weight = ch
+        return ante, tuple(props), weight, self._sp(meta)
+
+
+def _lines(text: str, file: str, diags: Diagnostics) -> list[tuple[str, str, Span, Span]]:
+    """``(key, value, key span, value span)`` for every line."""
+    try:
+        tree = grammar("fll.lark").parse(text)
+    except UnexpectedInput as err:
+        diags.items.append(syntax_error(err, Span(file, 1, 1)))
+        raise ImportFailed from None
+    out = []
+    for line in tree.children:
+        if not isinstance(line, Tree):
+            continue
+        key, value = line.children
+        kspan = Span(file, key.line, key.column, key.end_line, key.end_column)
+        if value is None:
+            out.append((str(key), "", kspan, kspan))
+            continue
+        raw = str(value).rstrip()
+        vspan = Span(file, value.line, value.column, value.line, value.column + len(raw))
+        out.append((str(key), raw, kspan, vspan))
+    return out
+
+
+def _bool(value: str, span: Span, diags: Diagnostics) -> bool:
+    if value not in ("true", "false"):
+        diags.error(f"expected true or false, got {value!r}", span)
+        raise ImportFailed
+    return value == "true"
+
+
+def _range(value: str, span: Span, diags: Diagnostics) -> tuple[float, float]:
+    parts = words(value, span)
+    if len(parts) != 2:
+        diags.error(f"range needs two numbers, got {value!r}", span)
+        raise ImportFailed
+    return (number(parts[0][0], parts[0][1], diags, "range"),
+            number(parts[1][0], parts[1][1], diags, "range"))
+
+
+def _term(value: str, span: Span, diags: Diagnostics) -> M.Term:
+    parts = words(value, span)
+    if len(parts) < 2:
+        diags.error("expected 'term: NAME Class parameters...'", span)
+        raise ImportFailed
+    (name, _), (kind, kspan) = parts[0], parts[1]
+    if kind == "Function":
+        diags.error("term class 'Function' (a membership written as a formula) is not "
+                    "supported by fbdsl", kspan)
+        raise ImportFailed
+    params = tuple(number(w, s, diags, f"term '{name}'") for w, s in parts[2:])
+    return M.Term(name, kind, params, span)
+
+
+def _rule(value: str, span: Span, diags: Diagnostics) -> M.Rule:
+    try:
+        tree = grammar("fll_rule.lark", "rule").parse(value)
+    except UnexpectedInput as err:
+        diags.items.append(syntax_error(err, span, 0, span.col - 1))
+        raise ImportFailed from None
+    ante, props, weight, rspan = _Rule(span).transform(tree)
+    w = 1.0 if weight is None else number(str(weight), span, diags, "rule weight")
+    return M.Rule(ante, props, w, rspan)
+
+
+def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
+    """Parse FLL text into an engine; raises ImportFailed after reporting errors."""
+    engine = M.Engine("engine", file, FORMAT, Span(file, 1, 1))
+    current: object = None
+    for key, value, kspan, vspan in _lines(text, file, diags):
+        try:
+            current = _line(engine, current, key, value, kspan, vspan, diags)
+        except ImportFailed:
+            current = current if key not in SECTIONS else None
+    if diags.errors:
+        raise ImportFailed
+    return engine
+
+
+def _line(engine: M.Engine, current: object, key: str, value: str, kspan: Span,
+          vspan: Span, diags: Diagnostics) -> object:
+    if key == "Engine":
+        engine.name, engine.span = value or engine.name, kspan
+        return engine
+    if key == "InputVariable":
+        var = M.Variable(value, vspan)
+        engine.inputs.append(var)
+        return var
+    if key == "OutputVariable":
+        out = M.Output(value, vspan)
+        engine.outputs.append(out)
+        return out
+    if key == "RuleBlock":
+        block = M.RuleBlock(value, kspan)
+        engine.blocks.append(block)
+        return block
+    if current is None:
+        diags.error(f"'{key}' before any Engine, InputVariable, OutputVariable or RuleBlock",
+                    kspan)
+        raise ImportFailed
+    if key == "description":
+        current.description = value  # type: ignore[attr-defined]
+        return current
+    if isinstance(current, M.Variable):
+        _variable(current, key, value, kspan, vspan, diags)
+    elif isinstance(current, M.RuleBlock):
+        _block(current, key, value, kspan, vspan, diags)
+    else:
+        diags.error(f"unknown Engine property '{key}'", kspan)
+    return current
+
+
+def _variable(var: M.Variable, key: str, value: str, kspan: Span, vspan: Span,
+              diags: Diagnostics) -> None:
+    out = var if isinstance(var, M.Output) else None
+    if key == "enabled":
+        var.enabled = _bool(value, vspan, diags)
+    elif key == "range":
+        var.lo, var.hi = _range(value, vspan, diags)
+    elif key == "lock-range":
+        var.lock_range = _bool(value, vspan, diags)
+    elif key == "term":
+        var.terms.append(_term(value, vspan, diags))
+    elif out is not None and key == "default":
+        out.default = number(value, vspan, diags, "default")
+    elif out is not None and key == "lock-previous":
+        out.lock_previous = _bool(value, vspan, diags)
+    elif out is not None and key == "aggregation":
+        out.aggregation = None if value == "none" else value
+        out.aggregation_span = vspan
+    elif out is not None and key == "defuzzifier":
+        parts = words(value, vspan)
+        if not parts:
+            diags.error("defuzzifier needs a name", vspan)
+            raise ImportFailed
+        out.defuzzifier = None if parts[0][0] == "none" else parts[0][0]
+        out.defuzzifier_span = vspan
+        if len(parts) > 2:
+            diags.error("defuzzifier takes at most one parameter", parts[2][1])
+            raise ImportFailed
+        if len(parts) == 2:
+            word, wspan = parts[1]
+            if word in ("TakagiSugeno", "Automatic"):
+                pass
+            elif word == "Tsukamoto":
+                diags.error("Tsukamoto weighted defuzzification is not supported by fbdsl",
+                            wspan)
+                raise ImportFailed
+            else:
+                n = number(word, wspan, diags, "resolution")
+                if n != int(n) or not 1 <= n <= 1_000_000:
+                    diags.error(f"resolution must be an integer in [1, 1000000], got {word}",
+                                wspan)
+                    raise ImportFailed
+                out.resolution = int(n)
+        elif out.defuzzifier not in ("WeightedAverage", "WeightedSum"):
+            out.resolution = DEFAULT_RESOLUTION
+    else:
+        what = "OutputVariable" if out is not None else "InputVariable"
+        diags.error(f"unknown {what} property '{key}'", kspan)
+        raise ImportFailed
+
+
+def _block(block: M.RuleBlock, key: str, value: str, kspan: Span, vspan: Span,
+           diags: Diagnostics) -> None:
+    if key == "enabled":
+        block.enabled = _bool(value, vspan, diags)
+    elif key in ("conjunction", "disjunction", "implication", "activation"):
+        setattr(block, key, None if value in ("none", "") else value)
+        block.spans[key] = vspan
+    elif key == "rule":
+        block.rules.append(_rule(value, vspan, diags))
+    else:
+        diags.error(f"unknown RuleBlock property '{key}'", kspan)
+        raise ImportFailed

@@ -1,0 +1,81 @@
+"""Shared pieces of the importers: located errors, Lark loading, numbers with spans."""
+
+from __future__ import annotations
+
+import functools
+import math
+from pathlib import Path
+
+from lark import Lark, UnexpectedInput
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
+
+from fbdsl.diagnostics import Diagnostic, Diagnostics, Span
+
+HERE = Path(__file__).resolve().parent
+
+
+class ImportFailed(Exception):
+    """Raised to abandon an import after its errors were reported to the Diagnostics."""
+
+
+@functools.cache
+def grammar(name: str, start: str = "start") -> Lark:
+    """The LALR parser of one of this package's grammars (``fll.lark``, ...)."""
+    text = (HERE / name).read_text("utf-8")
+    return Lark(text, parser="lalr", lexer="contextual", propagate_positions=True,
+                start=start, maybe_placeholders=True)
+
+
+def syntax_error(err: UnexpectedInput, span_at: Span, line_offset: int = 0,
+                 col_offset: int = 0) -> Diagnostic:
+    """A Lark error as a located diagnostic; offsets place text parsed out of a line."""
+    line = max(getattr(err, "line", 1) or 1, 1)
+    col = max(getattr(err, "column", 1) or 1, 1)
+    if isinstance(err, UnexpectedCharacters):
+        text = str(err.char) if getattr(err, "char", None) else "?"
+        msg = f"unexpected character {text!r}"
+    elif isinstance(err, UnexpectedToken) and err.token.type != "$END":
+        msg = f"unexpected {str(err.token)!r}"
+        expected = sorted(t for t in (err.accepts or err.expected)
+                          if not t.startswith("_") and not t.startswith("__"))
+        if expected:
+            msg += ", expected one of " + ", ".join(e.lower() for e in expected[:8])
+    elif isinstance(err, (UnexpectedEOF, UnexpectedToken)):
+        msg = "unexpected end of text"
+    else:  # pragma: no cover - Lark has no other subclasses
+        msg = "syntax error"
+    if line == 1:
+        col += col_offset
+    line += line_offset
+    return Diagnostic("error", msg, Span(span_at.file, line, col, line, col + 1))
+
+
+def number(text: str, span: Span, diags: Diagnostics, what: str) -> float:
+    """A float written the way the formats write them (``nan``, ``inf``, ``-inf`` too)."""
+    t = text.strip()
+    try:
+        value = float(t)
+    except ValueError:
+        diags.error(f"{what}: expected a number, got {t!r}", span)
+        raise ImportFailed from None
+    if t.lower().lstrip("+-") not in ("nan", "inf", "infinity") and not math.isfinite(value):
+        diags.error(f"{what}: {t!r} is out of range", span)
+        raise ImportFailed
+    return value
+
+
+def words(text: str, span: Span) -> list[tuple[str, Span]]:
+    """The whitespace-separated words of a value, each with its own span."""
+    out: list[tuple[str, Span]] = []
+    col = span.col
+    i = 0
+    while i < len(text):
+        if text[i].isspace():
+            i += 1
+            continue
+        j = i
+        while j < len(text) and not text[j].isspace():
+            j += 1
+        out.append((text[i:j], Span(span.file, span.line, col + i, span.line, col + j)))
+        i = j
+    return out

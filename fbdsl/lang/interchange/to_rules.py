@@ -1,0 +1,557 @@
+"""The neutral engine model -> readable ``.rules`` text, checking what fbdsl can express.
+
+One place maps every source vocabulary (fuzzylite's class names; FIS and FCL importers
+translate theirs to these first) to fbdsl's, and reports anything fbdsl cannot express as
+an error at the construct in the source file: never a silent approximation.  The text is
+what ``fbdsl import`` writes and what ``check``/``eval``/``compile`` compile in memory.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections.abc import Callable, Sequence
+from functools import cache
+
+from fbdsl.diagnostics import Diagnostics, Span
+from fbdsl.ir import FUNCTIONS
+from fbdsl.lang.interchange import model as M
+from fbdsl.lang.interchange.located import ImportFailed
+from fbdsl.lang.parse import grammar_path
+
+T_NORMS = {
+    "Minimum": "min", "AlgebraicProduct": "product", "BoundedDifference": "bounded_difference",
+    "DrasticProduct": "drastic", "EinsteinProduct": "einstein",
+    "HamacherProduct": "hamacher", "NilpotentMinimum": "nilpotent",
+}
+S_NORMS = {
+    "Maximum": "max", "AlgebraicSum": "probsum", "BoundedSum": "bounded_sum",
+    "DrasticSum": "drastic", "EinsteinSum": "einstein", "HamacherSum": "hamacher",
+    "NilpotentMaximum": "nilpotent", "NormalizedSum": "normalized_sum",
+}
+AGGREGATIONS = {**S_NORMS, "UnboundedSum": "sum"}
+INTEGRAL = {
+    "Centroid": "centroid sampled", "Bisector": "bisector_nearest samples",
+    "MeanOfMaximum": "mean_of_maxima samples", "SmallestOfMaximum": "smallest_of_maxima samples",
+    "LargestOfMaximum": "largest_of_maxima samples",
+}
+WEIGHTED = {"WeightedAverage": "weighted_average", "WeightedSum": "weighted_sum"}
+TAKAGI_SUGENO = ("Constant", "Linear")
+HEDGES = ("very", "somewhat", "extremely", "seldom")
+
+#: Term class -> (fbdsl shape, number of parameters).  Triangle, Trapezoid, Ramp, Discrete
+#: and the Takagi-Sugeno terms are mapped by hand below.
+SHAPES = {
+    "Rectangle": ("rectangle", 2), "Gaussian": ("gaussian", 2), "Bell": ("bell", 3),
+    "Cosine": ("cosine", 2), "Concave": ("concave", 2), "PiShape": ("pi_shape", 4),
+    "Sigmoid": ("sigmoid", 2), "SigmoidDifference": ("sigmoid_difference", 4),
+    "SigmoidProduct": ("sigmoid_product", 4), "Spike": ("spike", 2), "SShape": ("s_shape", 2),
+    "ZShape": ("z_shape", 2), "Arc": ("arc", 2), "SemiEllipse": ("semi_ellipse", 2),
+    "GaussianProduct": ("gaussian_product", 4),
+}
+NAME = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
+
+
+@cache
+def keywords() -> frozenset[str]:
+    """Words fbdsl's grammar reserves (a variable or set cannot be named so)."""
+    text = grammar_path().read_text("utf-8")
+    return frozenset(w for w in re.findall(r'"([A-Za-z_]+)"', text)) | frozenset(FUNCTIONS)
+
+
+def num(v: float) -> str:
+    """A literal fbdsl reads back as the same float (shortest repr, no '.0')."""
+    if v == int(v) and abs(v) < 1e15:
+        return str(int(v))
+    return repr(float(v))
+
+
+class Names:
+    """Source names -> valid, unique fbdsl names, remembering each renaming."""
+
+    def __init__(self) -> None:
+        self.taken: set[str] = set()
+        self.renamed: list[tuple[str, str, str]] = []   # (what, source name, new name)
+
+    def __call__(self, name: str, what: str, taken: set[str] | None = None) -> str:
+        pool = self.taken if taken is None else taken
+        new = name
+        if not NAME.fullmatch(new) or new in keywords():
+            new = re.sub(r"[^A-Za-z_0-9]", "_", new) or "v"
+            if new[0].isdigit():
+                new = "v_" + new
+            if new in keywords():
+                new += "_"
+        base, k = new, 2
+        while new in pool:
+            new, k = f"{base}_{k}", k + 1
+        pool.add(new)
+        if new != name:
+            self.renamed.append((what, name, new))
+        return new
+
+
+class Writer:
+    """One engine's translation; ``text()`` is the .rules file."""
+
+    def __init__(self, engine: M.Engine, diags: Diagnostics):
+        self.e = engine
+        self.d = diags
+        self.names = Names()
+        self.var: dict[str, str] = {}
+        self.terms: dict[str, dict[str, str]] = {}
+        self.inputs = [v.name for v in engine.inputs]
+
+    def fail(self, message: str, span: Span) -> None:
+        self.d.error(message, span)
+
+    # ------------------------------------------------------------------ driver
+    def text(self) -> str:
+        e = self.e
+        blocks = [b for b in e.blocks if b.enabled]
+        for v in (*e.inputs, *e.outputs):
+            if not v.enabled:
+                self.fail(f"variable '{v.name}' is disabled (enabled: false): fbdsl has no "
+                          "disabled variables; remove it from the source", v.span)
+        for v in (*e.inputs, *e.outputs):
+            if v.name in self.var:
+                self.fail(f"duplicate variable '{v.name}'", v.span)
+                continue
+            self.var[v.name] = self.names(v.name, "variable")
+        body: list[str] = []
+        body += self._inputs()
+        settings = self._settings(blocks)
+        body += self._outputs()
+        rules = self._rules(blocks)
+        if self.d.errors:
+            raise ImportFailed
+        return "\n".join([*self._header(blocks), "", *settings, "", *body, "", *rules]) + "\n"
+
+    def _header(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
+        e = self.e
+        out = [f"# Imported by `fbdsl import` from {_comment(os.path.basename(e.source))} ({e.format}), "
+               f"engine '{_comment(e.name)}'."]
+        if e.description:
+            out.append(f"# {_comment(e.description)}")
+        out += ["#",
+                "# The source's semantics, kept: an input is clamped to its range only where "
+                "the source",
+                "# locks it ('unclamped' otherwise), a NaN input fires no rule ('nan skip'), an "
+                "output",
+                "# takes its default (often NaN) when no rule fires, and its sets may reach "
+                "beyond",
+                "# its range ('overhang')."]
+        skipped = [b for b in e.blocks if not b.enabled]
+        for b in skipped:
+            out.append(f"# Rule block '{_comment(b.name)}' is disabled in the source and not "
+                       "imported.")
+        if self.names.renamed:
+            out.append("# Renamed (not valid fbdsl names):")
+            out += [f"#   {what} '{_comment(old)}' -> {new}"
+                    for what, old, new in self.names.renamed]
+        return out
+
+    # ------------------------------------------------------------------ variables
+    def _universe(self, v: M.Variable) -> str | None:
+        if not (math.isfinite(v.lo) and math.isfinite(v.hi)) or not v.lo < v.hi:
+            self.fail(f"range [{v.lo:g}, {v.hi:g}] of '{v.name}' is not a finite interval with "
+                      "lo < hi (fbdsl needs one)", v.span)
+            return None
+        return f"[{num(v.lo)}, {num(v.hi)}]"
+
+    def _sets(self, v: M.Variable, output: bool) -> tuple[list[str], bool]:
+        names: set[str] = set()
+        self.terms[v.name] = {}
+        lines, overhang = [], False
+        for t in v.terms:
+            if t.name in self.terms[v.name]:
+                self.fail(f"duplicate term '{t.name}' in '{v.name}'", t.span)
+                continue
+            self.terms[v.name][t.name] = self.names(t.name, f"term of '{v.name}'", names)
+            shape = self._shape(t, output)
+            if shape is None:
+                continue
+            text, positions = shape
+            overhang |= any(not v.lo <= x <= v.hi for x in positions)
+            lines.append(f"    {self.terms[v.name][t.name]} = {text}")
+        return lines, overhang
+
+    def _inputs(self) -> list[str]:
+        out = []
+        for v in self.e.inputs:
+            uni = self._universe(v)
+            sets, overhang = self._sets(v, output=False)
+            if uni is None:
+                continue
+            opts = ("" if v.lock_range else " unclamped") + (" overhang" if overhang else "")
+            head = f"input {self.var[v.name]} in {uni}{opts} nan skip"
+            out += _described(v) + ([head + " {", *sets, "}"] if sets else [head])
+        return out
+
+    def _outputs(self) -> list[str]:
+        out = []
+        for v in self.e.outputs:
+            uni = self._universe(v)
+            if v.lock_previous:
+                self.fail(f"output '{v.name}' has lock-previous: true (keep the last value "
+                          "when no rule fires): fbdsl controllers are stateless", v.span)
+            if not v.terms:
+                self.fail(f"output '{v.name}' has no terms", v.span)
+            sets, overhang = self._sets(v, output=True)
+            if uni is None:
+                continue
+            default = "nan" if math.isnan(v.default) else num(v.default)
+            if not math.isnan(v.default) and not v.lo <= v.default <= v.hi:
+                self.fail(f"default {v.default:g} of '{v.name}' is outside its range "
+                          f"[{v.lo:g}, {v.hi:g}] (fbdsl needs it inside, or nan)", v.span)
+            opts = (" clamped" if v.lock_range else "") + (" overhang" if overhang else "")
+            out += _described(v) + [f"output {self.var[v.name]} in {uni}{opts} default "
+                                    f"{default} {{", *sets, "}"]
+        return out
+
+    # ------------------------------------------------------------------ terms
+    def _shape(self, t: M.Term, output: bool) -> tuple[str, Sequence[float]] | None:
+        p, k = t.params, t.kind
+        if t.height != 1.0 or (k in SHAPES and len(p) == SHAPES[k][1] + 1 and p[-1] != 1.0):
+            self.fail(f"term '{t.name}' has height {p[-1] if k in SHAPES else t.height:g}: "
+                      "fbdsl sets have height 1", t.span)
+            return None
+        if k in TAKAGI_SUGENO and not output:
+            self.fail(f"term '{t.name}' ({k}) is a Takagi-Sugeno consequent; an input cannot "
+                      "have one", t.span)
+            return None
+        handler = _SPECIAL.get(k)
+        if handler is not None:
+            return handler(self, t)
+        if k not in SHAPES:
+            self.fail(f"term class '{k}' is not supported by fbdsl", t.span)
+            return None
+        shape, arity = SHAPES[k]
+        if len(p) not in (arity, arity + 1):
+            self.fail(f"term '{t.name}' ({k}) takes {arity} parameters, got {len(p)}", t.span)
+            return None
+        p = p[:arity]
+        if not all(math.isfinite(x) for x in p):
+            self.fail(f"term '{t.name}' ({k}) has a parameter that is not finite", t.span)
+            return None
+        return f"{shape}({', '.join(num(x) for x in p)})", _positions(shape, p)
+
+    def _triangle(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
+        p = self._arity(t, 3)
+        if p is None:
+            return None
+        a, b, c = p
+        if not math.isfinite(b) or (a == -math.inf and c == math.inf):
+            return self._not_finite(t)
+        if a == -math.inf:
+            return f"left_shoulder({num(b)}, {num(c)})", (b, c)
+        if c == math.inf:
+            return f"right_shoulder({num(a)}, {num(b)})", (a, b)
+        return self._ordered(t, "triangle", p)
+
+    def _trapezoid(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
+        p = self._arity(t, 4)
+        if p is None:
+            return None
+        a, b, c, d = p
+        if not (math.isfinite(b) and math.isfinite(c)) or (a == -math.inf and d == math.inf):
+            return self._not_finite(t)
+        if a == -math.inf:
+            return f"left_shoulder({num(c)}, {num(d)})", (c, d)
+        if d == math.inf:
+            return f"right_shoulder({num(a)}, {num(b)})", (a, b)
+        return self._ordered(t, "trapezoid", p)
+
+    def _ramp(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
+        p = self._arity(t, 2)
+        if p is None:
+            return None
+        s, e = p
+        if not (math.isfinite(s) and math.isfinite(e)):
+            return self._not_finite(t)
+        if s == e:
+            self.fail(f"ramp '{t.name}' has start == end (fuzzylite gives NaN)", t.span)
+            return None
+        if s < e:
+            return f"right_shoulder({num(s)}, {num(e)})", (s, e)
+        return f"left_shoulder({num(e)}, {num(s)})", (e, s)
+
+    def _discrete(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
+        p = t.params
+        if not p or len(p) % 2:
+            self.fail(f"discrete term '{t.name}' needs pairs of numbers, got {len(p)}", t.span)
+            return None
+        if not all(math.isfinite(x) for x in p):
+            return self._not_finite(t)
+        xs, ys = p[0::2], p[1::2]
+        if any(a > b for a, b in zip(xs, xs[1:])):
+            self.fail(f"discrete term '{t.name}' needs non-decreasing x values", t.span)
+            return None
+        if any(not 0.0 <= y <= 1.0 for y in ys):
+            self.fail(f"discrete term '{t.name}' has a membership outside [0, 1]", t.span)
+            return None
+        pts = ", ".join(f"({num(x)}, {num(y)})" for x, y in zip(xs, ys))
+        return f"points({pts})", xs
+
+    def _constant(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
+        p = self._arity(t, 1)
+        if p is None:
+            return None
+        if not math.isfinite(p[0]):
+            return self._not_finite(t)
+        return f"constant({num(p[0])})", ()
+
+    def _linear(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
+        n = len(self.inputs)
+        if len(t.params) not in (n, n + 1):
+            self.fail(f"linear term '{t.name}' needs {n} coefficients (one per input) and an "
+                      f"optional constant, got {len(t.params)}", t.span)
+            return None
+        if not all(math.isfinite(x) for x in t.params):
+            return self._not_finite(t)
+        parts = [f"{num(c)}*{self.var[v]}" for c, v in zip(t.params, self.inputs)]
+        parts.append(num(t.params[n]) if len(t.params) > n else "0")
+        text = " + ".join(parts).replace("+ -", "- ")
+        return f"linear({text})", ()
+
+    def _arity(self, t: M.Term, n: int) -> tuple[float, ...] | None:
+        if len(t.params) not in (n, n + 1):
+            self.fail(f"term '{t.name}' ({t.kind}) takes {n} parameters, got "
+                      f"{len(t.params)}", t.span)
+            return None
+        if len(t.params) == n + 1 and t.params[-1] != 1.0:
+            self.fail(f"term '{t.name}' has height {t.params[-1]:g}: fbdsl sets have "
+                      "height 1", t.span)
+            return None
+        return t.params[:n]
+
+    def _ordered(self, t: M.Term, shape: str, p: Sequence[float]) -> tuple[str, Sequence[float]]:
+        return f"{shape}({', '.join(num(x) for x in p)})", p
+
+    def _not_finite(self, t: M.Term) -> None:
+        self.fail(f"term '{t.name}' ({t.kind}) has parameters fbdsl cannot express "
+                  "(infinite)", t.span)
+        return None
+
+    # ------------------------------------------------------------------ operators
+    def _settings(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
+        lines: list[str] = []
+        outs = self.e.outputs
+        ts = [o for o in outs if o.terms and all(t.kind in TAKAGI_SUGENO for t in o.terms)]
+        mixed = [o for o in outs if o not in ts and any(t.kind in TAKAGI_SUGENO
+                                                        for t in o.terms)]
+        for o in mixed:
+            self.fail(f"output '{o.name}' mixes Takagi-Sugeno (Constant/Linear) and fuzzy "
+                      "terms", o.span)
+        mamdani = [o for o in outs if o not in ts and o not in mixed]
+        if ts and mamdani:
+            self.fail(f"a hybrid engine (Takagi-Sugeno output '{ts[0].name}' and Mamdani "
+                      f"output '{mamdani[0].name}') needs one defuzzifier per output; fbdsl "
+                      "has one per controller", mamdani[0].span)
+            return lines
+        defuzz = {(o.defuzzifier, o.resolution) for o in outs}
+        if len(defuzz) > 1:
+            self.fail("outputs use different defuzzifiers; fbdsl has one per controller",
+                      outs[1].defuzzifier_span or outs[1].span)
+            return lines
+        if not outs:
+            self.fail("the engine has no output variable", self.e.span)
+            return lines
+        first = outs[0]
+        where = first.defuzzifier_span or first.span
+        if first.defuzzifier is None:
+            self.fail(f"output '{first.name}' has no defuzzifier", where)
+            return lines
+        if ts:
+            if first.defuzzifier not in WEIGHTED:
+                self.fail(f"Takagi-Sugeno output '{first.name}' needs WeightedAverage or "
+                          f"WeightedSum, got {first.defuzzifier}", where)
+                return lines
+            self._ts_aggregation(ts, blocks)
+            lines.append(f"defuzzify {WEIGHTED[first.defuzzifier]}")
+        else:
+            if first.defuzzifier in WEIGHTED:
+                self.fail(f"{first.defuzzifier} over fuzzy (not Constant/Linear) terms is "
+                          "Tsukamoto inference, which fbdsl does not support", where)
+                return lines
+            if first.defuzzifier not in INTEGRAL:
+                self.fail(f"defuzzifier '{first.defuzzifier}' is not supported by fbdsl", where)
+                return lines
+            aggs = {o.aggregation for o in mamdani}
+            if len(aggs) > 1:
+                self.fail("outputs use different aggregations; fbdsl has one per controller",
+                          mamdani[1].aggregation_span or mamdani[1].span)
+                return lines
+            agg = first.aggregation
+            if agg is None or agg not in AGGREGATIONS:
+                self.fail(f"output '{first.name}' needs an aggregation fbdsl knows (one of "
+                          f"{', '.join(AGGREGATIONS)}), got {agg or 'none'}",
+                          first.aggregation_span or first.span)
+                return lines
+            lines.append(f"aggregation {AGGREGATIONS[agg]}")
+            imp = self._block_setting(blocks, "implication", T_NORMS, needed=True)
+            if imp is not None:
+                lines.append(f"implication {imp}")
+            lines.append(f"defuzzify {INTEGRAL[first.defuzzifier]} {first.resolution}")
+        for key, table, word in (("conjunction", T_NORMS, "and"),
+                                 ("disjunction", S_NORMS, "or")):
+            used = [b for b in blocks if any(_uses(r.antecedent, word) for r in b.rules)]
+            value = self._block_setting(used, key, table, needed=True)
+            if value is not None:
+                lines.insert(0, f"{key} {value}")
+        for b in blocks:
+            if b.activation not in (None, "General"):
+                self.fail(f"activation '{b.activation}' (only some rules fire) is not "
+                          "supported by fbdsl: every rule fires (General)",
+                          b.spans.get("activation", b.span))
+        return lines
+
+    def _block_setting(self, blocks: Sequence[M.RuleBlock], key: str,
+                       table: dict[str, str], needed: bool) -> str | None:
+        values = {getattr(b, key) for b in blocks}
+        if not blocks:
+            return None
+        if len(values) > 1:
+            self.fail(f"rule blocks use different {key}s; fbdsl has one per controller",
+                      blocks[1].spans.get(key, blocks[1].span))
+            return None
+        value = values.pop()
+        span = blocks[0].spans.get(key, blocks[0].span)
+        if value is None:
+            if needed:
+                self.fail(f"rule block '{blocks[0].name}' needs a {key} (its rules use it)",
+                          span)
+            return None
+        if value not in table:
+            self.fail(f"{key} '{value}' is not supported by fbdsl (one of "
+                      f"{', '.join(table)})", span)
+            return None
+        return table[value]
+
+    def _ts_aggregation(self, ts: Sequence[M.Output], blocks: Sequence[M.RuleBlock]) -> None:
+        """fbdsl's weighted defuzzifiers add every activation (fuzzylite's UnboundedSum
+        grouping); another aggregation matters only where two rules conclude one term."""
+        for o in ts:
+            if o.aggregation in (None, "UnboundedSum"):
+                continue
+            seen: set[str] = set()
+            for b in blocks:
+                for r in b.rules:
+                    for c in r.consequents:
+                        if c.var == o.name and c.term in seen:
+                            self.fail(f"aggregation {o.aggregation} of '{o.name}' groups "
+                                      f"the activations of term '{c.term}'; fbdsl's weighted "
+                                      "defuzzifiers add them (use UnboundedSum or none)",
+                                      o.aggregation_span or o.span)
+                            return
+                        if c.var == o.name and c.term is not None:
+                            seen.add(c.term)
+
+    # ------------------------------------------------------------------ rules
+    def _rules(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
+        lines: list[str] = []
+        outputs = {o.name for o in self.e.outputs}
+        for b in blocks:
+            if b.rules:
+                lines.append(f"# Rule block '{_comment(b.name)}'" if b.name else "# Rules")
+            for r in b.rules:
+                text = self._rule(r, outputs)
+                if text is not None:
+                    lines.append(text)
+        return lines
+
+    def _rule(self, r: M.Rule, outputs: set[str]) -> str | None:
+        if not 0.0 <= r.weight <= 1.0:
+            self.fail(f"rule weight {r.weight:g} is outside [0, 1]", r.span)
+            return None
+        try:
+            ante = self._expr(r.antecedent, outputs, top=True)
+            cons = [self._consequent(c, outputs) for c in r.consequents]
+        except ImportFailed:
+            return None
+        weight = "" if r.weight == 1.0 else f" with {num(r.weight)}"
+        return f"if {ante} then {' and '.join(cons)}{weight}"
+
+    def _term_of(self, p: M.Prop) -> str:
+        terms = self.terms.get(p.var)
+        if terms is None:
+            self.fail(f"undefined variable '{p.var}'", p.span)
+            raise ImportFailed
+        if p.term not in terms:
+            self.fail(f"undefined term '{p.term}' of '{p.var}'", p.span)
+            raise ImportFailed
+        return terms[p.term]  # type: ignore[index]
+
+    def _expr(self, x: M.Expr, outputs: set[str], top: bool = False) -> str:
+        if isinstance(x, M.Prop):
+            if x.var in outputs:
+                self.fail(f"output '{x.var}' tested in a rule: chained rule blocks are not "
+                          "supported by fbdsl yet", x.span)
+                raise ImportFailed
+            if "any" in x.hedges:
+                self.fail("the hedge 'any' is not supported by fbdsl", x.span)
+                raise ImportFailed
+            hedges = list(x.hedges)
+            negate = bool(hedges) and hedges[0] == "not"
+            if "not" in hedges[1:]:
+                self.fail("hedge 'not' after another hedge is not supported by fbdsl "
+                          "(write it first)", x.span)
+                raise ImportFailed
+            words = [h for h in hedges if h != "not"]
+            if any(h not in HEDGES for h in words):
+                self.fail(f"hedge(s) {', '.join(words)} not supported by fbdsl", x.span)
+                raise ImportFailed
+            term = self._term_of(x)
+            return " ".join([self.var[x.var], "is", *(["not"] if negate else []), *words, term])
+        parts = []
+        for operand in x.operands:
+            text = self._expr(operand, outputs)
+            same_left = isinstance(operand, M.Op) and operand.op == x.op \
+                and operand is x.operands[0]
+            parts.append(text if isinstance(operand, M.Prop) or same_left else f"({text})")
+        return f" {x.op} ".join(parts)
+
+    def _consequent(self, c: M.Prop, outputs: set[str]) -> str:
+        if c.var not in outputs:
+            self.fail(f"'{c.var}' is not an output variable; a rule concludes about outputs",
+                      c.span)
+            raise ImportFailed
+        if c.hedges:
+            self.fail(f"hedges in a consequent ({' '.join(c.hedges)}) are not supported by "
+                      "fbdsl", c.span)
+            raise ImportFailed
+        return f"{self.var[c.var]} is {self._term_of(c)}"
+
+
+_SPECIAL: dict[str, Callable[[Writer, M.Term], tuple[str, Sequence[float]] | None]] = {
+    "Triangle": Writer._triangle, "Trapezoid": Writer._trapezoid, "Ramp": Writer._ramp,
+    "Discrete": Writer._discrete, "Constant": Writer._constant, "Linear": Writer._linear,
+}
+
+
+def _positions(shape: str, p: Sequence[float]) -> Sequence[float]:
+    """The parameters that are positions on the axis (what fbdsl checks for overhang)."""
+    from fbdsl.lang.shapes import SHAPES as FB_SHAPES, breakpoints
+
+    return breakpoints(FB_SHAPES[shape][0], tuple(p))
+
+
+def _uses(x: M.Expr, op: str) -> bool:
+    if isinstance(x, M.Prop):
+        return False
+    return x.op == op or any(_uses(o, op) for o in x.operands)
+
+
+def _comment(text: str) -> str:
+    """Text safe inside a one-line ``#`` comment."""
+    return re.sub(r"[\x00-\x1f\x7f]", " ", text)[:200]
+
+
+def _described(v: M.Variable) -> list[str]:
+    return [f"# {_comment(v.description)}"] if v.description else []
+
+
+def to_rules(engine: M.Engine, diags: Diagnostics) -> str:
+    """The ``.rules`` text of an engine; raises ImportFailed after reporting errors."""
+    return Writer(engine, diags).text()
