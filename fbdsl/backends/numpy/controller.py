@@ -166,7 +166,90 @@ def _points(x: str, p: tuple[float, ...]) -> str:
     return f"np.where({x} <= {lit(xs[0])}, {lit(ys[0])}, {expr})"
 
 
+def _sig(x: str, inflection: float, slope: float) -> str:
+    return f"(1.0 / (1.0 + np.exp({lit(-slope)} * ({x} - {lit(inflection)}))))"
+
+
+def _s_shape(x: str, p: tuple[float, ...]) -> str:
+    s, e = p
+    t = f"(({x} - {lit(s)}) / {lit(e - s)})"
+    u = f"(({x} - {lit(e)}) / {lit(e - s)})"
+    return (f"np.where({x} <= {lit(s)}, 0.0, np.where({x} <= {lit(0.5 * (s + e))}, "
+            f"2.0 * ({t} * {t}), np.where({x} < {lit(e)}, 1.0 - 2.0 * ({u} * {u}), 1.0)))")
+
+
+def _z_shape(x: str, p: tuple[float, ...]) -> str:
+    s, e = p
+    t = f"(({x} - {lit(s)}) / {lit(e - s)})"
+    u = f"(({x} - {lit(e)}) / {lit(e - s)})"
+    return (f"np.where({x} <= {lit(s)}, 1.0, np.where({x} <= {lit(0.5 * (s + e))}, "
+            f"1.0 - 2.0 * ({t} * {t}), np.where({x} < {lit(e)}, 2.0 * ({u} * {u}), 0.0)))")
+
+
+def _bell(x: str, p: tuple[float, ...]) -> str:
+    c, w, s = p
+    return f"(1.0 / (1.0 + np.power(np.abs(({x} - {lit(c)}) / {lit(w)}), {lit(2.0 * s)})))"
+
+
+def _cosine(x: str, p: tuple[float, ...]) -> str:
+    c, w = p
+    inside = f"({x} >= {lit(c - 0.5 * w)}) & ({x} <= {lit(c + 0.5 * w)})"
+    value = f"0.5 * (1.0 + np.cos({lit(2.0 * math.pi)} * ({x} - {lit(c)}) / {lit(w)}))"
+    return f"np.where({inside}, {value}, 0.0)"
+
+
+def _concave(x: str, p: tuple[float, ...]) -> str:
+    i, e = p
+    if i < e:
+        return f"np.where({x} < {lit(e)}, {lit(e - i)} / ({lit(2.0 * e - i)} - {x}), 1.0)"
+    return f"np.where({x} > {lit(e)}, {lit(i - e)} / ({lit(i - 2.0 * e)} + {x}), 1.0)"
+
+
+def _arc(x: str, p: tuple[float, ...]) -> str:
+    s, e = p
+    r = e - s
+    lo, hi = min(s, e), max(s, e)
+    root = f"np.sqrt(np.maximum(0.0, {lit(r * r)} - ({x} - {lit(e)}) * ({x} - {lit(e)})))"
+    beyond = f"{x} > {lit(e)}" if s < e else f"{x} < {lit(e)}"
+    return (f"np.where(({x} >= {lit(lo)}) & ({x} <= {lit(hi)}), {root} / {lit(abs(r))}, "
+            f"np.where({beyond}, 1.0, 0.0))")
+
+
+def _semi_ellipse(x: str, p: tuple[float, ...]) -> str:
+    lo, hi = min(p), max(p)
+    r = (hi - lo) / 2.0
+    c = lo + r
+    root = f"np.sqrt(np.maximum(0.0, {lit(r * r)} - ({x} - {lit(c)}) * ({x} - {lit(c)})))"
+    return f"np.where(({x} >= {lit(lo)}) & ({x} <= {lit(hi)}), {root} / {lit(r)}, 0.0)"
+
+
+def _half_gauss(x: str, m: float, s: float) -> str:
+    return f"np.exp(-0.5 * np.square(({x} - {lit(m)}) / {lit(s)}))"
+
+
+def _gaussian_product(x: str, p: tuple[float, ...]) -> str:
+    ma, sa, mb, sb = p
+    return (f"(np.where({x} < {lit(ma)}, {_half_gauss(x, ma, sa)}, 1.0) * "
+            f"np.where({x} > {lit(mb)}, {_half_gauss(x, mb, sb)}, 1.0))")
+
+
 SHAPES: dict[ir.Shape, Callable[[str, tuple[float, ...]], str]] = {
+    ir.Shape.BELL: _bell,
+    ir.Shape.COSINE: _cosine,
+    ir.Shape.CONCAVE: _concave,
+    ir.Shape.PI_SHAPE: lambda x, p: f"({_s_shape(x, p[:2])} * {_z_shape(x, p[2:])})",
+    ir.Shape.SIGMOID: lambda x, p: _sig(x, *p),
+    ir.Shape.SIGMOID_DIFFERENCE: lambda x, p: f"np.abs({_sig(x, p[0], p[1])} - "
+                                              f"{_sig(x, p[3], p[2])})",
+    ir.Shape.SIGMOID_PRODUCT: lambda x, p: (
+        f"(1.0 / ((1.0 + np.exp({lit(-p[1])} * ({x} - {lit(p[0])}))) * "
+        f"(1.0 + np.exp({lit(-p[2])} * ({x} - {lit(p[3])})))))"),
+    ir.Shape.SPIKE: lambda x, p: f"np.exp(-np.abs({lit(10.0 / p[1])} * ({x} - {lit(p[0])})))",
+    ir.Shape.S_SHAPE: _s_shape,
+    ir.Shape.Z_SHAPE: _z_shape,
+    ir.Shape.ARC: _arc,
+    ir.Shape.SEMI_ELLIPSE: _semi_ellipse,
+    ir.Shape.GAUSSIAN_PRODUCT: _gaussian_product,
     ir.Shape.TRIANGLE: _triangle,
     ir.Shape.TRAPEZOID: _trapezoid,
     ir.Shape.LEFT_SHOULDER: _left_shoulder,
@@ -187,6 +270,10 @@ Binary = Callable[[Writer, str, str], str]
 HEDGES: dict[ir.Hedge, Callable[[str], str]] = {
     ir.Hedge.VERY: lambda mu: f"np.square({mu})",
     ir.Hedge.SOMEWHAT: lambda mu: f"np.sqrt({mu})",
+    ir.Hedge.EXTREMELY: lambda mu: (f"np.where({mu} <= 0.5, 2.0 * ({mu} * {mu}), "
+                                    f"1.0 - 2.0 * ((1.0 - {mu}) * (1.0 - {mu})))"),
+    ir.Hedge.SELDOM: lambda mu: (f"np.where({mu} <= 0.5, np.sqrt({mu} / 2.0), "
+                                 f"1.0 - np.sqrt((1.0 - {mu}) / 2.0))"),
 }
 
 AND_OPS: dict[ir.AndOp, Binary] = {
@@ -200,14 +287,43 @@ def _probsum(w: Writer, a: str, b: str) -> str:
     return f"({a} + {b} - {a} * {b})"
 
 
+def _norm(template: str) -> Binary:
+    """A norm from a template over a and b, each bound to a name once."""
+    def render(w: Writer, a: str, b: str) -> str:
+        a, b = w.bind(a), w.bind(b)
+        return template.format(a=a, b=b)
+    return render
+
+
+#: The t-norms and s-norms beyond min/max/product/probsum, by value name (reference item 4).
+T_NORMS: dict[str, Binary] = {
+    "bounded_difference": _norm("np.maximum(0.0, {a} + {b} - 1.0)"),
+    "drastic": _norm("np.where(np.maximum({a}, {b}) == 1.0, np.minimum({a}, {b}), 0.0)"),
+    "einstein": _norm("(({a} * {b}) / (2.0 - ({a} + {b} - {a} * {b})))"),
+    "hamacher": _norm("np.where({a} + {b} == 0.0, 0.0, ({a} * {b}) / ({a} + {b} - {a} * {b}))"),
+    "nilpotent": _norm("np.where({a} + {b} > 1.0, np.minimum({a}, {b}), 0.0)"),
+}
+S_NORMS: dict[str, Binary] = {
+    "bounded_sum": lambda w, a, b: f"np.minimum(1.0, {a} + {b})",
+    "drastic": _norm("np.where(np.minimum({a}, {b}) == 0.0, np.maximum({a}, {b}), 1.0)"),
+    "einstein": _norm("(({a} + {b}) / (1.0 + {a} * {b}))"),
+    "hamacher": _norm("np.where({a} * {b} == 1.0, 1.0, ({a} + {b} - 2.0 * {a} * {b}) / "
+                      "(1.0 - {a} * {b}))"),
+    "nilpotent": _norm("np.where({a} + {b} < 1.0, np.maximum({a}, {b}), 1.0)"),
+    "normalized_sum": _norm("(({a} + {b}) / np.maximum(1.0, {a} + {b}))"),
+}
+AND_OPS.update({m: T_NORMS[m.value] for m in ir.AndOp if m.value in T_NORMS})
+
 OR_OPS: dict[ir.OrOp, Binary] = {
     ir.OrOp.MAX: lambda w, a, b: f"np.maximum({a}, {b})",
     ir.OrOp.PROBSUM: _probsum,
+    **{m: S_NORMS[m.value] for m in ir.OrOp if m.value in S_NORMS},
 }
 
 IMPLICATIONS: dict[ir.Implication, Binary] = {
     ir.Implication.MIN: lambda w, deg, mu: f"np.minimum({deg}, {mu})",
     ir.Implication.PRODUCT: lambda w, deg, mu: f"({deg} * {mu})",
+    **{m: T_NORMS[m.value] for m in ir.Implication if m.value in T_NORMS},
 }
 
 AGGREGATIONS: dict[ir.Aggregation, Binary] = {
@@ -215,6 +331,7 @@ AGGREGATIONS: dict[ir.Aggregation, Binary] = {
     ir.Aggregation.MAX: lambda w, a, b: f"np.maximum({a}, {b})",
     ir.Aggregation.BOUNDED_SUM: lambda w, a, b: f"np.minimum(1.0, {a} + {b})",
     ir.Aggregation.PROBSUM: _probsum,
+    **{m: S_NORMS[m.value] for m in ir.Aggregation if m.value in S_NORMS},
 }
 
 # ----------------------------------------------------------------------------- expressions
@@ -357,6 +474,12 @@ class _Gen:
         reference's clamp keeps x.  So a bound that is zero is applied with np.where,
         which keeps -0.0 exactly as the reference does (it decides x / 0 = +-inf)."""
         lo, hi, nv = inp.lo, inp.hi, inp.nan_value
+        if inp.nan_skip or not inp.clamp:
+            steps = [] if inp.nan_skip else [f"np.where(np.isnan({name}), {lit(nv)}, {name})"]
+            if inp.clamp:   # NaN passes the reference's clamp
+                steps.append(f"np.where({name} < {lit(lo)}, {lit(lo)}, np.where({name} > "
+                             f"{lit(hi)}, {lit(hi)}, {name}))")
+            return steps
 
         def lower(v: str) -> str:
             return f"np.fmax({v}, {lit(lo)})" if lo != 0.0 else \
@@ -420,6 +543,11 @@ class _Gen:
             d = self.antecedent(rule.antecedent)
             if rule.weight != 1.0:
                 d = f"{lit(rule.weight)} * {d}"
+            skip = [self.names[v] for v in ir.tested_inputs(rule.antecedent)
+                    if self.ctl.input(v).nan_skip]
+            if skip:    # a rule testing a NaN input does not fire (nan skip)
+                missing = " | ".join(f"np.isnan({x})" for x in skip)
+                d = f"np.where({missing}, 0.0, {d})"
             name = f"w{k}"
             w.emit(f"{name} = {d}  # -> {rule.output} is {rule.set}")
             degrees.append(name)
@@ -439,6 +567,9 @@ class _Gen:
                 self.w.emit(f"{y} = {lit(out.default)}  # no rules: the default")
                 continue
             DEFUZZIFIERS[self.ops.defuzz](self, out, fired, y)
+            if out.clamp:
+                self.w.emit(f"{y} = np.where({y} < {lit(out.lo)}, {lit(out.lo)}, "
+                            f"np.where({y} > {lit(out.hi)}, {lit(out.hi)}, {y}))  # clamped")
 
     def ratio(self, y: str, num: str, den: str, default: float) -> None:
         """``y = num / den``, or the default where ``den == 0``."""
@@ -550,12 +681,84 @@ def _mean_of_maxima(g: _Gen, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]
            f"{lit(out.default)})")
 
 
-def _weighted_average(g: _Gen, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+def _maxima(g: _Gen, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]]
+            ) -> tuple[str, str, str]:
+    w = g.w
+    agg = g.aggregate(out, fired)
+    xs, _ = g.grid(out)
+    top, at_top = w.fresh("top"), w.fresh("at_top")
+    w.emit(f"{top} = {agg}.max(axis=1)")
+    w.emit(f"{at_top} = {agg} == {top}[:, None]")
+    return xs, top, at_top
+
+
+def _smallest_of_maxima(g: _Gen, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+                        y: str) -> None:
+    xs, top, at_top = _maxima(g, out, fired)
+    g.w.emit(f"{y} = np.where({top} != 0.0, {xs}[np.argmax({at_top}, axis=1)], "
+             f"{lit(out.default)})")
+
+
+def _largest_of_maxima(g: _Gen, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+                       y: str) -> None:
+    xs, top, at_top = _maxima(g, out, fired)
+    last = f"{at_top}.shape[1] - 1 - np.argmax({at_top}[:, ::-1], axis=1)"
+    g.w.emit(f"{y} = np.where({top} != 0.0, {xs}[{last}], {lit(out.default)})")
+
+
+def _bisector_nearest(g: _Gen, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
                       y: str) -> None:
+    if g.ops.method is not ir.Method.SAMPLED:
+        raise unsupported(g.ops)
+    w = g.w
+    agg = g.aggregate(out, fired)
+    xs, _ = g.grid(out)
+    c, dist, near = w.fresh("cum"), w.fresh("dist"), w.fresh("near")
+    w.emit(f"{c} = np.cumsum({agg}, axis=1)")
+    w.emit(f"{dist} = np.abs({c} / {c}[:, -1:] - 0.5)")
+    w.emit(f"{near} = ({dist} == {dist}.min(axis=1, keepdims=True)).astype(np.float64)")
+    w.emit(f"{y} = np.where({c}[:, -1] != 0.0, ({near} @ {xs}) / {near}.sum(axis=1), "
+           f"{lit(out.default)})")
+
+
+def _value(g: _Gen, fs: ir.FuzzySet, out: ir.Output) -> str:
+    """``p_i`` of a weighted defuzzifier (reference.consequent_value)."""
+    if fs.shape is ir.Shape.LINEAR:
+        terms = "".join(f" + {lit(c)} * {g.names[v]}" for c, v in zip(fs.params, fs.vars))
+        return f"({lit(fs.params[-1])}{terms})"
+    return lit(reference.consequent_value(fs, out, {}))
+
+
+def _weighted(g: _Gen, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]]
+              ) -> tuple[str, str, bool]:
+    """The numerator and denominator of a weighted defuzzifier, and whether a linear
+    consequent can make the value NaN.  An unfired rule (d == 0) adds nothing."""
     if g.ops.method is not ir.Method.DIRECT:
         raise unsupported(g.ops)
-    num = " + ".join(f"{d} * {lit(setmath.centroid(fs, out.lo, out.hi))}" for fs, d in fired)
-    g.ratio(y, f"({num})", " + ".join(d for _, d in fired), out.default)
+    terms = []
+    for fs, d in fired:
+        if fs.shape is ir.Shape.LINEAR:
+            terms.append(f"np.where({d} != 0.0, {d} * {_value(g, fs, out)}, 0.0)")
+        else:
+            terms.append(f"{d} * {_value(g, fs, out)}")
+    linear = any(fs.shape is ir.Shape.LINEAR for fs, _ in fired)
+    return f"({' + '.join(terms)})", " + ".join(d for _, d in fired), linear
+
+
+def _weighted_average(g: _Gen, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+                      y: str) -> None:
+    num, den, linear = _weighted(g, out, fired)
+    g.ratio(y, num, den, out.default)
+    if linear:
+        g.w.emit(f"{y} = np.where(np.isnan({y}), {lit(out.default)}, {y})")
+
+
+def _weighted_sum(g: _Gen, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+                  y: str) -> None:
+    num, den, _ = _weighted(g, out, fired)
+    den = g.w.bind(den, "den")
+    g.w.emit(f"{y} = np.where({den} != 0.0, {num}, {lit(out.default)})")
+    g.w.emit(f"{y} = np.where(np.isnan({y}), {lit(out.default)}, {y})")
 
 
 DEFUZZIFIERS: dict[ir.Defuzz, Callable[[_Gen, ir.Output, list[tuple[ir.FuzzySet, str]], str],
@@ -564,6 +767,10 @@ DEFUZZIFIERS: dict[ir.Defuzz, Callable[[_Gen, ir.Output, list[tuple[ir.FuzzySet,
     ir.Defuzz.BISECTOR: _bisector,
     ir.Defuzz.MEAN_OF_MAXIMA: _mean_of_maxima,
     ir.Defuzz.WEIGHTED_AVERAGE: _weighted_average,
+    ir.Defuzz.BISECTOR_NEAREST: _bisector_nearest,
+    ir.Defuzz.SMALLEST_OF_MAXIMA: _smallest_of_maxima,
+    ir.Defuzz.LARGEST_OF_MAXIMA: _largest_of_maxima,
+    ir.Defuzz.WEIGHTED_SUM: _weighted_sum,
 }
 
 # The vectorized twin of setmath.clipped_piece (same operations, so the same numbers).
