@@ -33,6 +33,42 @@ DERIVED = ("max({a}, 0)", "min({a}, {b}) + 1", "{a} - {b}", "abs({a}) * 2", "sqr
            "sin({b} * 3) + {a}", "-{a}")
 
 
+#: The interchange constructs (issue 15); ``random_rules(seed, extended=True)`` uses them.
+SMOOTH = ("bell", "cosine", "concave", "pi_shape", "sigmoid", "sigmoid_difference",
+          "sigmoid_product", "spike", "s_shape", "z_shape", "arc", "semi_ellipse",
+          "gaussian_product")
+T_NORMS = ("min", "product", "bounded_difference", "drastic", "einstein", "hamacher",
+           "nilpotent")
+S_NORMS = ("max", "probsum", "bounded_sum", "drastic", "einstein", "hamacher", "nilpotent",
+           "normalized_sum")
+
+
+def _smooth(rng: random.Random, shape: str, lo: float, hi: float) -> str:
+    width = hi - lo
+    a, b = sorted(round(rng.uniform(lo, hi), 3) for _ in range(2))
+    if a == b:
+        b = round(a + 0.25 * width, 3)
+    w = _num(max(0.01, round(rng.uniform(0.05, 0.6) * width, 3)))
+    c = _num(rng.uniform(lo, hi))
+    slope = _num(rng.choice([-1, 1]) * rng.uniform(0.5, 20) / width)
+    if shape == "bell":
+        return f"bell({c}, {w}, {_num(rng.uniform(0.5, 4))})"
+    if shape in ("cosine", "spike"):
+        return f"{shape}({c}, {w})"
+    if shape in ("concave", "arc", "semi_ellipse"):
+        ends = [a, b] if rng.random() < 0.5 else [b, a]
+        return f"{shape}({_num(ends[0])}, {_num(ends[1])})"
+    if shape in ("s_shape", "z_shape"):
+        return f"{shape}({_num(a)}, {_num(b)})"
+    if shape == "pi_shape":
+        return f"pi_shape({', '.join(_num(x) for x in _sorted_points(rng, lo, hi, 4))})"
+    if shape == "sigmoid":
+        return f"sigmoid({c}, {slope})"
+    if shape in ("sigmoid_difference", "sigmoid_product"):
+        return f"{shape}({_num(a)}, {slope}, {slope}, {_num(b)})"
+    return f"gaussian_product({_num(a)}, {w}, {_num(b)}, {w})"
+
+
 def _num(v: float) -> str:
     """A literal the grammar reads back as the same float (negatives are unary minus)."""
     text = repr(round(v, 3) + 0.0)
@@ -55,6 +91,8 @@ def _sorted_points(rng: random.Random, lo: float, hi: float, n: int,
 
 def _shape(rng: random.Random, shape: str, lo: float, hi: float) -> str:
     width = hi - lo
+    if shape in SMOOTH:
+        return _smooth(rng, shape, lo, hi)
     if shape == "gaussian":
         return (f"gaussian({_num(rng.uniform(lo, hi))}, "
                 f"{_num(max(0.001, rng.uniform(0.02, 0.5) * width))})")
@@ -111,9 +149,13 @@ def _defuzzify(rng: random.Random, aggregation: str, implication: str) -> tuple[
     return line, line.endswith("exact") and implication == "min"
 
 
-def random_rules(seed: int | random.Random) -> str:
-    """The text of a small random controller that compiles without errors."""
+def random_rules(seed: int | random.Random, extended: bool = False) -> str:
+    """The text of a small random controller that compiles without errors; ``extended``
+    also uses the interchange constructs (smooth shapes, every norm and hedge, the new
+    defuzzifiers, Takagi-Sugeno consequents, per-variable options)."""
     rng = seed if isinstance(seed, random.Random) else random.Random(seed)
+    if extended:
+        return _extended(rng)
     out: list[str] = ["# random controller (tests/rulegen.py)"]
     sets: dict[str, list[str]] = {}
     crisp = [f"x{k}" for k in range(rng.randint(1, 3))]
@@ -172,6 +214,62 @@ def random_rules(seed: int | random.Random) -> str:
                 lo, hi = _universe(rng)
                 clamp = f" clamp [{_num(lo)}, {_num(hi)}]"
             out.append(f"command c{k} = {expr}{clamp}")
+    return "\n".join(out) + "\n"
+
+
+def _extended(rng: random.Random) -> str:
+    out: list[str] = ["# random controller, interchange constructs (tests/rulegen.py)"]
+    sets: dict[str, list[str]] = {}
+    crisp = [f"x{k}" for k in range(rng.randint(1, 3))]
+    shapes = SHAPES + SMOOTH
+    for name in crisp:
+        lo, hi = _universe(rng)
+        opts = " unclamped" if rng.random() < 0.4 else ""
+        nan = " nan skip" if rng.random() < 0.5 else f" nan {_num(rng.uniform(lo, hi))}"
+        block, sets[name] = _setblock(rng, lo, hi, shapes, rng.randint(1, 3))
+        out.append(f"input {name} in [{_num(lo)}, {_num(hi)}]{opts}{nan} {block}")
+    out.append(f"conjunction {rng.choice(T_NORMS)}")
+    out.append(f"disjunction {rng.choice(S_NORMS)}")
+    kind = rng.choice(["ts", "ts", "sampled"])
+    if kind == "ts":
+        out.append(f"defuzzify {rng.choice(['weighted_average', 'weighted_sum'])}")
+    else:
+        out.append(f"implication {rng.choice(T_NORMS)}")
+        out.append(f"aggregation {rng.choice(S_NORMS + ('sum',))}")
+        defuzz = rng.choice(["centroid sampled", "bisector samples", "bisector_nearest samples",
+                             "mean_of_maxima samples", "smallest_of_maxima samples",
+                             "largest_of_maxima samples"])
+        out.append(f"defuzzify {defuzz} {rng.randint(5, 120)}")
+    outputs = [f"y{k}" for k in range(rng.randint(1, 2))]
+    out_sets: dict[str, list[str]] = {}
+    for name in outputs:
+        lo, hi = _universe(rng)
+        default = "nan" if rng.random() < 0.5 else _num(rng.uniform(lo, hi))
+        opts = " clamped" if rng.random() < 0.5 else ""
+        if kind == "ts":
+            names = [f"S{k}" for k in range(rng.randint(1, 3))]
+            body = []
+            for n in names:
+                if rng.random() < 0.4:
+                    body.append(f"    {n} = constant({_num(rng.uniform(lo, hi))})")
+                else:
+                    terms = " + ".join(f"{_num(rng.uniform(-3, 3))} * {v}"
+                                       for v in rng.sample(crisp, rng.randint(1, len(crisp))))
+                    body.append(f"    {n} = linear({terms} + {_num(rng.uniform(lo, hi))})")
+            block, out_sets[name] = "{\n" + "\n".join(body) + "\n}", names
+            opts += " overhang"
+        else:
+            fuzzy = tuple(s for s in shapes if s != "singleton")
+            block, out_sets[name] = _setblock(rng, lo, hi, fuzzy, rng.randint(1, 3))
+        out.append(f"output {name} in [{_num(lo)}, {_num(hi)}]{opts} default {default} {block}")
+    for name in outputs:
+        for _ in range(rng.randint(1, 4)):
+            ante = _antecedent(rng, sets)
+            for old, new in (("very", rng.choice(["very", "extremely"])),
+                             ("somewhat", rng.choice(["somewhat", "seldom"]))):
+                ante = ante.replace(old, new)
+            weight = f" with {_num(rng.random())}" if rng.random() < 0.3 else ""
+            out.append(f"if {ante} then {name} is {rng.choice(out_sets[name])}{weight}")
     return "\n".join(out) + "\n"
 
 

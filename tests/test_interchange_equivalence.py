@@ -1,0 +1,49 @@
+"""The interchange constructs (issue 15) in the NumPy backend equal the reference.
+
+Random files from ``rulegen.random_rules(seed, extended=True)`` use every smooth shape,
+t-/s-norm, hedge, new defuzzifier, Takagi-Sugeno consequent and per-variable option; rows
+from ``rulegen.input_batches`` mix NaN, ±inf, out-of-range values and set edges.  Same
+tolerance as tests/test_equivalence.py (1e-9 of the universe width, NaN matching NaN).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fbdsl.backends import evaluator
+from fbdsl.lang.frontend import compile_text
+from fbdsl.semantics.reference import ReferenceEvaluator
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from rulegen import input_batches, random_rules
+from test_equivalence import assert_equivalent
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.integers(0, 10**9), st.data())
+def test_numpy_equals_reference_on_interchange_constructs(seed, data):
+    text = random_rules(seed, extended=True)
+    ctl = compile_text(text, f"<extended {seed}>")
+    batch = data.draw(input_batches(ctl, 30))
+    want = ReferenceEvaluator(ctl).evaluate(batch)
+    got = evaluator(ctl, "numpy").evaluate(batch)
+    assert_equivalent(ctl, want, got, batch, f"seed {seed}:\n{text}")
+
+
+def test_extended_files_cover_every_new_construct():
+    """Across 200 seeds the generator writes every new word at least once."""
+    texts = "\n".join(random_rules(s, extended=True) for s in range(200))
+    for word in ("bell(", "cosine(", "concave(", "pi_shape(", "sigmoid(",
+                 "sigmoid_difference(", "sigmoid_product(", "spike(", "s_shape(", "z_shape(",
+                 "arc(", "semi_ellipse(", "gaussian_product(", "constant(", "linear(",
+                 "extremely", "seldom", "einstein", "hamacher", "drastic", "nilpotent",
+                 "bounded_difference", "normalized_sum", "weighted_sum", "bisector_nearest",
+                 "smallest_of_maxima", "largest_of_maxima", "nan skip", "unclamped",
+                 "clamped", "default nan"):
+        assert word in texts, word
+    assert np.isfinite(len(texts))
