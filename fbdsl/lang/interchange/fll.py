@@ -115,7 +115,7 @@ def _rule(value: str, span: Span, diags: Diagnostics) -> M.Rule:
     try:
         tree = grammar("fll_rule.lark", "rule").parse(value)
     except UnexpectedInput as err:
-        diags.items.append(syntax_error(err, span, 0, span.col - 1))
+        diags.items.append(syntax_error(err, span, span.line - 1, span.col - 1))
         raise ImportFailed from None
     ante, props, weight, rspan = _Rule(span).transform(tree)
     w = 1.0 if weight is None else number(str(weight), span, diags, "rule weight")

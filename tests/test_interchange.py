@@ -1,0 +1,211 @@
+"""FLL import: hand-written engines evaluated against a second, independent implementation
+written here (plain NumPy, fuzzylite's definitions), located errors for what fbdsl cannot
+express or malformed text (exit 2, no traceback), and hand-computed memberships of the new
+shapes."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fbdsl import ir
+from fbdsl.backends import evaluator
+from fbdsl.diagnostics import FbdslError
+from fbdsl.lang.frontend import check_file, compile_file, compile_text
+from fbdsl.lang.interchange import import_text
+from fbdsl.semantics.reference import ReferenceEvaluator, membership
+
+DATA = Path(__file__).resolve().parent / "data" / "interchange"
+BACKENDS = ["ref", "numpy"]
+
+
+def _eval(ctl: ir.Controller, backend: str, batch: dict[str, np.ndarray]) -> np.ndarray:
+    ev = ReferenceEvaluator(ctl) if backend == "ref" else evaluator(ctl, backend)
+    return ev.evaluate(batch)
+
+
+# ----------------------------------------------------------------------------- oracles
+
+
+def _gauss(x, m, s):
+    return np.exp(-((x - m) ** 2) / (2 * s * s))
+
+
+def _tri(x, a, b, c):
+    return np.clip(np.minimum((x - a) / (b - a), (c - x) / (c - b)), 0, 1)
+
+
+def mamdani_oracle(service: float, food: float) -> float:
+    """tip_mamdani.fll by hand: max-min inference, centroid over 100 midpoints of [0, 30]."""
+    food = min(max(food, 0.0), 10.0)                       # 'in' is lock-range: true
+    rancid = np.clip((3 - food) / 2, 0, 1)                 # Trapezoid -inf 0 1 3
+    delicious = np.clip((food - 7) / 2, 0, 1)              # Ramp 7 9
+    w1 = max(_gauss(service, 0, 1.5), rancid)
+    w2 = _gauss(service, 5, 1.5)
+    w3 = 0.5 * max(_gauss(service, 10, 1.5), delicious ** 2)
+    x = 0 + (np.arange(100) + 0.5) * 0.3
+    bell = 1 / (1 + np.abs((x - 15) / 5) ** 4)
+    y = np.maximum.reduce([np.minimum(w1, _tri(x, 0, 5, 10)), np.minimum(w2, bell),
+                           np.minimum(w3, _tri(x, 20, 25, 30))])
+    return float((x * y).sum() / y.sum()) if y.sum() else math.nan
+
+
+def sugeno_oracle(food: float, service: float) -> float:
+    """tip_sugeno.fll by hand: weighted average of 5 and 1.5*food + 0.5*service + 10."""
+    food = min(max(food, 0.0), 10.0)
+    t = (food - 2) / 4
+    bad = 1.0 if food <= 2 else (1 - 2 * t * t if food <= 4 else (2 * (food - 6) ** 2 / 16
+                                                                   if food < 6 else 0.0))
+    u = (food - 4) / 4
+    good = 0.0 if food <= 4 else (2 * u * u if food <= 6 else (1 - 2 * (food - 8) ** 2 / 16
+                                                                if food < 8 else 1.0))
+    poor = 1 / (1 + math.exp(1.5 * (service - 5)))
+    fine = max(0.0, min((service - 3) / 4, (11 - service) / 4))
+    w1, w2 = max(bad, poor), 0.8 * good * fine
+    z2 = 1.5 * food + 0.5 * service + 10
+    return (w1 * 5 + w2 * z2) / (w1 + w2) if w1 + w2 else math.nan
+
+
+# ----------------------------------------------------------------------------- engines
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_mamdani_fll_matches_a_hand_implementation(backend):
+    ctl = compile_file(DATA / "tip_mamdani.fll")
+    rng = np.random.default_rng(7)
+    service, food = rng.uniform(-2, 12, 200), rng.uniform(-2, 12, 200)
+    got = _eval(ctl, backend, {"service": service, "in_": food})["tip"]
+    want = [mamdani_oracle(s, f) for s, f in zip(service, food)]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * 30)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_sugeno_fll_matches_a_hand_implementation(backend):
+    ctl = compile_file(DATA / "tip_sugeno.fll")
+    assert ctl.operators.defuzz is ir.Defuzz.WEIGHTED_AVERAGE
+    rng = np.random.default_rng(8)
+    food, service = rng.uniform(-1, 11, 200), rng.uniform(-5, 15, 200)
+    got = _eval(ctl, backend, {"food": food, "service": service})["tip"]
+    want = [sugeno_oracle(f, s) for f, s in zip(food, service)]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * 30)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_nan_input_fires_no_rule_and_default_nan_shows(backend):
+    ctl = compile_file(DATA / "tip_sugeno.fll")
+    got = _eval(ctl, backend, {"food": np.array([math.nan, math.nan, 9.0]),
+                               "service": np.array([0.0, math.nan, math.nan])})["tip"]
+    # food NaN: rule 2 cannot fire, rule 1 ('bad or poor') neither (it tests food): NaN.
+    # service NaN with food 9: both rules test service -> nothing fires -> default NaN.
+    assert np.isnan(got).all()
+    got = _eval(ctl, backend, {"food": np.array([1.0]), "service": np.array([math.nan])})
+    assert np.isnan(got["tip"]).all()
+
+
+def test_imported_text_is_readable_rules():
+    text = import_text((DATA / "tip_mamdani.fll").read_text(), "tip_mamdani.fll")
+    assert text.startswith("# Imported by `fbdsl import` from tip_mamdani.fll (fuzzylite FLL)")
+    assert "#   variable 'in' -> in_" in text
+    assert "defuzzify centroid sampled 100" in text
+    assert "input service in [0, 10] unclamped nan skip {" in text
+    assert "    rancid = left_shoulder(1, 3)" in text
+    assert ("if service is excellent or in_ is very delicious then tip is generous with 0.5"
+            in text)
+    assert compile_text(text).rules   # and it compiles as it is
+
+
+# ----------------------------------------------------------------------------- errors
+
+
+BROKEN = [
+    ("InputVariable: x\n  range: 0 1\n  term: a Function x*x\n",
+     "3:11: error: term class 'Function'"),
+    ("InputVariable: x\n  range: 0 one\n", "2:12: error: range: expected a number, got 'one'"),
+    ("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
+     "  range: 0 1\n  lock-previous: true\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
+     "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
+     "  rule: if x is a then y is b\n", "4:17: error: output 'y' has lock-previous: true"),
+    ("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
+     "  range: 0 1\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
+     "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
+     "  activation: Highest 2\n  rule: if x is a then y is b\n",
+     "11:15: error: activation 'Highest 2'"),
+    ("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
+     "  range: 0 1\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
+     "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
+     "  rule: if x is a then y is b\n  rule: if y is b then y is b\n",
+     "12:12: error: output 'y' tested in a rule: chained rule blocks"),
+    ("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
+     "  range: 0 1\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
+     "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
+     "  rule: if x is then y is b\n", "11:22: error: unexpected 'y'"),
+    ("InputVariable x\n", "1:15: error: unexpected"),
+    ("Bogus: 1\n", "1:1: error: 'Bogus' before any Engine"),
+]
+
+
+@pytest.mark.parametrize("text,expected", BROKEN)
+def test_malformed_or_inexpressible_fll_is_a_located_error(tmp_path, text, expected):
+    path = tmp_path / "bad.fll"
+    path.write_text(text)
+    with pytest.raises(FbdslError) as err:
+        compile_file(path)
+    assert f"{path}:{expected}" in err.value.render()
+
+
+def test_cli_import_check_and_errors(tmp_path):
+    fbdsl = [sys.executable, "-m", "fbdsl"]
+    out = tmp_path / "tip.rules"
+    run = subprocess.run([*fbdsl, "import", str(DATA / "tip_sugeno.fll"), "-o", str(out)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert check_file(out).controller is not None
+    run = subprocess.run([*fbdsl, "check", str(DATA / "tip_sugeno.fll")], capture_output=True,
+                         text=True)
+    assert run.returncode == 0 and "ok" in run.stdout, run.stderr
+    bad = tmp_path / "bad.fll"
+    bad.write_bytes(b"InputVariable: x\n  range: 0 \xff\n")
+    run = subprocess.run([*fbdsl, "import", str(bad)], capture_output=True, text=True)
+    assert run.returncode == 2 and "Traceback" not in run.stderr, run.stderr
+
+
+# ----------------------------------------------------------------------------- shapes
+
+
+def _fs(shape: ir.Shape, *params: float) -> ir.FuzzySet:
+    return ir.FuzzySet("s", shape, params, None)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("fs,x,want", [
+    (_fs(ir.Shape.BELL, 5, 2, 3), 7.0, 0.5),                  # |z| = 1
+    (_fs(ir.Shape.BELL, 5, 2, 1), 9.0, 1 / (1 + 4.0)),
+    (_fs(ir.Shape.COSINE, 5, 4), 6.0, 0.5),                   # cos(pi/2)
+    (_fs(ir.Shape.COSINE, 5, 4), 7.5, 0.0),
+    (_fs(ir.Shape.CONCAVE, 3, 6), 5.0, 3 / 4),                # (6-3)/(12-3-5)
+    (_fs(ir.Shape.CONCAVE, 6, 3), 5.0, 3 / 5),                # (6-3)/(6-6+5)
+    (_fs(ir.Shape.S_SHAPE, 0, 4), 1.0, 2 / 16),
+    (_fs(ir.Shape.S_SHAPE, 0, 4), 3.0, 1 - 2 / 16),
+    (_fs(ir.Shape.Z_SHAPE, 0, 4), 1.0, 1 - 2 / 16),
+    (_fs(ir.Shape.PI_SHAPE, 0, 4, 6, 10), 5.0, 1.0),
+    (_fs(ir.Shape.PI_SHAPE, 0, 4, 6, 10), 9.0, 2 / 16),
+    (_fs(ir.Shape.SIGMOID, 5, 2), 5.0, 0.5),
+    (_fs(ir.Shape.SIGMOID_PRODUCT, 5, 2, -2, 5), 5.0, 0.25),
+    (_fs(ir.Shape.SIGMOID_DIFFERENCE, 5, 2, 2, 5), 3.0, 0.0),
+    (_fs(ir.Shape.SPIKE, 5, 10), 6.0, math.exp(-1)),
+    (_fs(ir.Shape.ARC, 0, 4), 4.0, 1.0),
+    (_fs(ir.Shape.ARC, 0, 4), 0.0, 0.0),
+    (_fs(ir.Shape.ARC, 0, 4), 2.0, math.sqrt(12) / 4),
+    (_fs(ir.Shape.ARC, 0, 4), 9.0, 1.0),
+    (_fs(ir.Shape.SEMI_ELLIPSE, 0, 4), 2.0, 1.0),
+    (_fs(ir.Shape.SEMI_ELLIPSE, 0, 4), 1.0, math.sqrt(3) / 2),
+    (_fs(ir.Shape.GAUSSIAN_PRODUCT, 2, 1, 4, 2), 3.0, 1.0),
+    (_fs(ir.Shape.GAUSSIAN_PRODUCT, 2, 1, 4, 2), 1.0, math.exp(-0.5)),
+    (_fs(ir.Shape.GAUSSIAN_PRODUCT, 2, 1, 4, 2), 6.0, math.exp(-0.5)),
+])
+def test_new_shapes_by_hand(fs, x, want):
+    assert membership(fs, x) == pytest.approx(want, abs=1e-15)
