@@ -526,7 +526,8 @@ CondNode = CondExpr | Expr
 
 
 def tested_inputs(a: Antecedent) -> tuple[str, ...]:
-    """The input names an antecedent tests, each once, in order of first appearance."""
+    """The variable names an antecedent tests, each once, in order of first appearance
+    (inputs; outputs too where a chained rule tests an output's set)."""
     if isinstance(a, Is):
         return (a.var,)
     if isinstance(a, Not):

@@ -262,12 +262,16 @@ def _extended(rng: random.Random) -> str:
             fuzzy = tuple(s for s in shapes if s != "singleton")
             block, out_sets[name] = _setblock(rng, lo, hi, fuzzy, rng.randint(1, 3))
         out.append(f"output {name} in [{_num(lo)}, {_num(hi)}]{opts} default {default} {block}")
+    chained = len(outputs) == 2 and rng.random() < 0.5
     for name in outputs:
         for _ in range(rng.randint(1, 4)):
             ante = _antecedent(rng, sets)
             for old, new in (("very", rng.choice(["very", "extremely"])),
                              ("somewhat", rng.choice(["somewhat", "seldom"]))):
                 ante = ante.replace(old, new)
+            if chained and name == "y1" and rng.random() < 0.7:   # y1's rules test y0
+                test = f"y0 is {rng.choice(['', 'very ', 'not '])}{rng.choice(out_sets['y0'])}"
+                ante = rng.choice([test, f"({ante}) and {test}", f"{test} or ({ante})"])
             weight = f" with {_num(rng.random())}" if rng.random() < 0.3 else ""
             out.append(f"if {ante} then {name} is {rng.choice(out_sets[name])}{weight}")
     return "\n".join(out) + "\n"

@@ -44,6 +44,6 @@ def test_extended_files_cover_every_new_construct():
                  "extremely", "seldom", "einstein", "hamacher", "drastic", "nilpotent",
                  "bounded_difference", "normalized_sum", "weighted_sum", "bisector_nearest",
                  "smallest_of_maxima", "largest_of_maxima", "nan skip", "unclamped",
-                 "clamped", "default nan"):
+                 "clamped", "default nan", " and y0 is"):
         assert word in texts, word
     assert np.isfinite(len(texts))

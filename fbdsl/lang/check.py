@@ -49,7 +49,10 @@ def check(ctl: ir.Controller, diags: Diagnostics) -> None:
             diags.warning("rule has weight 0 and can never fire", rule.span)
             continue
         by_var: dict[str, list[tuple[float, float]]] = {}
+        inputs = {i.name for i in ctl.inputs}
         for t in _conjoined(rule.antecedent):
+            if t.var not in inputs:     # a chained test reads an activation, not a value
+                continue
             sup = _support(sets[(t.var, t.set)])
             if sup is not None:
                 by_var.setdefault(t.var, []).append(sup)

@@ -98,6 +98,7 @@ class Lowering:
                 rules += self._rule(st, inputs, outputs)
             elif isinstance(st, S.ConnectDecl):
                 rules += self._connect(st, inputs, outputs, sensors)
+        rules = self._chain_order(rules, outputs)
         if ops is None:
             return None
         ops = self._method(ops, outputs, rules)
@@ -469,19 +470,47 @@ class Lowering:
         return _replace(ops, method=ir.Method.SAMPLED)
 
     # ------------------------------------------------------------------ rules
+    def _chain_order(self, rules: list[ir.Rule], outputs: Sequence[ir.Output]) -> list[ir.Rule]:
+        """Rules concluding an output before the rules that test it (stable otherwise); a
+        cycle of outputs testing each other is an error.  Files testing no output keep
+        their order."""
+        names = {o.name for o in outputs}
+        tests = {r.output: set() for r in rules}   # output -> outputs its rules test
+        where: dict[tuple[str, str], Span] = {}
+        for r in rules:
+            for t in _tests(r.antecedent):
+                if t.var in names:
+                    tests[r.output].add(t.var)
+                    where.setdefault((r.output, t.var), t.span)
+        if not any(tests.values()):
+            return rules
+        rank: dict[str, int] = {}
+
+        def visit(o: str, path: tuple[str, ...]) -> int:
+            if o in rank:
+                return rank[o]
+            if o in path:
+                cycle = " -> ".join((*path[path.index(o):], o))
+                span = where[(path[-1], o)]
+                self.d.error(f"chained rules form a cycle: {cycle} (an output is tested by "
+                             "a rule that it depends on)", span)
+                return 0
+            rank[o] = 1 + max((visit(d, (*path, o)) for d in tests.get(o, ())), default=-1)
+            return rank[o]
+
+        for o in tests:
+            visit(o, ())
+        return sorted(rules, key=lambda r: rank.get(r.output, 0))
+
     def _cond(self, c: S.Cond, inputs: Mapping[str, ir.Input],
               outputs: Mapping[str, ir.Output]) -> ir.Antecedent | None:
         if isinstance(c, S.IsCond):
             var, set_ = c.var.text, c.set.text
-            if var not in inputs:
-                if var in outputs:
-                    self.d.error(f"'{var}' is an output; rule conditions test inputs",
-                                 c.var.span)
-                else:
-                    self.d.error(f"undefined input '{var}'{did_you_mean(var, inputs)}",
-                                 c.var.span)
+            if var not in inputs and var not in outputs:
+                self.d.error(f"undefined input '{var}'{did_you_mean(var, inputs)}",
+                             c.var.span)
                 return None
-            names = [s.name for s in inputs[var].sets]
+            names = [s.name for s in (inputs[var] if var in inputs else outputs[var]).sets]
             if set_ not in names:
                 self.d.error(f"undefined fuzzy set '{set_}' of '{var}'"
                              f"{did_you_mean(set_, names)}", c.set.span)
@@ -593,6 +622,14 @@ class Lowering:
                                  f"connect at line {st.span.line}: {inp.name}{where} "
                                  f"{kind.value}"))
         return rules
+
+
+def _tests(a: ir.Antecedent) -> list[ir.Is]:
+    if isinstance(a, ir.Is):
+        return [a]
+    if isinstance(a, ir.Not):
+        return _tests(a.operand)
+    return [t for op in a.operands for t in _tests(op)]
 
 
 def _replace(ops: ir.Operators, **changes: object) -> ir.Operators:

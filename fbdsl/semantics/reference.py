@@ -47,7 +47,12 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    (a+b)/(1+ab), hamacher (1 if ab == 1 else (a+b-2ab)/(1-ab)), nilpotent (max(a,b) if
    a+b < 1 else 1), normalized_sum (a+b)/max(1, a+b), sum a+b).
 5. **Firing degree** of a rule = ``weight * antecedent degree`` (0 when it tests a NaN
-   input, see item 1).
+   input, see item 1).  A rule may test an output's set (chained rules, fuzzylite's
+   semantics): ``y is S`` is then the activation of S, the fold from 0 of the firing degrees
+   of the rules concluding ``y is S`` with the aggregation (``sum`` for the weighted
+   defuzzifiers; ``chain_aggregation``).  Lowering orders the rules so that every rule
+   concluding an output comes before the rules testing it (a cycle is an error), so the
+   fold over the rules before the testing one is the whole activation.
 6. **Defuzzification** per output, over its own rules in IR order (``_defuzzify``):
 
    * centroid, EXACT (aggregation sum): product implication gives
@@ -392,21 +397,26 @@ def _set(sets: tuple[ir.FuzzySet, ...], name: str) -> ir.FuzzySet:
     return next(s for s in sets if s.name == name)
 
 
-def degree(ctl: ir.Controller, ante: ir.Antecedent, values: Mapping[str, float]) -> float:
-    """The degree of an antecedent over sanitized input values (semantics item 4)."""
+def degree(ctl: ir.Controller, ante: ir.Antecedent, values: Mapping[str, float],
+           activation: Mapping[tuple[str, str], float] | None = None) -> float:
+    """The degree of an antecedent over sanitized input values (semantics item 4); a test
+    of an output's set reads its ``activation`` (chained rules, item 5)."""
     ops = ctl.operators
     if isinstance(ante, ir.Is):
-        mu = membership(_set(ctl.input(ante.var).sets, ante.set), values[ante.var])
+        if ante.var in values:
+            mu = membership(_set(ctl.input(ante.var).sets, ante.set), values[ante.var])
+        else:
+            mu = (activation or {}).get((ante.var, ante.set), 0.0)
         for hedge in reversed(ante.hedges):
             mu = HEDGES[hedge](mu)
         return mu
     if isinstance(ante, ir.Not):
-        return 1.0 - degree(ctl, ante.operand, values)
+        return 1.0 - degree(ctl, ante.operand, values, activation)
     if isinstance(ante, ir.And | ir.Or):
         fold = AND[ops.and_op] if isinstance(ante, ir.And) else OR[ops.or_op]
-        acc = degree(ctl, ante.operands[0], values)
+        acc = degree(ctl, ante.operands[0], values, activation)
         for operand in ante.operands[1:]:
-            acc = fold(acc, degree(ctl, operand, values))
+            acc = fold(acc, degree(ctl, operand, values, activation))
         return acc
     raise NotImplementedError(f"reference: unhandled antecedent node {ante!r}")
 
@@ -628,7 +638,15 @@ def trace(ctl: ir.Controller, inputs: Mapping[str, float]) -> Trace:
     for inp in ctl.inputs:
         raw = float(inputs[inp.name]) if inp.expr is None else eval_expr(inp.expr, values)
         values[inp.name] = sanitize(inp, raw)
-    degrees = tuple(_firing(ctl, r, values) for r in ctl.rules)
+    activation: dict[tuple[str, str], float] = {}
+    chain = chain_aggregation(ctl.operators)
+    fired_degrees = []
+    for rule in ctl.rules:
+        w = _firing(ctl, rule, values, activation)
+        key = (rule.output, rule.set)
+        activation[key] = chain(activation.get(key, 0.0), w)
+        fired_degrees.append(w)
+    degrees = tuple(fired_degrees)
     defuzz = defuzzifier(ctl.operators)
     outputs: dict[str, float] = {}
     defaulted: dict[str, bool] = {}
@@ -645,11 +663,18 @@ def trace(ctl: ir.Controller, inputs: Mapping[str, float]) -> Trace:
     return Trace(values, degrees, outputs, defaulted, commands, results)
 
 
-def _firing(ctl: ir.Controller, rule: ir.Rule, values: Values) -> float:
+def chain_aggregation(ops: ir.Operators) -> Norm:
+    """How the activations of one output set add up where a rule tests it (item 5): the
+    aggregation, or a plain sum for the weighted defuzzifiers (which add activations)."""
+    return S_NORMS["sum"] if ops.defuzz in ir.WEIGHTED else AGGREGATION[ops.aggregation]
+
+
+def _firing(ctl: ir.Controller, rule: ir.Rule, values: Values,
+            activation: Mapping[tuple[str, str], float]) -> float:
     """Semantics item 5: 0 when the rule tests a NaN input (only ``nan skip`` keeps one)."""
-    if any(math.isnan(values[v]) for v in ir.tested_inputs(rule.antecedent)):
+    if any(v in values and math.isnan(values[v]) for v in ir.tested_inputs(rule.antecedent)):
         return 0.0
-    return rule.weight * degree(ctl, rule.antecedent, values)
+    return rule.weight * degree(ctl, rule.antecedent, values, activation)
 
 
 def evaluate(ctl: ir.Controller, inputs: Mapping[str, float]) -> dict[str, float]:

@@ -403,6 +403,14 @@ def expr(w: Writer, e: ir.Expr, names: Mapping[str, str], leaf: Leaf | None = No
 # ----------------------------------------------------------------------------- generation
 
 
+def _tests(a: ir.Antecedent) -> list[ir.Is]:
+    if isinstance(a, ir.Is):
+        return [a]
+    if isinstance(a, ir.Not):
+        return _tests(a.operand)
+    return [t for op in a.operands for t in _tests(op)]
+
+
 class _Gen:
     """Generates the block function of one controller.
 
@@ -417,6 +425,8 @@ class _Gen:
         self.names = {i.name: f"x_{i.name}" for i in ctl.inputs}
         self.names.update({o.name: f"y_{o.name}" for o in ctl.outputs})
         self.memberships: dict[tuple[str, str], str] = {}
+        self.output_names = {o.name for o in ctl.outputs}
+        self.activation: dict[tuple[str, str], str] = {}   # chained rules (reference item 5)
         self.constants: list[str] = []   # module-level lines (sample grids)
         self.grids: dict[tuple[str, str], str] = {}
 
@@ -516,7 +526,11 @@ class _Gen:
 
     def antecedent(self, a: ir.Antecedent) -> str:
         if isinstance(a, ir.Is):
-            mu = self.membership(a.var, a.set)
+            if a.var in self.output_names:      # chained: the set's activation so far
+                first = self.names[self.ctl.crisp_inputs[0].name]
+                mu = self.activation.get((a.var, a.set), f"np.zeros_like({first})")
+            else:
+                mu = self.membership(a.var, a.set)
             for hedge in reversed(a.hedges):
                 if hedge not in HEDGES:
                     raise unsupported(hedge)
@@ -539,18 +553,28 @@ class _Gen:
         w = self.w
         w.emit("# firing degrees: weight * antecedent")
         degrees = []
+        tested = {(t.var, t.set) for r in self.ctl.rules for t in _tests(r.antecedent)
+                  if t.var in self.output_names}
         for k, rule in enumerate(self.ctl.rules):
             d = self.antecedent(rule.antecedent)
             if rule.weight != 1.0:
                 d = f"{lit(rule.weight)} * {d}"
             skip = [self.names[v] for v in ir.tested_inputs(rule.antecedent)
-                    if self.ctl.input(v).nan_skip]
+                    if v not in self.output_names and self.ctl.input(v).nan_skip]
             if skip:    # a rule testing a NaN input does not fire (nan skip)
                 missing = " | ".join(f"np.isnan({x})" for x in skip)
                 d = f"np.where({missing}, 0.0, {d})"
             name = f"w{k}"
             w.emit(f"{name} = {d}  # -> {rule.output} is {rule.set}")
             degrees.append(name)
+            key = (rule.output, rule.set)
+            if key in tested:
+                chain = (AGGREGATIONS[ir.Aggregation.SUM] if self.ops.defuzz in ir.WEIGHTED
+                         else AGGREGATIONS[self.ops.aggregation])
+                act = f"act{k}"
+                w.emit(f"{act} = {chain(w, self.activation.get(key, '0.0'), name)}"
+                       f"  # activation of {rule.output} is {rule.set}")
+                self.activation[key] = act
         return degrees
 
     # -- outputs
