@@ -138,8 +138,8 @@ BROKEN = [
     ("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
      "  range: 0 1\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
      "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
-     "  rule: if x is a then y is b\n  rule: if y is b then y is b\n",
-     "12:12: error: output 'y' tested in a rule: chained rule blocks"),
+     "  rule: if y is b then y is b\n  rule: if x is a then y is b\n",
+     "11:12: error: output 'y' is tested before the last rule concluding it"),
     ("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
      "  range: 0 1\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
      "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
@@ -209,3 +209,27 @@ def _fs(shape: ir.Shape, *params: float) -> ir.FuzzySet:
 ])
 def test_new_shapes_by_hand(fs, x, want):
     assert membership(fs, x) == pytest.approx(want, abs=1e-15)
+
+
+def chained_oracle(ambient: float) -> tuple[float, float]:
+    """dimmer_chained.fll by hand: the second block reads the first block's activations."""
+    dark, medium, bright = (float(_tri(ambient, a, a + 0.25, a + 0.5)) for a in (0, 0.25, 0.5))
+    high, low = dark, max(medium, bright)
+    x = (np.arange(200) + 0.5) / 200
+    lo_set, hi_set = _tri(x, 0, 0.25, 0.5), _tri(x, 0.5, 0.75, 1)
+
+    def centroid(w_low: float, w_high: float) -> float:
+        y = np.maximum(np.minimum(w_low, lo_set), np.minimum(w_high, hi_set))
+        return float((x * y).sum() / y.sum()) if y.sum() else math.nan
+    return centroid(low, high), centroid(high, low)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_chained_fll_matches_a_hand_implementation(backend):
+    ctl = compile_file(DATA / "dimmer_chained.fll")
+    ambient = np.linspace(-0.2, 1.2, 141)
+    got = _eval(ctl, backend, {"ambient": ambient})
+    want = np.array([chained_oracle(a) for a in ambient])
+    np.testing.assert_allclose(got["power"], want[:, 0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got["inverse"], want[:, 1], rtol=0, atol=1e-9)
+    assert np.isnan(got["power"][0]) and np.isnan(got["inverse"][-1])   # nothing fires

@@ -452,6 +452,9 @@ class Writer:
     def _rules(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
         lines: list[str] = []
         outputs = {o.name for o in self.e.outputs}
+        order = [r for b in blocks for r in b.rules]
+        self.last_conclusion = {c.var: k for k, r in enumerate(order) for c in r.consequents}
+        self.position = {id(r): k for k, r in enumerate(order)}
         for b in blocks:
             if b.rules:
                 lines.append(f"# Rule block '{_comment(b.name)}'" if b.name else "# Rules")
@@ -466,6 +469,7 @@ class Writer:
             self.fail(f"rule weight {r.weight:g} is outside [0, 1]", r.span)
             return None
         try:
+            self.current = self.position[id(r)]
             ante = self._expr(r.antecedent, outputs, top=True)
             cons = [self._consequent(c, outputs) for c in r.consequents]
         except ImportFailed:
@@ -485,9 +489,10 @@ class Writer:
 
     def _expr(self, x: M.Expr, outputs: set[str], top: bool = False) -> str:
         if isinstance(x, M.Prop):
-            if x.var in outputs:
-                self.fail(f"output '{x.var}' tested in a rule: chained rule blocks are not "
-                          "supported by fbdsl yet", x.span)
+            if x.var in outputs and self.last_conclusion.get(x.var, -1) > self.current:
+                self.fail(f"output '{x.var}' is tested before the last rule concluding it: "
+                          "fuzzylite reads a partial activation there, fbdsl orders chained "
+                          "rules by dependency", x.span)
                 raise ImportFailed
             if "any" in x.hedges:
                 self.fail("the hedge 'any' is not supported by fbdsl", x.span)
