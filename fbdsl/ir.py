@@ -142,6 +142,30 @@ class Defuzz(Enum):
 WEIGHTED = frozenset({Defuzz.WEIGHTED_AVERAGE, Defuzz.WEIGHTED_SUM})
 
 
+class Activation(Enum):
+    """Which rules fire (fuzzylite's activation methods), over the firing degrees ``d`` in
+    rule order (reference item 5): GENERAL all; FIRST / LAST the first / last ``rules``
+    with ``d > 0`` and ``d >= threshold``; HIGHEST / LOWEST the ``rules`` largest /
+    smallest ``d > 0`` (ties: the earlier rule); PROPORTIONAL ``d / sum(d)``; THRESHOLD
+    those with ``d <compare> threshold``.  A rule that does not fire has degree 0."""
+
+    GENERAL = "general"
+    FIRST = "first"
+    LAST = "last"
+    HIGHEST = "highest"
+    LOWEST = "lowest"
+    PROPORTIONAL = "proportional"
+    THRESHOLD = "threshold"
+
+
+@dataclass(frozen=True, slots=True)
+class ActivationMethod:
+    kind: Activation = Activation.GENERAL
+    rules: int = 1             # FIRST, LAST, HIGHEST, LOWEST
+    threshold: float = 0.0     # FIRST, LAST, THRESHOLD
+    compare: str = ">"         # THRESHOLD: one of < <= > >=
+
+
 class Method(Enum):
     """How a defuzzifier is computed; chosen by lowering, never by a backend."""
 
@@ -345,6 +369,7 @@ class Operators:
     defuzz: Defuzz
     method: Method
     samples: int           # midpoint cells for Method.SAMPLED
+    activation: ActivationMethod = ActivationMethod()
 
 
 @dataclass(frozen=True, slots=True)

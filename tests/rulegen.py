@@ -263,6 +263,12 @@ def _extended(rng: random.Random) -> str:
             block, out_sets[name] = _setblock(rng, lo, hi, fuzzy, rng.randint(1, 3))
         out.append(f"output {name} in [{_num(lo)}, {_num(hi)}]{opts} default {default} {block}")
     chained = len(outputs) == 2 and rng.random() < 0.5
+    if not chained and rng.random() < 0.5:
+        out.append("activation " + rng.choice([
+            "general", "proportional", f"highest {rng.randint(1, 3)}",
+            f"lowest {rng.randint(1, 3)}", f"first {rng.randint(1, 3)}",
+            f"last {rng.randint(1, 3)} threshold {_num(rng.random())}",
+            f"threshold {rng.choice(['<', '<=', '>', '>='])} {_num(rng.random())}"]))
     for name in outputs:
         for _ in range(rng.randint(1, 4)):
             ante = _antecedent(rng, sets)

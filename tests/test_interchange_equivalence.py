@@ -44,6 +44,8 @@ def test_extended_files_cover_every_new_construct():
                  "extremely", "seldom", "einstein", "hamacher", "drastic", "nilpotent",
                  "bounded_difference", "normalized_sum", "weighted_sum", "bisector_nearest",
                  "smallest_of_maxima", "largest_of_maxima", "nan skip", "unclamped",
-                 "clamped", "default nan", " and y0 is"):
+                 "clamped", "default nan", " and y0 is",
+                 "activation proportional", "activation highest", "activation lowest",
+                 "activation first", "activation last", "activation threshold"):
         assert word in texts, word
     assert np.isfinite(len(texts))

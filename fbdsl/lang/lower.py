@@ -61,6 +61,7 @@ class Lowering:
     # ------------------------------------------------------------------ driver
     def run(self, name: str, stmts: Sequence[S.Statement], span: Span) -> ir.Controller | None:
         self._declare(stmts)
+        self._statements = stmts
         for st in stmts:
             if isinstance(st, S.Const):
                 self._const(st)
@@ -99,8 +100,11 @@ class Lowering:
             elif isinstance(st, S.ConnectDecl):
                 rules += self._connect(st, inputs, outputs, sensors)
         rules = self._chain_order(rules, outputs)
-        if ops is None:
+        activations = [st for st in stmts if isinstance(st, S.ActivationDecl)]
+        activation = self._activation(activations, rules, outputs)
+        if ops is None or activation is None:
             return None
+        ops = _replace(ops, activation=activation)
         ops = self._method(ops, outputs, rules)
         if ops is None or self.d.errors:
             return None
@@ -468,6 +472,57 @@ class Lowering:
         if exact_ok and self._method_word != "sampled":
             return _replace(ops, method=ir.Method.EXACT)
         return _replace(ops, method=ir.Method.SAMPLED)
+
+    def _activation(self, decls: Sequence[S.ActivationDecl], rules: Sequence[ir.Rule],
+                    outputs: Sequence[ir.Output]) -> ir.ActivationMethod | None:
+        if not decls:
+            return ir.ActivationMethod()
+        for extra in decls[1:]:
+            self.d.error(f"'activation' is set twice (first at {decls[0].span})", extra.span)
+        st = decls[0]
+        kind = _enum_by_value(ir.Activation, st.kind.text)
+        if kind is None:
+            options = [m.value for m in ir.Activation]
+            self.d.error(f"unknown activation '{st.kind.text}'"
+                         f"{did_you_mean(st.kind.text, options)}; choose from "
+                         f"{', '.join(options)}", st.kind.span)
+            return None
+        counted = (ir.Activation.FIRST, ir.Activation.LAST, ir.Activation.HIGHEST,
+                   ir.Activation.LOWEST)
+        n, threshold = 1, 0.0
+        if st.rules is not None:
+            if kind not in counted:
+                self.d.error(f"activation {kind.value} takes no number of rules", st.rules.span)
+                return None
+            value = self.r.fold(st.rules, what="the number of rules")
+            if value is None or value != int(value) or value < 1:
+                if value is not None:
+                    self.d.error(f"the number of rules must be a positive integer, got "
+                                 f"{value:g}", st.rules.span)
+                return None
+            n = int(value)
+        if st.threshold is not None:
+            if kind not in (ir.Activation.FIRST, ir.Activation.LAST, ir.Activation.THRESHOLD):
+                self.d.error(f"activation {kind.value} takes no threshold", st.threshold.span)
+                return None
+            value = self.r.fold(st.threshold, what="the activation threshold")
+            if value is None:
+                return None
+            threshold = value
+        elif kind is ir.Activation.THRESHOLD:   # pragma: no cover - the grammar needs one
+            return None
+        if kind in counted and any(isinstance(x, S.RuleDecl) and len(x.consequents) > 1
+                                   for x in self._statements):
+            self.d.error(f"activation {kind.value} counts rules: write each rule with one "
+                         "consequent ('then y is A' only)", st.span)
+            return None
+        names = {o.name for o in outputs}
+        if kind is not ir.Activation.GENERAL and any(
+                t.var in names for r in rules for t in _tests(r.antecedent)):
+            self.d.error("an activation method other than general cannot be combined with "
+                         "chained rules (rules testing outputs)", st.span)
+            return None
+        return ir.ActivationMethod(kind, n, threshold, st.compare or ">")
 
     # ------------------------------------------------------------------ rules
     def _chain_order(self, rules: list[ir.Rule], outputs: Sequence[ir.Output]) -> list[ir.Rule]:

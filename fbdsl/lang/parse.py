@@ -271,6 +271,15 @@ class _Build(Transformer):
     aggregation = _setting("aggregation")
     defuzzify = _setting("defuzzify")
 
+    @v_args(meta=True)
+    def activation(self, meta, ch):
+        return S.ActivationDecl(self._name(ch[0]), ch[1], ch[2], None, self._sp(meta))
+
+    @v_args(meta=True)
+    def activation_threshold(self, meta, ch):
+        kind = S.Name("threshold", self._sp(meta))
+        return S.ActivationDecl(kind, None, ch[1], str(ch[0]), self._sp(meta))
+
     def exact(self, ch):
         return ("exact", None)
 

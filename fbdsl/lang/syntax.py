@@ -156,6 +156,18 @@ class Setting:
 
 
 @dataclass(frozen=True, slots=True)
+class ActivationDecl:
+    """``activation highest 2``, ``activation first 1 threshold 0.2``,
+    ``activation threshold >= 0.3``, ``activation proportional``."""
+
+    kind: Name
+    rules: Expr | None
+    threshold: Expr | None
+    compare: str | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
 class IsCond:
     var: Name
     set: Name
@@ -211,7 +223,7 @@ class ConnectDecl:
 
 
 Statement = (Include | Const | Curve | Family | SensorDecl | SensorsDecl | InputDecl
-             | OutputDecl | CommandDecl | Setting | RuleDecl | ConnectDecl)
+             | OutputDecl | CommandDecl | Setting | ActivationDecl | RuleDecl | ConnectDecl)
 
 
 # ----------------------------------------------------------------------------- switching

@@ -52,7 +52,8 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    of the rules concluding ``y is S`` with the aggregation (``sum`` for the weighted
    defuzzifiers; ``chain_aggregation``).  Lowering orders the rules so that every rule
    concluding an output comes before the rules testing it (a cycle is an error), so the
-   fold over the rules before the testing one is the whole activation.
+   fold over the rules before the testing one is the whole activation.  Then the
+   activation method (``activate``, ``ir.Activation``) decides which rules fire.
 6. **Defuzzification** per output, over its own rules in IR order (``_defuzzify``):
 
    * centroid, EXACT (aggregation sum): product implication gives
@@ -646,7 +647,7 @@ def trace(ctl: ir.Controller, inputs: Mapping[str, float]) -> Trace:
         key = (rule.output, rule.set)
         activation[key] = chain(activation.get(key, 0.0), w)
         fired_degrees.append(w)
-    degrees = tuple(fired_degrees)
+    degrees = activate(ctl.operators.activation, fired_degrees)
     defuzz = defuzzifier(ctl.operators)
     outputs: dict[str, float] = {}
     defaulted: dict[str, bool] = {}
@@ -661,6 +662,38 @@ def trace(ctl: ir.Controller, inputs: Mapping[str, float]) -> Trace:
     commands = {c.name: clamp(eval_expr(c.expr, env), c.lo, c.hi) for c in ctl.commands}
     results = {n: commands[n] if ctl.commands else outputs[n] for n in ctl.result_names}
     return Trace(values, degrees, outputs, defaulted, commands, results)
+
+
+COMPARE: dict[str, Callable[[float, float], bool]] = {
+    "<": lambda a, b: a < b, "<=": lambda a, b: a <= b,
+    ">": lambda a, b: a > b, ">=": lambda a, b: a >= b,
+}
+
+
+def activate(method: ir.ActivationMethod, d: list[float]) -> tuple[float, ...]:
+    """The degrees after the activation method (``ir.Activation``): those of the rules that
+    do not fire become 0 (semantics item 5)."""
+    kind, n = method.kind, len(d)
+    if kind is ir.Activation.GENERAL:
+        return tuple(d)
+    if kind is ir.Activation.THRESHOLD:
+        test = COMPARE[method.compare]
+        return tuple(x if test(x, method.threshold) else 0.0 for x in d)
+    if kind is ir.Activation.PROPORTIONAL:
+        total = 0.0
+        for x in d:
+            if x > 0.0:
+                total += x
+        return tuple(x / total if x > 0.0 else 0.0 for x in d)
+    if kind in (ir.Activation.FIRST, ir.Activation.LAST):
+        order = range(n) if kind is ir.Activation.FIRST else range(n - 1, -1, -1)
+        keep = [k for k in order if d[k] > 0.0 and d[k] >= method.threshold][:method.rules]
+    else:
+        sign = -1.0 if kind is ir.Activation.HIGHEST else 1.0
+        ranked = sorted((sign * d[k], k) for k in range(n) if d[k] > 0.0)
+        keep = [k for _, k in ranked[:method.rules]]
+    chosen = set(keep)
+    return tuple(x if k in chosen else 0.0 for k, x in enumerate(d))
 
 
 def chain_aggregation(ops: ir.Operators) -> Norm:

@@ -435,7 +435,7 @@ class _Gen:
         holding the results, in ``result_names`` order (the caller emits the return)."""
         w = self.w
         self.inputs()
-        degrees = self.rules()
+        degrees = self.activate(self.rules())
         self.outputs(degrees)
         w.emit("# results")
         results = []
@@ -576,6 +576,47 @@ class _Gen:
                        f"  # activation of {rule.output} is {rule.set}")
                 self.activation[key] = act
         return degrees
+
+    def activate(self, degrees: list[str]) -> list[str]:
+        """The activation method (reference.activate): unfired rules get degree 0."""
+        method, w = self.ops.activation, self.w
+        kind = method.kind
+        if kind is ir.Activation.GENERAL or not degrees:
+            return degrees
+        w.emit(f"# activation {kind.value}")
+        out = [f"a{d}" for d in degrees]
+        if kind is ir.Activation.THRESHOLD:
+            if method.compare not in ("<", "<=", ">", ">="):
+                raise unsupported(method)
+            for d, a in zip(degrees, out):
+                w.emit(f"{a} = np.where({d} {method.compare} {lit(method.threshold)}, {d}, 0.0)")
+        elif kind is ir.Activation.PROPORTIONAL:
+            total = " + ".join(f"np.where({d} > 0.0, {d}, 0.0)" for d in degrees)
+            w.emit(f"total = {total}")
+            for d, a in zip(degrees, out):
+                w.emit(f"{a} = np.where({d} > 0.0, {d} / np.where(total > 0.0, total, 1.0), "
+                       "0.0)")
+        elif kind in (ir.Activation.FIRST, ir.Activation.LAST):
+            order = list(zip(degrees, out))
+            w.emit("count = 0")
+            for d, a in (order if kind is ir.Activation.FIRST else reversed(order)):
+                w.emit(f"fire = ({d} > 0.0) & ({d} >= {lit(method.threshold)}) & "
+                       f"(count < {method.rules})")
+                w.emit("count = count + fire")
+                w.emit(f"{a} = np.where(fire, {d}, 0.0)")
+        elif kind in (ir.Activation.HIGHEST, ir.Activation.LOWEST):
+            sign = "-" if kind is ir.Activation.HIGHEST else ""
+            w.emit(f"degrees = np.stack(np.broadcast_arrays({', '.join(degrees)}), axis=1)")
+            w.emit(f"order = np.argsort(np.where(degrees > 0.0, {sign}degrees, np.inf), axis=1, "
+                   "kind='stable')")
+            w.emit("rank = np.empty_like(order)")
+            w.emit("np.put_along_axis(rank, order, np.arange(order.shape[1])[None, :], axis=1)")
+            w.emit(f"fire = (degrees > 0.0) & (rank < {method.rules})")
+            for k, a in enumerate(out):
+                w.emit(f"{a} = np.where(fire[:, {k}], degrees[:, {k}], 0.0)")
+        else:
+            raise unsupported(method)
+        return out
 
     # -- outputs
     def outputs(self, degrees: list[str]) -> None:
