@@ -133,8 +133,8 @@ BROKEN = [
     ("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
      "  range: 0 1\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
      "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
-     "  activation: Highest 2\n  rule: if x is a then y is b\n",
-     "11:15: error: activation 'Highest 2'"),
+     "  activation: Threshold == 0.5\n  rule: if x is a then y is b\n",
+     "11:15: error: activation 'Threshold == 0.5' is not supported"),
     ("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
      "  range: 0 1\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
      "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"

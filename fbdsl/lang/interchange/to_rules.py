@@ -400,12 +400,41 @@ class Writer:
             value = self._block_setting(used, key, table, needed=True)
             if value is not None:
                 lines.insert(0, f"{key} {value}")
-        for b in blocks:
-            if b.activation not in (None, "General"):
-                self.fail(f"activation '{b.activation}' (only some rules fire) is not "
-                          "supported by fbdsl: every rule fires (General)",
-                          b.spans.get("activation", b.span))
+        line = self._activation(blocks)
+        if line:
+            lines.append(line)
         return lines
+
+    def _activation(self, blocks: Sequence[M.RuleBlock]) -> str | None:
+        special = [b for b in blocks if b.activation not in (None, "General")]
+        if not special:
+            return None
+        b = special[0]
+        span = b.spans.get("activation", b.span)
+        if len([x for x in blocks if x.rules]) > 1:
+            self.fail(f"activation '{b.activation}' applies per rule block; fbdsl has one "
+                      "block of rules (use General, or one rule block)", span)
+            return None
+        parts = (b.activation or "").split()
+        kind, args = parts[0], parts[1:]
+        try:
+            if kind == "Proportional" and not args:
+                return "activation proportional"
+            if kind in ("Highest", "Lowest") and len(args) <= 1:
+                n = int(args[0]) if args else 1
+                return f"activation {kind.lower()} {n}"
+            if kind in ("First", "Last") and len(args) <= 2:
+                n = int(args[0]) if args else 1
+                t = float(args[1]) if len(args) > 1 else 0.0
+                return f"activation {kind.lower()} {n} threshold {num(t)}"
+            if kind == "Threshold" and len(args) == 2 and args[0] in ("<", "<=", ">", ">="):
+                return f"activation threshold {args[0]} {num(float(args[1]))}"
+        except ValueError:
+            pass
+        self.fail(f"activation '{b.activation}' is not supported by fbdsl (General, "
+                  "Proportional, Highest N, Lowest N, First N T, Last N T, Threshold <|<=|>|>= T)",
+                  span)
+        return None
 
     def _block_setting(self, blocks: Sequence[M.RuleBlock], key: str,
                        table: dict[str, str], needed: bool) -> str | None:
