@@ -369,6 +369,7 @@ class Operators:
     defuzz: Defuzz
     method: Method
     samples: int           # midpoint cells for Method.SAMPLED
+    inclusive: bool = False  # SAMPLED: ``samples`` points lo..hi inclusive, not cell midpoints
     activation: ActivationMethod = ActivationMethod()
 
 

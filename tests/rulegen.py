@@ -239,7 +239,8 @@ def _extended(rng: random.Random) -> str:
         defuzz = rng.choice(["centroid sampled", "bisector samples", "bisector_nearest samples",
                              "mean_of_maxima samples", "smallest_of_maxima samples",
                              "largest_of_maxima samples"])
-        out.append(f"defuzzify {defuzz} {rng.randint(5, 120)}")
+        inclusive = " inclusive" if rng.random() < 0.3 and "bisector " not in defuzz else ""
+        out.append(f"defuzzify {defuzz} {rng.randint(5, 120)}{inclusive}")
     outputs = [f"y{k}" for k in range(rng.randint(1, 2))]
     out_sets: dict[str, list[str]] = {}
     for name in outputs:

@@ -233,3 +233,37 @@ def test_chained_fll_matches_a_hand_implementation(backend):
     np.testing.assert_allclose(got["power"], want[:, 0], rtol=0, atol=1e-9)
     np.testing.assert_allclose(got["inverse"], want[:, 1], rtol=0, atol=1e-9)
     assert np.isnan(got["power"][0]) and np.isnan(got["inverse"][-1])   # nothing fires
+
+
+def fis_oracle(service: float, food: float) -> float:
+    """tip_mamdani.fis by hand: MATLAB's operators, centroid over linspace(0, 30, 101)."""
+    poor = math.exp(-(service ** 2) / (2 * 4))
+    good = 1 / (1 + abs((service - 8) / 3) ** 4)
+    if food <= 1:
+        rancid = 1.0
+    elif food <= 2.5:
+        rancid = 1 - 2 * ((food - 1) / 3) ** 2
+    elif food < 4:
+        rancid = 2 * ((food - 4) / 3) ** 2
+    else:
+        rancid = 0.0
+    tasty = 1 / (1 + math.exp(-1.5 * (food - 6)))
+    w1 = poor + rancid - poor * rancid                     # or = probor
+    w2 = 0.75 * good * (1 - rancid)                        # and = prod, not rancid
+    w3 = tasty
+    x = np.linspace(0, 30, 101)
+    low = _tri(x, 0, 5, 15)
+    high = np.clip(np.minimum((x - 10) / 10, (30 - x) / 5), 0, 1)
+    y = w1 * low + w2 * high + w3 * high                   # prod implication, sum aggregation
+    return float((x * y).sum() / y.sum()) if y.sum() else 15.0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_fis_matches_a_hand_implementation(backend):
+    ctl = compile_file(DATA / "tip_mamdani.fis")
+    assert ctl.operators.inclusive and ctl.operators.samples == 101
+    rng = np.random.default_rng(9)
+    service, food = rng.uniform(-1, 11, 200), rng.uniform(-1, 11, 200)
+    got = _eval(ctl, backend, {"service": service, "food": food})["tip"]
+    want = [fis_oracle(s, f) for s, f in zip(service, food)]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * 30)

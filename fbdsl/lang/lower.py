@@ -427,11 +427,18 @@ class Lowering:
         if not ok:
             return None
         self._defuzz_setting = chosen.get("defuzzify")
+        inclusive = method == "inclusive"
+        method = "sampled" if inclusive else method
         self._method_word = method
+        if inclusive and (values["defuzzify"] is ir.Defuzz.BISECTOR or (samples or 2) < 2):
+            self.d.error("'inclusive' sampling needs at least 2 samples and a defuzzifier that "
+                         "reads only the samples (not bisector, which interpolates in cells)",
+                         chosen["defuzzify"].span)
+            return None
         return ir.Operators(values["conjunction"], values["disjunction"],  # type: ignore
                             values["implication"], values["aggregation"],  # type: ignore
                             values["defuzzify"], ir.Method.SAMPLED,  # type: ignore
-                            samples or DEFAULT_SAMPLES)
+                            samples or DEFAULT_SAMPLES, inclusive=inclusive)
 
     def _method(self, ops: ir.Operators, outputs: Sequence[ir.Output],
                 rules: Sequence[ir.Rule]) -> ir.Operators | None:

@@ -284,7 +284,7 @@ class _Build(Transformer):
         return ("exact", None)
 
     def sampled(self, ch):
-        return ("sampled", ch[0])
+        return ("inclusive" if ch[1] is not None else "sampled", ch[0])
 
     # --- rules -------------------------------------------------------------------------
     def very(self, ch):

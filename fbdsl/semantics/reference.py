@@ -62,7 +62,8 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
      ``A_i(w_i), M_i(w_i)`` of ``min(w_i, mu_i)`` (``setmath.clipped_area_moment``).
      Sums run over the rules in order, starting from 0.0.
    * SAMPLED with N cells: ``dx = (hi-lo)/N``, ``x_k = lo + (k+0.5)*dx``;
-     ``agg_k`` = fold over the rules, starting at 0.0, of ``AGG(acc, IMP(w_i, mu_i(x_k)))``
+     (``sampled N inclusive``: ``x_k = lo + k*(hi-lo)/(N-1)``, both ends included, as
+     MATLAB samples) ``agg_k`` = fold over the rules, starting at 0.0, of ``AGG(acc, IMP(w_i, mu_i(x_k)))``
      with IMP the implication t-norm ``IMP(w, mu)`` (min -> ``min(w, mu)``, product ->
      ``w*mu``, the others as in item 4) and AGG the aggregation s-norm.
      Cumulative sums ``C_k`` run left to right and ``S = C_{N-1}``.  centroid =
@@ -429,21 +430,24 @@ Fired = list[tuple[ir.FuzzySet, float]]
 Values = Mapping[str, float]
 
 
-def _cells(out: ir.Output, n: int) -> tuple[float, list[float]]:
+def _cells(out: ir.Output, n: int, inclusive: bool = False) -> tuple[float, list[float]]:
+    if inclusive:
+        dx = (out.hi - out.lo) / (n - 1)
+        return dx, [out.lo + k * dx for k in range(n)]
     dx = (out.hi - out.lo) / n
     return dx, [out.lo + (k + 0.5) * dx for k in range(n)]
 
 
 @lru_cache(maxsize=256)
-def _grid(fs: ir.FuzzySet, out: ir.Output, n: int) -> tuple[float, ...]:
+def _grid(fs: ir.FuzzySet, out: ir.Output, n: int, inclusive: bool) -> tuple[float, ...]:
     """``mu(x_k)`` of a set on an output's cells (constant, so computed once)."""
-    return tuple(membership(fs, x) for x in _cells(out, n)[1])
+    return tuple(membership(fs, x) for x in _cells(out, n, inclusive)[1])
 
 
 def _aggregate(ops: ir.Operators, out: ir.Output, fired: list[tuple[ir.FuzzySet, float]],
                xs: list[float]) -> list[float]:
     imp, agg = IMPLICATION[ops.implication], AGGREGATION[ops.aggregation]
-    grids = [(_grid(fs, out, len(xs)), w) for fs, w in fired]
+    grids = [(_grid(fs, out, len(xs), ops.inclusive), w) for fs, w in fired]
     values = []
     for k in range(len(xs)):
         acc = 0.0
@@ -473,7 +477,7 @@ def _centroid_exact(ops: ir.Operators, out: ir.Output,
 
 def _centroid_sampled(ops: ir.Operators, out: ir.Output,
                       fired: Fired, values: Values) -> float | None:
-    _, xs = _cells(out, ops.samples)
+    _, xs = _cells(out, ops.samples, ops.inclusive)
     agg = _aggregate(ops, out, fired, xs)
     num = total = 0.0
     for x, a in zip(xs, agg):
@@ -503,7 +507,7 @@ def _bisector(ops: ir.Operators, out: ir.Output,
 
 def _bisector_nearest(ops: ir.Operators, out: ir.Output,
                       fired: Fired, values: Values) -> float | None:
-    _, xs = _cells(out, ops.samples)
+    _, xs = _cells(out, ops.samples, ops.inclusive)
     agg = _aggregate(ops, out, fired, xs)
     cumulative, c = [], 0.0
     for a in agg:
@@ -522,7 +526,7 @@ def _bisector_nearest(ops: ir.Operators, out: ir.Output,
 
 def _maxima(ops: ir.Operators, out: ir.Output, fired: Fired) -> list[float]:
     """The cell midpoints where the aggregate is highest (none when it is zero)."""
-    _, xs = _cells(out, ops.samples)
+    _, xs = _cells(out, ops.samples, ops.inclusive)
     agg = _aggregate(ops, out, fired, xs)
     top = agg[0]
     for a in agg[1:]:

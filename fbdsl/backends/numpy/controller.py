@@ -645,9 +645,14 @@ class _Gen:
 
     def grid(self, out: ir.Output) -> tuple[str, float]:
         """Module-level cell centres of an output (``lo + (k + 0.5) * dx``) and dx."""
-        dx = (out.hi - out.lo) / self.ops.samples
         name = f"X_{self.prefix}{out.name}"
-        line = f"{name} = {lit(out.lo)} + (np.arange({self.ops.samples}) + 0.5) * {lit(dx)}"
+        if self.ops.inclusive:      # both ends: lo + k * (hi - lo) / (N - 1)
+            dx = (out.hi - out.lo) / (self.ops.samples - 1)
+            line = f"{name} = {lit(out.lo)} + np.arange({self.ops.samples}) * {lit(dx)}"
+        else:
+            dx = (out.hi - out.lo) / self.ops.samples
+            line = (f"{name} = {lit(out.lo)} + (np.arange({self.ops.samples}) + 0.5) * "
+                    f"{lit(dx)}")
         if line not in self.constants:
             self.constants.append(line)
         return name, dx

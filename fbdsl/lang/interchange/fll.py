@@ -18,6 +18,12 @@ from fbdsl.lang.interchange.located import (ImportFailed, grammar, number, synta
 FORMAT = "fuzzylite FLL"
 DEFAULT_RESOLUTION = 1000
 SECTIONS = ("Engine", "InputVariable", "OutputVariable", "RuleBlock")
+NOTES = (
+    "The source's semantics, kept: an input is clamped to its range only where the source",
+    "locks it ('unclamped' otherwise), a NaN input fires no rule ('nan skip'), an output",
+    "takes its default (often NaN) when no rule fires, and its sets may reach beyond",
+    "its range ('overhang').",
+)
 
 
 class _Rule(Transformer):
@@ -124,7 +130,7 @@ def _rule(value: str, span: Span, diags: Diagnostics) -> M.Rule:
 
 def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
     """Parse FLL text into an engine; raises ImportFailed after reporting errors."""
-    engine = M.Engine("engine", file, FORMAT, Span(file, 1, 1))
+    engine = M.Engine("engine", file, FORMAT, Span(file, 1, 1), notes=NOTES)
     current: object = None
     for key, value, kspan, vspan in _lines(text, file, diags):
         try:

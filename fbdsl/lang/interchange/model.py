@@ -42,6 +42,7 @@ class Output(Variable):
     aggregation: str | None = None       # e.g. "Maximum"; None: none given
     defuzzifier_span: Span | None = None
     aggregation_span: Span | None = None
+    inclusive: bool = False              # samples include both ends (MATLAB's linspace)
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,3 +96,4 @@ class Engine:
     inputs: list[Variable] = field(default_factory=list)
     outputs: list[Output] = field(default_factory=list)
     blocks: list[RuleBlock] = field(default_factory=list)
+    notes: tuple[str, ...] = ()  # the source's semantics kept, for the header comment

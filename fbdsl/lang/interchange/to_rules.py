@@ -134,14 +134,7 @@ class Writer:
                f"engine '{_comment(e.name)}'."]
         if e.description:
             out.append(f"# {_comment(e.description)}")
-        out += ["#",
-                "# The source's semantics, kept: an input is clamped to its range only where "
-                "the source",
-                "# locks it ('unclamped' otherwise), a NaN input fires no rule ('nan skip'), an "
-                "output",
-                "# takes its default (often NaN) when no rule fires, and its sets may reach "
-                "beyond",
-                "# its range ('overhang')."]
+        out += ["#", *(f"# {line}" for line in e.notes)]
         skipped = [b for b in e.blocks if not b.enabled]
         for b in skipped:
             out.append(f"# Rule block '{_comment(b.name)}' is disabled in the source and not "
@@ -393,7 +386,8 @@ class Writer:
             imp = self._block_setting(blocks, "implication", T_NORMS, needed=True)
             if imp is not None:
                 lines.append(f"implication {imp}")
-            lines.append(f"defuzzify {INTEGRAL[first.defuzzifier]} {first.resolution}")
+            lines.append(f"defuzzify {INTEGRAL[first.defuzzifier]} {first.resolution}"
+                         + (" inclusive" if first.inclusive else ""))
         for key, table, word in (("conjunction", T_NORMS, "and"),
                                  ("disjunction", S_NORMS, "or")):
             used = [b for b in blocks if any(_uses(r.antecedent, word) for r in b.rules)]

@@ -1,0 +1,220 @@
+"""MATLAB / Octave ``.fis`` -> the neutral engine model (``model.Engine``), via fis.lark.
+
+MATLAB's names become fuzzylite's (one vocabulary for ``to_rules``): membership functions
+with their parameters reordered (``gaussmf [sigma c]`` is Gaussian c sigma, ``gbellmf
+[a b c]`` is Bell c a b, ...), methods (``prod`` is AlgebraicProduct, ``probor``
+AlgebraicSum).  Semantics kept: MATLAB's centroid and mean of maxima sample 101 points
+including both ends of the range; when no rule fires an output is the middle of its range.
+"""
+
+from __future__ import annotations
+
+from lark import Token, Tree, UnexpectedInput
+
+from fbdsl.diagnostics import Diagnostics, Span
+from fbdsl.lang.interchange import model as M
+from fbdsl.lang.interchange.located import ImportFailed, grammar, number, syntax_error
+
+FORMAT = "MATLAB FIS"
+POINTS = 101
+NOTES = (
+    "MATLAB's semantics, kept: centroid and mean of maxima sample 101 points including both",
+    "ends of the range ('sampled 101 inclusive'), an output no rule fires is the middle of",
+    "its range (its default), inputs are not clamped ('unclamped').  A NaN input fires no",
+    "rule ('nan skip': MATLAB does not define NaN inputs).",
+)
+
+#: MATLAB membership function -> (fuzzylite class, parameter order as indices into MATLAB's).
+MFS = {
+    "trimf": ("Triangle", (0, 1, 2)), "trapmf": ("Trapezoid", (0, 1, 2, 3)),
+    "gaussmf": ("Gaussian", (1, 0)), "gauss2mf": ("GaussianProduct", (1, 0, 3, 2)),
+    "gbellmf": ("Bell", (2, 0, 1)), "sigmf": ("Sigmoid", (1, 0)),
+    "dsigmf": ("SigmoidDifference", (1, 0, 2, 3)), "psigmf": ("SigmoidProduct", (1, 0, 2, 3)),
+    "pimf": ("PiShape", (0, 1, 2, 3)), "smf": ("SShape", (0, 1)), "zmf": ("ZShape", (0, 1)),
+    "constant": ("Constant", (0,)),
+}
+T_NORMS = {"min": "Minimum", "prod": "AlgebraicProduct"}
+S_NORMS = {"max": "Maximum", "probor": "AlgebraicSum", "sum": "UnboundedSum"}
+DEFUZZ = {"centroid": "Centroid", "mom": "MeanOfMaximum", "wtaver": "WeightedAverage",
+          "wtsum": "WeightedSum"}
+
+
+def _span(file: str, tok: Token) -> Span:
+    return Span(file, tok.line or 0, tok.column or 0, tok.end_line or 0, tok.end_column or 0)
+
+
+class _Reader:
+    def __init__(self, file: str, diags: Diagnostics):
+        self.f = file
+        self.d = diags
+
+    def fail(self, message: str, span: Span) -> None:
+        self.d.error(message, span)
+        raise ImportFailed
+
+    def value(self, node: Tree | Token) -> object:
+        if isinstance(node, Tree) and node.data == "string":
+            return str(node.children[0])[1:-1]
+        if isinstance(node, Tree) and node.data == "number":
+            tok = node.children[0]
+            return number(str(tok), _span(self.f, tok), self.d, "value")
+        if isinstance(node, Tree) and node.data == "vector":
+            return tuple(number(str(t), _span(self.f, t), self.d, "vector")
+                         for t in node.children)
+        return node
+
+    def entries(self, section: Tree) -> dict[str, tuple[object, Span]]:
+        out: dict[str, tuple[object, Span]] = {}
+        for entry in section.children[1:]:
+            key, value = entry.children
+            out[str(key)] = (value, _span(self.f, key))
+        return out
+
+    def text(self, entries: dict, key: str, where: Span, default: str | None = None) -> str:
+        if key not in entries:
+            if default is not None:
+                return default
+            self.fail(f"missing {key}=", where)
+        value, span = entries[key]
+        v = self.value(value)
+        if not isinstance(v, str):
+            self.fail(f"{key} must be a quoted string", span)
+        return v  # type: ignore[return-value]
+
+    def method(self, entries: dict, key: str, table: dict[str, str], where: Span,
+               default: str) -> tuple[str | None, Span]:
+        name = self.text(entries, key, where, default)
+        span = entries[key][1] if key in entries else where
+        if name not in table:
+            self.d.error(f"{key} '{name}' is not supported by fbdsl (one of "
+                         f"{', '.join(table)})", span)
+            return None, span
+        return table[name], span
+
+    def variable(self, section: Tree, output: bool, n_inputs: int) -> M.Variable:
+        head = _span(self.f, section.children[0])
+        entries = self.entries(section)
+        name = self.text(entries, "Name", head)
+        var: M.Variable = M.Output(name, head) if output else M.Variable(name, head)
+        if "Range" in entries:
+            rng, rspan = entries["Range"]
+            values = self.value(rng)
+            if not isinstance(values, tuple) or len(values) != 2:
+                self.fail("Range must be [lo hi]", rspan)
+            var.lo, var.hi = values  # type: ignore[misc]
+        k = 1
+        while f"MF{k}" in entries:
+            node, span = entries[f"MF{k}"]
+            var.terms.append(self.mf(node, span, n_inputs))
+            k += 1
+        return var
+
+    def mf(self, node: Tree | Token, span: Span, n_inputs: int) -> M.Term:
+        if not (isinstance(node, Tree) and node.data == "mf"):
+            self.fail("expected 'name':'type',[parameters]", span)
+        name_tok, kind_tok, *params = node.children  # type: ignore[union-attr]
+        name, kind = str(name_tok)[1:-1], str(kind_tok)[1:-1]
+        kspan = _span(self.f, kind_tok)
+        values = tuple(number(str(t), _span(self.f, t), self.d, f"MF '{name}'") for t in params)
+        if kind == "linear":
+            return M.Term(name, "Linear", values, kspan)
+        if kind not in MFS:
+            self.fail(f"membership function '{kind}' is not supported by fbdsl", kspan)
+        cls, order = MFS[kind]
+        if len(values) != len(order):
+            self.fail(f"{kind} takes {len(order)} parameters, got {len(values)}", kspan)
+        return M.Term(name, cls, tuple(values[i] for i in order), kspan)
+
+
+def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
+    """Parse FIS text into an engine; raises ImportFailed after reporting errors."""
+    try:
+        tree = grammar("fis.lark").parse(text)
+    except UnexpectedInput as err:
+        diags.items.append(syntax_error(err, Span(file, 1, 1)))
+        raise ImportFailed from None
+    r = _Reader(file, diags)
+    sections = {str(s.children[0]): s for s in tree.children}
+    if "System" not in sections:
+        r.fail("missing [System] section", Span(file, 1, 1))
+    system = sections["System"]
+    sspan = _span(file, system.children[0])
+    entries = r.entries(system)
+    engine = M.Engine(r.text(entries, "Name", sspan, "fis"), file, FORMAT, sspan, notes=NOTES)
+    kind = r.text(entries, "Type", sspan, "mamdani")
+    if kind not in ("mamdani", "sugeno"):
+        r.fail(f"Type '{kind}' is not supported by fbdsl (mamdani or sugeno)",
+               entries["Type"][1])
+    k = 1
+    while f"Input{k}" in sections:
+        engine.inputs.append(r.variable(sections[f"Input{k}"], False, 0))
+        k += 1
+    k = 1
+    while f"Output{k}" in sections:
+        engine.outputs.append(r.variable(sections[f"Output{k}"], True, len(engine.inputs)))
+        k += 1
+    block = M.RuleBlock("rules", sspan)
+    block.conjunction, block.spans["conjunction"] = r.method(entries, "AndMethod", T_NORMS,
+                                                             sspan, "min")
+    block.disjunction, block.spans["disjunction"] = r.method(entries, "OrMethod", S_NORMS,
+                                                             sspan, "max")
+    imp, block.spans["implication"] = r.method(entries, "ImpMethod", T_NORMS, sspan, "min")
+    block.implication = imp if kind == "mamdani" else None
+    agg, agg_span = r.method(entries, "AggMethod", S_NORMS, sspan, "max")
+    defuzz, dspan = r.method(entries, "DefuzzMethod", DEFUZZ, sspan,
+                             "centroid" if kind == "mamdani" else "wtaver")
+    for out in engine.outputs:
+        assert isinstance(out, M.Output)
+        out.aggregation = agg if kind == "mamdani" else None
+        out.aggregation_span = agg_span
+        out.defuzzifier, out.defuzzifier_span = defuzz, dspan
+        out.resolution = POINTS if defuzz in ("Centroid", "MeanOfMaximum") else None
+        out.inclusive = True
+        out.default = (out.lo + out.hi) / 2.0
+    engine.blocks.append(block)
+    if "Rules" in sections:
+        for node in sections["Rules"].children[1:]:
+            rule = _rule(r, node, engine)
+            if rule is not None:
+                block.rules.append(rule)
+    if diags.errors:
+        raise ImportFailed
+    return engine
+
+
+def _rule(r: _Reader, node: Tree, engine: M.Engine) -> M.Rule | None:
+    ante_t, cons_t, weight_t, conn_t = node.children
+    span = _span(r.f, ante_t.children[0])
+    ins = [int(number(str(t), span, r.d, "rule")) for t in ante_t.children]
+    outs = [int(number(str(t), span, r.d, "rule")) for t in cons_t.children]
+    weight = number(str(weight_t), _span(r.f, weight_t), r.d, "rule weight")
+    conn = str(conn_t)
+    if len(ins) != len(engine.inputs) or len(outs) != len(engine.outputs):
+        r.fail(f"rule needs {len(engine.inputs)} input and {len(engine.outputs)} output "
+               f"indices, got {len(ins)} and {len(outs)}", span)
+    if conn not in ("1", "2"):
+        r.fail(f"rule connection must be 1 (and) or 2 (or), got {conn}", _span(r.f, conn_t))
+    props: list[M.Expr] = []
+    for var, k in zip(engine.inputs, ins):
+        if k == 0:
+            continue
+        if abs(k) > len(var.terms):
+            r.fail(f"rule refers to MF{abs(k)} of '{var.name}', which has "
+                   f"{len(var.terms)}", span)
+        props.append(M.Prop(var.name, ("not",) if k < 0 else (), var.terms[abs(k) - 1].name,
+                            span))
+    if not props:
+        r.fail("rule tests no input (all indices 0)", span)
+    cons = []
+    for var, k in zip(engine.outputs, outs):
+        if k < 0:
+            r.fail(f"a negated consequent (output index {k}) is not supported by fbdsl", span)
+        if k > len(var.terms):
+            r.fail(f"rule refers to MF{k} of '{var.name}', which has {len(var.terms)}", span)
+        if k:
+            cons.append(M.Prop(var.name, (), var.terms[k - 1].name, span))
+    if not cons:
+        r.fail("rule concludes nothing (all output indices 0)", span)
+    ante = props[0] if len(props) == 1 else M.Op("and" if conn == "1" else "or",
+                                                 tuple(props), span)
+    return M.Rule(ante, tuple(cons), weight, span)
