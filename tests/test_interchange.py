@@ -267,3 +267,53 @@ def test_fis_matches_a_hand_implementation(backend):
     got = _eval(ctl, backend, {"service": service, "food": food})["tip"]
     want = [fis_oracle(s, f) for s, f in zip(service, food)]
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * 30)
+
+
+def _pts(x, *xy):
+    return np.interp(x, xy[0::2], xy[1::2])
+
+
+def fcl_oracle(service: float, food: float, cells: int) -> float:
+    """tip.fcl by hand: max-min, COG over ``cells`` midpoints of [0, 30]; DEFAULT 0."""
+    poor, good = _pts(service, 0, 1, 4, 0), _pts(service, 1, 0, 4, 1, 6, 1, 9, 0)
+    excellent = _pts(service, 6, 0, 9, 1)
+    rancid = float(np.clip(min((food + 1) / 1, (4 - food) / 4), 0, 1))
+    w1, w2, w3 = max(poor, rancid), good, 0.8 * min(excellent, 1 - rancid)
+    x = (np.arange(cells) + 0.5) * 30 / cells
+    y = np.maximum.reduce([np.minimum(w1, _pts(x, 0, 0, 5, 1, 10, 0)),
+                           np.minimum(w2, _pts(x, 10, 0, 15, 1, 20, 0)),
+                           np.minimum(w3, _pts(x, 20, 0, 25, 1, 30, 0))])
+    return float((x * y).sum() / y.sum()) if y.sum() else 0.0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_fcl_matches_a_hand_implementation(backend):
+    ctl = compile_file(DATA / "tip.fcl")
+    rng = np.random.default_rng(10)
+    service, food = rng.uniform(-1, 11, 100), rng.uniform(-2, 11, 100)
+    got = _eval(ctl, backend, {"service": service, "food": food})["tip"]
+    want = [fcl_oracle(s, f, 1000) for s, f in zip(service, food)]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * 30)
+    # the stated approximation: IEC's exact COG (a 200,000-cell integral) within 1e-5 x 30
+    exact = [fcl_oracle(s, f, 200_000) for s, f in zip(service[:10], food[:10])]
+    np.testing.assert_allclose(got[:10], exact, rtol=0, atol=1e-5 * 30)
+
+
+@pytest.mark.parametrize("name,text,expected", [
+    ("bad.fis", "[System]\nName='x'\nType='tsk2'\n", "3:1: error: Type 'tsk2'"),
+    ("bad.fis", "[System]\nName='x'\n[Input1]\nName='a'\nRange=[0 1]\n"
+     "MF1='m':'foomf',[1 2]\n", "6:9: error: membership function 'foomf'"),
+    ("bad.fis", "[System]\nName='x'\nDefuzzMethod='bisector'\n",
+     "3:1: error: DefuzzMethod 'bisector' is not supported"),
+    ("bad.fcl", "FUNCTION_BLOCK f\nVAR_OUTPUT y : REAL; END_VAR\nDEFUZZIFY y\n"
+     "TERM a := (0,0) (1,1);\nDEFAULT := NC;\nEND_DEFUZZIFY\nEND_FUNCTION_BLOCK\n",
+     "5:12: error: DEFAULT := NC"),
+    ("bad.fcl", "FUNCTION_BLOCK f\nVAR_INPUT x : REAL END_VAR\n", "2:20: error: unexpected"),
+])
+def test_malformed_or_inexpressible_fis_fcl_is_a_located_error(tmp_path, name, text,
+                                                                expected):
+    path = tmp_path / name
+    path.write_text(text)
+    with pytest.raises(FbdslError) as err:
+        compile_file(path)
+    assert f"{path}:{expected}" in err.value.render()

@@ -10,11 +10,11 @@ from __future__ import annotations
 import os
 
 from fbdsl.diagnostics import Diagnostics, FbdslError
-from fbdsl.lang.interchange import fis, fll
+from fbdsl.lang.interchange import fcl, fis, fll
 from fbdsl.lang.interchange.located import ImportFailed
 from fbdsl.lang.interchange.to_rules import to_rules
 
-READERS = {".fll": fll.read, ".fis": fis.read}
+READERS = {".fll": fll.read, ".fis": fis.read, ".fcl": fcl.read}
 
 
 def is_interchange(path: str | os.PathLike[str]) -> bool:

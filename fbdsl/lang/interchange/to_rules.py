@@ -35,6 +35,7 @@ INTEGRAL = {
     "Centroid": "centroid sampled", "Bisector": "bisector_nearest samples",
     "MeanOfMaximum": "mean_of_maxima samples", "SmallestOfMaximum": "smallest_of_maxima samples",
     "LargestOfMaximum": "largest_of_maxima samples",
+    "BisectorCells": "bisector samples",      # IEC's COA: the bisector, interpolated in cells
 }
 WEIGHTED = {"WeightedAverage": "weighted_average", "WeightedSum": "weighted_sum"}
 TAKAGI_SUGENO = ("Constant", "Linear")
@@ -287,6 +288,14 @@ class Writer:
         pts = ", ".join(f"({num(x)}, {num(y)})" for x, y in zip(xs, ys))
         return f"points({pts})", xs
 
+    def _singleton(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
+        p = self._arity(t, 1)
+        if p is None:
+            return None
+        if not math.isfinite(p[0]):
+            return self._not_finite(t)
+        return f"singleton({num(p[0])})", p
+
     def _constant(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
         p = self._arity(t, 1)
         if p is None:
@@ -532,6 +541,8 @@ class Writer:
                 raise ImportFailed
             term = self._term_of(x)
             return " ".join([self.var[x.var], "is", *(["not"] if negate else []), *words, term])
+        if x.op == "not":
+            return f"not ({self._expr(x.operands[0], outputs)})"
         parts = []
         for operand in x.operands:
             text = self._expr(operand, outputs)
@@ -555,6 +566,7 @@ class Writer:
 _SPECIAL: dict[str, Callable[[Writer, M.Term], tuple[str, Sequence[float]] | None]] = {
     "Triangle": Writer._triangle, "Trapezoid": Writer._trapezoid, "Ramp": Writer._ramp,
     "Discrete": Writer._discrete, "Constant": Writer._constant, "Linear": Writer._linear,
+    "Singleton": Writer._singleton,
 }
 
 

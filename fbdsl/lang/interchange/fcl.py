@@ -1,0 +1,227 @@
+"""IEC 61131-7 FCL (``.fcl``) -> the neutral engine model (``model.Engine``), via fcl.lark.
+
+FCL's names become fuzzylite's (one vocabulary for ``to_rules``).  Semantics: IEC defines
+the integral defuzzifiers exactly; fbdsl samples them at 1000 cell midpoints (the header
+says so: an error near 1e-6 of the range, not jFuzzyLogic's left-point sums).  COGS (centre
+of gravity of singletons) is the weighted average of the singletons' values.  An output no
+rule fires takes DEFAULT (0 when not given, as IEC says); DEFAULT := NC (keep the last
+value) cannot be expressed.  Without a RANGE the universe spans the terms' points.
+"""
+
+from __future__ import annotations
+
+import math
+
+from lark import Token, Tree, UnexpectedInput
+
+from fbdsl.diagnostics import Diagnostics, Span
+from fbdsl.lang.interchange import model as M
+from fbdsl.lang.interchange.located import ImportFailed, grammar, number, syntax_error
+
+FORMAT = "IEC 61131-7 FCL"
+RESOLUTION = 1000
+NOTES = (
+    "IEC's semantics, kept: inputs are not clamped ('unclamped'), an output no rule fires",
+    "takes DEFAULT.  IEC's integral defuzzifiers are exact; fbdsl samples them at 1000 cell",
+    "midpoints here ('sampled 1000').  A NaN input fires no rule ('nan skip').",
+)
+T_NORMS = {"MIN": "Minimum", "PROD": "AlgebraicProduct", "BDIF": "BoundedDifference"}
+S_NORMS = {"MAX": "Maximum", "ASUM": "AlgebraicSum", "BSUM": "BoundedSum"}
+METHODS = {"COG": "Centroid", "COA": "BisectorCells", "LM": "SmallestOfMaximum",
+           "RM": "LargestOfMaximum", "MM": "MeanOfMaximum", "COGS": "WeightedAverage"}
+FUNCTIONS = {"TRIAN": ("Triangle", 3), "TRAPE": ("Trapezoid", 4), "GAUSS": ("Gaussian", 2),
+             "GBELL": ("GBell", 3), "SIGM": ("SigmoidFCL", 2)}
+
+
+def _span(file: str, node: Tree | Token) -> Span:
+    if isinstance(node, Token):
+        return Span(file, node.line or 0, node.column or 0, node.end_line or 0,
+                    node.end_column or 0)
+    m = node.meta
+    return Span(file, m.line, m.column, m.end_line, m.end_column)
+
+
+class _Reader:
+    def __init__(self, file: str, diags: Diagnostics):
+        self.f = file
+        self.d = diags
+
+    def fail(self, message: str, span: Span) -> None:
+        self.d.error(message, span)
+        raise ImportFailed
+
+    def num(self, tok: Token) -> float:
+        return number(str(tok), _span(self.f, tok), self.d, "number")
+
+    def term(self, node: Tree) -> M.Term:
+        name_tok, mf = node.children
+        name, span = str(name_tok), _span(self.f, node)
+        if mf.data == "points":
+            values: list[float] = []
+            for p in mf.children:
+                values += [self.num(p.children[0]), self.num(p.children[1])]
+            return M.Term(name, "Discrete", tuple(values), span)
+        if mf.data == "singleton":
+            return M.Term(name, "Singleton", (self.num(mf.children[0]),), span)
+        func, *args = mf.children
+        key = str(func).upper()
+        if key not in FUNCTIONS:
+            self.fail(f"membership function '{func}' is not supported by fbdsl",
+                      _span(self.f, func))
+        cls, arity = FUNCTIONS[key]
+        params = tuple(self.num(a) for a in args)
+        if len(params) != arity:
+            self.fail(f"{func} takes {arity} parameters, got {len(params)}", _span(self.f, func))
+        if cls == "GBell":              # jFuzzyLogic gbell a b mean: width a, slope b
+            cls, params = "Bell", (params[2], params[0], params[1])
+        elif cls == "SigmoidFCL":       # jFuzzyLogic sigm gain center
+            cls, params = "Sigmoid", (params[1], params[0])
+        return M.Term(name, cls, params, span)
+
+
+def _universe(var: M.Variable, given: tuple[float, float] | None) -> None:
+    if given is not None:
+        var.lo, var.hi = given
+        return
+    xs = [x for t in var.terms for x in (t.params[0::2] if t.kind == "Discrete" else
+                                         t.params[:1] if t.kind == "Singleton" else t.params)]
+    if xs:
+        var.lo, var.hi = min(xs), max(xs)
+
+
+def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
+    """Parse FCL text into an engine; raises ImportFailed after reporting errors."""
+    try:
+        tree = grammar("fcl.lark").parse(text)
+    except UnexpectedInput as err:
+        diags.items.append(syntax_error(err, Span(file, 1, 1)))
+        raise ImportFailed from None
+    r = _Reader(file, diags)
+    fb = tree.children[0]
+    if len(tree.children) > 1:
+        r.fail("one FUNCTION_BLOCK per file, please", _span(file, tree.children[1]))
+    name = str(fb.children[0]) if fb.children[0] is not None else "fcl"
+    engine = M.Engine(name, file, FORMAT, _span(file, fb), notes=NOTES)
+    declared: dict[str, tuple[M.Variable, tuple[float, float] | None]] = {}
+    parts = [p for p in fb.children[1:] if isinstance(p, Tree)]
+    for part in parts:
+        if part.data in ("var_input", "var_output"):
+            for decl in part.children:
+                vname, _type, rng = decl.children
+                span = _span(file, vname)
+                var = M.Output(str(vname), span, default=0.0) if part.data == "var_output" \
+                    else M.Variable(str(vname), span)
+                given = None
+                if rng is not None:
+                    given = (r.num(rng.children[0]), r.num(rng.children[1]))
+                declared[str(vname)] = (var, given)
+                (engine.outputs if part.data == "var_output" else engine.inputs).append(var)
+    accu: tuple[str, Span] | None = None
+    for part in parts:
+        if part.data in ("fuzzify", "defuzzify"):
+            vname = str(part.children[0])
+            if vname not in declared:
+                r.fail(f"'{vname}' is not declared in VAR_INPUT / VAR_OUTPUT",
+                       _span(file, part.children[0]))
+            var, given = declared[vname]
+            if (part.data == "defuzzify") != isinstance(var, M.Output):
+                r.fail(f"'{vname}' is {'an output' if isinstance(var, M.Output) else 'an input'}"
+                       f"; use {'DEFUZZIFY' if isinstance(var, M.Output) else 'FUZZIFY'}",
+                       _span(file, part.children[0]))
+            for item in part.children[1:]:
+                if item.data == "term":
+                    var.terms.append(r.term(item))
+                elif item.data == "range_item":
+                    given = (r.num(item.children[0]), r.num(item.children[1]))
+                elif item.data == "method":
+                    _method(r, var, item)  # type: ignore[arg-type]
+                elif item.data == "default":
+                    tok = item.children[0]
+                    if str(tok).upper() == "NC":
+                        r.fail("DEFAULT := NC (keep the last value) cannot be expressed: fbdsl "
+                               "controllers are stateless", _span(file, tok))
+                    var.default = r.num(tok)  # type: ignore[attr-defined]
+                elif item.data == "accu":
+                    accu = (str(item.children[0]).upper(), _span(file, item))
+            declared[vname] = (var, given)
+            _universe(var, given)
+    for part in parts:
+        if part.data == "ruleblock":
+            block = M.RuleBlock(str(part.children[0] or "rules"), _span(file, part))
+            for item in part.children[1:]:
+                if item.data == "operator":
+                    accu = _operator(r, block, item, accu)
+                else:
+                    block.rules.append(_rule(r, item))
+            engine.blocks.append(block)
+    for out in engine.outputs:
+        assert isinstance(out, M.Output)
+        if accu is not None:
+            if accu[0] not in S_NORMS:
+                r.fail(f"ACCU {accu[0]} is not supported by fbdsl (MAX, ASUM or BSUM)",
+                       accu[1])
+            out.aggregation, out.aggregation_span = S_NORMS[accu[0]], accu[1]
+        if out.defuzzifier == "WeightedAverage":     # COGS: singletons are values
+            out.terms = [M.Term(t.name, "Constant", t.params, t.span)
+                         if t.kind == "Singleton" else t for t in out.terms]
+    if diags.errors:
+        raise ImportFailed
+    return engine
+
+
+def _method(r: _Reader, var: M.Output, item: Tree) -> None:
+    tok = item.children[0]
+    key = str(tok).upper()
+    if key not in METHODS:
+        r.fail(f"METHOD {tok} is not supported by fbdsl (COG, COGS, COA, LM, RM, MM)",
+               _span(r.f, tok))
+    var.defuzzifier, var.defuzzifier_span = METHODS[key], _span(r.f, item)
+    var.resolution = None if key == "COGS" else RESOLUTION
+
+
+def _operator(r: _Reader, block: M.RuleBlock, item: Tree,
+              accu: tuple[str, Span] | None) -> tuple[str, Span] | None:
+    op_tok, value_tok = item.children
+    op, value, span = str(op_tok).upper(), str(value_tok).upper(), _span(r.f, item)
+    if op == "ACCU":
+        return value, span
+    table = S_NORMS if op == "OR" else T_NORMS
+    if value not in table:
+        r.fail(f"{op} {value} is not supported by fbdsl (one of {', '.join(table)})", span)
+    key = {"AND": "conjunction", "OR": "disjunction", "ACT": "implication"}[op]
+    setattr(block, key, table[value])
+    block.spans[key] = span
+    return accu
+
+
+class _Cond:
+    def __init__(self, r: _Reader):
+        self.r = r
+
+    def __call__(self, node: Tree) -> M.Expr:
+        span = _span(self.r.f, node)
+        if node.data == "prop":
+            var, neg, term = node.children
+            return M.Prop(str(var), ("not",) if neg is not None else (), str(term), span)
+        if node.data == "not_":
+            inner = self(node.children[0])
+            if isinstance(inner, M.Prop) and "not" not in inner.hedges:
+                return M.Prop(inner.var, ("not", *inner.hedges), inner.term, span)
+            return M.Op("not", (inner,), span)
+        op = "and" if node.data == "and_" else "or"
+        return M.Op(op, tuple(self(c) for c in node.children), span)
+
+
+def _rule(r: _Reader, node: Tree) -> M.Rule:
+    _number, cond, *rest = node.children
+    weight = 1.0
+    if rest and isinstance(rest[-1], Tree) and rest[-1].data == "weight":
+        weight = r.num(rest[-1].children[0])
+        rest = rest[:-1]
+    rest = [c for c in rest if c is not None]
+    cons = tuple(M.Prop(str(c.children[0]), (), str(c.children[1]), _span(r.f, c))
+                 for c in rest)
+    ante = _Cond(r)(cond)
+    if not math.isfinite(weight):
+        r.fail("rule weight must be finite", _span(r.f, node))
+    return M.Rule(ante, cons, weight, _span(r.f, node))
