@@ -38,8 +38,40 @@ def cmd_import(args: argparse.Namespace) -> int:
     return 0
 
 
+EXPORTERS = ("fll",)
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from fbdsl.cli import UsageError
+    from fbdsl.fsutil import write_atomic
+    from fbdsl.lang.frontend import compile_file
+    from fbdsl.lang.interchange import export_fll
+
+    ctl = compile_file(args.file)
+    if args.resolution is not None and not 1 <= args.resolution <= 1_000_000:
+        raise UsageError("--resolution must be in [1, 1000000]")
+    try:
+        text = export_fll.export(ctl, args.resolution or export_fll.DEFAULT_RESOLUTION)
+    except export_fll.ExportError as err:
+        raise UsageError(f"cannot export {args.file} to {args.to}: {err}") from None
+    if not args.output or args.output == "-":
+        sys.stdout.write(text)
+    else:
+        write_atomic(args.output, text)
+        print(f"{args.file} -> {args.output}", file=sys.stderr)
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``fbdsl import`` to the command line."""
+    """Add ``fbdsl import`` and ``fbdsl export`` to the command line."""
+    e = sub.add_parser("export", help="translate a controller to fuzzylite's .fll")
+    e.add_argument("file", metavar="FILE")
+    e.add_argument("--to", choices=EXPORTERS, required=True, help="the target format")
+    e.add_argument("-o", "--output", metavar="OUT", help="where to write (default: standard "
+                   "output)")
+    e.add_argument("--resolution", type=int, metavar="N", help="cells for an exact centroid "
+                   "(default 1000)")
+    e.set_defaults(func=cmd_export)
     p = sub.add_parser("import", help="translate a fuzzylite .fll engine to .rules")
     p.add_argument("file", metavar="FILE", help="a .fll file")
     p.add_argument("-o", "--output", metavar="FILE.rules", help="where to write (default: "

@@ -1,0 +1,102 @@
+"""Round trips: import(export(x)) evaluates like x, and keeps its sets and rules.
+
+x ranges over random files from ``rulegen.random_rules(seed, extended=True)`` (every
+interchange construct); what FLL cannot express is an ExportError, counted, never a
+silent difference.  Rows are random values in and around each input's universe.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fbdsl.lang.frontend import compile_text
+from fbdsl.lang.interchange import import_text
+from fbdsl.lang.interchange.export_fll import ExportError, export
+from fbdsl.semantics.reference import ReferenceEvaluator
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from rulegen import random_rules
+
+ROOT = Path(__file__).resolve().parent.parent
+SEEDS = range(150)
+
+
+def _round_trip(seed: int):
+    ctl = compile_text(random_rules(seed, extended=True), f"<r{seed}>")
+    try:
+        fll = export(ctl)
+    except ExportError:
+        return ctl, None
+    return ctl, compile_text(import_text(fll, f"r{seed}.fll"), f"<rt{seed}>")
+
+
+def test_import_of_export_evaluates_the_same():
+    exported = 0
+    for seed in SEEDS:
+        ctl, back = _round_trip(seed)
+        if back is None:
+            continue
+        exported += 1
+        rng = np.random.default_rng(seed)
+        batch = {i.name: np.concatenate([rng.uniform(i.lo - 1, i.hi + 1, 40), [np.nan]])
+                 for i in ctl.crisp_inputs}
+        want = ReferenceEvaluator(ctl).evaluate(batch)
+        got = ReferenceEvaluator(back).evaluate(batch)
+        for out in ctl.outputs:
+            w, g = want[out.name], got[out.name]
+            nan_rows = np.zeros(len(w), bool)
+            if not all(i.nan_skip for i in ctl.crisp_inputs):
+                nan_rows[-1] = True          # the documented NaN difference (nan value)
+            close = (np.abs(w - g) <= 1e-9 * (out.hi - out.lo)) | (np.isnan(w) & np.isnan(g))
+            assert (close | nan_rows).all(), (seed, out.name, w[~close], g[~close])
+    assert exported >= len(SEEDS) // 3      # most files are exportable
+
+
+def test_import_of_export_keeps_sets_rules_and_operators():
+    seen = 0
+    for seed in SEEDS:
+        ctl, back = _round_trip(seed)
+        if back is None or ctl.operators.defuzz.value.startswith("weighted"):
+            continue   # weighted outputs export fuzzy sets as Constant centroids
+        seen += 1
+        assert back.operators.and_op == ctl.operators.and_op
+        assert back.operators.or_op == ctl.operators.or_op
+        assert back.operators.samples == ctl.operators.samples
+        assert back.operators.activation == ctl.operators.activation
+        for a, b in zip((*ctl.inputs, *ctl.outputs), (*back.inputs, *back.outputs)):
+            assert a.name == b.name and (a.lo, a.hi) == (b.lo, b.hi)
+            assert [s.name for s in a.sets] == [s.name for s in b.sets]
+            for sa, sb in zip(a.sets, b.sets):
+                assert (sa.shape, sa.params) == (sb.shape, sb.params) or \
+                    {sa.shape.value, sb.shape.value} <= {"left_shoulder", "right_shoulder",
+                                                         "points"}
+        assert [(r.output, r.set, r.weight) for r in ctl.rules] == \
+            [(r.output, r.set, r.weight) for r in back.rules]
+    assert seen > 10
+
+
+def test_export_errors_are_clear_and_exit_2(tmp_path):
+    run = subprocess.run([sys.executable, "-m", "fbdsl", "export",
+                          str(ROOT / "rules" / "koala_fb.rules"), "--to", "fll"],
+                         capture_output=True, text=True)
+    assert run.returncode == 2
+    assert "derived input 'phi_left'" in run.stderr and "Traceback" not in run.stderr
+
+
+@pytest.mark.parametrize("text,words", [
+    ("input x in [0, 1] { A = triangle(0, 0.5, 1) }\noutput y in [0, 1] "
+     "{ B = triangle(0, 0.5, 1) }\naggregation sum\ndefuzzify centroid exact\n"
+     "if x is A then y is B\n", "Centroid 1000"),
+    ("input x in [0, 1] { A = triangle(0, 0.5, 1) }\noutput y in [0, 1] "
+     "{ B = triangle(0, 0.5, 1) }\ndefuzzify weighted_average\nif x is A then y is B\n",
+     "term: B Constant 0.5  # triangle"),
+])
+def test_export_translations_are_stated(text, words):
+    fll = export(compile_text(text))
+    assert words in fll
+    assert "# NaN inputs differ" in fll
