@@ -400,7 +400,8 @@ class Writer:
         for key, table, word in (("conjunction", T_NORMS, "and"),
                                  ("disjunction", S_NORMS, "or")):
             used = [b for b in blocks if any(_uses(r.antecedent, word) for r in b.rules)]
-            value = self._block_setting(used, key, table, needed=True)
+            given = [b for b in blocks if getattr(b, key) is not None]
+            value = self._block_setting(used or given[:1], key, table, needed=bool(used))
             if value is not None:
                 lines.insert(0, f"{key} {value}")
         line = self._activation(blocks)
