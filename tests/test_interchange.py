@@ -126,24 +126,24 @@ BROKEN = [
     ("InputVariable: x\n  range: 0 1\n  term: a Function x*x\n",
      "3:11: error: term class 'Function'"),
     ("InputVariable: x\n  range: 0 one\n", "2:12: error: range: expected a number, got 'one'"),
-    ("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
+    (("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
      "  range: 0 1\n  lock-previous: true\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
      "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
-     "  rule: if x is a then y is b\n", "4:17: error: output 'y' has lock-previous: true"),
-    ("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
+     "  rule: if x is a then y is b\n"), "4:17: error: output 'y' has lock-previous: true"),
+    (("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
      "  range: 0 1\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
      "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
-     "  activation: Threshold == 0.5\n  rule: if x is a then y is b\n",
+     "  activation: Threshold == 0.5\n  rule: if x is a then y is b\n"),
      "11:15: error: activation 'Threshold == 0.5' is not supported"),
-    ("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
+    (("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
      "  range: 0 1\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
      "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
-     "  rule: if y is b then y is b\n  rule: if x is a then y is b\n",
+     "  rule: if y is b then y is b\n  rule: if x is a then y is b\n"),
      "11:12: error: output 'y' is tested before the last rule concluding it"),
-    ("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
+    (("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
      "  range: 0 1\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
      "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
-     "  rule: if x is then y is b\n", "11:22: error: unexpected 'y'"),
+     "  rule: if x is then y is b\n"), "11:22: error: unexpected 'y'"),
     ("InputVariable x\n", "1:15: error: unexpected"),
     ("Bogus: 1\n", "1:1: error: 'Bogus' before any Engine"),
 ]
@@ -162,15 +162,15 @@ def test_cli_import_check_and_errors(tmp_path):
     fbdsl = [sys.executable, "-m", "fbdsl"]
     out = tmp_path / "tip.rules"
     run = subprocess.run([*fbdsl, "import", str(DATA / "tip_sugeno.fll"), "-o", str(out)],
-                         capture_output=True, text=True)
+                         capture_output=True, text=True, check=False)
     assert run.returncode == 0, run.stderr
     assert check_file(out).controller is not None
-    run = subprocess.run([*fbdsl, "check", str(DATA / "tip_sugeno.fll")], capture_output=True,
+    run = subprocess.run([*fbdsl, "check", str(DATA / "tip_sugeno.fll")], capture_output=True, check=False,
                          text=True)
     assert run.returncode == 0 and "ok" in run.stdout, run.stderr
     bad = tmp_path / "bad.fll"
     bad.write_bytes(b"InputVariable: x\n  range: 0 \xff\n")
-    run = subprocess.run([*fbdsl, "import", str(bad)], capture_output=True, text=True)
+    run = subprocess.run([*fbdsl, "import", str(bad)], capture_output=True, text=True, check=False)
     assert run.returncode == 2 and "Traceback" not in run.stderr, run.stderr
 
 
@@ -301,12 +301,12 @@ def test_fcl_matches_a_hand_implementation(backend):
 
 @pytest.mark.parametrize("name,text,expected", [
     ("bad.fis", "[System]\nName='x'\nType='tsk2'\n", "3:1: error: Type 'tsk2'"),
-    ("bad.fis", "[System]\nName='x'\n[Input1]\nName='a'\nRange=[0 1]\n"
-     "MF1='m':'foomf',[1 2]\n", "6:9: error: membership function 'foomf'"),
+    ("bad.fis", ("[System]\nName='x'\n[Input1]\nName='a'\nRange=[0 1]\n"
+     "MF1='m':'foomf',[1 2]\n"), "6:9: error: membership function 'foomf'"),
     ("bad.fis", "[System]\nName='x'\nDefuzzMethod='bisector'\n",
      "3:1: error: DefuzzMethod 'bisector' is not supported"),
-    ("bad.fcl", "FUNCTION_BLOCK f\nVAR_OUTPUT y : REAL; END_VAR\nDEFUZZIFY y\n"
-     "TERM a := (0,0) (1,1);\nDEFAULT := NC;\nEND_DEFUZZIFY\nEND_FUNCTION_BLOCK\n",
+    ("bad.fcl", ("FUNCTION_BLOCK f\nVAR_OUTPUT y : REAL; END_VAR\nDEFUZZIFY y\n"
+     "TERM a := (0,0) (1,1);\nDEFAULT := NC;\nEND_DEFUZZIFY\nEND_FUNCTION_BLOCK\n"),
      "5:12: error: DEFAULT := NC"),
     ("bad.fcl", "FUNCTION_BLOCK f\nVAR_INPUT x : REAL END_VAR\n", "2:20: error: unexpected"),
 ])

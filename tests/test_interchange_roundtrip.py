@@ -83,17 +83,17 @@ def test_import_of_export_keeps_sets_rules_and_operators():
 def test_export_errors_are_clear_and_exit_2(tmp_path):
     run = subprocess.run([sys.executable, "-m", "fbdsl", "export",
                           str(ROOT / "rules" / "koala_fb.rules"), "--to", "fll"],
-                         capture_output=True, text=True)
+                         capture_output=True, text=True, check=False)
     assert run.returncode == 2
     assert "derived input 'phi_left'" in run.stderr and "Traceback" not in run.stderr
 
 
 @pytest.mark.parametrize("text,words", [
-    ("input x in [0, 1] { A = triangle(0, 0.5, 1) }\noutput y in [0, 1] "
+    (("input x in [0, 1] { A = triangle(0, 0.5, 1) }\noutput y in [0, 1] "
      "{ B = triangle(0, 0.5, 1) }\naggregation sum\ndefuzzify centroid exact\n"
-     "if x is A then y is B\n", "Centroid 1000"),
-    ("input x in [0, 1] { A = triangle(0, 0.5, 1) }\noutput y in [0, 1] "
-     "{ B = triangle(0, 0.5, 1) }\ndefuzzify weighted_average\nif x is A then y is B\n",
+     "if x is A then y is B\n"), "Centroid 1000"),
+    (("input x in [0, 1] { A = triangle(0, 0.5, 1) }\noutput y in [0, 1] "
+     "{ B = triangle(0, 0.5, 1) }\ndefuzzify weighted_average\nif x is A then y is B\n"),
      "term: B Constant 0.5  # triangle"),
 ])
 def test_export_translations_are_stated(text, words):

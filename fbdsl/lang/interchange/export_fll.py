@@ -145,8 +145,8 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
     if ctl.sensors:
         notes.append("Set families and Braitenberg connections are expanded: one term per "
                      "sensor, one rule per connection and sensor.")
-    lines = [f"# Exported by `fbdsl export` from {comment(ctl.span.file.split('/')[-1])} "
-             f"(controller '{comment(ctl.name)}').", *(f"# {comment(n)}" for n in notes),
+    lines = [(f"# Exported by `fbdsl export` from {comment(ctl.span.file.split('/')[-1])} "
+             f"(controller '{comment(ctl.name)}')."), *(f"# {comment(n)}" for n in notes),
              f"Engine: {ctl.name}"]
     for inp in ctl.inputs:
         lines += [f"InputVariable: {inp.name}", "  enabled: true",

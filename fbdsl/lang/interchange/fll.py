@@ -8,12 +8,11 @@ only with ``lock-range: true``; an integral defuzzifier without a resolution use
 
 from __future__ import annotations
 
-from lark import Token, Transformer, Tree, UnexpectedInput, v_args
+from lark import Transformer, Tree, UnexpectedInput, v_args
 
 from fbdsl.diagnostics import Diagnostics, Span
 from fbdsl.lang.interchange import model as M
-from fbdsl.lang.interchange.located import (ImportFailed, grammar, number, syntax_error,
-                                            words)
+from fbdsl.lang.interchange.located import ImportFailed, grammar, number, syntax_error, words
 
 FORMAT = "fuzzylite FLL"
 DEFAULT_RESOLUTION = 1000
@@ -33,34 +32,34 @@ class _Rule(Transformer):
         super().__init__()
         self.at = at
 
-    def _sp(self, meta) -> Span:  # noqa: ANN001
+    def _sp(self, meta) -> Span:
         line = self.at.line + meta.line - 1
         shift = self.at.col - 1 if meta.line == 1 else 0
         return Span(self.at.file, line, meta.column + shift, line, meta.end_column + shift)
 
     @v_args(meta=True)
-    def prop(self, meta, ch):  # noqa: ANN001, ANN201
+    def prop(self, meta, ch):
         var, *hedges, term = ch
         return M.Prop(str(var), tuple(str(h) for h in hedges), str(term), self._sp(meta))
 
     @v_args(meta=True)
-    def any_prop(self, meta, ch):  # noqa: ANN001, ANN201
+    def any_prop(self, meta, ch):
         var, *hedges, _ = ch
         return M.Prop(str(var), (*(str(h) for h in hedges), "any"), None, self._sp(meta))
 
     @v_args(meta=True)
-    def and_(self, meta, ch):  # noqa: ANN001, ANN201
+    def and_(self, meta, ch):
         return M.Op("and", tuple(ch), self._sp(meta))
 
     @v_args(meta=True)
-    def or_(self, meta, ch):  # noqa: ANN001, ANN201
+    def or_(self, meta, ch):
         return M.Op("or", tuple(ch), self._sp(meta))
 
-    def weight(self, ch):  # noqa: ANN001, ANN201
+    def weight(self, ch):
         return ch[0]
 
     @v_args(meta=True)
-    def rule(self, meta, ch):  # noqa: ANN001, ANN201
+    def rule(self, meta, ch):
         ante, *props, weight = ch
         return ante, tuple(props), weight, self._sp(meta)
 

@@ -8,6 +8,7 @@ what ``fbdsl import`` writes and what ``check``/``eval``/``compile`` compile in 
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import re
@@ -131,7 +132,8 @@ class Writer:
 
     def _header(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
         e = self.e
-        out = [f"# Imported by `fbdsl import` from {_comment(os.path.basename(e.source))} ({e.format}), "
+        source = _comment(os.path.basename(e.source))
+        out = [f"# Imported by `fbdsl import` from {source} ({e.format}), "
                f"engine '{_comment(e.name)}'."]
         if e.description:
             out.append(f"# {_comment(e.description)}")
@@ -200,8 +202,8 @@ class Writer:
                 self.fail(f"default {v.default:g} of '{v.name}' is outside its range "
                           f"[{v.lo:g}, {v.hi:g}] (fbdsl needs it inside, or nan)", v.span)
             opts = (" clamped" if v.lock_range else "") + (" overhang" if overhang else "")
-            out += _described(v) + [f"output {self.var[v.name]} in {uni}{opts} default "
-                                    f"{default} {{", *sets, "}"]
+            head = f"output {self.var[v.name]} in {uni}{opts} default {default} {{"
+            out += [*_described(v), head, *sets, "}"]
         return out
 
     # ------------------------------------------------------------------ terms
@@ -279,7 +281,7 @@ class Writer:
         if not all(math.isfinite(x) for x in p):
             return self._not_finite(t)
         xs, ys = p[0::2], p[1::2]
-        if any(a > b for a, b in zip(xs, xs[1:])):
+        if any(a > b for a, b in itertools.pairwise(xs)):
             self.fail(f"discrete term '{t.name}' needs non-decreasing x values", t.span)
             return None
         if any(not 0.0 <= y <= 1.0 for y in ys):
@@ -334,7 +336,6 @@ class Writer:
     def _not_finite(self, t: M.Term) -> None:
         self.fail(f"term '{t.name}' ({t.kind}) has parameters fbdsl cannot express "
                   "(infinite)", t.span)
-        return None
 
     # ------------------------------------------------------------------ operators
     def _settings(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
@@ -573,7 +574,8 @@ _SPECIAL: dict[str, Callable[[Writer, M.Term], tuple[str, Sequence[float]] | Non
 
 def _positions(shape: str, p: Sequence[float]) -> Sequence[float]:
     """The parameters that are positions on the axis (what fbdsl checks for overhang)."""
-    from fbdsl.lang.shapes import SHAPES as FB_SHAPES, breakpoints
+    from fbdsl.lang.shapes import SHAPES as FB_SHAPES
+    from fbdsl.lang.shapes import breakpoints
 
     return breakpoints(FB_SHAPES[shape][0], tuple(p))
 
