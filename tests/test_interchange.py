@@ -165,7 +165,8 @@ def test_cli_import_check_and_errors(tmp_path):
                          capture_output=True, text=True, check=False)
     assert run.returncode == 0, run.stderr
     assert check_file(out).controller is not None
-    run = subprocess.run([*fbdsl, "check", str(DATA / "tip_sugeno.fll")], capture_output=True, check=False,
+    run = subprocess.run([*fbdsl, "check", str(DATA / "tip_sugeno.fll")], check=False,
+                         capture_output=True,
                          text=True)
     assert run.returncode == 0 and "ok" in run.stdout, run.stderr
     bad = tmp_path / "bad.fll"

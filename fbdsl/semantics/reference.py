@@ -63,7 +63,8 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
      Sums run over the rules in order, starting from 0.0.
    * SAMPLED with N cells: ``dx = (hi-lo)/N``, ``x_k = lo + (k+0.5)*dx``;
      (``sampled N inclusive``: ``x_k = lo + k*(hi-lo)/(N-1)``, both ends included, as
-     MATLAB samples) ``agg_k`` = fold over the rules, starting at 0.0, of ``AGG(acc, IMP(w_i, mu_i(x_k)))``
+     MATLAB samples) ``agg_k`` = fold over the rules, starting at 0.0, of
+     ``AGG(acc, IMP(w_i, mu_i(x_k)))``
      with IMP the implication t-norm ``IMP(w, mu)`` (min -> ``min(w, mu)``, product ->
      ``w*mu``, the others as in item 4) and AGG the aggregation s-norm.
      Cumulative sums ``C_k`` run left to right and ``S = C_{N-1}``.  centroid =
