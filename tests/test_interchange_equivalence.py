@@ -1,4 +1,4 @@
-"""The interchange constructs (issue 15) in the NumPy backend equal the reference.
+"""The interchange constructs (issue 15) in the NumPy and C backends equal the reference.
 
 Random files from ``rulegen.random_rules(seed, extended=True)`` use every smooth shape,
 t-/s-norm, hedge, new defuzzifier, Takagi-Sugeno consequent and per-variable option; rows
@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -24,15 +25,23 @@ from rulegen import input_batches, random_rules
 from test_equivalence import assert_equivalent
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
-@given(st.integers(0, 10**9), st.data())
-def test_numpy_equals_reference_on_interchange_constructs(seed, data):
-    text = random_rules(seed, extended=True)
-    ctl = compile_text(text, f"<extended {seed}>")
-    batch = data.draw(input_batches(ctl, 30))
-    want = ReferenceEvaluator(ctl).evaluate(batch)
-    got = evaluator(ctl, "numpy").evaluate(batch)
-    assert_equivalent(ctl, want, got, batch, f"seed {seed}:\n{text}")
+#: Random files per backend (the C backend compiles each one).
+EXAMPLES = {"numpy": 150, "c": 40}
+
+
+@pytest.mark.parametrize("backend", list(EXAMPLES))
+def test_backend_equals_reference_on_interchange_constructs(backend):
+    @settings(max_examples=EXAMPLES[backend], deadline=None,
+              suppress_health_check=list(HealthCheck))
+    @given(st.integers(0, 10**9), st.data())
+    def check(seed, data):
+        text = random_rules(seed, extended=True)
+        ctl = compile_text(text, f"<extended {seed}>")
+        batch = data.draw(input_batches(ctl, 30))
+        want = ReferenceEvaluator(ctl).evaluate(batch)
+        got = evaluator(ctl, backend).evaluate(batch)
+        assert_equivalent(ctl, want, got, batch, f"seed {seed}:\n{text}")
+    check()
 
 
 def test_extended_files_cover_every_new_construct():

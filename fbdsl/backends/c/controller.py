@@ -201,6 +201,33 @@ HELPERS: dict[str, tuple[str, ...]] = {
     "fb_trapezoid_integrals": (),
     "fb_clipped": ("fb_trapezoid_integrals",),
     "fb_wrap": (),
+    "fb_nan_to": (),
+    "fb_sig": (),
+    "fb_sigmoid_difference": ("fb_sig", "fb_abs"),
+    "fb_sigmoid_product": (),
+    "fb_bell": ("fb_abs",),
+    "fb_cosine": (),
+    "fb_concave": (),
+    "fb_s_shape": (),
+    "fb_z_shape": (),
+    "fb_spike": ("fb_abs",),
+    "fb_root_arc": (),
+    "fb_arc": ("fb_root_arc",),
+    "fb_semi_ellipse": ("fb_root_arc",),
+    "fb_gaussian_product": ("fb_gaussian",),
+    "fb_extremely": (),
+    "fb_seldom": (),
+    "fb_t_bounded_difference": ("fb_max",),
+    "fb_t_drastic": ("fb_min", "fb_max"),
+    "fb_t_einstein": (),
+    "fb_t_hamacher": (),
+    "fb_t_nilpotent": ("fb_min",),
+    "fb_s_drastic": ("fb_min", "fb_max"),
+    "fb_s_einstein": (),
+    "fb_s_hamacher": (),
+    "fb_s_nilpotent": ("fb_max",),
+    "fb_s_normalized_sum": ("fb_max",),
+    "fb_activate_rank": (),
 }
 
 #: Membership shapes -> helper (its parameters follow ``x`` in FuzzySet.params order).
@@ -213,7 +240,57 @@ SHAPE_C: dict[ir.Shape, str] = {
     ir.Shape.GAUSSIAN: "fb_gaussian",
     ir.Shape.SINGLETON: "fb_singleton",
     ir.Shape.POINTS: "fb_points",
+    ir.Shape.BELL: "fb_bell",
+    ir.Shape.COSINE: "fb_cosine",
+    ir.Shape.CONCAVE: "fb_concave",
+    ir.Shape.PI_SHAPE: "fb_s_shape",       # times fb_z_shape: see _Gen.membership
+    ir.Shape.SIGMOID: "fb_sig",
+    ir.Shape.SIGMOID_DIFFERENCE: "fb_sigmoid_difference",
+    ir.Shape.SIGMOID_PRODUCT: "fb_sigmoid_product",
+    ir.Shape.SPIKE: "fb_spike",
+    ir.Shape.S_SHAPE: "fb_s_shape",
+    ir.Shape.Z_SHAPE: "fb_z_shape",
+    ir.Shape.ARC: "fb_arc",
+    ir.Shape.SEMI_ELLIPSE: "fb_semi_ellipse",
+    ir.Shape.GAUSSIAN_PRODUCT: "fb_gaussian_product",
 }
+
+#: Shapes whose helper calls <math.h> (exp, pow, cos, sqrt).
+MATH_SHAPES = frozenset({ir.Shape.GAUSSIAN, ir.Shape.BELL, ir.Shape.COSINE, ir.Shape.SIGMOID,
+                         ir.Shape.SIGMOID_DIFFERENCE, ir.Shape.SIGMOID_PRODUCT,
+                         ir.Shape.SPIKE, ir.Shape.ARC, ir.Shape.SEMI_ELLIPSE,
+                         ir.Shape.GAUSSIAN_PRODUCT})
+
+
+def shape_args(shape: ir.Shape, p: tuple[float, ...]) -> tuple[float | int, ...]:
+    """The helper's arguments after ``x``: the parameters, with what the reference computes
+    from them alone folded (the same operations, so the same doubles)."""
+    if shape is ir.Shape.BELL:
+        return (p[0], p[1], 2.0 * p[2])
+    if shape is ir.Shape.COSINE:
+        c, w = p
+        return (c, w, c - 0.5 * w, c + 0.5 * w, 2.0 * math.pi)
+    if shape is ir.Shape.CONCAVE:
+        i, e = p
+        return (e, e - i, 2.0 * e - i, 1) if i < e else (e, i - e, i - 2.0 * e, 0)
+    if shape in (ir.Shape.S_SHAPE, ir.Shape.Z_SHAPE):
+        s, e = p
+        return (s, e, e - s, 0.5 * (s + e))
+    if shape is ir.Shape.SIGMOID:
+        return (p[0], -p[1])
+    if shape in (ir.Shape.SIGMOID_DIFFERENCE, ir.Shape.SIGMOID_PRODUCT):
+        return (p[0], -p[1], -p[2], p[3])
+    if shape is ir.Shape.SPIKE:
+        return (p[0], 10.0 / p[1])
+    if shape is ir.Shape.ARC:
+        s, e = p
+        r = e - s
+        return (e, min(s, e), max(s, e), r * r, abs(r), 1 if s < e else 0)
+    if shape is ir.Shape.SEMI_ELLIPSE:
+        lo, hi = min(p), max(p)
+        r = (hi - lo) / 2.0
+        return (lo + r, lo, hi, r * r, r)
+    return p
 
 #: Binary C operators (the reference's IEEE division is C's ``/``).
 BINOP_C: dict[str, str] = {"+": "+", "-": "-", "*": "*", "/": "/"}
@@ -235,32 +312,50 @@ FUNCTION_C: dict[str, tuple[str, str | None, bool]] = {
 HEDGE_C: dict[ir.Hedge, tuple[str, bool]] = {
     ir.Hedge.VERY: ("({0} * {0})", False),
     ir.Hedge.SOMEWHAT: ("{sqrt}({0})", True),
+    ir.Hedge.EXTREMELY: ("fb_extremely({0})", False),
+    ir.Hedge.SELDOM: ("fb_seldom({0})", True),
 }
+#: Hedges rendered by a helper.
+HEDGE_HELPERS = {ir.Hedge.EXTREMELY: "fb_extremely", ir.Hedge.SELDOM: "fb_seldom"}
+
+#: The t-norms and s-norms by value name (reference T_NORMS / S_NORMS) beyond the four
+#: classic ones: C format over the two operands and its helper.
+T_NORM_C: dict[str, tuple[str, str | None]] = {
+    name: (f"fb_t_{name}({{0}}, {{1}})", f"fb_t_{name}")
+    for name in ("bounded_difference", "drastic", "einstein", "hamacher", "nilpotent")}
+S_NORM_C: dict[str, tuple[str, str | None]] = {
+    "bounded_sum": ("fb_bounded_sum({0}, {1})", "fb_bounded_sum"),
+    **{name: (f"fb_s_{name}({{0}}, {{1}})", f"fb_s_{name}")
+       for name in ("drastic", "einstein", "hamacher", "nilpotent", "normalized_sum")}}
 
 #: Fold operators -> (C format over accumulated and next operand, helper or None).
 AND_C: dict[ir.AndOp, tuple[str, str | None]] = {
     ir.AndOp.MIN: ("fb_min({0}, {1})", "fb_min"),
     ir.AndOp.PRODUCT: ("({0} * {1})", None),
+    **{m: T_NORM_C[m.value] for m in ir.AndOp if m.value in T_NORM_C},
 }
 OR_C: dict[ir.OrOp, tuple[str, str | None]] = {
     ir.OrOp.MAX: ("fb_max({0}, {1})", "fb_max"),
     ir.OrOp.PROBSUM: ("fb_probsum({0}, {1})", "fb_probsum"),
+    **{m: S_NORM_C[m.value] for m in ir.OrOp if m.value in S_NORM_C},
 }
 IMPLICATION_C: dict[ir.Implication, tuple[str, str | None]] = {
     ir.Implication.MIN: ("fb_min({0}, {1})", "fb_min"),
     ir.Implication.PRODUCT: ("{0} * {1}", None),
+    **{m: T_NORM_C[m.value] for m in ir.Implication if m.value in T_NORM_C},
 }
 AGGREGATION_C: dict[ir.Aggregation, tuple[str, str | None]] = {
     ir.Aggregation.SUM: ("{0} + {1}", None),
     ir.Aggregation.MAX: ("fb_max({0}, {1})", "fb_max"),
     ir.Aggregation.BOUNDED_SUM: ("fb_bounded_sum({0}, {1})", "fb_bounded_sum"),
     ir.Aggregation.PROBSUM: ("fb_probsum({0}, {1})", "fb_probsum"),
+    **{m: S_NORM_C[m.value] for m in ir.Aggregation if m.value in S_NORM_C},
 }
 
 #: <math.h> function names per real type.
 MATH_C: dict[str, dict[str, str]] = {
-    "double": {"sqrt": "sqrt", "exp": "exp", "cos": "cos", "sin": "sin"},
-    "float": {"sqrt": "sqrtf", "exp": "expf", "cos": "cosf", "sin": "sinf"},
+    "double": {"sqrt": "sqrt", "exp": "exp", "cos": "cos", "sin": "sin", "pow": "pow"},
+    "float": {"sqrt": "sqrtf", "exp": "expf", "cos": "cosf", "sin": "sinf", "pow": "powf"},
 }
 
 
@@ -374,8 +469,14 @@ class _Gen:
     def membership(self, fs: ir.FuzzySet, x: str, table_id: str) -> str:
         helper = _lookup(SHAPE_C, fs.shape, "shape")
         self.use(helper)
-        if fs.shape is ir.Shape.GAUSSIAN:
+        if fs.shape in MATH_SHAPES:
             self.math()
+        if fs.shape is ir.Shape.PI_SHAPE:
+            self.use("fb_z_shape")
+            a, b, c, d = fs.params
+            left = ", ".join(self.lit(v) for v in shape_args(ir.Shape.S_SHAPE, (a, b)))
+            right = ", ".join(self.lit(v) for v in shape_args(ir.Shape.Z_SHAPE, (c, d)))
+            return f"(fb_s_shape({x}, {left}) * fb_z_shape({x}, {right}))"
         if fs.shape is ir.Shape.POINTS:
             knots = [(fs.params[i], fs.params[i + 1]) for i in range(0, len(fs.params), 2)]
             name = f"fb_{self.tag}knots_{table_id}"
@@ -383,7 +484,12 @@ class _Gen:
             self.tables.setdefault(
                 name, f"static const {self.real} {name}[{len(knots)}][2] = {{{rows}}};")
             return f"{helper}({x}, {name}, {len(knots)})"
-        return f"{helper}({x}, {', '.join(self.lit(p) for p in fs.params)})"
+        args = shape_args(fs.shape, fs.params)
+        return f"{helper}({x}, {', '.join(self._arg(p) for p in args)})"
+
+    def _arg(self, p: float | int) -> str:
+        """A helper argument: an int flag verbatim, a real as an exact literal."""
+        return str(p) if isinstance(p, int) else self.lit(p)
 
     # -------------------------------------------------------------- antecedents
     def antecedent(self, a: ir.Antecedent, mu: dict[tuple[str, str], str]) -> str:
@@ -391,6 +497,7 @@ class _Gen:
             value = mu[a.var, a.set]
             for hedge in reversed(a.hedges):
                 fmt, needs = _lookup(HEDGE_C, hedge, "hedge")
+                self.use(HEDGE_HELPERS.get(hedge))
                 value = fmt.format(value, **(self.math() if needs else {}))
             return value
         if isinstance(a, ir.Not):
@@ -434,17 +541,29 @@ class _Gen:
         """Emit ``const x<k>`` for the inputs in ``used`` (crisp ones read from ``in->``)."""
         ctl = self.ctl
         self.emit("/* Inputs, sanitized: NaN -> nan value, then clamped to the universe. */")
-        self.use("fb_sanitize")
         for k, inp in enumerate(ctl.inputs):
             if inp.name not in used:
                 continue
             local = f"x{k}"
             raw = (f"in->{members_in[inp.name]}" if inp.expr is None else self.expr(inp.expr))
             doc = inp.name if inp.expr is None else f"{inp.name} = {_expr_text(inp.expr)}"
-            self.emit(f"const {self.real} {local} = fb_sanitize({raw}, "
-                      f"{self.lit(inp.nan_value)}, {self.lit(inp.lo)}, {self.lit(inp.hi)});"
+            self.emit(f"const {self.real} {local} = {self.sanitize(inp, raw)};"
                       f"  /* {comment_text(doc)} */")
             self.var[inp.name] = local
+
+    def sanitize(self, inp: ir.Input, raw: str) -> str:
+        """The sanitized value (reference.sanitize, with the input's options)."""
+        lo, hi, nv = self.lit(inp.lo), self.lit(inp.hi), self.lit(inp.nan_value)
+        if inp.nan_skip and inp.clamp:
+            self.use("fb_clamp")
+            return f"fb_clamp({raw}, {lo}, {hi})"      # NaN passes the clamp
+        if inp.nan_skip:
+            return raw
+        if not inp.clamp:
+            self.use("fb_nan_to")
+            return f"fb_nan_to({raw}, {nv})"
+        self.use("fb_sanitize")
+        return f"fb_sanitize({raw}, {nv}, {lo}, {hi})"
 
     def _memberships(self, wanted: set[tuple[str, str]] | None = None
                      ) -> dict[tuple[str, str], str]:
@@ -468,17 +587,78 @@ class _Gen:
         return mu
 
     def _firing(self, mu: dict[tuple[str, str], str]) -> list[str]:
-        if self.ctl.rules:
+        ctl = self.ctl
+        if ctl.rules:
             self.emit()
             self.emit("/* Firing degree of each rule: weight * antecedent degree. */")
+        outputs = {o.name: j for j, o in enumerate(ctl.outputs)}
+        chained = sorted({(a.var, a.set) for r in ctl.rules for a in _leaves(r.antecedent)
+                          if a.var in outputs}, key=lambda k: (outputs[k[0]], k[1]))
+        ops = ctl.operators
+        chain_op = ir.Aggregation.SUM if ops.defuzz in ir.WEIGHTED else ops.aggregation
+        chain_fmt, chain_helper = _lookup(AGGREGATION_C, chain_op, "aggregation")
+        mu = dict(mu)
+        for var, set_name in chained:      # activations of output sets rules test
+            out = ctl.outputs[outputs[var]]
+            local = f"act{outputs[var]}_{out.sets.index(_set_of(out, set_name))}"
+            self.emit(f"{self.real} {local} = {self.zero()};"
+                      f"  /* activation of {comment_text(var)} is {comment_text(set_name)} */")
+            mu[var, set_name] = local
+        self.use(chain_helper if chained else None)
         names = []
-        for r, rule in enumerate(self.ctl.rules):
+        for r, rule in enumerate(ctl.rules):
             degree = self.antecedent(rule.antecedent, mu)
             value = degree if rule.weight == 1.0 else f"{self.lit(rule.weight)} * {degree}"
+            skip = [self.var[v] for v in ir.tested_inputs(rule.antecedent)
+                    if v not in outputs and ctl.input(v).nan_skip]
+            if skip:      # a rule testing a NaN input does not fire (nan skip)
+                test = " || ".join(f"{x} != {x}" for x in skip)
+                value = f"({test}) ? {self.zero()} : {value}"
             self.emit(f"const {self.real} f{r} = {value};"
                       f"  /* {comment_text(_rule_text(rule))} */")
             names.append(f"f{r}")
-        return names
+            if (rule.output, rule.set) in mu and rule.output in outputs:
+                act = mu[rule.output, rule.set]
+                self.emit(f"{act} = {chain_fmt.format(act, f'f{r}')};")
+        return self.activate(names)
+
+    def activate(self, names: list[str]) -> list[str]:
+        """The activation method (reference.activate): unfired rules get degree 0."""
+        method = self.ctl.operators.activation
+        kind, R, z = method.kind, self.real, self.zero()
+        if kind is ir.Activation.GENERAL or not names:
+            return names
+        self.emit(f"/* Activation {kind.value}. */")
+        n = len(names)
+        self.emit(f"{R} fa_d[{n}];")
+        for k, f in enumerate(names):
+            self.emit(f"fa_d[{k}] = {f};")
+        if kind is ir.Activation.THRESHOLD:
+            op = _lookup({c: c for c in ("<", "<=", ">", ">=")}, method.compare, "comparison")
+            for k in range(n):
+                self.emit(f"if (!(fa_d[{k}] {op} {self.lit(method.threshold)})) "
+                          f"{{ fa_d[{k}] = {z}; }}")
+        elif kind is ir.Activation.PROPORTIONAL:
+            self.emit(f"{R} fa_total = {z};")
+            for k in range(n):
+                self.emit(f"if (fa_d[{k}] > {z}) {{ fa_total += fa_d[{k}]; }}")
+            for k in range(n):
+                self.emit(f"fa_d[{k}] = fa_d[{k}] > {z} ? fa_d[{k}] / fa_total : {z};")
+        elif kind in (ir.Activation.FIRST, ir.Activation.LAST):
+            self.emit("int fa_fired = 0;")
+            order = range(n) if kind is ir.Activation.FIRST else range(n - 1, -1, -1)
+            for k in order:
+                self.emit(f"if (fa_d[{k}] > {z} && fa_d[{k}] >= {self.lit(method.threshold)} "
+                          f"&& fa_fired < {method.rules}) {{ fa_fired += 1; }} "
+                          f"else {{ fa_d[{k}] = {z}; }}")
+        elif kind in (ir.Activation.HIGHEST, ir.Activation.LOWEST):
+            self.use("fb_activate_rank")
+            self.emit(f"int fa_keep[{n}];")
+            highest = 1 if kind is ir.Activation.HIGHEST else 0
+            self.emit(f"fb_activate_rank(fa_d, fa_keep, {n}, {method.rules}, {highest});")
+        else:
+            raise unsupported(method)
+        return [f"fa_d[{k}]" for k in range(n)]
 
     # -------------------------------------------------------------- defuzzification
     def _output(self, j: int, out: ir.Output, firing: list[str]) -> None:
@@ -495,6 +675,10 @@ class _Gen:
         self.emit(f"{self.real} o{j};")
         self.emit("{")
         render(self, f"o{j}", out, fired)
+        if out.clamp:
+            self.use("fb_clamp")
+            self.emit(f"o{j} = fb_clamp(o{j}, {self.lit(out.lo)}, {self.lit(out.hi)});  "
+                      "/* clamped */", 2)
         self.emit("}")
 
     def zero(self) -> str:
@@ -544,16 +728,39 @@ class _Gen:
                                f"[{len(pieces)}][4] = {{\n    {rows}\n}};")
         return name
 
-    def weighted_average(self, target: str, out: ir.Output,
-                         fired: list[tuple[str, ir.FuzzySet]]) -> None:
+    def _weighted(self, out: ir.Output, fired: list[tuple[str, ir.FuzzySet]]) -> bool:
+        """num, den of a weighted defuzzifier; whether a linear consequent may make it NaN.
+        An unfired rule (f == 0) adds nothing (reference._weighted_sums)."""
         R, z = self.real, self.zero()
         self.emit(f"{R} num = {z};", 2)
         self.emit(f"{R} den = {z};", 2)
+        linear = False
         for f, fs in fired:
-            p = setmath.centroid(fs, out.lo, out.hi)
-            self.emit(f"num += {f} * {self.lit(p)};  /* {comment_text(fs.name)} */", 2)
+            if fs.shape is ir.Shape.LINEAR:
+                linear = True
+                value = self.lit(fs.params[-1])
+                for c, v in zip(fs.params, fs.vars):
+                    value = f"({value} + {self.lit(c)} * {self.var[v]})"
+                self.emit(f"if ({f} != {z}) {{ num += {f} * {value}; }}"
+                          f"  /* {comment_text(fs.name)} */", 2)
+            else:
+                p = setmath.centroid(fs, out.lo, out.hi)
+                self.emit(f"num += {f} * {self.lit(p)};  /* {comment_text(fs.name)} */", 2)
             self.emit(f"den += {f};", 2)
+        return linear
+
+    def weighted_average(self, target: str, out: ir.Output,
+                         fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        linear = self._weighted(out, fired)
         self.ratio(target, "num", "den", out)
+        if linear:
+            self.emit(f"if ({target} != {target}) {{ {target} = {self.lit(out.default)}; }}", 2)
+
+    def weighted_sum(self, target: str, out: ir.Output,
+                     fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        self._weighted(out, fired)
+        self.emit(f"{target} = den != {self.zero()} ? num : {self.lit(out.default)};", 2)
+        self.emit(f"if ({target} != {target}) {{ {target} = {self.lit(out.default)}; }}", 2)
 
     def _sample_loop(self, out: ir.Output, fired: list[tuple[str, ir.FuzzySet]],
                      body: Iterable[str], depth: int = 2) -> None:
@@ -565,8 +772,11 @@ class _Gen:
         self.use(imp_helper)
         self.use(agg_helper)
         self.emit(f"for (k = 0; k < {ops.samples}L; ++k) {{", depth)
-        self.emit(f"const {R} x = {self.lit(out.lo)} + (({R})k + {self.lit(0.5)}) * dx;",
-                  depth + 1)
+        if ops.inclusive:
+            self.emit(f"const {R} x = {self.lit(out.lo)} + ({R})k * dx;", depth + 1)
+        else:
+            self.emit(f"const {R} x = {self.lit(out.lo)} + (({R})k + {self.lit(0.5)}) * dx;",
+                      depth + 1)
         self.emit(f"{R} agg = {self.zero()};", depth + 1)
         oi = self.ctl.outputs.index(out)
         for f, fs in fired:
@@ -581,8 +791,9 @@ class _Gen:
         n = self.ctl.operators.samples
         if n < 1:
             raise unsupported(f"sampled defuzzification with {n} samples")
+        cells = n - 1 if self.ctl.operators.inclusive else n
         self.emit(f"const {R} dx = ({self.lit(out.hi)} - {self.lit(out.lo)}) / "
-                  f"{self.lit(float(n))};", 2)
+                  f"{self.lit(float(cells))};", 2)
         self.emit("long k;", 2)
 
     def centroid_sampled(self, target: str, out: ir.Output,
@@ -637,6 +848,57 @@ class _Gen:
         self.emit(f"{target} = top != {z} ? sum / ({R})count : {self.lit(out.default)};", 2)
 
 
+    def bisector_nearest(self, target: str, out: ir.Output,
+                         fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        R, z = self.real, self.zero()
+        self.use("fb_abs")
+        self._sampled_header(out)
+        self.emit(f"{R} total = {z};", 2)
+        self.emit(f"{R} c = {z};", 2)
+        self.emit(f"{R} best = {z};", 2)
+        self.emit(f"{R} sum = {z};", 2)
+        self.emit("long count = 0;", 2)
+        self._sample_loop(out, fired, ["total += agg;"])
+        self.emit(f"{target} = {self.lit(out.default)};", 2)
+        self.emit(f"if (total != {z}) {{", 2)
+        self._sample_loop(out, fired, [
+            "c += agg;",
+            "{",
+            f"    const {R} d = fb_abs(c / total - {self.lit(0.5)});",
+            "    if (k == 0 || d < best) {",
+            "        best = d;",
+            "        sum = x;",
+            "        count = 1;",
+            "    } else if (d == best) {",
+            "        sum += x;",
+            "        count += 1;",
+            "    }",
+            "}",
+        ], depth=3)
+        self.emit(f"{target} = sum / ({R})count;", 3)
+        self.emit("}", 2)
+
+    def _extreme_of_maxima(self, target: str, out: ir.Output,
+                           fired: list[tuple[str, ir.FuzzySet]], last: bool) -> None:
+        R, z = self.real, self.zero()
+        self._sampled_header(out)
+        self.emit(f"{R} top = {z};", 2)
+        self.emit(f"{R} at = {z};", 2)
+        body = ["if (k == 0 || agg > top) {", "    top = agg;", "    at = x;", "}"]
+        if last:
+            body += ["else if (agg == top) {", "    at = x;", "}"]
+        self._sample_loop(out, fired, body)
+        self.emit(f"{target} = top != {z} ? at : {self.lit(out.default)};", 2)
+
+    def smallest_of_maxima(self, target: str, out: ir.Output,
+                           fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        self._extreme_of_maxima(target, out, fired, last=False)
+
+    def largest_of_maxima(self, target: str, out: ir.Output,
+                          fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        self._extreme_of_maxima(target, out, fired, last=True)
+
+
 #: (defuzzifier, method) -> renderer of the output block.
 DEFUZZ_C: dict[tuple[ir.Defuzz, ir.Method],
                Callable[[_Gen, str, ir.Output, list[tuple[str, ir.FuzzySet]]], None]] = {
@@ -645,6 +907,10 @@ DEFUZZ_C: dict[tuple[ir.Defuzz, ir.Method],
     (ir.Defuzz.BISECTOR, ir.Method.SAMPLED): _Gen.bisector,
     (ir.Defuzz.MEAN_OF_MAXIMA, ir.Method.SAMPLED): _Gen.mean_of_maxima,
     (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.DIRECT): _Gen.weighted_average,
+    (ir.Defuzz.WEIGHTED_SUM, ir.Method.DIRECT): _Gen.weighted_sum,
+    (ir.Defuzz.BISECTOR_NEAREST, ir.Method.SAMPLED): _Gen.bisector_nearest,
+    (ir.Defuzz.SMALLEST_OF_MAXIMA, ir.Method.SAMPLED): _Gen.smallest_of_maxima,
+    (ir.Defuzz.LARGEST_OF_MAXIMA, ir.Method.SAMPLED): _Gen.largest_of_maxima,
 }
 
 
@@ -680,6 +946,7 @@ def _used_variables(ctl: ir.Controller) -> set[str]:
     """Inputs the rules or commands need, directly or through derived inputs."""
     used = {a.var for r in ctl.rules for a in _leaves(r.antecedent)}
     used |= {v for c in ctl.commands for v in _expr_vars(c.expr)}
+    used |= {v for o in ctl.outputs for fs in o.sets for v in fs.vars}   # linear consequents
     for inp in reversed(ctl.inputs):
         if inp.name in used and inp.expr is not None:
             used |= set(_expr_vars(inp.expr))
@@ -817,7 +1084,7 @@ def _helper_literals(real: str) -> dict[str, str]:
     lit = {"z": 0.0, "one": 1.0, "two": 2.0, "six": 6.0, "h": 0.5, "half_turn": 180.0,
            "turn": 360.0}
     out = {k: c_literal(v, real) for k, v in lit.items()}
-    out["exp"] = MATH_C[real]["exp"]
+    out.update({name: MATH_C[real][name] for name in ("exp", "sqrt", "pow", "cos")})
     return out
 
 
