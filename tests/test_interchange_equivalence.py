@@ -58,3 +58,26 @@ def test_extended_files_cover_every_new_construct():
                  "activation first", "activation last", "activation threshold", " inclusive"):
         assert word in texts, word
     assert np.isfinite(len(texts))
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_generated_c_of_interchange_constructs_builds_with_every_warning(tmp_path, real):
+    """Every construct's C, for both real types, under the issue's warning set."""
+    import shutil
+    import subprocess
+
+    from fbdsl.backends.c import controller as c_controller
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:   # pragma: no cover - the CI image has gcc
+        pytest.fail("no C compiler")
+    warnings = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow",
+                "-Wconversion", "-Wdouble-promotion"]
+    for seed in range(12):
+        ctl = compile_text(random_rules(seed, extended=True), f"x{seed}.rules")
+        for name, text in c_controller.generate(ctl, real).items():
+            (tmp_path / name).write_text(text)
+        source = tmp_path / f"{c_controller.prefix_of(ctl)}.c"
+        run = subprocess.run([cc, *warnings, "-c", str(source), "-o", str(tmp_path / "o.o")],
+                             capture_output=True, text=True, check=False)
+        assert run.returncode == 0, (seed, run.stderr[:2000])

@@ -946,7 +946,7 @@ def _used_variables(ctl: ir.Controller) -> set[str]:
     """Inputs the rules or commands need, directly or through derived inputs."""
     used = {a.var for r in ctl.rules for a in _leaves(r.antecedent)}
     used |= {v for c in ctl.commands for v in _expr_vars(c.expr)}
-    used |= {v for o in ctl.outputs for fs in o.sets for v in fs.vars}   # linear consequents
+    used |= {v for r in ctl.rules for v in _set_of(ctl.output(r.output), r.set).vars}
     for inp in reversed(ctl.inputs):
         if inp.name in used and inp.expr is not None:
             used |= set(_expr_vars(inp.expr))
