@@ -1,0 +1,1073 @@
+"""The public C code writer every C-family generator builds on (the stateless controller,
+the mode machine, the fixed-point build): name mangling, exact literals, comment and
+string text, the tables of closed vocabularies with what each entry needs, the step
+writer (expressions, memberships, antecedents, defuzzification) and the jinja
+environment of ``templates/``.
+
+Everything that reaches the C text from a ``.rules`` file goes through this module:
+numbers through :func:`c_literal` (exact: short decimals or hexadecimal floats), names
+through :func:`mangle` (struct members and enum constants only; locals and helpers are
+numbered, so no user name can collide with them), strings through :func:`c_string` and any
+source text put in comments through :func:`comment_text`.  Templates only lay out a file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import math
+import re
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from decimal import Decimal
+from typing import TypeVar
+
+import jinja2
+import numpy as np
+
+from fbdsl import ir
+from fbdsl.ir_text import expr_text, rule_text, set_text
+from fbdsl.semantics import setmath
+
+BACKEND = "c"
+REAL_TYPES = ("double", "float")
+
+# ----------------------------------------------------------------------------- names
+
+#: C99/C11/C23 keywords, C++ keywords (the header is usable from C++), GNU C's ``typeof``,
+#: the system-name macros GCC and Clang predefine in their default GNU modes (``unix``,
+#: ``linux``, ``i386``, ...) and identifiers that <stddef.h>, <stdint.h> and <math.h>
+#: define as typedefs or macros: none of them may be a struct member or an enum constant.
+_RESERVED_WORDS = """
+auto break case char const continue default do double else enum extern float for goto if
+inline int long register restrict return short signed sizeof static struct switch typedef
+union unsigned void volatile while _Bool _Complex _Imaginary _Alignas _Alignof _Atomic
+_Generic _Noreturn _Static_assert _Thread_local
+alignas alignof and and_eq asm bitand bitor bool catch char16_t char32_t char8_t class
+compl concept consteval constexpr constinit const_cast co_await co_return co_yield decltype
+delete dynamic_cast explicit export false friend mutable namespace new noexcept not not_eq
+nullptr operator or or_eq private protected public reinterpret_cast requires static_assert
+static_cast template this thread_local throw true try typeid typename using virtual
+wchar_t xor xor_eq
+NULL offsetof size_t ptrdiff_t max_align_t wint_t errno math_errhandling
+HUGE_VAL HUGE_VALF HUGE_VALL INFINITY NAN DECIMAL_DIG EDOM ERANGE EILSEQ
+float_t double_t fpclassify isfinite isinf isnan isnormal signbit
+isgreater isgreaterequal isless islessequal islessgreater isunordered
+typeof typeof_unqual _BitInt _Decimal32 _Decimal64 _Decimal128
+unix linux i386 sun sparc mips vax m68k hp9000 hppa ns32000 pyr sequent gould tahoe
+u3b u3b2 u3b5 u3b15 u3b20d mc68000 sony alpha
+"""
+RESERVED = frozenset(_RESERVED_WORDS.split())
+
+#: Name patterns reserved by the C standard or taken by the headers / this generator:
+#: leading underscore, double underscore, ``*_t`` typedefs, <stdint.h> / <math.h> macro
+#: families and the ``FBDSL_`` prefix of the header guard and the driver's macros.
+RESERVED_PATTERN = re.compile(
+    r"^_|__|_t$|^(U?INT|SIZE_|PTRDIFF_|WCHAR_|WINT_|SIG_ATOMIC_|FP_|MATH_ERR|M_|FBDSL_)"
+)
+
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def _sanitize_ident(name: str) -> str:
+    """``name`` reduced to C identifier characters (others spelled as ``_xHH_``)."""
+    out = "".join(ch if ch.isascii() and (ch.isalnum() or ch == "_") else f"_x{ord(ch):X}_"
+                  for ch in name)
+    if not out or out[0].isdigit():
+        out = "n" + out
+    return out
+
+
+def is_safe_ident(name: str) -> bool:
+    """True when ``name`` can be used verbatim as a C identifier in generated code."""
+    return bool(_IDENT.match(name)) and name not in RESERVED and not RESERVED_PATTERN.search(name)
+
+
+def mangle(names: Sequence[str]) -> dict[str, str]:
+    """Map each name to a distinct, safe C identifier, deterministically.
+
+    Safe names keep their spelling.  Others become a safe spelling (``int`` -> ``v_int_``,
+    ``_Bool`` -> ``v_Bool``, ``a__b`` -> ``a_0_b``) and, if that is taken, get ``2``,
+    ``3``, ... (``_2`` after a letter) in the order given.  Safe names are placed first so a mangled name never
+    displaces a name the user wrote verbatim.
+    """
+    taken: set[str] = {n for n in names if is_safe_ident(n)}
+    result: dict[str, str] = {n: n for n in names if n in taken}
+    for name in names:
+        if name in result:
+            continue
+        base = _sanitize_ident(name)
+        base = base.replace("__", "_0_").replace("__", "_0_")
+        if base.startswith("_"):
+            base = "v" + base
+        if base.endswith("_t") or base in RESERVED or RESERVED_PATTERN.search(base):
+            base = "v_" + base + "_"
+        base = base.replace("__", "_0_")
+        if not is_safe_ident(base):
+            raise AssertionError(f"{BACKEND} backend: cannot mangle {name!r} (got {base!r})")
+        candidate, k = base, 1
+        while candidate in taken:
+            k += 1
+            candidate = f"{base}{k}" if base.endswith("_") else f"{base}_{k}"
+        taken.add(candidate)
+        result[name] = candidate
+    return result
+
+
+_COMMENT_OK = re.compile(r"[^A-Za-z0-9 _.,:;()\[\]{}+\-*/=<>!#%&|^~'\"@$`]")
+
+
+def comment_text(text: str) -> str:
+    """``text`` made safe inside a ``/* ... */`` comment.
+
+    Only printable ASCII survives (no backslash: no line splices; no ``?``: no trigraphs;
+    no newline), and ``*``/``/`` pairs are split so no comment can end or nest early.
+    """
+    s = _COMMENT_OK.sub("_", text)
+    s = re.sub(r"\*(?=/)", "* ", s)
+    s = re.sub(r"/(?=\*)", "/ ", s)
+    return s
+
+
+def c_string(text: str) -> str:
+    """A C string literal for ``text``: letters, digits and ``_`` verbatim, all else octal."""
+    body = "".join(ch if ch.isascii() and (ch.isalnum() or ch == "_") else
+                   "".join(f"\\{b:03o}" for b in ch.encode("utf-8")) for ch in text)
+    return f'"{body}"'
+
+
+# ----------------------------------------------------------------------------- literals
+
+
+def _round_real(value: float, real: str) -> float:
+    if real == "float":
+        with np.errstate(over="ignore"):
+            return float(np.float32(value))
+    return float(value)
+
+
+def c_literal(value: float, real: str = "double") -> str:
+    """An exact C literal for ``value`` in the real type (float: rounded to nearest).
+
+    Values whose shortest decimal form is exact (``60.0``, ``-112.5``) are written in
+    decimal; others as hexadecimal floats, which C99 converts exactly (a decimal constant
+    may legally be off by one ulp).  Negative values are parenthesized; infinities and
+    NaN are constant expressions (no <math.h>).
+    """
+    v = _round_real(value, real)
+    suffix = "f" if real == "float" else ""
+    if math.isnan(v):
+        return f"(0.0{suffix} / 0.0{suffix})"
+    if math.isinf(v):
+        return f"({'-' if v < 0 else ''}1.0{suffix} / 0.0{suffix})"
+    text = repr(v)
+    if Decimal(text) != Decimal(v) or (real == "float" and len(text.lstrip("-")) > 12):
+        text = v.hex()
+        mant, exp = text.split("p")
+        if "." in mant:
+            mant = mant.rstrip("0").rstrip(".")
+        text = f"{mant}p{exp}"
+    if "." not in text and "e" not in text and "p" not in text:
+        text += ".0"
+    text += suffix
+    return f"({text})" if text.startswith("-") else text
+
+
+# ----------------------------------------------------------------------------- tables
+
+#: Run-time helper functions (templates/helpers.c.j2, one macro each, emitted in this
+#: order and only when used) and the helpers each one calls.
+HELPERS: dict[str, tuple[str, ...]] = {
+    "fb_sanitize": (),
+    "fb_min": (),
+    "fb_max": (),
+    "fb_clamp": (),
+    "fb_abs": (),
+    "fb_probsum": (),
+    "fb_bounded_sum": (),
+    "fb_triangle": (),
+    "fb_trapezoid": (),
+    "fb_left_shoulder": (),
+    "fb_right_shoulder": (),
+    "fb_rectangle": (),
+    "fb_singleton": (),
+    "fb_gaussian": (),
+    "fb_points": (),
+    "fb_trapezoid_integrals": (),
+    "fb_clipped": ("fb_trapezoid_integrals",),
+    "fb_wrap": (),
+    "fb_nan_to": (),
+    "fb_sig": (),
+    "fb_sigmoid_difference": ("fb_sig", "fb_abs"),
+    "fb_sigmoid_product": (),
+    "fb_bell": ("fb_abs",),
+    "fb_cosine": (),
+    "fb_concave": (),
+    "fb_s_shape": (),
+    "fb_z_shape": (),
+    "fb_spike": ("fb_abs",),
+    "fb_root_arc": (),
+    "fb_arc": ("fb_root_arc",),
+    "fb_semi_ellipse": ("fb_root_arc",),
+    "fb_gaussian_product": ("fb_gaussian",),
+    "fb_extremely": (),
+    "fb_seldom": (),
+    "fb_t_bounded_difference": ("fb_max",),
+    "fb_t_drastic": ("fb_min", "fb_max"),
+    "fb_t_einstein": (),
+    "fb_t_hamacher": (),
+    "fb_t_nilpotent": ("fb_min",),
+    "fb_s_drastic": ("fb_min", "fb_max"),
+    "fb_s_einstein": (),
+    "fb_s_hamacher": (),
+    "fb_s_nilpotent": ("fb_max",),
+    "fb_s_normalized_sum": ("fb_max",),
+    "fb_activate_rank": (),
+}
+
+
+@dataclass(frozen=True)
+class Form:
+    """One table entry: C text over rendered operands (``str.format``: ``{0}``, ``{1}``, ...
+    and the real type's <math.h> names ``{sqrt}``, ``{exp}``, ``{cos}``, ``{sin}`` and
+    ``{deg}`` = pi/180) and what the generated file then needs: the run-time helpers it
+    calls and whether it calls <math.h>.  :meth:`StepWriter.fill` renders an entry and
+    records its needs, the one place they are merged (as SymPy's printers' ``@requires``)."""
+
+    text: str
+    helpers: tuple[str, ...] = ()
+    math_h: bool = False
+
+
+#: Membership shapes -> the helper call's name (its parameters follow ``x`` in
+#: FuzzySet.params order; ``points`` takes a knot table and its length).
+SHAPE_C: dict[ir.Shape, Form] = {
+    ir.Shape.TRIANGLE: Form("fb_triangle", ("fb_triangle",)),
+    ir.Shape.TRAPEZOID: Form("fb_trapezoid", ("fb_trapezoid",)),
+    ir.Shape.LEFT_SHOULDER: Form("fb_left_shoulder", ("fb_left_shoulder",)),
+    ir.Shape.RIGHT_SHOULDER: Form("fb_right_shoulder", ("fb_right_shoulder",)),
+    ir.Shape.RECTANGLE: Form("fb_rectangle", ("fb_rectangle",)),
+    ir.Shape.GAUSSIAN: Form("fb_gaussian", ("fb_gaussian",), math_h=True),
+    ir.Shape.SINGLETON: Form("fb_singleton", ("fb_singleton",)),
+    ir.Shape.POINTS: Form("fb_points", ("fb_points",)),
+    **{shape: Form(helper, (helper,), math_h=math_h) for shape, helper, math_h in (
+        (ir.Shape.BELL, "fb_bell", True), (ir.Shape.COSINE, "fb_cosine", True),
+        (ir.Shape.CONCAVE, "fb_concave", False),
+        (ir.Shape.PI_SHAPE, "fb_s_shape", False),   # times fb_z_shape: see membership
+        (ir.Shape.SIGMOID, "fb_sig", True),
+        (ir.Shape.SIGMOID_DIFFERENCE, "fb_sigmoid_difference", True),
+        (ir.Shape.SIGMOID_PRODUCT, "fb_sigmoid_product", True),
+        (ir.Shape.SPIKE, "fb_spike", True), (ir.Shape.S_SHAPE, "fb_s_shape", False),
+        (ir.Shape.Z_SHAPE, "fb_z_shape", False), (ir.Shape.ARC, "fb_arc", True),
+        (ir.Shape.SEMI_ELLIPSE, "fb_semi_ellipse", True),
+        (ir.Shape.GAUSSIAN_PRODUCT, "fb_gaussian_product", True))},
+}
+
+
+def shape_args(shape: ir.Shape, p: tuple[float, ...]) -> tuple[float | int, ...]:
+    """The helper's arguments after ``x``: the parameters, with what the reference computes
+    from them alone folded (the same operations, so the same doubles)."""
+    if shape is ir.Shape.BELL:
+        return (p[0], p[1], 2.0 * p[2])
+    if shape is ir.Shape.COSINE:
+        c, w = p
+        return (c, w, c - 0.5 * w, c + 0.5 * w, 2.0 * math.pi)
+    if shape is ir.Shape.CONCAVE:
+        i, e = p
+        return (e, e - i, 2.0 * e - i, 1) if i < e else (e, i - e, i - 2.0 * e, 0)
+    if shape in (ir.Shape.S_SHAPE, ir.Shape.Z_SHAPE):
+        s, e = p
+        return (s, e, e - s, 0.5 * (s + e))
+    if shape is ir.Shape.SIGMOID:
+        return (p[0], -p[1])
+    if shape in (ir.Shape.SIGMOID_DIFFERENCE, ir.Shape.SIGMOID_PRODUCT):
+        return (p[0], -p[1], -p[2], p[3])
+    if shape is ir.Shape.SPIKE:
+        return (p[0], 10.0 / p[1])
+    if shape is ir.Shape.ARC:
+        s, e = p
+        r = e - s
+        return (e, min(s, e), max(s, e), r * r, abs(r), 1 if s < e else 0)
+    if shape is ir.Shape.SEMI_ELLIPSE:
+        lo, hi = min(p), max(p)
+        r = (hi - lo) / 2.0
+        return (lo + r, lo, hi, r * r, r)
+    return p
+
+
+#: Binary C operators (the reference's IEEE division is C's ``/``).
+BINOP_C: dict[str, Form] = {op: Form(f"({{0}} {op} {{1}})") for op in "+-*/"}
+
+#: Unary minus.
+NEG_C = Form("(-{0})")
+
+#: Expression functions over their rendered arguments.
+FUNCTION_C: dict[str, Form] = {
+    "min": Form("fb_min({0}, {1})", ("fb_min",)),
+    "max": Form("fb_max({0}, {1})", ("fb_max",)),
+    "clamp": Form("fb_clamp({0}, {1}, {2})", ("fb_clamp",)),
+    "abs": Form("fb_abs({0})", ("fb_abs",)),
+    "sqrt": Form("{sqrt}({0})", math_h=True),
+    "exp": Form("{exp}({0})", math_h=True),
+    "cos": Form("{cos}({0} * {deg})", math_h=True),
+    "sin": Form("{sin}({0} * {deg})", math_h=True),
+}
+
+#: Hedges over the inner degree (``very`` mentions it twice: the writer binds a compound
+#: operand to a local first, so the text stays linear in the number of hedges).
+HEDGE_C: dict[ir.Hedge, Form] = {
+    ir.Hedge.VERY: Form("({0} * {0})"),
+    ir.Hedge.SOMEWHAT: Form("{sqrt}({0})", math_h=True),
+    ir.Hedge.EXTREMELY: Form("fb_extremely({0})", ("fb_extremely",)),
+    ir.Hedge.SELDOM: Form("fb_seldom({0})", ("fb_seldom",), math_h=True),
+}
+
+#: ``not`` over the operand's degree (``{one}`` is 1 in the real type).
+NOT_C = Form("({one} - {0})")
+
+#: The t-norms and s-norms beyond the four classic ones, by value name (reference T_NORMS
+#: and S_NORMS): a helper call over the two operands.
+T_NORM_C: dict[str, Form] = {
+    name: Form(f"fb_t_{name}({{0}}, {{1}})", (f"fb_t_{name}",))
+    for name in ("bounded_difference", "drastic", "einstein", "hamacher", "nilpotent")}
+S_NORM_C: dict[str, Form] = {
+    "bounded_sum": Form("fb_bounded_sum({0}, {1})", ("fb_bounded_sum",)),
+    **{name: Form(f"fb_s_{name}({{0}}, {{1}})", (f"fb_s_{name}",))
+       for name in ("drastic", "einstein", "hamacher", "nilpotent", "normalized_sum")}}
+
+#: Fold operators over the accumulated and the next operand.
+AND_C: dict[ir.AndOp, Form] = {
+    ir.AndOp.MIN: Form("fb_min({0}, {1})", ("fb_min",)),
+    ir.AndOp.PRODUCT: Form("({0} * {1})"),
+    **{m: T_NORM_C[m.value] for m in ir.AndOp if m.value in T_NORM_C},
+}
+OR_C: dict[ir.OrOp, Form] = {
+    ir.OrOp.MAX: Form("fb_max({0}, {1})", ("fb_max",)),
+    ir.OrOp.PROBSUM: Form("fb_probsum({0}, {1})", ("fb_probsum",)),
+    **{m: S_NORM_C[m.value] for m in ir.OrOp if m.value in S_NORM_C},
+}
+IMPLICATION_C: dict[ir.Implication, Form] = {
+    ir.Implication.MIN: Form("fb_min({0}, {1})", ("fb_min",)),
+    ir.Implication.PRODUCT: Form("{0} * {1}"),
+    **{m: T_NORM_C[m.value] for m in ir.Implication if m.value in T_NORM_C},
+}
+AGGREGATION_C: dict[ir.Aggregation, Form] = {
+    ir.Aggregation.SUM: Form("{0} + {1}"),
+    ir.Aggregation.MAX: Form("fb_max({0}, {1})", ("fb_max",)),
+    ir.Aggregation.BOUNDED_SUM: Form("fb_bounded_sum({0}, {1})", ("fb_bounded_sum",)),
+    ir.Aggregation.PROBSUM: Form("fb_probsum({0}, {1})", ("fb_probsum",)),
+    **{m: S_NORM_C[m.value] for m in ir.Aggregation if m.value in S_NORM_C},
+}
+
+#: <math.h> function names per real type.
+MATH_C: dict[str, dict[str, str]] = {
+    "double": {"sqrt": "sqrt", "exp": "exp", "cos": "cos", "sin": "sin", "pow": "pow"},
+    "float": {"sqrt": "sqrtf", "exp": "expf", "cos": "cosf", "sin": "sinf", "pow": "powf"},
+}
+
+#: Expressions nested deeper than this are split: the inner part goes to a local first
+#: (C99 guarantees 63 levels of nested parentheses; generated size stays linear).
+MAX_NESTING = 16
+
+
+def unsupported(what: object) -> NotImplementedError:
+    """The loud failure for an IR node or enum member this backend has no rendering for."""
+    return NotImplementedError(f"{BACKEND} backend: unsupported {what!r}")
+
+
+K = TypeVar("K")
+V = TypeVar("V")
+
+
+def lookup(table: Mapping[K, V], key: K, what: str) -> V:
+    """``table[key]``, or the backend's loud failure naming ``what`` and the key."""
+    try:
+        return table[key]
+    except KeyError:
+        raise unsupported(f"{what} {key}") from None
+
+
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])?$")
+
+
+def _is_simple(text: str) -> bool:
+    """A local, an array element or a literal: safe (and cheap) to mention twice."""
+    return bool(_NAME.match(text)) or bool(re.match(r"^\(?-?[0-9][0-9A-Za-z.+\-]*\)?$", text))
+
+
+# ----------------------------------------------------------------------------- generator
+
+
+@dataclass
+class Field:
+    """A struct member or enum constant of a generated header and its comment text."""
+
+    member: str
+    doc: str
+
+
+class StepWriter:
+    """Writes one controller's straight-line step (inputs, memberships, rules, outputs,
+    commands) as C statements; collects the helpers, tables and includes it needs.
+
+    ``tag`` prefixes table names so several controllers (a machine's modes) share a file.
+    Indentation follows :meth:`indented` blocks; the body starts one level in."""
+
+    def __init__(self, ctl: ir.Controller, real: str, tag: str = ""):
+        real_check(real)
+        self.ctl = ctl
+        self.real = real
+        self.tag = tag                 # table name prefix: keeps modes' tables apart
+        self.helpers: set[str] = set()
+        self.needs_math = False
+        self.tables: dict[str, str] = {}   # static const table name -> definition
+        self.var: dict[str, str] = {}          # IR variable name -> C local
+        self.lines: list[str] = []
+        self.depth = 1
+        self._temps = 0
+        self._names = {**MATH_C[real], "deg": self.lit(math.pi / 180.0),
+                       "one": self.lit(1.0)}
+
+    # -------------------------------------------------------------- small renderings
+    def lit(self, value: float) -> str:
+        """``value`` as an exact literal of the real type."""
+        return c_literal(value, self.real)
+
+    def use(self, helper: str | None) -> None:
+        """Record that the generated code calls ``helper`` (and what it calls)."""
+        if helper is None or helper in self.helpers:
+            return
+        self.helpers.add(helper)
+        for dep in HELPERS[helper]:
+            self.use(dep)
+
+    def require(self, form: Form) -> None:
+        """Record what a table entry needs (helpers, <math.h>)."""
+        for helper in form.helpers:
+            self.use(helper)
+        self.needs_math = self.needs_math or form.math_h
+
+    def fill(self, form: Form, *operands: str) -> str:
+        """A table entry rendered over ``operands``, its needs recorded."""
+        self.require(form)
+        return form.text.format(*operands, **self._names)
+
+    def emit(self, line: str = "") -> None:
+        """Append one statement line at the current depth (an empty line stays empty)."""
+        self.lines.append(("    " * self.depth + line) if line else "")
+
+    @contextlib.contextmanager
+    def indented(self, levels: int = 1) -> Iterator[None]:
+        """Lines emitted inside the ``with`` block are ``levels`` deeper."""
+        self.depth += levels
+        try:
+            yield
+        finally:
+            self.depth -= levels
+
+    def bind(self, text: str, hint: str = "t") -> str:
+        """``text`` as something safe to mention again: itself when it is a name or a
+        literal, else a new ``const`` local holding it."""
+        if _is_simple(text):
+            return text
+        self._temps += 1
+        name = f"{hint}{self._temps}"
+        self.emit(f"const {self.real} {name} = {text};")
+        return name
+
+    def _nest(self, text: str, depth: int) -> tuple[str, int]:
+        """Keep nesting bounded: past MAX_NESTING, the text goes to a local."""
+        if depth > MAX_NESTING:
+            return self.bind(text, "e"), 0
+        return text, depth
+
+    # -------------------------------------------------------------- expressions
+    def expr(self, e: ir.CondNode, leaf: Callable[[object], str] | None = None) -> str:
+        """Render ``e`` (iteratively: any depth); ``leaf`` renders the leaves only
+        transition conditions have (ScopedVar, Degree)."""
+
+        def visit(node: ir.CondNode, kids: list[tuple[str, int]]) -> tuple[str, int]:
+            depth = 1 + max((d for _, d in kids), default=0)
+            args = [t for t, _ in kids]
+            if isinstance(node, ir.Num):
+                return self.lit(node.value), 0
+            if isinstance(node, ir.Var):
+                if node.name not in self.var:
+                    raise unsupported(f"reference to {node.name!r} before it is computed")
+                return self.var[node.name], 0
+            if leaf is not None and isinstance(node, ir.ScopedVar | ir.Degree):
+                return leaf(node), 0
+            if isinstance(node, ir.Neg):
+                return self._nest(self.fill(NEG_C, *args), depth)
+            if isinstance(node, ir.BinOp):
+                return self._nest(self.fill(lookup(BINOP_C, node.op, "binary operator"),
+                                            *args), depth)
+            if isinstance(node, ir.Call):
+                return self._nest(self.fill(lookup(FUNCTION_C, node.func, "function"),
+                                            *args), depth)
+            raise unsupported(node)
+
+        return ir.fold_expr(e, visit)[0]
+
+    # -------------------------------------------------------------- memberships
+    def membership(self, fs: ir.FuzzySet, x: str, table_id: str) -> str:
+        """The membership call of set ``fs`` at ``x`` (a points set's knots as a table)."""
+        helper = self.fill(lookup(SHAPE_C, fs.shape, "shape"))
+        if fs.shape is ir.Shape.PI_SHAPE:
+            self.use("fb_z_shape")
+            a, b, c, d = fs.params
+            left = ", ".join(self.lit(v) for v in shape_args(ir.Shape.S_SHAPE, (a, b)))
+            right = ", ".join(self.lit(v) for v in shape_args(ir.Shape.Z_SHAPE, (c, d)))
+            return f"(fb_s_shape({x}, {left}) * fb_z_shape({x}, {right}))"
+        if fs.shape is ir.Shape.POINTS:
+            knots = [(fs.params[i], fs.params[i + 1]) for i in range(0, len(fs.params), 2)]
+            name = f"fb_{self.tag}knots_{table_id}"
+            rows = ", ".join(f"{{{self.lit(a)}, {self.lit(b)}}}" for a, b in knots)
+            self.tables.setdefault(
+                name, f"static const {self.real} {name}[{len(knots)}][2] = {{{rows}}};")
+            return f"{helper}({x}, {name}, {len(knots)})"
+        args = shape_args(fs.shape, fs.params)
+        return f"{helper}({x}, {', '.join(self._arg(p) for p in args)})"
+
+    def _arg(self, p: float | int) -> str:
+        """A helper argument: an int flag verbatim, a real as an exact literal."""
+        return str(p) if isinstance(p, int) else self.lit(p)
+
+    # -------------------------------------------------------------- antecedents
+    def antecedent(self, a: ir.Antecedent, mu: dict[tuple[str, str], str]) -> str:
+        """The degree of ``a`` over the membership locals ``mu`` (iteratively: any depth;
+        compound operands of ``very`` and over-deep nesting go to locals first)."""
+        ops = self.ctl.operators
+
+        def visit(node: ir.Antecedent, kids: list[tuple[str, int]]) -> tuple[str, int]:
+            if isinstance(node, ir.Is):
+                value, depth = mu[node.var, node.set], 0
+                for hedge in reversed(node.hedges):
+                    form = lookup(HEDGE_C, hedge, "hedge")
+                    if form.text.count("{0}") > 1:
+                        value = self.bind(value, "h")
+                    value, depth = self._nest(self.fill(form, value), depth + 1)
+                return value, depth
+            if isinstance(node, ir.Not):
+                return self._nest(self.fill(NOT_C, kids[0][0]), kids[0][1] + 1)
+            form = (lookup(AND_C, ops.and_op, "and operator") if isinstance(node, ir.And)
+                    else lookup(OR_C, ops.or_op, "or operator"))
+            acc, depth = kids[0]
+            for text, d in kids[1:]:
+                acc, depth = self._nest(self.fill(form, acc, text), max(depth, d) + 1)
+            return acc, depth
+
+        return ir.fold_antecedent(a, visit)[0]
+
+    # -------------------------------------------------------------- the step body
+    def body(self, members_in: dict[str, str], members_out: dict[str, str]) -> list[str]:
+        """Emit the whole step of the controller into ``out->``; the lines so far."""
+        ctl = self.ctl
+        used = ir.used_inputs(ctl)
+        if not any(i.name in used for i in ctl.crisp_inputs):
+            self.emit("(void)in;")
+        self.sanitized_inputs(used, members_in)
+        mu = self.memberships()
+        firing = self.firing(mu)
+        for j, out in enumerate(ctl.outputs):
+            self.output_block(j, out, firing)
+            self.var[out.name] = f"o{j}"
+        self.emit()
+        if ctl.commands:
+            self.use("fb_clamp")
+            self.emit("/* Commands: clamp(expr, lo, hi). */")
+            for c in ctl.commands:
+                self.emit(f"out->{members_out[c.name]} = fb_clamp({self.expr(c.expr)}, "
+                          f"{self.lit(c.lo)}, {self.lit(c.hi)});")
+        else:
+            for j, out in enumerate(ctl.outputs):
+                self.emit(f"out->{members_out[out.name]} = o{j};")
+        return self.lines
+
+    def sanitized_inputs(self, used: set[str], members_in: dict[str, str]) -> None:
+        """Emit ``const x<k>`` for the inputs in ``used`` (crisp ones read from ``in->``)."""
+        ctl = self.ctl
+        self.emit("/* Inputs, sanitized: NaN -> nan value, then clamped to the universe. */")
+        for k, inp in enumerate(ctl.inputs):
+            if inp.name not in used:
+                continue
+            local = f"x{k}"
+            raw = (f"in->{members_in[inp.name]}" if inp.expr is None else self.expr(inp.expr))
+            doc = inp.name if inp.expr is None else f"{inp.name} = {expr_text(inp.expr)}"
+            self.emit(f"const {self.real} {local} = {self.sanitize(inp, raw)};"
+                      f"  /* {comment_text(doc)} */")
+            self.var[inp.name] = local
+
+    def sanitize(self, inp: ir.Input, raw: str) -> str:
+        """The sanitized value (reference.sanitize, with the input's options)."""
+        lo, hi, nv = self.lit(inp.lo), self.lit(inp.hi), self.lit(inp.nan_value)
+        if inp.nan_skip and inp.clamp:
+            self.use("fb_clamp")
+            return f"fb_clamp({raw}, {lo}, {hi})"      # NaN passes the clamp
+        if inp.nan_skip:
+            return raw
+        if not inp.clamp:
+            self.use("fb_nan_to")
+            return f"fb_nan_to({raw}, {nv})"
+        self.use("fb_sanitize")
+        return f"fb_sanitize({raw}, {nv}, {lo}, {hi})"
+
+    def memberships(self, wanted: set[tuple[str, str]] | None = None
+                    ) -> dict[tuple[str, str], str]:
+        """Emit ``const m<k>_<s>`` for the (input, set) pairs wanted (default: the rules')."""
+        ctl = self.ctl
+        if wanted is None:
+            wanted = {(a.var, a.set) for r in ctl.rules
+                      for a in ir.antecedent_leaves(r.antecedent)}
+        mu: dict[tuple[str, str], str] = {}
+        if wanted:
+            self.emit()
+            self.emit("/* Memberships of the input sets the rules use. */")
+        for k, inp in enumerate(ctl.inputs):
+            for s, fs in enumerate(inp.sets):
+                if (inp.name, fs.name) not in wanted:
+                    continue
+                local = f"m{k}_{s}"
+                call = self.membership(fs, self.var[inp.name], f"x{k}_{s}")
+                self.emit(f"const {self.real} {local} = {call};"
+                          f"  /* {comment_text(set_text(inp.name, fs))} */")
+                mu[inp.name, fs.name] = local
+        return mu
+
+    def firing(self, mu: dict[tuple[str, str], str]) -> list[str]:
+        """Emit ``const f<r>``, each rule's firing degree (then the activation method);
+        the names of the degrees."""
+        ctl = self.ctl
+        if ctl.rules:
+            self.emit()
+            self.emit("/* Firing degree of each rule: weight * antecedent degree. */")
+        outputs = {o.name: j for j, o in enumerate(ctl.outputs)}
+        chained = sorted({(a.var, a.set) for r in ctl.rules
+                          for a in ir.antecedent_leaves(r.antecedent)
+                          if a.var in outputs}, key=lambda k: (outputs[k[0]], k[1]))
+        ops = ctl.operators
+        chain_op = ir.Aggregation.SUM if ops.defuzz in ir.WEIGHTED else ops.aggregation
+        chain_form = lookup(AGGREGATION_C, chain_op, "aggregation")
+        mu = dict(mu)
+        for var, set_name in chained:      # activations of output sets rules test
+            out = ctl.outputs[outputs[var]]
+            local = f"act{outputs[var]}_{out.sets.index(set_of(out, set_name))}"
+            self.emit(f"{self.real} {local} = {self.zero()};"
+                      f"  /* activation of {comment_text(var)} is {comment_text(set_name)} */")
+            mu[var, set_name] = local
+        names = []
+        for r, rule in enumerate(ctl.rules):
+            degree = self.antecedent(rule.antecedent, mu)
+            value = degree if rule.weight == 1.0 else f"{self.lit(rule.weight)} * {degree}"
+            skip = [self.var[v] for v in ir.tested_inputs(rule.antecedent)
+                    if v not in outputs and ctl.input(v).nan_skip]
+            if skip:      # a rule testing a NaN input does not fire (nan skip)
+                test = " || ".join(f"{x} != {x}" for x in skip)
+                value = f"({test}) ? {self.zero()} : {value}"
+            self.emit(f"const {self.real} f{r} = {value};"
+                      f"  /* {comment_text(rule_text(rule))} */")
+            names.append(f"f{r}")
+            if (rule.output, rule.set) in mu and rule.output in outputs:
+                act = mu[rule.output, rule.set]
+                self.emit(f"{act} = {self.fill(chain_form, act, f'f{r}')};")
+        return self.activate(names)
+
+    def activate(self, names: list[str]) -> list[str]:
+        """The activation method (reference.activate): unfired rules get degree 0."""
+        method = self.ctl.operators.activation
+        kind, R, z = method.kind, self.real, self.zero()
+        if kind is ir.Activation.GENERAL or not names:
+            return names
+        self.emit(f"/* Activation {kind.value}. */")
+        n = len(names)
+        self.emit(f"{R} fa_d[{n}];")
+        for k, f in enumerate(names):
+            self.emit(f"fa_d[{k}] = {f};")
+        if kind is ir.Activation.THRESHOLD:
+            op = lookup({c: c for c in ("<", "<=", ">", ">=")}, method.compare, "comparison")
+            for k in range(n):
+                self.emit(f"if (!(fa_d[{k}] {op} {self.lit(method.threshold)})) "
+                          f"{{ fa_d[{k}] = {z}; }}")
+        elif kind is ir.Activation.PROPORTIONAL:
+            self.emit(f"{R} fa_total = {z};")
+            for k in range(n):
+                self.emit(f"if (fa_d[{k}] > {z}) {{ fa_total += fa_d[{k}]; }}")
+            for k in range(n):
+                self.emit(f"fa_d[{k}] = fa_d[{k}] > {z} ? fa_d[{k}] / fa_total : {z};")
+        elif kind in (ir.Activation.FIRST, ir.Activation.LAST):
+            self.emit("int fa_fired = 0;")
+            order = range(n) if kind is ir.Activation.FIRST else range(n - 1, -1, -1)
+            for k in order:
+                self.emit(f"if (fa_d[{k}] > {z} && fa_d[{k}] >= {self.lit(method.threshold)} "
+                          f"&& fa_fired < {method.rules}) {{ fa_fired += 1; }} "
+                          f"else {{ fa_d[{k}] = {z}; }}")
+        elif kind in (ir.Activation.HIGHEST, ir.Activation.LOWEST):
+            self.use("fb_activate_rank")
+            self.emit(f"int fa_keep[{n}];")
+            highest = 1 if kind is ir.Activation.HIGHEST else 0
+            self.emit(f"fb_activate_rank(fa_d, fa_keep, {n}, {method.rules}, {highest});")
+        else:
+            raise unsupported(method)
+        return [f"fa_d[{k}]" for k in range(n)]
+
+    # -------------------------------------------------------------- defuzzification
+    def output_block(self, j: int, out: ir.Output, firing: list[str]) -> None:
+        """Emit ``o<j>``, output ``out`` defuzzified from the rules firing into it."""
+        ops = self.ctl.operators
+        fired = [(f, set_of(out, rule.set)) for f, rule in zip(firing, self.ctl.rules)
+                 if rule.output == out.name]
+        self.emit()
+        self.emit(f"/* Output {comment_text(out.name)} over [{comment_text(repr(out.lo))}, "
+                  f"{comment_text(repr(out.hi))}]: {ops.defuzz.value} ({ops.method.value}). */")
+        if not fired:
+            self.emit(f"const {self.real} o{j} = {self.lit(out.default)};  /* no rules */")
+            return
+        render = lookup(DEFUZZ_C, (ops.defuzz, ops.method), "defuzzifier/method")
+        self.emit(f"{self.real} o{j};")
+        self.emit("{")
+        with self.indented():
+            render(self, f"o{j}", out, fired)
+            if out.clamp:
+                self.use("fb_clamp")
+                self.emit(f"o{j} = fb_clamp(o{j}, {self.lit(out.lo)}, {self.lit(out.hi)});  "
+                          "/* clamped */")
+        self.emit("}")
+
+    def zero(self) -> str:
+        """0 in the real type."""
+        return self.lit(0.0)
+
+    def ratio(self, target: str, num: str, den: str, out: ir.Output) -> None:
+        """``target = num / den``, or the output's default where ``den`` is 0."""
+        self.emit(f"{target} = {den} != {self.zero()} ? {num} / {den} : "
+                  f"{self.lit(out.default)};")
+
+    def centroid_exact(self, target: str, out: ir.Output,
+                       fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        """The exact centroid from the sets' folded areas and moments."""
+        ops = self.ctl.operators
+        if ops.aggregation is not ir.Aggregation.SUM:
+            raise unsupported(f"exact centroid with aggregation {ops.aggregation}")
+        R, z = self.real, self.zero()
+        self.emit(f"{R} num = {z};")
+        self.emit(f"{R} den = {z};")
+        if ops.implication is ir.Implication.PRODUCT:
+            for f, fs in fired:
+                area, moment = setmath.area_moment(fs, out.lo, out.hi)
+                self.emit(f"num += {f} * {self.lit(moment)};  /* {comment_text(fs.name)}: "
+                          f"moment {comment_text(repr(moment))} */")
+                self.emit(f"den += {f} * {self.lit(area)};  /* area "
+                          f"{comment_text(repr(area))} */")
+        elif ops.implication is ir.Implication.MIN:
+            self.use("fb_clipped")
+            for f, fs in fired:
+                table = self.pieces_table(out, fs)
+                n = len(setmath.pieces(fs, out.lo, out.hi))
+                self.emit(f"fb_clipped({f}, {table}, {n}, &den, &num);"
+                          f"  /* {comment_text(fs.name)} */")
+        else:
+            raise unsupported(ops.implication)
+        self.ratio(target, "num", "den", out)
+
+    def pieces_table(self, out: ir.Output, fs: ir.FuzzySet) -> str:
+        """The name of the static table of a consequent set's linear pieces."""
+        name = f"fb_{self.tag}pieces_o{self.ctl.outputs.index(out)}_s{out.sets.index(fs)}"
+        if name not in self.tables:
+            pieces = setmath.pieces(fs, out.lo, out.hi)
+            if not pieces:
+                raise unsupported(f"set {fs.name} with no piece inside its universe")
+            rows = ",\n    ".join("{" + ", ".join(self.lit(v) for v in p) + "}"
+                                  for p in pieces)
+            self.tables[name] = (f"/* Linear pieces {{x0, x1, y0, y1}} of "
+                                 f"{comment_text(out.name)}.{comment_text(fs.name)} on its "
+                                 f"universe. */\nstatic const {self.real} {name}"
+                                 f"[{len(pieces)}][4] = {{\n    {rows}\n}};")
+        return name
+
+    def _weighted(self, out: ir.Output, fired: list[tuple[str, ir.FuzzySet]]) -> bool:
+        """num, den of a weighted defuzzifier; whether a linear consequent may make it NaN.
+        An unfired rule (f == 0) adds nothing (reference._weighted_sums)."""
+        R, z = self.real, self.zero()
+        self.emit(f"{R} num = {z};")
+        self.emit(f"{R} den = {z};")
+        linear = False
+        for f, fs in fired:
+            if fs.shape is ir.Shape.LINEAR:
+                linear = True
+                value = self.lit(fs.params[-1])
+                for c, v in zip(fs.params, fs.vars):
+                    value = f"({value} + {self.lit(c)} * {self.var[v]})"
+                self.emit(f"if ({f} != {z}) {{ num += {f} * {value}; }}"
+                          f"  /* {comment_text(fs.name)} */")
+            else:
+                p = setmath.centroid(fs, out.lo, out.hi)
+                self.emit(f"num += {f} * {self.lit(p)};  /* {comment_text(fs.name)} */")
+            self.emit(f"den += {f};")
+        return linear
+
+    def weighted_average(self, target: str, out: ir.Output,
+                         fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        linear = self._weighted(out, fired)
+        self.ratio(target, "num", "den", out)
+        if linear:
+            self.emit(f"if ({target} != {target}) {{ {target} = {self.lit(out.default)}; }}")
+
+    def weighted_sum(self, target: str, out: ir.Output,
+                     fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        self._weighted(out, fired)
+        self.emit(f"{target} = den != {self.zero()} ? num : {self.lit(out.default)};")
+        self.emit(f"if ({target} != {target}) {{ {target} = {self.lit(out.default)}; }}")
+
+    def sample_loop(self, out: ir.Output, fired: list[tuple[str, ir.FuzzySet]],
+                    body: Iterable[str]) -> None:
+        """``for k``: x = lo + (k + 0.5)*dx, agg = the aggregated implied sets at x."""
+        ops = self.ctl.operators
+        R = self.real
+        imp = lookup(IMPLICATION_C, ops.implication, "implication")
+        agg = lookup(AGGREGATION_C, ops.aggregation, "aggregation")
+        self.emit(f"for (k = 0; k < {ops.samples}L; ++k) {{")
+        with self.indented():
+            if ops.inclusive:
+                self.emit(f"const {R} x = {self.lit(out.lo)} + ({R})k * dx;")
+            else:
+                self.emit(f"const {R} x = {self.lit(out.lo)} + (({R})k + {self.lit(0.5)}) "
+                          "* dx;")
+            self.emit(f"{R} agg = {self.zero()};")
+            oi = self.ctl.outputs.index(out)
+            for f, fs in fired:
+                mu = self.membership(fs, "x", f"o{oi}_s{out.sets.index(fs)}")
+                self.emit(f"agg = {self.fill(agg, 'agg', self.fill(imp, f, mu))};")
+            for line in body:
+                self.emit(line)
+        self.emit("}")
+
+    def sampled_header(self, out: ir.Output) -> None:
+        """``dx`` and ``k`` of a sampled defuzzifier."""
+        R = self.real
+        n = self.ctl.operators.samples
+        if n < 1:
+            raise unsupported(f"sampled defuzzification with {n} samples")
+        cells = n - 1 if self.ctl.operators.inclusive else n
+        self.emit(f"const {R} dx = ({self.lit(out.hi)} - {self.lit(out.lo)}) / "
+                  f"{self.lit(float(cells))};")
+        self.emit("long k;")
+
+    def centroid_sampled(self, target: str, out: ir.Output,
+                         fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        """The centroid of the aggregate sampled at cell centres."""
+        R, z = self.real, self.zero()
+        self.sampled_header(out)
+        self.emit(f"{R} num = {z};")
+        self.emit(f"{R} total = {z};")
+        self.sample_loop(out, fired, ["num += x * agg;", "total += agg;"])
+        self.ratio(target, "num", "total", out)
+
+    def bisector(self, target: str, out: ir.Output,
+                 fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        """The sampled bisector (the reference's interpolation inside the cell)."""
+        R, z = self.real, self.zero()
+        self.sampled_header(out)
+        self.emit(f"{R} total = {z};")
+        self.emit(f"{R} c = {z};")
+        self.emit(f"{R} half;")
+        self.sample_loop(out, fired, ["total += agg;"])
+        self.emit(f"{target} = {self.lit(out.default)};")
+        self.emit(f"if (total != {z}) {{")
+        with self.indented():
+            self.emit(f"half = total / {self.lit(2.0)};")
+            self.sample_loop(out, fired, [
+                f"const {R} prev = c;",
+                "c += agg;",
+                "if (c >= half) {",
+                f"    {target} = {self.lit(out.lo)} + dx * (({R})k + (half - prev) / agg);",
+                "    break;",
+                "}",
+            ])
+        self.emit("}")
+
+    def mean_of_maxima(self, target: str, out: ir.Output,
+                       fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        """The mean of the sample points where the aggregate is largest."""
+        R, z = self.real, self.zero()
+        self.sampled_header(out)
+        self.emit(f"{R} top = {z};")
+        self.emit(f"{R} sum = {z};")
+        self.emit("long count = 0;")
+        # One pass: a new maximum restarts the sum, so the x_k at the top are summed left
+        # to right exactly as the reference's second pass does.
+        self.sample_loop(out, fired, [
+            "if (k == 0 || agg > top) {",
+            "    top = agg;",
+            "    sum = x;",
+            "    count = 1;",
+            "} else if (agg == top) {",
+            "    sum += x;",
+            "    count += 1;",
+            "}",
+        ])
+        self.emit(f"{target} = top != {z} ? sum / ({R})count : {self.lit(out.default)};")
+
+
+    def bisector_nearest(self, target: str, out: ir.Output,
+                         fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        R, z = self.real, self.zero()
+        self.use("fb_abs")
+        self.sampled_header(out)
+        self.emit(f"{R} total = {z};")
+        self.emit(f"{R} c = {z};")
+        self.emit(f"{R} best = {z};")
+        self.emit(f"{R} sum = {z};")
+        self.emit("long count = 0;")
+        self.sample_loop(out, fired, ["total += agg;"])
+        self.emit(f"{target} = {self.lit(out.default)};")
+        self.emit(f"if (total != {z}) {{")
+        with self.indented():
+            self.sample_loop(out, fired, [
+                "c += agg;",
+                "{",
+                f"    const {R} d = fb_abs(c / total - {self.lit(0.5)});",
+                "    if (k == 0 || d < best) {",
+                "        best = d;",
+                "        sum = x;",
+                "        count = 1;",
+                "    } else if (d == best) {",
+                "        sum += x;",
+                "        count += 1;",
+                "    }",
+                "}",
+            ])
+            self.emit(f"{target} = sum / ({R})count;")
+        self.emit("}")
+
+    def _extreme_of_maxima(self, target: str, out: ir.Output,
+                           fired: list[tuple[str, ir.FuzzySet]], last: bool) -> None:
+        R, z = self.real, self.zero()
+        self.sampled_header(out)
+        self.emit(f"{R} top = {z};")
+        self.emit(f"{R} at = {z};")
+        body = ["if (k == 0 || agg > top) {", "    top = agg;", "    at = x;", "}"]
+        if last:
+            body += ["else if (agg == top) {", "    at = x;", "}"]
+        self.sample_loop(out, fired, body)
+        self.emit(f"{target} = top != {z} ? at : {self.lit(out.default)};")
+
+    def smallest_of_maxima(self, target: str, out: ir.Output,
+                           fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        self._extreme_of_maxima(target, out, fired, last=False)
+
+    def largest_of_maxima(self, target: str, out: ir.Output,
+                          fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        self._extreme_of_maxima(target, out, fired, last=True)
+
+
+#: (defuzzifier, method) -> renderer of the output block.
+DEFUZZ_C: dict[tuple[ir.Defuzz, ir.Method],
+               Callable[[StepWriter, str, ir.Output, list[tuple[str, ir.FuzzySet]]], None]] = {
+    (ir.Defuzz.CENTROID, ir.Method.EXACT): StepWriter.centroid_exact,
+    (ir.Defuzz.CENTROID, ir.Method.SAMPLED): StepWriter.centroid_sampled,
+    (ir.Defuzz.BISECTOR, ir.Method.SAMPLED): StepWriter.bisector,
+    (ir.Defuzz.MEAN_OF_MAXIMA, ir.Method.SAMPLED): StepWriter.mean_of_maxima,
+    (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.DIRECT): StepWriter.weighted_average,
+    (ir.Defuzz.WEIGHTED_SUM, ir.Method.DIRECT): StepWriter.weighted_sum,
+    (ir.Defuzz.BISECTOR_NEAREST, ir.Method.SAMPLED): StepWriter.bisector_nearest,
+    (ir.Defuzz.SMALLEST_OF_MAXIMA, ir.Method.SAMPLED): StepWriter.smallest_of_maxima,
+    (ir.Defuzz.LARGEST_OF_MAXIMA, ir.Method.SAMPLED): StepWriter.largest_of_maxima,
+}
+
+
+def set_of(out: ir.Output, name: str) -> ir.FuzzySet:
+    """The set of output ``out`` named ``name``."""
+    return next(s for s in out.sets if s.name == name)
+
+# ----------------------------------------------------------------------------- files
+
+
+def prefix_of(ctl: ir.Controller) -> str:
+    """The C identifier prefix (and file stem) of a controller's generated code.
+
+    Trailing underscores are dropped so ``<prefix>_step`` never contains ``__`` (reserved
+    in C++, which may include the header).  A prefix starting with ``fb_`` (the namespace
+    of the generated file's own helpers, tables and per-mode functions, e.g.
+    ``fb_run_0_step``) gets a ``v_`` in front, so a public ``<prefix>_...`` name can never
+    be one of them."""
+    prefix = mangle([ctl.name])[ctl.name].rstrip("_") or "fb"
+    if prefix.startswith("fb_"):
+        prefix = "v_" + prefix
+    return prefix
+
+
+def header_guard(prefix: str) -> str:
+    """The include guard of ``<prefix>.h``, distinct for distinct prefixes: ``FBDSL_AB_H``
+    for ``ab``, and for a prefix with capitals the prefix as spelled with a lowercase
+    ``_h`` (``FBDSL_AB_h`` for ``AB``), which no all-lowercase prefix can give."""
+    if prefix == prefix.lower():
+        return f"FBDSL_{prefix.upper()}_H"
+    return f"FBDSL_{prefix}_h"
+
+
+def members(ctl: ir.Controller) -> tuple[dict[str, str], dict[str, str]]:
+    """Struct member names: crisp input name -> member, result name -> member."""
+    return mangle([i.name for i in ctl.crisp_inputs]), mangle(list(ctl.result_names))
+
+
+@functools.cache
+def environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.PackageLoader("fbdsl.backends.c", "templates"),
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        undefined=jinja2.StrictUndefined,
+        autoescape=False,
+    )
+
+
+#: What the real type promises, for the header (the float bound is asserted by the tests).
+REAL_NOTES: dict[str, list[str]] = {
+    "double": [
+        "real = double: the same IEEE operations as the reference interpreter, so results",
+        "are equal to it (to the last bit where no libm function is involved).",
+    ],
+    "float": [
+        "real = float: every constant rounded to the nearest float and every operation in",
+        "single precision.  Centroid and weighted-average results stay within 2e-6 of the",
+        "output universe's width of the double reference (tested on the Koala controller);",
+        "sampled bisector and mean-of-maxima can move by a sample step where values tie.",
+    ],
+}
+
+
+def helper_literals(real: str) -> dict[str, str]:
+    lit = {"z": 0.0, "one": 1.0, "two": 2.0, "six": 6.0, "h": 0.5, "half_turn": 180.0,
+           "turn": 360.0}
+    out = {k: c_literal(v, real) for k, v in lit.items()}
+    out.update({name: MATH_C[real][name] for name in ("exp", "sqrt", "pow", "cos")})
+    return out
+
+
+def input_doc(inp: ir.Input) -> str:
+    return f"{inp.name}: [{inp.lo!r}, {inp.hi!r}], NaN -> {inp.nan_value!r}"
+
+
+def result_doc(ctl: ir.Controller, name: str) -> str:
+    for c in ctl.commands:
+        if c.name == name:
+            return f"{name} = clamp({expr_text(c.expr)}, {c.lo!r}, {c.hi!r})"
+    o = ctl.output(name)
+    return f"{name}: [{o.lo!r}, {o.hi!r}], default {o.default!r}"
+
+
+
+def helper_functions(real: str, used: Iterable[str]) -> list[str]:
+    """The C text of the run-time helpers in ``used`` (templates/helpers.c.j2), in the
+    fixed order of :data:`HELPERS`: the one place what the generators used is merged."""
+    wanted = set(used)
+    module = environment().get_template("helpers.c.j2").make_module(
+        {"R": real, **helper_literals(real)})
+    return [str(getattr(module, h)()).strip("\n") for h in HELPERS if h in wanted]
+
+
+def real_check(real: str) -> None:
+    """Reject a real type the generators do not know."""
+    if real not in REAL_TYPES:
+        raise ValueError(f"real must be one of {', '.join(REAL_TYPES)}, got {real!r}")
