@@ -318,3 +318,34 @@ def test_malformed_or_inexpressible_fis_fcl_is_a_located_error(tmp_path, name, t
     with pytest.raises(FbdslError) as err:
         compile_file(path)
     assert f"{path}:{expected}" in err.value.render()
+
+
+def test_mutated_files_give_located_errors_never_a_crash(tmp_path):
+    """300 seeded random edits of this folder's engines: each imports, or fails with
+    diagnostics located in the source file (fbdsl's own checks of the imported text are
+    moved to the source constructs), never another exception."""
+    import random
+
+    rng = random.Random(15)
+    files = sorted(DATA.iterdir())
+    pieces = list("()[]{}:;,.=-+*#%'\"\n \t0123456789abcxyz") + [
+        "inf", "nan", "term:", "rule:", "[Rules]", "RULE 1 :", "TERM", " is ", " and ",
+        " not ", "END_VAR", "Linear", "Discrete", "-1e400", "\x00", "é"]
+    located = 0
+    for k in range(300):
+        source = rng.choice(files)
+        text = source.read_text()
+        for _ in range(rng.randint(1, 4)):
+            i = rng.randrange(len(text) + 1)
+            if rng.random() < 0.5:
+                text = text[:i] + rng.choice(pieces) + text[i:]
+            else:
+                text = text[:i] + text[i + rng.randint(1, 8):]
+        path = tmp_path / f"{k}{source.suffix}"
+        path.write_text(text)
+        comp = check_file(path)
+        for d in comp.diagnostics.errors:
+            assert d.span.file == str(path), (source.name, d.message)
+            located += 1
+        comp.diagnostics.render()
+    assert located > 50

@@ -16,7 +16,7 @@ from fbdsl import ir
 from fbdsl.diagnostics import Diagnostics, FbdslError, Span
 from fbdsl.lang import syntax as S
 from fbdsl.lang.check import check
-from fbdsl.lang.interchange import import_text, is_interchange
+from fbdsl.lang.interchange import import_source, is_interchange
 from fbdsl.lang.lower import Lowering
 from fbdsl.lang.parse import parse_expr, parse_text
 
@@ -156,13 +156,16 @@ def check_file(path: str | os.PathLike[str], overrides: Overrides | None = None)
 
 
 def _compile_imported(text: str, display: str, overrides: Overrides | None) -> Compilation:
-    """An FLL (...) file, imported in memory; the controller is named for the file."""
+    """An FLL, FIS or FCL file, imported in memory; the controller is named for the file,
+    and errors in the imported text are reported at the source constructs."""
     try:
-        rules = import_text(text, display)
+        imported = import_source(text, display)
     except FbdslError as err:
-        diags = Diagnostics(list(err.diagnostics), dict(err.sources))
+        return Compilation(None, Diagnostics(list(err.diagnostics), dict(err.sources)))
+    comp = compile_source(imported.rules, f"{display} (imported)", overrides)
+    if comp.diagnostics.errors:
+        diags = Diagnostics(imported.relocate(comp.diagnostics.errors), {display: text})
         return Compilation(None, diags)
-    comp = compile_source(rules, f"{display} (imported)", overrides)
     if comp.controller is not None:
         comp.controller = replace(comp.controller, name=controller_name(display))
     return comp

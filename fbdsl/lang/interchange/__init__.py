@@ -1,8 +1,9 @@
 """Other front ends to the same IR: fuzzylite FLL (and, later, MATLAB FIS, IEC FCL).
 
-``import_text(text, file)`` turns a source file into readable ``.rules`` text, or raises
-:class:`~fbdsl.diagnostics.FbdslError` with located errors; ``is_interchange(path)`` says
-whether a path has one of the formats' extensions.
+``import_source(text, file)`` turns a source file into readable ``.rules`` text (an
+:class:`Imported`, which also moves diagnostics about that text back to the source), or
+raises :class:`~fbdsl.diagnostics.FbdslError` with located errors; ``import_text`` is its
+text; ``is_interchange(path)`` says whether a path has one of the formats' extensions.
 """
 
 from __future__ import annotations
@@ -12,7 +13,9 @@ import os
 from fbdsl.diagnostics import Diagnostics, FbdslError
 from fbdsl.lang.interchange import fcl, fis, fll
 from fbdsl.lang.interchange.located import ImportFailed
-from fbdsl.lang.interchange.to_rules import to_rules
+from fbdsl.lang.interchange.to_rules import Imported, to_rules
+
+__all__ = ["Imported", "import_source", "import_text", "is_interchange"]
 
 READERS = {".fll": fll.read, ".fis": fis.read, ".fcl": fcl.read}
 
@@ -24,6 +27,11 @@ def is_interchange(path: str | os.PathLike[str]) -> bool:
 
 def import_text(text: str, file: str) -> str:
     """The ``.rules`` text of a source engine; FbdslError (located) if it cannot be."""
+    return import_source(text, file).rules
+
+
+def import_source(text: str, file: str) -> Imported:
+    """The imported engine (text and origins); FbdslError (located) if it cannot be."""
     diags = Diagnostics()
     diags.sources[file] = text
     ext = os.path.splitext(file)[1].lower()

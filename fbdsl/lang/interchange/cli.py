@@ -12,7 +12,7 @@ from fbdsl.diagnostics import Diagnostics, FbdslError, Span
 def cmd_import(args: argparse.Namespace) -> int:
     from fbdsl.fsutil import write_atomic
     from fbdsl.lang.frontend import compile_source
-    from fbdsl.lang.interchange import import_text, is_interchange
+    from fbdsl.lang.interchange import import_source, is_interchange
 
     path = args.file
     if not is_interchange(path):
@@ -26,10 +26,12 @@ def cmd_import(args: argparse.Namespace) -> int:
         diags = Diagnostics()
         diags.error(f"cannot read file: {reason}", Span(path, 0, 0))
         raise FbdslError(diags.errors) from None
-    rules = import_text(text, path)
+    imported = import_source(text, path)
+    rules = imported.rules
     out = args.output or "-"
     compiled = compile_source(rules, out if out != "-" else "<imported>.rules")
-    compiled.raise_for_errors()          # the importer's own mistake if this fails
+    if compiled.diagnostics.errors:      # fbdsl's checks, reported at the source
+        raise FbdslError(imported.relocate(compiled.diagnostics.errors), {path: text})
     if out == "-":
         sys.stdout.write(rules)
     else:

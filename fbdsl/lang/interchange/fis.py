@@ -182,11 +182,19 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
     return engine
 
 
+def _index(r: _Reader, tok: Token) -> int:
+    """A membership function index of a rule line (0: not tested, negative: not)."""
+    value = number(str(tok), _span(r.f, tok), r.d, "rule")
+    if not (abs(value) < 1e9 and value == int(value)):
+        r.fail(f"a rule index must be an integer, got {tok}", _span(r.f, tok))
+    return int(value)
+
+
 def _rule(r: _Reader, node: Tree, engine: M.Engine) -> M.Rule | None:
     ante_t, cons_t, weight_t, conn_t = node.children
     span = _span(r.f, ante_t.children[0])
-    ins = [int(number(str(t), span, r.d, "rule")) for t in ante_t.children]
-    outs = [int(number(str(t), span, r.d, "rule")) for t in cons_t.children]
+    ins = [_index(r, t) for t in ante_t.children]
+    outs = [_index(r, t) for t in cons_t.children]
     weight = number(str(weight_t), _span(r.f, weight_t), r.d, "rule weight")
     conn = str(conn_t)
     if len(ins) != len(engine.inputs) or len(outs) != len(engine.outputs):

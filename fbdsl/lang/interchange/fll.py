@@ -212,7 +212,7 @@ def _variable(var: M.Variable, key: str, value: str, kspan: Span, vspan: Span,
                 raise ImportFailed
             else:
                 n = number(word, wspan, diags, "resolution")
-                if n != int(n) or not 1 <= n <= 1_000_000:
+                if not 1 <= n <= 1_000_000 or n != int(n):
                     diags.error(f"resolution must be an integer in [1, 1000000], got {word}",
                                 wspan)
                     raise ImportFailed

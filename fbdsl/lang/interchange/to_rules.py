@@ -12,10 +12,11 @@ import itertools
 import math
 import os
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 from functools import cache
 
-from fbdsl.diagnostics import Diagnostics, Span
+from fbdsl.diagnostics import Diagnostic, Diagnostics, Span
 from fbdsl.ir import FUNCTIONS
 from fbdsl.lang.interchange import model as M
 from fbdsl.lang.interchange.located import ImportFailed
@@ -63,7 +64,10 @@ def keywords() -> frozenset[str]:
 
 
 def num(v: float) -> str:
-    """A literal fbdsl reads back as the same float (shortest repr, no '.0')."""
+    """A literal fbdsl reads back as the same float (shortest repr, no '.0'); callers pass
+    finite values only (checked where the source's numbers are read)."""
+    if not math.isfinite(v):
+        raise ValueError(f"not a finite number: {v!r}")
     if v == int(v) and abs(v) < 1e15:
         return str(int(v))
     return repr(float(v))
@@ -104,6 +108,14 @@ class Writer:
         self.var: dict[str, str] = {}
         self.terms: dict[str, dict[str, str]] = {}
         self.inputs = [v.name for v in engine.inputs]
+        self.marks: list[tuple[str, Span]] = []   # generated line -> the source construct
+        self.origins: dict[int, Span] = {}          # line number -> the source construct
+
+    def mark(self, line: str, span: Span | None) -> str:
+        """``line``, remembered as coming from the source construct at ``span``."""
+        if span is not None:
+            self.marks.append((line, span))
+        return line
 
     def fail(self, message: str, span: Span) -> None:
         self.d.error(message, span)
@@ -128,7 +140,14 @@ class Writer:
         rules = self._rules(blocks)
         if self.d.errors:
             raise ImportFailed
-        return "\n".join([*self._header(blocks), "", *settings, "", *body, "", *rules]) + "\n"
+        lines = [*self._header(blocks), "", *settings, "", *body, "", *rules]
+        marks = iter(self.marks)
+        pending = next(marks, None)
+        for number, line in enumerate(lines, 1):
+            if pending is not None and line == pending[0]:
+                self.origins[number] = pending[1]
+                pending = next(marks, None)
+        return "\n".join(lines) + "\n"
 
     def _header(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
         e = self.e
@@ -170,7 +189,7 @@ class Writer:
                 continue
             text, positions = shape
             overhang |= any(not v.lo <= x <= v.hi for x in positions)
-            lines.append(f"    {self.terms[v.name][t.name]} = {text}")
+            lines.append(self.mark(f"    {self.terms[v.name][t.name]} = {text}", t.span))
         return lines, overhang
 
     def _inputs(self) -> list[str]:
@@ -181,7 +200,7 @@ class Writer:
             if uni is None:
                 continue
             opts = ("" if v.lock_range else " unclamped") + (" overhang" if overhang else "")
-            head = f"input {self.var[v.name]} in {uni}{opts} nan skip"
+            head = self.mark(f"input {self.var[v.name]} in {uni}{opts} nan skip", v.span)
             out += _described(v) + ([head + " {", *sets, "}"] if sets else [head])
         return out
 
@@ -202,7 +221,8 @@ class Writer:
                 self.fail(f"default {v.default:g} of '{v.name}' is outside its range "
                           f"[{v.lo:g}, {v.hi:g}] (fbdsl needs it inside, or nan)", v.span)
             opts = (" clamped" if v.lock_range else "") + (" overhang" if overhang else "")
-            head = f"output {self.var[v.name]} in {uni}{opts} default {default} {{"
+            head = self.mark(f"output {self.var[v.name]} in {uni}{opts} default {default} {{",
+                             v.span)
             out += [*_described(v), head, *sets, "}"]
         return out
 
@@ -427,12 +447,15 @@ class Writer:
                 return "activation proportional"
             if kind in ("Highest", "Lowest") and len(args) <= 1:
                 n = int(args[0]) if args else 1
-                return f"activation {kind.lower()} {n}"
+                if n >= 1:
+                    return f"activation {kind.lower()} {n}"
             if kind in ("First", "Last") and len(args) <= 2:
                 n = int(args[0]) if args else 1
                 t = float(args[1]) if len(args) > 1 else 0.0
-                return f"activation {kind.lower()} {n} threshold {num(t)}"
-            if kind == "Threshold" and len(args) == 2 and args[0] in ("<", "<=", ">", ">="):
+                if n >= 1 and math.isfinite(t):
+                    return f"activation {kind.lower()} {n} threshold {num(t)}"
+            if kind == "Threshold" and len(args) == 2 and args[0] in ("<", "<=", ">", ">=") \
+                    and math.isfinite(float(args[1])):
                 return f"activation threshold {args[0]} {num(float(args[1]))}"
         except ValueError:
             pass
@@ -495,7 +518,7 @@ class Writer:
             for r in b.rules:
                 text = self._rule(r, outputs)
                 if text is not None:
-                    lines.append(text)
+                    lines.append(self.mark(text, r.span))
         return lines
 
     def _rule(self, r: M.Rule, outputs: set[str]) -> str | None:
@@ -595,6 +618,27 @@ def _described(v: M.Variable) -> list[str]:
     return [f"# {_comment(v.description)}"] if v.description else []
 
 
-def to_rules(engine: M.Engine, diags: Diagnostics) -> str:
+@dataclass(frozen=True)
+class Imported:
+    """An imported engine: its ``.rules`` text and, per line of it, the source construct it
+    came from (so a diagnostic about the text can point at the source)."""
+
+    rules: str
+    origins: dict[int, Span]
+    source_span: Span
+
+    def relocate(self, diagnostics: Iterable[Diagnostic]) -> list[Diagnostic]:
+        """Diagnostics about the imported text, moved to the source constructs."""
+        out = []
+        for d in diagnostics:
+            span = self.origins.get(d.span.line, self.source_span)
+            out.append(Diagnostic(d.severity, f"{d.message} (in the imported .rules, line "
+                                  f"{d.span.line})", span))
+        return out
+
+
+def to_rules(engine: M.Engine, diags: Diagnostics) -> Imported:
     """The ``.rules`` text of an engine; raises ImportFailed after reporting errors."""
-    return Writer(engine, diags).text()
+    writer = Writer(engine, diags)
+    text = writer.text()
+    return Imported(text, writer.origins, engine.span)
