@@ -1,0 +1,47 @@
+"""Evaluate FLL engines with pyfuzzylite (run by the oracle venv's python, never imported by
+fbdsl: pyfuzzylite is GPL, a test-only tool).  Usage: python fuzzylite_eval.py IN OUT;
+IN is JSON [{"fll": text, "inputs": {name: [values]}}], OUT gets [{name: [values]}]."""
+
+import json
+import sys
+
+import fuzzylite as fl
+import numpy as np
+
+
+def evaluate(fll: str, inputs: dict) -> dict:
+    engine = fl.FllImporter().from_string(fll)
+    scalar = any(b.activation is not None and type(b.activation).__name__ != "General"
+                 for b in engine.rule_blocks)
+    if not scalar:      # vectorized: all rows at once
+        for name, values in inputs.items():
+            engine.input_variable(name).value = np.asarray(values, dtype=float)
+        engine.process()
+        return {o.name: np.atleast_1d(o.value).astype(float).tolist()
+                for o in engine.output_variables}
+    rows = len(next(iter(inputs.values()))) if inputs else 1
+    out: dict = {o.name: [] for o in engine.output_variables}
+    for k in range(rows):   # activation methods other than General need one row at a time
+        for name, values in inputs.items():
+            engine.input_variable(name).value = float(values[k])
+        engine.process()
+        for o in engine.output_variables:
+            out[o.name].append(float(np.atleast_1d(o.value)[0]))
+    return out
+
+
+def main() -> None:
+    with open(sys.argv[1]) as f:
+        cases = json.load(f)
+    results = []
+    for case in cases:
+        try:
+            results.append(evaluate(case["fll"], case["inputs"]))
+        except Exception as err:  # noqa: BLE001 - reported to the test
+            results.append({"error": f"{type(err).__name__}: {err}"})
+    with open(sys.argv[2], "w") as f:
+        json.dump(results, f)
+
+
+if __name__ == "__main__":
+    main()
