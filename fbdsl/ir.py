@@ -557,12 +557,9 @@ CondNode = CondExpr | Expr
 
 def tested_inputs(a: Antecedent) -> tuple[str, ...]:
     """The variable names an antecedent tests, each once, in order of first appearance
-    (inputs; outputs too where a chained rule tests an output's set)."""
-    if isinstance(a, Is):
-        return (a.var,)
-    if isinstance(a, Not):
-        return tested_inputs(a.operand)
-    return tuple(dict.fromkeys(v for op in a.operands for v in tested_inputs(op)))
+    (inputs; outputs too where a chained rule tests an output's set).  Iterative: any
+    depth."""
+    return tuple(dict.fromkeys(leaf.var for leaf in antecedent_leaves(a)))
 
 
 def condition_nodes(c: Condition) -> list[CondNode]:

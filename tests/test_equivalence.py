@@ -210,10 +210,12 @@ def test_seeded_rule_files(backend, seed):
 
 
 def test_rulegen_covers_every_feature():
-    """The generator keeps exercising every shape, operator, defuzzifier and method."""
+    """The generator keeps exercising every shape, operator, defuzzifier and method (its
+    classic files here; its extended ones, the interchange constructs, run through every
+    backend in tests/test_interchange_equivalence.py)."""
     seen: Counter[object] = Counter()
-    for seed in range(300):
-        ctl = compile_text(random_rules(seed), filename=f"seed{seed}.rules")
+    for seed, extended in [(s, e) for s in range(300) for e in (False, True)]:
+        ctl = compile_text(random_rules(seed, extended=extended), filename=f"seed{seed}.rules")
         ops = ctl.operators
         seen.update([ops.and_op, ops.or_op, ops.implication, ops.aggregation,
                      (ops.defuzz, ops.method)])
@@ -230,11 +232,16 @@ def test_rulegen_covers_every_feature():
         seen["clamped command"] += any(math.isfinite(c.lo) for c in ctl.commands)
         seen["unclamped command"] += any(not math.isfinite(c.lo) for c in ctl.commands)
     wanted = [*ir.AndOp, *ir.OrOp, *ir.Implication, *ir.Aggregation, *ir.Hedge,
-              *(("in", s) for s in ir.Shape), *(("out", s) for s in ir.Shape),
+              *(("in", s) for s in set(ir.Shape) - ir.TAKAGI_SUGENO),
+              *(("out", s) for s in ir.Shape),
               (ir.Defuzz.CENTROID, ir.Method.EXACT), (ir.Defuzz.CENTROID, ir.Method.SAMPLED),
               (ir.Defuzz.BISECTOR, ir.Method.SAMPLED),
               (ir.Defuzz.MEAN_OF_MAXIMA, ir.Method.SAMPLED),
               (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.DIRECT),
+              (ir.Defuzz.WEIGHTED_SUM, ir.Method.DIRECT),
+              (ir.Defuzz.BISECTOR_NEAREST, ir.Method.SAMPLED),
+              (ir.Defuzz.SMALLEST_OF_MAXIMA, ir.Method.SAMPLED),
+              (ir.Defuzz.LARGEST_OF_MAXIMA, ir.Method.SAMPLED),
               "Is", "Not", "And", "Or", "weight", "derived", "clamped command",
               "unclamped command"]
     missing = [w for w in wanted if not seen[w]]

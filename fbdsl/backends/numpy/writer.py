@@ -258,6 +258,7 @@ SHAPES: dict[ir.Shape, Callable[[str, tuple[float, ...]], str]] = {
     ir.Shape.ARC: _arc,
     ir.Shape.SEMI_ELLIPSE: _semi_ellipse,
     ir.Shape.GAUSSIAN_PRODUCT: _gaussian_product,
+    ir.Shape.CONSTANT: lambda x, p: f"np.full(np.shape({x}), {lit(p[0])})",
     ir.Shape.TRIANGLE: _triangle,
     ir.Shape.TRAPEZOID: _trapezoid,
     ir.Shape.LEFT_SHOULDER: _left_shoulder,
