@@ -24,7 +24,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from rulegen import input_batches, random_rules
 from test_equivalence import assert_equivalent
 
-
 #: Random files per backend (the C backend compiles each one).
 EXAMPLES = {"numpy": 150, "c": 40}
 

@@ -100,3 +100,49 @@ def test_export_translations_are_stated(text, words):
     fll = export(compile_text(text))
     assert words in fll
     assert "# NaN inputs differ" in fll
+
+
+DATA = ROOT / "tests" / "data" / "interchange"
+
+
+@pytest.mark.parametrize("source,target", [
+    ("tip_mamdani.fis", "fis"), ("tip.fcl", "fcl"),
+    ("tip.fcl", "fll"), ("tip_sugeno.fll", "fll"),
+    ("dimmer_chained.fll", "fll"),
+])
+def test_hand_written_engines_round_trip_through_every_format(tmp_path, source, target):
+    """source -> fbdsl -> export --to target -> import: the same outputs on in-range rows
+    (FCL's COG is the exact integral fbdsl samples: within 1e-6 of the range there)."""
+    from fbdsl.lang.frontend import compile_file
+
+    out = tmp_path / f"x.{target}"
+    run = subprocess.run([sys.executable, "-m", "fbdsl", "export", str(DATA / source),
+                          "--to", target, "-o", str(out)], capture_output=True, text=True,
+                         check=False)
+    assert run.returncode == 0, run.stderr
+    ctl, back = compile_file(DATA / source), compile_file(out)
+    rng = np.random.default_rng(3)
+    batch = {i.name: rng.uniform(i.lo, i.hi, 60) for i in ctl.crisp_inputs}
+    want, got = ReferenceEvaluator(ctl).evaluate(batch), ReferenceEvaluator(back).evaluate(batch)
+    for o in ctl.outputs:
+        tol = (1e-6 if target == "fcl" and ctl.operators.samples != 1000 else 1e-9) * (o.hi - o.lo)
+        np.testing.assert_allclose(got[o.name], want[o.name], rtol=0, atol=tol)
+
+
+@pytest.mark.parametrize("target,text,words", [
+    ("fis", ("input x in [0, 1] { A = points((0, 0), (1, 1)) }\noutput y in [0, 1] "
+     "{ B = triangle(0, 0.5, 1) }\nif x is A then y is B\n"), "no MATLAB membership"),
+    ("fis", ("input x in [0, 1] { A = triangle(0, 0.5, 1) }\noutput y in [0, 1] "
+     "{ B = triangle(0, 0.5, 1) }\nif x is very A then y is B\n"), "without hedges"),
+    ("fcl", ("input x in [0, 1] { A = triangle(0, 0.5, 1) }\noutput y in [0, 1] "
+     "{ B = triangle(0, 0.5, 1) }\nif x is very A then y is B\n"), "hedges have no FCL"),
+    ("fcl", ("input x in [0, 1] { A = triangle(0, 0.5, 1) }\noutput y in [0, 1] default nan "
+     "{ B = triangle(0, 0.5, 1) }\nif x is A then y is B\n"), "default nan"),
+])
+def test_fis_fcl_export_errors_name_the_construct(tmp_path, target, text, words):
+    path = tmp_path / "c.rules"
+    path.write_text(text)
+    run = subprocess.run([sys.executable, "-m", "fbdsl", "export", str(path), "--to", target],
+                         capture_output=True, text=True, check=False)
+    assert run.returncode == 2 and words in run.stderr, run.stderr
+    assert "Traceback" not in run.stderr

@@ -1,4 +1,5 @@
-"""``fbdsl import`` (registered by fbdsl.cli): FLL -> a readable ``.rules`` file."""
+"""``fbdsl import`` and ``fbdsl export`` (registered by fbdsl.cli): FLL, FIS and FCL to a
+readable ``.rules`` file and back."""
 
 from __future__ import annotations
 
@@ -17,7 +18,8 @@ def cmd_import(args: argparse.Namespace) -> int:
     path = args.file
     if not is_interchange(path):
         diags = Diagnostics()
-        diags.error("fbdsl import reads .fll files (fuzzylite)", Span(path, 0, 0))
+        diags.error("fbdsl import reads .fll (fuzzylite), .fis (MATLAB) and .fcl (IEC "
+                    "61131-7) files", Span(path, 0, 0))
         raise FbdslError(diags.errors)
     try:
         text = Path(path).read_text(encoding="utf-8")
@@ -40,20 +42,27 @@ def cmd_import(args: argparse.Namespace) -> int:
     return 0
 
 
-EXPORTERS = ("fll",)
+EXPORTERS = ("fll", "fis", "fcl")
 
 
 def cmd_export(args: argparse.Namespace) -> int:
     from fbdsl.cli import UsageError
     from fbdsl.fsutil import write_atomic
     from fbdsl.lang.frontend import compile_file
-    from fbdsl.lang.interchange import export_fll
+    from fbdsl.lang.interchange import export_fcl, export_fis, export_fll
 
     ctl = compile_file(args.file)
     if args.resolution is not None and not 1 <= args.resolution <= 1_000_000:
         raise UsageError("--resolution must be in [1, 1000000]")
+    if args.resolution is not None and args.to != "fll":
+        raise UsageError("--resolution applies to --to fll only")
     try:
-        text = export_fll.export(ctl, args.resolution or export_fll.DEFAULT_RESOLUTION)
+        if args.to == "fll":
+            text = export_fll.export(ctl, args.resolution or export_fll.DEFAULT_RESOLUTION)
+        elif args.to == "fis":
+            text = export_fis.export(ctl)
+        else:
+            text = export_fcl.export(ctl)
     except export_fll.ExportError as err:
         raise UsageError(f"cannot export {args.file} to {args.to}: {err}") from None
     if not args.output or args.output == "-":
@@ -66,7 +75,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``fbdsl import`` and ``fbdsl export`` to the command line."""
-    e = sub.add_parser("export", help="translate a controller to fuzzylite's .fll")
+    e = sub.add_parser("export", help="translate a controller to .fll, .fis or .fcl")
     e.add_argument("file", metavar="FILE")
     e.add_argument("--to", choices=EXPORTERS, required=True, help="the target format")
     e.add_argument("-o", "--output", metavar="OUT", help="where to write (default: standard "
@@ -74,8 +83,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--resolution", type=int, metavar="N", help="cells for an exact centroid "
                    "(default 1000)")
     e.set_defaults(func=cmd_export)
-    p = sub.add_parser("import", help="translate a fuzzylite .fll engine to .rules")
-    p.add_argument("file", metavar="FILE", help="a .fll file")
+    p = sub.add_parser("import", help="translate a .fll, .fis or .fcl engine to .rules")
+    p.add_argument("file", metavar="FILE", help="a .fll, .fis or .fcl file")
     p.add_argument("-o", "--output", metavar="FILE.rules", help="where to write (default: "
                    "standard output)")
     p.set_defaults(func=cmd_import)

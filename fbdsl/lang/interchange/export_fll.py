@@ -48,7 +48,7 @@ SHAPES = {ir.Shape.TRIANGLE: "Triangle", ir.Shape.TRAPEZOID: "Trapezoid",
 
 
 def num(v: float) -> str:
-    """Exactly the float, in FLL's spelling (nan, inf, -inf)."""
+    """Exactly the float, in FLL's (and FIS's) spelling: nan, inf, -inf."""
     if math.isnan(v):
         return "nan"
     if math.isinf(v):

@@ -152,8 +152,8 @@ class Writer:
     def _header(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
         e = self.e
         source = _comment(os.path.basename(e.source))
-        out = [f"# Imported by `fbdsl import` from {source} ({e.format}), "
-               f"engine '{_comment(e.name)}'."]
+        out = [(f"# Imported by `fbdsl import` from {source} ({e.format}), "
+               f"engine '{_comment(e.name)}'.")]
         if e.description:
             out.append(f"# {_comment(e.description)}")
         out += ["#", *(f"# {line}" for line in e.notes)]

@@ -1,0 +1,133 @@
+"""IR -> IEC 61131-7 FCL (``fbdsl export --to fcl``).
+
+IEC sets are point lists and singletons, so piecewise-linear shapes become points (a
+rectangle's vertical edges as repeated x); gaussian, bell and sigmoid use jFuzzyLogic's
+``gauss``, ``gbell``, ``sigm``.  IEC's COG is the exact integral: fbdsl's exact centroid is
+that, a sampled one is translated with a comment; weighted averages become COGS over
+singletons at the sets' values.  Hedges, activation methods, chained rules, a NaN default,
+weighted sums and linear consequents have no FCL form (an
+:class:`~fbdsl.lang.interchange.export_fll.ExportError`).
+"""
+
+from __future__ import annotations
+
+import re
+
+from fbdsl import ir
+from fbdsl.lang.interchange.export_fll import ExportError, check_exportable, num
+from fbdsl.semantics import setmath
+
+T_NORMS = {ir.AndOp.MIN: "MIN", ir.AndOp.PRODUCT: "PROD",
+           ir.AndOp.BOUNDED_DIFFERENCE: "BDIF"}
+S_NORMS = {ir.OrOp.MAX: "MAX", ir.OrOp.PROBSUM: "ASUM", ir.OrOp.BOUNDED_SUM: "BSUM"}
+IMPLICATIONS = {ir.Implication.MIN: "MIN", ir.Implication.PRODUCT: "PROD"}
+AGGREGATIONS = {ir.Aggregation.MAX: "MAX", ir.Aggregation.PROBSUM: "ASUM",
+                ir.Aggregation.BOUNDED_SUM: "BSUM"}
+METHODS = {ir.Defuzz.CENTROID: "COG", ir.Defuzz.BISECTOR: "COA",
+           ir.Defuzz.MEAN_OF_MAXIMA: "MM", ir.Defuzz.SMALLEST_OF_MAXIMA: "LM",
+           ir.Defuzz.LARGEST_OF_MAXIMA: "RM", ir.Defuzz.WEIGHTED_AVERAGE: "COGS"}
+
+
+def comment(text: str) -> str:
+    """Text safe inside ``(* ... *)``."""
+    return re.sub(r"[\x00-\x1f\x7f]|\*\)|\(\*", " ", text)
+
+
+def _points(fs: ir.FuzzySet) -> str:
+    pts, _, _ = setmath.knots(fs)
+    return " ".join(f"({num(x)}, {num(y)})" for x, y in pts)
+
+
+def _term(fs: ir.FuzzySet, out: ir.Output | None) -> str:
+    p, s = fs.params, fs.shape
+    if out is not None and s in (ir.Shape.SINGLETON, ir.Shape.CONSTANT):
+        return num(p[0])
+    if s in ir.PIECEWISE_LINEAR:
+        return _points(fs)
+    if s is ir.Shape.GAUSSIAN:
+        return f"gauss {num(p[0])} {num(p[1])}"
+    if s is ir.Shape.BELL:
+        return f"gbell {num(p[1])} {num(p[2])} {num(p[0])}"
+    if s is ir.Shape.SIGMOID:
+        return f"sigm {num(p[1])} {num(p[0])}"
+    raise ExportError(f"shape {s.value} of '{fs.name}' has no FCL term")
+
+
+def _antecedent(a: ir.Antecedent) -> str:
+    if isinstance(a, ir.Is):
+        if a.hedges:
+            raise ExportError("hedges have no FCL form (IEC 61131-7 has none)")
+        return f"{a.var} IS {a.set}"
+    if isinstance(a, ir.Not):
+        if isinstance(a.operand, ir.Is) and not a.operand.hedges:
+            return f"{a.operand.var} IS NOT {a.operand.set}"
+        return f"NOT ({_antecedent(a.operand)})"
+    word = " AND " if isinstance(a, ir.And) else " OR "
+    return word.join(_antecedent(o) if isinstance(o, ir.Is | ir.Not)
+                     else f"({_antecedent(o)})" for o in a.operands)
+
+
+def export(ctl: ir.Controller) -> str:
+    """The FCL text of a controller; ExportError for what FCL cannot express."""
+    check_exportable(ctl, "FCL")
+    ops = ctl.operators
+    weighted = ops.defuzz is ir.Defuzz.WEIGHTED_AVERAGE
+    if ops.defuzz not in METHODS:
+        raise ExportError(f"defuzzifier {ops.defuzz.value} has no FCL method")
+    if ops.activation.kind is not ir.Activation.GENERAL:
+        raise ExportError("FCL fires every rule: no activation methods")
+    outputs = {o.name for o in ctl.outputs}
+    if any(t.var in outputs for r in ctl.rules for t in ir.antecedent_leaves(r.antecedent)):
+        raise ExportError("chained rules (rules testing outputs) have no FCL form")
+    for what, table, value in (("conjunction", T_NORMS, ops.and_op),
+                               ("disjunction", S_NORMS, ops.or_op),
+                               ("implication", IMPLICATIONS, ops.implication),
+                               ("aggregation", AGGREGATIONS, ops.aggregation)):
+        if value not in table and not (weighted and what in ("implication", "aggregation")):
+            raise ExportError(f"{what} {value.value} has no FCL operator")
+    notes = []
+    if ops.method is ir.Method.SAMPLED:
+        notes.append(f"fbdsl samples {ops.defuzz.value} at {ops.samples} "
+                     f"{'points' if ops.inclusive else 'cells'}; IEC's {METHODS[ops.defuzz]} "
+                     "is the exact integral.")
+    if any(i.clamp or not i.nan_skip for i in ctl.crisp_inputs):
+        notes.append("Inputs: fbdsl clamps them to their ranges and replaces NaN by their "
+                     "nan value where the file says so (IEC leaves both open).")
+    lines = [f"(* Exported by `fbdsl export` from {comment(ctl.span.file.split('/')[-1])}. *)",
+             *(f"(* {comment(n)} *)" for n in notes), "",
+             f"FUNCTION_BLOCK {ctl.name}", "", "VAR_INPUT",
+             *(f"    {i.name} : REAL;" for i in ctl.crisp_inputs), "END_VAR", "",
+             "VAR_OUTPUT", *(f"    {o.name} : REAL;" for o in ctl.outputs), "END_VAR"]
+    for inp in ctl.crisp_inputs:
+        lines += ["", f"FUZZIFY {inp.name}",
+                  *(f"    TERM {fs.name} := {_term(fs, None)};" for fs in inp.sets),
+                  f"    RANGE := ({num(inp.lo)} .. {num(inp.hi)});", "END_FUZZIFY"]
+    for out in ctl.outputs:
+        if out.default != out.default:
+            raise ExportError(f"output '{out.name}' has default nan: FCL's DEFAULT is a number")
+        if out.clamp:
+            raise ExportError(f"output '{out.name}' is clamped: FCL has no such option")
+        terms = []
+        for fs in out.sets:
+            if weighted and fs.shape not in (ir.Shape.SINGLETON, ir.Shape.CONSTANT):
+                if fs.shape is ir.Shape.LINEAR:
+                    raise ExportError(f"linear consequent '{fs.name}' has no FCL form")
+                value = setmath.centroid(fs, out.lo, out.hi)
+                terms.append(f"    TERM {fs.name} := {num(value)};  (* {fs.shape.value}: its "
+                             "centroid *)")
+            else:
+                terms.append(f"    TERM {fs.name} := {_term(fs, out)};")
+        lines += ["", f"DEFUZZIFY {out.name}", *terms, f"    METHOD : {METHODS[ops.defuzz]};",
+                  f"    DEFAULT := {num(out.default)};",
+                  f"    RANGE := ({num(out.lo)} .. {num(out.hi)});", "END_DEFUZZIFY"]
+    lines += ["", "RULEBLOCK rules", f"    AND : {T_NORMS[ops.and_op]};",
+              f"    OR : {S_NORMS[ops.or_op]};"]
+    if not weighted:
+        lines += [f"    ACT : {IMPLICATIONS[ops.implication]};",
+                  f"    ACCU : {AGGREGATIONS[ops.aggregation]};"]
+    for k, rule in enumerate(ctl.rules, 1):
+        weight = "" if rule.weight == 1.0 else f" WITH {num(rule.weight)}"
+        lines.append(f"    RULE {k} : IF {_antecedent(rule.antecedent)} THEN {rule.output} IS "
+                     f"{rule.set}{weight};")
+    lines += ["END_RULEBLOCK", "", "END_FUNCTION_BLOCK"]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,131 @@
+"""IR -> MATLAB / Octave ``.fis`` (``fbdsl export --to fis``).
+
+MATLAB evaluates a Mamdani output over 101 points including both ends of its range and
+gives an output no rule fires the middle of its range; fbdsl's ``sampled 101 inclusive``
+and a mid-range default say the same, anything else is translated with a ``%`` comment
+saying what differs.  Shapes map to MATLAB's membership functions (shoulders to
+``trapmf`` with infinite feet); a rule must test each input at most once, under one
+``and`` or ``or``, without hedges (MATLAB's rule lines cannot say more): anything else is an
+:class:`~fbdsl.lang.interchange.export_fll.ExportError`.
+"""
+
+from __future__ import annotations
+
+from fbdsl import ir
+from fbdsl.lang.interchange.export_fll import ExportError, check_exportable, comment, num
+from fbdsl.semantics import setmath
+
+T_NORMS = {ir.AndOp.MIN: "min", ir.AndOp.PRODUCT: "prod"}
+S_NORMS = {ir.OrOp.MAX: "max", ir.OrOp.PROBSUM: "probor"}
+IMPLICATIONS = {ir.Implication.MIN: "min", ir.Implication.PRODUCT: "prod"}
+AGGREGATIONS = {ir.Aggregation.MAX: "max", ir.Aggregation.SUM: "sum",
+                ir.Aggregation.PROBSUM: "probor"}
+DEFUZZ = {ir.Defuzz.CENTROID: "centroid", ir.Defuzz.MEAN_OF_MAXIMA: "mom",
+          ir.Defuzz.WEIGHTED_AVERAGE: "wtaver", ir.Defuzz.WEIGHTED_SUM: "wtsum"}
+
+
+def _mf(fs: ir.FuzzySet, out: ir.Output | None, ctl: ir.Controller, weighted: bool) -> str:
+    p, s = fs.params, fs.shape
+    if weighted and out is not None:
+        if s is ir.Shape.LINEAR:
+            coefs = dict(zip(fs.vars, p))
+            values = [coefs.get(i.name, 0.0) for i in ctl.crisp_inputs] + [p[-1]]
+            return f"'{fs.name}':'linear',[{' '.join(num(v) for v in values)}]"
+        return f"'{fs.name}':'constant',[{num(setmath.centroid(fs, out.lo, out.hi))}]"
+    inf = float("inf")
+    table = {
+        ir.Shape.TRIANGLE: ("trimf", lambda: p), ir.Shape.TRAPEZOID: ("trapmf", lambda: p),
+        ir.Shape.LEFT_SHOULDER: ("trapmf", lambda: (-inf, -inf, *p)),
+        ir.Shape.RIGHT_SHOULDER: ("trapmf", lambda: (*p, inf, inf)),
+        ir.Shape.RECTANGLE: ("trapmf", lambda: (p[0], p[0], p[1], p[1])),
+        ir.Shape.GAUSSIAN: ("gaussmf", lambda: (p[1], p[0])),
+        ir.Shape.BELL: ("gbellmf", lambda: (p[1], p[2], p[0])),
+        ir.Shape.SIGMOID: ("sigmf", lambda: (p[1], p[0])),
+        ir.Shape.SIGMOID_PRODUCT: ("psigmf", lambda: (p[1], p[0], p[2], p[3])),
+        ir.Shape.PI_SHAPE: ("pimf", lambda: p), ir.Shape.S_SHAPE: ("smf", lambda: p),
+        ir.Shape.Z_SHAPE: ("zmf", lambda: p),
+        ir.Shape.GAUSSIAN_PRODUCT: ("gauss2mf", lambda: (p[1], p[0], p[3], p[2])),
+    }
+    if s not in table:
+        raise ExportError(f"shape {s.value} of '{fs.name}' has no MATLAB membership function")
+    kind, params = table[s]
+    values = params()
+    return f"'{fs.name}':'{kind}',[{' '.join(num(v) for v in values)}]"
+
+
+def _rule_line(rule: ir.Rule, ctl: ir.Controller) -> str:
+    a = rule.antecedent
+    connection, leaves = 1, [a]
+    if isinstance(a, ir.And | ir.Or):
+        connection, leaves = (1 if isinstance(a, ir.And) else 2), list(a.operands)
+    index: dict[str, int] = {}
+    for leaf in leaves:
+        negate = isinstance(leaf, ir.Not)
+        test = leaf.operand if isinstance(leaf, ir.Not) else leaf
+        if not isinstance(test, ir.Is) or test.hedges:
+            raise ExportError("a MATLAB rule tests each input once, joined by one 'and' or "
+                              f"'or', without hedges: rule at {rule.span} is more")
+        if test.var in index or test.var not in {i.name for i in ctl.crisp_inputs}:
+            raise ExportError(f"rule at {rule.span} tests '{test.var}' twice or tests a "
+                              "derived input or an output (MATLAB rules cannot)")
+        k = 1 + [s.name for s in ctl.input(test.var).sets].index(test.set)
+        index[test.var] = -k if negate else k
+    ins = " ".join(str(index.get(i.name, 0)) for i in ctl.crisp_inputs)
+    outs = " ".join(str(1 + [s.name for s in o.sets].index(rule.set)) if o.name == rule.output
+                    else "0" for o in ctl.outputs)
+    return f"{ins}, {outs} ({num(rule.weight)}) : {connection}"
+
+
+def export(ctl: ir.Controller) -> str:
+    """The FIS text of a controller; ExportError for what FIS cannot express."""
+    check_exportable(ctl, "FIS")
+    ops = ctl.operators
+    weighted = ops.defuzz in ir.WEIGHTED
+    for what, table, value in (("conjunction", T_NORMS, ops.and_op),
+                               ("disjunction", S_NORMS, ops.or_op),
+                               ("implication", IMPLICATIONS, ops.implication),
+                               ("aggregation", AGGREGATIONS, ops.aggregation),
+                               ("defuzzifier", DEFUZZ, ops.defuzz)):
+        if value not in table and not (weighted and what in ("implication", "aggregation")):
+            raise ExportError(f"{what} {value.value} has no MATLAB method")
+    if ops.activation.kind is not ir.Activation.GENERAL:
+        raise ExportError("MATLAB fires every rule: no activation methods")
+    if any(t.var in {o.name for o in ctl.outputs} for r in ctl.rules
+           for t in ir.antecedent_leaves(r.antecedent)):
+        raise ExportError("chained rules (rules testing outputs) have no MATLAB form")
+    notes = []
+    if not weighted and not (ops.method is ir.Method.SAMPLED and ops.inclusive
+                             and ops.samples == 101):
+        samples = f", {ops.samples} samples" if ops.method is ir.Method.SAMPLED else ""
+        notes.append(f"fbdsl's {ops.defuzz.value} ({ops.method.value}{samples}) becomes "
+                     "MATLAB's, over 101 points including both ends.")
+    for out in ctl.outputs:
+        if out.default != (out.lo + out.hi) / 2.0:
+            notes.append(f"output '{out.name}': fbdsl's default {num(out.default)} when no "
+                         "rule fires becomes MATLAB's middle of the range.")
+        if out.clamp:
+            notes.append(f"output '{out.name}' is clamped in fbdsl, not in MATLAB.")
+    for inp in ctl.crisp_inputs:
+        if inp.clamp:
+            notes.append(f"input '{inp.name}' is clamped to its range in fbdsl, not in MATLAB.")
+    notes.append("NaN inputs are fbdsl's to define (MATLAB does not).")
+    lines = [f"% Exported by `fbdsl export` from {comment(ctl.span.file.split('/')[-1])}.",
+             *(f"% {comment(n)}" for n in notes),
+             "[System]", f"Name='{comment(ctl.name)}'",
+             f"Type='{'sugeno' if weighted else 'mamdani'}'", "Version=2.0",
+             f"NumInputs={len(ctl.crisp_inputs)}", f"NumOutputs={len(ctl.outputs)}",
+             f"NumRules={len(ctl.rules)}", f"AndMethod='{T_NORMS[ops.and_op]}'",
+             f"OrMethod='{S_NORMS[ops.or_op]}'",
+             f"ImpMethod='{IMPLICATIONS.get(ops.implication, 'prod')}'",
+             f"AggMethod='{AGGREGATIONS.get(ops.aggregation, 'sum')}'",
+             f"DefuzzMethod='{DEFUZZ[ops.defuzz]}'"]
+    for k, inp in enumerate(ctl.crisp_inputs, 1):
+        lines += ["", f"[Input{k}]", f"Name='{inp.name}'",
+                  f"Range=[{num(inp.lo)} {num(inp.hi)}]", f"NumMFs={len(inp.sets)}"]
+        lines += [f"MF{j}={_mf(fs, None, ctl, False)}" for j, fs in enumerate(inp.sets, 1)]
+    for k, out in enumerate(ctl.outputs, 1):
+        lines += ["", f"[Output{k}]", f"Name='{out.name}'",
+                  f"Range=[{num(out.lo)} {num(out.hi)}]", f"NumMFs={len(out.sets)}"]
+        lines += [f"MF{j}={_mf(fs, out, ctl, weighted)}" for j, fs in enumerate(out.sets, 1)]
+    lines += ["", "[Rules]", *(_rule_line(r, ctl) for r in ctl.rules)]
+    return "\n".join(lines) + "\n"
