@@ -591,12 +591,16 @@ class StepWriter:
         for k, inp in enumerate(ctl.inputs):
             if inp.name not in used:
                 continue
-            local = f"x{k}"
             raw = (f"in->{members_in[inp.name]}" if inp.expr is None else self.expr(inp.expr))
-            doc = inp.name if inp.expr is None else f"{inp.name} = {expr_text(inp.expr)}"
-            self.emit(f"const {self.real} {local} = {self.sanitize(inp, raw)};"
-                      f"  /* {comment_text(doc)} */")
-            self.var[inp.name] = local
+            self.sanitized(f"x{k}", inp, raw)
+
+    def sanitized(self, local: str, inp: ir.Input, raw: str) -> None:
+        """Emit ``const <local> = `` ``raw`` sanitized by ``inp``'s definition (its
+        options included); from now on the IR name of ``inp`` renders as ``local``."""
+        doc = inp.name if inp.expr is None else f"{inp.name} = {expr_text(inp.expr)}"
+        self.emit(f"const {self.real} {local} = {self.sanitize(inp, raw)};"
+                  f"  /* {comment_text(doc)} */")
+        self.var[inp.name] = local
 
     def sanitize(self, inp: ir.Input, raw: str) -> str:
         """The sanitized value (reference.sanitize, with the input's options)."""
