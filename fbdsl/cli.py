@@ -234,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_plot)
 
     for module in ("fbdsl.sim.cli", "fbdsl.tools.bench_cli", "fbdsl.tools.sweep",
-                   "fbdsl.tools.tune_cli", "fbdsl.lsp.cli"):
+                   "fbdsl.tools.tune_cli", "fbdsl.lsp.cli", "fbdsl.lang.interchange.cli"):
         if importlib.util.find_spec(module) is not None:   # optional parts of a build
             importlib.import_module(module).register(sub)
     return p

@@ -196,6 +196,33 @@ HELPERS: dict[str, tuple[str, ...]] = {
     "fb_trapezoid_integrals": (),
     "fb_clipped": ("fb_trapezoid_integrals",),
     "fb_wrap": (),
+    "fb_nan_to": (),
+    "fb_sig": (),
+    "fb_sigmoid_difference": ("fb_sig", "fb_abs"),
+    "fb_sigmoid_product": (),
+    "fb_bell": ("fb_abs",),
+    "fb_cosine": (),
+    "fb_concave": (),
+    "fb_s_shape": (),
+    "fb_z_shape": (),
+    "fb_spike": ("fb_abs",),
+    "fb_root_arc": (),
+    "fb_arc": ("fb_root_arc",),
+    "fb_semi_ellipse": ("fb_root_arc",),
+    "fb_gaussian_product": ("fb_gaussian",),
+    "fb_extremely": (),
+    "fb_seldom": (),
+    "fb_t_bounded_difference": ("fb_max",),
+    "fb_t_drastic": ("fb_min", "fb_max"),
+    "fb_t_einstein": (),
+    "fb_t_hamacher": (),
+    "fb_t_nilpotent": ("fb_min",),
+    "fb_s_drastic": ("fb_min", "fb_max"),
+    "fb_s_einstein": (),
+    "fb_s_hamacher": (),
+    "fb_s_nilpotent": ("fb_max",),
+    "fb_s_normalized_sum": ("fb_max",),
+    "fb_activate_rank": (),
 }
 
 
@@ -223,7 +250,50 @@ SHAPE_C: dict[ir.Shape, Form] = {
     ir.Shape.GAUSSIAN: Form("fb_gaussian", ("fb_gaussian",), math_h=True),
     ir.Shape.SINGLETON: Form("fb_singleton", ("fb_singleton",)),
     ir.Shape.POINTS: Form("fb_points", ("fb_points",)),
+    **{shape: Form(helper, (helper,), math_h=math_h) for shape, helper, math_h in (
+        (ir.Shape.BELL, "fb_bell", True), (ir.Shape.COSINE, "fb_cosine", True),
+        (ir.Shape.CONCAVE, "fb_concave", False),
+        (ir.Shape.PI_SHAPE, "fb_s_shape", False),   # times fb_z_shape: see membership
+        (ir.Shape.SIGMOID, "fb_sig", True),
+        (ir.Shape.SIGMOID_DIFFERENCE, "fb_sigmoid_difference", True),
+        (ir.Shape.SIGMOID_PRODUCT, "fb_sigmoid_product", True),
+        (ir.Shape.SPIKE, "fb_spike", True), (ir.Shape.S_SHAPE, "fb_s_shape", False),
+        (ir.Shape.Z_SHAPE, "fb_z_shape", False), (ir.Shape.ARC, "fb_arc", True),
+        (ir.Shape.SEMI_ELLIPSE, "fb_semi_ellipse", True),
+        (ir.Shape.GAUSSIAN_PRODUCT, "fb_gaussian_product", True))},
 }
+
+
+def shape_args(shape: ir.Shape, p: tuple[float, ...]) -> tuple[float | int, ...]:
+    """The helper's arguments after ``x``: the parameters, with what the reference computes
+    from them alone folded (the same operations, so the same doubles)."""
+    if shape is ir.Shape.BELL:
+        return (p[0], p[1], 2.0 * p[2])
+    if shape is ir.Shape.COSINE:
+        c, w = p
+        return (c, w, c - 0.5 * w, c + 0.5 * w, 2.0 * math.pi)
+    if shape is ir.Shape.CONCAVE:
+        i, e = p
+        return (e, e - i, 2.0 * e - i, 1) if i < e else (e, i - e, i - 2.0 * e, 0)
+    if shape in (ir.Shape.S_SHAPE, ir.Shape.Z_SHAPE):
+        s, e = p
+        return (s, e, e - s, 0.5 * (s + e))
+    if shape is ir.Shape.SIGMOID:
+        return (p[0], -p[1])
+    if shape in (ir.Shape.SIGMOID_DIFFERENCE, ir.Shape.SIGMOID_PRODUCT):
+        return (p[0], -p[1], -p[2], p[3])
+    if shape is ir.Shape.SPIKE:
+        return (p[0], 10.0 / p[1])
+    if shape is ir.Shape.ARC:
+        s, e = p
+        r = e - s
+        return (e, min(s, e), max(s, e), r * r, abs(r), 1 if s < e else 0)
+    if shape is ir.Shape.SEMI_ELLIPSE:
+        lo, hi = min(p), max(p)
+        r = (hi - lo) / 2.0
+        return (lo + r, lo, hi, r * r, r)
+    return p
+
 
 #: Binary C operators (the reference's IEEE division is C's ``/``).
 BINOP_C: dict[str, Form] = {op: Form(f"({{0}} {op} {{1}})") for op in "+-*/"}
@@ -248,35 +318,51 @@ FUNCTION_C: dict[str, Form] = {
 HEDGE_C: dict[ir.Hedge, Form] = {
     ir.Hedge.VERY: Form("({0} * {0})"),
     ir.Hedge.SOMEWHAT: Form("{sqrt}({0})", math_h=True),
+    ir.Hedge.EXTREMELY: Form("fb_extremely({0})", ("fb_extremely",)),
+    ir.Hedge.SELDOM: Form("fb_seldom({0})", ("fb_seldom",), math_h=True),
 }
 
 #: ``not`` over the operand's degree (``{one}`` is 1 in the real type).
 NOT_C = Form("({one} - {0})")
 
+#: The t-norms and s-norms beyond the four classic ones, by value name (reference T_NORMS
+#: and S_NORMS): a helper call over the two operands.
+T_NORM_C: dict[str, Form] = {
+    name: Form(f"fb_t_{name}({{0}}, {{1}})", (f"fb_t_{name}",))
+    for name in ("bounded_difference", "drastic", "einstein", "hamacher", "nilpotent")}
+S_NORM_C: dict[str, Form] = {
+    "bounded_sum": Form("fb_bounded_sum({0}, {1})", ("fb_bounded_sum",)),
+    **{name: Form(f"fb_s_{name}({{0}}, {{1}})", (f"fb_s_{name}",))
+       for name in ("drastic", "einstein", "hamacher", "nilpotent", "normalized_sum")}}
+
 #: Fold operators over the accumulated and the next operand.
 AND_C: dict[ir.AndOp, Form] = {
     ir.AndOp.MIN: Form("fb_min({0}, {1})", ("fb_min",)),
     ir.AndOp.PRODUCT: Form("({0} * {1})"),
+    **{m: T_NORM_C[m.value] for m in ir.AndOp if m.value in T_NORM_C},
 }
 OR_C: dict[ir.OrOp, Form] = {
     ir.OrOp.MAX: Form("fb_max({0}, {1})", ("fb_max",)),
     ir.OrOp.PROBSUM: Form("fb_probsum({0}, {1})", ("fb_probsum",)),
+    **{m: S_NORM_C[m.value] for m in ir.OrOp if m.value in S_NORM_C},
 }
 IMPLICATION_C: dict[ir.Implication, Form] = {
     ir.Implication.MIN: Form("fb_min({0}, {1})", ("fb_min",)),
     ir.Implication.PRODUCT: Form("{0} * {1}"),
+    **{m: T_NORM_C[m.value] for m in ir.Implication if m.value in T_NORM_C},
 }
 AGGREGATION_C: dict[ir.Aggregation, Form] = {
     ir.Aggregation.SUM: Form("{0} + {1}"),
     ir.Aggregation.MAX: Form("fb_max({0}, {1})", ("fb_max",)),
     ir.Aggregation.BOUNDED_SUM: Form("fb_bounded_sum({0}, {1})", ("fb_bounded_sum",)),
     ir.Aggregation.PROBSUM: Form("fb_probsum({0}, {1})", ("fb_probsum",)),
+    **{m: S_NORM_C[m.value] for m in ir.Aggregation if m.value in S_NORM_C},
 }
 
 #: <math.h> function names per real type.
 MATH_C: dict[str, dict[str, str]] = {
-    "double": {"sqrt": "sqrt", "exp": "exp", "cos": "cos", "sin": "sin"},
-    "float": {"sqrt": "sqrtf", "exp": "expf", "cos": "cosf", "sin": "sinf"},
+    "double": {"sqrt": "sqrt", "exp": "exp", "cos": "cos", "sin": "sin", "pow": "pow"},
+    "float": {"sqrt": "sqrtf", "exp": "expf", "cos": "cosf", "sin": "sinf", "pow": "powf"},
 }
 
 #: Expressions nested deeper than this are split: the inner part goes to a local first
@@ -427,6 +513,12 @@ class StepWriter:
     def membership(self, fs: ir.FuzzySet, x: str, table_id: str) -> str:
         """The membership call of set ``fs`` at ``x`` (a points set's knots as a table)."""
         helper = self.fill(lookup(SHAPE_C, fs.shape, "shape"))
+        if fs.shape is ir.Shape.PI_SHAPE:
+            self.use("fb_z_shape")
+            a, b, c, d = fs.params
+            left = ", ".join(self.lit(v) for v in shape_args(ir.Shape.S_SHAPE, (a, b)))
+            right = ", ".join(self.lit(v) for v in shape_args(ir.Shape.Z_SHAPE, (c, d)))
+            return f"(fb_s_shape({x}, {left}) * fb_z_shape({x}, {right}))"
         if fs.shape is ir.Shape.POINTS:
             knots = [(fs.params[i], fs.params[i + 1]) for i in range(0, len(fs.params), 2)]
             name = f"fb_{self.tag}knots_{table_id}"
@@ -434,7 +526,12 @@ class StepWriter:
             self.tables.setdefault(
                 name, f"static const {self.real} {name}[{len(knots)}][2] = {{{rows}}};")
             return f"{helper}({x}, {name}, {len(knots)})"
-        return f"{helper}({x}, {', '.join(self.lit(p) for p in fs.params)})"
+        args = shape_args(fs.shape, fs.params)
+        return f"{helper}({x}, {', '.join(self._arg(p) for p in args)})"
+
+    def _arg(self, p: float | int) -> str:
+        """A helper argument: an int flag verbatim, a real as an exact literal."""
+        return str(p) if isinstance(p, int) else self.lit(p)
 
     # -------------------------------------------------------------- antecedents
     def antecedent(self, a: ir.Antecedent, mu: dict[tuple[str, str], str]) -> str:
@@ -491,7 +588,6 @@ class StepWriter:
         """Emit ``const x<k>`` for the inputs in ``used`` (crisp ones read from ``in->``)."""
         ctl = self.ctl
         self.emit("/* Inputs, sanitized: NaN -> nan value, then clamped to the universe. */")
-        self.use("fb_sanitize")
         for k, inp in enumerate(ctl.inputs):
             if inp.name not in used:
                 continue
@@ -499,14 +595,26 @@ class StepWriter:
             self.sanitized(f"x{k}", inp, raw)
 
     def sanitized(self, local: str, inp: ir.Input, raw: str) -> None:
-        """Emit ``const <local> = `` ``raw`` sanitized by ``inp``'s definition; from now
-        on the IR name of ``inp`` renders as ``local``."""
-        self.use("fb_sanitize")
+        """Emit ``const <local> = `` ``raw`` sanitized by ``inp``'s definition (its
+        options included); from now on the IR name of ``inp`` renders as ``local``."""
         doc = inp.name if inp.expr is None else f"{inp.name} = {expr_text(inp.expr)}"
-        self.emit(f"const {self.real} {local} = fb_sanitize({raw}, "
-                  f"{self.lit(inp.nan_value)}, {self.lit(inp.lo)}, {self.lit(inp.hi)});"
+        self.emit(f"const {self.real} {local} = {self.sanitize(inp, raw)};"
                   f"  /* {comment_text(doc)} */")
         self.var[inp.name] = local
+
+    def sanitize(self, inp: ir.Input, raw: str) -> str:
+        """The sanitized value (reference.sanitize, with the input's options)."""
+        lo, hi, nv = self.lit(inp.lo), self.lit(inp.hi), self.lit(inp.nan_value)
+        if inp.nan_skip and inp.clamp:
+            self.use("fb_clamp")
+            return f"fb_clamp({raw}, {lo}, {hi})"      # NaN passes the clamp
+        if inp.nan_skip:
+            return raw
+        if not inp.clamp:
+            self.use("fb_nan_to")
+            return f"fb_nan_to({raw}, {nv})"
+        self.use("fb_sanitize")
+        return f"fb_sanitize({raw}, {nv}, {lo}, {hi})"
 
     def memberships(self, wanted: set[tuple[str, str]] | None = None
                     ) -> dict[tuple[str, str], str]:
@@ -531,18 +639,80 @@ class StepWriter:
         return mu
 
     def firing(self, mu: dict[tuple[str, str], str]) -> list[str]:
-        """Emit ``const f<r>``, each rule's firing degree; their names."""
-        if self.ctl.rules:
+        """Emit ``const f<r>``, each rule's firing degree (then the activation method);
+        the names of the degrees."""
+        ctl = self.ctl
+        if ctl.rules:
             self.emit()
             self.emit("/* Firing degree of each rule: weight * antecedent degree. */")
+        outputs = {o.name: j for j, o in enumerate(ctl.outputs)}
+        chained = sorted({(a.var, a.set) for r in ctl.rules
+                          for a in ir.antecedent_leaves(r.antecedent)
+                          if a.var in outputs}, key=lambda k: (outputs[k[0]], k[1]))
+        ops = ctl.operators
+        chain_op = ir.Aggregation.SUM if ops.defuzz in ir.WEIGHTED else ops.aggregation
+        chain_form = lookup(AGGREGATION_C, chain_op, "aggregation")
+        mu = dict(mu)
+        for var, set_name in chained:      # activations of output sets rules test
+            out = ctl.outputs[outputs[var]]
+            local = f"act{outputs[var]}_{out.sets.index(set_of(out, set_name))}"
+            self.emit(f"{self.real} {local} = {self.zero()};"
+                      f"  /* activation of {comment_text(var)} is {comment_text(set_name)} */")
+            mu[var, set_name] = local
         names = []
-        for r, rule in enumerate(self.ctl.rules):
+        for r, rule in enumerate(ctl.rules):
             degree = self.antecedent(rule.antecedent, mu)
             value = degree if rule.weight == 1.0 else f"{self.lit(rule.weight)} * {degree}"
+            skip = [self.var[v] for v in ir.tested_inputs(rule.antecedent)
+                    if v not in outputs and ctl.input(v).nan_skip]
+            if skip:      # a rule testing a NaN input does not fire (nan skip)
+                test = " || ".join(f"{x} != {x}" for x in skip)
+                value = f"({test}) ? {self.zero()} : {value}"
             self.emit(f"const {self.real} f{r} = {value};"
                       f"  /* {comment_text(rule_text(rule))} */")
             names.append(f"f{r}")
-        return names
+            if (rule.output, rule.set) in mu and rule.output in outputs:
+                act = mu[rule.output, rule.set]
+                self.emit(f"{act} = {self.fill(chain_form, act, f'f{r}')};")
+        return self.activate(names)
+
+    def activate(self, names: list[str]) -> list[str]:
+        """The activation method (reference.activate): unfired rules get degree 0."""
+        method = self.ctl.operators.activation
+        kind, R, z = method.kind, self.real, self.zero()
+        if kind is ir.Activation.GENERAL or not names:
+            return names
+        self.emit(f"/* Activation {kind.value}. */")
+        n = len(names)
+        self.emit(f"{R} fa_d[{n}];")
+        for k, f in enumerate(names):
+            self.emit(f"fa_d[{k}] = {f};")
+        if kind is ir.Activation.THRESHOLD:
+            op = lookup({c: c for c in ("<", "<=", ">", ">=")}, method.compare, "comparison")
+            for k in range(n):
+                self.emit(f"if (!(fa_d[{k}] {op} {self.lit(method.threshold)})) "
+                          f"{{ fa_d[{k}] = {z}; }}")
+        elif kind is ir.Activation.PROPORTIONAL:
+            self.emit(f"{R} fa_total = {z};")
+            for k in range(n):
+                self.emit(f"if (fa_d[{k}] > {z}) {{ fa_total += fa_d[{k}]; }}")
+            for k in range(n):
+                self.emit(f"fa_d[{k}] = fa_d[{k}] > {z} ? fa_d[{k}] / fa_total : {z};")
+        elif kind in (ir.Activation.FIRST, ir.Activation.LAST):
+            self.emit("int fa_fired = 0;")
+            order = range(n) if kind is ir.Activation.FIRST else range(n - 1, -1, -1)
+            for k in order:
+                self.emit(f"if (fa_d[{k}] > {z} && fa_d[{k}] >= {self.lit(method.threshold)} "
+                          f"&& fa_fired < {method.rules}) {{ fa_fired += 1; }} "
+                          f"else {{ fa_d[{k}] = {z}; }}")
+        elif kind in (ir.Activation.HIGHEST, ir.Activation.LOWEST):
+            self.use("fb_activate_rank")
+            self.emit(f"int fa_keep[{n}];")
+            highest = 1 if kind is ir.Activation.HIGHEST else 0
+            self.emit(f"fb_activate_rank(fa_d, fa_keep, {n}, {method.rules}, {highest});")
+        else:
+            raise unsupported(method)
+        return [f"fa_d[{k}]" for k in range(n)]
 
     # -------------------------------------------------------------- defuzzification
     def output_block(self, j: int, out: ir.Output, firing: list[str]) -> None:
@@ -561,6 +731,10 @@ class StepWriter:
         self.emit("{")
         with self.indented():
             render(self, f"o{j}", out, fired)
+            if out.clamp:
+                self.use("fb_clamp")
+                self.emit(f"o{j} = fb_clamp(o{j}, {self.lit(out.lo)}, {self.lit(out.hi)});  "
+                          "/* clamped */")
         self.emit("}")
 
     def zero(self) -> str:
@@ -614,17 +788,39 @@ class StepWriter:
                                  f"[{len(pieces)}][4] = {{\n    {rows}\n}};")
         return name
 
-    def weighted_average(self, target: str, out: ir.Output,
-                         fired: list[tuple[str, ir.FuzzySet]]) -> None:
-        """The firing-weighted average of the consequent sets' centroids."""
+    def _weighted(self, out: ir.Output, fired: list[tuple[str, ir.FuzzySet]]) -> bool:
+        """num, den of a weighted defuzzifier; whether a linear consequent may make it NaN.
+        An unfired rule (f == 0) adds nothing (reference._weighted_sums)."""
         R, z = self.real, self.zero()
         self.emit(f"{R} num = {z};")
         self.emit(f"{R} den = {z};")
+        linear = False
         for f, fs in fired:
-            p = setmath.centroid(fs, out.lo, out.hi)
-            self.emit(f"num += {f} * {self.lit(p)};  /* {comment_text(fs.name)} */")
+            if fs.shape is ir.Shape.LINEAR:
+                linear = True
+                value = self.lit(fs.params[-1])
+                for c, v in zip(fs.params, fs.vars):
+                    value = f"({value} + {self.lit(c)} * {self.var[v]})"
+                self.emit(f"if ({f} != {z}) {{ num += {f} * {value}; }}"
+                          f"  /* {comment_text(fs.name)} */")
+            else:
+                p = setmath.centroid(fs, out.lo, out.hi)
+                self.emit(f"num += {f} * {self.lit(p)};  /* {comment_text(fs.name)} */")
             self.emit(f"den += {f};")
+        return linear
+
+    def weighted_average(self, target: str, out: ir.Output,
+                         fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        linear = self._weighted(out, fired)
         self.ratio(target, "num", "den", out)
+        if linear:
+            self.emit(f"if ({target} != {target}) {{ {target} = {self.lit(out.default)}; }}")
+
+    def weighted_sum(self, target: str, out: ir.Output,
+                     fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        self._weighted(out, fired)
+        self.emit(f"{target} = den != {self.zero()} ? num : {self.lit(out.default)};")
+        self.emit(f"if ({target} != {target}) {{ {target} = {self.lit(out.default)}; }}")
 
     def sample_loop(self, out: ir.Output, fired: list[tuple[str, ir.FuzzySet]],
                     body: Iterable[str]) -> None:
@@ -635,7 +831,11 @@ class StepWriter:
         agg = lookup(AGGREGATION_C, ops.aggregation, "aggregation")
         self.emit(f"for (k = 0; k < {ops.samples}L; ++k) {{")
         with self.indented():
-            self.emit(f"const {R} x = {self.lit(out.lo)} + (({R})k + {self.lit(0.5)}) * dx;")
+            if ops.inclusive:
+                self.emit(f"const {R} x = {self.lit(out.lo)} + ({R})k * dx;")
+            else:
+                self.emit(f"const {R} x = {self.lit(out.lo)} + (({R})k + {self.lit(0.5)}) "
+                          "* dx;")
             self.emit(f"{R} agg = {self.zero()};")
             oi = self.ctl.outputs.index(out)
             for f, fs in fired:
@@ -651,8 +851,9 @@ class StepWriter:
         n = self.ctl.operators.samples
         if n < 1:
             raise unsupported(f"sampled defuzzification with {n} samples")
+        cells = n - 1 if self.ctl.operators.inclusive else n
         self.emit(f"const {R} dx = ({self.lit(out.hi)} - {self.lit(out.lo)}) / "
-                  f"{self.lit(float(n))};")
+                  f"{self.lit(float(cells))};")
         self.emit("long k;")
 
     def centroid_sampled(self, target: str, out: ir.Output,
@@ -711,6 +912,58 @@ class StepWriter:
         self.emit(f"{target} = top != {z} ? sum / ({R})count : {self.lit(out.default)};")
 
 
+    def bisector_nearest(self, target: str, out: ir.Output,
+                         fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        R, z = self.real, self.zero()
+        self.use("fb_abs")
+        self.sampled_header(out)
+        self.emit(f"{R} total = {z};")
+        self.emit(f"{R} c = {z};")
+        self.emit(f"{R} best = {z};")
+        self.emit(f"{R} sum = {z};")
+        self.emit("long count = 0;")
+        self.sample_loop(out, fired, ["total += agg;"])
+        self.emit(f"{target} = {self.lit(out.default)};")
+        self.emit(f"if (total != {z}) {{")
+        with self.indented():
+            self.sample_loop(out, fired, [
+                "c += agg;",
+                "{",
+                f"    const {R} d = fb_abs(c / total - {self.lit(0.5)});",
+                "    if (k == 0 || d < best) {",
+                "        best = d;",
+                "        sum = x;",
+                "        count = 1;",
+                "    } else if (d == best) {",
+                "        sum += x;",
+                "        count += 1;",
+                "    }",
+                "}",
+            ])
+            self.emit(f"{target} = sum / ({R})count;")
+        self.emit("}")
+
+    def _extreme_of_maxima(self, target: str, out: ir.Output,
+                           fired: list[tuple[str, ir.FuzzySet]], last: bool) -> None:
+        R, z = self.real, self.zero()
+        self.sampled_header(out)
+        self.emit(f"{R} top = {z};")
+        self.emit(f"{R} at = {z};")
+        body = ["if (k == 0 || agg > top) {", "    top = agg;", "    at = x;", "}"]
+        if last:
+            body += ["else if (agg == top) {", "    at = x;", "}"]
+        self.sample_loop(out, fired, body)
+        self.emit(f"{target} = top != {z} ? at : {self.lit(out.default)};")
+
+    def smallest_of_maxima(self, target: str, out: ir.Output,
+                           fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        self._extreme_of_maxima(target, out, fired, last=False)
+
+    def largest_of_maxima(self, target: str, out: ir.Output,
+                          fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        self._extreme_of_maxima(target, out, fired, last=True)
+
+
 #: (defuzzifier, method) -> renderer of the output block.
 DEFUZZ_C: dict[tuple[ir.Defuzz, ir.Method],
                Callable[[StepWriter, str, ir.Output, list[tuple[str, ir.FuzzySet]]], None]] = {
@@ -719,6 +972,10 @@ DEFUZZ_C: dict[tuple[ir.Defuzz, ir.Method],
     (ir.Defuzz.BISECTOR, ir.Method.SAMPLED): StepWriter.bisector,
     (ir.Defuzz.MEAN_OF_MAXIMA, ir.Method.SAMPLED): StepWriter.mean_of_maxima,
     (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.DIRECT): StepWriter.weighted_average,
+    (ir.Defuzz.WEIGHTED_SUM, ir.Method.DIRECT): StepWriter.weighted_sum,
+    (ir.Defuzz.BISECTOR_NEAREST, ir.Method.SAMPLED): StepWriter.bisector_nearest,
+    (ir.Defuzz.SMALLEST_OF_MAXIMA, ir.Method.SAMPLED): StepWriter.smallest_of_maxima,
+    (ir.Defuzz.LARGEST_OF_MAXIMA, ir.Method.SAMPLED): StepWriter.largest_of_maxima,
 }
 
 
@@ -788,7 +1045,7 @@ def helper_literals(real: str) -> dict[str, str]:
     lit = {"z": 0.0, "one": 1.0, "two": 2.0, "six": 6.0, "h": 0.5, "half_turn": 180.0,
            "turn": 360.0}
     out = {k: c_literal(v, real) for k, v in lit.items()}
-    out["exp"] = MATH_C[real]["exp"]
+    out.update({name: MATH_C[real][name] for name in ("exp", "sqrt", "pow", "cos")})
     return out
 
 
