@@ -1,0 +1,82 @@
+"""The interchange constructs (issue 15) in the NumPy and C backends equal the reference.
+
+Random files from ``rulegen.random_rules(seed, extended=True)`` use every smooth shape,
+t-/s-norm, hedge, new defuzzifier, Takagi-Sugeno consequent and per-variable option; rows
+from ``rulegen.input_batches`` mix NaN, ±inf, out-of-range values and set edges.  Same
+tolerance as tests/test_equivalence.py (1e-9 of the universe width, NaN matching NaN).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fbdsl.backends import evaluator
+from fbdsl.lang.frontend import compile_text
+from fbdsl.semantics.reference import ReferenceEvaluator
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from rulegen import input_batches, random_rules
+from test_equivalence import assert_equivalent
+
+#: Random files per backend (the C backend compiles each one).
+EXAMPLES = {"numpy": 150, "c": 40}
+
+
+@pytest.mark.parametrize("backend", list(EXAMPLES))
+def test_backend_equals_reference_on_interchange_constructs(backend):
+    @settings(max_examples=EXAMPLES[backend], deadline=None,
+              suppress_health_check=list(HealthCheck))
+    @given(st.integers(0, 10**9), st.data())
+    def check(seed, data):
+        text = random_rules(seed, extended=True)
+        ctl = compile_text(text, f"<extended {seed}>")
+        batch = data.draw(input_batches(ctl, 30))
+        want = ReferenceEvaluator(ctl).evaluate(batch)
+        got = evaluator(ctl, backend).evaluate(batch)
+        assert_equivalent(ctl, want, got, batch, f"seed {seed}:\n{text}")
+    check()
+
+
+def test_extended_files_cover_every_new_construct():
+    """Across 200 seeds the generator writes every new word at least once."""
+    texts = "\n".join(random_rules(s, extended=True) for s in range(200))
+    for word in ("bell(", "cosine(", "concave(", "pi_shape(", "sigmoid(",
+                 "sigmoid_difference(", "sigmoid_product(", "spike(", "s_shape(", "z_shape(",
+                 "arc(", "semi_ellipse(", "gaussian_product(", "constant(", "linear(",
+                 "extremely", "seldom", "einstein", "hamacher", "drastic", "nilpotent",
+                 "bounded_difference", "normalized_sum", "weighted_sum", "bisector_nearest",
+                 "smallest_of_maxima", "largest_of_maxima", "nan skip", "unclamped",
+                 "clamped", "default nan", " and y0 is",
+                 "activation proportional", "activation highest", "activation lowest",
+                 "activation first", "activation last", "activation threshold", " inclusive"):
+        assert word in texts, word
+    assert np.isfinite(len(texts))
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_generated_c_of_interchange_constructs_builds_with_every_warning(tmp_path, real):
+    """Every construct's C, for both real types, under the issue's warning set."""
+    import shutil
+    import subprocess
+
+    from fbdsl.backends.c import controller as c_controller
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:   # pragma: no cover - the CI image has gcc
+        pytest.fail("no C compiler")
+    warnings = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow",
+                "-Wconversion", "-Wdouble-promotion"]
+    for seed in range(12):
+        ctl = compile_text(random_rules(seed, extended=True), f"x{seed}.rules")
+        for name, text in c_controller.generate(ctl, real).items():
+            (tmp_path / name).write_text(text)
+        source = tmp_path / f"{c_controller.prefix_of(ctl)}.c"
+        run = subprocess.run([cc, *warnings, "-c", str(source), "-o", str(tmp_path / "o.o")],
+                             capture_output=True, text=True, check=False)
+        assert run.returncode == 0, (seed, run.stderr[:2000])
