@@ -125,15 +125,18 @@ class Generator:
         return self.tables[key][0]
 
     def emit(self, line: str = "", depth: int = 1) -> None:
+        """Append one line of the step body at ``depth`` levels of indentation."""
         self.lines.append("    " * depth + line if line else "")
 
     def use(self, helper: str) -> None:
+        """Mark a run-time helper (and the helpers it calls) as needed."""
         if helper not in self.helpers:
             self.helpers.add(helper)
             for dep in FX_HELPERS[helper]:
                 self.use(dep)
 
     def temp(self, text: str, v: fr.Fixed, doc: str) -> str:
+        """Bind ``text`` (an int32 in ``v``'s format) to a new local; its name."""
         name = f"t{self.temps}"
         self.temps += 1
         self.emit(f"const int32_t {name} = {text};  /* Q{v.frac}: {comment_text(doc)} */")
@@ -249,6 +252,7 @@ class Generator:
         return f"{jumps}fx_member({x}, {name}, {len(rows)})"
 
     def memberships(self) -> dict[tuple[str, str], str]:
+        """``const m<k>_<s>``: the Q30 memberships the rules use; (input, set) -> local."""
         mu: dict[tuple[str, str], str] = {}
         if self.p.memberships:
             self.emit()
@@ -268,6 +272,7 @@ class Generator:
 
     # -------------------------------------------------------------- antecedents
     def antecedent(self, a: ir.Antecedent, mu: Mapping[tuple[str, str], str]) -> str:
+        """The Q30 degree of an antecedent as a C expression over the memberships."""
         if isinstance(a, ir.Is):
             value = mu[a.var, a.set]
             for hedge in reversed(a.hedges):
@@ -289,6 +294,7 @@ class Generator:
         raise unsupported(a)
 
     def firing(self, mu: Mapping[tuple[str, str], str]) -> list[str]:
+        """``f[r]``: every rule's firing degree (weight times antecedent), Q30."""
         if self.ctl.rules:
             self.emit()
             self.emit("/* Firing degree of each rule (Q30): weight * antecedent degree. */")
@@ -305,6 +311,7 @@ class Generator:
 
     # -------------------------------------------------------------- outputs
     def output(self, j: int, out: ir.Output, firing: list[str]) -> None:
+        """``const o<j>``: one output by its centroid (or its default without rules)."""
         self.emit()
         r = self.p.outputs.get(out.name)
         if r is None:
@@ -329,6 +336,7 @@ class Generator:
         names = list(ctl.result_names)
 
         def to(name: str) -> str:
+            """Where result ``name`` is written."""
             return sink.format(member=members_out[name], index=names.index(name))
 
         self.inputs(members_in)

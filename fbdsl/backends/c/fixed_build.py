@@ -168,6 +168,7 @@ class CFixedMachine:
                 for name, o in zip(ir.Machine.RESULTS, outs)}
 
     def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
+        """A switching controller has state: use :meth:`new_state` and :meth:`step`."""
         raise TypeError(f"controller '{self.controller.name}' has modes (state): use "
                         "new_state() and step()")
 

@@ -122,6 +122,7 @@ def plan(ctl: ir.Controller) -> MachinePlan:
     by_name = {md.name: md for md in m.modes}
 
     def leaf(node: object) -> fr.Fixed:
+        """The format of a condition's ScopedVar or Degree leaf."""
         if isinstance(node, ir.ScopedVar):
             if node.scope is None:
                 return env[node.name]
@@ -198,6 +199,7 @@ class _MachineGen:
         self.gen.leaf = self.leaf
 
     def s(self, name: str) -> str:
+        """The C lvalue of a state variable."""
         return f"s->{self.state[name]}"
 
     def _sub(self, mid: int) -> Generator:
@@ -206,6 +208,7 @@ class _MachineGen:
         return Generator(self.mp.modes[mid], self.tables, self.helpers)
 
     def run_function(self, md: ir.Mode) -> None:
+        """``fx_run_<id>``: mode ``md``'s controller step into ``r[]``."""
         sub = md.controller
         assert sub is not None
         g = self._sub(md.id)
@@ -222,6 +225,7 @@ class _MachineGen:
         return {i.name: self.members_in[i.name] for i in sub.crisp_inputs}
 
     def read_function(self, md: ir.Mode, names: list[str]) -> None:
+        """``fx_read_<id>``: the sanitized inputs of mode ``md`` its conditions read."""
         sub = md.controller
         assert sub is not None
         g = self._sub(md.id)
@@ -236,6 +240,7 @@ class _MachineGen:
 
     # -------------------------------------------------------------- conditions
     def leaf(self, node: object) -> str:
+        """The C text of a ScopedVar or Degree leaf of a condition."""
         by_name = {md.name: md for md in self.m.modes}
         if isinstance(node, ir.ScopedVar):
             if node.scope is None:
@@ -255,6 +260,7 @@ class _MachineGen:
         return g.antecedent(node.antecedent, mu)
 
     def condition(self, c: ir.Condition) -> str:
+        """A transition condition as a C truth value (operands aligned in 64 bits)."""
         if isinstance(c, ir.Compare):
             a, b = self.mp.own.exprs.value(c.left), self.mp.own.exprs.value(c.right)
             x, y = self.gen.expr(c.left), self.gen.expr(c.right)
@@ -266,6 +272,7 @@ class _MachineGen:
 
     # -------------------------------------------------------------- the step
     def body(self) -> list[str]:
+        """The machine's step: own inputs, transitions of the current mode, driving."""
         g, m, mp = self.gen, self.m, self.mp
         own = {"dt"} | {n.name for t in m.transitions for n in ir.condition_nodes(t.condition)
                         if isinstance(n, ir.ScopedVar) and n.scope is None}
@@ -362,6 +369,7 @@ class _MachineGen:
         ts = lit(fr.quantize(tg.turn_speed, V))
 
         def turn(err: str, depth: int) -> None:
+            """turn(e): wheels at -w, w with w = +-turn_speed by the sign of e."""
             g.emit(f"v_left = {err} > 0 ? (-{ts}) : {ts};", depth)
             g.emit("v_right = -v_left;", depth)
 

@@ -87,9 +87,11 @@ class Fixed:
 
     @property
     def ulp(self) -> float:
+        """The value of one unit of the format."""
         return 2.0 ** -self.frac
 
     def doc(self) -> str:
+        """The format as text, for comments and explain."""
         return (f"Q{self.frac}: x = X / 2^{self.frac}, range [{self.lo:.6g}, {self.hi:.6g}], "
                 f"error <= {self.err:.3g}")
 
@@ -256,6 +258,7 @@ class Piece:
 
     @property
     def constant(self) -> bool:
+        """Whether the piece is flat (``y0`` everywhere)."""
         return self.k == 0
 
 
