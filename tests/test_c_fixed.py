@@ -329,3 +329,71 @@ def test_harness_runs_like_the_c_backend(name: str, scenario: str) -> None:
         assert fx.metrics[key] == c.metrics[key], key
     a, b = c.trajectory[-1], fx.trajectory[-1]
     assert np.hypot(a["x"] - b["x"], a["y"] - b["y"]) < 5.0
+
+
+def partition_rules(seed: int) -> str:
+    """A random controller whose bound is not trivial: each output has a group of rules
+    over one input's partition of unity (so a proven activation floor), plus other rules
+    (and/or/not/very/somewhat, weights), a derived input, and commands."""
+    import random
+
+    rng = random.Random(seed)
+    out = []
+    for name in ("a", "b"):
+        lo = round(rng.uniform(-50, 10), 2)
+        hi = round(lo + rng.uniform(0.5, 200), 2)
+        k = rng.randint(2, 5)
+        knots = sorted(round(rng.uniform(lo, hi), 3) for _ in range(k - 2))
+        knots = [lo, *knots, hi]
+        sets = []
+        for i, x in enumerate(knots):
+            left = knots[i - 1] if i else x
+            right = knots[i + 1] if i + 1 < k else x
+            sets.append(f"P{i} = triangle({left!r}, {x!r}, {right!r})")
+        out.append(f"input {name} in [{lo!r}, {hi!r}] {{ {'  '.join(sets)} }}")
+    out.append("input d = a * 0.5 - b / 3 + 1 in [-200, 200] { N = left_shoulder(-20, 5)  "
+               "P = right_shoulder(-5, 20) }")
+    lo = round(rng.uniform(-100, 0), 1)
+    hi = round(lo + rng.uniform(1, 300), 1)
+    ts = []
+    for i in range(4):
+        c = round(rng.uniform(lo, hi), 3)
+        w = rng.uniform(0.05, 0.5) * (hi - lo)
+        left, right = round(max(lo, c - w), 3), round(min(hi, c + w), 3)
+        ts.append(f"T{i} = triangle({left!r}, {c!r}, {right!r})")
+    out.append(f"output y in [{lo!r}, {hi!r}] default {lo!r} {{ {'  '.join(ts)} }}")
+    out.append(rng.choice(["conjunction min", "conjunction product"]))
+    out.append(rng.choice(["disjunction max", "disjunction probsum"]))
+    out.append("implication product")
+    out.append("aggregation sum")
+    for i in range(len(out[0].split("triangle")) - 1):
+        out.append(f"if a is P{i} then y is T{rng.randrange(4)}")
+    for _ in range(rng.randint(1, 4)):
+        hedge = rng.choice(["", "very ", "somewhat "])
+        w = f" with {round(rng.uniform(0.1, 1), 2)!r}" if rng.random() < 0.5 else ""
+        op = rng.choice(["and", "or"])
+        out.append(f"if (b is {hedge}P0 {op} d is N) and not (d is P) then "
+                   f"y is T{rng.randrange(4)}{w}")
+    out.append("command c = y * 2 - a / 4 clamp [-1000, 1000]")
+    out.append("command e = max(y, b) + 1")
+    return "\n".join(out) + "\n"
+
+
+def test_partition_controllers_stay_inside_nontrivial_bounds() -> None:
+    """Controllers with a proven activation floor (so the centroid bound is not the whole
+    range) over random partitions, operators, hedges, weights and commands: the measured
+    error against the reference stays inside every stated bound."""
+    nontrivial = 0
+    for seed in range(12):
+        ctl = compile_text(partition_rules(seed), f"<partition {seed}>")
+        fx, ref = fixed_build.load(ctl), evaluator(ctl, "numpy")
+        out = fx.plan.outputs["y"]
+        assert out.den_lo > 0.0
+        rows = {k: np.concatenate([v, random_rows(ctl, 20000, seed)[k]])
+                for k, v in edge_rows(ctl, 2000, seed).items()}
+        a, b = fx.evaluate(rows), ref.evaluate(rows)
+        for r in ctl.result_names:
+            res = fx.plan.results[r]
+            nontrivial += res.err < 0.01 * (res.hi - res.lo)
+            assert np.abs(a[r] - b[r]).max() <= res.err, (seed, r)
+    assert nontrivial >= 12
