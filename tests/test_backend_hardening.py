@@ -332,7 +332,8 @@ transition {mode} -> stop when dist < 1
 
 
 @pytest.mark.parametrize("stem,mode", [("fb_run_0", "step"), ("fb_results_0", "state"),
-                                       ("fb_reads_0_0", "init"), ("fb", "min")])
+                                       ("fb_reads_0_0", "init"), ("fb", "min"),
+                                       ("fx_run_0", "fixed_step")])
 def test_per_mode_functions_never_take_a_public_name(stem, mode, tmp_path):
     ctl = compile_text(COLLIDING_MODES.format(mode=mode), filename=str(MODES / f"{stem}.rules"))
     files = c_backend.generate(ctl)

@@ -729,16 +729,20 @@ def set_of(out: ir.Output, name: str) -> ir.FuzzySet:
 # ----------------------------------------------------------------------------- files
 
 
+#: Name prefixes of the generated files' internal (static) functions and tables.
+INTERNAL_PREFIXES = ("fb_", "fx_")
+
+
 def prefix_of(ctl: ir.Controller) -> str:
     """The C identifier prefix (and file stem) of a controller's generated code.
 
     Trailing underscores are dropped so ``<prefix>_step`` never contains ``__`` (reserved
-    in C++, which may include the header).  A prefix starting with ``fb_`` (the namespace
-    of the generated file's own helpers, tables and per-mode functions, e.g.
-    ``fb_run_0_step``) gets a ``v_`` in front, so a public ``<prefix>_...`` name can never
-    be one of them."""
+    in C++, which may include the header).  A prefix starting with ``fb_`` or ``fx_`` (the
+    namespaces of the generated files' own helpers, tables and per-mode functions, e.g.
+    ``fb_run_0_step``, in the double/float and the fixed-point builds) gets a ``v_`` in
+    front, so a public ``<prefix>_...`` name can never be one of them."""
     prefix = mangle([ctl.name])[ctl.name].rstrip("_") or "fb"
-    if prefix.startswith("fb_"):
+    if prefix.startswith(INTERNAL_PREFIXES):
         prefix = "v_" + prefix
     return prefix
 
