@@ -1,7 +1,7 @@
 """Compile a controller's generated C into a cached shared library and call it via ctypes.
 
 ``load(ctl)`` is the ``c`` backend of :func:`fbdsl.backends.evaluator`: it generates the C
-(:mod:`fbdsl.backends.c.controller`), compiles it with ``$CC`` (default ``cc``) into a shared
+(:func:`fbdsl.backends.c.generate`), compiles it with ``$CC`` (default ``cc``) into a shared
 library cached by content hash, and returns an :class:`~fbdsl.evaluator.Evaluator` whose
 ``evaluate`` runs ``<name>_step_batch`` over numpy arrays -- or, for a switching
 controller, a :class:`~fbdsl.evaluator.StatefulEvaluator` (:class:`CMachine`) whose

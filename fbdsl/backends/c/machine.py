@@ -4,8 +4,8 @@ machine of :mod:`fbdsl.semantics.machine` (the reference) on a ``<name>_state`` 
 Layout of the generated ``.c`` (templates ``machine.h.j2`` / ``machine.c.j2``):
 
 * every mode with a controller gets ``static void fb_run_<id>_<mode>(in, out)``: its
-  sub-controller's straight-line step (the stateless generator of
-  :mod:`fbdsl.backends.c.controller`, tables kept apart per mode) into a
+  sub-controller's straight-line step (:class:`fbdsl.backends.c.writer.StepWriter`, the
+  stateless controllers' step writer, tables kept apart per mode) into a
   ``fb_results_<id>_<mode>`` struct;
 * every (current mode, read mode) pair whose transition conditions read a mode's sanitized
   inputs or ``degree(...)`` gets ``static void fb_reads_<id>_<k>_<mode>(in, r)``: only
