@@ -123,6 +123,7 @@ class Reads:
 
     @property
     def array(self) -> str:
+        """The local array the reads function fills."""
         return f"c{self.mode.id}"
 
 
@@ -223,9 +224,11 @@ class MachineWriter:
         self.run: dict[int, tuple[str, str, dict[str, str]]] = {}  # id -> fn, type, members
 
     def mode(self, name: str) -> ir.Mode:
+        """The mode named ``name``."""
         return next(md for md in self.m.modes if md.name == name)
 
     def lit(self, value: float) -> str:
+        """``value`` as an exact literal of the real type."""
         return c_literal(value, self.real)
 
     def s(self, name: str) -> str:
@@ -300,6 +303,7 @@ class MachineWriter:
 
     # -- conditions
     def cexpr(self, e: Node, src: ir.Mode) -> str:
+        """A condition expression out of mode ``src`` as C (constants folded)."""
         step = self.step
         if not ir.reads_values(e):
             return self.lit(reference.eval_expr(e, {}))  # type: ignore[arg-type]
@@ -316,6 +320,7 @@ class MachineWriter:
         return step.expr(e, leaf)
 
     def condition(self, c: ir.Condition, src: ir.Mode) -> str:
+        """A transition condition out of mode ``src`` as a C int expression."""
         if isinstance(c, ir.Compare):
             op = lookup(COMPARE_C, c.op, "comparison")
             if not (ir.reads_values(c.left) or ir.reads_values(c.right)):
@@ -371,6 +376,7 @@ class MachineWriter:
         return step.lines
 
     def transitions(self, sources: list[ir.Mode], dt: str) -> None:
+        """Emit the transitions out of the current mode and the switch."""
         step, m, z = self.step, self.m, self.lit(0.0)
         step.emit()
         step.emit("/* Transitions out of the current mode: every hold updated in declaration "
@@ -420,6 +426,7 @@ class MachineWriter:
             step.emit("}")
 
     def drive(self) -> None:
+        """Emit how the (new) mode produces the wheel speeds."""
         step = self.step
         step.emit()
         step.emit("/* The (new) mode drives; a halting mode stops both motors. */")

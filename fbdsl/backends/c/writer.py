@@ -763,6 +763,7 @@ def members(ctl: ir.Controller) -> tuple[dict[str, str], dict[str, str]]:
 
 @functools.cache
 def environment() -> jinja2.Environment:
+    """The jinja environment of ``templates/`` (plain text: every value is already C)."""
     return jinja2.Environment(
         loader=jinja2.PackageLoader("fbdsl.backends.c", "templates"),
         trim_blocks=True,
@@ -789,6 +790,7 @@ REAL_NOTES: dict[str, list[str]] = {
 
 
 def helper_literals(real: str) -> dict[str, str]:
+    """The literals and <math.h> names the helper templates are rendered with."""
     lit = {"z": 0.0, "one": 1.0, "two": 2.0, "six": 6.0, "h": 0.5, "half_turn": 180.0,
            "turn": 360.0}
     out = {k: c_literal(v, real) for k, v in lit.items()}
@@ -797,10 +799,12 @@ def helper_literals(real: str) -> dict[str, str]:
 
 
 def input_doc(inp: ir.Input) -> str:
+    """An input's header comment: universe and NaN value."""
     return f"{inp.name}: [{inp.lo!r}, {inp.hi!r}], NaN -> {inp.nan_value!r}"
 
 
 def result_doc(ctl: ir.Controller, name: str) -> str:
+    """A result's header comment: its command expression or its output universe."""
     for c in ctl.commands:
         if c.name == name:
             return f"{name} = clamp({expr_text(c.expr)}, {c.lo!r}, {c.hi!r})"

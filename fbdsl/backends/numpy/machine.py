@@ -99,10 +99,12 @@ class ModeBlock:
 
     @property
     def full(self) -> str:
+        """The step() local holding the whole block's values."""
         return f"b{self.id}"
 
     @property
     def cond(self) -> str:
+        """The step() local holding what the conditions read."""
         return f"c{self.id}"
 
 
@@ -249,6 +251,7 @@ class MachineModuleWriter:
 
     # -- conditions
     def cexpr(self, e: Node) -> str:
+        """A condition expression as NumPy (constants folded)."""
         return expr(self.code, e, {}, self._leaf)
 
     def _leaf(self, e: object) -> str:
@@ -265,6 +268,7 @@ class MachineModuleWriter:
         return f"{blk.cond}[{blk.reads[key]}]"
 
     def condition(self, c: ir.Condition) -> str:
+        """A transition condition as a boolean array expression."""
         if isinstance(c, ir.Compare):
             if c.op not in COMPARE_OPS:
                 raise unsupported(c)
@@ -313,6 +317,7 @@ class MachineModuleWriter:
         return code.lines
 
     def transitions(self, sources: list[ir.Mode]) -> None:
+        """Emit every row's transitions out of its mode and the switch."""
         code, m = self.code, self.m
         code.emit("# transitions: holds in declaration order, the first firing wins")
         code.emit("fired = np.zeros(n, dtype=bool)")
@@ -353,6 +358,7 @@ class MachineModuleWriter:
             code.emit("fired |= fire")
 
     def drive(self) -> None:
+        """Emit how each row's (new) mode produces the wheel speeds."""
         code = self.code
         code.emit("# the (new) mode drives; a halting mode stops both motors")
         code.emit("v_left = np.zeros(n)")
@@ -362,6 +368,7 @@ class MachineModuleWriter:
         code.emit("return {'v_left': v_left, 'v_right': v_right, 'mode': s_mode.copy()}")
 
     def result(self, md: ir.Mode, name: str) -> str:
+        """Where a mode's block holds result ``name``."""
         blk = self.blocks[md.name]
         return f"{blk.full}[{blk.results[name]}]"
 

@@ -74,6 +74,7 @@ class Writer:
             self.indent -= levels
 
     def fresh(self, hint: str = "t") -> str:
+        """A new temporary name starting with ``hint``."""
         self._count += 1
         return f"{hint}{self._count}"
 
@@ -433,6 +434,7 @@ class BlockWriter:
 
     # -- inputs and antecedents
     def inputs(self) -> None:
+        """Emit every input: derived ones computed, all sanitized."""
         w = self.code
         w.emit("# inputs: NaN -> the nan value, then clamp to the universe")
         for inp in self.ctl.inputs:
@@ -450,6 +452,7 @@ class BlockWriter:
 
 
     def membership(self, var: str, set_name: str) -> str:
+        """The name holding the membership of ``var`` in ``set_name`` (emitted once)."""
         key = (var, set_name)
         if key not in self.memberships:
             inp = self.ctl.input(var)
@@ -492,6 +495,7 @@ class BlockWriter:
         return ir.fold_antecedent(a, visit)[0]
 
     def rules(self) -> list[str]:
+        """Emit every rule's firing degree; their names."""
         w = self.code
         w.emit("# firing degrees: weight * antecedent")
         degrees = []
@@ -506,6 +510,7 @@ class BlockWriter:
 
     # -- outputs
     def outputs(self, degrees: list[str]) -> None:
+        """Emit every output, defuzzified from the rules firing into it."""
         if self.ops.defuzz not in DEFUZZIFIERS:
             raise unsupported(self.ops.defuzz)
         for out in self.ctl.outputs:
