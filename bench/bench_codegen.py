@@ -19,10 +19,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from fbdsl import ir  # noqa: E402
-from fbdsl.backends import c as c_backend  # noqa: E402
-from fbdsl.backends import numpy as numpy_backend  # noqa: E402
-from fbdsl.lang.frontend import compile_text  # noqa: E402
+from fbdsl import ir
+from fbdsl.backends import c as c_backend
+from fbdsl.backends import numpy as numpy_backend
+from fbdsl.lang.frontend import compile_text
 
 BASE = """\
 input x in [0, 10] nan 0 { LOW = left_shoulder(0, 10)  HIGH = right_shoulder(0, 10) }
