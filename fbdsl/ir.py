@@ -24,6 +24,17 @@ class Shape(Enum):
     TRIANGLE (a, b, c); TRAPEZOID (a, b, c, d); LEFT_SHOULDER (a, b): 1 up to a, 0 from b;
     RIGHT_SHOULDER (a, b): 0 up to a, 1 from b; RECTANGLE (a, b); GAUSSIAN (mean, sigma);
     SINGLETON (v,); POINTS (x0, y0, x1, y1, ...): piecewise linear, constant beyond the ends.
+
+    Smooth shapes, with fuzzylite's parameter order and definitions (reference item 3):
+    BELL (center, width, slope); COSINE (center, width); CONCAVE (inflection, end);
+    PI_SHAPE (bottom_left, top_left, top_right, bottom_right); SIGMOID (inflection, slope);
+    SIGMOID_DIFFERENCE and SIGMOID_PRODUCT (left, rising, falling, right); SPIKE (center,
+    width); S_SHAPE and Z_SHAPE (start, end); ARC (start, end); SEMI_ELLIPSE (start, end);
+    GAUSSIAN_PRODUCT (mean_a, sigma_a, mean_b, sigma_b).
+
+    Takagi-Sugeno consequents (output sets of a weighted defuzzifier only): CONSTANT (v,);
+    LINEAR (c_1, ..., c_n, k) with ``FuzzySet.vars`` naming the n inputs: the value
+    ``k + sum(c_i * x_i)`` over the inputs' values.
     """
 
     TRIANGLE = "triangle"
@@ -34,6 +45,21 @@ class Shape(Enum):
     GAUSSIAN = "gaussian"
     SINGLETON = "singleton"
     POINTS = "points"
+    BELL = "bell"
+    COSINE = "cosine"
+    CONCAVE = "concave"
+    PI_SHAPE = "pi_shape"
+    SIGMOID = "sigmoid"
+    SIGMOID_DIFFERENCE = "sigmoid_difference"
+    SIGMOID_PRODUCT = "sigmoid_product"
+    SPIKE = "spike"
+    S_SHAPE = "s_shape"
+    Z_SHAPE = "z_shape"
+    ARC = "arc"
+    SEMI_ELLIPSE = "semi_ellipse"
+    GAUSSIAN_PRODUCT = "gaussian_product"
+    CONSTANT = "constant"
+    LINEAR = "linear"
 
 
 PIECEWISE_LINEAR = frozenset(
@@ -41,25 +67,54 @@ PIECEWISE_LINEAR = frozenset(
      Shape.RECTANGLE, Shape.POINTS}
 )
 
+#: Consequents that are values, not fuzzy sets (Takagi-Sugeno).
+TAKAGI_SUGENO = frozenset({Shape.CONSTANT, Shape.LINEAR})
+
+#: Shapes whose area and moment have a closed form (``setmath.area_moment``).
+CLOSED_FORM_AREA = PIECEWISE_LINEAR | {Shape.GAUSSIAN, Shape.SINGLETON}
+
 
 class Hedge(Enum):
     VERY = "very"          # mu ** 2
     SOMEWHAT = "somewhat"  # sqrt(mu)
+    EXTREMELY = "extremely"  # 2 mu**2 if mu <= 0.5 else 1 - 2 (1 - mu)**2
+    SELDOM = "seldom"      # sqrt(mu / 2) if mu <= 0.5 else 1 - sqrt((1 - mu) / 2)
+
+
+# The t-norms (conjunction, implication) and s-norms (disjunction, aggregation) share their
+# values' spelling; each enum lists the ones that make sense in its place.  Formulas: the
+# reference interpreter's T_NORMS and S_NORMS.
 
 
 class AndOp(Enum):
     MIN = "min"
     PRODUCT = "product"
+    BOUNDED_DIFFERENCE = "bounded_difference"  # max(0, a + b - 1)
+    DRASTIC = "drastic"    # min(a, b) if max(a, b) == 1 else 0
+    EINSTEIN = "einstein"  # a*b / (2 - (a + b - a*b))
+    HAMACHER = "hamacher"  # a*b / (a + b - a*b), 0 if a + b == 0
+    NILPOTENT = "nilpotent"  # min(a, b) if a + b > 1 else 0
 
 
 class OrOp(Enum):
     MAX = "max"
     PROBSUM = "probsum"    # a + b - a*b
+    BOUNDED_SUM = "bounded_sum"  # min(1, a + b)
+    DRASTIC = "drastic"    # max(a, b) if min(a, b) == 0 else 1
+    EINSTEIN = "einstein"  # (a + b) / (1 + a*b)
+    HAMACHER = "hamacher"  # (a + b - 2ab) / (1 - ab), 1 if a*b == 1
+    NILPOTENT = "nilpotent"  # max(a, b) if a + b < 1 else 1
+    NORMALIZED_SUM = "normalized_sum"  # (a + b) / max(1, a + b)
 
 
 class Implication(Enum):
     MIN = "min"            # clip the consequent at the firing degree
     PRODUCT = "product"    # scale the consequent by the firing degree
+    BOUNDED_DIFFERENCE = "bounded_difference"
+    DRASTIC = "drastic"
+    EINSTEIN = "einstein"
+    HAMACHER = "hamacher"
+    NILPOTENT = "nilpotent"
 
 
 class Aggregation(Enum):
@@ -67,13 +122,50 @@ class Aggregation(Enum):
     MAX = "max"
     BOUNDED_SUM = "bounded_sum"  # min(1, a + b)
     PROBSUM = "probsum"    # a + b - a*b
+    DRASTIC = "drastic"
+    EINSTEIN = "einstein"
+    HAMACHER = "hamacher"
+    NILPOTENT = "nilpotent"
+    NORMALIZED_SUM = "normalized_sum"
 
 
 class Defuzz(Enum):
     CENTROID = "centroid"
     BISECTOR = "bisector"
+    BISECTOR_NEAREST = "bisector_nearest"  # fuzzylite's: the cell midpoint(s) nearest half
     MEAN_OF_MAXIMA = "mean_of_maxima"
+    SMALLEST_OF_MAXIMA = "smallest_of_maxima"
+    LARGEST_OF_MAXIMA = "largest_of_maxima"
     WEIGHTED_AVERAGE = "weighted_average"  # sum(w_i * p_i) / sum(w_i), p_i = set's centroid
+    WEIGHTED_SUM = "weighted_sum"          # sum(w_i * p_i)
+
+
+#: Defuzzifiers computed without sampling the universe (Method.DIRECT).
+WEIGHTED = frozenset({Defuzz.WEIGHTED_AVERAGE, Defuzz.WEIGHTED_SUM})
+
+
+class Activation(Enum):
+    """Which rules fire (fuzzylite's activation methods), over the firing degrees ``d`` in
+    rule order (reference item 5): GENERAL all; FIRST / LAST the first / last ``rules``
+    with ``d > 0`` and ``d >= threshold``; HIGHEST / LOWEST the ``rules`` largest /
+    smallest ``d > 0`` (ties: the earlier rule); PROPORTIONAL ``d / sum(d)``; THRESHOLD
+    those with ``d <compare> threshold``.  A rule that does not fire has degree 0."""
+
+    GENERAL = "general"
+    FIRST = "first"
+    LAST = "last"
+    HIGHEST = "highest"
+    LOWEST = "lowest"
+    PROPORTIONAL = "proportional"
+    THRESHOLD = "threshold"
+
+
+@dataclass(frozen=True, slots=True)
+class ActivationMethod:
+    kind: Activation = Activation.GENERAL
+    rules: int = 1             # FIRST, LAST, HIGHEST, LOWEST
+    threshold: float = 0.0     # FIRST, LAST, THRESHOLD
+    compare: str = ">"         # THRESHOLD: one of < <= > >=
 
 
 class Method(Enum):
@@ -160,6 +252,7 @@ class FuzzySet:
     params: tuple[float, ...]
     span: Span
     family: str | None = None  # the family it was instantiated from, for `explain`
+    vars: tuple[str, ...] = ()  # LINEAR: the inputs its coefficients multiply
 
 
 @dataclass(frozen=True, slots=True)
@@ -180,7 +273,10 @@ class Sensor:
 class Input:
     """A crisp input.  Values are sanitized before use: NaN -> ``nan_value``, then clamped
     to ``[lo, hi]`` (so ±inf become the bounds).  A derived input has ``expr`` set; its
-    value is computed from sanitized inputs and sanitized the same way."""
+    value is computed from sanitized inputs and sanitized the same way.
+
+    ``nan_skip`` (``nan skip``): a NaN stays NaN and no rule that tests the input fires;
+    ``clamp`` False (``unclamped``): the value is not clamped (±inf pass through)."""
 
     name: str
     lo: float
@@ -191,11 +287,15 @@ class Input:
     expr: Expr | None = None
     side: Side | None = None
     sensor: Sensor | None = None
+    nan_skip: bool = False
+    clamp: bool = True
 
 
 @dataclass(frozen=True, slots=True)
 class Output:
-    """A fuzzy output variable, defuzzified over its universe ``[lo, hi]``."""
+    """A fuzzy output variable, defuzzified over its universe ``[lo, hi]``.  ``default``
+    may be NaN (``default nan``); ``clamp`` (``clamped``) clamps the value to the universe
+    (a Takagi-Sugeno value can leave it)."""
 
     name: str
     lo: float
@@ -204,6 +304,7 @@ class Output:
     sets: tuple[FuzzySet, ...]
     span: Span
     side: Side | None = None
+    clamp: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -270,6 +371,18 @@ class Operators:
     defuzz: Defuzz
     method: Method
     samples: int           # midpoint cells for Method.SAMPLED
+    inclusive: bool = False  # SAMPLED: ``samples`` points lo..hi inclusive, not cell midpoints
+    activation: ActivationMethod = ActivationMethod()
+
+
+@dataclass(frozen=True, slots=True)
+class ConstSite:
+    """Where a constant of the file (or an include) is defined, for tools that edit it:
+    the span of its value expression, and the range declared with ``tune [lo, hi]``."""
+
+    name: str
+    span: Span                                 # the value expression as written
+    tune: tuple[float, float] | None = None    # folded; None when not declared
 
 
 @dataclass(frozen=True, slots=True)
@@ -286,6 +399,7 @@ class Controller:
     constants: tuple[tuple[str, float], ...]  # folded constants, for explain/sweeps
     span: Span
     machine: Machine | None = None  # set for switching controllers (see Machine)
+    const_sites: tuple[ConstSite, ...] = ()   # where each constant is written (fbdsl tune)
 
     @property
     def crisp_inputs(self) -> tuple[Input, ...]:
@@ -452,6 +566,13 @@ class Machine:
 CondNode = CondExpr | Expr
 
 
+def tested_inputs(a: Antecedent) -> tuple[str, ...]:
+    """The variable names an antecedent tests, each once, in order of first appearance
+    (inputs; outputs too where a chained rule tests an output's set).  Iterative: any
+    depth."""
+    return tuple(dict.fromkeys(leaf.var for leaf in antecedent_leaves(a)))
+
+
 def condition_nodes(c: Condition) -> list[CondNode]:
     """Every expression node a transition condition reads, in order (ScopedVar/Degree
     included); shared by the backends that generate mode machines."""
@@ -586,6 +707,10 @@ def used_inputs(ctl: Controller) -> set[str]:
     through derived inputs."""
     used = {leaf.var for r in ctl.rules for leaf in antecedent_leaves(r.antecedent)}
     used |= {v for c in ctl.commands for v in expr_vars(c.expr)}
+    for r in ctl.rules:                       # linear consequents read inputs too
+        out = next((o for o in ctl.outputs if o.name == r.output), None)
+        fs = next((s for s in out.sets if s.name == r.set), None) if out else None
+        used |= set(fs.vars) if fs is not None else set()
     return derived_closure(ctl.inputs, used)
 
 

@@ -1,0 +1,511 @@
+"""``fbdsl tune``: optimise a controller's constants against scenarios, locally or on Dask.
+
+    fbdsl tune RULES --scenario static,compare [--param a0=0.3:0.9 ...]
+        [--constraint 'V0 <= 0.5*Vmax'] [--objective time|energy|time+energy]
+        --trials 100 --seeds 3 [--holdout N] [--sampler tpe|cmaes|random] [--seed S]
+        [--batch 8] [--workers N | --executor dask --scheduler ADDR]
+        --out tuned.rules | --emit overrides   --report tune.json [--plot tune.png]
+        [--study tune.db] [--resume]
+
+* Optuna suggests trials in batches (ask and tell).  Every trial's values go through the
+  file's checker as overrides (:func:`fbdsl.lang.frontend.check_file`); a trial that makes
+  the file invalid, or violates a ``--constraint``, is recorded as failed with its
+  diagnostic and never simulated.  The others become one :class:`fbdsl.sim.batch.Task`
+  each (all its scenarios x seeds stepped together) and a batch runs through the same
+  executors as ``fbdsl sweep`` (:func:`fbdsl.tools.sweep.local_results`,
+  :func:`~fbdsl.tools.sweep.dask_results`).  Results are told in trial order once the
+  batch is done, so the sampler sees the same history whatever the completion order.
+* Reproducible: the sampler of each batch is seeded from ``--seed`` and the batch's first
+  trial number (CMA-ES replays the study's history with one seed), so a local run, a Dask
+  run with the same ``--batch``, and a run stopped at a batch boundary and resumed all
+  suggest the same trials.  Trial 0 is the file's own values (when inside the ranges).
+* The objective is :class:`fbdsl.tools.tune_objective.Objective` over tuning seeds
+  0..N-1; at the end the original and the best trial are both evaluated on those seeds and
+  on ``--holdout`` fresh seeds (N.. N+H-1) never used in tuning.
+* The study lives in a SQLite file (Optuna's RDB storage, default: the report's name with
+  ``.db``): Ctrl-C marks the unfinished batch interrupted, writes the report, and
+  ``--resume`` continues to ``--trials`` in total.
+* Outputs never overwrite the input file or one it includes: ``--out`` gets the input with
+  only the tuned values changed (:mod:`fbdsl.tools.tune_rewrite`), ``--emit overrides``
+  prints a ``--set`` list instead; ``--report`` is the JSON of every trial; ``--plot``
+  draws :mod:`fbdsl.tools.tune_plots`.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import shlex
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import closing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+from fbdsl.tools.sweep import SweepError
+from fbdsl.tools.tune_objective import Objective, per_scenario, run_record
+from fbdsl.tools.tune_space import (
+    Constraint,
+    Param,
+    TuneError,
+    override_texts,
+    parse_constraint,
+    resolve_params,
+)
+from fbdsl.tools.tune_study import (
+    abandon,
+    best_trial,
+    counted,
+    finish,
+    make_sampler,
+    open_study,
+    record_of,
+    trial_records,
+)
+
+
+@dataclass
+class TuneConfig:
+    """Everything one ``fbdsl tune`` invocation was asked to do."""
+
+    rules: str
+    scenarios: Sequence[str]
+    params: Sequence[str] | None = None
+    constraints: Sequence[str] = ()
+    objective: Objective = field(default_factory=Objective)
+    trials: int = 100
+    seeds: int = 3
+    holdout: int | None = None
+    sampler: str = "tpe"
+    seed: int = 0
+    batch: int = 8
+    backend: str = "c"
+    workers: int | None = None
+    executor: str = "local"
+    scheduler: str | None = None
+    out: str | None = None
+    emit: str = "rules"
+    report: str = "tune.json"
+    plot: str | None = None
+    study: str | None = None
+    resume: bool = False
+    progress: bool = True
+
+    @property
+    def study_path(self) -> Path:
+        return Path(self.study) if self.study else Path(self.report).with_suffix(".db")
+
+    @property
+    def tuning_seeds(self) -> list[int]:
+        return list(range(self.seeds))
+
+    @property
+    def holdout_seeds(self) -> list[int]:
+        n = self.seeds if self.holdout is None else self.holdout
+        return list(range(self.seeds, self.seeds + n))
+
+
+class Interrupted(Exception):
+    """Ctrl-C during tuning: the study is kept; the report says how far it got."""
+
+
+# ----------------------------------------------------------------------------- evaluation
+
+
+@dataclass
+class Candidate:
+    """A controller to evaluate: the trial (or original) it stands for and its values."""
+
+    values: dict[str, float]
+    texts: dict[str, str]
+    ctl: Any = None                 # the compiled controller, None when it failed
+    error: str | None = None        # the diagnostic when it failed before simulation
+    runs: list[dict[str, Any]] = field(default_factory=list)
+    results: list[Any] = field(default_factory=list)   # RunResults, world order
+    seconds: float = 0.0
+
+
+class TrialRunner:
+    """Compiles candidates through the checker and runs their worlds on the executor."""
+
+    def __init__(self, cfg: TuneConfig, scenarios: Sequence[Any],
+                 constraints: Sequence[Constraint]) -> None:
+        from fbdsl.sim.batch import cpu_count
+
+        self.cfg = cfg
+        self.scenarios = list(scenarios)
+        self.constraints = list(constraints)
+        self.workers = max(1, cfg.workers if cfg.workers is not None else cpu_count())
+
+    def prepare(self, values: dict[str, float]) -> Candidate:
+        """Compile one candidate; a checker error or a violated constraint fails it."""
+        from fbdsl.lang.frontend import check_file
+
+        texts = override_texts(values)
+        cand = Candidate(values, texts)
+        comp = check_file(self.cfg.rules, texts)
+        if comp.diagnostics.errors or comp.controller is None:
+            cand.error = "\n".join(d.render(comp.diagnostics.sources)
+                                   for d in comp.diagnostics.sorted() if d.severity == "error")
+            return cand
+        constants = dict(comp.controller.constants)
+        for c in self.constraints:
+            problem = c.violation(constants)
+            if problem is not None:
+                cand.error = problem
+                return cand
+        cand.ctl = comp.controller
+        return cand
+
+    def run(self, cands: Sequence[Candidate], seeds: Sequence[int],
+            keep_results: bool = False) -> None:
+        """Simulate every compiled candidate on scenarios x ``seeds``, in one batch."""
+        from fbdsl.sim.batch import Task
+
+        worlds = [(sc, s) for sc in self.scenarios for s in seeds]
+        live = [c for c in cands if c.ctl is not None]
+        tasks = [Task(c.ctl, self.cfg.backend, tuple(w[0] for w in worlds),
+                      tuple(w[1] for w in worlds)) for c in live]
+        got: list[dict[int, Any]] = [{} for _ in live]
+        start = time.monotonic()
+        try:
+            with closing(self._results(tasks)) as results:   # type: ignore[type-var]
+                for k, i, res in results:
+                    got[k][i] = res
+                    if len(got[k]) == len(worlds):
+                        live[k].seconds = time.monotonic() - start
+        except SweepError as exc:          # the Dask cluster went away (or never was)
+            raise TuneError(str(exc)) from None
+        for cand, res in zip(live, got):
+            ordered = [res[i] for i in range(len(worlds))]
+            cand.runs = [run_record(sc.name, s, r.metrics)
+                         for (sc, s), r in zip(worlds, ordered)]
+            if keep_results:
+                cand.results = ordered
+
+    def _results(self, tasks: Sequence[Any]) -> Iterator[tuple[int, int, Any]]:
+        from fbdsl.tools.sweep import dask_results, local_results
+
+        if not tasks:
+            return iter(())
+        if self.cfg.executor == "dask":
+            return dask_results(tasks, self.cfg.scheduler)  # type: ignore[arg-type]
+        return local_results(tasks, min(self.workers, len(tasks)))
+
+
+def check_scheduler(address: str) -> None:
+    """Fail before the study starts when the Dask scheduler cannot be reached."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise TuneError("--executor dask needs Dask: pip install 'fbdsl[dist]'") from None
+    try:
+        Client(address, timeout="10s").close()
+    except OSError as exc:
+        raise TuneError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+
+
+# ----------------------------------------------------------------------------- study
+
+
+def study_settings(cfg: TuneConfig, params: Sequence[Param]) -> dict[str, Any]:
+    """What a resumed study must agree on (the sampler's history means nothing otherwise)."""
+    return {"rules": os.path.abspath(cfg.rules),
+            "params": [[p.name, p.lo, p.hi] for p in params],
+            "constraints": list(cfg.constraints), "scenarios": list(cfg.scenarios),
+            "tuning_seeds": cfg.tuning_seeds, "objective": cfg.objective.to_json(),
+            "sampler": cfg.sampler, "seed": cfg.seed, "batch": cfg.batch,
+            "backend": cfg.backend}
+
+
+def record(cand: Candidate, objective: Objective) -> tuple[dict[str, Any], float | None]:
+    """fbdsl's record of an evaluated candidate, and the value to tell (None: FAIL)."""
+    rec: dict[str, Any] = {"overrides": cand.texts, "seconds": round(cand.seconds, 3)}
+    if cand.error is not None:
+        rec["diagnostic"] = cand.error
+        return rec, None
+    summary = objective.summary(cand.runs)
+    rec.update(summary=summary, runs=cand.runs)
+    if not summary["feasible"]:
+        rec["diagnostic"] = (f"{summary['collisions']} collision(s): infeasible under "
+                             "--no-collisions")
+        return rec, None
+    return rec, summary["value"]
+
+
+# ----------------------------------------------------------------------------- progress
+
+
+class Progress:
+    """Trials done and the best so far, one line per batch on stderr (rewritten in place
+    on a terminal)."""
+
+    def __init__(self, total: int, stream: TextIO | None = None) -> None:
+        self.total = total
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = self.stream.isatty()
+        self.start = time.monotonic()
+
+    def update(self, done: int, new: int, failed: int, best: Any) -> None:
+        elapsed = time.monotonic() - self.start
+        width = 30
+        full = round(width * min(done, self.total) / max(self.total, 1))
+        rate = new / elapsed * 60 if elapsed > 0 else 0.0
+        best_text = (f"best {best.value:.4g} (trial {best.number})" if best is not None
+                     else "no successful trial yet")
+        text = (f"tune [{'#' * full}{'.' * (width - full)}] {done}/{self.total} trials, "
+                f"{failed} failed, {best_text}, {elapsed:.0f} s, {rate:.1f} trials/min")
+        if self.tty:
+            self.stream.write("\r" + text + ("\n" if done >= self.total else ""))
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+# ----------------------------------------------------------------------------- the run
+
+
+def optimise(cfg: TuneConfig, study: Any, params: Sequence[Param], runner: TrialRunner,
+             original: dict[str, float]) -> tuple[int, float]:
+    """Run batches until the study holds ``cfg.trials`` counted trials; returns the number
+    of trials evaluated by this call and the seconds they took.  Raises Interrupted."""
+    from optuna.distributions import FloatDistribution
+    from optuna.trial import TrialState
+
+    dists = {p.name: FloatDistribution(p.lo, p.hi) for p in params}
+    if not study.trials and all(p.lo <= original[p.name] <= p.hi for p in params):
+        study.enqueue_trial(original)
+    x0 = {p.name: min(max(original[p.name], p.lo), p.hi) for p in params}
+    stale = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+    if stale:                              # left running by a killed run: not counted
+        abandon(study, [t.number for t in stale])
+    bar = Progress(cfg.trials) if cfg.progress else None
+    new, start = 0, time.monotonic()
+    while True:
+        done = len(counted(study))
+        if done >= cfg.trials:
+            break
+        study.sampler = make_sampler(cfg.sampler, cfg.seed, done, params, x0)
+        asked: list[Any] = []
+        told = 0
+        try:
+            for _ in range(min(cfg.batch, cfg.trials - done)):
+                asked.append(study.ask(dists))
+            cands = [runner.prepare(dict(t.params)) for t in asked]
+            runner.run(cands, cfg.tuning_seeds)
+            for trial, cand in zip(asked, cands):
+                finish(study, trial, *record(cand, cfg.objective))
+                told += 1
+        except KeyboardInterrupt:
+            running = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+            abandon(study, [trial.number for trial in running])   # incl. one being asked
+            raise Interrupted(f"interrupted: {done + told} trials kept in {cfg.study_path}; "
+                              "continue with --resume") from None
+        new += len(asked)
+        if bar is not None:
+            trials = counted(study)
+            failed = sum(t.state == TrialState.FAIL for t in trials)
+            bar.update(len(trials), new, failed, best_trial(study))
+    return new, time.monotonic() - start
+
+
+def seed_range(seeds: Sequence[int]) -> str:
+    """Seeds as text: '3', '0-2' or 'none'."""
+    if not seeds:
+        return "none"
+    return f"{seeds[0]}" if len(seeds) == 1 else f"{seeds[0]}-{seeds[-1]}"
+
+
+def show(v: float | None) -> str:
+    """A number for a summary line, 4 significant digits ('n/a' for None)."""
+    return "n/a" if v is None else f"{v:.4g}"
+
+
+def final_evaluation(runner: TrialRunner, cfg: TuneConfig, original: dict[str, float],
+                     best: dict[str, float]) -> tuple[dict[str, Any], list[Candidate]]:
+    """The original and the tuned values on the tuning and the held-out seeds."""
+    seeds = cfg.tuning_seeds + cfg.holdout_seeds
+    cands = [runner.prepare(original), runner.prepare(best)]
+    for cand, who in zip(cands, ("original", "tuned")):
+        if cand.error is not None:
+            raise TuneError(f"the {who} values no longer compile: {cand.error}")
+    runner.run(cands, seeds, keep_results=True)
+    out: dict[str, Any] = {}
+    for cand, who in zip(cands, ("original", "tuned")):
+        entry: dict[str, Any] = {"values": cand.texts}
+        for part, part_seeds in (("tuning", cfg.tuning_seeds), ("holdout", cfg.holdout_seeds)):
+            runs = [r for r in cand.runs if r["seed"] in part_seeds]
+            if runs:
+                entry[part] = {**cfg.objective.summary(runs),
+                               "seeds": list(part_seeds), "per_scenario": per_scenario(runs)}
+        out[who] = entry
+    return out, cands
+
+
+def header_lines(cfg: TuneConfig, params: Sequence[Param], original: dict[str, float],
+                 best: dict[str, str], evaluation: dict[str, Any], trials: int) -> list[str]:
+    """The header comment of ``tuned.rules``: what, on what, and the objective's change."""
+    changes = ", ".join(f"{p.name} {override_texts(original)[p.name]} -> {best[p.name]} "
+                        f"[{p.lo:g}, {p.hi:g}]" for p in params)
+    orig, tuned = evaluation["original"], evaluation["tuned"]
+
+    def change(part: str) -> str:
+        if part not in orig:
+            return ""
+        return f"{show(orig[part]['value'])} -> {show(tuned[part]['value'])}"
+
+    seeds = (f"tuning seeds {seed_range(cfg.tuning_seeds)}, "
+             f"held-out seeds {seed_range(cfg.holdout_seeds)}")
+    held = f"; held-out seeds {change('holdout')}" if "holdout" in orig else ""
+    lines = [f"fbdsl tune of {Path(cfg.rules).name}: {changes}",
+             (f"scenarios {', '.join(cfg.scenarios)}; {seeds}; {trials} trials, "
+              f"{cfg.sampler} sampler, seed {cfg.seed}"),
+             f"objective: {cfg.objective.describe()}",
+             f"objective before -> after: tuning seeds {change('tuning')}{held}"]
+    if cfg.constraints:
+        lines.append(f"constraints: {'; '.join(cfg.constraints)}")
+    return lines
+
+
+def check_outputs(cfg: TuneConfig, ctl: Any, sources: Sequence[str],
+                  params: Sequence[Param]) -> None:
+    """Refuse, before any trial runs, outputs that would overwrite an input or could not
+    be written as asked."""
+    inputs = {os.path.realpath(s) for s in sources if not s.startswith("<")}
+    named = {"--report": cfg.report, "--study": str(cfg.study_path)}
+    if cfg.out:
+        named["--out"] = cfg.out
+    if cfg.plot:
+        named["--plot"] = cfg.plot
+    for option, path in named.items():
+        if os.path.realpath(path) in inputs:
+            raise TuneError(f"{option} {path} is an input of the tuning run; "
+                            "tuning never writes over its input files")
+    if cfg.emit == "rules":
+        if not cfg.out:
+            raise TuneError("--out TUNED.rules is required (or --emit overrides)")
+        top = os.fspath(cfg.rules)
+        sites = {s.name: s for s in ctl.const_sites}
+        elsewhere = [p.name for p in params if sites[p.name].span.file != top]
+        if elsewhere:
+            raise TuneError(f"{', '.join(elsewhere)} defined in an included file; --out "
+                            f"rewrites only {top}: use --emit overrides")
+        same_dir = os.path.realpath(os.path.dirname(os.path.abspath(cfg.out))) == \
+            os.path.realpath(os.path.dirname(os.path.abspath(top)))
+        if len(inputs) > 1 and not same_dir:
+            raise TuneError(f"--out must be in the directory of {top}: its includes are "
+                            "relative to it")
+
+
+def tune(cfg: TuneConfig) -> dict[str, Any]:
+    """Run the tuning described by ``cfg``; writes its outputs and returns the report.
+    Raises TuneError (usage), FbdslError (the file or a constraint) or Interrupted."""
+    from fbdsl.fsutil import write_atomic
+    from fbdsl.lang.frontend import check_file
+    from fbdsl.sim.scenario import ScenarioError, load_scenario
+
+    if cfg.trials < 1 or cfg.seeds < 1 or cfg.batch < 1 or (cfg.holdout or 0) < 0:
+        raise TuneError("--trials, --seeds and --batch must be at least 1, --holdout >= 0")
+    if cfg.seed < 0:
+        raise TuneError("--seed must be >= 0")
+    if cfg.executor == "dask" and not cfg.scheduler:
+        raise TuneError("--executor dask needs --scheduler ADDRESS")
+    if importlib.util.find_spec("optuna") is None:
+        raise TuneError("fbdsl tune needs Optuna: pip install 'fbdsl[tune]'")
+    comp = check_file(cfg.rules)
+    ctl = comp.raise_for_errors()
+    params = resolve_params(ctl, cfg.params)
+    constraints = [parse_constraint(c) for c in cfg.constraints]
+    for c in constraints:
+        c.values(dict(ctl.constants))            # unknown names: an error now, not per trial
+    check_outputs(cfg, ctl, list(comp.diagnostics.sources), params)
+    try:
+        scenarios = [load_scenario(s) for s in cfg.scenarios]
+    except ScenarioError as exc:
+        raise TuneError(str(exc)) from None
+    constants = dict(ctl.constants)
+    original = {p.name: constants[p.name] for p in params}
+    if cfg.executor == "dask":
+        check_scheduler(cfg.scheduler)  # type: ignore[arg-type]
+    runner = TrialRunner(cfg, scenarios, constraints)
+    study = open_study(cfg.study_path, cfg.resume, study_settings(cfg, params))
+    report_path = Path(cfg.report)
+    try:
+        new, seconds = optimise(cfg, study, params, runner, original)
+    except Interrupted:
+        write_atomic(report_path, json.dumps(_report(cfg, study, params, None, None),
+                                             indent=1) + "\n")
+        raise
+    best = best_trial(study)
+    if best is None:
+        write_atomic(report_path, json.dumps(_report(cfg, study, params, None, None),
+                                             indent=1) + "\n")
+        raise TuneError(f"no trial succeeded (see {report_path}); widen or fix the ranges")
+    best_values = {p.name: float(best.params[p.name]) for p in params}
+    evaluation, cands = final_evaluation(runner, cfg, original, best_values)
+    throughput = {"trials": new, "seconds": round(seconds, 3),
+                  "trials_per_min": round(new / seconds * 60, 3) if seconds > 0 else None,
+                  "executor": cfg.executor, "workers": runner.workers if cfg.executor == "local"
+                  else None, "batch": cfg.batch, "backend": cfg.backend}
+    report = _report(cfg, study, params, evaluation, throughput)
+    best_texts = override_texts(best_values)
+    if cfg.emit == "overrides":
+        text = " ".join(f"--set {shlex.quote(f'{n}={v}')}" for n, v in best_texts.items())
+        if cfg.out:
+            write_atomic(cfg.out, text + "\n")
+        else:
+            print(text)
+    else:
+        _write_tuned(cfg, ctl, best_texts, header_lines(
+            cfg, params, original, best_texts, evaluation, len(counted(study))))
+    write_atomic(report_path, json.dumps(report, indent=1) + "\n")
+    if cfg.plot:
+        from fbdsl.tools.tune_plots import plot_tuning
+
+        report["plots"] = plot_tuning(study, cands, cfg.scenarios, cfg.plot)
+        write_atomic(report_path, json.dumps(report, indent=1) + "\n")
+    return report
+
+
+def _write_tuned(cfg: TuneConfig, ctl: Any, values: dict[str, str],
+                 lines: Sequence[str]) -> None:
+    from fbdsl.fsutil import write_atomic
+    from fbdsl.lang.frontend import compile_file, compile_source
+    from fbdsl.tools.tune_rewrite import tuned_text
+
+    source = Path(cfg.rules).read_text(encoding="utf-8")
+    top = os.fspath(cfg.rules)
+    sites = [s for s in ctl.const_sites if s.span.file == top]
+    constants = dict(ctl.constants)
+    changed = {n: v for n, v in values.items() if float(v) != constants[n]}  # keep "1.0"
+    text = tuned_text(source, sites, changed, lines)
+    # The written file must be the input with these overrides: compile both and compare.
+    out = os.fspath(cfg.out)
+    got = compile_source(text, out, real_path=out).raise_for_errors()
+    want = compile_file(cfg.rules, values)
+    if dict(got.constants) != dict(want.constants):       # pragma: no cover - a bug here
+        raise RuntimeError("the rewritten file does not compile to the tuned constants")
+    write_atomic(out, text)
+
+
+def _report(cfg: TuneConfig, study: Any, params: Sequence[Param],
+            evaluation: dict[str, Any] | None, throughput: dict[str, Any] | None
+            ) -> dict[str, Any]:
+    best = best_trial(study)
+    return {
+        "rules": os.fspath(cfg.rules), "scenarios": list(cfg.scenarios),
+        "params": [{"name": p.name, "lo": p.lo, "hi": p.hi} for p in params],
+        "constraints": list(cfg.constraints), "objective": cfg.objective.to_json(),
+        "sampler": cfg.sampler, "seed": cfg.seed, "batch": cfg.batch,
+        "tuning_seeds": cfg.tuning_seeds, "holdout_seeds": cfg.holdout_seeds,
+        "study": str(cfg.study_path),
+        "best": None if best is None else {"number": best.number, "value": best.value,
+                                           "overrides": record_of(best).get("overrides")},
+        "evaluation": evaluation, "throughput": throughput,
+        "trials": trial_records(study),
+    }
+
+
