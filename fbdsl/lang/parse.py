@@ -217,8 +217,26 @@ class _Build(Transformer_NonRecursive):
     def nan(self, meta: Meta, value: ir.Expr) -> ir.Expr:
         return value
 
+    def nan_skip(self, meta: Meta) -> S.KeywordValue:
+        return S.NAN_SKIP
+
     def default(self, meta: Meta, value: ir.Expr) -> ir.Expr:
         return value
+
+    def default_nan(self, meta: Meta) -> S.KeywordValue:
+        return S.DEFAULT_NAN
+
+    def options(self, meta: Meta, *options: str) -> frozenset[str]:
+        return frozenset(options)
+
+    def unclamped(self, meta: Meta) -> str:
+        return "unclamped"
+
+    def clamped(self, meta: Meta) -> str:
+        return "clamped"
+
+    def overhang(self, meta: Meta) -> str:
+        return "overhang"
 
     def clamp(self, meta: Meta, universe: S.Range) -> S.Range:
         return universe
@@ -259,18 +277,20 @@ class _Build(Transformer_NonRecursive):
         return S.SensorsDecl(universe, nan, sets or (), self._sp(meta))
 
     def input(self, meta: Meta, name: Token, side: S.Name | None, expr: ir.Expr | None,
-              universe: S.Range, nan: ir.Expr | None, sets: SetsOrLike) -> S.InputDecl:
+              universe: S.Range, options: frozenset[str], nan: ir.Expr | None,
+              sets: SetsOrLike) -> S.InputDecl:
         like = sets if isinstance(sets, S.Name) else None
         setdefs = sets if isinstance(sets, tuple) else ()
         return S.InputDecl(self._name(name), side, expr, universe, nan, setdefs, like,
-                           self._sp(meta))
+                           self._sp(meta), options)
 
     def output(self, meta: Meta, name: Token, side: S.Name | None, universe: S.Range,
-               default: ir.Expr | None, sets: SetsOrLike) -> S.OutputDecl:
+               options: frozenset[str], default: ir.Expr | None,
+               sets: SetsOrLike) -> S.OutputDecl:
         like = sets if isinstance(sets, S.Name) else None
         setdefs = sets if isinstance(sets, tuple) else ()
         return S.OutputDecl(self._name(name), side, universe, default, setdefs, like,
-                            self._sp(meta))
+                            self._sp(meta), options)
 
     def command(self, meta: Meta, name: Token, expr: ir.Expr,
                 clamp: S.Range | None) -> S.CommandDecl:
@@ -295,8 +315,17 @@ class _Build(Transformer_NonRecursive):
     def exact(self, meta: Meta) -> _Method:
         return _Method("exact", None)
 
-    def sampled(self, meta: Meta, samples: ir.Expr) -> _Method:
-        return _Method("sampled", samples)
+    def sampled(self, meta: Meta, samples: ir.Expr, inclusive: Token | None) -> _Method:
+        return _Method("inclusive" if inclusive is not None else "sampled", samples)
+
+    def activation(self, meta: Meta, kind: Token, rules: ir.Expr | None,
+                   threshold: ir.Expr | None) -> S.ActivationDecl:
+        return S.ActivationDecl(self._name(kind), rules, threshold, None, self._sp(meta))
+
+    def activation_threshold(self, meta: Meta, compare: Token,
+                             threshold: ir.Expr) -> S.ActivationDecl:
+        kind = S.Name("threshold", self._sp(meta))
+        return S.ActivationDecl(kind, None, threshold, str(compare), self._sp(meta))
 
     # --- rules -------------------------------------------------------------------------
     def very(self, meta: Meta) -> ir.Hedge:
@@ -304,6 +333,12 @@ class _Build(Transformer_NonRecursive):
 
     def somewhat(self, meta: Meta) -> ir.Hedge:
         return ir.Hedge.SOMEWHAT
+
+    def extremely(self, meta: Meta) -> ir.Hedge:
+        return ir.Hedge.EXTREMELY
+
+    def seldom(self, meta: Meta) -> ir.Hedge:
+        return ir.Hedge.SELDOM
 
     def is_cond(self, meta: Meta, var: Token, negated: Token | None,
                 *hedges_then_set: ir.Hedge | Token) -> S.Cond:

@@ -174,10 +174,93 @@ def _points(x: str, p: tuple[float, ...]) -> str:
     return f"_points({x}, ({xs},), ({ys},))"
 
 
+def _sig(x: str, inflection: float, slope: float) -> str:
+    return f"(1.0 / (1.0 + np.exp({lit(-slope)} * ({x} - {lit(inflection)}))))"
+
+
+def _s_shape(x: str, p: tuple[float, ...]) -> str:
+    s, e = p
+    t = f"(({x} - {lit(s)}) / {lit(e - s)})"
+    u = f"(({x} - {lit(e)}) / {lit(e - s)})"
+    return (f"np.where({x} <= {lit(s)}, 0.0, np.where({x} <= {lit(0.5 * (s + e))}, "
+            f"2.0 * ({t} * {t}), np.where({x} < {lit(e)}, 1.0 - 2.0 * ({u} * {u}), 1.0)))")
+
+
+def _z_shape(x: str, p: tuple[float, ...]) -> str:
+    s, e = p
+    t = f"(({x} - {lit(s)}) / {lit(e - s)})"
+    u = f"(({x} - {lit(e)}) / {lit(e - s)})"
+    return (f"np.where({x} <= {lit(s)}, 1.0, np.where({x} <= {lit(0.5 * (s + e))}, "
+            f"1.0 - 2.0 * ({t} * {t}), np.where({x} < {lit(e)}, 2.0 * ({u} * {u}), 0.0)))")
+
+
+def _bell(x: str, p: tuple[float, ...]) -> str:
+    c, w, s = p
+    return f"(1.0 / (1.0 + np.power(np.abs(({x} - {lit(c)}) / {lit(w)}), {lit(2.0 * s)})))"
+
+
+def _cosine(x: str, p: tuple[float, ...]) -> str:
+    c, w = p
+    inside = f"({x} >= {lit(c - 0.5 * w)}) & ({x} <= {lit(c + 0.5 * w)})"
+    value = f"0.5 * (1.0 + np.cos({lit(2.0 * math.pi)} * ({x} - {lit(c)}) / {lit(w)}))"
+    return f"np.where({inside}, {value}, 0.0)"
+
+
+def _concave(x: str, p: tuple[float, ...]) -> str:
+    i, e = p
+    if i < e:
+        return f"np.where({x} < {lit(e)}, {lit(e - i)} / ({lit(2.0 * e - i)} - {x}), 1.0)"
+    return f"np.where({x} > {lit(e)}, {lit(i - e)} / ({lit(i - 2.0 * e)} + {x}), 1.0)"
+
+
+def _arc(x: str, p: tuple[float, ...]) -> str:
+    s, e = p
+    r = e - s
+    lo, hi = min(s, e), max(s, e)
+    root = f"np.sqrt(np.maximum(0.0, {lit(r * r)} - ({x} - {lit(e)}) * ({x} - {lit(e)})))"
+    beyond = f"{x} > {lit(e)}" if s < e else f"{x} < {lit(e)}"
+    return (f"np.where(({x} >= {lit(lo)}) & ({x} <= {lit(hi)}), {root} / {lit(abs(r))}, "
+            f"np.where({beyond}, 1.0, 0.0))")
+
+
+def _semi_ellipse(x: str, p: tuple[float, ...]) -> str:
+    lo, hi = min(p), max(p)
+    r = (hi - lo) / 2.0
+    c = lo + r
+    root = f"np.sqrt(np.maximum(0.0, {lit(r * r)} - ({x} - {lit(c)}) * ({x} - {lit(c)})))"
+    return f"np.where(({x} >= {lit(lo)}) & ({x} <= {lit(hi)}), {root} / {lit(r)}, 0.0)"
+
+
+def _half_gauss(x: str, m: float, s: float) -> str:
+    return f"np.exp(-0.5 * np.square(({x} - {lit(m)}) / {lit(s)}))"
+
+
+def _gaussian_product(x: str, p: tuple[float, ...]) -> str:
+    ma, sa, mb, sb = p
+    return (f"(np.where({x} < {lit(ma)}, {_half_gauss(x, ma, sa)}, 1.0) * "
+            f"np.where({x} > {lit(mb)}, {_half_gauss(x, mb, sb)}, 1.0))")
+
 #: What a shape's rendering calls besides NumPy (module helpers, see MODULE_HELPERS).
 SHAPE_HELPERS: dict[ir.Shape, tuple[str, ...]] = {ir.Shape.POINTS: ("_points",)}
 
 SHAPES: dict[ir.Shape, Callable[[str, tuple[float, ...]], str]] = {
+    ir.Shape.BELL: _bell,
+    ir.Shape.COSINE: _cosine,
+    ir.Shape.CONCAVE: _concave,
+    ir.Shape.PI_SHAPE: lambda x, p: f"({_s_shape(x, p[:2])} * {_z_shape(x, p[2:])})",
+    ir.Shape.SIGMOID: lambda x, p: _sig(x, *p),
+    ir.Shape.SIGMOID_DIFFERENCE: lambda x, p: f"np.abs({_sig(x, p[0], p[1])} - "
+                                              f"{_sig(x, p[3], p[2])})",
+    ir.Shape.SIGMOID_PRODUCT: lambda x, p: (
+        f"(1.0 / ((1.0 + np.exp({lit(-p[1])} * ({x} - {lit(p[0])}))) * "
+        f"(1.0 + np.exp({lit(-p[2])} * ({x} - {lit(p[3])})))))"),
+    ir.Shape.SPIKE: lambda x, p: f"np.exp(-np.abs({lit(10.0 / p[1])} * ({x} - {lit(p[0])})))",
+    ir.Shape.S_SHAPE: _s_shape,
+    ir.Shape.Z_SHAPE: _z_shape,
+    ir.Shape.ARC: _arc,
+    ir.Shape.SEMI_ELLIPSE: _semi_ellipse,
+    ir.Shape.GAUSSIAN_PRODUCT: _gaussian_product,
+    ir.Shape.CONSTANT: lambda x, p: f"np.full(np.shape({x}), {lit(p[0])})",
     ir.Shape.TRIANGLE: _triangle,
     ir.Shape.TRAPEZOID: _trapezoid,
     ir.Shape.LEFT_SHOULDER: _left_shoulder,
@@ -198,7 +281,12 @@ Binary = Callable[[Writer, str, str], str]
 HEDGES: dict[ir.Hedge, Callable[[str], str]] = {
     ir.Hedge.VERY: lambda mu: f"np.square({mu})",
     ir.Hedge.SOMEWHAT: lambda mu: f"np.sqrt({mu})",
+    ir.Hedge.EXTREMELY: lambda mu: (f"np.where({mu} <= 0.5, 2.0 * ({mu} * {mu}), "
+                                    f"1.0 - 2.0 * ((1.0 - {mu}) * (1.0 - {mu})))"),
+    ir.Hedge.SELDOM: lambda mu: (f"np.where({mu} <= 0.5, np.sqrt({mu} / 2.0), "
+                                 f"1.0 - np.sqrt((1.0 - {mu}) / 2.0))"),
 }
+
 
 AND_OPS: dict[ir.AndOp, Binary] = {
     ir.AndOp.MIN: lambda w, a, b: f"np.minimum({a}, {b})",
@@ -211,14 +299,43 @@ def _probsum(w: Writer, a: str, b: str) -> str:
     return f"({a} + {b} - {a} * {b})"
 
 
+def _norm(template: str) -> Binary:
+    """A norm from a template over a and b, each bound to a name once."""
+    def render(w: Writer, a: str, b: str) -> str:
+        a, b = w.bind(a), w.bind(b)
+        return template.format(a=a, b=b)
+    return render
+
+
+#: The t-norms and s-norms beyond min/max/product/probsum, by value name (reference item 4).
+T_NORMS: dict[str, Binary] = {
+    "bounded_difference": _norm("np.maximum(0.0, {a} + {b} - 1.0)"),
+    "drastic": _norm("np.where(np.maximum({a}, {b}) == 1.0, np.minimum({a}, {b}), 0.0)"),
+    "einstein": _norm("(({a} * {b}) / (2.0 - ({a} + {b} - {a} * {b})))"),
+    "hamacher": _norm("np.where({a} + {b} == 0.0, 0.0, ({a} * {b}) / ({a} + {b} - {a} * {b}))"),
+    "nilpotent": _norm("np.where({a} + {b} > 1.0, np.minimum({a}, {b}), 0.0)"),
+}
+S_NORMS: dict[str, Binary] = {
+    "bounded_sum": lambda w, a, b: f"np.minimum(1.0, {a} + {b})",
+    "drastic": _norm("np.where(np.minimum({a}, {b}) == 0.0, np.maximum({a}, {b}), 1.0)"),
+    "einstein": _norm("(({a} + {b}) / (1.0 + {a} * {b}))"),
+    "hamacher": _norm("np.where({a} * {b} == 1.0, 1.0, ({a} + {b} - 2.0 * {a} * {b}) / "
+                      "(1.0 - {a} * {b}))"),
+    "nilpotent": _norm("np.where({a} + {b} < 1.0, np.maximum({a}, {b}), 1.0)"),
+    "normalized_sum": _norm("(({a} + {b}) / np.maximum(1.0, {a} + {b}))"),
+}
+AND_OPS.update({m: T_NORMS[m.value] for m in ir.AndOp if m.value in T_NORMS})
+
 OR_OPS: dict[ir.OrOp, Binary] = {
     ir.OrOp.MAX: lambda w, a, b: f"np.maximum({a}, {b})",
     ir.OrOp.PROBSUM: _probsum,
+    **{m: S_NORMS[m.value] for m in ir.OrOp if m.value in S_NORMS},
 }
 
 IMPLICATIONS: dict[ir.Implication, Binary] = {
     ir.Implication.MIN: lambda w, deg, mu: f"np.minimum({deg}, {mu})",
     ir.Implication.PRODUCT: lambda w, deg, mu: f"({deg} * {mu})",
+    **{m: T_NORMS[m.value] for m in ir.Implication if m.value in T_NORMS},
 }
 
 AGGREGATIONS: dict[ir.Aggregation, Binary] = {
@@ -226,6 +343,7 @@ AGGREGATIONS: dict[ir.Aggregation, Binary] = {
     ir.Aggregation.MAX: lambda w, a, b: f"np.maximum({a}, {b})",
     ir.Aggregation.BOUNDED_SUM: lambda w, a, b: f"np.minimum(1.0, {a} + {b})",
     ir.Aggregation.PROBSUM: _probsum,
+    **{m: S_NORMS[m.value] for m in ir.Aggregation if m.value in S_NORMS},
 }
 
 # ----------------------------------------------------------------------------- expressions
@@ -343,6 +461,12 @@ def sanitize_steps(inp: ir.Input, name: str) -> list[str]:
     reference's clamp keeps x.  So a bound that is zero is applied with np.where,
     which keeps -0.0 exactly as the reference does (it decides x / 0 = +-inf)."""
     lo, hi, nv = inp.lo, inp.hi, inp.nan_value
+    if inp.nan_skip or not inp.clamp:
+        steps = [] if inp.nan_skip else [f"np.where(np.isnan({name}), {lit(nv)}, {name})"]
+        if inp.clamp:   # NaN passes the reference's clamp
+            steps.append(f"np.where({name} < {lit(lo)}, {lit(lo)}, np.where({name} > "
+                         f"{lit(hi)}, {lit(hi)}, {name}))")
+        return steps
 
     def lower(v: str) -> str:
         return f"np.fmax({v}, {lit(lo)})" if lo != 0.0 else \
@@ -397,6 +521,8 @@ class BlockWriter:
         self.names = {i.name: f"x_{i.name}" for i in ctl.inputs}
         self.names.update({o.name: f"y_{o.name}" for o in ctl.outputs})
         self.memberships: dict[tuple[str, str], str] = {}
+        self.output_names = {o.name for o in ctl.outputs}
+        self.activation: dict[tuple[str, str], str] = {}   # chained rules (reference item 5)
         self.constants: list[str] = []   # module-level lines (sample grids)
         self.helpers: set[str] = set()   # module helpers the code calls (MODULE_HELPERS)
         self.grids: dict[tuple[str, str], str] = {}
@@ -410,7 +536,7 @@ class BlockWriter:
         holding the results, in ``result_names`` order (the caller emits the return)."""
         w = self.code
         self.inputs()
-        degrees = self.rules()
+        degrees = self.activate(self.rules())
         self.outputs(degrees)
         w.emit("# results")
         results = []
@@ -471,6 +597,13 @@ class BlockWriter:
         or_render = OR_OPS.get(self.ops.or_op)
 
         def visit(node: ir.Antecedent, kids: list[tuple[str, int]]) -> tuple[str, int]:
+            if isinstance(node, ir.Is) and node.var in self.output_names:
+                first = self.names[self.ctl.crisp_inputs[0].name]   # chained: activation
+                mu, depth = self.activation.get((node.var, node.set),
+                                                f"np.zeros_like({first})"), 0
+                for hedge in reversed(node.hedges):
+                    mu, depth = nest(code, HEDGES[hedge](mu), depth + 1)
+                return mu, depth
             if isinstance(node, ir.Is):
                 mu, depth = self.membership(node.var, node.set), 0
                 for hedge in reversed(node.hedges):
@@ -495,14 +628,70 @@ class BlockWriter:
         w = self.code
         w.emit("# firing degrees: weight * antecedent")
         degrees = []
+        tested = {(t.var, t.set) for r in self.ctl.rules
+                  for t in ir.antecedent_leaves(r.antecedent) if t.var in self.output_names}
         for k, rule in enumerate(self.ctl.rules):
             d = self.antecedent(rule.antecedent)
             if rule.weight != 1.0:
                 d = f"{lit(rule.weight)} * {d}"
+            skip = [self.names[v] for v in ir.tested_inputs(rule.antecedent)
+                    if v not in self.output_names and self.ctl.input(v).nan_skip]
+            if skip:    # a rule testing a NaN input does not fire (nan skip)
+                missing = " | ".join(f"np.isnan({x})" for x in skip)
+                d = f"np.where({missing}, 0.0, {d})"
             name = f"w{k}"
             w.emit(f"{name} = {d}  # -> {rule.output} is {rule.set}")
             degrees.append(name)
+            key = (rule.output, rule.set)
+            if key in tested:
+                chain = (AGGREGATIONS[ir.Aggregation.SUM] if self.ops.defuzz in ir.WEIGHTED
+                         else AGGREGATIONS[self.ops.aggregation])
+                act = f"act{k}"
+                w.emit(f"{act} = {chain(w, self.activation.get(key, '0.0'), name)}"
+                       f"  # activation of {rule.output} is {rule.set}")
+                self.activation[key] = act
         return degrees
+
+    def activate(self, degrees: list[str]) -> list[str]:
+        """The activation method (reference.activate): unfired rules get degree 0."""
+        method, w = self.ops.activation, self.code
+        kind = method.kind
+        if kind is ir.Activation.GENERAL or not degrees:
+            return degrees
+        w.emit(f"# activation {kind.value}")
+        out = [f"a{d}" for d in degrees]
+        if kind is ir.Activation.THRESHOLD:
+            if method.compare not in ("<", "<=", ">", ">="):
+                raise unsupported(method)
+            for d, a in zip(degrees, out):
+                w.emit(f"{a} = np.where({d} {method.compare} {lit(method.threshold)}, {d}, 0.0)")
+        elif kind is ir.Activation.PROPORTIONAL:
+            total = w.sum([f"np.where({d} > 0.0, {d}, 0.0)" for d in degrees], "total")
+            w.emit(f"total = {total}")
+            for d, a in zip(degrees, out):
+                w.emit(f"{a} = np.where({d} > 0.0, {d} / np.where(total > 0.0, total, 1.0), "
+                       "0.0)")
+        elif kind in (ir.Activation.FIRST, ir.Activation.LAST):
+            order = list(zip(degrees, out))
+            w.emit("count = 0")
+            for d, a in (order if kind is ir.Activation.FIRST else reversed(order)):
+                w.emit(f"fire = ({d} > 0.0) & ({d} >= {lit(method.threshold)}) & "
+                       f"(count < {method.rules})")
+                w.emit("count = count + fire")
+                w.emit(f"{a} = np.where(fire, {d}, 0.0)")
+        elif kind in (ir.Activation.HIGHEST, ir.Activation.LOWEST):
+            sign = "-" if kind is ir.Activation.HIGHEST else ""
+            w.emit(f"degrees = np.stack(np.broadcast_arrays({', '.join(degrees)}), axis=1)")
+            w.emit(f"order = np.argsort(np.where(degrees > 0.0, {sign}degrees, np.inf), axis=1, "
+                   "kind='stable')")
+            w.emit("rank = np.empty_like(order)")
+            w.emit("np.put_along_axis(rank, order, np.arange(order.shape[1])[None, :], axis=1)")
+            w.emit(f"fire = (degrees > 0.0) & (rank < {method.rules})")
+            for k, a in enumerate(out):
+                w.emit(f"{a} = np.where(fire[:, {k}], degrees[:, {k}], 0.0)")
+        else:
+            raise unsupported(method)
+        return out
 
     # -- outputs
     def outputs(self, degrees: list[str]) -> None:
@@ -518,6 +707,9 @@ class BlockWriter:
                 self.code.emit(f"{y} = {lit(out.default)}  # no rules: the default")
                 continue
             DEFUZZIFIERS[self.ops.defuzz](self, out, fired, y)
+            if out.clamp:
+                self.code.emit(f"{y} = np.where({y} < {lit(out.lo)}, {lit(out.lo)}, "
+                               f"np.where({y} > {lit(out.hi)}, {lit(out.hi)}, {y}))  # clamped")
 
     def ratio(self, y: str, num: str, den: str, default: float) -> None:
         """``y = num / den``, or the default where ``den == 0``."""
@@ -528,9 +720,14 @@ class BlockWriter:
 
     def grid(self, out: ir.Output) -> tuple[str, float]:
         """Module-level cell centres of an output (``lo + (k + 0.5) * dx``) and dx."""
-        dx = (out.hi - out.lo) / self.ops.samples
         name = f"X_{self.prefix}{out.name}"
-        line = f"{name} = {lit(out.lo)} + (np.arange({self.ops.samples}) + 0.5) * {lit(dx)}"
+        if self.ops.inclusive:      # both ends: lo + k * (hi - lo) / (N - 1)
+            dx = (out.hi - out.lo) / (self.ops.samples - 1)
+            line = f"{name} = {lit(out.lo)} + np.arange({self.ops.samples}) * {lit(dx)}"
+        else:
+            dx = (out.hi - out.lo) / self.ops.samples
+            line = (f"{name} = {lit(out.lo)} + (np.arange({self.ops.samples}) + 0.5) * "
+                    f"{lit(dx)}")
         if line not in self.constants:
             self.constants.append(line)
         return name, dx
@@ -632,14 +829,85 @@ def _mean_of_maxima(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.Fuz
            f"{lit(out.default)})")
 
 
-def _weighted_average(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+def _maxima(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]]
+            ) -> tuple[str, str, str]:
+    w = block.code
+    agg = block.aggregate(out, fired)
+    xs, _ = block.grid(out)
+    top, at_top = w.fresh("top"), w.fresh("at_top")
+    w.emit(f"{top} = {agg}.max(axis=1)")
+    w.emit(f"{at_top} = {agg} == {top}[:, None]")
+    return xs, top, at_top
+
+
+def _smallest_of_maxima(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+                        y: str) -> None:
+    xs, top, at_top = _maxima(block, out, fired)
+    block.code.emit(f"{y} = np.where({top} != 0.0, {xs}[np.argmax({at_top}, axis=1)], "
+             f"{lit(out.default)})")
+
+
+def _largest_of_maxima(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+                       y: str) -> None:
+    xs, top, at_top = _maxima(block, out, fired)
+    last = f"{at_top}.shape[1] - 1 - np.argmax({at_top}[:, ::-1], axis=1)"
+    block.code.emit(f"{y} = np.where({top} != 0.0, {xs}[{last}], {lit(out.default)})")
+
+
+def _bisector_nearest(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
                       y: str) -> None:
+    if block.ops.method is not ir.Method.SAMPLED:
+        raise unsupported(block.ops)
+    w = block.code
+    agg = block.aggregate(out, fired)
+    xs, _ = block.grid(out)
+    c, dist, near = w.fresh("cum"), w.fresh("dist"), w.fresh("near")
+    w.emit(f"{c} = np.cumsum({agg}, axis=1)")
+    w.emit(f"{dist} = np.abs({c} / {c}[:, -1:] - 0.5)")
+    w.emit(f"{near} = ({dist} == {dist}.min(axis=1, keepdims=True)).astype(np.float64)")
+    w.emit(f"{y} = np.where({c}[:, -1] != 0.0, ({near} @ {xs}) / {near}.sum(axis=1), "
+           f"{lit(out.default)})")
+
+
+def _value(block: BlockWriter, fs: ir.FuzzySet, out: ir.Output) -> str:
+    """``p_i`` of a weighted defuzzifier (reference.consequent_value)."""
+    if fs.shape is ir.Shape.LINEAR:
+        terms = "".join(f" + {lit(c)} * {block.names[v]}" for c, v in zip(fs.params, fs.vars))
+        return f"({lit(fs.params[-1])}{terms})"
+    return lit(reference.consequent_value(fs, out, {}))
+
+
+def _weighted(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]]
+              ) -> tuple[str, str, bool]:
+    """The numerator and denominator of a weighted defuzzifier, and whether a linear
+    consequent can make the value NaN.  An unfired rule (d == 0) adds nothing."""
     if block.ops.method is not ir.Method.DIRECT:
         raise unsupported(block.ops)
+    terms = []
+    for fs, d in fired:
+        if fs.shape is ir.Shape.LINEAR:
+            terms.append(f"np.where({d} != 0.0, {d} * {_value(block, fs, out)}, 0.0)")
+        else:
+            terms.append(f"{d} * {_value(block, fs, out)}")
+    linear = any(fs.shape is ir.Shape.LINEAR for fs, _ in fired)
     code = block.code
-    num = code.sum([f"{d} * {lit(setmath.centroid(fs, out.lo, out.hi))}" for fs, d in fired],
-                   "num")
-    block.ratio(y, f"({num})", code.sum([d for _, d in fired], "den"), out.default)
+    return f"({code.sum(terms, 'num')})", code.sum([d for _, d in fired], "den"), linear
+
+
+def _weighted_average(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+                      y: str) -> None:
+    num, den, linear = _weighted(block, out, fired)
+    block.ratio(y, num, den, out.default)
+    if linear:
+        block.code.emit(f"{y} = np.where(np.isnan({y}), {lit(out.default)}, {y})")
+
+
+def _weighted_sum(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
+                  y: str) -> None:
+    num, den, _ = _weighted(block, out, fired)
+    den = block.code.bind(den, "den")
+    block.code.emit(f"{y} = np.where({den} != 0.0, {num}, {lit(out.default)})")
+    block.code.emit(f"{y} = np.where(np.isnan({y}), {lit(out.default)}, {y})")
 
 
 DEFUZZIFIERS: dict[ir.Defuzz, Callable[[BlockWriter, ir.Output, list[tuple[ir.FuzzySet, str]], str],
@@ -648,6 +916,10 @@ DEFUZZIFIERS: dict[ir.Defuzz, Callable[[BlockWriter, ir.Output, list[tuple[ir.Fu
     ir.Defuzz.BISECTOR: _bisector,
     ir.Defuzz.MEAN_OF_MAXIMA: _mean_of_maxima,
     ir.Defuzz.WEIGHTED_AVERAGE: _weighted_average,
+    ir.Defuzz.BISECTOR_NEAREST: _bisector_nearest,
+    ir.Defuzz.SMALLEST_OF_MAXIMA: _smallest_of_maxima,
+    ir.Defuzz.LARGEST_OF_MAXIMA: _largest_of_maxima,
+    ir.Defuzz.WEIGHTED_SUM: _weighted_sum,
 }
 
 
