@@ -1,28 +1,48 @@
 """The ``fbdsl`` command line.  Thin: parse arguments, call the library, print.
 
-Exit status: 0 success, 1 a run that completed but failed its goal (e.g. a scenario),
-2 bad input (diagnostics printed as ``file:line:col: error: ...``, never a traceback).
+Exit status (the README's table): 0 success; 1 a run that completed but did not succeed
+(``simulate``/``compare``: the goal was not reached); 2 bad input -- diagnostics printed as
+``file:line:col: error: ...`` or ``fbdsl: error: ...``, never a traceback; 130
+interrupted (Ctrl-C or SIGTERM), after removing any half-written output.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
+import contextlib
 import importlib
-import importlib.util
 import io
+import importlib.util
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from fbdsl.diagnostics import FbdslError
+from fbdsl.fsutil import OutputError, check_output, prepare_dir
 
 TARGETS = ("numpy", "c", "all")
 
 
 class UsageError(Exception):
     """A command-line mistake the user can fix; printed as ``fbdsl: error: ...``."""
+
+
+def check_input(path: str, what: str = "input") -> Path:
+    """``path`` if it names something readable that is not a directory, else UsageError."""
+    p = Path(path)
+    if p.is_dir():
+        raise UsageError(f"{what} '{path}' is a directory, not a file")
+    if not p.exists():
+        raise UsageError(f"{what} '{path}': no such file")
+    return p
+
+
+def plural(n: int, word: str) -> str:
+    """``1 warning``, ``2 warnings``."""
+    return f"{n} {word}" + ("" if n == 1 else "s")
 
 
 def _parse_assignments(items: Sequence[str] | None) -> dict[str, str]:
@@ -52,8 +72,9 @@ def cmd_check(args: argparse.Namespace) -> int:
         elif not args.quiet:
             ctl = comp.controller
             assert ctl is not None
-            print(f"{path}: ok ({len(ctl.crisp_inputs)} inputs, {len(ctl.rules)} rules, "
-                  f"{len(comp.diagnostics.warnings)} warnings)")
+            print(f"{path}: ok ({plural(len(ctl.crisp_inputs), 'input')}, "
+                  f"{plural(len(ctl.rules), 'rule')}, "
+                  f"{plural(len(comp.diagnostics.warnings), 'warning')})")
     return status
 
 
@@ -74,87 +95,67 @@ def generate(ctl, target: str, real: str = "double") -> dict[str, str]:  # noqa:
 
 
 def cmd_compile(args: argparse.Namespace) -> int:
+    from fbdsl.fsutil import write_group
     from fbdsl.lang.frontend import compile_file
-    from fbdsl.fsutil import write_atomic
 
+    out_dir = Path(args.out)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out '{args.out}' exists and is not a directory")
+    if not out_dir.exists() and not out_dir.absolute().parent.is_dir():
+        raise UsageError(f"--out '{args.out}': parent directory "
+                         f"'{out_dir.absolute().parent}' does not exist (create it first)")
     overrides = _parse_assignments(args.set)
-    # Compile everything first: one bad file means nothing is written at all.
+    # Compile everything first: one bad file or one name collision and nothing is written.
     outputs: dict[Path, str] = {}
+    owner: dict[Path, str] = {}
+    seen: set[Path] = set()
     for path in args.files:
+        check_input(path)
+        real = Path(path).resolve()
+        if real in seen:
+            continue                       # the same file named twice
+        seen.add(real)
         ctl = compile_file(path, overrides)
         for name, text in generate(ctl, args.target, args.real).items():
-            outputs[Path(args.out) / name] = text
-    for dest, text in outputs.items():
-        changed = write_atomic(dest, text)
+            dest = out_dir / name
+            if dest in outputs:
+                raise UsageError(f"{path} and {owner[dest]} both compile to {dest} "
+                                 "(rename one of them); nothing was written")
+            outputs[dest] = text
+            owner[dest] = path
+    prepare_dir(out_dir, "--out directory")
+    for dest, changed in write_group(outputs).items():
         if not args.quiet:
             print(f"{'wrote' if changed else 'unchanged'} {dest}")
     return 0
 
 
-def _read_rows(stream: io.TextIOBase, names: Sequence[str], source: str) -> dict[str, list]:
-    reader = csv.reader(stream)
-    try:
-        header = [h.strip() for h in next(reader)]
-    except StopIteration:
-        raise UsageError(f"{source}: empty input, expected a CSV header") from None
-    missing = [n for n in names if n not in header]
-    if missing:
-        raise UsageError(f"{source}: missing input column(s): {', '.join(missing)}")
-    index = {n: header.index(n) for n in names}
-    columns: dict[str, list[float]] = {n: [] for n in names}
-    for lineno, row in enumerate(reader, start=2):
-        if not row:
-            continue
-        for n, i in index.items():
-            cell = row[i].strip() if i < len(row) else ""
-            try:
-                columns[n].append(float(cell) if cell else float("nan"))
-            except ValueError:
-                raise UsageError(f"{source}:{lineno}: column '{n}': not a number: "
-                                 f"{cell!r}") from None
-    return columns
-
-
 def cmd_eval(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from fbdsl.backends import evaluator
+    from fbdsl.fsutil import open_atomic
     from fbdsl.lang.frontend import compile_file
+    from fbdsl.tools.csv_eval import evaluate_stream
 
+    to_stdout = args.output in (None, "-")
+    if not to_stdout:
+        check_output(args.output)
+    source = "<stdin>" if args.input in (None, "-") else args.input
+    if source != "<stdin>":
+        check_input(source, "input")
     ctl = compile_file(args.file, _parse_assignments(args.set))
-    names = [i.name for i in ctl.crisp_inputs]
-    if args.input in (None, "-"):
-        columns = _read_rows(sys.stdin, names, "<stdin>")
-    else:
-        try:
-            with open(args.input, newline="", encoding="utf-8") as f:
-                columns = _read_rows(f, names, args.input)
-        except OSError as exc:
-            raise UsageError(f"cannot read {args.input}: {exc.strerror}") from None
     ev = evaluator(ctl, args.backend)
-    n = len(next(iter(columns.values()))) if columns else 0
-    arrays = {k: np.asarray(v, dtype=np.float64) for k, v in columns.items()}
-    if not n:
-        results = {r: np.empty(0) for r in ctl.result_names}
-    elif ctl.machine is not None:
-        # A switching controller has state: the rows are consecutive steps of one robot.
-        state = ev.new_state(1)  # type: ignore[attr-defined]
-        steps = [ev.step(state, {k: a[i:i + 1] for k, a in arrays.items()})  # type: ignore
-                 for i in range(n)]
-        results = {r: np.concatenate([s[r] for s in steps]) for r in ctl.result_names}
-    else:
-        results = ev.evaluate(arrays)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(ctl.result_names)
-    for row in zip(*(results[r] for r in ctl.result_names)):
-        w.writerow([repr(float(v)) for v in row])
-    if args.output in (None, "-"):
-        sys.stdout.write(buf.getvalue())
-    else:
-        from fbdsl.fsutil import write_atomic
-
-        write_atomic(args.output, buf.getvalue())
+    with contextlib.ExitStack() as stack:
+        if source == "<stdin>":
+            stream = getattr(sys.stdin, "buffer", None)
+            if stream is None:          # a text stream put in place (tests, embedding)
+                stream = io.BytesIO(sys.stdin.read().encode("utf-8"))
+        else:
+            try:
+                stream = stack.enter_context(open(source, "rb"))
+            except OSError as exc:
+                raise UsageError(f"cannot read {source}: {exc.strerror}") from None
+        out = sys.stdout if to_stdout else stack.enter_context(open_atomic(args.output))
+        evaluate_stream(ctl, ev, stream, out, source)
     return 0
 
 
@@ -180,8 +181,12 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from fbdsl.lang.frontend import compile_file
     from fbdsl.tools.set_plots import plot_controller
 
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out '{args.out}' exists and is not a directory")
     ctl = compile_file(args.file, _parse_assignments(args.set))
-    for path in plot_controller(ctl, Path(args.out)):
+    prepare_dir(out, "--out directory")
+    for path in plot_controller(ctl, out):
         print(f"wrote {path}")
     return 0
 
@@ -189,48 +194,110 @@ def cmd_plot(args: argparse.Namespace) -> int:
 # ----------------------------------------------------------------------------- parser
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="fbdsl", description="Fuzzy-rule compiler for "
-                                "mobile-robot navigation (Fuzzy-Braitenberg).")
-    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+class HelpFormatter(argparse.HelpFormatter):
+    """Help that states each option's default (when it has a meaningful one)."""
 
-    c = sub.add_parser("check", help="report diagnostics for .rules files")
-    c.add_argument("files", nargs="+", metavar="FILE")
-    c.add_argument("-q", "--quiet", action="store_true")
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        default = action.default
+        if ("%(default)" in text or "default" in text or default in (None, False, True)
+                or default is argparse.SUPPRESS or not action.option_strings):
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose subcommands use :class:`HelpFormatter` and whose stray
+    arguments are reported with the subcommand's own usage line."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def parse_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                   namespace: argparse.Namespace | None = None) -> argparse.Namespace:
+        parsed, extras = self.parse_known_args(args, namespace)
+        if extras:
+            target = self
+            command = getattr(parsed, "command", None)
+            for action in self._actions:
+                if isinstance(action, argparse._SubParsersAction) and command in \
+                        action.choices:
+                    target = action.choices[command]
+            target.error(f"unrecognized arguments: {' '.join(extras)}")
+        return parsed
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("fbdsl")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``fbdsl`` argument parser with every subcommand registered."""
+    p = Parser(prog="fbdsl", description="Fuzzy-rule compiler for mobile-robot navigation "
+               "(Fuzzy-Braitenberg).  Exit status: 0 ok, 1 a run did not succeed, 2 bad "
+               "input, 130 interrupted.")
+    p.add_argument("--version", action="version", version=f"fbdsl {_version()}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                           parser_class=Parser)
+
+    c = sub.add_parser("check", help="report diagnostics for .rules files",
+                       description="Report every diagnostic of each FILE (status 2 on errors).")
+    c.add_argument("files", nargs="+", metavar="FILE", help=".rules files")
+    c.add_argument("-q", "--quiet", action="store_true", help="print only diagnostics")
     c.set_defaults(func=cmd_check)
 
-    c = sub.add_parser("compile", help="generate NumPy and/or C code")
-    c.add_argument("files", nargs="+", metavar="FILE")
-    c.add_argument("--target", choices=TARGETS, default="numpy")
-    c.add_argument("--out", default="generated", metavar="DIR")
+    c = sub.add_parser("compile", help="generate NumPy and/or C code",
+                       description="Compile every FILE, then write DIR/<name>.py and/or "
+                       "DIR/<name>.h, .c atomically (nothing is written if any file fails "
+                       "or two files would write the same output).")
+    c.add_argument("files", nargs="+", metavar="FILE", help=".rules files")
+    c.add_argument("--target", choices=TARGETS, default="numpy",
+                   help="what to generate: the NumPy module, the C pair, or both")
+    c.add_argument("--out", default="generated", metavar="DIR",
+                   help="output directory (created if missing, not its parents)")
     c.add_argument("--real", choices=("double", "float"), default="double",
-                   help="C real type (default double)")
+                   help="C real type")
     c.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="override a constant (checked like the file)")
-    c.add_argument("-q", "--quiet", action="store_true")
+                   help="override a constant (checked like the file); repeatable")
+    c.add_argument("-q", "--quiet", action="store_true", help="do not list the files written")
     c.set_defaults(func=cmd_compile)
 
-    c = sub.add_parser("eval", help="evaluate CSV input rows (a switching controller: "
-                       "consecutive steps of one robot)")
-    c.add_argument("file", metavar="FILE")
-    c.add_argument("--backend", choices=("ref", "numpy", "c"), default="numpy")
-    c.add_argument("--input", metavar="IN.csv")
-    c.add_argument("--output", metavar="OUT.csv")
+    c = sub.add_parser("eval", help="evaluate CSV input rows",
+                       description="Evaluate one CSV row (columns = input names) per output "
+                       "row (columns = result names); a switching controller's rows are "
+                       "consecutive steps of one robot.")
+    c.add_argument("file", metavar="FILE", help="the .rules file")
+    c.add_argument("--backend", choices=("ref", "numpy", "c"), default="numpy",
+                   help="which evaluator computes the results")
+    c.add_argument("--input", metavar="IN.csv", help="input CSV (default: standard input)")
+    c.add_argument("--output", metavar="OUT.csv",
+                   help="output CSV, written atomically (default: standard output)")
     c.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="override a constant")
+                   help="override a constant; repeatable")
     c.set_defaults(func=cmd_eval)
 
-    c = sub.add_parser("explain", help="show what the compiler decided")
-    c.add_argument("file", metavar="FILE")
+    c = sub.add_parser("explain", help="show what the compiler decided",
+                       description="Print each sensor's a_alpha/b_alpha, the expanded rules, "
+                       "the operators and the centroid plan.")
+    c.add_argument("file", metavar="FILE", help="the .rules file")
     c.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="an input value to trace (or a constant to override)")
+                   help="an input value to trace (or a constant to override); repeatable")
     c.set_defaults(func=cmd_explain)
 
-    c = sub.add_parser("plot", help="PNG figures of the fuzzy sets")
-    c.add_argument("file", metavar="FILE")
-    c.add_argument("--out", default="plots", metavar="DIR")
+    c = sub.add_parser("plot", help="PNG figures of the fuzzy sets",
+                       description="PNG figures of the fuzzy sets (paper Figs 7-10); a "
+                       "switching controller's figures are those of its modes.")
+    c.add_argument("file", metavar="FILE", help="the .rules file")
+    c.add_argument("--out", default="plots", metavar="DIR",
+                   help="output directory (created if missing, not its parents)")
     c.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="override a constant")
+                   help="override a constant; repeatable")
     c.set_defaults(func=cmd_plot)
 
     for module in ("fbdsl.sim.cli", "fbdsl.tools.bench_cli", "fbdsl.tools.sweep"):
@@ -239,29 +306,42 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _terminate(signum: int, frame: Any) -> None:  # noqa: ARG001
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one ``fbdsl`` command; the exit status (see the module docstring)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    try:
+        previous = signal.signal(signal.SIGTERM, _terminate)   # clean up like Ctrl-C
+    except ValueError:           # not the main thread
+        previous = None
     try:
         return int(args.func(args) or 0)
     except FbdslError as err:
         print(err.render(), file=sys.stderr)
         return 2
-    except (UsageError, NotImplementedError) as err:  # NotImplementedError: a backend gap
+    except (UsageError, OutputError, NotImplementedError) as err:  # NIE: a backend gap
         print(f"fbdsl: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("fbdsl: interrupted", file=sys.stderr)
+        # On a terminal a progress line may be unfinished: the message gets its own line.
+        print(("\n" if sys.stderr.isatty() else "") + "fbdsl: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except Exception as err:  # noqa: BLE001 - environment problems get one clear line
         name = type(err).__name__
-        if name in ("CompilerNotFound", "CompileError"):
+        if name in ("CompilerNotFound", "CompileError", "CsvError"):
             print(f"fbdsl: error: {err}", file=sys.stderr)
             return 2
         raise
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

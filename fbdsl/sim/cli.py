@@ -13,13 +13,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
 
 from fbdsl.backends import BACKENDS
 
-DEFAULT_CONTROLLERS = ("rules/koala_fb.rules", "rules/typical_fuzzy.rules")
+DEFAULT_CONTROLLERS = ("koala_fb.rules", "typical_fuzzy.rules")   # the package's copies
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+#: Inputs the harness gives every controller besides its sensors (switching ones also get
+#: dt and heading): see fbdsl.sim.run.WorldRun.sense and fbdsl.sim.executor.machine_inputs.
+HARNESS_INPUTS = ("phi", "goal_dist")
 METRIC_ORDER = ("success", "time_s", "path_length_mm", "collisions", "min_clearance_mm",
                 "heading_change_deg", "oscillation_per_m", "winding", "energy_j",
                 "battery_drop_mv", "avg_speed_mm_s")
@@ -90,6 +95,45 @@ def _scenario(name: str, params: dict[str, float], args: argparse.Namespace) -> 
     return replace(sc, **changes) if changes else sc
 
 
+def check_rules(path: str) -> str:
+    """``path`` if it is a readable file (not a directory), else SimUsageError."""
+    p = Path(path)
+    if p.is_dir():
+        raise _usage(f"'{path}' is a directory, not a .rules file")
+    if not p.is_file():
+        raise _usage(f"'{path}': no such file")
+    return path
+
+
+def robot_controller(ctl: Any, path: str) -> Any:
+    """``ctl`` if the harness can drive it (a switching controller, or results v_left and
+    v_right, or steer and speed), else SimUsageError saying what is missing."""
+    from fbdsl.sim.executor import EXECUTORS
+
+    results = set(ctl.result_names)
+    if ctl.machine is None and not any(needed <= results for needed, _ in EXECUTORS):
+        raise _usage(f"{path}: not a robot controller: the harness drives results v_left, "
+                     f"v_right (wheel speeds) or steer, speed (watch-turn-go); this file has "
+                     f"{', '.join(ctl.result_names) or 'no results'}")
+    supplied = set(HARNESS_INPUTS) | ({"dt", "heading"} if ctl.machine is not None else set())
+    unknown = [i.name for i in ctl.crisp_inputs if i.sensor is None and i.name not in supplied]
+    if unknown:
+        raise _usage(f"{path}: the harness cannot supply input(s) {', '.join(unknown)}; it "
+                     f"gives the sensors, {', '.join(sorted(supplied))}")
+    return ctl
+
+
+def shipped_rules(name: str) -> Path:
+    """A controller shipped with fbdsl: ``rules/NAME`` of the source checkout this package
+    runs from, else the copy installed as package data (``fbdsl/_rules/NAME``) -- never a
+    path relative to the working directory."""
+    package = Path(__file__).resolve().parent.parent
+    for candidate in (package.parent / "rules" / name, package / "_rules" / name):
+        if candidate.is_file():
+            return candidate
+    return package / "_rules" / name
+
+
 def format_metrics(metrics: dict[str, Any]) -> str:
     """The metrics as aligned ``name: value`` lines (known ones first)."""
     keys = [k for k in METRIC_ORDER if k in metrics]
@@ -102,8 +146,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from fbdsl.lang.frontend import compile_file
     from fbdsl.sim.run import simulate
 
+    if args.plot:
+        check_figure_path(args.plot)
+    if args.json:
+        check_json_path(args.json)
     sc = _scenario(args.scenario, _params(args.param), args)
-    ctl = compile_file(args.rules)
+    ctl = robot_controller(compile_file(check_rules(args.rules)), args.rules)
     result = simulate(ctl, sc, backend=args.backend, seed=args.seed)
     print(f"{sc.name}: {ctl.name} on {args.backend}, seed {args.seed}, "
           f"control {sc.control_period_s} s, physics {sc.physics_dt_s} s")
@@ -116,6 +164,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         from fbdsl.sim.plot import plot_run
 
         plot_run(result, args.plot)
+        print(f"wrote {args.plot}")
+    if args.json:
+        print(f"wrote {args.json}")
     return 0 if result.metrics["success"] else 1
 
 
@@ -131,7 +182,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise _usage(f"scenario '{base.name}' declares parameters {declared or 'none'}; "
                      "name the one to vary with --param-name")
     values = _runs(args.runs)
-    controllers = [compile_file(path) for path in (args.controllers or DEFAULT_CONTROLLERS)]
+    if args.plot:
+        check_figure_path(args.plot)
+    if args.json:
+        check_json_path(args.json)
+    paths = args.controllers or [str(shipped_rules(n)) for n in DEFAULT_CONTROLLERS]
+    controllers = [robot_controller(compile_file(check_rules(p)), p) for p in paths]
     evaluators = [evaluator(ctl, args.backend) for ctl in controllers]
     rows: list[dict[str, Any]] = []
     total = len(values) * len(controllers)
@@ -164,25 +220,77 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
         plot_compare(rows, args.plot, x_label=f"Number of obstacles ({param})"
                      if base.insertions.count or param == "k" else param)
+        print(f"wrote {args.plot}")
+    if args.json:
+        print(f"wrote {args.json}")
     return 0 if all(r["success"] for r in rows) else 1
 
 
+def seed_type(text: str) -> int:
+    """An argparse type: a noise seed, an integer in [0, 2**63)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"must be in [0, 2**63), got {value}")
+    return value
+
+
+def seconds_type(text: str) -> float:
+    """An argparse type: a finite number of seconds greater than 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def check_figure_path(path: str) -> None:
+    """Raise SimUsageError unless ``path`` can take a figure (before any run starts)."""
+    from fbdsl.fsutil import OutputError, check_output
+
+    if Path(path).suffix.lower() not in FIGURE_SUFFIXES:
+        raise _usage(f"--plot '{path}': give a file name ending in "
+                     f"{', '.join(FIGURE_SUFFIXES)}")
+    try:
+        check_output(path, "--plot file")
+    except OutputError as exc:
+        raise _usage(str(exc)) from None
+
+
+def check_json_path(path: str) -> None:
+    """Raise SimUsageError unless ``path`` can take the JSON document."""
+    from fbdsl.fsutil import OutputError, check_output
+
+    try:
+        check_output(path, "--json file")
+    except OutputError as exc:
+        raise _usage(str(exc)) from None
+
+
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--backend", choices=BACKENDS, default="numpy")
-    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
-    p.add_argument("--plot", metavar="OUT.png", help="write the figure")
+    p.add_argument("--backend", choices=BACKENDS, default="numpy",
+                   help="which evaluator runs the controller")
+    p.add_argument("--seed", type=seed_type, default=0, help="noise seed (integer >= 0)")
+    p.add_argument("--plot", metavar="OUT.png", help="write the figure (.png, .pdf or .svg)")
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
-    p.add_argument("--control-period", type=float, metavar="S",
+    p.add_argument("--control-period", type=seconds_type, metavar="S",
                    help="control period in seconds (default: the scenario's, 0.05)")
-    p.add_argument("--physics-dt", type=float, metavar="S",
-                   help="physics step in seconds (default: the scenario's, 0.005)")
-    p.add_argument("--time-limit", type=float, metavar="S", help="override the time limit")
+    p.add_argument("--physics-dt", type=seconds_type, metavar="S",
+                   help="physics step in seconds; the control period must be a whole "
+                        "multiple of it (default: the scenario's, 0.005)")
+    p.add_argument("--time-limit", type=seconds_type, metavar="S",
+                   help="simulated seconds before the run counts as failed (default: the "
+                        "scenario's)")
 
 
 def register(subparsers: Any) -> None:
     """Add ``simulate`` and ``compare`` to the ``fbdsl`` command line."""
     p = subparsers.add_parser("simulate", help="run a controller through a scenario")
-    p.add_argument("rules", metavar="RULES")
+    p.add_argument("rules", metavar="RULES", help="the controller's .rules file")
     p.add_argument("--scenario", required=True, metavar="NAME|PATH",
                    help="a shipped scenario (static, dynamic, compare, insertions, corridor, "
                         "near_goal) or a .toml file")
@@ -193,11 +301,13 @@ def register(subparsers: Any) -> None:
 
     c = subparsers.add_parser("compare", help="run controllers over a scenario parameter "
                                               "(Figure 21)")
-    c.add_argument("--scenario", default="insertions", metavar="NAME|PATH")
+    c.add_argument("--scenario", default="insertions", metavar="NAME|PATH",
+                   help="a shipped scenario or a .toml file")
     c.add_argument("--runs", default="0..6", help="parameter values: LO..HI or a,b,c")
     c.add_argument("--param-name", metavar="NAME",
                    help="the parameter to vary (default: the scenario's only one)")
     c.add_argument("--controllers", nargs="+", metavar="RULES",
-                   help=f"controllers to compare (default: {' '.join(DEFAULT_CONTROLLERS)})")
+                   help="controllers to compare (default: the shipped koala_fb.rules and "
+                        "typical_fuzzy.rules)")
     _common(c)
     c.set_defaults(func=_reporting(cmd_compare))

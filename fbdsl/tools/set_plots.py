@@ -66,6 +66,13 @@ def plot_controller(ctl: ir.Controller, out: Path,
                     angles: tuple[float, ...] = (0.0, 90.0, 120.0)) -> list[Path]:
     """Write the figures for ``ctl`` into ``out``; returns the paths written."""
     written: list[Path] = []
+    if ctl.machine is not None:          # a switching controller: its modes' figures
+        names = set()
+        for mode in ctl.machine.modes:
+            sub = mode.controller
+            if sub is not None and sub.name not in names:
+                names.add(sub.name)
+                written += plot_controller(sub, out, angles)
     sensors = _sensor_sets(ctl)
     if sensors:
         written += _near_figures(ctl, out, angles)
@@ -92,7 +99,10 @@ def _probe(ctl: ir.Controller, angles: list[float]) -> dict[float, ir.Input]:
     comp = compile_source(probe, src, dict(ctl.constants), real_path=src)
     if comp.controller is None:
         return {}
-    return {a: comp.controller.input(f"__probe{k}") for k, a in enumerate(angles)}
+    found = {i.name: i for i in comp.controller.inputs}
+    if any(f"__probe{k}" not in found for k in range(len(angles))):
+        return {}          # the file declares no sensor family these probes could use
+    return {a: found[f"__probe{k}"] for k, a in enumerate(angles)}
 
 
 def _near_figures(ctl: ir.Controller, out: Path, angles: tuple[float, ...]) -> list[Path]:
@@ -133,6 +143,7 @@ def _near_figures(ctl: ir.Controller, out: Path, angles: tuple[float, ...]) -> l
         ax.set_xlabel("distributive angle alpha (degrees)")
         ax.set_xlim(0, 180)
         ax.set_ylim(0, 1.05)
+        ax.set_ylabel("omega, a_alpha, b_alpha (normalized distance)")
         ax.set_title(f"{ctl.name}: activation curve and NEAR parameters (paper Fig. 7)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
