@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -31,11 +32,20 @@ METRIC_ORDER = ("success", "time_s", "path_length_mm", "collisions", "min_cleara
 
 
 class SimUsageError(Exception):
-    """A command-line or scenario mistake; printed as ``fbdsl: error: ...``, status 2."""
+    """A command-line or scenario mistake; printed as ``fbdsl: error: ...`` (or as the
+    located ``file.toml:LINE: error: ...`` lines it holds), status 2."""
 
 
 def _usage(msg: str) -> Exception:
     return SimUsageError(msg)
+
+
+def render_error(message: str) -> str:
+    """``message`` as printed: located lines as they are, else ``fbdsl: error: ...``."""
+    lines = message.splitlines() or [""]
+    if all(re.match(r"^\S.*?: error: ", line) for line in lines):
+        return message
+    return f"fbdsl: error: {message}"
 
 
 def _reporting(func: Any) -> Any:
@@ -45,7 +55,7 @@ def _reporting(func: Any) -> Any:
         try:
             return int(func(args))
         except SimUsageError as exc:
-            print(f"fbdsl: error: {exc}", file=sys.stderr)
+            print(render_error(str(exc)), file=sys.stderr)
             return 2
 
     run.__doc__ = func.__doc__
@@ -80,19 +90,25 @@ def _scenario(name: str, params: dict[str, float], args: argparse.Namespace) -> 
     from dataclasses import replace
 
     from fbdsl.sim.scenario import ScenarioError, load_scenario
+    from fbdsl.sim.scenario_schema import timing_problem
 
     try:
         sc = load_scenario(name, params)
     except ScenarioError as exc:
         raise _usage(str(exc)) from None
-    changes = {}
+    changes: dict[str, float] = {}
     if args.control_period is not None:
         changes["control_period_s"] = args.control_period
     if args.physics_dt is not None:
         changes["physics_dt_s"] = args.physics_dt
     if args.time_limit is not None:
         changes["time_limit_s"] = args.time_limit
-    return replace(sc, **changes) if changes else sc
+    if changes:
+        sc = replace(sc, **changes)
+        problem = timing_problem(sc.control_period_s, sc.physics_dt_s, sc.time_limit_s)
+        if problem:
+            raise _usage(f"{problem} (with --control-period/--physics-dt/--time-limit)")
+    return sc
 
 
 def check_rules(path: str) -> str:

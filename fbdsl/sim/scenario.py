@@ -13,17 +13,22 @@ Parameters: a ``[params]`` table declares named defaults (``k = 0``); any string
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from fbdsl.sim.scenario_schema import MAX_FILE_BYTES, Locator, validate, validate_params
+
 Point = tuple[float, float]
 
 
 class ScenarioError(ValueError):
-    """A scenario file that cannot be used, with the file and the offending key."""
+    """A scenario file that cannot be used: its message is one or more located lines,
+    ``file.toml:LINE: error: ...`` (or ``file.toml: error: ...`` for the file as a
+    whole), printed as they are with exit status 2."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -180,6 +185,11 @@ class Scenario:
     params: tuple[tuple[str, float], ...] = field(default=())
 
 
+#: The model sections of a scenario file and the dataclasses that define their keys.
+MODELS: dict[str, type] = {"sensing": SensingConfig, "robot": RobotConfig,
+                           "battery": BatteryConfig}
+
+
 # ----------------------------------------------------------------------------- loading
 
 
@@ -192,51 +202,86 @@ def available() -> list[str]:
 def _read(name_or_path: str) -> tuple[str, str]:
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
+        if path.is_dir():
+            raise ScenarioError(f"{name_or_path}: error: is a directory, not a scenario file")
         if not path.exists():
-            raise ScenarioError(f"{name_or_path}: no such scenario file")
-        return str(path), path.read_text(encoding="utf-8")
+            raise ScenarioError(f"{name_or_path}: error: no such scenario file")
+        if not path.is_file():
+            raise ScenarioError(f"{name_or_path}: error: not a regular file")
+        try:
+            with open(path, "rb") as f:
+                data = f.read(MAX_FILE_BYTES + 1)
+        except OSError as exc:
+            raise ScenarioError(f"{name_or_path}: error: cannot read: {exc.strerror}") \
+                from None
+        if len(data) > MAX_FILE_BYTES:
+            raise ScenarioError(f"{name_or_path}: error: larger than {MAX_FILE_BYTES} bytes")
+        return str(path), _decode(data, str(path))
     res = resources.files("fbdsl.sim") / "scenarios" / f"{name_or_path}.toml"
     if not res.is_file():
         raise ScenarioError(
-            f"unknown scenario '{name_or_path}' (shipped: {', '.join(available())};"
-            " or give a path to a .toml file)")
+            f"fbdsl: error: unknown scenario '{name_or_path}' (shipped: "
+            f"{', '.join(available())}; or give a path to a .toml file)")
     return f"{name_or_path}.toml", res.read_text(encoding="utf-8")
 
 
-def _substitute(value: Any, params: dict[str, float], src: str) -> Any:
+def _decode(data: bytes, src: str) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise ScenarioError(f"{src}:{line}: error: not UTF-8 text (byte "
+                            f"{data[exc.start:exc.start + 1]!r})") from None
+
+
+def _substitute(value: Any, params: dict[str, float], src: str, where: Locator,
+                path: tuple[Any, ...] = ()) -> Any:
     if isinstance(value, dict):
-        return {k: _substitute(v, params, src) for k, v in value.items()}
+        return {k: _substitute(v, params, src, where, path + (k,)) for k, v in value.items()}
     if isinstance(value, list):
-        return [_substitute(v, params, src) for v in value]
+        return [_substitute(v, params, src, where, path + (i,)) for i, v in enumerate(value)]
     if isinstance(value, str) and value.startswith("$"):
         key = value[1:]
         if key not in params:
-            raise ScenarioError(f"{src}: parameter '{key}' is used but not in [params]")
+            raise ScenarioError(f"{src}:{where.line(path)}: error: parameter '{key}' is used "
+                                f"but not declared in [params]")
         return params[key]
     return value
 
 
+_TOML_AT = re.compile(r"^(.*?)\s*\(at line (\d+), column (\d+)\)$")
+
+
 def load_scenario(name_or_path: str, params: dict[str, float] | None = None) -> Scenario:
     """Read a shipped scenario by name, or a TOML file by path; ``params`` override
-    the file's ``[params]`` defaults."""
+    the file's ``[params]`` defaults.  Raises :class:`ScenarioError` with every problem,
+    located (see :mod:`fbdsl.sim.scenario_schema`)."""
     src, text = _read(name_or_path)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{src}: {exc}") from None
-    declared = {k: float(v) for k, v in raw.pop("params", {}).items()}
+        m = _TOML_AT.match(str(exc))
+        if m:
+            raise ScenarioError(f"{src}:{m.group(2)}:{m.group(3)}: error: {m.group(1)}") \
+                from None
+        raise ScenarioError(f"{src}: error: {exc}") from None
+    where = Locator(text)
+    declared_raw = raw.pop("params", {})
+    problems = validate_params(declared_raw, src, text)
+    if problems:
+        raise ScenarioError("\n".join(problems))
+    declared = {k: float(v) for k, v in declared_raw.items()}
     for key in params or {}:
         if key not in declared:
             raise ScenarioError(
-                f"{src}: unknown parameter '{key}' (declared: {', '.join(declared) or 'none'})")
+                f"{src}:{where.line(('params',))}: error: unknown parameter '{key}' "
+                f"(declared: {', '.join(declared) or 'none'})")
     declared.update(params or {})
-    raw = _substitute(raw, declared, src)
-    try:
-        return _build(raw, src, tuple(sorted(declared.items())))
-    except (KeyError, TypeError, ValueError) as exc:
-        if isinstance(exc, ScenarioError):
-            raise
-        raise ScenarioError(f"{src}: bad or missing value: {exc}") from None
+    raw = _substitute(raw, declared, src, where)
+    problems = validate(raw, src, text, MODELS)
+    if problems:
+        raise ScenarioError("\n".join(problems))
+    return _build(raw, src, tuple(sorted(declared.items())))
 
 
 def _pt(v: Any) -> Point:
@@ -276,11 +321,10 @@ def _config(cls: type, d: dict[str, Any] | None, section: str) -> Any:
     base = cls()
     if not d:
         return base
-    known = {f.name: f for f in fields(cls)}
+    known = {f.name for f in fields(cls)}
     unknown = [k for k in d if k not in known]
-    if unknown:
-        raise ScenarioError(f"[{section}]: unknown key(s) {', '.join(unknown)}"
-                            f" (known: {', '.join(known)})")
+    if unknown:            # validate() reports these, located; a direct caller gets this
+        raise ScenarioError(f"[{section}]: unknown key(s) {', '.join(unknown)}")
     typed = {k: (type(getattr(base, k)))(v) for k, v in d.items()}
     return replace(base, **typed)
 
