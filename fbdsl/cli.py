@@ -327,8 +327,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"fbdsl: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        # On a terminal a progress line may be unfinished: the message gets its own line.
-        print(("\n" if sys.stderr.isatty() else "") + "fbdsl: interrupted", file=sys.stderr)
+        # (progress lines end themselves first, so this starts on its own line)
+        print("fbdsl: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

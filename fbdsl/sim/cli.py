@@ -208,17 +208,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
     rows: list[dict[str, Any]] = []
     total = len(values) * len(controllers)
     done = 0
-    for value in values:
-        sc = _scenario(args.scenario, {param: value}, args)
-        for ctl, ev in zip(controllers, evaluators):
-            result = simulate(ctl, sc, backend=args.backend, seed=args.seed, ev=ev)
-            done += 1
-            m = result.metrics
-            print(f"\r[{done}/{total}] {ctl.name} {param}={value:g}: {m['time_s']} s, "
-                  f"{'ok' if m['success'] else 'FAILED'}".ljust(60), end="", file=sys.stderr,
-                  flush=True)
-            rows.append({"controller": ctl.name, "k": value, **m})
-    print(file=sys.stderr)
+    try:
+        for value in values:
+            sc = _scenario(args.scenario, {param: value}, args)
+            for ctl, ev in zip(controllers, evaluators):
+                result = simulate(ctl, sc, backend=args.backend, seed=args.seed, ev=ev)
+                done += 1
+                m = result.metrics
+                print(f"\r[{done}/{total}] {ctl.name} {param}={value:g}: {m['time_s']} s, "
+                      f"{'ok' if m['success'] else 'FAILED'}".ljust(60), end="",
+                      file=sys.stderr, flush=True)
+                rows.append({"controller": ctl.name, "k": value, **m})
+    finally:
+        print(file=sys.stderr)      # end the progress line (also before "interrupted")
     print(f"{'controller':<16}{param:>4}{'success':>9}{'time_s':>9}{'path_mm':>9}"
           f"{'mV':>8}{'mm/s':>8}")
     for r in rows:

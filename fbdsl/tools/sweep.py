@@ -19,6 +19,11 @@
   constants, ``seed``, then the run's metrics.  Rows are written as runs finish (so not
   necessarily in ``run`` order), each with a single ``write`` of a complete line followed
   by ``fsync``: an interrupted sweep (Ctrl-C) leaves a valid CSV of every finished run.
+  The header is written before the first run starts (the metric names come from a
+  one-period probe run), so even a sweep interrupted at once leaves a valid CSV.
+* An existing non-empty ``--out`` is never overwritten unless ``--force`` is given;
+  ``--resume`` keeps its rows and runs only the missing ones, after checking that every
+  row it keeps is this sweep's (same header, and the run index's swept values and seed).
 """
 
 from __future__ import annotations
@@ -102,19 +107,42 @@ class Run:
 
 
 def plan(rules: str | os.PathLike[str], grid: dict[str, list[str]], scenario: Any,
-         seeds: int, backend: str, chunk: int) -> tuple[list[Any], list[list[Run]]]:
-    """Compile every grid point (raising FbdslError on the first bad one) and cut its seeds
-    into tasks of at most ``chunk`` worlds stepped together; ``runs[k]`` are task k's."""
+         seeds: int, backend: str, chunk: int,
+         done: frozenset[int] = frozenset()) -> tuple[list[Any], list[list[Run]]]:
+    """Compile every grid point (raising FbdslError on the first bad one) and cut the seeds
+    not yet ``done`` (run indices) into tasks of at most ``chunk`` worlds stepped together;
+    ``runs[k]`` are task k's."""
     from fbdsl.lang.frontend import compile_file
     from fbdsl.sim.batch import Task, chunks
 
     tasks, runs = [], []
     for p, point in enumerate(grid_points(grid)):
         ctl = compile_file(rules, point)
-        for a, b in chunks(seeds, -(-seeds // max(1, chunk))):
-            tasks.append(Task(ctl, backend, (scenario,) * (b - a), tuple(range(a, b))))
-            runs.append([Run(p * seeds + s, point, s) for s in range(a, b)])
+        todo = [s for s in range(seeds) if p * seeds + s not in done]
+        for a, b in chunks(len(todo), -(-len(todo) // max(1, chunk))):
+            part = tuple(todo[a:b])
+            tasks.append(Task(ctl, backend, (scenario,) * len(part), part))
+            runs.append([Run(p * seeds + s, point, s) for s in part])
     return tasks, runs
+
+
+def all_runs(grid: dict[str, list[str]], seeds: int) -> list[Run]:
+    """Every run of the sweep, in index order."""
+    return [Run(p * seeds + s, point, s) for p, point in enumerate(grid_points(grid))
+            for s in range(seeds)]
+
+
+def metric_names(task: Any) -> list[str]:
+    """The metric columns of a task's runs, from a probe run one control period long."""
+    from dataclasses import replace
+
+    from fbdsl.sim.batch import Task, run_task
+
+    sc = task.scenarios[0]
+    probe = Task(task.ctl, task.backend,
+                 (replace(sc, time_limit_s=sc.control_period_s),), task.seeds[:1])
+    [(_, res)] = run_task(probe)
+    return list(res.metrics)
 
 
 def auto_chunk(total: int, seeds: int, workers: int) -> int:
@@ -157,13 +185,72 @@ def dask_results(tasks: Sequence[Any], scheduler: str) -> Iterator[tuple[int, in
 # ----------------------------------------------------------------------------- output
 
 
-class RowWriter:
-    """CSV rows appended to a file, each line in one ``write`` call, then ``fsync``."""
+def existing_rows(path: Path, header: list[str], runs: Sequence[Run]) -> dict[int, int]:
+    """The complete rows of a sweep CSV being resumed: run index -> line number.
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+    Raises SweepError unless the file's header is ``header`` and each row's run index,
+    swept values and seed are those of this sweep's run of that index."""
+    by_index = {r.index: r for r in runs}
+    keys = header[:header.index("seed") + 1]
+    found: dict[int, int] = {}
+    with open(path, newline="", encoding="utf-8") as f:
+        text = f.read()
+    complete = text[:text.rfind("\n") + 1]         # a row cut by a kill is not a row
+    reader = csv.reader(io.StringIO(complete))
+    file_header = next(reader, None)
+    if file_header != header:
+        raise SweepError(f"{path}: its header is not this sweep's (found "
+                         f"{','.join(file_header or [])!r}, expected {','.join(header)!r}); "
+                         "use --force to overwrite it or another --out")
+    for row in reader:
+        line = reader.line_num
+        cells = dict(zip(header, row))
+        try:
+            run = by_index[int(cells["run"])]
+        except (KeyError, ValueError):
+            raise SweepError(f"{path}:{line}: run {cells.get('run')!r} is not a run of this "
+                             "sweep") from None
+        want = {"run": str(run.index), **run.point, "seed": str(run.seed)}
+        if len(row) != len(header) or any(cells.get(k) != want[k] for k in keys):
+            raise SweepError(f"{path}:{line}: row does not match this sweep's run "
+                             f"{run.index} ({', '.join(f'{k}={v}' for k, v in want.items())})")
+        if run.index in found:
+            raise SweepError(f"{path}:{line}: run {run.index} appears twice "
+                             f"(first on line {found[run.index]})")
+        found[run.index] = line
+    return found
+
+
+class RowWriter:
+    """CSV rows appended to a file, each line in one ``write`` call, then ``fsync``.
+
+    ``mode``: ``new`` (the file must not exist or be empty), ``force`` (truncate it) or
+    ``resume`` (keep its complete lines, append after them)."""
+
+    def __init__(self, path: str | os.PathLike[str], header: list[str],
+                 mode: str = "new") -> None:
         self.path = Path(path)
-        self.fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-        self.header: list[str] | None = None
+        self.header = header
+        flags = os.O_WRONLY | os.O_CREAT
+        if mode == "force":
+            flags |= os.O_TRUNC
+        self.fd = os.open(self.path, flags, 0o666)
+        size = os.fstat(self.fd).st_size
+        if mode == "new" and size:
+            os.close(self.fd)
+            raise SweepError(f"{path} already holds results; --resume to add the missing "
+                             "runs, --force to overwrite it")
+        if mode == "resume" and size:
+            with open(self.path, "rb") as f:
+                data = f.read()
+            keep = data.rfind(b"\n") + 1           # drop a row cut off by a kill
+            os.ftruncate(self.fd, keep)
+            os.lseek(self.fd, keep, os.SEEK_SET)
+            size = keep
+        else:
+            os.lseek(self.fd, 0, os.SEEK_END)
+        if not size:
+            self._write(self._line(header))
 
     def _line(self, cells: Sequence[object]) -> bytes:
         buf = io.StringIO()
@@ -177,13 +264,12 @@ class RowWriter:
         os.fsync(self.fd)
 
     def row(self, run: Run, metrics: dict[str, Any]) -> None:
-        if self.header is None:
-            self.header = ["run", *run.point, "seed", *metrics]
-            self._write(self._line(self.header))
+        """Append one run's row."""
         values = {"run": run.index, **run.point, "seed": run.seed, **metrics}
         self._write(self._line([_cell(values.get(k, "")) for k in self.header]))
 
     def close(self) -> None:
+        """Close the file (every row is already on disk)."""
         os.close(self.fd)
 
 
@@ -192,57 +278,109 @@ def _cell(v: object) -> object:
 
 
 class Progress:
-    """A one-line progress bar on stderr (a line per tenth when stderr is not a terminal)."""
+    """A one-line progress bar on stderr (a line per tenth when stderr is not a terminal).
 
-    def __init__(self, total: int, stream: TextIO | None = None) -> None:
+    The ETA comes from the rate up to the end of the last completed burst of results:
+    worker processes return a whole task's worlds at once, so the rate measured inside a
+    burst (one world after a whole task's time) would be several times too slow."""
+
+    BURST_GAP_S = 0.05
+
+    def __init__(self, total: int, stream: TextIO | None = None, done: int = 0,
+                 clock: Any = time.monotonic) -> None:
         stream = stream if stream is not None else sys.stderr
-        self.total, self.stream, self.done = total, stream, 0
-        self.start = time.monotonic()
+        self.total, self.stream, self.done = total, stream, done
+        self.clock = clock
+        self.start = clock()
         self.tty = stream.isatty()
         self._last_tenth = -1
+        self._first = done              # rows that were there before this run
+        self._last_time: float | None = None
+        self._basis: tuple[float, int] | None = None   # (elapsed, rows) at a burst's end
+        self.open_line = False
+
+    def eta(self) -> float | None:
+        """Seconds left, or None before a burst of results has completed."""
+        if self._basis is None or self._basis[0] <= 0:
+            return None if self.done < self.total else 0.0
+        elapsed, rows = self._basis
+        return max(0.0, elapsed / rows * (self.total - self.done) -
+                   (self.clock() - self.start - elapsed))
 
     def update(self, failures: int) -> None:
+        """One more row done."""
+        now = self.clock()
+        if self._last_time is not None and now - self._last_time > self.BURST_GAP_S:
+            self._basis = (self._last_time - self.start, self.done - self._first)
+        self._last_time = now
         self.done += 1
-        elapsed = time.monotonic() - self.start
-        eta = elapsed / self.done * (self.total - self.done)
+        elapsed = now - self.start
+        eta = self.eta()
         width = 30
         full = round(width * self.done / self.total)
         text = (f"sweep [{'#' * full}{'.' * (width - full)}] {self.done}/{self.total} runs, "
-                f"{failures} unsuccessful, {elapsed:.0f} s, eta {eta:.0f} s")
+                f"{failures} unsuccessful, {elapsed:.0f} s, "
+                f"eta {'--' if eta is None else f'{eta:.0f} s'}")
         if self.tty:
             self.stream.write("\r" + text)
+            self.open_line = True
             if self.done == self.total:
-                self.stream.write("\n")
+                self.finish()
         elif self.done * 10 // self.total != self._last_tenth or self.done == self.total:
             self._last_tenth = self.done * 10 // self.total
             self.stream.write(text + "\n")
         self.stream.flush()
 
+    def finish(self) -> None:
+        """End the progress line (so a following message starts on its own line)."""
+        if self.open_line:
+            self.stream.write("\n")
+            self.stream.flush()
+            self.open_line = False
+
 
 def sweep(rules: str, scenario: Any, grid: dict[str, list[str]], seeds: int, out: str,
           backend: str = "c", workers: int | None = None, executor: str = "local",
           scheduler: str | None = None, chunk: int | None = None,
-          progress: bool = True) -> int:
-    """Run the sweep and write ``out``; returns the number of rows written."""
+          progress: bool = True, mode: str = "new") -> int:
+    """Run the sweep and write ``out``; returns the number of rows written now.
+
+    ``mode``: ``new`` (refuse an ``out`` that holds rows), ``force`` (overwrite it) or
+    ``resume`` (keep its rows of this sweep, run only the missing ones)."""
+    from fbdsl.fsutil import OutputError, check_output
     from fbdsl.sim.batch import cpu_count
 
     if seeds < 1:
         raise SweepError(f"--seeds must be at least 1, got {seeds}")
     if executor == "dask" and not scheduler:
         raise SweepError("--executor dask needs --scheduler ADDRESS")
+    try:
+        path = check_output(out, "--out file")
+    except OutputError as exc:
+        raise SweepError(str(exc)) from None
+    if mode == "new" and path.exists() and path.stat().st_size:
+        raise SweepError(f"{out} already holds results; --resume to add the missing runs, "
+                         "--force to overwrite it")
     total = len(grid_points(grid)) * seeds
     nworkers = max(1, workers if workers is not None else min(cpu_count(), total))
     if chunk is None:
         chunk = seeds if executor == "dask" else auto_chunk(total, seeds, nworkers)
-    tasks, runs = plan(rules, grid, scenario, seeds, backend, chunk)
-    if executor == "dask":
-        results = dask_results(tasks, scheduler)  # type: ignore[arg-type]
-    else:
-        results = local_results(tasks, min(nworkers, len(tasks)))
-    bar = Progress(total) if progress else None
-    writer = RowWriter(out)
+    first, _ = plan(rules, {k: v[:1] for k, v in grid.items()}, scenario, 1, backend, 1)
+    header = ["run", *grid, "seed", *metric_names(first[0])]
+    done: dict[int, int] = {}
+    if mode == "resume" and path.exists() and path.stat().st_size:
+        done = existing_rows(path, header, all_runs(grid, seeds))
+    tasks, runs = plan(rules, grid, scenario, seeds, backend, chunk, frozenset(done))
+    writer = RowWriter(path, header, mode)
     written = failures = 0
+    bar = Progress(total, done=len(done)) if progress else None
     try:
+        if not tasks:
+            return 0
+        if executor == "dask":
+            results = dask_results(tasks, scheduler)  # type: ignore[arg-type]
+        else:
+            results = local_results(tasks, min(nworkers, len(tasks)))
         with closing(results):   # type: ignore[type-var]
             for k, i, res in results:
                 writer.row(runs[k][i], res.metrics)
@@ -252,6 +390,8 @@ def sweep(rules: str, scenario: Any, grid: dict[str, list[str]], seeds: int, out
                     bar.update(failures)
     finally:
         writer.close()
+        if bar is not None:
+            bar.finish()
     return written
 
 
@@ -259,6 +399,7 @@ def sweep(rules: str, scenario: Any, grid: dict[str, list[str]], seeds: int, out
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from fbdsl.sim.cli import render_error
     from fbdsl.sim.scenario import ScenarioError, load_scenario
 
     try:
@@ -275,10 +416,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         try:
             sc = load_scenario(args.scenario, params or None)
         except ScenarioError as exc:
-            raise SweepError(str(exc)) from None
+            print(render_error(str(exc)), file=sys.stderr)
+            return 2
+        if args.force and args.resume:
+            raise SweepError("--force and --resume exclude each other")
+        mode = "force" if args.force else "resume" if args.resume else "new"
         n = sweep(args.rules, sc, grid, args.seeds, args.out, backend=args.backend,
                   workers=args.workers, executor=args.executor, scheduler=args.scheduler,
-                  chunk=args.chunk, progress=not args.quiet)
+                  chunk=args.chunk, progress=not args.quiet, mode=mode)
     except SweepError as exc:
         print(f"fbdsl: error: {exc}", file=sys.stderr)
         return 2
@@ -290,22 +435,30 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``sweep`` to the ``fbdsl`` command line."""
     p = sub.add_parser("sweep", help="run a grid of constant overrides x seeds to CSV")
-    p.add_argument("rules", metavar="RULES")
-    p.add_argument("--scenario", required=True, metavar="NAME|PATH")
+    p.add_argument("rules", metavar="RULES", help="the controller's .rules file")
+    p.add_argument("--scenario", required=True, metavar="NAME|PATH",
+                   help="a shipped scenario or a .toml file")
     p.add_argument("--set", action="append", metavar="NAME=LO:HI:COUNT|A,B,...",
                    help="sweep a constant (checked like the file); repeat for a grid")
     p.add_argument("--seeds", type=int, default=1, metavar="N",
                    help="runs per grid point, seeds 0..N-1 (default 1)")
     p.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="a scenario parameter (e.g. k=3 for insertions)")
-    p.add_argument("--backend", choices=("numpy", "c", "ref"), default="c")
+    p.add_argument("--backend", choices=("numpy", "c", "ref"), default="c",
+                   help="which evaluator runs the controller")
     p.add_argument("--workers", type=int, metavar="N",
                    help="local worker processes (default: one per core)")
-    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="worker processes here, or a Dask cluster")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--chunk", type=int, metavar="N",
                    help="worlds stepped together per task (default: automatic)")
-    p.add_argument("--out", required=True, metavar="OUT.csv")
+    p.add_argument("--out", required=True, metavar="OUT.csv",
+                   help="the CSV, one row per run (an existing one is kept unless --force)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the rows already in --out and run only the missing ones")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
