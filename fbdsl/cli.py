@@ -90,7 +90,9 @@ def generate(ctl, target: str, real: str = "double") -> dict[str, str]:  # noqa:
             from fbdsl.backends.c import controller as c_backend
         except ImportError:
             raise UsageError("the C target is not available in this build") from None
-        files.update(c_backend.generate(ctl, real=real))
+        from fbdsl.tools.c_pair import seal
+
+        files.update(seal(c_backend.generate(ctl, real=real)))
     return files
 
 

@@ -132,7 +132,8 @@ def same_content(path: Path, raw: bytes) -> bool:
         os.close(fd)
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
+    """Whether a process with this PID exists (on this machine)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -152,7 +153,7 @@ def remove_stale_temps(directory: Path, name: str) -> None:
         rest = tmp.name[len(name) + 2:]
         pid_text = rest.split(".", 1)[0]
         if pid_text.isdigit() and int(pid_text) != os.getpid() and \
-                not _pid_alive(int(pid_text)):
+                not pid_alive(int(pid_text)):
             with contextlib.suppress(OSError):
                 tmp.unlink()
 

@@ -109,4 +109,6 @@ void improved_fuzzy_step_batch(size_t n, const improved_fuzzy_real *const *in,
 }
 #endif
 
+#define FBDSL_IMPROVED_FUZZY_H_PAIR 0x30dc6ed1316b
+
 #endif /* FBDSL_IMPROVED_FUZZY_H */

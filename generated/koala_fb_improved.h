@@ -164,4 +164,6 @@ void koala_fb_improved_step_batch(size_t n, koala_fb_improved_state *states,
 }
 #endif
 
+#define FBDSL_KOALA_FB_IMPROVED_H_PAIR 0xde09714a05cb
+
 #endif /* FBDSL_KOALA_FB_IMPROVED_H */

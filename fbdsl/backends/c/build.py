@@ -115,7 +115,7 @@ def build(ctl: ir.Controller, real: str = "double", sanitize: str | None = None)
         except OSError:            # pruned by another process meanwhile: rebuild
             pass
     cache.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=f".{prefix}-", dir=cache) as tmp:
+    with tempfile.TemporaryDirectory(prefix=f".{prefix}-{os.getpid()}-", dir=cache) as tmp:
         for name, text in files.items():
             Path(tmp, name).write_text(text, encoding="utf-8")
         out = Path(tmp) / "lib.so"
@@ -144,6 +144,35 @@ def _prune(cache: Path, keep: Path) -> None:
                 p.unlink()
             except OSError:
                 pass
+    _prune_build_dirs(cache)
+
+
+#: A build folder without a live owner older than this is litter (seconds).
+STALE_BUILD_S = 3600.0
+
+
+def _prune_build_dirs(cache: Path) -> None:
+    """Delete the ``.PREFIX-PID-XXXX/`` build folders of killed processes (their PID is
+    gone, or, for a folder whose PID cannot be read, it is older than STALE_BUILD_S)."""
+    import time
+
+    from fbdsl.fsutil import pid_alive
+
+    now = time.time()
+    for d in cache.glob(".*-*"):
+        try:
+            if not d.is_dir() or d.is_symlink():
+                continue
+            parts = d.name.rsplit("-", 2)
+            pid = int(parts[1]) if len(parts) == 3 and parts[1].isdigit() else None
+            if pid == os.getpid():
+                continue
+            stale = not pid_alive(pid) if pid is not None else \
+                now - d.stat().st_mtime > STALE_BUILD_S
+        except OSError:
+            continue
+        if stale:
+            shutil.rmtree(d, ignore_errors=True)
 
 
 class _Loaded:

@@ -1,0 +1,79 @@
+"""A generated .h/.c pair is one compile's (sealed; concurrent compiles never mix), and
+the C build cache sheds the build folders of killed processes."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from fbdsl.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+KOALA = ROOT / "rules" / "koala_fb.rules"
+CC = shutil.which("cc") or shutil.which("gcc")
+needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler")
+
+
+def _cc(directory: Path, name: str = "koala_fb") -> subprocess.CompletedProcess:
+    return subprocess.run([CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c",
+                           str(directory / f"{name}.c"), "-o", str(directory / "x.o")],
+                          capture_output=True, text=True, check=False)
+
+
+@needs_cc
+def test_mismatched_pair_does_not_build(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["compile", str(KOALA), "--target", "c", "--out", str(a), "-q"]) == 0
+    assert main(["compile", str(KOALA), "--target", "c", "--real", "float", "--out", str(b),
+                 "-q"]) == 0
+    assert _cc(a).returncode == 0
+    shutil.copy(b / "koala_fb.h", a / "koala_fb.h")      # as a kill between renames leaves
+    proc = _cc(a)
+    assert proc.returncode != 0 and "from different compiles" in proc.stderr
+
+
+@needs_cc
+def test_concurrent_double_and_float_compiles_never_mix(tmp_path):
+    out = tmp_path / "gen"
+    out.mkdir()
+    for _ in range(2):
+        procs = [subprocess.Popen([sys.executable, "-m", "fbdsl", "compile", str(KOALA),
+                                   "--target", "c", "--real", real, "--out", str(out), "-q"])
+                 for real in ("double", "float", "double", "float")]
+        assert [p.wait(timeout=120) for p in procs] == [0, 0, 0, 0]
+        proc = _cc(out)
+        assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["koala_fb.c", "koala_fb.h", "x.o"]
+
+
+def test_build_folders_of_dead_processes_are_pruned(tmp_path, monkeypatch):
+    pytest.importorskip("fbdsl.backends.c.build")
+    from fbdsl.backends.c import build
+    from fbdsl.lang.frontend import compile_text
+
+    if CC is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("FBDSL_CACHE", str(tmp_path))
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    litter = tmp_path / f".ctl-{dead}-abcd1234"
+    litter.mkdir()
+    (litter / "ctl.c").write_text("/* half */")
+    old = tmp_path / ".ctl-oldformat"
+    old.mkdir()
+    long_ago = time.time() - 2 * build.STALE_BUILD_S
+    os.utime(old, (long_ago, long_ago))
+    live = tmp_path / f".ctl-{os.getppid()}-live0000"
+    live.mkdir()
+    ctl = compile_text("input x in [0, 1] { A = triangle(0, 0.5, 1) }\n"
+                       "output y in [0, 1] { B = triangle(0, 0.5, 1) }\n"
+                       "if x is A then y is B\n", "prune_me.rules")
+    build.build(ctl)
+    assert not litter.exists() and not old.exists()
+    assert live.exists()                   # its process is alive: maybe still building
