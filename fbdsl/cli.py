@@ -11,8 +11,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
-import io
 import importlib.util
+import io
 import os
 import signal
 import sys
@@ -78,7 +78,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     return status
 
 
-def generate(ctl, target: str, real: str = "double") -> dict[str, str]:  # noqa: ANN001
+def generate(ctl, target: str, real: str = "double") -> dict[str, str]:
     """File name -> generated text for one controller and target (numpy, c or all)."""
     files: dict[str, str] = {}
     if target in ("numpy", "all"):
@@ -162,8 +162,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def cmd_explain(args: argparse.Namespace) -> int:
-    from fbdsl.tools.explain import explain
     from fbdsl.lang.frontend import compile_file
+    from fbdsl.tools.explain import explain
 
     assignments = _parse_assignments(args.set)
     ctl = compile_file(args.file)
@@ -308,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _terminate(signum: int, frame: Any) -> None:  # noqa: ARG001
+def _terminate(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
@@ -335,7 +335,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except Exception as err:  # noqa: BLE001 - environment problems get one clear line
+    except Exception as err:
         name = type(err).__name__
         if name in ("CompilerNotFound", "CompileError", "CsvError"):
             print(f"fbdsl: error: {err}", file=sys.stderr)

@@ -25,8 +25,8 @@ import stat
 import tempfile
 import threading
 from collections.abc import Iterator, Mapping
-from typing import IO
 from pathlib import Path
+from typing import IO
 
 _CHUNK = 1 << 16
 _umask_lock = threading.Lock()

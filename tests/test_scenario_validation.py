@@ -123,8 +123,9 @@ def test_new_dataclass_fields_become_keys(tmp_path, monkeypatch):
     monkeypatch.setitem(scenario_mod.MODELS, "robot", extended)
     f = tmp_path / "x.toml"
     f.write_text(BASE.replace("mass_kg = 4", "wheel_slip = 0.2"))
-    from fbdsl.sim.scenario_schema import validate
     import tomllib
+
+    from fbdsl.sim.scenario_schema import validate
     assert validate(tomllib.loads(f.read_text()), str(f), f.read_text(),
                     scenario_mod.MODELS) == []
     bad = BASE.replace("mass_kg = 4", 'wheel_slip = "x"')
