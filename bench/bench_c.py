@@ -1,6 +1,6 @@
 """Measure the C backend on the Koala controller.
 
-    /tmp/v/bin/python bench/bench_c.py [--n 1000000] [--repeat 5] [--callgrind]
+    .venv/bin/python bench/bench_c.py [--n 1000000] [--repeat 5] [--callgrind]
 
 Prints: evaluations/s through the batch API (``Evaluator.evaluate`` -> ``koala_fb_step_batch``
 over N rows, best of ``--repeat``; also the bare ctypes call without numpy conversion),

@@ -1,6 +1,6 @@
 """Run the paper's scenarios with the controllers in rules/ and print a Markdown table.
 
-    python bench/paper_results.py [--backend c] [--figures docs/figures]
+    .venv/bin/python bench/paper_results.py [--backend c] [--figures docs/figures]
 
 Every number is one seeded run (seed 0) of the harness; the README quotes this output.
 """

@@ -326,7 +326,8 @@ class Controller:
 #   Then the (new) mode produces v_left, v_right: DIRECT -> its controller's results;
 #   TURN_GO -> the watch-turn-go executor below; HALT -> 0, 0.
 #
-#   watch-turn-go (the typical navigator's executor, SPEC §3; state tg_phase 0 = watch/go,
+#   watch-turn-go (the typical navigator's executor, docs/reference-model.md §3; state
+#   tg_phase 0 = watch/go,
 #   1 = turn; tg_target; tg_blocked; tg_turn_left; tg_go_left):
 #     if tg_phase == 1: err = wrap(tg_target - heading); tg_turn_left -= dt;
 #        if |err| > tolerance and tg_turn_left > 0: turn(err) and stop here;

@@ -343,7 +343,7 @@ def test_sanitized_negative_zero_stays_negative_zero(rows, tmp_path):
 
 def test_derived_inputs_of_the_switching_file():
     # The reference reads every own input from the caller (a derived one is never
-    # supplied, so it cannot step this file); the backend follows SPEC item 1:
+    # supplied, so it cannot step this file); the backend follows the README's numeric semantics:
     # evaluate over the sanitized inputs, then sanitize.
     text = SHADOW.replace("transition drive -> turn when x > 2.5",
                           "input twice = x * 2 in [0, 5]\n"

@@ -1,6 +1,8 @@
-"""The reference interpreter against values computed by hand from SPEC.md and the paper.
+"""The reference interpreter against values computed by hand from the paper and the reference
+model (docs/reference-model.md).
 
-Every expected number below is derived in the test from SPEC.md §2 (a_alpha = omega*a0,
+Every expected number below is derived in the test from docs/reference-model.md §2
+(a_alpha = omega*a0,
 b_alpha = max(c0, omega*b0), omega = 0.55 + 0.45 cos alpha, the ΔV triangles in multiples
 of V0 = 60), never by calling the code under test.
 """
@@ -38,7 +40,8 @@ def idle(**changes: float) -> dict[str, float]:
 
 
 def near_by_hand(alpha: float, d: float) -> float:
-    """µ_NEAR(d) for a sensor at alpha degrees, from SPEC.md §2 (a0, b0, c0 = .6, 1, .5)."""
+    """µ_NEAR(d) for a sensor at alpha degrees, from docs/reference-model.md §2
+    (a0, b0, c0 = .6, 1, .5)."""
     omega = 0.55 + 0.45 * math.cos(math.radians(alpha))
     a, b = omega * 0.6, max(0.5, omega * 1.0)
     return 1.0 if d <= a else (0.0 if d >= b else (b - d) / (b - a))

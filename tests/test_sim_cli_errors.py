@@ -97,3 +97,29 @@ def test_compare_and_bench_defaults_do_not_depend_on_the_cwd(tmp_path):
     proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
                           text=True, timeout=60)
     assert proc.stdout.split() == ["True", "True"], proc.stderr
+
+
+def test_corridor_goal_label_does_not_overlap_the_elapsed_time(tmp_path, monkeypatch):
+    import fbdsl.sim.plot as plot
+    from fbdsl.lang.frontend import compile_file
+    from fbdsl.sim.run import simulate
+    from fbdsl.sim.scenario import load_scenario
+
+    figures = []
+    real_close = plot.plt.close
+    monkeypatch.setattr(plot.plt, "close", lambda fig=None: figures.append(fig))
+    sc = load_scenario("corridor")
+    result = simulate(compile_file(KOALA), replace_limit(sc, 0.5), backend="numpy")
+    plot.plot_run(result, tmp_path / "c.png")
+    [fig] = figures
+    renderer = fig.canvas.get_renderer()
+    texts = {t.get_text().split(" ")[0]: t.get_window_extent(renderer)
+             for ax in fig.axes for t in ax.texts}
+    assert not texts["GOAL"].overlaps(texts["Elapsed"])
+    real_close(fig)
+
+
+def replace_limit(sc, limit: float):  # noqa: ANN001, ANN201
+    from dataclasses import replace
+
+    return replace(sc, time_limit_s=limit)

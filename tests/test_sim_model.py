@@ -1,7 +1,8 @@
 """The simulation harness's model, piece by piece (fast: short runs, tiny worlds).
 
 Robot physics (real collisions), differential-drive kinematics and odometry, the IR ring
-mounted from the compiled controller's sensor table with SPEC §4's imperfections, the
+mounted from the compiled controller's sensor table with the imperfections of
+docs/reference-model.md §4, the
 battery model, the metric helpers, the executors, scenario files and the CLI.
 """
 
@@ -290,7 +291,7 @@ def test_short_run_json_shape_and_latency(tmp_path, fb):
     traj = doc["trajectory"]
     assert traj[0]["mode"] == "wait" and traj[1]["mode"] == "drive"   # one period latency
     assert traj[-1]["t"] == pytest.approx(5.0)
-    # Free space, goal straight ahead: F-B runs both motors at V0 (SPEC §2).
+    # Free space, goal straight ahead: F-B runs both motors at V0 (docs/reference-model.md §2).
     assert traj[10]["v_left"] == pytest.approx(60.0) and traj[10]["v_right"] == pytest.approx(60.0)
     json.dumps(doc)
 

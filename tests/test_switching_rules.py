@@ -22,7 +22,7 @@ from fbdsl.sim.plot import is_switching, mode_colors, mode_runs
 RULES = Path(__file__).resolve().parent.parent / "rules"
 SIDES = ("L0", "L1", "L2", "L3", "L4", "L5", "L6", "L7",
          "R0", "R1", "R2", "R3", "R4", "R5", "R6", "R7")
-GOAL_RADIUS_MM = 100.0      # the harness's success radius (SPEC §5)
+GOAL_RADIUS_MM = 100.0      # the harness's success radius (docs/reference-model.md §5)
 
 
 def _nothing(**kw: float) -> dict[str, float]:

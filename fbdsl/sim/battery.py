@@ -1,4 +1,5 @@
-"""Energy and battery-drop model of the wheel speeds (SPEC §5, a documented choice).
+"""Energy and battery-drop model of the wheel speeds (docs/reference-model.md §4, a
+documented choice).
 
 Per physics step, each side's drive force is what it takes to move half the robot along the
 wheel-speed profile, plus rolling resistance, plus its share of the skid-steer turning

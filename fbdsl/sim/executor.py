@@ -4,7 +4,8 @@ Two kinds of controller, told apart by their result names (one table, below):
 
 * ``v_left, v_right`` — direct drive (the Fuzzy–Braitenberg controller): the results are
   the motor speeds.
-* ``steer, speed`` — the typical fuzzy navigator's watch–turn–go (SPEC §3, paper Fig 1):
+* ``steer, speed`` — the typical fuzzy navigator's watch–turn–go (docs/reference-model.md §3,
+  paper Fig 1):
   each period the robot *watches* (evaluates the rules: a steering angle, degrees, positive
   = left, and a forward speed); if the angle exceeds the dead band it *turns* in place (zero
   radius, wheels ±turn_speed) until its odometry heading is within the tolerance of the

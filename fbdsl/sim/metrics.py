@@ -1,4 +1,4 @@
-"""Run metrics (SPEC §5), computed from the control-period trajectory samples.
+"""Run metrics (docs/reference-model.md §5), computed from the control-period trajectory samples.
 
 * success — the centre came within the goal radius (100 mm) before the time limit, with no
   collision;  time_s — when it did (else the time simulated);

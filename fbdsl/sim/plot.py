@@ -179,7 +179,9 @@ def draw_arena(ax: Axes, result: RunResult) -> None:
     gx, gy = sc.goal
     ax.add_patch(Circle((gx, gy), sc.goal_radius_mm, fill=False, edgecolor="tab:red"))
     ax.plot(gx, gy, "r*", markersize=12)
-    ax.text(gx - 150, gy + 130, "GOAL", fontsize=9, weight="bold")
+    # Above the goal, unless that is the band of the two text lines at the top (then below).
+    label_y = gy + 130 if gy + 130 < h - 300 else gy - 230
+    ax.text(gx - 150, label_y, "GOAL", fontsize=9, weight="bold")
     ax.text(sc.start[0] - 150, sc.start[1] - 230, "START", fontsize=9, weight="bold")
     m = result.metrics
     status = "reached" if m["success"] else ("reached, collided" if m["reached"]

@@ -1,4 +1,5 @@
-"""The Koala robot model (SPEC §4): a dynamic box driven through a kinematic control body.
+"""The Koala robot model (docs/reference-model.md §4): a dynamic box driven through a
+kinematic control body.
 
 The 320 × 320 mm body is a dynamic pymunk body.  A kinematic *control body* carries the
 differential-drive velocity computed from the wheel speeds; a ``PivotJoint`` and a

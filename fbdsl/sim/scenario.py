@@ -1,4 +1,4 @@
-"""Scenario files: the paper's worlds (SPEC §5) as readable TOML data.
+"""Scenario files: the paper's worlds (docs/reference-model.md §5) as readable TOML data.
 
 A scenario is plain data — arena, start, goal, obstacles, moving obstacles, insertion events,
 an optional corridor region, and optional overrides of the sensing, robot and battery models —
@@ -33,7 +33,8 @@ class ScenarioError(ValueError):
 
 @dataclass(frozen=True, slots=True)
 class SensingConfig:
-    """SPEC §4 sensing imperfections (choice; all seeded, configurable and reported)."""
+    """Sensing imperfections, docs/reference-model.md §4 (choice; all seeded, configurable
+    and reported)."""
 
     noise_sigma_mm: float = 3.0       # Gaussian range noise, per reading with a return
     latency_periods: int = 1          # control periods between reading and acting

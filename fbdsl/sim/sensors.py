@@ -1,7 +1,8 @@
 """The IR ring, mounted from the compiled controller's sensor table (never a second copy).
 
 Each sensor is a ray cast (``Space.segment_query_first`` with a ``ShapeFilter`` excluding the
-robot's own group) from its mounting point along its direction.  The model (SPEC §4):
+robot's own group) from its mounting point along its direction.  The model
+(docs/reference-model.md §4):
 the true range r to the first surface; apparent range r/√ρ for the surface's reflectivity ρ
 (IR return ∝ ρ/r²); plus seeded Gaussian noise σ on readings that have a return; then
 d = clip((r_app − r_min)/(r_max − r_min), 0, 1), and d = 1 with no return within range.
