@@ -282,3 +282,56 @@ def test_driver_reports_tracebacks_and_crashes(tmp_path):
              {"argv": ["check", koala], "import": [str(tmp_path / "crash.py")]}]
     [(_, boom), (_, crash)] = drive(tmp_path, cases, budget=30)
     assert "boom" in boom["error"] and crash["error"].startswith("crash")
+
+
+SCENARIO_VALUES = ["-1", "0", "1e300", "-1e300", "nan", "inf", "-inf", '"1"', "true", "[]",
+                   "{}", "[1]", "[1, 2, 3]", "1e-300", "3", "0.5", "-0.0", "99999999",
+                   '"$k"', '"$nope"']
+
+
+def mutate_scenario(text: str, rng: random.Random) -> str:
+    """Replace a value, drop or duplicate a line, or add an odd key."""
+    lines = text.splitlines()
+    for _ in range(rng.randint(1, 3)):
+        k = rng.randrange(len(lines))
+        kind = rng.choice(["value", "value", "value", "drop", "dup", "key"])
+        if kind == "value" and "=" in lines[k] and not lines[k].lstrip().startswith("#"):
+            key = lines[k].split("=", 1)[0]
+            lines[k] = f"{key}= {rng.choice(SCENARIO_VALUES)}"
+        elif kind == "drop":
+            del lines[k]
+        elif kind == "dup":
+            lines.insert(k, lines[k])
+        else:
+            lines.insert(k, f"{rng.choice(['mass_kg', 'radius', 'x', 'bogus'])} = "
+                            f"{rng.choice(SCENARIO_VALUES)}")
+        if not lines:
+            lines = ["name = 'x'"]
+    return "\n".join(lines) + "\n"
+
+
+def test_hostile_scenarios(tmp_path):
+    """Mutated scenario files: a located error or a run, never an abort in Chipmunk."""
+    rng = random.Random(611)
+    sources = sorted((ROOT / "fbdsl" / "sim" / "scenarios").glob("*.toml"))
+    cases = []
+    for i in range(120):
+        src = rng.choice(sources)
+        path = tmp_path / f"s{i}_{src.name}"
+        path.write_text(mutate_scenario(src.read_text(), rng))
+        cases.append({"argv": ["simulate", str(RULES / "koala_fb.rules"), "--scenario",
+                               str(path), "--time-limit", "0.3"], "what": path.name,
+                      "timeout": 30, "ok_status": (0, 1, 2)})
+    results = drive(tmp_path, cases, budget=40)
+    assert len(results) >= 30
+    bad = []
+    for case, res in results:
+        if res["error"]:
+            bad.append(f"{case['what']}: {res['error']}")
+        elif res["status"] not in (0, 1, 2):
+            bad.append(f"{case['what']}: exit {res['status']}: {res['stderr'][-300:]}")
+        elif res["status"] == 2 and not re.search(r"^\S+?(:\d+)?: error: ", res["stderr"],
+                                                  re.M):
+            bad.append(f"{case['what']}: exit 2 without a located error: "
+                       f"{res['stderr'][-300:]}")
+    assert not bad, "\n".join(bad)

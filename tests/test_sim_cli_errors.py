@@ -123,3 +123,19 @@ def replace_limit(sc, limit: float):  # noqa: ANN001, ANN201
     from dataclasses import replace
 
     return replace(sc, time_limit_s=limit)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["compare", "--runs", "0..100000000"], "1 to 1000 values"),
+    (["compare", "--runs", "1,nan"], "finite"),
+    (["simulate", KOALA, "--scenario", "insertions", "--param", "k=1e9"],
+     "insertions.count: must be in [0, 1000]"),
+    (["simulate", KOALA, "--scenario", "insertions", "--param", "k=nan"], "finite"),
+    (["sweep", KOALA, "--scenario", "static", "--seeds", "1000000000", "--out", "{tmp}/x.csv"],
+     "at most 1000000"),
+    (["sweep", KOALA, "--scenario", "static", "--set", "V0=1:2:1000000000", "--out",
+      "{tmp}/x.csv"], "COUNT must be in"),
+])
+def test_sizes_are_bounded(tmp_path, capsys, argv, words):
+    _fails(capsys, [a.format(tmp=tmp_path) for a in argv], words)
+    assert not (tmp_path / "x.csv").exists()

@@ -26,6 +26,7 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 #: Inputs the harness gives every controller besides its sensors (switching ones also get
 #: dt and heading): see fbdsl.sim.run.WorldRun.sense and fbdsl.sim.executor.machine_inputs.
 HARNESS_INPUTS = ("phi", "goal_dist")
+MAX_RUNS = 1000
 METRIC_ORDER = ("success", "time_s", "path_length_mm", "collisions", "min_clearance_mm",
                 "heading_change_deg", "oscillation_per_m", "winding", "energy_j",
                 "battery_drop_mv", "avg_speed_mm_s")
@@ -70,20 +71,28 @@ def _params(items: list[str] | None) -> dict[str, float]:
             if not sep or not name.strip():
                 raise ValueError
             out[name.strip()] = float(value)
+            if not math.isfinite(out[name.strip()]):
+                raise ValueError
         except ValueError:
-            raise _usage(f"--param expects NAME=NUMBER, got {item!r}") from None
+            raise _usage(f"--param expects NAME=NUMBER (finite), got {item!r}") from None
     return out
 
 
 def _runs(text: str) -> list[float]:
-    """``0..6`` (inclusive range), ``0,2,4`` or a single value."""
+    """``0..6`` (inclusive range), ``0,2,4`` or a single value (finite, at most
+    MAX_RUNS of them)."""
     try:
         if ".." in text:
-            lo, hi = text.split("..", 1)
-            return [float(v) for v in range(int(lo), int(hi) + 1)]
-        return [float(v) for v in text.split(",")]
+            lo, hi = (int(v) for v in text.split("..", 1))
+            if not 0 <= hi - lo < MAX_RUNS:
+                raise _usage(f"--runs {text}: LO..HI must hold 1 to {MAX_RUNS} values")
+            return [float(v) for v in range(lo, hi + 1)]
+        values = [float(v) for v in text.split(",")]
     except ValueError:
         raise _usage(f"--runs expects LO..HI or a comma list, got {text!r}") from None
+    if len(values) > MAX_RUNS or not all(math.isfinite(v) for v in values):
+        raise _usage(f"--runs: at most {MAX_RUNS} finite values, got {text!r}")
+    return values
 
 
 def _scenario(name: str, params: dict[str, float], args: argparse.Namespace) -> Any:

@@ -32,6 +32,8 @@ MAX_TIME_LIMIT_S = 36_000.0
 #: The physics step must lie in this range (s) and divide the control period.
 PHYSICS_DT_RANGE = (1e-4, 0.05)
 MAX_FILE_BYTES = 1 << 20
+#: Most obstacle insertions a scenario may ask for.
+MAX_INSERTIONS = 1000
 
 
 # ----------------------------------------------------------------------------- locating
@@ -129,6 +131,10 @@ def positive_point(v: tuple[float, float]) -> str | None:
     return None if v[0] > 0 and v[1] > 0 else f"both values must be > 0, got {list(v)}"
 
 
+def _count(v: int) -> str | None:
+    return None if 0 <= v <= MAX_INSERTIONS else f"must be in [0, {MAX_INSERTIONS}], got {v}"
+
+
 def _time_limit(v: float) -> str | None:
     if not 0 < v <= MAX_TIME_LIMIT_S:
         return f"must be in (0, {MAX_TIME_LIMIT_S:g}] seconds, got {v:g}"
@@ -172,7 +178,7 @@ MOVER = {**OBSTACLE, "path": Key("points", True), "labels": Key("strings"),
              "at": Key("point", True), "within_mm": Key("number", True, positive),
              "label": Key("string")})}
 INSERTIONS = {
-    "count": Key("integer", False, nonneg),
+    "count": Key("integer", False, _count),
     "obstacle": Key("table", False, None, OBSTACLE),
     "ahead_mm": Key("number", False, nonneg),
     "hold_s": Key("number", False, positive),

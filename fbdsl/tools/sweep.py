@@ -32,6 +32,7 @@ import argparse
 import csv
 import io
 import itertools
+import math
 import os
 import sys
 import time
@@ -42,6 +43,10 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from fbdsl.diagnostics import FbdslError
+
+
+#: Most runs one sweep may plan (grid points x seeds).
+MAX_RUNS = 1_000_000
 
 
 class SweepError(Exception):
@@ -63,8 +68,10 @@ def parse_values(spec: str) -> list[str]:
         except ValueError:
             raise SweepError(f"--set range expects LO:HI:COUNT (numbers, COUNT an integer), "
                              f"got {spec!r}") from None
-        if count < 1:
-            raise SweepError(f"--set range: COUNT must be at least 1, got {count}")
+        if not 1 <= count <= MAX_RUNS:
+            raise SweepError(f"--set range: COUNT must be in [1, {MAX_RUNS}], got {count}")
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise SweepError(f"--set range: LO and HI must be finite, got {spec!r}")
         if count == 1:
             return [f"{lo:.12g}"]
         return [f"{lo + (hi - lo) * i / (count - 1):.12g}" for i in range(count)]
@@ -361,7 +368,9 @@ def sweep(rules: str, scenario: Any, grid: dict[str, list[str]], seeds: int, out
     if mode == "new" and path.exists() and path.stat().st_size:
         raise SweepError(f"{out} already holds results; --resume to add the missing runs, "
                          "--force to overwrite it")
-    total = len(grid_points(grid)) * seeds
+    total = math.prod(len(v) for v in grid.values()) * seeds
+    if total > MAX_RUNS:
+        raise SweepError(f"the sweep has {total} runs (grid x seeds); at most {MAX_RUNS}")
     nworkers = max(1, workers if workers is not None else min(cpu_count(), total))
     if chunk is None:
         chunk = seeds if executor == "dask" else auto_chunk(total, seeds, nworkers)
