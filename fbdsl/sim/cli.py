@@ -131,16 +131,19 @@ def check_rules(path: str) -> str:
 
 
 def robot_controller(ctl: Any, path: str) -> Any:
-    """``ctl`` if the harness can drive it (a switching controller, or results v_left and
-    v_right, or steer and speed), else SimUsageError saying what is missing."""
-    from fbdsl.sim.executor import EXECUTORS
+    """``ctl`` if the harness can drive it (see :func:`fbdsl.sim.executor.
+    harness_controller`) and supply its inputs, else SimUsageError saying what is wrong."""
+    from fbdsl.sim.executor import ExecutorError, harness_controller
 
-    results = set(ctl.result_names)
-    if ctl.machine is None and not any(needed <= results for needed, _ in EXECUTORS):
-        raise _usage(f"{path}: not a robot controller: the harness drives results v_left, "
-                     f"v_right (wheel speeds) or steer, speed (watch-turn-go); this file has "
-                     f"{', '.join(ctl.result_names) or 'no results'}")
-    supplied = set(HARNESS_INPUTS) | ({"dt", "heading"} if ctl.machine is not None else set())
+    if not ctl.result_names:
+        raise _usage(f"{path}: not a robot controller: it has no results (the harness drives "
+                     "v_left, v_right or steer, speed)")
+    try:
+        driven = harness_controller(ctl)
+    except ExecutorError as exc:
+        raise _usage(f"{path}: not a robot controller: {exc}") from None
+    supplied = set(HARNESS_INPUTS) | ({"dt", "heading"} if driven.machine is not None
+                                      else set())
     unknown = [i.name for i in ctl.crisp_inputs if i.sensor is None and i.name not in supplied]
     if unknown:
         raise _usage(f"{path}: the harness cannot supply input(s) {', '.join(unknown)}; it "
