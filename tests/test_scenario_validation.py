@@ -156,3 +156,20 @@ def test_negative_mass_does_not_abort_the_process(tmp_path):
                            str(f), "--time-limit", "1"], capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 2, proc.stderr
+
+
+def test_insertions_keys_come_from_the_dataclass(tmp_path):
+    base = BASE + "[insertions]\ncount = 2\nobstacle = { shape = \"box\", size = [200, 300] }\n"
+    f = tmp_path / "ins.toml"
+    f.write_text(base + "hold_s = 0\n")
+    with pytest.raises(ScenarioError, match=r"ins.toml:23: error: insertions.hold_s: must be"):
+        load_scenario(str(f))
+    f.write_text(base + "hold = 3\n")
+    with pytest.raises(ScenarioError, match=r"did you mean 'hold_s'"):
+        load_scenario(str(f))
+    f.write_text(base.replace("count = 2", "count = 2.5"))
+    with pytest.raises(ScenarioError, match=r"insertions.count: expected an integer"):
+        load_scenario(str(f))
+    fields = {fl.name for fl in dataclasses.fields(scenario_mod.InsertionSpec)}
+    from fbdsl.sim.scenario_schema import schema
+    assert set(schema(scenario_mod.MODELS)["insertions"].keys) == fields

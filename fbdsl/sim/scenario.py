@@ -186,9 +186,10 @@ class Scenario:
     params: tuple[tuple[str, float], ...] = field(default=())
 
 
-#: The model sections of a scenario file and the dataclasses that define their keys.
-MODELS: dict[str, type] = {"sensing": SensingConfig, "robot": RobotConfig,
-                           "battery": BatteryConfig}
+#: The sections of a scenario file whose keys are the fields of a dataclass (a field added
+#: there is a valid key at once; give its range in scenario_schema.LIMITS).
+MODELS: dict[str, type] = {"insertions": InsertionSpec, "sensing": SensingConfig,
+                           "robot": RobotConfig, "battery": BatteryConfig}
 
 
 # ----------------------------------------------------------------------------- loading

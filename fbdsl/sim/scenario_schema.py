@@ -177,19 +177,8 @@ MOVER = {**OBSTACLE, "path": Key("points", True), "labels": Key("strings"),
          "trigger": Key("table", True, None, {
              "at": Key("point", True), "within_mm": Key("number", True, positive),
              "label": Key("string")})}
-INSERTIONS = {
-    "count": Key("integer", False, _count),
-    "obstacle": Key("table", False, None, OBSTACLE),
-    "ahead_mm": Key("number", False, nonneg),
-    "hold_s": Key("number", False, positive),
-    "gap_s": Key("number", False, nonneg),
-    "progress": Key("point", False, _progress),
-    "lateral_jitter_mm": Key("number", False, nonneg),
-    "angle_jitter_deg": Key("number", False, nonneg),
-}
-
-#: The top-level keys; ``sensing``, ``robot`` and ``battery`` are added from the
-#: dataclasses by :func:`schema`.
+#: The top-level keys; ``insertions``, ``sensing``, ``robot`` and ``battery`` are added
+#: from the dataclasses by :func:`schema`.
 TABLES: dict[str, Key] = {
     "name": Key("string"),
     "description": Key("string"),
@@ -208,7 +197,6 @@ TABLES: dict[str, Key] = {
         "radius": Key("number", False, positive)}),
     "obstacles": Key("tables", False, None, OBSTACLE),
     "movers": Key("tables", False, None, MOVER),
-    "insertions": Key("table", False, None, INSERTIONS),
     "corridor": Key("table", False, None, {
         "from": Key("point", True), "to": Key("point", True),
         "width": Key("number", True, positive)}),
@@ -241,6 +229,19 @@ LIMITS: dict[tuple[str, str], Callable[[Any], str | None]] = {
     ("battery", "capacity_ah"): positive,
     ("battery", "soc_slope_mv"): nonneg,
     ("battery", "turn_omega_ref_rad_s"): positive,
+    ("insertions", "count"): _count,
+    ("insertions", "ahead_mm"): nonneg,
+    ("insertions", "hold_s"): positive,
+    ("insertions", "gap_s"): nonneg,
+    ("insertions", "progress"): _progress,
+    ("insertions", "lateral_jitter_mm"): nonneg,
+    ("insertions", "angle_jitter_deg"): nonneg,
+}
+#: Annotations of dataclass fields -> key kinds (and a table's keys).
+_KINDS: dict[str, tuple[str, Mapping[str, Key] | None]] = {
+    "float": ("number", None), "int": ("integer", None), "str": ("string", None),
+    "Point": ("point", None), "tuple[float, float]": ("point", None),
+    "ObstacleSpec": ("table", OBSTACLE),
 }
 
 
@@ -249,11 +250,11 @@ def _model_keys(section: str, cls: type) -> dict[str, Key]:
     for f in fields(cls):
         default = f.default if f.default is not MISSING else None
         declared = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
-        kind = {"float": "number", "int": "integer", "str": "string"}.get(declared) or (
-            "integer" if isinstance(default, int) and not isinstance(default, bool)
-            else "number" if isinstance(default, float)
-            else "string" if isinstance(default, str) else "any")
-        keys[f.name] = Key(kind, False, LIMITS.get((section, f.name)))
+        kind, sub = _KINDS.get(declared, (None, None))
+        kind = kind or ("integer" if isinstance(default, int) and not isinstance(default, bool)
+                        else "number" if isinstance(default, float)
+                        else "string" if isinstance(default, str) else "any")
+        keys[f.name] = Key(kind, False, LIMITS.get((section, f.name)), sub)
     return keys
 
 
