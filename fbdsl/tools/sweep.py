@@ -439,7 +439,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except FbdslError:
         raise                 # fbdsl.cli prints the diagnostics, status 2
     if not args.quiet:
-        print(f"wrote {n} rows to {args.out}")
+        print(f"wrote {n} row{'' if n == 1 else 's'} to {args.out}")
     return 0
 
 
