@@ -22,6 +22,7 @@ from typing import Any
 
 from fbdsl.diagnostics import FbdslError
 from fbdsl.fsutil import OutputError, check_output, prepare_dir
+from fbdsl.usage import report
 
 TARGETS = ("numpy", "c", "all")
 
@@ -305,6 +306,8 @@ def build_parser() -> argparse.ArgumentParser:
     for module in ("fbdsl.sim.cli", "fbdsl.tools.bench_cli", "fbdsl.tools.sweep"):
         if importlib.util.find_spec(module) is not None:   # optional parts of a build
             importlib.import_module(module).register(sub)
+    for subparser in sub.choices.values():     # for fbdsl.usage.report's usage line
+        subparser.set_defaults(parser=subparser)
     return p
 
 
@@ -326,8 +329,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(err.render(), file=sys.stderr)
         return 2
     except (UsageError, OutputError, NotImplementedError) as err:  # NIE: a backend gap
-        print(f"fbdsl: error: {err}", file=sys.stderr)
-        return 2
+        return report(args, str(err))
     except KeyboardInterrupt:
         # (progress lines end themselves first, so this starts on its own line)
         print("fbdsl: interrupted", file=sys.stderr)
@@ -338,8 +340,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as err:
         name = type(err).__name__
         if name in ("CompilerNotFound", "CompileError", "CsvError"):
-            print(f"fbdsl: error: {err}", file=sys.stderr)
-            return 2
+            return report(None, str(err))
         raise
     finally:
         if previous is not None:

@@ -66,3 +66,16 @@ def test_plot_out_with_missing_parent_is_an_error_before_work(tmp_path, capsys):
     out = tmp_path / "no" / "dir"
     assert main(["plot", str(ROOT / "rules" / "koala_fb.rules"), "--out", str(out)]) == 2
     assert "does not exist" in capsys.readouterr().err and not out.parent.exists()
+
+
+@pytest.mark.parametrize("argv, command", [
+    (["compile", str(ROOT / "rules" / "koala_fb.rules"), "--set", "foo"], "compile"),
+    (["simulate", str(ROOT / "rules" / "koala_fb.rules"), "--scenario", "static", "--param",
+      "x"], "simulate"),
+    (["sweep", str(ROOT / "rules" / "koala_fb.rules"), "--scenario", "static", "--set",
+      "V0=1:2", "--out", "x.csv"], "sweep"),
+])
+def test_option_errors_found_later_print_the_subcommands_usage(capsys, argv, command):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"usage: fbdsl {command}") and f"fbdsl {command}: error: --" in err

@@ -14,12 +14,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 import sys
 from pathlib import Path
 from typing import Any
 
 from fbdsl.backends import BACKENDS
+from fbdsl.usage import report
 
 DEFAULT_CONTROLLERS = ("koala_fb.rules", "typical_fuzzy.rules")   # the package's copies
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
@@ -41,14 +41,6 @@ def _usage(msg: str) -> Exception:
     return SimUsageError(msg)
 
 
-def render_error(message: str) -> str:
-    """``message`` as printed: located lines as they are, else ``fbdsl: error: ...``."""
-    lines = message.splitlines() or [""]
-    if all(re.match(r"^\S.*?: error: ", line) for line in lines):
-        return message
-    return f"fbdsl: error: {message}"
-
-
 def _reporting(func: Any) -> Any:
     """Print a usage/scenario error as one line with status 2 (no traceback)."""
 
@@ -56,8 +48,7 @@ def _reporting(func: Any) -> Any:
         try:
             return int(func(args))
         except SimUsageError as exc:
-            print(render_error(str(exc)), file=sys.stderr)
-            return 2
+            return report(args, str(exc))
 
     run.__doc__ = func.__doc__
     return run

@@ -44,7 +44,6 @@ from typing import Any, TextIO
 
 from fbdsl.diagnostics import FbdslError
 
-
 #: Most runs one sweep may plan (grid points x seeds).
 MAX_RUNS = 1_000_000
 
@@ -408,8 +407,8 @@ def sweep(rules: str, scenario: Any, grid: dict[str, list[str]], seeds: int, out
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from fbdsl.sim.cli import render_error
     from fbdsl.sim.scenario import ScenarioError, load_scenario
+    from fbdsl.usage import report
 
     try:
         grid = parse_grid(args.set)
@@ -425,8 +424,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         try:
             sc = load_scenario(args.scenario, params or None)
         except ScenarioError as exc:
-            print(render_error(str(exc)), file=sys.stderr)
-            return 2
+            return report(args, str(exc))
         if args.force and args.resume:
             raise SweepError("--force and --resume exclude each other")
         mode = "force" if args.force else "resume" if args.resume else "new"
@@ -434,8 +432,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                   workers=args.workers, executor=args.executor, scheduler=args.scheduler,
                   chunk=args.chunk, progress=not args.quiet, mode=mode)
     except SweepError as exc:
-        print(f"fbdsl: error: {exc}", file=sys.stderr)
-        return 2
+        return report(args, str(exc))
     except FbdslError:
         raise                 # fbdsl.cli prints the diagnostics, status 2
     if not args.quiet:
