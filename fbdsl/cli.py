@@ -91,9 +91,7 @@ def generate(ctl, target: str, real: str = "double") -> dict[str, str]:
             from fbdsl.backends import c as c_backend
         except ImportError:
             raise UsageError("the C target is not available in this build") from None
-        from fbdsl.tools.c_pair import seal
-
-        files.update(seal(c_backend.generate(ctl, real=real)))
+        files.update(c_backend.generate(ctl, real=real))
     return files
 
 
