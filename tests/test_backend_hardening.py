@@ -132,7 +132,7 @@ def test_hostile_controller_name_never_becomes_python(name):
 
 
 @pytest.mark.parametrize("name", HOSTILE[:6], ids=range(6))
-def test_hostile_names_in_a_switching_module(name):
+def test_hostile_names_in_a_switching_module(name, tmp_path):
     base = compile_text((MODES / "switch.rules").read_text(),
                         filename=str(MODES / "switch.rules"))
     m = base.machine
@@ -148,6 +148,8 @@ def test_hostile_names_in_a_switching_module(name):
     finally:
         if hasattr(builtins, "FBDSL_PWNED"):
             delattr(builtins, "FBDSL_PWNED")
+    proc = _compile_c(c_backend.generate(ctl), tmp_path, WARNINGS)
+    assert proc.returncode == 0, proc.stderr
 
 
 def test_hostile_names_never_become_c(tmp_path):
@@ -287,6 +289,8 @@ def test_five_thousand_rules_into_one_output():
         ref = ReferenceEvaluator(ctl).evaluate(rows)
         got = numpy_backend.load(ctl).evaluate(rows)
         np.testing.assert_allclose(got["v"], ref["v"], rtol=0, atol=1e-9)
+        c_size = sum(len(t) for t in c_backend.generate(ctl).values())
+        assert c_size < 400 * len(rules) + 20_000          # linear: a few lines a rule
 
 
 @pytest.mark.parametrize("n", [200, 1000])
@@ -410,5 +414,25 @@ if x is W then y is W
             ev = numpy_backend.load(ctl)
             rows = {"x": np.array([-0.5, 0.0, 0.5, np.nan])}
             got = ev.evaluate(rows)
-    np.testing.assert_allclose(got["y"], ReferenceEvaluator(ctl).evaluate(rows)["y"],
-                               rtol=0, atol=1e-12)
+    ref = ReferenceEvaluator(ctl).evaluate(rows)["y"]
+    np.testing.assert_allclose(got["y"], ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(cbuild.load(ctl).evaluate(rows)["y"], ref, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["a; import os", "x-y", "caf\u00e9", "", "1st"])
+def test_numpy_rejects_names_that_are_not_identifiers(name):
+    # Names from .rules files are identifiers by the grammar; IR built any other way
+    # (an importer, the API) gets an error, never code.
+    base = compile_text(SMALL, filename="names.rules")
+    inputs = tuple(dataclasses.replace(i, name=name) if i.name == "y" else i
+                   for i in base.inputs)
+    with pytest.raises(ValueError, match="not an identifier"):
+        numpy_backend.generate(dataclasses.replace(base, inputs=inputs))
+
+
+@pytest.mark.parametrize("name", ["../escape", "a/b", "nul\x00", "x/../../y"])
+def test_numpy_write_stays_in_its_directory(name, tmp_path):
+    ctl = _renamed(compile_text(SMALL, filename="w.rules"), name)
+    with pytest.raises(ValueError, match="not a file name"):
+        numpy_backend.write(ctl, tmp_path / "out")
+    assert not any(tmp_path.rglob("*.py"))
