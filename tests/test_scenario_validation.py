@@ -173,3 +173,13 @@ def test_insertions_keys_come_from_the_dataclass(tmp_path):
     fields = {fl.name for fl in dataclasses.fields(scenario_mod.InsertionSpec)}
     from fbdsl.sim.scenario_schema import schema
     assert set(schema(scenario_mod.MODELS)["insertions"].keys) == fields
+
+
+@pytest.mark.parametrize("text", ["name = " + "[" * 5000 + "]" * 5000,
+                                  "a = " + "{b = " * 3000 + "1" + "}" * 3000,
+                                  "name = " + "[" * 50 + "]" * 50])
+def test_deep_nesting_is_an_error_not_a_recursion(tmp_path, text):
+    f = tmp_path / "deep.toml"
+    f.write_text(text + "\n")
+    with pytest.raises(ScenarioError, match="nested"):
+        load_scenario(str(f))

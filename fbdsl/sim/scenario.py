@@ -227,6 +227,25 @@ def _read(name_or_path: str) -> tuple[str, str]:
     return f"{name_or_path}.toml", res.read_text(encoding="utf-8")
 
 
+#: Deepest nesting of arrays and tables a scenario file may have.
+MAX_NESTING = 16
+
+
+def nesting(value: Any) -> int:
+    """How deeply arrays and tables nest in ``value`` (a parsed TOML document), iteratively."""
+    deepest, stack = 0, [(value, 0)]
+    while stack:
+        node, depth = stack.pop()
+        deepest = max(deepest, depth)
+        if depth > MAX_NESTING:
+            break
+        if isinstance(node, dict):
+            stack.extend((v, depth + 1) for v in node.values())
+        elif isinstance(node, list):
+            stack.extend((v, depth + 1) for v in node)
+    return deepest
+
+
 def _decode(data: bytes, src: str) -> str:
     try:
         return data.decode("utf-8")
@@ -261,6 +280,8 @@ def load_scenario(name_or_path: str, params: dict[str, float] | None = None) -> 
     src, text = _read(name_or_path)
     try:
         raw = tomllib.loads(text)
+    except RecursionError:
+        raise ScenarioError(f"{src}: error: arrays or tables nested too deeply") from None
     except tomllib.TOMLDecodeError as exc:
         m = _TOML_AT.match(str(exc))
         if m:
@@ -268,6 +289,9 @@ def load_scenario(name_or_path: str, params: dict[str, float] | None = None) -> 
                 from None
         raise ScenarioError(f"{src}: error: {exc}") from None
     where = Locator(text)
+    if nesting(raw) > MAX_NESTING:
+        raise ScenarioError(f"{src}: error: arrays or tables nested more than {MAX_NESTING} "
+                            "deep (a scenario needs 4)")
     declared_raw = raw.pop("params", {})
     problems = validate_params(declared_raw, src, text)
     if problems:
