@@ -113,9 +113,13 @@ def test_corridor_goal_label_does_not_overlap_the_elapsed_time(tmp_path, monkeyp
     plot.plot_run(result, tmp_path / "c.png")
     [fig] = figures
     renderer = fig.canvas.get_renderer()
-    texts = {t.get_text().split(" ")[0]: t.get_window_extent(renderer)
-             for ax in fig.axes for t in ax.texts}
-    assert not texts["GOAL"].overlaps(texts["Elapsed"])
+    [(ax, goal)] = [(ax, t) for ax in fig.axes for t in ax.texts if t.get_text() == "GOAL"]
+    others = [t for t in (*ax.texts, ax.title) if t is not goal and t.get_text()]
+    assert any(t.get_text().startswith("Elapsed") or "Elapsed" in t.get_text()
+               for t in (*others, *(a.title for a in fig.axes)))
+    box = goal.get_window_extent(renderer)
+    hits = [t.get_text() for t in others if box.overlaps(t.get_window_extent(renderer))]
+    assert not hits, hits
     real_close(fig)
 
 
