@@ -6,16 +6,18 @@ error; ``check_file`` returns the diagnostics (warnings included) without raisin
 
 from __future__ import annotations
 
+import functools
 import os
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from fbdsl import ir
 from fbdsl.diagnostics import Diagnostics, FbdslError, Span
 from fbdsl.lang import syntax as S
 from fbdsl.lang.check import check
+from fbdsl.lang.interchange import import_source, is_interchange
 from fbdsl.lang.lower import Lowering
 from fbdsl.lang.parse import parse_expr, parse_text
 
@@ -45,6 +47,13 @@ def controller_name(path: str) -> str:
     return Path(path).stem or "controller"
 
 
+@functools.lru_cache(maxsize=32)
+def _parsed(text: str, filename: str) -> tuple[S.Statement, ...]:
+    """``parse_text``, remembered: a sweep or a tuning run compiles the same text once per
+    grid point or trial with other overrides, and the AST is frozen, so it can be shared."""
+    return parse_text(text, filename)
+
+
 class _Reader:
     def __init__(self, diags: Diagnostics):
         self.d = diags
@@ -52,7 +61,7 @@ class _Reader:
     def read(self, display: str, text: str, stack: tuple[str, ...]) -> list[S.Statement]:
         self.d.sources[display] = text
         try:
-            stmts = parse_text(text, display)
+            stmts = _parsed(text, display)
         except FbdslError as err:
             self.d.items.extend(err.diagnostics)
             return []
@@ -149,7 +158,25 @@ def check_file(path: str | os.PathLike[str], overrides: Overrides | None = None)
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         diags.error(f"cannot read file: {reason}", Span(display, 0, 0))
         return Compilation(None, diags)
+    if is_interchange(display):
+        return _compile_imported(text, display, overrides)
     return compile_source(text, display, overrides, real_path=display)
+
+
+def _compile_imported(text: str, display: str, overrides: Overrides | None) -> Compilation:
+    """An FLL, FIS or FCL file, imported in memory; the controller is named for the file,
+    and errors in the imported text are reported at the source constructs."""
+    try:
+        imported = import_source(text, display)
+    except FbdslError as err:
+        return Compilation(None, Diagnostics(list(err.diagnostics), dict(err.sources)))
+    comp = compile_source(imported.rules, f"{display} (imported)", overrides)
+    if comp.diagnostics.errors:
+        diags = Diagnostics(imported.relocate(comp.diagnostics.errors), {display: text})
+        return Compilation(None, diags)
+    if comp.controller is not None:
+        comp.controller = replace(comp.controller, name=controller_name(display))
+    return comp
 
 
 def compile_file(path: str | os.PathLike[str],

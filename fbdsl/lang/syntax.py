@@ -30,6 +30,7 @@ class Const:
     name: Name
     value: Expr
     span: Span
+    tune: Range | None = None       # `tune [lo, hi]`: the range `fbdsl tune` searches
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,16 +98,31 @@ class SensorsDecl:
     span: Span
 
 
+class KeywordValue:
+    """A keyword standing where an expression may (``nan skip``, ``default nan``)."""
+
+    def __init__(self, text: str):
+        self.text = text
+
+    def __repr__(self) -> str:
+        return self.text
+
+
+NAN_SKIP = KeywordValue("nan skip")
+DEFAULT_NAN = KeywordValue("default nan")
+
+
 @dataclass(frozen=True, slots=True)
 class InputDecl:
     name: Name
     side: Name | None
     expr: Expr | None
     universe: Range
-    nan: Expr | None
+    nan: Expr | KeywordValue | None             # NAN_SKIP: ``nan skip``
     sets: tuple[SetDef, ...]
     like: Name | None
     span: Span
+    options: frozenset[str] = frozenset()  # "unclamped", "clamped", "overhang"
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,10 +130,11 @@ class OutputDecl:
     name: Name
     side: Name | None
     universe: Range
-    default: Expr | None
+    default: Expr | KeywordValue | None         # DEFAULT_NAN: ``default nan``
     sets: tuple[SetDef, ...]
     like: Name | None
     span: Span
+    options: frozenset[str] = frozenset()
 
 
 @dataclass(frozen=True, slots=True)
@@ -136,6 +153,18 @@ class Setting:
     value: Name
     method: str | None                     # defuzzify only: "exact" | "sampled" | None
     samples: Expr | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class ActivationDecl:
+    """``activation highest 2``, ``activation first 1 threshold 0.2``,
+    ``activation threshold >= 0.3``, ``activation proportional``."""
+
+    kind: Name
+    rules: Expr | None
+    threshold: Expr | None
+    compare: str | None
     span: Span
 
 
@@ -195,7 +224,7 @@ class ConnectDecl:
 
 
 Statement = (Include | Const | Curve | Family | SensorDecl | SensorsDecl | InputDecl
-             | OutputDecl | CommandDecl | Setting | RuleDecl | ConnectDecl)
+             | OutputDecl | CommandDecl | Setting | ActivationDecl | RuleDecl | ConnectDecl)
 
 
 # ----------------------------------------------------------------------------- switching
