@@ -59,6 +59,8 @@ def _status(argv: list[str]) -> int:
     (["compare", "--scenario", "static"], 2),                 # no parameter to vary
     (["sweep", KOALA, "--scenario", "static", "--seeds", "0", "--out", "{tmp}/s.csv"], 2),
     (["bench", "{tmp}/missing.rules"], 2),
+    (["import", "{tmp}/missing.fll"], 2),
+    (["export", "{tmp}/missing.rules", "--to", "fis"], 2),
     (["--bogus"], 2),
 ])
 def test_status(tmp_path, bad_rules, capsys, argv, want):
