@@ -259,13 +259,15 @@ def test_hostile_include_targets(tmp_path):
         path = tmp_path / ("self.rules" if name == "self" else f"inc_{name}.rules")
         path.write_text(f'include "{target}"\n' + _rules_with("if x is A then y is P"))
         cases.append({"argv": ["check", str(path)], "what": f"include {target!r}",
-                      "timeout": 3})
+                      "timeout": 2})
         mode = tmp_path / f"mode_{name}.rules"
         mode.write_text("input dt in [0, 1] nan 0.05\n"
                         f'mode a uses "{target}"\nmode b halt\ninitial a\n'
                         "transition a -> b when dt > 2\n")
         cases.append({"argv": ["check", str(mode)], "what": f"mode uses {target!r}",
-                      "timeout": 3})
+                      "timeout": 2})
+    for target in ("fifo", "/dev/zero", "/dev/stdin", "adir"):      # as the file itself
+        cases.append({"argv": ["check", target], "what": f"check {target!r}", "timeout": 2})
     results = drive(tmp_path, cases, budget=600)
     assert len(results) == len(cases)
     bad = problems(results)
@@ -278,7 +280,7 @@ def test_hostile_include_targets(tmp_path):
 #: layout-lang work: only regular files, a size limit, the path quoted rather than the
 #: content).  Remove a case here once it is fixed; any other failure fails the test now.
 OPEN_INCLUDE_CASES = {
-    f"{kind} {target!r}" for kind in ("include", "mode uses")
+    f"{kind} {target!r}" for kind in ("include", "mode uses", "check")
     for target in ("fifo", "/dev/zero", "/dev/stdin", "a\x00b.rules", "/proc/self/environ")}
 
 
