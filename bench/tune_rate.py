@@ -1,7 +1,7 @@
 """Throughput of ``fbdsl tune``: trials per minute, local worker processes against a Dask
 ``LocalCluster`` with as many single-threaded worker processes, in one run.
 
-    python bench/tune_rate.py [--trials 16] [--workers 2]
+    .venv/bin/python bench/tune_rate.py [--trials 16] [--workers 2]
 
 Each row tunes a0, b0, c0 and V0 of rules/koala_fb.rules on static + compare with 3 seeds
 (6 worlds per trial), TPE seed 0, batches of 8, no held-out seeds; the figure is the
