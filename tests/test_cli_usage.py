@@ -79,3 +79,15 @@ def test_option_errors_found_later_print_the_subcommands_usage(capsys, argv, com
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"usage: fbdsl {command}") and f"fbdsl {command}: error: --" in err
+
+
+def test_readme_notes_a_user_needs():
+    text = (ROOT / "README.md").read_text()
+    assert not re.search(r"(?<![/\w])python3? bench/", text)       # the venv's python
+    assert "Sets in `{ }` are separated by whitespace" in text
+    assert "docs/reference-model.md" in text and (ROOT / "docs" / "reference-model.md").is_file()
+    absent = "SPEC" + ".md"            # the product definition is not in the repository
+    for path in ROOT.glob("**/*"):
+        if path.suffix in (".py", ".rules", ".toml", ".md", ".j2", ".lark") and \
+                ".venv" not in path.parts and "build" not in path.parts and path.is_file():
+            assert absent not in path.read_text(errors="replace"), path
