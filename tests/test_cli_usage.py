@@ -90,4 +90,5 @@ def test_readme_notes_a_user_needs():
     for path in ROOT.glob("**/*"):
         if path.suffix in (".py", ".rules", ".toml", ".md", ".j2", ".lark") and \
                 ".venv" not in path.parts and "build" not in path.parts and path.is_file():
-            assert absent not in path.read_text(errors="replace"), path
+            text = path.read_text(errors="replace")
+            assert absent not in text and not re.search(r"\bSPEC (§|values)", text), path
