@@ -7,11 +7,11 @@ Three kinds of controller, told apart by their results:
 * a switching controller (``mode`` declarations) — a mode machine stepped with its state;
   the harness supplies ``dt`` (the control period) and ``heading`` (odometry, degrees)
   besides the sensors, ``phi`` and ``goal_dist``.
-* ``steer, speed`` — the typical fuzzy navigator (SPEC §3, paper Fig 1).  Its watch–turn–go
-  executor exists once, as the mode machine's TURN_GO mode (``fbdsl.ir.Machine`` documents
-  it, ``fbdsl.semantics.machine`` defines it, every backend compiles it): the harness drives
-  the controller as the one-mode machine :func:`fbdsl.lang.lower_modes.turn_go_machine`
-  builds, with the constants ``turn_speed``, ``turn_tolerance``, ``turn_deadband``,
+* ``steer, speed`` — the typical fuzzy navigator (docs/reference-model.md §3, paper
+  Fig 1).  Its watch–turn–go executor exists once, as the mode machine's TURN_GO mode
+  (``fbdsl.ir.Machine`` documents it, ``fbdsl.semantics.machine`` defines it, every backend
+  compiles it): the harness drives the controller as the one-mode machine
+  :func:`fbdsl.lang.lower_modes.turn_go_machine` builds, with the constants ``turn_speed``, ``turn_tolerance``, ``turn_deadband``,
   ``go_step`` (and ``track`` from the robot description) of the ``.rules`` file.
 
 Each step reports a mode name that the trajectory records: "drive" for direct drive, the

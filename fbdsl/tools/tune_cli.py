@@ -63,7 +63,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("tune", help="optimise constants against scenarios (Optuna)")
-    p.add_argument("rules", metavar="RULES")
+    p.add_argument("rules", metavar="RULES", help="the controller whose constants are tuned")
     p.add_argument("--scenario", action="append", required=True, metavar="NAME[,NAME...]",
                    help="scenario names or paths (comma-separated or repeated)")
     p.add_argument("--param", action="append", metavar="NAME=LO:HI|NAME",
@@ -71,7 +71,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "'tune [lo, hi]'); default: every constant declared with tune")
     p.add_argument("--constraint", action="append", metavar="'EXPR OP EXPR'",
                    help="e.g. 'V0 <= 0.5*Vmax' (violating trials fail unsimulated)")
-    p.add_argument("--objective", choices=("time", "energy", "time+energy"), default="time")
+    p.add_argument("--objective", choices=("time", "energy", "time+energy"), default="time",
+                   help="what a trial minimises")
     p.add_argument("--fail-penalty", type=float, default=200.0, metavar="P",
                    help="added per failed run, averaged over runs (default 200)")
     p.add_argument("--collision-penalty", type=float, default=50.0, metavar="P",
@@ -86,7 +87,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="tuning seeds 0..N-1 per scenario (default 3)")
     p.add_argument("--holdout", type=int, metavar="N",
                    help="fresh seeds N.. for the final report (default: as many as --seeds)")
-    p.add_argument("--sampler", choices=SAMPLERS, default="tpe")
+    p.add_argument("--sampler", choices=SAMPLERS, default="tpe", help="Optuna's sampler")
     p.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
     p.add_argument("--batch", type=int, default=8, metavar="N",
                    help="trials suggested and run together (default 8)")
@@ -95,11 +96,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(bench/tune_rate.py)")
     p.add_argument("--workers", type=int, metavar="N",
                    help="local worker processes (default: one per core)")
-    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="worker processes here, or a Dask cluster")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--out", metavar="TUNED.rules",
                    help="the input with the tuned values (with --emit overrides: the list)")
-    p.add_argument("--emit", choices=("rules", "overrides"), default="rules")
+    p.add_argument("--emit", choices=("rules", "overrides"), default="rules",
+                   help="what --out holds: the tuned .rules file, or the list of overrides")
     p.add_argument("--report", default="tune.json", metavar="TUNE.json",
                    help="every trial, the evaluation, the throughput (default tune.json)")
     p.add_argument("--plot", metavar="TUNE.png",
