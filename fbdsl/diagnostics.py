@@ -23,6 +23,9 @@ class Span:
 
 NOWHERE = Span("<builtin>", 0, 0)
 
+#: Names one compilation may compare in "did you mean" suggestions (see Diagnostics.suggest).
+SUGGESTION_BUDGET = 50_000
+
 
 @dataclass(frozen=True, slots=True)
 class Diagnostic:
@@ -32,19 +35,43 @@ class Diagnostic:
 
     def render(self, sources: dict[str, str] | None = None) -> str:
         """Render as ``file:line:col: severity: message``, the source line and a caret."""
+        return self.render_with(_SourceLines(sources))
+
+    def render_with(self, lines: _SourceLines) -> str:
+        """:meth:`render`, reading source lines through ``lines`` (split once per file)."""
         head = f"{self.span}: {self.severity}: {self.message}"
-        text = (sources or {}).get(self.span.file)
-        if text is None:
-            text = _read(self.span.file)
-        lines = text.splitlines() if text is not None else []
-        if not 1 <= self.span.line <= len(lines):
+        text = lines.of(self.span.file)
+        if not 1 <= self.span.line <= len(text):
             return head
-        src = lines[self.span.line - 1].expandtabs(1)
+        src = text[self.span.line - 1].expandtabs(1)
         width = 1
         if self.span.end_line == self.span.line and self.span.end_col > self.span.col:
             width = self.span.end_col - self.span.col
         caret = " " * (self.span.col - 1) + "^" + "~" * (width - 1)
         return f"{head}\n    {src}\n    {caret}"
+
+
+class _SourceLines:
+    """The lines of each source file, split once (rendering N diagnostics of one file is
+    linear in N plus the file's size, not their product)."""
+
+    def __init__(self, sources: dict[str, str] | None):
+        self.sources = sources or {}
+        self.split: dict[str, list[str]] = {}
+
+    def of(self, path: str) -> list[str]:
+        if path not in self.split:
+            text = self.sources.get(path)
+            if text is None:
+                text = _read(path)
+            self.split[path] = text.splitlines() if text is not None else []
+        return self.split[path]
+
+
+def render_all(diagnostics: Iterable[Diagnostic], sources: dict[str, str] | None = None) -> str:
+    """Every diagnostic rendered (see :meth:`Diagnostic.render`), one after the other."""
+    lines = _SourceLines(sources)
+    return "\n".join(d.render_with(lines) for d in diagnostics)
 
 
 def _read(path: str) -> str | None:
@@ -61,6 +88,7 @@ class Diagnostics:
 
     items: list[Diagnostic] = field(default_factory=list)
     sources: dict[str, str] = field(default_factory=dict)
+    suggestion_budget: int = field(default=SUGGESTION_BUDGET, repr=False)
 
     def error(self, message: str, span: Span) -> None:
         self.items.append(Diagnostic("error", message, span))
@@ -80,7 +108,22 @@ class Diagnostics:
         return sorted(self.items, key=lambda d: (d.span.file, d.span.line, d.span.col))
 
     def render(self) -> str:
-        return "\n".join(d.render(self.sources) for d in self.sorted())
+        """Every diagnostic, sorted by position, rendered."""
+        return render_all(self.sorted(), self.sources)
+
+    def suggest(self, name: str, *pools: Iterable[str]) -> str:
+        """:func:`did_you_mean` over the names of ``pools``, within this compilation's
+        budget of names compared: a flood of errors over many names (10,000 undefined names
+        among 10,000 constants) stays linear, its later errors without a suggestion."""
+        pool: list[str] = []
+        for names in pools:
+            for candidate in names:
+                pool.append(candidate)
+                if len(pool) > self.suggestion_budget:
+                    self.suggestion_budget = 0
+                    return ""
+        self.suggestion_budget -= len(pool)
+        return did_you_mean(name, pool)
 
 
 class FbdslError(Exception):
@@ -92,17 +135,19 @@ class FbdslError(Exception):
         super().__init__(self.render())
 
     def render(self) -> str:
-        return "\n".join(d.render(self.sources) for d in self.diagnostics)
+        """Every diagnostic rendered, in order."""
+        return render_all(self.diagnostics, self.sources)
 
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str:
     """A ``" (did you mean 'X'?)"`` suffix, or the empty string when nothing is close."""
-    pool = sorted(set(candidates))
+    names = list(candidates)
+    pool = sorted(set(names))
     close = difflib.get_close_matches(name, pool, n=3, cutoff=0.6)
     prefixed = [c for c in close if name.startswith(c) or c.startswith(name)]
     close = prefixed[:1] or close[:1]
     if not close:
-        lowered = {c.lower(): c for c in candidates}
+        lowered = {c.lower(): c for c in names}
         if name.lower() in lowered:
             close = [lowered[name.lower()]]
     return f" (did you mean '{close[0]}'?)" if close else ""

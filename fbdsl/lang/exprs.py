@@ -18,7 +18,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from fbdsl import ir
-from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
+from fbdsl.diagnostics import Diagnostics, Span
 from fbdsl.semantics.reference import BINARY, FUNCTIONS
 
 # One definition of every function's numeric semantics: the reference interpreter's.
@@ -195,8 +195,8 @@ class Resolver:
         elif kind is not None:
             self.diags.error(f"{kind} '{e.func}' is not a function", e.span)
         else:
-            names = list(ir.FUNCTIONS) + list(self.curves)
-            self.diags.error(f"unknown function '{e.func}'{did_you_mean(e.func, names)}",
+            self.diags.error(f"unknown function '{e.func}'"
+                             f"{self.diags.suggest(e.func, ir.FUNCTIONS, self.curves)}",
                              e.span)
         raise _Failed
 
@@ -213,6 +213,6 @@ class Resolver:
         elif name in ir.FUNCTIONS:
             self.diags.error(f"function '{name}' is not a value (call it: {name}(...))", span)
         else:
-            candidates = list(self.constants) + list(local) + list(variables or {})
-            self.diags.error(f"undefined name '{name}'{did_you_mean(name, candidates)}", span)
+            suggestion = self.diags.suggest(name, self.constants, local, variables or {})
+            self.diags.error(f"undefined name '{name}'{suggestion}", span)
         raise _Failed

@@ -16,7 +16,7 @@ from enum import Enum
 from typing import TypeVar
 
 from fbdsl import ir
-from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
+from fbdsl.diagnostics import Diagnostics, Span
 from fbdsl.lang import syntax as S
 from fbdsl.lang.exprs import CurveDef, Resolver
 from fbdsl.lang.lower_modes import LoadSub, is_switching, lower_machine
@@ -31,6 +31,7 @@ _SETTINGS: dict[str, type[Enum]] = {
     "conjunction": ir.AndOp, "disjunction": ir.OrOp, "implication": ir.Implication,
     "aggregation": ir.Aggregation, "defuzzify": ir.Defuzz,
 }
+CONNECTIONS = tuple(c.value for c in ir.Connection)
 _KIND_OF = {
     S.Const: "constant", S.Curve: "curve", S.Family: "family", S.SensorDecl: "sensor",
     S.InputDecl: "input", S.OutputDecl: "output", S.CommandDecl: "command",
@@ -69,7 +70,7 @@ class Lowering:
                 self.families[st.name.text] = st
         for oname, oexpr in self.overrides.items():
             self.diags.error(f"--set: no constant named '{oname}'"
-                             f"{did_you_mean(oname, self.constants)}", oexpr.span)
+                             f"{self.diags.suggest(oname, self.constants)}", oexpr.span)
         if is_switching(stmts):
             if self.load_sub is None:
                 raise ValueError("lowering a switching file needs a load_sub callback")
@@ -213,10 +214,10 @@ class Lowering:
     def _like(self, like: S.Name, kind: type, chain: tuple[str, ...] = ()) -> tuple[S.SetDef, ...]:
         target = self.decls.get(like.text)
         if not isinstance(target, kind):
-            names = [n for n, st in self.decls.items() if isinstance(st, kind)]
+            names = (n for n, st in self.decls.items() if isinstance(st, kind))
             what = "input" if kind is S.InputDecl else "output"
             self.diags.error(f"'like' needs an {what} with sets; '{like.text}' is not one"
-                             f"{did_you_mean(like.text, names)}", like.span)
+                             f"{self.diags.suggest(like.text, names)}", like.span)
             return ()
         if target.like is not None:
             if like.text in chain:
@@ -237,7 +238,7 @@ class Lowering:
             ok = False
         if area is None:
             self.diags.error(f"sensor area must be one of I, II, III, IV, got '{st.area.text}'"
-                             f"{did_you_mean(st.area.text, [a.value for a in ir.Area])}",
+                             f"{self.diags.suggest(st.area.text, [a.value for a in ir.Area])}",
                              st.area.span)
             ok = False
         if angle is not None and not 0.0 <= angle <= 180.0:
@@ -353,7 +354,7 @@ class Lowering:
             if member is None:
                 options = [m.value for m in enum]
                 self.diags.error(f"unknown {st.key} '{st.value.text}'"
-                                 f"{did_you_mean(st.value.text, options)}; choose from "
+                                 f"{self.diags.suggest(st.value.text, options)}; choose from "
                                  f"{', '.join(options)}", st.value.span)
                 ok = False
                 continue
@@ -425,13 +426,13 @@ class Lowering:
                     self.diags.error(f"'{var}' is an output; rule conditions test inputs",
                                      c.var.span)
                 else:
-                    self.diags.error(f"undefined input '{var}'{did_you_mean(var, inputs)}",
+                    self.diags.error(f"undefined input '{var}'{self.diags.suggest(var, inputs)}",
                                      c.var.span)
                 return None
             names = [s.name for s in inputs[var].sets]
             if set_ not in names:
                 self.diags.error(f"undefined fuzzy set '{set_}' of '{var}'"
-                                 f"{did_you_mean(set_, names)}", c.set.span)
+                                 f"{self.diags.suggest(set_, names)}", c.set.span)
                 return None
             return ir.Is(var, set_, c.hedges, c.span)
         if isinstance(c, S.NotCond):
@@ -460,12 +461,12 @@ class Lowering:
                                  "an output", output.span)
             else:
                 self.diags.error(f"undefined output '{output.text}'"
-                                 f"{did_you_mean(output.text, outputs)}", output.span)
+                                 f"{self.diags.suggest(output.text, outputs)}", output.span)
             return False
         names = [s.name for s in outputs[output.text].sets]
         if set_.text not in names:
             self.diags.error(f"undefined fuzzy set '{set_.text}' of '{output.text}'"
-                             f"{did_you_mean(set_.text, names)}", set_.span)
+                             f"{self.diags.suggest(set_.text, names)}", set_.span)
             return False
         return True
 
@@ -488,7 +489,7 @@ class Lowering:
         weight = self._weight(st.weight)
         if kind is None:
             self.diags.error(f"connection must be 'crossed' or 'direct', got '{st.kind.text}'"
-                             f"{did_you_mean(st.kind.text, [c.value for c in ir.Connection])}",
+                             f"{self.diags.suggest(st.kind.text, CONNECTIONS)}",
                              st.kind.span)
         sources: list[tuple[ir.Input, S.Name]] = []
         if st.area is not None:
@@ -504,7 +505,7 @@ class Lowering:
                                    "rules", st.area.span)
         for src in st.sources:
             if src.text not in ins:
-                self.diags.error(f"undefined input '{src.text}'{did_you_mean(src.text, ins)}",
+                self.diags.error(f"undefined input '{src.text}'{self.diags.suggest(src.text, ins)}",
                                  src.span)
             elif ins[src.text].side is None:
                 self.diags.error(f"input '{src.text}' has no side; a connection needs "
@@ -517,7 +518,7 @@ class Lowering:
         for inp, name in sources:
             if st.set.text not in [s.name for s in inp.sets]:
                 self.diags.error(f"undefined fuzzy set '{st.set.text}' of '{inp.name}'"
-                                 f"{did_you_mean(st.set.text, [s.name for s in inp.sets])}",
+                                 f"{self.diags.suggest(st.set.text, [s.name for s in inp.sets])}",
                                  st.set.span)
                 return []
             assert inp.side is not None

@@ -17,7 +17,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Protocol
 
 from fbdsl import ir
-from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
+from fbdsl.diagnostics import Diagnostics, Span
 from fbdsl.lang import syntax as S
 from fbdsl.lang.exprs import Resolver
 
@@ -151,7 +151,7 @@ def _mode(lowering: FileLowering, st: S.ModeDecl, index: int, own: dict[str, ir.
     heading = st.turn_go.text
     if heading not in own:
         diags.error(f"turn_go heading '{heading}' must be an input of this file"
-                    f"{did_you_mean(heading, own)}", st.turn_go.span)
+                    f"{diags.suggest(heading, own)}", st.turn_go.span)
         return None
     if not set(_TURN_GO_RESULTS) <= results:
         diags.error(f"mode '{name}': a turn_go mode needs a controller with results steer, speed; "
@@ -231,8 +231,8 @@ def _initial(lowering: FileLowering, stmts: Sequence[S.Statement],
     names = {m.name: m.id for m in modes}
     want = decls[0].name
     if want.text not in names:
-        lowering.diags.error(f"undefined mode '{want.text}'{did_you_mean(want.text, names)}",
-                             want.span)
+        suggestion = lowering.diags.suggest(want.text, names)
+        lowering.diags.error(f"undefined mode '{want.text}'{suggestion}", want.span)
         return None
     return names[want.text]
 
@@ -242,14 +242,14 @@ def _transitions(lowering: FileLowering, st: S.TransitionDecl, modes: dict[str, 
     diags = lowering.diags
     if st.target.text not in modes:
         diags.error(f"transition to undefined mode '{st.target.text}'"
-                    f"{did_you_mean(st.target.text, modes)}", st.target.span)
+                    f"{diags.suggest(st.target.text, modes)}", st.target.span)
         return []
     target = modes[st.target.text]
     if st.source is None:
         sources = [m for m in modes.values() if m is not target and m.kind is not ir.ModeKind.HALT]
     elif st.source.text not in modes:
         diags.error(f"transition from undefined mode '{st.source.text}'"
-                    f"{did_you_mean(st.source.text, modes)}", st.source.span)
+                    f"{diags.suggest(st.source.text, modes)}", st.source.span)
         return []
     else:
         sources = [modes[st.source.text]]

@@ -7,7 +7,7 @@ import math
 from collections.abc import Callable
 
 from fbdsl import ir
-from fbdsl.diagnostics import Diagnostics, did_you_mean
+from fbdsl.diagnostics import Diagnostics
 from fbdsl.lang import syntax as S
 
 #: Shape name -> (IR shape, number of scalar parameters; None = a list of points).
@@ -47,7 +47,7 @@ def build_shape(diags: Diagnostics, call: S.ShapeCall, fold: Fold) -> tuple[ir.S
     """Fold a shape call's arguments and check arity and ordering; None after an error."""
     fname = call.func.text
     if fname not in SHAPES:
-        diags.error(f"unknown shape '{fname}'{did_you_mean(fname, SHAPES)}", call.func.span)
+        diags.error(f"unknown shape '{fname}'{diags.suggest(fname, SHAPES)}", call.func.span)
         return None
     shape, arity = SHAPES[fname]
     if arity is None:
