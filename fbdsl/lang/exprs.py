@@ -15,6 +15,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable, Mapping
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass
 
 from fbdsl import ir
@@ -59,11 +60,13 @@ class Resolver:
     """Resolves names in expressions against constants, curves and (optionally) variables."""
 
     def __init__(self, diags: Diagnostics, constants: Mapping[str, float],
-                 curves: Mapping[str, CurveDef], kinds: Mapping[str, str]):
+                 curves: Mapping[str, CurveDef], kinds: Mapping[str, str],
+                 failed: AbstractSet[str] = frozenset()):
         self.diags = diags
         self.constants = constants
         self.curves = curves
         self.kinds = kinds      # every declared top-level name -> what it is ("input", ...)
+        self.failed = failed    # names whose declaration failed (errors reported already)
         self._extra: ExtraNodes | None = None   # set for the duration of one lower() call
 
     # ------------------------------------------------------------------ constant context
@@ -189,6 +192,8 @@ class Resolver:
 
     def _bad_call(self, e: ir.Call) -> None:
         kind = self.kinds.get(e.func)
+        if e.func in self.failed:
+            raise _Failed
         if kind == "family":
             self.diags.error(f"family '{e.func}' makes a fuzzy set; it can only be used as "
                              "a set definition (NAME = family(...))", e.span)
@@ -203,6 +208,8 @@ class Resolver:
     def _bad_name(self, name: str, span: Span, local: Mapping[str, object], what: str,
                   allow_vars: bool, variables: Mapping[str, str] | None = None) -> None:
         kind = self.kinds.get(name)
+        if name in self.failed:
+            raise _Failed
         if kind in ("input", "sensor", "output", "command") and not allow_vars:
             self.diags.error(f"{kind} '{name}' cannot be used in {what}: only constants can",
                              span)

@@ -131,6 +131,9 @@ def compile_source(text: str, filename: str, overrides: Overrides | None = None,
     stmts = _Reader(diags).read(filename, text, stack)
     if diags.errors:
         return Compilation(None, diags)
+    if not stmts:
+        diags.warning("the file declares nothing: no inputs, outputs, rules or modes",
+                      Span(filename, 1, 1))
     span = Span(filename, 1, 1)
     lowering = Lowering(diags, over, _sub_loader(diags, filename, stack))
     ctl = lowering.run(controller_name(filename), stmts, span)

@@ -10,7 +10,7 @@ that one run reports them all.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from enum import Enum
 from typing import TypeVar
@@ -21,11 +21,14 @@ from fbdsl.lang import syntax as S
 from fbdsl.lang.exprs import CurveDef, Resolver
 from fbdsl.lang.lower_modes import LoadSub, is_switching, lower_machine
 from fbdsl.lang.shapes import build_shape, check_universe
+from fbdsl.semantics.machine import COMPARE
 
 DEFAULT_SAMPLES = 1000
 MAX_SAMPLES = 1_000_000
 
 E = TypeVar("E", bound=Enum)
+D = TypeVar("D")
+T = TypeVar("T")
 
 _SETTINGS: dict[str, type[Enum]] = {
     "conjunction": ir.AndOp, "disjunction": ir.OrOp, "implication": ir.Implication,
@@ -56,7 +59,12 @@ class Lowering:
         self.families: dict[str, S.Family] = {}
         self.kinds: dict[str, str] = {}
         self.decls: dict[str, S.Statement] = {}
-        self.resolver = Resolver(diags, self.constants, self.curves, self.kinds)
+        # Declarations whose lowering reported an error: later uses of them are follow-ons
+        # of that error and report nothing of their own (one mistake, one error).
+        self.failed: set[str] = set()
+        self.overridden: set[str] = set()                  # constants set by --set
+        self.failed_sets: set[tuple[str, str]] = set()     # (variable, set)
+        self.resolver = Resolver(diags, self.constants, self.curves, self.kinds, self.failed)
 
     # ------------------------------------------------------------------ driver
     def run(self, name: str, stmts: Sequence[S.Statement], span: Span) -> ir.Controller | None:
@@ -68,6 +76,9 @@ class Lowering:
                 self._curve(st)
             elif isinstance(st, S.Family):
                 self.families[st.name.text] = st
+        for st in stmts:
+            if isinstance(st, S.Require):
+                self._require(st)
         for oname, oexpr in self.overrides.items():
             self.diags.error(f"--set: no constant named '{oname}'"
                              f"{self.diags.suggest(oname, self.constants)}", oexpr.span)
@@ -79,17 +90,15 @@ class Lowering:
             if isinstance(st, (S.InitialDecl, S.TransitionDecl)):
                 self.diags.error("'initial' and 'transition' need modes (mode NAME uses "
                                  "\"file.rules\")", st.span)
-        sensors = [s for s in (self._sensor(st) for st in stmts
-                               if isinstance(st, S.SensorDecl)) if s is not None]
+        sensors = self._lowered(stmts, S.SensorDecl, self._sensor)
         blocks = [st for st in stmts if isinstance(st, S.SensorsDecl)]
         for extra in blocks[1:]:
             self.diags.error(f"duplicate 'sensors' declaration (first at {blocks[0].span})",
                              extra.span)
         inputs = self.lower_inputs(stmts, sensors, blocks[0] if blocks else None)
-        outputs = [o for o in (self._output(st) for st in stmts
-                               if isinstance(st, S.OutputDecl)) if o is not None]
-        commands = [c for c in (self._command(st, inputs, outputs) for st in stmts
-                                if isinstance(st, S.CommandDecl)) if c is not None]
+        outputs = self._lowered(stmts, S.OutputDecl, self._output)
+        commands = self._lowered(stmts, S.CommandDecl,
+                                 lambda st: self._command(st, inputs, outputs))
         settings = self._settings([st for st in stmts if isinstance(st, S.Setting)])
         rules: list[ir.Rule] = []
         for st in stmts:
@@ -105,6 +114,20 @@ class Lowering:
         return ir.Controller(name, tuple(inputs), tuple(outputs), tuple(commands),
                              tuple(rules), ops, tuple(sensors),
                              tuple(self.constants.items()), span)
+
+    def _lowered(self, stmts: Sequence[S.Statement], kind: type[D],
+                 lower: Callable[[D], T | None]) -> list[T]:
+        """``lower`` applied to each statement of ``kind``; a declaration that fails (after
+        reporting) is remembered in ``failed``."""
+        out = []
+        for st in stmts:
+            if isinstance(st, kind):
+                node = lower(st)
+                if node is not None:
+                    out.append(node)
+                elif self.decls.get(st.name.text) is st:  # type: ignore[attr-defined]
+                    self.failed.add(st.name.text)  # type: ignore[attr-defined]
+        return out
 
     def lower_machine(self, name: str, stmts: Sequence[S.Statement], span: Span,
                       load_sub: LoadSub) -> ir.Controller | None:
@@ -136,19 +159,39 @@ class Lowering:
         if self.decls.get(name) is not st:
             return
         expr = self.overrides.pop(name, st.value)
+        if expr is not st.value:
+            self.overridden.add(name)
         value = self.resolver.fold(expr, what=f"constant '{name}'")
         if value is not None:
             self.constants[name] = value
+        else:
+            self.failed.add(name)
+
+    def _require(self, st: S.Require) -> None:
+        cond = st.cond
+        left = self.resolver.fold(cond.left, what="a requirement")
+        right = self.resolver.fold(cond.right, what="a requirement")
+        if left is None or right is None or COMPARE[cond.op](left, right):
+            return
+        names = {n.name for side in (cond.left, cond.right) for n in ir.expr_nodes(side)
+                 if isinstance(n, ir.Var)}
+        given = sorted(names & self.overridden)
+        note = (" (" + ", ".join(f"{n} = {self.constants[n]:g}" for n in given)
+                + " from --set)") if given else ""
+        self.diags.error(f"requirement does not hold: {left:g} {cond.op} {right:g} is "
+                         f"false{note}", st.span)
 
     def _curve(self, st: S.Curve) -> None:
         knots: list[tuple[float, float]] = []
         for kx, ky in st.knots:
             x, y = self.resolver.fold(kx), self.resolver.fold(ky)
             if x is None or y is None:
+                self.failed.add(st.name.text)
                 return
             if knots and x <= knots[-1][0]:
                 self.diags.error(f"table knots must have increasing x ({x:g} after "
                                  f"{knots[-1][0]:g})", kx.span)
+                self.failed.add(st.name.text)
                 return
             knots.append((x, y))
         self.curves[st.name.text] = CurveDef(st.name.text, st.param.text, st.body,
@@ -166,7 +209,9 @@ class Lowering:
                 continue
             seen[sd.name.text] = sd
             fs = self._set(sd, local)
-            if fs is not None:
+            if fs is None:
+                self.failed_sets.add((var, sd.name.text))
+            else:
                 check_universe(self.diags, fs, lo, hi, var)
                 out.append(fs)
         return out
@@ -275,6 +320,8 @@ class Lowering:
                 known[st.name.text] = "input"
                 if inp is not None:
                     (derived if inp.expr is not None else crisp).append(inp)
+                else:
+                    self.failed.add(st.name.text)
         return crisp + derived
 
     def _side(self, name: S.Name | None) -> ir.Side | None:
@@ -422,7 +469,9 @@ class Lowering:
         if isinstance(c, S.IsCond):
             var, set_ = c.var.text, c.set.text
             if var not in inputs:
-                if var in outputs:
+                if var in self.failed:
+                    pass
+                elif var in outputs:
                     self.diags.error(f"'{var}' is an output; rule conditions test inputs",
                                      c.var.span)
                 else:
@@ -431,6 +480,8 @@ class Lowering:
                 return None
             names = [s.name for s in inputs[var].sets]
             if set_ not in names:
+                if (var, set_) in self.failed_sets:
+                    return None
                 self.diags.error(f"undefined fuzzy set '{set_}' of '{var}'"
                                  f"{self.diags.suggest(set_, names)}", c.set.span)
                 return None
@@ -456,7 +507,9 @@ class Lowering:
     def _consequent(self, output: S.Name, set_: S.Name,
                     outputs: Mapping[str, ir.Output], inputs: Mapping[str, ir.Input]) -> bool:
         if output.text not in outputs:
-            if output.text in inputs:
+            if output.text in self.failed:
+                pass
+            elif output.text in inputs:
                 self.diags.error(f"'{output.text}' is an input; a rule can only conclude about "
                                  "an output", output.span)
             else:
@@ -465,6 +518,8 @@ class Lowering:
             return False
         names = [s.name for s in outputs[output.text].sets]
         if set_.text not in names:
+            if (output.text, set_.text) in self.failed_sets:
+                return False
             self.diags.error(f"undefined fuzzy set '{set_.text}' of '{output.text}'"
                              f"{self.diags.suggest(set_.text, names)}", set_.span)
             return False
@@ -504,6 +559,8 @@ class Lowering:
                 self.diags.warning(f"no sensor in area {area.value}: this connection makes no "
                                    "rules", st.area.span)
         for src in st.sources:
+            if src.text not in ins and src.text in self.failed:
+                continue
             if src.text not in ins:
                 self.diags.error(f"undefined input '{src.text}'{self.diags.suggest(src.text, ins)}",
                                  src.span)
@@ -517,6 +574,8 @@ class Lowering:
         rules = []
         for inp, name in sources:
             if st.set.text not in [s.name for s in inp.sets]:
+                if (inp.name, st.set.text) in self.failed_sets:
+                    continue
                 self.diags.error(f"undefined fuzzy set '{st.set.text}' of '{inp.name}'"
                                  f"{self.diags.suggest(st.set.text, [s.name for s in inp.sets])}",
                                  st.set.span)
@@ -524,6 +583,9 @@ class Lowering:
             assert inp.side is not None
             side = inp.side.other if kind is ir.Connection.CROSSED else inp.side
             targets = [o for o in outputs if o.side is side]
+            if not targets and any(isinstance(self.decls.get(n), S.OutputDecl)
+                                   for n in self.failed):
+                return []       # the output of that side failed: reported already
             if len(targets) != 1:
                 what = "no output" if not targets else "several outputs (" + ", ".join(
                     o.name for o in targets) + ")"

@@ -233,6 +233,9 @@ class _Build(Transformer_NonRecursive):
     def const(self, meta: Meta, name: Token, value: ir.Expr) -> S.Const:
         return S.Const(self._name(name), value, self._sp(meta))
 
+    def require(self, meta: Meta, cond: S.CompareCond) -> S.Require:
+        return S.Require(cond, self._sp(meta))
+
     def knot(self, meta: Meta, x: ir.Expr, y: ir.Expr) -> tuple[ir.Expr, ir.Expr]:
         return (x, y)
 

@@ -254,3 +254,12 @@ class TransitionDecl:
 
 
 SwitchStatement = ModeDecl | InitialDecl | TransitionDecl
+
+
+@dataclass(frozen=True, slots=True)
+class Require:
+    """``require <comparison>`` over constants: an error when it does not hold (after
+    ``--set`` overrides), e.g. ``require V0 <= 0.5 * Vmax`` (paper §3.2)."""
+
+    cond: CompareCond
+    span: Span
