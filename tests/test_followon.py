@@ -51,8 +51,8 @@ def test_failed_declarations_have_no_follow_ons():
 def test_an_override_against_a_requirement_is_reported():
     got = errors(check_file(KOALA, {"V0": "400"}))
     line = KOALA.read_text().splitlines().index("require V0 <= 0.5 * Vmax") + 1
-    assert got == [(str(KOALA), line, "requirement does not hold: 400 <= 250 is false "
-                    "(V0 = 400 from --set)")]
+    assert got == [(str(KOALA), line, ("requirement does not hold: 400 <= 250 is false "
+                    "(V0 = 400 from --set)"))]
     assert not check_file(KOALA, {"V0": "250"}).diagnostics.errors
 
 
