@@ -17,7 +17,8 @@ from fbdsl.diagnostics import Diagnostics, FbdslError, Span
 from fbdsl.lang import syntax as S
 from fbdsl.lang.check import check
 from fbdsl.lang.lower import Lowering
-from fbdsl.lang.parse import parse_expr, parse_text
+from fbdsl.lang.parse import parse_expr, parse_text, starts_like_rules
+from fbdsl.lang.sources import SourceError, read_source
 
 Overrides = Mapping[str, "float | str"]
 
@@ -47,14 +48,14 @@ def controller_name(path: str) -> str:
 
 class _Reader:
     def __init__(self, diags: Diagnostics):
-        self.d = diags
+        self.diags = diags
 
     def read(self, display: str, text: str, stack: tuple[str, ...]) -> list[S.Statement]:
-        self.d.sources[display] = text
+        self.diags.sources[display] = text
         try:
             stmts = parse_text(text, display)
         except FbdslError as err:
-            self.d.items.extend(err.diagnostics)
+            self.diags.items.extend(err.diagnostics)
             return []
         out: list[S.Statement] = []
         for st in stmts:
@@ -65,18 +66,26 @@ class _Reader:
         return out
 
     def _include(self, st: S.Include, parent: str, stack: tuple[str, ...]) -> list[S.Statement]:
+        shown = st.path.replace("\0", "\\0")
+        if "\0" in st.path:
+            self.diags.error(f"cannot include '{shown}': the path contains a NUL character",
+                             st.span)
+            return []
         base = os.path.dirname(parent) if not parent.startswith("<") else ""
         display = os.path.normpath(os.path.join(base, st.path))
         real = os.path.realpath(display)
         if real in stack:
             chain = " -> ".join(os.path.relpath(p) for p in (*stack[stack.index(real):], real))
-            self.d.error(f"include cycle: {chain}", st.span)
+            self.diags.error(f"include cycle: {chain}", st.span)
             return []
         try:
-            text = Path(display).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-            self.d.error(f"cannot include '{st.path}': {reason}", st.span)
+            text = read_source(display)
+        except SourceError as exc:
+            self.diags.error(f"cannot include '{shown}': {exc}", st.span)
+            return []
+        if not starts_like_rules(text):
+            self.diags.error(f"cannot include '{shown}': not a rules file (it does not start "
+                             "with a statement keyword)", st.span)
             return []
         return self.read(display, text, (*stack, real))
 
@@ -100,6 +109,11 @@ def _sub_loader(diags: Diagnostics, parent: str, stack: tuple[str, ...]):
     """Compile the controller file a mode uses; its diagnostics join the parent's."""
 
     def load(rel: str, span: Span) -> ir.Controller | None:
+        shown = rel.replace("\0", "\\0")
+        if "\0" in rel:
+            diags.error(f"cannot read controller '{shown}': the path contains a NUL character",
+                        span)
+            return None
         base = os.path.dirname(parent) if not parent.startswith("<") else ""
         display = os.path.normpath(os.path.join(base, rel))
         real = os.path.realpath(display)
@@ -107,10 +121,13 @@ def _sub_loader(diags: Diagnostics, parent: str, stack: tuple[str, ...]):
             diags.error(f"mode cycle: '{rel}' uses a file that uses it", span)
             return None
         try:
-            text = Path(display).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-            diags.error(f"cannot read controller '{rel}': {reason}", span)
+            text = read_source(display)
+        except SourceError as exc:
+            diags.error(f"cannot read controller '{shown}': {exc}", span)
+            return None
+        if not starts_like_rules(text):
+            diags.error(f"cannot read controller '{shown}': not a rules file (it does not "
+                        "start with a statement keyword)", span)
             return None
         sub = compile_source(text, display, None, real_path=display, _stack=stack)
         diags.items.extend(sub.diagnostics.items)
@@ -146,11 +163,10 @@ def check_file(path: str | os.PathLike[str], overrides: Overrides | None = None)
     """Compile a file, returning every diagnostic; unreadable files are diagnostics too."""
     display = os.fspath(path)
     try:
-        text = Path(display).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+        text = read_source(display)
+    except SourceError as exc:
         diags = Diagnostics()
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        diags.error(f"cannot read file: {reason}", Span(display, 0, 0))
+        diags.error(f"cannot read file: {exc}", Span(display.replace("\0", "\\0"), 0, 0))
         return Compilation(None, diags)
     return compile_source(text, display, overrides, real_path=display)
 

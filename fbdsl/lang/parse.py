@@ -49,6 +49,25 @@ def _parser() -> Lark:
                 start=["start", "expr"], maybe_placeholders=True, cache=False)
 
 
+@functools.cache
+def statement_keywords() -> frozenset[str]:
+    """The words a statement can start with (what the grammar accepts first)."""
+    parser = _parser()
+    first = parser.parse_interactive("", start="start").accepts()
+    return frozenset(t.pattern.value for t in parser.terminals if t.name in first)
+
+
+def starts_like_rules(text: str) -> bool:
+    """Whether ``text`` is empty or begins (after blanks and comments) with a statement
+    keyword: how an included file is told from a file that is not a rules file."""
+    for line in text.splitlines():
+        words = line.split("#", 1)[0].split()
+        if words:
+            word = words[0].split("(", 1)[0].split('"', 1)[0]
+            return word in statement_keywords()
+    return True
+
+
 def _expected_text(expected: set[str]) -> str:
     names = []
     for term in sorted(expected):
