@@ -20,7 +20,7 @@ from fbdsl.diagnostics import Diagnostics, Span
 from fbdsl.lang import syntax as S
 from fbdsl.lang.exprs import CurveDef, Resolver
 from fbdsl.lang.lower_modes import LoadSub, is_switching, lower_machine
-from fbdsl.lang.shapes import build_shape, check_universe
+from fbdsl.lang.shapes import UNIVERSE_LIMIT, build_shape, check_universe
 from fbdsl.semantics.machine import COMPARE
 
 DEFAULT_SAMPLES = 1000
@@ -235,12 +235,20 @@ class Lowering:
             return None
         return ir.FuzzySet(sd.name.text, built[0], built[1], sd.span, family)
 
-    def _universe(self, rng: S.Range, what: str) -> tuple[float, float] | None:
+    def _universe(self, rng: S.Range, what: str,
+                  bounded: bool = True) -> tuple[float, float] | None:
+        """``[lo, hi]`` folded; a fuzzy variable's (``bounded``) within UNIVERSE_LIMIT."""
         lo, hi = self.resolver.fold(rng.lo), self.resolver.fold(rng.hi)
         if lo is None or hi is None:
             return None
         if not lo < hi:
             self.diags.error(f"empty universe [{lo:g}, {hi:g}] for {what} (need lo < hi)", rng.span)
+            return None
+        if bounded and max(abs(lo), abs(hi)) > UNIVERSE_LIMIT:
+            self.diags.error(f"universe [{lo:g}, {hi:g}] of {what} is too wide: its bounds "
+                             f"must lie within ±{UNIVERSE_LIMIT:g}, so that widths, areas and "
+                             "moments (x times a width, summed over rules) cannot overflow",
+                             rng.span)
             return None
         return lo, hi
 
@@ -373,7 +381,7 @@ class Lowering:
         expr = self.resolver.lower(st.expr, usable, f"command '{st.name.text}'")
         lo, hi = -math.inf, math.inf
         if st.clamp is not None:
-            uni = self._universe(st.clamp, f"command '{st.name.text}'")
+            uni = self._universe(st.clamp, f"command '{st.name.text}'", bounded=False)
             if uni is None:
                 return None
             lo, hi = uni

@@ -10,6 +10,11 @@ from fbdsl import ir
 from fbdsl.diagnostics import Diagnostics
 from fbdsl.lang import syntax as S
 
+#: The largest magnitude of a fuzzy variable's universe bound (and of a gaussian's sigma):
+#: areas and moments multiply a position by a width and sum over rules, so 1e150 keeps
+#: them (about 2e300 per rule) finite in double precision.
+UNIVERSE_LIMIT = 1e150
+
 #: Shape name -> (IR shape, number of scalar parameters; None = a list of points).
 SHAPES: dict[str, tuple[ir.Shape, int | None]] = {
     "triangle": (ir.Shape.TRIANGLE, 3),
@@ -94,7 +99,12 @@ def build_shape(diags: Diagnostics, call: S.ShapeCall, fold: Fold) -> tuple[ir.S
 
 def check_universe(diags: Diagnostics, fs: ir.FuzzySet, lo: float, hi: float,
                    var: str) -> None:
-    """Error when a set's breakpoints lie outside its variable's universe."""
+    """Error when a set's breakpoints lie outside its variable's universe, or a gaussian's
+    sigma exceeds UNIVERSE_LIMIT (its moment has a sigma² term)."""
+    if fs.shape is ir.Shape.GAUSSIAN and abs(fs.params[1]) > UNIVERSE_LIMIT:
+        diags.error(f"set '{fs.name}' of '{var}': sigma {fs.params[1]:g} is too large (at most "
+                    f"{UNIVERSE_LIMIT:g}, so that its moment cannot overflow)", fs.span)
+        return
     outside = [x for x in breakpoints(fs.shape, fs.params) if not lo <= x <= hi]
     if outside and not all(math.isfinite(x) for x in outside):  # pragma: no cover
         return
