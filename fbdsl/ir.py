@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
-from typing import TypeVar
+from typing import Generic, TypeVar, Union
 
 from fbdsl.diagnostics import Span
 
@@ -122,28 +122,36 @@ class Var:
     span: Span
 
 
+#: The leaves an expression's operators are built over: ``Var`` in ordinary expressions,
+#: ``ScopedVar``/``Degree`` in transition conditions (as lark's ``Tree(Generic[_Leaf_T])``).
+Leaf_co = TypeVar("Leaf_co", covariant=True)
+
+
 @dataclass(frozen=True, slots=True)
-class Neg:
-    operand: Expr
+class Neg(Generic[Leaf_co]):
+    operand: Node[Leaf_co]
     span: Span
 
 
 @dataclass(frozen=True, slots=True)
-class BinOp:
+class BinOp(Generic[Leaf_co]):
     op: str                # one of + - * /
-    left: Expr
-    right: Expr
+    left: Node[Leaf_co]
+    right: Node[Leaf_co]
     span: Span
 
 
 @dataclass(frozen=True, slots=True)
-class Call:
+class Call(Generic[Leaf_co]):
     func: str              # one of FUNCTIONS
-    args: tuple[Expr, ...]
+    args: tuple[Node[Leaf_co], ...]
     span: Span
 
 
-Expr = Num | Var | Neg | BinOp | Call
+#: An expression over leaves of type ``Leaf_co``: numbers, leaves, and operators over them.
+Node = Union[Num, Leaf_co, "Neg[Leaf_co]", "BinOp[Leaf_co]", "Call[Leaf_co]"]
+#: An ordinary expression (constants, derived inputs, commands): its leaves are Var.
+Expr = Node[Var]
 
 #: Functions usable in expressions, with their arity.  Trigonometric functions take degrees.
 FUNCTIONS: dict[str, int] = {
@@ -408,7 +416,7 @@ class BoolOp:
 
 
 #: Expressions inside conditions: the ordinary ones, whose Var nodes are ScopedVar, plus Degree.
-CondExpr = Num | ScopedVar | Degree | Neg | BinOp | Call
+CondExpr = Node[Union[ScopedVar, Degree]]  # noqa: UP007
 Condition = Compare | BoolOp
 
 
@@ -449,7 +457,7 @@ class Machine:
 # ----------------------------------------------------------------------------- walking
 
 
-CondNode = CondExpr | Expr
+CondNode = Node[Union[Var, ScopedVar, Degree]]  # noqa: UP007
 
 
 def condition_nodes(c: Condition) -> list[CondNode]:

@@ -40,7 +40,8 @@ def _conjoined(a: ir.Antecedent) -> list[ir.Is]:
 def check(ctl: ir.Controller, diags: Diagnostics) -> None:
     used: set[tuple[str, str]] = set()
     concluded = {r.output for r in ctl.rules}
-    sets = {(v.name, s.name): s for v in (*ctl.inputs, *ctl.outputs) for s in v.sets}
+    variables: tuple[ir.Input | ir.Output, ...] = (*ctl.inputs, *ctl.outputs)
+    sets = {(v.name, s.name): s for v in variables for s in v.sets}
     for rule in ctl.rules:
         used.add((rule.output, rule.set))
         tests = _tests(rule.antecedent)
@@ -60,7 +61,8 @@ def check(ctl: ir.Controller, diags: Diagnostics) -> None:
     for out in ctl.outputs:
         if out.name not in concluded:
             diags.error(f"no rule concludes about output '{out.name}'", out.span)
-    for var in (*ctl.inputs, *ctl.outputs):
-        for s in var.sets:
-            if (var.name, s.name) not in used:
-                diags.warning(f"set '{s.name}' of '{var.name}' is not used by any rule", s.span)
+    for variable in variables:
+        for s in variable.sets:
+            if (variable.name, s.name) not in used:
+                diags.warning(f"set '{s.name}' of '{variable.name}' is not used by any rule",
+                              s.span)

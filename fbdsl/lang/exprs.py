@@ -155,8 +155,9 @@ class Resolver:
             return ir.BinOp(e.op, left, right, e.span)
         if isinstance(e, ir.Call):
             args = tuple(self._lower(a, local, variables, what) for a in e.args)
-            if all(isinstance(a, ir.Num) for a in args):
-                return ir.Num(self._call_value(e, [a.value for a in args]), e.span)
+            values = [a.value for a in args if isinstance(a, ir.Num)]
+            if len(values) == len(args):
+                return ir.Num(self._call_value(e, values), e.span)
             if e.func in self.curves:
                 curve = self.curves[e.func]
                 self._arity(e, 1)

@@ -27,7 +27,7 @@ DEFAULT_SAMPLES = 1000
 MAX_SAMPLES = 1_000_000
 
 E = TypeVar("E", bound=Enum)
-D = TypeVar("D")
+D = TypeVar("D", bound=S.Declaration)
 T = TypeVar("T")
 
 _SETTINGS: dict[str, type[Enum]] = {
@@ -35,7 +35,7 @@ _SETTINGS: dict[str, type[Enum]] = {
     "aggregation": ir.Aggregation, "defuzzify": ir.Defuzz,
 }
 CONNECTIONS = tuple(c.value for c in ir.Connection)
-_KIND_OF = {
+_KIND_OF: dict[type, str] = {
     S.Const: "constant", S.Curve: "curve", S.Family: "family", S.SensorDecl: "sensor",
     S.InputDecl: "input", S.OutputDecl: "output", S.CommandDecl: "command",
 }
@@ -58,7 +58,7 @@ class Lowering:
         self.curves: dict[str, CurveDef] = {}
         self.families: dict[str, S.Family] = {}
         self.kinds: dict[str, str] = {}
-        self.decls: dict[str, S.Statement] = {}
+        self.decls: dict[str, S.Declaration] = {}
         # Declarations whose lowering reported an error: later uses of them are follow-ons
         # of that error and report nothing of their own (one mistake, one error).
         self.failed: set[str] = set()
@@ -125,8 +125,8 @@ class Lowering:
                 node = lower(st)
                 if node is not None:
                     out.append(node)
-                elif self.decls.get(st.name.text) is st:  # type: ignore[attr-defined]
-                    self.failed.add(st.name.text)  # type: ignore[attr-defined]
+                elif self.decls.get(st.name.text) is st:
+                    self.failed.add(st.name.text)
         return out
 
     def lower_machine(self, name: str, stmts: Sequence[S.Statement], span: Span,
@@ -136,19 +136,18 @@ class Lowering:
 
     def _declare(self, stmts: Sequence[S.Statement]) -> None:
         for st in stmts:
-            kind = _KIND_OF.get(type(st))
-            if kind is None:
+            if not isinstance(st, S.Declaration):
                 continue
-            name = st.name.text  # type: ignore[union-attr]
+            kind = _KIND_OF[type(st)]
+            name = st.name.text
             if name in self.decls:
                 first = self.decls[name]
                 self.diags.error(f"duplicate definition of '{name}' (first defined as "
-                                 f"{self.kinds[name]} at {first.span})",
-                                 st.name.span)  # type: ignore[union-attr]
+                                 f"{self.kinds[name]} at {first.span})", st.name.span)
                 continue
             if name in ir.FUNCTIONS:
                 self.diags.error(f"'{name}' is a built-in function and cannot be redefined",
-                                 st.name.span)  # type: ignore[union-attr]
+                                 st.name.span)
                 continue
             self.decls[name] = st
             self.kinds[name] = kind
@@ -264,7 +263,8 @@ class Lowering:
                              expr.span)
         return value
 
-    def _like(self, like: S.Name, kind: type, chain: tuple[str, ...] = ()) -> tuple[S.SetDef, ...]:
+    def _like(self, like: S.Name, kind: type[S.InputDecl | S.OutputDecl],
+              chain: tuple[str, ...] = ()) -> tuple[S.SetDef, ...]:
         target = self.decls.get(like.text)
         if not isinstance(target, kind):
             names = (n for n, st in self.decls.items() if isinstance(st, kind))
@@ -301,10 +301,10 @@ class Lowering:
         x = y = None
         if st.at is not None:
             x, y = self.resolver.fold(st.at[0]), self.resolver.fold(st.at[1])
-        if not ok or angle is None:
+        if not ok or angle is None or side is None or area is None:
             return None
         theta = angle if side is ir.Side.LEFT else -angle
-        return ir.Sensor(st.name.text, side, angle, area, x, y, theta, st.span)  # type: ignore
+        return ir.Sensor(st.name.text, side, angle, area, x, y, theta, st.span)
 
     def lower_inputs(self, stmts: Sequence[S.Statement], sensors: Sequence[ir.Sensor],
                 block: S.SensorsDecl | None) -> list[ir.Input]:
@@ -497,11 +497,11 @@ class Lowering:
         if isinstance(c, S.NotCond):
             inner = self.lower_antecedent(c.operand, inputs, outputs)
             return ir.Not(inner, c.span) if inner is not None else None
-        parts = [self.lower_antecedent(p, inputs, outputs) for p in c.operands]
-        if any(p is None for p in parts):
+        lowered = [self.lower_antecedent(p, inputs, outputs) for p in c.operands]
+        parts = tuple(p for p in lowered if p is not None)
+        if len(parts) < len(lowered):
             return None
-        cls = ir.And if isinstance(c, S.AndCond) else ir.Or
-        return cls(tuple(parts), c.span)  # type: ignore[arg-type]
+        return ir.And(parts, c.span) if isinstance(c, S.AndCond) else ir.Or(parts, c.span)
 
     def _weight(self, expr: S.Expr | None) -> float | None:
         if expr is None:

@@ -277,7 +277,7 @@ def _condition(lowering: FileLowering, c: S.WhenCond, mode: ir.Mode, own: dict[s
         parts = [_condition(lowering, p, mode, own, modes) for p in c.operands]
         if any(p is None for p in parts):
             return None
-        return ir.BoolOp(c.op, tuple(parts), c.span)  # type: ignore[arg-type]
+        return ir.BoolOp(c.op, tuple(p for p in parts if p is not None), c.span)
     left = _cexpr(lowering, c.left, mode, own, modes)
     right = _cexpr(lowering, c.right, mode, own, modes)
     if left is None or right is None:
@@ -319,7 +319,9 @@ def _cexpr(lowering: FileLowering, e: S.Expr, mode: ir.Mode, own: dict[str, ir.I
         tests = _tests(node.cond)
 
         def defines(m: ir.Mode) -> bool:
-            ins = {i.name: i for i in m.controller.inputs}  # type: ignore[union-attr]
+            if m.controller is None:
+                return False
+            ins = {i.name: i for i in m.controller.inputs}
             return all(t.var.text in ins and t.set.text in [s.name for s in
                                                             ins[t.var.text].sets]
                        for t in tests)
@@ -340,13 +342,12 @@ def _scope(e: ir.Expr, scopes: dict[str, str], own: dict[str, ir.Input]) -> ir.C
     if isinstance(e, ir.Var):
         return ir.ScopedVar(None if e.name in own else scopes[e.name], e.name, e.span)
     if isinstance(e, ir.Neg):
-        return ir.Neg(_scope(e.operand, scopes, own), e.span)  # type: ignore[arg-type]
+        return ir.Neg(_scope(e.operand, scopes, own), e.span)
     if isinstance(e, ir.BinOp):
-        return ir.BinOp(e.op, _scope(e.left, scopes, own),  # type: ignore[arg-type]
-                        _scope(e.right, scopes, own), e.span)  # type: ignore[arg-type]
+        return ir.BinOp(e.op, _scope(e.left, scopes, own), _scope(e.right, scopes, own),
+                        e.span)
     if isinstance(e, ir.Call):
-        return ir.Call(e.func, tuple(_scope(a, scopes, own) for a in e.args),  # type: ignore
-                       e.span)
+        return ir.Call(e.func, tuple(_scope(a, scopes, own) for a in e.args), e.span)
     return e  # Num, Degree
 
 
@@ -359,7 +360,7 @@ def _reachability(lowering: FileLowering, modes: list[ir.Mode], transitions: lis
             if t.source == m and t.target not in seen:
                 seen.add(t.target)
                 todo.append(t.target)
-    for m in modes:
-        if m.id not in seen:
-            lowering.diags.error(f"mode '{m.name}' is unreachable from the initial mode "
-                       f"'{modes[initial].name}'", decls[m.name].name.span)
+    for mode in modes:
+        if mode.id not in seen:
+            lowering.diags.error(f"mode '{mode.name}' is unreachable from the initial mode "
+                                 f"'{modes[initial].name}'", decls[mode.name].name.span)

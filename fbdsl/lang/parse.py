@@ -88,7 +88,8 @@ def _expected_text(expected: set[str]) -> str:
 def _syntax_error(err: UnexpectedInput, filename: str, text: str) -> Diagnostic:
     line, col = max(err.line, 1), max(err.column, 1)
     if isinstance(err, UnexpectedCharacters):
-        ch = text[err.pos_in_stream] if err.pos_in_stream < len(text) else "?"
+        pos = err.pos_in_stream
+        ch = text[pos] if pos is not None and 0 <= pos < len(text) else "?"
         msg = f"unexpected character {ch!r}"
     elif isinstance(err, UnexpectedEOF):
         lines = text.splitlines() or [""]

@@ -194,8 +194,6 @@ class ConnectDecl:
     span: Span
 
 
-Statement = (Include | Const | Curve | Family | SensorDecl | SensorsDecl | InputDecl
-             | OutputDecl | CommandDecl | Setting | RuleDecl | ConnectDecl)
 
 
 # ----------------------------------------------------------------------------- switching
@@ -263,3 +261,11 @@ class Require:
 
     cond: CompareCond
     span: Span
+
+
+#: Every statement of a file.
+Statement = (Include | Const | Curve | Family | SensorDecl | SensorsDecl | InputDecl
+             | OutputDecl | CommandDecl | Setting | RuleDecl | ConnectDecl | Require
+             | ModeDecl | InitialDecl | TransitionDecl)
+#: The statements that declare a name (``st.name``).
+Declaration = Const | Curve | Family | SensorDecl | InputDecl | OutputDecl | CommandDecl

@@ -93,7 +93,7 @@ def value(e: ir.CondExpr, scope: Scope) -> float:
         assert mode.controller is not None
         return degree(mode.controller, node.antecedent, scope.trace(mode).inputs)
 
-    return eval_expr(e, {}, leaf)  # type: ignore[arg-type]
+    return eval_expr(e, {}, leaf)
 
 
 def holds(c: ir.Condition, scope: Scope) -> bool:

@@ -124,7 +124,7 @@ BINARY: dict[str, Callable[[float, float], float]] = {
 }
 
 
-def eval_expr(e: ir.Expr, env: Mapping[str, float],
+def eval_expr(e: ir.CondNode, env: Mapping[str, float],
               leaf: Callable[[object], float] | None = None) -> float:
     """The value of an IR expression over variable values ``env``; ``leaf`` gives the
     values of the leaves only transition conditions have (ScopedVar, Degree)."""

@@ -26,14 +26,21 @@ from collections import OrderedDict
 from collections.abc import Callable, Generator, Iterator, Mapping, Sequence
 from contextlib import closing
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from fbdsl.backends import evaluator as make_evaluator
 from fbdsl.evaluator import Evaluator
 from fbdsl.ir import Controller
-from fbdsl.sim.executor import harness_controller, machine_inputs, make_executor
+from fbdsl.sim.executor import (
+    AnyEvaluator,
+    DirectDrive,
+    MachineDrive,
+    harness_controller,
+    machine_inputs,
+    make_executor,
+)
 from fbdsl.sim.run import RunResult, WorldRun
 from fbdsl.sim.scenario import Scenario
 
@@ -45,7 +52,7 @@ class _Prefetched:
     """The evaluator one world's executor sees inside a batch: ``evaluate``/``step`` return
     the row the batched call computed for this world's due reading."""
 
-    def __init__(self, ev: Evaluator) -> None:
+    def __init__(self, ev: AnyEvaluator) -> None:
         self.controller = ev.controller
         self.backend = ev.backend
         self.reading: Mapping[str, float] | None = None
@@ -69,41 +76,43 @@ class _Prefetched:
 class _Batch:
     """The worlds of one chunk and their executors, stepped tick by tick."""
 
-    def __init__(self, ev: Evaluator, runs: Sequence[WorldRun]) -> None:
+    def __init__(self, ev: AnyEvaluator, runs: Sequence[WorldRun]) -> None:
         # The same errors as a single run, before any world moves; and the evaluator the
         # executors drive (a steer/speed controller's is its watch-turn-go machine's).
-        ev = make_executor(ev).ev
-        self.ev = ev
+        driver = make_executor(ev)
+        self.ev = driver.ev
+        self.machine = driver.ev if isinstance(driver, MachineDrive) else None
+        self.direct = driver.ev if isinstance(driver, DirectDrive) else None
         self.runs = list(runs)
-        self.shims = [_Prefetched(ev) for _ in self.runs]
-        self.executors = [make_executor(s) for s in self.shims]  # type: ignore[arg-type]
-        ctl = ev.controller
-        self.stateful = ctl.machine is not None
-        self.state = ev.new_state(len(self.runs)) if self.stateful else None  # type: ignore
+        self.shims = [_Prefetched(driver.ev) for _ in self.runs]
+        self.executors = [make_executor(cast(AnyEvaluator, s)) for s in self.shims]
+        ctl = driver.ev.controller
+        self.stateful = self.machine is not None
+        self.state = self.machine.new_state(len(self.runs)) if self.machine else None
         self.inputs = [i.name for i in ctl.crisp_inputs]
         self.results = list(ctl.result_names) if not self.stateful else None
 
     def _evaluate(self, idx: list[int], readings: list[dict[str, float]]
                   ) -> dict[str, np.ndarray]:
         """One backend call for the due rows ``idx`` (world indices) of this tick."""
-        if not self.stateful:
+        if self.direct is not None:
             columns = {}
             for name in self.inputs:
                 try:
                     columns[name] = np.array([r[name] for r in readings], dtype=np.float64)
                 except KeyError:
-                    return self.ev.evaluate(readings[0])   # raises as a single run would
-            return self.ev.evaluate(columns)
+                    return self.direct.evaluate(readings[0])   # raises as a single run would
+            return self.direct.evaluate(columns)
         runs = self.runs
         rows = [machine_inputs(r, runs[i].odo_heading, runs[i].period)
                 for i, r in zip(idx, readings)]
         columns = {name: np.array([r[name] for r in rows], dtype=np.float64)
                    for name in self.inputs if name in rows[0]}
-        assert self.state is not None
+        assert self.state is not None and self.machine is not None
         if len(idx) == len(runs):
-            return self.ev.step(self.state, columns)  # type: ignore[attr-defined]
+            return self.machine.step(self.state, columns)
         sub = {k: v[idx] for k, v in self.state.items()}
-        out = self.ev.step(sub, columns)  # type: ignore[attr-defined]
+        out = self.machine.step(sub, columns)
         for k, v in sub.items():
             self.state[k][idx] = v
         return out
@@ -140,7 +149,7 @@ class _Batch:
         return still, finished
 
 
-def run_chunk(ev: Evaluator, scenarios: Sequence[Scenario], seeds: Sequence[int]
+def run_chunk(ev: AnyEvaluator, scenarios: Sequence[Scenario], seeds: Sequence[int]
               ) -> Iterator[tuple[int, RunResult]]:
     """Step the worlds (scenario, seed) together in this process; yields (index in the
     chunk, result) as each world finishes."""
@@ -170,11 +179,11 @@ class Task:
 
 #: Evaluators built in this process, by (controller, backend): a worker compiles (or loads
 #: from the C cache) each controller of a sweep once, not once per task.
-_EVALUATORS: OrderedDict[tuple[Controller, str], Evaluator] = OrderedDict()
+_EVALUATORS: OrderedDict[tuple[Controller, str], AnyEvaluator] = OrderedDict()
 _EVALUATORS_KEPT = 8
 
 
-def cached_evaluator(ctl: Controller, backend: str) -> Evaluator:
+def cached_evaluator(ctl: Controller, backend: str) -> AnyEvaluator:
     """The evaluator of ``ctl`` on ``backend``, built once per process (a few kept)."""
     key = (ctl, backend)
     if key in _EVALUATORS:

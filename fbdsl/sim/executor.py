@@ -72,7 +72,10 @@ def harness_controller(ctl: Controller) -> Controller:
         "(watch-turn-go), or with modes")
 
 
-def harness_evaluator(ev: Evaluator) -> Evaluator:
+AnyEvaluator = Evaluator | StatefulEvaluator
+
+
+def harness_evaluator(ev: AnyEvaluator) -> AnyEvaluator:
     """``ev``, or an evaluator of the same backend for :func:`harness_controller`."""
     ctl = harness_controller(ev.controller)
     return ev if ctl is ev.controller else make_evaluator(ctl, ev.backend)
@@ -107,7 +110,7 @@ class MachineDrive:
 
     kind = "machine"
 
-    def __init__(self, ev: Evaluator) -> None:
+    def __init__(self, ev: AnyEvaluator) -> None:
         machine = ev.controller.machine
         if machine is None or not hasattr(ev, "step"):
             raise ExecutorError(f"controller '{ev.controller.name}' is not a switching "
@@ -130,10 +133,10 @@ class MachineDrive:
         return Step(v_left, v_right, mode, {"v_left": v_left, "v_right": v_right})
 
 
-def make_executor(ev: Evaluator) -> DirectDrive | MachineDrive:
+def make_executor(ev: AnyEvaluator) -> DirectDrive | MachineDrive:
     """The executor for the evaluator's controller (see the module text); a plain
     steer/speed controller is driven by its machine, compiled on ``ev``'s backend."""
     ev = harness_evaluator(ev)
     if ev.controller.machine is not None:
         return MachineDrive(ev)
-    return DirectDrive(ev)
+    return DirectDrive(cast(Evaluator, ev))

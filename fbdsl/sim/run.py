@@ -26,13 +26,12 @@ from typing import Any
 import numpy as np
 
 from fbdsl.backends import evaluator as make_evaluator
-from fbdsl.evaluator import Evaluator
 from fbdsl.ir import Controller
 from fbdsl.lang.lower_modes import is_turn_go_machine
 from fbdsl.semantics.machine import wrap_deg
 from fbdsl.sim.battery import Battery
 from fbdsl.sim.events import Insertions
-from fbdsl.sim.executor import Step, harness_controller, make_executor
+from fbdsl.sim.executor import AnyEvaluator, Step, harness_controller, make_executor
 from fbdsl.sim.metrics import compute_metrics, switch_log
 from fbdsl.sim.robot import Geometry, Koala
 from fbdsl.sim.scenario import Scenario
@@ -225,9 +224,10 @@ class WorldRun:
 
 
 def simulate(ctl: Controller, scenario: Scenario, backend: str = "numpy", seed: int = 0,
-             ev: Evaluator | None = None) -> RunResult:
+             ev: AnyEvaluator | None = None) -> RunResult:
     """Run ``ctl`` (compiled on ``backend`` unless an evaluator is given) in ``scenario``."""
-    ev = ev if ev is not None else make_evaluator(harness_controller(ctl), backend)
+    if ev is None:
+        ev = make_evaluator(harness_controller(ctl), backend)
     run = WorldRun(ctl, scenario, seed)
     executor = make_executor(ev)
     while True:
