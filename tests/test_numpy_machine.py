@@ -32,7 +32,7 @@ from fbdsl.semantics.machine import COMPARE, ReferenceMachine, wrap_deg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machinegen import random_machine
-from test_machine_equivalence import assert_same_step, close_enough, run_both
+from test_machine_equivalence import SHADOW, assert_same_step, close_enough, run_both
 
 ROOT = Path(__file__).resolve().parent.parent
 MODES = ROOT / "tests" / "data" / "modes"
@@ -105,16 +105,6 @@ def _bools(c: ir.Condition):
 
 
 # ----------------------------------------------------------------------------- semantics bits
-
-SHADOW = """
-input dt in [0, 1] nan 0.1
-input x in [0, 3] nan 0
-mode drive uses "drive.rules"
-mode turn uses "steer.rules" turn_go on heading
-input heading in [-180, 180] nan 0
-transition drive -> turn when x > 2.5
-"""
-
 
 SIGNED_ZERO = """
 input b in [0, 10] nan 5 { B = triangle(0, 5, 10) }

@@ -10,14 +10,6 @@ from fbdsl import ir
 from fbdsl.diagnostics import Diagnostics
 
 
-def _tests(a: ir.Antecedent) -> list[ir.Is]:
-    if isinstance(a, ir.Is):
-        return [a]
-    if isinstance(a, ir.Not):
-        return _tests(a.operand)
-    return [t for op in a.operands for t in _tests(op)]
-
-
 def _support(fs: ir.FuzzySet) -> tuple[float, float] | None:
     """Where the set is non-zero (closed interval), for sets with bounded support."""
     p = fs.params
@@ -44,7 +36,7 @@ def check(ctl: ir.Controller, diags: Diagnostics) -> None:
     sets = {(v.name, s.name): s for v in variables for s in v.sets}
     for rule in ctl.rules:
         used.add((rule.output, rule.set))
-        tests = _tests(rule.antecedent)
+        tests = ir.antecedent_leaves(rule.antecedent)
         used.update((t.var, t.set) for t in tests)
         if rule.weight == 0.0:
             diags.warning("rule has weight 0 and can never fire", rule.span)
