@@ -986,16 +986,20 @@ def set_of(out: ir.Output, name: str) -> ir.FuzzySet:
 # ----------------------------------------------------------------------------- files
 
 
+#: Name prefixes of the generated files' internal (static) functions and tables.
+INTERNAL_PREFIXES = ("fb_", "fx_")
+
+
 def prefix_of(ctl: ir.Controller) -> str:
     """The C identifier prefix (and file stem) of a controller's generated code.
 
     Trailing underscores are dropped so ``<prefix>_step`` never contains ``__`` (reserved
-    in C++, which may include the header).  A prefix starting with ``fb_`` (the namespace
-    of the generated file's own helpers, tables and per-mode functions, e.g.
-    ``fb_run_0_step``) gets a ``v_`` in front, so a public ``<prefix>_...`` name can never
-    be one of them."""
+    in C++, which may include the header).  A prefix starting with ``fb_`` or ``fx_`` (the
+    namespaces of the generated files' own helpers, tables and per-mode functions, e.g.
+    ``fb_run_0_step``, in the double/float and the fixed-point builds) gets a ``v_`` in
+    front, so a public ``<prefix>_...`` name can never be one of them."""
     prefix = mangle([ctl.name])[ctl.name].rstrip("_") or "fb"
-    if prefix.startswith("fb_"):
+    if prefix.startswith(INTERNAL_PREFIXES):
         prefix = "v_" + prefix
     return prefix
 
@@ -1016,6 +1020,7 @@ def members(ctl: ir.Controller) -> tuple[dict[str, str], dict[str, str]]:
 
 @functools.cache
 def environment() -> jinja2.Environment:
+    """The jinja environment of ``templates/`` (plain text: every value is already C)."""
     return jinja2.Environment(
         loader=jinja2.PackageLoader("fbdsl.backends.c", "templates"),
         trim_blocks=True,
@@ -1042,6 +1047,7 @@ REAL_NOTES: dict[str, list[str]] = {
 
 
 def helper_literals(real: str) -> dict[str, str]:
+    """The literals and <math.h> names the helper templates are rendered with."""
     lit = {"z": 0.0, "one": 1.0, "two": 2.0, "six": 6.0, "h": 0.5, "half_turn": 180.0,
            "turn": 360.0}
     out = {k: c_literal(v, real) for k, v in lit.items()}
@@ -1050,10 +1056,12 @@ def helper_literals(real: str) -> dict[str, str]:
 
 
 def input_doc(inp: ir.Input) -> str:
+    """An input's header comment: universe and NaN value."""
     return f"{inp.name}: [{inp.lo!r}, {inp.hi!r}], NaN -> {inp.nan_value!r}"
 
 
 def result_doc(ctl: ir.Controller, name: str) -> str:
+    """A result's header comment: its command expression or its output universe."""
     for c in ctl.commands:
         if c.name == name:
             return f"{name} = clamp({expr_text(c.expr)}, {c.lo!r}, {c.hi!r})"
