@@ -15,10 +15,11 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable, Mapping
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass
 
 from fbdsl import ir
-from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
+from fbdsl.diagnostics import Diagnostics, Span
 from fbdsl.semantics.reference import BINARY, FUNCTIONS
 
 # One definition of every function's numeric semantics: the reference interpreter's.
@@ -59,11 +60,13 @@ class Resolver:
     """Resolves names in expressions against constants, curves and (optionally) variables."""
 
     def __init__(self, diags: Diagnostics, constants: Mapping[str, float],
-                 curves: Mapping[str, CurveDef], kinds: Mapping[str, str]):
+                 curves: Mapping[str, CurveDef], kinds: Mapping[str, str],
+                 failed: AbstractSet[str] = frozenset()):
         self.diags = diags
         self.constants = constants
         self.curves = curves
         self.kinds = kinds      # every declared top-level name -> what it is ("input", ...)
+        self.failed = failed    # names whose declaration failed (errors reported already)
         self._extra: ExtraNodes | None = None   # set for the duration of one lower() call
 
     # ------------------------------------------------------------------ constant context
@@ -152,8 +155,9 @@ class Resolver:
             return ir.BinOp(e.op, left, right, e.span)
         if isinstance(e, ir.Call):
             args = tuple(self._lower(a, local, variables, what) for a in e.args)
-            if all(isinstance(a, ir.Num) for a in args):
-                return ir.Num(self._call_value(e, [a.value for a in args]), e.span)
+            values = [a.value for a in args if isinstance(a, ir.Num)]
+            if len(values) == len(args):
+                return ir.Num(self._call_value(e, values), e.span)
             if e.func in self.curves:
                 curve = self.curves[e.func]
                 self._arity(e, 1)
@@ -189,20 +193,24 @@ class Resolver:
 
     def _bad_call(self, e: ir.Call) -> None:
         kind = self.kinds.get(e.func)
+        if e.func in self.failed:
+            raise _Failed
         if kind == "family":
             self.diags.error(f"family '{e.func}' makes a fuzzy set; it can only be used as "
                              "a set definition (NAME = family(...))", e.span)
         elif kind is not None:
             self.diags.error(f"{kind} '{e.func}' is not a function", e.span)
         else:
-            names = list(ir.FUNCTIONS) + list(self.curves)
-            self.diags.error(f"unknown function '{e.func}'{did_you_mean(e.func, names)}",
+            self.diags.error(f"unknown function '{e.func}'"
+                             f"{self.diags.suggest(e.func, ir.FUNCTIONS, self.curves)}",
                              e.span)
         raise _Failed
 
     def _bad_name(self, name: str, span: Span, local: Mapping[str, object], what: str,
                   allow_vars: bool, variables: Mapping[str, str] | None = None) -> None:
         kind = self.kinds.get(name)
+        if name in self.failed:
+            raise _Failed
         if kind in ("input", "sensor", "output", "command") and not allow_vars:
             self.diags.error(f"{kind} '{name}' cannot be used in {what}: only constants can",
                              span)
@@ -213,6 +221,6 @@ class Resolver:
         elif name in ir.FUNCTIONS:
             self.diags.error(f"function '{name}' is not a value (call it: {name}(...))", span)
         else:
-            candidates = list(self.constants) + list(local) + list(variables or {})
-            self.diags.error(f"undefined name '{name}'{did_you_mean(name, candidates)}", span)
+            suggestion = self.diags.suggest(name, self.constants, local, variables or {})
+            self.diags.error(f"undefined name '{name}'{suggestion}", span)
         raise _Failed

@@ -10,29 +10,33 @@ that one run reports them all.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from enum import Enum
 from typing import TypeVar
 
 from fbdsl import ir
-from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
+from fbdsl.diagnostics import Diagnostics, Span
 from fbdsl.lang import syntax as S
 from fbdsl.lang.exprs import CurveDef, Resolver
 from fbdsl.lang.linear import NotLinear, linear_form
 from fbdsl.lang.lower_modes import LoadSub, is_switching, lower_machine
-from fbdsl.lang.shapes import LINEAR, build_shape, check_universe
+from fbdsl.lang.shapes import LINEAR, UNIVERSE_LIMIT, build_shape, check_universe
+from fbdsl.semantics.machine import COMPARE
 
 DEFAULT_SAMPLES = 1000
 MAX_SAMPLES = 1_000_000
 
 E = TypeVar("E", bound=Enum)
+D = TypeVar("D", bound=S.Declaration)
+T = TypeVar("T")
 
 _SETTINGS: dict[str, type[Enum]] = {
     "conjunction": ir.AndOp, "disjunction": ir.OrOp, "implication": ir.Implication,
     "aggregation": ir.Aggregation, "defuzzify": ir.Defuzz,
 }
-_KIND_OF = {
+CONNECTIONS = tuple(c.value for c in ir.Connection)
+_KIND_OF: dict[type, str] = {
     S.Const: "constant", S.Curve: "curve", S.Family: "family", S.SensorDecl: "sensor",
     S.InputDecl: "input", S.OutputDecl: "output", S.CommandDecl: "command",
 }
@@ -56,8 +60,13 @@ class Lowering:
         self.curves: dict[str, CurveDef] = {}
         self.families: dict[str, S.Family] = {}
         self.kinds: dict[str, str] = {}
-        self.decls: dict[str, S.Statement] = {}
-        self.resolver = Resolver(diags, self.constants, self.curves, self.kinds)
+        self.decls: dict[str, S.Declaration] = {}
+        # Declarations whose lowering reported an error: later uses of them are follow-ons
+        # of that error and report nothing of their own (one mistake, one error).
+        self.failed: set[str] = set()
+        self.overridden: set[str] = set()                  # constants set by --set
+        self.failed_sets: set[tuple[str, str]] = set()     # (variable, set)
+        self.resolver = Resolver(diags, self.constants, self.curves, self.kinds, self.failed)
         self._linear_scope: dict[str, str] = {}   # inputs a linear consequent may use
         self._statements: Sequence[S.Statement] = ()
 
@@ -72,9 +81,12 @@ class Lowering:
                 self._curve(st)
             elif isinstance(st, S.Family):
                 self.families[st.name.text] = st
+        for st in stmts:
+            if isinstance(st, S.Require):
+                self._require(st)
         for oname, oexpr in self.overrides.items():
             self.diags.error(f"--set: no constant named '{oname}'"
-                             f"{did_you_mean(oname, self.constants)}", oexpr.span)
+                             f"{self.diags.suggest(oname, self.constants)}", oexpr.span)
         if is_switching(stmts):
             if self.load_sub is None:
                 raise ValueError("lowering a switching file needs a load_sub callback")
@@ -83,18 +95,16 @@ class Lowering:
             if isinstance(st, (S.InitialDecl, S.TransitionDecl)):
                 self.diags.error("'initial' and 'transition' need modes (mode NAME uses "
                                  "\"file.rules\")", st.span)
-        sensors = [s for s in (self._sensor(st) for st in stmts
-                               if isinstance(st, S.SensorDecl)) if s is not None]
+        sensors = self._lowered(stmts, S.SensorDecl, self._sensor)
         blocks = [st for st in stmts if isinstance(st, S.SensorsDecl)]
         for extra in blocks[1:]:
             self.diags.error(f"duplicate 'sensors' declaration (first at {blocks[0].span})",
                              extra.span)
         inputs = self.lower_inputs(stmts, sensors, blocks[0] if blocks else None)
         self._linear_scope = {i.name: "input" for i in inputs}
-        outputs = [o for o in (self._output(st) for st in stmts
-                               if isinstance(st, S.OutputDecl)) if o is not None]
-        commands = [c for c in (self._command(st, inputs, outputs) for st in stmts
-                                if isinstance(st, S.CommandDecl)) if c is not None]
+        outputs = self._lowered(stmts, S.OutputDecl, self._output)
+        commands = self._lowered(stmts, S.CommandDecl,
+                                 lambda st: self._command(st, inputs, outputs))
         settings = self._settings([st for st in stmts if isinstance(st, S.Setting)])
         rules: list[ir.Rule] = []
         for st in stmts:
@@ -116,6 +126,20 @@ class Lowering:
                              tuple(self.constants.items()), span,
                              const_sites=tuple(self.const_sites))
 
+    def _lowered(self, stmts: Sequence[S.Statement], kind: type[D],
+                 lower: Callable[[D], T | None]) -> list[T]:
+        """``lower`` applied to each statement of ``kind``; a declaration that fails (after
+        reporting) is remembered in ``failed``."""
+        out = []
+        for st in stmts:
+            if isinstance(st, kind):
+                node = lower(st)
+                if node is not None:
+                    out.append(node)
+                elif self.decls.get(st.name.text) is st:
+                    self.failed.add(st.name.text)
+        return out
+
     def lower_machine(self, name: str, stmts: Sequence[S.Statement], span: Span,
                       load_sub: LoadSub) -> ir.Controller | None:
         """The switching controller of a file with modes (``fbdsl.lang.lower_modes``)."""
@@ -123,19 +147,18 @@ class Lowering:
 
     def _declare(self, stmts: Sequence[S.Statement]) -> None:
         for st in stmts:
-            kind = _KIND_OF.get(type(st))
-            if kind is None:
+            if not isinstance(st, S.Declaration):
                 continue
-            name = st.name.text  # type: ignore[union-attr]
+            kind = _KIND_OF[type(st)]
+            name = st.name.text
             if name in self.decls:
                 first = self.decls[name]
                 self.diags.error(f"duplicate definition of '{name}' (first defined as "
-                                 f"{self.kinds[name]} at {first.span})",
-                                 st.name.span)  # type: ignore[union-attr]
+                                 f"{self.kinds[name]} at {first.span})", st.name.span)
                 continue
             if name in ir.FUNCTIONS:
                 self.diags.error(f"'{name}' is a built-in function and cannot be redefined",
-                                 st.name.span)  # type: ignore[union-attr]
+                                 st.name.span)
                 continue
             self.decls[name] = st
             self.kinds[name] = kind
@@ -146,9 +169,13 @@ class Lowering:
         if self.decls.get(name) is not st:
             return
         expr = self.overrides.pop(name, st.value)
+        if expr is not st.value:
+            self.overridden.add(name)
         value = self.resolver.fold(expr, what=f"constant '{name}'")
         if value is not None:
             self.constants[name] = value
+        else:
+            self.failed.add(name)
         self.const_sites.append(ir.ConstSite(name, st.value.span, self._tune_range(st)))
 
     def _tune_range(self, st: S.Const) -> tuple[float, float] | None:
@@ -166,15 +193,31 @@ class Lowering:
             return None
         return (lo, hi)
 
+    def _require(self, st: S.Require) -> None:
+        cond = st.cond
+        left = self.resolver.fold(cond.left, what="a requirement")
+        right = self.resolver.fold(cond.right, what="a requirement")
+        if left is None or right is None or COMPARE[cond.op](left, right):
+            return
+        names = {n.name for side in (cond.left, cond.right) for n in ir.expr_nodes(side)
+                 if isinstance(n, ir.Var)}
+        given = sorted(names & self.overridden)
+        note = (" (" + ", ".join(f"{n} = {self.constants[n]:g}" for n in given)
+                + " from --set)") if given else ""
+        self.diags.error(f"requirement does not hold: {left:g} {cond.op} {right:g} is "
+                         f"false{note}", st.span)
+
     def _curve(self, st: S.Curve) -> None:
         knots: list[tuple[float, float]] = []
         for kx, ky in st.knots:
             x, y = self.resolver.fold(kx), self.resolver.fold(ky)
             if x is None or y is None:
+                self.failed.add(st.name.text)
                 return
             if knots and x <= knots[-1][0]:
                 self.diags.error(f"table knots must have increasing x ({x:g} after "
                                  f"{knots[-1][0]:g})", kx.span)
+                self.failed.add(st.name.text)
                 return
             knots.append((x, y))
         self.curves[st.name.text] = CurveDef(st.name.text, st.param.text, st.body,
@@ -193,10 +236,12 @@ class Lowering:
                 continue
             seen[sd.name.text] = sd
             fs = self._set(sd, local, output)
-            if fs is not None and fs.shape in ir.TAKAGI_SUGENO and not output:
+            if fs is None:
+                self.failed_sets.add((var, sd.name.text))
+            elif fs.shape in ir.TAKAGI_SUGENO and not output:
                 self.diags.error(f"{fs.shape.value} is a Takagi-Sugeno consequent: it can "
                                  f"only be a set of an output, not of '{var}'", sd.shape.span)
-            elif fs is not None:
+            else:
                 if not overhang:
                     check_universe(self.diags, fs, lo, hi, var)
                 out.append(fs)
@@ -250,12 +295,20 @@ class Lowering:
             return None
         return ir.FuzzySet(sd.name.text, built[0], built[1], sd.span, family)
 
-    def _universe(self, rng: S.Range, what: str) -> tuple[float, float] | None:
+    def _universe(self, rng: S.Range, what: str,
+                  bounded: bool = True) -> tuple[float, float] | None:
+        """``[lo, hi]`` folded; a fuzzy variable's (``bounded``) within UNIVERSE_LIMIT."""
         lo, hi = self.resolver.fold(rng.lo), self.resolver.fold(rng.hi)
         if lo is None or hi is None:
             return None
         if not lo < hi:
             self.diags.error(f"empty universe [{lo:g}, {hi:g}] for {what} (need lo < hi)", rng.span)
+            return None
+        if bounded and max(abs(lo), abs(hi)) > UNIVERSE_LIMIT:
+            self.diags.error(f"universe [{lo:g}, {hi:g}] of {what} is too wide: its bounds "
+                             f"must lie within ±{UNIVERSE_LIMIT:g}, so that widths, areas and "
+                             "moments (x times a width, summed over rules) cannot overflow",
+                             rng.span)
             return None
         return lo, hi
 
@@ -271,13 +324,14 @@ class Lowering:
                              expr.span)
         return value
 
-    def _like(self, like: S.Name, kind: type, chain: tuple[str, ...] = ()) -> tuple[S.SetDef, ...]:
+    def _like(self, like: S.Name, kind: type[S.InputDecl | S.OutputDecl],
+              chain: tuple[str, ...] = ()) -> tuple[S.SetDef, ...]:
         target = self.decls.get(like.text)
         if not isinstance(target, kind):
-            names = [n for n, st in self.decls.items() if isinstance(st, kind)]
+            names = (n for n, st in self.decls.items() if isinstance(st, kind))
             what = "input" if kind is S.InputDecl else "output"
             self.diags.error(f"'like' needs an {what} with sets; '{like.text}' is not one"
-                             f"{did_you_mean(like.text, names)}", like.span)
+                             f"{self.diags.suggest(like.text, names)}", like.span)
             return ()
         if target.like is not None:
             if like.text in chain:
@@ -298,7 +352,7 @@ class Lowering:
             ok = False
         if area is None:
             self.diags.error(f"sensor area must be one of I, II, III, IV, got '{st.area.text}'"
-                             f"{did_you_mean(st.area.text, [a.value for a in ir.Area])}",
+                             f"{self.diags.suggest(st.area.text, [a.value for a in ir.Area])}",
                              st.area.span)
             ok = False
         if angle is not None and not 0.0 <= angle <= 180.0:
@@ -308,10 +362,10 @@ class Lowering:
         x = y = None
         if st.at is not None:
             x, y = self.resolver.fold(st.at[0]), self.resolver.fold(st.at[1])
-        if not ok or angle is None:
+        if not ok or angle is None or side is None or area is None:
             return None
         theta = angle if side is ir.Side.LEFT else -angle
-        return ir.Sensor(st.name.text, side, angle, area, x, y, theta, st.span)  # type: ignore
+        return ir.Sensor(st.name.text, side, angle, area, x, y, theta, st.span)
 
     def lower_inputs(self, stmts: Sequence[S.Statement], sensors: Sequence[ir.Sensor],
                 block: S.SensorsDecl | None) -> list[ir.Input]:
@@ -335,6 +389,8 @@ class Lowering:
                 known[st.name.text] = "input"
                 if inp is not None:
                     (derived if inp.expr is not None else crisp).append(inp)
+                else:
+                    self.failed.add(st.name.text)
         return crisp + derived
 
     def _side(self, name: S.Name | None) -> ir.Side | None:
@@ -402,7 +458,7 @@ class Lowering:
         expr = self.resolver.lower(st.expr, usable, f"command '{st.name.text}'")
         lo, hi = -math.inf, math.inf
         if st.clamp is not None:
-            uni = self._universe(st.clamp, f"command '{st.name.text}'")
+            uni = self._universe(st.clamp, f"command '{st.name.text}'", bounded=False)
             if uni is None:
                 return None
             lo, hi = uni
@@ -430,7 +486,7 @@ class Lowering:
             if member is None:
                 options = [m.value for m in enum]
                 self.diags.error(f"unknown {st.key} '{st.value.text}'"
-                                 f"{did_you_mean(st.value.text, options)}; choose from "
+                                 f"{self.diags.suggest(st.value.text, options)}; choose from "
                                  f"{', '.join(options)}", st.value.span)
                 ok = False
                 continue
@@ -528,7 +584,7 @@ class Lowering:
         if kind is None:
             options = [m.value for m in ir.Activation]
             self.diags.error(f"unknown activation '{st.kind.text}'"
-                             f"{did_you_mean(st.kind.text, options)}; choose from "
+                             f"{self.diags.suggest(st.kind.text, options)}; choose from "
                              f"{', '.join(options)}", st.kind.span)
             return None
         counted = (ir.Activation.FIRST, ir.Activation.LAST, ir.Activation.HIGHEST,
@@ -607,27 +663,31 @@ class Lowering:
         if isinstance(c, S.IsCond):
             var, set_ = c.var.text, c.set.text
             if var not in inputs and not (chained and var in outputs):
-                if var in outputs:
+                if var in self.failed:
+                    pass
+                elif var in outputs:
                     self.diags.error(f"'{var}' is an output; rule conditions test inputs",
                                      c.var.span)
                 else:
-                    self.diags.error(f"undefined input '{var}'{did_you_mean(var, inputs)}",
+                    self.diags.error(f"undefined input '{var}'{self.diags.suggest(var, inputs)}",
                                      c.var.span)
                 return None
             names = [s.name for s in (inputs[var] if var in inputs else outputs[var]).sets]
             if set_ not in names:
+                if (var, set_) in self.failed_sets:
+                    return None
                 self.diags.error(f"undefined fuzzy set '{set_}' of '{var}'"
-                                 f"{did_you_mean(set_, names)}", c.set.span)
+                                 f"{self.diags.suggest(set_, names)}", c.set.span)
                 return None
             return ir.Is(var, set_, c.hedges, c.span)
         if isinstance(c, S.NotCond):
             inner = self.lower_antecedent(c.operand, inputs, outputs, chained)
             return ir.Not(inner, c.span) if inner is not None else None
-        parts = [self.lower_antecedent(p, inputs, outputs, chained) for p in c.operands]
-        if any(p is None for p in parts):
+        lowered = [self.lower_antecedent(p, inputs, outputs, chained) for p in c.operands]
+        parts = tuple(p for p in lowered if p is not None)
+        if len(parts) < len(lowered):
             return None
-        cls = ir.And if isinstance(c, S.AndCond) else ir.Or
-        return cls(tuple(parts), c.span)  # type: ignore[arg-type]
+        return ir.And(parts, c.span) if isinstance(c, S.AndCond) else ir.Or(parts, c.span)
 
     def _weight(self, expr: S.Expr | None) -> float | None:
         if expr is None:
@@ -641,17 +701,21 @@ class Lowering:
     def _consequent(self, output: S.Name, set_: S.Name,
                     outputs: Mapping[str, ir.Output], inputs: Mapping[str, ir.Input]) -> bool:
         if output.text not in outputs:
-            if output.text in inputs:
+            if output.text in self.failed:
+                pass
+            elif output.text in inputs:
                 self.diags.error(f"'{output.text}' is an input; a rule can only conclude about "
                                  "an output", output.span)
             else:
                 self.diags.error(f"undefined output '{output.text}'"
-                                 f"{did_you_mean(output.text, outputs)}", output.span)
+                                 f"{self.diags.suggest(output.text, outputs)}", output.span)
             return False
         names = [s.name for s in outputs[output.text].sets]
         if set_.text not in names:
+            if (output.text, set_.text) in self.failed_sets:
+                return False
             self.diags.error(f"undefined fuzzy set '{set_.text}' of '{output.text}'"
-                             f"{did_you_mean(set_.text, names)}", set_.span)
+                             f"{self.diags.suggest(set_.text, names)}", set_.span)
             return False
         return True
 
@@ -674,7 +738,7 @@ class Lowering:
         weight = self._weight(st.weight)
         if kind is None:
             self.diags.error(f"connection must be 'crossed' or 'direct', got '{st.kind.text}'"
-                             f"{did_you_mean(st.kind.text, [c.value for c in ir.Connection])}",
+                             f"{self.diags.suggest(st.kind.text, CONNECTIONS)}",
                              st.kind.span)
         sources: list[tuple[ir.Input, S.Name]] = []
         if st.area is not None:
@@ -689,8 +753,10 @@ class Lowering:
                 self.diags.warning(f"no sensor in area {area.value}: this connection makes no "
                                    "rules", st.area.span)
         for src in st.sources:
+            if src.text not in ins and src.text in self.failed:
+                continue
             if src.text not in ins:
-                self.diags.error(f"undefined input '{src.text}'{did_you_mean(src.text, ins)}",
+                self.diags.error(f"undefined input '{src.text}'{self.diags.suggest(src.text, ins)}",
                                  src.span)
             elif ins[src.text].side is None:
                 self.diags.error(f"input '{src.text}' has no side; a connection needs "
@@ -702,13 +768,18 @@ class Lowering:
         rules = []
         for inp, name in sources:
             if st.set.text not in [s.name for s in inp.sets]:
+                if (inp.name, st.set.text) in self.failed_sets:
+                    continue
                 self.diags.error(f"undefined fuzzy set '{st.set.text}' of '{inp.name}'"
-                                 f"{did_you_mean(st.set.text, [s.name for s in inp.sets])}",
+                                 f"{self.diags.suggest(st.set.text, [s.name for s in inp.sets])}",
                                  st.set.span)
                 return []
             assert inp.side is not None
             side = inp.side.other if kind is ir.Connection.CROSSED else inp.side
             targets = [o for o in outputs if o.side is side]
+            if not targets and any(isinstance(self.decls.get(n), S.OutputDecl)
+                                   for n in self.failed):
+                return []       # the output of that side failed: reported already
             if len(targets) != 1:
                 what = "no output" if not targets else "several outputs (" + ", ".join(
                     o.name for o in targets) + ")"

@@ -223,8 +223,6 @@ class ConnectDecl:
     span: Span
 
 
-Statement = (Include | Const | Curve | Family | SensorDecl | SensorsDecl | InputDecl
-             | OutputDecl | CommandDecl | Setting | ActivationDecl | RuleDecl | ConnectDecl)
 
 
 # ----------------------------------------------------------------------------- switching
@@ -283,3 +281,20 @@ class TransitionDecl:
 
 
 SwitchStatement = ModeDecl | InitialDecl | TransitionDecl
+
+
+@dataclass(frozen=True, slots=True)
+class Require:
+    """``require <comparison>`` over constants: an error when it does not hold (after
+    ``--set`` overrides), e.g. ``require V0 <= 0.5 * Vmax`` (paper §3.2)."""
+
+    cond: CompareCond
+    span: Span
+
+
+#: Every statement of a file.
+Statement = (Include | Const | Curve | Family | SensorDecl | SensorsDecl | InputDecl
+             | OutputDecl | CommandDecl | Setting | ActivationDecl | RuleDecl | ConnectDecl
+             | Require | ModeDecl | InitialDecl | TransitionDecl)
+#: The statements that declare a name (``st.name``).
+Declaration = Const | Curve | Family | SensorDecl | InputDecl | OutputDecl | CommandDecl
