@@ -253,6 +253,7 @@ class FuzzySet:
     span: Span
     family: str | None = None  # the family it was instantiated from, for `explain`
     vars: tuple[str, ...] = ()  # LINEAR: the inputs its coefficients multiply
+    height: float = 1.0         # the membership is height * shape(x) (``... height h``)
 
 
 @dataclass(frozen=True, slots=True)

@@ -219,6 +219,11 @@ def random_rules(seed: int | random.Random, extended: bool = False) -> str:
 
 def _extended(rng: random.Random) -> str:
     out: list[str] = ["# random controller, interchange constructs (tests/rulegen.py)"]
+
+    def heights(block: str) -> str:      # some sets get a height
+        return "\n".join(line + (f" height {_num(rng.uniform(0.2, 1.0))}"
+                                  if " = " in line and rng.random() < 0.2 else "")
+                          for line in block.split("\n"))
     sets: dict[str, list[str]] = {}
     crisp = [f"x{k}" for k in range(rng.randint(1, 3))]
     shapes = SHAPES + SMOOTH
@@ -227,7 +232,7 @@ def _extended(rng: random.Random) -> str:
         opts = " unclamped" if rng.random() < 0.4 else ""
         nan = " nan skip" if rng.random() < 0.5 else f" nan {_num(rng.uniform(lo, hi))}"
         block, sets[name] = _setblock(rng, lo, hi, shapes, rng.randint(1, 3))
-        out.append(f"input {name} in [{_num(lo)}, {_num(hi)}]{opts}{nan} {block}")
+        out.append(f"input {name} in [{_num(lo)}, {_num(hi)}]{opts}{nan} {heights(block)}")
     out.append(f"conjunction {rng.choice(T_NORMS)}")
     out.append(f"disjunction {rng.choice(S_NORMS)}")
     kind = rng.choice(["ts", "ts", "sampled"])
@@ -262,6 +267,7 @@ def _extended(rng: random.Random) -> str:
         else:
             fuzzy = tuple(s for s in shapes if s != "singleton")
             block, out_sets[name] = _setblock(rng, lo, hi, fuzzy, rng.randint(1, 3))
+            block = heights(block)
         out.append(f"output {name} in [{_num(lo)}, {_num(hi)}]{opts} default {default} {block}")
     chained = len(outputs) == 2 and rng.random() < 0.5
     if not chained and rng.random() < 0.5:

@@ -54,7 +54,8 @@ def test_extended_files_cover_every_new_construct():
                  "smallest_of_maxima", "largest_of_maxima", "nan skip", "unclamped",
                  "clamped", "default nan", " and y0 is",
                  "activation proportional", "activation highest", "activation lowest",
-                 "activation first", "activation last", "activation threshold", " inclusive"):
+                 "activation first", "activation last", "activation threshold", " inclusive",
+                 " height "):
         assert word in texts, word
     assert np.isfinite(len(texts))
 

@@ -230,7 +230,17 @@ class Lowering:
         built = build_shape(self.diags, call, lambda e: self.resolver.fold(e, env))
         if built is None:
             return None
-        return ir.FuzzySet(sd.name.text, built[0], built[1], sd.span, family)
+        height = 1.0
+        if sd.height is not None:
+            value = self.resolver.fold(sd.height, env, "a set's height")
+            if value is None:
+                return None
+            if not 0.0 < value <= 1.0 or built[0] in ir.TAKAGI_SUGENO:
+                self.diags.error(f"height {value:g} must be in (0, 1] and on a fuzzy set "
+                                 "(not a constant or linear consequent)", sd.height.span)
+                return None
+            height = value
+        return ir.FuzzySet(sd.name.text, built[0], built[1], sd.span, family, height=height)
 
     def _universe(self, rng: S.Range, what: str) -> tuple[float, float] | None:
         lo, hi = self.resolver.fold(rng.lo), self.resolver.fold(rng.hi)

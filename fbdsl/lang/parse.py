@@ -199,8 +199,9 @@ class _Build(Transformer_NonRecursive):
         return S.ShapeCall(self._name(func), tuple(a for a in args if a is not None),
                            self._sp(meta))
 
-    def setdef(self, meta: Meta, name: Token, shape: S.ShapeCall) -> S.SetDef:
-        return S.SetDef(self._name(name), shape, self._sp(meta))
+    def setdef(self, meta: Meta, name: Token, shape: S.ShapeCall,
+               height: ir.Expr | None) -> S.SetDef:
+        return S.SetDef(self._name(name), shape, self._sp(meta), height)
 
     def setblock(self, meta: Meta, *sets: S.SetDef) -> tuple[S.SetDef, ...]:
         return sets

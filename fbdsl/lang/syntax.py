@@ -70,6 +70,7 @@ class SetDef:
     name: Name
     shape: ShapeCall
     span: Span
+    height: Expr | None = None             # ``... height h``
 
 
 @dataclass(frozen=True, slots=True)

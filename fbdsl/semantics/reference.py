@@ -34,7 +34,8 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    between s and e, 1 beyond e, 0 beyond s; semi_ellipse(s,e) with lo=min, hi=max,
    r=(hi-lo)/2, c=lo+r: sqrt(max(0, r²-(x-c)²))/r on [lo, hi], else 0;
    gaussian_product(ma,sa,mb,sb) = g_a*g_b with g_a = exp(-0.5*((x-ma)/sa)**2) if x<ma
-   else 1, g_b = exp(-0.5*((x-mb)/sb)**2) if x>mb else 1.  Every ``exp`` is the overflow-
+   else 1, g_b = exp(-0.5*((x-mb)/sb)**2) if x>mb else 1.  A set with ``height h``
+   (fuzzylite's term height) has membership ``h * shape(x)``.  Every ``exp`` is the overflow-
    safe one above and every square is ``z*z``.
 4. **Antecedents.**  Hedges apply innermost first (the ``hedges`` tuple right to left):
    very = mu**2, somewhat = sqrt(mu), extremely = 2mu² if mu <= 0.5 else 1-2(1-mu)²,
@@ -299,7 +300,13 @@ def _smooth(shape: ir.Shape, p: tuple[float, ...], x: float) -> float:
 
 
 def membership(fs: ir.FuzzySet, x: float) -> float:
-    """The membership degree of ``x`` in ``fs`` (semantics item 3)."""
+    """The membership degree of ``x`` in ``fs`` (semantics item 3): ``height * shape(x)``
+    for a set with a height other than 1."""
+    mu = _shape_membership(fs, x)
+    return mu if fs.height == 1.0 else fs.height * mu
+
+
+def _shape_membership(fs: ir.FuzzySet, x: float) -> float:
     p = fs.params
     shape = fs.shape
     if shape is ir.Shape.TRIANGLE:

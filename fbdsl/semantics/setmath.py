@@ -23,7 +23,16 @@ Piece = tuple[float, float, float, float]
 
 def knots(fs: FuzzySet) -> tuple[tuple[tuple[float, float], ...], float, float]:
     """The knots ``((x, y), ...)`` of a piecewise-linear set, and its constant values left
-    of the first and right of the last knot.  Equal x in a row is a vertical jump."""
+    of the first and right of the last knot (heights applied).  Equal x in a row is a
+    vertical jump."""
+    pts, left, right = _unit_knots(fs)
+    h = fs.height
+    if h == 1.0:
+        return pts, left, right
+    return tuple((x, h * y) for x, y in pts), h * left, h * right
+
+
+def _unit_knots(fs: FuzzySet) -> tuple[tuple[tuple[float, float], ...], float, float]:
     p = fs.params
     shape = fs.shape
     if shape is Shape.TRIANGLE:
@@ -100,7 +109,9 @@ def area_moment(fs: FuzzySet, lo: float, hi: float) -> tuple[float, float]:
                                                - math.erf((lo - m) / (s * r2)))
         g_lo = math.exp(-0.5 * ((lo - m) / s) ** 2)
         g_hi = math.exp(-0.5 * ((hi - m) / s) ** 2)
-        return area, m * area + s * s * (g_lo - g_hi)
+        area, moment = area, m * area + s * s * (g_lo - g_hi)
+        h = fs.height
+        return (area, moment) if h == 1.0 else (h * area, h * moment)
     area = moment = 0.0
     for x0, x1, y0, y1 in pieces(fs, lo, hi):
         a, mo = trapezoid_integrals(x0, x1, y0, y1)

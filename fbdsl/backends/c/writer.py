@@ -511,7 +511,12 @@ class StepWriter:
 
     # -------------------------------------------------------------- memberships
     def membership(self, fs: ir.FuzzySet, x: str, table_id: str) -> str:
-        """The membership call of set ``fs`` at ``x`` (a points set's knots as a table)."""
+        """The membership of set ``fs`` at ``x``: its shape's call, times its height."""
+        call = self._shape_call(fs, x, table_id)
+        return call if fs.height == 1.0 else f"({self.lit(fs.height)} * {call})"
+
+    def _shape_call(self, fs: ir.FuzzySet, x: str, table_id: str) -> str:
+        """The shape's helper call at ``x`` (a points set's knots as a table)."""
         helper = self.fill(lookup(SHAPE_C, fs.shape, "shape"))
         if fs.shape is ir.Shape.PI_SHAPE:
             self.use("fb_z_shape")

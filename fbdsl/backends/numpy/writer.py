@@ -240,6 +240,12 @@ def _gaussian_product(x: str, p: tuple[float, ...]) -> str:
     return (f"(np.where({x} < {lit(ma)}, {_half_gauss(x, ma, sa)}, 1.0) * "
             f"np.where({x} > {lit(mb)}, {_half_gauss(x, mb, sb)}, 1.0))")
 
+def shape_text(fs: ir.FuzzySet, x: str) -> str:
+    """The membership of ``fs`` at ``x``: its shape's rendering, times its height."""
+    text = SHAPES[fs.shape](x, fs.params)
+    return text if fs.height == 1.0 else f"({lit(fs.height)} * {text})"
+
+
 #: What a shape's rendering calls besides NumPy (module helpers, see MODULE_HELPERS).
 SHAPE_HELPERS: dict[ir.Shape, tuple[str, ...]] = {ir.Shape.POINTS: ("_points",)}
 
@@ -585,7 +591,7 @@ class BlockWriter:
             name = f"mu{len(self.memberships)}"
             self.memberships[key] = name
             self.require(SHAPE_HELPERS.get(fs.shape, ()))
-            self.code.emit(f"{name} = {SHAPES[fs.shape](self.names[var], fs.params)}"
+            self.code.emit(f"{name} = {shape_text(fs, self.names[var])}"
                         f"  # {var} is {set_name}")
         return self.memberships[key]
 
@@ -745,7 +751,7 @@ class BlockWriter:
             if key not in self.grids:
                 self.grids[key] = g = f"G{self.prefix}{len(self.grids)}"
                 self.require(SHAPE_HELPERS.get(fs.shape, ()))
-                self.constants.append(f"{g} = {SHAPES[fs.shape](xs, fs.params)}"
+                self.constants.append(f"{g} = {shape_text(fs, xs)}"
                                       f"  # {out.name} is {fs.name}")
             g = self.grids[key]
             # Fixed names, rebound rule after rule: one (rows, N) accumulator stays alive.

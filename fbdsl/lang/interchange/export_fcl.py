@@ -43,7 +43,10 @@ def _term(fs: ir.FuzzySet, out: ir.Output | None) -> str:
     if out is not None and s in (ir.Shape.SINGLETON, ir.Shape.CONSTANT):
         return num(p[0])
     if s in ir.PIECEWISE_LINEAR:
-        return _points(fs)
+        return _points(fs)      # the knots carry the height
+    if fs.height != 1.0:
+        raise ExportError(f"set '{fs.name}' has height {fs.height:g}: jFuzzyLogic's "
+                          "functions have height 1")
     if s is ir.Shape.GAUSSIAN:
         return f"gauss {num(p[0])} {num(p[1])}"
     if s is ir.Shape.BELL:

@@ -26,6 +26,9 @@ DEFUZZ = {ir.Defuzz.CENTROID: "centroid", ir.Defuzz.MEAN_OF_MAXIMA: "mom",
 
 def _mf(fs: ir.FuzzySet, out: ir.Output | None, ctl: ir.Controller, weighted: bool) -> str:
     p, s = fs.params, fs.shape
+    if fs.height != 1.0 and not (weighted and out is not None):
+        raise ExportError(f"set '{fs.name}' has height {fs.height:g}: MATLAB membership "
+                          "functions have height 1")
     if weighted and out is not None:
         if s is ir.Shape.LINEAR:
             coefs = dict(zip(fs.vars, p))

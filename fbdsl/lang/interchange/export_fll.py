@@ -154,6 +154,7 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
                   f"  lock-range: {'true' if inp.clamp else 'false'}"]
         for fs in inp.sets:
             term, note = _term(fs, None, ctl, False)
+            term += "" if fs.height == 1.0 else f" {num(fs.height)}"
             lines.append(f"  term: {fs.name} {term}" + (f"  # {comment(note)}" if note else ""))
     for out in ctl.outputs:
         defuzz = DEFUZZ.get(ops.defuzz)
@@ -168,6 +169,8 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
                   f"  default: {num(out.default)}", "  lock-previous: false"]
         for fs in out.sets:
             term, note = _term(fs, out, ctl, weighted)
+            if fs.height != 1.0 and not weighted:
+                term += f" {num(fs.height)}"
             lines.append(f"  term: {fs.name} {term}" + (f"  # {comment(note)}" if note else ""))
     act = ops.activation
     activation = {

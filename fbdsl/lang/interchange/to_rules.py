@@ -108,6 +108,7 @@ class Writer:
         self.var: dict[str, str] = {}
         self.terms: dict[str, dict[str, str]] = {}
         self.inputs = [v.name for v in engine.inputs]
+        self.pending_height: str | None = ""     # `` height h`` of the term being read
         self.marks: list[tuple[str, Span]] = []   # generated line -> the source construct
         self.origins: dict[int, Span] = {}          # line number -> the source construct
 
@@ -229,17 +230,20 @@ class Writer:
     # ------------------------------------------------------------------ terms
     def _shape(self, t: M.Term, output: bool) -> tuple[str, Sequence[float]] | None:
         p, k = t.params, t.kind
-        if t.height != 1.0 or (k in SHAPES and len(p) == SHAPES[k][1] + 1 and p[-1] != 1.0):
-            self.fail(f"term '{t.name}' has height {p[-1] if k in SHAPES else t.height:g}: "
-                      "fbdsl sets have height 1", t.span)
-            return None
         if k in TAKAGI_SUGENO and not output:
             self.fail(f"term '{t.name}' ({k}) is a Takagi-Sugeno consequent; an input cannot "
                       "have one", t.span)
             return None
         handler = _SPECIAL.get(k)
         if handler is not None:
-            return handler(self, t)
+            self.pending_height = ""
+            result = handler(self, t)
+            if result is None or self.pending_height is None:
+                return None
+            if k in ("Constant", "Singleton") and self.pending_height:
+                self.fail(f"term '{t.name}' ({k}) takes one value", t.span)
+                return None
+            return result[0] + self.pending_height, result[1]
         if k not in SHAPES:
             self.fail(f"term class '{k}' is not supported by fbdsl", t.span)
             return None
@@ -247,11 +251,21 @@ class Writer:
         if len(p) not in (arity, arity + 1):
             self.fail(f"term '{t.name}' ({k}) takes {arity} parameters, got {len(p)}", t.span)
             return None
+        height = self._height(t, p[arity] if len(p) > arity else 1.0)
         p = p[:arity]
-        if not all(math.isfinite(x) for x in p):
-            self.fail(f"term '{t.name}' ({k}) has a parameter that is not finite", t.span)
+        if not all(math.isfinite(x) for x in p) or height is None:
+            if height is not None:
+                self.fail(f"term '{t.name}' ({k}) has a parameter that is not finite", t.span)
             return None
-        return f"{shape}({', '.join(num(x) for x in p)})", _positions(shape, p)
+        return f"{shape}({', '.join(num(x) for x in p)}){height}", _positions(shape, p)
+
+    def _height(self, t: M.Term, h: float) -> str | None:
+        """`` height h`` (empty for 1), or None after an error."""
+        if not 0.0 < h <= 1.0:
+            self.fail(f"term '{t.name}' has height {h:g}: fbdsl heights are in (0, 1]",
+                      t.span)
+            return None
+        return "" if h == 1.0 else f" height {num(h)}"
 
     def _triangle(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
         p = self._arity(t, 3)
@@ -295,8 +309,11 @@ class Writer:
 
     def _discrete(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
         p = t.params
-        if not p or len(p) % 2:
-            self.fail(f"discrete term '{t.name}' needs pairs of numbers, got {len(p)}", t.span)
+        if len(p) % 2:      # an odd count: the last number is the height
+            self.pending_height = self._height(t, p[-1])
+            p = p[:-1]
+        if not p:
+            self.fail(f"discrete term '{t.name}' needs pairs of numbers", t.span)
             return None
         if not all(math.isfinite(x) for x in p):
             return self._not_finite(t)
@@ -344,9 +361,8 @@ class Writer:
             self.fail(f"term '{t.name}' ({t.kind}) takes {n} parameters, got "
                       f"{len(t.params)}", t.span)
             return None
-        if len(t.params) == n + 1 and t.params[-1] != 1.0:
-            self.fail(f"term '{t.name}' has height {t.params[-1]:g}: fbdsl sets have "
-                      "height 1", t.span)
+        self.pending_height = self._height(t, t.params[n] if len(t.params) > n else 1.0)
+        if self.pending_height is None:
             return None
         return t.params[:n]
 
