@@ -349,3 +349,19 @@ def test_mutated_files_give_located_errors_never_a_crash(tmp_path):
             located += 1
         comp.diagnostics.render()
     assert located > 50
+
+
+def test_term_heights_import_and_scale_the_membership():
+    text = ("InputVariable: x\n  range: 0 10\n  term: a Triangle 0 5 10 0.5\n"
+            "  term: b Discrete 0 0 10 1 0.25\nOutputVariable: y\n  range: 0 1\n"
+            "  aggregation: Maximum\n  defuzzifier: Centroid 100\n"
+            "  term: p Triangle 0 0.5 1 0.8\nRuleBlock:\n  implication: Minimum\n"
+            "  disjunction: Maximum\n  rule: if x is a or x is b then y is p\n")
+    rules = import_text(text, "h.fll")
+    assert "a = triangle(0, 5, 10) height 0.5" in rules
+    assert "b = points((0, 0), (10, 1)) height 0.25" in rules
+    assert "p = triangle(0, 0.5, 1) height 0.8" in rules
+    ctl = compile_text(rules)
+    assert membership(ctl.input("x").sets[0], 2.5) == 0.25      # 0.5 * 0.5
+    with pytest.raises(FbdslError, match="height 1.5"):
+        import_text(text.replace("0 5 10 0.5", "0 5 10 1.5"), "h.fll")
