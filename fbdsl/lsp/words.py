@@ -30,6 +30,20 @@ SHAPE_PARAMS: dict[str, tuple[str, ...]] = {
     "gaussian": ("mean", "sigma"),
     "singleton": ("v",),
     "points": ("(x0, y0)", "(x1, y1)", "..."),
+    "bell": ("center", "width", "slope"),
+    "cosine": ("center", "width"),
+    "concave": ("inflection", "end"),
+    "pi_shape": ("bottom_left", "top_left", "top_right", "bottom_right"),
+    "sigmoid": ("inflection", "slope"),
+    "sigmoid_difference": ("left", "rising", "falling", "right"),
+    "sigmoid_product": ("left", "rising", "falling", "right"),
+    "spike": ("center", "width"),
+    "s_shape": ("start", "end"),
+    "z_shape": ("start", "end"),
+    "arc": ("start", "end"),
+    "semi_ellipse": ("start", "end"),
+    "gaussian_product": ("mean_a", "sigma_a", "mean_b", "sigma_b"),
+    "constant": ("value",),
 }
 
 #: Parameter names of the built-in functions (arity checked by a test against FUNCTIONS).
