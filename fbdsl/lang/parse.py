@@ -249,8 +249,9 @@ class _Build(Transformer_NonRecursive):
     def include(self, meta: Meta, path: Token) -> S.Include:
         return S.Include(str(path)[1:-1], self._sp(meta))
 
-    def const(self, meta: Meta, name: Token, value: ir.Expr) -> S.Const:
-        return S.Const(self._name(name), value, self._sp(meta))
+    def const(self, meta: Meta, name: Token, value: ir.Expr, tune: S.Range | None
+              ) -> S.Const:
+        return S.Const(self._name(name), value, self._sp(meta), tune)
 
     def knot(self, meta: Meta, x: ir.Expr, y: ir.Expr) -> tuple[ir.Expr, ir.Expr]:
         return (x, y)
