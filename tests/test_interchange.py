@@ -79,7 +79,7 @@ def test_mamdani_fll_matches_a_hand_implementation(backend):
     ctl = compile_file(DATA / "tip_mamdani.fll")
     rng = np.random.default_rng(7)
     service, food = rng.uniform(-2, 12, 200), rng.uniform(-2, 12, 200)
-    got = _eval(ctl, backend, {"service": service, "in_": food})["tip"]
+    got = _eval(ctl, backend, {"service": service, "in": food})["tip"]   # source names
     want = [mamdani_oracle(s, f) for s, f in zip(service, food)]
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * 30)
 
@@ -169,6 +169,12 @@ def test_cli_import_check_and_errors(tmp_path):
                          capture_output=True,
                          text=True)
     assert run.returncode == 0 and "ok" in run.stdout, run.stderr
+    csv = tmp_path / "in.csv"
+    csv.write_text("in,service\n8,3\n")          # the source's names, 'in' included
+    run = subprocess.run([*fbdsl, "eval", str(DATA / "tip_mamdani.fll"), "--input", str(csv)],
+                         capture_output=True, text=True, check=False)
+    assert run.returncode == 0 and run.stdout.splitlines()[0] == "tip", run.stderr
+    assert float(run.stdout.splitlines()[1]) == pytest.approx(mamdani_oracle(3, 8), abs=1e-9)
     bad = tmp_path / "bad.fll"
     bad.write_bytes(b"InputVariable: x\n  range: 0 \xff\n")
     run = subprocess.run([*fbdsl, "import", str(bad)], capture_output=True, text=True, check=False)

@@ -175,7 +175,8 @@ def _compile_imported(text: str, display: str, overrides: Overrides | None) -> C
         diags = Diagnostics(imported.relocate(comp.diagnostics.errors), {display: text})
         return Compilation(None, diags)
     if comp.controller is not None:
-        comp.controller = replace(comp.controller, name=controller_name(display))
+        ctl = imported.with_source_names(comp.controller)
+        comp.controller = replace(ctl, name=controller_name(display))
     return comp
 
 

@@ -13,9 +13,10 @@ import math
 import os
 import re
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 
+from fbdsl import ir
 from fbdsl.diagnostics import Diagnostic, Diagnostics, Span
 from fbdsl.ir import FUNCTIONS
 from fbdsl.lang.interchange import model as M
@@ -642,6 +643,14 @@ class Imported:
     rules: str
     origins: dict[int, Span]
     source_span: Span
+    variables: dict[str, str]    # fbdsl name -> the source's name, where they differ
+
+    def with_source_names(self, ctl: ir.Controller) -> ir.Controller:
+        """``ctl`` with the source's variable names back where the import renamed a
+        keyword (``in`` -> ``in_``) and the source name is a plain identifier, so a CSV
+        evaluated directly has the source's columns.  Backends escape every name."""
+        back = {new: old for new, old in self.variables.items() if old.isidentifier()}
+        return rename_variables(ctl, back) if back else ctl
 
     def relocate(self, diagnostics: Iterable[Diagnostic]) -> list[Diagnostic]:
         """Diagnostics about the imported text, moved to the source constructs."""
@@ -653,8 +662,32 @@ class Imported:
         return out
 
 
+def rename_variables(ctl: ir.Controller, names: dict[str, str]) -> ir.Controller:
+    """``ctl`` with input and output variables renamed (``names``: old -> new)."""
+    def name(n: str) -> str:
+        return names.get(n, n)
+
+    def ante(a: ir.Antecedent) -> ir.Antecedent:
+        if isinstance(a, ir.Is):
+            return replace(a, var=name(a.var))
+        if isinstance(a, ir.Not):
+            return replace(a, operand=ante(a.operand))
+        return replace(a, operands=tuple(ante(o) for o in a.operands))
+
+    def sets(fss: tuple[ir.FuzzySet, ...]) -> tuple[ir.FuzzySet, ...]:
+        return tuple(replace(fs, vars=tuple(name(v) for v in fs.vars)) for fs in fss)
+
+    return replace(
+        ctl,
+        inputs=tuple(replace(i, name=name(i.name), sets=sets(i.sets)) for i in ctl.inputs),
+        outputs=tuple(replace(o, name=name(o.name), sets=sets(o.sets)) for o in ctl.outputs),
+        rules=tuple(replace(r, antecedent=ante(r.antecedent), output=name(r.output))
+                    for r in ctl.rules))
+
+
 def to_rules(engine: M.Engine, diags: Diagnostics) -> Imported:
     """The ``.rules`` text of an engine; raises ImportFailed after reporting errors."""
     writer = Writer(engine, diags)
     text = writer.text()
-    return Imported(text, writer.origins, engine.span)
+    renamed = {new: old for what, old, new in writer.names.renamed if what == "variable"}
+    return Imported(text, writer.origins, engine.span, renamed)
