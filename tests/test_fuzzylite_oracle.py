@@ -7,8 +7,8 @@ fuzzylite propagates a NaN membership where fbdsl's ``nan skip`` fires no rule).
 
 Left out, as fragile at the last bit between two correct implementations (fbdsl's
 gaussian is exp(-0.5 z^2), fuzzylite's exp(-d^2 / 2s^2), which differ by an ulp): the
-drastic and nilpotent norms (exact comparisons with 1), and the maxima-based defuzzifiers (mean/smallest/largest of maxima, fuzzylite's
-bisector) over an arithmetic aggregation (anything but max), whose plateaus tie or not
+drastic and nilpotent norms (exact comparisons with 1), and the maxima-based defuzzifiers
+(mean/smallest/largest of maxima, fuzzylite's bisector) over an arithmetic aggregation (anything but max), whose plateaus tie or not
 depending on rounding.  Those combinations run through every fbdsl backend in
 tests/test_interchange_equivalence.py."""
 
