@@ -13,20 +13,28 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
 
 from fbdsl.backends import BACKENDS
+from fbdsl.usage import report
 
-DEFAULT_CONTROLLERS = ("rules/koala_fb.rules", "rules/typical_fuzzy.rules")
+DEFAULT_CONTROLLERS = ("koala_fb.rules", "typical_fuzzy.rules")   # the package's copies
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+#: Inputs the harness gives every controller besides its sensors (switching ones also get
+#: dt and heading): see fbdsl.sim.run.WorldRun.sense and fbdsl.sim.executor.machine_inputs.
+HARNESS_INPUTS = ("phi", "goal_dist")
+MAX_RUNS = 1000
 METRIC_ORDER = ("success", "time_s", "path_length_mm", "collisions", "min_clearance_mm",
                 "heading_change_deg", "oscillation_per_m", "winding", "energy_j",
                 "battery_drop_mv", "avg_speed_mm_s")
 
 
 class SimUsageError(Exception):
-    """A command-line or scenario mistake; printed as ``fbdsl: error: ...``, status 2."""
+    """A command-line or scenario mistake; printed as ``fbdsl: error: ...`` (or as the
+    located ``file.toml:LINE: error: ...`` lines it holds), status 2."""
 
 
 def _usage(msg: str) -> Exception:
@@ -40,8 +48,7 @@ def _reporting(func: Any) -> Any:
         try:
             return int(func(args))
         except SimUsageError as exc:
-            print(f"fbdsl: error: {exc}", file=sys.stderr)
-            return 2
+            return report(args, str(exc))
 
     run.__doc__ = func.__doc__
     return run
@@ -55,39 +62,95 @@ def _params(items: list[str] | None) -> dict[str, float]:
             if not sep or not name.strip():
                 raise ValueError
             out[name.strip()] = float(value)
+            if not math.isfinite(out[name.strip()]):
+                raise ValueError
         except ValueError:
-            raise _usage(f"--param expects NAME=NUMBER, got {item!r}") from None
+            raise _usage(f"--param expects NAME=NUMBER (finite), got {item!r}") from None
     return out
 
 
 def _runs(text: str) -> list[float]:
-    """``0..6`` (inclusive range), ``0,2,4`` or a single value."""
+    """``0..6`` (inclusive range), ``0,2,4`` or a single value (finite, at most
+    MAX_RUNS of them)."""
     try:
         if ".." in text:
-            lo, hi = text.split("..", 1)
-            return [float(v) for v in range(int(lo), int(hi) + 1)]
-        return [float(v) for v in text.split(",")]
+            lo, hi = (int(v) for v in text.split("..", 1))
+            if not 0 <= hi - lo < MAX_RUNS:
+                raise _usage(f"--runs {text}: LO..HI must hold 1 to {MAX_RUNS} values")
+            return [float(v) for v in range(lo, hi + 1)]
+        values = [float(v) for v in text.split(",")]
     except ValueError:
         raise _usage(f"--runs expects LO..HI or a comma list, got {text!r}") from None
+    if len(values) > MAX_RUNS or not all(math.isfinite(v) for v in values):
+        raise _usage(f"--runs: at most {MAX_RUNS} finite values, got {text!r}")
+    return values
 
 
 def _scenario(name: str, params: dict[str, float], args: argparse.Namespace) -> Any:
     from dataclasses import replace
 
     from fbdsl.sim.scenario import ScenarioError, load_scenario
+    from fbdsl.sim.scenario_schema import timing_problem
 
     try:
         sc = load_scenario(name, params)
     except ScenarioError as exc:
         raise _usage(str(exc)) from None
-    changes = {}
+    changes: dict[str, float] = {}
     if args.control_period is not None:
         changes["control_period_s"] = args.control_period
     if args.physics_dt is not None:
         changes["physics_dt_s"] = args.physics_dt
     if args.time_limit is not None:
         changes["time_limit_s"] = args.time_limit
-    return replace(sc, **changes) if changes else sc
+    if changes:
+        sc = replace(sc, **changes)
+        problem = timing_problem(sc.control_period_s, sc.physics_dt_s, sc.time_limit_s)
+        if problem:
+            raise _usage(f"{problem} (with --control-period/--physics-dt/--time-limit)")
+    return sc
+
+
+def check_rules(path: str) -> str:
+    """``path`` if it is a readable file (not a directory), else SimUsageError."""
+    p = Path(path)
+    if p.is_dir():
+        raise _usage(f"'{path}' is a directory, not a .rules file")
+    if not p.is_file():
+        raise _usage(f"'{path}': no such file")
+    return path
+
+
+def robot_controller(ctl: Any, path: str) -> Any:
+    """``ctl`` if the harness can drive it (see :func:`fbdsl.sim.executor.
+    harness_controller`) and supply its inputs, else SimUsageError saying what is wrong."""
+    from fbdsl.sim.executor import ExecutorError, harness_controller
+
+    if not ctl.result_names:
+        raise _usage(f"{path}: not a robot controller: it has no results (the harness drives "
+                     "v_left, v_right or steer, speed)")
+    try:
+        driven = harness_controller(ctl)
+    except ExecutorError as exc:
+        raise _usage(f"{path}: not a robot controller: {exc}") from None
+    supplied = set(HARNESS_INPUTS) | ({"dt", "heading"} if driven.machine is not None
+                                      else set())
+    unknown = [i.name for i in ctl.crisp_inputs if i.sensor is None and i.name not in supplied]
+    if unknown:
+        raise _usage(f"{path}: the harness cannot supply input(s) {', '.join(unknown)}; it "
+                     f"gives the sensors, {', '.join(sorted(supplied))}")
+    return ctl
+
+
+def shipped_rules(name: str) -> Path:
+    """A controller shipped with fbdsl: ``rules/NAME`` of the source checkout this package
+    runs from, else the copy installed as package data (``fbdsl/_rules/NAME``) -- never a
+    path relative to the working directory."""
+    package = Path(__file__).resolve().parent.parent
+    for candidate in (package.parent / "rules" / name, package / "_rules" / name):
+        if candidate.is_file():
+            return candidate
+    return package / "_rules" / name
 
 
 def format_metrics(metrics: dict[str, Any]) -> str:
@@ -102,8 +165,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from fbdsl.lang.frontend import compile_file
     from fbdsl.sim.run import simulate
 
+    if args.plot:
+        check_figure_path(args.plot)
+    if args.json:
+        check_json_path(args.json)
     sc = _scenario(args.scenario, _params(args.param), args)
-    ctl = compile_file(args.rules)
+    ctl = robot_controller(compile_file(check_rules(args.rules)), args.rules)
     result = simulate(ctl, sc, backend=args.backend, seed=args.seed)
     print(f"{sc.name}: {ctl.name} on {args.backend}, seed {args.seed}, "
           f"control {sc.control_period_s} s, physics {sc.physics_dt_s} s")
@@ -116,6 +183,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         from fbdsl.sim.plot import plot_run
 
         plot_run(result, args.plot)
+        print(f"wrote {args.plot}")
+    if args.json:
+        print(f"wrote {args.json}")
     return 0 if result.metrics["success"] else 1
 
 
@@ -131,22 +201,29 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise _usage(f"scenario '{base.name}' declares parameters {declared or 'none'}; "
                      "name the one to vary with --param-name")
     values = _runs(args.runs)
-    controllers = [compile_file(path) for path in (args.controllers or DEFAULT_CONTROLLERS)]
+    if args.plot:
+        check_figure_path(args.plot)
+    if args.json:
+        check_json_path(args.json)
+    paths = args.controllers or [str(shipped_rules(n)) for n in DEFAULT_CONTROLLERS]
+    controllers = [robot_controller(compile_file(check_rules(p)), p) for p in paths]
     evaluators = [evaluator(ctl, args.backend) for ctl in controllers]
     rows: list[dict[str, Any]] = []
     total = len(values) * len(controllers)
     done = 0
-    for value in values:
-        sc = _scenario(args.scenario, {param: value}, args)
-        for ctl, ev in zip(controllers, evaluators):
-            result = simulate(ctl, sc, backend=args.backend, seed=args.seed, ev=ev)
-            done += 1
-            m = result.metrics
-            print(f"\r[{done}/{total}] {ctl.name} {param}={value:g}: {m['time_s']} s, "
-                  f"{'ok' if m['success'] else 'FAILED'}".ljust(60), end="", file=sys.stderr,
-                  flush=True)
-            rows.append({"controller": ctl.name, "k": value, **m})
-    print(file=sys.stderr)
+    try:
+        for value in values:
+            sc = _scenario(args.scenario, {param: value}, args)
+            for ctl, ev in zip(controllers, evaluators):
+                result = simulate(ctl, sc, backend=args.backend, seed=args.seed, ev=ev)
+                done += 1
+                m = result.metrics
+                print(f"\r[{done}/{total}] {ctl.name} {param}={value:g}: {m['time_s']} s, "
+                      f"{'ok' if m['success'] else 'FAILED'}".ljust(60), end="",
+                      file=sys.stderr, flush=True)
+                rows.append({"controller": ctl.name, "k": value, **m})
+    finally:
+        print(file=sys.stderr)      # end the progress line (also before "interrupted")
     print(f"{'controller':<16}{param:>4}{'success':>9}{'time_s':>9}{'path_mm':>9}"
           f"{'mV':>8}{'mm/s':>8}")
     for r in rows:
@@ -164,25 +241,77 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
         plot_compare(rows, args.plot, x_label=f"Number of obstacles ({param})"
                      if base.insertions.count or param == "k" else param)
+        print(f"wrote {args.plot}")
+    if args.json:
+        print(f"wrote {args.json}")
     return 0 if all(r["success"] for r in rows) else 1
 
 
+def seed_type(text: str) -> int:
+    """An argparse type: a noise seed, an integer in [0, 2**63)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"must be in [0, 2**63), got {value}")
+    return value
+
+
+def seconds_type(text: str) -> float:
+    """An argparse type: a finite number of seconds greater than 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def check_figure_path(path: str) -> None:
+    """Raise SimUsageError unless ``path`` can take a figure (before any run starts)."""
+    from fbdsl.fsutil import OutputError, check_output
+
+    if Path(path).suffix.lower() not in FIGURE_SUFFIXES:
+        raise _usage(f"--plot '{path}': give a file name ending in "
+                     f"{', '.join(FIGURE_SUFFIXES)}")
+    try:
+        check_output(path, "--plot file")
+    except OutputError as exc:
+        raise _usage(str(exc)) from None
+
+
+def check_json_path(path: str) -> None:
+    """Raise SimUsageError unless ``path`` can take the JSON document."""
+    from fbdsl.fsutil import OutputError, check_output
+
+    try:
+        check_output(path, "--json file")
+    except OutputError as exc:
+        raise _usage(str(exc)) from None
+
+
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--backend", choices=BACKENDS, default="numpy")
-    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
-    p.add_argument("--plot", metavar="OUT.png", help="write the figure")
+    p.add_argument("--backend", choices=BACKENDS, default="numpy",
+                   help="which evaluator runs the controller")
+    p.add_argument("--seed", type=seed_type, default=0, help="noise seed (integer >= 0)")
+    p.add_argument("--plot", metavar="OUT.png", help="write the figure (.png, .pdf or .svg)")
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
-    p.add_argument("--control-period", type=float, metavar="S",
+    p.add_argument("--control-period", type=seconds_type, metavar="S",
                    help="control period in seconds (default: the scenario's, 0.05)")
-    p.add_argument("--physics-dt", type=float, metavar="S",
-                   help="physics step in seconds (default: the scenario's, 0.005)")
-    p.add_argument("--time-limit", type=float, metavar="S", help="override the time limit")
+    p.add_argument("--physics-dt", type=seconds_type, metavar="S",
+                   help="physics step in seconds; the control period must be a whole "
+                        "multiple of it (default: the scenario's, 0.005)")
+    p.add_argument("--time-limit", type=seconds_type, metavar="S",
+                   help="simulated seconds before the run counts as failed (default: the "
+                        "scenario's)")
 
 
 def register(subparsers: Any) -> None:
     """Add ``simulate`` and ``compare`` to the ``fbdsl`` command line."""
     p = subparsers.add_parser("simulate", help="run a controller through a scenario")
-    p.add_argument("rules", metavar="RULES")
+    p.add_argument("rules", metavar="RULES", help="the controller's .rules file")
     p.add_argument("--scenario", required=True, metavar="NAME|PATH",
                    help="a shipped scenario (static, dynamic, compare, insertions, corridor, "
                         "near_goal) or a .toml file")
@@ -193,11 +322,13 @@ def register(subparsers: Any) -> None:
 
     c = subparsers.add_parser("compare", help="run controllers over a scenario parameter "
                                               "(Figure 21)")
-    c.add_argument("--scenario", default="insertions", metavar="NAME|PATH")
+    c.add_argument("--scenario", default="insertions", metavar="NAME|PATH",
+                   help="a shipped scenario or a .toml file")
     c.add_argument("--runs", default="0..6", help="parameter values: LO..HI or a,b,c")
     c.add_argument("--param-name", metavar="NAME",
                    help="the parameter to vary (default: the scenario's only one)")
     c.add_argument("--controllers", nargs="+", metavar="RULES",
-                   help=f"controllers to compare (default: {' '.join(DEFAULT_CONTROLLERS)})")
+                   help="controllers to compare (default: the shipped koala_fb.rules and "
+                        "typical_fuzzy.rules)")
     _common(c)
     c.set_defaults(func=_reporting(cmd_compare))

@@ -74,6 +74,7 @@ class Writer:
             self.indent -= levels
 
     def fresh(self, hint: str = "t") -> str:
+        """A new temporary name starting with ``hint``."""
         self._count += 1
         return f"{hint}{self._count}"
 
@@ -239,6 +240,12 @@ def _gaussian_product(x: str, p: tuple[float, ...]) -> str:
     ma, sa, mb, sb = p
     return (f"(np.where({x} < {lit(ma)}, {_half_gauss(x, ma, sa)}, 1.0) * "
             f"np.where({x} > {lit(mb)}, {_half_gauss(x, mb, sb)}, 1.0))")
+
+def shape_text(fs: ir.FuzzySet, x: str) -> str:
+    """The membership of ``fs`` at ``x``: its shape's rendering, times its height."""
+    text = SHAPES[fs.shape](x, fs.params)
+    return text if fs.height == 1.0 else f"({lit(fs.height)} * {text})"
+
 
 #: What a shape's rendering calls besides NumPy (module helpers, see MODULE_HELPERS).
 SHAPE_HELPERS: dict[ir.Shape, tuple[str, ...]] = {ir.Shape.POINTS: ("_points",)}
@@ -559,6 +566,7 @@ class BlockWriter:
 
     # -- inputs and antecedents
     def inputs(self) -> None:
+        """Emit every input: derived ones computed, all sanitized."""
         w = self.code
         w.emit("# inputs: NaN -> the nan value, then clamp to the universe")
         for inp in self.ctl.inputs:
@@ -576,6 +584,7 @@ class BlockWriter:
 
 
     def membership(self, var: str, set_name: str) -> str:
+        """The name holding the membership of ``var`` in ``set_name`` (emitted once)."""
         key = (var, set_name)
         if key not in self.memberships:
             inp = self.ctl.input(var)
@@ -585,7 +594,7 @@ class BlockWriter:
             name = f"mu{len(self.memberships)}"
             self.memberships[key] = name
             self.require(SHAPE_HELPERS.get(fs.shape, ()))
-            self.code.emit(f"{name} = {SHAPES[fs.shape](self.names[var], fs.params)}"
+            self.code.emit(f"{name} = {shape_text(fs, self.names[var])}"
                         f"  # {var} is {set_name}")
         return self.memberships[key]
 
@@ -625,6 +634,7 @@ class BlockWriter:
         return ir.fold_antecedent(a, visit)[0]
 
     def rules(self) -> list[str]:
+        """Emit every rule's firing degree; their names."""
         w = self.code
         w.emit("# firing degrees: weight * antecedent")
         degrees = []
@@ -695,6 +705,7 @@ class BlockWriter:
 
     # -- outputs
     def outputs(self, degrees: list[str]) -> None:
+        """Emit every output, defuzzified from the rules firing into it."""
         if self.ops.defuzz not in DEFUZZIFIERS:
             raise unsupported(self.ops.defuzz)
         for out in self.ctl.outputs:
@@ -745,7 +756,7 @@ class BlockWriter:
             if key not in self.grids:
                 self.grids[key] = g = f"G{self.prefix}{len(self.grids)}"
                 self.require(SHAPE_HELPERS.get(fs.shape, ()))
-                self.constants.append(f"{g} = {SHAPES[fs.shape](xs, fs.params)}"
+                self.constants.append(f"{g} = {shape_text(fs, xs)}"
                                       f"  # {out.name} is {fs.name}")
             g = self.grids[key]
             # Fixed names, rebound rule after rule: one (rows, N) accumulator stays alive.
