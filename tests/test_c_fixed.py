@@ -228,6 +228,7 @@ def test_inexpressible_constructs_are_located_errors(text: str, line: int, what:
 
 
 def build_driver(tmp: Path, name: str, extra: tuple[str, ...] = ()) -> Path:
+    tmp.mkdir(parents=True, exist_ok=True)
     fixed.write(controller(name), tmp)
     exe = tmp / f"{name}_fixed_driver"
     proc = subprocess.run([*cbuild.compiler(), *STRICT, "-O2", *extra, "-I", str(tmp),
@@ -290,7 +291,7 @@ def test_eval_cli_converts_through_the_documented_formats(tmp_path: Path, capsys
     src = tmp_path / "rows.csv"
     names = list(rows)
     src.write_text(",".join(names) + "\n" + "\n".join(
-        ",".join("" if np.isnan(rows[n][k]) else repr(float(rows[n][k])) for n in names)
+        ",".join(repr(float(rows[n][k])) for n in names)
         for k in range(200)) + "\n", encoding="utf-8")
     assert main(["eval", str(RULES / "koala_fb.rules"), "--backend", "c-fixed", "--input",
                  str(src)]) == 0

@@ -54,6 +54,7 @@ def cross(tmp: Path, name: str) -> tuple[Path, Path]:
     from fbdsl.backends.c import fixed_machine
 
     ctl = compile_file(ROOT / "rules" / f"{name}.rules")
+    tmp.mkdir(parents=True, exist_ok=True)
     fixed_machine.write(ctl, tmp)
     src = tmp / f"{name}_fixed.c"
     obj, exe = tmp / f"{name}_fixed.o", tmp / f"{name}_fixed_m68k"
