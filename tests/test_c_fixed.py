@@ -195,6 +195,9 @@ def test_random_rule_files_stay_inside_their_bounds() -> None:
 # ----------------------------------------------------------------------------- refusals
 
 REFUSED = [
+    (("input x in [0, 10] { A = triangle(0, 0, 10) }\noutput y in [0, 1] default 0 "
+      "{ L = linear(2*x + 1) }\ndefuzzify weighted_average\nif x is A then y is L\n"), 2,
+     "linear (Takagi-Sugeno) consequent"),
     (("input x in [0, 10] { A = gaussian(5, 1) }\noutput y in [0, 1] default 0 "
      "{ L = triangle(0, 0, 1) }\nif x is A then y is L\n"), 1, "gaussian"),
     (("input x in [0, 10] { A = triangle(0, 5, 10) }\noutput y in [0, 1] default 0 "
@@ -398,3 +401,17 @@ def test_partition_controllers_stay_inside_nontrivial_bounds() -> None:
             nontrivial += res.err < 0.01 * (res.hi - res.lo)
             assert np.abs(a[r] - b[r]).max() <= res.err, (seed, r)
     assert nontrivial >= 12
+
+
+def test_constant_consequents_beyond_the_universe(tmp_path: Path) -> None:
+    """The weighted average of constants lies among them, not in the universe: the format
+    and the clamp cover them, and the bound holds against the reference."""
+    ctl = compile_text("input x in [0, 10] { A = triangle(0, 0, 10)  B = triangle(0, 10, 10) }\n"
+                       "output y in [0, 1] default 0 { L = constant(-5)  H = constant(20) }\n"
+                       "defuzzify weighted_average\nif x is A then y is L\n"
+                       "if x is B then y is H\n", "<constants>")
+    fx = fixed_build.load(ctl)
+    x = np.linspace(-1.0, 11.0, 20001)
+    a, b = fx.evaluate({"x": x})["y"], ReferenceEvaluator(ctl).evaluate({"x": x})["y"]
+    assert b.min() == -5.0 and b.max() == 20.0
+    assert np.abs(a - b).max() <= fx.plan.results["y"].err < 1e-5

@@ -320,7 +320,7 @@ class Generator:
                       f"  /* {comment_text(out.name)}: no rules, default (Q{v.frac}) */")
             return
         self.use("fx_centroid")
-        lo, hi = fr.universe_bounds(out.lo, out.hi, r.value.frac)
+        lo, hi = fr.universe_bounds(r.value.lo, r.value.hi, r.value.frac)
         rows = [(i, m, a) for i, m, a in r.rules]
         name = self.table("terms", "fx_term", rows,
                           f"{out.name}: fired rules {{rule, M (Q{r.m_frac}), A (Q{r.a_frac})}}")

@@ -437,14 +437,23 @@ def _acc_frac(values: list[float], span: Span, what: str) -> int:
     return min(f, 40)
 
 
+def _consequent(fs: ir.FuzzySet, out: ir.Output) -> float:
+    """``p_i`` of the weighted average (the reference's ``consequent_value``): a constant's
+    value or the set's centroid; a linear consequent depends on the inputs: refused."""
+    if fs.shape is ir.Shape.CONSTANT:
+        return fs.params[0]
+    if fs.shape is ir.Shape.LINEAR:
+        raise refuse(f"set '{fs.name}' is a linear (Takagi-Sugeno) consequent: not "
+                     "supported by the fixed-point backend", fs.span)
+    return setmath.centroid(fs, out.lo, out.hi)
+
+
 def ratio(ctl: ir.Controller, out: ir.Output, fired: list[int], w_err: Mapping[int, float]
           ) -> Ratio:
     """Plan one output's defuzzification and bound its error."""
     ops = ctl.operators
     key = (ops.defuzz, ops.method)
     sets = {s.name: s for s in out.sets}
-    value_fmt = fixed(out.lo, out.hi, 0.0, out.span, f"output '{out.name}'")
-    fo = value_fmt.frac
     if key == (ir.Defuzz.CENTROID, ir.Method.EXACT):
         if ops.aggregation is not ir.Aggregation.SUM or \
                 ops.implication is not ir.Implication.PRODUCT:
@@ -457,37 +466,41 @@ def ratio(ctl: ir.Controller, out: ir.Output, fired: list[int], w_err: Mapping[i
                              sets[ctl.rules[i].set].span)
         am = [setmath.area_moment(sets[ctl.rules[i].set], out.lo, out.hi) for i in fired]
     elif key == (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.DIRECT):
-        am = [(1.0, setmath.centroid(sets[ctl.rules[i].set], out.lo, out.hi)) for i in fired]
+        am = [(1.0, _consequent(sets[ctl.rules[i].set], out)) for i in fired]
     else:
         raise refuse(f"defuzzifier {ops.defuzz.value} ({ops.method.value}): no integer form "
                      "with a stated error bound (use centroid or weighted_average)", out.span)
+    # The result lies in the universe (centroid) or among the consequents' values.
+    lo = min([out.lo, *(m / a for a, m in am if a > 0)])
+    hi = max([out.hi, *(m / a for a, m in am if a > 0)])
+    fo = fixed(lo, hi, 0.0, out.span, f"output '{out.name}'").frac
     areas, moments = [a for a, _ in am], [m for _, m in am]
     fa = _acc_frac(areas, out.span, f"areas of '{out.name}'")
     fm = min(_acc_frac(moments, out.span, f"moments of '{out.name}'"), fa + fo)
     shift = fa + fo - fm
     rules = tuple((i, quantize(m, fm), quantize(a, fa)) for i, (a, m) in zip(fired, am))
     den_lo = activation_floor(ctl, out, {i: a for i, (a, _) in zip(fired, am)})
-    C = max(abs(out.lo), abs(out.hi))
-    width = out.hi - out.lo
+    C = max(abs(lo), abs(hi))
+    width = hi - lo
     dA, dM = 0.5 * 2.0 ** -fa, 0.5 * 2.0 ** -fm
     num_err = 0.0
     den_err = 0.0
     for i, (a, m) in zip(fired, am):
         e = w_err[i]
         c_i = m / a if a > 0 else 0.0
-        spread = a * max(abs(c_i - out.lo), abs(c_i - out.hi)) if a > 0 else 0.0
+        spread = a * max(abs(c_i - lo), abs(c_i - hi)) if a > 0 else 0.0
         num_err += e * spread + (1.0 + e) * (dM + C * dA)
         den_err += e * a + (1.0 + e) * dA
     den_floor = den_lo - den_err
     den_unit = 2.0 ** (shift - DEG_FRAC - fa)      # the shifted denominator's unit, real
-    dflt = max(abs(out.default - out.lo), abs(out.default - out.hi))
+    dflt = max(abs(out.default - lo), abs(out.default - hi))
     if den_floor <= 2.0 * den_unit:
         err = max(width, dflt)          # no proven activation: anything in range, or default
     else:
         e1 = num_err / den_floor
         e2 = (C + e1) * den_unit / (den_floor - den_unit)
         err = min(max(width, dflt), e1 + e2 + 1.5 * 2.0 ** -fo)
-    value = Fixed(fo, out.lo, out.hi, err)
+    value = Fixed(fo, lo, hi, err)
     return Ratio(rules, fm, fa, shift, den_lo, value, quantize(out.default, fo))
 
 
