@@ -17,6 +17,9 @@ copper loss ∝ current² ∝ force²).  So accelerations cost through m·a (twi
 and I²R), stop-start rotation costs through both the accelerations and the turning
 resistance, and standing still costs the idle power.  Energy E = ∫P dt in joules.
 
+The idle share (P_idle·t) and the motion share (everything else) are kept apart:
+``idle_j`` and ``motion_j``, so "uses less energy" can be told from "takes less time".
+
 Battery drop: the charge drawn, Q = E / V_nom, lowers the open-circuit voltage linearly at
 the initial slope of a fresh NiMH pack: ΔV = (Q / capacity) · slope.  All parameters are
 ``BatteryConfig`` fields, overridable per scenario (``[battery]``) and reported with results.
@@ -39,6 +42,7 @@ class Battery:
         self.mass = mass_kg
         self.track = track_mm / 1000.0
         self.energy_j = 0.0
+        self.idle_j = 0.0
         self.turn_moment = cfg.turn_coeff * mass_kg * G * (cfg.wheelbase_mm / 1000.0) / 4.0
 
     def step(self, wheels_mm_s: tuple[float, float] | list[float],
@@ -56,10 +60,20 @@ class Battery:
             force = half * a + roll + sign * turn
             power += max(0.0, force * v) / cfg.drive_efficiency + cfg.copper_w_per_n2 * force**2
         self.energy_j += power * dt
+        self.idle_j += cfg.idle_power_w * dt
+
+    @property
+    def motion_j(self) -> float:
+        """Energy drawn above the idle power: the drives' share."""
+        return self.energy_j - self.idle_j
+
+    def drop_for(self, energy_j: float) -> float:
+        """Fall of the pack's open-circuit voltage for ``energy_j`` drawn."""
+        cfg = self.cfg
+        charge_ah = energy_j / cfg.voltage_v / 3600.0
+        return charge_ah / cfg.capacity_ah * cfg.soc_slope_mv
 
     @property
     def drop_mv(self) -> float:
         """Fall of the pack's open-circuit voltage for the energy drawn so far."""
-        cfg = self.cfg
-        charge_ah = self.energy_j / cfg.voltage_v / 3600.0
-        return charge_ah / cfg.capacity_ah * cfg.soc_slope_mv
+        return self.drop_for(self.energy_j)

@@ -10,11 +10,16 @@
   count (so noise-level jitter is not counted);
 * winding — net turns of the bearing from the robot to the goal, accumulated over samples
   while the robot is within ``WINDING_RADIUS_MM`` of the goal (circling the goal: |w| ≥ 1);
-* energy_j, battery_drop_mv — from :mod:`fbdsl.sim.battery`;
+* energy_j, battery_drop_mv — from :mod:`fbdsl.sim.battery`; motion_energy_j and
+  motion_drop_mv — the same without the idle draw (the drives' share);
 * avg_speed_mm_s — path length / time;
 * in a scenario's marked corridor region: corridor_wiggle_deg_per_m (Σ|Δheading| per metre
   travelled inside) and lateral_oscillation_per_m (sign changes of the offset from the
-  centreline, ``LATERAL_HYSTERESIS_MM`` hysteresis, per metre inside).
+  centreline, ``LATERAL_HYSTERESIS_MM`` hysteresis, per metre inside); to tell swing from
+  crawling: corridor_time_s (time inside), corridor_wiggle_deg_per_s (the same turning
+  per second inside), lateral_range_mm and lateral_rms_mm (spread of the offset, RMS about
+  the centreline) and corridor_reversals_per_m (turning-direction reversals inside,
+  ``TURN_HYSTERESIS_DEG``, per metre inside).
 """
 
 from __future__ import annotations
@@ -104,6 +109,8 @@ def compute_metrics(traj: list[dict[str, Any]], sc: Scenario, reached: bool, col
         "winding": round(winding / 360.0, 4),
         "energy_j": round(battery.energy_j, 4),
         "battery_drop_mv": round(battery.drop_mv, 4),
+        "motion_energy_j": round(battery.motion_j, 4),
+        "motion_drop_mv": round(battery.drop_for(battery.motion_j), 4),
         "avg_speed_mm_s": round(path / time_s, 4) if time_s > 0 else 0.0,
     }
     if sc.corridor is not None:
@@ -117,17 +124,33 @@ def _corridor_metrics(traj: list[dict[str, Any]], sc: Scenario, heading: list[fl
     offsets = [sc.corridor.offset((s["x"], s["y"])) for s in traj]
     inside_len = 0.0
     inside_turn = 0.0
+    inside_time = 0.0
+    inside_heading: list[float] = []
     for i, step in enumerate(steps):
         if offsets[i] is not None and offsets[i + 1] is not None:
             inside_len += step
             inside_turn += abs(heading[i + 1] - heading[i])
+            inside_time += traj[i + 1]["t"] - traj[i]["t"]
+            if not inside_heading:
+                inside_heading.append(heading[i])
+            inside_heading.append(heading[i + 1])
     lateral = [o for o in offsets if o is not None]
     metres = inside_len / 1000.0
+
+    def per_m(v: float) -> float:
+        return round(v / metres, 4) if metres > 0 else 0.0
+
+    rms = math.sqrt(sum(o * o for o in lateral) / len(lateral)) if lateral else 0.0
     return {
         "corridor_length_mm": round(inside_len, 3),
-        "corridor_wiggle_deg_per_m": round(inside_turn / metres, 4) if metres > 0 else 0.0,
-        "lateral_oscillation_per_m": round(
-            sign_changes(lateral, LATERAL_HYSTERESIS_MM) / metres, 4) if metres > 0 else 0.0,
+        "corridor_time_s": round(inside_time, 4),
+        "corridor_wiggle_deg_per_m": per_m(inside_turn),
+        "corridor_wiggle_deg_per_s": round(inside_turn / inside_time, 4)
+        if inside_time > 0 else 0.0,
+        "lateral_oscillation_per_m": per_m(sign_changes(lateral, LATERAL_HYSTERESIS_MM)),
+        "lateral_range_mm": round(max(lateral) - min(lateral), 3) if lateral else 0.0,
+        "lateral_rms_mm": round(rms, 3),
+        "corridor_reversals_per_m": per_m(reversals(inside_heading, TURN_HYSTERESIS_DEG)),
     }
 
 
