@@ -233,7 +233,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a constant")
     c.set_defaults(func=cmd_plot)
 
-    for module in ("fbdsl.sim.cli", "fbdsl.tools.bench_cli", "fbdsl.tools.sweep"):
+    for module in ("fbdsl.sim.cli", "fbdsl.tools.bench_cli", "fbdsl.tools.sweep",
+                   "fbdsl.tools.reproduce"):
         if importlib.util.find_spec(module) is not None:   # optional parts of a build
             importlib.import_module(module).register(sub)
     return p

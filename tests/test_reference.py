@@ -276,19 +276,31 @@ def test_min_implication_exact_centroid_by_hand():
 
 
 @pytest.mark.parametrize(("agg", "cells"), [
-    # cells x = 0.5, 1.5, ..., 9.5.  R = rectangle(2, 6) at w = 1 covers 2.5 .. 5.5;
-    # T = triangle(4, 8, 8) scaled by w = LO(5) = 0.5 is 0.0625, 0.1875, 0.3125, 0.4375
-    # at 4.5 .. 7.5.  Only the fuzzy sum lets T add to R where they overlap.
-    ("sum", {2.5: 1, 3.5: 1, 4.5: 1.0625, 5.5: 1.1875, 6.5: 0.3125, 7.5: 0.4375}),
-    ("max", {2.5: 1, 3.5: 1, 4.5: 1, 5.5: 1, 6.5: 0.3125, 7.5: 0.4375}),
-    ("bounded_sum", {2.5: 1, 3.5: 1, 4.5: 1, 5.5: 1, 6.5: 0.3125, 7.5: 0.4375}),
-    ("probsum", {2.5: 1, 3.5: 1, 4.5: 1, 5.5: 1, 6.5: 0.3125, 7.5: 0.4375}),
+    # cells x = 0.5, 1.5, ..., 9.5 at x = 2.  R = rectangle(2, 6) scaled by w = LO(2) = 0.8
+    # is 0.8 on 2.5 .. 5.5; T = triangle(4, 8, 8) at w = ALL(2) = 1 is 0.125, 0.375, 0.625,
+    # 0.875 on 4.5 .. 7.5.  Where they overlap (4.5, 5.5) the four aggregations differ:
+    # sum a + b (1.175 > 1), max, bounded sum min(1, a + b), probabilistic sum a + b - ab.
+    ("sum", {2.5: .8, 3.5: .8, 4.5: .925, 5.5: 1.175, 6.5: .625, 7.5: .875}),
+    ("max", {2.5: .8, 3.5: .8, 4.5: .8, 5.5: .8, 6.5: .625, 7.5: .875}),
+    ("bounded_sum", {2.5: .8, 3.5: .8, 4.5: .925, 5.5: 1.0, 6.5: .625, 7.5: .875}),
+    ("probsum", {2.5: .8, 3.5: .8, 4.5: .825, 5.5: .875, 6.5: .625, 7.5: .875}),
 ])
 def test_sampled_aggregations_by_hand(agg, cells):
-    text = SHAPES.format(imp="product", agg=agg, defuzz="centroid sampled 10", cond="ALL")
-    ctl = compile_text(text + "if x is LO then y is T\n", filename="s.rules")
+    text = SHAPES.format(imp="product", agg=agg, defuzz="centroid sampled 10", cond="LO")
+    ctl = compile_text(text + "if x is ALL then y is T\n", filename="s.rules")
     expected = sum(x * a for x, a in cells.items()) / sum(cells.values())
-    assert ref.evaluate(ctl, {"x": 5.0})["y"] == pytest.approx(expected, abs=1e-12)
+    assert ref.evaluate(ctl, {"x": 2.0})["y"] == pytest.approx(expected, abs=1e-12)
+
+
+def test_sampled_aggregations_by_hand_are_four_different_results():
+    """The by-hand cases above can tell the aggregations apart (no two expected equal)."""
+    def y(agg: str) -> float:
+        text = SHAPES.format(imp="product", agg=agg, defuzz="centroid sampled 10",
+                             cond="LO") + "if x is ALL then y is T\n"
+        return ref.evaluate(compile_text(text, filename="s.rules"), {"x": 2.0})["y"]
+
+    ys = {agg: y(agg) for agg in ("sum", "max", "bounded_sum", "probsum")}
+    assert len({round(y, 9) for y in ys.values()}) == 4, ys
 
 
 def test_batch_matches_rows(koala):

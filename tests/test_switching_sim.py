@@ -5,8 +5,10 @@ following, Fig 24) and rules/koala_fb_improved.rules (F–B + the improved fuzzy
 corridors and near the goal, Figs 25 and 27).  Runs are cached for the module.  The
 switching controllers run on the reference mode machine (``ref``, the semantics' living
 definition); the NumPy and C machine backends are checked against it on every scenario
-(same mode sequence, same switch times).  Claims the model does not reproduce are strict
-xfails whose reason gives the measured numbers.
+(same mode sequence, same switch times).  Claims about sizes of effects run on the C
+backend over the seeds of tests/paper_runs.py and are decided from their 95% interval.
+Claims the model does not reproduce are strict xfails whose reason gives the measured
+numbers.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import functools
 from pathlib import Path
 
 import pytest
+from paper_runs import claim
 
 from fbdsl.backends import evaluator
 from fbdsl.lang.frontend import compile_file
@@ -32,7 +35,6 @@ SCENARIOS = (("static", None), ("dynamic", None), ("compare", None), ("insertion
 REF = "ref"
 PURE_FB_BACKEND = "numpy"   # pure F–B is stateless: any backend (test_sim_paper checks them)
 MACHINE_BACKENDS = ("numpy", "c")
-UNAVAILABLE = "numpy/c machine backend not yet available"
 
 
 @functools.cache
@@ -40,12 +42,20 @@ def _evaluator(name: str, backend: str):
     return evaluator(compile_file(RULES / f"{name}.rules"), backend)
 
 
-@functools.cache
 def run(name: str, scenario: str, backend: str | None = None, k: int | None = None,
-        seed: int = 0) -> RunResult:
+        seed: int = 0, params: dict[str, float] | None = None) -> RunResult:
+    merged = dict(params or {})
+    if k is not None:
+        merged["k"] = k
+    return _run(name, scenario, backend, tuple(sorted(merged.items())), seed)
+
+
+@functools.cache
+def _run(name: str, scenario: str, backend: str | None,
+         params: tuple[tuple[str, float], ...], seed: int) -> RunResult:
     backend = backend or (PURE_FB_BACKEND if name == FB else REF)
     ev = _evaluator(name, backend)
-    sc = load_scenario(scenario, None if k is None else {"k": k})
+    sc = load_scenario(scenario, dict(params) or None)
     return simulate(ev.controller, sc, backend=backend, seed=seed, ev=ev)
 
 
@@ -71,20 +81,26 @@ def test_corridor_all_three_pass_without_collision(capsys):
         assert m["corridor_length_mm"] > 900, name      # it really went through it
 
 
-def test_corridor_wall_following_halves_the_wiggle():
-    """Fig 24: with wall following in the corridor the oscillation 'has been greatly
-    alleviated': F–B's corridor wiggle is at least twice that of F–B + wall following."""
-    fb = run(FB, "corridor").metrics["corridor_wiggle_deg_per_m"]
-    wall = run(WALL, "corridor").metrics["corridor_wiggle_deg_per_m"]
-    assert fb >= 2.0 * wall
+@pytest.mark.parametrize("other", [WALL, IMPROVED])
+def test_corridor_switching_halves_the_wiggle_per_metre(other):
+    """Figs 24-25: with wall following / the improved fuzzy navigator in the corridor
+    the oscillation 'has been greatly alleviated' / the path is 'smooth as desired':
+    F–B's corridor wiggle per metre is at least twice the switching controller's (the
+    ratio's 95% interval over the seeds lies above 2)."""
+    q = claim(f"corridor-corridor_wiggle_deg_per_m-{other}")
+    assert q["lo"] > 2.0, q
 
 
-def test_corridor_improved_fuzzy_halves_the_wiggle():
-    """Fig 25: with the improved fuzzy navigator in the corridor the path is 'smooth as
-    desired': F–B's corridor wiggle is at least twice that of F–B + improved fuzzy."""
-    fb = run(FB, "corridor").metrics["corridor_wiggle_deg_per_m"]
-    improved = run(IMPROVED, "corridor").metrics["corridor_wiggle_deg_per_m"]
-    assert fb >= 2.0 * improved
+@pytest.mark.xfail(strict=True, reason=(
+    "Fig 23 not reproduced (20 seeds, docs/results.md): F–B's larger wiggle per metre "
+    "comes from crawling through the corridor (about twice the time inside); its lateral "
+    "swing about the centreline is not larger than the switching controllers'"))
+@pytest.mark.parametrize("other", [WALL, IMPROVED])
+def test_corridor_fb_swings_side_to_side_more(other):
+    """Fig 23: F–B 'oscillates from side to side' where the switching controllers do
+    not: its lateral swing (RMS about the centreline) is at least twice theirs."""
+    q = claim(f"corridor-lateral_rms_mm-{other}")
+    assert q["lo"] > 2.0, q
 
 
 def test_corridor_switches_in_and_out_of_the_corridor():
@@ -114,6 +130,24 @@ def test_near_goal_switch_reaches_the_goal():
     res = run(IMPROVED, "near_goal")
     assert res.metrics["success"] and res.metrics["collisions"] == 0
     assert [(s["from"], s["to"]) for s in res.switches][:1] == [("fb", "nav")]
+
+
+def test_near_goal_switch_rescues_fb_from_outside_the_vicinity():
+    """Fig 27 from a start outside the 500 mm vicinity (goal 700 mm to the side): F–B
+    drives first and swings into its loop (pure F–B never arrives, winding ≥ 1); the
+    switch fires only once the loop has brought it near, and the robot arrives — on
+    every seed (Wilson bounds)."""
+    assert claim("near-goal-far-fb-fails")["lo"] > 0.5
+    assert claim("near-goal-far-switch-reaches")["lo"] > 0.5
+    far = {"goal_y": 1500.0}
+    res = run(IMPROVED, "near_goal", params=far)
+    assert res.metrics["success"]
+    first = res.switches[0]
+    assert (first["from"], first["to"]) == ("fb", "nav")
+    start = res.scenario.start
+    driven = [s for s in res.trajectory if s["t"] <= first["t"]]
+    assert max(abs(s["x"] - start[0]) + abs(s["y"] - start[1]) for s in driven) > 300.0
+    assert first["t"] > 5.0          # F–B drove its arc before the switch
 
 
 OPEN_FIELD = """
@@ -180,19 +214,11 @@ def test_no_chattering(name, scenario, k):
 # ----------------------------------------------------------------------------- backends
 
 
-def _machine_evaluator_or_skip(name: str, backend: str):
-    try:
-        return _evaluator(name, backend)
-    except NotImplementedError:
-        pytest.skip(UNAVAILABLE)
-
-
 @pytest.mark.parametrize("scenario,k", SCENARIOS)
 @pytest.mark.parametrize("name", SWITCHING)
 @pytest.mark.parametrize("backend", MACHINE_BACKENDS)
 def test_backends_give_the_reference_mode_sequence_and_switch_times(backend, name, scenario,
                                                                     k):
-    _machine_evaluator_or_skip(name, backend)
     ref = run(name, scenario, k=k)
     other = run(name, scenario, backend=backend, k=k)
     assert [(s["t"], s["from"], s["to"]) for s in other.switches] == \

@@ -61,8 +61,8 @@ class Insertions:
         reach = 0.5 * robot.geometry.body_mm + self.spec.ahead_mm + depth
         theta = robot.heading
         side, turn = self.rng.normal(0.0, 1.0, 2)      # drawn even with no jitter
-        side *= self.spec.lateral_jitter_mm
-        turn = math.radians(turn * self.spec.angle_jitter_deg)
+        side = self.spec.lateral_offset_mm + side * self.spec.lateral_jitter_mm
+        turn = math.radians(self.spec.angle_deg + turn * self.spec.angle_jitter_deg)
         pos = (x + reach * math.cos(theta) - side * math.sin(theta),
                y + reach * math.sin(theta) + side * math.cos(theta))
         shape = world.add_obstacle(ob, pos, theta + turn)

@@ -162,7 +162,7 @@ def draw_arena(ax: Axes, result: RunResult) -> None:
     if is_switching(result):
         _draw_modes(ax, result)
     else:
-        ax.plot(xs, ys, color="tab:blue", linewidth=1.2)
+        ax.plot(xs, ys, color="tab:blue", linewidth=1.2, label="path")
     if result.movers:
         # The paper's point D: where the robot has drawn back to (end of its first
         # stretch with both motors negative).
@@ -176,23 +176,33 @@ def draw_arena(ax: Axes, result: RunResult) -> None:
     side = result.body_mm
     _robot(ax, xs[0], ys[0], traj[0]["heading_deg"], side, edgecolor="tab:green")
     _robot(ax, xs[-1], ys[-1], traj[-1]["heading_deg"], side, edgecolor="tab:red")
+    if not is_switching(result):
+        ax.legend(loc="lower right", fontsize=7, framealpha=0.85)
     gx, gy = sc.goal
     ax.add_patch(Circle((gx, gy), sc.goal_radius_mm, fill=False, edgecolor="tab:red"))
     ax.plot(gx, gy, "r*", markersize=12)
-    ax.text(gx - 150, gy + 130, "GOAL", fontsize=9, weight="bold")
-    ax.text(sc.start[0] - 150, sc.start[1] - 230, "START", fontsize=9, weight="bold")
+    # Labels beside their point, on the side with room (inside the arena).
+    above = gy + 130 + 120 < h
+    ax.text(gx, gy + 130 if above else gy - 130, "GOAL", fontsize=9, weight="bold",
+            ha="center", va="bottom" if above else "top")
+    sx, sy = sc.start
+    below = sy - 230 > 0
+    ax.text(sx, sy - 190 if below else sy + 190, "START", fontsize=9, weight="bold",
+            ha="center", va="top" if below else "bottom")
     m = result.metrics
     status = "reached" if m["success"] else ("reached, collided" if m["reached"]
                                              else "not reached")
-    ax.text(40, h - 120, f"Elapsed Time (s): {m['time_s']:.4f}   ({status})", fontsize=9)
-    switches = f"   switches: {m['switches']}" if is_switching(result) else ""
-    ax.text(40, h - 250, f"Battery Drop (mV): {m['battery_drop_mv']:.0f}   "
-            f"collisions: {m['collisions']}{switches}", fontsize=9)
+    switches = f", switches {m['switches']}" if is_switching(result) else ""
     ax.set_xlim(-50, w + 50)
     ax.set_ylim(-50, h + 50)
     ax.set_aspect("equal")
-    ax.set_title(f"{sc.name}: {result.controller} ({result.backend}, seed {result.seed})",
-                 fontsize=10)
+    ax.set_xlabel("x (mm)", fontsize=8)
+    ax.set_ylabel("y (mm)", fontsize=8)
+    # Run facts in the title, outside the arena, so nothing in the arena overprints them.
+    ax.set_title(f"{sc.name}: {result.controller} (backend {result.backend}, seed "
+                 f"{result.seed})\nElapsed time {m['time_s']:.2f} s ({status}); battery "
+                 f"drop {m['battery_drop_mv']:.1f} mV; collisions {m['collisions']}"
+                 f"{switches}", fontsize=9)
 
 
 def _sensor_series(result: RunResult, side: str, areas: Sequence[str]) -> list[float]:
@@ -242,13 +252,21 @@ def plot_run(result: RunResult, path: str | Path) -> None:
 def plot_compare(rows: Sequence[dict[str, Any]], path: str | Path,
                  x_label: str = "Number of obstacles") -> None:
     """Figure 21's analogue: time and battery drop per run parameter, one line per
-    controller.  ``rows``: dicts with controller, k, time_s, battery_drop_mv, success."""
+    controller.  ``rows``: dicts with controller, k, time_s, battery_drop_mv, success;
+    rows over seeds may add ``time_s_lo``/``_hi`` and ``battery_drop_mv_lo``/``_hi`` (a 95%
+    interval, drawn as error bars) and ``title``."""
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6, 6.5), sharex=True)
     for name in sorted({r["controller"] for r in rows}):
         mine = sorted((r for r in rows if r["controller"] == name), key=lambda r: r["k"])
         ks = [r["k"] for r in mine]
-        top.plot(ks, [r["time_s"] for r in mine], marker="o", label=name)
-        bottom.plot(ks, [r["battery_drop_mv"] for r in mine], marker="s", label=name)
+        for ax, key, marker in ((top, "time_s", "o"), (bottom, "battery_drop_mv", "s")):
+            ys = [r[key] for r in mine]
+            if all(f"{key}_lo" in r for r in mine):
+                err = [[y - r[f"{key}_lo"] for y, r in zip(ys, mine)],
+                       [r[f"{key}_hi"] - y for y, r in zip(ys, mine)]]
+                ax.errorbar(ks, ys, yerr=err, marker=marker, capsize=3, label=name)
+            else:
+                ax.plot(ks, ys, marker=marker, label=name)
         for r in mine:
             if not r["success"]:
                 top.plot(r["k"], r["time_s"], "rx", markersize=10)
@@ -259,5 +277,8 @@ def plot_compare(rows: Sequence[dict[str, Any]], path: str | Path,
     bottom.legend(fontsize=8)
     top.grid(alpha=0.3)
     bottom.grid(alpha=0.3)
+    titles = {r["title"] for r in rows if "title" in r}
+    if titles:
+        top.set_title("; ".join(sorted(titles)), fontsize=9)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)

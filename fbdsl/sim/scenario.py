@@ -112,7 +112,9 @@ class InsertionSpec:
     straight-line distance to the goal (evenly spread over ``progress``), at least ``gap_s``
     after the previous one was removed — so both controllers meet them at the same places.
     ``lateral_jitter_mm`` / ``angle_jitter_deg`` (default 0: exactly square in front) add a
-    seeded Gaussian offset across the heading and a turn, as a person's hand would."""
+    seeded Gaussian offset across the heading and a turn, as a person's hand would;
+    ``lateral_offset_mm`` / ``angle_deg`` (default 0) a fixed one (left / counter-clockwise
+    positive), for sweeps of where the box lands (bench/paper_results.py --envelope)."""
 
     count: int = 0
     obstacle: ObstacleSpec = ObstacleSpec("box", size=(200.0, 200.0))
@@ -122,6 +124,8 @@ class InsertionSpec:
     progress: Point = (0.1, 0.8)
     lateral_jitter_mm: float = 0.0
     angle_jitter_deg: float = 0.0
+    lateral_offset_mm: float = 0.0
+    angle_deg: float = 0.0
 
     def fractions(self) -> tuple[float, ...]:
         """The progress fractions at which the insertions are due."""
@@ -315,6 +319,8 @@ def _build(raw: dict[str, Any], src: str, params: tuple[tuple[str, float], ...])
             progress=_pt(ins.get("progress", (0.1, 0.8))),
             lateral_jitter_mm=float(ins.get("lateral_jitter_mm", 0.0)),
             angle_jitter_deg=float(ins.get("angle_jitter_deg", 0.0)),
+            lateral_offset_mm=float(ins.get("lateral_offset_mm", 0.0)),
+            angle_deg=float(ins.get("angle_deg", 0.0)),
         )
     cor = raw.get("corridor")
     corridor = None
