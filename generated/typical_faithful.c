@@ -188,19 +188,23 @@ static void fb_run_1_turn(const typical_faithful_inputs *in, fb_results_1_turn *
     const double x3 = fb_sanitize(in->L3, 1.0, 0.0, 1.0);  /* L3 */
     const double x4 = fb_sanitize(in->L4, 1.0, 0.0, 1.0);  /* L4 */
     const double x5 = fb_sanitize(in->L5, 1.0, 0.0, 1.0);  /* L5 */
+    const double x6 = fb_sanitize(in->L6, 1.0, 0.0, 1.0);  /* L6 */
     const double x8 = fb_sanitize(in->R0, 1.0, 0.0, 1.0);  /* R0 */
     const double x9 = fb_sanitize(in->R1, 1.0, 0.0, 1.0);  /* R1 */
     const double x10 = fb_sanitize(in->R2, 1.0, 0.0, 1.0);  /* R2 */
     const double x11 = fb_sanitize(in->R3, 1.0, 0.0, 1.0);  /* R3 */
     const double x12 = fb_sanitize(in->R4, 1.0, 0.0, 1.0);  /* R4 */
     const double x13 = fb_sanitize(in->R5, 1.0, 0.0, 1.0);  /* R5 */
+    const double x14 = fb_sanitize(in->R6, 1.0, 0.0, 1.0);  /* R6 */
     const double x16 = fb_sanitize(in->phi, 0.0, (-180.0), 180.0);  /* phi */
     const double x17 = fb_sanitize(fb_min(fb_min(fb_min(x0, x8), fb_min(x1, x9)), fb_min(x2, x10)), 0.0, 0.0, 1.0);  /* front = min(min(min(L0, R0), min(L1, R1)), min(L2, R2)) */
     const double x18 = fb_sanitize(x3, 0.0, 0.0, 1.0);  /* front_left = L3 */
     const double x19 = fb_sanitize(x11, 0.0, 0.0, 1.0);  /* front_right = R3 */
     const double x20 = fb_sanitize(fb_min(x4, x5), 0.0, 0.0, 1.0);  /* left = min(L4, L5) */
     const double x21 = fb_sanitize(fb_min(x12, x13), 0.0, 0.0, 1.0);  /* right = min(R4, R5) */
-    const double x22 = fb_sanitize(((((x2 + x3) + x4) - ((x10 + x11) + x12)) + (0x1.3333333333333p-2 * fb_clamp((x16 / 30.0), (-1.0), 1.0))), 0.0, (-4.0), 4.0);  /* escape = ((((L2 + L3) + L4) - ((R2 + R3) + R4)) + (0.3 * clamp((phi / 30.0), -1.0, 1.0))) */
+    const double x22 = fb_sanitize(fb_min(x5, x6), 0.0, 0.0, 1.0);  /* rear_left = min(L5, L6) */
+    const double x23 = fb_sanitize(fb_min(x13, x14), 0.0, 0.0, 1.0);  /* rear_right = min(R5, R6) */
+    const double x24 = fb_sanitize(((((x2 + x3) + x4) - ((x10 + x11) + x12)) + (0x1.3333333333333p-2 * fb_clamp((x16 / 30.0), (-1.0), 1.0))), 0.0, (-4.0), 4.0);  /* escape = ((((L2 + L3) + L4) - ((R2 + R3) + R4)) + (0.3 * clamp((phi / 30.0), -1.0, 1.0))) */
 
     /* Memberships of the input sets the rules use. */
     const double m16_0 = fb_left_shoulder(x16, (-45.0), (-22.5));  /* phi is NB: left_shoulder(-45.0, -22.5) */
@@ -210,34 +214,40 @@ static void fb_run_1_turn(const typical_faithful_inputs *in, fb_results_1_turn *
     const double m16_4 = fb_right_shoulder(x16, 22.5, 45.0);  /* phi is PB: right_shoulder(22.5, 45.0) */
     const double m17_0 = fb_left_shoulder(x17, 0x1.199999999999ap-1, 0.75);  /* front is NEAR: left_shoulder(0.55, 0.75) */
     const double m17_1 = fb_right_shoulder(x17, 0x1.199999999999ap-1, 0.75);  /* front is FAR: right_shoulder(0.55, 0.75) */
-    const double m18_0 = fb_left_shoulder(x18, 0.25, 0x1.ccccccccccccdp-2);  /* front_left is NEAR: left_shoulder(0.25, 0.45) */
+    const double m18_0 = fb_left_shoulder(x18, 0x1.6666666666666p-2, 0x1.199999999999ap-1);  /* front_left is NEAR: left_shoulder(0.35, 0.55) */
     const double m18_1 = fb_left_shoulder(x18, 0x1.6666666666666p-1, 0x1.ccccccccccccdp-1);  /* front_left is BLOCKED: left_shoulder(0.7, 0.9) */
     const double m18_2 = fb_right_shoulder(x18, 0x1.6666666666666p-1, 0x1.ccccccccccccdp-1);  /* front_left is CLEAR: right_shoulder(0.7, 0.9) */
-    const double m19_0 = fb_left_shoulder(x19, 0.25, 0x1.ccccccccccccdp-2);  /* front_right is NEAR: left_shoulder(0.25, 0.45) */
+    const double m19_0 = fb_left_shoulder(x19, 0x1.6666666666666p-2, 0x1.199999999999ap-1);  /* front_right is NEAR: left_shoulder(0.35, 0.55) */
     const double m19_1 = fb_left_shoulder(x19, 0x1.6666666666666p-1, 0x1.ccccccccccccdp-1);  /* front_right is BLOCKED: left_shoulder(0.7, 0.9) */
     const double m19_2 = fb_right_shoulder(x19, 0x1.6666666666666p-1, 0x1.ccccccccccccdp-1);  /* front_right is CLEAR: right_shoulder(0.7, 0.9) */
     const double m20_0 = fb_left_shoulder(x20, 0x1.6666666666666p-1, 0x1.ccccccccccccdp-1);  /* left is BLOCKED: left_shoulder(0.7, 0.9) */
     const double m20_1 = fb_right_shoulder(x20, 0x1.6666666666666p-1, 0x1.ccccccccccccdp-1);  /* left is CLEAR: right_shoulder(0.7, 0.9) */
     const double m21_0 = fb_left_shoulder(x21, 0x1.6666666666666p-1, 0x1.ccccccccccccdp-1);  /* right is BLOCKED: left_shoulder(0.7, 0.9) */
     const double m21_1 = fb_right_shoulder(x21, 0x1.6666666666666p-1, 0x1.ccccccccccccdp-1);  /* right is CLEAR: right_shoulder(0.7, 0.9) */
-    const double m22_0 = fb_right_shoulder(x22, (-0x1.999999999999ap-5), 0x1.999999999999ap-5);  /* escape is LEFT: right_shoulder(-0.05, 0.05) */
-    const double m22_1 = fb_left_shoulder(x22, (-0x1.999999999999ap-5), 0x1.999999999999ap-5);  /* escape is RIGHT: left_shoulder(-0.05, 0.05) */
+    const double m22_0 = fb_left_shoulder(x22, 0x1.3333333333333p-2, 0.5);  /* rear_left is CLOSE: left_shoulder(0.3, 0.5) */
+    const double m22_1 = fb_right_shoulder(x22, 0x1.3333333333333p-2, 0.5);  /* rear_left is OK: right_shoulder(0.3, 0.5) */
+    const double m23_0 = fb_left_shoulder(x23, 0x1.3333333333333p-2, 0.5);  /* rear_right is CLOSE: left_shoulder(0.3, 0.5) */
+    const double m23_1 = fb_right_shoulder(x23, 0x1.3333333333333p-2, 0.5);  /* rear_right is OK: right_shoulder(0.3, 0.5) */
+    const double m24_0 = fb_right_shoulder(x24, (-0x1.999999999999ap-5), 0x1.999999999999ap-5);  /* escape is LEFT: right_shoulder(-0.05, 0.05) */
+    const double m24_1 = fb_left_shoulder(x24, (-0x1.999999999999ap-5), 0x1.999999999999ap-5);  /* escape is RIGHT: left_shoulder(-0.05, 0.05) */
 
     /* Firing degree of each rule: weight * antecedent degree. */
     const double f0 = fb_min(m17_1, m16_2);  /* (front is FAR and phi is Z) -> steer is Z */
-    const double f1 = fb_min(fb_min(fb_min(m17_1, m16_3), m18_2), m20_1);  /* (front is FAR and phi is PS and front_left is CLEAR and left is CLEAR) -> steer is PS */
-    const double f2 = fb_min(fb_min(fb_min(m17_1, m16_4), m18_2), m20_1);  /* (front is FAR and phi is PB and front_left is CLEAR and left is CLEAR) -> steer is PB */
-    const double f3 = fb_min(fb_min(fb_min(m17_1, m16_1), m19_2), m21_1);  /* (front is FAR and phi is NS and front_right is CLEAR and right is CLEAR) -> steer is NS */
-    const double f4 = fb_min(fb_min(fb_min(m17_1, m16_0), m19_2), m21_1);  /* (front is FAR and phi is NB and front_right is CLEAR and right is CLEAR) -> steer is NB */
+    const double f1 = fb_min(fb_min(fb_min(fb_min(m17_1, m16_3), m18_2), m20_1), m23_1);  /* (front is FAR and phi is PS and front_left is CLEAR and left is CLEAR and rear_right is OK) -> steer is PS */
+    const double f2 = fb_min(fb_min(fb_min(fb_min(m17_1, m16_4), m18_2), m20_1), m23_1);  /* (front is FAR and phi is PB and front_left is CLEAR and left is CLEAR and rear_right is OK) -> steer is PB */
+    const double f3 = fb_min(fb_min(fb_min(fb_min(m17_1, m16_1), m19_2), m21_1), m22_1);  /* (front is FAR and phi is NS and front_right is CLEAR and right is CLEAR and rear_left is OK) -> steer is NS */
+    const double f4 = fb_min(fb_min(fb_min(fb_min(m17_1, m16_0), m19_2), m21_1), m22_1);  /* (front is FAR and phi is NB and front_right is CLEAR and right is CLEAR and rear_left is OK) -> steer is NB */
     const double f5 = fb_min(fb_min(m17_1, fb_max(m16_3, m16_4)), m18_1);  /* (front is FAR and (phi is PS or phi is PB) and front_left is BLOCKED) -> steer is Z */
     const double f6 = fb_min(fb_min(m17_1, fb_max(m16_3, m16_4)), m20_0);  /* (front is FAR and (phi is PS or phi is PB) and left is BLOCKED) -> steer is Z */
     const double f7 = fb_min(fb_min(m17_1, fb_max(m16_1, m16_0)), m19_1);  /* (front is FAR and (phi is NS or phi is NB) and front_right is BLOCKED) -> steer is Z */
     const double f8 = fb_min(fb_min(m17_1, fb_max(m16_1, m16_0)), m21_0);  /* (front is FAR and (phi is NS or phi is NB) and right is BLOCKED) -> steer is Z */
-    const double f9 = fb_min(fb_min(m17_1, m18_0), m19_2);  /* (front is FAR and front_left is NEAR and front_right is CLEAR) -> steer is NS */
-    const double f10 = fb_min(fb_min(m17_1, m19_0), m18_2);  /* (front is FAR and front_right is NEAR and front_left is CLEAR) -> steer is PS */
-    const double f11 = fb_min(m17_0, m22_0);  /* (front is NEAR and escape is LEFT) -> steer is PB */
-    const double f12 = fb_min(m17_0, m22_1);  /* (front is NEAR and escape is RIGHT) -> steer is NB */
-    const double f13 = fb_max(m17_0, m17_1);  /* (front is NEAR or front is FAR) -> speed is STOP */
+    const double f9 = fb_min(fb_min(m17_1, fb_max(m16_3, m16_4)), m23_0);  /* (front is FAR and (phi is PS or phi is PB) and rear_right is CLOSE) -> steer is Z */
+    const double f10 = fb_min(fb_min(m17_1, fb_max(m16_1, m16_0)), m22_0);  /* (front is FAR and (phi is NS or phi is NB) and rear_left is CLOSE) -> steer is Z */
+    const double f11 = fb_min(fb_min(fb_min(m17_1, m18_0), m19_2), m22_1);  /* (front is FAR and front_left is NEAR and front_right is CLEAR and rear_left is OK) -> steer is NS */
+    const double f12 = fb_min(fb_min(fb_min(m17_1, m19_0), m18_2), m23_1);  /* (front is FAR and front_right is NEAR and front_left is CLEAR and rear_right is OK) -> steer is PS */
+    const double f13 = fb_min(fb_min(m17_0, m24_0), m23_1);  /* (front is NEAR and escape is LEFT and rear_right is OK) -> steer is PB */
+    const double f14 = fb_min(fb_min(m17_0, m24_1), m22_1);  /* (front is NEAR and escape is RIGHT and rear_left is OK) -> steer is NB */
+    const double f15 = fb_max(m17_0, m17_1);  /* (front is NEAR or front is FAR) -> speed is STOP */
 
     /* Output steer over [-180.0, 180.0]: weighted_average (direct). */
     double o0;
@@ -262,14 +272,18 @@ static void fb_run_1_turn(const typical_faithful_inputs *in, fb_results_1_turn *
         den += f7;
         num += f8 * 0.0;  /* Z */
         den += f8;
-        num += f9 * (-22.5);  /* NS */
+        num += f9 * 0.0;  /* Z */
         den += f9;
-        num += f10 * 22.5;  /* PS */
+        num += f10 * 0.0;  /* Z */
         den += f10;
-        num += f11 * 45.0;  /* PB */
+        num += f11 * (-22.5);  /* NS */
         den += f11;
-        num += f12 * (-45.0);  /* NB */
+        num += f12 * 22.5;  /* PS */
         den += f12;
+        num += f13 * 45.0;  /* PB */
+        den += f13;
+        num += f14 * (-45.0);  /* NB */
+        den += f14;
         o0 = den != 0.0 ? num / den : 0.0;
     }
 
@@ -278,8 +292,8 @@ static void fb_run_1_turn(const typical_faithful_inputs *in, fb_results_1_turn *
     {
         double num = 0.0;
         double den = 0.0;
-        num += f13 * 0.0;  /* STOP */
-        den += f13;
+        num += f15 * 0.0;  /* STOP */
+        den += f15;
         o1 = den != 0.0 ? num / den : 0.0;
     }
 
@@ -311,8 +325,8 @@ static void fb_run_2_go(const typical_faithful_inputs *in, fb_results_2_go *out)
     const double m16_0 = fb_left_shoulder(x16, 0x1.999999999999ap-2, 0x1.199999999999ap-1);  /* front is NEAR: left_shoulder(0.4, 0.55) */
     const double m16_1 = fb_triangle(x16, 0x1.999999999999ap-2, 0x1.199999999999ap-1, 0x1.b333333333333p-1);  /* front is MID: triangle(0.4, 0.55, 0.85) */
     const double m16_2 = fb_right_shoulder(x16, 0x1.199999999999ap-1, 0x1.b333333333333p-1);  /* front is FAR: right_shoulder(0.55, 0.85) */
-    const double m17_0 = fb_left_shoulder(x17, 0x1.3333333333333p-3, 0x1.3333333333333p-2);  /* corner is NEAR: left_shoulder(0.15, 0.3) */
-    const double m17_1 = fb_right_shoulder(x17, 0x1.3333333333333p-3, 0x1.3333333333333p-2);  /* corner is FAR: right_shoulder(0.15, 0.3) */
+    const double m17_0 = fb_left_shoulder(x17, 0x1.3333333333333p-2, 0x1.ccccccccccccdp-2);  /* corner is NEAR: left_shoulder(0.3, 0.45) */
+    const double m17_1 = fb_right_shoulder(x17, 0x1.3333333333333p-2, 0x1.ccccccccccccdp-2);  /* corner is FAR: right_shoulder(0.3, 0.45) */
 
     /* Firing degree of each rule: weight * antecedent degree. */
     const double f0 = fb_max(m16_0, m17_0);  /* (front is NEAR or corner is NEAR) -> speed is STOP */

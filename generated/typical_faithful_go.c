@@ -119,8 +119,8 @@ void typical_faithful_go_step(const typical_faithful_go_inputs *in, typical_fait
     const double m16_0 = fb_left_shoulder(x16, 0x1.999999999999ap-2, 0x1.199999999999ap-1);  /* front is NEAR: left_shoulder(0.4, 0.55) */
     const double m16_1 = fb_triangle(x16, 0x1.999999999999ap-2, 0x1.199999999999ap-1, 0x1.b333333333333p-1);  /* front is MID: triangle(0.4, 0.55, 0.85) */
     const double m16_2 = fb_right_shoulder(x16, 0x1.199999999999ap-1, 0x1.b333333333333p-1);  /* front is FAR: right_shoulder(0.55, 0.85) */
-    const double m17_0 = fb_left_shoulder(x17, 0x1.3333333333333p-3, 0x1.3333333333333p-2);  /* corner is NEAR: left_shoulder(0.15, 0.3) */
-    const double m17_1 = fb_right_shoulder(x17, 0x1.3333333333333p-3, 0x1.3333333333333p-2);  /* corner is FAR: right_shoulder(0.15, 0.3) */
+    const double m17_0 = fb_left_shoulder(x17, 0x1.3333333333333p-2, 0x1.ccccccccccccdp-2);  /* corner is NEAR: left_shoulder(0.3, 0.45) */
+    const double m17_1 = fb_right_shoulder(x17, 0x1.3333333333333p-2, 0x1.ccccccccccccdp-2);  /* corner is FAR: right_shoulder(0.3, 0.45) */
 
     /* Firing degree of each rule: weight * antecedent degree. */
     const double f0 = fb_max(m16_0, m17_0);  /* (front is NEAR or corner is NEAR) -> speed is STOP */

@@ -62,10 +62,10 @@ def _block(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R
     x_corner = np.fmin(x_corner, 1.0)
     # firing degrees: weight * antecedent
     mu0 = np.clip((0.55 - x_front) / 0.15000000000000002, 0.0, 1.0)  # front is NEAR
-    mu1 = np.clip((0.3 - x_corner) / 0.15, 0.0, 1.0)  # corner is NEAR
+    mu1 = np.clip((0.45 - x_corner) / 0.15000000000000002, 0.0, 1.0)  # corner is NEAR
     w0 = np.maximum(mu0, mu1)  # -> speed is STOP
     mu2 = np.maximum(np.minimum((x_front - 0.4) / 0.15000000000000002, (0.85 - x_front) / 0.29999999999999993), 0.0)  # front is MID
-    mu3 = np.clip((x_corner - 0.15) / 0.15, 0.0, 1.0)  # corner is FAR
+    mu3 = np.clip((x_corner - 0.3) / 0.15000000000000002, 0.0, 1.0)  # corner is FAR
     w1 = np.minimum(mu2, mu3)  # -> speed is SLOW
     mu4 = np.clip((x_front - 0.55) / 0.29999999999999993, 0.0, 1.0)  # front is FAR
     w2 = np.minimum(mu4, mu3)  # -> speed is FAST

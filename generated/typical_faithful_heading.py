@@ -73,6 +73,14 @@ def _block(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R
     x_right = np.where(np.isnan(x_right), 0.0, x_right)
     x_right = np.where(x_right < 0.0, 0.0, x_right)
     x_right = np.fmin(x_right, 1.0)
+    x_rear_left = np.where(x_L6 < x_L5, x_L6, x_L5)  # derived
+    x_rear_left = np.where(np.isnan(x_rear_left), 0.0, x_rear_left)
+    x_rear_left = np.where(x_rear_left < 0.0, 0.0, x_rear_left)
+    x_rear_left = np.fmin(x_rear_left, 1.0)
+    x_rear_right = np.where(x_R6 < x_R5, x_R6, x_R5)  # derived
+    x_rear_right = np.where(np.isnan(x_rear_right), 0.0, x_rear_right)
+    x_rear_right = np.where(x_rear_right < 0.0, 0.0, x_rear_right)
+    x_rear_right = np.fmin(x_rear_right, 1.0)
     t5 = (x_phi / 30.0)
     x_escape = ((((x_L2 + x_L3) + x_L4) - ((x_R2 + x_R3) + x_R4)) + (0.3 * np.where(t5 < (-1.0), (-1.0), np.where(t5 > 1.0, 1.0, t5))))  # derived
     x_escape = np.clip(np.where(np.isnan(x_escape), 0.0, x_escape), (-4.0), 4.0)
@@ -83,38 +91,44 @@ def _block(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R
     mu2 = np.maximum(np.minimum((x_phi - 0.0) / 22.5, (45.0 - x_phi) / 22.5), 0.0)  # phi is PS
     mu3 = np.clip((x_front_left - 0.7) / 0.20000000000000007, 0.0, 1.0)  # front_left is CLEAR
     mu4 = np.clip((x_left - 0.7) / 0.20000000000000007, 0.0, 1.0)  # left is CLEAR
-    w1 = np.minimum(np.minimum(np.minimum(mu0, mu2), mu3), mu4)  # -> steer is PS
-    mu5 = np.clip((x_phi - 22.5) / 22.5, 0.0, 1.0)  # phi is PB
-    w2 = np.minimum(np.minimum(np.minimum(mu0, mu5), mu3), mu4)  # -> steer is PB
-    mu6 = np.maximum(np.minimum((x_phi - (-45.0)) / 22.5, (0.0 - x_phi) / 22.5), 0.0)  # phi is NS
-    mu7 = np.clip((x_front_right - 0.7) / 0.20000000000000007, 0.0, 1.0)  # front_right is CLEAR
-    mu8 = np.clip((x_right - 0.7) / 0.20000000000000007, 0.0, 1.0)  # right is CLEAR
-    w3 = np.minimum(np.minimum(np.minimum(mu0, mu6), mu7), mu8)  # -> steer is NS
-    mu9 = np.clip(((-22.5) - x_phi) / 22.5, 0.0, 1.0)  # phi is NB
-    w4 = np.minimum(np.minimum(np.minimum(mu0, mu9), mu7), mu8)  # -> steer is NB
-    mu10 = np.clip((0.9 - x_front_left) / 0.20000000000000007, 0.0, 1.0)  # front_left is BLOCKED
-    w5 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu5)), mu10)  # -> steer is Z
-    mu11 = np.clip((0.9 - x_left) / 0.20000000000000007, 0.0, 1.0)  # left is BLOCKED
-    w6 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu5)), mu11)  # -> steer is Z
-    mu12 = np.clip((0.9 - x_front_right) / 0.20000000000000007, 0.0, 1.0)  # front_right is BLOCKED
-    w7 = np.minimum(np.minimum(mu0, np.maximum(mu6, mu9)), mu12)  # -> steer is Z
-    mu13 = np.clip((0.9 - x_right) / 0.20000000000000007, 0.0, 1.0)  # right is BLOCKED
-    w8 = np.minimum(np.minimum(mu0, np.maximum(mu6, mu9)), mu13)  # -> steer is Z
-    mu14 = np.clip((0.45 - x_front_left) / 0.2, 0.0, 1.0)  # front_left is NEAR
-    w9 = np.minimum(np.minimum(mu0, mu14), mu7)  # -> steer is NS
-    mu15 = np.clip((0.45 - x_front_right) / 0.2, 0.0, 1.0)  # front_right is NEAR
-    w10 = np.minimum(np.minimum(mu0, mu15), mu3)  # -> steer is PS
-    mu16 = np.clip((0.75 - x_front) / 0.19999999999999996, 0.0, 1.0)  # front is NEAR
-    mu17 = np.clip((x_escape - (-0.05)) / 0.1, 0.0, 1.0)  # escape is LEFT
-    w11 = np.minimum(mu16, mu17)  # -> steer is PB
-    mu18 = np.clip((0.05 - x_escape) / 0.1, 0.0, 1.0)  # escape is RIGHT
-    w12 = np.minimum(mu16, mu18)  # -> steer is NB
-    w13 = np.maximum(mu16, mu0)  # -> speed is STOP
+    mu5 = np.clip((x_rear_right - 0.3) / 0.2, 0.0, 1.0)  # rear_right is OK
+    w1 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu2), mu3), mu4), mu5)  # -> steer is PS
+    mu6 = np.clip((x_phi - 22.5) / 22.5, 0.0, 1.0)  # phi is PB
+    w2 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu6), mu3), mu4), mu5)  # -> steer is PB
+    mu7 = np.maximum(np.minimum((x_phi - (-45.0)) / 22.5, (0.0 - x_phi) / 22.5), 0.0)  # phi is NS
+    mu8 = np.clip((x_front_right - 0.7) / 0.20000000000000007, 0.0, 1.0)  # front_right is CLEAR
+    mu9 = np.clip((x_right - 0.7) / 0.20000000000000007, 0.0, 1.0)  # right is CLEAR
+    mu10 = np.clip((x_rear_left - 0.3) / 0.2, 0.0, 1.0)  # rear_left is OK
+    w3 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu7), mu8), mu9), mu10)  # -> steer is NS
+    mu11 = np.clip(((-22.5) - x_phi) / 22.5, 0.0, 1.0)  # phi is NB
+    w4 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu11), mu8), mu9), mu10)  # -> steer is NB
+    mu12 = np.clip((0.9 - x_front_left) / 0.20000000000000007, 0.0, 1.0)  # front_left is BLOCKED
+    w5 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu6)), mu12)  # -> steer is Z
+    mu13 = np.clip((0.9 - x_left) / 0.20000000000000007, 0.0, 1.0)  # left is BLOCKED
+    w6 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu6)), mu13)  # -> steer is Z
+    mu14 = np.clip((0.9 - x_front_right) / 0.20000000000000007, 0.0, 1.0)  # front_right is BLOCKED
+    w7 = np.minimum(np.minimum(mu0, np.maximum(mu7, mu11)), mu14)  # -> steer is Z
+    mu15 = np.clip((0.9 - x_right) / 0.20000000000000007, 0.0, 1.0)  # right is BLOCKED
+    w8 = np.minimum(np.minimum(mu0, np.maximum(mu7, mu11)), mu15)  # -> steer is Z
+    mu16 = np.clip((0.5 - x_rear_right) / 0.2, 0.0, 1.0)  # rear_right is CLOSE
+    w9 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu6)), mu16)  # -> steer is Z
+    mu17 = np.clip((0.5 - x_rear_left) / 0.2, 0.0, 1.0)  # rear_left is CLOSE
+    w10 = np.minimum(np.minimum(mu0, np.maximum(mu7, mu11)), mu17)  # -> steer is Z
+    mu18 = np.clip((0.55 - x_front_left) / 0.20000000000000007, 0.0, 1.0)  # front_left is NEAR
+    w11 = np.minimum(np.minimum(np.minimum(mu0, mu18), mu8), mu10)  # -> steer is NS
+    mu19 = np.clip((0.55 - x_front_right) / 0.20000000000000007, 0.0, 1.0)  # front_right is NEAR
+    w12 = np.minimum(np.minimum(np.minimum(mu0, mu19), mu3), mu5)  # -> steer is PS
+    mu20 = np.clip((0.75 - x_front) / 0.19999999999999996, 0.0, 1.0)  # front is NEAR
+    mu21 = np.clip((x_escape - (-0.05)) / 0.1, 0.0, 1.0)  # escape is LEFT
+    w13 = np.minimum(np.minimum(mu20, mu21), mu5)  # -> steer is PB
+    mu22 = np.clip((0.05 - x_escape) / 0.1, 0.0, 1.0)  # escape is RIGHT
+    w14 = np.minimum(np.minimum(mu20, mu22), mu10)  # -> steer is NB
+    w15 = np.maximum(mu20, mu0)  # -> speed is STOP
     # output steer: weighted_average (direct)
-    den6 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9 + w10 + w11 + w12
-    y_steer = np.where(den6 != 0.0, (w0 * 0.0 + w1 * 22.5 + w2 * 45.0 + w3 * (-22.5) + w4 * (-45.0) + w5 * 0.0 + w6 * 0.0 + w7 * 0.0 + w8 * 0.0 + w9 * (-22.5) + w10 * 22.5 + w11 * 45.0 + w12 * (-45.0)) / np.where(den6 != 0.0, den6, 1.0), 0.0)
+    den6 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9 + w10 + w11 + w12 + w13 + w14
+    y_steer = np.where(den6 != 0.0, (w0 * 0.0 + w1 * 22.5 + w2 * 45.0 + w3 * (-22.5) + w4 * (-45.0) + w5 * 0.0 + w6 * 0.0 + w7 * 0.0 + w8 * 0.0 + w9 * 0.0 + w10 * 0.0 + w11 * (-22.5) + w12 * 22.5 + w13 * 45.0 + w14 * (-45.0)) / np.where(den6 != 0.0, den6, 1.0), 0.0)
     # output speed: weighted_average (direct)
-    y_speed = np.where(w13 != 0.0, (w13 * 0.0) / np.where(w13 != 0.0, w13, 1.0), 0.0)
+    y_speed = np.where(w15 != 0.0, (w15 * 0.0) / np.where(w15 != 0.0, w15, 1.0), 0.0)
     # results
     return (y_steer, y_speed)
 
