@@ -81,7 +81,6 @@ def _draw_modes(ax: Axes, result: RunResult) -> None:
         ax.plot(sw["x"], sw["y"], marker="D", markersize=5, markerfacecolor="white",
                 markeredgecolor="k", linestyle="none",
                 label="switch" if k == 0 else None)
-    ax.legend(loc="lower right", fontsize=7, framealpha=0.85)
 
 
 def _outline(spec: ObstacleSpec, at: tuple[float, float] | None = None,
@@ -174,13 +173,14 @@ def draw_arena(ax: Axes, result: RunResult) -> None:
             ax.plot(xs[end], ys[end], "k.", markersize=6)
             ax.text(xs[end] - 140, ys[end] + 60, "D", fontsize=10, weight="bold")
     side = result.body_mm
-    _robot(ax, xs[0], ys[0], traj[0]["heading_deg"], side, edgecolor="tab:green")
-    _robot(ax, xs[-1], ys[-1], traj[-1]["heading_deg"], side, edgecolor="tab:red")
-    if not is_switching(result):
-        ax.legend(loc="lower right", fontsize=7, framealpha=0.85)
+    _robot(ax, xs[0], ys[0], traj[0]["heading_deg"], side, edgecolor="tab:green",
+           label="robot at start")
+    _robot(ax, xs[-1], ys[-1], traj[-1]["heading_deg"], side, edgecolor="tab:red",
+           label="robot at end")
     gx, gy = sc.goal
     ax.add_patch(Circle((gx, gy), sc.goal_radius_mm, fill=False, edgecolor="tab:red"))
-    ax.plot(gx, gy, "r*", markersize=12)
+    ax.plot(gx, gy, "r*", markersize=12, linestyle="none", label="goal (radius circle)")
+    ax.legend(loc="best", fontsize=7, framealpha=0.85)
     # Labels beside their point, on the side with room (inside the arena).
     above = gy + 130 + 120 < h
     ax.text(gx, gy + 130 if above else gy - 130, "GOAL", fontsize=9, weight="bold",
