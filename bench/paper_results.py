@@ -76,7 +76,9 @@ def period_sweep(seeds: Sequence[int], backend: str, workers: int) -> str:
              f"Seeds {seeds[0]}–{seeds[-1]}, backend `{backend}`; rules/typical_faithful.rules "
              "with `watch_s` = 0.5 s and the turn and go slots overridden (`--set`); "
              "95% bootstrap intervals over the seeds. F–B's compare time: "
-             f"{_fmt(_ci(fb, idx))} s. The paper: typical 133.7 s, F–B 64.2 s, ratio 0.48."),
+             f"{_fmt(_ci(fb, idx))} s. The paper: typical 133.7 s, F–B 64.2 s, ratio 0.48. "
+             "A run that does not arrive counts its time limit (200 s), so rows with "
+             "failures understate the typical navigator's time."),
              "", ("| turn_s | go_s | period s | success | typical time s | F–B / typical |"
              " contains 0.48 |"), "|---|---|---|---|---|---|---|"]
     for turn_s in TURN_S:
@@ -97,8 +99,8 @@ def period_sweep(seeds: Sequence[int], backend: str, workers: int) -> str:
 # ----------------------------------------------------------------------------- envelope
 
 
-OFFSETS = (0, 40, 80, 120)       # mm, the box's centre to the left of the robot's axis
-ANGLES = (0, 15, 30)             # deg, the box turned counter-clockwise
+OFFSETS = (0, 60, 120)          # mm, the box's centre to the left of the robot's axis
+ANGLES = (0, 20)                # deg, the box turned counter-clockwise
 K_ENVELOPE = 3
 
 
