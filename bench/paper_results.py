@@ -93,6 +93,21 @@ def period_sweep(seeds: Sequence[int], backend: str, workers: int) -> str:
                          f"{ok}/{len(seeds)} | {_fmt(_ci(t, idx))} | "
                          f"{_fmt(q, 'estimate')} | {inside} |")
             log(lines[-1])
+    lines += ["", "## The compare start heading", "",
+              ("compare.toml's start heading was 0° from a06f663 (no reason given) and is "
+              "45° again (facing the goal, as in static.toml). Both, same seeds:"), "",
+              "| start heading | baseline | F–B time s | typical time s | F–B / typical |",
+              "|---|---|---|---|---|"]
+    for heading in (0.0, 45.0):
+        sch = dataclasses.replace(sc, start_heading_deg=heading)
+        f = [r.metrics["time_s"] for r in _runs(FB, [sch] * len(seeds), seeds, backend,
+                                                workers)]
+        for base in (TYPICAL, FAITHFUL):
+            t = [r.metrics["time_s"] for r in _runs(base, [sch] * len(seeds), seeds,
+                                                    backend, workers)]
+            lines.append(f"| {heading:g}° | {base} | {_fmt(_ci(f, idx))} | "
+                         f"{_fmt(_ci(t, idx))} | {_fmt(_ratio(f, t, idx), 'estimate')} |")
+            log(lines[-1])
     return "\n".join(lines) + "\n"
 
 
