@@ -61,7 +61,7 @@ def _fmt(q: dict[str, float], key: str = "mean") -> str:
 
 
 GO_S = (1, 2, 3, 4, 6)
-TURN_S = (1.5, 2, 3)
+TURN_S = (2, 3)
 
 
 def period_sweep(seeds: Sequence[int], backend: str, workers: int) -> str:
@@ -182,7 +182,11 @@ FIGURE_RUNS = (
 )
 
 
-def figures(out: Path, seeds: Sequence[int], backend: str, workers: int) -> str:
+FIG21_SEEDS = 5
+
+
+def figures(out: Path, seeds: Sequence[int], backend: str, workers: int,
+            fig21: bool = True) -> str:
     """Every figure: one seed-0 run per paper figure, the compare start heading before
     (0°) and after (45°), Fig 21 over seeds.  Returns the index (Markdown)."""
     out.mkdir(parents=True, exist_ok=True)
@@ -205,7 +209,13 @@ def figures(out: Path, seeds: Sequence[int], backend: str, workers: int) -> str:
             plot_run(res, out / f"{stem}.png")
             index.append(f"| Figs. 17–18, start {heading}° ({'before' if heading == '0' else 'after'}"
                          f" the change) | [{stem}.png]({stem}.png) | {rules} on compare |")
+    index.append("| Fig. 21 | [fig21_insertions.png](fig21_insertions.png) | time and battery"
+                 f" drop against k, all three navigators, mean and 95% interval over seeds "
+                 f"0–{FIG21_SEEDS - 1} |")
+    if not fig21:
+        return "\n".join(index) + "\n"
     rows = []
+    seeds = seeds[:FIG21_SEEDS]
     idx = stats.resample_indices(len(seeds))
     for rules in (FB, TYPICAL, FAITHFUL):
         for k in range(7):
@@ -222,8 +232,6 @@ def figures(out: Path, seeds: Sequence[int], backend: str, workers: int) -> str:
                                   f" (backend {backend})"})
             log(f"fig21 {rules} k={k}: {t['mean']:.1f} s")
     plot_compare(rows, out / "fig21_insertions.png")
-    index.append("| Fig. 21 | [fig21_insertions.png](fig21_insertions.png) | time and battery"
-                 " drop against k, all three navigators, over seeds |")
     return "\n".join(index) + "\n"
 
 

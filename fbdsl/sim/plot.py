@@ -31,6 +31,8 @@ GROUPS = (("front", ("I",)), ("side", ("II", "III")), ("rear", ("IV",)))
 #: Mode colours, in order of first appearance (blue stays the plain path's colour).
 MODE_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink",
                "tab:olive", "tab:cyan", "tab:gray")
+#: More switches than this are not marked one by one on the path.
+MAX_SWITCH_MARKERS = 20
 #: Trajectory "mode" of the samples before the first command (sensing latency).
 WARMUP = "wait"
 
@@ -77,7 +79,10 @@ def _draw_modes(ax: Axes, result: RunResult) -> None:
         ax.plot(xs, ys, color=colors[mode], linewidth=1.6,
                 label=None if mode in labelled else f"mode {mode}")
         labelled.add(mode)
-    for k, sw in enumerate(result.switches):
+    # A marker per switch, unless a cycling controller switches every few seconds (then
+    # the count is in the title and the modes' colours show the cycle).
+    for k, sw in enumerate(result.switches if len(result.switches) <= MAX_SWITCH_MARKERS
+                           else ()):
         ax.plot(sw["x"], sw["y"], marker="D", markersize=5, markerfacecolor="white",
                 markeredgecolor="k", linestyle="none",
                 label="switch" if k == 0 else None)
@@ -180,15 +185,17 @@ def draw_arena(ax: Axes, result: RunResult) -> None:
     gx, gy = sc.goal
     ax.add_patch(Circle((gx, gy), sc.goal_radius_mm, fill=False, edgecolor="tab:red"))
     ax.plot(gx, gy, "r*", markersize=12, linestyle="none", label="goal (radius circle)")
-    ax.legend(loc="best", fontsize=7, framealpha=0.85)
+    # Outside the arena, so it hides nothing.
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, framealpha=0.85)
     # Labels beside their point, on the side with room (inside the arena).
     above = gy + 130 + 120 < h
+    box = {"facecolor": "white", "alpha": 0.8, "edgecolor": "none", "pad": 1.0}
     ax.text(gx, gy + 130 if above else gy - 130, "GOAL", fontsize=9, weight="bold",
-            ha="center", va="bottom" if above else "top")
+            ha="center", va="bottom" if above else "top", bbox=box)
     sx, sy = sc.start
     below = sy - 230 > 0
     ax.text(sx, sy - 190 if below else sy + 190, "START", fontsize=9, weight="bold",
-            ha="center", va="top" if below else "bottom")
+            ha="center", va="top" if below else "bottom", bbox=box)
     m = result.metrics
     status = "reached" if m["success"] else ("reached, collided" if m["reached"]
                                              else "not reached")
@@ -224,7 +231,7 @@ def plot_run(result: RunResult, path: str | Path) -> None:
                     color=color, linewidth=0.9)
         ax.set_ylim(-0.05, 1.05)
         ax.set_ylabel(f"{side.capitalize()}\nreadings d", fontsize=8)
-        ax.legend(loc="lower left", fontsize=7, ncol=3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     axes[2].plot(t, [s["goal_mm"] for s in traj], color="k", linewidth=0.9)
     axes[2].set_ylabel("distance to\ngoal (mm)", fontsize=8)
     axes[3].plot(t, [s["phi_deg"] for s in traj], color="k", linewidth=0.9)
@@ -235,7 +242,7 @@ def plot_run(result: RunResult, path: str | Path) -> None:
     axes[4].axhline(0, color="0.6", linewidth=0.5)
     axes[4].set_ylabel("v (mm/s)", fontsize=8)
     axes[4].set_xlabel("time (s)")
-    axes[4].legend(loc="lower left", fontsize=7, ncol=2)
+    axes[4].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     if is_switching(result):
         colors = mode_colors(result)
         for mode, first, last in mode_runs(result):
