@@ -186,7 +186,7 @@ FIG21_SEEDS = 5
 
 
 def figures(out: Path, seeds: Sequence[int], backend: str, workers: int,
-            fig21: bool = True) -> str:
+            fig21: bool = True, runs: bool = True) -> str:
     """Every figure: one seed-0 run per paper figure, the compare start heading before
     (0°) and after (45°), Fig 21 over seeds.  Returns the index (Markdown)."""
     out.mkdir(parents=True, exist_ok=True)
@@ -194,8 +194,9 @@ def figures(out: Path, seeds: Sequence[int], backend: str, workers: int,
              f"(do not edit); backend `{backend}`, seed 0 unless stated."), "",
              "| paper | file | run |", "|---|---|---|"]
     for stem, fig, rules, scenario, params in FIGURE_RUNS:
-        [res] = _runs(rules, [load_scenario(scenario, params or None)], [0], backend, 1)
-        plot_run(res, out / f"{stem}.png")
+        if runs:
+            [res] = _runs(rules, [load_scenario(scenario, params or None)], [0], backend, 1)
+            plot_run(res, out / f"{stem}.png")
         what = ", ".join(f"{k} = {v:g}" for k, v in params.items())
         index.append(f"| Fig. {fig} | [{stem}.png]({stem}.png) | {rules} on {scenario}"
                      f"{' (' + what + ')' if what else ''} |")
@@ -204,9 +205,10 @@ def figures(out: Path, seeds: Sequence[int], backend: str, workers: int,
     before = dataclasses.replace(compare, start_heading_deg=0.0)
     for heading, sc in (("0", before), ("45", compare)):
         for rules in (FB, TYPICAL):
-            [res] = _runs(rules, [sc], [0], backend, 1)
             stem = f"compare_heading{heading}_{rules}"
-            plot_run(res, out / f"{stem}.png")
+            if runs:
+                [res] = _runs(rules, [sc], [0], backend, 1)
+                plot_run(res, out / f"{stem}.png")
             index.append(f"| Figs. 17–18, start {heading}° ({'before' if heading == '0' else 'after'}"
                          f" the change) | [{stem}.png]({stem}.png) | {rules} on compare |")
     index.append("| Fig. 21 | [fig21_insertions.png](fig21_insertions.png) | time and battery"

@@ -263,6 +263,7 @@ def plot_compare(rows: Sequence[dict[str, Any]], path: str | Path,
     rows over seeds may add ``time_s_lo``/``_hi`` and ``battery_drop_mv_lo``/``_hi`` (a 95%
     interval, drawn as error bars) and ``title``."""
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6, 6.5), sharex=True)
+    failed = False
     for name in sorted({r["controller"] for r in rows}):
         mine = sorted((r for r in rows if r["controller"] == name), key=lambda r: r["k"])
         ks = [r["k"] for r in mine]
@@ -276,7 +277,9 @@ def plot_compare(rows: Sequence[dict[str, Any]], path: str | Path,
                 ax.plot(ks, ys, marker=marker, label=name)
         for r in mine:
             if not r["success"]:
-                top.plot(r["k"], r["time_s"], "rx", markersize=10)
+                top.plot(r["k"], r["time_s"], "rx", markersize=10, label=None if failed
+                         else "not every run arrived without collision")
+                failed = True
     top.set_ylabel("Navigation Time (s)")
     bottom.set_ylabel("Battery Drop (mV)")
     bottom.set_xlabel(x_label)
