@@ -68,9 +68,10 @@ def test_compare_fb_takes_about_half_the_time_of_the_faithful_typical_navigator(
 
 @pytest.mark.xfail(strict=True, reason=(
     "not reproduced (20 seeds, docs/results.md): with the idle draw excluded, F–B's "
-    "motion energy at k = 6 is not below the baselines' by the paper's 100/260 — idle "
-    "power dominates, and F–B's continuous arcs cost drive power the stop-and-turn "
-    "navigators do not spend while they stand"))
+    "motion energy at k = 6 is 0.61 [0.56, 0.66] of the tuned baseline's and 0.66 "
+    "[0.64, 0.68] of the faithful one's — lower, but not the paper's 100/260 = 0.385: "
+    "F–B's continuous arcs load both drives the whole run, the stop-and-turn navigators "
+    "stand still part of it"))
 def test_insertions_fb_motion_energy_far_below_typical_at_k6():
     """Fig 21 (bottom): F–B's power consumption is well below the typical navigator's
     (paper 100 vs 260 mV at k = 6): the motion-energy ratio's interval is below 0.48
@@ -80,10 +81,11 @@ def test_insertions_fb_motion_energy_far_below_typical_at_k6():
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "not reproduced (20 seeds, docs/results.md): k = 0 -> 6 F–B's time grows by about "
-    "as much as the tuned typical navigator's (with a box 150 mm ahead F–B's front "
-    "sensors are NEAR on both sides, both motors drop to about zero and it creeps until "
-    "the box is taken away); the paper's Fig 21 shows ~0 against ~60 s"))
+    "not reproduced (20 seeds, docs/results.md): k = 0 -> 6 F–B's time growth is 0.86 "
+    "[0.76, 0.99] of the tuned typical navigator's and 1.99 [1.08, 9.5] of the faithful "
+    "one's (with a box 150 mm ahead F–B's front sensors are NEAR on both sides, both "
+    "motors drop to about zero and it creeps until the box is taken away); the paper's "
+    "Fig 21 shows ~0 against ~60 s"))
 def test_insertions_typical_time_grows_twice_as_much_as_fb():
     """Fig 21 (top): F–B's time growth k = 0 -> 6 is at most half the typical
     navigator's (interval of the growth ratio below 0.5), for both baselines."""
@@ -92,9 +94,9 @@ def test_insertions_typical_time_grows_twice_as_much_as_fb():
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "not reproduced: F–B's average path speed falls with the number of insertions (it "
-    "creeps while a box blocks both front sides), so its time does not 'mainly depend "
-    "on the travelled distance'"))
+    "not reproduced (20 seeds): F–B's average path speed falls from 61 mm/s at k = 0 to "
+    "41 mm/s at k = 6 (it creeps while a box blocks both front sides), so its time does "
+    "not 'mainly depend on the travelled distance'"))
 def test_insertions_fb_time_depends_on_distance_not_insertions():
     """Paper §4.2: F–B's navigation time 'mainly depends on the travelled distance
     instead of the number of obstacles': its average path speed at k = 6 is at least 90%

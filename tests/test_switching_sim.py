@@ -93,8 +93,9 @@ def test_corridor_switching_halves_the_wiggle_per_metre(other):
 
 @pytest.mark.xfail(strict=True, reason=(
     "Fig 23 not reproduced (20 seeds, docs/results.md): F–B's larger wiggle per metre "
-    "comes from crawling through the corridor (about twice the time inside); its lateral "
-    "swing about the centreline is not larger than the switching controllers'"))
+    "comes largely from crawling through the corridor (39 s inside against 17 s and "
+    "29 s); its lateral swing RMS about the centreline is 0.74 [0.73, 0.74] and 0.41 "
+    "[0.40, 0.42] of the switching controllers'"))
 @pytest.mark.parametrize("other", [WALL, IMPROVED])
 def test_corridor_fb_swings_side_to_side_more(other):
     """Fig 23: F–B 'oscillates from side to side' where the switching controllers do
