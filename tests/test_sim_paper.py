@@ -66,6 +66,15 @@ def test_compare_fb_takes_about_half_the_time_of_the_faithful_typical_navigator(
     assert claim("compare-time-typical_faithful")["verdict"] == stats.HOLDS
 
 
+def test_insertions_fb_motion_energy_below_typical_at_k6():
+    """Fig 21 (bottom), direction: with six insertions F–B's drives use less energy than
+    either typical navigator's (idle draw excluded; the motion-energy ratio's interval
+    lies below 1) — not a time comparison in disguise, as the idle-dominated battery drop
+    would be."""
+    for base in ("typical_fuzzy", "typical_faithful"):
+        assert claim(f"insertions-motion-k6-{base}")["hi"] < 1.0, base
+
+
 @pytest.mark.xfail(strict=True, reason=(
     "not reproduced (20 seeds, docs/results.md): with the idle draw excluded, F–B's "
     "motion energy at k = 6 is 0.61 [0.56, 0.66] of the tuned baseline's and 0.66 "
