@@ -41,6 +41,7 @@ class FileLowering(Protocol):
     diags: Diagnostics
     resolver: Resolver
     constants: dict[str, float]
+    const_sites: list[ir.ConstSite]
 
     def lower_inputs(self, stmts: Sequence[S.Statement], sensors: Sequence[ir.Sensor],
                      block: S.SensorsDecl | None) -> list[ir.Input]:
@@ -115,7 +116,8 @@ def lower_machine(lowering: FileLowering, name: str, stmts: Sequence[S.Statement
                 inputs.append(inp)
         sensors += [s for s in m.controller.sensors if s.name not in {x.name for x in sensors}]
     return ir.Controller(name, tuple(inputs), (), (), (), _MACHINE_OPERATORS, tuple(sensors),
-                         tuple(lowering.constants.items()), span, machine)
+                         tuple(lowering.constants.items()), span, machine,
+                         const_sites=tuple(lowering.const_sites))
 
 
 def _mode(lowering: FileLowering, st: S.ModeDecl, index: int, own: dict[str, ir.Input],

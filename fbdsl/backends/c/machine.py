@@ -4,8 +4,8 @@ machine of :mod:`fbdsl.semantics.machine` (the reference) on a ``<name>_state`` 
 Layout of the generated ``.c`` (templates ``machine.h.j2`` / ``machine.c.j2``):
 
 * every mode with a controller gets ``static void fb_run_<id>_<mode>(in, out)``: its
-  sub-controller's straight-line step (the stateless generator of
-  :mod:`fbdsl.backends.c.controller`, tables kept apart per mode) into a
+  sub-controller's straight-line step (:class:`fbdsl.backends.c.writer.StepWriter`, the
+  stateless controllers' step writer, tables kept apart per mode) into a
   ``fb_results_<id>_<mode>`` struct;
 * every (current mode, read mode) pair whose transition conditions read a mode's sanitized
   inputs or ``degree(...)`` gets ``static void fb_reads_<id>_<k>_<mode>(in, r)``: only
@@ -51,7 +51,7 @@ from fbdsl.backends.c.writer import (
     unsupported,
 )
 from fbdsl.ir import TURN_GO_STATE
-from fbdsl.ir_text import antecedent_text, expr_text
+from fbdsl.ir_text import antecedent_text
 from fbdsl.semantics import reference
 from fbdsl.semantics.machine import COMPARE, TURN, WATCH
 
@@ -123,6 +123,7 @@ class Reads:
 
     @property
     def array(self) -> str:
+        """The local array the reads function fills."""
         return f"c{self.mode.id}"
 
 
@@ -223,9 +224,11 @@ class MachineWriter:
         self.run: dict[int, tuple[str, str, dict[str, str]]] = {}  # id -> fn, type, members
 
     def mode(self, name: str) -> ir.Mode:
+        """The mode named ``name``."""
         return next(md for md in self.m.modes if md.name == name)
 
     def lit(self, value: float) -> str:
+        """``value`` as an exact literal of the real type."""
         return c_literal(value, self.real)
 
     def s(self, name: str) -> str:
@@ -300,6 +303,7 @@ class MachineWriter:
 
     # -- conditions
     def cexpr(self, e: Node, src: ir.Mode) -> str:
+        """A condition expression out of mode ``src`` as C (constants folded)."""
         step = self.step
         if not ir.reads_values(e):
             return self.lit(reference.eval_expr(e, {}))  # type: ignore[arg-type]
@@ -316,6 +320,7 @@ class MachineWriter:
         return step.expr(e, leaf)
 
     def condition(self, c: ir.Condition, src: ir.Mode) -> str:
+        """A transition condition out of mode ``src`` as a C int expression."""
         if isinstance(c, ir.Compare):
             op = lookup(COMPARE_C, c.op, "comparison")
             if not (ir.reads_values(c.left) or ir.reads_values(c.right)):
@@ -343,18 +348,14 @@ class MachineWriter:
         for k, inp in enumerate(m.inputs):
             if inp.name not in used:
                 continue
-            local = f"p{k}"
             if inp.expr is None:
-                raw, doc = f"in->{self.members_in[inp.name]}", inp.name
+                raw = f"in->{self.members_in[inp.name]}"
             else:
                 bad = set(ir.expr_vars(inp.expr)) - own
                 if bad:
                     raise unsupported(f"derived input {inp.name!r} reading {sorted(bad)}")
-                raw, doc = step.expr(inp.expr), f"{inp.name} = {expr_text(inp.expr)}"
-            step.emit(f"const {self.real} {local} = fb_sanitize({raw}, "
-                      f"{self.lit(inp.nan_value)}, {self.lit(inp.lo)}, {self.lit(inp.hi)});"
-                      f"  /* {comment_text(doc)} */")
-            step.var[inp.name] = local
+                raw = step.expr(inp.expr)
+            step.sanitized(f"p{k}", inp, raw)
 
     def step_body(self) -> list[str]:
         """Emit the body of ``<name>_step``; its lines."""
@@ -375,6 +376,7 @@ class MachineWriter:
         return step.lines
 
     def transitions(self, sources: list[ir.Mode], dt: str) -> None:
+        """Emit the transitions out of the current mode and the switch."""
         step, m, z = self.step, self.m, self.lit(0.0)
         step.emit()
         step.emit("/* Transitions out of the current mode: every hold updated in declaration "
@@ -424,6 +426,7 @@ class MachineWriter:
             step.emit("}")
 
     def drive(self) -> None:
+        """Emit how the (new) mode produces the wheel speeds."""
         step = self.step
         step.emit()
         step.emit("/* The (new) mode drives; a halting mode stops both motors. */")

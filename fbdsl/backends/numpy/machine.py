@@ -31,6 +31,7 @@ from fbdsl.backends.numpy.writer import (
     BLOCK_ROWS,
     BlockWriter,
     Writer,
+    check_identifier,
     constant_lines,
     environment,
     exec_source,
@@ -92,15 +93,18 @@ class ModeBlock:
     lines: list[str] = field(default_factory=list)
     reads_lines: list[str] = field(default_factory=list)
     constants: list[str] = field(default_factory=list)
+    helpers: set[str] = field(default_factory=set)
     results: dict[str, int] = field(default_factory=dict)
     reads: dict[object, int] = field(default_factory=dict)
 
     @property
     def full(self) -> str:
+        """The step() local holding the whole block's values."""
         return f"b{self.id}"
 
     @property
     def cond(self) -> str:
+        """The step() local holding what the conditions read."""
         return f"c{self.id}"
 
 
@@ -161,6 +165,9 @@ class MachineModuleWriter:
         for mode in m.modes:
             if mode.kind not in MODE_KINDS:
                 raise unsupported(mode.kind)
+            check_identifier(mode.name, "mode")
+        for name in [i.name for i in (*m.inputs, *ctl.crisp_inputs)] + [v.name for v in m.state]:
+            check_identifier(name, "input or state")
         self.ctl, self.m = ctl, m
         self.code = Writer()
         self.own = {i.name: f"p_{i.name}" for i in m.inputs}
@@ -198,6 +205,7 @@ class MachineModuleWriter:
             *writer.code.lines,
         ]
         blk.constants = writer.constants
+        blk.helpers = set(writer.helpers)
         blk.results = {name: k for k, name in enumerate(sub.result_names)}
         blk.reads = {key: k for k, key in enumerate(wanted)}
         if wanted:   # the cheap twin: only sanitized inputs and degrees, same operations
@@ -206,6 +214,7 @@ class MachineModuleWriter:
                 twin.inputs()
                 values = _emit_reads(twin, wanted)
                 twin.code.emit(f"return ({', '.join(values)}{',' if len(values) == 1 else ''})")
+            blk.helpers |= twin.helpers
             blk.reads_lines = [
                 f"def _reads_{mode.name}({', '.join(params)}):",
                 (f'    """Mode \'{mode.name}\': only what the conditions read (as '
@@ -242,6 +251,7 @@ class MachineModuleWriter:
 
     # -- conditions
     def cexpr(self, e: Node) -> str:
+        """A condition expression as NumPy (constants folded)."""
         return expr(self.code, e, {}, self._leaf)
 
     def _leaf(self, e: object) -> str:
@@ -258,6 +268,7 @@ class MachineModuleWriter:
         return f"{blk.cond}[{blk.reads[key]}]"
 
     def condition(self, c: ir.Condition) -> str:
+        """A transition condition as a boolean array expression."""
         if isinstance(c, ir.Compare):
             if c.op not in COMPARE_OPS:
                 raise unsupported(c)
@@ -306,6 +317,7 @@ class MachineModuleWriter:
         return code.lines
 
     def transitions(self, sources: list[ir.Mode]) -> None:
+        """Emit every row's transitions out of its mode and the switch."""
         code, m = self.code, self.m
         code.emit("# transitions: holds in declaration order, the first firing wins")
         code.emit("fired = np.zeros(n, dtype=bool)")
@@ -346,6 +358,7 @@ class MachineModuleWriter:
             code.emit("fired |= fire")
 
     def drive(self) -> None:
+        """Emit how each row's (new) mode produces the wheel speeds."""
         code = self.code
         code.emit("# the (new) mode drives; a halting mode stops both motors")
         code.emit("v_left = np.zeros(n)")
@@ -355,6 +368,7 @@ class MachineModuleWriter:
         code.emit("return {'v_left': v_left, 'v_right': v_right, 'mode': s_mode.copy()}")
 
     def result(self, md: ir.Mode, name: str) -> str:
+        """Where a mode's block holds result ``name``."""
         blk = self.blocks[md.name]
         return f"{blk.full}[{blk.results[name]}]"
 
@@ -476,8 +490,7 @@ def module(ctl: ir.Controller) -> MachineModule:
                  f"{',' if len(m.state) == 1 else ''})"),
         modes=repr(tuple(md.name for md in m.modes)),
         constants=constant_lines(constants),
-        helpers=module_helpers([line for b in blocks
-                                for line in b.lines + b.reads_lines + b.constants]),
+        helpers=module_helpers(set().union(*(b.helpers for b in blocks))),
         functions=functions,
         state_names=[v.name for v in m.state],
         input_names=[i.name for i in ctl.crisp_inputs],
@@ -504,11 +517,11 @@ class NumpyMachine:
         self._step = self.namespace["step"]
 
     def new_state(self, n: int = 1) -> dict[str, np.ndarray]:
-        return self._new_state(n)  # type: ignore[operator, no-any-return]
+        return self._new_state(n)  # type: ignore[operator]
 
     def step(self, state: dict[str, np.ndarray],
              inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
-        return self._step(state, inputs)  # type: ignore[operator, no-any-return]
+        return self._step(state, inputs)  # type: ignore[operator]
 
     def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
         raise TypeError(f"controller '{self.controller.name}' has modes (state): use "
