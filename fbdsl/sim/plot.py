@@ -283,8 +283,9 @@ def plot_compare(rows: Sequence[dict[str, Any]], path: str | Path,
     top.set_ylabel("Navigation Time (s)")
     bottom.set_ylabel("Battery Drop (mV)")
     bottom.set_xlabel(x_label)
-    top.legend(fontsize=8)
-    bottom.legend(fontsize=8)
+    # Outside the panels, so they hide no line.
+    top.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    bottom.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     top.grid(alpha=0.3)
     bottom.grid(alpha=0.3)
     titles = {r["title"] for r in rows if "title" in r}
