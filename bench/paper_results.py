@@ -1,10 +1,10 @@
 """The paper's results: claims over seeds, the studies behind them, and every figure.
 
-    python bench/paper_results.py [--seeds 20] [--workers 2]   # = fbdsl reproduce:
+    .venv/bin/python bench/paper_results.py [--seeds 20] [--workers 2]   # = fbdsl reproduce:
         docs/results.json, docs/results.md and the README's results block
-    python bench/paper_results.py --period-sweep    # docs/period_sweep.md
-    python bench/paper_results.py --envelope        # docs/insertions_envelope.md
-    python bench/paper_results.py --figures         # docs/figures/*.png
+    .venv/bin/python bench/paper_results.py --period-sweep    # docs/period_sweep.md
+    .venv/bin/python bench/paper_results.py --envelope        # docs/insertions_envelope.md
+    .venv/bin/python bench/paper_results.py --figures         # docs/figures/*.png
 
 Every number comes from seeded runs on the batched simulator (backend C unless
 ``--backend numpy``; the test suite checks the two give identical metrics); intervals are

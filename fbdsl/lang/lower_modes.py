@@ -17,7 +17,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Protocol
 
 from fbdsl import ir
-from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
+from fbdsl.diagnostics import Diagnostics, Span
 from fbdsl.lang import syntax as S
 from fbdsl.lang.exprs import Resolver
 
@@ -153,7 +153,7 @@ def _mode(lowering: FileLowering, st: S.ModeDecl, index: int, own: dict[str, ir.
     heading = st.turn_go.text
     if heading not in own:
         diags.error(f"turn_go heading '{heading}' must be an input of this file"
-                    f"{did_you_mean(heading, own)}", st.turn_go.span)
+                    f"{diags.suggest(heading, own)}", st.turn_go.span)
         return None
     if not set(_TURN_GO_RESULTS) <= results:
         diags.error(f"mode '{name}': a turn_go mode needs a controller with results steer, speed; "
@@ -233,8 +233,8 @@ def _initial(lowering: FileLowering, stmts: Sequence[S.Statement],
     names = {m.name: m.id for m in modes}
     want = decls[0].name
     if want.text not in names:
-        lowering.diags.error(f"undefined mode '{want.text}'{did_you_mean(want.text, names)}",
-                             want.span)
+        suggestion = lowering.diags.suggest(want.text, names)
+        lowering.diags.error(f"undefined mode '{want.text}'{suggestion}", want.span)
         return None
     return names[want.text]
 
@@ -244,14 +244,14 @@ def _transitions(lowering: FileLowering, st: S.TransitionDecl, modes: dict[str, 
     diags = lowering.diags
     if st.target.text not in modes:
         diags.error(f"transition to undefined mode '{st.target.text}'"
-                    f"{did_you_mean(st.target.text, modes)}", st.target.span)
+                    f"{diags.suggest(st.target.text, modes)}", st.target.span)
         return []
     target = modes[st.target.text]
     if st.source is None:
         sources = [m for m in modes.values() if m is not target and m.kind is not ir.ModeKind.HALT]
     elif st.source.text not in modes:
         diags.error(f"transition from undefined mode '{st.source.text}'"
-                    f"{did_you_mean(st.source.text, modes)}", st.source.span)
+                    f"{diags.suggest(st.source.text, modes)}", st.source.span)
         return []
     else:
         sources = [modes[st.source.text]]
@@ -279,7 +279,7 @@ def _condition(lowering: FileLowering, c: S.WhenCond, mode: ir.Mode, own: dict[s
         parts = [_condition(lowering, p, mode, own, modes) for p in c.operands]
         if any(p is None for p in parts):
             return None
-        return ir.BoolOp(c.op, tuple(parts), c.span)  # type: ignore[arg-type]
+        return ir.BoolOp(c.op, tuple(p for p in parts if p is not None), c.span)
     left = _cexpr(lowering, c.left, mode, own, modes)
     right = _cexpr(lowering, c.right, mode, own, modes)
     if left is None or right is None:
@@ -321,7 +321,9 @@ def _cexpr(lowering: FileLowering, e: S.Expr, mode: ir.Mode, own: dict[str, ir.I
         tests = _tests(node.cond)
 
         def defines(m: ir.Mode) -> bool:
-            ins = {i.name: i for i in m.controller.inputs}  # type: ignore[union-attr]
+            if m.controller is None:
+                return False
+            ins = {i.name: i for i in m.controller.inputs}
             return all(t.var.text in ins and t.set.text in [s.name for s in
                                                             ins[t.var.text].sets]
                        for t in tests)
@@ -342,13 +344,12 @@ def _scope(e: ir.Expr, scopes: dict[str, str], own: dict[str, ir.Input]) -> ir.C
     if isinstance(e, ir.Var):
         return ir.ScopedVar(None if e.name in own else scopes[e.name], e.name, e.span)
     if isinstance(e, ir.Neg):
-        return ir.Neg(_scope(e.operand, scopes, own), e.span)  # type: ignore[arg-type]
+        return ir.Neg(_scope(e.operand, scopes, own), e.span)
     if isinstance(e, ir.BinOp):
-        return ir.BinOp(e.op, _scope(e.left, scopes, own),  # type: ignore[arg-type]
-                        _scope(e.right, scopes, own), e.span)  # type: ignore[arg-type]
+        return ir.BinOp(e.op, _scope(e.left, scopes, own), _scope(e.right, scopes, own),
+                        e.span)
     if isinstance(e, ir.Call):
-        return ir.Call(e.func, tuple(_scope(a, scopes, own) for a in e.args),  # type: ignore
-                       e.span)
+        return ir.Call(e.func, tuple(_scope(a, scopes, own) for a in e.args), e.span)
     return e  # Num, Degree
 
 
@@ -361,7 +362,7 @@ def _reachability(lowering: FileLowering, modes: list[ir.Mode], transitions: lis
             if t.source == m and t.target not in seen:
                 seen.add(t.target)
                 todo.append(t.target)
-    for m in modes:
-        if m.id not in seen:
-            lowering.diags.error(f"mode '{m.name}' is unreachable from the initial mode "
-                       f"'{modes[initial].name}'", decls[m.name].name.span)
+    for mode in modes:
+        if mode.id not in seen:
+            lowering.diags.error(f"mode '{mode.name}' is unreachable from the initial mode "
+                                 f"'{modes[initial].name}'", decls[mode.name].name.span)
