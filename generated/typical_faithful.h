@@ -158,4 +158,6 @@ void typical_faithful_step_batch(size_t n, typical_faithful_state *states,
 }
 #endif
 
+#define FBDSL_TYPICAL_FAITHFUL_H_PAIR 0x576f3d34adde
+
 #endif /* FBDSL_TYPICAL_FAITHFUL_H */

@@ -105,4 +105,6 @@ void typical_faithful_go_step_batch(size_t n, const typical_faithful_go_real *co
 }
 #endif
 
+#define FBDSL_TYPICAL_FAITHFUL_GO_H_PAIR 0x1daba003b20d
+
 #endif /* FBDSL_TYPICAL_FAITHFUL_GO_H */

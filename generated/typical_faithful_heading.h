@@ -107,4 +107,6 @@ void typical_faithful_heading_step_batch(size_t n, const typical_faithful_headin
 }
 #endif
 
+#define FBDSL_TYPICAL_FAITHFUL_HEADING_H_PAIR 0x18797eead75d
+
 #endif /* FBDSL_TYPICAL_FAITHFUL_HEADING_H */

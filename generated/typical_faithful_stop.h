@@ -75,4 +75,6 @@ void typical_faithful_stop_step_batch(size_t n, const typical_faithful_stop_real
 }
 #endif
 
+#define FBDSL_TYPICAL_FAITHFUL_STOP_H_PAIR 0xc088500f86b6
+
 #endif /* FBDSL_TYPICAL_FAITHFUL_STOP_H */

@@ -250,12 +250,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 (default 20)")
-    p.add_argument("--workers", type=int, default=1, help="worker processes")
-    p.add_argument("--backend", default="c", choices=("c", "numpy"))
-    p.add_argument("--out", default=str(ROOT / "docs"), help="directory of results.*")
+    p.add_argument("--seeds", type=int, default=20,
+                   help="run seeds 0..N-1 (default: %(default)s)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="worker processes (default: %(default)s)")
+    p.add_argument("--backend", default="c", choices=("c", "numpy"),
+                   help="controller backend (default: %(default)s)")
+    p.add_argument("--out", default=str(ROOT / "docs"),
+                   help="directory of results.json and results.md (default: %(default)s)")
     p.add_argument("--readme", default=str(ROOT / "README.md"),
-                   help="README whose results block to refresh ('' = none)")
+                   help="README whose results block to refresh, '' for none "
+                        "(default: %(default)s)")
     p.add_argument("--only", nargs="*", help="groups containing these strings; print the "
                    "claims table only, write nothing")
     p.add_argument("--reanalyse", metavar="JSON", help="recompute the summaries, claims "
