@@ -397,6 +397,27 @@ def test_header_guards_differ_by_case(tmp_path):
     assert proc.returncode == 0, proc.stderr
 
 
+
+def test_fixed_point_header_guards_differ_by_case(tmp_path):
+    """The fixed-point unit takes its guard from the one writer function too."""
+    from fbdsl.backends.c import fixed
+
+    lower = compile_text(SMALL, filename="ab.rules")
+    upper = compile_text(SMALL, filename="AB.rules")
+    files = {**fixed.generate(lower), **fixed.generate(upper)}
+    headers = sorted(n for n in files if n.endswith(".h"))
+    assert len(headers) == 2
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "both.c").write_text("".join(f'#include "{h}"\n' for h in headers)
+                                     + "int both(void) { return 0; }\n")
+    proc = subprocess.run([*_cc(), *WARNINGS, "-c", "both.c"], cwd=tmp_path,
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    guards = [next(ln for ln in files[h].splitlines() if ln.startswith("#ifndef"))
+              for h in headers]
+    assert len(set(guards)) == 2
+
 # ----------------------------------------------------------------------------- numerics
 
 
