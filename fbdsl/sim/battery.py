@@ -40,22 +40,36 @@ class Battery:
         self.track = track_mm / 1000.0
         self.energy_j = 0.0
         self.turn_moment = cfg.turn_coeff * mass_kg * G * (cfg.wheelbase_mm / 1000.0) / 4.0
+        self._omega_ref = cfg.turn_omega_ref_rad_s
+        self._roll = cfg.rolling_coeff * (0.5 * mass_kg) * G
+        self._eta = cfg.drive_efficiency
+        self._k_cu = cfg.copper_w_per_n2
+        self._idle = cfg.idle_power_w
 
     def step(self, wheels_mm_s: tuple[float, float] | list[float],
              accel_mm_s2: tuple[float, float] | list[float], dt: float) -> None:
         """Charge one step of ``dt`` seconds at the given wheel speeds and accelerations."""
-        cfg = self.cfg
+        # Written out for speed (once per physics step); the same operations in the same
+        # order as F_side and P above, so the same doubles: ``sign * turn`` with sign ±1
+        # is exactly ±turn, max(0, F·v) is the builtin as before.
         v_left, v_right = wheels_mm_s[0] / 1000.0, wheels_mm_s[1] / 1000.0
-        omega = (v_right - v_left) / self.track
-        turn = self.turn_moment / self.track * math.tanh(omega / cfg.turn_omega_ref_rad_s)
-        power = cfg.idle_power_w
-        half = 0.5 * self.mass
-        for v, a, sign in ((v_left, accel_mm_s2[0] / 1000.0, -1.0),
-                           (v_right, accel_mm_s2[1] / 1000.0, 1.0)):
-            roll = cfg.rolling_coeff * half * G * math.tanh(v / 0.005)
-            force = half * a + roll + sign * turn
-            power += max(0.0, force * v) / cfg.drive_efficiency + cfg.copper_w_per_n2 * force**2
+        track = self.track
+        omega = (v_right - v_left) / track
+        turn = self.turn_moment / track * math.tanh(omega / self._omega_ref)
+        half, roll_k, eta, k_cu = self.mass * 0.5, self._roll, self._eta, self._k_cu
+        force = half * (accel_mm_s2[0] / 1000.0) + roll_k * math.tanh(v_left / 0.005) - turn
+        p = force * v_left
+        power = self._idle + (max(0.0, p) / eta + k_cu * force**2)
+        force = half * (accel_mm_s2[1] / 1000.0) + roll_k * math.tanh(v_right / 0.005) + turn
+        p = force * v_right
+        power += max(0.0, p) / eta + k_cu * force**2
         self.energy_j += power * dt
+
+    def constants(self) -> tuple[float, ...]:
+        """The model's constants in the order ``physics_core.c`` reads them (mass, track,
+        turn moment, ω_ref, rolling force, efficiency, copper coefficient, idle power)."""
+        return (self.mass, self.track, self.turn_moment, self._omega_ref, self._roll,
+                self._eta, self._k_cu, self._idle)
 
     @property
     def drop_mv(self) -> float:

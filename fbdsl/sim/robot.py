@@ -92,7 +92,12 @@ class Koala:
         self.wheels = [0.0, 0.0]          # current (slewed) wheel speeds, mm/s
         self.accel = [0.0, 0.0]           # wheel accelerations of the last step, mm/s^2
         self.odometry = Odometry(start[0], start[1], self.body.angle)
-        self._step_wheels = (0.0, 0.0)
+        # Wheel speeds the body realized at the start of the last step (the encoders').
+        self.step_wheels = (0.0, 0.0)
+        self._cp_body = self.body._body
+        self._cp_control = self.control._body
+        self._track = geometry.track_mm
+        self._commanded = cfg.odometry == "commanded"
 
     # -- state ------------------------------------------------------------------------
 
@@ -117,28 +122,48 @@ class Koala:
 
     def drive(self, command: tuple[float, float], dt: float) -> None:
         """Slew the wheels toward ``command`` and set the control body's velocity."""
+        # Written out for speed: per physics step this is the harness's hottest Python.
+        # Each wheel's change is max(-limit, min(limit, command - wheel)) with the
+        # builtins' exact semantics (NaN included), the arithmetic in the same order.
         limit = self.cfg.accel_mm_s2 * dt
         wheels, accel = self.wheels, self.accel
-        for i in range(2):
-            dv = max(-limit, min(limit, command[i] - wheels[i]))
-            wheels[i] += dv
-            accel[i] = dv / dt
+        low = -limit
+        dv = command[0] - wheels[0]
+        if not dv < limit:
+            dv = limit
+        if not dv > low:
+            dv = low
+        v_left = wheels[0] + dv
+        wheels[0] = v_left
+        accel[0] = dv / dt
+        dv = command[1] - wheels[1]
+        if not dv < limit:
+            dv = limit
+        if not dv > low:
+            dv = low
+        v_right = wheels[1] + dv
+        wheels[1] = v_right
+        accel[1] = dv / dt
         # pymunk moves bodies with the velocities they have when the step begins: those
         # are the wheel motions the encoders will count during this step.  (Chipmunk is
         # called directly: pymunk's property wrappers cost more than the physics.)
-        body = self.body._body
+        body = self._cp_body
         theta = _cp.cpBodyGetAngle(body)
         vel = _cp.cpBodyGetVelocity(body)
         c, s = math.cos(theta), math.sin(theta)
         v = vel.x * c + vel.y * s
-        track = self.geometry.track_mm
+        track = self._track
         half = 0.5 * track * _cp.cpBodyGetAngularVelocity(body)
-        self._step_wheels = (v - half, v + half)
-        v_left, v_right = wheels
+        self.step_wheels = (v - half, v + half)
         v = 0.5 * (v_left + v_right)
-        control = self.control._body
+        control = self._cp_control
         _cp.cpBodySetVelocity(control, (v * c, v * s))
         _cp.cpBodySetAngularVelocity(control, (v_right - v_left) / track)
+
+    def constants(self) -> tuple[float, float, float]:
+        """The drive's constants in the order ``physics_core.c`` reads them (wheel
+        acceleration limit, track, 1.0 when odometry integrates the commands)."""
+        return (self.cfg.accel_mm_s2, self._track, 1.0 if self._commanded else 0.0)
 
     def measured_wheels(self) -> tuple[float, float]:
         """Wheel speeds the body realized (what encoders on non-slipping wheels read)."""
@@ -150,8 +175,5 @@ class Koala:
 
     def after_step(self, dt: float) -> None:
         """Advance odometry by the step just simulated."""
-        if self.cfg.odometry == "commanded":
-            v_left, v_right = self.wheels
-        else:
-            v_left, v_right = self._step_wheels
-        self.odometry.integrate(v_left, v_right, self.geometry.track_mm, dt)
+        v_left, v_right = self.wheels if self._commanded else self.step_wheels
+        self.odometry.integrate(v_left, v_right, self._track, dt)

@@ -18,6 +18,7 @@ Inputs the harness offers a controller: every sensor by name (d in [0, 1]), ``ph
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections import deque
 from dataclasses import asdict, dataclass, field
@@ -30,6 +31,7 @@ from fbdsl.evaluator import Evaluator
 from fbdsl.ir import Controller
 from fbdsl.lang.lower_modes import is_turn_go_machine
 from fbdsl.semantics.machine import wrap_deg
+from fbdsl.sim import core as physics_core
 from fbdsl.sim.battery import Battery
 from fbdsl.sim.events import Insertions
 from fbdsl.sim.executor import Step, harness_controller, make_executor
@@ -136,6 +138,15 @@ class WorldRun:
         self.t = 0.0
         self.tick = 0
         self.max_ticks = round(sc.time_limit_s / sc.control_period_s)
+        # The substeps in C when the library is available (the same doubles as Python).
+        self.core = physics_core.load()
+        if self.core is not None:
+            k = (*self.robot.constants(), *self.battery.constants())
+            self._core_k = (ctypes.c_double * len(k))(*k)
+            self._core_s = (ctypes.c_double * len(physics_core.STATE))()
+            self._core_args = (self.core.table, physics_core.address(self.world.space._space),
+                               physics_core.address(self.robot.body._body),
+                               physics_core.address(self.robot.control._body))
         # Set by sense() for act():
         self.odo_heading = 0.0
         self._sample: tuple[float, float, float, float, dict[str, float]] | None = None
@@ -193,14 +204,54 @@ class WorldRun:
         for mover in movers:
             mover.trigger(t, robot.xy)
         self.insertions.update(t, world, robot)
-        command, dt, space = self.command, self.dt, world.space
+        command, dt = self.command, self.dt
+        if self.core is not None and world.direct_step():
+            self._advance_core(command, dt)
+            return
+        # Bound methods and the wheel lists hoisted out of the substep loop (the same
+        # calls in the same order: this loop is the batch's innermost Python).
+        drive, physics, odometry, charge = (robot.drive, world.step, robot.after_step,
+                                            battery.step)
+        wheels, accel, shape = robot.wheels, robot.accel, robot.shape
         for _ in range(self.substeps):
             for mover in movers:
-                mover.step(dt, robot.shape)
-            robot.drive(command, dt)
-            space.step(dt)
-            robot.after_step(dt)
-            battery.step(robot.wheels, robot.accel, dt)
+                mover.step(dt, shape)
+            drive(command, dt)
+            physics(dt)
+            odometry(dt)
+            charge(wheels, accel, dt)
+        self.tick += 1
+        self.t = self.tick * self.period
+
+    def _advance_core(self, command: tuple[float, float], dt: float) -> None:
+        """:meth:`advance`'s substeps in ``physics_core.c``: the state is copied in, the
+        substeps run in C (movers, when there are, set their velocities between them),
+        the state is copied back."""
+        robot, battery, world = self.robot, self.battery, self.world
+        s, odo = self._core_s, robot.odometry
+        s[0], s[1] = robot.wheels
+        s[2], s[3] = robot.accel
+        s[4], s[5] = robot.step_wheels
+        s[6], s[7], s[8], s[9] = odo.x, odo.y, odo.theta, battery.energy_j
+        table, space, body, control = self._core_args
+        advance, k = self.core.advance, self._core_k  # type: ignore[union-attr]
+        cl, cr = command
+        movers, shape = world.movers, robot.shape
+        world.space._locked = True
+        try:
+            if movers:
+                for _ in range(self.substeps):
+                    for mover in movers:
+                        mover.step(dt, shape)
+                    advance(table, space, body, control, s, k, cl, cr, dt, 1)
+            else:
+                advance(table, space, body, control, s, k, cl, cr, dt, self.substeps)
+        finally:
+            world.space._locked = False
+        robot.wheels[0], robot.wheels[1] = s[0], s[1]
+        robot.accel[0], robot.accel[1] = s[2], s[3]
+        robot.step_wheels = (s[4], s[5])
+        odo.x, odo.y, odo.theta, battery.energy_j = s[6], s[7], s[8], s[9]
         self.tick += 1
         self.t = self.tick * self.period
 

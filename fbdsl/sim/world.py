@@ -89,11 +89,15 @@ class World:
         self.scenario = scenario
         self.space = pymunk.Space()
         self.space.iterations = 20
+        self._cp_space = self.space._space
         self.reflectivity: dict[pymunk.Shape, float] = {}
         self.obstacle_shapes: list[pymunk.Shape] = []
         self.collisions = 0
         self.movers: list[Mover] = []
         self._default_rho = scenario.sensing.default_reflectivity
+        # World-space vertices of the shapes on the static body (walls, fixed obstacles):
+        # they never move, so the clearance queries compute them once.
+        self._fixed_vertices: dict[pymunk.Shape, tuple[list[tuple[float, float]], float]] = {}
         self._build()
         self.space.on_collision(ROBOT, OBSTACLE, begin=self._on_begin)
 
@@ -104,6 +108,8 @@ class World:
         shape.friction = self.scenario.robot.friction
         self.reflectivity[shape] = self._default_rho if rho is None else rho
         self.obstacle_shapes.append(shape)
+        if shape.body is self.space.static_body and not isinstance(shape, pymunk.Circle):
+            self._fixed_vertices[shape] = _vertices(shape)
 
     def _build(self) -> None:
         sc = self.scenario
@@ -126,6 +132,28 @@ class World:
             self._register(shape, mspec.obstacle.reflectivity)
             self.space.add(body, shape)
             self.movers.append(Mover(mspec, body, shape))
+
+    def direct_step(self) -> bool:
+        """True when ``Space.step`` would do nothing but call Chipmunk's ``cpSpaceStep``
+        (no bodies to validate, no deferred additions or removals, no post-step
+        callbacks, not threaded): then calling ``cpSpaceStep`` directly is the same step."""
+        space = self.space
+        return not (space._bodies_to_check or space._add_later or space._remove_later
+                    or space._post_step_callbacks or space._removed_shapes
+                    or space.threaded)
+
+    def step(self, dt: float) -> None:
+        """One physics step: ``Space.step``, without the wrapper's Python when
+        :meth:`direct_step` allows."""
+        space = self.space
+        if not self.direct_step():
+            space.step(dt)
+            return
+        space._locked = True
+        try:
+            _cp.cpSpaceStep(self._cp_space, dt)
+        finally:
+            space._locked = False
 
     def _on_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         self.collisions += 1
@@ -164,9 +192,11 @@ class World:
         bb = robot_shape.bb
         query = pymunk.BB(bb.left - within, bb.bottom - within, bb.right + within, bb.top + within)
         best = within
+        fixed = self._fixed_vertices
+        robot = None if isinstance(robot_shape, pymunk.Circle) else _vertices(robot_shape)
         for other in self.space.bb_query(query, pymunk.ShapeFilter()):
             if other.collision_type == OBSTACLE:
-                best = min(best, clearance(robot_shape, other))
+                best = min(best, _clearance(robot_shape, other, robot, fixed.get(other)))
         return best
 
 
@@ -197,6 +227,16 @@ def clearance(a: pymunk.Shape, b: pymunk.Shape) -> float:
     circle's centre), so point queries from the vertices of each against the other suffice.
     (Chipmunk's point query is called directly: pymunk's wrapper allocates per call.)
     """
+    return _clearance(a, b, None, None)
+
+
+_Vertices = tuple[list[tuple[float, float]], float] | None
+
+
+def _clearance(a: pymunk.Shape, b: pymunk.Shape, verts_a: _Vertices, verts_b: _Vertices
+               ) -> float:
+    """:func:`clearance`, with the (vertices, radius) of ``a`` or ``b`` when the caller
+    has them already (None: compute)."""
     if isinstance(b, pymunk.Circle) and not isinstance(a, pymunk.Circle):
         a, b = b, a
     if isinstance(a, pymunk.Circle):
@@ -204,8 +244,8 @@ def clearance(a: pymunk.Shape, b: pymunk.Shape) -> float:
         c = _cp.cpBodyLocalToWorld(a.body._body, _cp.cpCircleShapeGetOffset(a._shape))
         return _cp.cpShapePointQuery(b._shape, (c.x, c.y), _INFO) - a.radius
     best = math.inf
-    for this, other in ((a, b), (b, a)):
-        verts, radius = _vertices(this)
+    for this, other, known in ((a, b, verts_a), (b, a, verts_b)):
+        verts, radius = _vertices(this) if known is None else known
         target = other._shape
         for v in verts:
             best = min(best, _cp.cpShapePointQuery(target, v, _INFO) - radius)
