@@ -1,6 +1,7 @@
-"""The physics substeps of a control period in C (``physics_core.c``), with a Python fallback.
+"""The harness's hot loops in C (``physics_core.c``), with a Python fallback.
 
-Per physics step the harness slews the wheels, sets the control body's velocity, steps
+``physics_core.c`` holds the physics substeps of a control period and the IR ring's ray
+casts.  Per physics step the harness slews the wheels, sets the control body's velocity, steps
 Chipmunk, integrates odometry and charges the battery (:mod:`fbdsl.sim.robot`,
 :mod:`fbdsl.sim.battery`).  In Python that costs more than the physics; ``physics_core.c``
 does the same operations in the same order with the same libm calls, built with
@@ -47,6 +48,11 @@ class _Vect(ctypes.Structure):
     _fields_ = [("x", ctypes.c_double), ("y", ctypes.c_double)]
 
 
+class _Filter(ctypes.Structure):
+    _fields_ = [("group", ctypes.c_size_t), ("categories", ctypes.c_uint),
+                ("mask", ctypes.c_uint)]
+
+
 _VP = ctypes.c_void_p
 _D = ctypes.c_double
 _FUNCS = (
@@ -57,6 +63,12 @@ _FUNCS = (
     ("body_set_angular_velocity", "cpBodySetAngularVelocity",
      ctypes.CFUNCTYPE(None, _VP, _D)),
     ("space_step", "cpSpaceStep", ctypes.CFUNCTYPE(None, _VP, _D)),
+    ("body_local_to_world", "cpBodyLocalToWorld", ctypes.CFUNCTYPE(_Vect, _VP, _Vect)),
+    ("space_point_query_nearest", "cpSpacePointQueryNearest",
+     ctypes.CFUNCTYPE(_VP, _VP, _Vect, _D, _Filter, _VP)),
+    ("space_segment_query_first", "cpSpaceSegmentQueryFirst",
+     ctypes.CFUNCTYPE(_VP, _VP, _Vect, _Vect, _D, _Filter, _VP)),
+    ("shape_get_user_data", "cpShapeGetUserData", ctypes.CFUNCTYPE(_VP, _VP)),
 )
 
 
@@ -84,6 +96,12 @@ class Core:
                             ctypes.POINTER(_D), ctypes.POINTER(_D), _D, _D, _D, ctypes.c_int]
         advance.restype = None
         self.advance = advance
+        ranges = self.lib.fbsim_ranges
+        ranges.argtypes = [ctypes.POINTER(_Chipmunk), _VP, _VP, ctypes.POINTER(_D),
+                           ctypes.c_int, _D, ctypes.c_size_t, ctypes.POINTER(_D),
+                           ctypes.POINTER(_VP)]
+        ranges.restype = None
+        self.ranges = ranges
         self.table = ctypes.byref(self.chipmunk)
 
 

@@ -9,10 +9,29 @@
  * pymunk's cffi module exposes; this file includes no Chipmunk header.
  */
 #include <math.h>
+#include <stddef.h>
 
 typedef struct {
     double x, y;
 } fbsim_vect;
+
+typedef struct {
+    size_t group;                 /* cpGroup: uintptr_t */
+    unsigned int categories, mask;
+} fbsim_filter;
+
+typedef struct {
+    const void *shape;
+    fbsim_vect point;
+    double distance;
+    fbsim_vect gradient;
+} fbsim_point_info;
+
+typedef struct {
+    const void *shape;
+    fbsim_vect point, normal;
+    double alpha;
+} fbsim_segment_info;
 
 typedef struct {
     double (*body_get_angle)(const void *body);
@@ -21,6 +40,13 @@ typedef struct {
     void (*body_set_velocity)(void *body, fbsim_vect v);
     void (*body_set_angular_velocity)(void *body, double w);
     void (*space_step)(void *space, double dt);
+    fbsim_vect (*body_local_to_world)(const void *body, fbsim_vect point);
+    const void *(*space_point_query_nearest)(void *space, fbsim_vect point, double max_dist,
+                                             fbsim_filter filter, fbsim_point_info *out);
+    const void *(*space_segment_query_first)(void *space, fbsim_vect start, fbsim_vect end,
+                                             double radius, fbsim_filter filter,
+                                             fbsim_segment_info *out);
+    void *(*shape_get_user_data)(const void *shape);
 } fbsim_chipmunk;
 
 /* State s[]: the robot's wheels, accelerations, encoder wheels, odometry, battery energy. */
@@ -36,6 +62,9 @@ enum {
 };
 
 int fbsim_layout(int which);
+void fbsim_ranges(const fbsim_chipmunk *cp, void *space, const void *body,
+                  const double *mounts, int n, double cast, size_t group, double *range,
+                  void **hit);
 void fbsim_advance(const fbsim_chipmunk *cp, void *space, void *body, void *control,
                    double *s, const double *k, double command_l, double command_r,
                    double dt, int n);
@@ -132,5 +161,48 @@ void fbsim_advance(const fbsim_chipmunk *cp, void *space, void *body, void *cont
         p = force * wr;
         power += positive(p) / k[K_ETA] + k[K_K_CU] * power_fn(force, 2.0);
         s[S_ENERGY] += power * dt;
+    }
+}
+
+/* The IR ring's ray casts (IRRing.ranges): per sensor i with mounting point
+ * (mounts[3i], mounts[3i+1]) and direction mounts[3i+2] (radians, body frame), range[i] =
+ * 0 when the mounting point is inside a shape, INFINITY with hit[i] = NULL when nothing is
+ * hit within ``cast``, else alpha * cast and hit[i] = the hit shape's user data (pymunk's
+ * handle of the Shape).  Queries exclude ``group`` (the robot's). */
+void fbsim_ranges(const fbsim_chipmunk *cp, void *space, const void *body,
+                  const double *mounts, int n, double cast, size_t group, double *range,
+                  void **hit)
+{
+    fbsim_filter filter;
+    fbsim_point_info pinfo;
+    fbsim_segment_info sinfo;
+    double angle = cp->body_get_angle(body);
+    int i;
+    filter.group = group;
+    filter.categories = 0xFFFFFFFFu;
+    filter.mask = 0xFFFFFFFFu;
+    for (i = 0; i < n; i++) {
+        fbsim_vect mount, origin, end;
+        double direction;
+        const void *inside, *first;
+        mount.x = mounts[3 * i];
+        mount.y = mounts[3 * i + 1];
+        origin = cp->body_local_to_world(body, mount);
+        direction = angle + mounts[3 * i + 2];
+        end.x = origin.x + cast * cos(direction);
+        end.y = origin.y + cast * sin(direction);
+        hit[i] = NULL;
+        inside = cp->space_point_query_nearest(space, origin, 0.0, filter, &pinfo);
+        if (inside != NULL && pinfo.distance <= 0.0) {
+            range[i] = 0.0;
+            continue;
+        }
+        first = cp->space_segment_query_first(space, origin, end, 0.0, filter, &sinfo);
+        if (first == NULL) {
+            range[i] = INFINITY;
+            continue;
+        }
+        range[i] = sinfo.alpha * cast;
+        hit[i] = cp->shape_get_user_data(first);
     }
 }

@@ -84,10 +84,6 @@ class RunResult:
         }
 
 
-def _round(v: float) -> float:
-    return round(v, 4)
-
-
 class WorldRun:
     """One world of a run, stepped one control period at a time.
 
@@ -183,15 +179,16 @@ class WorldRun:
             self.command = (robot.quantize(step.v_left), robot.quantize(step.v_right))
             mode = step.mode
         command = self.command
+        # round(v, 4) written out (no helper call: this runs per sample per world).
         self.trajectory.append({
-            "t": _round(self.t), "x": _round(x), "y": _round(y),
-            "heading_deg": _round(math.degrees(robot.heading)),
-            "phi_deg": _round(phi), "goal_mm": _round(goal_mm),
-            "v_left": _round(command[0]), "v_right": _round(command[1]),
+            "t": round(self.t, 4), "x": round(x, 4), "y": round(y, 4),
+            "heading_deg": round(math.degrees(robot.heading), 4),
+            "phi_deg": round(phi, 4), "goal_mm": round(goal_mm, 4),
+            "v_left": round(command[0], 4), "v_right": round(command[1], 4),
             "mode": mode,
-            "clearance_mm": _round(self.world.min_clearance(robot.shape)),
+            "clearance_mm": round(self.world.min_clearance(robot.shape), 4),
             "collisions": self.world.collisions,
-            "d": {name: _round(reading[name]) for name in self.names},
+            "d": {name: round(reading[name], 4) for name in self.names},
         })
         self.done = self.reached or self.tick >= self.max_ticks
         return self.done

@@ -10,6 +10,7 @@ A sensor whose mounting point is already inside an obstacle reads r = 0.
 
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numpy as np
@@ -18,6 +19,7 @@ from pymunk._chipmunk import ffi as _ffi
 from pymunk._chipmunk import lib as _cp
 
 from fbdsl.ir import Controller, Sensor
+from fbdsl.sim import core as physics_core
 from fbdsl.sim.robot import ROBOT_GROUP, Koala
 from fbdsl.sim.scenario import SensingConfig
 from fbdsl.sim.world import World
@@ -44,6 +46,13 @@ class IRRing:
                         for s in self.sensors]
         self._pinfo = _ffi.new("cpPointQueryInfo *")
         self._sinfo = _ffi.new("cpSegmentQueryInfo *")
+        # The casts in C when the library is available (the same calls, the same doubles).
+        self._core = physics_core.load()
+        n = len(self._mounts)
+        flat = [v for (x, y), theta in self._mounts for v in (x, y, theta)]
+        self._c_mounts = (ctypes.c_double * (3 * n))(*flat)
+        self._c_range = (ctypes.c_double * n)()
+        self._c_hit = (ctypes.c_void_p * n)()
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -55,6 +64,8 @@ class IRRing:
         cfg = self.cfg
         rho_max = max([1.0, *world.reflectivity.values()])
         cast = cfg.max_range_mm * math.sqrt(rho_max) + 6.0 * cfg.noise_sigma_mm
+        if self._core is not None:
+            return self._ranges_core(world, robot, cast)
         # Chipmunk's queries called directly (pymunk's wrappers allocate a result object,
         # vectors and a query struct per call); the same calls with the same arguments.
         body = robot.body._body
@@ -80,6 +91,26 @@ class IRRing:
             shape = _ffi.from_handle(_cp.cpShapeGetUserData(hit))
             rho = world.reflectivity.get(shape, cfg.default_reflectivity)
             out.append(r / math.sqrt(rho))
+        return out
+
+    def _ranges_core(self, world: World, robot: Koala, cast: float) -> list[float]:
+        """:meth:`ranges` with the casts in ``physics_core.c``."""
+        core = self._core
+        assert core is not None
+        n = len(self._mounts)
+        rng, hits = self._c_range, self._c_hit
+        core.ranges(core.table, physics_core.address(world.space._space),
+                    physics_core.address(robot.body._body), self._c_mounts, n, cast,
+                    ROBOT_GROUP, rng, hits)
+        refl, default = world.reflectivity, self.cfg.default_reflectivity
+        out = []
+        for i in range(n):
+            hit = hits[i]
+            if hit is None:
+                out.append(rng[i])
+                continue
+            shape = _ffi.from_handle(_ffi.cast("void *", hit))
+            out.append(rng[i] / math.sqrt(refl.get(shape, default)))
         return out
 
     def read(self, world: World, robot: Koala) -> dict[str, float]:
