@@ -57,7 +57,8 @@ def test_core_is_built_with_the_strict_flags():
 
 
 def final_state(sc: Scenario, seed: int) -> tuple[str, tuple[float, ...]]:
-    """A run's JSON and its unrounded end state (odometry, energy, wheels, true pose)."""
+    """A run's JSON and its unrounded end state (odometry, energy, wheels, true pose,
+    clearance to every obstacle)."""
     run = WorldRun(fb(), sc, seed)
     executor = make_executor(evaluator(harness_controller(fb()), "c"))
     while True:
@@ -68,7 +69,7 @@ def final_state(sc: Scenario, seed: int) -> tuple[str, tuple[float, ...]]:
         run.advance()
     odo, robot = run.robot.odometry, run.robot
     state = (odo.x, odo.y, odo.theta, run.battery.energy_j, *robot.wheels, *robot.accel,
-             *robot.xy, robot.heading)
+             *robot.xy, robot.heading, run.world.min_clearance(robot.shape, 5000.0))
     return doc(run.result("c")), state
 
 

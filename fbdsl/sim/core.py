@@ -1,7 +1,7 @@
 """The harness's hot loops in C (``physics_core.c``), with a Python fallback.
 
-``physics_core.c`` holds the physics substeps of a control period and the IR ring's ray
-casts.  Per physics step the harness slews the wheels, sets the control body's velocity, steps
+``physics_core.c`` holds the physics substeps of a control period, the IR ring's ray
+casts and the robot's clearance to the obstacles.  Per physics step the harness slews the wheels, sets the control body's velocity, steps
 Chipmunk, integrates odometry and charges the battery (:mod:`fbdsl.sim.robot`,
 :mod:`fbdsl.sim.battery`).  In Python that costs more than the physics; ``physics_core.c``
 does the same operations in the same order with the same libm calls, built with
@@ -53,6 +53,11 @@ class _Filter(ctypes.Structure):
                 ("mask", ctypes.c_uint)]
 
 
+class _BB(ctypes.Structure):
+    _fields_ = [("l", ctypes.c_double), ("b", ctypes.c_double), ("r", ctypes.c_double),
+                ("t", ctypes.c_double)]
+
+
 _VP = ctypes.c_void_p
 _D = ctypes.c_double
 _FUNCS = (
@@ -69,6 +74,19 @@ _FUNCS = (
     ("space_segment_query_first", "cpSpaceSegmentQueryFirst",
      ctypes.CFUNCTYPE(_VP, _VP, _Vect, _Vect, _D, _Filter, _VP)),
     ("shape_get_user_data", "cpShapeGetUserData", ctypes.CFUNCTYPE(_VP, _VP)),
+    ("shape_get_bb", "cpShapeGetBB", ctypes.CFUNCTYPE(_BB, _VP)),
+    ("space_bb_query", "cpSpaceBBQuery",
+     ctypes.CFUNCTYPE(None, _VP, _BB, _Filter, ctypes.CFUNCTYPE(None, _VP, _VP), _VP)),
+    ("shape_point_query", "cpShapePointQuery", ctypes.CFUNCTYPE(_D, _VP, _Vect, _VP)),
+    ("shape_get_body", "cpShapeGetBody", ctypes.CFUNCTYPE(_VP, _VP)),
+    ("circle_get_offset", "cpCircleShapeGetOffset", ctypes.CFUNCTYPE(_Vect, _VP)),
+    ("circle_get_radius", "cpCircleShapeGetRadius", ctypes.CFUNCTYPE(_D, _VP)),
+    ("poly_get_count", "cpPolyShapeGetCount", ctypes.CFUNCTYPE(ctypes.c_int, _VP)),
+    ("poly_get_vert", "cpPolyShapeGetVert", ctypes.CFUNCTYPE(_Vect, _VP, ctypes.c_int)),
+    ("poly_get_radius", "cpPolyShapeGetRadius", ctypes.CFUNCTYPE(_D, _VP)),
+    ("segment_get_a", "cpSegmentShapeGetA", ctypes.CFUNCTYPE(_Vect, _VP)),
+    ("segment_get_b", "cpSegmentShapeGetB", ctypes.CFUNCTYPE(_Vect, _VP)),
+    ("segment_get_radius", "cpSegmentShapeGetRadius", ctypes.CFUNCTYPE(_D, _VP)),
 )
 
 
@@ -102,6 +120,11 @@ class Core:
                            ctypes.POINTER(_VP)]
         ranges.restype = None
         self.ranges = ranges
+        clear = self.lib.fbsim_min_clearance
+        clear.argtypes = [ctypes.POINTER(_Chipmunk), _VP, _VP, ctypes.POINTER(_VP),
+                          ctypes.POINTER(ctypes.c_int), ctypes.c_int, _D, ctypes.POINTER(_D)]
+        clear.restype = ctypes.c_int
+        self.min_clearance = clear
         self.table = ctypes.byref(self.chipmunk)
 
 

@@ -21,6 +21,10 @@ typedef struct {
 } fbsim_filter;
 
 typedef struct {
+    double l, b, r, t;
+} fbsim_bb;
+
+typedef struct {
     const void *shape;
     fbsim_vect point;
     double distance;
@@ -47,6 +51,19 @@ typedef struct {
                                              double radius, fbsim_filter filter,
                                              fbsim_segment_info *out);
     void *(*shape_get_user_data)(const void *shape);
+    fbsim_bb (*shape_get_bb)(const void *shape);
+    void (*space_bb_query)(void *space, fbsim_bb bb, fbsim_filter filter,
+                           void (*func)(const void *shape, void *data), void *data);
+    double (*shape_point_query)(const void *shape, fbsim_vect p, fbsim_point_info *out);
+    void *(*shape_get_body)(const void *shape);
+    fbsim_vect (*circle_get_offset)(const void *shape);
+    double (*circle_get_radius)(const void *shape);
+    int (*poly_get_count)(const void *shape);
+    fbsim_vect (*poly_get_vert)(const void *shape, int i);
+    double (*poly_get_radius)(const void *shape);
+    fbsim_vect (*segment_get_a)(const void *shape);
+    fbsim_vect (*segment_get_b)(const void *shape);
+    double (*segment_get_radius)(const void *shape);
 } fbsim_chipmunk;
 
 /* State s[]: the robot's wheels, accelerations, encoder wheels, odometry, battery energy. */
@@ -65,6 +82,9 @@ int fbsim_layout(int which);
 void fbsim_ranges(const fbsim_chipmunk *cp, void *space, const void *body,
                   const double *mounts, int n, double cast, size_t group, double *range,
                   void **hit);
+int fbsim_min_clearance(const fbsim_chipmunk *cp, void *space, const void *robot,
+                        const void *const *shapes, const int *kinds, int n, double within,
+                        double *out);
 void fbsim_advance(const fbsim_chipmunk *cp, void *space, void *body, void *control,
                    double *s, const double *k, double command_l, double command_r,
                    double dt, int n);
@@ -205,4 +225,117 @@ void fbsim_ranges(const fbsim_chipmunk *cp, void *space, const void *body,
         range[i] = sinfo.alpha * cast;
         hit[i] = cp->shape_get_user_data(first);
     }
+}
+
+/* World.min_clearance for a polygon robot: the smallest clearance (World.clearance) from
+ * ``robot`` to the obstacles among the shapes cpSpaceBBQuery finds within ``within`` of
+ * its bounding box, in the order it finds them, starting from ``within``.  shapes[0..n)
+ * are the obstacles with kinds[i] 0 = circle, 1 = polygon, 2 = segment; other shapes are
+ * not obstacles.  Returns 0, or -1 when more shapes were found than it holds (the caller
+ * then computes it in Python). */
+enum { MAX_FOUND = 1024, MAX_VERTS = 64 };
+
+typedef struct {
+    const void *shape[MAX_FOUND];
+    int count;
+} fbsim_found;
+
+static void collect(const void *shape, void *data)
+{
+    fbsim_found *found = (fbsim_found *)data;
+    if (found->count < MAX_FOUND) {
+        found->shape[found->count] = shape;
+    }
+    found->count++;
+}
+
+/* World-space vertices and rounding radius of a polygon (kind 1) or segment (kind 2). */
+static int vertices(const fbsim_chipmunk *cp, const void *shape, int kind, fbsim_vect *v,
+                    double *radius)
+{
+    const void *body = cp->shape_get_body(shape);
+    int i, count;
+    if (kind == 2) {
+        v[0] = cp->body_local_to_world(body, cp->segment_get_a(shape));
+        v[1] = cp->body_local_to_world(body, cp->segment_get_b(shape));
+        *radius = cp->segment_get_radius(shape);
+        return 2;
+    }
+    count = cp->poly_get_count(shape);
+    if (count > MAX_VERTS) {
+        return -1;
+    }
+    for (i = 0; i < count; i++) {
+        v[i] = cp->body_local_to_world(body, cp->poly_get_vert(shape, i));
+    }
+    *radius = cp->poly_get_radius(shape);
+    return count;
+}
+
+static double lesser(double best, double x)
+{
+    return x < best ? x : best;    /* Python's min(best, x) */
+}
+
+int fbsim_min_clearance(const fbsim_chipmunk *cp, void *space, const void *robot,
+                        const void *const *shapes, const int *kinds, int n, double within,
+                        double *out)
+{
+    static fbsim_found found;
+    fbsim_vect rv[MAX_VERTS], ov[MAX_VERTS];
+    fbsim_point_info info;
+    fbsim_filter filter;
+    fbsim_bb bb = cp->shape_get_bb(robot), query;
+    double best = within, rr, orad;
+    int rcount, i, j, k;
+    rcount = vertices(cp, robot, 1, rv, &rr);
+    if (rcount < 0) {
+        return -1;
+    }
+    query.l = bb.l - within;
+    query.b = bb.b - within;
+    query.r = bb.r + within;
+    query.t = bb.t + within;
+    filter.group = 0;
+    filter.categories = 0xFFFFFFFFu;
+    filter.mask = 0xFFFFFFFFu;
+    found.count = 0;
+    cp->space_bb_query(space, query, filter, collect, &found);
+    if (found.count > MAX_FOUND) {
+        return -1;
+    }
+    for (i = 0; i < found.count; i++) {
+        const void *other = found.shape[i];
+        int kind = -1;
+        double c;
+        for (k = 0; k < n; k++) {
+            if (shapes[k] == other) {
+                kind = kinds[k];
+                break;
+            }
+        }
+        if (kind < 0) {
+            continue;                  /* not an obstacle */
+        }
+        if (kind == 0) {
+            fbsim_vect centre = cp->body_local_to_world(cp->shape_get_body(other),
+                                                        cp->circle_get_offset(other));
+            c = cp->shape_point_query(robot, centre, &info) - cp->circle_get_radius(other);
+        } else {
+            int ocount = vertices(cp, other, kind, ov, &orad);
+            if (ocount < 0) {
+                return -1;
+            }
+            c = INFINITY;
+            for (j = 0; j < rcount; j++) {
+                c = lesser(c, cp->shape_point_query(other, rv[j], &info) - rr);
+            }
+            for (j = 0; j < ocount; j++) {
+                c = lesser(c, cp->shape_point_query(robot, ov[j], &info) - orad);
+            }
+        }
+        best = lesser(best, c);
+    }
+    *out = best;
+    return 0;
 }

@@ -7,6 +7,7 @@ a pymunk 7 ``Space.on_collision`` begin callback: one collision per new contact.
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
 
@@ -14,6 +15,7 @@ import pymunk
 from pymunk._chipmunk import ffi as _ffi
 from pymunk._chipmunk import lib as _cp
 
+from fbdsl.sim import core as physics_core
 from fbdsl.sim.scenario import MoverSpec, ObstacleSpec, Point, Scenario
 
 ROBOT = 1
@@ -97,6 +99,10 @@ class World:
         self._default_rho = scenario.sensing.default_reflectivity
         # World-space vertices of the shapes on the static body (walls, fixed obstacles):
         # they never move, so the clearance queries compute them once.
+        self._core = physics_core.load()
+        self._c_obstacles: tuple[ctypes.Array[ctypes.c_void_p], ctypes.Array[ctypes.c_int],
+                                 int] | None = None     # rebuilt when obstacles change
+        self._c_out = ctypes.c_double()
         self._fixed_vertices: dict[pymunk.Shape, tuple[list[tuple[float, float]], float]] = {}
         self._build()
         self.space.on_collision(ROBOT, OBSTACLE, begin=self._on_begin)
@@ -108,6 +114,7 @@ class World:
         shape.friction = self.scenario.robot.friction
         self.reflectivity[shape] = self._default_rho if rho is None else rho
         self.obstacle_shapes.append(shape)
+        self._c_obstacles = None
         if shape.body is self.space.static_body and not isinstance(shape, pymunk.Circle):
             self._fixed_vertices[shape] = _vertices(shape)
 
@@ -175,6 +182,7 @@ class World:
         assert shape.body is not None
         self.space.remove(shape, shape.body)
         self.obstacle_shapes.remove(shape)
+        self._c_obstacles = None
         del self.reflectivity[shape]
 
     def is_free(self, shape: pymunk.Shape, margin: float) -> bool:
@@ -189,6 +197,22 @@ class World:
     def min_clearance(self, robot_shape: pymunk.Shape, within: float = 600.0) -> float:
         """Smallest distance (mm) from the robot's shape to any obstacle (negative when
         penetrating); obstacles farther than ``within`` are not looked at."""
+        core = self._core
+        if core is not None and isinstance(robot_shape, pymunk.Poly):
+            if self._c_obstacles is None:
+                shapes = self.obstacle_shapes
+                kinds = [0 if isinstance(o, pymunk.Circle) else
+                         1 if isinstance(o, pymunk.Poly) else
+                         2 if isinstance(o, pymunk.Segment) else -1 for o in shapes]
+                self._c_obstacles = (
+                    (ctypes.c_void_p * len(shapes))(*(physics_core.address(o._shape)
+                                                      for o in shapes)),
+                    (ctypes.c_int * len(shapes))(*kinds), len(shapes))
+            addrs, kinds_c, n = self._c_obstacles
+            if core.min_clearance(core.table, physics_core.address(self._cp_space),
+                                  physics_core.address(robot_shape._shape), addrs, kinds_c,
+                                  n, within, ctypes.byref(self._c_out)) == 0:
+                return self._c_out.value
         bb = robot_shape.bb
         query = pymunk.BB(bb.left - within, bb.bottom - within, bb.right + within, bb.top + within)
         best = within
