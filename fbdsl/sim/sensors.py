@@ -53,6 +53,7 @@ class IRRing:
         self._c_mounts = (ctypes.c_double * (3 * n))(*flat)
         self._c_range = (ctypes.c_double * n)()
         self._c_hit = (ctypes.c_void_p * n)()
+        self._c_for: tuple[World, Koala, int, int] | None = None   # addresses, per world
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -99,8 +100,10 @@ class IRRing:
         assert core is not None
         n = len(self._mounts)
         rng, hits = self._c_range, self._c_hit
-        core.ranges(core.table, physics_core.address(world.space._space),
-                    physics_core.address(robot.body._body), self._c_mounts, n, cast,
+        if self._c_for is None or self._c_for[0] is not world or self._c_for[1] is not robot:
+            self._c_for = (world, robot, physics_core.address(world.space._space),
+                           physics_core.address(robot.body._body))
+        core.ranges(core.table, self._c_for[2], self._c_for[3], self._c_mounts, n, cast,
                     ROBOT_GROUP, rng, hits)
         refl, default = world.reflectivity, self.cfg.default_reflectivity
         out = []

@@ -103,6 +103,8 @@ class World:
         self._c_obstacles: tuple[ctypes.Array[ctypes.c_void_p], ctypes.Array[ctypes.c_int],
                                  int] | None = None     # rebuilt when obstacles change
         self._c_out = ctypes.c_double()
+        self._c_out_ref = ctypes.byref(self._c_out)
+        self._c_space = physics_core.address(self.space._space)
         self._fixed_vertices: dict[pymunk.Shape, tuple[list[tuple[float, float]], float]] = {}
         self._build()
         self.space.on_collision(ROBOT, OBSTACLE, begin=self._on_begin)
@@ -209,9 +211,8 @@ class World:
                                                       for o in shapes)),
                     (ctypes.c_int * len(shapes))(*kinds), len(shapes))
             addrs, kinds_c, n = self._c_obstacles
-            if core.min_clearance(core.table, physics_core.address(self._cp_space),
-                                  physics_core.address(robot_shape._shape), addrs, kinds_c,
-                                  n, within, ctypes.byref(self._c_out)) == 0:
+            if core.min_clearance(core.table, self._c_space, physics_core.address(
+                    robot_shape._shape), addrs, kinds_c, n, within, self._c_out_ref) == 0:
                 return self._c_out.value
         bb = robot_shape.bb
         query = pymunk.BB(bb.left - within, bb.bottom - within, bb.right + within, bb.top + within)
