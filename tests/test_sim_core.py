@@ -53,7 +53,8 @@ def test_core_is_built_with_the_strict_flags():
     it is compiled with the strict warning flags as errors."""
     assert {"-Werror", "-Wall", "-Wextra", "-pedantic", "-Wshadow", "-Wconversion",
             "-ffp-contract=off", "-fno-builtin"} <= set(physics_core.FLAGS)
-    assert physics_core.load() is not None
+    core = physics_core.Core(physics_core.build())     # raises if it does not build
+    assert core.advance is not None and core.ranges is not None
 
 
 def final_state(sc: Scenario, seed: int) -> tuple[str, tuple[float, ...]]:
