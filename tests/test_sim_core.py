@@ -69,7 +69,8 @@ def final_state(sc: Scenario, seed: int) -> tuple[str, tuple[float, ...]]:
             break
         run.advance()
     odo, robot = run.robot.odometry, run.robot
-    state = (odo.x, odo.y, odo.theta, run.battery.energy_j, *robot.wheels, *robot.accel,
+    state = (odo.x, odo.y, odo.theta, run.battery.energy_j, run.battery.idle_j,
+             *robot.wheels, *robot.accel,
              *robot.xy, robot.heading, run.world.min_clearance(robot.shape, 5000.0))
     return doc(run.result("c")), state
 

@@ -10,14 +10,6 @@ from fbdsl import ir
 from fbdsl.diagnostics import Diagnostics
 
 
-def _tests(a: ir.Antecedent) -> list[ir.Is]:
-    if isinstance(a, ir.Is):
-        return [a]
-    if isinstance(a, ir.Not):
-        return _tests(a.operand)
-    return [t for op in a.operands for t in _tests(op)]
-
-
 def _support(fs: ir.FuzzySet) -> tuple[float, float] | None:
     """Where the set is non-zero (closed interval), for sets with bounded support."""
     p = fs.params
@@ -40,10 +32,11 @@ def _conjoined(a: ir.Antecedent) -> list[ir.Is]:
 def check(ctl: ir.Controller, diags: Diagnostics) -> None:
     used: set[tuple[str, str]] = set()
     concluded = {r.output for r in ctl.rules}
-    sets = {(v.name, s.name): s for v in (*ctl.inputs, *ctl.outputs) for s in v.sets}
+    variables: tuple[ir.Input | ir.Output, ...] = (*ctl.inputs, *ctl.outputs)
+    sets = {(v.name, s.name): s for v in variables for s in v.sets}
     for rule in ctl.rules:
         used.add((rule.output, rule.set))
-        tests = _tests(rule.antecedent)
+        tests = ir.antecedent_leaves(rule.antecedent)
         used.update((t.var, t.set) for t in tests)
         if rule.weight == 0.0:
             diags.warning("rule has weight 0 and can never fire", rule.span)
@@ -63,7 +56,8 @@ def check(ctl: ir.Controller, diags: Diagnostics) -> None:
     for out in ctl.outputs:
         if out.name not in concluded:
             diags.error(f"no rule concludes about output '{out.name}'", out.span)
-    for var in (*ctl.inputs, *ctl.outputs):
-        for s in var.sets:
-            if (var.name, s.name) not in used:
-                diags.warning(f"set '{s.name}' of '{var.name}' is not used by any rule", s.span)
+    for variable in variables:
+        for s in variable.sets:
+            if (variable.name, s.name) not in used:
+                diags.warning(f"set '{s.name}' of '{variable.name}' is not used by any rule",
+                              s.span)

@@ -49,6 +49,25 @@ def _parser() -> Lark:
                 start=["start", "expr"], maybe_placeholders=True, cache=False)
 
 
+@functools.cache
+def statement_keywords() -> frozenset[str]:
+    """The words a statement can start with (what the grammar accepts first)."""
+    parser = _parser()
+    first = parser.parse_interactive("", start="start").accepts()
+    return frozenset(t.pattern.value for t in parser.terminals if t.name in first)
+
+
+def starts_like_rules(text: str) -> bool:
+    """Whether ``text`` is empty or begins (after blanks and comments) with a statement
+    keyword: how an included file is told from a file that is not a rules file."""
+    for line in text.splitlines():
+        words = line.split("#", 1)[0].split()
+        if words:
+            word = words[0].split("(", 1)[0].split('"', 1)[0]
+            return word in statement_keywords()
+    return True
+
+
 def _expected_text(expected: set[str]) -> str:
     names = []
     for term in sorted(expected):
@@ -69,7 +88,8 @@ def _expected_text(expected: set[str]) -> str:
 def _syntax_error(err: UnexpectedInput, filename: str, text: str) -> Diagnostic:
     line, col = max(err.line, 1), max(err.column, 1)
     if isinstance(err, UnexpectedCharacters):
-        ch = text[err.pos_in_stream] if err.pos_in_stream < len(text) else "?"
+        pos = err.pos_in_stream
+        ch = text[pos] if pos is not None and 0 <= pos < len(text) else "?"
         msg = f"unexpected character {ch!r}"
     elif isinstance(err, UnexpectedEOF):
         lines = text.splitlines() or [""]
@@ -199,8 +219,9 @@ class _Build(Transformer_NonRecursive):
         return S.ShapeCall(self._name(func), tuple(a for a in args if a is not None),
                            self._sp(meta))
 
-    def setdef(self, meta: Meta, name: Token, shape: S.ShapeCall) -> S.SetDef:
-        return S.SetDef(self._name(name), shape, self._sp(meta))
+    def setdef(self, meta: Meta, name: Token, shape: S.ShapeCall,
+               height: ir.Expr | None) -> S.SetDef:
+        return S.SetDef(self._name(name), shape, self._sp(meta), height)
 
     def setblock(self, meta: Meta, *sets: S.SetDef) -> tuple[S.SetDef, ...]:
         return sets
@@ -251,6 +272,9 @@ class _Build(Transformer_NonRecursive):
     def const(self, meta: Meta, name: Token, value: ir.Expr, tune: S.Range | None
               ) -> S.Const:
         return S.Const(self._name(name), value, self._sp(meta), tune)
+
+    def require(self, meta: Meta, cond: S.CompareCond) -> S.Require:
+        return S.Require(cond, self._sp(meta))
 
     def knot(self, meta: Meta, x: ir.Expr, y: ir.Expr) -> tuple[ir.Expr, ir.Expr]:
         return (x, y)

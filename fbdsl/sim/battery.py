@@ -1,4 +1,5 @@
-"""Energy and battery-drop model of the wheel speeds (SPEC §5, a documented choice).
+"""Energy and battery-drop model of the wheel speeds (docs/reference-model.md §4, a
+documented choice).
 
 Per physics step, each side's drive force is what it takes to move half the robot along the
 wheel-speed profile, plus rolling resistance, plus its share of the skid-steer turning
@@ -16,6 +17,9 @@ power drawn from the pack:
 copper loss ∝ current² ∝ force²).  So accelerations cost through m·a (twice: mechanical
 and I²R), stop-start rotation costs through both the accelerations and the turning
 resistance, and standing still costs the idle power.  Energy E = ∫P dt in joules.
+
+The idle share (P_idle·t) and the motion share (everything else) are kept apart:
+``idle_j`` and ``motion_j``, so "uses less energy" can be told from "takes less time".
 
 Battery drop: the charge drawn, Q = E / V_nom, lowers the open-circuit voltage linearly at
 the initial slope of a fresh NiMH pack: ΔV = (Q / capacity) · slope.  All parameters are
@@ -39,6 +43,7 @@ class Battery:
         self.mass = mass_kg
         self.track = track_mm / 1000.0
         self.energy_j = 0.0
+        self.idle_j = 0.0
         self.turn_moment = cfg.turn_coeff * mass_kg * G * (cfg.wheelbase_mm / 1000.0) / 4.0
         self._omega_ref = cfg.turn_omega_ref_rad_s
         self._roll = cfg.rolling_coeff * (0.5 * mass_kg) * G
@@ -64,6 +69,18 @@ class Battery:
         p = force * v_right
         power += max(0.0, p) / eta + k_cu * force**2
         self.energy_j += power * dt
+        self.idle_j += self._idle * dt
+
+    @property
+    def motion_j(self) -> float:
+        """Energy drawn above the idle power: the drives' share."""
+        return self.energy_j - self.idle_j
+
+    def drop_for(self, energy_j: float) -> float:
+        """Fall of the pack's open-circuit voltage for ``energy_j`` drawn."""
+        cfg = self.cfg
+        charge_ah = energy_j / cfg.voltage_v / 3600.0
+        return charge_ah / cfg.capacity_ah * cfg.soc_slope_mv
 
     def constants(self) -> tuple[float, ...]:
         """The model's constants in the order ``physics_core.c`` reads them (mass, track,
@@ -74,6 +91,4 @@ class Battery:
     @property
     def drop_mv(self) -> float:
         """Fall of the pack's open-circuit voltage for the energy drawn so far."""
-        cfg = self.cfg
-        charge_ah = self.energy_j / cfg.voltage_v / 3600.0
-        return charge_ah / cfg.capacity_ah * cfg.soc_slope_mv
+        return self.drop_for(self.energy_j)

@@ -1,8 +1,9 @@
 """The harness's hot loops in C (``physics_core.c``), with a Python fallback.
 
 ``physics_core.c`` holds the physics substeps of a control period, the IR ring's ray
-casts and the robot's clearance to the obstacles.  Per physics step the harness slews the wheels, sets the control body's velocity, steps
-Chipmunk, integrates odometry and charges the battery (:mod:`fbdsl.sim.robot`,
+casts and the robot's clearance to the obstacles.  Per physics step the harness slews the
+wheels, sets the control body's velocity, steps Chipmunk, integrates odometry and charges
+the battery (:mod:`fbdsl.sim.robot`,
 :mod:`fbdsl.sim.battery`).  In Python that costs more than the physics; ``physics_core.c``
 does the same operations in the same order with the same libm calls, built with
 ``-ffp-contract=off -fno-builtin``, so the doubles are the same bit for bit and a run gives
@@ -39,7 +40,7 @@ FLAGS = (*CFLAGS, "-fno-builtin", "-Wall", "-Wextra", "-Werror", "-pedantic", "-
 
 #: Indices of the state and constant arrays (the enums of physics_core.c).
 STATE = ("wheel_l", "wheel_r", "accel_l", "accel_r", "step_l", "step_r", "odo_x", "odo_y",
-         "odo_theta", "energy")
+         "odo_theta", "energy", "idle")
 CONSTANTS = ("accel", "track", "commanded", "mass", "bat_track", "turn_moment", "omega_ref",
              "roll", "eta", "k_cu", "idle")
 

@@ -7,11 +7,11 @@ Three kinds of controller, told apart by their results:
 * a switching controller (``mode`` declarations) — a mode machine stepped with its state;
   the harness supplies ``dt`` (the control period) and ``heading`` (odometry, degrees)
   besides the sensors, ``phi`` and ``goal_dist``.
-* ``steer, speed`` — the typical fuzzy navigator (SPEC §3, paper Fig 1).  Its watch–turn–go
-  executor exists once, as the mode machine's TURN_GO mode (``fbdsl.ir.Machine`` documents
-  it, ``fbdsl.semantics.machine`` defines it, every backend compiles it): the harness drives
-  the controller as the one-mode machine :func:`fbdsl.lang.lower_modes.turn_go_machine`
-  builds, with the constants ``turn_speed``, ``turn_tolerance``, ``turn_deadband``,
+* ``steer, speed`` — the typical fuzzy navigator (docs/reference-model.md §3, paper
+  Fig 1).  Its watch–turn–go executor exists once, as the mode machine's TURN_GO mode
+  (``fbdsl.ir.Machine`` documents it, ``fbdsl.semantics.machine`` defines it, every backend
+  compiles it): the harness drives the controller as the one-mode machine
+  :func:`fbdsl.lang.lower_modes.turn_go_machine` builds, with the constants ``turn_speed``, ``turn_tolerance``, ``turn_deadband``,
   ``go_step`` (and ``track`` from the robot description) of the ``.rules`` file.
 
 Each step reports a mode name that the trajectory records: "drive" for direct drive, the
@@ -72,7 +72,10 @@ def harness_controller(ctl: Controller) -> Controller:
         "(watch-turn-go), or with modes")
 
 
-def harness_evaluator(ev: Evaluator) -> Evaluator:
+AnyEvaluator = Evaluator | StatefulEvaluator
+
+
+def harness_evaluator(ev: AnyEvaluator) -> AnyEvaluator:
     """``ev``, or an evaluator of the same backend for :func:`harness_controller`."""
     ctl = harness_controller(ev.controller)
     return ev if ctl is ev.controller else make_evaluator(ctl, ev.backend)
@@ -107,7 +110,7 @@ class MachineDrive:
 
     kind = "machine"
 
-    def __init__(self, ev: Evaluator) -> None:
+    def __init__(self, ev: AnyEvaluator) -> None:
         machine = ev.controller.machine
         if machine is None or not hasattr(ev, "step"):
             raise ExecutorError(f"controller '{ev.controller.name}' is not a switching "
@@ -130,10 +133,10 @@ class MachineDrive:
         return Step(v_left, v_right, mode, {"v_left": v_left, "v_right": v_right})
 
 
-def make_executor(ev: Evaluator) -> DirectDrive | MachineDrive:
+def make_executor(ev: AnyEvaluator) -> DirectDrive | MachineDrive:
     """The executor for the evaluator's controller (see the module text); a plain
     steer/speed controller is driven by its machine, compiled on ``ev``'s backend."""
     ev = harness_evaluator(ev)
     if ev.controller.machine is not None:
         return MachineDrive(ev)
-    return DirectDrive(ev)
+    return DirectDrive(cast(Evaluator, ev))

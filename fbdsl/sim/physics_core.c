@@ -66,10 +66,11 @@ typedef struct {
     double (*segment_get_radius)(const void *shape);
 } fbsim_chipmunk;
 
-/* State s[]: the robot's wheels, accelerations, encoder wheels, odometry, battery energy. */
+/* State s[]: the robot's wheels, accelerations, encoder wheels, odometry, battery energy
+ * (total and its idle share). */
 enum {
     S_WHEEL_L, S_WHEEL_R, S_ACCEL_L, S_ACCEL_R, S_STEP_L, S_STEP_R,
-    S_ODO_X, S_ODO_Y, S_ODO_THETA, S_ENERGY, S_COUNT
+    S_ODO_X, S_ODO_Y, S_ODO_THETA, S_ENERGY, S_IDLE, S_COUNT
 };
 
 /* Constants k[]: robot and battery model (see Koala.__init__ and Battery.__init__). */
@@ -181,6 +182,7 @@ void fbsim_advance(const fbsim_chipmunk *cp, void *space, void *body, void *cont
         p = force * wr;
         power += positive(p) / k[K_ETA] + k[K_K_CU] * power_fn(force, 2.0);
         s[S_ENERGY] += power * dt;
+        s[S_IDLE] += k[K_IDLE] * dt;
     }
 }
 

@@ -27,14 +27,13 @@ from typing import Any
 import numpy as np
 
 from fbdsl.backends import evaluator as make_evaluator
-from fbdsl.evaluator import Evaluator
 from fbdsl.ir import Controller
 from fbdsl.lang.lower_modes import is_turn_go_machine
 from fbdsl.semantics.machine import wrap_deg
 from fbdsl.sim import core as physics_core
 from fbdsl.sim.battery import Battery
 from fbdsl.sim.events import Insertions
-from fbdsl.sim.executor import Step, harness_controller, make_executor
+from fbdsl.sim.executor import AnyEvaluator, Step, harness_controller, make_executor
 from fbdsl.sim.metrics import compute_metrics, switch_log
 from fbdsl.sim.robot import Geometry, Koala
 from fbdsl.sim.scenario import Scenario
@@ -229,7 +228,8 @@ class WorldRun:
         s[0], s[1] = robot.wheels
         s[2], s[3] = robot.accel
         s[4], s[5] = robot.step_wheels
-        s[6], s[7], s[8], s[9] = odo.x, odo.y, odo.theta, battery.energy_j
+        s[6], s[7], s[8] = odo.x, odo.y, odo.theta
+        s[9], s[10] = battery.energy_j, battery.idle_j
         table, space, body, control = self._core_args
         advance, k = self.core.advance, self._core_k  # type: ignore[union-attr]
         cl, cr = command
@@ -248,7 +248,8 @@ class WorldRun:
         robot.wheels[0], robot.wheels[1] = s[0], s[1]
         robot.accel[0], robot.accel[1] = s[2], s[3]
         robot.step_wheels = (s[4], s[5])
-        odo.x, odo.y, odo.theta, battery.energy_j = s[6], s[7], s[8], s[9]
+        odo.x, odo.y, odo.theta = s[6], s[7], s[8]
+        battery.energy_j, battery.idle_j = s[9], s[10]
         self.tick += 1
         self.t = self.tick * self.period
 
@@ -273,9 +274,10 @@ class WorldRun:
 
 
 def simulate(ctl: Controller, scenario: Scenario, backend: str = "numpy", seed: int = 0,
-             ev: Evaluator | None = None) -> RunResult:
+             ev: AnyEvaluator | None = None) -> RunResult:
     """Run ``ctl`` (compiled on ``backend`` unless an evaluator is given) in ``scenario``."""
-    ev = ev if ev is not None else make_evaluator(harness_controller(ctl), backend)
+    if ev is None:
+        ev = make_evaluator(harness_controller(ctl), backend)
     run = WorldRun(ctl, scenario, seed)
     executor = make_executor(ev)
     while True:

@@ -76,7 +76,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``fbdsl import`` and ``fbdsl export`` to the command line."""
     e = sub.add_parser("export", help="translate a controller to .fll, .fis or .fcl")
-    e.add_argument("file", metavar="FILE")
+    e.add_argument("file", metavar="FILE", help="the .rules file to translate")
     e.add_argument("--to", choices=EXPORTERS, required=True, help="the target format")
     e.add_argument("-o", "--output", metavar="OUT", help="where to write (default: standard "
                    "output)")
