@@ -18,6 +18,7 @@ Inputs the harness offers a controller: every sensor by name (d in [0, 1]), ``ph
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections import deque
 from dataclasses import asdict, dataclass, field
@@ -29,6 +30,7 @@ from fbdsl.backends import evaluator as make_evaluator
 from fbdsl.ir import Controller
 from fbdsl.lang.lower_modes import is_turn_go_machine
 from fbdsl.semantics.machine import wrap_deg
+from fbdsl.sim import core as physics_core
 from fbdsl.sim.battery import Battery
 from fbdsl.sim.events import Insertions
 from fbdsl.sim.executor import AnyEvaluator, Step, harness_controller, make_executor
@@ -81,10 +83,6 @@ class RunResult:
         }
 
 
-def _round(v: float) -> float:
-    return round(v, 4)
-
-
 class WorldRun:
     """One world of a run, stepped one control period at a time.
 
@@ -135,6 +133,15 @@ class WorldRun:
         self.t = 0.0
         self.tick = 0
         self.max_ticks = round(sc.time_limit_s / sc.control_period_s)
+        # The substeps in C when the library is available (the same doubles as Python).
+        self.core = physics_core.load()
+        if self.core is not None:
+            k = (*self.robot.constants(), *self.battery.constants())
+            self._core_k = (ctypes.c_double * len(k))(*k)
+            self._core_s = (ctypes.c_double * len(physics_core.STATE))()
+            self._core_args = (self.core.table, physics_core.address(self.world.space._space),
+                               physics_core.address(self.robot.body._body),
+                               physics_core.address(self.robot.control._body))
         # Set by sense() for act():
         self.odo_heading = 0.0
         self._sample: tuple[float, float, float, float, dict[str, float]] | None = None
@@ -171,15 +178,16 @@ class WorldRun:
             self.command = (robot.quantize(step.v_left), robot.quantize(step.v_right))
             mode = step.mode
         command = self.command
+        # round(v, 4) written out (no helper call: this runs per sample per world).
         self.trajectory.append({
-            "t": _round(self.t), "x": _round(x), "y": _round(y),
-            "heading_deg": _round(math.degrees(robot.heading)),
-            "phi_deg": _round(phi), "goal_mm": _round(goal_mm),
-            "v_left": _round(command[0]), "v_right": _round(command[1]),
+            "t": round(self.t, 4), "x": round(x, 4), "y": round(y, 4),
+            "heading_deg": round(math.degrees(robot.heading), 4),
+            "phi_deg": round(phi, 4), "goal_mm": round(goal_mm, 4),
+            "v_left": round(command[0], 4), "v_right": round(command[1], 4),
             "mode": mode,
-            "clearance_mm": _round(self.world.min_clearance(robot.shape)),
+            "clearance_mm": round(self.world.min_clearance(robot.shape), 4),
             "collisions": self.world.collisions,
-            "d": {name: _round(reading[name]) for name in self.names},
+            "d": {name: round(reading[name], 4) for name in self.names},
         })
         self.done = self.reached or self.tick >= self.max_ticks
         return self.done
@@ -192,14 +200,56 @@ class WorldRun:
         for mover in movers:
             mover.trigger(t, robot.xy)
         self.insertions.update(t, world, robot)
-        command, dt, space = self.command, self.dt, world.space
+        command, dt = self.command, self.dt
+        if self.core is not None and world.direct_step():
+            self._advance_core(command, dt)
+            return
+        # Bound methods and the wheel lists hoisted out of the substep loop (the same
+        # calls in the same order: this loop is the batch's innermost Python).
+        drive, physics, odometry, charge = (robot.drive, world.step, robot.after_step,
+                                            battery.step)
+        wheels, accel, shape = robot.wheels, robot.accel, robot.shape
         for _ in range(self.substeps):
             for mover in movers:
-                mover.step(dt, robot.shape)
-            robot.drive(command, dt)
-            space.step(dt)
-            robot.after_step(dt)
-            battery.step(robot.wheels, robot.accel, dt)
+                mover.step(dt, shape)
+            drive(command, dt)
+            physics(dt)
+            odometry(dt)
+            charge(wheels, accel, dt)
+        self.tick += 1
+        self.t = self.tick * self.period
+
+    def _advance_core(self, command: tuple[float, float], dt: float) -> None:
+        """:meth:`advance`'s substeps in ``physics_core.c``: the state is copied in, the
+        substeps run in C (movers, when there are, set their velocities between them),
+        the state is copied back."""
+        robot, battery, world = self.robot, self.battery, self.world
+        s, odo = self._core_s, robot.odometry
+        s[0], s[1] = robot.wheels
+        s[2], s[3] = robot.accel
+        s[4], s[5] = robot.step_wheels
+        s[6], s[7], s[8] = odo.x, odo.y, odo.theta
+        s[9], s[10] = battery.energy_j, battery.idle_j
+        table, space, body, control = self._core_args
+        advance, k = self.core.advance, self._core_k  # type: ignore[union-attr]
+        cl, cr = command
+        movers, shape = world.movers, robot.shape
+        world.space._locked = True
+        try:
+            if movers:
+                for _ in range(self.substeps):
+                    for mover in movers:
+                        mover.step(dt, shape)
+                    advance(table, space, body, control, s, k, cl, cr, dt, 1)
+            else:
+                advance(table, space, body, control, s, k, cl, cr, dt, self.substeps)
+        finally:
+            world.space._locked = False
+        robot.wheels[0], robot.wheels[1] = s[0], s[1]
+        robot.accel[0], robot.accel[1] = s[2], s[3]
+        robot.step_wheels = (s[4], s[5])
+        odo.x, odo.y, odo.theta = s[6], s[7], s[8]
+        battery.energy_j, battery.idle_j = s[9], s[10]
         self.tick += 1
         self.t = self.tick * self.period
 

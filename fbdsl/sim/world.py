@@ -7,6 +7,7 @@ a pymunk 7 ``Space.on_collision`` begin callback: one collision per new contact.
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
 
@@ -14,6 +15,7 @@ import pymunk
 from pymunk._chipmunk import ffi as _ffi
 from pymunk._chipmunk import lib as _cp
 
+from fbdsl.sim import core as physics_core
 from fbdsl.sim.scenario import MoverSpec, ObstacleSpec, Point, Scenario
 
 ROBOT = 1
@@ -89,11 +91,21 @@ class World:
         self.scenario = scenario
         self.space = pymunk.Space()
         self.space.iterations = 20
+        self._cp_space = self.space._space
         self.reflectivity: dict[pymunk.Shape, float] = {}
         self.obstacle_shapes: list[pymunk.Shape] = []
         self.collisions = 0
         self.movers: list[Mover] = []
         self._default_rho = scenario.sensing.default_reflectivity
+        # World-space vertices of the shapes on the static body (walls, fixed obstacles):
+        # they never move, so the clearance queries compute them once.
+        self._core = physics_core.load()
+        self._c_obstacles: tuple[ctypes.Array[ctypes.c_void_p], ctypes.Array[ctypes.c_int],
+                                 int] | None = None     # rebuilt when obstacles change
+        self._c_out = ctypes.c_double()
+        self._c_out_ref = ctypes.byref(self._c_out)
+        self._c_space = physics_core.address(self.space._space)
+        self._fixed_vertices: dict[pymunk.Shape, tuple[list[tuple[float, float]], float]] = {}
         self._build()
         self.space.on_collision(ROBOT, OBSTACLE, begin=self._on_begin)
 
@@ -104,6 +116,9 @@ class World:
         shape.friction = self.scenario.robot.friction
         self.reflectivity[shape] = self._default_rho if rho is None else rho
         self.obstacle_shapes.append(shape)
+        self._c_obstacles = None
+        if shape.body is self.space.static_body and not isinstance(shape, pymunk.Circle):
+            self._fixed_vertices[shape] = _vertices(shape)
 
     def _build(self) -> None:
         sc = self.scenario
@@ -127,6 +142,28 @@ class World:
             self.space.add(body, shape)
             self.movers.append(Mover(mspec, body, shape))
 
+    def direct_step(self) -> bool:
+        """True when ``Space.step`` would do nothing but call Chipmunk's ``cpSpaceStep``
+        (no bodies to validate, no deferred additions or removals, no post-step
+        callbacks, not threaded): then calling ``cpSpaceStep`` directly is the same step."""
+        space = self.space
+        return not (space._bodies_to_check or space._add_later or space._remove_later
+                    or space._post_step_callbacks or space._removed_shapes
+                    or space.threaded)
+
+    def step(self, dt: float) -> None:
+        """One physics step: ``Space.step``, without the wrapper's Python when
+        :meth:`direct_step` allows."""
+        space = self.space
+        if not self.direct_step():
+            space.step(dt)
+            return
+        space._locked = True
+        try:
+            _cp.cpSpaceStep(self._cp_space, dt)
+        finally:
+            space._locked = False
+
     def _on_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         self.collisions += 1
 
@@ -147,6 +184,7 @@ class World:
         assert shape.body is not None
         self.space.remove(shape, shape.body)
         self.obstacle_shapes.remove(shape)
+        self._c_obstacles = None
         del self.reflectivity[shape]
 
     def is_free(self, shape: pymunk.Shape, margin: float) -> bool:
@@ -161,12 +199,29 @@ class World:
     def min_clearance(self, robot_shape: pymunk.Shape, within: float = 600.0) -> float:
         """Smallest distance (mm) from the robot's shape to any obstacle (negative when
         penetrating); obstacles farther than ``within`` are not looked at."""
+        core = self._core
+        if core is not None and isinstance(robot_shape, pymunk.Poly):
+            if self._c_obstacles is None:
+                shapes = self.obstacle_shapes
+                kinds = [0 if isinstance(o, pymunk.Circle) else
+                         1 if isinstance(o, pymunk.Poly) else
+                         2 if isinstance(o, pymunk.Segment) else -1 for o in shapes]
+                self._c_obstacles = (
+                    (ctypes.c_void_p * len(shapes))(*(physics_core.address(o._shape)
+                                                      for o in shapes)),
+                    (ctypes.c_int * len(shapes))(*kinds), len(shapes))
+            addrs, kinds_c, n = self._c_obstacles
+            if core.min_clearance(core.table, self._c_space, physics_core.address(
+                    robot_shape._shape), addrs, kinds_c, n, within, self._c_out_ref) == 0:
+                return self._c_out.value
         bb = robot_shape.bb
         query = pymunk.BB(bb.left - within, bb.bottom - within, bb.right + within, bb.top + within)
         best = within
+        fixed = self._fixed_vertices
+        robot = None if isinstance(robot_shape, pymunk.Circle) else _vertices(robot_shape)
         for other in self.space.bb_query(query, pymunk.ShapeFilter()):
             if other.collision_type == OBSTACLE:
-                best = min(best, clearance(robot_shape, other))
+                best = min(best, _clearance(robot_shape, other, robot, fixed.get(other)))
         return best
 
 
@@ -197,6 +252,16 @@ def clearance(a: pymunk.Shape, b: pymunk.Shape) -> float:
     circle's centre), so point queries from the vertices of each against the other suffice.
     (Chipmunk's point query is called directly: pymunk's wrapper allocates per call.)
     """
+    return _clearance(a, b, None, None)
+
+
+_Vertices = tuple[list[tuple[float, float]], float] | None
+
+
+def _clearance(a: pymunk.Shape, b: pymunk.Shape, verts_a: _Vertices, verts_b: _Vertices
+               ) -> float:
+    """:func:`clearance`, with the (vertices, radius) of ``a`` or ``b`` when the caller
+    has them already (None: compute)."""
     if isinstance(b, pymunk.Circle) and not isinstance(a, pymunk.Circle):
         a, b = b, a
     if isinstance(a, pymunk.Circle):
@@ -204,8 +269,8 @@ def clearance(a: pymunk.Shape, b: pymunk.Shape) -> float:
         c = _cp.cpBodyLocalToWorld(a.body._body, _cp.cpCircleShapeGetOffset(a._shape))
         return _cp.cpShapePointQuery(b._shape, (c.x, c.y), _INFO) - a.radius
     best = math.inf
-    for this, other in ((a, b), (b, a)):
-        verts, radius = _vertices(this)
+    for this, other, known in ((a, b, verts_a), (b, a, verts_b)):
+        verts, radius = _vertices(this) if known is None else known
         target = other._shape
         for v in verts:
             best = min(best, _cp.cpShapePointQuery(target, v, _INFO) - radius)
