@@ -42,13 +42,14 @@ const char *const improved_fuzzy_output_names[] = {
     "speed",
 };
 
-/* NaN -> the input's nan value, then clamp to [lo, hi] (x != x: NaN without <math.h>). */
+/* NaN -> the input's nan value, then clamp to [lo, hi] (x != x: NaN without <math.h>).
+   Selects over values only (y < lo ? lo : (y > hi ? hi : y) as two), so a block loop of
+   the batch if-converts and vectorises. */
 static double fb_sanitize(double x, double nan_value, double lo, double hi)
 {
-    if (x != x) {
-        x = nan_value;
-    }
-    return x < lo ? lo : (x > hi ? hi : x);
+    const double y = x != x ? nan_value : x;
+    const double t = y > hi ? hi : y;
+    return y < lo ? lo : t;
 }
 
 /* min(a, b) = b if b < a else a: not fmin (which differs on NaN). */
@@ -62,9 +63,11 @@ static double fb_max(double a, double b)
     return b > a ? b : a;
 }
 
+/* x < lo ? lo : (x > hi ? hi : x), as two selects over values (see fb_sanitize). */
 static double fb_clamp(double x, double lo, double hi)
 {
-    return x < lo ? lo : (x > hi ? hi : x);
+    const double t = x > hi ? hi : x;
+    return x < lo ? lo : t;
 }
 
 static double fb_triangle(double x, double a, double b, double c)
@@ -101,6 +104,54 @@ static double fb_right_shoulder(double x, double a, double b)
         return 1.0;
     }
     return (x - a) / (b - a);
+}
+
+/* c ? a : b with both already evaluated (a division in a is computed either way). */
+static double fb_sel(int c, double a, double b)
+{
+    return c ? a : b;
+}
+
+static double fb_bf_left_shoulder(double x, double a, double b)
+{
+    double r = (b - x) / (b - a);
+    r = x >= b ? 0.0 : r;
+    return x <= a ? 1.0 : r;
+}
+
+static double fb_bf_right_shoulder(double x, double a, double b)
+{
+    double r = (x - a) / (b - a);
+    r = x >= b ? 1.0 : r;
+    return x <= a ? 0.0 : r;
+}
+
+static double fb_bf_triangle(double x, double a, double b, double c)
+{
+    const double up = (x - a) / (b - a);
+    double r = (c - x) / (c - b);
+    r = x == b ? 1.0 : r;
+    r = x < b ? up : r;
+    r = x > c ? 0.0 : r;
+    return x < a ? 0.0 : r;
+}
+
+static double fb_bf_triangle_a(double x, double a, double b, double c)
+{
+    double r = (c - x) / (c - b);
+    r = x == b ? 1.0 : r;
+    r = x > c ? 0.0 : r;
+    return x < a ? 0.0 : r;
+}
+
+static double fb_bf_triangle_d(double x, double a, double b, double c)
+{
+    const double up = (x - a) / (b - a);
+    double r = x;
+    r = x == b ? 1.0 : r;
+    r = x < b ? up : r;
+    r = x > c ? 0.0 : r;
+    return x < a ? 0.0 : r;
 }
 
 void improved_fuzzy_step(const improved_fuzzy_inputs *in, improved_fuzzy_outputs *out)
@@ -283,33 +334,214 @@ void improved_fuzzy_step(const improved_fuzzy_inputs *in, improved_fuzzy_outputs
     out->speed = o1;
 }
 
+/* The step over the 64 rows of a block, column-wise (in[k][i]: input k of row i):
+   one branch-free loop the compiler vectorises across rows. */
+static void fb_step_block(double (*restrict in)[64], double (*restrict out)[64])
+{
+    int i;
+    for (i = 0; i < 64; ++i) {
+        /* Inputs, sanitized: NaN -> nan value, then clamped to the universe. */
+        const double x0 = fb_sanitize(in[improved_fuzzy_IN_L0][i], 1.0, 0.0, 1.0);  /* L0 */
+        const double x1 = fb_sanitize(in[improved_fuzzy_IN_L1][i], 1.0, 0.0, 1.0);  /* L1 */
+        const double x2 = fb_sanitize(in[improved_fuzzy_IN_L2][i], 1.0, 0.0, 1.0);  /* L2 */
+        const double x3 = fb_sanitize(in[improved_fuzzy_IN_L3][i], 1.0, 0.0, 1.0);  /* L3 */
+        const double x4 = fb_sanitize(in[improved_fuzzy_IN_L4][i], 1.0, 0.0, 1.0);  /* L4 */
+        const double x5 = fb_sanitize(in[improved_fuzzy_IN_L5][i], 1.0, 0.0, 1.0);  /* L5 */
+        const double x6 = fb_sanitize(in[improved_fuzzy_IN_L6][i], 1.0, 0.0, 1.0);  /* L6 */
+        const double x8 = fb_sanitize(in[improved_fuzzy_IN_R0][i], 1.0, 0.0, 1.0);  /* R0 */
+        const double x9 = fb_sanitize(in[improved_fuzzy_IN_R1][i], 1.0, 0.0, 1.0);  /* R1 */
+        const double x10 = fb_sanitize(in[improved_fuzzy_IN_R2][i], 1.0, 0.0, 1.0);  /* R2 */
+        const double x11 = fb_sanitize(in[improved_fuzzy_IN_R3][i], 1.0, 0.0, 1.0);  /* R3 */
+        const double x12 = fb_sanitize(in[improved_fuzzy_IN_R4][i], 1.0, 0.0, 1.0);  /* R4 */
+        const double x13 = fb_sanitize(in[improved_fuzzy_IN_R5][i], 1.0, 0.0, 1.0);  /* R5 */
+        const double x14 = fb_sanitize(in[improved_fuzzy_IN_R6][i], 1.0, 0.0, 1.0);  /* R6 */
+        const double x16 = fb_sanitize(in[improved_fuzzy_IN_goal_dist][i], 10000.0, 0.0, 10000.0);  /* goal_dist */
+        const double x17 = fb_sanitize(in[improved_fuzzy_IN_phi][i], 0.0, (-180.0), 180.0);  /* phi */
+        const double x18 = fb_sanitize(x17, 0.0, (-180.0), 180.0);  /* bearing = phi */
+        const double x19 = fb_sanitize(fb_min(fb_min(fb_min(x0, x8), fb_min(x1, x9)), fb_min(x2, x10)), 0.0, 0.0, 1.0);  /* front = min(min(min(L0, R0), min(L1, R1)), min(L2, R2)) */
+        const double x20 = fb_sanitize(x3, 0.0, 0.0, 1.0);  /* front_left = L3 */
+        const double x21 = fb_sanitize(x11, 0.0, 0.0, 1.0);  /* front_right = R3 */
+        const double x22 = fb_sanitize(fb_min(x4, x5), 0.0, 0.0, 1.0);  /* left = min(L4, L5) */
+        const double x23 = fb_sanitize(fb_min(x12, x13), 0.0, 0.0, 1.0);  /* right = min(R4, R5) */
+        const double x24 = fb_sanitize(fb_min(x5, x6), 0.0, 0.0, 1.0);  /* rear_left = min(L5, L6) */
+        const double x25 = fb_sanitize(fb_min(x13, x14), 0.0, 0.0, 1.0);  /* rear_right = min(R5, R6) */
+        const double x26 = fb_sanitize(((((((x2 + x3) + x4) + x13) + x14) - ((((x10 + x11) + x12) + x5) + x6)) + (0x1.3333333333333p-2 * fb_clamp((x17 / 30.0), (-1.0), 1.0))), 0.0, (-6.0), 6.0);  /* escape = ((((((L2 + L3) + L4) + R5) + R6) - ((((R2 + R3) + R4) + L5) + L6)) + (0.3 * clamp((phi / 30.0), -1.0, 1.0))) */
+        const double x27 = fb_sanitize(((x5 - x4) * fb_clamp(((0x1.ccccccccccccdp-1 - fb_max(x4, x5)) / 0x1.9999999999998p-4), 0.0, 1.0)), 0.0, (-1.0), 1.0);  /* left_skew = ((L5 - L4) * clamp(((0.9 - max(L4, L5)) / 0.09999999999999998), 0.0, 1.0)) */
+        const double x28 = fb_sanitize(((x13 - x12) * fb_clamp(((0x1.ccccccccccccdp-1 - fb_max(x12, x13)) / 0x1.9999999999998p-4), 0.0, 1.0)), 0.0, (-1.0), 1.0);  /* right_skew = ((R5 - R4) * clamp(((0.9 - max(R4, R5)) / 0.09999999999999998), 0.0, 1.0)) */
+        const double x29 = fb_sanitize(fb_min(x4, x5), 0.0, 0.0, 1.0);  /* left_gap = min(L4, L5) */
+        const double x30 = fb_sanitize(fb_min(x12, x13), 0.0, 0.0, 1.0);  /* right_gap = min(R4, R5) */
+
+        /* Memberships of the input sets the rules use. */
+        const double m16_0 = fb_bf_left_shoulder(x16, 400.0, 500.0);  /* goal_dist is NEAR: left_shoulder(400.0, 500.0) */
+        const double m16_1 = fb_bf_right_shoulder(x16, 400.0, 500.0);  /* goal_dist is AWAY: right_shoulder(400.0, 500.0) */
+        const double m17_0 = fb_bf_left_shoulder(x17, (-15.0), 0.0);  /* phi is N: left_shoulder(-15.0, 0.0) */
+        const double m17_1 = fb_bf_triangle(x17, (-15.0), 0.0, 15.0);  /* phi is Z: triangle(-15.0, 0.0, 15.0) */
+        const double m17_2 = fb_bf_right_shoulder(x17, 0.0, 15.0);  /* phi is P: right_shoulder(0.0, 15.0) */
+        const double m18_0 = fb_bf_triangle_a(x18, (-180.0), (-180.0), (-135.0));  /* bearing is B180N: triangle(-180.0, -180.0, -135.0) */
+        const double m18_1 = fb_bf_triangle(x18, (-180.0), (-135.0), (-90.0));  /* bearing is B135N: triangle(-180.0, -135.0, -90.0) */
+        const double m18_2 = fb_bf_triangle(x18, (-135.0), (-90.0), (-45.0));  /* bearing is B90N: triangle(-135.0, -90.0, -45.0) */
+        const double m18_3 = fb_bf_triangle(x18, (-90.0), (-45.0), (-20.0));  /* bearing is B45N: triangle(-90.0, -45.0, -20.0) */
+        const double m18_4 = fb_bf_triangle(x18, (-45.0), (-20.0), 0.0);  /* bearing is B20N: triangle(-45.0, -20.0, 0.0) */
+        const double m18_5 = fb_bf_triangle(x18, (-20.0), 0.0, 20.0);  /* bearing is B0: triangle(-20.0, 0.0, 20.0) */
+        const double m18_6 = fb_bf_triangle(x18, 0.0, 20.0, 45.0);  /* bearing is B20P: triangle(0.0, 20.0, 45.0) */
+        const double m18_7 = fb_bf_triangle(x18, 20.0, 45.0, 90.0);  /* bearing is B45P: triangle(20.0, 45.0, 90.0) */
+        const double m18_8 = fb_bf_triangle(x18, 45.0, 90.0, 135.0);  /* bearing is B90P: triangle(45.0, 90.0, 135.0) */
+        const double m18_9 = fb_bf_triangle(x18, 90.0, 135.0, 180.0);  /* bearing is B135P: triangle(90.0, 135.0, 180.0) */
+        const double m18_10 = fb_bf_triangle_d(x18, 135.0, 180.0, 180.0);  /* bearing is B180P: triangle(135.0, 180.0, 180.0) */
+        const double m19_0 = fb_bf_left_shoulder(x19, 0.5, 0x1.3333333333333p-1);  /* front is NEAR: left_shoulder(0.5, 0.6) */
+        const double m19_1 = fb_bf_right_shoulder(x19, 0.5, 0x1.3333333333333p-1);  /* front is FAR: right_shoulder(0.5, 0.6) */
+        const double m20_0 = fb_bf_left_shoulder(x20, 0.25, 0x1.ccccccccccccdp-2);  /* front_left is NEAR: left_shoulder(0.25, 0.45) */
+        const double m20_1 = fb_bf_left_shoulder(x20, 0x1.999999999999ap-1, 0x1.ccccccccccccdp-1);  /* front_left is BLOCKED: left_shoulder(0.8, 0.9) */
+        const double m20_2 = fb_bf_right_shoulder(x20, 0x1.999999999999ap-1, 0x1.ccccccccccccdp-1);  /* front_left is CLEAR: right_shoulder(0.8, 0.9) */
+        const double m21_0 = fb_bf_left_shoulder(x21, 0.25, 0x1.ccccccccccccdp-2);  /* front_right is NEAR: left_shoulder(0.25, 0.45) */
+        const double m21_1 = fb_bf_left_shoulder(x21, 0x1.999999999999ap-1, 0x1.ccccccccccccdp-1);  /* front_right is BLOCKED: left_shoulder(0.8, 0.9) */
+        const double m21_2 = fb_bf_right_shoulder(x21, 0x1.999999999999ap-1, 0x1.ccccccccccccdp-1);  /* front_right is CLEAR: right_shoulder(0.8, 0.9) */
+        const double m22_0 = fb_bf_left_shoulder(x22, 0x1.999999999999ap-1, 0x1.ccccccccccccdp-1);  /* left is BLOCKED: left_shoulder(0.8, 0.9) */
+        const double m22_1 = fb_bf_right_shoulder(x22, 0x1.999999999999ap-1, 0x1.ccccccccccccdp-1);  /* left is CLEAR: right_shoulder(0.8, 0.9) */
+        const double m22_2 = fb_bf_left_shoulder(x22, 0x1.3333333333333p-2, 0.5);  /* left is CLOSE: left_shoulder(0.3, 0.5) */
+        const double m22_3 = fb_bf_right_shoulder(x22, 0x1.3333333333333p-2, 0.5);  /* left is OPEN: right_shoulder(0.3, 0.5) */
+        const double m23_0 = fb_bf_left_shoulder(x23, 0x1.999999999999ap-1, 0x1.ccccccccccccdp-1);  /* right is BLOCKED: left_shoulder(0.8, 0.9) */
+        const double m23_1 = fb_bf_right_shoulder(x23, 0x1.999999999999ap-1, 0x1.ccccccccccccdp-1);  /* right is CLEAR: right_shoulder(0.8, 0.9) */
+        const double m23_2 = fb_bf_left_shoulder(x23, 0x1.3333333333333p-2, 0.5);  /* right is CLOSE: left_shoulder(0.3, 0.5) */
+        const double m23_3 = fb_bf_right_shoulder(x23, 0x1.3333333333333p-2, 0.5);  /* right is OPEN: right_shoulder(0.3, 0.5) */
+        const double m24_0 = fb_bf_left_shoulder(x24, 0x1.3333333333333p-2, 0.5);  /* rear_left is CLOSE: left_shoulder(0.3, 0.5) */
+        const double m24_1 = fb_bf_right_shoulder(x24, 0x1.3333333333333p-2, 0.5);  /* rear_left is OK: right_shoulder(0.3, 0.5) */
+        const double m25_0 = fb_bf_left_shoulder(x25, 0x1.3333333333333p-2, 0.5);  /* rear_right is CLOSE: left_shoulder(0.3, 0.5) */
+        const double m25_1 = fb_bf_right_shoulder(x25, 0x1.3333333333333p-2, 0.5);  /* rear_right is OK: right_shoulder(0.3, 0.5) */
+        const double m26_0 = fb_bf_right_shoulder(x26, (-0x1.999999999999ap-5), 0x1.999999999999ap-5);  /* escape is LEFT: right_shoulder(-0.05, 0.05) */
+        const double m26_1 = fb_bf_left_shoulder(x26, (-0x1.999999999999ap-5), 0x1.999999999999ap-5);  /* escape is RIGHT: left_shoulder(-0.05, 0.05) */
+        const double m27_0 = fb_bf_right_shoulder(x27, 0x1.47ae147ae147bp-4, 0x1.3333333333333p-3);  /* left_skew is TOWARD: right_shoulder(0.08, 0.15) */
+        const double m28_0 = fb_bf_right_shoulder(x28, 0x1.47ae147ae147bp-4, 0x1.3333333333333p-3);  /* right_skew is TOWARD: right_shoulder(0.08, 0.15) */
+        const double m29_0 = fb_bf_left_shoulder(x29, 0x1.999999999999ap-4, 0x1.999999999999ap-3);  /* left_gap is NEARER: left_shoulder(0.1, 0.2) */
+        const double m30_0 = fb_bf_left_shoulder(x30, 0x1.999999999999ap-4, 0x1.999999999999ap-3);  /* right_gap is NEARER: left_shoulder(0.1, 0.2) */
+
+        /* Firing degree of each rule: weight * antecedent degree. */
+        const double f0 = 0x1.999999999999ap-4 * fb_min(fb_min(m19_1, m22_0), m23_0);  /* (front is FAR and left is BLOCKED and right is BLOCKED) -> steer is Z with 0.1 */
+        const double f1 = fb_min(fb_min(fb_min(fb_min(m19_1, m22_0), m23_0), m29_0), m27_0);  /* (front is FAR and left is BLOCKED and right is BLOCKED and left_gap is NEARER and left_skew is TOWARD) -> steer is CN */
+        const double f2 = fb_min(fb_min(fb_min(fb_min(m19_1, m22_0), m23_0), m30_0), m28_0);  /* (front is FAR and left is BLOCKED and right is BLOCKED and right_gap is NEARER and right_skew is TOWARD) -> steer is CP */
+        const double f3 = fb_min(fb_min(fb_min(m16_1, (m19_1 * m19_1)), m17_1), (1.0 - fb_min(m22_0, m23_0)));  /* (goal_dist is AWAY and front is very FAR and phi is Z and not ((left is BLOCKED and right is BLOCKED))) -> steer is Z */
+        const double f4 = fb_min(fb_min(fb_min(fb_min(fb_min(m16_1, (m19_1 * m19_1)), m17_2), m20_2), m22_1), m25_1);  /* (goal_dist is AWAY and front is very FAR and phi is P and front_left is CLEAR and left is CLEAR and rear_right is OK) -> steer is P */
+        const double f5 = fb_min(fb_min(fb_min(fb_min(fb_min(m16_1, (m19_1 * m19_1)), m17_0), m21_2), m23_1), m24_1);  /* (goal_dist is AWAY and front is very FAR and phi is N and front_right is CLEAR and right is CLEAR and rear_left is OK) -> steer is N */
+        const double f6 = fb_min(fb_min(m16_0, (m19_1 * m19_1)), m18_5);  /* (goal_dist is NEAR and front is very FAR and bearing is B0) -> steer is Z */
+        const double f7 = fb_min(fb_min(fb_min(fb_min(fb_min(m16_0, (m19_1 * m19_1)), m18_6), m20_2), m22_1), m25_1);  /* (goal_dist is NEAR and front is very FAR and bearing is B20P and front_left is CLEAR and left is CLEAR and rear_right is OK) -> steer is S20P */
+        const double f8 = fb_min(fb_min(fb_min(fb_min(fb_min(m16_0, (m19_1 * m19_1)), m18_7), m20_2), m22_1), m25_1);  /* (goal_dist is NEAR and front is very FAR and bearing is B45P and front_left is CLEAR and left is CLEAR and rear_right is OK) -> steer is P45 */
+        const double f9 = fb_min(fb_min(fb_min(fb_min(fb_min(m16_0, (m19_1 * m19_1)), m18_8), m20_2), m22_1), m25_1);  /* (goal_dist is NEAR and front is very FAR and bearing is B90P and front_left is CLEAR and left is CLEAR and rear_right is OK) -> steer is S90P */
+        const double f10 = fb_min(fb_min(fb_min(fb_min(fb_min(m16_0, (m19_1 * m19_1)), m18_9), m20_2), m22_1), m25_1);  /* (goal_dist is NEAR and front is very FAR and bearing is B135P and front_left is CLEAR and left is CLEAR and rear_right is OK) -> steer is S135P */
+        const double f11 = fb_min(fb_min(fb_min(fb_min(fb_min(m16_0, (m19_1 * m19_1)), m18_10), m20_2), m22_1), m25_1);  /* (goal_dist is NEAR and front is very FAR and bearing is B180P and front_left is CLEAR and left is CLEAR and rear_right is OK) -> steer is S180P */
+        const double f12 = fb_min(fb_min(fb_min(fb_min(fb_min(m16_0, (m19_1 * m19_1)), m18_4), m21_2), m23_1), m24_1);  /* (goal_dist is NEAR and front is very FAR and bearing is B20N and front_right is CLEAR and right is CLEAR and rear_left is OK) -> steer is S20N */
+        const double f13 = fb_min(fb_min(fb_min(fb_min(fb_min(m16_0, (m19_1 * m19_1)), m18_3), m21_2), m23_1), m24_1);  /* (goal_dist is NEAR and front is very FAR and bearing is B45N and front_right is CLEAR and right is CLEAR and rear_left is OK) -> steer is N45 */
+        const double f14 = fb_min(fb_min(fb_min(fb_min(fb_min(m16_0, (m19_1 * m19_1)), m18_2), m21_2), m23_1), m24_1);  /* (goal_dist is NEAR and front is very FAR and bearing is B90N and front_right is CLEAR and right is CLEAR and rear_left is OK) -> steer is S90N */
+        const double f15 = fb_min(fb_min(fb_min(fb_min(fb_min(m16_0, (m19_1 * m19_1)), m18_1), m21_2), m23_1), m24_1);  /* (goal_dist is NEAR and front is very FAR and bearing is B135N and front_right is CLEAR and right is CLEAR and rear_left is OK) -> steer is S135N */
+        const double f16 = fb_min(fb_min(fb_min(fb_min(fb_min(m16_0, (m19_1 * m19_1)), m18_0), m21_2), m23_1), m24_1);  /* (goal_dist is NEAR and front is very FAR and bearing is B180N and front_right is CLEAR and right is CLEAR and rear_left is OK) -> steer is S180N */
+        const double f17 = fb_min(fb_min(fb_min(m19_1, m17_2), fb_max(fb_max(m20_1, m22_0), m25_0)), (1.0 - fb_min(m22_0, m23_0)));  /* (front is FAR and phi is P and (front_left is BLOCKED or left is BLOCKED or rear_right is CLOSE) and not ((left is BLOCKED and right is BLOCKED))) -> steer is Z */
+        const double f18 = fb_min(fb_min(fb_min(m19_1, m17_0), fb_max(fb_max(m21_1, m23_0), m24_0)), (1.0 - fb_min(m22_0, m23_0)));  /* (front is FAR and phi is N and (front_right is BLOCKED or right is BLOCKED or rear_left is CLOSE) and not ((left is BLOCKED and right is BLOCKED))) -> steer is Z */
+        const double f19 = fb_min(fb_min(fb_min(m19_1, m20_0), m21_2), (1.0 - fb_min(m22_0, m23_0)));  /* (front is FAR and front_left is NEAR and front_right is CLEAR and not ((left is BLOCKED and right is BLOCKED))) -> steer is N45 */
+        const double f20 = fb_min(fb_min(fb_min(m19_1, m21_0), m20_2), (1.0 - fb_min(m22_0, m23_0)));  /* (front is FAR and front_right is NEAR and front_left is CLEAR and not ((left is BLOCKED and right is BLOCKED))) -> steer is P45 */
+        const double f21 = fb_min(fb_min(fb_min(m19_0, m26_0), m22_3), m25_1);  /* (front is NEAR and escape is LEFT and left is OPEN and rear_right is OK) -> steer is P45 */
+        const double f22 = fb_min(fb_min(fb_min(m19_0, m26_1), m23_3), m24_1);  /* (front is NEAR and escape is RIGHT and right is OPEN and rear_left is OK) -> steer is N45 */
+        const double f23 = fb_min(fb_min(m19_0, fb_max(m22_2, m25_0)), fb_max(m23_2, m24_0));  /* (front is NEAR and (left is CLOSE or rear_right is CLOSE) and (right is CLOSE or rear_left is CLOSE)) -> steer is Z */
+        const double f24 = fb_min(fb_min(m19_1, m20_2), m21_2);  /* (front is FAR and front_left is CLEAR and front_right is CLEAR) -> speed is FAST */
+        const double f25 = fb_min(m19_1, fb_max(m20_1, m21_1));  /* (front is FAR and (front_left is BLOCKED or front_right is BLOCKED)) -> speed is SLOW */
+        const double f26 = m19_0;  /* front is NEAR -> speed is STOP */
+
+        /* Output steer over [-180.0, 180.0]: weighted_average (direct). */
+        double o0;
+        {
+            double num = 0.0;
+            double den = 0.0;
+            num += f0 * 0.0;  /* Z */
+            den += f0;
+            num += f1 * (-10.0);  /* CN */
+            den += f1;
+            num += f2 * 10.0;  /* CP */
+            den += f2;
+            num += f3 * 0.0;  /* Z */
+            den += f3;
+            num += f4 * 15.0;  /* P */
+            den += f4;
+            num += f5 * (-15.0);  /* N */
+            den += f5;
+            num += f6 * 0.0;  /* Z */
+            den += f6;
+            num += f7 * 20.0;  /* S20P */
+            den += f7;
+            num += f8 * 45.0;  /* P45 */
+            den += f8;
+            num += f9 * 90.0;  /* S90P */
+            den += f9;
+            num += f10 * 135.0;  /* S135P */
+            den += f10;
+            num += f11 * 180.0;  /* S180P */
+            den += f11;
+            num += f12 * (-20.0);  /* S20N */
+            den += f12;
+            num += f13 * (-45.0);  /* N45 */
+            den += f13;
+            num += f14 * (-90.0);  /* S90N */
+            den += f14;
+            num += f15 * (-135.0);  /* S135N */
+            den += f15;
+            num += f16 * (-180.0);  /* S180N */
+            den += f16;
+            num += f17 * 0.0;  /* Z */
+            den += f17;
+            num += f18 * 0.0;  /* Z */
+            den += f18;
+            num += f19 * (-45.0);  /* N45 */
+            den += f19;
+            num += f20 * 45.0;  /* P45 */
+            den += f20;
+            num += f21 * 45.0;  /* P45 */
+            den += f21;
+            num += f22 * (-45.0);  /* N45 */
+            den += f22;
+            num += f23 * 0.0;  /* Z */
+            den += f23;
+            o0 = fb_sel(den != 0.0, num / den, 0.0);
+        }
+
+        /* Output speed over [0.0, 60.0]: weighted_average (direct). */
+        double o1;
+        {
+            double num = 0.0;
+            double den = 0.0;
+            num += f24 * 60.0;  /* FAST */
+            den += f24;
+            num += f25 * 30.0;  /* SLOW */
+            den += f25;
+            num += f26 * 0.0;  /* STOP */
+            den += f26;
+            o1 = fb_sel(den != 0.0, num / den, 0.0);
+        }
+
+        out[improved_fuzzy_OUT_steer][i] = o0;
+        out[improved_fuzzy_OUT_speed][i] = o1;
+    }
+}
+
 void improved_fuzzy_step_batch(size_t n, const improved_fuzzy_real *const *in,
     improved_fuzzy_real *const *out)
 {
-    size_t i;
-    for (i = 0; i < n; ++i) {
-        improved_fuzzy_inputs x;
-        improved_fuzzy_outputs y;
-        x.L0 = in[improved_fuzzy_IN_L0][i];
-        x.L1 = in[improved_fuzzy_IN_L1][i];
-        x.L2 = in[improved_fuzzy_IN_L2][i];
-        x.L3 = in[improved_fuzzy_IN_L3][i];
-        x.L4 = in[improved_fuzzy_IN_L4][i];
-        x.L5 = in[improved_fuzzy_IN_L5][i];
-        x.L6 = in[improved_fuzzy_IN_L6][i];
-        x.L7 = in[improved_fuzzy_IN_L7][i];
-        x.R0 = in[improved_fuzzy_IN_R0][i];
-        x.R1 = in[improved_fuzzy_IN_R1][i];
-        x.R2 = in[improved_fuzzy_IN_R2][i];
-        x.R3 = in[improved_fuzzy_IN_R3][i];
-        x.R4 = in[improved_fuzzy_IN_R4][i];
-        x.R5 = in[improved_fuzzy_IN_R5][i];
-        x.R6 = in[improved_fuzzy_IN_R6][i];
-        x.R7 = in[improved_fuzzy_IN_R7][i];
-        x.goal_dist = in[improved_fuzzy_IN_goal_dist][i];
-        x.phi = in[improved_fuzzy_IN_phi][i];
-        improved_fuzzy_step(&x, &y);
-        out[improved_fuzzy_OUT_steer][i] = y.steer;
-        out[improved_fuzzy_OUT_speed][i] = y.speed;
+    double block_in[18][64];
+    double block_out[2][64];
+    size_t base;
+    for (base = 0; base < n; base += 64) {
+        const size_t m = n - base < 64 ? n - base : 64;
+        size_t i;
+        int k;
+        for (k = 0; k < 18; ++k) {
+            for (i = 0; i < m; ++i) {
+                block_in[k][i] = in[k][base + i];
+            }
+            for (; i < 64; ++i) {
+                block_in[k][i] = 0.0;  /* padding rows: computed, not copied */
+            }
+        }
+        fb_step_block(block_in, block_out);
+        for (k = 0; k < 2; ++k) {
+            for (i = 0; i < m; ++i) {
+                out[k][base + i] = block_out[k][i];
+            }
+        }
     }
 }

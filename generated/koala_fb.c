@@ -41,13 +41,14 @@ const char *const koala_fb_output_names[] = {
     "v_right",
 };
 
-/* NaN -> the input's nan value, then clamp to [lo, hi] (x != x: NaN without <math.h>). */
+/* NaN -> the input's nan value, then clamp to [lo, hi] (x != x: NaN without <math.h>).
+   Selects over values only (y < lo ? lo : (y > hi ? hi : y) as two), so a block loop of
+   the batch if-converts and vectorises. */
 static double fb_sanitize(double x, double nan_value, double lo, double hi)
 {
-    if (x != x) {
-        x = nan_value;
-    }
-    return x < lo ? lo : (x > hi ? hi : x);
+    const double y = x != x ? nan_value : x;
+    const double t = y > hi ? hi : y;
+    return y < lo ? lo : t;
 }
 
 static double fb_max(double a, double b)
@@ -55,9 +56,11 @@ static double fb_max(double a, double b)
     return b > a ? b : a;
 }
 
+/* x < lo ? lo : (x > hi ? hi : x), as two selects over values (see fb_sanitize). */
 static double fb_clamp(double x, double lo, double hi)
 {
-    return x < lo ? lo : (x > hi ? hi : x);
+    const double t = x > hi ? hi : x;
+    return x < lo ? lo : t;
 }
 
 static double fb_triangle(double x, double a, double b, double c)
@@ -83,6 +86,47 @@ static double fb_left_shoulder(double x, double a, double b)
         return 0.0;
     }
     return (b - x) / (b - a);
+}
+
+/* c ? a : b with both already evaluated (a division in a is computed either way). */
+static double fb_sel(int c, double a, double b)
+{
+    return c ? a : b;
+}
+
+static double fb_bf_left_shoulder(double x, double a, double b)
+{
+    double r = (b - x) / (b - a);
+    r = x >= b ? 0.0 : r;
+    return x <= a ? 1.0 : r;
+}
+
+static double fb_bf_triangle(double x, double a, double b, double c)
+{
+    const double up = (x - a) / (b - a);
+    double r = (c - x) / (c - b);
+    r = x == b ? 1.0 : r;
+    r = x < b ? up : r;
+    r = x > c ? 0.0 : r;
+    return x < a ? 0.0 : r;
+}
+
+static double fb_bf_triangle_a(double x, double a, double b, double c)
+{
+    double r = (c - x) / (c - b);
+    r = x == b ? 1.0 : r;
+    r = x > c ? 0.0 : r;
+    return x < a ? 0.0 : r;
+}
+
+static double fb_bf_triangle_d(double x, double a, double b, double c)
+{
+    const double up = (x - a) / (b - a);
+    double r = x;
+    r = x == b ? 1.0 : r;
+    r = x < b ? up : r;
+    r = x > c ? 0.0 : r;
+    return x < a ? 0.0 : r;
 }
 
 void koala_fb_step(const koala_fb_inputs *in, koala_fb_outputs *out)
@@ -229,32 +273,178 @@ void koala_fb_step(const koala_fb_inputs *in, koala_fb_outputs *out)
     out->v_right = fb_clamp((60.0 + o1), (-500.0), 500.0);
 }
 
+/* The step over the 64 rows of a block, column-wise (in[k][i]: input k of row i):
+   one branch-free loop the compiler vectorises across rows. */
+static void fb_step_block(double (*restrict in)[64], double (*restrict out)[64])
+{
+    int i;
+    for (i = 0; i < 64; ++i) {
+        /* Inputs, sanitized: NaN -> nan value, then clamped to the universe. */
+        const double x0 = fb_sanitize(in[koala_fb_IN_L0][i], 1.0, 0.0, 1.0);  /* L0 */
+        const double x1 = fb_sanitize(in[koala_fb_IN_L1][i], 1.0, 0.0, 1.0);  /* L1 */
+        const double x2 = fb_sanitize(in[koala_fb_IN_L2][i], 1.0, 0.0, 1.0);  /* L2 */
+        const double x3 = fb_sanitize(in[koala_fb_IN_L3][i], 1.0, 0.0, 1.0);  /* L3 */
+        const double x4 = fb_sanitize(in[koala_fb_IN_L4][i], 1.0, 0.0, 1.0);  /* L4 */
+        const double x5 = fb_sanitize(in[koala_fb_IN_L5][i], 1.0, 0.0, 1.0);  /* L5 */
+        const double x6 = fb_sanitize(in[koala_fb_IN_L6][i], 1.0, 0.0, 1.0);  /* L6 */
+        const double x7 = fb_sanitize(in[koala_fb_IN_L7][i], 1.0, 0.0, 1.0);  /* L7 */
+        const double x8 = fb_sanitize(in[koala_fb_IN_R0][i], 1.0, 0.0, 1.0);  /* R0 */
+        const double x9 = fb_sanitize(in[koala_fb_IN_R1][i], 1.0, 0.0, 1.0);  /* R1 */
+        const double x10 = fb_sanitize(in[koala_fb_IN_R2][i], 1.0, 0.0, 1.0);  /* R2 */
+        const double x11 = fb_sanitize(in[koala_fb_IN_R3][i], 1.0, 0.0, 1.0);  /* R3 */
+        const double x12 = fb_sanitize(in[koala_fb_IN_R4][i], 1.0, 0.0, 1.0);  /* R4 */
+        const double x13 = fb_sanitize(in[koala_fb_IN_R5][i], 1.0, 0.0, 1.0);  /* R5 */
+        const double x14 = fb_sanitize(in[koala_fb_IN_R6][i], 1.0, 0.0, 1.0);  /* R6 */
+        const double x15 = fb_sanitize(in[koala_fb_IN_R7][i], 1.0, 0.0, 1.0);  /* R7 */
+        const double x16 = fb_sanitize(in[koala_fb_IN_phi][i], 0.0, (-180.0), 180.0);  /* phi */
+        const double x17 = fb_sanitize(fb_max(x16, 0.0), 0.0, 0.0, 180.0);  /* phi_left = max(phi, 0.0) */
+        const double x18 = fb_sanitize(fb_max((-x16), 0.0), 0.0, 0.0, 180.0);  /* phi_right = max(-phi, 0.0) */
+
+        /* Memberships of the input sets the rules use. */
+        const double m0_0 = fb_bf_left_shoulder(x0, 0x1.32843829ee352p-1, 0x1.fedc5d9b37adep-1);  /* L0 is NEAR: left_shoulder(0.5986650038895311, 0.9977750064825519) */
+        const double m1_0 = fb_bf_left_shoulder(x1, 0x1.306cbf1d28f6fp-1, 0x1.fb5fe930999bap-1);  /* L1 is NEAR: left_shoulder(0.5945796702476239, 0.9909661170793733) */
+        const double m2_0 = fb_bf_left_shoulder(x2, 0x1.2d0486ba42fa5p-1, 0x1.f5b235e11a4bep-1);  /* L2 is NEAR: left_shoulder(0.5879251577730328, 0.9798752629550547) */
+        const double m3_0 = fb_bf_left_shoulder(x3, 0x1.09560ae65d032p-1, 0x1.ba3a122a9b054p-1);  /* L3 is NEAR: left_shoulder(0.5182345777707325, 0.8637242962845542) */
+        const double m4_0 = fb_bf_left_shoulder(x4, 0x1.51eb851eb851fp-2, 0x1.199999999999ap-1);  /* L4 is NEAR: left_shoulder(0.33, 0.55) */
+        const double m5_0 = fb_bf_left_shoulder(x5, 0x1.51eb851eb851fp-2, 0x1.199999999999ap-1);  /* L5 is NEAR: left_shoulder(0.33, 0.55) */
+        const double m6_0 = fb_bf_left_shoulder(x6, 0x1.03c8def3b40b3p-3, 0.5);  /* L6 is NEAR: left_shoulder(0.12684797459815442, 0.5) */
+        const double m7_0 = fb_bf_left_shoulder(x7, 0x1.eb851eb851ebbp-5, 0.5);  /* L7 is NEAR: left_shoulder(0.06000000000000002, 0.5) */
+        const double m8_0 = fb_bf_left_shoulder(x8, 0x1.32843829ee352p-1, 0x1.fedc5d9b37adep-1);  /* R0 is NEAR: left_shoulder(0.5986650038895311, 0.9977750064825519) */
+        const double m9_0 = fb_bf_left_shoulder(x9, 0x1.306cbf1d28f6fp-1, 0x1.fb5fe930999bap-1);  /* R1 is NEAR: left_shoulder(0.5945796702476239, 0.9909661170793733) */
+        const double m10_0 = fb_bf_left_shoulder(x10, 0x1.2d0486ba42fa5p-1, 0x1.f5b235e11a4bep-1);  /* R2 is NEAR: left_shoulder(0.5879251577730328, 0.9798752629550547) */
+        const double m11_0 = fb_bf_left_shoulder(x11, 0x1.09560ae65d032p-1, 0x1.ba3a122a9b054p-1);  /* R3 is NEAR: left_shoulder(0.5182345777707325, 0.8637242962845542) */
+        const double m12_0 = fb_bf_left_shoulder(x12, 0x1.51eb851eb851fp-2, 0x1.199999999999ap-1);  /* R4 is NEAR: left_shoulder(0.33, 0.55) */
+        const double m13_0 = fb_bf_left_shoulder(x13, 0x1.51eb851eb851fp-2, 0x1.199999999999ap-1);  /* R5 is NEAR: left_shoulder(0.33, 0.55) */
+        const double m14_0 = fb_bf_left_shoulder(x14, 0x1.03c8def3b40b3p-3, 0.5);  /* R6 is NEAR: left_shoulder(0.12684797459815442, 0.5) */
+        const double m15_0 = fb_bf_left_shoulder(x15, 0x1.eb851eb851ebbp-5, 0.5);  /* R7 is NEAR: left_shoulder(0.06000000000000002, 0.5) */
+        const double m17_0 = fb_bf_triangle_a(x17, 0.0, 0.0, 30.0);  /* phi_left is VS: triangle(0.0, 0.0, 30.0) */
+        const double m17_1 = fb_bf_triangle(x17, 0.0, 30.0, 90.0);  /* phi_left is S: triangle(0.0, 30.0, 90.0) */
+        const double m17_2 = fb_bf_triangle(x17, 30.0, 90.0, 180.0);  /* phi_left is B: triangle(30.0, 90.0, 180.0) */
+        const double m17_3 = fb_bf_triangle_d(x17, 90.0, 180.0, 180.0);  /* phi_left is VB: triangle(90.0, 180.0, 180.0) */
+        const double m18_0 = fb_bf_triangle_a(x18, 0.0, 0.0, 30.0);  /* phi_right is VS: triangle(0.0, 0.0, 30.0) */
+        const double m18_1 = fb_bf_triangle(x18, 0.0, 30.0, 90.0);  /* phi_right is S: triangle(0.0, 30.0, 90.0) */
+        const double m18_2 = fb_bf_triangle(x18, 30.0, 90.0, 180.0);  /* phi_right is B: triangle(30.0, 90.0, 180.0) */
+        const double m18_3 = fb_bf_triangle_d(x18, 90.0, 180.0, 180.0);  /* phi_right is VB: triangle(90.0, 180.0, 180.0) */
+
+        /* Firing degree of each rule: weight * antecedent degree. */
+        const double f0 = m0_0;  /* L0 is NEAR -> dV_right is NVB */
+        const double f1 = m1_0;  /* L1 is NEAR -> dV_right is NVB */
+        const double f2 = m2_0;  /* L2 is NEAR -> dV_right is NVB */
+        const double f3 = m3_0;  /* L3 is NEAR -> dV_right is NVB */
+        const double f4 = m8_0;  /* R0 is NEAR -> dV_left is NVB */
+        const double f5 = m9_0;  /* R1 is NEAR -> dV_left is NVB */
+        const double f6 = m10_0;  /* R2 is NEAR -> dV_left is NVB */
+        const double f7 = m11_0;  /* R3 is NEAR -> dV_left is NVB */
+        const double f8 = m4_0;  /* L4 is NEAR -> dV_right is NB */
+        const double f9 = m12_0;  /* R4 is NEAR -> dV_left is NB */
+        const double f10 = m5_0;  /* L5 is NEAR -> dV_right is NS */
+        const double f11 = m6_0;  /* L6 is NEAR -> dV_right is NS */
+        const double f12 = m13_0;  /* R5 is NEAR -> dV_left is NS */
+        const double f13 = m14_0;  /* R6 is NEAR -> dV_left is NS */
+        const double f14 = m7_0;  /* L7 is NEAR -> dV_left is PS */
+        const double f15 = m15_0;  /* R7 is NEAR -> dV_right is PS */
+        const double f16 = m17_0;  /* phi_left is VS -> dV_right is VS */
+        const double f17 = m18_0;  /* phi_right is VS -> dV_left is VS */
+        const double f18 = m17_1;  /* phi_left is S -> dV_right is PS */
+        const double f19 = m18_1;  /* phi_right is S -> dV_left is PS */
+        const double f20 = m17_2;  /* phi_left is B -> dV_right is PB */
+        const double f21 = m18_2;  /* phi_right is B -> dV_left is PB */
+        const double f22 = m17_3;  /* phi_left is VB -> dV_right is PVB */
+        const double f23 = m18_3;  /* phi_right is VB -> dV_left is PVB */
+
+        /* Output dV_left over [-120.0, 60.0]: centroid (exact). */
+        double o0;
+        {
+            double num = 0.0;
+            double den = 0.0;
+            num += f4 * (-1650.0);  /* NVB: moment -1650.0 */
+            den += f4 * 15.0;  /* area 15.0 */
+            num += f5 * (-1650.0);  /* NVB: moment -1650.0 */
+            den += f5 * 15.0;  /* area 15.0 */
+            num += f6 * (-1650.0);  /* NVB: moment -1650.0 */
+            den += f6 * 15.0;  /* area 15.0 */
+            num += f7 * (-1650.0);  /* NVB: moment -1650.0 */
+            den += f7 * 15.0;  /* area 15.0 */
+            num += f9 * (-2700.0);  /* NB: moment -2700.0 */
+            den += f9 * 30.0;  /* area 30.0 */
+            num += f12 * (-2250.0);  /* NS: moment -2250.0 */
+            den += f12 * 45.0;  /* area 45.0 */
+            num += f13 * (-2250.0);  /* NS: moment -2250.0 */
+            den += f13 * 45.0;  /* area 45.0 */
+            num += f14 * 225.0;  /* PS: moment 225.0 */
+            den += f14 * 15.0;  /* area 15.0 */
+            num += f17 * 0.0;  /* VS: moment 0.0 */
+            den += f17 * 15.0;  /* area 15.0 */
+            num += f19 * 225.0;  /* PS: moment 225.0 */
+            den += f19 * 15.0;  /* area 15.0 */
+            num += f21 * 787.5;  /* PB: moment 787.5 */
+            den += f21 * 22.5;  /* area 22.5 */
+            num += f23 * 750.0;  /* PVB: moment 750.0 */
+            den += f23 * 15.0;  /* area 15.0 */
+            o0 = fb_sel(den != 0.0, num / den, 0.0);
+        }
+
+        /* Output dV_right over [-120.0, 60.0]: centroid (exact). */
+        double o1;
+        {
+            double num = 0.0;
+            double den = 0.0;
+            num += f0 * (-1650.0);  /* NVB: moment -1650.0 */
+            den += f0 * 15.0;  /* area 15.0 */
+            num += f1 * (-1650.0);  /* NVB: moment -1650.0 */
+            den += f1 * 15.0;  /* area 15.0 */
+            num += f2 * (-1650.0);  /* NVB: moment -1650.0 */
+            den += f2 * 15.0;  /* area 15.0 */
+            num += f3 * (-1650.0);  /* NVB: moment -1650.0 */
+            den += f3 * 15.0;  /* area 15.0 */
+            num += f8 * (-2700.0);  /* NB: moment -2700.0 */
+            den += f8 * 30.0;  /* area 30.0 */
+            num += f10 * (-2250.0);  /* NS: moment -2250.0 */
+            den += f10 * 45.0;  /* area 45.0 */
+            num += f11 * (-2250.0);  /* NS: moment -2250.0 */
+            den += f11 * 45.0;  /* area 45.0 */
+            num += f15 * 225.0;  /* PS: moment 225.0 */
+            den += f15 * 15.0;  /* area 15.0 */
+            num += f16 * 0.0;  /* VS: moment 0.0 */
+            den += f16 * 15.0;  /* area 15.0 */
+            num += f18 * 225.0;  /* PS: moment 225.0 */
+            den += f18 * 15.0;  /* area 15.0 */
+            num += f20 * 787.5;  /* PB: moment 787.5 */
+            den += f20 * 22.5;  /* area 22.5 */
+            num += f22 * 750.0;  /* PVB: moment 750.0 */
+            den += f22 * 15.0;  /* area 15.0 */
+            o1 = fb_sel(den != 0.0, num / den, 0.0);
+        }
+
+        /* Commands: clamp(expr, lo, hi). */
+        out[koala_fb_OUT_v_left][i] = fb_clamp((60.0 + o0), (-500.0), 500.0);
+        out[koala_fb_OUT_v_right][i] = fb_clamp((60.0 + o1), (-500.0), 500.0);
+    }
+}
+
 void koala_fb_step_batch(size_t n, const koala_fb_real *const *in,
     koala_fb_real *const *out)
 {
-    size_t i;
-    for (i = 0; i < n; ++i) {
-        koala_fb_inputs x;
-        koala_fb_outputs y;
-        x.L0 = in[koala_fb_IN_L0][i];
-        x.L1 = in[koala_fb_IN_L1][i];
-        x.L2 = in[koala_fb_IN_L2][i];
-        x.L3 = in[koala_fb_IN_L3][i];
-        x.L4 = in[koala_fb_IN_L4][i];
-        x.L5 = in[koala_fb_IN_L5][i];
-        x.L6 = in[koala_fb_IN_L6][i];
-        x.L7 = in[koala_fb_IN_L7][i];
-        x.R0 = in[koala_fb_IN_R0][i];
-        x.R1 = in[koala_fb_IN_R1][i];
-        x.R2 = in[koala_fb_IN_R2][i];
-        x.R3 = in[koala_fb_IN_R3][i];
-        x.R4 = in[koala_fb_IN_R4][i];
-        x.R5 = in[koala_fb_IN_R5][i];
-        x.R6 = in[koala_fb_IN_R6][i];
-        x.R7 = in[koala_fb_IN_R7][i];
-        x.phi = in[koala_fb_IN_phi][i];
-        koala_fb_step(&x, &y);
-        out[koala_fb_OUT_v_left][i] = y.v_left;
-        out[koala_fb_OUT_v_right][i] = y.v_right;
+    double block_in[17][64];
+    double block_out[2][64];
+    size_t base;
+    for (base = 0; base < n; base += 64) {
+        const size_t m = n - base < 64 ? n - base : 64;
+        size_t i;
+        int k;
+        for (k = 0; k < 17; ++k) {
+            for (i = 0; i < m; ++i) {
+                block_in[k][i] = in[k][base + i];
+            }
+            for (; i < 64; ++i) {
+                block_in[k][i] = 0.0;  /* padding rows: computed, not copied */
+            }
+        }
+        fb_step_block(block_in, block_out);
+        for (k = 0; k < 2; ++k) {
+            for (i = 0; i < m; ++i) {
+                out[k][base + i] = block_out[k][i];
+            }
+        }
     }
 }

@@ -61,13 +61,14 @@ const char *const koala_fb_wall_mode_names[] = {
     "stop",
 };
 
-/* NaN -> the input's nan value, then clamp to [lo, hi] (x != x: NaN without <math.h>). */
+/* NaN -> the input's nan value, then clamp to [lo, hi] (x != x: NaN without <math.h>).
+   Selects over values only (y < lo ? lo : (y > hi ? hi : y) as two), so a block loop of
+   the batch if-converts and vectorises. */
 static double fb_sanitize(double x, double nan_value, double lo, double hi)
 {
-    if (x != x) {
-        x = nan_value;
-    }
-    return x < lo ? lo : (x > hi ? hi : x);
+    const double y = x != x ? nan_value : x;
+    const double t = y > hi ? hi : y;
+    return y < lo ? lo : t;
 }
 
 /* min(a, b) = b if b < a else a: not fmin (which differs on NaN). */
@@ -81,9 +82,11 @@ static double fb_max(double a, double b)
     return b > a ? b : a;
 }
 
+/* x < lo ? lo : (x > hi ? hi : x), as two selects over values (see fb_sanitize). */
 static double fb_clamp(double x, double lo, double hi)
 {
-    return x < lo ? lo : (x > hi ? hi : x);
+    const double t = x > hi ? hi : x;
+    return x < lo ? lo : t;
 }
 
 static double fb_triangle(double x, double a, double b, double c)

@@ -41,13 +41,14 @@ const char *const wall_follow_output_names[] = {
     "v_right",
 };
 
-/* NaN -> the input's nan value, then clamp to [lo, hi] (x != x: NaN without <math.h>). */
+/* NaN -> the input's nan value, then clamp to [lo, hi] (x != x: NaN without <math.h>).
+   Selects over values only (y < lo ? lo : (y > hi ? hi : y) as two), so a block loop of
+   the batch if-converts and vectorises. */
 static double fb_sanitize(double x, double nan_value, double lo, double hi)
 {
-    if (x != x) {
-        x = nan_value;
-    }
-    return x < lo ? lo : (x > hi ? hi : x);
+    const double y = x != x ? nan_value : x;
+    const double t = y > hi ? hi : y;
+    return y < lo ? lo : t;
 }
 
 /* min(a, b) = b if b < a else a: not fmin (which differs on NaN). */
@@ -61,9 +62,11 @@ static double fb_max(double a, double b)
     return b > a ? b : a;
 }
 
+/* x < lo ? lo : (x > hi ? hi : x), as two selects over values (see fb_sanitize). */
 static double fb_clamp(double x, double lo, double hi)
 {
-    return x < lo ? lo : (x > hi ? hi : x);
+    const double t = x > hi ? hi : x;
+    return x < lo ? lo : t;
 }
 
 static double fb_triangle(double x, double a, double b, double c)
@@ -100,6 +103,36 @@ static double fb_right_shoulder(double x, double a, double b)
         return 1.0;
     }
     return (x - a) / (b - a);
+}
+
+/* c ? a : b with both already evaluated (a division in a is computed either way). */
+static double fb_sel(int c, double a, double b)
+{
+    return c ? a : b;
+}
+
+static double fb_bf_left_shoulder(double x, double a, double b)
+{
+    double r = (b - x) / (b - a);
+    r = x >= b ? 0.0 : r;
+    return x <= a ? 1.0 : r;
+}
+
+static double fb_bf_right_shoulder(double x, double a, double b)
+{
+    double r = (x - a) / (b - a);
+    r = x >= b ? 1.0 : r;
+    return x <= a ? 0.0 : r;
+}
+
+static double fb_bf_triangle(double x, double a, double b, double c)
+{
+    const double up = (x - a) / (b - a);
+    double r = (c - x) / (c - b);
+    r = x == b ? 1.0 : r;
+    r = x < b ? up : r;
+    r = x > c ? 0.0 : r;
+    return x < a ? 0.0 : r;
 }
 
 void wall_follow_step(const wall_follow_inputs *in, wall_follow_outputs *out)
@@ -206,32 +239,138 @@ void wall_follow_step(const wall_follow_inputs *in, wall_follow_outputs *out)
     out->v_right = fb_clamp((60.0 + o0), (-500.0), 500.0);
 }
 
+/* The step over the 64 rows of a block, column-wise (in[k][i]: input k of row i):
+   one branch-free loop the compiler vectorises across rows. */
+static void fb_step_block(double (*restrict in)[64], double (*restrict out)[64])
+{
+    int i;
+    for (i = 0; i < 64; ++i) {
+        /* Inputs, sanitized: NaN -> nan value, then clamped to the universe. */
+        const double x4 = fb_sanitize(in[wall_follow_IN_L4][i], 1.0, 0.0, 1.0);  /* L4 */
+        const double x5 = fb_sanitize(in[wall_follow_IN_L5][i], 1.0, 0.0, 1.0);  /* L5 */
+        const double x12 = fb_sanitize(in[wall_follow_IN_R4][i], 1.0, 0.0, 1.0);  /* R4 */
+        const double x13 = fb_sanitize(in[wall_follow_IN_R5][i], 1.0, 0.0, 1.0);  /* R5 */
+        const double x16 = fb_sanitize(in[wall_follow_IN_phi][i], 0.0, (-180.0), 180.0);  /* phi */
+        const double x17 = fb_sanitize(x16, 0.0, (-180.0), 180.0);  /* goal_side = phi */
+        const double x18 = fb_sanitize((0.5 * (x4 + x5)), 0.0, 0.0, 1.0);  /* left_wall = (0.5 * (L4 + L5)) */
+        const double x19 = fb_sanitize((0.5 * (x12 + x13)), 0.0, 0.0, 1.0);  /* right_wall = (0.5 * (R4 + R5)) */
+        const double x20 = fb_sanitize(((x4 - x5) * fb_clamp(((0x1.ccccccccccccdp-1 - fb_max(x4, x5)) / 0x1.9999999999998p-4), 0.0, 1.0)), 0.0, (-1.0), 1.0);  /* left_skew = ((L4 - L5) * clamp(((0.9 - max(L4, L5)) / 0.09999999999999998), 0.0, 1.0)) */
+        const double x21 = fb_sanitize(((x12 - x13) * fb_clamp(((0x1.ccccccccccccdp-1 - fb_max(x12, x13)) / 0x1.9999999999998p-4), 0.0, 1.0)), 0.0, (-1.0), 1.0);  /* right_skew = ((R4 - R5) * clamp(((0.9 - max(R4, R5)) / 0.09999999999999998), 0.0, 1.0)) */
+
+        /* Memberships of the input sets the rules use. */
+        const double m17_0 = fb_bf_right_shoulder(x17, (-10.0), 10.0);  /* goal_side is LEFT: right_shoulder(-10.0, 10.0) */
+        const double m17_1 = fb_bf_left_shoulder(x17, (-10.0), 10.0);  /* goal_side is RIGHT: left_shoulder(-10.0, 10.0) */
+        const double m18_0 = fb_bf_left_shoulder(x18, 0x1.7777777777777p-3, 0x1.5555555555555p-2);  /* left_wall is NEAR: left_shoulder(0.18333333333333332, 0.3333333333333333) */
+        const double m18_1 = fb_bf_triangle(x18, 0x1.7777777777777p-3, 0x1.5555555555555p-2, 0x1.eeeeeeeeeeeeep-2);  /* left_wall is OK: triangle(0.18333333333333332, 0.3333333333333333, 0.4833333333333333) */
+        const double m18_2 = fb_bf_right_shoulder(x18, 0x1.5555555555555p-2, 0x1.eeeeeeeeeeeeep-2);  /* left_wall is FAR: right_shoulder(0.3333333333333333, 0.4833333333333333) */
+        const double m18_3 = fb_bf_left_shoulder(x18, 0x1.999999999999ap-1, 0x1.e666666666666p-1);  /* left_wall is SEEN: left_shoulder(0.8, 0.95) */
+        const double m19_0 = fb_bf_left_shoulder(x19, 0x1.7777777777777p-3, 0x1.5555555555555p-2);  /* right_wall is NEAR: left_shoulder(0.18333333333333332, 0.3333333333333333) */
+        const double m19_1 = fb_bf_triangle(x19, 0x1.7777777777777p-3, 0x1.5555555555555p-2, 0x1.eeeeeeeeeeeeep-2);  /* right_wall is OK: triangle(0.18333333333333332, 0.3333333333333333, 0.4833333333333333) */
+        const double m19_2 = fb_bf_right_shoulder(x19, 0x1.5555555555555p-2, 0x1.eeeeeeeeeeeeep-2);  /* right_wall is FAR: right_shoulder(0.3333333333333333, 0.4833333333333333) */
+        const double m19_3 = fb_bf_left_shoulder(x19, 0x1.999999999999ap-1, 0x1.e666666666666p-1);  /* right_wall is SEEN: left_shoulder(0.8, 0.95) */
+        const double m20_0 = fb_bf_left_shoulder(x20, (-0x1.3333333333333p-3), 0.0);  /* left_skew is TOWARD: left_shoulder(-0.15, 0.0) */
+        const double m20_1 = fb_bf_triangle(x20, (-0x1.3333333333333p-3), 0.0, 0x1.3333333333333p-3);  /* left_skew is PAR: triangle(-0.15, 0.0, 0.15) */
+        const double m20_2 = fb_bf_right_shoulder(x20, 0.0, 0x1.3333333333333p-3);  /* left_skew is AWAY: right_shoulder(0.0, 0.15) */
+        const double m21_0 = fb_bf_left_shoulder(x21, (-0x1.3333333333333p-3), 0.0);  /* right_skew is TOWARD: left_shoulder(-0.15, 0.0) */
+        const double m21_1 = fb_bf_triangle(x21, (-0x1.3333333333333p-3), 0.0, 0x1.3333333333333p-3);  /* right_skew is PAR: triangle(-0.15, 0.0, 0.15) */
+        const double m21_2 = fb_bf_right_shoulder(x21, 0.0, 0x1.3333333333333p-3);  /* right_skew is AWAY: right_shoulder(0.0, 0.15) */
+
+        /* Firing degree of each rule: weight * antecedent degree. */
+        const double f0 = fb_min(fb_min(m17_0, m18_0), m20_0);  /* (goal_side is LEFT and left_wall is NEAR and left_skew is TOWARD) -> turn is RB */
+        const double f1 = fb_min(fb_min(m17_0, m18_0), m20_1);  /* (goal_side is LEFT and left_wall is NEAR and left_skew is PAR) -> turn is RS */
+        const double f2 = fb_min(fb_min(m17_0, m18_0), m20_2);  /* (goal_side is LEFT and left_wall is NEAR and left_skew is AWAY) -> turn is Z */
+        const double f3 = fb_min(fb_min(m17_0, m18_1), m20_0);  /* (goal_side is LEFT and left_wall is OK and left_skew is TOWARD) -> turn is RS */
+        const double f4 = fb_min(fb_min(m17_0, m18_1), m20_1);  /* (goal_side is LEFT and left_wall is OK and left_skew is PAR) -> turn is Z */
+        const double f5 = fb_min(fb_min(m17_0, m18_1), m20_2);  /* (goal_side is LEFT and left_wall is OK and left_skew is AWAY) -> turn is LS */
+        const double f6 = fb_min(fb_min(fb_min(m17_0, m18_2), m18_3), m20_0);  /* (goal_side is LEFT and left_wall is FAR and left_wall is SEEN and left_skew is TOWARD) -> turn is Z */
+        const double f7 = fb_min(fb_min(fb_min(m17_0, m18_2), m18_3), m20_1);  /* (goal_side is LEFT and left_wall is FAR and left_wall is SEEN and left_skew is PAR) -> turn is LS */
+        const double f8 = fb_min(fb_min(fb_min(m17_0, m18_2), m18_3), m20_2);  /* (goal_side is LEFT and left_wall is FAR and left_wall is SEEN and left_skew is AWAY) -> turn is LB */
+        const double f9 = fb_min(fb_min(m17_1, m19_0), m21_0);  /* (goal_side is RIGHT and right_wall is NEAR and right_skew is TOWARD) -> turn is LB */
+        const double f10 = fb_min(fb_min(m17_1, m19_0), m21_1);  /* (goal_side is RIGHT and right_wall is NEAR and right_skew is PAR) -> turn is LS */
+        const double f11 = fb_min(fb_min(m17_1, m19_0), m21_2);  /* (goal_side is RIGHT and right_wall is NEAR and right_skew is AWAY) -> turn is Z */
+        const double f12 = fb_min(fb_min(m17_1, m19_1), m21_0);  /* (goal_side is RIGHT and right_wall is OK and right_skew is TOWARD) -> turn is LS */
+        const double f13 = fb_min(fb_min(m17_1, m19_1), m21_1);  /* (goal_side is RIGHT and right_wall is OK and right_skew is PAR) -> turn is Z */
+        const double f14 = fb_min(fb_min(m17_1, m19_1), m21_2);  /* (goal_side is RIGHT and right_wall is OK and right_skew is AWAY) -> turn is RS */
+        const double f15 = fb_min(fb_min(fb_min(m17_1, m19_2), m19_3), m21_0);  /* (goal_side is RIGHT and right_wall is FAR and right_wall is SEEN and right_skew is TOWARD) -> turn is Z */
+        const double f16 = fb_min(fb_min(fb_min(m17_1, m19_2), m19_3), m21_1);  /* (goal_side is RIGHT and right_wall is FAR and right_wall is SEEN and right_skew is PAR) -> turn is RS */
+        const double f17 = fb_min(fb_min(fb_min(m17_1, m19_2), m19_3), m21_2);  /* (goal_side is RIGHT and right_wall is FAR and right_wall is SEEN and right_skew is AWAY) -> turn is RB */
+        const double f18 = fb_min((1.0 - m18_3), (1.0 - m19_3));  /* (not (left_wall is SEEN) and not (right_wall is SEEN)) -> turn is Z */
+
+        /* Output turn over [-21.0, 21.0]: weighted_average (direct). */
+        double o0;
+        {
+            double num = 0.0;
+            double den = 0.0;
+            num += f0 * (-21.0);  /* RB */
+            den += f0;
+            num += f1 * (-9.0);  /* RS */
+            den += f1;
+            num += f2 * 0.0;  /* Z */
+            den += f2;
+            num += f3 * (-9.0);  /* RS */
+            den += f3;
+            num += f4 * 0.0;  /* Z */
+            den += f4;
+            num += f5 * 9.0;  /* LS */
+            den += f5;
+            num += f6 * 0.0;  /* Z */
+            den += f6;
+            num += f7 * 9.0;  /* LS */
+            den += f7;
+            num += f8 * 21.0;  /* LB */
+            den += f8;
+            num += f9 * 21.0;  /* LB */
+            den += f9;
+            num += f10 * 9.0;  /* LS */
+            den += f10;
+            num += f11 * 0.0;  /* Z */
+            den += f11;
+            num += f12 * 9.0;  /* LS */
+            den += f12;
+            num += f13 * 0.0;  /* Z */
+            den += f13;
+            num += f14 * (-9.0);  /* RS */
+            den += f14;
+            num += f15 * 0.0;  /* Z */
+            den += f15;
+            num += f16 * (-9.0);  /* RS */
+            den += f16;
+            num += f17 * (-21.0);  /* RB */
+            den += f17;
+            num += f18 * 0.0;  /* Z */
+            den += f18;
+            o0 = fb_sel(den != 0.0, num / den, 0.0);
+        }
+
+        /* Commands: clamp(expr, lo, hi). */
+        out[wall_follow_OUT_v_left][i] = fb_clamp((60.0 - o0), (-500.0), 500.0);
+        out[wall_follow_OUT_v_right][i] = fb_clamp((60.0 + o0), (-500.0), 500.0);
+    }
+}
+
 void wall_follow_step_batch(size_t n, const wall_follow_real *const *in,
     wall_follow_real *const *out)
 {
-    size_t i;
-    for (i = 0; i < n; ++i) {
-        wall_follow_inputs x;
-        wall_follow_outputs y;
-        x.L0 = in[wall_follow_IN_L0][i];
-        x.L1 = in[wall_follow_IN_L1][i];
-        x.L2 = in[wall_follow_IN_L2][i];
-        x.L3 = in[wall_follow_IN_L3][i];
-        x.L4 = in[wall_follow_IN_L4][i];
-        x.L5 = in[wall_follow_IN_L5][i];
-        x.L6 = in[wall_follow_IN_L6][i];
-        x.L7 = in[wall_follow_IN_L7][i];
-        x.R0 = in[wall_follow_IN_R0][i];
-        x.R1 = in[wall_follow_IN_R1][i];
-        x.R2 = in[wall_follow_IN_R2][i];
-        x.R3 = in[wall_follow_IN_R3][i];
-        x.R4 = in[wall_follow_IN_R4][i];
-        x.R5 = in[wall_follow_IN_R5][i];
-        x.R6 = in[wall_follow_IN_R6][i];
-        x.R7 = in[wall_follow_IN_R7][i];
-        x.phi = in[wall_follow_IN_phi][i];
-        wall_follow_step(&x, &y);
-        out[wall_follow_OUT_v_left][i] = y.v_left;
-        out[wall_follow_OUT_v_right][i] = y.v_right;
+    double block_in[17][64];
+    double block_out[2][64];
+    size_t base;
+    for (base = 0; base < n; base += 64) {
+        const size_t m = n - base < 64 ? n - base : 64;
+        size_t i;
+        int k;
+        for (k = 0; k < 17; ++k) {
+            for (i = 0; i < m; ++i) {
+                block_in[k][i] = in[k][base + i];
+            }
+            for (; i < 64; ++i) {
+                block_in[k][i] = 0.0;  /* padding rows: computed, not copied */
+            }
+        }
+        fb_step_block(block_in, block_out);
+        for (k = 0; k < 2; ++k) {
+            for (i = 0; i < m; ++i) {
+                out[k][base + i] = block_out[k][i];
+            }
+        }
     }
 }

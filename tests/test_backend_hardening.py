@@ -290,7 +290,9 @@ def test_five_thousand_rules_into_one_output():
         got = numpy_backend.load(ctl).evaluate(rows)
         np.testing.assert_allclose(got["v"], ref["v"], rtol=0, atol=1e-9)
         c_size = sum(len(t) for t in c_backend.generate(ctl).values())
-        assert c_size < 400 * len(rules) + 20_000          # linear: a few lines a rule
+        # Linear: a few lines a rule, twice (the scalar step and step_batch's block loop
+        # each hold the straight-line body).
+        assert c_size < 800 * len(rules) + 20_000
 
 
 @pytest.mark.parametrize("n", [200, 1000])

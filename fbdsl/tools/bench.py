@@ -321,3 +321,86 @@ def lsp_rows(lsp: dict[str, Any] | None) -> list[str]:
     return rows
 
 
+
+
+# ----------------------------------------------------------------------------- limits
+
+#: The hand-folded, branch-free Koala kernel the C batch is measured against.
+KOALA_LIMIT_C = Path(__file__).resolve().parent.parent.parent / "bench" / "koala_fb_limit.c"
+
+#: The figures' targets (issue 14), printed beside each measured figure.
+TARGETS = {"c_1e6": 4e7, "numpy_1e6": 1.2e7, "batch_robot_s": 1000.0}
+
+
+def koala_limit_library(tmp: Path) -> tuple[Any, str]:
+    """bench/koala_fb_limit.c compiled like the backend's libraries (its flags, and -O3
+    so the loop with a run-time trip count vectorises too), loaded (or why not)."""
+    import ctypes
+
+    from fbdsl.backends.c import build as cbuild
+
+    if not KOALA_LIMIT_C.is_file():
+        return None, f"{KOALA_LIMIT_C} is missing (a source checkout has it)"
+    try:
+        cc = cbuild.compiler()
+    except cbuild.CompilerNotFound as exc:
+        return None, str(exc)
+    flags = [*cbuild.CFLAGS, "-O3"]
+    lib = tmp / "koala_fb_limit.so"
+    native = list(cbuild.NATIVE_FLAGS)
+    proc = subprocess.run([*cc, *flags, *native, "-shared", "-o", str(lib), str(KOALA_LIMIT_C)],
+                          capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        proc = subprocess.run([*cc, *flags, "-shared", "-o", str(lib), str(KOALA_LIMIT_C)],
+                              capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        return None, f"could not build the hand-folded kernel: {proc.stderr.strip()[-300:]}"
+    dll = ctypes.CDLL(str(lib))
+    dll.koala_fb_limit.argtypes = [ctypes.c_size_t, ctypes.POINTER(ctypes.c_void_p),
+                                   ctypes.POINTER(ctypes.c_void_p)]
+    dll.koala_fb_limit.restype = None
+    return dll, ""
+
+
+def c_single_thread_vs_limit(ctl: ir.Controller, ev: Any, rows: dict[str, np.ndarray],
+                             repeat: int = 5) -> tuple[dict[str, Any] | None, str]:
+    """One thread, N rows, bare ctypes calls on the same arrays, alternated so both see the
+    same machine: the generated ``<name>_step_batch`` and the hand-folded kernel, evals/s,
+    their ratio and whether their results are the same bits (or why not measured)."""
+    import ctypes
+
+    if ctl.name != "koala_fb":
+        return None, f"the hand-folded limit is koala_fb's, not {ctl.name}'s"
+    n = len(next(iter(rows.values())))
+    names = [i.name for i in ctl.crisp_inputs]
+    arrays = [np.ascontiguousarray(rows[k], dtype=np.float64) for k in names]
+    outs = [np.empty(n) for _ in ctl.result_names]
+    lim = [np.empty(n) for _ in ctl.result_names]
+    ins = (ctypes.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
+    res = (ctypes.c_void_p * len(outs))(*[a.ctypes.data for a in outs])
+    res_lim = (ctypes.c_void_p * len(lim))(*[a.ctypes.data for a in lim])
+    with tempfile.TemporaryDirectory() as tmp:
+        dll, reason = koala_limit_library(Path(tmp))
+        if dll is None:
+            return None, reason
+        gen_t, lim_t = [], []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            ev._batch(n, ins, res)
+            gen_t.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            dll.koala_fb_limit(n, ins, res_lim)
+            lim_t.append(time.perf_counter() - t0)
+    same = all(np.array_equal(a.view(np.int64), b.view(np.int64)) for a, b in zip(outs, lim))
+    gen, limit = n / min(gen_t), n / min(lim_t)
+    return {"generated": gen, "limit": limit, "ratio": gen / limit, "same_bits": same}, ""
+
+
+def load_average() -> float | None:
+    """The 1-minute load average (how busy the shared machine was), or None."""
+    import os
+
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return None

@@ -13,7 +13,9 @@ controller, a :class:`~fbdsl.evaluator.StatefulEvaluator` (:class:`CMachine`) wh
   to a temporary name and renamed into place, so concurrent builds and interrupted ones
   never leave a half-written library; only the ``MAX_CACHED`` most recently used are kept.
 * Flags: ``-std=c99 -O2 -fPIC -ffp-contract=off -fno-fast-math`` always (no fused
-  multiply-add, so the double build reproduces the reference bit for bit).
+  multiply-add, so the double build reproduces the reference bit for bit), plus
+  ``-march=native`` when the compiler takes it (the batch's block loop vectorises with the
+  host's widest vectors; the cache key then includes the host CPU's model and flags).
 * ``$FBDSL_SANITIZE`` (e.g. ``address,undefined``) or ``load(..., sanitize=...)`` adds
   ``-fsanitize=...`` with ``-fno-sanitize-recover=all``; loading such a library into
   Python needs the sanitizer runtime preloaded (``LD_PRELOAD``), see
@@ -43,6 +45,11 @@ from fbdsl.backends.c import writer as c_writer
 from fbdsl.evaluator import as_batch
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-ffp-contract=off", "-fno-fast-math")
+#: Added when the compiler accepts them (dropped, once per process, when it does not):
+#: the host's vector units, so step_batch's block loop vectorises with masked selects
+#: (AVX2/AVX-512 on x86).  Exact IEEE vector operations, FMA contraction still off: the
+#: results are the same bits.  The cache key includes this host's CPU model and flags.
+NATIVE_FLAGS = ("-march=native",)
 SANITIZE_EXTRA = ("-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
 #: Compiled libraries kept in the cache (least recently used ones are deleted beyond it).
 MAX_CACHED = 512
@@ -90,8 +97,38 @@ def _compiler_identity(argv: list[str]) -> str:
     return f"{' '.join(argv)}\0{path}\0{st.st_size}\0{st.st_mtime_ns}"
 
 
-def _flags(sanitize: str | None) -> list[str]:
+_native_ok: dict[str, bool] = {}
+
+
+def _cpu_identity() -> str:
+    """This host's CPU model and feature flags (what ``-march=native`` compiles for)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        import platform
+        return platform.machine() + platform.processor()
+    keep = [ln for ln in text.splitlines()
+            if ln.split(":")[0].strip() in ("model name", "flags", "Features", "CPU part")]
+    return "\n".join(sorted(set(keep)))
+
+
+def _native(argv: list[str]) -> tuple[str, ...]:
+    """NATIVE_FLAGS if the compiler accepts them (checked once per compiler), else ()."""
+    key = " ".join(argv)
+    if key not in _native_ok:
+        with tempfile.TemporaryDirectory() as tmp:
+            src = Path(tmp, "t.c")
+            src.write_text("int fbdsl_probe(void) { return 0; }\n", encoding="utf-8")
+            proc = subprocess.run([*argv, *NATIVE_FLAGS, "-c", str(src), "-o",
+                                   str(Path(tmp, "t.o"))], capture_output=True, check=False)
+            _native_ok[key] = proc.returncode == 0
+    return NATIVE_FLAGS if _native_ok[key] else ()
+
+
+def _flags(sanitize: str | None, argv: list[str] | None = None) -> list[str]:
     flags = list(CFLAGS)
+    if argv is not None:
+        flags += _native(argv)
     if sanitize:
         flags += [f"-fsanitize={sanitize}", *SANITIZE_EXTRA]
     return flags
@@ -101,9 +138,11 @@ def build(ctl: ir.Controller, real: str = "double", sanitize: str | None = None)
     """The path of the shared library for ``ctl``, compiling it unless already cached."""
     argv = compiler()
     files = c_backend.generate(ctl, real)
-    flags = _flags(sanitize)
+    flags = _flags(sanitize, argv)
     h = hashlib.sha256()
-    for part in [_compiler_identity(argv), *flags, *(f"{n}\0{t}" for n, t in files.items())]:
+    cpu = _cpu_identity() if any(f in NATIVE_FLAGS for f in flags) else ""
+    for part in [_compiler_identity(argv), cpu, *flags,
+                 *(f"{n}\0{t}" for n, t in files.items())]:
         h.update(part.encode("utf-8"))
         h.update(b"\0\0")
     prefix = c_writer.prefix_of(ctl)

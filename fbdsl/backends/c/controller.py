@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fbdsl import ir
+from fbdsl.backends.c import block
 from fbdsl.backends.c.writer import (
     REAL_NOTES,
     Field,
@@ -60,6 +61,7 @@ class ControllerCode:
     body: list[str]
     batch_in: list[str]
     batch_out: list[str]
+    batch: list[str] = field(default_factory=list)   # block functions + step_batch
     real_note: list[str] = field(default_factory=list)
 
 
@@ -74,6 +76,8 @@ def code(ctl: ir.Controller, real: str) -> ControllerCode:
     results = list(ctl.result_names)
     members_in, members_out = members(ctl)
     body = step.body(members_in, members_out)
+    blk = block.BlockStepWriter(ctl, real, prefix)
+    batch = block.batch_function(ctl, real, prefix, blk, members_in, members_out)
     inputs = [Field(members_in[n], comment_text(input_doc(ctl.input(n)))) for n in crisp]
     outputs = [Field(members_out[n], comment_text(result_doc(ctl, n))) for n in results]
     if not inputs:   # C99 forbids empty structs
@@ -94,14 +98,16 @@ def code(ctl: ir.Controller, real: str) -> ControllerCode:
         outputs=outputs,
         input_names=[c_string(n) for n in crisp] or ["NULL"],
         output_names=[c_string(n) for n in results] or ["NULL"],
-        needs_math=step.needs_math,
-        helpers=helper_functions(real, step.helpers),
-        tables=list(step.tables.values()),
+        needs_math=step.needs_math or blk.needs_math,
+        helpers=helper_functions(real, step.helpers | blk.helpers)
+        + block.block_helper_functions(real, blk.block_helpers),
+        tables=list({**step.tables, **blk.tables}.values()),
         body=body,
         batch_in=[f"x.{f.member} = in[{prefix}_IN_{f.member}][i];" for f in inputs]
         or [f"x.fbdsl_no_inputs = {c_literal(0.0, real)};"],
         batch_out=[f"out[{prefix}_OUT_{f.member}][i] = y.{f.member};" for f in outputs],
         real_note=REAL_NOTES[real],
+        batch=batch,
     )
 
 

@@ -463,6 +463,14 @@ class StepWriter:
         return ir.fold_antecedent(a, visit)[0]
 
     # -------------------------------------------------------------- the step body
+    def source(self, member: str) -> str:
+        """Where the step reads crisp input ``member`` (a subclass may read arrays)."""
+        return f"in->{member}"
+
+    def sink(self, member: str) -> str:
+        """Where the step writes result ``member``."""
+        return f"out->{member}"
+
     def body(self, members_in: dict[str, str], members_out: dict[str, str]) -> list[str]:
         """Emit the whole step of the controller into ``out->``; the lines so far."""
         ctl = self.ctl
@@ -480,11 +488,11 @@ class StepWriter:
             self.use("fb_clamp")
             self.emit("/* Commands: clamp(expr, lo, hi). */")
             for c in ctl.commands:
-                self.emit(f"out->{members_out[c.name]} = fb_clamp({self.expr(c.expr)}, "
+                self.emit(f"{self.sink(members_out[c.name])} = fb_clamp({self.expr(c.expr)}, "
                           f"{self.lit(c.lo)}, {self.lit(c.hi)});")
         else:
             for j, out in enumerate(ctl.outputs):
-                self.emit(f"out->{members_out[out.name]} = o{j};")
+                self.emit(f"{self.sink(members_out[out.name])} = o{j};")
         return self.lines
 
     def sanitized_inputs(self, used: set[str], members_in: dict[str, str]) -> None:
@@ -495,7 +503,8 @@ class StepWriter:
         for k, inp in enumerate(ctl.inputs):
             if inp.name not in used:
                 continue
-            raw = (f"in->{members_in[inp.name]}" if inp.expr is None else self.expr(inp.expr))
+            raw = (self.source(members_in[inp.name]) if inp.expr is None
+                   else self.expr(inp.expr))
             self.sanitized(f"x{k}", inp, raw)
 
     def sanitized(self, local: str, inp: ir.Input, raw: str) -> None:
