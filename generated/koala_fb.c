@@ -275,7 +275,7 @@ void koala_fb_step(const koala_fb_inputs *in, koala_fb_outputs *out)
 
 /* The step over the 64 rows of a block, column-wise (in[k][i]: input k of row i):
    one branch-free loop the compiler vectorises across rows. */
-static void fb_step_block(double (*restrict in)[64], double (*restrict out)[64])
+static void fb_step_block(double (*in)[64], double (*out)[64])
 {
     int i;
     for (i = 0; i < 64; ++i) {

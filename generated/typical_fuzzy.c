@@ -252,7 +252,7 @@ void typical_fuzzy_step(const typical_fuzzy_inputs *in, typical_fuzzy_outputs *o
 
 /* The step over the 64 rows of a block, column-wise (in[k][i]: input k of row i):
    one branch-free loop the compiler vectorises across rows. */
-static void fb_step_block(double (*restrict in)[64], double (*restrict out)[64])
+static void fb_step_block(double (*in)[64], double (*out)[64])
 {
     int i;
     for (i = 0; i < 64; ++i) {

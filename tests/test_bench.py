@@ -33,7 +33,11 @@ def bench():
 def test_json_shape(bench):
     doc, _ = bench
     assert set(doc) == {"eval", "latency_us", "c_instructions_per_step", "compile_s", "sim",
-                        "lsp_ms"}
+                        "lsp_ms", "load_avg", "limits"}
+    vs = doc["limits"]["c_single_thread"]
+    if vs is not None:
+        assert vs["same_bits"] is True
+        assert all(_number_or_null(vs[k]) for k in ("generated", "limit", "ratio"))
     lsp = doc["lsp_ms"]
     if lsp is not None:
         assert _number_or_null(lsp["check_ms"]) and lsp["check_ms"] is not None

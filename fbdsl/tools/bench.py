@@ -233,6 +233,20 @@ def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = No
                                    budget_s=3.0 if quick else 10.0)
             say(f"eval {backend:<5} N={n:<8} {rates[key]:>14,.0f} evals/s")
         result["eval"][backend] = rates
+    result["load_avg"] = load_average()
+    limits: dict[str, Any] = {}
+    if "c" in evs:
+        vs, reason = c_single_thread_vs_limit(ctl, evs["c"], big, repeat=3 if quick else 7)
+        if vs is None:
+            why(reason)
+        else:
+            say(f"C single thread N={SIZES[-1]}: generated {vs['generated']:,.0f}, "
+                f"hand-folded {vs['limit']:,.0f} evals/s, ratio {vs['ratio']:.2f}, "
+                f"same bits {vs['same_bits']}")
+        limits["c_single_thread"] = vs
+    else:
+        limits["c_single_thread"] = None
+    result["limits"] = limits
     for backend in ("numpy", "c"):
         if backend in evs:
             result["latency_us"][backend] = latency_us(evs[backend], big,
@@ -295,6 +309,7 @@ def table(result: dict[str, Any]) -> str:
              f"  {'backend':<8}" + "".join(f"{'N=' + str(n):>16}" for n in SIZES)]
     for backend, rates in result["eval"].items():
         lines.append(f"  {backend:<8}" + "".join(f"{f(rates.get(str(n))):>16}" for n in SIZES))
+    lines += target_rows(result)
     lines.append("single-step latency from Python: " + ", ".join(
         f"{b} {f(v, '{:.2f}')} us" for b, v in result["latency_us"].items()))
     lines.append(f"C instructions per step (callgrind): {f(result['c_instructions_per_step'])}")
@@ -404,3 +419,33 @@ def load_average() -> float | None:
         return os.getloadavg()[0]
     except OSError:
         return None
+
+
+def target_rows(result: dict[str, Any]) -> list[str]:
+    """Each issue-14 figure beside its target and the limit it is measured against, as
+    ratios of figures from the same run (and the machine's load then)."""
+    def ratio(v: float | None, ref: float | None) -> str:
+        return "n/a" if v is None or not ref else f"{v / ref:.2f}"
+
+    big = str(SIZES[-1])
+    c_rate = result["eval"].get("c", {}).get(big)
+    np_rate = result["eval"].get("numpy", {}).get(big)
+    batch = result.get("sim", {}).get("batch_robot_s_per_wall_s")
+    load = result.get("load_avg")
+    lines = [f"targets (ratio = measured / target; load average {load:.1f} during the run)"
+             if load is not None else "targets (ratio = measured / target)"]
+    lines.append(f"  C N={big}, threads: {ratio(c_rate, TARGETS['c_1e6'])} of "
+                 f"{TARGETS['c_1e6']:.0e} evals/s")
+    vs = (result.get("limits") or {}).get("c_single_thread")
+    if vs:
+        lines.append(f"  C N={big}, one thread: {vs['generated']:,.0f} evals/s = "
+                     f"{vs['ratio']:.2f} x the hand-folded branch-free kernel's "
+                     f"{vs['limit']:,.0f} (bench/koala_fb_limit.c; same bits: "
+                     f"{vs['same_bits']})")
+    else:
+        lines.append("  C one thread vs the hand-folded kernel: n/a")
+    lines.append(f"  NumPy N={big}: {ratio(np_rate, TARGETS['numpy_1e6'])} of "
+                 f"{TARGETS['numpy_1e6']:.1e} evals/s")
+    lines.append(f"  batched simulation: {ratio(batch, TARGETS['batch_robot_s'])} of "
+                 f"{TARGETS['batch_robot_s']:,.0f} robot-s per wall s")
+    return lines

@@ -115,7 +115,7 @@ def batch_function(ctl: ir.Controller, real: str, prefix: str, writer: BlockStep
     lines = [
         f"/* The step over the {B} rows of a block, column-wise (in[k][i]: input k of row i):",
         "   one branch-free loop the compiler vectorises across rows. */",
-        f"static void fb_step_block({R} (*restrict in)[{B}], {R} (*restrict out)[{B}])",
+        f"static void fb_step_block({R} (*in)[{B}], {R} (*out)[{B}])",
         "{",
         "    int i;",
         f"    for (i = 0; i < {B}; ++i) {{",
