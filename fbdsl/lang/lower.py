@@ -19,8 +19,9 @@ from fbdsl import ir
 from fbdsl.diagnostics import Diagnostics, Span, did_you_mean
 from fbdsl.lang import syntax as S
 from fbdsl.lang.exprs import CurveDef, Resolver
+from fbdsl.lang.linear import NotLinear, linear_form
 from fbdsl.lang.lower_modes import LoadSub, is_switching, lower_machine
-from fbdsl.lang.shapes import build_shape, check_universe
+from fbdsl.lang.shapes import LINEAR, build_shape, check_universe
 
 DEFAULT_SAMPLES = 1000
 MAX_SAMPLES = 1_000_000
@@ -51,15 +52,19 @@ class Lowering:
         self.load_sub = load_sub
         self.overrides = dict(overrides)
         self.constants: dict[str, float] = {}
+        self.const_sites: list[ir.ConstSite] = []
         self.curves: dict[str, CurveDef] = {}
         self.families: dict[str, S.Family] = {}
         self.kinds: dict[str, str] = {}
         self.decls: dict[str, S.Statement] = {}
         self.resolver = Resolver(diags, self.constants, self.curves, self.kinds)
+        self._linear_scope: dict[str, str] = {}   # inputs a linear consequent may use
+        self._statements: Sequence[S.Statement] = ()
 
     # ------------------------------------------------------------------ driver
     def run(self, name: str, stmts: Sequence[S.Statement], span: Span) -> ir.Controller | None:
         self._declare(stmts)
+        self._statements = stmts
         for st in stmts:
             if isinstance(st, S.Const):
                 self._const(st)
@@ -85,6 +90,7 @@ class Lowering:
             self.diags.error(f"duplicate 'sensors' declaration (first at {blocks[0].span})",
                              extra.span)
         inputs = self.lower_inputs(stmts, sensors, blocks[0] if blocks else None)
+        self._linear_scope = {i.name: "input" for i in inputs}
         outputs = [o for o in (self._output(st) for st in stmts
                                if isinstance(st, S.OutputDecl)) if o is not None]
         commands = [c for c in (self._command(st, inputs, outputs) for st in stmts
@@ -96,14 +102,19 @@ class Lowering:
                 rules += self._rule(st, inputs, outputs)
             elif isinstance(st, S.ConnectDecl):
                 rules += self._connect(st, inputs, outputs, sensors)
-        if settings is None:
+        rules = self._chain_order(rules, outputs)
+        activations = [st for st in stmts if isinstance(st, S.ActivationDecl)]
+        activation = self._activation(activations, rules, outputs)
+        if settings is None or activation is None:
             return None
-        ops = self._method(settings[0], outputs, rules, settings[1])
+        ops = self._method(replace(settings[0], activation=activation), outputs, rules,
+                           settings[1])
         if ops is None or self.diags.errors:
             return None
         return ir.Controller(name, tuple(inputs), tuple(outputs), tuple(commands),
                              tuple(rules), ops, tuple(sensors),
-                             tuple(self.constants.items()), span)
+                             tuple(self.constants.items()), span,
+                             const_sites=tuple(self.const_sites))
 
     def lower_machine(self, name: str, stmts: Sequence[S.Statement], span: Span,
                       load_sub: LoadSub) -> ir.Controller | None:
@@ -138,6 +149,22 @@ class Lowering:
         value = self.resolver.fold(expr, what=f"constant '{name}'")
         if value is not None:
             self.constants[name] = value
+        self.const_sites.append(ir.ConstSite(name, st.value.span, self._tune_range(st)))
+
+    def _tune_range(self, st: S.Const) -> tuple[float, float] | None:
+        """The folded ``tune [lo, hi]`` of a constant (lo < hi), None if absent or bad."""
+        if st.tune is None:
+            return None
+        what = f"tune range of '{st.name.text}'"
+        lo = self.resolver.fold(st.tune.lo, what=what)
+        hi = self.resolver.fold(st.tune.hi, what=what)
+        if lo is None or hi is None:
+            return None
+        if not lo < hi:
+            self.diags.error(f"tune range of '{st.name.text}' is empty: [{lo:g}, {hi:g}] "
+                         "needs lo < hi", st.tune.span)
+            return None
+        return (lo, hi)
 
     def _curve(self, st: S.Curve) -> None:
         knots: list[tuple[float, float]] = []
@@ -155,7 +182,8 @@ class Lowering:
 
     # ------------------------------------------------------------------ sets
     def _sets(self, setdefs: Sequence[S.SetDef], var: str, lo: float, hi: float,
-              local: Mapping[str, float]) -> list[ir.FuzzySet]:
+              local: Mapping[str, float], overhang: bool = False,
+              output: bool = False) -> list[ir.FuzzySet]:
         out: list[ir.FuzzySet] = []
         seen: dict[str, S.SetDef] = {}
         for sd in setdefs:
@@ -164,14 +192,47 @@ class Lowering:
                                  f"{seen[sd.name.text].span})", sd.name.span)
                 continue
             seen[sd.name.text] = sd
-            fs = self._set(sd, local)
-            if fs is not None:
-                check_universe(self.diags, fs, lo, hi, var)
+            fs = self._set(sd, local, output)
+            if fs is not None and fs.shape in ir.TAKAGI_SUGENO and not output:
+                self.diags.error(f"{fs.shape.value} is a Takagi-Sugeno consequent: it can "
+                                 f"only be a set of an output, not of '{var}'", sd.shape.span)
+            elif fs is not None:
+                if not overhang:
+                    check_universe(self.diags, fs, lo, hi, var)
                 out.append(fs)
         return out
 
-    def _set(self, sd: S.SetDef, local: Mapping[str, float]) -> ir.FuzzySet | None:
+    def _linear(self, sd: S.SetDef) -> ir.FuzzySet | None:
+        call = sd.shape
+        if len(call.args) != 1 or isinstance(call.args[0], S.PointArg):
+            self.diags.error("linear takes one expression over the inputs, e.g. "
+                             "linear(2*x + y - 1)", call.span)
+            return None
+        expr = self.resolver.lower(call.args[0], self._linear_scope, "a linear consequent")
+        if expr is None:
+            return None
+        try:
+            coefs, k = linear_form(expr)
+        except NotLinear as err:
+            self.diags.error(f"linear consequent: {err}", err.span or call.span)  # type: ignore
+            return None
+        values = (*coefs.values(), k)
+        if not all(math.isfinite(v) for v in values):
+            self.diags.error("linear consequent has a coefficient that is not finite",
+                             call.span)
+            return None
+        return ir.FuzzySet(sd.name.text, ir.Shape.LINEAR, tuple(values), sd.span,
+                           vars=tuple(coefs))
+
+    def _set(self, sd: S.SetDef, local: Mapping[str, float],
+             output: bool = False) -> ir.FuzzySet | None:
         call, family = sd.shape, None
+        if call.func.text == LINEAR and call.func.text not in self.families:
+            if not output:
+                self.diags.error("linear is a Takagi-Sugeno consequent: it can only be a set "
+                                 "of an output", call.span)
+                return None
+            return self._linear(sd)
         env = dict(local)
         fam = self.families.get(call.func.text)
         if fam is not None:
@@ -295,12 +356,21 @@ class Lowering:
             return None
         lo, hi = uni
         fallback = min(max(0.0, lo), hi)
-        nan = self._in_universe(st.nan, lo, hi, f"nan value of '{name}'", fallback)
+        self._options(st, {"unclamped", "overhang"}, f"input '{name}'")
+        nan_skip = st.nan is S.NAN_SKIP
+        nan = self._in_universe(None if nan_skip else st.nan, lo, hi,  # type: ignore[arg-type]
+                                f"nan value of '{name}'", fallback)
         setdefs = self._like(st.like, S.InputDecl) if st.like else st.sets
-        sets = self._sets(setdefs, name, lo, hi, {})
+        sets = self._sets(setdefs, name, lo, hi, {}, overhang="overhang" in st.options)
         if st.expr is not None and expr is None:
             return None
-        return ir.Input(name, lo, hi, nan, tuple(sets), st.span, expr=expr, side=side)
+        return ir.Input(name, lo, hi, nan, tuple(sets), st.span, expr=expr, side=side,
+                        nan_skip=nan_skip, clamp="unclamped" not in st.options)
+
+    def _options(self, st: S.InputDecl | S.OutputDecl, allowed: set[str], what: str) -> None:
+        for option in sorted(st.options - allowed):
+            self.diags.error(f"'{option}' does not apply to {what} (it takes "
+                             f"{' or '.join(sorted(allowed))})", st.name.span)
 
     def _output(self, st: S.OutputDecl) -> ir.Output | None:
         if self.decls.get(st.name.text) is not st:
@@ -312,10 +382,17 @@ class Lowering:
             return None
         lo, hi = uni
         fallback = 0.0 if lo <= 0.0 <= hi else (lo + hi) / 2
-        default = self._in_universe(st.default, lo, hi, f"default of '{name}'", fallback)
+        self._options(st, {"clamped", "overhang"}, f"output '{name}'")
+        if st.default is S.DEFAULT_NAN:
+            default = math.nan
+        else:
+            default = self._in_universe(st.default, lo, hi,  # type: ignore[arg-type]
+                                        f"default of '{name}'", fallback)
         setdefs = self._like(st.like, S.OutputDecl) if st.like else st.sets
-        sets = self._sets(setdefs, name, lo, hi, {})
-        return ir.Output(name, lo, hi, default, tuple(sets), st.span, side)
+        sets = self._sets(setdefs, name, lo, hi, {}, overhang="overhang" in st.options,
+                          output=True)
+        return ir.Output(name, lo, hi, default, tuple(sets), st.span, side,
+                         clamp="clamped" in st.options)
 
     def _command(self, st: S.CommandDecl, inputs: Sequence[ir.Input],
                  outputs: Sequence[ir.Output]) -> ir.Command | None:
@@ -371,9 +448,17 @@ class Lowering:
                     self.diags.error(f"'exact' applies to centroid only, not {member.value}",
                                      st.span)
                     ok = False
-                if member is ir.Defuzz.WEIGHTED_AVERAGE and st.method is not None:
-                    self.diags.error("weighted_average needs no samples", st.span)
+                if member in ir.WEIGHTED and st.method is not None:
+                    self.diags.error(f"{member.value} needs no samples", st.span)
                     ok = False
+        defuzz = chosen.get("defuzzify")
+        inclusive = defuzz is not None and defuzz.method == "inclusive"
+        if inclusive and (members.get("defuzzify") is ir.Defuzz.BISECTOR
+                          or (samples or 2) < 2):
+            self.diags.error("'inclusive' sampling needs at least 2 samples and a defuzzifier "
+                             "that reads only the samples (not bisector, which interpolates "
+                             "in cells)", defuzz.span)  # type: ignore[union-attr]
+            ok = False
         if not ok:
             return None
 
@@ -385,7 +470,7 @@ class Lowering:
                            pick("implication", ir.Implication.MIN),
                            pick("aggregation", ir.Aggregation.MAX),
                            pick("defuzzify", ir.Defuzz.CENTROID), ir.Method.SAMPLED,
-                           samples or DEFAULT_SAMPLES)
+                           samples or DEFAULT_SAMPLES, inclusive=inclusive)
         return ops, chosen.get("defuzzify")
 
     def _method(self, ops: ir.Operators, outputs: Sequence[ir.Output],
@@ -393,34 +478,135 @@ class Lowering:
         """Choose EXACT / SAMPLED / DIRECT; reject consequents the defuzzifier cannot use."""
         span = defuzz.span if defuzz else None
         method_word = defuzz.method if defuzz else None
+        method_word = "sampled" if method_word == "inclusive" else method_word
         sets = {(o.name, s.name): s for o in outputs for s in o.sets}
         used = [sets[(r.output, r.set)] for r in rules if (r.output, r.set) in sets]
-        if ops.defuzz is ir.Defuzz.WEIGHTED_AVERAGE:
-            return replace(ops, method=ir.Method.DIRECT)
+        if ops.defuzz in ir.WEIGHTED:
+            smooth = [s for s in used if s.shape not in ir.CLOSED_FORM_AREA
+                      and s.shape not in ir.TAKAGI_SUGENO]
+            for s in dict.fromkeys(smooth):
+                self.diags.error(f"consequent '{s.name}' ({s.shape.value}) has no closed-form "
+                                 f"centroid for {ops.defuzz.value}: use a constant, linear, "
+                                 "singleton, gaussian or piecewise-linear set", s.span)
+            return None if smooth else replace(ops, method=ir.Method.DIRECT)
         singles = [s for s in used if s.shape is ir.Shape.SINGLETON]
         for s in dict.fromkeys(singles):
             self.diags.error(f"singleton consequent '{s.name}' has no area: use "
                              "'defuzzify weighted_average' with singleton outputs", s.span)
-        if singles:
+        values = [s for s in used if s.shape in ir.TAKAGI_SUGENO]
+        for s in dict.fromkeys(values):
+            self.diags.error(f"{s.shape.value} consequent '{s.name}' is a value, not a fuzzy "
+                             "set: use 'defuzzify weighted_average' or 'defuzzify "
+                             "weighted_sum'", s.span)
+        if singles or values:
             return None
         exact_ok = (ops.defuzz is ir.Defuzz.CENTROID and ops.aggregation is ir.Aggregation.SUM
-                    and (ops.implication is ir.Implication.PRODUCT
-                         or all(s.shape in ir.PIECEWISE_LINEAR for s in used)))
+                    and ((ops.implication is ir.Implication.PRODUCT
+                          and all(s.shape in ir.CLOSED_FORM_AREA for s in used))
+                         or (ops.implication is ir.Implication.MIN
+                             and all(s.shape in ir.PIECEWISE_LINEAR for s in used))))
         if method_word == "exact" and not exact_ok:
             self.diags.error("no closed-form centroid for these operators: exact needs "
-                             "'aggregation sum' and 'implication product' (or min with only "
-                             "piecewise-linear consequents)", span or outputs[0].span)
+                             "'aggregation sum' and 'implication product' with piecewise-"
+                             "linear or gaussian consequents (or min with only piecewise-"
+                             "linear ones)", span or outputs[0].span)
             return None
         if exact_ok and method_word != "sampled":
             return replace(ops, method=ir.Method.EXACT)
         return replace(ops, method=ir.Method.SAMPLED)
 
     # ------------------------------------------------------------------ rules
+    def _activation(self, decls: Sequence[S.ActivationDecl], rules: Sequence[ir.Rule],
+                    outputs: Sequence[ir.Output]) -> ir.ActivationMethod | None:
+        if not decls:
+            return ir.ActivationMethod()
+        for extra in decls[1:]:
+            self.diags.error(f"'activation' is set twice (first at {decls[0].span})",
+                             extra.span)
+        st = decls[0]
+        kind = _enum_by_value(ir.Activation, st.kind.text)
+        if kind is None:
+            options = [m.value for m in ir.Activation]
+            self.diags.error(f"unknown activation '{st.kind.text}'"
+                             f"{did_you_mean(st.kind.text, options)}; choose from "
+                             f"{', '.join(options)}", st.kind.span)
+            return None
+        counted = (ir.Activation.FIRST, ir.Activation.LAST, ir.Activation.HIGHEST,
+                   ir.Activation.LOWEST)
+        n, threshold = 1, 0.0
+        if st.rules is not None:
+            if kind not in counted:
+                self.diags.error(f"activation {kind.value} takes no number of rules",
+                                 st.rules.span)
+                return None
+            value = self.resolver.fold(st.rules, what="the number of rules")
+            if value is None or value != int(value) or value < 1:
+                if value is not None:
+                    self.diags.error(f"the number of rules must be a positive integer, got "
+                                     f"{value:g}", st.rules.span)
+                return None
+            n = int(value)
+        if st.threshold is not None:
+            if kind not in (ir.Activation.FIRST, ir.Activation.LAST, ir.Activation.THRESHOLD):
+                self.diags.error(f"activation {kind.value} takes no threshold",
+                                 st.threshold.span)
+                return None
+            value = self.resolver.fold(st.threshold, what="the activation threshold")
+            if value is None:
+                return None
+            threshold = value
+        if kind in counted and any(isinstance(x, S.RuleDecl) and len(x.consequents) > 1
+                                   for x in self._statements):
+            self.diags.error(f"activation {kind.value} counts rules: write each rule with one "
+                             "consequent ('then y is A' only)", st.span)
+            return None
+        names = {o.name for o in outputs}
+        if kind is not ir.Activation.GENERAL and any(
+                t.var in names for r in rules for t in ir.antecedent_leaves(r.antecedent)):
+            self.diags.error("an activation method other than general cannot be combined "
+                             "with chained rules (rules testing outputs)", st.span)
+            return None
+        return ir.ActivationMethod(kind, n, threshold, st.compare or ">")
+
+    def _chain_order(self, rules: list[ir.Rule], outputs: Sequence[ir.Output]) -> list[ir.Rule]:
+        """Rules concluding an output before the rules that test it (stable otherwise); a
+        cycle of outputs testing each other is an error.  Files testing no output keep
+        their order."""
+        names = {o.name for o in outputs}
+        tests: dict[str, set[str]] = {r.output: set() for r in rules}
+        where: dict[tuple[str, str], Span] = {}
+        for r in rules:
+            for t in ir.antecedent_leaves(r.antecedent):
+                if t.var in names:
+                    tests[r.output].add(t.var)
+                    where.setdefault((r.output, t.var), t.span)
+        if not any(tests.values()):
+            return rules
+        rank: dict[str, int] = {}
+
+        def visit(o: str, path: tuple[str, ...]) -> int:
+            if o in rank:
+                return rank[o]
+            if o in path:
+                cycle = " -> ".join((*path[path.index(o):], o))
+                self.diags.error(f"chained rules form a cycle: {cycle} (an output is tested "
+                                 "by a rule that it depends on)", where[(path[-1], o)])
+                return 0
+            rank[o] = 1 + max((visit(d, (*path, o)) for d in tests.get(o, ())), default=-1)
+            return rank[o]
+
+        for o in tests:
+            visit(o, ())
+        return sorted(rules, key=lambda r: rank.get(r.output, 0))
+
     def lower_antecedent(self, c: S.Cond, inputs: Mapping[str, ir.Input],
-              outputs: Mapping[str, ir.Output]) -> ir.Antecedent | None:
+                         outputs: Mapping[str, ir.Output],
+                         chained: bool = False) -> ir.Antecedent | None:
+        """The IR of a rule condition; ``chained``: it may test outputs' sets (a rule's
+        condition may, a transition's ``degree(...)`` may not)."""
         if isinstance(c, S.IsCond):
             var, set_ = c.var.text, c.set.text
-            if var not in inputs:
+            if var not in inputs and not (chained and var in outputs):
                 if var in outputs:
                     self.diags.error(f"'{var}' is an output; rule conditions test inputs",
                                      c.var.span)
@@ -428,16 +614,16 @@ class Lowering:
                     self.diags.error(f"undefined input '{var}'{did_you_mean(var, inputs)}",
                                      c.var.span)
                 return None
-            names = [s.name for s in inputs[var].sets]
+            names = [s.name for s in (inputs[var] if var in inputs else outputs[var]).sets]
             if set_ not in names:
                 self.diags.error(f"undefined fuzzy set '{set_}' of '{var}'"
                                  f"{did_you_mean(set_, names)}", c.set.span)
                 return None
             return ir.Is(var, set_, c.hedges, c.span)
         if isinstance(c, S.NotCond):
-            inner = self.lower_antecedent(c.operand, inputs, outputs)
+            inner = self.lower_antecedent(c.operand, inputs, outputs, chained)
             return ir.Not(inner, c.span) if inner is not None else None
-        parts = [self.lower_antecedent(p, inputs, outputs) for p in c.operands]
+        parts = [self.lower_antecedent(p, inputs, outputs, chained) for p in c.operands]
         if any(p is None for p in parts):
             return None
         cls = ir.And if isinstance(c, S.AndCond) else ir.Or
@@ -473,7 +659,7 @@ class Lowering:
               outputs: Sequence[ir.Output]) -> list[ir.Rule]:
         ins = {i.name: i for i in inputs}
         outs = {o.name: o for o in outputs}
-        ante = self.lower_antecedent(st.antecedent, ins, outs)
+        ante = self.lower_antecedent(st.antecedent, ins, outs, chained=True)
         weight = self._weight(st.weight)
         ok = [self._consequent(c.output, c.set, outs, ins) for c in st.consequents]
         if ante is None or weight is None or not all(ok):
