@@ -17,6 +17,9 @@
  *   the pointer arrays as  const improved_fuzzy_real *in[improved_fuzzy_NUM_INPUTS]  and
  *   improved_fuzzy_real *out[improved_fuzzy_NUM_OUTPUTS];  row k of the batch is element k
  *   of every array (from numpy: one contiguous 1-D array per input and per result).
+ *   It works column-wise, 64 rows at a time, in a branch-free loop compilers vectorise
+ *   (gcc: -O2 -march=native); its stack holds 64 x (NUM_INPUTS + NUM_OUTPUTS) reals.
+ *   Its results equal step's, row by row, bit for bit.
  * improved_fuzzy_input_names, improved_fuzzy_output_names: the names in the .rules file,
  *   in index order (for CSV headers and bindings).
  *

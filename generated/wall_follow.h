@@ -17,6 +17,9 @@
  *   the pointer arrays as  const wall_follow_real *in[wall_follow_NUM_INPUTS]  and
  *   wall_follow_real *out[wall_follow_NUM_OUTPUTS];  row k of the batch is element k
  *   of every array (from numpy: one contiguous 1-D array per input and per result).
+ *   It works column-wise, 64 rows at a time, in a branch-free loop compilers vectorise
+ *   (gcc: -O2 -march=native); its stack holds 64 x (NUM_INPUTS + NUM_OUTPUTS) reals.
+ *   Its results equal step's, row by row, bit for bit.
  * wall_follow_input_names, wall_follow_output_names: the names in the .rules file,
  *   in index order (for CSV headers and bindings).
  *
