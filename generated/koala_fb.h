@@ -110,6 +110,6 @@ void koala_fb_step_batch(size_t n, const koala_fb_real *const *in,
 }
 #endif
 
-#define FBDSL_KOALA_FB_H_PAIR 0x717cc7680b7c
+#define FBDSL_KOALA_FB_H_PAIR 0x4db33fd6c453
 
 #endif /* FBDSL_KOALA_FB_H */

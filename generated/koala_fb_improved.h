@@ -164,6 +164,6 @@ void koala_fb_improved_step_batch(size_t n, koala_fb_improved_state *states,
 }
 #endif
 
-#define FBDSL_KOALA_FB_IMPROVED_H_PAIR 0xde09714a05cb
+#define FBDSL_KOALA_FB_IMPROVED_H_PAIR 0x15786ed5be1c
 
 #endif /* FBDSL_KOALA_FB_IMPROVED_H */

@@ -159,6 +159,6 @@ void koala_fb_wall_step_batch(size_t n, koala_fb_wall_state *states,
 }
 #endif
 
-#define FBDSL_KOALA_FB_WALL_H_PAIR 0x390438c58231
+#define FBDSL_KOALA_FB_WALL_H_PAIR 0xc9c9ddf7eb3b
 
 #endif /* FBDSL_KOALA_FB_WALL_H */
