@@ -104,6 +104,17 @@ def test_random_rule_files_batch_equals_step_bit_for_bit(seed):
     assert_batch_equals_step(ctl, n=200, seed=seed)
 
 
+@needs_cc
+@pytest.mark.parametrize("seed", [7267, *range(8)])
+def test_random_interchange_rule_files_batch_equals_step_bit_for_bit(seed):
+    """The interchange constructs too (heights, new shapes, norms, activation, nan skip);
+    seed 7267 has trapezoid sets with a height (the batch once dropped it)."""
+    ctl = compile_text(random_rules(seed, extended=True), filename=f"random_x{seed}.rules")
+    if ctl.machine is not None:
+        pytest.skip("switching controller: its own batch (machine.py)")
+    assert_batch_equals_step(ctl, n=200, seed=seed)
+
+
 def test_edges_drop_only_unreachable_divisions():
     tri = ir.Shape.TRIANGLE
     ctl = compile_text("input x in [0, 10] { A = triangle(0, 0, 5)  B = triangle(0, 5, 5)\n"

@@ -76,7 +76,9 @@ class BlockStepWriter(StepWriter):
             return super().membership(fs, x, table_id)
         name = helper_name(fs)
         self.block_helpers.add(name)
-        return f"{name}({x}, {', '.join(self.lit(p) for p in fs.params)})"
+        call = f"{name}({x}, {', '.join(self.lit(p) for p in fs.params)})"
+        # Times the set's height, exactly as StepWriter.membership writes it.
+        return call if fs.height == 1.0 else f"({self.lit(fs.height)} * {call})"
 
     def ratio(self, target: str, num: str, den: str, out: ir.Output) -> None:
         self.block_helpers.add("fb_sel")
