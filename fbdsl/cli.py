@@ -91,7 +91,12 @@ def generate(ctl, target: str, real: str = "double") -> dict[str, str]:
             from fbdsl.backends import c as c_backend
         except ImportError:
             raise UsageError("the C target is not available in this build") from None
-        files.update(c_backend.generate(ctl, real=real))
+        if real == "fixed":
+            from fbdsl.backends.c import fixed_machine
+
+            files.update(fixed_machine.generate_unit(ctl))
+        else:
+            files.update(c_backend.generate(ctl, real=real))
     return files
 
 
@@ -174,6 +179,11 @@ def cmd_explain(args: argparse.Namespace) -> int:
         values = {n: float(v) for n, v in inputs.items()}
     except ValueError as exc:
         raise UsageError(f"--set: input values must be numbers ({exc})") from None
+    if args.real == "fixed":
+        from fbdsl.backends.c import fixed_machine
+
+        print(fixed_machine.describe_unit(ctl))
+        return 0
     print(explain(ctl, values if assignments else None))
     return 0
 
@@ -262,8 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="what to generate: the NumPy module, the C pair, or both")
     c.add_argument("--out", default="generated", metavar="DIR",
                    help="output directory (created if missing, not its parents)")
-    c.add_argument("--real", choices=("double", "float"), default="double",
-                   help="C real type")
+    c.add_argument("--real", choices=("double", "float", "fixed"), default="double",
+                   help="C real type (fixed: integer-only fixed point, <name>_fixed.h/.c)")
     c.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a constant (checked like the file); repeatable")
     c.add_argument("-q", "--quiet", action="store_true", help="do not list the files written")
@@ -274,7 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "row (columns = result names); a switching controller's rows are "
                        "consecutive steps of one robot.")
     c.add_argument("file", metavar="FILE", help="the .rules file")
-    c.add_argument("--backend", choices=("ref", "numpy", "c"), default="numpy",
+    c.add_argument("--backend", choices=("ref", "numpy", "c", "c-fixed"), default="numpy",
                    help="which evaluator computes the results")
     c.add_argument("--input", metavar="IN.csv", help="input CSV (default: standard input)")
     c.add_argument("--output", metavar="OUT.csv",
@@ -289,6 +299,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("file", metavar="FILE", help="the .rules file")
     c.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="an input value to trace (or a constant to override); repeatable")
+    c.add_argument("--real", choices=("double", "fixed"), default="double",
+                   help="fixed: the fixed-point formats and each result's error bound")
     c.set_defaults(func=cmd_explain)
 
     c = sub.add_parser("plot", help="PNG figures of the fuzzy sets",
@@ -302,7 +314,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_plot)
 
     for module in ("fbdsl.sim.cli", "fbdsl.tools.bench_cli", "fbdsl.tools.sweep",
-                   "fbdsl.tools.tune_cli", "fbdsl.lsp.cli", "fbdsl.lang.interchange.cli"):
+                   "fbdsl.tools.tune_cli", "fbdsl.lsp.cli", "fbdsl.lang.interchange.cli",
+                   "fbdsl.tools.reproduce"):
         if importlib.util.find_spec(module) is not None:   # optional parts of a build
             importlib.import_module(module).register(sub)
     for subparser in sub.choices.values():     # for fbdsl.usage.report's usage line
