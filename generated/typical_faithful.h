@@ -158,6 +158,6 @@ void typical_faithful_step_batch(size_t n, typical_faithful_state *states,
 }
 #endif
 
-#define FBDSL_TYPICAL_FAITHFUL_H_PAIR 0x576f3d34adde
+#define FBDSL_TYPICAL_FAITHFUL_H_PAIR 0x8c93dd16646f
 
 #endif /* FBDSL_TYPICAL_FAITHFUL_H */

@@ -17,6 +17,9 @@
  *   the pointer arrays as  const typical_faithful_go_real *in[typical_faithful_go_NUM_INPUTS]  and
  *   typical_faithful_go_real *out[typical_faithful_go_NUM_OUTPUTS];  row k of the batch is element k
  *   of every array (from numpy: one contiguous 1-D array per input and per result).
+ *   It works column-wise, 64 rows at a time, in a branch-free loop compilers vectorise
+ *   (gcc: -O2 -march=native); its stack holds 64 x (NUM_INPUTS + NUM_OUTPUTS) reals.
+ *   Its results equal step's, row by row, bit for bit.
  * typical_faithful_go_input_names, typical_faithful_go_output_names: the names in the .rules file,
  *   in index order (for CSV headers and bindings).
  *
@@ -105,6 +108,6 @@ void typical_faithful_go_step_batch(size_t n, const typical_faithful_go_real *co
 }
 #endif
 
-#define FBDSL_TYPICAL_FAITHFUL_GO_H_PAIR 0x1daba003b20d
+#define FBDSL_TYPICAL_FAITHFUL_GO_H_PAIR 0x98267b10e4a1
 
 #endif /* FBDSL_TYPICAL_FAITHFUL_GO_H */

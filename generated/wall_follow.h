@@ -17,6 +17,9 @@
  *   the pointer arrays as  const wall_follow_real *in[wall_follow_NUM_INPUTS]  and
  *   wall_follow_real *out[wall_follow_NUM_OUTPUTS];  row k of the batch is element k
  *   of every array (from numpy: one contiguous 1-D array per input and per result).
+ *   It works column-wise, 64 rows at a time, in a branch-free loop compilers vectorise
+ *   (gcc: -O2 -march=native); its stack holds 64 x (NUM_INPUTS + NUM_OUTPUTS) reals.
+ *   Its results equal step's, row by row, bit for bit.
  * wall_follow_input_names, wall_follow_output_names: the names in the .rules file,
  *   in index order (for CSV headers and bindings).
  *
@@ -107,6 +110,6 @@ void wall_follow_step_batch(size_t n, const wall_follow_real *const *in,
 }
 #endif
 
-#define FBDSL_WALL_FOLLOW_H_PAIR 0xb57b3e9b178c
+#define FBDSL_WALL_FOLLOW_H_PAIR 0x24ee93c8de28
 
 #endif /* FBDSL_WALL_FOLLOW_H */

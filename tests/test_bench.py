@@ -33,11 +33,15 @@ def bench():
 def test_json_shape(bench):
     doc, _ = bench
     assert set(doc) == {"eval", "latency_us", "c_instructions_per_step", "cpu32", "compile_s",
-                        "sim", "lsp_ms"}
+                        "sim", "lsp_ms", "load_avg", "limits"}
     if doc["cpu32"] is not None:
         for kind in ("fixed", "double_soft_float"):
             assert all(_number_or_null(v) for v in doc["cpu32"][kind].values())
         assert doc["cpu32"]["ratio_double_over_fixed"]["instructions_per_step"] > 1
+    vs = doc["limits"]["c_single_thread"]
+    if vs is not None:
+        assert vs["same_bits"] is True
+        assert all(_number_or_null(vs[k]) for k in ("generated", "limit", "ratio"))
     lsp = doc["lsp_ms"]
     if lsp is not None:
         assert _number_or_null(lsp["check_ms"]) and lsp["check_ms"] is not None

@@ -251,6 +251,20 @@ def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = No
                                    budget_s=3.0 if quick else 10.0)
             say(f"eval {backend:<5} N={n:<8} {rates[key]:>14,.0f} evals/s")
         result["eval"][backend] = rates
+    result["load_avg"] = load_average()
+    limits: dict[str, Any] = {}
+    if "c" in evs:
+        vs, reason = c_single_thread_vs_limit(ctl, evs["c"], big, repeat=3 if quick else 7)
+        if vs is None:
+            why(reason)
+        else:
+            say(f"C single thread N={SIZES[-1]}: generated {vs['generated']:,.0f}, "
+                f"hand-folded {vs['limit']:,.0f} evals/s, ratio {vs['ratio']:.2f}, "
+                f"same bits {vs['same_bits']}")
+        limits["c_single_thread"] = vs
+    else:
+        limits["c_single_thread"] = None
+    result["limits"] = limits
     for backend in ("numpy", "c"):
         if backend in evs:
             result["latency_us"][backend] = latency_us(evs[backend], big,
@@ -320,6 +334,7 @@ def table(result: dict[str, Any]) -> str:
              f"  {'backend':<8}" + "".join(f"{'N=' + str(n):>16}" for n in SIZES)]
     for backend, rates in result["eval"].items():
         lines.append(f"  {backend:<8}" + "".join(f"{f(rates.get(str(n))):>16}" for n in SIZES))
+    lines += target_rows(result)
     lines.append("single-step latency from Python: " + ", ".join(
         f"{b} {f(v, '{:.2f}')} us" for b, v in result["latency_us"].items()))
     lines.append(f"C instructions per step (callgrind): {f(result['c_instructions_per_step'])}")
@@ -358,3 +373,116 @@ def lsp_rows(lsp: dict[str, Any] | None) -> list[str]:
     return rows
 
 
+
+
+# ----------------------------------------------------------------------------- limits
+
+#: The hand-folded, branch-free Koala kernel the C batch is measured against.
+KOALA_LIMIT_C = Path(__file__).resolve().parent.parent.parent / "bench" / "koala_fb_limit.c"
+
+#: The figures' targets (issue 14), printed beside each measured figure.
+TARGETS = {"c_1e6": 4e7, "numpy_1e6": 1.2e7, "batch_robot_s": 1000.0}
+
+
+def koala_limit_library(tmp: Path) -> tuple[Any, str]:
+    """bench/koala_fb_limit.c compiled like the backend's libraries (its flags, and -O3
+    so the loop with a run-time trip count vectorises too), loaded (or why not)."""
+    import ctypes
+
+    from fbdsl.backends.c import build as cbuild
+
+    if not KOALA_LIMIT_C.is_file():
+        return None, f"{KOALA_LIMIT_C} is missing (a source checkout has it)"
+    try:
+        cc = cbuild.compiler()
+    except cbuild.CompilerNotFound as exc:
+        return None, str(exc)
+    flags = [*cbuild.CFLAGS, "-O3"]
+    lib = tmp / "koala_fb_limit.so"
+    native = list(cbuild.NATIVE_FLAGS)
+    proc = subprocess.run([*cc, *flags, *native, "-shared", "-o", str(lib), str(KOALA_LIMIT_C)],
+                          capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        proc = subprocess.run([*cc, *flags, "-shared", "-o", str(lib), str(KOALA_LIMIT_C)],
+                              capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        return None, f"could not build the hand-folded kernel: {proc.stderr.strip()[-300:]}"
+    dll = ctypes.CDLL(str(lib))
+    dll.koala_fb_limit.argtypes = [ctypes.c_size_t, ctypes.POINTER(ctypes.c_void_p),
+                                   ctypes.POINTER(ctypes.c_void_p)]
+    dll.koala_fb_limit.restype = None
+    return dll, ""
+
+
+def c_single_thread_vs_limit(ctl: ir.Controller, ev: Any, rows: dict[str, np.ndarray],
+                             repeat: int = 5) -> tuple[dict[str, Any] | None, str]:
+    """One thread, N rows, bare ctypes calls on the same arrays, alternated so both see the
+    same machine: the generated ``<name>_step_batch`` and the hand-folded kernel, evals/s,
+    their ratio and whether their results are the same bits (or why not measured)."""
+    import ctypes
+
+    if ctl.name != "koala_fb":
+        return None, f"the hand-folded limit is koala_fb's, not {ctl.name}'s"
+    n = len(next(iter(rows.values())))
+    names = [i.name for i in ctl.crisp_inputs]
+    arrays = [np.ascontiguousarray(rows[k], dtype=np.float64) for k in names]
+    outs = [np.empty(n) for _ in ctl.result_names]
+    lim = [np.empty(n) for _ in ctl.result_names]
+    ins = (ctypes.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
+    res = (ctypes.c_void_p * len(outs))(*[a.ctypes.data for a in outs])
+    res_lim = (ctypes.c_void_p * len(lim))(*[a.ctypes.data for a in lim])
+    with tempfile.TemporaryDirectory() as tmp:
+        dll, reason = koala_limit_library(Path(tmp))
+        if dll is None:
+            return None, reason
+        gen_t, lim_t = [], []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            ev._batch(n, ins, res)
+            gen_t.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            dll.koala_fb_limit(n, ins, res_lim)
+            lim_t.append(time.perf_counter() - t0)
+    same = all(np.array_equal(a.view(np.int64), b.view(np.int64)) for a, b in zip(outs, lim))
+    gen, limit = n / min(gen_t), n / min(lim_t)
+    return {"generated": gen, "limit": limit, "ratio": gen / limit, "same_bits": same}, ""
+
+
+def load_average() -> float | None:
+    """The 1-minute load average (how busy the shared machine was), or None."""
+    import os
+
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return None
+
+
+def target_rows(result: dict[str, Any]) -> list[str]:
+    """Each issue-14 figure beside its target and the limit it is measured against, as
+    ratios of figures from the same run (and the machine's load then)."""
+    def ratio(v: float | None, ref: float | None) -> str:
+        return "n/a" if v is None or not ref else f"{v / ref:.2f}"
+
+    big = str(SIZES[-1])
+    c_rate = result["eval"].get("c", {}).get(big)
+    np_rate = result["eval"].get("numpy", {}).get(big)
+    batch = result.get("sim", {}).get("batch_robot_s_per_wall_s")
+    load = result.get("load_avg")
+    lines = [f"targets (ratio = measured / target; load average {load:.1f} during the run)"
+             if load is not None else "targets (ratio = measured / target)"]
+    lines.append(f"  C N={big}, threads: {ratio(c_rate, TARGETS['c_1e6'])} of "
+                 f"{TARGETS['c_1e6']:.0e} evals/s")
+    vs = (result.get("limits") or {}).get("c_single_thread")
+    if vs:
+        lines.append(f"  C N={big}, one thread: {vs['generated']:,.0f} evals/s = "
+                     f"{vs['ratio']:.2f} x the hand-folded branch-free kernel's "
+                     f"{vs['limit']:,.0f} (bench/koala_fb_limit.c; same bits: "
+                     f"{vs['same_bits']})")
+    else:
+        lines.append("  C one thread vs the hand-folded kernel: n/a")
+    lines.append(f"  NumPy N={big}: {ratio(np_rate, TARGETS['numpy_1e6'])} of "
+                 f"{TARGETS['numpy_1e6']:.1e} evals/s")
+    lines.append(f"  batched simulation: {ratio(batch, TARGETS['batch_robot_s'])} of "
+                 f"{TARGETS['batch_robot_s']:,.0f} robot-s per wall s")
+    return lines
