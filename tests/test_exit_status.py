@@ -77,9 +77,16 @@ def test_interrupted_is_130(sig):
     # near_goal: F-B circles the goal and never arrives, so the run lasts the time limit.
     proc = subprocess.Popen([sys.executable, "-m", "fbdsl", "simulate", KOALA, "--scenario",
                              "near_goal", "--backend", "ref", "--time-limit", "20000"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
     time.sleep(4)                    # well into the run (imports and compile take ~1-2 s)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert err.strip().endswith("fbdsl: interrupted") and "Traceback" not in err
+
+
+def _default_sigint() -> None:
+    # A parent that ignores SIGINT (a background job, a test worker) passes that on, and
+    # Python then keeps ignoring it: give the child the default, as a terminal would.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

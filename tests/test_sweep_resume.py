@@ -79,7 +79,8 @@ def test_header_is_written_before_the_first_run(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "fbdsl", "sweep", str(KOALA), "--scenario",
                              str(short_scenario(tmp_path, 100)), "--seeds", "1", "--workers",
                              "1", "--backend", "numpy", "--out", str(out)],
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not (out.exists() and out.stat().st_size):
         time.sleep(0.05)
@@ -128,3 +129,9 @@ def test_interrupt_message_is_on_its_own_line():
     bar.finish()
     stream.write("fbdsl: interrupted\n")
     assert stream.getvalue().splitlines()[-1] == "fbdsl: interrupted"
+
+
+def _default_sigint() -> None:
+    # A parent that ignores SIGINT (a background job, a test worker) passes that on, and
+    # Python then keeps ignoring it: give the child the default, as a terminal would.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
