@@ -33,7 +33,7 @@ SHAPE_PARAMS: dict[str, tuple[str, ...]] = {
     "bell": ("center", "width", "slope"),
     "cosine": ("center", "width"),
     "concave": ("inflection", "end"),
-    "pi_shape": ("a", "b", "c", "d"),
+    "pi_shape": ("bottom_left", "top_left", "top_right", "bottom_right"),
     "sigmoid": ("inflection", "slope"),
     "sigmoid_difference": ("left", "rising", "falling", "right"),
     "sigmoid_product": ("left", "rising", "falling", "right"),
@@ -43,7 +43,7 @@ SHAPE_PARAMS: dict[str, tuple[str, ...]] = {
     "arc": ("start", "end"),
     "semi_ellipse": ("start", "end"),
     "gaussian_product": ("mean_a", "sigma_a", "mean_b", "sigma_b"),
-    "constant": ("v",),
+    "constant": ("value",),
 }
 
 #: Parameter names of the built-in functions (arity checked by a test against FUNCTIONS).
