@@ -276,12 +276,12 @@ def test_hostile_include_targets(tmp_path):
     assert not set(bad) - set(still_open), "\n".join(sorted(set(bad) - set(still_open)))
 
 
-#: Include targets that still misbehave in the front end (issue 11 item 4, owned by the
-#: layout-lang work: only regular files, a size limit, the path quoted rather than the
-#: content).  Remove a case here once it is fixed; any other failure fails the test now.
-OPEN_INCLUDE_CASES = {
-    f"{kind} {target!r}" for kind in ("include", "mode uses", "check")
-    for target in ("fifo", "/dev/zero", "/dev/stdin", "a\x00b.rules", "/proc/self/environ")}
+#: Cases that still misbehave in the front end: the file named on the command line (not an
+#: include) is read even when it is a FIFO or a device, so ``fbdsl check FIFO`` waits
+#: forever (issue 11 item 4's rule -- only regular files, a size limit -- applied to
+#: includes, not yet to the top-level file).  Remove a case here once it is fixed; any
+#: other failure fails the test now.
+OPEN_INCLUDE_CASES = {f"check {target!r}" for target in ("fifo", "/dev/zero", "/dev/stdin")}
 
 
 def test_driver_reports_tracebacks_and_crashes(tmp_path):
