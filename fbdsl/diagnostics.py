@@ -75,10 +75,13 @@ def render_all(diagnostics: Iterable[Diagnostic], sources: dict[str, str] | None
 
 
 def _read(path: str) -> str | None:
+    """A source's text for quoting lines, read with the front end's rules (regular files
+    only, bounded, never blocking): a FIFO or a device named in a span is not read."""
+    from fbdsl.lang.sources import SourceError, read_source
+
     try:
-        with open(path, encoding="utf-8") as f:
-            return f.read()
-    except (OSError, UnicodeDecodeError):
+        return read_source(path)
+    except SourceError:
         return None
 
 

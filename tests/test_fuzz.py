@@ -276,12 +276,10 @@ def test_hostile_include_targets(tmp_path):
     assert not set(bad) - set(still_open), "\n".join(sorted(set(bad) - set(still_open)))
 
 
-#: Cases that still misbehave in the front end: the file named on the command line (not an
-#: include) is read even when it is a FIFO or a device, so ``fbdsl check FIFO`` waits
-#: forever (issue 11 item 4's rule -- only regular files, a size limit -- applied to
-#: includes, not yet to the top-level file).  Remove a case here once it is fixed; any
-#: other failure fails the test now.
-OPEN_INCLUDE_CASES = {f"check {target!r}" for target in ("fifo", "/dev/zero", "/dev/stdin")}
+#: Cases that still misbehave in the front end (none now: the file named on the command line
+#: was re-read without the source rules when its diagnostic was rendered, so ``fbdsl check
+#: FIFO`` waited forever).  Add a case here only with its reason; any other failure fails.
+OPEN_INCLUDE_CASES: set[str] = set()
 
 
 def test_driver_reports_tracebacks_and_crashes(tmp_path):
