@@ -153,7 +153,8 @@ def widths(ctl: ir.Controller) -> dict[str, float]:
     """Per result, the width of the fuzzy output universe it is measured against."""
     if not ctl.commands:
         return {o.name: o.hi - o.lo for o in ctl.outputs}
-    widest = max(o.hi - o.lo for o in ctl.outputs)
+    # A controller of commands only (no fuzzy output) is plain arithmetic: an absolute bound.
+    widest = max((o.hi - o.lo for o in ctl.outputs), default=1.0)
     return {c.name: widest for c in ctl.commands}
 
 

@@ -183,7 +183,9 @@ def test_checker_breaking_and_constraint_breaking_trials_are_recorded(work):
     report = tune(cfg)
     failed = [t for t in report["trials"] if t["state"] == "FAIL"]
     kinds = {("universe" if "outside the universe" in t["diagnostic"] else
-              "constraint" if "constraint V0 <= 0.5*Vmax violated" in t["diagnostic"] else
+              # the command line's constraint, or the file's own `require V0 <= 0.5 * Vmax`
+              "constraint" if ("constraint V0 <= 0.5*Vmax violated" in t["diagnostic"]
+                               or "requirement does not hold" in t["diagnostic"]) else
               "other") for t in failed}
     assert {"universe", "constraint"} <= kinds and "other" not in kinds
     assert all(t["runs"] is None and t["value"] is None for t in failed)
