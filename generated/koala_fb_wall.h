@@ -5,7 +5,7 @@
 /*
  * API (C99, freestanding: no heap, no stdio, no mutable globals; reentrant: all state is
  * in the caller's koala_fb_wall_state).  A switching controller: a mode machine whose modes
- * each run a fuzzy controller (or halt), with the semantics of fbdsl.machine.
+ * each run a fuzzy controller (or halt), with the semantics of fbdsl.semantics.machine.
  *
  *   koala_fb_wall_state s;
  *   koala_fb_wall_inputs in;     (set every field)
@@ -44,7 +44,7 @@
  * your compiler's -ffp-contract=off); never -ffast-math (the .c refuses it).
  * real = double: the same IEEE operations as the reference interpreter, so results
  * are equal to it (to the last bit where no libm function is involved).
- * Mode machine: the same comparisons on the same values as fbdsl.machine, so the
+ * Mode machine: the same comparisons on the same values as fbdsl.semantics.machine, so the
  * same mode sequence and switch steps (tested step by step).
  */
 
@@ -159,6 +159,6 @@ void koala_fb_wall_step_batch(size_t n, koala_fb_wall_state *states,
 }
 #endif
 
-#define FBDSL_KOALA_FB_WALL_H_PAIR 0xc9c9ddf7eb3b
+#define FBDSL_KOALA_FB_WALL_H_PAIR 0x800822279556
 
 #endif /* FBDSL_KOALA_FB_WALL_H */

@@ -5,7 +5,7 @@
 /*
  * API (C99, freestanding: no heap, no stdio, no mutable globals; reentrant: all state is
  * in the caller's typical_faithful_state).  A switching controller: a mode machine whose modes
- * each run a fuzzy controller (or halt), with the semantics of fbdsl.machine.
+ * each run a fuzzy controller (or halt), with the semantics of fbdsl.semantics.machine.
  *
  *   typical_faithful_state s;
  *   typical_faithful_inputs in;     (set every field)
@@ -42,7 +42,7 @@
  * your compiler's -ffp-contract=off); never -ffast-math (the .c refuses it).
  * real = double: the same IEEE operations as the reference interpreter, so results
  * are equal to it (to the last bit where no libm function is involved).
- * Mode machine: the same comparisons on the same values as fbdsl.machine, so the
+ * Mode machine: the same comparisons on the same values as fbdsl.semantics.machine, so the
  * same mode sequence and switch steps (tested step by step).
  */
 
@@ -158,6 +158,6 @@ void typical_faithful_step_batch(size_t n, typical_faithful_state *states,
 }
 #endif
 
-#define FBDSL_TYPICAL_FAITHFUL_H_PAIR 0x8c93dd16646f
+#define FBDSL_TYPICAL_FAITHFUL_H_PAIR 0xe7d15b5c342f
 
 #endif /* FBDSL_TYPICAL_FAITHFUL_H */

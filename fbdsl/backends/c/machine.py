@@ -81,7 +81,7 @@ BOOL_C: dict[str, Callable[[list[str]], str]] = {
 #: Machine-level text notes per real type, appended to the stateless ones in the header.
 MACHINE_REAL_NOTES: dict[str, list[str]] = {
     "double": [
-        "Mode machine: the same comparisons on the same values as fbdsl.machine, so the",
+        "Mode machine: the same comparisons on the same values as fbdsl.semantics.machine, so the",
         "same mode sequence and switch steps (tested step by step).",
     ],
     "float": [
