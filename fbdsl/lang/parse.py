@@ -43,7 +43,9 @@ def grammar_path() -> Path:
 
 
 @functools.cache
-def _parser() -> Lark:
+def parser() -> Lark:
+    """The front end's Lark parser (LALR, basic lexer: keywords are reserved); the language
+    server reads its terminals and drives it interactively for completion."""
     text = grammar_path().read_text("utf-8")
     return Lark(text, parser="lalr", lexer="basic", propagate_positions=True,
                 start=["start", "expr"], maybe_placeholders=True, cache=False)
@@ -52,9 +54,9 @@ def _parser() -> Lark:
 @functools.cache
 def statement_keywords() -> frozenset[str]:
     """The words a statement can start with (what the grammar accepts first)."""
-    parser = _parser()
-    first = parser.parse_interactive("", start="start").accepts()
-    return frozenset(t.pattern.value for t in parser.terminals if t.name in first)
+    lark = parser()
+    first = lark.parse_interactive("", start="start").accepts()
+    return frozenset(t.pattern.value for t in lark.terminals if t.name in first)
 
 
 def starts_like_rules(text: str) -> bool:
@@ -464,7 +466,7 @@ class _Build(Transformer_NonRecursive):
 
 def _parse(text: str, filename: str, start: str) -> Tree:
     try:
-        tree = _parser().parse(text, start=start)
+        tree = parser().parse(text, start=start)
     except UnexpectedInput as err:
         raise FbdslError([_syntax_error(err, filename, text)], {filename: text}) from None
     deep = _too_deep(tree, filename)

@@ -24,9 +24,8 @@ from fbdsl.lsp.words import (
     SHAPE_PARAMS,
     SIDES,
     keyword_terminals,
-    parser,
-    statement_keywords,
 )
+from fbdsl.lang.parse import parser, statement_keywords
 
 _MAX_FILES = 200
 _EXPR_AFTER = {"=", "(", ",", "[", "+", "-", "*", "/", "<", "<=", ">", ">=", ":", "with",

@@ -360,7 +360,7 @@ class ChunkCache:
     def parse(self, path: str, text: str) -> tuple[tuple[object, ...], int]:
         """The statements of ``text`` that parse, and how many chunks did not."""
         from fbdsl.lsp.tokens import keyword_starts
-        from fbdsl.lsp.words import statement_keywords
+        from fbdsl.lang.parse import statement_keywords
 
         starts = keyword_starts(text, statement_keywords())
         current: dict[tuple[int, int, str], tuple[object, ...] | None] = {}

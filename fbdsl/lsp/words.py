@@ -11,10 +11,9 @@ from __future__ import annotations
 import functools
 import re
 
-from lark import Lark
 
 from fbdsl import ir
-from fbdsl.lang.parse import grammar_path
+from fbdsl.lang.parse import parser, statement_keywords
 from fbdsl.lang.shapes import SHAPES
 
 _WORD = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
@@ -66,14 +65,6 @@ SETTING_VALUES: dict[str, tuple[str, ...]] = {
 
 
 @functools.cache
-def parser() -> Lark:
-    """A Lark parser of the grammar with the front end's options, for interactive use."""
-    return Lark(grammar_path().read_text("utf-8"), parser="lalr", lexer="basic",
-                propagate_positions=True, start=["start", "expr"], maybe_placeholders=True,
-                cache=False)
-
-
-@functools.cache
 def keyword_terminals() -> dict[str, str]:
     """Terminal name -> keyword, for every terminal whose pattern is a literal word."""
     out = {}
@@ -86,14 +77,6 @@ def keyword_terminals() -> dict[str, str]:
 def keywords() -> frozenset[str]:
     """Every keyword of the grammar (reserved: never a name)."""
     return frozenset(keyword_terminals().values())
-
-
-@functools.cache
-def statement_keywords() -> frozenset[str]:
-    """The keywords a statement may start with (what the parser accepts at a file's start)."""
-    terms = keyword_terminals()
-    accepts = parser().parse_interactive("", start="start").accepts()
-    return frozenset(terms[t] for t in accepts if t in terms)
 
 
 def operator_keywords() -> frozenset[str]:
