@@ -22,23 +22,9 @@ from typing import Any
 
 from fbdsl.diagnostics import FbdslError
 from fbdsl.fsutil import OutputError, check_output, prepare_dir
-from fbdsl.usage import report
+from fbdsl.usage import UsageError, check_input, report
 
 TARGETS = ("numpy", "c", "all")
-
-
-class UsageError(Exception):
-    """A command-line mistake the user can fix; printed as ``fbdsl: error: ...``."""
-
-
-def check_input(path: str, what: str = "input") -> Path:
-    """``path`` if it names something readable that is not a directory, else UsageError."""
-    p = Path(path)
-    if p.is_dir():
-        raise UsageError(f"{what} '{path}' is a directory, not a file")
-    if not p.exists():
-        raise UsageError(f"{what} '{path}': no such file")
-    return p
 
 
 def plural(n: int, word: str) -> str:
@@ -361,7 +347,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     # Run the package's own module, not this file's __main__ copy, so exceptions raised by
-    # subcommand modules (fbdsl.cli.UsageError) are the ones main() catches.
+    # subcommand modules (fbdsl.usage.UsageError) are the ones main() catches.
     from fbdsl.cli import main as _main
 
     sys.exit(_main())

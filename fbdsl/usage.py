@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+from pathlib import Path
 from typing import TextIO
 
 
@@ -29,3 +30,17 @@ def report(args: argparse.Namespace | None, message: str, stream: TextIO | None 
     else:
         print(f"fbdsl: error: {message}", file=stream)
     return 2
+
+
+class UsageError(Exception):
+    """A command-line mistake the user can fix; printed by :func:`report`, status 2."""
+
+
+def check_input(path: str, what: str = "input") -> Path:
+    """``path`` if it names something readable that is not a directory, else UsageError."""
+    p = Path(path)
+    if p.is_dir():
+        raise UsageError(f"{what} '{path}' is a directory, not a file")
+    if not p.exists():
+        raise UsageError(f"{what} '{path}': no such file")
+    return p

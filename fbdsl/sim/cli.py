@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from fbdsl.backends import BACKENDS
-from fbdsl.usage import report
+from fbdsl.usage import UsageError, check_input, report
 
 DEFAULT_CONTROLLERS = ("koala_fb.rules", "typical_fuzzy.rules")   # the package's copies
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
@@ -32,22 +32,13 @@ METRIC_ORDER = ("success", "time_s", "path_length_mm", "collisions", "min_cleara
                 "battery_drop_mv", "avg_speed_mm_s")
 
 
-class SimUsageError(Exception):
-    """A command-line or scenario mistake; printed as ``fbdsl: error: ...`` (or as the
-    located ``file.toml:LINE: error: ...`` lines it holds), status 2."""
-
-
-def _usage(msg: str) -> Exception:
-    return SimUsageError(msg)
-
-
 def _reporting(func: Any) -> Any:
     """Print a usage/scenario error as one line with status 2 (no traceback)."""
 
     def run(args: argparse.Namespace) -> int:
         try:
             return int(func(args))
-        except SimUsageError as exc:
+        except UsageError as exc:
             return report(args, str(exc))
 
     run.__doc__ = func.__doc__
@@ -65,7 +56,7 @@ def _params(items: list[str] | None) -> dict[str, float]:
             if not math.isfinite(out[name.strip()]):
                 raise ValueError
         except ValueError:
-            raise _usage(f"--param expects NAME=NUMBER (finite), got {item!r}") from None
+            raise UsageError(f"--param expects NAME=NUMBER (finite), got {item!r}") from None
     return out
 
 
@@ -76,13 +67,13 @@ def _runs(text: str) -> list[float]:
         if ".." in text:
             lo, hi = (int(v) for v in text.split("..", 1))
             if not 0 <= hi - lo < MAX_RUNS:
-                raise _usage(f"--runs {text}: LO..HI must hold 1 to {MAX_RUNS} values")
+                raise UsageError(f"--runs {text}: LO..HI must hold 1 to {MAX_RUNS} values")
             return [float(v) for v in range(lo, hi + 1)]
         values = [float(v) for v in text.split(",")]
     except ValueError:
-        raise _usage(f"--runs expects LO..HI or a comma list, got {text!r}") from None
+        raise UsageError(f"--runs expects LO..HI or a comma list, got {text!r}") from None
     if len(values) > MAX_RUNS or not all(math.isfinite(v) for v in values):
-        raise _usage(f"--runs: at most {MAX_RUNS} finite values, got {text!r}")
+        raise UsageError(f"--runs: at most {MAX_RUNS} finite values, got {text!r}")
     return values
 
 
@@ -95,7 +86,7 @@ def _scenario(name: str, params: dict[str, float], args: argparse.Namespace) -> 
     try:
         sc = load_scenario(name, params)
     except ScenarioError as exc:
-        raise _usage(str(exc)) from None
+        raise UsageError(str(exc)) from None
     changes: dict[str, float] = {}
     if args.control_period is not None:
         changes["control_period_s"] = args.control_period
@@ -107,37 +98,27 @@ def _scenario(name: str, params: dict[str, float], args: argparse.Namespace) -> 
         sc = replace(sc, **changes)
         problem = timing_problem(sc.control_period_s, sc.physics_dt_s, sc.time_limit_s)
         if problem:
-            raise _usage(f"{problem} (with --control-period/--physics-dt/--time-limit)")
+            raise UsageError(f"{problem} (with --control-period/--physics-dt/--time-limit)")
     return sc
-
-
-def check_rules(path: str) -> str:
-    """``path`` if it is a readable file (not a directory), else SimUsageError."""
-    p = Path(path)
-    if p.is_dir():
-        raise _usage(f"'{path}' is a directory, not a .rules file")
-    if not p.is_file():
-        raise _usage(f"'{path}': no such file")
-    return path
 
 
 def robot_controller(ctl: Any, path: str) -> Any:
     """``ctl`` if the harness can drive it (see :func:`fbdsl.sim.executor.
-    harness_controller`) and supply its inputs, else SimUsageError saying what is wrong."""
+    harness_controller`) and supply its inputs, else UsageError saying what is wrong."""
     from fbdsl.sim.executor import ExecutorError, harness_controller
 
     if not ctl.result_names:
-        raise _usage(f"{path}: not a robot controller: it has no results (the harness drives "
+        raise UsageError(f"{path}: not a robot controller: it has no results (the harness drives "
                      "v_left, v_right or steer, speed)")
     try:
         driven = harness_controller(ctl)
     except ExecutorError as exc:
-        raise _usage(f"{path}: not a robot controller: {exc}") from None
+        raise UsageError(f"{path}: not a robot controller: {exc}") from None
     supplied = set(HARNESS_INPUTS) | ({"dt", "heading"} if driven.machine is not None
                                       else set())
     unknown = [i.name for i in ctl.crisp_inputs if i.sensor is None and i.name not in supplied]
     if unknown:
-        raise _usage(f"{path}: the harness cannot supply input(s) {', '.join(unknown)}; it "
+        raise UsageError(f"{path}: the harness cannot supply input(s) {', '.join(unknown)}; it "
                      f"gives the sensors, {', '.join(sorted(supplied))}")
     return ctl
 
@@ -170,7 +151,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.json:
         check_json_path(args.json)
     sc = _scenario(args.scenario, _params(args.param), args)
-    ctl = robot_controller(compile_file(check_rules(args.rules)), args.rules)
+    ctl = robot_controller(compile_file(check_input(args.rules, "controller")), args.rules)
     result = simulate(ctl, sc, backend=args.backend, seed=args.seed)
     print(f"{sc.name}: {ctl.name} on {args.backend}, seed {args.seed}, "
           f"control {sc.control_period_s} s, physics {sc.physics_dt_s} s")
@@ -198,7 +179,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     declared = [name for name, _ in base.params]
     param = args.param_name or (declared[0] if len(declared) == 1 else None)
     if param is None:
-        raise _usage(f"scenario '{base.name}' declares parameters {declared or 'none'}; "
+        raise UsageError(f"scenario '{base.name}' declares parameters {declared or 'none'}; "
                      "name the one to vary with --param-name")
     values = _runs(args.runs)
     if args.plot:
@@ -206,7 +187,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.json:
         check_json_path(args.json)
     paths = args.controllers or [str(shipped_rules(n)) for n in DEFAULT_CONTROLLERS]
-    controllers = [robot_controller(compile_file(check_rules(p)), p) for p in paths]
+    controllers = [robot_controller(compile_file(check_input(p, "controller")), p) for p in paths]
     evaluators = [evaluator(ctl, args.backend) for ctl in controllers]
     rows: list[dict[str, Any]] = []
     total = len(values) * len(controllers)
@@ -270,26 +251,26 @@ def seconds_type(text: str) -> float:
 
 
 def check_figure_path(path: str) -> None:
-    """Raise SimUsageError unless ``path`` can take a figure (before any run starts)."""
+    """Raise UsageError unless ``path`` can take a figure (before any run starts)."""
     from fbdsl.fsutil import OutputError, check_output
 
     if Path(path).suffix.lower() not in FIGURE_SUFFIXES:
-        raise _usage(f"--plot '{path}': give a file name ending in "
+        raise UsageError(f"--plot '{path}': give a file name ending in "
                      f"{', '.join(FIGURE_SUFFIXES)}")
     try:
         check_output(path, "--plot file")
     except OutputError as exc:
-        raise _usage(str(exc)) from None
+        raise UsageError(str(exc)) from None
 
 
 def check_json_path(path: str) -> None:
-    """Raise SimUsageError unless ``path`` can take the JSON document."""
+    """Raise UsageError unless ``path`` can take the JSON document."""
     from fbdsl.fsutil import OutputError, check_output
 
     try:
         check_output(path, "--json file")
     except OutputError as exc:
-        raise _usage(str(exc)) from None
+        raise UsageError(str(exc)) from None
 
 
 def _common(p: argparse.ArgumentParser) -> None:

@@ -46,7 +46,7 @@ EXPORTERS = ("fll", "fis", "fcl")
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from fbdsl.cli import UsageError
+    from fbdsl.usage import UsageError
     from fbdsl.fsutil import write_atomic
     from fbdsl.lang.frontend import compile_file
     from fbdsl.lang.interchange import export_fcl, export_fis, export_fll
