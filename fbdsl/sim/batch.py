@@ -203,6 +203,9 @@ def run_task(task: Task) -> list[tuple[int, RunResult]]:
 
 def _pool_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C
+    # A forked worker inherits the CLI's SIGTERM handler (clean exit 130 for the user's
+    # process); the pool ends its workers with SIGTERM, which must simply end them.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _pool_run(item: tuple[int, Task]) -> tuple[int, list[tuple[int, RunResult]]]:
