@@ -11,112 +11,440 @@ import numpy as np
 INPUTS = ('L0', 'L1', 'L2', 'L3', 'L4', 'L5', 'L6', 'L7', 'R0', 'R1', 'R2', 'R3', 'R4', 'R5', 'R6', 'R7', 'phi')
 RESULTS = ('v_left', 'v_right')
 BLOCK = 16384  # rows per block
+WORK = (7, 1)  # float64 and bool work rows of a block
 
 
-def _block(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7, x_phi):
-    """Evaluate one block of rows (float64 arrays of one length)."""
-    # inputs: NaN -> the nan value, then clamp to the universe
-    x_L0 = np.fmin(x_L0, 1.0)
-    x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
-    x_L1 = np.fmin(x_L1, 1.0)
-    x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
-    x_L2 = np.fmin(x_L2, 1.0)
-    x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
-    x_L3 = np.fmin(x_L3, 1.0)
-    x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
-    x_L4 = np.fmin(x_L4, 1.0)
-    x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
-    x_L5 = np.fmin(x_L5, 1.0)
-    x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
-    x_L6 = np.fmin(x_L6, 1.0)
-    x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
-    x_L7 = np.fmin(x_L7, 1.0)
-    x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
-    x_R0 = np.fmin(x_R0, 1.0)
-    x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
-    x_R1 = np.fmin(x_R1, 1.0)
-    x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
-    x_R2 = np.fmin(x_R2, 1.0)
-    x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
-    x_R3 = np.fmin(x_R3, 1.0)
-    x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
-    x_R4 = np.fmin(x_R4, 1.0)
-    x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
-    x_R5 = np.fmin(x_R5, 1.0)
-    x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
-    x_R6 = np.fmin(x_R6, 1.0)
-    x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
-    x_R7 = np.fmin(x_R7, 1.0)
-    x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
-    x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
-    x_phi_left = np.where(0.0 > x_phi, 0.0, x_phi)  # derived
-    x_phi_left = np.where(np.isnan(x_phi_left), 0.0, x_phi_left)
-    x_phi_left = np.where(x_phi_left < 0.0, 0.0, x_phi_left)
-    x_phi_left = np.fmin(x_phi_left, 180.0)
-    t1 = (-x_phi)
-    x_phi_right = np.where(0.0 > t1, 0.0, t1)  # derived
-    x_phi_right = np.where(np.isnan(x_phi_right), 0.0, x_phi_right)
-    x_phi_right = np.where(x_phi_right < 0.0, 0.0, x_phi_right)
-    x_phi_right = np.fmin(x_phi_right, 180.0)
-    # firing degrees: weight * antecedent
-    mu0 = np.clip((0.9977750064825519 - x_L0) / 0.39911000259302076, 0.0, 1.0)  # L0 is NEAR
-    w0 = mu0  # -> dV_right is NVB
-    mu1 = np.clip((0.9909661170793733 - x_L1) / 0.3963864468317494, 0.0, 1.0)  # L1 is NEAR
-    w1 = mu1  # -> dV_right is NVB
-    mu2 = np.clip((0.9798752629550547 - x_L2) / 0.3919501051820219, 0.0, 1.0)  # L2 is NEAR
-    w2 = mu2  # -> dV_right is NVB
-    mu3 = np.clip((0.8637242962845542 - x_L3) / 0.3454897185138217, 0.0, 1.0)  # L3 is NEAR
-    w3 = mu3  # -> dV_right is NVB
-    mu4 = np.clip((0.9977750064825519 - x_R0) / 0.39911000259302076, 0.0, 1.0)  # R0 is NEAR
-    w4 = mu4  # -> dV_left is NVB
-    mu5 = np.clip((0.9909661170793733 - x_R1) / 0.3963864468317494, 0.0, 1.0)  # R1 is NEAR
-    w5 = mu5  # -> dV_left is NVB
-    mu6 = np.clip((0.9798752629550547 - x_R2) / 0.3919501051820219, 0.0, 1.0)  # R2 is NEAR
-    w6 = mu6  # -> dV_left is NVB
-    mu7 = np.clip((0.8637242962845542 - x_R3) / 0.3454897185138217, 0.0, 1.0)  # R3 is NEAR
-    w7 = mu7  # -> dV_left is NVB
-    mu8 = np.clip((0.55 - x_L4) / 0.22000000000000003, 0.0, 1.0)  # L4 is NEAR
-    w8 = mu8  # -> dV_right is NB
-    mu9 = np.clip((0.55 - x_R4) / 0.22000000000000003, 0.0, 1.0)  # R4 is NEAR
-    w9 = mu9  # -> dV_left is NB
-    mu10 = np.clip((0.55 - x_L5) / 0.22000000000000003, 0.0, 1.0)  # L5 is NEAR
-    w10 = mu10  # -> dV_right is NS
-    mu11 = np.clip((0.5 - x_L6) / 0.37315202540184556, 0.0, 1.0)  # L6 is NEAR
-    w11 = mu11  # -> dV_right is NS
-    mu12 = np.clip((0.55 - x_R5) / 0.22000000000000003, 0.0, 1.0)  # R5 is NEAR
-    w12 = mu12  # -> dV_left is NS
-    mu13 = np.clip((0.5 - x_R6) / 0.37315202540184556, 0.0, 1.0)  # R6 is NEAR
-    w13 = mu13  # -> dV_left is NS
-    mu14 = np.clip((0.5 - x_L7) / 0.44, 0.0, 1.0)  # L7 is NEAR
-    w14 = mu14  # -> dV_left is PS
-    mu15 = np.clip((0.5 - x_R7) / 0.44, 0.0, 1.0)  # R7 is NEAR
-    w15 = mu15  # -> dV_right is PS
-    mu16 = np.where(x_phi_left < 0.0, 0.0, np.maximum((30.0 - x_phi_left) / 30.0, 0.0))  # phi_left is VS
-    w16 = mu16  # -> dV_right is VS
-    mu17 = np.where(x_phi_right < 0.0, 0.0, np.maximum((30.0 - x_phi_right) / 30.0, 0.0))  # phi_right is VS
-    w17 = mu17  # -> dV_left is VS
-    mu18 = np.maximum(np.minimum((x_phi_left - 0.0) / 30.0, (90.0 - x_phi_left) / 60.0), 0.0)  # phi_left is S
-    w18 = mu18  # -> dV_right is PS
-    mu19 = np.maximum(np.minimum((x_phi_right - 0.0) / 30.0, (90.0 - x_phi_right) / 60.0), 0.0)  # phi_right is S
-    w19 = mu19  # -> dV_left is PS
-    mu20 = np.maximum(np.minimum((x_phi_left - 30.0) / 60.0, (180.0 - x_phi_left) / 90.0), 0.0)  # phi_left is B
-    w20 = mu20  # -> dV_right is PB
-    mu21 = np.maximum(np.minimum((x_phi_right - 30.0) / 60.0, (180.0 - x_phi_right) / 90.0), 0.0)  # phi_right is B
-    w21 = mu21  # -> dV_left is PB
-    mu22 = np.where(x_phi_left > 180.0, 0.0, np.maximum((x_phi_left - 90.0) / 90.0, 0.0))  # phi_left is VB
-    w22 = mu22  # -> dV_right is PVB
-    mu23 = np.where(x_phi_right > 180.0, 0.0, np.maximum((x_phi_right - 90.0) / 90.0, 0.0))  # phi_right is VB
-    w23 = mu23  # -> dV_left is PVB
+
+def _constant(value):
+    """A read-only 0-d float64 array: NumPy takes it without converting a Python float."""
+    a = np.array(value, dtype=np.float64)
+    a.flags.writeable = False
+    return a
+
+
+# the block's scalar operands (k_0, k_1, ... in _block)
+_K = tuple(_constant(v) for v in (
+    0.0,  # k_0
+    (-180.0),  # k_1
+    180.0,  # k_2
+    0.9977750064825519,  # k_3
+    0.39911000259302076,  # k_4
+    1.0,  # k_5
+    0.9909661170793733,  # k_6
+    0.3963864468317494,  # k_7
+    0.9798752629550547,  # k_8
+    0.3919501051820219,  # k_9
+    0.8637242962845542,  # k_10
+    0.3454897185138217,  # k_11
+    0.55,  # k_12
+    0.22000000000000003,  # k_13
+    0.5,  # k_14
+    0.37315202540184556,  # k_15
+    0.44,  # k_16
+    30.0,  # k_17
+    90.0,  # k_18
+    60.0,  # k_19
+    15.0,  # k_20
+    45.0,  # k_21
+    22.5,  # k_22
+    (-1650.0),  # k_23
+    (-2700.0),  # k_24
+    (-2250.0),  # k_25
+    225.0,  # k_26
+    787.5,  # k_27
+    750.0,  # k_28
+    (-500.0),  # k_29
+    500.0,  # k_30
+))
+
+
+# the values of the rows q_0, q_1, ... in _block: minimum/maximum/fmin/fmax of two arrays
+# run NumPy's vector loop (with a 0-d operand its scalar one)
+_Q = (
+    1.0,  # q_0
+    180.0,  # q_1
+)
+
+
+def _work(rows):
+    """Work rows for one call of evaluate (never shared with another call or thread):
+    WORK[0] float64 and WORK[1] bool rows of `rows` elements, padded to whole cache lines,
+    then one row full of each value in _Q."""
+    floats = np.empty((WORK[0], -(-rows // 8) * 8))[:, :rows]
+    masks = np.empty((WORK[1], -(-rows // 64) * 64), dtype=bool)[:, :rows]
+    return (*floats, *masks, *(np.full(rows, q) for q in _Q))
+
+
+def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7, x_phi):
+    """Evaluate one block of rows (float64 arrays of one length) in the work rows `work`
+    (from _work, of that length); returns work rows holding the results."""
+    r_0, r_1, r_2, r_3, r_4, r_5, r_6, m_0, q_0, q_1 = work
+    k_0, k_1, k_2, k_3, k_4, k_5, k_6, k_7, k_8, k_9, k_10, k_11, k_12, k_13, k_14, k_15, k_16, k_17, k_18, k_19, k_20, k_21, k_22, k_23, k_24, k_25, k_26, k_27, k_28, k_29, k_30 = _K
+    # x_R0 = np.fmin(x_R0, 1.0)
+    np.fmin(x_R0, q_0, out=r_0)
+    # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # mu4 = np.clip((0.9977750064825519 - x_R0) / 0.39911000259302076, 0.0, 1.0)  # R0 is NEAR
+    # w4 = mu4  # -> dV_left is NVB
+    np.subtract(k_3, r_0, out=r_0)
+    np.divide(r_0, k_4, out=r_0)
+    np.clip(r_0, k_0, k_5, out=r_1)
     # output dV_left: centroid (exact)
-    den2 = w4 * 15.0 + w5 * 15.0 + w6 * 15.0 + w7 * 15.0 + w9 * 30.0 + w12 * 45.0 + w13 * 45.0 + w14 * 15.0 + w17 * 15.0 + w19 * 15.0 + w21 * 22.5 + w23 * 15.0
-    y_dV_left = np.where(den2 != 0.0, (w4 * (-1650.0) + w5 * (-1650.0) + w6 * (-1650.0) + w7 * (-1650.0) + w9 * (-2700.0) + w12 * (-2250.0) + w13 * (-2250.0) + w14 * 225.0 + w19 * 225.0 + w21 * 787.5 + w23 * 750.0) / np.where(den2 != 0.0, den2, 1.0), 0.0)
-    # output dV_right: centroid (exact)
-    den3 = w0 * 15.0 + w1 * 15.0 + w2 * 15.0 + w3 * 15.0 + w8 * 30.0 + w10 * 45.0 + w11 * 45.0 + w15 * 15.0 + w16 * 15.0 + w18 * 15.0 + w20 * 22.5 + w22 * 15.0
-    y_dV_right = np.where(den3 != 0.0, (w0 * (-1650.0) + w1 * (-1650.0) + w2 * (-1650.0) + w3 * (-1650.0) + w8 * (-2700.0) + w10 * (-2250.0) + w11 * (-2250.0) + w15 * 225.0 + w18 * 225.0 + w20 * 787.5 + w22 * 750.0) / np.where(den3 != 0.0, den3, 1.0), 0.0)
+    # den2 = w4 * 15.0 + w5 * 15.0 + w6 * 15.0 + w7 * 15.0 + w9 * 30.0 + w12 * 45.0 + w13 * 45.0 + w14 * 15.0 + w17 * 15.0 + w19 * 15.0 + w21 * 22.5 + w23 * 15.0
+    np.multiply(r_1, k_20, out=r_0)
+    # y_dV_left = np.where(den2 != 0.0, (w4 * (-1650.0) + w5 * (-1650.0) + w6 * (-1650.0) + w7 * (-1650.0) + w9 * (-2700.0) + w12 * (-2250.0) + w13 * (-2250.0) + w14 * 225.0 + w19 * 225.0 + w21 * 787.5 + w23 * 750.0) / np.where(den2 != 0.0, den2, 1.0), 0.0)
+    np.multiply(r_1, k_23, out=r_1)
+    # x_R1 = np.fmin(x_R1, 1.0)
+    np.fmin(x_R1, q_0, out=r_2)
+    # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
+    np.less(r_2, k_0, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # mu5 = np.clip((0.9909661170793733 - x_R1) / 0.3963864468317494, 0.0, 1.0)  # R1 is NEAR
+    # w5 = mu5  # -> dV_left is NVB
+    np.subtract(k_6, r_2, out=r_2)
+    np.divide(r_2, k_7, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_3)
+    np.multiply(r_3, k_20, out=r_2)  # den2
+    np.add(r_0, r_2, out=r_0)  # den2
+    np.multiply(r_3, k_23, out=r_3)  # y_dV_left
+    np.add(r_1, r_3, out=r_1)  # y_dV_left
+    # x_R2 = np.fmin(x_R2, 1.0)
+    np.fmin(x_R2, q_0, out=r_2)
+    # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
+    np.less(r_2, k_0, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # mu6 = np.clip((0.9798752629550547 - x_R2) / 0.3919501051820219, 0.0, 1.0)  # R2 is NEAR
+    # w6 = mu6  # -> dV_left is NVB
+    np.subtract(k_8, r_2, out=r_2)
+    np.divide(r_2, k_9, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_3)
+    np.multiply(r_3, k_20, out=r_2)  # den2
+    np.add(r_0, r_2, out=r_0)  # den2
+    np.multiply(r_3, k_23, out=r_3)  # y_dV_left
+    np.add(r_1, r_3, out=r_1)  # y_dV_left
+    # x_R3 = np.fmin(x_R3, 1.0)
+    np.fmin(x_R3, q_0, out=r_2)
+    # x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
+    np.less(r_2, k_0, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # mu7 = np.clip((0.8637242962845542 - x_R3) / 0.3454897185138217, 0.0, 1.0)  # R3 is NEAR
+    # w7 = mu7  # -> dV_left is NVB
+    np.subtract(k_10, r_2, out=r_2)
+    np.divide(r_2, k_11, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_3)
+    np.multiply(r_3, k_20, out=r_2)  # den2
+    np.add(r_0, r_2, out=r_0)  # den2
+    np.multiply(r_3, k_23, out=r_3)  # y_dV_left
+    np.add(r_1, r_3, out=r_1)  # y_dV_left
+    # x_R4 = np.fmin(x_R4, 1.0)
+    np.fmin(x_R4, q_0, out=r_2)
+    # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
+    np.less(r_2, k_0, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # mu9 = np.clip((0.55 - x_R4) / 0.22000000000000003, 0.0, 1.0)  # R4 is NEAR
+    # w9 = mu9  # -> dV_left is NB
+    np.subtract(k_12, r_2, out=r_2)
+    np.divide(r_2, k_13, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_3)
+    np.multiply(r_3, k_17, out=r_2)  # den2
+    np.add(r_0, r_2, out=r_0)  # den2
+    np.multiply(r_3, k_24, out=r_3)  # y_dV_left
+    np.add(r_1, r_3, out=r_1)  # y_dV_left
+    # x_R5 = np.fmin(x_R5, 1.0)
+    np.fmin(x_R5, q_0, out=r_2)
+    # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
+    np.less(r_2, k_0, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # mu12 = np.clip((0.55 - x_R5) / 0.22000000000000003, 0.0, 1.0)  # R5 is NEAR
+    # w12 = mu12  # -> dV_left is NS
+    np.subtract(k_12, r_2, out=r_2)
+    np.divide(r_2, k_13, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_3)
+    np.multiply(r_3, k_21, out=r_2)  # den2
+    np.add(r_0, r_2, out=r_0)  # den2
+    np.multiply(r_3, k_25, out=r_3)  # y_dV_left
+    np.add(r_1, r_3, out=r_1)  # y_dV_left
+    # x_R6 = np.fmin(x_R6, 1.0)
+    np.fmin(x_R6, q_0, out=r_2)
+    # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
+    np.less(r_2, k_0, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # mu13 = np.clip((0.5 - x_R6) / 0.37315202540184556, 0.0, 1.0)  # R6 is NEAR
+    # w13 = mu13  # -> dV_left is NS
+    np.subtract(k_14, r_2, out=r_2)
+    np.divide(r_2, k_15, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_3)
+    np.multiply(r_3, k_21, out=r_2)  # den2
+    np.add(r_0, r_2, out=r_0)  # den2
+    np.multiply(r_3, k_25, out=r_3)  # y_dV_left
+    np.add(r_1, r_3, out=r_1)  # y_dV_left
+    # x_L7 = np.fmin(x_L7, 1.0)
+    np.fmin(x_L7, q_0, out=r_2)
+    # x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
+    np.less(r_2, k_0, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # mu14 = np.clip((0.5 - x_L7) / 0.44, 0.0, 1.0)  # L7 is NEAR
+    # w14 = mu14  # -> dV_left is PS
+    np.subtract(k_14, r_2, out=r_2)
+    np.divide(r_2, k_16, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_3)
+    np.multiply(r_3, k_20, out=r_2)  # den2
+    np.add(r_0, r_2, out=r_0)  # den2
+    np.multiply(r_3, k_26, out=r_3)  # y_dV_left
+    np.add(r_1, r_3, out=r_1)  # y_dV_left
+    # x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
+    np.isnan(x_phi, out=m_0)
+    np.copyto(r_2, x_phi)
+    np.copyto(r_2, k_0, where=m_0)
+    np.clip(r_2, k_1, k_2, out=r_3)
+    # t1 = (-x_phi)
+    np.negative(r_3, out=r_2)
+    # x_phi_right = np.where(0.0 > t1, 0.0, t1)  # derived
+    np.greater(k_0, r_2, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # x_phi_right = np.where(np.isnan(x_phi_right), 0.0, x_phi_right)
+    np.isnan(r_2, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # x_phi_right = np.where(x_phi_right < 0.0, 0.0, x_phi_right)
+    np.less(r_2, k_0, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # x_phi_right = np.fmin(x_phi_right, 180.0)
+    np.fmin(r_2, q_1, out=r_4)
+    # mu17 = np.where(x_phi_right < 0.0, 0.0, np.maximum((30.0 - x_phi_right) / 30.0, 0.0))  # phi_right is VS
+    # w17 = mu17  # -> dV_left is VS
+    np.less(r_4, k_0, out=m_0)
+    np.subtract(k_17, r_4, out=r_2)
+    np.divide(r_2, k_17, out=r_2)
+    np.maximum(r_2, k_0, out=r_5)
+    np.copyto(r_5, k_0, where=m_0)
+    np.multiply(r_5, k_20, out=r_5)  # den2
+    np.add(r_0, r_5, out=r_0)  # den2
+    # mu19 = np.maximum(np.minimum((x_phi_right - 0.0) / 30.0, (90.0 - x_phi_right) / 60.0), 0.0)  # phi_right is S
+    # w19 = mu19  # -> dV_left is PS
+    np.subtract(r_4, k_0, out=r_2)
+    np.divide(r_2, k_17, out=r_2)
+    np.subtract(k_18, r_4, out=r_5)
+    np.divide(r_5, k_19, out=r_5)
+    np.minimum(r_2, r_5, out=r_6)
+    np.maximum(r_6, k_0, out=r_2)
+    np.multiply(r_2, k_20, out=r_5)  # den2
+    np.add(r_0, r_5, out=r_0)  # den2
+    np.multiply(r_2, k_26, out=r_2)  # y_dV_left
+    np.add(r_1, r_2, out=r_1)  # y_dV_left
+    # mu21 = np.maximum(np.minimum((x_phi_right - 30.0) / 60.0, (180.0 - x_phi_right) / 90.0), 0.0)  # phi_right is B
+    # w21 = mu21  # -> dV_left is PB
+    np.subtract(r_4, k_17, out=r_2)
+    np.divide(r_2, k_19, out=r_2)
+    np.subtract(k_2, r_4, out=r_5)
+    np.divide(r_5, k_18, out=r_5)
+    np.minimum(r_2, r_5, out=r_6)
+    np.maximum(r_6, k_0, out=r_2)
+    np.multiply(r_2, k_22, out=r_5)  # den2
+    np.add(r_0, r_5, out=r_0)  # den2
+    np.multiply(r_2, k_27, out=r_2)  # y_dV_left
+    np.add(r_1, r_2, out=r_1)  # y_dV_left
+    # mu23 = np.where(x_phi_right > 180.0, 0.0, np.maximum((x_phi_right - 90.0) / 90.0, 0.0))  # phi_right is VB
+    # w23 = mu23  # -> dV_left is PVB
+    np.greater(r_4, k_2, out=m_0)
+    np.subtract(r_4, k_18, out=r_4)
+    np.divide(r_4, k_18, out=r_4)
+    np.maximum(r_4, k_0, out=r_2)
+    np.copyto(r_2, k_0, where=m_0)
+    np.multiply(r_2, k_20, out=r_4)  # den2
+    np.add(r_0, r_4, out=r_0)  # den2
+    np.multiply(r_2, k_28, out=r_2)  # y_dV_left
+    np.add(r_1, r_2, out=r_1)  # y_dV_left
+    np.not_equal(r_0, k_0, out=m_0)  # y_dV_left
+    np.copyto(r_2, k_5)  # y_dV_left
+    np.copyto(r_2, r_0, where=m_0)  # y_dV_left
+    np.divide(r_1, r_2, out=r_1)  # y_dV_left
+    np.copyto(r_0, k_0)  # y_dV_left
+    np.copyto(r_0, r_1, where=m_0)  # y_dV_left
     # results
-    c_v_left = np.clip((60.0 + y_dV_left), (-500.0), 500.0)  # NaN passes through
-    c_v_right = np.clip((60.0 + y_dV_right), (-500.0), 500.0)  # NaN passes through
-    return (c_v_left, c_v_right)
+    # c_v_left = np.clip((60.0 + y_dV_left), (-500.0), 500.0)  # NaN passes through
+    np.add(k_19, r_0, out=r_0)
+    np.clip(r_0, k_29, k_30, out=r_1)
+    # inputs: NaN -> the nan value, then clamp to the universe
+    # x_L0 = np.fmin(x_L0, 1.0)
+    np.fmin(x_L0, q_0, out=r_0)
+    # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # firing degrees: weight * antecedent
+    # mu0 = np.clip((0.9977750064825519 - x_L0) / 0.39911000259302076, 0.0, 1.0)  # L0 is NEAR
+    # w0 = mu0  # -> dV_right is NVB
+    np.subtract(k_3, r_0, out=r_0)
+    np.divide(r_0, k_4, out=r_0)
+    np.clip(r_0, k_0, k_5, out=r_2)
+    # output dV_right: centroid (exact)
+    # den3 = w0 * 15.0 + w1 * 15.0 + w2 * 15.0 + w3 * 15.0 + w8 * 30.0 + w10 * 45.0 + w11 * 45.0 + w15 * 15.0 + w16 * 15.0 + w18 * 15.0 + w20 * 22.5 + w22 * 15.0
+    np.multiply(r_2, k_20, out=r_0)
+    # y_dV_right = np.where(den3 != 0.0, (w0 * (-1650.0) + w1 * (-1650.0) + w2 * (-1650.0) + w3 * (-1650.0) + w8 * (-2700.0) + w10 * (-2250.0) + w11 * (-2250.0) + w15 * 225.0 + w18 * 225.0 + w20 * 787.5 + w22 * 750.0) / np.where(den3 != 0.0, den3, 1.0), 0.0)
+    np.multiply(r_2, k_23, out=r_2)
+    # x_L1 = np.fmin(x_L1, 1.0)
+    np.fmin(x_L1, q_0, out=r_4)
+    # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
+    np.less(r_4, k_0, out=m_0)
+    np.copyto(r_4, k_0, where=m_0)
+    # mu1 = np.clip((0.9909661170793733 - x_L1) / 0.3963864468317494, 0.0, 1.0)  # L1 is NEAR
+    # w1 = mu1  # -> dV_right is NVB
+    np.subtract(k_6, r_4, out=r_4)
+    np.divide(r_4, k_7, out=r_4)
+    np.clip(r_4, k_0, k_5, out=r_5)
+    np.multiply(r_5, k_20, out=r_4)  # den3
+    np.add(r_0, r_4, out=r_0)  # den3
+    np.multiply(r_5, k_23, out=r_5)  # y_dV_right
+    np.add(r_2, r_5, out=r_2)  # y_dV_right
+    # x_L2 = np.fmin(x_L2, 1.0)
+    np.fmin(x_L2, q_0, out=r_4)
+    # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
+    np.less(r_4, k_0, out=m_0)
+    np.copyto(r_4, k_0, where=m_0)
+    # mu2 = np.clip((0.9798752629550547 - x_L2) / 0.3919501051820219, 0.0, 1.0)  # L2 is NEAR
+    # w2 = mu2  # -> dV_right is NVB
+    np.subtract(k_8, r_4, out=r_4)
+    np.divide(r_4, k_9, out=r_4)
+    np.clip(r_4, k_0, k_5, out=r_5)
+    np.multiply(r_5, k_20, out=r_4)  # den3
+    np.add(r_0, r_4, out=r_0)  # den3
+    np.multiply(r_5, k_23, out=r_5)  # y_dV_right
+    np.add(r_2, r_5, out=r_2)  # y_dV_right
+    # x_L3 = np.fmin(x_L3, 1.0)
+    np.fmin(x_L3, q_0, out=r_4)
+    # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
+    np.less(r_4, k_0, out=m_0)
+    np.copyto(r_4, k_0, where=m_0)
+    # mu3 = np.clip((0.8637242962845542 - x_L3) / 0.3454897185138217, 0.0, 1.0)  # L3 is NEAR
+    # w3 = mu3  # -> dV_right is NVB
+    np.subtract(k_10, r_4, out=r_4)
+    np.divide(r_4, k_11, out=r_4)
+    np.clip(r_4, k_0, k_5, out=r_5)
+    np.multiply(r_5, k_20, out=r_4)  # den3
+    np.add(r_0, r_4, out=r_0)  # den3
+    np.multiply(r_5, k_23, out=r_5)  # y_dV_right
+    np.add(r_2, r_5, out=r_2)  # y_dV_right
+    # x_L4 = np.fmin(x_L4, 1.0)
+    np.fmin(x_L4, q_0, out=r_4)
+    # x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
+    np.less(r_4, k_0, out=m_0)
+    np.copyto(r_4, k_0, where=m_0)
+    # mu8 = np.clip((0.55 - x_L4) / 0.22000000000000003, 0.0, 1.0)  # L4 is NEAR
+    # w8 = mu8  # -> dV_right is NB
+    np.subtract(k_12, r_4, out=r_4)
+    np.divide(r_4, k_13, out=r_4)
+    np.clip(r_4, k_0, k_5, out=r_5)
+    np.multiply(r_5, k_17, out=r_4)  # den3
+    np.add(r_0, r_4, out=r_0)  # den3
+    np.multiply(r_5, k_24, out=r_5)  # y_dV_right
+    np.add(r_2, r_5, out=r_2)  # y_dV_right
+    # x_L5 = np.fmin(x_L5, 1.0)
+    np.fmin(x_L5, q_0, out=r_4)
+    # x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
+    np.less(r_4, k_0, out=m_0)
+    np.copyto(r_4, k_0, where=m_0)
+    # mu10 = np.clip((0.55 - x_L5) / 0.22000000000000003, 0.0, 1.0)  # L5 is NEAR
+    # w10 = mu10  # -> dV_right is NS
+    np.subtract(k_12, r_4, out=r_4)
+    np.divide(r_4, k_13, out=r_4)
+    np.clip(r_4, k_0, k_5, out=r_5)
+    np.multiply(r_5, k_21, out=r_4)  # den3
+    np.add(r_0, r_4, out=r_0)  # den3
+    np.multiply(r_5, k_25, out=r_5)  # y_dV_right
+    np.add(r_2, r_5, out=r_2)  # y_dV_right
+    # x_L6 = np.fmin(x_L6, 1.0)
+    np.fmin(x_L6, q_0, out=r_4)
+    # x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
+    np.less(r_4, k_0, out=m_0)
+    np.copyto(r_4, k_0, where=m_0)
+    # mu11 = np.clip((0.5 - x_L6) / 0.37315202540184556, 0.0, 1.0)  # L6 is NEAR
+    # w11 = mu11  # -> dV_right is NS
+    np.subtract(k_14, r_4, out=r_4)
+    np.divide(r_4, k_15, out=r_4)
+    np.clip(r_4, k_0, k_5, out=r_5)
+    np.multiply(r_5, k_21, out=r_4)  # den3
+    np.add(r_0, r_4, out=r_0)  # den3
+    np.multiply(r_5, k_25, out=r_5)  # y_dV_right
+    np.add(r_2, r_5, out=r_2)  # y_dV_right
+    # x_R7 = np.fmin(x_R7, 1.0)
+    np.fmin(x_R7, q_0, out=r_4)
+    # x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
+    np.less(r_4, k_0, out=m_0)
+    np.copyto(r_4, k_0, where=m_0)
+    # mu15 = np.clip((0.5 - x_R7) / 0.44, 0.0, 1.0)  # R7 is NEAR
+    # w15 = mu15  # -> dV_right is PS
+    np.subtract(k_14, r_4, out=r_4)
+    np.divide(r_4, k_16, out=r_4)
+    np.clip(r_4, k_0, k_5, out=r_5)
+    np.multiply(r_5, k_20, out=r_4)  # den3
+    np.add(r_0, r_4, out=r_0)  # den3
+    np.multiply(r_5, k_26, out=r_5)  # y_dV_right
+    np.add(r_2, r_5, out=r_2)  # y_dV_right
+    # x_phi_left = np.where(0.0 > x_phi, 0.0, x_phi)  # derived
+    np.greater(k_0, r_3, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
+    # x_phi_left = np.where(np.isnan(x_phi_left), 0.0, x_phi_left)
+    np.isnan(r_3, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
+    # x_phi_left = np.where(x_phi_left < 0.0, 0.0, x_phi_left)
+    np.less(r_3, k_0, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
+    # x_phi_left = np.fmin(x_phi_left, 180.0)
+    np.fmin(r_3, q_1, out=r_4)
+    # mu16 = np.where(x_phi_left < 0.0, 0.0, np.maximum((30.0 - x_phi_left) / 30.0, 0.0))  # phi_left is VS
+    # w16 = mu16  # -> dV_right is VS
+    np.less(r_4, k_0, out=m_0)
+    np.subtract(k_17, r_4, out=r_3)
+    np.divide(r_3, k_17, out=r_3)
+    np.maximum(r_3, k_0, out=r_5)
+    np.copyto(r_5, k_0, where=m_0)
+    np.multiply(r_5, k_20, out=r_5)  # den3
+    np.add(r_0, r_5, out=r_0)  # den3
+    # mu18 = np.maximum(np.minimum((x_phi_left - 0.0) / 30.0, (90.0 - x_phi_left) / 60.0), 0.0)  # phi_left is S
+    # w18 = mu18  # -> dV_right is PS
+    np.subtract(r_4, k_0, out=r_3)
+    np.divide(r_3, k_17, out=r_3)
+    np.subtract(k_18, r_4, out=r_5)
+    np.divide(r_5, k_19, out=r_5)
+    np.minimum(r_3, r_5, out=r_6)
+    np.maximum(r_6, k_0, out=r_3)
+    np.multiply(r_3, k_20, out=r_5)  # den3
+    np.add(r_0, r_5, out=r_0)  # den3
+    np.multiply(r_3, k_26, out=r_3)  # y_dV_right
+    np.add(r_2, r_3, out=r_2)  # y_dV_right
+    # mu20 = np.maximum(np.minimum((x_phi_left - 30.0) / 60.0, (180.0 - x_phi_left) / 90.0), 0.0)  # phi_left is B
+    # w20 = mu20  # -> dV_right is PB
+    np.subtract(r_4, k_17, out=r_3)
+    np.divide(r_3, k_19, out=r_3)
+    np.subtract(k_2, r_4, out=r_5)
+    np.divide(r_5, k_18, out=r_5)
+    np.minimum(r_3, r_5, out=r_6)
+    np.maximum(r_6, k_0, out=r_3)
+    np.multiply(r_3, k_22, out=r_5)  # den3
+    np.add(r_0, r_5, out=r_0)  # den3
+    np.multiply(r_3, k_27, out=r_3)  # y_dV_right
+    np.add(r_2, r_3, out=r_2)  # y_dV_right
+    # mu22 = np.where(x_phi_left > 180.0, 0.0, np.maximum((x_phi_left - 90.0) / 90.0, 0.0))  # phi_left is VB
+    # w22 = mu22  # -> dV_right is PVB
+    np.greater(r_4, k_2, out=m_0)
+    np.subtract(r_4, k_18, out=r_4)
+    np.divide(r_4, k_18, out=r_4)
+    np.maximum(r_4, k_0, out=r_3)
+    np.copyto(r_3, k_0, where=m_0)
+    np.multiply(r_3, k_20, out=r_4)  # den3
+    np.add(r_0, r_4, out=r_0)  # den3
+    np.multiply(r_3, k_28, out=r_3)  # y_dV_right
+    np.add(r_2, r_3, out=r_2)  # y_dV_right
+    np.not_equal(r_0, k_0, out=m_0)  # y_dV_right
+    np.copyto(r_3, k_5)  # y_dV_right
+    np.copyto(r_3, r_0, where=m_0)  # y_dV_right
+    np.divide(r_2, r_3, out=r_2)  # y_dV_right
+    np.copyto(r_0, k_0)  # y_dV_right
+    np.copyto(r_0, r_2, where=m_0)  # y_dV_right
+    # c_v_right = np.clip((60.0 + y_dV_right), (-500.0), 500.0)  # NaN passes through
+    np.add(k_19, r_0, out=r_0)
+    np.clip(r_0, k_29, k_30, out=r_2)
+    return (r_1, r_2)
 
 
 def evaluate(inputs):
@@ -129,10 +457,14 @@ def evaluate(inputs):
         *(np.atleast_1d(np.asarray(inputs[name], dtype=np.float64)) for name in INPUTS))
     n = columns[0].shape[0] if columns else 1
     results = tuple(np.empty(n) for _ in RESULTS)
+    size = min(n, BLOCK)
+    work = _work(size)
     with np.errstate(all='ignore'):
         for start in range(0, n, BLOCK):
             stop = min(start + BLOCK, n)
-            values = _block(*(c[start:stop] for c in columns))
+            if stop - start != size:      # the last, shorter block
+                work = tuple(w[:stop - start] for w in work)
+            values = _block(work, *(c[start:stop] for c in columns))
             for result, value in zip(results, values):
                 result[start:stop] = value
     return dict(zip(RESULTS, results))

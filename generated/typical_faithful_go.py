@@ -11,71 +11,222 @@ import numpy as np
 INPUTS = ('L0', 'L1', 'L2', 'L3', 'L4', 'L5', 'L6', 'L7', 'R0', 'R1', 'R2', 'R3', 'R4', 'R5', 'R6', 'R7')
 RESULTS = ('v_left', 'v_right')
 BLOCK = 16384  # rows per block
+WORK = (7, 1)  # float64 and bool work rows of a block
 
 
-def _block(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7):
-    """Evaluate one block of rows (float64 arrays of one length)."""
+
+def _constant(value):
+    """A read-only 0-d float64 array: NumPy takes it without converting a Python float."""
+    a = np.array(value, dtype=np.float64)
+    a.flags.writeable = False
+    return a
+
+
+# the block's scalar operands (k_0, k_1, ... in _block)
+_K = tuple(_constant(v) for v in (
+    0.0,  # k_0
+    0.55,  # k_1
+    0.15000000000000002,  # k_2
+    1.0,  # k_3
+    0.45,  # k_4
+    0.4,  # k_5
+    0.85,  # k_6
+    0.29999999999999993,  # k_7
+    0.3,  # k_8
+    30.0,  # k_9
+    60.0,  # k_10
+    (-np.inf),  # k_11
+    np.inf,  # k_12
+))
+
+
+# the values of the rows q_0, q_1, ... in _block: minimum/maximum/fmin/fmax of two arrays
+# run NumPy's vector loop (with a 0-d operand its scalar one)
+_Q = (
+    1.0,  # q_0
+)
+
+
+def _work(rows):
+    """Work rows for one call of evaluate (never shared with another call or thread):
+    WORK[0] float64 and WORK[1] bool rows of `rows` elements, padded to whole cache lines,
+    then one row full of each value in _Q."""
+    floats = np.empty((WORK[0], -(-rows // 8) * 8))[:, :rows]
+    masks = np.empty((WORK[1], -(-rows // 64) * 64), dtype=bool)[:, :rows]
+    return (*floats, *masks, *(np.full(rows, q) for q in _Q))
+
+
+def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7):
+    """Evaluate one block of rows (float64 arrays of one length) in the work rows `work`
+    (from _work, of that length); returns work rows holding the results."""
+    r_0, r_1, r_2, r_3, r_4, r_5, r_6, m_0, q_0 = work
+    k_0, k_1, k_2, k_3, k_4, k_5, k_6, k_7, k_8, k_9, k_10, k_11, k_12 = _K
+    # x_L4 = np.fmin(x_L4, 1.0)
+    np.fmin(x_L4, q_0, out=r_0)
+    # x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_L5 = np.fmin(x_L5, 1.0)
+    np.fmin(x_L5, q_0, out=r_0)
+    # x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_L6 = np.fmin(x_L6, 1.0)
+    np.fmin(x_L6, q_0, out=r_0)
+    # x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_L7 = np.fmin(x_L7, 1.0)
+    np.fmin(x_L7, q_0, out=r_0)
+    # x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R4 = np.fmin(x_R4, 1.0)
+    np.fmin(x_R4, q_0, out=r_0)
+    # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R5 = np.fmin(x_R5, 1.0)
+    np.fmin(x_R5, q_0, out=r_0)
+    # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R6 = np.fmin(x_R6, 1.0)
+    np.fmin(x_R6, q_0, out=r_0)
+    # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R7 = np.fmin(x_R7, 1.0)
+    np.fmin(x_R7, q_0, out=r_0)
+    # x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R2 = np.fmin(x_R2, 1.0)
+    np.fmin(x_R2, q_0, out=r_0)
+    # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_L2 = np.fmin(x_L2, 1.0)
+    np.fmin(x_L2, q_0, out=r_1)
+    # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
+    np.less(r_1, k_0, out=m_0)
+    np.copyto(r_1, k_0, where=m_0)
+    # t4 = np.where(x_R2 < x_L2, x_R2, x_L2)
+    np.less(r_0, r_1, out=m_0)
+    np.copyto(r_1, r_0, where=m_0)
+    # x_R1 = np.fmin(x_R1, 1.0)
+    np.fmin(x_R1, q_0, out=r_0)
+    # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_L1 = np.fmin(x_L1, 1.0)
+    np.fmin(x_L1, q_0, out=r_2)
+    # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
+    np.less(r_2, k_0, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # t2 = np.where(x_R1 < x_L1, x_R1, x_L1)
+    np.less(r_0, r_2, out=m_0)
+    np.copyto(r_2, r_0, where=m_0)
+    # x_R0 = np.fmin(x_R0, 1.0)
+    np.fmin(x_R0, q_0, out=r_0)
+    # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
     # inputs: NaN -> the nan value, then clamp to the universe
-    x_L0 = np.fmin(x_L0, 1.0)
-    x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
-    x_L1 = np.fmin(x_L1, 1.0)
-    x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
-    x_L2 = np.fmin(x_L2, 1.0)
-    x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
-    x_L3 = np.fmin(x_L3, 1.0)
-    x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
-    x_L4 = np.fmin(x_L4, 1.0)
-    x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
-    x_L5 = np.fmin(x_L5, 1.0)
-    x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
-    x_L6 = np.fmin(x_L6, 1.0)
-    x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
-    x_L7 = np.fmin(x_L7, 1.0)
-    x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
-    x_R0 = np.fmin(x_R0, 1.0)
-    x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
-    x_R1 = np.fmin(x_R1, 1.0)
-    x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
-    x_R2 = np.fmin(x_R2, 1.0)
-    x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
-    x_R3 = np.fmin(x_R3, 1.0)
-    x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
-    x_R4 = np.fmin(x_R4, 1.0)
-    x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
-    x_R5 = np.fmin(x_R5, 1.0)
-    x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
-    x_R6 = np.fmin(x_R6, 1.0)
-    x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
-    x_R7 = np.fmin(x_R7, 1.0)
-    x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
-    t1 = np.where(x_R0 < x_L0, x_R0, x_L0)
-    t2 = np.where(x_R1 < x_L1, x_R1, x_L1)
-    t3 = np.where(t2 < t1, t2, t1)
-    t4 = np.where(x_R2 < x_L2, x_R2, x_L2)
-    x_front = np.where(t4 < t3, t4, t3)  # derived
-    x_front = np.where(np.isnan(x_front), 0.0, x_front)
-    x_front = np.where(x_front < 0.0, 0.0, x_front)
-    x_front = np.fmin(x_front, 1.0)
-    x_corner = np.where(x_R3 < x_L3, x_R3, x_L3)  # derived
-    x_corner = np.where(np.isnan(x_corner), 0.0, x_corner)
-    x_corner = np.where(x_corner < 0.0, 0.0, x_corner)
-    x_corner = np.fmin(x_corner, 1.0)
+    # x_L0 = np.fmin(x_L0, 1.0)
+    np.fmin(x_L0, q_0, out=r_3)
+    # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
+    np.less(r_3, k_0, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
+    # t1 = np.where(x_R0 < x_L0, x_R0, x_L0)
+    np.less(r_0, r_3, out=m_0)
+    np.copyto(r_3, r_0, where=m_0)
+    # t3 = np.where(t2 < t1, t2, t1)
+    np.less(r_2, r_3, out=m_0)
+    np.copyto(r_3, r_2, where=m_0)
+    # x_front = np.where(t4 < t3, t4, t3)  # derived
+    np.less(r_1, r_3, out=m_0)
+    np.copyto(r_3, r_1, where=m_0)
+    # x_front = np.where(np.isnan(x_front), 0.0, x_front)
+    np.isnan(r_3, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
+    # x_front = np.where(x_front < 0.0, 0.0, x_front)
+    np.less(r_3, k_0, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
+    # x_front = np.fmin(x_front, 1.0)
+    np.fmin(r_3, q_0, out=r_0)
     # firing degrees: weight * antecedent
-    mu0 = np.clip((0.55 - x_front) / 0.15000000000000002, 0.0, 1.0)  # front is NEAR
-    mu1 = np.clip((0.45 - x_corner) / 0.15000000000000002, 0.0, 1.0)  # corner is NEAR
-    w0 = np.maximum(mu0, mu1)  # -> speed is STOP
-    mu2 = np.maximum(np.minimum((x_front - 0.4) / 0.15000000000000002, (0.85 - x_front) / 0.29999999999999993), 0.0)  # front is MID
-    mu3 = np.clip((x_corner - 0.3) / 0.15000000000000002, 0.0, 1.0)  # corner is FAR
-    w1 = np.minimum(mu2, mu3)  # -> speed is SLOW
-    mu4 = np.clip((x_front - 0.55) / 0.29999999999999993, 0.0, 1.0)  # front is FAR
-    w2 = np.minimum(mu4, mu3)  # -> speed is FAST
+    # mu0 = np.clip((0.55 - x_front) / 0.15000000000000002, 0.0, 1.0)  # front is NEAR
+    np.subtract(k_1, r_0, out=r_1)
+    np.divide(r_1, k_2, out=r_1)
+    np.clip(r_1, k_0, k_3, out=r_2)
+    # x_R3 = np.fmin(x_R3, 1.0)
+    np.fmin(x_R3, q_0, out=r_1)
+    # x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
+    np.less(r_1, k_0, out=m_0)
+    np.copyto(r_1, k_0, where=m_0)
+    # x_L3 = np.fmin(x_L3, 1.0)
+    np.fmin(x_L3, q_0, out=r_3)
+    # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
+    np.less(r_3, k_0, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
+    # x_corner = np.where(x_R3 < x_L3, x_R3, x_L3)  # derived
+    np.less(r_1, r_3, out=m_0)
+    np.copyto(r_3, r_1, where=m_0)
+    # x_corner = np.where(np.isnan(x_corner), 0.0, x_corner)
+    np.isnan(r_3, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
+    # x_corner = np.where(x_corner < 0.0, 0.0, x_corner)
+    np.less(r_3, k_0, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
+    # x_corner = np.fmin(x_corner, 1.0)
+    np.fmin(r_3, q_0, out=r_1)
+    # mu1 = np.clip((0.45 - x_corner) / 0.15000000000000002, 0.0, 1.0)  # corner is NEAR
+    np.subtract(k_4, r_1, out=r_3)
+    np.divide(r_3, k_2, out=r_3)
+    np.clip(r_3, k_0, k_3, out=r_4)
+    # w0 = np.maximum(mu0, mu1)  # -> speed is STOP
+    np.maximum(r_2, r_4, out=r_3)
+    # y_speed = np.where(den5 != 0.0, (w0 * 0.0 + w1 * 30.0 + w2 * 60.0) / np.where(den5 != 0.0, den5, 1.0), 0.0)
+    np.multiply(r_3, k_0, out=r_2)
+    # mu2 = np.maximum(np.minimum((x_front - 0.4) / 0.15000000000000002, (0.85 - x_front) / 0.29999999999999993), 0.0)  # front is MID
+    np.subtract(r_0, k_5, out=r_4)
+    np.divide(r_4, k_2, out=r_4)
+    np.subtract(k_6, r_0, out=r_5)
+    np.divide(r_5, k_7, out=r_5)
+    np.minimum(r_4, r_5, out=r_6)
+    np.maximum(r_6, k_0, out=r_4)
+    # mu3 = np.clip((x_corner - 0.3) / 0.15000000000000002, 0.0, 1.0)  # corner is FAR
+    np.subtract(r_1, k_8, out=r_1)
+    np.divide(r_1, k_2, out=r_1)
+    np.clip(r_1, k_0, k_3, out=r_5)
+    # w1 = np.minimum(mu2, mu3)  # -> speed is SLOW
+    np.minimum(r_4, r_5, out=r_1)
     # output speed: weighted_average (direct)
-    den5 = w0 + w1 + w2
-    y_speed = np.where(den5 != 0.0, (w0 * 0.0 + w1 * 30.0 + w2 * 60.0) / np.where(den5 != 0.0, den5, 1.0), 0.0)
+    # den5 = w0 + w1 + w2
+    np.add(r_3, r_1, out=r_3)
+    np.multiply(r_1, k_9, out=r_1)  # y_speed
+    np.add(r_2, r_1, out=r_2)  # y_speed
+    # mu4 = np.clip((x_front - 0.55) / 0.29999999999999993, 0.0, 1.0)  # front is FAR
+    np.subtract(r_0, k_1, out=r_0)
+    np.divide(r_0, k_7, out=r_0)
+    np.clip(r_0, k_0, k_3, out=r_1)
+    # w2 = np.minimum(mu4, mu3)  # -> speed is FAST
+    np.minimum(r_1, r_5, out=r_0)
+    np.add(r_3, r_0, out=r_3)  # den5
+    np.multiply(r_0, k_10, out=r_0)  # y_speed
+    np.add(r_2, r_0, out=r_2)  # y_speed
+    np.not_equal(r_3, k_0, out=m_0)  # y_speed
+    np.copyto(r_0, k_3)  # y_speed
+    np.copyto(r_0, r_3, where=m_0)  # y_speed
+    np.divide(r_2, r_0, out=r_2)  # y_speed
+    np.copyto(r_0, k_0)  # y_speed
+    np.copyto(r_0, r_2, where=m_0)  # y_speed
     # results
-    c_v_left = np.clip(y_speed, (-np.inf), np.inf)  # NaN passes through
-    c_v_right = np.clip(y_speed, (-np.inf), np.inf)  # NaN passes through
-    return (c_v_left, c_v_right)
+    # c_v_left = np.clip(y_speed, (-np.inf), np.inf)  # NaN passes through
+    # c_v_right = np.clip(y_speed, (-np.inf), np.inf)  # NaN passes through
+    np.clip(r_0, k_11, k_12, out=r_1)
+    return (r_1, r_1)
 
 
 def evaluate(inputs):
@@ -88,10 +239,14 @@ def evaluate(inputs):
         *(np.atleast_1d(np.asarray(inputs[name], dtype=np.float64)) for name in INPUTS))
     n = columns[0].shape[0] if columns else 1
     results = tuple(np.empty(n) for _ in RESULTS)
+    size = min(n, BLOCK)
+    work = _work(size)
     with np.errstate(all='ignore'):
         for start in range(0, n, BLOCK):
             stop = min(start + BLOCK, n)
-            values = _block(*(c[start:stop] for c in columns))
+            if stop - start != size:      # the last, shorter block
+                work = tuple(w[:stop - start] for w in work)
+            values = _block(work, *(c[start:stop] for c in columns))
             for result, value in zip(results, values):
                 result[start:stop] = value
     return dict(zip(RESULTS, results))

@@ -11,126 +11,477 @@ import numpy as np
 INPUTS = ('L0', 'L1', 'L2', 'L3', 'L4', 'L5', 'L6', 'L7', 'R0', 'R1', 'R2', 'R3', 'R4', 'R5', 'R6', 'R7', 'phi')
 RESULTS = ('steer', 'speed')
 BLOCK = 16384  # rows per block
+WORK = (23, 2)  # float64 and bool work rows of a block
 
 
-def _block(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7, x_phi):
-    """Evaluate one block of rows (float64 arrays of one length)."""
+
+def _constant(value):
+    """A read-only 0-d float64 array: NumPy takes it without converting a Python float."""
+    a = np.array(value, dtype=np.float64)
+    a.flags.writeable = False
+    return a
+
+
+# the block's scalar operands (k_0, k_1, ... in _block)
+_K = tuple(_constant(v) for v in (
+    0.0,  # k_0
+    (-180.0),  # k_1
+    180.0,  # k_2
+    30.0,  # k_3
+    (-1.0),  # k_4
+    1.0,  # k_5
+    0.3,  # k_6
+    (-4.0),  # k_7
+    4.0,  # k_8
+    0.55,  # k_9
+    0.19999999999999996,  # k_10
+    (-22.5),  # k_11
+    22.5,  # k_12
+    45.0,  # k_13
+    0.7,  # k_14
+    0.20000000000000007,  # k_15
+    0.2,  # k_16
+    (-45.0),  # k_17
+    0.9,  # k_18
+    0.5,  # k_19
+    0.75,  # k_20
+    (-0.05),  # k_21
+    0.1,  # k_22
+    0.05,  # k_23
+))
+
+
+# the values of the rows q_0, q_1, ... in _block: minimum/maximum/fmin/fmax of two arrays
+# run NumPy's vector loop (with a 0-d operand its scalar one)
+_Q = (
+    1.0,  # q_0
+)
+
+
+def _work(rows):
+    """Work rows for one call of evaluate (never shared with another call or thread):
+    WORK[0] float64 and WORK[1] bool rows of `rows` elements, padded to whole cache lines,
+    then one row full of each value in _Q."""
+    floats = np.empty((WORK[0], -(-rows // 8) * 8))[:, :rows]
+    masks = np.empty((WORK[1], -(-rows // 64) * 64), dtype=bool)[:, :rows]
+    return (*floats, *masks, *(np.full(rows, q) for q in _Q))
+
+
+def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7, x_phi):
+    """Evaluate one block of rows (float64 arrays of one length) in the work rows `work`
+    (from _work, of that length); returns work rows holding the results."""
+    r_0, r_1, r_2, r_3, r_4, r_5, r_6, r_7, r_8, r_9, r_10, r_11, r_12, r_13, r_14, r_15, r_16, r_17, r_18, r_19, r_20, r_21, r_22, m_0, m_1, q_0 = work
+    k_0, k_1, k_2, k_3, k_4, k_5, k_6, k_7, k_8, k_9, k_10, k_11, k_12, k_13, k_14, k_15, k_16, k_17, k_18, k_19, k_20, k_21, k_22, k_23 = _K
+    # x_L7 = np.fmin(x_L7, 1.0)
+    np.fmin(x_L7, q_0, out=r_0)
+    # x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R7 = np.fmin(x_R7, 1.0)
+    np.fmin(x_R7, q_0, out=r_0)
+    # x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R2 = np.fmin(x_R2, 1.0)
+    np.fmin(x_R2, q_0, out=r_0)
+    # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_L2 = np.fmin(x_L2, 1.0)
+    np.fmin(x_L2, q_0, out=r_1)
+    # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
+    np.less(r_1, k_0, out=m_0)
+    np.copyto(r_1, k_0, where=m_0)
+    # t4 = np.where(x_R2 < x_L2, x_R2, x_L2)
+    np.less(r_0, r_1, out=m_0)
+    np.copyto(r_2, r_1)
+    np.copyto(r_2, r_0, where=m_0)
+    # x_R1 = np.fmin(x_R1, 1.0)
+    np.fmin(x_R1, q_0, out=r_3)
+    # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
+    np.less(r_3, k_0, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
+    # x_L1 = np.fmin(x_L1, 1.0)
+    np.fmin(x_L1, q_0, out=r_4)
+    # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
+    np.less(r_4, k_0, out=m_0)
+    np.copyto(r_4, k_0, where=m_0)
+    # t2 = np.where(x_R1 < x_L1, x_R1, x_L1)
+    np.less(r_3, r_4, out=m_0)
+    np.copyto(r_4, r_3, where=m_0)
+    # x_R0 = np.fmin(x_R0, 1.0)
+    np.fmin(x_R0, q_0, out=r_3)
+    # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
+    np.less(r_3, k_0, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
     # inputs: NaN -> the nan value, then clamp to the universe
-    x_L0 = np.fmin(x_L0, 1.0)
-    x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
-    x_L1 = np.fmin(x_L1, 1.0)
-    x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
-    x_L2 = np.fmin(x_L2, 1.0)
-    x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
-    x_L3 = np.fmin(x_L3, 1.0)
-    x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
-    x_L4 = np.fmin(x_L4, 1.0)
-    x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
-    x_L5 = np.fmin(x_L5, 1.0)
-    x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
-    x_L6 = np.fmin(x_L6, 1.0)
-    x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
-    x_L7 = np.fmin(x_L7, 1.0)
-    x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
-    x_R0 = np.fmin(x_R0, 1.0)
-    x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
-    x_R1 = np.fmin(x_R1, 1.0)
-    x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
-    x_R2 = np.fmin(x_R2, 1.0)
-    x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
-    x_R3 = np.fmin(x_R3, 1.0)
-    x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
-    x_R4 = np.fmin(x_R4, 1.0)
-    x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
-    x_R5 = np.fmin(x_R5, 1.0)
-    x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
-    x_R6 = np.fmin(x_R6, 1.0)
-    x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
-    x_R7 = np.fmin(x_R7, 1.0)
-    x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
-    x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
-    t1 = np.where(x_R0 < x_L0, x_R0, x_L0)
-    t2 = np.where(x_R1 < x_L1, x_R1, x_L1)
-    t3 = np.where(t2 < t1, t2, t1)
-    t4 = np.where(x_R2 < x_L2, x_R2, x_L2)
-    x_front = np.where(t4 < t3, t4, t3)  # derived
-    x_front = np.where(np.isnan(x_front), 0.0, x_front)
-    x_front = np.where(x_front < 0.0, 0.0, x_front)
-    x_front = np.fmin(x_front, 1.0)
-    x_front_left = x_L3  # derived
-    x_front_left = np.where(np.isnan(x_front_left), 0.0, x_front_left)
-    x_front_left = np.where(x_front_left < 0.0, 0.0, x_front_left)
-    x_front_left = np.fmin(x_front_left, 1.0)
-    x_front_right = x_R3  # derived
-    x_front_right = np.where(np.isnan(x_front_right), 0.0, x_front_right)
-    x_front_right = np.where(x_front_right < 0.0, 0.0, x_front_right)
-    x_front_right = np.fmin(x_front_right, 1.0)
-    x_left = np.where(x_L5 < x_L4, x_L5, x_L4)  # derived
-    x_left = np.where(np.isnan(x_left), 0.0, x_left)
-    x_left = np.where(x_left < 0.0, 0.0, x_left)
-    x_left = np.fmin(x_left, 1.0)
-    x_right = np.where(x_R5 < x_R4, x_R5, x_R4)  # derived
-    x_right = np.where(np.isnan(x_right), 0.0, x_right)
-    x_right = np.where(x_right < 0.0, 0.0, x_right)
-    x_right = np.fmin(x_right, 1.0)
-    x_rear_left = np.where(x_L6 < x_L5, x_L6, x_L5)  # derived
-    x_rear_left = np.where(np.isnan(x_rear_left), 0.0, x_rear_left)
-    x_rear_left = np.where(x_rear_left < 0.0, 0.0, x_rear_left)
-    x_rear_left = np.fmin(x_rear_left, 1.0)
-    x_rear_right = np.where(x_R6 < x_R5, x_R6, x_R5)  # derived
-    x_rear_right = np.where(np.isnan(x_rear_right), 0.0, x_rear_right)
-    x_rear_right = np.where(x_rear_right < 0.0, 0.0, x_rear_right)
-    x_rear_right = np.fmin(x_rear_right, 1.0)
-    t5 = (x_phi / 30.0)
-    x_escape = ((((x_L2 + x_L3) + x_L4) - ((x_R2 + x_R3) + x_R4)) + (0.3 * np.where(t5 < (-1.0), (-1.0), np.where(t5 > 1.0, 1.0, t5))))  # derived
-    x_escape = np.clip(np.where(np.isnan(x_escape), 0.0, x_escape), (-4.0), 4.0)
+    # x_L0 = np.fmin(x_L0, 1.0)
+    np.fmin(x_L0, q_0, out=r_5)
+    # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
+    np.less(r_5, k_0, out=m_0)
+    np.copyto(r_5, k_0, where=m_0)
+    # t1 = np.where(x_R0 < x_L0, x_R0, x_L0)
+    np.less(r_3, r_5, out=m_0)
+    np.copyto(r_5, r_3, where=m_0)
+    # t3 = np.where(t2 < t1, t2, t1)
+    np.less(r_4, r_5, out=m_0)
+    np.copyto(r_5, r_4, where=m_0)
+    # x_front = np.where(t4 < t3, t4, t3)  # derived
+    np.less(r_2, r_5, out=m_0)
+    np.copyto(r_5, r_2, where=m_0)
+    # x_front = np.where(np.isnan(x_front), 0.0, x_front)
+    np.isnan(r_5, out=m_0)
+    np.copyto(r_5, k_0, where=m_0)
+    # x_front = np.where(x_front < 0.0, 0.0, x_front)
+    np.less(r_5, k_0, out=m_0)
+    np.copyto(r_5, k_0, where=m_0)
+    # x_front = np.fmin(x_front, 1.0)
+    # x_front_left = x_L3  # derived
+    np.fmin(r_5, q_0, out=r_2)
     # firing degrees: weight * antecedent
-    mu0 = np.clip((x_front - 0.55) / 0.19999999999999996, 0.0, 1.0)  # front is FAR
-    mu1 = np.maximum(np.minimum((x_phi - (-22.5)) / 22.5, (22.5 - x_phi) / 22.5), 0.0)  # phi is Z
-    w0 = np.minimum(mu0, mu1)  # -> steer is Z
-    mu2 = np.maximum(np.minimum((x_phi - 0.0) / 22.5, (45.0 - x_phi) / 22.5), 0.0)  # phi is PS
-    mu3 = np.clip((x_front_left - 0.7) / 0.20000000000000007, 0.0, 1.0)  # front_left is CLEAR
-    mu4 = np.clip((x_left - 0.7) / 0.20000000000000007, 0.0, 1.0)  # left is CLEAR
-    mu5 = np.clip((x_rear_right - 0.3) / 0.2, 0.0, 1.0)  # rear_right is OK
-    w1 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu2), mu3), mu4), mu5)  # -> steer is PS
-    mu6 = np.clip((x_phi - 22.5) / 22.5, 0.0, 1.0)  # phi is PB
-    w2 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu6), mu3), mu4), mu5)  # -> steer is PB
-    mu7 = np.maximum(np.minimum((x_phi - (-45.0)) / 22.5, (0.0 - x_phi) / 22.5), 0.0)  # phi is NS
-    mu8 = np.clip((x_front_right - 0.7) / 0.20000000000000007, 0.0, 1.0)  # front_right is CLEAR
-    mu9 = np.clip((x_right - 0.7) / 0.20000000000000007, 0.0, 1.0)  # right is CLEAR
-    mu10 = np.clip((x_rear_left - 0.3) / 0.2, 0.0, 1.0)  # rear_left is OK
-    w3 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu7), mu8), mu9), mu10)  # -> steer is NS
-    mu11 = np.clip(((-22.5) - x_phi) / 22.5, 0.0, 1.0)  # phi is NB
-    w4 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu11), mu8), mu9), mu10)  # -> steer is NB
-    mu12 = np.clip((0.9 - x_front_left) / 0.20000000000000007, 0.0, 1.0)  # front_left is BLOCKED
-    w5 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu6)), mu12)  # -> steer is Z
-    mu13 = np.clip((0.9 - x_left) / 0.20000000000000007, 0.0, 1.0)  # left is BLOCKED
-    w6 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu6)), mu13)  # -> steer is Z
-    mu14 = np.clip((0.9 - x_front_right) / 0.20000000000000007, 0.0, 1.0)  # front_right is BLOCKED
-    w7 = np.minimum(np.minimum(mu0, np.maximum(mu7, mu11)), mu14)  # -> steer is Z
-    mu15 = np.clip((0.9 - x_right) / 0.20000000000000007, 0.0, 1.0)  # right is BLOCKED
-    w8 = np.minimum(np.minimum(mu0, np.maximum(mu7, mu11)), mu15)  # -> steer is Z
-    mu16 = np.clip((0.5 - x_rear_right) / 0.2, 0.0, 1.0)  # rear_right is CLOSE
-    w9 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu6)), mu16)  # -> steer is Z
-    mu17 = np.clip((0.5 - x_rear_left) / 0.2, 0.0, 1.0)  # rear_left is CLOSE
-    w10 = np.minimum(np.minimum(mu0, np.maximum(mu7, mu11)), mu17)  # -> steer is Z
-    mu18 = np.clip((0.55 - x_front_left) / 0.20000000000000007, 0.0, 1.0)  # front_left is NEAR
-    w11 = np.minimum(np.minimum(np.minimum(mu0, mu18), mu8), mu10)  # -> steer is NS
-    mu19 = np.clip((0.55 - x_front_right) / 0.20000000000000007, 0.0, 1.0)  # front_right is NEAR
-    w12 = np.minimum(np.minimum(np.minimum(mu0, mu19), mu3), mu5)  # -> steer is PS
-    mu20 = np.clip((0.75 - x_front) / 0.19999999999999996, 0.0, 1.0)  # front is NEAR
-    mu21 = np.clip((x_escape - (-0.05)) / 0.1, 0.0, 1.0)  # escape is LEFT
-    w13 = np.minimum(np.minimum(mu20, mu21), mu5)  # -> steer is PB
-    mu22 = np.clip((0.05 - x_escape) / 0.1, 0.0, 1.0)  # escape is RIGHT
-    w14 = np.minimum(np.minimum(mu20, mu22), mu10)  # -> steer is NB
-    w15 = np.maximum(mu20, mu0)  # -> speed is STOP
+    # mu0 = np.clip((x_front - 0.55) / 0.19999999999999996, 0.0, 1.0)  # front is FAR
+    np.subtract(r_2, k_9, out=r_3)
+    np.divide(r_3, k_10, out=r_3)
+    np.clip(r_3, k_0, k_5, out=r_4)
+    # x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
+    np.isnan(x_phi, out=m_0)
+    np.copyto(r_3, x_phi)
+    np.copyto(r_3, k_0, where=m_0)
+    np.clip(r_3, k_1, k_2, out=r_5)
+    # mu1 = np.maximum(np.minimum((x_phi - (-22.5)) / 22.5, (22.5 - x_phi) / 22.5), 0.0)  # phi is Z
+    np.subtract(r_5, k_11, out=r_3)
+    np.divide(r_3, k_12, out=r_3)
+    np.subtract(k_12, r_5, out=r_6)
+    np.divide(r_6, k_12, out=r_6)
+    np.minimum(r_3, r_6, out=r_7)
+    np.maximum(r_7, k_0, out=r_3)
+    # w0 = np.minimum(mu0, mu1)  # -> steer is Z
+    np.minimum(r_4, r_3, out=r_6)
+    # y_steer = np.where(den6 != 0.0, (w0 * 0.0 + w1 * 22.5 + w2 * 45.0 + w3 * (-22.5) + w4 * (-45.0) + w5 * 0.0 + w6 * 0.0 + w7 * 0.0 + w8 * 0.0 + w9 * 0.0 + w10 * 0.0 + w11 * (-22.5) + w12 * 22.5 + w13 * 45.0 + w14 * (-45.0)) / np.where(den6 != 0.0, den6, 1.0), 0.0)
+    np.multiply(r_6, k_0, out=r_3)
+    # mu2 = np.maximum(np.minimum((x_phi - 0.0) / 22.5, (45.0 - x_phi) / 22.5), 0.0)  # phi is PS
+    np.subtract(r_5, k_0, out=r_7)
+    np.divide(r_7, k_12, out=r_7)
+    np.subtract(k_13, r_5, out=r_8)
+    np.divide(r_8, k_12, out=r_8)
+    np.minimum(r_7, r_8, out=r_9)
+    np.maximum(r_9, k_0, out=r_7)
+    # w1 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu2), mu3), mu4), mu5)  # -> steer is PS
+    np.minimum(r_4, r_7, out=r_8)
+    # x_L3 = np.fmin(x_L3, 1.0)
+    np.fmin(x_L3, q_0, out=r_9)
+    # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
+    np.less(r_9, k_0, out=m_0)
+    np.copyto(r_9, k_0, where=m_0)
+    # x_escape = ((((x_L2 + x_L3) + x_L4) - ((x_R2 + x_R3) + x_R4)) + (0.3 * np.where(t5 < (-1.0), (-1.0), np.where(t5 > 1.0, 1.0, t5))))  # derived
+    np.add(r_1, r_9, out=r_1)
+    # x_front_left = np.where(np.isnan(x_front_left), 0.0, x_front_left)
+    np.isnan(r_9, out=m_0)
+    np.copyto(r_9, k_0, where=m_0)
+    # x_front_left = np.where(x_front_left < 0.0, 0.0, x_front_left)
+    np.less(r_9, k_0, out=m_0)
+    np.copyto(r_9, k_0, where=m_0)
+    # x_front_left = np.fmin(x_front_left, 1.0)
+    # x_front_right = x_R3  # derived
+    np.fmin(r_9, q_0, out=r_10)
+    # mu3 = np.clip((x_front_left - 0.7) / 0.20000000000000007, 0.0, 1.0)  # front_left is CLEAR
+    np.subtract(r_10, k_14, out=r_9)
+    np.divide(r_9, k_15, out=r_9)
+    np.clip(r_9, k_0, k_5, out=r_11)
+    np.minimum(r_8, r_11, out=r_9)  # w1
+    # x_L5 = np.fmin(x_L5, 1.0)
+    np.fmin(x_L5, q_0, out=r_8)
+    # x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
+    np.less(r_8, k_0, out=m_0)
+    np.copyto(r_8, k_0, where=m_0)
+    # x_L4 = np.fmin(x_L4, 1.0)
+    np.fmin(x_L4, q_0, out=r_12)
+    # x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
+    np.less(r_12, k_0, out=m_0)
+    np.copyto(r_12, k_0, where=m_0)
+    np.add(r_1, r_12, out=r_1)  # x_escape
+    # x_left = np.where(x_L5 < x_L4, x_L5, x_L4)  # derived
+    np.less(r_8, r_12, out=m_0)
+    np.copyto(r_12, r_8, where=m_0)
+    # x_left = np.where(np.isnan(x_left), 0.0, x_left)
+    np.isnan(r_12, out=m_0)
+    np.copyto(r_12, k_0, where=m_0)
+    # x_left = np.where(x_left < 0.0, 0.0, x_left)
+    np.less(r_12, k_0, out=m_0)
+    np.copyto(r_12, k_0, where=m_0)
+    # x_left = np.fmin(x_left, 1.0)
+    np.fmin(r_12, q_0, out=r_13)
+    # mu4 = np.clip((x_left - 0.7) / 0.20000000000000007, 0.0, 1.0)  # left is CLEAR
+    np.subtract(r_13, k_14, out=r_12)
+    np.divide(r_12, k_15, out=r_12)
+    np.clip(r_12, k_0, k_5, out=r_14)
+    np.minimum(r_9, r_14, out=r_12)  # w1
+    # x_R6 = np.fmin(x_R6, 1.0)
+    np.fmin(x_R6, q_0, out=r_9)
+    # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
+    np.less(r_9, k_0, out=m_0)
+    np.copyto(r_9, k_0, where=m_0)
+    # x_R5 = np.fmin(x_R5, 1.0)
+    np.fmin(x_R5, q_0, out=r_15)
+    # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
+    np.less(r_15, k_0, out=m_0)
+    np.copyto(r_15, k_0, where=m_0)
+    # x_rear_right = np.where(x_R6 < x_R5, x_R6, x_R5)  # derived
+    np.less(r_9, r_15, out=m_0)
+    np.copyto(r_16, r_15)
+    np.copyto(r_16, r_9, where=m_0)
+    # x_rear_right = np.where(np.isnan(x_rear_right), 0.0, x_rear_right)
+    np.isnan(r_16, out=m_0)
+    np.copyto(r_16, k_0, where=m_0)
+    # x_rear_right = np.where(x_rear_right < 0.0, 0.0, x_rear_right)
+    np.less(r_16, k_0, out=m_0)
+    np.copyto(r_16, k_0, where=m_0)
+    # x_rear_right = np.fmin(x_rear_right, 1.0)
+    np.fmin(r_16, q_0, out=r_9)
+    # mu5 = np.clip((x_rear_right - 0.3) / 0.2, 0.0, 1.0)  # rear_right is OK
+    np.subtract(r_9, k_6, out=r_16)
+    np.divide(r_16, k_16, out=r_16)
+    np.clip(r_16, k_0, k_5, out=r_17)
+    np.minimum(r_12, r_17, out=r_16)  # w1
     # output steer: weighted_average (direct)
-    den6 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9 + w10 + w11 + w12 + w13 + w14
-    y_steer = np.where(den6 != 0.0, (w0 * 0.0 + w1 * 22.5 + w2 * 45.0 + w3 * (-22.5) + w4 * (-45.0) + w5 * 0.0 + w6 * 0.0 + w7 * 0.0 + w8 * 0.0 + w9 * 0.0 + w10 * 0.0 + w11 * (-22.5) + w12 * 22.5 + w13 * 45.0 + w14 * (-45.0)) / np.where(den6 != 0.0, den6, 1.0), 0.0)
+    # den6 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9 + w10 + w11 + w12 + w13 + w14
+    np.add(r_6, r_16, out=r_6)
+    np.multiply(r_16, k_12, out=r_16)  # y_steer
+    np.add(r_3, r_16, out=r_3)  # y_steer
+    # mu6 = np.clip((x_phi - 22.5) / 22.5, 0.0, 1.0)  # phi is PB
+    np.subtract(r_5, k_12, out=r_12)
+    np.divide(r_12, k_12, out=r_12)
+    np.clip(r_12, k_0, k_5, out=r_16)
+    # w2 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu6), mu3), mu4), mu5)  # -> steer is PB
+    np.minimum(r_4, r_16, out=r_12)
+    np.minimum(r_12, r_11, out=r_18)
+    np.minimum(r_18, r_14, out=r_12)
+    np.minimum(r_12, r_17, out=r_14)
+    np.add(r_6, r_14, out=r_6)  # den6
+    np.multiply(r_14, k_13, out=r_14)  # y_steer
+    np.add(r_3, r_14, out=r_3)  # y_steer
+    # mu7 = np.maximum(np.minimum((x_phi - (-45.0)) / 22.5, (0.0 - x_phi) / 22.5), 0.0)  # phi is NS
+    np.subtract(r_5, k_17, out=r_12)
+    np.divide(r_12, k_12, out=r_12)
+    np.subtract(k_0, r_5, out=r_14)
+    np.divide(r_14, k_12, out=r_14)
+    np.minimum(r_12, r_14, out=r_18)
+    np.maximum(r_18, k_0, out=r_12)
+    # w3 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu7), mu8), mu9), mu10)  # -> steer is NS
+    np.minimum(r_4, r_12, out=r_14)
+    # x_R3 = np.fmin(x_R3, 1.0)
+    np.fmin(x_R3, q_0, out=r_18)
+    # x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
+    np.less(r_18, k_0, out=m_0)
+    np.copyto(r_18, k_0, where=m_0)
+    np.add(r_0, r_18, out=r_0)  # x_escape
+    # x_front_right = np.where(np.isnan(x_front_right), 0.0, x_front_right)
+    np.isnan(r_18, out=m_0)
+    np.copyto(r_18, k_0, where=m_0)
+    # x_front_right = np.where(x_front_right < 0.0, 0.0, x_front_right)
+    np.less(r_18, k_0, out=m_0)
+    np.copyto(r_18, k_0, where=m_0)
+    # x_front_right = np.fmin(x_front_right, 1.0)
+    np.fmin(r_18, q_0, out=r_19)
+    # mu8 = np.clip((x_front_right - 0.7) / 0.20000000000000007, 0.0, 1.0)  # front_right is CLEAR
+    np.subtract(r_19, k_14, out=r_18)
+    np.divide(r_18, k_15, out=r_18)
+    np.clip(r_18, k_0, k_5, out=r_20)
+    np.minimum(r_14, r_20, out=r_18)  # w3
+    # x_R4 = np.fmin(x_R4, 1.0)
+    np.fmin(x_R4, q_0, out=r_14)
+    # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
+    np.less(r_14, k_0, out=m_0)
+    np.copyto(r_14, k_0, where=m_0)
+    np.add(r_0, r_14, out=r_0)  # x_escape
+    np.subtract(r_1, r_0, out=r_1)  # x_escape
+    # x_right = np.where(x_R5 < x_R4, x_R5, x_R4)  # derived
+    np.less(r_15, r_14, out=m_0)
+    np.copyto(r_14, r_15, where=m_0)
+    # x_right = np.where(np.isnan(x_right), 0.0, x_right)
+    np.isnan(r_14, out=m_0)
+    np.copyto(r_14, k_0, where=m_0)
+    # x_right = np.where(x_right < 0.0, 0.0, x_right)
+    np.less(r_14, k_0, out=m_0)
+    np.copyto(r_14, k_0, where=m_0)
+    # x_right = np.fmin(x_right, 1.0)
+    np.fmin(r_14, q_0, out=r_0)
+    # mu9 = np.clip((x_right - 0.7) / 0.20000000000000007, 0.0, 1.0)  # right is CLEAR
+    np.subtract(r_0, k_14, out=r_14)
+    np.divide(r_14, k_15, out=r_14)
+    np.clip(r_14, k_0, k_5, out=r_15)
+    np.minimum(r_18, r_15, out=r_14)  # w3
+    # x_L6 = np.fmin(x_L6, 1.0)
+    np.fmin(x_L6, q_0, out=r_18)
+    # x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
+    np.less(r_18, k_0, out=m_0)
+    np.copyto(r_18, k_0, where=m_0)
+    # x_rear_left = np.where(x_L6 < x_L5, x_L6, x_L5)  # derived
+    np.less(r_18, r_8, out=m_0)
+    np.copyto(r_8, r_18, where=m_0)
+    # x_rear_left = np.where(np.isnan(x_rear_left), 0.0, x_rear_left)
+    np.isnan(r_8, out=m_0)
+    np.copyto(r_8, k_0, where=m_0)
+    # x_rear_left = np.where(x_rear_left < 0.0, 0.0, x_rear_left)
+    np.less(r_8, k_0, out=m_0)
+    np.copyto(r_8, k_0, where=m_0)
+    # x_rear_left = np.fmin(x_rear_left, 1.0)
+    np.fmin(r_8, q_0, out=r_18)
+    # mu10 = np.clip((x_rear_left - 0.3) / 0.2, 0.0, 1.0)  # rear_left is OK
+    np.subtract(r_18, k_6, out=r_8)
+    np.divide(r_8, k_16, out=r_8)
+    np.clip(r_8, k_0, k_5, out=r_21)
+    np.minimum(r_14, r_21, out=r_8)  # w3
+    np.add(r_6, r_8, out=r_6)  # den6
+    np.multiply(r_8, k_11, out=r_8)  # y_steer
+    np.add(r_3, r_8, out=r_3)  # y_steer
+    # mu11 = np.clip(((-22.5) - x_phi) / 22.5, 0.0, 1.0)  # phi is NB
+    np.subtract(k_11, r_5, out=r_8)
+    np.divide(r_8, k_12, out=r_8)
+    np.clip(r_8, k_0, k_5, out=r_14)
+    # w4 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu11), mu8), mu9), mu10)  # -> steer is NB
+    np.minimum(r_4, r_14, out=r_8)
+    np.minimum(r_8, r_20, out=r_22)
+    np.minimum(r_22, r_15, out=r_8)
+    np.minimum(r_8, r_21, out=r_15)
+    np.add(r_6, r_15, out=r_6)  # den6
+    np.multiply(r_15, k_17, out=r_15)  # y_steer
+    np.add(r_3, r_15, out=r_3)  # y_steer
+    # w5 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu6)), mu12)  # -> steer is Z
+    np.maximum(r_7, r_16, out=r_8)
+    np.minimum(r_4, r_8, out=r_7)
+    # mu12 = np.clip((0.9 - x_front_left) / 0.20000000000000007, 0.0, 1.0)  # front_left is BLOCKED
+    np.subtract(k_18, r_10, out=r_8)
+    np.divide(r_8, k_15, out=r_8)
+    np.clip(r_8, k_0, k_5, out=r_15)
+    np.minimum(r_7, r_15, out=r_8)  # w5
+    np.add(r_6, r_8, out=r_6)  # den6
+    np.multiply(r_8, k_0, out=r_8)  # y_steer
+    np.add(r_3, r_8, out=r_3)  # y_steer
+    # mu13 = np.clip((0.9 - x_left) / 0.20000000000000007, 0.0, 1.0)  # left is BLOCKED
+    np.subtract(k_18, r_13, out=r_13)
+    np.divide(r_13, k_15, out=r_13)
+    np.clip(r_13, k_0, k_5, out=r_8)
+    # w6 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu6)), mu13)  # -> steer is Z
+    np.minimum(r_7, r_8, out=r_13)
+    np.add(r_6, r_13, out=r_6)  # den6
+    np.multiply(r_13, k_0, out=r_13)  # y_steer
+    np.add(r_3, r_13, out=r_3)  # y_steer
+    # w7 = np.minimum(np.minimum(mu0, np.maximum(mu7, mu11)), mu14)  # -> steer is Z
+    np.maximum(r_12, r_14, out=r_8)
+    np.minimum(r_4, r_8, out=r_12)
+    # mu14 = np.clip((0.9 - x_front_right) / 0.20000000000000007, 0.0, 1.0)  # front_right is BLOCKED
+    np.subtract(k_18, r_19, out=r_8)
+    np.divide(r_8, k_15, out=r_8)
+    np.clip(r_8, k_0, k_5, out=r_13)
+    np.minimum(r_12, r_13, out=r_8)  # w7
+    np.add(r_6, r_8, out=r_6)  # den6
+    np.multiply(r_8, k_0, out=r_8)  # y_steer
+    np.add(r_3, r_8, out=r_3)  # y_steer
+    # mu15 = np.clip((0.9 - x_right) / 0.20000000000000007, 0.0, 1.0)  # right is BLOCKED
+    np.subtract(k_18, r_0, out=r_0)
+    np.divide(r_0, k_15, out=r_0)
+    np.clip(r_0, k_0, k_5, out=r_8)
+    # w8 = np.minimum(np.minimum(mu0, np.maximum(mu7, mu11)), mu15)  # -> steer is Z
+    np.minimum(r_12, r_8, out=r_0)
+    np.add(r_6, r_0, out=r_6)  # den6
+    np.multiply(r_0, k_0, out=r_0)  # y_steer
+    np.add(r_3, r_0, out=r_3)  # y_steer
+    # mu16 = np.clip((0.5 - x_rear_right) / 0.2, 0.0, 1.0)  # rear_right is CLOSE
+    np.subtract(k_19, r_9, out=r_9)
+    np.divide(r_9, k_16, out=r_9)
+    np.clip(r_9, k_0, k_5, out=r_0)
+    # w9 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu6)), mu16)  # -> steer is Z
+    np.minimum(r_7, r_0, out=r_8)
+    np.add(r_6, r_8, out=r_6)  # den6
+    np.multiply(r_8, k_0, out=r_8)  # y_steer
+    np.add(r_3, r_8, out=r_3)  # y_steer
+    # mu17 = np.clip((0.5 - x_rear_left) / 0.2, 0.0, 1.0)  # rear_left is CLOSE
+    np.subtract(k_19, r_18, out=r_18)
+    np.divide(r_18, k_16, out=r_18)
+    np.clip(r_18, k_0, k_5, out=r_0)
+    # w10 = np.minimum(np.minimum(mu0, np.maximum(mu7, mu11)), mu17)  # -> steer is Z
+    np.minimum(r_12, r_0, out=r_7)
+    np.add(r_6, r_7, out=r_6)  # den6
+    np.multiply(r_7, k_0, out=r_7)  # y_steer
+    np.add(r_3, r_7, out=r_3)  # y_steer
+    # mu18 = np.clip((0.55 - x_front_left) / 0.20000000000000007, 0.0, 1.0)  # front_left is NEAR
+    np.subtract(k_9, r_10, out=r_10)
+    np.divide(r_10, k_15, out=r_10)
+    np.clip(r_10, k_0, k_5, out=r_0)
+    # w11 = np.minimum(np.minimum(np.minimum(mu0, mu18), mu8), mu10)  # -> steer is NS
+    np.minimum(r_4, r_0, out=r_7)
+    np.minimum(r_7, r_20, out=r_0)
+    np.minimum(r_0, r_21, out=r_7)
+    np.add(r_6, r_7, out=r_6)  # den6
+    np.multiply(r_7, k_11, out=r_7)  # y_steer
+    np.add(r_3, r_7, out=r_3)  # y_steer
+    # mu19 = np.clip((0.55 - x_front_right) / 0.20000000000000007, 0.0, 1.0)  # front_right is NEAR
+    np.subtract(k_9, r_19, out=r_19)
+    np.divide(r_19, k_15, out=r_19)
+    np.clip(r_19, k_0, k_5, out=r_0)
+    # w12 = np.minimum(np.minimum(np.minimum(mu0, mu19), mu3), mu5)  # -> steer is PS
+    np.minimum(r_4, r_0, out=r_7)
+    np.minimum(r_7, r_11, out=r_0)
+    np.minimum(r_0, r_17, out=r_7)
+    np.add(r_6, r_7, out=r_6)  # den6
+    np.multiply(r_7, k_12, out=r_7)  # y_steer
+    np.add(r_3, r_7, out=r_3)  # y_steer
+    # mu20 = np.clip((0.75 - x_front) / 0.19999999999999996, 0.0, 1.0)  # front is NEAR
+    np.subtract(k_20, r_2, out=r_2)
+    np.divide(r_2, k_10, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_0)
+    # t5 = (x_phi / 30.0)
+    np.divide(r_5, k_3, out=r_5)
+    np.less(r_5, k_4, out=m_0)  # x_escape
+    np.greater(r_5, k_5, out=m_1)  # x_escape
+    np.copyto(r_5, k_5, where=m_1)  # x_escape
+    np.copyto(r_5, k_4, where=m_0)  # x_escape
+    np.multiply(k_6, r_5, out=r_5)  # x_escape
+    np.add(r_1, r_5, out=r_1)  # x_escape
+    # x_escape = np.clip(np.where(np.isnan(x_escape), 0.0, x_escape), (-4.0), 4.0)
+    np.isnan(r_1, out=m_0)
+    np.copyto(r_1, k_0, where=m_0)
+    np.clip(r_1, k_7, k_8, out=r_2)
+    # mu21 = np.clip((x_escape - (-0.05)) / 0.1, 0.0, 1.0)  # escape is LEFT
+    np.subtract(r_2, k_21, out=r_1)
+    np.divide(r_1, k_22, out=r_1)
+    np.clip(r_1, k_0, k_5, out=r_5)
+    # w13 = np.minimum(np.minimum(mu20, mu21), mu5)  # -> steer is PB
+    np.minimum(r_0, r_5, out=r_1)
+    np.minimum(r_1, r_17, out=r_5)
+    np.add(r_6, r_5, out=r_6)  # den6
+    np.multiply(r_5, k_13, out=r_5)  # y_steer
+    np.add(r_3, r_5, out=r_3)  # y_steer
+    # mu22 = np.clip((0.05 - x_escape) / 0.1, 0.0, 1.0)  # escape is RIGHT
+    np.subtract(k_23, r_2, out=r_2)
+    np.divide(r_2, k_22, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_1)
+    # w14 = np.minimum(np.minimum(mu20, mu22), mu10)  # -> steer is NB
+    np.minimum(r_0, r_1, out=r_2)
+    np.minimum(r_2, r_21, out=r_1)
+    np.add(r_6, r_1, out=r_6)  # den6
+    np.multiply(r_1, k_17, out=r_1)  # y_steer
+    np.add(r_3, r_1, out=r_3)  # y_steer
+    np.not_equal(r_6, k_0, out=m_0)  # y_steer
+    np.copyto(r_1, k_5)  # y_steer
+    np.copyto(r_1, r_6, where=m_0)  # y_steer
+    np.divide(r_3, r_1, out=r_3)  # y_steer
+    np.copyto(r_1, k_0)  # y_steer
+    np.copyto(r_1, r_3, where=m_0)  # y_steer
+    # w15 = np.maximum(mu20, mu0)  # -> speed is STOP
+    np.maximum(r_0, r_4, out=r_2)
     # output speed: weighted_average (direct)
-    y_speed = np.where(w15 != 0.0, (w15 * 0.0) / np.where(w15 != 0.0, w15, 1.0), 0.0)
+    # y_speed = np.where(w15 != 0.0, (w15 * 0.0) / np.where(w15 != 0.0, w15, 1.0), 0.0)
     # results
-    return (y_steer, y_speed)
+    np.not_equal(r_2, k_0, out=m_0)
+    np.multiply(r_2, k_0, out=r_0)
+    np.copyto(r_3, k_5)
+    np.copyto(r_3, r_2, where=m_0)
+    np.divide(r_0, r_3, out=r_0)
+    np.copyto(r_2, k_0)
+    np.copyto(r_2, r_0, where=m_0)
+    return (r_1, r_2)
 
 
 def evaluate(inputs):
@@ -143,10 +494,14 @@ def evaluate(inputs):
         *(np.atleast_1d(np.asarray(inputs[name], dtype=np.float64)) for name in INPUTS))
     n = columns[0].shape[0] if columns else 1
     results = tuple(np.empty(n) for _ in RESULTS)
+    size = min(n, BLOCK)
+    work = _work(size)
     with np.errstate(all='ignore'):
         for start in range(0, n, BLOCK):
             stop = min(start + BLOCK, n)
-            values = _block(*(c[start:stop] for c in columns))
+            if stop - start != size:      # the last, shorter block
+                work = tuple(w[:stop - start] for w in work)
+            values = _block(work, *(c[start:stop] for c in columns))
             for result, value in zip(results, values):
                 result[start:stop] = value
     return dict(zip(RESULTS, results))

@@ -11,17 +11,54 @@ import numpy as np
 INPUTS = ('phi',)
 RESULTS = ('v_left', 'v_right')
 BLOCK = 1048  # rows per block
+WORK = (2, 1)  # float64 and bool work rows of a block
 
 
-def _block(x_phi):
-    """Evaluate one block of rows (float64 arrays of one length)."""
+
+def _constant(value):
+    """A read-only 0-d float64 array: NumPy takes it without converting a Python float."""
+    a = np.array(value, dtype=np.float64)
+    a.flags.writeable = False
+    return a
+
+
+# the block's scalar operands (k_0, k_1, ... in _block)
+_K = tuple(_constant(v) for v in (
+    0.0,  # k_0
+    (-180.0),  # k_1
+    180.0,  # k_2
+    (-np.inf),  # k_3
+    np.inf,  # k_4
+))
+
+
+
+def _work(rows):
+    """Work rows for one call of evaluate (never shared with another call or thread):
+    WORK[0] float64 and WORK[1] bool rows of `rows` elements, padded to whole cache lines."""
+    floats = np.empty((WORK[0], -(-rows // 8) * 8))[:, :rows]
+    masks = np.empty((WORK[1], -(-rows // 64) * 64), dtype=bool)[:, :rows]
+    return (*floats, *masks)
+
+
+def _block(work, x_phi):
+    """Evaluate one block of rows (float64 arrays of one length) in the work rows `work`
+    (from _work, of that length); returns work rows holding the results."""
+    r_0, r_1, m_0 = work
+    k_0, k_1, k_2, k_3, k_4 = _K
     # inputs: NaN -> the nan value, then clamp to the universe
-    x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
+    # x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
+    np.isnan(x_phi, out=m_0)
+    np.copyto(r_0, x_phi)
+    np.copyto(r_0, k_0, where=m_0)
+    np.clip(r_0, k_1, k_2, out=r_1)
     # firing degrees: weight * antecedent
     # results
-    c_v_left = np.clip((0.0 * x_phi), (-np.inf), np.inf)  # NaN passes through
-    c_v_right = np.clip((0.0 * x_phi), (-np.inf), np.inf)  # NaN passes through
-    return (c_v_left, c_v_right)
+    # c_v_left = np.clip((0.0 * x_phi), (-np.inf), np.inf)  # NaN passes through
+    # c_v_right = np.clip((0.0 * x_phi), (-np.inf), np.inf)  # NaN passes through
+    np.multiply(k_0, r_1, out=r_1)
+    np.clip(r_1, k_3, k_4, out=r_0)
+    return (r_0, r_0)
 
 
 def evaluate(inputs):
@@ -34,10 +71,14 @@ def evaluate(inputs):
         *(np.atleast_1d(np.asarray(inputs[name], dtype=np.float64)) for name in INPUTS))
     n = columns[0].shape[0] if columns else 1
     results = tuple(np.empty(n) for _ in RESULTS)
+    size = min(n, BLOCK)
+    work = _work(size)
     with np.errstate(all='ignore'):
         for start in range(0, n, BLOCK):
             stop = min(start + BLOCK, n)
-            values = _block(*(c[start:stop] for c in columns))
+            if stop - start != size:      # the last, shorter block
+                work = tuple(w[:stop - start] for w in work)
+            values = _block(work, *(c[start:stop] for c in columns))
             for result, value in zip(results, values):
                 result[start:stop] = value
     return dict(zip(RESULTS, results))

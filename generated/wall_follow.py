@@ -11,103 +11,411 @@ import numpy as np
 INPUTS = ('L0', 'L1', 'L2', 'L3', 'L4', 'L5', 'L6', 'L7', 'R0', 'R1', 'R2', 'R3', 'R4', 'R5', 'R6', 'R7', 'phi')
 RESULTS = ('v_left', 'v_right')
 BLOCK = 16384  # rows per block
+WORK = (11, 2)  # float64 and bool work rows of a block
 
 
-def _block(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7, x_phi):
-    """Evaluate one block of rows (float64 arrays of one length)."""
+
+def _constant(value):
+    """A read-only 0-d float64 array: NumPy takes it without converting a Python float."""
+    a = np.array(value, dtype=np.float64)
+    a.flags.writeable = False
+    return a
+
+
+# the block's scalar operands (k_0, k_1, ... in _block)
+_K = tuple(_constant(v) for v in (
+    0.0,  # k_0
+    (-180.0),  # k_1
+    180.0,  # k_2
+    0.5,  # k_3
+    0.9,  # k_4
+    0.09999999999999998,  # k_5
+    1.0,  # k_6
+    (-1.0),  # k_7
+    (-10.0),  # k_8
+    20.0,  # k_9
+    0.3333333333333333,  # k_10
+    0.15,  # k_11
+    (-0.15),  # k_12
+    0.18333333333333332,  # k_13
+    0.4833333333333333,  # k_14
+    0.14999999999999997,  # k_15
+    0.95,  # k_16
+    0.1499999999999999,  # k_17
+    10.0,  # k_18
+    (-21.0),  # k_19
+    (-9.0),  # k_20
+    9.0,  # k_21
+    21.0,  # k_22
+    60.0,  # k_23
+    (-500.0),  # k_24
+    500.0,  # k_25
+))
+
+
+# the values of the rows q_0, q_1, ... in _block: minimum/maximum/fmin/fmax of two arrays
+# run NumPy's vector loop (with a 0-d operand its scalar one)
+_Q = (
+    1.0,  # q_0
+)
+
+
+def _work(rows):
+    """Work rows for one call of evaluate (never shared with another call or thread):
+    WORK[0] float64 and WORK[1] bool rows of `rows` elements, padded to whole cache lines,
+    then one row full of each value in _Q."""
+    floats = np.empty((WORK[0], -(-rows // 8) * 8))[:, :rows]
+    masks = np.empty((WORK[1], -(-rows // 64) * 64), dtype=bool)[:, :rows]
+    return (*floats, *masks, *(np.full(rows, q) for q in _Q))
+
+
+def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7, x_phi):
+    """Evaluate one block of rows (float64 arrays of one length) in the work rows `work`
+    (from _work, of that length); returns work rows holding the results."""
+    r_0, r_1, r_2, r_3, r_4, r_5, r_6, r_7, r_8, r_9, r_10, m_0, m_1, q_0 = work
+    k_0, k_1, k_2, k_3, k_4, k_5, k_6, k_7, k_8, k_9, k_10, k_11, k_12, k_13, k_14, k_15, k_16, k_17, k_18, k_19, k_20, k_21, k_22, k_23, k_24, k_25 = _K
     # inputs: NaN -> the nan value, then clamp to the universe
-    x_L0 = np.fmin(x_L0, 1.0)
-    x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
-    x_L1 = np.fmin(x_L1, 1.0)
-    x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
-    x_L2 = np.fmin(x_L2, 1.0)
-    x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
-    x_L3 = np.fmin(x_L3, 1.0)
-    x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
-    x_L4 = np.fmin(x_L4, 1.0)
-    x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
-    x_L5 = np.fmin(x_L5, 1.0)
-    x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
-    x_L6 = np.fmin(x_L6, 1.0)
-    x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
-    x_L7 = np.fmin(x_L7, 1.0)
-    x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
-    x_R0 = np.fmin(x_R0, 1.0)
-    x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
-    x_R1 = np.fmin(x_R1, 1.0)
-    x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
-    x_R2 = np.fmin(x_R2, 1.0)
-    x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
-    x_R3 = np.fmin(x_R3, 1.0)
-    x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
-    x_R4 = np.fmin(x_R4, 1.0)
-    x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
-    x_R5 = np.fmin(x_R5, 1.0)
-    x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
-    x_R6 = np.fmin(x_R6, 1.0)
-    x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
-    x_R7 = np.fmin(x_R7, 1.0)
-    x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
-    x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
-    x_goal_side = x_phi  # derived
-    x_goal_side = np.clip(np.where(np.isnan(x_goal_side), 0.0, x_goal_side), (-180.0), 180.0)
-    x_left_wall = (0.5 * (x_L4 + x_L5))  # derived
-    x_left_wall = np.where(np.isnan(x_left_wall), 0.0, x_left_wall)
-    x_left_wall = np.where(x_left_wall < 0.0, 0.0, x_left_wall)
-    x_left_wall = np.fmin(x_left_wall, 1.0)
-    x_right_wall = (0.5 * (x_R4 + x_R5))  # derived
-    x_right_wall = np.where(np.isnan(x_right_wall), 0.0, x_right_wall)
-    x_right_wall = np.where(x_right_wall < 0.0, 0.0, x_right_wall)
-    x_right_wall = np.fmin(x_right_wall, 1.0)
-    t1 = ((0.9 - np.where(x_L5 > x_L4, x_L5, x_L4)) / 0.09999999999999998)
-    x_left_skew = ((x_L4 - x_L5) * np.where(t1 < 0.0, 0.0, np.where(t1 > 1.0, 1.0, t1)))  # derived
-    x_left_skew = np.clip(np.where(np.isnan(x_left_skew), 0.0, x_left_skew), (-1.0), 1.0)
-    t2 = ((0.9 - np.where(x_R5 > x_R4, x_R5, x_R4)) / 0.09999999999999998)
-    x_right_skew = ((x_R4 - x_R5) * np.where(t2 < 0.0, 0.0, np.where(t2 > 1.0, 1.0, t2)))  # derived
-    x_right_skew = np.clip(np.where(np.isnan(x_right_skew), 0.0, x_right_skew), (-1.0), 1.0)
+    # x_L0 = np.fmin(x_L0, 1.0)
+    np.fmin(x_L0, q_0, out=r_0)
+    # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_L1 = np.fmin(x_L1, 1.0)
+    np.fmin(x_L1, q_0, out=r_0)
+    # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_L2 = np.fmin(x_L2, 1.0)
+    np.fmin(x_L2, q_0, out=r_0)
+    # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_L3 = np.fmin(x_L3, 1.0)
+    np.fmin(x_L3, q_0, out=r_0)
+    # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_L6 = np.fmin(x_L6, 1.0)
+    np.fmin(x_L6, q_0, out=r_0)
+    # x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_L7 = np.fmin(x_L7, 1.0)
+    np.fmin(x_L7, q_0, out=r_0)
+    # x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R0 = np.fmin(x_R0, 1.0)
+    np.fmin(x_R0, q_0, out=r_0)
+    # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R1 = np.fmin(x_R1, 1.0)
+    np.fmin(x_R1, q_0, out=r_0)
+    # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R2 = np.fmin(x_R2, 1.0)
+    np.fmin(x_R2, q_0, out=r_0)
+    # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R3 = np.fmin(x_R3, 1.0)
+    np.fmin(x_R3, q_0, out=r_0)
+    # x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R6 = np.fmin(x_R6, 1.0)
+    np.fmin(x_R6, q_0, out=r_0)
+    # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R7 = np.fmin(x_R7, 1.0)
+    np.fmin(x_R7, q_0, out=r_0)
+    # x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
+    # x_goal_side = x_phi  # derived
+    np.isnan(x_phi, out=m_0)
+    np.copyto(r_0, x_phi)
+    np.copyto(r_0, k_0, where=m_0)
+    np.clip(r_0, k_1, k_2, out=r_1)
+    # x_goal_side = np.clip(np.where(np.isnan(x_goal_side), 0.0, x_goal_side), (-180.0), 180.0)
+    np.isnan(r_1, out=m_0)
+    np.copyto(r_1, k_0, where=m_0)
+    np.clip(r_1, k_1, k_2, out=r_0)
     # firing degrees: weight * antecedent
-    mu0 = np.clip((x_goal_side - (-10.0)) / 20.0, 0.0, 1.0)  # goal_side is LEFT
-    mu1 = np.clip((0.3333333333333333 - x_left_wall) / 0.15, 0.0, 1.0)  # left_wall is NEAR
-    mu2 = np.clip((0.0 - x_left_skew) / 0.15, 0.0, 1.0)  # left_skew is TOWARD
-    w0 = np.minimum(np.minimum(mu0, mu1), mu2)  # -> turn is RB
-    mu3 = np.maximum(np.minimum((x_left_skew - (-0.15)) / 0.15, (0.15 - x_left_skew) / 0.15), 0.0)  # left_skew is PAR
-    w1 = np.minimum(np.minimum(mu0, mu1), mu3)  # -> turn is RS
-    mu4 = np.clip((x_left_skew - 0.0) / 0.15, 0.0, 1.0)  # left_skew is AWAY
-    w2 = np.minimum(np.minimum(mu0, mu1), mu4)  # -> turn is Z
-    mu5 = np.maximum(np.minimum((x_left_wall - 0.18333333333333332) / 0.15, (0.4833333333333333 - x_left_wall) / 0.14999999999999997), 0.0)  # left_wall is OK
-    w3 = np.minimum(np.minimum(mu0, mu5), mu2)  # -> turn is RS
-    w4 = np.minimum(np.minimum(mu0, mu5), mu3)  # -> turn is Z
-    w5 = np.minimum(np.minimum(mu0, mu5), mu4)  # -> turn is LS
-    mu6 = np.clip((x_left_wall - 0.3333333333333333) / 0.14999999999999997, 0.0, 1.0)  # left_wall is FAR
-    mu7 = np.clip((0.95 - x_left_wall) / 0.1499999999999999, 0.0, 1.0)  # left_wall is SEEN
-    w6 = np.minimum(np.minimum(np.minimum(mu0, mu6), mu7), mu2)  # -> turn is Z
-    w7 = np.minimum(np.minimum(np.minimum(mu0, mu6), mu7), mu3)  # -> turn is LS
-    w8 = np.minimum(np.minimum(np.minimum(mu0, mu6), mu7), mu4)  # -> turn is LB
-    mu8 = np.clip((10.0 - x_goal_side) / 20.0, 0.0, 1.0)  # goal_side is RIGHT
-    mu9 = np.clip((0.3333333333333333 - x_right_wall) / 0.15, 0.0, 1.0)  # right_wall is NEAR
-    mu10 = np.clip((0.0 - x_right_skew) / 0.15, 0.0, 1.0)  # right_skew is TOWARD
-    w9 = np.minimum(np.minimum(mu8, mu9), mu10)  # -> turn is LB
-    mu11 = np.maximum(np.minimum((x_right_skew - (-0.15)) / 0.15, (0.15 - x_right_skew) / 0.15), 0.0)  # right_skew is PAR
-    w10 = np.minimum(np.minimum(mu8, mu9), mu11)  # -> turn is LS
-    mu12 = np.clip((x_right_skew - 0.0) / 0.15, 0.0, 1.0)  # right_skew is AWAY
-    w11 = np.minimum(np.minimum(mu8, mu9), mu12)  # -> turn is Z
-    mu13 = np.maximum(np.minimum((x_right_wall - 0.18333333333333332) / 0.15, (0.4833333333333333 - x_right_wall) / 0.14999999999999997), 0.0)  # right_wall is OK
-    w12 = np.minimum(np.minimum(mu8, mu13), mu10)  # -> turn is LS
-    w13 = np.minimum(np.minimum(mu8, mu13), mu11)  # -> turn is Z
-    w14 = np.minimum(np.minimum(mu8, mu13), mu12)  # -> turn is RS
-    mu14 = np.clip((x_right_wall - 0.3333333333333333) / 0.14999999999999997, 0.0, 1.0)  # right_wall is FAR
-    mu15 = np.clip((0.95 - x_right_wall) / 0.1499999999999999, 0.0, 1.0)  # right_wall is SEEN
-    w15 = np.minimum(np.minimum(np.minimum(mu8, mu14), mu15), mu10)  # -> turn is Z
-    w16 = np.minimum(np.minimum(np.minimum(mu8, mu14), mu15), mu11)  # -> turn is RS
-    w17 = np.minimum(np.minimum(np.minimum(mu8, mu14), mu15), mu12)  # -> turn is RB
-    w18 = np.minimum((1.0 - mu7), (1.0 - mu15))  # -> turn is Z
+    # mu0 = np.clip((x_goal_side - (-10.0)) / 20.0, 0.0, 1.0)  # goal_side is LEFT
+    np.subtract(r_0, k_8, out=r_1)
+    np.divide(r_1, k_9, out=r_1)
+    np.clip(r_1, k_0, k_6, out=r_2)
+    # x_L4 = np.fmin(x_L4, 1.0)
+    np.fmin(x_L4, q_0, out=r_1)
+    # x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
+    np.less(r_1, k_0, out=m_0)
+    np.copyto(r_1, k_0, where=m_0)
+    # x_L5 = np.fmin(x_L5, 1.0)
+    np.fmin(x_L5, q_0, out=r_3)
+    # x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
+    np.less(r_3, k_0, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
+    # x_left_wall = (0.5 * (x_L4 + x_L5))  # derived
+    np.add(r_1, r_3, out=r_4)
+    np.multiply(k_3, r_4, out=r_4)
+    # x_left_wall = np.where(np.isnan(x_left_wall), 0.0, x_left_wall)
+    np.isnan(r_4, out=m_0)
+    np.copyto(r_4, k_0, where=m_0)
+    # x_left_wall = np.where(x_left_wall < 0.0, 0.0, x_left_wall)
+    np.less(r_4, k_0, out=m_0)
+    np.copyto(r_4, k_0, where=m_0)
+    # x_left_wall = np.fmin(x_left_wall, 1.0)
+    np.fmin(r_4, q_0, out=r_5)
+    # mu1 = np.clip((0.3333333333333333 - x_left_wall) / 0.15, 0.0, 1.0)  # left_wall is NEAR
+    np.subtract(k_10, r_5, out=r_4)
+    np.divide(r_4, k_11, out=r_4)
+    np.clip(r_4, k_0, k_6, out=r_6)
+    # w0 = np.minimum(np.minimum(mu0, mu1), mu2)  # -> turn is RB
+    np.minimum(r_2, r_6, out=r_4)
+    # x_left_skew = ((x_L4 - x_L5) * np.where(t1 < 0.0, 0.0, np.where(t1 > 1.0, 1.0, t1)))  # derived
+    np.subtract(r_1, r_3, out=r_6)
+    # t1 = ((0.9 - np.where(x_L5 > x_L4, x_L5, x_L4)) / 0.09999999999999998)
+    np.greater(r_3, r_1, out=m_0)
+    np.copyto(r_1, r_3, where=m_0)
+    np.subtract(k_4, r_1, out=r_1)
+    np.divide(r_1, k_5, out=r_1)
+    np.less(r_1, k_0, out=m_0)  # x_left_skew
+    np.greater(r_1, k_6, out=m_1)  # x_left_skew
+    np.copyto(r_1, k_6, where=m_1)  # x_left_skew
+    np.copyto(r_1, k_0, where=m_0)  # x_left_skew
+    np.multiply(r_6, r_1, out=r_6)  # x_left_skew
+    # x_left_skew = np.clip(np.where(np.isnan(x_left_skew), 0.0, x_left_skew), (-1.0), 1.0)
+    np.isnan(r_6, out=m_0)
+    np.copyto(r_6, k_0, where=m_0)
+    np.clip(r_6, k_7, k_6, out=r_1)
+    # mu2 = np.clip((0.0 - x_left_skew) / 0.15, 0.0, 1.0)  # left_skew is TOWARD
+    np.subtract(k_0, r_1, out=r_3)
+    np.divide(r_3, k_11, out=r_3)
+    np.clip(r_3, k_0, k_6, out=r_6)
+    np.minimum(r_4, r_6, out=r_3)  # w0
+    # y_turn = np.where(den3 != 0.0, (w0 * (-21.0) + w1 * (-9.0) + w2 * 0.0 + w3 * (-9.0) + w4 * 0.0 + w5 * 9.0 + w6 * 0.0 + w7 * 9.0 + w8 * 21.0 + w9 * 21.0 + w10 * 9.0 + w11 * 0.0 + w12 * 9.0 + w13 * 0.0 + w14 * (-9.0) + w15 * 0.0 + w16 * (-9.0) + w17 * (-21.0) + w18 * 0.0) / np.where(den3 != 0.0, den3, 1.0), 0.0)
+    np.multiply(r_3, k_19, out=r_7)
+    # mu3 = np.maximum(np.minimum((x_left_skew - (-0.15)) / 0.15, (0.15 - x_left_skew) / 0.15), 0.0)  # left_skew is PAR
+    np.subtract(r_1, k_12, out=r_8)
+    np.divide(r_8, k_11, out=r_8)
+    np.subtract(k_11, r_1, out=r_9)
+    np.divide(r_9, k_11, out=r_9)
+    np.minimum(r_8, r_9, out=r_10)
+    np.maximum(r_10, k_0, out=r_8)
+    # w1 = np.minimum(np.minimum(mu0, mu1), mu3)  # -> turn is RS
+    np.minimum(r_4, r_8, out=r_9)
     # output turn: weighted_average (direct)
-    den3 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9 + w10 + w11 + w12 + w13 + w14 + w15 + w16 + w17 + w18
-    y_turn = np.where(den3 != 0.0, (w0 * (-21.0) + w1 * (-9.0) + w2 * 0.0 + w3 * (-9.0) + w4 * 0.0 + w5 * 9.0 + w6 * 0.0 + w7 * 9.0 + w8 * 21.0 + w9 * 21.0 + w10 * 9.0 + w11 * 0.0 + w12 * 9.0 + w13 * 0.0 + w14 * (-9.0) + w15 * 0.0 + w16 * (-9.0) + w17 * (-21.0) + w18 * 0.0) / np.where(den3 != 0.0, den3, 1.0), 0.0)
+    # den3 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9 + w10 + w11 + w12 + w13 + w14 + w15 + w16 + w17 + w18
+    np.add(r_3, r_9, out=r_3)
+    np.multiply(r_9, k_20, out=r_9)  # y_turn
+    np.add(r_7, r_9, out=r_7)  # y_turn
+    # mu4 = np.clip((x_left_skew - 0.0) / 0.15, 0.0, 1.0)  # left_skew is AWAY
+    np.subtract(r_1, k_0, out=r_1)
+    np.divide(r_1, k_11, out=r_1)
+    np.clip(r_1, k_0, k_6, out=r_9)
+    # w2 = np.minimum(np.minimum(mu0, mu1), mu4)  # -> turn is Z
+    np.minimum(r_4, r_9, out=r_1)
+    np.add(r_3, r_1, out=r_3)  # den3
+    np.multiply(r_1, k_0, out=r_1)  # y_turn
+    np.add(r_7, r_1, out=r_7)  # y_turn
+    # mu5 = np.maximum(np.minimum((x_left_wall - 0.18333333333333332) / 0.15, (0.4833333333333333 - x_left_wall) / 0.14999999999999997), 0.0)  # left_wall is OK
+    np.subtract(r_5, k_13, out=r_1)
+    np.divide(r_1, k_11, out=r_1)
+    np.subtract(k_14, r_5, out=r_4)
+    np.divide(r_4, k_15, out=r_4)
+    np.minimum(r_1, r_4, out=r_10)
+    np.maximum(r_10, k_0, out=r_1)
+    # w3 = np.minimum(np.minimum(mu0, mu5), mu2)  # -> turn is RS
+    np.minimum(r_2, r_1, out=r_4)
+    np.minimum(r_4, r_6, out=r_1)
+    np.add(r_3, r_1, out=r_3)  # den3
+    np.multiply(r_1, k_20, out=r_1)  # y_turn
+    np.add(r_7, r_1, out=r_7)  # y_turn
+    # w4 = np.minimum(np.minimum(mu0, mu5), mu3)  # -> turn is Z
+    np.minimum(r_4, r_8, out=r_1)
+    np.add(r_3, r_1, out=r_3)  # den3
+    np.multiply(r_1, k_0, out=r_1)  # y_turn
+    np.add(r_7, r_1, out=r_7)  # y_turn
+    # w5 = np.minimum(np.minimum(mu0, mu5), mu4)  # -> turn is LS
+    np.minimum(r_4, r_9, out=r_1)
+    np.add(r_3, r_1, out=r_3)  # den3
+    np.multiply(r_1, k_21, out=r_1)  # y_turn
+    np.add(r_7, r_1, out=r_7)  # y_turn
+    # mu6 = np.clip((x_left_wall - 0.3333333333333333) / 0.14999999999999997, 0.0, 1.0)  # left_wall is FAR
+    np.subtract(r_5, k_10, out=r_1)
+    np.divide(r_1, k_15, out=r_1)
+    np.clip(r_1, k_0, k_6, out=r_4)
+    # w6 = np.minimum(np.minimum(np.minimum(mu0, mu6), mu7), mu2)  # -> turn is Z
+    np.minimum(r_2, r_4, out=r_1)
+    # mu7 = np.clip((0.95 - x_left_wall) / 0.1499999999999999, 0.0, 1.0)  # left_wall is SEEN
+    np.subtract(k_16, r_5, out=r_5)
+    np.divide(r_5, k_17, out=r_5)
+    np.clip(r_5, k_0, k_6, out=r_2)
+    np.minimum(r_1, r_2, out=r_4)  # w6
+    np.minimum(r_4, r_6, out=r_1)  # w6
+    np.add(r_3, r_1, out=r_3)  # den3
+    np.multiply(r_1, k_0, out=r_1)  # y_turn
+    np.add(r_7, r_1, out=r_7)  # y_turn
+    # w7 = np.minimum(np.minimum(np.minimum(mu0, mu6), mu7), mu3)  # -> turn is LS
+    np.minimum(r_4, r_8, out=r_1)
+    np.add(r_3, r_1, out=r_3)  # den3
+    np.multiply(r_1, k_21, out=r_1)  # y_turn
+    np.add(r_7, r_1, out=r_7)  # y_turn
+    # w8 = np.minimum(np.minimum(np.minimum(mu0, mu6), mu7), mu4)  # -> turn is LB
+    np.minimum(r_4, r_9, out=r_1)
+    np.add(r_3, r_1, out=r_3)  # den3
+    np.multiply(r_1, k_22, out=r_1)  # y_turn
+    np.add(r_7, r_1, out=r_7)  # y_turn
+    # mu8 = np.clip((10.0 - x_goal_side) / 20.0, 0.0, 1.0)  # goal_side is RIGHT
+    np.subtract(k_18, r_0, out=r_0)
+    np.divide(r_0, k_9, out=r_0)
+    np.clip(r_0, k_0, k_6, out=r_1)
+    # x_R4 = np.fmin(x_R4, 1.0)
+    np.fmin(x_R4, q_0, out=r_0)
+    # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
+    np.less(r_0, k_0, out=m_0)
+    np.copyto(r_0, k_0, where=m_0)
+    # x_R5 = np.fmin(x_R5, 1.0)
+    np.fmin(x_R5, q_0, out=r_4)
+    # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
+    np.less(r_4, k_0, out=m_0)
+    np.copyto(r_4, k_0, where=m_0)
+    # x_right_wall = (0.5 * (x_R4 + x_R5))  # derived
+    np.add(r_0, r_4, out=r_5)
+    np.multiply(k_3, r_5, out=r_5)
+    # x_right_wall = np.where(np.isnan(x_right_wall), 0.0, x_right_wall)
+    np.isnan(r_5, out=m_0)
+    np.copyto(r_5, k_0, where=m_0)
+    # x_right_wall = np.where(x_right_wall < 0.0, 0.0, x_right_wall)
+    np.less(r_5, k_0, out=m_0)
+    np.copyto(r_5, k_0, where=m_0)
+    # x_right_wall = np.fmin(x_right_wall, 1.0)
+    np.fmin(r_5, q_0, out=r_6)
+    # mu9 = np.clip((0.3333333333333333 - x_right_wall) / 0.15, 0.0, 1.0)  # right_wall is NEAR
+    np.subtract(k_10, r_6, out=r_5)
+    np.divide(r_5, k_11, out=r_5)
+    np.clip(r_5, k_0, k_6, out=r_8)
+    # w9 = np.minimum(np.minimum(mu8, mu9), mu10)  # -> turn is LB
+    np.minimum(r_1, r_8, out=r_5)
+    # x_right_skew = ((x_R4 - x_R5) * np.where(t2 < 0.0, 0.0, np.where(t2 > 1.0, 1.0, t2)))  # derived
+    np.subtract(r_0, r_4, out=r_8)
+    # t2 = ((0.9 - np.where(x_R5 > x_R4, x_R5, x_R4)) / 0.09999999999999998)
+    np.greater(r_4, r_0, out=m_0)
+    np.copyto(r_0, r_4, where=m_0)
+    np.subtract(k_4, r_0, out=r_0)
+    np.divide(r_0, k_5, out=r_0)
+    np.less(r_0, k_0, out=m_0)  # x_right_skew
+    np.greater(r_0, k_6, out=m_1)  # x_right_skew
+    np.copyto(r_0, k_6, where=m_1)  # x_right_skew
+    np.copyto(r_0, k_0, where=m_0)  # x_right_skew
+    np.multiply(r_8, r_0, out=r_8)  # x_right_skew
+    # x_right_skew = np.clip(np.where(np.isnan(x_right_skew), 0.0, x_right_skew), (-1.0), 1.0)
+    np.isnan(r_8, out=m_0)
+    np.copyto(r_8, k_0, where=m_0)
+    np.clip(r_8, k_7, k_6, out=r_0)
+    # mu10 = np.clip((0.0 - x_right_skew) / 0.15, 0.0, 1.0)  # right_skew is TOWARD
+    np.subtract(k_0, r_0, out=r_4)
+    np.divide(r_4, k_11, out=r_4)
+    np.clip(r_4, k_0, k_6, out=r_8)
+    np.minimum(r_5, r_8, out=r_4)  # w9
+    np.add(r_3, r_4, out=r_3)  # den3
+    np.multiply(r_4, k_22, out=r_4)  # y_turn
+    np.add(r_7, r_4, out=r_7)  # y_turn
+    # mu11 = np.maximum(np.minimum((x_right_skew - (-0.15)) / 0.15, (0.15 - x_right_skew) / 0.15), 0.0)  # right_skew is PAR
+    np.subtract(r_0, k_12, out=r_4)
+    np.divide(r_4, k_11, out=r_4)
+    np.subtract(k_11, r_0, out=r_9)
+    np.divide(r_9, k_11, out=r_9)
+    np.minimum(r_4, r_9, out=r_10)
+    np.maximum(r_10, k_0, out=r_4)
+    # w10 = np.minimum(np.minimum(mu8, mu9), mu11)  # -> turn is LS
+    np.minimum(r_5, r_4, out=r_9)
+    np.add(r_3, r_9, out=r_3)  # den3
+    np.multiply(r_9, k_21, out=r_9)  # y_turn
+    np.add(r_7, r_9, out=r_7)  # y_turn
+    # mu12 = np.clip((x_right_skew - 0.0) / 0.15, 0.0, 1.0)  # right_skew is AWAY
+    np.subtract(r_0, k_0, out=r_0)
+    np.divide(r_0, k_11, out=r_0)
+    np.clip(r_0, k_0, k_6, out=r_9)
+    # w11 = np.minimum(np.minimum(mu8, mu9), mu12)  # -> turn is Z
+    np.minimum(r_5, r_9, out=r_0)
+    np.add(r_3, r_0, out=r_3)  # den3
+    np.multiply(r_0, k_0, out=r_0)  # y_turn
+    np.add(r_7, r_0, out=r_7)  # y_turn
+    # mu13 = np.maximum(np.minimum((x_right_wall - 0.18333333333333332) / 0.15, (0.4833333333333333 - x_right_wall) / 0.14999999999999997), 0.0)  # right_wall is OK
+    np.subtract(r_6, k_13, out=r_0)
+    np.divide(r_0, k_11, out=r_0)
+    np.subtract(k_14, r_6, out=r_5)
+    np.divide(r_5, k_15, out=r_5)
+    np.minimum(r_0, r_5, out=r_10)
+    np.maximum(r_10, k_0, out=r_0)
+    # w12 = np.minimum(np.minimum(mu8, mu13), mu10)  # -> turn is LS
+    np.minimum(r_1, r_0, out=r_5)
+    np.minimum(r_5, r_8, out=r_0)
+    np.add(r_3, r_0, out=r_3)  # den3
+    np.multiply(r_0, k_21, out=r_0)  # y_turn
+    np.add(r_7, r_0, out=r_7)  # y_turn
+    # w13 = np.minimum(np.minimum(mu8, mu13), mu11)  # -> turn is Z
+    np.minimum(r_5, r_4, out=r_0)
+    np.add(r_3, r_0, out=r_3)  # den3
+    np.multiply(r_0, k_0, out=r_0)  # y_turn
+    np.add(r_7, r_0, out=r_7)  # y_turn
+    # w14 = np.minimum(np.minimum(mu8, mu13), mu12)  # -> turn is RS
+    np.minimum(r_5, r_9, out=r_0)
+    np.add(r_3, r_0, out=r_3)  # den3
+    np.multiply(r_0, k_20, out=r_0)  # y_turn
+    np.add(r_7, r_0, out=r_7)  # y_turn
+    # mu14 = np.clip((x_right_wall - 0.3333333333333333) / 0.14999999999999997, 0.0, 1.0)  # right_wall is FAR
+    np.subtract(r_6, k_10, out=r_0)
+    np.divide(r_0, k_15, out=r_0)
+    np.clip(r_0, k_0, k_6, out=r_5)
+    # w15 = np.minimum(np.minimum(np.minimum(mu8, mu14), mu15), mu10)  # -> turn is Z
+    np.minimum(r_1, r_5, out=r_0)
+    # mu15 = np.clip((0.95 - x_right_wall) / 0.1499999999999999, 0.0, 1.0)  # right_wall is SEEN
+    np.subtract(k_16, r_6, out=r_6)
+    np.divide(r_6, k_17, out=r_6)
+    np.clip(r_6, k_0, k_6, out=r_1)
+    np.minimum(r_0, r_1, out=r_5)  # w15
+    np.minimum(r_5, r_8, out=r_0)  # w15
+    np.add(r_3, r_0, out=r_3)  # den3
+    np.multiply(r_0, k_0, out=r_0)  # y_turn
+    np.add(r_7, r_0, out=r_7)  # y_turn
+    # w16 = np.minimum(np.minimum(np.minimum(mu8, mu14), mu15), mu11)  # -> turn is RS
+    np.minimum(r_5, r_4, out=r_0)
+    np.add(r_3, r_0, out=r_3)  # den3
+    np.multiply(r_0, k_20, out=r_0)  # y_turn
+    np.add(r_7, r_0, out=r_7)  # y_turn
+    # w17 = np.minimum(np.minimum(np.minimum(mu8, mu14), mu15), mu12)  # -> turn is RB
+    np.minimum(r_5, r_9, out=r_0)
+    np.add(r_3, r_0, out=r_3)  # den3
+    np.multiply(r_0, k_19, out=r_0)  # y_turn
+    np.add(r_7, r_0, out=r_7)  # y_turn
+    # w18 = np.minimum((1.0 - mu7), (1.0 - mu15))  # -> turn is Z
+    np.subtract(k_6, r_2, out=r_2)
+    np.subtract(k_6, r_1, out=r_1)
+    np.minimum(r_2, r_1, out=r_0)
+    np.add(r_3, r_0, out=r_3)  # den3
+    np.multiply(r_0, k_0, out=r_0)  # y_turn
+    np.add(r_7, r_0, out=r_7)  # y_turn
+    np.not_equal(r_3, k_0, out=m_0)  # y_turn
+    np.copyto(r_0, k_6)  # y_turn
+    np.copyto(r_0, r_3, where=m_0)  # y_turn
+    np.divide(r_7, r_0, out=r_7)  # y_turn
+    np.copyto(r_0, k_0)  # y_turn
+    np.copyto(r_0, r_7, where=m_0)  # y_turn
     # results
-    c_v_left = np.clip((60.0 - y_turn), (-500.0), 500.0)  # NaN passes through
-    c_v_right = np.clip((60.0 + y_turn), (-500.0), 500.0)  # NaN passes through
-    return (c_v_left, c_v_right)
+    # c_v_left = np.clip((60.0 - y_turn), (-500.0), 500.0)  # NaN passes through
+    np.subtract(k_23, r_0, out=r_1)
+    np.clip(r_1, k_24, k_25, out=r_2)
+    # c_v_right = np.clip((60.0 + y_turn), (-500.0), 500.0)  # NaN passes through
+    np.add(k_23, r_0, out=r_0)
+    np.clip(r_0, k_24, k_25, out=r_1)
+    return (r_2, r_1)
 
 
 def evaluate(inputs):
@@ -120,10 +428,14 @@ def evaluate(inputs):
         *(np.atleast_1d(np.asarray(inputs[name], dtype=np.float64)) for name in INPUTS))
     n = columns[0].shape[0] if columns else 1
     results = tuple(np.empty(n) for _ in RESULTS)
+    size = min(n, BLOCK)
+    work = _work(size)
     with np.errstate(all='ignore'):
         for start in range(0, n, BLOCK):
             stop = min(start + BLOCK, n)
-            values = _block(*(c[start:stop] for c in columns))
+            if stop - start != size:      # the last, shorter block
+                work = tuple(w[:stop - start] for w in work)
+            values = _block(work, *(c[start:stop] for c in columns))
             for result, value in zip(results, values):
                 result[start:stop] = value
     return dict(zip(RESULTS, results))

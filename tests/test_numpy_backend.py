@@ -86,7 +86,7 @@ def test_block_is_straight_line(koala):
     src = nb.generate(koala)
     block = src[src.index("def _block"):src.index("def evaluate")]
     assert not re.search(r"\bfor\b|\bwhile\b", block)
-    assert block.count("\n    w") >= len(koala.rules)
+    assert block.count("\n    # w") >= len(koala.rules)  # each rule's statement, lowered
 
 
 def test_tables_cover_every_enum_member():

@@ -1,0 +1,537 @@
+"""In-place lowering of a stateless block: the straight-line statements the
+:class:`~fbdsl.backends.numpy.writer.BlockWriter` emits, rewritten as NumPy calls that
+write into work rows (``out``) instead of allocating a fresh array per operation.
+
+Why: a block of the Koala rules is ~250 whole-array operations; as plain expressions each
+one allocates and frees a block-sized array and the live arrays are scattered over memory.
+Lowered, the block runs on a small set of work rows, reused as soon as a value is dead
+(linear-scan allocation), and identical sub-expressions (``den != 0.0`` twice in a
+centroid) are computed once.
+
+Exactness (the results are bit-for-bit those of the plain statements):
+
+* every lowered call is the NumPy function of the operation it comes from, on the same
+  operands in the same order (``a + b + c`` stays ``(a + b) + c``; scalar sub-expressions
+  stay Python float arithmetic); only where the result is stored changes;
+* ``np.where(c, a, b)`` becomes ``np.copyto(out, b)`` and ``np.copyto(out, a, where=c)``:
+  a selection, no arithmetic;
+* the selections whose choice between ``+0.0`` and ``-0.0`` NumPy leaves to its code path
+  (``minimum``, ``maximum``, ``fmin``, ``fmax``, ``clip``) never write over one of their own
+  operands, so every call sees distinct input and output memory, as before;
+* transcendental functions (``exp``, ``cos``, ``sin``, ``power``) keep allocating their
+  result exactly as the plain statement does;
+* anything else (helper calls, the 2-D sampled code, integer counters) is left as written
+  ("opaque"); the work rows it reads are bound to its names first and never reused.
+
+Work rows never escape the block: the caller copies the results out (see
+controller.py.j2), so a caller's arrays never alias another call's.
+"""
+
+from __future__ import annotations
+
+import ast
+import heapq
+import itertools
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+ROW, MASK, SCALAR = "row", "mask", "scalar"
+
+#: Prefixes of the names this pass introduces (float rows, bool rows, fresh results).
+#: The writer's names are x_/y_/c_/X_ + an identifier or a letter hint + digits, so these
+#: cannot clash; :func:`lower` checks it anyway.
+PREFIX = {ROW: "r_", MASK: "m_"}
+FRESH = "e_"
+CONST = "k_"
+CONST_ROW = "q_"
+_OURS = re.compile(r"(?:r|m|e|k|q)_\d+")
+
+#: Arithmetic ufuncs: exactly rounded, so the result may overwrite a dying operand.
+_ARITH = {ast.Add: "np.add", ast.Sub: "np.subtract", ast.Mult: "np.multiply",
+          ast.Div: "np.divide"}
+_COMPARE = {ast.Lt: "np.less", ast.LtE: "np.less_equal", ast.Gt: "np.greater",
+            ast.GtE: "np.greater_equal", ast.Eq: "np.equal", ast.NotEq: "np.not_equal"}
+_LOGIC = {ast.BitAnd: "np.bitwise_and", ast.BitOr: "np.bitwise_or"}
+#: np.<name>(row) -> row, exact (may overwrite its operand).
+_UNARY_EXACT = {"abs", "square", "sqrt", "negative"}
+#: np.<name>(row | scalar, row | scalar) -> row, picking one operand: never in place.
+_SELECT = {"minimum", "maximum", "fmin", "fmax"}
+#: np.<name>(...) -> row, allocating as the plain statement does.
+_FRESH_CALLS = {"exp": 1, "cos": 1, "sin": 1, "power": 2}
+
+
+_SERIALS = itertools.count()
+
+
+class Opaque(Exception):
+    """The statement is not lowered: it stays as written."""
+
+
+@dataclass(eq=False)
+class Val:
+    """A value in the block: a float row, a bool row or a Python float (its text)."""
+
+    kind: str
+    text: str = ""            # scalars, inputs and fresh results: how code names it
+    pooled: bool = False      # lives in a work row (text set by allocation)
+    reg: int = -1
+    literal: bool = False     # a scalar written as literals (not a name)
+    serial: int = field(default_factory=lambda: next(_SERIALS))
+
+
+@dataclass(eq=False)
+class Ins:
+    """One step of the lowered block."""
+
+    op: str                          # "call" | "where" | "fresh" | "line" | "bind"
+    func: str = ""
+    args: tuple[Val, ...] = ()
+    out: Val | None = None
+    reuse: tuple[Val, ...] = ()      # operands whose dying row the result may take
+    line: str = ""                   # "line": verbatim; "bind": the name bound
+    pins: tuple[Val, ...] = field(default=())   # rows an opaque line reads
+    stmt: int = -1                   # the statement it comes from (its comment's too)
+    target: str = ""                 # that statement's target, for out-of-place tags
+    moved: bool = False              # scheduled away from its statement's comment
+
+
+@dataclass
+class Lowered:
+    """The lowered block: its lines, the work rows it needs and the signature's head."""
+
+    lines: list[str]
+    rows: int          # float64 work rows
+    masks: int         # bool work rows
+    constants: list[str]   # the Python float expressions k_0, k_1, ... stand for
+    constant_rows: list[str]   # those q_0, q_1, ... stand for (rows full of the value)
+
+    @property
+    def constant_names(self) -> list[str]:
+        return [f"{CONST}{k}" for k in range(len(self.constants))]
+
+    @property
+    def work_names(self) -> list[str]:
+        return ([f"{PREFIX[ROW]}{k}" for k in range(self.rows)]
+                + [f"{PREFIX[MASK]}{k}" for k in range(self.masks)]
+                + [f"{CONST_ROW}{k}" for k in range(len(self.constant_rows))])
+
+
+class _Lowering:
+    def __init__(self, params: Sequence[str]):
+        self.env: dict[str, Val | None] = {p: Val(ROW, p) for p in params}
+        self.steps: list[Ins] = []
+        self.cse: dict[tuple[object, ...], Val] = {}
+        self.fresh = 0
+        self.results: list[Val | str] | None = None
+        self.count = 0       # statements so far
+        self.consts: dict[str, Val] = {}
+        self.const_rows: dict[str, Val] = {}
+
+    def operands(self, args: Sequence[Val], full: bool = False) -> tuple[Val, ...]:
+        """``args`` with every literal scalar replaced by its module constant ``k_<i>``: a
+        0-d float64 array of the same value, which NumPy takes without converting a Python
+        float on every call (~1 us each); the same dtype, loop and numbers.
+
+        ``full`` (selections only): a literal that is neither a zero nor NaN becomes a work
+        row full of its value, ``q_<i>``.  NumPy's minimum/maximum/fmin/fmax have vector
+        loops for two arrays only (with a 0-d operand they run ~4x slower), and they pick
+        one of their operands: an operand equal to a non-zero, non-NaN constant has the
+        constant's bits, so whichever loop picks gives the same float.  A zero stays 0-d
+        (the loop the plain statement runs), because a tie of -0.0 with +0.0 is exactly
+        where loops may choose differently."""
+        out = []
+        for a in args:
+            if full and a.kind == SCALAR and a.literal and _nonzero_number(a.text):
+                if a.text not in self.const_rows:
+                    self.const_rows[a.text] = Val(ROW, f"{CONST_ROW}{len(self.const_rows)}")
+                a = self.const_rows[a.text]
+            elif a.kind == SCALAR and a.literal:
+                if a.text not in self.consts:
+                    self.consts[a.text] = Val(SCALAR, f"{CONST}{len(self.consts)}")
+                a = self.consts[a.text]
+            out.append(a)
+        return tuple(out)
+
+    # -- expressions
+    def value(self, node: ast.expr, src: str) -> Val:
+        if isinstance(node, ast.Constant):
+            if type(node.value) is not float:
+                raise Opaque
+            return Val(SCALAR, _segment(src, node), literal=True)
+        if isinstance(node, ast.Attribute):
+            if _dotted(node) in ("np.nan", "np.inf"):
+                return Val(SCALAR, _segment(src, node), literal=True)
+            raise Opaque
+        if isinstance(node, ast.Name):
+            v = self.env.get(node.id)
+            if v is None:
+                raise Opaque     # a module constant, or the result of an opaque statement
+            return v
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+            x = self.value(node.operand, src)
+            if x.kind == SCALAR:
+                return Val(SCALAR, _segment(src, node, paren=True), literal=x.literal)
+            if x.kind == ROW:
+                return self.call("np.negative", (x,), ROW, reuse=(x,))
+            raise Opaque
+        if isinstance(node, ast.BinOp):
+            a, b = self.value(node.left, src), self.value(node.right, src)
+            op = type(node.op)
+            if op in _ARITH and {a.kind, b.kind} <= {ROW, SCALAR}:
+                if a.kind == b.kind == SCALAR:
+                    return Val(SCALAR, _segment(src, node, paren=True),
+                               literal=a.literal and b.literal)
+                return self.call(_ARITH[op], (a, b), ROW, reuse=(a, b))
+            if op in _LOGIC and a.kind == b.kind == MASK:
+                return self.call(_LOGIC[op], (a, b), MASK, reuse=(a, b))
+            raise Opaque
+        if isinstance(node, ast.Compare) and len(node.ops) == 1:
+            a, b = self.value(node.left, src), self.value(node.comparators[0], src)
+            if {a.kind, b.kind} <= {ROW, SCALAR} and ROW in (a.kind, b.kind):
+                return self.call(_COMPARE[type(node.ops[0])], (a, b), MASK)
+            raise Opaque
+        if isinstance(node, ast.Call) and not node.keywords:
+            return self.np_call(node, src)
+        raise Opaque
+
+    def np_call(self, node: ast.Call, src: str) -> Val:
+        func = _dotted(node.func)
+        if not func.startswith("np.") or any(isinstance(a, ast.Starred) for a in node.args):
+            raise Opaque
+        name = func[3:]
+        args = [self.value(a, src) for a in node.args]
+        kinds = [a.kind for a in args]
+        rows_or_scalars = set(kinds) <= {ROW, SCALAR} and ROW in kinds
+        if name in _UNARY_EXACT and kinds == [ROW]:
+            return self.call(func, tuple(args), ROW, reuse=tuple(args))
+        if name in _SELECT and len(args) == 2 and rows_or_scalars:
+            return self.call(func, tuple(args), ROW)
+        if name == "clip" and kinds == [ROW, SCALAR, SCALAR]:
+            return self.call(func, tuple(args), ROW)
+        if name == "isnan" and kinds == [ROW]:
+            return self.call(func, tuple(args), MASK)
+        if name == "where" and len(args) == 3 and kinds[0] == MASK and \
+                set(kinds[1:]) <= {ROW, SCALAR}:
+            args = list(self.operands(args))
+            key = ("where", *(_key(a) for a in args))
+            if key not in self.cse:
+                out = Val(ROW, pooled=True)
+                b = args[2]
+                self.steps.append(Ins("where", args=tuple(args), out=out,
+                                      reuse=(b,) if b.kind == ROW else ()))
+                self.cse[key] = out
+            return self.cse[key]
+        if name in _FRESH_CALLS and len(args) == _FRESH_CALLS[name] and rows_or_scalars:
+            key = (func, *(_key(a) for a in args))
+            if key not in self.cse:
+                self.fresh += 1
+                out = Val(ROW, f"{FRESH}{self.fresh}")
+                self.steps.append(Ins("fresh", func, tuple(args), out))
+                self.cse[key] = out
+            return self.cse[key]
+        raise Opaque
+
+    def call(self, func: str, args: tuple[Val, ...], kind: str,
+             reuse: tuple[Val, ...] = ()) -> Val:
+        """The result of ``func(*args, out=...)`` (computed once per distinct operands)."""
+        args = self.operands(args, full=func[3:] in _SELECT)
+        key = (func, *(_key(a) for a in args))
+        if key not in self.cse:
+            out = Val(kind, pooled=True)
+            self.steps.append(Ins("call", func, args, out, reuse=reuse))
+            self.cse[key] = out
+        return self.cse[key]
+
+    # -- statements
+    def save(self) -> tuple[object, ...]:
+        return dict(self.cse), self.fresh, dict(self.consts), dict(self.const_rows)
+
+    def restore(self, saved: tuple[object, ...]) -> None:
+        self.cse, self.fresh, self.consts, self.const_rows = saved  # type: ignore[assignment]
+
+    def statement(self, line: str) -> None:
+        src = line.strip()
+        if not src:
+            return
+        if src.startswith("#"):     # a section comment: it goes with the next statement
+            self.steps.append(Ins("line", line=src, stmt=self.count + 1))
+            return
+        self.count += 1
+        tree = ast.parse(src)
+        if len(tree.body) != 1:
+            raise ValueError(f"inplace: one statement per line expected: {src!r}")
+        stmt = tree.body[0]
+        if isinstance(stmt, ast.Return):
+            self.results = self.returned(stmt)
+            return
+        if isinstance(stmt, ast.Assign) and len(stmt.targets) == 1 and \
+                isinstance(stmt.targets[0], ast.Name):
+            mark, saved = len(self.steps), self.save()
+            self.steps.append(Ins("line", line=f"# {src}"))
+            try:
+                value = self.value(stmt.value, src)
+            except Opaque:
+                del self.steps[mark:]
+                self.restore(saved)
+            else:
+                name = stmt.targets[0].id
+                if value.kind != SCALAR:
+                    self.env[name] = value
+                    for step in self.steps[mark:]:
+                        step.stmt, step.target = self.count, name
+                    return
+                del self.steps[mark:]     # a Python float: the statement stays as written
+                self.restore(saved)
+                self.steps.append(Ins("line", line=src))
+                self.env[name] = Val(SCALAR, name)
+                return
+        self.opaque(stmt, src)
+
+    def opaque(self, stmt: ast.stmt, src: str) -> None:
+        """Keep ``stmt`` as written; bind the rows it reads to their names first."""
+        pins = []
+        for name in sorted({n.id for n in ast.walk(stmt) if isinstance(n, ast.Name)}):
+            v = self.env.get(name)
+            if v is not None and v.text != name:
+                self.steps.append(Ins("bind", args=(v,), line=name))
+                pins.append(v)
+                self.env[name] = Val(v.kind, name)     # the name now holds it
+        self.steps.append(Ins("line", line=src, pins=tuple(pins)))
+        targets = stmt.targets if isinstance(stmt, ast.Assign) else []
+        for t in targets:
+            for n in ast.walk(t):
+                if isinstance(n, ast.Name):
+                    self.env[n.id] = None
+
+    def returned(self, stmt: ast.Return) -> list[Val | str]:
+        elts = stmt.value.elts if isinstance(stmt.value, ast.Tuple) else [stmt.value]
+        out: list[Val | str] = []
+        for e in elts:
+            if not isinstance(e, ast.Name):
+                raise ValueError("inplace: the block must return names")
+            v = self.env.get(e.id)
+            out.append(e.id if v is None else v)
+        return out
+
+    # -- order
+    def schedule(self) -> None:
+        """Reorder each run of lowered steps between two opaque lines (those may rebind
+        names, so nothing moves across them): every value is computed just before it is
+        first needed, depth first from the values the run leaves behind, operands left to
+        right; and the links of a sum chain (``acc + p``, ``acc`` read only there) with
+        their single-use operands are folded in as soon as their operands exist.  On the
+        Koala rules this keeps ~10 work rows live instead of ~26 (the sanitized inputs no
+        longer wait for their memberships, nor the degrees for the centroid's sums).
+        Any topological order gives the same values: the steps are pure and elementwise."""
+        out: list[Ins] = []
+        run: list[Ins] = []
+        for s in self.steps:
+            if s.op == "bind" or (s.op == "line" and not s.line.startswith("#")):
+                out += _schedule_run(run)
+                out.append(s)
+                run = []
+            else:
+                run.append(s)
+        self.steps = out + _schedule_run(run)
+
+    # -- registers and text
+    def allocate(self) -> tuple[int, int]:
+        """Give every pooled value a work row: a row is reused once its value is dead."""
+        end = len(self.steps)
+        last: dict[Val, int] = {}
+        for i, s in enumerate(self.steps):
+            for a in s.args:
+                last[a] = i
+            for p in s.pins:
+                last[p] = end
+        for r in self.results or []:
+            if isinstance(r, Val):
+                last[r] = end
+        free: dict[str, list[int]] = {ROW: [], MASK: []}
+        count = {ROW: 0, MASK: 0}
+        for i, s in enumerate(self.steps):
+            out = s.out
+            if out is None or not out.pooled:
+                continue
+            dying = []
+            for a in s.args:
+                if a.pooled and last.get(a) == i and a not in dying:
+                    dying.append(a)
+            reg = next((a.reg for a in s.reuse if a in dying and a.kind == out.kind), None)
+            if reg is None:
+                if free[out.kind]:
+                    reg = heapq.heappop(free[out.kind])
+                else:
+                    reg = count[out.kind]
+                    count[out.kind] += 1
+            else:
+                dying = [a for a in dying if a.reg != reg or a.kind != out.kind]
+            out.reg, out.text = reg, f"{PREFIX[out.kind]}{reg}"
+            for a in dying:
+                heapq.heappush(free[a.kind], a.reg)
+            if out not in last:               # never read: its row is free at once
+                heapq.heappush(free[out.kind], reg)
+        return count[ROW], count[MASK]
+
+    def render(self, indent: str) -> list[str]:
+        lines = []
+        for s in self.steps:
+            if s.op == "line":
+                lines.append(indent + s.line)
+            elif s.op == "bind":
+                lines.append(f"{indent}{s.line} = {s.args[0].text}")
+            elif s.op == "call":
+                assert s.out is not None
+                lines.append(f"{indent}{s.func}({', '.join(a.text for a in s.args)}, "
+                             f"out={s.out.text}){_tag(s)}")
+            elif s.op == "fresh":
+                assert s.out is not None
+                lines.append(f"{indent}{s.out.text} = {s.func}"
+                             f"({', '.join(a.text for a in s.args)}){_tag(s)}")
+            else:   # where
+                assert s.out is not None
+                c, a, b = s.args
+                if not (b.pooled and b.reg == s.out.reg and b.kind == s.out.kind):
+                    lines.append(f"{indent}np.copyto({s.out.text}, {b.text}){_tag(s)}")
+                lines.append(f"{indent}np.copyto({s.out.text}, {a.text}, where={c.text})"
+                             f"{_tag(s)}")
+        if self.results is not None:
+            names = [r.text if isinstance(r, Val) else r for r in self.results]
+            lines.append(f"{indent}return ({', '.join(names)}{',' if len(names) == 1 else ''})")
+        return lines
+
+
+def lower(lines: Sequence[str], params: Sequence[str], indent: str = "    ") -> Lowered:
+    """The in-place form of a block body (``lines`` as BlockWriter emitted them, ending
+    with the ``return`` of the results) whose parameters are the rows ``params``."""
+    for line in lines:
+        for name in re.findall(r"[A-Za-z_][A-Za-z0-9_]*", line.split("#", 1)[0]):
+            if _OURS.fullmatch(name):
+                raise ValueError(f"inplace: the block already uses the name {name!r}")
+    low = _Lowering(params)
+    for line in lines:
+        low.statement(line)
+    if low.results is None:
+        raise ValueError("inplace: the block has no return")
+    low.schedule()
+    rows, masks = low.allocate()
+    return Lowered(low.render(indent), rows, masks, list(low.consts), list(low.const_rows))
+
+
+def _schedule_run(run: list[Ins]) -> list[Ins]:
+    """One run of steps in the order of :meth:`_Lowering.schedule`, each statement's
+    comments in front of its first step (steps away from them tagged with its target)."""
+    ins = [s for s in run if s.op in ("call", "where", "fresh")]
+    producer = {s.out: s for s in ins if s.out is not None}
+    users: dict[Val, list[Ins]] = {}
+    for s in ins:
+        for a in dict.fromkeys(s.args):
+            if a in producer:
+                users.setdefault(a, []).append(s)
+
+    def link(s: Ins) -> bool:      # acc + p, acc computed here and read only there
+        return (s.func == "np.add" and s.args[0] in producer
+                and len(users[s.args[0]]) == 1)
+
+    def eager(s: Ins) -> bool:
+        if link(s):
+            return True
+        assert s.out is not None
+        mine = users.get(s.out, [])
+        return s.op == "call" and len(mine) == 1 and link(mine[0]) and \
+            any(a in producer for a in s.args)
+
+    done: set[int] = set()
+    order: list[Ins] = []
+
+    def ready(s: Ins) -> bool:
+        return all(a not in producer or id(producer[a]) in done for a in s.args)
+
+    def emit(s: Ins) -> None:
+        pending = [s]
+        while pending:
+            x = pending.pop()
+            if id(x) in done:
+                continue
+            order.append(x)
+            done.add(id(x))
+            assert x.out is not None
+            for c in reversed(users.get(x.out, [])):
+                if id(c) not in done and eager(c) and ready(c):
+                    pending.append(c)
+
+    for root in ins:
+        if root.out in users:
+            continue              # not a sink: scheduled from its users
+        stack = [root]
+        while stack:
+            s = stack[-1]
+            if id(s) in done:
+                stack.pop()
+                continue
+            wait = next((producer[a] for a in s.args
+                         if a in producer and id(producer[a]) not in done), None)
+            if wait is None:
+                stack.pop()
+                emit(s)
+            else:
+                stack.append(wait)
+    # comments: each statement's in front of its first step; a statement without steps
+    # (an alias, a repeated sub-expression) follows the one before it
+    comments: dict[int, list[Ins]] = {}
+    owner = -1
+    have = {s.stmt for s in ins}
+    for s in run:
+        if s.op == "line":
+            comments.setdefault(s.stmt if s.stmt in have else owner, []).append(s)
+        elif s.stmt in have:
+            owner = s.stmt
+    out: list[Ins] = []
+    current = -1
+    for s in order:
+        if s.stmt in comments:
+            out += comments.pop(s.stmt)
+            current = s.stmt
+        s.moved = s.stmt != current
+        out.append(s)
+    for rest in comments.values():
+        out += rest
+    return out
+
+
+def _nonzero_number(text: str) -> bool:
+    """Whether the scalar literal ``text`` (a float, maybe parenthesized or signed, or
+    np.inf) is a number other than zero (so not NaN)."""
+    value = {"np.inf": math.inf, "(-np.inf)": -math.inf}.get(text)
+    if value is None:
+        try:
+            value = float(text.replace("(", "").replace(")", ""))
+        except ValueError:
+            return False
+    return value == value and value != 0.0
+
+
+def _tag(s: Ins) -> str:
+    return f"  # {s.target}" if s.moved and s.target else ""
+
+
+def _key(v: Val) -> object:
+    return ("s", v.text) if v.kind == SCALAR else v.serial
+
+
+def _dotted(node: ast.expr) -> str:
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        head = _dotted(node.value)
+        return f"{head}.{node.attr}" if head else ""
+    return ""
+
+
+def _segment(src: str, node: ast.expr, paren: bool = False) -> str:
+    text = ast.get_source_segment(src, node)
+    if text is None:
+        raise Opaque
+    return f"({text})" if paren else text
