@@ -272,7 +272,7 @@ class _Lowering:
             self.steps.append(Ins("line", line=f"# {src}"))
             try:
                 value = self.value(stmt.value, src)
-            except Opaque:
+            except (Opaque, RecursionError):   # a very deep expression stays as written
                 del self.steps[mark:]
                 self.restore(saved)
             else:
