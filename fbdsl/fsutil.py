@@ -240,22 +240,32 @@ def _locked(directory: Path) -> Iterator[None]:
 
 
 def write_group(files: Mapping[str | os.PathLike[str], str | bytes]) -> dict[Path, bool]:
-    """Write every file atomically, the renames of one directory under one lock; returns
-    path -> whether it changed.  Raises :class:`OutputError` before anything is renamed
-    if any path cannot be written."""
+    """Write every file atomically, the files of one directory compared and renamed under
+    one lock (so two concurrent writers of a .h/.c pair never leave one's header beside the
+    other's source); returns path -> whether it changed.  Raises :class:`OutputError`
+    before anything is renamed if any path cannot be written."""
     targets = {check_output(p): _encode(d) for p, d in files.items()}
-    changed = {p: not same_content(p, raw) for p, raw in targets.items()}
+    by_dir: dict[Path, list[Path]] = {}
+    for p in targets:
+        by_dir.setdefault(p.parent, []).append(p)
+    changed = dict.fromkeys(targets, False)
     created: list[str] = []
     try:
-        temps = {p: _write_temp(p, raw, created) for p, raw in targets.items() if changed[p]}
-        by_dir: dict[Path, list[Path]] = {}
-        for p in temps:
-            by_dir.setdefault(p.parent, []).append(p)
-        for directory, paths in by_dir.items():
-            with _locked(directory), _signals_deferred():   # a pair is renamed together
+        # A directory whose files all hold their new content already is left alone; in any
+        # other, every file gets a temporary, and the comparison that decides which to
+        # rename is made again under the lock, against what other writers renamed meanwhile.
+        dirty = {d: ps for d, ps in by_dir.items()
+                 if any(not same_content(p, targets[p]) for p in ps)}
+        temps = {p: _write_temp(p, targets[p], created)
+                 for ps in dirty.values() for p in ps}
+        for directory, paths in dirty.items():
+            with _locked(directory), _signals_deferred():
                 for p in paths:
+                    if same_content(p, targets[p]):
+                        continue
                     os.replace(temps[p], p)
                     created.remove(temps[p])
+                    changed[p] = True
     except OSError as exc:
         raise OutputError(f"cannot write: {exc}") from None
     finally:

@@ -77,3 +77,31 @@ def test_build_folders_of_dead_processes_are_pruned(tmp_path, monkeypatch):
     build.build(ctl)
     assert not litter.exists() and not old.exists()
     assert live.exists()                   # its process is alive: maybe still building
+
+
+def test_a_writer_racing_another_never_leaves_a_mixed_pair(tmp_path, monkeypatch):
+    """The interleaving CI once hit: writer Y finds its header already on disk, another
+    writer renames its whole pair Z before Y looks at the source, and Y (deciding what
+    changed before taking the lock) renamed only its source: Z's header beside Y's source."""
+    from fbdsl import fsutil
+
+    h, c = tmp_path / "k.h", tmp_path / "k.c"
+    y = {h: "header Y\n", c: "source Y\n"}
+    z = {h: "header Z\n", c: "source Z\n"}
+    fsutil.write_group(y)
+    real = fsutil.same_content
+    raced = []
+
+    def racing(path, raw):
+        result = real(path, raw)
+        if not raced:
+            raced.append(path)
+            monkeypatch.setattr(fsutil, "same_content", real)
+            fsutil.write_group(z)          # the other writer, between Y's two comparisons
+            monkeypatch.setattr(fsutil, "same_content", racing)
+        return result
+
+    monkeypatch.setattr(fsutil, "same_content", racing)
+    fsutil.write_group(y)
+    assert raced == [h]
+    assert (h.read_text(), c.read_text()) == ("header Y\n", "source Y\n")
