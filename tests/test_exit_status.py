@@ -79,11 +79,33 @@ def test_interrupted_is_130(sig):
                              "near_goal", "--backend", "ref", "--time-limit", "20000"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=_default_sigint)
-    time.sleep(4)                    # well into the run (imports and compile take ~1-2 s)
+    _wait_until_running(proc)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert err.strip().endswith("fbdsl: interrupted") and "Traceback" not in err
+
+
+def _wait_until_running(proc: subprocess.Popen) -> None:
+    """Until the CLI has installed its SIGTERM handler (then the run is under way), and a
+    second more: a signal that arrives while Python is still importing is not the CLI's to
+    handle (a fixed sleep failed on a loaded machine, where imports took longer)."""
+    status = Path(f"/proc/{proc.pid}/status")
+    if not status.exists():
+        time.sleep(4)
+        return
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            lines = status.read_text().splitlines()
+        except OSError:          # it ended meanwhile: the assertions below say how
+            return
+        caught = next((line.split()[1] for line in lines if line.startswith("SigCgt:")), "0")
+        if int(caught, 16) >> (signal.SIGTERM - 1) & 1:
+            time.sleep(1)
+            return
+        time.sleep(0.05)
+    pytest.fail("the CLI did not install its SIGTERM handler within 120 s")
 
 
 def _default_sigint() -> None:
