@@ -11,7 +11,7 @@ Numeric semantics of every node are defined once, by ``fbdsl.semantics.reference
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 from typing import Generic, TypeVar, Union
 
@@ -304,7 +304,9 @@ class Input:
 class Output:
     """A fuzzy output variable, defuzzified over its universe ``[lo, hi]``.  ``default``
     may be NaN (``default nan``); ``clamp`` (``clamped``) clamps the value to the universe
-    (a Takagi-Sugeno value can leave it)."""
+    (a Takagi-Sugeno value can leave it).  ``lock_previous`` (``lock previous``): where
+    no rule fires the output keeps the value it had at the previous step (state; the
+    reference's item 8), and only before it has one takes ``default``."""
 
     name: str
     lo: float
@@ -314,6 +316,7 @@ class Output:
     span: Span
     side: Side | None = None
     clamp: bool = False
+    lock_previous: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -418,6 +421,13 @@ class Controller:
     @property
     def stateful(self) -> bool:
         return self.machine is not None
+
+    @property
+    def locked_outputs(self) -> tuple[Output, ...]:
+        """The outputs with ``lock previous``: a plain controller that has any carries
+        their previous values from step to step (the rows of a batch are consecutive
+        steps; reference item 8)."""
+        return tuple(o for o in self.outputs if o.lock_previous)
 
     @property
     def result_names(self) -> tuple[str, ...]:
@@ -727,3 +737,15 @@ def used_inputs(ctl: Controller) -> set[str]:
 def reads_values(e: CondNode) -> bool:
     """Whether an expression reads a value (else it is a constant and can be folded)."""
     return any(isinstance(n, ScopedVar | Degree) for n in expr_nodes(e))
+
+
+def unlocked(ctl: Controller) -> Controller:
+    """``ctl`` with each ``lock previous`` output made stateless: default NaN and no
+    clamp.  A backend generates this controller's code and then applies the lock step
+    (reference item 8: NaN -> previous value -> default -> clamp) to its results, which
+    are the outputs (lowering forbids commands next to a locked output)."""
+    if not ctl.locked_outputs:
+        return ctl
+    outputs = tuple(replace(o, default=float("nan"), clamp=False, lock_previous=False)
+                    if o.lock_previous else o for o in ctl.outputs)
+    return replace(ctl, outputs=outputs)

@@ -105,6 +105,12 @@ class Lowering:
         outputs = self._lowered(stmts, S.OutputDecl, self._output)
         commands = self._lowered(stmts, S.CommandDecl,
                                  lambda st: self._command(st, inputs, outputs))
+        locked = [o for o in outputs if o.lock_previous]
+        if locked and commands:
+            self.diags.error(f"output '{locked[0].name}' has 'lock previous', which a "
+                             "controller with commands cannot have (the locked value is "
+                             "carried after the outputs are computed): drop the commands "
+                             "or the option", locked[0].span)
         settings = self._settings([st for st in stmts if isinstance(st, S.Setting)])
         rules: list[ir.Rule] = []
         for st in stmts:
@@ -448,7 +454,7 @@ class Lowering:
             return None
         lo, hi = uni
         fallback = 0.0 if lo <= 0.0 <= hi else (lo + hi) / 2
-        self._options(st, {"clamped", "overhang"}, f"output '{name}'")
+        self._options(st, {"clamped", "overhang", "lock previous"}, f"output '{name}'")
         if st.default is S.DEFAULT_NAN:
             default = math.nan
         else:
@@ -458,7 +464,8 @@ class Lowering:
         sets = self._sets(setdefs, name, lo, hi, {}, overhang="overhang" in st.options,
                           output=True)
         return ir.Output(name, lo, hi, default, tuple(sets), st.span, side,
-                         clamp="clamped" in st.options)
+                         clamp="clamped" in st.options,
+                         lock_previous="lock previous" in st.options)
 
     def _command(self, st: S.CommandDecl, inputs: Sequence[ir.Input],
                  outputs: Sequence[ir.Output]) -> ir.Command | None:

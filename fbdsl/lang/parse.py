@@ -261,6 +261,9 @@ class _Build(Transformer_NonRecursive):
     def overhang(self, meta: Meta) -> str:
         return "overhang"
 
+    def lock_previous(self, meta: Meta) -> str:
+        return "lock previous"
+
     def clamp(self, meta: Meta, universe: S.Range) -> S.Range:
         return universe
 

@@ -123,7 +123,8 @@ class InputDecl:
     sets: tuple[SetDef, ...]
     like: Name | None
     span: Span
-    options: frozenset[str] = frozenset()  # "unclamped", "clamped", "overhang"
+    options: frozenset[str] = frozenset()  # "unclamped", "clamped", "overhang",
+                                           # "lock previous"
 
 
 @dataclass(frozen=True, slots=True)

@@ -86,6 +86,19 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    (``Output.clamp``) is clamped to its universe.
 7. **Commands**: ``clamp(expr, lo, hi)`` with the clamp above, over the sanitized inputs
    and the outputs.  Results are ``Controller.result_names``.
+8. **Lock previous** (``Output.lock_previous``; fuzzylite's ``lock-previous``, FCL's
+   ``DEFAULT := NC``): the one state of a plain controller.  Such an output carries its
+   previous value ``p`` from step to step, NaN before the first step (``reset``).  Each
+   step, with ``v`` the value of item 6 before the default (NaN where the default would
+   apply, i.e. no rule fired, or where the value is NaN): ``v = p`` if ``v`` is NaN; then
+   ``v = default`` if ``v`` is (still) NaN; then the ``clamped`` clamp; then ``p = v``.
+   The rows of a batch are consecutive steps, in order: a batch of N rows is N single
+   steps, however it is split.  (Row by row from the last committed value, as fuzzylite
+   6's C++ intends; equal to pyfuzzylite 8's forward fill of a batch, whose fill starts
+   from the last committed value and whose default is one constant.  fuzzylite C++'s
+   current ``OutputVariable::defuzzify`` substitutes the value committed two steps
+   earlier, a different rule.)  Lowering allows it only in controllers without commands
+   and outside modes, so the results are the outputs after this step.
 """
 
 # ruff: noqa: FURB136 - min/max/clamp are spelled out: the text is the definition (NaN order)
@@ -639,8 +652,20 @@ class Trace:
     results: dict[str, float]          # ``ctl.result_names`` -> value
 
 
-def trace(ctl: ir.Controller, inputs: Mapping[str, float]) -> Trace:
-    """Evaluate one row and keep every intermediate value."""
+def lock(out: ir.Output, value: float, previous: float) -> float:
+    """Semantics item 8 for output ``out`` with ``lock previous``: its value this step
+    from the pre-default ``value`` (NaN where no rule fired) and the ``previous`` one."""
+    if math.isnan(value):
+        value = previous
+    if math.isnan(value):
+        value = out.default
+    return clamp(value, out.lo, out.hi) if out.clamp else value
+
+
+def trace(ctl: ir.Controller, inputs: Mapping[str, float],
+          previous: Mapping[str, float] | None = None) -> Trace:
+    """Evaluate one row and keep every intermediate value; ``previous`` holds the values
+    of the ``lock previous`` outputs at the previous step (missing: NaN, none yet)."""
     if ctl.machine is not None:
         raise NotImplementedError(f"reference: '{ctl.name}' is a switching controller; "
                                   "evaluate it with fbdsl.semantics.machine")
@@ -667,6 +692,12 @@ def trace(ctl: ir.Controller, inputs: Mapping[str, float]) -> Trace:
         fired = [(_set(out.sets, r.set), w) for r, w in zip(ctl.rules, degrees)
                  if r.output == out.name]
         value = defuzz(ctl.operators, out, fired, values) if fired else None
+        if out.lock_previous:
+            pre = math.nan if value is None else value
+            prev = math.nan if previous is None else previous.get(out.name, math.nan)
+            defaulted[out.name] = math.isnan(pre) and math.isnan(prev)
+            outputs[out.name] = lock(out, pre, prev)
+            continue
         defaulted[out.name] = value is None
         value = out.default if value is None else value
         outputs[out.name] = clamp(value, out.lo, out.hi) if out.clamp else value
@@ -728,12 +759,20 @@ def evaluate(ctl: ir.Controller, inputs: Mapping[str, float]) -> dict[str, float
 
 
 class ReferenceEvaluator:
-    """The :class:`~fbdsl.evaluator.Evaluator` of the reference interpreter (row by row)."""
+    """The :class:`~fbdsl.evaluator.Evaluator` of the reference interpreter (row by row).
+    A controller with ``lock previous`` outputs: the rows are consecutive steps and
+    ``state`` (output name -> previous value) carries over between calls (item 8)."""
 
     backend = "ref"
 
     def __init__(self, ctl: ir.Controller):
         self.controller = ctl
+        self.state: dict[str, float] = {}
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous values (the next row is a first step)."""
+        self.state = {o.name: math.nan for o in self.controller.locked_outputs}
 
     def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
         batch = as_batch(self.controller, inputs)
@@ -741,7 +780,10 @@ class ReferenceEvaluator:
         n = len(next(iter(batch.values()))) if batch else 1
         results = {r: np.empty(n) for r in self.controller.result_names}
         for k in range(n):
-            row = evaluate(self.controller, {name: float(batch[name][k]) for name in names})
-            for r, v in row.items():
+            t = trace(self.controller, {name: float(batch[name][k]) for name in names},
+                      self.state)
+            for name in self.state:
+                self.state[name] = t.outputs[name]
+            for r, v in t.results.items():
                 results[r][k] = v
         return results

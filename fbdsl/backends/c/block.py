@@ -108,8 +108,12 @@ def block_helper_functions(real: str, used: set[str]) -> list[str]:
 
 
 def batch_function(ctl: ir.Controller, real: str, prefix: str, writer: BlockStepWriter,
-                   members_in: dict[str, str], members_out: dict[str, str]) -> list[str]:
-    """The lines of the static block function and the public ``<prefix>_step_batch``."""
+                   members_in: dict[str, str], members_out: dict[str, str],
+                   after_block: list[str] | None = None) -> list[str]:
+    """The lines of the static block function and the public ``<prefix>_step_batch``.
+    ``after_block``: lines run on each row ``i`` of a block in order, after it is
+    computed (the lock step of 'lock previous' outputs; the batch then takes the state
+    pointer ``s`` first)."""
     body = writer.body(members_in, members_out)
     n_in, n_out = len(ctl.crisp_inputs), len(ctl.result_names)
     R, B = real, BLOCK
@@ -125,7 +129,8 @@ def batch_function(ctl: ir.Controller, real: str, prefix: str, writer: BlockStep
         "    }",
         "}",
         "",
-        f"void {prefix}_step_batch(size_t n, const {prefix}_real *const *in,",
+        f"void {prefix}_step_batch({f'{prefix}_state *s, ' if after_block else ''}"
+        f"size_t n, const {prefix}_real *const *in,",
         f"    {prefix}_real *const *out)",
         "{",
         f"    {R} block_in[{max(1, n_in)}][{B}];",
@@ -154,6 +159,9 @@ def batch_function(ctl: ir.Controller, real: str, prefix: str, writer: BlockStep
             "        }",
         ]
     lines += ["        fb_step_block(block_in, block_out);"]
+    if after_block:
+        lines += ["        for (i = 0; i < m; ++i) {  /* in row order: each row's state is "
+                  "the one before */", *after_block, "        }"]
     if n_out:
         lines += [
             f"        for (k = 0; k < {n_out}; ++k) {{",

@@ -231,7 +231,10 @@ class _Loaded:
 
 
 class CEvaluator(_Loaded):
-    """The :class:`~fbdsl.evaluator.Evaluator` of a compiled controller (ctypes)."""
+    """The :class:`~fbdsl.evaluator.Evaluator` of a compiled controller (ctypes).  A
+    controller with ``lock previous`` outputs: one ``<name>_state`` the evaluator owns,
+    the rows of a batch are consecutive steps (one thread, in order) and ``state``
+    carries over between calls (``reset`` runs ``<name>_init``)."""
 
     def __init__(self, ctl: ir.Controller, library: Path, real: str = "double"):
         super().__init__(ctl, library, real)
@@ -245,18 +248,48 @@ class CEvaluator(_Loaded):
         self.Inputs = type("Inputs", (ctypes.Structure,), {"_fields_": fields_in})
         self.Outputs = type("Outputs", (ctypes.Structure,),
                             {"_fields_": [(members_out[n], creal) for n in self._out_names]})
+        locked = [members_out[o.name] for o in ctl.locked_outputs]
+        self.State = type("State", (ctypes.Structure,), {"_fields_": [
+            (f"prev_{m}", creal) for m in locked] or [("fbdsl_no_state", creal)]})
+        self._state = self.State() if locked else None
+        lead = [ctypes.POINTER(self.State)] if locked else []
         self._step = getattr(self.lib, f"{self.prefix}_step")
-        self._step.argtypes = [ctypes.POINTER(self.Inputs), ctypes.POINTER(self.Outputs)]
+        self._step.argtypes = [*lead, ctypes.POINTER(self.Inputs),
+                               ctypes.POINTER(self.Outputs)]
         self._step.restype = None
         self._batch = getattr(self.lib, f"{self.prefix}_step_batch")
-        self._batch.argtypes = [ctypes.c_size_t, ctypes.POINTER(ctypes.c_void_p),
+        self._batch.argtypes = [*lead, ctypes.c_size_t, ctypes.POINTER(ctypes.c_void_p),
                                 ctypes.POINTER(ctypes.c_void_p)]
         self._batch.restype = None
+        if self._state is not None:
+            self._init = getattr(self.lib, f"{self.prefix}_init")
+            self._init.argtypes = [ctypes.POINTER(self.State)]
+            self._init.restype = None
+            self._locked = dict(zip((o.name for o in ctl.locked_outputs), locked))
+            self.reset()
+
+    @property
+    def state(self) -> dict[str, float]:
+        """The previous value of each 'lock previous' output (empty when there is none)."""
+        if self._state is None:
+            return {}
+        return {n: float(getattr(self._state, f"prev_{m}")) for n, m in self._locked.items()}
+
+    def reset(self) -> None:
+        """Forget the previous values (``<name>_init``): the next row is a first step."""
+        if self._state is not None:
+            self._init(ctypes.byref(self._state))
+
+    def _call_batch(self, n: int, ins: ctypes.Array, res: ctypes.Array) -> None:
+        if self._state is not None:
+            self._batch(ctypes.byref(self._state), n, ins, res)
+        else:
+            self._batch(n, ins, res)
 
     def _one_row(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray] | None:
         """One row of Python floats (the simulator's case) through preallocated buffers and
         pointer arrays: the same ``step_batch`` call without per-call array building."""
-        if self.real != "double":
+        if self.real != "double" or self._state is not None:
             return None
         try:
             values = [float(inputs[name]) for name in self._in_names]  # type: ignore[arg-type]
@@ -288,7 +321,7 @@ class CEvaluator(_Loaded):
             arrays = [np.ascontiguousarray(batch[name], dtype=self.dtype)
                       for name in self._in_names]
         outs = [np.empty(n, dtype=self.dtype) for _ in self._out_names]
-        chunks = THREADS if n >= THREAD_MIN_ROWS else 1
+        chunks = THREADS if n >= THREAD_MIN_ROWS and self._state is None else 1
         bounds = [n * k // chunks for k in range(chunks + 1)]
         size = np.dtype(self.dtype).itemsize
         calls = []
@@ -299,7 +332,7 @@ class CEvaluator(_Loaded):
                 *[a.ctypes.data + lo * size for a in outs])
             calls.append((hi - lo, ins, res))
         if len(calls) == 1:
-            self._batch(*calls[0])
+            self._call_batch(*calls[0])
         else:  # ctypes releases the GIL during the call: rows split over threads
             workers = [threading.Thread(target=self._batch, args=c) for c in calls]
             for w in workers:
@@ -312,7 +345,10 @@ class CEvaluator(_Loaded):
         """One row through ``<name>_step`` and the header's structs (scalar floats)."""
         x = self.Inputs(**{self._members_in[n]: float(values[n]) for n in self._in_names})
         y = self.Outputs()
-        self._step(ctypes.byref(x), ctypes.byref(y))
+        if self._state is not None:
+            self._step(ctypes.byref(self._state), ctypes.byref(x), ctypes.byref(y))
+        else:
+            self._step(ctypes.byref(x), ctypes.byref(y))
         return {n: float(getattr(y, self._members_out[n])) for n in self._out_names}
 
 

@@ -63,6 +63,8 @@ class ControllerCode:
     batch_out: list[str]
     batch: list[str] = field(default_factory=list)   # block functions + step_batch
     real_note: list[str] = field(default_factory=list)
+    state: list[Field] = field(default_factory=list)  # prev_<output>: 'lock previous'
+    init: list[str] = field(default_factory=list)     # the body of <prefix>_init
 
 
 def code(ctl: ir.Controller, real: str) -> ControllerCode:
@@ -70,6 +72,8 @@ def code(ctl: ir.Controller, real: str) -> ControllerCode:
     if ctl.machine is not None:
         raise unsupported(f"switching controller '{ctl.name}' (mode machine) in the "
                           "stateless generator: use fbdsl.backends.c.generate")
+    locked = ctl.locked_outputs
+    ctl = ir.unlocked(ctl)     # the lock step (reference item 8) runs on its results
     step = StepWriter(ctl, real)
     prefix = prefix_of(ctl)
     crisp = [i.name for i in ctl.crisp_inputs]
@@ -77,7 +81,17 @@ def code(ctl: ir.Controller, real: str) -> ControllerCode:
     members_in, members_out = members(ctl)
     body = step.body(members_in, members_out)
     blk = block.BlockStepWriter(ctl, real, prefix)
-    batch = block.batch_function(ctl, real, prefix, blk, members_in, members_out)
+    state = [Field(f"prev_{members_out[o.name]}",
+                   comment_text(f"{o.name}: its value at the previous step (NaN: none)"))
+             for o in locked]
+    body += [line for o in locked
+             for line in lock_lines(o, f"out->{members_out[o.name]}",
+                                    f"s->prev_{members_out[o.name]}", real, "    ")]
+    after_block = [line for o in locked for line in lock_lines(
+        o, f"block_out[{prefix}_OUT_{members_out[o.name]}][i]",
+        f"s->prev_{members_out[o.name]}", real, "            ")]
+    batch = block.batch_function(ctl, real, prefix, blk, members_in, members_out,
+                                 after_block)
     inputs = [Field(members_in[n], comment_text(input_doc(ctl.input(n)))) for n in crisp]
     outputs = [Field(members_out[n], comment_text(result_doc(ctl, n))) for n in results]
     if not inputs:   # C99 forbids empty structs
@@ -108,7 +122,24 @@ def code(ctl: ir.Controller, real: str) -> ControllerCode:
         batch_out=[f"out[{prefix}_OUT_{f.member}][i] = y.{f.member};" for f in outputs],
         real_note=REAL_NOTES[real],
         batch=batch,
+        state=state,
+        init=[f"    s->{f.member} = {c_literal(float('nan'), real)};" for f in state],
     )
+
+
+def lock_lines(out: ir.Output, value: str, previous: str, real: str,
+               indent: str) -> list[str]:
+    """The lock step of reference item 8 on lvalue ``value`` with the carried
+    ``previous``: NaN -> previous -> default -> clamp, then ``previous = value``."""
+    lines = [f"if ({value} != {value}) {{ {value} = {previous}; }}"]
+    if out.default == out.default:
+        lines.append(f"if ({value} != {value}) {{ {value} = "
+                     f"{c_literal(out.default, real)}; }}")
+    if out.clamp:
+        lo, hi = c_literal(out.lo, real), c_literal(out.hi, real)
+        lines.append(f"{value} = {value} < {lo} ? {lo} : ({value} > {hi} ? {hi} : {value});")
+    lines.append(f"{previous} = {value};")
+    return [indent + line for line in lines]
 
 
 def generate(ctl: ir.Controller, real: str = "double") -> dict[str, str]:

@@ -528,6 +528,10 @@ def plan(ctl: ir.Controller, api_frac: Mapping[str, int] | None = None,
 
     ``api_frac``: crisp inputs that arrive in another format than their own (a mode of a
     switching controller); ``keep``: inputs to sanitize even if no rule reads them."""
+    for out in ctl.locked_outputs:
+        raise refuse(f"output '{out.name}' has 'lock previous' (state carried between "
+                     "steps), which the fixed-point backend does not implement (the "
+                     "double and float C backends do)", out.span)
     if ctl.machine is not None:
         raise refuse(f"switching controller '{ctl.name}': plan it with fixed_machine",
                      ctl.machine.span)

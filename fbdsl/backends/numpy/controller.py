@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -27,6 +27,7 @@ from fbdsl.backends.numpy.writer import (
     constant_lines,
     environment,
     exec_source,
+    lit,
     module_helpers,
     quoted,
     text,
@@ -49,6 +50,7 @@ class ControllerModule:
     helpers: list[str]
     params: str
     body: list[str]
+    locks: list[str] = field(default_factory=list)  # LOCKED rows ('lock previous' outputs)
 
 
 def module(ctl: ir.Controller) -> ControllerModule:
@@ -56,6 +58,8 @@ def module(ctl: ir.Controller) -> ControllerModule:
     if ctl.machine is not None:
         raise unsupported(f"switching controller '{ctl.name}' in the stateless generator: "
                           "use fbdsl.backends.numpy.generate")
+    locked = ctl.locked_outputs
+    ctl = ir.unlocked(ctl)     # the lock step (reference item 8) runs on its results
     block = BlockWriter(ctl)
     code = block.code
     with code.indented():
@@ -77,6 +81,8 @@ def module(ctl: ir.Controller) -> ControllerModule:
         helpers=module_helpers(block.helpers),
         params=", ".join(block.names[i.name] for i in ctl.crisp_inputs),
         body=code.lines,
+        locks=[f"({o.name!r}, {ctl.result_names.index(o.name)}, {lit(o.default)}, "
+               f"{f'({lit(o.lo)}, {lit(o.hi)})' if o.clamp else 'None'})," for o in locked],
     )
 
 
@@ -87,14 +93,27 @@ def generate(ctl: ir.Controller) -> str:
 
 
 class NumpyEvaluator:
-    """An :class:`~fbdsl.evaluator.Evaluator` running generated NumPy code in memory."""
+    """An :class:`~fbdsl.evaluator.Evaluator` running generated NumPy code in memory.
+    A controller with ``lock previous`` outputs: the rows are consecutive steps and
+    ``state`` carries over between calls (``reset`` starts over)."""
 
     backend = BACKEND
 
     def __init__(self, ctl: ir.Controller, source: str):
         self.controller = ctl
         self.source = source
-        self._evaluate = exec_source(ctl, source)["evaluate"]
+        namespace = exec_source(ctl, source)
+        self._evaluate = namespace["evaluate"]
+        self._new_state = namespace.get("new_state")
+        self.state: dict[str, float] = {}
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous values (the next row is a first step)."""
+        self.state = self._new_state() if self._new_state is not None else {}  # type: ignore[operator]
 
     def evaluate(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
-        return self._evaluate(as_batch(self.controller, inputs))  # type: ignore[operator]
+        batch = as_batch(self.controller, inputs)
+        if self._new_state is not None:
+            return self._evaluate(batch, self.state)  # type: ignore[operator]
+        return self._evaluate(batch)  # type: ignore[operator]

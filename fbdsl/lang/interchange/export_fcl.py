@@ -4,8 +4,9 @@ IEC sets are point lists and singletons, so piecewise-linear shapes become point
 rectangle's vertical edges as repeated x); gaussian, bell and sigmoid use jFuzzyLogic's
 ``gauss``, ``gbell``, ``sigm``.  IEC's COG is the exact integral: fbdsl's exact centroid is
 that, a sampled one is translated with a comment; weighted averages become COGS over
-singletons at the sets' values.  Hedges, activation methods, chained rules, a NaN default,
-weighted sums and linear consequents have no FCL form (an
+singletons at the sets' values.  ``lock previous`` with default nan is
+``DEFAULT := NC``.  Hedges, activation methods, chained rules, a NaN default (without lock
+previous), weighted sums and linear consequents have no FCL form (an
 :class:`~fbdsl.lang.interchange.export_fll.ExportError`).
 """
 
@@ -106,7 +107,11 @@ def export(ctl: ir.Controller) -> str:
                   *(f"    TERM {fs.name} := {_term(fs, None)};" for fs in inp.sets),
                   f"    RANGE := ({num(inp.lo)} .. {num(inp.hi)});", "END_FUZZIFY"]
     for out in ctl.outputs:
-        if out.default != out.default:
+        if out.lock_previous and out.default == out.default:
+            raise ExportError(f"output '{out.name}' has lock previous and default "
+                              f"{num(out.default)}: FCL's DEFAULT := NC keeps the last value "
+                              "but has no default before the first (use default nan)")
+        if out.default != out.default and not out.lock_previous:
             raise ExportError(f"output '{out.name}' has default nan: FCL's DEFAULT is a number")
         if out.clamp:
             raise ExportError(f"output '{out.name}' is clamped: FCL has no such option")
@@ -121,7 +126,7 @@ def export(ctl: ir.Controller) -> str:
             else:
                 terms.append(f"    TERM {fs.name} := {_term(fs, out)};")
         lines += ["", f"DEFUZZIFY {out.name}", *terms, f"    METHOD : {METHODS[ops.defuzz]};",
-                  f"    DEFAULT := {num(out.default)};",
+                  f"    DEFAULT := {'NC' if out.lock_previous else num(out.default)};",
                   f"    RANGE := ({num(out.lo)} .. {num(out.hi)});", "END_DEFUZZIFY"]
     lines += ["", "RULEBLOCK rules", f"    AND : {T_NORMS[ops.and_op]};",
               f"    OR : {S_NORMS[ops.or_op]};"]

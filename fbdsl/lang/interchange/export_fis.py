@@ -103,6 +103,9 @@ def export(ctl: ir.Controller) -> str:
         notes.append(f"fbdsl's {ops.defuzz.value} ({ops.method.value}{samples}) becomes "
                      "MATLAB's, over 101 points including both ends.")
     for out in ctl.outputs:
+        if out.lock_previous:
+            raise ExportError(f"output '{out.name}' has lock previous: a MATLAB FIS has no "
+                              "state (its outputs never keep a previous value)")
         if out.default != (out.lo + out.hi) / 2.0:
             notes.append(f"output '{out.name}': fbdsl's default {num(out.default)} when no "
                          "rule fires becomes MATLAB's middle of the range.")

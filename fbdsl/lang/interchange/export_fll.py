@@ -166,7 +166,8 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
                   f"  lock-range: {'true' if out.clamp else 'false'}",
                   f"  aggregation: {agg}",
                   f"  defuzzifier: {defuzz}" + ("" if weighted else f" {res}"),
-                  f"  default: {num(out.default)}", "  lock-previous: false"]
+                  f"  default: {num(out.default)}",
+                  f"  lock-previous: {'true' if out.lock_previous else 'false'}"]
         for fs in out.sets:
             term, note = _term(fs, out, ctl, weighted)
             if fs.height != 1.0 and not weighted:

@@ -4,8 +4,9 @@ FCL's names become fuzzylite's (one vocabulary for ``to_rules``).  Semantics: IE
 the integral defuzzifiers exactly; fbdsl samples them at 1000 cell midpoints (the header
 says so: an error near 1e-6 of the range, not jFuzzyLogic's left-point sums).  COGS (centre
 of gravity of singletons) is the weighted average of the singletons' values.  An output no
-rule fires takes DEFAULT (0 when not given, as IEC says); DEFAULT := NC (keep the last
-value) cannot be expressed.  Without a RANGE the universe spans the terms' points.
+rule fires takes DEFAULT (0 when not given, as IEC says); DEFAULT := NC ("no change")
+becomes ``lock previous`` with default nan (nothing to keep before the first value).
+Without a RANGE the universe spans the terms' points.
 """
 
 from __future__ import annotations
@@ -137,9 +138,10 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
                     _method(r, var, item)  # type: ignore[arg-type]
                 elif item.data == "default":
                     tok = item.children[0]
-                    if str(tok).upper() == "NC":
-                        r.fail("DEFAULT := NC (keep the last value) cannot be expressed: fbdsl "
-                               "controllers are stateless", _span(file, tok))
+                    if str(tok).upper() == "NC":    # no change: lock previous, and
+                        var.lock_previous = True    # nothing to keep before a first value
+                        var.default = math.nan      # type: ignore[attr-defined]
+                        continue
                     var.default = r.num(tok)  # type: ignore[attr-defined]
                 elif item.data == "accu":
                     accu = (str(item.children[0]).upper(), _span(file, item))

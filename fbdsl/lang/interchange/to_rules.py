@@ -210,9 +210,6 @@ class Writer:
         out = []
         for v in self.e.outputs:
             uni = self._universe(v)
-            if v.lock_previous:
-                self.fail(f"output '{v.name}' has lock-previous: true (keep the last value "
-                          "when no rule fires): fbdsl controllers are stateless", v.span)
             if not v.terms:
                 self.fail(f"output '{v.name}' has no terms", v.span)
             sets, overhang = self._sets(v, output=True)
@@ -222,7 +219,8 @@ class Writer:
             if not math.isnan(v.default) and not v.lo <= v.default <= v.hi:
                 self.fail(f"default {v.default:g} of '{v.name}' is outside its range "
                           f"[{v.lo:g}, {v.hi:g}] (fbdsl needs it inside, or nan)", v.span)
-            opts = (" clamped" if v.lock_range else "") + (" overhang" if overhang else "")
+            opts = (" clamped" if v.lock_range else "") + (" overhang" if overhang else "") \
+                + (" lock previous" if v.lock_previous else "")
             head = self.mark(f"output {self.var[v.name]} in {uni}{opts} default {default} {{",
                              v.span)
             out += [*_described(v), head, *sets, "}"]

@@ -19,6 +19,9 @@
  * Output (stdout): a header with the result names, then one line per row, printed with
  * %.17g (double) or %.9g (float), enough digits to read back the exact value.
  * Exit status: 0; 2 with a message on stderr for a bad header or row (line number given).
+ *
+ * A controller with 'lock previous' outputs (its header defines NAME_HAS_STATE) has one
+ * NAME_state: the driver initialises it once and the rows are consecutive steps.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -115,6 +118,10 @@ int main(void)
     real *out[FB(_NUM_OUTPUTS) + 1];
     long lineno = 1;
     int n, j, c;
+#if FB(_HAS_STATE)
+    FB(_state) state;
+    FB(_init)(&state);
+#endif
 
     if (fgets(line, sizeof line, stdin) == NULL) {
         fprintf(stderr, "fbdsl_driver: no header line on stdin\n");
@@ -158,7 +165,11 @@ int main(void)
                 return 2;
             }
         }
+#if FB(_HAS_STATE)
+        FB(_step_batch)(&state, 1, in, out);
+#else
         FB(_step_batch)(1, in, out);
+#endif
         for (j = 0; j < FB(_NUM_OUTPUTS); ++j) {
             print_value(results[j], j + 1 == FB(_NUM_OUTPUTS));
         }
