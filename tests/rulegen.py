@@ -12,7 +12,9 @@ A generated file exercises, across seeds, every shape as an input and as an outp
 the hedges very/somewhat, ``not`` (both ``not (...)`` and ``is not``), and/or, every
 conjunction, disjunction, implication and aggregation, every defuzzifier with every method
 (exact, sampled N, direct, and lowering's automatic choice), rule weights, multiple
-consequents, derived inputs and commands with and without clamps.
+consequents, derived inputs and commands with and without clamps.  ``extended`` files
+also use the interchange constructs, ``lock previous`` among them (state: their rows are
+consecutive steps).
 """
 
 from __future__ import annotations
@@ -191,6 +193,7 @@ def random_rules(seed: int | random.Random, extended: bool = False) -> str:
 
     outputs = [f"y{k}" for k in range(rng.randint(1, 2))]
     out_sets: dict[str, list[str]] = {}
+    heads: dict[str, int] = {}
     for name in outputs:
         lo, hi = _universe(rng)
         default = _num(rng.choice([lo, hi, rng.uniform(lo, hi)]))
@@ -248,6 +251,7 @@ def _extended(rng: random.Random) -> str:
         out.append(f"defuzzify {defuzz} {rng.randint(5, 120)}{inclusive}")
     outputs = [f"y{k}" for k in range(rng.randint(1, 2))]
     out_sets: dict[str, list[str]] = {}
+    heads: dict[str, int] = {}
     for name in outputs:
         lo, hi = _universe(rng)
         default = "nan" if rng.random() < 0.5 else _num(rng.uniform(lo, hi))
@@ -268,6 +272,7 @@ def _extended(rng: random.Random) -> str:
             fuzzy = tuple(s for s in shapes if s != "singleton")
             block, out_sets[name] = _setblock(rng, lo, hi, fuzzy, rng.randint(1, 3))
             block = heights(block)
+        heads[name] = len(out)
         out.append(f"output {name} in [{_num(lo)}, {_num(hi)}]{opts} default {default} {block}")
     chained = len(outputs) == 2 and rng.random() < 0.5
     if not chained and rng.random() < 0.5:
@@ -287,6 +292,12 @@ def _extended(rng: random.Random) -> str:
                 ante = rng.choice([test, f"({ante}) and {test}", f"{test} or ({ante})"])
             weight = f" with {_num(rng.random())}" if rng.random() < 0.3 else ""
             out.append(f"if {ante} then {name} is {rng.choice(out_sets[name])}{weight}")
+    # Drawn last, so every other draw (and the rest of the file) is what it was before
+    # 'lock previous' existed: some outputs keep their previous value (state).
+    for name in outputs:
+        if rng.random() < 0.3:
+            out[heads[name]] = out[heads[name]].replace(" default ", " lock previous default ",
+                                                        1)
     return "\n".join(out) + "\n"
 
 

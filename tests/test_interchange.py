@@ -127,10 +127,6 @@ BROKEN = [
      "3:11: error: term class 'Function'"),
     ("InputVariable: x\n  range: 0 one\n", "2:12: error: range: expected a number, got 'one'"),
     (("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
-     "  range: 0 1\n  lock-previous: true\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
-     "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
-     "  rule: if x is a then y is b\n"), "4:17: error: output 'y' has lock-previous: true"),
-    (("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
      "  range: 0 1\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
      "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
      "  activation: Threshold == 0.5\n  rule: if x is a then y is b\n"),
@@ -312,9 +308,6 @@ def test_fcl_matches_a_hand_implementation(backend):
      "MF1='m':'foomf',[1 2]\n"), "6:9: error: membership function 'foomf'"),
     ("bad.fis", "[System]\nName='x'\nDefuzzMethod='bisector'\n",
      "3:1: error: DefuzzMethod 'bisector' is not supported"),
-    ("bad.fcl", ("FUNCTION_BLOCK f\nVAR_OUTPUT y : REAL; END_VAR\nDEFUZZIFY y\n"
-     "TERM a := (0,0) (1,1);\nDEFAULT := NC;\nEND_DEFUZZIFY\nEND_FUNCTION_BLOCK\n"),
-     "5:12: error: DEFAULT := NC"),
     ("bad.fcl", "FUNCTION_BLOCK f\nVAR_INPUT x : REAL END_VAR\n", "2:20: error: unexpected"),
 ])
 def test_malformed_or_inexpressible_fis_fcl_is_a_located_error(tmp_path, name, text,
