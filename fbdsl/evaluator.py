@@ -19,6 +19,14 @@ class Evaluator(Protocol):
     (``Controller.result_names``).  Missing inputs are an error (KeyError naming them);
     extra keys are ignored.  NaN/±inf/out-of-range values follow the IR's documented
     sanitization (NaN -> the input's nan value, then clamp to the universe).
+
+    A controller with ``lock previous`` outputs (``Controller.locked_outputs``) has state:
+    the rows of a batch are consecutive steps, in order, and the evaluator carries the
+    outputs' previous values from one call to the next, so a batch of N rows equals N
+    calls of one row however it is split; a fresh evaluator starts at the first step.
+    The ref, numpy and c evaluators have ``state`` (output name -> previous value, NaN
+    before the first step; empty for other controllers) and ``reset()`` (start over).
+    Every other controller's rows are independent.
     """
 
     backend: str
