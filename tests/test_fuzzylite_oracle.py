@@ -71,3 +71,63 @@ def test_fuzzylite_evaluates_exported_controllers_like_fbdsl(tmp_path):
             w, g = np.asarray(want[out.name]), np.asarray(got[out.name])
             close = (np.abs(w - g) <= 1e-6 * (out.hi - out.lo)) | (np.isnan(w) & np.isnan(g))
             assert close.all(), (seed, out.name, w[~close], g[~close], case["fll"])
+
+
+def test_fuzzylite_keeps_previous_values_like_fbdsl_on_sequences(tmp_path):
+    """lock-previous on every output of random controllers, rows far beyond the inputs'
+    universes too (an unclamped input there fires no rule), given to pyfuzzylite in random
+    consecutive batches: its vectorised forward fill from the last committed value equals
+    fbdsl's row-by-row definition (reference item 8), with NaN and numeric defaults.
+
+    Far out of range the two can differ without any lock (the smooth shapes' extremes, see
+    the module text), so each controller also runs unlocked, and only those whose unlocked
+    results agree on every row are compared locked: what is compared is the lock step."""
+    cases, controllers = [], []
+    for seed in range(300):
+        text = random_rules(seed, extended=True).replace(" lock previous default ",
+                                                          " default ")
+        ctl = compile_text(text.replace(" default ", " lock previous default "), f"<l{seed}>")
+        ops = ctl.operators
+        norms = {ops.and_op.value, ops.or_op.value, ops.implication.value,
+                 ops.aggregation.value}
+        if ops.defuzz not in ir.WEIGHTED and ops.defuzz is not ir.Defuzz.CENTROID or \
+                norms & {"drastic", "nilpotent"}:
+            continue
+        try:
+            fll = export(ctl)
+        except ExportError:
+            continue
+        rng = np.random.default_rng(seed)
+        n = 40
+        rows = {i.name: rng.uniform(i.lo - 1.5 * (i.hi - i.lo), i.hi + 1.5 * (i.hi - i.lo),
+                                    n).tolist() for i in ctl.crisp_inputs}
+        cuts = sorted({0, n, *rng.integers(0, n, 3).tolist()})
+        chunks = np.diff(cuts).tolist()
+        plain = ir.unlocked(ctl)
+        cases += [{"fll": fll, "inputs": rows, "chunks": chunks},
+                  {"fll": export(plain), "inputs": rows}]
+        controllers.append((seed, ctl, plain))
+    (tmp_path / "in.json").write_text(json.dumps(cases))
+    subprocess.run([ORACLE, str(SCRIPT), str(tmp_path / "in.json"), str(tmp_path / "out.json")],
+                   check=True)
+    results = json.loads((tmp_path / "out.json").read_text())
+
+    def agree(ctl, want, got):
+        return all(((np.abs(np.asarray(want[o.name]) - np.asarray(got[o.name]))
+                     <= 1e-6 * (o.hi - o.lo)) | (np.isnan(want[o.name])
+                                                 & np.isnan(got[o.name]))).all()
+                   for o in ctl.outputs)
+
+    compared = held = 0
+    for k, (seed, ctl, plain) in enumerate(controllers):
+        locked, unlocked = results[2 * k], results[2 * k + 1]
+        assert "error" not in locked and "error" not in unlocked, (seed, locked, unlocked)
+        rows = cases[2 * k]["inputs"]
+        free = ReferenceEvaluator(plain).evaluate(rows)
+        if not agree(plain, free, unlocked):
+            continue
+        compared += 1
+        held += sum(int(np.isnan(free[o.name]).sum()) for o in ctl.outputs)
+        want = ReferenceEvaluator(ctl).evaluate(rows)
+        assert agree(ctl, want, locked), (seed, want, locked, cases[2 * k]["fll"])
+    assert compared > 30 and held > 100, (compared, held)   # the lock step is exercised
