@@ -93,12 +93,14 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    apply, i.e. no rule fired, or where the value is NaN): ``v = p`` if ``v`` is NaN; then
    ``v = default`` if ``v`` is (still) NaN; then the ``clamped`` clamp; then ``p = v``.
    The rows of a batch are consecutive steps, in order: a batch of N rows is N single
-   steps, however it is split.  (Row by row from the last committed value, as fuzzylite
-   6's C++ intends; equal to pyfuzzylite 8's forward fill of a batch, whose fill starts
-   from the last committed value and whose default is one constant.  fuzzylite C++'s
-   current ``OutputVariable::defuzzify`` substitutes the value committed two steps
-   earlier, a different rule.)  Lowering allows it only in controllers without commands
-   and outside modes, so the results are the outputs after this step.
+   steps, however it is split.  (Row by row from the last committed value: what a robot
+   does.  pyfuzzylite 8 fills a batch forward from its last non-NaN pre-default value,
+   starting from the last committed one; as the default is one constant, that gives
+   these values for every split.  fuzzylite C++'s current ``OutputVariable::defuzzify``
+   reads its previous value before updating it, so it substitutes the value committed
+   two steps earlier; fuzzylite 6 kept the last finite value.)  Lowering allows it only
+   in controllers without commands and outside modes, so the results are the outputs
+   after this step.
 """
 
 # ruff: noqa: FURB136 - min/max/clamp are spelled out: the text is the definition (NaN order)
