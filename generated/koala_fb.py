@@ -69,22 +69,41 @@ _Q = (
 def _work(rows):
     """Work rows for one call of evaluate (never shared with another call or thread):
     WORK[0] float64 and WORK[1] bool rows of `rows` elements, padded to whole cache lines,
-    then one row full of each value in _Q."""
+    then one row full of each value in _Q, then _select's uint64 row."""
     floats = np.empty((WORK[0], -(-rows // 8) * 8))[:, :rows]
     masks = np.empty((WORK[1], -(-rows // 64) * 64), dtype=bool)[:, :rows]
-    return (*floats, *masks, *(np.full(rows, q) for q in _Q))
+    return (*floats, *masks, *(np.full(rows, q) for q in _Q),
+            np.empty(rows, dtype=np.uint64))
+
+
+def _select(out, mask, a, b, bits):
+    """out = np.where(mask, a, b): the bits of a or b, no arithmetic.  A mask with few
+    rows off its majority takes NumPy's masked copy (its branches then predict well); a
+    mixed one takes b ^ ((a ^ b) * mask) on the bits, free of branches (`bits`: a uint64
+    row as long as out)."""
+    n = mask.shape[0]
+    k = np.count_nonzero(mask)
+    if 16 * min(k, n - k) <= n:
+        if out is not b:
+            np.copyto(out, b)
+        np.copyto(out, a, where=mask)
+    else:
+        b = np.asarray(b).view(np.uint64)
+        np.bitwise_xor(np.asarray(a).view(np.uint64), b, out=bits)
+        np.multiply(bits, mask, out=bits)
+        np.bitwise_xor(b, bits, out=out.view(np.uint64))
 
 
 def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7, x_phi):
     """Evaluate one block of rows (float64 arrays of one length) in the work rows `work`
     (from _work, of that length); returns work rows holding the results."""
-    r_0, r_1, r_2, r_3, r_4, r_5, r_6, m_0, q_0, q_1 = work
+    r_0, r_1, r_2, r_3, r_4, r_5, r_6, m_0, q_0, q_1, s_0 = work
     k_0, k_1, k_2, k_3, k_4, k_5, k_6, k_7, k_8, k_9, k_10, k_11, k_12, k_13, k_14, k_15, k_16, k_17, k_18, k_19, k_20, k_21, k_22, k_23, k_24, k_25, k_26, k_27, k_28, k_29, k_30 = _K
     # x_R0 = np.fmin(x_R0, 1.0)
     np.fmin(x_R0, q_0, out=r_0)
     # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # mu4 = np.clip((0.9977750064825519 - x_R0) / 0.39911000259302076, 0.0, 1.0)  # R0 is NEAR
     # w4 = mu4  # -> dV_left is NVB
     np.subtract(k_3, r_0, out=r_0)
@@ -99,7 +118,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R1, q_0, out=r_2)
     # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
     np.less(r_2, k_0, out=m_0)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, r_2, s_0)
     # mu5 = np.clip((0.9909661170793733 - x_R1) / 0.3963864468317494, 0.0, 1.0)  # R1 is NEAR
     # w5 = mu5  # -> dV_left is NVB
     np.subtract(k_6, r_2, out=r_2)
@@ -113,7 +132,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R2, q_0, out=r_2)
     # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
     np.less(r_2, k_0, out=m_0)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, r_2, s_0)
     # mu6 = np.clip((0.9798752629550547 - x_R2) / 0.3919501051820219, 0.0, 1.0)  # R2 is NEAR
     # w6 = mu6  # -> dV_left is NVB
     np.subtract(k_8, r_2, out=r_2)
@@ -127,7 +146,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R3, q_0, out=r_2)
     # x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
     np.less(r_2, k_0, out=m_0)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, r_2, s_0)
     # mu7 = np.clip((0.8637242962845542 - x_R3) / 0.3454897185138217, 0.0, 1.0)  # R3 is NEAR
     # w7 = mu7  # -> dV_left is NVB
     np.subtract(k_10, r_2, out=r_2)
@@ -141,7 +160,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R4, q_0, out=r_2)
     # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
     np.less(r_2, k_0, out=m_0)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, r_2, s_0)
     # mu9 = np.clip((0.55 - x_R4) / 0.22000000000000003, 0.0, 1.0)  # R4 is NEAR
     # w9 = mu9  # -> dV_left is NB
     np.subtract(k_12, r_2, out=r_2)
@@ -155,7 +174,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R5, q_0, out=r_2)
     # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
     np.less(r_2, k_0, out=m_0)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, r_2, s_0)
     # mu12 = np.clip((0.55 - x_R5) / 0.22000000000000003, 0.0, 1.0)  # R5 is NEAR
     # w12 = mu12  # -> dV_left is NS
     np.subtract(k_12, r_2, out=r_2)
@@ -169,7 +188,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R6, q_0, out=r_2)
     # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
     np.less(r_2, k_0, out=m_0)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, r_2, s_0)
     # mu13 = np.clip((0.5 - x_R6) / 0.37315202540184556, 0.0, 1.0)  # R6 is NEAR
     # w13 = mu13  # -> dV_left is NS
     np.subtract(k_14, r_2, out=r_2)
@@ -183,7 +202,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L7, q_0, out=r_2)
     # x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
     np.less(r_2, k_0, out=m_0)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, r_2, s_0)
     # mu14 = np.clip((0.5 - x_L7) / 0.44, 0.0, 1.0)  # L7 is NEAR
     # w14 = mu14  # -> dV_left is PS
     np.subtract(k_14, r_2, out=r_2)
@@ -195,20 +214,19 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.add(r_1, r_3, out=r_1)  # y_dV_left
     # x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
     np.isnan(x_phi, out=m_0)
-    np.copyto(r_2, x_phi)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, x_phi, s_0)
     np.clip(r_2, k_1, k_2, out=r_3)
     # t1 = (-x_phi)
     np.negative(r_3, out=r_2)
     # x_phi_right = np.where(0.0 > t1, 0.0, t1)  # derived
     np.greater(k_0, r_2, out=m_0)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, r_2, s_0)
     # x_phi_right = np.where(np.isnan(x_phi_right), 0.0, x_phi_right)
     np.isnan(r_2, out=m_0)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, r_2, s_0)
     # x_phi_right = np.where(x_phi_right < 0.0, 0.0, x_phi_right)
     np.less(r_2, k_0, out=m_0)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, r_2, s_0)
     # x_phi_right = np.fmin(x_phi_right, 180.0)
     np.fmin(r_2, q_1, out=r_4)
     # mu17 = np.where(x_phi_right < 0.0, 0.0, np.maximum((30.0 - x_phi_right) / 30.0, 0.0))  # phi_right is VS
@@ -217,7 +235,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.subtract(k_17, r_4, out=r_2)
     np.divide(r_2, k_17, out=r_2)
     np.maximum(r_2, k_0, out=r_5)
-    np.copyto(r_5, k_0, where=m_0)
+    _select(r_5, m_0, k_0, r_5, s_0)
     np.multiply(r_5, k_20, out=r_5)  # den2
     np.add(r_0, r_5, out=r_0)  # den2
     # mu19 = np.maximum(np.minimum((x_phi_right - 0.0) / 30.0, (90.0 - x_phi_right) / 60.0), 0.0)  # phi_right is S
@@ -250,17 +268,15 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.subtract(r_4, k_18, out=r_4)
     np.divide(r_4, k_18, out=r_4)
     np.maximum(r_4, k_0, out=r_2)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, r_2, s_0)
     np.multiply(r_2, k_20, out=r_4)  # den2
     np.add(r_0, r_4, out=r_0)  # den2
     np.multiply(r_2, k_28, out=r_2)  # y_dV_left
     np.add(r_1, r_2, out=r_1)  # y_dV_left
     np.not_equal(r_0, k_0, out=m_0)  # y_dV_left
-    np.copyto(r_2, k_5)  # y_dV_left
-    np.copyto(r_2, r_0, where=m_0)  # y_dV_left
+    _select(r_2, m_0, r_0, k_5, s_0)  # y_dV_left
     np.divide(r_1, r_2, out=r_1)  # y_dV_left
-    np.copyto(r_0, k_0)  # y_dV_left
-    np.copyto(r_0, r_1, where=m_0)  # y_dV_left
+    _select(r_0, m_0, r_1, k_0, s_0)  # y_dV_left
     # results
     # c_v_left = np.clip((60.0 + y_dV_left), (-500.0), 500.0)  # NaN passes through
     np.add(k_19, r_0, out=r_0)
@@ -270,7 +286,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L0, q_0, out=r_0)
     # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # firing degrees: weight * antecedent
     # mu0 = np.clip((0.9977750064825519 - x_L0) / 0.39911000259302076, 0.0, 1.0)  # L0 is NEAR
     # w0 = mu0  # -> dV_right is NVB
@@ -286,7 +302,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L1, q_0, out=r_4)
     # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
     np.less(r_4, k_0, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
+    _select(r_4, m_0, k_0, r_4, s_0)
     # mu1 = np.clip((0.9909661170793733 - x_L1) / 0.3963864468317494, 0.0, 1.0)  # L1 is NEAR
     # w1 = mu1  # -> dV_right is NVB
     np.subtract(k_6, r_4, out=r_4)
@@ -300,7 +316,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L2, q_0, out=r_4)
     # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
     np.less(r_4, k_0, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
+    _select(r_4, m_0, k_0, r_4, s_0)
     # mu2 = np.clip((0.9798752629550547 - x_L2) / 0.3919501051820219, 0.0, 1.0)  # L2 is NEAR
     # w2 = mu2  # -> dV_right is NVB
     np.subtract(k_8, r_4, out=r_4)
@@ -314,7 +330,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L3, q_0, out=r_4)
     # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
     np.less(r_4, k_0, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
+    _select(r_4, m_0, k_0, r_4, s_0)
     # mu3 = np.clip((0.8637242962845542 - x_L3) / 0.3454897185138217, 0.0, 1.0)  # L3 is NEAR
     # w3 = mu3  # -> dV_right is NVB
     np.subtract(k_10, r_4, out=r_4)
@@ -328,7 +344,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L4, q_0, out=r_4)
     # x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
     np.less(r_4, k_0, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
+    _select(r_4, m_0, k_0, r_4, s_0)
     # mu8 = np.clip((0.55 - x_L4) / 0.22000000000000003, 0.0, 1.0)  # L4 is NEAR
     # w8 = mu8  # -> dV_right is NB
     np.subtract(k_12, r_4, out=r_4)
@@ -342,7 +358,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L5, q_0, out=r_4)
     # x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
     np.less(r_4, k_0, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
+    _select(r_4, m_0, k_0, r_4, s_0)
     # mu10 = np.clip((0.55 - x_L5) / 0.22000000000000003, 0.0, 1.0)  # L5 is NEAR
     # w10 = mu10  # -> dV_right is NS
     np.subtract(k_12, r_4, out=r_4)
@@ -356,7 +372,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L6, q_0, out=r_4)
     # x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
     np.less(r_4, k_0, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
+    _select(r_4, m_0, k_0, r_4, s_0)
     # mu11 = np.clip((0.5 - x_L6) / 0.37315202540184556, 0.0, 1.0)  # L6 is NEAR
     # w11 = mu11  # -> dV_right is NS
     np.subtract(k_14, r_4, out=r_4)
@@ -370,7 +386,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R7, q_0, out=r_4)
     # x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
     np.less(r_4, k_0, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
+    _select(r_4, m_0, k_0, r_4, s_0)
     # mu15 = np.clip((0.5 - x_R7) / 0.44, 0.0, 1.0)  # R7 is NEAR
     # w15 = mu15  # -> dV_right is PS
     np.subtract(k_14, r_4, out=r_4)
@@ -382,13 +398,13 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.add(r_2, r_5, out=r_2)  # y_dV_right
     # x_phi_left = np.where(0.0 > x_phi, 0.0, x_phi)  # derived
     np.greater(k_0, r_3, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # x_phi_left = np.where(np.isnan(x_phi_left), 0.0, x_phi_left)
     np.isnan(r_3, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # x_phi_left = np.where(x_phi_left < 0.0, 0.0, x_phi_left)
     np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # x_phi_left = np.fmin(x_phi_left, 180.0)
     np.fmin(r_3, q_1, out=r_4)
     # mu16 = np.where(x_phi_left < 0.0, 0.0, np.maximum((30.0 - x_phi_left) / 30.0, 0.0))  # phi_left is VS
@@ -397,7 +413,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.subtract(k_17, r_4, out=r_3)
     np.divide(r_3, k_17, out=r_3)
     np.maximum(r_3, k_0, out=r_5)
-    np.copyto(r_5, k_0, where=m_0)
+    _select(r_5, m_0, k_0, r_5, s_0)
     np.multiply(r_5, k_20, out=r_5)  # den3
     np.add(r_0, r_5, out=r_0)  # den3
     # mu18 = np.maximum(np.minimum((x_phi_left - 0.0) / 30.0, (90.0 - x_phi_left) / 60.0), 0.0)  # phi_left is S
@@ -430,17 +446,15 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.subtract(r_4, k_18, out=r_4)
     np.divide(r_4, k_18, out=r_4)
     np.maximum(r_4, k_0, out=r_3)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     np.multiply(r_3, k_20, out=r_4)  # den3
     np.add(r_0, r_4, out=r_0)  # den3
     np.multiply(r_3, k_28, out=r_3)  # y_dV_right
     np.add(r_2, r_3, out=r_2)  # y_dV_right
     np.not_equal(r_0, k_0, out=m_0)  # y_dV_right
-    np.copyto(r_3, k_5)  # y_dV_right
-    np.copyto(r_3, r_0, where=m_0)  # y_dV_right
+    _select(r_3, m_0, r_0, k_5, s_0)  # y_dV_right
     np.divide(r_2, r_3, out=r_2)  # y_dV_right
-    np.copyto(r_0, k_0)  # y_dV_right
-    np.copyto(r_0, r_2, where=m_0)  # y_dV_right
+    _select(r_0, m_0, r_2, k_0, s_0)  # y_dV_right
     # c_v_right = np.clip((60.0 + y_dV_right), (-500.0), 500.0)  # NaN passes through
     np.add(k_19, r_0, out=r_0)
     np.clip(r_0, k_29, k_30, out=r_2)

@@ -50,109 +50,128 @@ _Q = (
 def _work(rows):
     """Work rows for one call of evaluate (never shared with another call or thread):
     WORK[0] float64 and WORK[1] bool rows of `rows` elements, padded to whole cache lines,
-    then one row full of each value in _Q."""
+    then one row full of each value in _Q, then _select's uint64 row."""
     floats = np.empty((WORK[0], -(-rows // 8) * 8))[:, :rows]
     masks = np.empty((WORK[1], -(-rows // 64) * 64), dtype=bool)[:, :rows]
-    return (*floats, *masks, *(np.full(rows, q) for q in _Q))
+    return (*floats, *masks, *(np.full(rows, q) for q in _Q),
+            np.empty(rows, dtype=np.uint64))
+
+
+def _select(out, mask, a, b, bits):
+    """out = np.where(mask, a, b): the bits of a or b, no arithmetic.  A mask with few
+    rows off its majority takes NumPy's masked copy (its branches then predict well); a
+    mixed one takes b ^ ((a ^ b) * mask) on the bits, free of branches (`bits`: a uint64
+    row as long as out)."""
+    n = mask.shape[0]
+    k = np.count_nonzero(mask)
+    if 16 * min(k, n - k) <= n:
+        if out is not b:
+            np.copyto(out, b)
+        np.copyto(out, a, where=mask)
+    else:
+        b = np.asarray(b).view(np.uint64)
+        np.bitwise_xor(np.asarray(a).view(np.uint64), b, out=bits)
+        np.multiply(bits, mask, out=bits)
+        np.bitwise_xor(b, bits, out=out.view(np.uint64))
 
 
 def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7):
     """Evaluate one block of rows (float64 arrays of one length) in the work rows `work`
     (from _work, of that length); returns work rows holding the results."""
-    r_0, r_1, r_2, r_3, r_4, r_5, r_6, m_0, q_0 = work
+    r_0, r_1, r_2, r_3, r_4, r_5, r_6, m_0, q_0, s_0 = work
     k_0, k_1, k_2, k_3, k_4, k_5, k_6, k_7, k_8, k_9, k_10, k_11, k_12 = _K
     # x_L4 = np.fmin(x_L4, 1.0)
     np.fmin(x_L4, q_0, out=r_0)
     # x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_L5 = np.fmin(x_L5, 1.0)
     np.fmin(x_L5, q_0, out=r_0)
     # x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_L6 = np.fmin(x_L6, 1.0)
     np.fmin(x_L6, q_0, out=r_0)
     # x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_L7 = np.fmin(x_L7, 1.0)
     np.fmin(x_L7, q_0, out=r_0)
     # x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R4 = np.fmin(x_R4, 1.0)
     np.fmin(x_R4, q_0, out=r_0)
     # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R5 = np.fmin(x_R5, 1.0)
     np.fmin(x_R5, q_0, out=r_0)
     # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R6 = np.fmin(x_R6, 1.0)
     np.fmin(x_R6, q_0, out=r_0)
     # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R7 = np.fmin(x_R7, 1.0)
     np.fmin(x_R7, q_0, out=r_0)
     # x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R2 = np.fmin(x_R2, 1.0)
     np.fmin(x_R2, q_0, out=r_0)
     # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_L2 = np.fmin(x_L2, 1.0)
     np.fmin(x_L2, q_0, out=r_1)
     # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
     np.less(r_1, k_0, out=m_0)
-    np.copyto(r_1, k_0, where=m_0)
+    _select(r_1, m_0, k_0, r_1, s_0)
     # t4 = np.where(x_R2 < x_L2, x_R2, x_L2)
     np.less(r_0, r_1, out=m_0)
-    np.copyto(r_1, r_0, where=m_0)
+    _select(r_1, m_0, r_0, r_1, s_0)
     # x_R1 = np.fmin(x_R1, 1.0)
     np.fmin(x_R1, q_0, out=r_0)
     # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_L1 = np.fmin(x_L1, 1.0)
     np.fmin(x_L1, q_0, out=r_2)
     # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
     np.less(r_2, k_0, out=m_0)
-    np.copyto(r_2, k_0, where=m_0)
+    _select(r_2, m_0, k_0, r_2, s_0)
     # t2 = np.where(x_R1 < x_L1, x_R1, x_L1)
     np.less(r_0, r_2, out=m_0)
-    np.copyto(r_2, r_0, where=m_0)
+    _select(r_2, m_0, r_0, r_2, s_0)
     # x_R0 = np.fmin(x_R0, 1.0)
     np.fmin(x_R0, q_0, out=r_0)
     # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # inputs: NaN -> the nan value, then clamp to the universe
     # x_L0 = np.fmin(x_L0, 1.0)
     np.fmin(x_L0, q_0, out=r_3)
     # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
     np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # t1 = np.where(x_R0 < x_L0, x_R0, x_L0)
     np.less(r_0, r_3, out=m_0)
-    np.copyto(r_3, r_0, where=m_0)
+    _select(r_3, m_0, r_0, r_3, s_0)
     # t3 = np.where(t2 < t1, t2, t1)
     np.less(r_2, r_3, out=m_0)
-    np.copyto(r_3, r_2, where=m_0)
+    _select(r_3, m_0, r_2, r_3, s_0)
     # x_front = np.where(t4 < t3, t4, t3)  # derived
     np.less(r_1, r_3, out=m_0)
-    np.copyto(r_3, r_1, where=m_0)
+    _select(r_3, m_0, r_1, r_3, s_0)
     # x_front = np.where(np.isnan(x_front), 0.0, x_front)
     np.isnan(r_3, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # x_front = np.where(x_front < 0.0, 0.0, x_front)
     np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # x_front = np.fmin(x_front, 1.0)
     np.fmin(r_3, q_0, out=r_0)
     # firing degrees: weight * antecedent
@@ -164,21 +183,21 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R3, q_0, out=r_1)
     # x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
     np.less(r_1, k_0, out=m_0)
-    np.copyto(r_1, k_0, where=m_0)
+    _select(r_1, m_0, k_0, r_1, s_0)
     # x_L3 = np.fmin(x_L3, 1.0)
     np.fmin(x_L3, q_0, out=r_3)
     # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
     np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # x_corner = np.where(x_R3 < x_L3, x_R3, x_L3)  # derived
     np.less(r_1, r_3, out=m_0)
-    np.copyto(r_3, r_1, where=m_0)
+    _select(r_3, m_0, r_1, r_3, s_0)
     # x_corner = np.where(np.isnan(x_corner), 0.0, x_corner)
     np.isnan(r_3, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # x_corner = np.where(x_corner < 0.0, 0.0, x_corner)
     np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # x_corner = np.fmin(x_corner, 1.0)
     np.fmin(r_3, q_0, out=r_1)
     # mu1 = np.clip((0.45 - x_corner) / 0.15000000000000002, 0.0, 1.0)  # corner is NEAR
@@ -217,11 +236,9 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.multiply(r_0, k_10, out=r_0)  # y_speed
     np.add(r_2, r_0, out=r_2)  # y_speed
     np.not_equal(r_3, k_0, out=m_0)  # y_speed
-    np.copyto(r_0, k_3)  # y_speed
-    np.copyto(r_0, r_3, where=m_0)  # y_speed
+    _select(r_0, m_0, r_3, k_3, s_0)  # y_speed
     np.divide(r_2, r_0, out=r_2)  # y_speed
-    np.copyto(r_0, k_0)  # y_speed
-    np.copyto(r_0, r_2, where=m_0)  # y_speed
+    _select(r_0, m_0, r_2, k_0, s_0)  # y_speed
     # results
     # c_v_left = np.clip(y_speed, (-np.inf), np.inf)  # NaN passes through
     # c_v_right = np.clip(y_speed, (-np.inf), np.inf)  # NaN passes through

@@ -61,80 +61,98 @@ _Q = (
 def _work(rows):
     """Work rows for one call of evaluate (never shared with another call or thread):
     WORK[0] float64 and WORK[1] bool rows of `rows` elements, padded to whole cache lines,
-    then one row full of each value in _Q."""
+    then one row full of each value in _Q, then _select's uint64 row."""
     floats = np.empty((WORK[0], -(-rows // 8) * 8))[:, :rows]
     masks = np.empty((WORK[1], -(-rows // 64) * 64), dtype=bool)[:, :rows]
-    return (*floats, *masks, *(np.full(rows, q) for q in _Q))
+    return (*floats, *masks, *(np.full(rows, q) for q in _Q),
+            np.empty(rows, dtype=np.uint64))
+
+
+def _select(out, mask, a, b, bits):
+    """out = np.where(mask, a, b): the bits of a or b, no arithmetic.  A mask with few
+    rows off its majority takes NumPy's masked copy (its branches then predict well); a
+    mixed one takes b ^ ((a ^ b) * mask) on the bits, free of branches (`bits`: a uint64
+    row as long as out)."""
+    n = mask.shape[0]
+    k = np.count_nonzero(mask)
+    if 16 * min(k, n - k) <= n:
+        if out is not b:
+            np.copyto(out, b)
+        np.copyto(out, a, where=mask)
+    else:
+        b = np.asarray(b).view(np.uint64)
+        np.bitwise_xor(np.asarray(a).view(np.uint64), b, out=bits)
+        np.multiply(bits, mask, out=bits)
+        np.bitwise_xor(b, bits, out=out.view(np.uint64))
 
 
 def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7, x_phi):
     """Evaluate one block of rows (float64 arrays of one length) in the work rows `work`
     (from _work, of that length); returns work rows holding the results."""
-    r_0, r_1, r_2, r_3, r_4, r_5, r_6, r_7, r_8, r_9, r_10, r_11, r_12, r_13, r_14, r_15, r_16, r_17, r_18, r_19, r_20, m_0, m_1, q_0 = work
+    r_0, r_1, r_2, r_3, r_4, r_5, r_6, r_7, r_8, r_9, r_10, r_11, r_12, r_13, r_14, r_15, r_16, r_17, r_18, r_19, r_20, m_0, m_1, q_0, s_0 = work
     k_0, k_1, k_2, k_3, k_4, k_5, k_6, k_7, k_8, k_9, k_10, k_11, k_12, k_13, k_14, k_15, k_16, k_17, k_18, k_19, k_20, k_21, k_22, k_23 = _K
     # x_L7 = np.fmin(x_L7, 1.0)
     np.fmin(x_L7, q_0, out=r_0)
     # x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R7 = np.fmin(x_R7, 1.0)
     np.fmin(x_R7, q_0, out=r_0)
     # x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R2 = np.fmin(x_R2, 1.0)
     np.fmin(x_R2, q_0, out=r_0)
     # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_L2 = np.fmin(x_L2, 1.0)
     np.fmin(x_L2, q_0, out=r_1)
     # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
     np.less(r_1, k_0, out=m_0)
-    np.copyto(r_1, k_0, where=m_0)
+    _select(r_1, m_0, k_0, r_1, s_0)
     # t4 = np.where(x_R2 < x_L2, x_R2, x_L2)
     np.less(r_0, r_1, out=m_0)
-    np.copyto(r_2, r_1)
-    np.copyto(r_2, r_0, where=m_0)
+    _select(r_2, m_0, r_0, r_1, s_0)
     # x_R1 = np.fmin(x_R1, 1.0)
     np.fmin(x_R1, q_0, out=r_3)
     # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
     np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # x_L1 = np.fmin(x_L1, 1.0)
     np.fmin(x_L1, q_0, out=r_4)
     # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
     np.less(r_4, k_0, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
+    _select(r_4, m_0, k_0, r_4, s_0)
     # t2 = np.where(x_R1 < x_L1, x_R1, x_L1)
     np.less(r_3, r_4, out=m_0)
-    np.copyto(r_4, r_3, where=m_0)
+    _select(r_4, m_0, r_3, r_4, s_0)
     # x_R0 = np.fmin(x_R0, 1.0)
     np.fmin(x_R0, q_0, out=r_3)
     # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
     np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # inputs: NaN -> the nan value, then clamp to the universe
     # x_L0 = np.fmin(x_L0, 1.0)
     np.fmin(x_L0, q_0, out=r_5)
     # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
     np.less(r_5, k_0, out=m_0)
-    np.copyto(r_5, k_0, where=m_0)
+    _select(r_5, m_0, k_0, r_5, s_0)
     # t1 = np.where(x_R0 < x_L0, x_R0, x_L0)
     np.less(r_3, r_5, out=m_0)
-    np.copyto(r_5, r_3, where=m_0)
+    _select(r_5, m_0, r_3, r_5, s_0)
     # t3 = np.where(t2 < t1, t2, t1)
     np.less(r_4, r_5, out=m_0)
-    np.copyto(r_5, r_4, where=m_0)
+    _select(r_5, m_0, r_4, r_5, s_0)
     # x_front = np.where(t4 < t3, t4, t3)  # derived
     np.less(r_2, r_5, out=m_0)
-    np.copyto(r_5, r_2, where=m_0)
+    _select(r_5, m_0, r_2, r_5, s_0)
     # x_front = np.where(np.isnan(x_front), 0.0, x_front)
     np.isnan(r_5, out=m_0)
-    np.copyto(r_5, k_0, where=m_0)
+    _select(r_5, m_0, k_0, r_5, s_0)
     # x_front = np.where(x_front < 0.0, 0.0, x_front)
     np.less(r_5, k_0, out=m_0)
-    np.copyto(r_5, k_0, where=m_0)
+    _select(r_5, m_0, k_0, r_5, s_0)
     # x_front = np.fmin(x_front, 1.0)
     # x_front_left = x_L3  # derived
     np.fmin(r_5, q_0, out=r_2)
@@ -147,8 +165,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.square(r_4, out=r_3)
     # x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
     np.isnan(x_phi, out=m_0)
-    np.copyto(r_5, x_phi)
-    np.copyto(r_5, k_0, where=m_0)
+    _select(r_5, m_0, k_0, x_phi, s_0)
     np.clip(r_5, k_1, k_2, out=r_6)
     # mu1 = np.maximum(np.minimum((x_phi - (-15.0)) / 15.0, (15.0 - x_phi) / 15.0), 0.0)  # phi is Z
     np.subtract(r_6, k_11, out=r_5)
@@ -170,15 +187,15 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L3, q_0, out=r_10)
     # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
     np.less(r_10, k_0, out=m_0)
-    np.copyto(r_10, k_0, where=m_0)
+    _select(r_10, m_0, k_0, r_10, s_0)
     # x_escape = ((((((x_L2 + x_L3) + x_L4) + x_R5) + x_R6) - ((((x_R2 + x_R3) + x_R4) + x_L5) + x_L6)) + (0.3 * np.where(t5 < (-1.0), (-1.0), np.where(t5 > 1.0, 1.0, t5))))  # derived
     np.add(r_1, r_10, out=r_1)
     # x_front_left = np.where(np.isnan(x_front_left), 0.0, x_front_left)
     np.isnan(r_10, out=m_0)
-    np.copyto(r_10, k_0, where=m_0)
+    _select(r_10, m_0, k_0, r_10, s_0)
     # x_front_left = np.where(x_front_left < 0.0, 0.0, x_front_left)
     np.less(r_10, k_0, out=m_0)
-    np.copyto(r_10, k_0, where=m_0)
+    _select(r_10, m_0, k_0, r_10, s_0)
     # x_front_left = np.fmin(x_front_left, 1.0)
     # x_front_right = x_R3  # derived
     np.fmin(r_10, q_0, out=r_11)
@@ -191,22 +208,22 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L5, q_0, out=r_8)
     # x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
     np.less(r_8, k_0, out=m_0)
-    np.copyto(r_8, k_0, where=m_0)
+    _select(r_8, m_0, k_0, r_8, s_0)
     # x_L4 = np.fmin(x_L4, 1.0)
     np.fmin(x_L4, q_0, out=r_13)
     # x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
     np.less(r_13, k_0, out=m_0)
-    np.copyto(r_13, k_0, where=m_0)
+    _select(r_13, m_0, k_0, r_13, s_0)
     np.add(r_1, r_13, out=r_1)  # x_escape
     # x_left = np.where(x_L5 < x_L4, x_L5, x_L4)  # derived
     np.less(r_8, r_13, out=m_0)
-    np.copyto(r_13, r_8, where=m_0)
+    _select(r_13, m_0, r_8, r_13, s_0)
     # x_left = np.where(np.isnan(x_left), 0.0, x_left)
     np.isnan(r_13, out=m_0)
-    np.copyto(r_13, k_0, where=m_0)
+    _select(r_13, m_0, k_0, r_13, s_0)
     # x_left = np.where(x_left < 0.0, 0.0, x_left)
     np.less(r_13, k_0, out=m_0)
-    np.copyto(r_13, k_0, where=m_0)
+    _select(r_13, m_0, k_0, r_13, s_0)
     # x_left = np.fmin(x_left, 1.0)
     np.fmin(r_13, q_0, out=r_14)
     # mu4 = np.clip((x_left - 0.8) / 0.09999999999999998, 0.0, 1.0)  # left is CLEAR
@@ -218,24 +235,23 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R6, q_0, out=r_10)
     # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
     np.less(r_10, k_0, out=m_0)
-    np.copyto(r_10, k_0, where=m_0)
+    _select(r_10, m_0, k_0, r_10, s_0)
     # x_R5 = np.fmin(x_R5, 1.0)
     np.fmin(x_R5, q_0, out=r_15)
     # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
     np.less(r_15, k_0, out=m_0)
-    np.copyto(r_15, k_0, where=m_0)
+    _select(r_15, m_0, k_0, r_15, s_0)
     np.add(r_1, r_15, out=r_1)  # x_escape
     np.add(r_1, r_10, out=r_1)  # x_escape
     # x_rear_right = np.where(x_R6 < x_R5, x_R6, x_R5)  # derived
     np.less(r_10, r_15, out=m_0)
-    np.copyto(r_16, r_15)
-    np.copyto(r_16, r_10, where=m_0)
+    _select(r_16, m_0, r_10, r_15, s_0)
     # x_rear_right = np.where(np.isnan(x_rear_right), 0.0, x_rear_right)
     np.isnan(r_16, out=m_0)
-    np.copyto(r_16, k_0, where=m_0)
+    _select(r_16, m_0, k_0, r_16, s_0)
     # x_rear_right = np.where(x_rear_right < 0.0, 0.0, x_rear_right)
     np.less(r_16, k_0, out=m_0)
-    np.copyto(r_16, k_0, where=m_0)
+    _select(r_16, m_0, k_0, r_16, s_0)
     # x_rear_right = np.fmin(x_rear_right, 1.0)
     np.fmin(r_16, q_0, out=r_10)
     # mu5 = np.clip((x_rear_right - 0.3) / 0.2, 0.0, 1.0)  # rear_right is OK
@@ -258,14 +274,14 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R3, q_0, out=r_3)
     # x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
     np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     np.add(r_0, r_3, out=r_0)  # x_escape
     # x_front_right = np.where(np.isnan(x_front_right), 0.0, x_front_right)
     np.isnan(r_3, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # x_front_right = np.where(x_front_right < 0.0, 0.0, x_front_right)
     np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # x_front_right = np.fmin(x_front_right, 1.0)
     np.fmin(r_3, q_0, out=r_18)
     # mu7 = np.clip((x_front_right - 0.8) / 0.09999999999999998, 0.0, 1.0)  # front_right is CLEAR
@@ -277,18 +293,18 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R4, q_0, out=r_13)
     # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
     np.less(r_13, k_0, out=m_0)
-    np.copyto(r_13, k_0, where=m_0)
+    _select(r_13, m_0, k_0, r_13, s_0)
     np.add(r_0, r_13, out=r_0)  # x_escape
     np.add(r_0, r_8, out=r_0)  # x_escape
     # x_right = np.where(x_R5 < x_R4, x_R5, x_R4)  # derived
     np.less(r_15, r_13, out=m_0)
-    np.copyto(r_13, r_15, where=m_0)
+    _select(r_13, m_0, r_15, r_13, s_0)
     # x_right = np.where(np.isnan(x_right), 0.0, x_right)
     np.isnan(r_13, out=m_0)
-    np.copyto(r_13, k_0, where=m_0)
+    _select(r_13, m_0, k_0, r_13, s_0)
     # x_right = np.where(x_right < 0.0, 0.0, x_right)
     np.less(r_13, k_0, out=m_0)
-    np.copyto(r_13, k_0, where=m_0)
+    _select(r_13, m_0, k_0, r_13, s_0)
     # x_right = np.fmin(x_right, 1.0)
     np.fmin(r_13, q_0, out=r_15)
     # mu8 = np.clip((x_right - 0.8) / 0.09999999999999998, 0.0, 1.0)  # right is CLEAR
@@ -300,18 +316,18 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L6, q_0, out=r_3)
     # x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
     np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     np.add(r_0, r_3, out=r_0)  # x_escape
     np.subtract(r_1, r_0, out=r_1)  # x_escape
     # x_rear_left = np.where(x_L6 < x_L5, x_L6, x_L5)  # derived
     np.less(r_3, r_8, out=m_0)
-    np.copyto(r_8, r_3, where=m_0)
+    _select(r_8, m_0, r_3, r_8, s_0)
     # x_rear_left = np.where(np.isnan(x_rear_left), 0.0, x_rear_left)
     np.isnan(r_8, out=m_0)
-    np.copyto(r_8, k_0, where=m_0)
+    _select(r_8, m_0, k_0, r_8, s_0)
     # x_rear_left = np.where(x_rear_left < 0.0, 0.0, x_rear_left)
     np.less(r_8, k_0, out=m_0)
-    np.copyto(r_8, k_0, where=m_0)
+    _select(r_8, m_0, k_0, r_8, s_0)
     # x_rear_left = np.fmin(x_rear_left, 1.0)
     np.fmin(r_8, q_0, out=r_0)
     # mu9 = np.clip((x_rear_left - 0.3) / 0.2, 0.0, 1.0)  # rear_left is OK
@@ -393,13 +409,13 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.divide(r_6, k_3, out=r_6)
     np.less(r_6, k_4, out=m_0)  # x_escape
     np.greater(r_6, k_5, out=m_1)  # x_escape
-    np.copyto(r_6, k_5, where=m_1)  # x_escape
-    np.copyto(r_6, k_4, where=m_0)  # x_escape
+    _select(r_6, m_1, k_5, r_6, s_0)  # x_escape
+    _select(r_6, m_0, k_4, r_6, s_0)  # x_escape
     np.multiply(k_6, r_6, out=r_6)  # x_escape
     np.add(r_1, r_6, out=r_1)  # x_escape
     # x_escape = np.clip(np.where(np.isnan(x_escape), 0.0, x_escape), (-6.0), 6.0)
     np.isnan(r_1, out=m_0)
-    np.copyto(r_1, k_0, where=m_0)
+    _select(r_1, m_0, k_0, r_1, s_0)
     np.clip(r_1, k_7, k_8, out=r_3)
     # mu19 = np.clip((x_escape - (-0.05)) / 0.1, 0.0, 1.0)  # escape is LEFT
     np.subtract(r_3, k_18, out=r_1)
@@ -448,11 +464,9 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.multiply(r_3, k_0, out=r_3)  # y_steer
     np.add(r_5, r_3, out=r_5)  # y_steer
     np.not_equal(r_7, k_0, out=m_0)  # y_steer
-    np.copyto(r_1, k_5)  # y_steer
-    np.copyto(r_1, r_7, where=m_0)  # y_steer
+    _select(r_1, m_0, r_7, k_5, s_0)  # y_steer
     np.divide(r_5, r_1, out=r_5)  # y_steer
-    np.copyto(r_1, k_0)  # y_steer
-    np.copyto(r_1, r_5, where=m_0)  # y_steer
+    _select(r_1, m_0, r_5, k_0, s_0)  # y_steer
     # w10 = np.minimum(np.minimum(mu0, mu3), mu7)  # -> speed is FAST
     np.minimum(r_4, r_12, out=r_3)
     np.minimum(r_3, r_19, out=r_5)
@@ -469,11 +483,9 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.add(r_3, r_7, out=r_3)  # y_speed
     np.add(r_3, r_2, out=r_3)  # y_speed
     np.not_equal(r_5, k_0, out=m_0)  # y_speed
-    np.copyto(r_0, k_5)  # y_speed
-    np.copyto(r_0, r_5, where=m_0)  # y_speed
+    _select(r_0, m_0, r_5, k_5, s_0)  # y_speed
     np.divide(r_3, r_0, out=r_3)  # y_speed
-    np.copyto(r_0, k_0)  # y_speed
-    np.copyto(r_0, r_3, where=m_0)  # y_speed
+    _select(r_0, m_0, r_3, k_0, s_0)  # y_speed
     return (r_1, r_0)
 
 

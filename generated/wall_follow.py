@@ -63,87 +63,105 @@ _Q = (
 def _work(rows):
     """Work rows for one call of evaluate (never shared with another call or thread):
     WORK[0] float64 and WORK[1] bool rows of `rows` elements, padded to whole cache lines,
-    then one row full of each value in _Q."""
+    then one row full of each value in _Q, then _select's uint64 row."""
     floats = np.empty((WORK[0], -(-rows // 8) * 8))[:, :rows]
     masks = np.empty((WORK[1], -(-rows // 64) * 64), dtype=bool)[:, :rows]
-    return (*floats, *masks, *(np.full(rows, q) for q in _Q))
+    return (*floats, *masks, *(np.full(rows, q) for q in _Q),
+            np.empty(rows, dtype=np.uint64))
+
+
+def _select(out, mask, a, b, bits):
+    """out = np.where(mask, a, b): the bits of a or b, no arithmetic.  A mask with few
+    rows off its majority takes NumPy's masked copy (its branches then predict well); a
+    mixed one takes b ^ ((a ^ b) * mask) on the bits, free of branches (`bits`: a uint64
+    row as long as out)."""
+    n = mask.shape[0]
+    k = np.count_nonzero(mask)
+    if 16 * min(k, n - k) <= n:
+        if out is not b:
+            np.copyto(out, b)
+        np.copyto(out, a, where=mask)
+    else:
+        b = np.asarray(b).view(np.uint64)
+        np.bitwise_xor(np.asarray(a).view(np.uint64), b, out=bits)
+        np.multiply(bits, mask, out=bits)
+        np.bitwise_xor(b, bits, out=out.view(np.uint64))
 
 
 def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7, x_phi):
     """Evaluate one block of rows (float64 arrays of one length) in the work rows `work`
     (from _work, of that length); returns work rows holding the results."""
-    r_0, r_1, r_2, r_3, r_4, r_5, r_6, r_7, r_8, r_9, r_10, m_0, m_1, q_0 = work
+    r_0, r_1, r_2, r_3, r_4, r_5, r_6, r_7, r_8, r_9, r_10, m_0, m_1, q_0, s_0 = work
     k_0, k_1, k_2, k_3, k_4, k_5, k_6, k_7, k_8, k_9, k_10, k_11, k_12, k_13, k_14, k_15, k_16, k_17, k_18, k_19, k_20, k_21, k_22, k_23, k_24, k_25 = _K
     # inputs: NaN -> the nan value, then clamp to the universe
     # x_L0 = np.fmin(x_L0, 1.0)
     np.fmin(x_L0, q_0, out=r_0)
     # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_L1 = np.fmin(x_L1, 1.0)
     np.fmin(x_L1, q_0, out=r_0)
     # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_L2 = np.fmin(x_L2, 1.0)
     np.fmin(x_L2, q_0, out=r_0)
     # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_L3 = np.fmin(x_L3, 1.0)
     np.fmin(x_L3, q_0, out=r_0)
     # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_L6 = np.fmin(x_L6, 1.0)
     np.fmin(x_L6, q_0, out=r_0)
     # x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_L7 = np.fmin(x_L7, 1.0)
     np.fmin(x_L7, q_0, out=r_0)
     # x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R0 = np.fmin(x_R0, 1.0)
     np.fmin(x_R0, q_0, out=r_0)
     # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R1 = np.fmin(x_R1, 1.0)
     np.fmin(x_R1, q_0, out=r_0)
     # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R2 = np.fmin(x_R2, 1.0)
     np.fmin(x_R2, q_0, out=r_0)
     # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R3 = np.fmin(x_R3, 1.0)
     np.fmin(x_R3, q_0, out=r_0)
     # x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R6 = np.fmin(x_R6, 1.0)
     np.fmin(x_R6, q_0, out=r_0)
     # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R7 = np.fmin(x_R7, 1.0)
     np.fmin(x_R7, q_0, out=r_0)
     # x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
     # x_goal_side = x_phi  # derived
     np.isnan(x_phi, out=m_0)
-    np.copyto(r_0, x_phi)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, x_phi, s_0)
     np.clip(r_0, k_1, k_2, out=r_1)
     # x_goal_side = np.clip(np.where(np.isnan(x_goal_side), 0.0, x_goal_side), (-180.0), 180.0)
     np.isnan(r_1, out=m_0)
-    np.copyto(r_1, k_0, where=m_0)
+    _select(r_1, m_0, k_0, r_1, s_0)
     np.clip(r_1, k_1, k_2, out=r_0)
     # firing degrees: weight * antecedent
     # mu0 = np.clip((x_goal_side - (-10.0)) / 20.0, 0.0, 1.0)  # goal_side is LEFT
@@ -154,21 +172,21 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L4, q_0, out=r_1)
     # x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
     np.less(r_1, k_0, out=m_0)
-    np.copyto(r_1, k_0, where=m_0)
+    _select(r_1, m_0, k_0, r_1, s_0)
     # x_L5 = np.fmin(x_L5, 1.0)
     np.fmin(x_L5, q_0, out=r_3)
     # x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
     np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    _select(r_3, m_0, k_0, r_3, s_0)
     # x_left_wall = (0.5 * (x_L4 + x_L5))  # derived
     np.add(r_1, r_3, out=r_4)
     np.multiply(k_3, r_4, out=r_4)
     # x_left_wall = np.where(np.isnan(x_left_wall), 0.0, x_left_wall)
     np.isnan(r_4, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
+    _select(r_4, m_0, k_0, r_4, s_0)
     # x_left_wall = np.where(x_left_wall < 0.0, 0.0, x_left_wall)
     np.less(r_4, k_0, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
+    _select(r_4, m_0, k_0, r_4, s_0)
     # x_left_wall = np.fmin(x_left_wall, 1.0)
     np.fmin(r_4, q_0, out=r_5)
     # mu1 = np.clip((0.3333333333333333 - x_left_wall) / 0.15, 0.0, 1.0)  # left_wall is NEAR
@@ -181,17 +199,17 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.subtract(r_1, r_3, out=r_6)
     # t1 = ((0.9 - np.where(x_L5 > x_L4, x_L5, x_L4)) / 0.09999999999999998)
     np.greater(r_3, r_1, out=m_0)
-    np.copyto(r_1, r_3, where=m_0)
+    _select(r_1, m_0, r_3, r_1, s_0)
     np.subtract(k_4, r_1, out=r_1)
     np.divide(r_1, k_5, out=r_1)
     np.less(r_1, k_0, out=m_0)  # x_left_skew
     np.greater(r_1, k_6, out=m_1)  # x_left_skew
-    np.copyto(r_1, k_6, where=m_1)  # x_left_skew
-    np.copyto(r_1, k_0, where=m_0)  # x_left_skew
+    _select(r_1, m_1, k_6, r_1, s_0)  # x_left_skew
+    _select(r_1, m_0, k_0, r_1, s_0)  # x_left_skew
     np.multiply(r_6, r_1, out=r_6)  # x_left_skew
     # x_left_skew = np.clip(np.where(np.isnan(x_left_skew), 0.0, x_left_skew), (-1.0), 1.0)
     np.isnan(r_6, out=m_0)
-    np.copyto(r_6, k_0, where=m_0)
+    _select(r_6, m_0, k_0, r_6, s_0)
     np.clip(r_6, k_7, k_6, out=r_1)
     # mu2 = np.clip((0.0 - x_left_skew) / 0.15, 0.0, 1.0)  # left_skew is TOWARD
     np.subtract(k_0, r_1, out=r_3)
@@ -279,21 +297,21 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R4, q_0, out=r_0)
     # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
     np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
+    _select(r_0, m_0, k_0, r_0, s_0)
     # x_R5 = np.fmin(x_R5, 1.0)
     np.fmin(x_R5, q_0, out=r_4)
     # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
     np.less(r_4, k_0, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
+    _select(r_4, m_0, k_0, r_4, s_0)
     # x_right_wall = (0.5 * (x_R4 + x_R5))  # derived
     np.add(r_0, r_4, out=r_5)
     np.multiply(k_3, r_5, out=r_5)
     # x_right_wall = np.where(np.isnan(x_right_wall), 0.0, x_right_wall)
     np.isnan(r_5, out=m_0)
-    np.copyto(r_5, k_0, where=m_0)
+    _select(r_5, m_0, k_0, r_5, s_0)
     # x_right_wall = np.where(x_right_wall < 0.0, 0.0, x_right_wall)
     np.less(r_5, k_0, out=m_0)
-    np.copyto(r_5, k_0, where=m_0)
+    _select(r_5, m_0, k_0, r_5, s_0)
     # x_right_wall = np.fmin(x_right_wall, 1.0)
     np.fmin(r_5, q_0, out=r_6)
     # mu9 = np.clip((0.3333333333333333 - x_right_wall) / 0.15, 0.0, 1.0)  # right_wall is NEAR
@@ -306,17 +324,17 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.subtract(r_0, r_4, out=r_8)
     # t2 = ((0.9 - np.where(x_R5 > x_R4, x_R5, x_R4)) / 0.09999999999999998)
     np.greater(r_4, r_0, out=m_0)
-    np.copyto(r_0, r_4, where=m_0)
+    _select(r_0, m_0, r_4, r_0, s_0)
     np.subtract(k_4, r_0, out=r_0)
     np.divide(r_0, k_5, out=r_0)
     np.less(r_0, k_0, out=m_0)  # x_right_skew
     np.greater(r_0, k_6, out=m_1)  # x_right_skew
-    np.copyto(r_0, k_6, where=m_1)  # x_right_skew
-    np.copyto(r_0, k_0, where=m_0)  # x_right_skew
+    _select(r_0, m_1, k_6, r_0, s_0)  # x_right_skew
+    _select(r_0, m_0, k_0, r_0, s_0)  # x_right_skew
     np.multiply(r_8, r_0, out=r_8)  # x_right_skew
     # x_right_skew = np.clip(np.where(np.isnan(x_right_skew), 0.0, x_right_skew), (-1.0), 1.0)
     np.isnan(r_8, out=m_0)
-    np.copyto(r_8, k_0, where=m_0)
+    _select(r_8, m_0, k_0, r_8, s_0)
     np.clip(r_8, k_7, k_6, out=r_0)
     # mu10 = np.clip((0.0 - x_right_skew) / 0.15, 0.0, 1.0)  # right_skew is TOWARD
     np.subtract(k_0, r_0, out=r_4)
@@ -403,11 +421,9 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.multiply(r_0, k_0, out=r_0)  # y_turn
     np.add(r_7, r_0, out=r_7)  # y_turn
     np.not_equal(r_3, k_0, out=m_0)  # y_turn
-    np.copyto(r_0, k_6)  # y_turn
-    np.copyto(r_0, r_3, where=m_0)  # y_turn
+    _select(r_0, m_0, r_3, k_6, s_0)  # y_turn
     np.divide(r_7, r_0, out=r_7)  # y_turn
-    np.copyto(r_0, k_0)  # y_turn
-    np.copyto(r_0, r_7, where=m_0)  # y_turn
+    _select(r_0, m_0, r_7, k_0, s_0)  # y_turn
     # results
     # c_v_left = np.clip((60.0 - y_turn), (-500.0), 500.0)  # NaN passes through
     np.subtract(k_23, r_0, out=r_1)

@@ -33,6 +33,12 @@ def _opaque(a, b):
     return a * b - b
 
 
+def _helpers():
+    scope = {"np": np}
+    exec(inplace.SELECT_HELPER, scope)    # noqa: S102 - the generated modules' helper
+    return scope
+
+
 def _plain(lines, params):
     src = "\n".join([f"def f({', '.join(params)}):", *lines])
     scope = {"np": np, "_opaque": _opaque}
@@ -49,15 +55,17 @@ def _lowered(lines, params):
         head.append(f"    {', '.join(low.work_names)}, = work")
     if low.constants:
         head.append(f"    {', '.join(low.constant_names)}, = K")
-    scope = {"np": np, "_opaque": _opaque, "K": tuple(np.array(eval(c, {"np": np}), dtype=np.float64)  # noqa: S307
-                                  for c in low.constants)}
+    constants = tuple(np.array(eval(c, {"np": np}), dtype=np.float64)  # noqa: S307
+                      for c in low.constants)
+    scope = {**_helpers(), "_opaque": _opaque, "K": constants}
     exec("\n".join([*head, *low.lines]), scope)    # noqa: S102 - test-made source
     f = scope["f"]
 
     def run(*rows):
         n = rows[0].shape[0]
         work = (*np.empty((low.rows, n)), *np.empty((low.masks, n), dtype=bool),
-                *(np.full(n, eval(q, {"np": np})) for q in low.constant_rows))  # noqa: S307
+                *(np.full(n, eval(q, {"np": np})) for q in low.constant_rows),  # noqa: S307
+                *([np.empty(n, dtype=np.uint64)] if low.selects else []))
         return f(work, *rows)
     return run, low
 
@@ -173,7 +181,7 @@ def test_every_call_names_its_out_and_the_lowering_is_deterministic():
     assert low == inplace.lower(lines, ["x", "y"])
     for ln in low.lines:
         code = ln.split("#", 1)[0].strip()
-        if code.startswith("np.") and not code.startswith("np.copyto("):
+        if code.startswith("np.") and not code.startswith(("np.copyto(", "np.putmask(")):
             assert ", out=" in code, ln     # a positional out warns in NumPy 2.4
 
 
@@ -186,3 +194,50 @@ def test_an_expression_too_deep_to_walk_stays_as_written():
     deep = "    a = " + " + ".join(["x"] * 1500)   # parses, deeper than the recursion limit
     low = inplace.lower([deep, "    return (a,)"], ["x"])
     assert deep in low.lines
+
+
+@pytest.mark.parametrize("share", [0.0, 0.01, 0.5, 0.99, 1.0])
+@pytest.mark.parametrize("alias", ["none", "out is b"])
+def test_select_gives_where_bits_on_uniform_and_mixed_masks(share, alias):
+    """Both paths of _select (masked copy / bits), scalars or rows, NaN payloads and
+    both zeros kept bit for bit."""
+    select = _helpers()["_select"]
+    rng = np.random.default_rng(7)
+    n = 1000
+    a = rng.choice(SPECIALS, n)
+    b = rng.choice(SPECIALS, n)
+    b[::7] = np.frombuffer(np.uint64(0x7FF8_0000_0000_1234).tobytes() * 1, np.float64)[0]
+    mask = rng.random(n) < share
+    bits = np.empty(n, dtype=np.uint64)
+    for av, bv in ((a, b), (np.array(-0.0), b), (a, np.array(-0.0)), (-0.0, 0.5)):
+        want = np.where(mask, av, bv)
+        if alias == "out is b" and isinstance(bv, np.ndarray) and bv.shape:
+            out = bv.copy()
+            select(out, mask, av, out, bits)
+        else:
+            out = np.full(n, 3.0)
+            select(out, mask, av, bv, bits)
+        assert out.tobytes() == want.tobytes()
+
+
+def test_concurrent_calls_of_one_module_never_share_work_rows(koala_path):
+    """Work rows belong to one call of evaluate: threads evaluating different batches of
+    several blocks at once (NumPy releases the GIL in its loops) get the results of
+    one call alone."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from fbdsl.backends import numpy as nb
+    from fbdsl.lang.frontend import compile_file
+    from fbdsl.tools.bench import koala_rows
+
+    ctl = compile_file(koala_path)
+    ev = nb.load(ctl)
+    n = 3 * 16384 + 77
+    batches = [koala_rows(ctl, n, seed=s) for s in range(4)]
+    alone = [ev.evaluate(b) for b in batches]
+    with ThreadPoolExecutor(4) as pool:
+        for _ in range(3):
+            together = list(pool.map(ev.evaluate, batches))
+            for want, got in zip(alone, together):
+                for name in want:
+                    assert want[name].tobytes() == got[name].tobytes()

@@ -13,11 +13,15 @@ Exactness (the results are bit-for-bit those of the plain statements):
 * every lowered call is the NumPy function of the operation it comes from, on the same
   operands in the same order (``a + b + c`` stays ``(a + b) + c``; scalar sub-expressions
   stay Python float arithmetic); only where the result is stored changes;
-* ``np.where(c, a, b)`` becomes ``np.copyto(out, b)`` and ``np.copyto(out, a, where=c)``:
-  a selection, no arithmetic;
+* ``np.where(c, a, b)`` becomes ``_select(out, c, a, b, s_0)`` (controller.py.j2): the bits
+  of ``a`` or ``b``, no arithmetic, by a masked copy when the mask is nearly uniform and
+  by integer operations on the bits when it is mixed (NumPy's masked copy and np.where
+  branch on every row: ~4x slower on a random mask);
 * the selections whose choice between ``+0.0`` and ``-0.0`` NumPy leaves to its code path
   (``minimum``, ``maximum``, ``fmin``, ``fmax``, ``clip``) never write over one of their own
-  operands, so every call sees distinct input and output memory, as before;
+  operands, so every call sees distinct input and output memory, as before; and one with
+  a constant operand takes a row full of it (``q_<i>``, NumPy's vector loop) only when the
+  constant is not a zero (see :meth:`_Lowering.operands`);
 * transcendental functions (``exp``, ``cos``, ``sin``, ``power``) keep allocating their
   result exactly as the plain statement does;
 * anything else (helper calls, the 2-D sampled code, integer counters) is left as written
@@ -39,14 +43,16 @@ from dataclasses import dataclass, field
 
 ROW, MASK, SCALAR = "row", "mask", "scalar"
 
-#: Prefixes of the names this pass introduces (float rows, bool rows, fresh results).
+#: Prefixes of the names this pass introduces (float rows, bool rows, fresh results,
+#: 0-d constants, constant rows, the scratch row).
 #: The writer's names are x_/y_/c_/X_ + an identifier or a letter hint + digits, so these
 #: cannot clash; :func:`lower` checks it anyway.
 PREFIX = {ROW: "r_", MASK: "m_"}
 FRESH = "e_"
 CONST = "k_"
 CONST_ROW = "q_"
-_OURS = re.compile(r"(?:r|m|e|k|q)_\d+")
+SCRATCH = "s_0"      # a uint64 work row for _select
+_OURS = re.compile(r"(?:r|m|e|k|q|s)_\d+")
 
 #: Arithmetic ufuncs: exactly rounded, so the result may overwrite a dying operand.
 _ARITH = {ast.Add: "np.add", ast.Sub: "np.subtract", ast.Mult: "np.multiply",
@@ -60,6 +66,27 @@ _UNARY_EXACT = {"abs", "square", "sqrt", "negative"}
 _SELECT = {"minimum", "maximum", "fmin", "fmax"}
 #: np.<name>(...) -> row, allocating as the plain statement does.
 _FRESH_CALLS = {"exp": 1, "cos": 1, "sin": 1, "power": 2}
+
+
+#: The function the lowered "where" calls (controller.py.j2 puts it in the module).
+SELECT_HELPER = '''\
+def _select(out, mask, a, b, bits):
+    """out = np.where(mask, a, b): the bits of a or b, no arithmetic.  A mask with few
+    rows off its majority takes NumPy's masked copy (its branches then predict well); a
+    mixed one takes b ^ ((a ^ b) * mask) on the bits, free of branches (`bits`: a uint64
+    row as long as out)."""
+    n = mask.shape[0]
+    k = np.count_nonzero(mask)
+    if 16 * min(k, n - k) <= n:
+        if out is not b:
+            np.copyto(out, b)
+        np.copyto(out, a, where=mask)
+    else:
+        b = np.asarray(b).view(np.uint64)
+        np.bitwise_xor(np.asarray(a).view(np.uint64), b, out=bits)
+        np.multiply(bits, mask, out=bits)
+        np.bitwise_xor(b, bits, out=out.view(np.uint64))
+'''
 
 
 _SERIALS = itertools.count()
@@ -106,6 +133,7 @@ class Lowered:
     masks: int         # bool work rows
     constants: list[str]   # the Python float expressions k_0, k_1, ... stand for
     constant_rows: list[str]   # those q_0, q_1, ... stand for (rows full of the value)
+    selects: bool = False      # the lines call _select (with the uint64 scratch row s_0)
 
     @property
     def constant_names(self) -> list[str]:
@@ -115,7 +143,8 @@ class Lowered:
     def work_names(self) -> list[str]:
         return ([f"{PREFIX[ROW]}{k}" for k in range(self.rows)]
                 + [f"{PREFIX[MASK]}{k}" for k in range(self.masks)]
-                + [f"{CONST_ROW}{k}" for k in range(len(self.constant_rows))])
+                + [f"{CONST_ROW}{k}" for k in range(len(self.constant_rows))]
+                + ([SCRATCH] if self.selects else []))
 
 
 class _Lowering:
@@ -128,6 +157,7 @@ class _Lowering:
         self.count = 0       # statements so far
         self.consts: dict[str, Val] = {}
         self.const_rows: dict[str, Val] = {}
+        self.selects = False     # a "where" was lowered: _select and its scratch row
 
     def operands(self, args: Sequence[Val], full: bool = False) -> tuple[Val, ...]:
         """``args`` with every literal scalar replaced by its module constant ``k_<i>``: a
@@ -393,10 +423,9 @@ class _Lowering:
             else:   # where
                 assert s.out is not None
                 c, a, b = s.args
-                if not (b.pooled and b.reg == s.out.reg and b.kind == s.out.kind):
-                    lines.append(f"{indent}np.copyto({s.out.text}, {b.text}){_tag(s)}")
-                lines.append(f"{indent}np.copyto({s.out.text}, {a.text}, where={c.text})"
-                             f"{_tag(s)}")
+                self.selects = True
+                lines.append(f"{indent}_select({s.out.text}, {c.text}, {a.text}, {b.text}, "
+                             f"{SCRATCH}){_tag(s)}")
         if self.results is not None:
             names = [r.text if isinstance(r, Val) else r for r in self.results]
             lines.append(f"{indent}return ({', '.join(names)}{',' if len(names) == 1 else ''})")
@@ -417,7 +446,8 @@ def lower(lines: Sequence[str], params: Sequence[str], indent: str = "    ") -> 
         raise ValueError("inplace: the block has no return")
     low.schedule()
     rows, masks = low.allocate()
-    return Lowered(low.render(indent), rows, masks, list(low.consts), list(low.const_rows))
+    lines = low.render(indent)
+    return Lowered(lines, rows, masks, list(low.consts), list(low.const_rows), low.selects)
 
 
 def _schedule_run(run: list[Ins]) -> list[Ins]:
