@@ -103,7 +103,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R0, q_0, out=r_0)
     # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
     np.less(r_0, k_0, out=m_0)
-    _select(r_0, m_0, k_0, r_0, s_0)
+    np.copyto(r_0, k_0, where=m_0)
     # mu4 = np.clip((0.9977750064825519 - x_R0) / 0.39911000259302076, 0.0, 1.0)  # R0 is NEAR
     # w4 = mu4  # -> dV_left is NVB
     np.subtract(k_3, r_0, out=r_0)
@@ -118,7 +118,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R1, q_0, out=r_2)
     # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
     np.less(r_2, k_0, out=m_0)
-    _select(r_2, m_0, k_0, r_2, s_0)
+    np.copyto(r_2, k_0, where=m_0)
     # mu5 = np.clip((0.9909661170793733 - x_R1) / 0.3963864468317494, 0.0, 1.0)  # R1 is NEAR
     # w5 = mu5  # -> dV_left is NVB
     np.subtract(k_6, r_2, out=r_2)
@@ -132,7 +132,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R2, q_0, out=r_2)
     # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
     np.less(r_2, k_0, out=m_0)
-    _select(r_2, m_0, k_0, r_2, s_0)
+    np.copyto(r_2, k_0, where=m_0)
     # mu6 = np.clip((0.9798752629550547 - x_R2) / 0.3919501051820219, 0.0, 1.0)  # R2 is NEAR
     # w6 = mu6  # -> dV_left is NVB
     np.subtract(k_8, r_2, out=r_2)
@@ -146,7 +146,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R3, q_0, out=r_2)
     # x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
     np.less(r_2, k_0, out=m_0)
-    _select(r_2, m_0, k_0, r_2, s_0)
+    np.copyto(r_2, k_0, where=m_0)
     # mu7 = np.clip((0.8637242962845542 - x_R3) / 0.3454897185138217, 0.0, 1.0)  # R3 is NEAR
     # w7 = mu7  # -> dV_left is NVB
     np.subtract(k_10, r_2, out=r_2)
@@ -160,7 +160,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R4, q_0, out=r_2)
     # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
     np.less(r_2, k_0, out=m_0)
-    _select(r_2, m_0, k_0, r_2, s_0)
+    np.copyto(r_2, k_0, where=m_0)
     # mu9 = np.clip((0.55 - x_R4) / 0.22000000000000003, 0.0, 1.0)  # R4 is NEAR
     # w9 = mu9  # -> dV_left is NB
     np.subtract(k_12, r_2, out=r_2)
@@ -174,7 +174,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R5, q_0, out=r_2)
     # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
     np.less(r_2, k_0, out=m_0)
-    _select(r_2, m_0, k_0, r_2, s_0)
+    np.copyto(r_2, k_0, where=m_0)
     # mu12 = np.clip((0.55 - x_R5) / 0.22000000000000003, 0.0, 1.0)  # R5 is NEAR
     # w12 = mu12  # -> dV_left is NS
     np.subtract(k_12, r_2, out=r_2)
@@ -188,7 +188,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R6, q_0, out=r_2)
     # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
     np.less(r_2, k_0, out=m_0)
-    _select(r_2, m_0, k_0, r_2, s_0)
+    np.copyto(r_2, k_0, where=m_0)
     # mu13 = np.clip((0.5 - x_R6) / 0.37315202540184556, 0.0, 1.0)  # R6 is NEAR
     # w13 = mu13  # -> dV_left is NS
     np.subtract(k_14, r_2, out=r_2)
@@ -202,7 +202,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L7, q_0, out=r_2)
     # x_L7 = np.where(x_L7 < 0.0, 0.0, x_L7)
     np.less(r_2, k_0, out=m_0)
-    _select(r_2, m_0, k_0, r_2, s_0)
+    np.copyto(r_2, k_0, where=m_0)
     # mu14 = np.clip((0.5 - x_L7) / 0.44, 0.0, 1.0)  # L7 is NEAR
     # w14 = mu14  # -> dV_left is PS
     np.subtract(k_14, r_2, out=r_2)
@@ -214,7 +214,8 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.add(r_1, r_3, out=r_1)  # y_dV_left
     # x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
     np.isnan(x_phi, out=m_0)
-    _select(r_2, m_0, k_0, x_phi, s_0)
+    np.copyto(r_2, x_phi)
+    np.copyto(r_2, k_0, where=m_0)
     np.clip(r_2, k_1, k_2, out=r_3)
     # t1 = (-x_phi)
     np.negative(r_3, out=r_2)
@@ -223,10 +224,10 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     _select(r_2, m_0, k_0, r_2, s_0)
     # x_phi_right = np.where(np.isnan(x_phi_right), 0.0, x_phi_right)
     np.isnan(r_2, out=m_0)
-    _select(r_2, m_0, k_0, r_2, s_0)
+    np.copyto(r_2, k_0, where=m_0)
     # x_phi_right = np.where(x_phi_right < 0.0, 0.0, x_phi_right)
     np.less(r_2, k_0, out=m_0)
-    _select(r_2, m_0, k_0, r_2, s_0)
+    np.copyto(r_2, k_0, where=m_0)
     # x_phi_right = np.fmin(x_phi_right, 180.0)
     np.fmin(r_2, q_1, out=r_4)
     # mu17 = np.where(x_phi_right < 0.0, 0.0, np.maximum((30.0 - x_phi_right) / 30.0, 0.0))  # phi_right is VS
@@ -286,7 +287,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L0, q_0, out=r_0)
     # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
     np.less(r_0, k_0, out=m_0)
-    _select(r_0, m_0, k_0, r_0, s_0)
+    np.copyto(r_0, k_0, where=m_0)
     # firing degrees: weight * antecedent
     # mu0 = np.clip((0.9977750064825519 - x_L0) / 0.39911000259302076, 0.0, 1.0)  # L0 is NEAR
     # w0 = mu0  # -> dV_right is NVB
@@ -302,7 +303,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L1, q_0, out=r_4)
     # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
     np.less(r_4, k_0, out=m_0)
-    _select(r_4, m_0, k_0, r_4, s_0)
+    np.copyto(r_4, k_0, where=m_0)
     # mu1 = np.clip((0.9909661170793733 - x_L1) / 0.3963864468317494, 0.0, 1.0)  # L1 is NEAR
     # w1 = mu1  # -> dV_right is NVB
     np.subtract(k_6, r_4, out=r_4)
@@ -316,7 +317,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L2, q_0, out=r_4)
     # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
     np.less(r_4, k_0, out=m_0)
-    _select(r_4, m_0, k_0, r_4, s_0)
+    np.copyto(r_4, k_0, where=m_0)
     # mu2 = np.clip((0.9798752629550547 - x_L2) / 0.3919501051820219, 0.0, 1.0)  # L2 is NEAR
     # w2 = mu2  # -> dV_right is NVB
     np.subtract(k_8, r_4, out=r_4)
@@ -330,7 +331,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L3, q_0, out=r_4)
     # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
     np.less(r_4, k_0, out=m_0)
-    _select(r_4, m_0, k_0, r_4, s_0)
+    np.copyto(r_4, k_0, where=m_0)
     # mu3 = np.clip((0.8637242962845542 - x_L3) / 0.3454897185138217, 0.0, 1.0)  # L3 is NEAR
     # w3 = mu3  # -> dV_right is NVB
     np.subtract(k_10, r_4, out=r_4)
@@ -344,7 +345,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L4, q_0, out=r_4)
     # x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
     np.less(r_4, k_0, out=m_0)
-    _select(r_4, m_0, k_0, r_4, s_0)
+    np.copyto(r_4, k_0, where=m_0)
     # mu8 = np.clip((0.55 - x_L4) / 0.22000000000000003, 0.0, 1.0)  # L4 is NEAR
     # w8 = mu8  # -> dV_right is NB
     np.subtract(k_12, r_4, out=r_4)
@@ -358,7 +359,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L5, q_0, out=r_4)
     # x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
     np.less(r_4, k_0, out=m_0)
-    _select(r_4, m_0, k_0, r_4, s_0)
+    np.copyto(r_4, k_0, where=m_0)
     # mu10 = np.clip((0.55 - x_L5) / 0.22000000000000003, 0.0, 1.0)  # L5 is NEAR
     # w10 = mu10  # -> dV_right is NS
     np.subtract(k_12, r_4, out=r_4)
@@ -372,7 +373,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_L6, q_0, out=r_4)
     # x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
     np.less(r_4, k_0, out=m_0)
-    _select(r_4, m_0, k_0, r_4, s_0)
+    np.copyto(r_4, k_0, where=m_0)
     # mu11 = np.clip((0.5 - x_L6) / 0.37315202540184556, 0.0, 1.0)  # L6 is NEAR
     # w11 = mu11  # -> dV_right is NS
     np.subtract(k_14, r_4, out=r_4)
@@ -386,7 +387,7 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.fmin(x_R7, q_0, out=r_4)
     # x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
     np.less(r_4, k_0, out=m_0)
-    _select(r_4, m_0, k_0, r_4, s_0)
+    np.copyto(r_4, k_0, where=m_0)
     # mu15 = np.clip((0.5 - x_R7) / 0.44, 0.0, 1.0)  # R7 is NEAR
     # w15 = mu15  # -> dV_right is PS
     np.subtract(k_14, r_4, out=r_4)
@@ -401,10 +402,10 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     _select(r_3, m_0, k_0, r_3, s_0)
     # x_phi_left = np.where(np.isnan(x_phi_left), 0.0, x_phi_left)
     np.isnan(r_3, out=m_0)
-    _select(r_3, m_0, k_0, r_3, s_0)
+    np.copyto(r_3, k_0, where=m_0)
     # x_phi_left = np.where(x_phi_left < 0.0, 0.0, x_phi_left)
     np.less(r_3, k_0, out=m_0)
-    _select(r_3, m_0, k_0, r_3, s_0)
+    np.copyto(r_3, k_0, where=m_0)
     # x_phi_left = np.fmin(x_phi_left, 180.0)
     np.fmin(r_3, q_1, out=r_4)
     # mu16 = np.where(x_phi_left < 0.0, 0.0, np.maximum((30.0 - x_phi_left) / 30.0, 0.0))  # phi_left is VS

@@ -35,40 +35,22 @@ _K = tuple(_constant(v) for v in (
 
 def _work(rows):
     """Work rows for one call of evaluate (never shared with another call or thread):
-    WORK[0] float64 and WORK[1] bool rows of `rows` elements, padded to whole cache lines, then _select's uint64 row."""
+    WORK[0] float64 and WORK[1] bool rows of `rows` elements, padded to whole cache lines."""
     floats = np.empty((WORK[0], -(-rows // 8) * 8))[:, :rows]
     masks = np.empty((WORK[1], -(-rows // 64) * 64), dtype=bool)[:, :rows]
-    return (*floats, *masks,
-            np.empty(rows, dtype=np.uint64))
-
-
-def _select(out, mask, a, b, bits):
-    """out = np.where(mask, a, b): the bits of a or b, no arithmetic.  A mask with few
-    rows off its majority takes NumPy's masked copy (its branches then predict well); a
-    mixed one takes b ^ ((a ^ b) * mask) on the bits, free of branches (`bits`: a uint64
-    row as long as out)."""
-    n = mask.shape[0]
-    k = np.count_nonzero(mask)
-    if 16 * min(k, n - k) <= n:
-        if out is not b:
-            np.copyto(out, b)
-        np.copyto(out, a, where=mask)
-    else:
-        b = np.asarray(b).view(np.uint64)
-        np.bitwise_xor(np.asarray(a).view(np.uint64), b, out=bits)
-        np.multiply(bits, mask, out=bits)
-        np.bitwise_xor(b, bits, out=out.view(np.uint64))
+    return (*floats, *masks)
 
 
 def _block(work, x_phi):
     """Evaluate one block of rows (float64 arrays of one length) in the work rows `work`
     (from _work, of that length); returns work rows holding the results."""
-    r_0, r_1, m_0, s_0 = work
+    r_0, r_1, m_0 = work
     k_0, k_1, k_2, k_3, k_4 = _K
     # inputs: NaN -> the nan value, then clamp to the universe
     # x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
     np.isnan(x_phi, out=m_0)
-    _select(r_0, m_0, k_0, x_phi, s_0)
+    np.copyto(r_0, x_phi)
+    np.copyto(r_0, k_0, where=m_0)
     np.clip(r_0, k_1, k_2, out=r_1)
     # firing degrees: weight * antecedent
     # results

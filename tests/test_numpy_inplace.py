@@ -241,3 +241,15 @@ def test_concurrent_calls_of_one_module_never_share_work_rows(koala_path):
             for want, got in zip(alone, together):
                 for name in want:
                     assert want[name].tobytes() == got[name].tobytes()
+
+
+def test_replacing_values_of_its_own_name_is_a_masked_copy_other_selections_select():
+    low = inplace.lower(["    x = np.where(np.isnan(x), 0.5, x)",
+                         "    x = np.clip(np.where(x < 0.0, 0.0, x), 0.0, 2.0)",
+                         "    a = np.where(0.0 > y, 0.0, y)",
+                         "    return (x, a)"], ["x", "y"])
+    code = [ln.strip() for ln in low.lines if not ln.strip().startswith("#")]
+    assert sum(ln.startswith("np.copyto(") and "where=" in ln for ln in code) == 2
+    assert sum(ln.startswith("_select(") for ln in code) == 1 and low.selects
+    _same(["    x = np.where(np.isnan(x), 0.5, x)", "    a = np.where(0.0 > y, 0.0, y)",
+           "    return (x, a)"], ["x", "y"])

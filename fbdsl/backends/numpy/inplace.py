@@ -16,7 +16,10 @@ Exactness (the results are bit-for-bit those of the plain statements):
 * ``np.where(c, a, b)`` becomes ``_select(out, c, a, b, s_0)`` (controller.py.j2): the bits
   of ``a`` or ``b``, no arithmetic, by a masked copy when the mask is nearly uniform and
   by integer operations on the bits when it is mixed (NumPy's masked copy and np.where
-  branch on every row: ~4x slower on a random mask);
+  branch on every row: ~4x slower on a random mask).  A statement replacing some values
+  of its own name by a constant, ``x = ...np.where(<test>, c, x)...`` (the inputs' NaN
+  replacement and clamp, which select few rows), skips the counting: ``np.copyto(out, c,
+  where=m)`` straight away;
 * the selections whose choice between ``+0.0`` and ``-0.0`` NumPy leaves to its code path
   (``minimum``, ``maximum``, ``fmin``, ``fmax``, ``clip``) never write over one of their own
   operands, so every call sees distinct input and output memory, as before; and one with
@@ -122,6 +125,7 @@ class Ins:
     stmt: int = -1                   # the statement it comes from (its comment's too)
     target: str = ""                 # that statement's target, for out-of-place tags
     moved: bool = False              # scheduled away from its statement's comment
+    sparse: bool = False             # "where" expected to select few rows (see docstring)
 
 
 @dataclass
@@ -158,6 +162,7 @@ class _Lowering:
         self.consts: dict[str, Val] = {}
         self.const_rows: dict[str, Val] = {}
         self.selects = False     # a "where" was lowered: _select and its scratch row
+        self.target = ""         # the name the current statement assigns
 
     def operands(self, args: Sequence[Val], full: bool = False) -> tuple[Val, ...]:
         """``args`` with every literal scalar replaced by its module constant ``k_<i>``: a
@@ -250,7 +255,10 @@ class _Lowering:
                 out = Val(ROW, pooled=True)
                 b = args[2]
                 self.steps.append(Ins("where", args=tuple(args), out=out,
-                                      reuse=(b,) if b.kind == ROW else ()))
+                                      reuse=(b,) if b.kind == ROW else (),
+                                      sparse=args[1].kind == SCALAR and
+                                      isinstance(node.args[2], ast.Name) and
+                                      node.args[2].id == self.target))
                 self.cse[key] = out
             return self.cse[key]
         if name in _FRESH_CALLS and len(args) == _FRESH_CALLS[name] and rows_or_scalars:
@@ -301,6 +309,7 @@ class _Lowering:
             mark, saved = len(self.steps), self.save()
             self.steps.append(Ins("line", line=f"# {src}"))
             try:
+                self.target = stmt.targets[0].id
                 value = self.value(stmt.value, src)
             except (Opaque, RecursionError):   # a very deep expression stays as written
                 del self.steps[mark:]
@@ -423,6 +432,12 @@ class _Lowering:
             else:   # where
                 assert s.out is not None
                 c, a, b = s.args
+                if s.sparse:
+                    if not (b.pooled and b.reg == s.out.reg and b.kind == s.out.kind):
+                        lines.append(f"{indent}np.copyto({s.out.text}, {b.text}){_tag(s)}")
+                    lines.append(f"{indent}np.copyto({s.out.text}, {a.text}, where={c.text})"
+                                 f"{_tag(s)}")
+                    continue
                 self.selects = True
                 lines.append(f"{indent}_select({s.out.text}, {c.text}, {a.text}, {b.text}, "
                              f"{SCRATCH}){_tag(s)}")
