@@ -11,7 +11,7 @@ Numeric semantics of every node are defined once, by ``fbdsl.semantics.reference
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 from typing import Generic, TypeVar, Union
 
@@ -72,6 +72,15 @@ TAKAGI_SUGENO = frozenset({Shape.CONSTANT, Shape.LINEAR})
 
 #: Shapes whose area and moment have a closed form (``setmath.area_moment``).
 CLOSED_FORM_AREA = PIECEWISE_LINEAR | {Shape.GAUSSIAN, Shape.SINGLETON}
+
+#: Monotonic shapes, the consequents of Tsukamoto inference (``Method.TSUKAMOTO``): each has
+#: an inverse ``z = mu^-1(w)`` in closed form (``reference.tsukamoto``).  fuzzylite's
+#: monotonic terms: Ramp (fbdsl's left_shoulder / right_shoulder), Arc, Concave, Sigmoid,
+#: SShape, ZShape.
+TSUKAMOTO_SHAPES = frozenset(
+    {Shape.LEFT_SHOULDER, Shape.RIGHT_SHOULDER, Shape.ARC, Shape.CONCAVE, Shape.SIGMOID,
+     Shape.S_SHAPE, Shape.Z_SHAPE}
+)
 
 
 class Hedge(Enum):
@@ -138,6 +147,8 @@ class Defuzz(Enum):
     LARGEST_OF_MAXIMA = "largest_of_maxima"
     WEIGHTED_AVERAGE = "weighted_average"  # sum(w_i * p_i) / sum(w_i), p_i = set's centroid
     WEIGHTED_SUM = "weighted_sum"          # sum(w_i * p_i)
+    # With Method.TSUKAMOTO the sums run over the sets (w_S: the sum of its rules' degrees)
+    # and p_S is the set's inverse at w_S (reference item 6).
 
 
 #: Defuzzifiers computed without sampling the universe (Method.DIRECT).
@@ -174,6 +185,7 @@ class Method(Enum):
     EXACT = "exact"        # closed form (centroid with sum aggregation and product/min)
     SAMPLED = "sampled"    # ``samples`` midpoint cells over the output universe
     DIRECT = "direct"      # weighted average: no universe sampling at all
+    TSUKAMOTO = "tsukamoto"  # weighted, p_i = the monotonic set's inverse at w_i (asked for)
 
 
 class Side(Enum):
@@ -301,10 +313,24 @@ class Input:
 
 
 @dataclass(frozen=True, slots=True)
+class OutputDefuzz:
+    """An output's own defuzzifier (``output y ... defuzzify weighted_average {``): it
+    replaces the controller's ``Operators`` fields of the same names for that output
+    (a hybrid engine: a Mamdani output and a Takagi-Sugeno one).  Read it only through
+    :func:`output_operators`."""
+
+    defuzz: Defuzz
+    method: Method
+    samples: int
+    inclusive: bool = False
+
+
+@dataclass(frozen=True, slots=True)
 class Output:
     """A fuzzy output variable, defuzzified over its universe ``[lo, hi]``.  ``default``
     may be NaN (``default nan``); ``clamp`` (``clamped``) clamps the value to the universe
-    (a Takagi-Sugeno value can leave it)."""
+    (a Takagi-Sugeno value can leave it).  ``defuzz``: its own defuzzifier, None for the
+    controller's (see :func:`output_operators`)."""
 
     name: str
     lo: float
@@ -314,6 +340,7 @@ class Output:
     span: Span
     side: Side | None = None
     clamp: bool = False
+    defuzz: OutputDefuzz | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -382,6 +409,18 @@ class Operators:
     samples: int           # midpoint cells for Method.SAMPLED
     inclusive: bool = False  # SAMPLED: ``samples`` points lo..hi inclusive, not cell midpoints
     activation: ActivationMethod = ActivationMethod()
+
+
+def output_operators(ops: Operators, out: Output) -> Operators:
+    """The operators output ``out`` is defuzzified with: the controller's ``ops`` with its
+    own defuzzifier (``Output.defuzz``) in place of the controller's, if it has one.  The
+    one answer to "which defuzzifier, method and samples does this output use": every
+    backend asks here."""
+    d = out.defuzz
+    if d is None:
+        return ops
+    return replace(ops, defuzz=d.defuzz, method=d.method, samples=d.samples,
+                   inclusive=d.inclusive)
 
 
 @dataclass(frozen=True, slots=True)

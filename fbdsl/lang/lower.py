@@ -68,6 +68,8 @@ class Lowering:
         self.failed_sets: set[tuple[str, str]] = set()     # (variable, set)
         self.resolver = Resolver(diags, self.constants, self.curves, self.kinds, self.failed)
         self._linear_scope: dict[str, str] = {}   # inputs a linear consequent may use
+        # outputs with their own defuzzifier: its checked operators and the setting
+        self._own_defuzz: dict[str, tuple[ir.Operators, S.Setting]] = {}
         self._statements: Sequence[S.Statement] = ()
 
     # ------------------------------------------------------------------ driver
@@ -117,10 +119,11 @@ class Lowering:
         activation = self._activation(activations, rules, outputs)
         if settings is None or activation is None:
             return None
-        ops = self._method(replace(settings[0], activation=activation), outputs, rules,
-                           settings[1])
-        if ops is None or self.diags.errors:
+        methods = self._defuzz_methods(replace(settings[0], activation=activation),
+                                       outputs, rules, settings[1])
+        if methods is None or self.diags.errors:
             return None
+        ops, outputs = methods
         return ir.Controller(name, tuple(inputs), tuple(outputs), tuple(commands),
                              tuple(rules), ops, tuple(sensors),
                              tuple(self.constants.items()), span,
@@ -457,6 +460,11 @@ class Lowering:
         setdefs = self._like(st.like, S.OutputDecl) if st.like else st.sets
         sets = self._sets(setdefs, name, lo, hi, {}, overhang="overhang" in st.options,
                           output=True)
+        if st.defuzz is not None:
+            own = self._output_defuzz(st.defuzz, f"output '{name}'")
+            if own is None:
+                return None
+            self._own_defuzz[name] = (own, st.defuzz)
         return ir.Output(name, lo, hi, default, tuple(sets), st.span, side,
                          clamp="clamped" in st.options)
 
@@ -501,30 +509,12 @@ class Lowering:
                 ok = False
                 continue
             members[st.key] = member
-            if st.key == "defuzzify":
-                if st.samples is not None:
-                    n = self.resolver.fold(st.samples, what="the number of samples")
-                    if n is not None and (n != int(n) or not 1 <= n <= MAX_SAMPLES):
-                        self.diags.error(f"samples must be an integer in [1, {MAX_SAMPLES}], "
-                                         f"got {n:g}", st.samples.span)
-                        ok = False
-                    elif n is not None:
-                        samples = int(n)
-                if st.method == "exact" and member is not ir.Defuzz.CENTROID:
-                    self.diags.error(f"'exact' applies to centroid only, not {member.value}",
-                                     st.span)
-                    ok = False
-                if member in ir.WEIGHTED and st.method is not None:
-                    self.diags.error(f"{member.value} needs no samples", st.span)
-                    ok = False
         defuzz = chosen.get("defuzzify")
-        inclusive = defuzz is not None and defuzz.method == "inclusive"
-        if inclusive and (members.get("defuzzify") is ir.Defuzz.BISECTOR
-                          or (samples or 2) < 2):
-            self.diags.error("'inclusive' sampling needs at least 2 samples and a defuzzifier "
-                             "that reads only the samples (not bisector, which interpolates "
-                             "in cells)", defuzz.span)  # type: ignore[union-attr]
-            ok = False
+        inclusive = False
+        if defuzz is not None and "defuzzify" in members:
+            checked = self._defuzz_options(defuzz, members["defuzzify"])  # type: ignore[arg-type]
+            ok = ok and checked is not None
+            samples, inclusive = checked or (None, False)
         if not ok:
             return None
 
@@ -539,14 +529,99 @@ class Lowering:
                            samples or DEFAULT_SAMPLES, inclusive=inclusive)
         return ops, chosen.get("defuzzify")
 
+    def _defuzz_options(self, st: S.Setting, member: ir.Defuzz
+                        ) -> tuple[int | None, bool] | None:
+        """The samples (None: not given) and ``inclusive`` of a ``defuzzify NAME [method]``
+        (the controller's or an output's), or None after reporting what is wrong."""
+        ok, samples = True, None
+        if st.samples is not None:
+            n = self.resolver.fold(st.samples, what="the number of samples")
+            if n is not None and (n != int(n) or not 1 <= n <= MAX_SAMPLES):
+                self.diags.error(f"samples must be an integer in [1, {MAX_SAMPLES}], "
+                                 f"got {n:g}", st.samples.span)
+                ok = False
+            elif n is not None:
+                samples = int(n)
+        if st.method == "exact" and member is not ir.Defuzz.CENTROID:
+            self.diags.error(f"'exact' applies to centroid only, not {member.value}",
+                             st.span)
+            ok = False
+        if st.method == "tsukamoto" and member not in ir.WEIGHTED:
+            self.diags.error(f"'tsukamoto' applies to weighted_average and weighted_sum only, "
+                             f"not {member.value}", st.span)
+            ok = False
+        if member in ir.WEIGHTED and st.method not in (None, "tsukamoto"):
+            self.diags.error(f"{member.value} needs no samples", st.span)
+            ok = False
+        inclusive = st.method == "inclusive"
+        if inclusive and (member is ir.Defuzz.BISECTOR or (samples or 2) < 2):
+            self.diags.error("'inclusive' sampling needs at least 2 samples and a defuzzifier "
+                             "that reads only the samples (not bisector, which interpolates "
+                             "in cells)", st.span)
+            ok = False
+        return (samples, inclusive) if ok else None
+
+    def _output_defuzz(self, st: S.Setting | None, what: str) -> ir.Operators | None:
+        """An output's own ``defuzzify`` checked, as operators holding only its defuzz,
+        samples and inclusive (the method is chosen later, by ``_method``)."""
+        if st is None:
+            return None
+        member = _enum_by_value(ir.Defuzz, st.value.text)
+        if member is None:
+            options = [m.value for m in ir.Defuzz]
+            self.diags.error(f"unknown defuzzify '{st.value.text}' for {what}"
+                             f"{self.diags.suggest(st.value.text, options)}; choose from "
+                             f"{', '.join(options)}", st.value.span)
+            return None
+        checked = self._defuzz_options(st, member)
+        if checked is None:
+            return None
+        samples, inclusive = checked
+        return ir.Operators(ir.AndOp.MIN, ir.OrOp.MAX, ir.Implication.MIN,
+                            ir.Aggregation.MAX, member, ir.Method.SAMPLED,
+                            samples or DEFAULT_SAMPLES, inclusive=inclusive)
+
+    def _defuzz_methods(self, ops: ir.Operators, outputs: Sequence[ir.Output],
+                        rules: Sequence[ir.Rule], defuzz: S.Setting | None
+                        ) -> tuple[ir.Operators, list[ir.Output]] | None:
+        """The controller's operators with the method chosen for the outputs that use its
+        defuzzifier, and the outputs with their own defuzzifier's method chosen the same
+        way over their own rules (``ir.OutputDefuzz``)."""
+        own = {o.name: st for o in outputs
+               if (st := self._own_defuzz.get(o.name)) is not None}
+        shared = [o for o in outputs if o.name not in own]
+        chosen = self._method(ops, shared, rules, defuzz)
+        lowered, ok = [], chosen is not None
+        for out in outputs:
+            if out.name not in own:
+                lowered.append(out)
+                continue
+            base, st = own[out.name]
+            mine = self._method(replace(ops, defuzz=base.defuzz, samples=base.samples,
+                                        inclusive=base.inclusive), [out], rules, st)
+            if mine is None:
+                ok = False
+                continue
+            lowered.append(replace(out, defuzz=ir.OutputDefuzz(
+                mine.defuzz, mine.method, mine.samples, mine.inclusive)))
+        return (chosen, lowered) if ok and chosen is not None else None
+
     def _method(self, ops: ir.Operators, outputs: Sequence[ir.Output],
                 rules: Sequence[ir.Rule], defuzz: S.Setting | None) -> ir.Operators | None:
-        """Choose EXACT / SAMPLED / DIRECT; reject consequents the defuzzifier cannot use."""
+        """Choose EXACT / SAMPLED / DIRECT / TSUKAMOTO; reject consequents the defuzzifier
+        cannot use."""
         span = defuzz.span if defuzz else None
         method_word = defuzz.method if defuzz else None
         method_word = "sampled" if method_word == "inclusive" else method_word
         sets = {(o.name, s.name): s for o in outputs for s in o.sets}
         used = [sets[(r.output, r.set)] for r in rules if (r.output, r.set) in sets]
+        if ops.defuzz in ir.WEIGHTED and method_word == "tsukamoto":
+            bent = [s for s in used if s.shape not in ir.TSUKAMOTO_SHAPES]
+            for s in dict.fromkeys(bent):
+                self.diags.error(f"consequent '{s.name}' ({s.shape.value}) is not monotonic: "
+                                 "Tsukamoto inference needs left_shoulder, right_shoulder, "
+                                 "arc, concave, sigmoid, s_shape or z_shape sets", s.span)
+            return None if bent else replace(ops, method=ir.Method.TSUKAMOTO)
         if ops.defuzz in ir.WEIGHTED:
             smooth = [s for s in used if s.shape not in ir.CLOSED_FORM_AREA
                       and s.shape not in ir.TAKAGI_SUGENO]

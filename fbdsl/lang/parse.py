@@ -140,7 +140,7 @@ def _too_deep(tree: Tree, filename: str) -> Diagnostic | None:
 
 @dataclass(frozen=True, slots=True)
 class _Method:
-    """``exact`` or ``sampled N`` after ``defuzzify centroid``."""
+    """``exact``, ``sampled N [inclusive]`` or ``tsukamoto`` after ``defuzzify NAME``."""
 
     word: str
     samples: ir.Expr | None
@@ -312,11 +312,14 @@ class _Build(Transformer_NonRecursive):
 
     def output(self, meta: Meta, name: Token, side: S.Name | None, universe: S.Range,
                options: frozenset[str], default: ir.Expr | None,
-               sets: SetsOrLike) -> S.OutputDecl:
+               defuzz: S.Setting | None, sets: SetsOrLike) -> S.OutputDecl:
         like = sets if isinstance(sets, S.Name) else None
         setdefs = sets if isinstance(sets, tuple) else ()
         return S.OutputDecl(self._name(name), side, universe, default, setdefs, like,
-                            self._sp(meta), options)
+                            self._sp(meta), options, defuzz)
+
+    def output_defuzz(self, meta: Meta, value: Token, method: _Method | None) -> S.Setting:
+        return self.defuzzify(meta, value, method)
 
     def command(self, meta: Meta, name: Token, expr: ir.Expr,
                 clamp: S.Range | None) -> S.CommandDecl:
@@ -340,6 +343,9 @@ class _Build(Transformer_NonRecursive):
 
     def exact(self, meta: Meta) -> _Method:
         return _Method("exact", None)
+
+    def tsukamoto(self, meta: Meta) -> _Method:
+        return _Method("tsukamoto", None)
 
     def sampled(self, meta: Meta, samples: ir.Expr, inclusive: Token | None) -> _Method:
         return _Method("inclusive" if inclusive is not None else "sampled", samples)

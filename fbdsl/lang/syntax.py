@@ -136,6 +136,7 @@ class OutputDecl:
     like: Name | None
     span: Span
     options: frozenset[str] = frozenset()
+    defuzz: Setting | None = None               # its own ``defuzzify NAME [method]``
 
 
 @dataclass(frozen=True, slots=True)
@@ -152,7 +153,8 @@ class Setting:
 
     key: str                               # conjunction|disjunction|implication|aggregation|defuzzify
     value: Name
-    method: str | None                     # defuzzify only: "exact" | "sampled" | None
+    method: str | None                     # defuzzify only: "exact" | "sampled" | "inclusive"
+                                           # | "tsukamoto" | None
     samples: Expr | None
     span: Span
 

@@ -50,12 +50,14 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
 5. **Firing degree** of a rule = ``weight * antecedent degree`` (0 when it tests a NaN
    input, see item 1).  A rule may test an output's set (chained rules, fuzzylite's
    semantics): ``y is S`` is then the activation of S, the fold from 0 of the firing degrees
-   of the rules concluding ``y is S`` with the aggregation (``sum`` for the weighted
-   defuzzifiers; ``chain_aggregation``).  Lowering orders the rules so that every rule
+   of the rules concluding ``y is S`` with the aggregation (``sum`` where ``y``'s
+   defuzzifier is a weighted one; ``chain_aggregation``).  Lowering orders the rules so that every rule
    concluding an output comes before the rules testing it (a cycle is an error), so the
    fold over the rules before the testing one is the whole activation.  Then the
    activation method (``activate``, ``ir.Activation``) decides which rules fire.
-6. **Defuzzification** per output, over its own rules in IR order (``_defuzzify``):
+6. **Defuzzification** per output, over its own rules in IR order, with the output's
+   operators (``ir.output_operators``: its own defuzzifier if it has one, else the
+   controller's):
 
    * centroid, EXACT (aggregation sum): product implication gives
      ``sum(w_i*M_i) / sum(w_i*A_i)`` with ``A_i, M_i`` the area and moment of set i over
@@ -79,6 +81,16 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
      constant's value, or a linear consequent's ``k + sum(c_j*x_j)`` over the input values
      of item 1; weighted sum: ``sum(w_i*p_i)`` (when ``sum(w_i) != 0``).  Both sums skip
      the rules with ``w_i == 0`` (so an unfired rule's NaN ``p_i`` is not read).
+
+   * TSUKAMOTO (``defuzzify weighted_average tsukamoto``, fuzzylite's Tsukamoto type):
+     the sums run over the output's sets that rules conclude, each once, in order of the
+     first rule concluding it: ``w_S`` = the sum (from 0.0, in rule order) of those rules'
+     degrees, zero included, and ``z_S = tsukamoto(S, w_S)``, the set's inverse at
+     ``w_S`` (``tsukamoto``: pyfuzzylite's formulas, IEEE throughout, so no clamping to
+     the set's range: ``w_S`` above the height gives NaN where a square root or logarithm
+     of a negative appears, and a sigmoid or concave set at ``w_S == 0`` gives ±inf and
+     ``0 * inf`` NaN); weighted average ``sum(w_S*z_S) / sum(w_S)``, weighted sum
+     ``sum(w_S*z_S)`` (when ``sum(w_S) != 0``).
 
    A zero denominator (``S == 0``, ``m == 0``, ``sum(w_i*A_i) == 0``, ``sum(w_i) == 0``)
    gives the output's ``default``, as does a NaN weighted value (a linear consequent over
@@ -141,6 +153,13 @@ def exp(x: float) -> float:
         return math.exp(x)
     except OverflowError:
         return math.inf
+
+
+def log(x: float) -> float:
+    """IEEE natural logarithm: -inf at 0, NaN below zero (and for NaN), inf at inf."""
+    if x > 0.0:
+        return math.log(x)
+    return -math.inf if x == 0.0 else math.nan
 
 
 def cos_deg(x: float) -> float:
@@ -575,6 +594,83 @@ def consequent_value(fs: ir.FuzzySet, out: ir.Output, values: Values) -> float:
     return setmath.centroid(fs, out.lo, out.hi)
 
 
+def tsukamoto(fs: ir.FuzzySet, y: float) -> float:
+    """The inverse of a monotonic set at degree ``y`` (Tsukamoto's ``z``), pyfuzzylite's
+    formulas operation for operation with ``h`` the set's height (semantics item 6):
+    right_shoulder(a, b) (fuzzylite's Ramp(a, b)) ``a + (b - a) * y / h``; left_shoulder(a,
+    b) (Ramp(b, a)) ``b + (a - b) * y / h``; arc(s, e) with ``r = e - s``, ``c = s + r``:
+    ``c - sqrt(r*r - (y*r/h)**2)`` if s < e else ``c + sqrt(...)``; concave(i, e)
+    ``h * (i - e) / y + 2 * e - i``; sigmoid(i, s) ``i + log(h / y - 1) / -s``;
+    s_shape(s, e) ``s + (e - s) * sqrt(y / (2h))`` if y <= h/2 else
+    ``e - (e - s) * sqrt((h - y) / (2h))``; z_shape(s, e) ``e - (e - s) * sqrt(y / (2h))``
+    if y <= h/2 else ``s + (e - s) * sqrt((h - y) / (2h))``.  IEEE: no exception, no clamp."""
+    p, h = fs.params, fs.height
+    shape = fs.shape
+    if shape is ir.Shape.RIGHT_SHOULDER:
+        a, b = p
+        return a + (b - a) * y / h
+    if shape is ir.Shape.LEFT_SHOULDER:
+        a, b = p
+        return b + (a - b) * y / h
+    if shape is ir.Shape.ARC:
+        s, e = p
+        r = e - s
+        c = s + r
+        t = y * r / h
+        root = sqrt(r * r - t * t)
+        return c - root if s < e else c + root
+    if shape is ir.Shape.CONCAVE:
+        i, e = p
+        return div(h * (i - e), y) + 2.0 * e - i
+    if shape is ir.Shape.SIGMOID:
+        i, s = p
+        return i + div(log(div(h, y) - 1.0), -s)
+    if shape is ir.Shape.S_SHAPE:
+        s, e = p
+        if y <= h / 2.0:
+            return s + (e - s) * sqrt(y / (2.0 * h))
+        return e - (e - s) * sqrt((h - y) / (2.0 * h))
+    if shape is ir.Shape.Z_SHAPE:
+        s, e = p
+        if y <= h / 2.0:
+            return e - (e - s) * sqrt(y / (2.0 * h))
+        return s + (e - s) * sqrt((h - y) / (2.0 * h))
+    raise NotImplementedError(f"reference: {shape.value} has no Tsukamoto inverse")
+
+
+def tsukamoto_groups(fired: Fired) -> list[tuple[ir.FuzzySet, float]]:
+    """The sets of Tsukamoto's sums, each once in order of its first rule, with ``w_S``,
+    the sum from 0.0 of its rules' degrees (semantics item 6)."""
+    groups: dict[str, tuple[ir.FuzzySet, float]] = {}
+    for fs, w in fired:
+        total = groups[fs.name][1] if fs.name in groups else 0.0
+        groups[fs.name] = (fs, total + w)
+    return list(groups.values())
+
+
+def _tsukamoto_sums(fired: Fired) -> tuple[float, float]:
+    num = den = 0.0
+    for fs, w in tsukamoto_groups(fired):
+        num += w * tsukamoto(fs, w)     # w == 0 included: 0 * inf is NaN, as fuzzylite's
+        den += w
+    return num, den
+
+
+def _tsukamoto_average(ops: ir.Operators, out: ir.Output,
+                       fired: Fired, values: Values) -> float | None:
+    num, den = _tsukamoto_sums(fired)
+    if den == 0.0:
+        return None
+    value = num / den
+    return None if math.isnan(value) else value
+
+
+def _tsukamoto_sum(ops: ir.Operators, out: ir.Output,
+                   fired: Fired, values: Values) -> float | None:
+    num, den = _tsukamoto_sums(fired)
+    return None if den == 0.0 or math.isnan(num) else num
+
+
 def _weighted_sums(out: ir.Output, fired: Fired, values: Values) -> tuple[float, float]:
     num = den = 0.0
     for fs, w in fired:
@@ -612,11 +708,14 @@ DEFUZZIFIERS: dict[tuple[ir.Defuzz, ir.Method], Defuzzifier] = {
     (ir.Defuzz.LARGEST_OF_MAXIMA, ir.Method.SAMPLED): _largest_of_maxima,
     (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.DIRECT): _weighted_average,
     (ir.Defuzz.WEIGHTED_SUM, ir.Method.DIRECT): _weighted_sum,
+    (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.TSUKAMOTO): _tsukamoto_average,
+    (ir.Defuzz.WEIGHTED_SUM, ir.Method.TSUKAMOTO): _tsukamoto_sum,
 }
 
 
 def defuzzifier(ops: ir.Operators) -> Defuzzifier:
-    """The implementation of the controller's defuzzifier; fails loudly on a bad pairing."""
+    """The implementation of the defuzzifier of ``ops`` (an output's: ``ir.output_operators``);
+    fails loudly on a bad pairing."""
     try:
         return DEFUZZIFIERS[ops.defuzz, ops.method]
     except KeyError:
@@ -652,21 +751,22 @@ def trace(ctl: ir.Controller, inputs: Mapping[str, float]) -> Trace:
         raw = float(inputs[inp.name]) if inp.expr is None else eval_expr(inp.expr, values)
         values[inp.name] = sanitize(inp, raw)
     activation: dict[tuple[str, str], float] = {}
-    chain = chain_aggregation(ctl.operators)
+    out_ops = {out.name: ir.output_operators(ctl.operators, out) for out in ctl.outputs}
     fired_degrees = []
     for rule in ctl.rules:
         w = _firing(ctl, rule, values, activation)
         key = (rule.output, rule.set)
+        chain = chain_aggregation(out_ops[rule.output])
         activation[key] = chain(activation.get(key, 0.0), w)
         fired_degrees.append(w)
     degrees = activate(ctl.operators.activation, fired_degrees)
-    defuzz = defuzzifier(ctl.operators)
     outputs: dict[str, float] = {}
     defaulted: dict[str, bool] = {}
     for out in ctl.outputs:
         fired = [(_set(out.sets, r.set), w) for r, w in zip(ctl.rules, degrees)
                  if r.output == out.name]
-        value = defuzz(ctl.operators, out, fired, values) if fired else None
+        ops = out_ops[out.name]
+        value = defuzzifier(ops)(ops, out, fired, values) if fired else None
         defaulted[out.name] = value is None
         value = out.default if value is None else value
         outputs[out.name] = clamp(value, out.lo, out.hi) if out.clamp else value
@@ -709,8 +809,9 @@ def activate(method: ir.ActivationMethod, d: list[float]) -> tuple[float, ...]:
 
 
 def chain_aggregation(ops: ir.Operators) -> Norm:
-    """How the activations of one output set add up where a rule tests it (item 5): the
-    aggregation, or a plain sum for the weighted defuzzifiers (which add activations)."""
+    """How the activations of one output set add up where a rule tests it (item 5), with
+    that output's operators (``ir.output_operators``): the aggregation, or a plain sum for
+    the weighted defuzzifiers (which add activations)."""
     return S_NORMS["sum"] if ops.defuzz in ir.WEIGHTED else AGGREGATION[ops.aggregation]
 
 

@@ -29,11 +29,15 @@ def _set(fs: ir.FuzzySet) -> str:
     return f"{fs.name} = {fs.shape.value}({args}){origin}"
 
 
+def _method(ops: ir.Operators) -> str:
+    return ops.method.value + (f", {ops.samples} samples" if ops.method is
+                               ir.Method.SAMPLED else "")
+
+
 def describe(ctl: ir.Controller) -> list[str]:
     """The static part: operators, sensors with a_alpha/b_alpha, variables, expanded rules."""
     ops = ctl.operators
-    method = ops.method.value + (f", {ops.samples} samples" if ops.method is
-                                 ir.Method.SAMPLED else "")
+    method = _method(ops)
     lines = [f"controller {ctl.name}",
              (f"  conjunction {ops.and_op.value}, disjunction {ops.or_op.value}, implication "
              f"{ops.implication.value}, aggregation {ops.aggregation.value}, defuzzify "
@@ -61,8 +65,11 @@ def describe(ctl: ir.Controller) -> list[str]:
     lines.append("outputs")
     for out in ctl.outputs:
         side = f" side {out.side.value}" if out.side else ""
+        own = ir.output_operators(ops, out)
+        defuzz = (f", defuzzify {own.defuzz.value} ({_method(own)})" if out.defuzz is not None
+                  else "")
         lines.append(f"  {out.name}{side} in [{_fmt(out.lo)}, {_fmt(out.hi)}] default "
-                     f"{_fmt(out.default)}")
+                     f"{_fmt(out.default)}{defuzz}")
         lines += [f"      {_set(fs)}" for fs in out.sets]
     lines.append(f"rules ({len(ctl.rules)} after expanding connections)")
     for k, r in enumerate(ctl.rules):

@@ -451,9 +451,13 @@ def _consequent(fs: ir.FuzzySet, out: ir.Output) -> float:
 def ratio(ctl: ir.Controller, out: ir.Output, fired: list[int], w_err: Mapping[int, float]
           ) -> Ratio:
     """Plan one output's defuzzification and bound its error."""
-    ops = ctl.operators
+    ops = ir.output_operators(ctl.operators, out)
     key = (ops.defuzz, ops.method)
     sets = {s.name: s for s in out.sets}
+    if ops.method is ir.Method.TSUKAMOTO:
+        raise refuse(f"output '{out.name}': Tsukamoto inference ({ops.defuzz.value} "
+                     "tsukamoto) inverts its sets with square roots and logarithms: no "
+                     "integer form with a stated error bound", out.span)
     if key == (ir.Defuzz.CENTROID, ir.Method.EXACT):
         if ops.aggregation is not ir.Aggregation.SUM or \
                 ops.implication is not ir.Implication.PRODUCT:

@@ -361,8 +361,10 @@ AGGREGATION_C: dict[ir.Aggregation, Form] = {
 
 #: <math.h> function names per real type.
 MATH_C: dict[str, dict[str, str]] = {
-    "double": {"sqrt": "sqrt", "exp": "exp", "cos": "cos", "sin": "sin", "pow": "pow"},
-    "float": {"sqrt": "sqrtf", "exp": "expf", "cos": "cosf", "sin": "sinf", "pow": "powf"},
+    "double": {"sqrt": "sqrt", "exp": "exp", "cos": "cos", "sin": "sin", "pow": "pow",
+               "log": "log"},
+    "float": {"sqrt": "sqrtf", "exp": "expf", "cos": "cosf", "sin": "sinf", "pow": "powf",
+              "log": "logf"},
 }
 
 #: Expressions nested deeper than this are split: the inner part goes to a local first
@@ -663,9 +665,6 @@ class StepWriter:
         chained = sorted({(a.var, a.set) for r in ctl.rules
                           for a in ir.antecedent_leaves(r.antecedent)
                           if a.var in outputs}, key=lambda k: (outputs[k[0]], k[1]))
-        ops = ctl.operators
-        chain_op = ir.Aggregation.SUM if ops.defuzz in ir.WEIGHTED else ops.aggregation
-        chain_form = lookup(AGGREGATION_C, chain_op, "aggregation")
         mu = dict(mu)
         for var, set_name in chained:      # activations of output sets rules test
             out = ctl.outputs[outputs[var]]
@@ -687,6 +686,9 @@ class StepWriter:
             names.append(f"f{r}")
             if (rule.output, rule.set) in mu and rule.output in outputs:
                 act = mu[rule.output, rule.set]
+                ops = self.out_ops(ctl.outputs[outputs[rule.output]])
+                chain_op = ir.Aggregation.SUM if ops.defuzz in ir.WEIGHTED else ops.aggregation
+                chain_form = lookup(AGGREGATION_C, chain_op, "aggregation")
                 self.emit(f"{act} = {self.fill(chain_form, act, f'f{r}')};")
         return self.activate(names)
 
@@ -731,7 +733,7 @@ class StepWriter:
     # -------------------------------------------------------------- defuzzification
     def output_block(self, j: int, out: ir.Output, firing: list[str]) -> None:
         """Emit ``o<j>``, output ``out`` defuzzified from the rules firing into it."""
-        ops = self.ctl.operators
+        ops = self.out_ops(out)
         fired = [(f, set_of(out, rule.set)) for f, rule in zip(firing, self.ctl.rules)
                  if rule.output == out.name]
         self.emit()
@@ -751,6 +753,10 @@ class StepWriter:
                           "/* clamped */")
         self.emit("}")
 
+    def out_ops(self, out: ir.Output) -> ir.Operators:
+        """The operators output ``out`` is defuzzified with (``ir.output_operators``)."""
+        return ir.output_operators(self.ctl.operators, out)
+
     def zero(self) -> str:
         """0 in the real type."""
         return self.lit(0.0)
@@ -763,7 +769,7 @@ class StepWriter:
     def centroid_exact(self, target: str, out: ir.Output,
                        fired: list[tuple[str, ir.FuzzySet]]) -> None:
         """The exact centroid from the sets' folded areas and moments."""
-        ops = self.ctl.operators
+        ops = self.out_ops(out)
         if ops.aggregation is not ir.Aggregation.SUM:
             raise unsupported(f"exact centroid with aggregation {ops.aggregation}")
         R, z = self.real, self.zero()
@@ -823,6 +829,54 @@ class StepWriter:
             self.emit(f"den += {f};")
         return linear
 
+    def tsukamoto_value(self, fs: ir.FuzzySet, w: str) -> str:
+        """The inverse of a monotonic set at degree ``w`` (a local): reference.tsukamoto,
+        operation for operation, with what depends on the parameters alone folded."""
+        p, h, L = fs.params, fs.height, self.lit
+        math_h = {"sqrt": MATH_C[self.real]["sqrt"], "log": MATH_C[self.real]["log"]}
+        if fs.shape is ir.Shape.RIGHT_SHOULDER:
+            return f"({L(p[0])} + {L(p[1] - p[0])} * {w} / {L(h)})"
+        if fs.shape is ir.Shape.LEFT_SHOULDER:
+            return f"({L(p[1])} + {L(p[0] - p[1])} * {w} / {L(h)})"
+        self.needs_math = True
+        if fs.shape is ir.Shape.ARC:
+            s, e = p
+            r = e - s
+            t = self.bind(f"{w} * {L(r)} / {L(h)}", "tz")
+            return (f"({L(s + r)} {'-' if s < e else '+'} {math_h['sqrt']}({L(r * r)} - "
+                    f"{t} * {t}))")
+        if fs.shape is ir.Shape.CONCAVE:
+            i, e = p
+            return f"({L(h * (i - e))} / {w} + {L(2.0 * e)} - {L(i)})"
+        if fs.shape is ir.Shape.SIGMOID:
+            i, slope = p
+            return f"({L(i)} + {math_h['log']}({L(h)} / {w} - {L(1.0)}) / {L(-slope)})"
+        if fs.shape in (ir.Shape.S_SHAPE, ir.Shape.Z_SHAPE):
+            s, e = p
+            rising = fs.shape is ir.Shape.S_SHAPE
+            low, high = (s, e) if rising else (e, s)
+            sign, other = ("+", "-") if rising else ("-", "+")
+            sq = math_h["sqrt"]
+            return (f"({w} <= {L(h / 2.0)} ? {L(low)} {sign} {L(e - s)} * {sq}({w} / "
+                    f"{L(2.0 * h)}) : {L(high)} {other} {L(e - s)} * {sq}(({L(h)} - {w}) / "
+                    f"{L(2.0 * h)}))")
+        raise unsupported(f"Tsukamoto consequent {fs.shape}")
+
+    def _tsukamoto(self, out: ir.Output, fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        """num, den of Tsukamoto's sums (reference._tsukamoto_sums): one term per set, over
+        the sum of its rules' degrees, zero degrees included."""
+        R, z = self.real, self.zero()
+        groups: dict[str, tuple[ir.FuzzySet, list[str]]] = {}
+        for f, fs in fired:
+            groups.setdefault(fs.name, (fs, []))[1].append(f)
+        self.emit(f"{R} num = {z};")
+        self.emit(f"{R} den = {z};")
+        for k, (fs, fs_rules) in enumerate(groups.values()):
+            g = f"wz{k}"
+            self.emit(f"const {R} {g} = {' + '.join(fs_rules)};  /* {comment_text(fs.name)} */")
+            self.emit(f"num += {g} * {self.tsukamoto_value(fs, g)};")
+            self.emit(f"den += {g};")
+
     def weighted_average(self, target: str, out: ir.Output,
                          fired: list[tuple[str, ir.FuzzySet]]) -> None:
         linear = self._weighted(out, fired)
@@ -836,10 +890,22 @@ class StepWriter:
         self.emit(f"{target} = den != {self.zero()} ? num : {self.lit(out.default)};")
         self.emit(f"if ({target} != {target}) {{ {target} = {self.lit(out.default)}; }}")
 
+    def tsukamoto_average(self, target: str, out: ir.Output,
+                          fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        self._tsukamoto(out, fired)
+        self.ratio(target, "num", "den", out)
+        self.emit(f"if ({target} != {target}) {{ {target} = {self.lit(out.default)}; }}")
+
+    def tsukamoto_sum(self, target: str, out: ir.Output,
+                      fired: list[tuple[str, ir.FuzzySet]]) -> None:
+        self._tsukamoto(out, fired)
+        self.emit(f"{target} = den != {self.zero()} ? num : {self.lit(out.default)};")
+        self.emit(f"if ({target} != {target}) {{ {target} = {self.lit(out.default)}; }}")
+
     def sample_loop(self, out: ir.Output, fired: list[tuple[str, ir.FuzzySet]],
                     body: Iterable[str]) -> None:
         """``for k``: x = lo + (k + 0.5)*dx, agg = the aggregated implied sets at x."""
-        ops = self.ctl.operators
+        ops = self.out_ops(out)
         R = self.real
         imp = lookup(IMPLICATION_C, ops.implication, "implication")
         agg = lookup(AGGREGATION_C, ops.aggregation, "aggregation")
@@ -862,10 +928,10 @@ class StepWriter:
     def sampled_header(self, out: ir.Output) -> None:
         """``dx`` and ``k`` of a sampled defuzzifier."""
         R = self.real
-        n = self.ctl.operators.samples
+        n = self.out_ops(out).samples
         if n < 1:
             raise unsupported(f"sampled defuzzification with {n} samples")
-        cells = n - 1 if self.ctl.operators.inclusive else n
+        cells = n - 1 if self.out_ops(out).inclusive else n
         self.emit(f"const {R} dx = ({self.lit(out.hi)} - {self.lit(out.lo)}) / "
                   f"{self.lit(float(cells))};")
         self.emit("long k;")
@@ -990,6 +1056,8 @@ DEFUZZ_C: dict[tuple[ir.Defuzz, ir.Method],
     (ir.Defuzz.BISECTOR_NEAREST, ir.Method.SAMPLED): StepWriter.bisector_nearest,
     (ir.Defuzz.SMALLEST_OF_MAXIMA, ir.Method.SAMPLED): StepWriter.smallest_of_maxima,
     (ir.Defuzz.LARGEST_OF_MAXIMA, ir.Method.SAMPLED): StepWriter.largest_of_maxima,
+    (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.TSUKAMOTO): StepWriter.tsukamoto_average,
+    (ir.Defuzz.WEIGHTED_SUM, ir.Method.TSUKAMOTO): StepWriter.tsukamoto_sum,
 }
 
 

@@ -560,9 +560,15 @@ class BlockWriter:
 
     def block_rows(self) -> int:
         """Rows per block: bounded by BLOCK_CELLS for sampled defuzzification."""
-        if self.ops.method is ir.Method.SAMPLED:
-            return max(1, min(BLOCK_ROWS, BLOCK_CELLS // self.ops.samples))
+        sampled = [ops.samples for ops in map(self.out_ops, self.ctl.outputs)
+                   if ops.method is ir.Method.SAMPLED]
+        if sampled or (not self.ctl.outputs and self.ops.method is ir.Method.SAMPLED):
+            return max(1, min(BLOCK_ROWS, BLOCK_CELLS // max(sampled or [self.ops.samples])))
         return BLOCK_ROWS
+
+    def out_ops(self, out: ir.Output) -> ir.Operators:
+        """The operators output ``out`` is defuzzified with (``ir.output_operators``)."""
+        return ir.output_operators(self.ops, out)
 
     # -- inputs and antecedents
     def inputs(self) -> None:
@@ -654,8 +660,9 @@ class BlockWriter:
             degrees.append(name)
             key = (rule.output, rule.set)
             if key in tested:
-                chain = (AGGREGATIONS[ir.Aggregation.SUM] if self.ops.defuzz in ir.WEIGHTED
-                         else AGGREGATIONS[self.ops.aggregation])
+                ops = self.out_ops(self.ctl.output(rule.output))
+                chain = (AGGREGATIONS[ir.Aggregation.SUM] if ops.defuzz in ir.WEIGHTED
+                         else AGGREGATIONS[ops.aggregation])
                 act = f"act{k}"
                 w.emit(f"{act} = {chain(w, self.activation.get(key, '0.0'), name)}"
                        f"  # activation of {rule.output} is {rule.set}")
@@ -706,18 +713,19 @@ class BlockWriter:
     # -- outputs
     def outputs(self, degrees: list[str]) -> None:
         """Emit every output, defuzzified from the rules firing into it."""
-        if self.ops.defuzz not in DEFUZZIFIERS:
-            raise unsupported(self.ops.defuzz)
         for out in self.ctl.outputs:
+            ops = self.out_ops(out)
+            if ops.defuzz not in DEFUZZIFIERS:
+                raise unsupported(ops.defuzz)
             fired = [(next(s for s in out.sets if s.name == r.set), d)
                      for r, d in zip(self.ctl.rules, degrees) if r.output == out.name]
             y = self.names[out.name]
-            self.code.emit(f"# output {out.name}: {self.ops.defuzz.value} "
-                        f"({self.ops.method.value})")
+            self.code.emit(f"# output {out.name}: {ops.defuzz.value} "
+                        f"({ops.method.value})")
             if not fired:
                 self.code.emit(f"{y} = {lit(out.default)}  # no rules: the default")
                 continue
-            DEFUZZIFIERS[self.ops.defuzz](self, out, fired, y)
+            DEFUZZIFIERS[ops.defuzz](self, out, fired, y)
             if out.clamp:
                 self.code.emit(f"{y} = np.where({y} < {lit(out.lo)}, {lit(out.lo)}, "
                                f"np.where({y} > {lit(out.hi)}, {lit(out.hi)}, {y}))  # clamped")
@@ -732,12 +740,13 @@ class BlockWriter:
     def grid(self, out: ir.Output) -> tuple[str, float]:
         """Module-level cell centres of an output (``lo + (k + 0.5) * dx``) and dx."""
         name = f"X_{self.prefix}{out.name}"
-        if self.ops.inclusive:      # both ends: lo + k * (hi - lo) / (N - 1)
-            dx = (out.hi - out.lo) / (self.ops.samples - 1)
-            line = f"{name} = {lit(out.lo)} + np.arange({self.ops.samples}) * {lit(dx)}"
+        ops = self.out_ops(out)
+        if ops.inclusive:      # both ends: lo + k * (hi - lo) / (N - 1)
+            dx = (out.hi - out.lo) / (ops.samples - 1)
+            line = f"{name} = {lit(out.lo)} + np.arange({ops.samples}) * {lit(dx)}"
         else:
-            dx = (out.hi - out.lo) / self.ops.samples
-            line = (f"{name} = {lit(out.lo)} + (np.arange({self.ops.samples}) + 0.5) * "
+            dx = (out.hi - out.lo) / ops.samples
+            line = (f"{name} = {lit(out.lo)} + (np.arange({ops.samples}) + 0.5) * "
                     f"{lit(dx)}")
         if line not in self.constants:
             self.constants.append(line)
@@ -767,7 +776,7 @@ class BlockWriter:
 
 
 def _centroid(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]], y: str) -> None:
-    code, ops = block.code, block.ops
+    code, ops = block.code, block.out_ops(out)
     if ops.method is ir.Method.SAMPLED:
         agg = block.aggregate(out, fired)
         xs, _ = block.grid(out)
@@ -811,8 +820,8 @@ def _centroid(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet,
 
 
 def _bisector(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]], y: str) -> None:
-    if block.ops.method is not ir.Method.SAMPLED:
-        raise unsupported(block.ops)
+    if block.out_ops(out).method is not ir.Method.SAMPLED:
+        raise unsupported(block.out_ops(out))
     code = block.code
     agg = block.aggregate(out, fired)
     _, dx = block.grid(out)
@@ -828,8 +837,8 @@ def _bisector(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet,
 
 def _mean_of_maxima(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
                     y: str) -> None:
-    if block.ops.method is not ir.Method.SAMPLED:
-        raise unsupported(block.ops)
+    if block.out_ops(out).method is not ir.Method.SAMPLED:
+        raise unsupported(block.out_ops(out))
     code = block.code
     agg = block.aggregate(out, fired)
     xs, _ = block.grid(out)
@@ -867,8 +876,8 @@ def _largest_of_maxima(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.
 
 def _bisector_nearest(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
                       y: str) -> None:
-    if block.ops.method is not ir.Method.SAMPLED:
-        raise unsupported(block.ops)
+    if block.out_ops(out).method is not ir.Method.SAMPLED:
+        raise unsupported(block.out_ops(out))
     w = block.code
     agg = block.aggregate(out, fired)
     xs, _ = block.grid(out)
@@ -892,8 +901,8 @@ def _weighted(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet,
               ) -> tuple[str, str, bool]:
     """The numerator and denominator of a weighted defuzzifier, and whether a linear
     consequent can make the value NaN.  An unfired rule (d == 0) adds nothing."""
-    if block.ops.method is not ir.Method.DIRECT:
-        raise unsupported(block.ops)
+    if block.out_ops(out).method is not ir.Method.DIRECT:
+        raise unsupported(block.out_ops(out))
     terms = []
     for fs, d in fired:
         if fs.shape is ir.Shape.LINEAR:
@@ -905,8 +914,60 @@ def _weighted(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet,
     return f"({code.sum(terms, 'num')})", code.sum([d for _, d in fired], "den"), linear
 
 
+def tsukamoto_text(code: Writer, fs: ir.FuzzySet, w: str) -> str:
+    """The inverse of a monotonic set at the degrees ``w`` (a name): reference.tsukamoto,
+    operation for operation, with what depends on the parameters alone folded."""
+    p, h = fs.params, fs.height
+    if fs.shape is ir.Shape.RIGHT_SHOULDER:
+        return f"({lit(p[0])} + {lit(p[1] - p[0])} * {w} / {lit(h)})"
+    if fs.shape is ir.Shape.LEFT_SHOULDER:
+        return f"({lit(p[1])} + {lit(p[0] - p[1])} * {w} / {lit(h)})"
+    if fs.shape is ir.Shape.ARC:
+        s, e = p
+        r = e - s
+        t = code.bind(f"{w} * {lit(r)} / {lit(h)}", "tz")
+        return f"({lit(s + r)} {'-' if s < e else '+'} np.sqrt({lit(r * r)} - {t} * {t}))"
+    if fs.shape is ir.Shape.CONCAVE:
+        i, e = p
+        return f"({lit(h * (i - e))} / {w} + {lit(2.0 * e)} - {lit(i)})"
+    if fs.shape is ir.Shape.SIGMOID:
+        i, slope = p
+        return f"({lit(i)} + np.log({lit(h)} / {w} - 1.0) / {lit(-slope)})"
+    if fs.shape in (ir.Shape.S_SHAPE, ir.Shape.Z_SHAPE):
+        s, e = p
+        low, high = (s, e) if fs.shape is ir.Shape.S_SHAPE else (e, s)
+        sign = "+" if fs.shape is ir.Shape.S_SHAPE else "-"
+        other = "-" if sign == "+" else "+"
+        return (f"np.where({w} <= {lit(h / 2.0)}, "
+                f"{lit(low)} {sign} {lit(e - s)} * np.sqrt({w} / {lit(2.0 * h)}), "
+                f"{lit(high)} {other} {lit(e - s)} * np.sqrt(({lit(h)} - {w}) / {lit(2.0 * h)}))")
+    raise unsupported(fs)
+
+
+def _tsukamoto(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]]
+               ) -> tuple[str, str]:
+    """The numerator and denominator of Tsukamoto's sums (reference._tsukamoto_sums): one
+    term per set, over the sum of its rules' degrees, zero degrees included."""
+    code = block.code
+    groups: dict[str, tuple[ir.FuzzySet, list[str]]] = {}
+    for fs, d in fired:
+        groups.setdefault(fs.name, (fs, []))[1].append(d)
+    terms, weights = [], []
+    for fs, ds in groups.values():
+        g = code.fresh("wz")
+        code.emit(f"{g} = {code.sum(ds, 'wz')}  # {out.name} is {fs.name}")
+        terms.append(f"{g} * {tsukamoto_text(code, fs, g)}")
+        weights.append(g)
+    return f"({code.sum(terms, 'num')})", code.sum(weights, "den")
+
+
 def _weighted_average(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
                       y: str) -> None:
+    if block.out_ops(out).method is ir.Method.TSUKAMOTO:
+        num, den = _tsukamoto(block, out, fired)
+        block.ratio(y, num, den, out.default)
+        block.code.emit(f"{y} = np.where(np.isnan({y}), {lit(out.default)}, {y})")
+        return
     num, den, linear = _weighted(block, out, fired)
     block.ratio(y, num, den, out.default)
     if linear:
@@ -915,7 +976,10 @@ def _weighted_average(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.F
 
 def _weighted_sum(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]],
                   y: str) -> None:
-    num, den, _ = _weighted(block, out, fired)
+    if block.out_ops(out).method is ir.Method.TSUKAMOTO:
+        num, den = _tsukamoto(block, out, fired)
+    else:
+        num, den, _ = _weighted(block, out, fired)
     den = block.code.bind(den, "den")
     block.code.emit(f"{y} = np.where({den} != 0.0, {num}, {lit(out.default)})")
     block.code.emit(f"{y} = np.where(np.isnan({y}), {lit(out.default)}, {y})")
