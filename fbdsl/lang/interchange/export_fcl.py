@@ -14,7 +14,12 @@ from __future__ import annotations
 import re
 
 from fbdsl import ir
-from fbdsl.lang.interchange.export_fll import ExportError, check_exportable, num
+from fbdsl.lang.interchange.export_fll import (
+    ExportError,
+    check_exportable,
+    check_one_defuzzifier,
+    num,
+)
 from fbdsl.semantics import setmath
 
 T_NORMS = {ir.AndOp.MIN: "MIN", ir.AndOp.PRODUCT: "PROD",
@@ -73,6 +78,7 @@ def _antecedent(a: ir.Antecedent) -> str:
 def export(ctl: ir.Controller) -> str:
     """The FCL text of a controller; ExportError for what FCL cannot express."""
     check_exportable(ctl, "FCL")
+    check_one_defuzzifier(ctl, "FCL")
     ops = ctl.operators
     weighted = ops.defuzz is ir.Defuzz.WEIGHTED_AVERAGE
     if ops.defuzz not in METHODS:

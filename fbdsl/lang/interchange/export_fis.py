@@ -12,7 +12,13 @@ saying what differs.  Shapes map to MATLAB's membership functions (shoulders to
 from __future__ import annotations
 
 from fbdsl import ir
-from fbdsl.lang.interchange.export_fll import ExportError, check_exportable, comment, num
+from fbdsl.lang.interchange.export_fll import (
+    ExportError,
+    check_exportable,
+    check_one_defuzzifier,
+    comment,
+    num,
+)
 from fbdsl.semantics import setmath
 
 T_NORMS = {ir.AndOp.MIN: "min", ir.AndOp.PRODUCT: "prod"}
@@ -82,6 +88,7 @@ def _rule_line(rule: ir.Rule, ctl: ir.Controller) -> str:
 def export(ctl: ir.Controller) -> str:
     """The FIS text of a controller; ExportError for what FIS cannot express."""
     check_exportable(ctl, "FIS")
+    check_one_defuzzifier(ctl, "FIS")
     ops = ctl.operators
     weighted = ops.defuzz in ir.WEIGHTED
     for what, table, value in (("conjunction", T_NORMS, ops.and_op),

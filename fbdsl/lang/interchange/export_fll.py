@@ -4,7 +4,8 @@ Exported from the lowered IR, so set families are already one set per sensor and
 Braitenberg connections already rules (the header says so).  What FLL cannot say is an
 :class:`ExportError` naming the construct; what it says differently is translated with a
 comment: an exact centroid becomes ``Centroid`` at a stated resolution, a weighted average
-over fuzzy sets becomes Constant terms at the sets' centroids, and a NaN input (fbdsl's
+over fuzzy sets becomes Constant terms at the sets' centroids (Tsukamoto's keeps the sets,
+``WeightedAverage Tsukamoto``; an output's own defuzzifier is its own), and a NaN input (fbdsl's
 ``nan`` value, where the file has no ``nan skip``) fires no rule in fuzzylite.
 """
 
@@ -75,6 +76,20 @@ def check_exportable(ctl: ir.Controller, fmt: str) -> None:
                           f"results computed from the outputs) cannot be expressed in {fmt}")
 
 
+def check_one_defuzzifier(ctl: ir.Controller, fmt: str) -> None:
+    """FIS and FCL exports write the controller's one defuzzifier for every output, and
+    neither format has Tsukamoto inference."""
+    for out in ctl.outputs:
+        ops = ir.output_operators(ctl.operators, out)
+        if ops.method is ir.Method.TSUKAMOTO:
+            raise ExportError(f"output '{out.name}' uses Tsukamoto inference ({ops.defuzz.value} "
+                              f"tsukamoto): {fmt} has none (export to FLL instead)")
+        if ops != ctl.operators:
+            raise ExportError(f"output '{out.name}' has its own defuzzifier "
+                              f"({ops.defuzz.value}): the {fmt} export writes one for every "
+                              "output (export to FLL instead)")
+
+
 def _term(fs: ir.FuzzySet, out: ir.Output | None, ctl: ir.Controller,
           weighted: bool) -> tuple[str, str]:
     """``(FLL term, comment)``."""
@@ -105,6 +120,16 @@ def _term(fs: ir.FuzzySet, out: ir.Output | None, ctl: ir.Controller,
     return SHAPES[shape] + " " + " ".join(num(v) for v in p), ""
 
 
+def _check_monotonic(fs: ir.FuzzySet) -> None:
+    """A Tsukamoto consequent must stay one of fuzzylite's monotonic terms (a shoulder with
+    a vertical edge becomes a Discrete term, which fuzzylite cannot invert)."""
+    if fs.shape in (ir.Shape.LEFT_SHOULDER, ir.Shape.RIGHT_SHOULDER) and \
+            not fs.params[0] < fs.params[1]:
+        raise ExportError(f"Tsukamoto consequent '{fs.name}' ({fs.shape.value} with a "
+                          "vertical edge) has no monotonic fuzzylite term (Ramp needs "
+                          "start != end)")
+
+
 def _antecedent(a: ir.Antecedent) -> str:
     if isinstance(a, ir.Is):
         return " ".join([a.var, "is", *(h.value for h in a.hedges), a.set])
@@ -126,19 +151,19 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
     check_exportable(ctl, "FLL")
     ops = ctl.operators
     notes: list[str] = []
-    if ops.inclusive:
-        raise ExportError("'sampled N inclusive' (samples at both ends) has no fuzzylite "
-                          "defuzzifier (fuzzylite samples cell midpoints)")
-    if ops.defuzz is ir.Defuzz.BISECTOR:
-        raise ExportError("fbdsl's bisector interpolates inside a cell; fuzzylite's Bisector "
-                          "is 'defuzzify bisector_nearest': use that to export")
-    weighted = ops.defuzz in ir.WEIGHTED
-    if ops.method is ir.Method.EXACT:
-        res = resolution
-        notes.append(f"fbdsl's exact centroid is fuzzylite's Centroid sampled at {res} "
+    out_ops = {out.name: ir.output_operators(ops, out) for out in ctl.outputs}
+    for oops in (ops, *out_ops.values()):
+        if oops.inclusive:
+            raise ExportError("'sampled N inclusive' (samples at both ends) has no fuzzylite "
+                              "defuzzifier (fuzzylite samples cell midpoints)")
+        if oops.defuzz is ir.Defuzz.BISECTOR:
+            raise ExportError("fbdsl's bisector interpolates inside a cell; fuzzylite's "
+                              "Bisector is 'defuzzify bisector_nearest': use that to export")
+    if any(o.method is ir.Method.EXACT for o in out_ops.values()):
+        notes.append(f"fbdsl's exact centroid is fuzzylite's Centroid sampled at {resolution} "
                      "cell midpoints here (within about 1e-6 of the range).")
-    else:
-        res = ops.samples
+    all_weighted = all(o.defuzz in ir.WEIGHTED for o in out_ops.values()) and \
+        (bool(ctl.outputs) or ops.defuzz in ir.WEIGHTED)
     if any(not i.nan_skip for i in ctl.crisp_inputs):
         notes.append("NaN inputs differ: fbdsl replaces them by the input's nan value, "
                      "fuzzylite fires no rule testing them.")
@@ -157,19 +182,27 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
             term += "" if fs.height == 1.0 else f" {num(fs.height)}"
             lines.append(f"  term: {fs.name} {term}" + (f"  # {comment(note)}" if note else ""))
     for out in ctl.outputs:
-        defuzz = DEFUZZ.get(ops.defuzz)
+        oops = out_ops[out.name]
+        defuzz = DEFUZZ.get(oops.defuzz)
         if defuzz is None:   # pragma: no cover - every other member is handled above
-            raise ExportError(f"defuzzifier {ops.defuzz.value} has no FLL form")
+            raise ExportError(f"defuzzifier {oops.defuzz.value} has no FLL form")
+        weighted = oops.defuzz in ir.WEIGHTED
+        tsukamoto = oops.method is ir.Method.TSUKAMOTO
+        res = resolution if oops.method is ir.Method.EXACT else oops.samples
         agg = "none" if weighted else S_NORMS[ops.aggregation.value]
+        param = (" Tsukamoto" if tsukamoto else "") if weighted else f" {res}"
         lines += [f"OutputVariable: {out.name}", "  enabled: true",
                   f"  range: {num(out.lo)} {num(out.hi)}",
                   f"  lock-range: {'true' if out.clamp else 'false'}",
                   f"  aggregation: {agg}",
-                  f"  defuzzifier: {defuzz}" + ("" if weighted else f" {res}"),
+                  f"  defuzzifier: {defuzz}{param}",
                   f"  default: {num(out.default)}", "  lock-previous: false"]
+        used = {r.set for r in ctl.rules if r.output == out.name}
         for fs in out.sets:
-            term, note = _term(fs, out, ctl, weighted)
-            if fs.height != 1.0 and not weighted:
+            if tsukamoto and fs.name in used:
+                _check_monotonic(fs)
+            term, note = _term(fs, out, ctl, weighted and not tsukamoto)
+            if fs.height != 1.0 and not (weighted and not tsukamoto):
                 term += f" {num(fs.height)}"
             lines.append(f"  term: {fs.name} {term}" + (f"  # {comment(note)}" if note else ""))
     act = ops.activation
@@ -183,7 +216,7 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
     lines += ["RuleBlock: rules", "  enabled: true",
               f"  conjunction: {T_NORMS[ops.and_op.value]}",
               f"  disjunction: {S_NORMS[ops.or_op.value]}",
-              f"  implication: {'none' if weighted else T_NORMS[ops.implication.value]}",
+              f"  implication: {'none' if all_weighted else T_NORMS[ops.implication.value]}",
               f"  activation: {activation}"]
     for rule in ctl.rules:
         weight = "" if rule.weight == 1.0 else f" with {num(rule.weight)}"

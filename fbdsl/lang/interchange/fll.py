@@ -3,7 +3,8 @@
 Two Lark grammars: ``fll.lark`` splits the file into located ``key: value`` lines and
 ``fll_rule.lark`` parses each rule.  Everything else (numbers, term parameters, booleans) is
 read here, every mistake a located error.  Semantics (pyfuzzylite 8): an input is clamped
-only with ``lock-range: true``; an integral defuzzifier without a resolution uses 1000.
+only with ``lock-range: true``; an integral defuzzifier without a resolution uses 1000; a
+weighted one without a type is ``Automatic`` (inferred from its terms by ``to_rules``).
 """
 
 from __future__ import annotations
@@ -16,6 +17,9 @@ from fbdsl.lang.interchange.located import ImportFailed, grammar, number, syntax
 
 FORMAT = "fuzzylite FLL"
 DEFAULT_RESOLUTION = 1000
+WEIGHTED = ("WeightedAverage", "WeightedSum")
+#: pyfuzzylite's WeightedDefuzzifier.Type names (the parameter of a weighted defuzzifier).
+WEIGHTED_TYPES = ("TakagiSugeno", "Tsukamoto", "Automatic")
 SECTIONS = ("Engine", "InputVariable", "OutputVariable", "RuleBlock")
 NOTES = (
     "The source's semantics, kept: an input is clamped to its range only where the source",
@@ -202,14 +206,18 @@ def _variable(var: M.Variable, key: str, value: str, kspan: Span, vspan: Span,
         if len(parts) > 2:
             diags.error("defuzzifier takes at most one parameter", parts[2][1])
             raise ImportFailed
+        weighted = out.defuzzifier in WEIGHTED
+        if weighted:        # pyfuzzylite's WeightedDefuzzifier: the type, Automatic if none
+            out.weighted_type, out.weighted_type_span = "Automatic", vspan
         if len(parts) == 2:
             word, wspan = parts[1]
-            if word in ("TakagiSugeno", "Automatic"):
-                pass
-            elif word == "Tsukamoto":
-                diags.error("Tsukamoto weighted defuzzification is not supported by fbdsl",
-                            wspan)
-                raise ImportFailed
+            if word in WEIGHTED_TYPES or weighted:
+                if not weighted or word not in WEIGHTED_TYPES:
+                    diags.error(f"{out.defuzzifier} takes "
+                                + (f"a type ({', '.join(WEIGHTED_TYPES)})" if weighted
+                                   else "a resolution") + f", not '{word}'", wspan)
+                    raise ImportFailed
+                out.weighted_type, out.weighted_type_span = word, wspan
             else:
                 n = number(word, wspan, diags, "resolution")
                 if not 1 <= n <= 1_000_000 or n != int(n):
@@ -217,7 +225,7 @@ def _variable(var: M.Variable, key: str, value: str, kspan: Span, vspan: Span,
                                 wspan)
                     raise ImportFailed
                 out.resolution = int(n)
-        elif out.defuzzifier not in ("WeightedAverage", "WeightedSum"):
+        elif not weighted:
             out.resolution = DEFAULT_RESOLUTION
     else:
         what = "OutputVariable" if out is not None else "InputVariable"

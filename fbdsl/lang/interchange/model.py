@@ -43,6 +43,10 @@ class Output(Variable):
     defuzzifier_span: Span | None = None
     aggregation_span: Span | None = None
     inclusive: bool = False              # samples include both ends (MATLAB's linspace)
+    # A weighted defuzzifier's type (fuzzylite's TakagiSugeno, Tsukamoto, Automatic); None:
+    # the source has no types (FIS, FCL): Takagi-Sugeno consequents only.
+    weighted_type: str | None = None
+    weighted_type_span: Span | None = None
 
 
 @dataclass(frozen=True, slots=True)

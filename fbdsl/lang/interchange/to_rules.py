@@ -42,6 +42,8 @@ INTEGRAL = {
 }
 WEIGHTED = {"WeightedAverage": "weighted_average", "WeightedSum": "weighted_sum"}
 TAKAGI_SUGENO = ("Constant", "Linear")
+#: fuzzylite's monotonic terms (``Term.is_monotonic``): Tsukamoto's consequents.
+MONOTONIC = ("Ramp", "Arc", "Concave", "Sigmoid", "SShape", "ZShape")
 HEDGES = ("very", "somewhat", "extremely", "seldom")
 
 #: Term class -> (fbdsl shape, number of parameters).  Triangle, Trapezoid, Ramp, Discrete
@@ -111,6 +113,7 @@ class Writer:
         self.inputs = [v.name for v in engine.inputs]
         self.pending_height: str | None = ""     # `` height h`` of the term being read
         self.marks: list[tuple[str, Span]] = []   # generated line -> the source construct
+        self.own_defuzz: dict[str, str] = {}     # output -> its own defuzzify words
         self.origins: dict[int, Span] = {}          # line number -> the source construct
 
     def mark(self, line: str, span: Span | None) -> str:
@@ -223,8 +226,10 @@ class Writer:
                 self.fail(f"default {v.default:g} of '{v.name}' is outside its range "
                           f"[{v.lo:g}, {v.hi:g}] (fbdsl needs it inside, or nan)", v.span)
             opts = (" clamped" if v.lock_range else "") + (" overhang" if overhang else "")
-            head = self.mark(f"output {self.var[v.name]} in {uni}{opts} default {default} {{",
-                             v.span)
+            own = self.own_defuzz.get(v.name)
+            opts_after = f" defuzzify {own}" if own else ""
+            head = self.mark(f"output {self.var[v.name]} in {uni}{opts} default {default}"
+                             f"{opts_after} {{", v.span)
             out += [*_described(v), head, *sets, "}"]
         return out
 
@@ -384,45 +389,28 @@ class Writer:
         for o in mixed:
             self.fail(f"output '{o.name}' mixes Takagi-Sugeno (Constant/Linear) and fuzzy "
                       "terms", o.span)
-        mamdani = [o for o in outs if o not in ts and o not in mixed]
-        if ts and mamdani:
-            self.fail(f"a hybrid engine (Takagi-Sugeno output '{ts[0].name}' and Mamdani "
-                      f"output '{mamdani[0].name}') needs one defuzzifier per output; fbdsl "
-                      "has one per controller", mamdani[0].span)
-            return lines
-        defuzz = {(o.defuzzifier, o.resolution) for o in outs}
-        if len(defuzz) > 1:
-            self.fail("outputs use different defuzzifiers; fbdsl has one per controller",
-                      outs[1].defuzzifier_span or outs[1].span)
-            return lines
         if not outs:
             self.fail("the engine has no output variable", self.e.span)
             return lines
-        first = outs[0]
-        where = first.defuzzifier_span or first.span
-        if first.defuzzifier is None:
-            self.fail(f"output '{first.name}' has no defuzzifier", where)
-            return lines
-        if ts:
-            if first.defuzzifier not in WEIGHTED:
-                self.fail(f"Takagi-Sugeno output '{first.name}' needs WeightedAverage or "
-                          f"WeightedSum, got {first.defuzzifier}", where)
+        specs: dict[str, str] = {}
+        for o in outs:
+            spec = self._defuzzifier(o, o in ts, blocks)
+            if spec is None:
                 return lines
-            self._ts_aggregation(ts, blocks)
-            lines.append(f"defuzzify {WEIGHTED[first.defuzzifier]}")
-        else:
-            if first.defuzzifier in WEIGHTED:
-                self.fail(f"{first.defuzzifier} over fuzzy (not Constant/Linear) terms is "
-                          "Tsukamoto inference, which fbdsl does not support", where)
-                return lines
-            if first.defuzzifier not in INTEGRAL:
-                self.fail(f"defuzzifier '{first.defuzzifier}' is not supported by fbdsl", where)
-                return lines
-            aggs = {o.aggregation for o in mamdani}
+            specs[o.name] = spec
+        weighted = [o for o in outs if o.defuzzifier in WEIGHTED]
+        integral = [o for o in outs if o not in weighted]
+        if weighted:
+            self._ts_aggregation(weighted, blocks)
+            self._tsukamoto_activation([o for o in weighted
+                                        if specs[o.name].endswith(" tsukamoto")], blocks)
+        if integral:
+            aggs = {o.aggregation for o in integral}
             if len(aggs) > 1:
                 self.fail("outputs use different aggregations; fbdsl has one per controller",
-                          mamdani[1].aggregation_span or mamdani[1].span)
+                          integral[1].aggregation_span or integral[1].span)
                 return lines
+            first = integral[0]
             agg = first.aggregation
             if agg is None or agg not in AGGREGATIONS:
                 self.fail(f"output '{first.name}' needs an aggregation fbdsl knows (one of "
@@ -433,8 +421,11 @@ class Writer:
             imp = self._block_setting(blocks, "implication", T_NORMS, needed=True)
             if imp is not None:
                 lines.append(f"implication {imp}")
-            lines.append(f"defuzzify {INTEGRAL[first.defuzzifier]} {first.resolution}"
-                         + (" inclusive" if first.inclusive else ""))
+        # The first output's defuzzifier is the controller's; an output with another one
+        # says so itself (a hybrid engine: ``output y ... defuzzify weighted_average {``).
+        lines.append(f"defuzzify {specs[outs[0].name]}")
+        self.own_defuzz = {name: spec for name, spec in specs.items()
+                           if spec != specs[outs[0].name]}
         for key, table, word in (("conjunction", T_NORMS, "and"),
                                  ("disjunction", S_NORMS, "or")):
             used = [b for b in blocks if any(_uses(r.antecedent, word) for r in b.rules)]
@@ -502,6 +493,97 @@ class Writer:
                       f"{', '.join(table)})", span)
             return None
         return table[value]
+
+    def _defuzzifier(self, o: M.Output, ts: bool, blocks: Sequence[M.RuleBlock]) -> str | None:
+        """Output ``o``'s fbdsl ``defuzzify`` words (``centroid sampled 100``,
+        ``weighted_average tsukamoto``), or None after an error."""
+        where = o.defuzzifier_span or o.span
+        if o.defuzzifier is None:
+            self.fail(f"output '{o.name}' has no defuzzifier", where)
+            return None
+        if o.defuzzifier in WEIGHTED:
+            return self._weighted(o, blocks)
+        if ts:
+            self.fail(f"Takagi-Sugeno output '{o.name}' needs WeightedAverage or "
+                      f"WeightedSum, got {o.defuzzifier}", where)
+            return None
+        if o.defuzzifier not in INTEGRAL:
+            self.fail(f"defuzzifier '{o.defuzzifier}' is not supported by fbdsl", where)
+            return None
+        return (f"{INTEGRAL[o.defuzzifier]} {o.resolution}"
+                + (" inclusive" if o.inclusive else ""))
+
+    def _concluded(self, o: M.Output, blocks: Sequence[M.RuleBlock]) -> list[M.Term]:
+        """The terms of ``o`` that rules conclude (what fuzzylite's weighted defuzzifiers
+        see: every rule of a General activation adds its consequent's term), each once."""
+        names = {c.term for b in blocks for r in b.rules for c in r.consequents
+                 if c.var == o.name}
+        return [t for t in o.terms if t.name in names]
+
+    def _weighted(self, o: M.Output, blocks: Sequence[M.RuleBlock]) -> str | None:
+        """WeightedAverage / WeightedSum with pyfuzzylite's type (``WeightedDefuzzifier``):
+        TakagiSugeno evaluates each term at the activation degree (a Constant's or Linear's
+        value; any other term's membership of the degree, which fbdsl cannot express);
+        Tsukamoto inverts each (monotonic) term; Automatic infers one of them from the
+        concluded terms (Constant/Linear: TakagiSugeno, monotonic: Tsukamoto, others:
+        membership of the degree)."""
+        word = WEIGHTED[o.defuzzifier]  # type: ignore[index]
+        terms = self._concluded(o, blocks)
+        kind = o.weighted_type
+        where = o.weighted_type_span or o.defuzzifier_span or o.span
+        if kind is None:        # FIS, FCL: no types; the consequents must be values
+            fuzzy = [t for t in terms if t.kind not in TAKAGI_SUGENO]
+            if fuzzy:
+                self.fail(f"{o.defuzzifier} over fuzzy (not Constant/Linear) term "
+                          f"'{fuzzy[0].name}' of '{o.name}' is not supported by fbdsl",
+                          fuzzy[0].span)
+                return None
+            return word
+        if kind == "Automatic":
+            inferred = {t.kind: _weighted_type(t.kind) for t in terms}
+            if len(set(inferred.values())) > 1:
+                found = ", ".join(f"{k}: {v}" for k, v in sorted(inferred.items()))
+                self.fail(f"{o.defuzzifier} of '{o.name}' infers one type from the terms "
+                          f"rules conclude, and they differ ({found}): fuzzylite raises an "
+                          "error", where)
+                return None
+            kind = next(iter(inferred.values()), "TakagiSugeno")
+        if kind == "Tsukamoto":
+            bent = [t for t in terms if t.kind not in MONOTONIC]
+            if bent:
+                self.fail(f"term '{bent[0].name}' ({bent[0].kind}) of '{o.name}' is not "
+                          f"monotonic: {o.defuzzifier} Tsukamoto needs "
+                          f"{', '.join(MONOTONIC)} terms (fuzzylite raises an error)",
+                          bent[0].span)
+                return None
+            return f"{word} tsukamoto"
+        fuzzy = [t for t in terms if t.kind not in TAKAGI_SUGENO]
+        if fuzzy:
+            t = fuzzy[0]
+            self.fail(f"{o.defuzzifier} over term '{t.name}' ({t.kind}) of '{o.name}' "
+                      "evaluates the term's membership at the activation degree "
+                      "(fuzzylite's z = mu(w) for terms neither Takagi-Sugeno nor "
+                      "monotonic), which fbdsl does not support", t.span)
+            return None
+        return word
+
+    def _tsukamoto_activation(self, outs: Sequence[M.Output],
+                              blocks: Sequence[M.RuleBlock]) -> None:
+        """fuzzylite leaves the rules an activation method does not trigger out of the
+        Tsukamoto sums, fbdsl counts them at degree 0: the same unless a set's inverse at
+        0 is infinite (Sigmoid, Concave), where 0 * inf makes fbdsl's value NaN."""
+        special = [b for b in blocks if b.activation not in (None, "General")]
+        if not special:
+            return
+        for o in outs:
+            for t in self._concluded(o, blocks):
+                if t.kind in ("Sigmoid", "Concave"):
+                    self.fail(f"activation '{special[0].activation}' with Tsukamoto output "
+                              f"'{o.name}' over {t.kind} term '{t.name}': fuzzylite leaves "
+                              "untriggered rules out of the sum, fbdsl counts them at "
+                              "degree 0 (whose inverse is infinite here); use General",
+                              special[0].spans.get("activation", special[0].span))
+                    return
 
     def _ts_aggregation(self, ts: Sequence[M.Output], blocks: Sequence[M.RuleBlock]) -> None:
         """fbdsl's weighted defuzzifiers add every activation (fuzzylite's UnboundedSum
@@ -618,6 +700,13 @@ def _positions(shape: str, p: Sequence[float]) -> Sequence[float]:
     from fbdsl.lang.shapes import breakpoints
 
     return breakpoints(FB_SHAPES[shape][0], tuple(p))
+
+
+def _weighted_type(kind: str) -> str:
+    """pyfuzzylite's ``WeightedDefuzzifier.infer_type`` of one term class."""
+    if kind in TAKAGI_SUGENO:
+        return "TakagiSugeno"
+    return "Tsukamoto" if kind in MONOTONIC else "Automatic"
 
 
 def _uses(x: M.Expr, op: str) -> bool:
