@@ -41,6 +41,9 @@ T_NORMS = ("min", "product", "bounded_difference", "drastic", "einstein", "hamac
            "nilpotent")
 S_NORMS = ("max", "probsum", "bounded_sum", "drastic", "einstein", "hamacher", "nilpotent",
            "normalized_sum")
+#: Tsukamoto's consequents (ir.TSUKAMOTO_SHAPES).
+MONOTONIC = ("left_shoulder", "right_shoulder", "arc", "concave", "sigmoid", "s_shape",
+             "z_shape")
 
 
 def _smooth(rng: random.Random, shape: str, lo: float, hi: float) -> str:
@@ -152,7 +155,8 @@ def _defuzzify(rng: random.Random, aggregation: str, implication: str) -> tuple[
 def random_rules(seed: int | random.Random, extended: bool = False) -> str:
     """The text of a small random controller that compiles without errors; ``extended``
     also uses the interchange constructs (smooth shapes, every norm and hedge, the new
-    defuzzifiers, Takagi-Sugeno consequents, per-variable options)."""
+    defuzzifiers, Takagi-Sugeno and Tsukamoto consequents, outputs with their own
+    defuzzifier, per-variable options)."""
     rng = seed if isinstance(seed, random.Random) else random.Random(seed)
     if extended:
         return _extended(rng)
@@ -235,24 +239,39 @@ def _extended(rng: random.Random) -> str:
         out.append(f"input {name} in [{_num(lo)}, {_num(hi)}]{opts}{nan} {heights(block)}")
     out.append(f"conjunction {rng.choice(T_NORMS)}")
     out.append(f"disjunction {rng.choice(S_NORMS)}")
-    kind = rng.choice(["ts", "ts", "sampled"])
-    if kind == "ts":
-        out.append(f"defuzzify {rng.choice(['weighted_average', 'weighted_sum'])}")
-    else:
-        out.append(f"implication {rng.choice(T_NORMS)}")
-        out.append(f"aggregation {rng.choice(S_NORMS + ('sum',))}")
+
+    def defuzzify(kind: str) -> str:
+        """The words after ``defuzzify`` for one kind of output."""
+        if kind == "ts":
+            return rng.choice(["weighted_average", "weighted_sum"])
+        if kind == "tsukamoto":
+            return f"{rng.choice(['weighted_average', 'weighted_sum'])} tsukamoto"
         defuzz = rng.choice(["centroid sampled", "bisector samples", "bisector_nearest samples",
                              "mean_of_maxima samples", "smallest_of_maxima samples",
                              "largest_of_maxima samples"])
         inclusive = " inclusive" if rng.random() < 0.3 and "bisector " not in defuzz else ""
-        out.append(f"defuzzify {defuzz} {rng.randint(5, 120)}{inclusive}")
+        return f"{defuzz} {rng.randint(5, 120)}{inclusive}"
+
+    kinds = ("ts", "ts", "sampled", "tsukamoto")
+    kind = rng.choice(kinds)
     outputs = [f"y{k}" for k in range(rng.randint(1, 2))]
+    # An output may have its own defuzzifier (a hybrid controller), of any kind.
+    own = {name: rng.choice(kinds) for name in outputs if rng.random() < 0.35}
+    if "sampled" in (kind, *own.values()):
+        out.append(f"implication {rng.choice(T_NORMS)}")
+        out.append(f"aggregation {rng.choice(S_NORMS + ('sum',))}")
+    out.append(f"defuzzify {defuzzify(kind)}")
     out_sets: dict[str, list[str]] = {}
     for name in outputs:
         lo, hi = _universe(rng)
         default = "nan" if rng.random() < 0.5 else _num(rng.uniform(lo, hi))
         opts = " clamped" if rng.random() < 0.5 else ""
-        if kind == "ts":
+        out_kind = own.get(name, kind)
+        after = f" defuzzify {defuzzify(out_kind)}" if name in own else ""
+        if out_kind == "tsukamoto":
+            block, out_sets[name] = _setblock(rng, lo, hi, MONOTONIC, rng.randint(1, 3))
+            block = heights(block)
+        elif out_kind == "ts":
             names = [f"S{k}" for k in range(rng.randint(1, 3))]
             body = []
             for n in names:
@@ -268,7 +287,8 @@ def _extended(rng: random.Random) -> str:
             fuzzy = tuple(s for s in shapes if s != "singleton")
             block, out_sets[name] = _setblock(rng, lo, hi, fuzzy, rng.randint(1, 3))
             block = heights(block)
-        out.append(f"output {name} in [{_num(lo)}, {_num(hi)}]{opts} default {default} {block}")
+        out.append(f"output {name} in [{_num(lo)}, {_num(hi)}]{opts} default {default}{after} "
+                   f"{block}")
     chained = len(outputs) == 2 and rng.random() < 0.5
     if not chained and rng.random() < 0.5:
         out.append("activation " + rng.choice([

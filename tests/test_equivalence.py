@@ -219,6 +219,9 @@ def test_rulegen_covers_every_feature():
         ops = ctl.operators
         seen.update([ops.and_op, ops.or_op, ops.implication, ops.aggregation,
                      (ops.defuzz, ops.method)])
+        for out in ctl.outputs:        # outputs with their own defuzzifier
+            own = ir.output_operators(ops, out)
+            seen.update([(own.defuzz, own.method), ("own", out.defuzz is not None)])
         used_inputs = {(r.var, r.set) for r in _atoms(ctl)}
         seen.update(("in", fs.shape) for i in ctl.inputs for fs in i.sets
                     if (i.name, fs.name) in used_inputs)
@@ -242,6 +245,8 @@ def test_rulegen_covers_every_feature():
               (ir.Defuzz.BISECTOR_NEAREST, ir.Method.SAMPLED),
               (ir.Defuzz.SMALLEST_OF_MAXIMA, ir.Method.SAMPLED),
               (ir.Defuzz.LARGEST_OF_MAXIMA, ir.Method.SAMPLED),
+              (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.TSUKAMOTO),
+              (ir.Defuzz.WEIGHTED_SUM, ir.Method.TSUKAMOTO), ("own", True),
               "Is", "Not", "And", "Or", "weight", "derived", "clamped command",
               "unclamped command"]
     missing = [w for w in wanted if not seen[w]]

@@ -47,7 +47,8 @@ def test_fuzzylite_evaluates_exported_controllers_like_fbdsl(tmp_path):
         ops = ctl.operators
         norms = {ops.and_op.value, ops.or_op.value, ops.implication.value,
                  ops.aggregation.value}
-        if (ops.defuzz in tie_fragile and ops.aggregation is not ir.Aggregation.MAX) or \
+        defuzz = {ir.output_operators(ops, o).defuzz for o in ctl.outputs}
+        if (defuzz & tie_fragile and ops.aggregation is not ir.Aggregation.MAX) or \
                 norms & {"drastic", "nilpotent"}:
             continue
         try:
@@ -60,6 +61,10 @@ def test_fuzzylite_evaluates_exported_controllers_like_fbdsl(tmp_path):
         cases.append({"fll": fll, "inputs": rows})
         controllers.append((seed, ctl))
     assert len(cases) > 30
+    kinds = [ir.output_operators(ctl.operators, o) for _, ctl in controllers
+             for o in ctl.outputs]
+    assert sum(k.method is ir.Method.TSUKAMOTO for k in kinds) > 10    # Tsukamoto outputs
+    assert sum(o.defuzz is not None for _, ctl in controllers for o in ctl.outputs) > 10
     (tmp_path / "in.json").write_text(json.dumps(cases))
     subprocess.run([ORACLE, str(SCRIPT), str(tmp_path / "in.json"), str(tmp_path / "out.json")],
                    check=True)
@@ -69,5 +74,7 @@ def test_fuzzylite_evaluates_exported_controllers_like_fbdsl(tmp_path):
         want = ReferenceEvaluator(ctl).evaluate(case["inputs"])
         for out in ctl.outputs:
             w, g = np.asarray(want[out.name]), np.asarray(got[out.name])
-            close = (np.abs(w - g) <= 1e-6 * (out.hi - out.lo)) | (np.isnan(w) & np.isnan(g))
+            with np.errstate(invalid="ignore"):    # Tsukamoto can reach ±inf in both
+                close = (w == g) | (np.abs(w - g) <= 1e-6 * (out.hi - out.lo)) | \
+                    (np.isnan(w) & np.isnan(g))
             assert close.all(), (seed, out.name, w[~close], g[~close], case["fll"])

@@ -55,7 +55,8 @@ def test_extended_files_cover_every_new_construct():
                  "clamped", "default nan", " and y0 is",
                  "activation proportional", "activation highest", "activation lowest",
                  "activation first", "activation last", "activation threshold", " inclusive",
-                 " height "):
+                 " height ", " tsukamoto", "weighted_sum tsukamoto", " default nan defuzzify ",
+                 "right_shoulder("):
         assert word in texts, word
     assert np.isfinite(len(texts))
 

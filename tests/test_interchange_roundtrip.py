@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fbdsl import ir
 from fbdsl.lang.frontend import compile_text
 from fbdsl.lang.interchange import import_text
 from fbdsl.lang.interchange.export_fll import ExportError, export
@@ -33,6 +34,10 @@ def _round_trip(seed: int):
     except ExportError:
         return ctl, None
     return ctl, compile_text(import_text(fll, f"r{seed}.fll"), f"<rt{seed}>")
+
+
+def _output_ops(ctl: ir.Controller) -> list[ir.Operators]:
+    return [ir.output_operators(ctl.operators, o) for o in ctl.outputs]
 
 
 def test_import_of_export_evaluates_the_same():
@@ -61,13 +66,16 @@ def test_import_of_export_keeps_sets_rules_and_operators():
     seen = 0
     for seed in SEEDS:
         ctl, back = _round_trip(seed)
-        if back is None or ctl.operators.defuzz.value.startswith("weighted"):
+        if back is None or any(o.defuzz in ir.WEIGHTED and o.method is not ir.Method.TSUKAMOTO
+                               for o in _output_ops(ctl)):
             continue   # weighted outputs export fuzzy sets as Constant centroids
         seen += 1
         assert back.operators.and_op == ctl.operators.and_op
         assert back.operators.or_op == ctl.operators.or_op
-        assert back.operators.samples == ctl.operators.samples
         assert back.operators.activation == ctl.operators.activation
+        for a, b in zip(_output_ops(ctl), _output_ops(back)):   # each output's defuzzifier
+            assert (a.defuzz, a.method, a.samples, a.inclusive) == \
+                (b.defuzz, b.method, b.samples, b.inclusive)
         for a, b in zip((*ctl.inputs, *ctl.outputs), (*back.inputs, *back.outputs)):
             assert a.name == b.name and (a.lo, a.hi) == (b.lo, b.hi)
             assert [s.name for s in a.sets] == [s.name for s in b.sets]

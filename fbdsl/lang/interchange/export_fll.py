@@ -120,14 +120,22 @@ def _term(fs: ir.FuzzySet, out: ir.Output | None, ctl: ir.Controller,
     return SHAPES[shape] + " " + " ".join(num(v) for v in p), ""
 
 
-def _check_monotonic(fs: ir.FuzzySet) -> None:
+def _check_monotonic(fs: ir.FuzzySet, activation: ir.ActivationMethod) -> None:
     """A Tsukamoto consequent must stay one of fuzzylite's monotonic terms (a shoulder with
-    a vertical edge becomes a Discrete term, which fuzzylite cannot invert)."""
+    a vertical edge becomes a Discrete term, which fuzzylite cannot invert), and mean the
+    same: fuzzylite leaves the rules an activation method does not trigger out of the
+    sums, fbdsl counts them at degree 0, which differs where the inverse at 0 is infinite."""
     if fs.shape in (ir.Shape.LEFT_SHOULDER, ir.Shape.RIGHT_SHOULDER) and \
             not fs.params[0] < fs.params[1]:
         raise ExportError(f"Tsukamoto consequent '{fs.name}' ({fs.shape.value} with a "
                           "vertical edge) has no monotonic fuzzylite term (Ramp needs "
                           "start != end)")
+    if activation.kind is not ir.Activation.GENERAL and \
+            fs.shape in (ir.Shape.SIGMOID, ir.Shape.CONCAVE):
+        raise ExportError(f"activation {activation.kind.value} with Tsukamoto consequent "
+                          f"'{fs.name}' ({fs.shape.value}): fuzzylite leaves untriggered "
+                          "rules out of the sum, fbdsl counts them at degree 0, whose "
+                          "inverse is infinite here")
 
 
 def _antecedent(a: ir.Antecedent) -> str:
@@ -200,7 +208,7 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
         used = {r.set for r in ctl.rules if r.output == out.name}
         for fs in out.sets:
             if tsukamoto and fs.name in used:
-                _check_monotonic(fs)
+                _check_monotonic(fs, ops.activation)
             term, note = _term(fs, out, ctl, weighted and not tsukamoto)
             if fs.height != 1.0 and not (weighted and not tsukamoto):
                 term += f" {num(fs.height)}"
