@@ -56,7 +56,7 @@ def test_extended_files_cover_every_new_construct():
                  "activation proportional", "activation highest", "activation lowest",
                  "activation first", "activation last", "activation threshold", " inclusive",
                  " height ", " tsukamoto", "weighted_sum tsukamoto", " default nan defuzzify ",
-                 "right_shoulder("):
+                 "right_shoulder(", " lock previous "):
         assert word in texts, word
     assert np.isfinite(len(texts))
 

@@ -390,3 +390,58 @@ def test_fcl_hybrid_outputs_keep_their_own_methods(tmp_path):
     assert a.defuzz is ir.Defuzz.CENTROID and b.defuzz is ir.Defuzz.WEIGHTED_AVERAGE
     got = ReferenceEvaluator(ctl).evaluate({"x": np.array([0.25])})
     assert got["b"][0] == pytest.approx((0.75 * 1 + 0.25 * 2) / 1.0)
+
+
+# ----------------------------------------------------------------------------- with lock previous
+
+LOCKED = """\
+input x in [0, 1] { A = right_shoulder(0, 0.6)  B = left_shoulder(0.4, 1) }
+defuzzify centroid sampled 50
+output m in [0, 10] default 5 { S = triangle(0, 2, 4) }
+output t in [0, 10] lock previous default 1 defuzzify weighted_average tsukamoto {
+    U = right_shoulder(2, 6)
+    G = sigmoid(5, 2)
+}
+output k in [-5, 5] lock previous default 0 defuzzify weighted_sum { C = constant(2) }
+if x is A then t is G and k is C
+if x is B then t is U with 0.5
+if x is B then m is S
+"""
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_locked_tsukamoto_and_hybrid_outputs_keep_their_previous_values(backend):
+    """lock previous on a Tsukamoto output and on a Takagi-Sugeno output of a hybrid whose
+    controller defuzzifier is a centroid, by hand, as one batch and row by row."""
+    ctl = compile_text(LOCKED)
+    x = np.array([0.0, 1.0, 0.0, 0.3, 0.0])
+    # x = 0: A = 0, so G's degree 0 (0 * -inf = NaN) and k's sum 0: nothing before, so the
+    # defaults 1 and 0.  x = 1: G at 1 -> +inf, U at 0 adds 0 * 2: t = inf; k = 2.
+    # x = 0 again: both keep the previous step's value.  x = 0.3: A = 0.5, B = 1: G at 0.5
+    # -> 5, U at 0.5 -> 4, t = (2.5 + 2) / 1; k = 0.5 * 2.  m (not locked): S's centroid 2
+    # where B fires, else its default 5.
+    want = {"t": [1.0, math.inf, math.inf, 4.5, 4.5], "k": [0.0, 2.0, 2.0, 1.0, 1.0],
+            "m": [2.0, 5.0, 2.0, 2.0, 2.0]}
+    ev = ReferenceEvaluator(ctl) if backend == "ref" else evaluator(ctl, backend)
+    batch = ev.evaluate({"x": x})
+    ev.reset()
+    rows = [ev.evaluate({"x": x[i:i + 1]}) for i in range(len(x))]
+    for name, values in want.items():
+        np.testing.assert_allclose(batch[name], values, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(np.concatenate([r[name] for r in rows]), batch[name])
+
+
+def test_locked_tsukamoto_and_hybrid_outputs_round_trip_through_fll(tmp_path):
+    ctl = compile_text(LOCKED)
+    fll = export(ctl)
+    assert "defuzzifier: WeightedAverage Tsukamoto\n  default: 1\n  lock-previous: true" in fll
+    assert "defuzzifier: WeightedSum\n  default: 0\n  lock-previous: true" in fll
+    (tmp_path / "l.fll").write_text(fll)
+    back = compile_file(tmp_path / "l.fll")
+    assert [(o.lock_previous, ir.output_operators(back.operators, o).method)
+            for o in back.outputs] == [(False, ir.Method.SAMPLED), (True, ir.Method.TSUKAMOTO),
+                                       (True, ir.Method.DIRECT)]
+    x = {"x": np.array([0.0, 1.0, 0.0, 0.3, 0.0, 0.8])}
+    want, got = ReferenceEvaluator(ctl).evaluate(x), ReferenceEvaluator(back).evaluate(x)
+    for o in ctl.outputs:
+        np.testing.assert_array_equal(got[o.name], want[o.name])

@@ -204,7 +204,8 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
                   f"  lock-range: {'true' if out.clamp else 'false'}",
                   f"  aggregation: {agg}",
                   f"  defuzzifier: {defuzz}{param}",
-                  f"  default: {num(out.default)}", "  lock-previous: false"]
+                  f"  default: {num(out.default)}",
+                  f"  lock-previous: {'true' if out.lock_previous else 'false'}"]
         used = {r.set for r in ctl.rules if r.output == out.name}
         for fs in out.sets:
             if tsukamoto and fs.name in used:
