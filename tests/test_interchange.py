@@ -40,18 +40,19 @@ def _tri(x, a, b, c):
     return np.clip(np.minimum((x - a) / (b - a), (c - x) / (c - b)), 0, 1)
 
 
-def mamdani_oracle(service: float, food: float) -> float:
-    """tip_mamdani.fll by hand: max-min inference, centroid over 100 midpoints of [0, 30]."""
-    food = min(max(food, 0.0), 10.0)                       # 'in' is lock-range: true
-    rancid = np.clip((3 - food) / 2, 0, 1)                 # Trapezoid -inf 0 1 3
-    delicious = np.clip((food - 7) / 2, 0, 1)              # Ramp 7 9
-    w1 = max(_gauss(service, 0, 1.5), rancid)
-    w2 = _gauss(service, 5, 1.5)
-    w3 = 0.5 * max(_gauss(service, 10, 1.5), delicious ** 2)
-    x = 0 + (np.arange(100) + 0.5) * 0.3
-    bell = 1 / (1 + np.abs((x - 15) / 5) ** 4)
-    y = np.maximum.reduce([np.minimum(w1, _tri(x, 0, 5, 10)), np.minimum(w2, bell),
-                           np.minimum(w3, _tri(x, 20, 25, 30))])
+def mamdani_oracle(temperature: float, humidity: float) -> float:
+    """fan_mamdani.fll by hand: max-min inference, centroid over 120 midpoints of [0, 12]."""
+    humidity = min(max(humidity, 0.0), 100.0)              # 'in' is lock-range: true
+    dry = np.clip((45 - humidity) / 25, 0, 1)              # Trapezoid -inf 0 20 45
+    humid = np.clip((humidity - 60) / 25, 0, 1)            # Ramp 60 85
+    cool, mild, hot = (_gauss(temperature, m, s) for m, s in ((15, 3), (24, 2.5), (35, 4)))
+    w_slow = min(cool, dry)
+    w_medium = max(mild, humid)
+    w_fast = max(min(hot, 1 - dry), 0.6 * humid ** 2)      # two rules conclude 'fast'
+    x = 0 + (np.arange(120) + 0.5) * 0.1
+    bell = 1 / (1 + np.abs((x - 6) / 2.5) ** 6)            # Bell 6 2.5 3: exponent 2*3
+    y = np.maximum.reduce([np.minimum(w_slow, _tri(x, 0, 2, 5)), np.minimum(w_medium, bell),
+                           np.minimum(w_fast, _tri(x, 7, 10, 12))])
     return float((x * y).sum() / y.sum()) if y.sum() else math.nan
 
 
@@ -76,12 +77,12 @@ def sugeno_oracle(food: float, service: float) -> float:
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_mamdani_fll_matches_a_hand_implementation(backend):
-    ctl = compile_file(DATA / "tip_mamdani.fll")
+    ctl = compile_file(DATA / "fan_mamdani.fll")
     rng = np.random.default_rng(7)
-    service, food = rng.uniform(-2, 12, 200), rng.uniform(-2, 12, 200)
-    got = _eval(ctl, backend, {"service": service, "in": food})["tip"]   # source names
-    want = [mamdani_oracle(s, f) for s, f in zip(service, food)]
-    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * 30)
+    temperature, humidity = rng.uniform(5, 45, 200), rng.uniform(-10, 110, 200)
+    got = _eval(ctl, backend, {"temperature": temperature, "in": humidity})["fan"]  # source names
+    want = [mamdani_oracle(t, h) for t, h in zip(temperature, humidity)]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * 12)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -108,14 +109,14 @@ def test_nan_input_fires_no_rule_and_default_nan_shows(backend):
 
 
 def test_imported_text_is_readable_rules():
-    text = import_text((DATA / "tip_mamdani.fll").read_text(), "tip_mamdani.fll")
-    assert text.startswith("# Imported by `fbdsl import` from tip_mamdani.fll (fuzzylite FLL)")
+    text = import_text((DATA / "fan_mamdani.fll").read_text(), "fan_mamdani.fll")
+    assert text.startswith("# Imported by `fbdsl import` from fan_mamdani.fll (fuzzylite FLL)")
     assert "#   variable 'in' -> in_" in text
-    assert "defuzzify centroid sampled 100" in text
-    assert "input service in [0, 10] unclamped nan skip {" in text
-    assert "    rancid = left_shoulder(1, 3)" in text
-    assert ("if service is excellent or in_ is very delicious then tip is generous with 0.5"
-            in text)
+    assert "defuzzify centroid sampled 120" in text
+    assert "input temperature in [10, 40] unclamped nan skip {" in text
+    assert "    dry = left_shoulder(20, 45)" in text
+    assert "if temperature is hot and in_ is not dry then fan is fast" in text
+    assert "if in_ is very humid then fan is fast with 0.6" in text
     assert compile_text(text).rules   # and it compiles as it is
 
 
@@ -166,11 +167,11 @@ def test_cli_import_check_and_errors(tmp_path):
                          text=True)
     assert run.returncode == 0 and "ok" in run.stdout, run.stderr
     csv = tmp_path / "in.csv"
-    csv.write_text("in,service\n8,3\n")          # the source's names, 'in' included
-    run = subprocess.run([*fbdsl, "eval", str(DATA / "tip_mamdani.fll"), "--input", str(csv)],
+    csv.write_text("in,temperature\n70,30\n")    # the source's names, 'in' included
+    run = subprocess.run([*fbdsl, "eval", str(DATA / "fan_mamdani.fll"), "--input", str(csv)],
                          capture_output=True, text=True, check=False)
-    assert run.returncode == 0 and run.stdout.splitlines()[0] == "tip", run.stderr
-    assert float(run.stdout.splitlines()[1]) == pytest.approx(mamdani_oracle(3, 8), abs=1e-9)
+    assert run.returncode == 0 and run.stdout.splitlines()[0] == "fan", run.stderr
+    assert float(run.stdout.splitlines()[1]) == pytest.approx(mamdani_oracle(30, 70), abs=1e-9)
     bad = tmp_path / "bad.fll"
     bad.write_bytes(b"InputVariable: x\n  range: 0 \xff\n")
     run = subprocess.run([*fbdsl, "import", str(bad)], capture_output=True, text=True, check=False)
@@ -214,28 +215,35 @@ def test_new_shapes_by_hand(fs, x, want):
     assert membership(fs, x) == pytest.approx(want, abs=1e-15)
 
 
-def chained_oracle(ambient: float) -> tuple[float, float]:
-    """dimmer_chained.fll by hand: the second block reads the first block's activations."""
-    dark, medium, bright = (float(_tri(ambient, a, a + 0.25, a + 0.5)) for a in (0, 0.25, 0.5))
-    high, low = dark, max(medium, bright)
-    x = (np.arange(200) + 0.5) / 200
-    lo_set, hi_set = _tri(x, 0, 0.25, 0.5), _tri(x, 0.5, 0.75, 1)
+def _centroid(x: np.ndarray, y: np.ndarray) -> float:
+    return float((x * y).sum() / y.sum()) if y.sum() else math.nan
 
-    def centroid(w_low: float, w_high: float) -> float:
-        y = np.maximum(np.minimum(w_low, lo_set), np.minimum(w_high, hi_set))
-        return float((x * y).sum() / y.sum()) if y.sum() else math.nan
-    return centroid(low, high), centroid(high, low)
+
+def chained_oracle(level: float) -> tuple[float, float]:
+    """pump_chained.fll by hand: the second block reads the first block's activations of
+    'pump' (fuzzylite's activation degree of a term in an output's aggregate)."""
+    empty, half, full = (float(_tri(level, *abc))
+                         for abc in ((-0.5, 0, 0.8), (0.4, 1, 1.6), (1.2, 2, 2.5)))
+    w_on, w_off = full, max(empty, half)
+    x = (np.arange(150) + 0.5) / 150
+    pump = np.maximum(np.minimum(w_off, _tri(x, 0, 0.2, 0.45)), np.minimum(w_on, _tri(x, 0.4, 0.7, 1)))
+    w_loud, w_quiet = w_off, max(w_on, half)
+    x2 = (np.arange(80) + 0.5) * 10 / 80
+    alarm = np.maximum(np.minimum(w_quiet, _tri(x2, 0, 2, 5)), np.minimum(w_loud, _tri(x2, 4, 8, 10)))
+    return _centroid(x, pump), _centroid(x2, alarm)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_chained_fll_matches_a_hand_implementation(backend):
-    ctl = compile_file(DATA / "dimmer_chained.fll")
-    ambient = np.linspace(-0.2, 1.2, 141)
-    got = _eval(ctl, backend, {"ambient": ambient})
-    want = np.array([chained_oracle(a) for a in ambient])
-    np.testing.assert_allclose(got["power"], want[:, 0], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(got["inverse"], want[:, 1], rtol=0, atol=1e-9)
-    assert np.isnan(got["power"][0]) and np.isnan(got["inverse"][-1])   # nothing fires
+    ctl = compile_file(DATA / "pump_chained.fll")
+    level = np.linspace(-0.7, 2.7, 171)
+    got = _eval(ctl, backend, {"level": level})
+    want = np.array([chained_oracle(v) for v in level])
+    np.testing.assert_allclose(got["pump"], want[:, 0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got["alarm"], want[:, 1], rtol=0, atol=1e-9 * 10)
+    inside = (level > -0.5) & (level < 2.5)          # some level set holds
+    for name in ("pump", "alarm"):                   # nothing fires outside: default nan
+        assert np.isfinite(got[name][inside]).all() and np.isnan(got[name][~inside]).all()
 
 
 def fis_oracle(service: float, food: float) -> float:
@@ -276,30 +284,38 @@ def _pts(x, *xy):
     return np.interp(x, xy[0::2], xy[1::2])
 
 
-def fcl_oracle(service: float, food: float, cells: int) -> float:
-    """tip.fcl by hand: max-min, COG over ``cells`` midpoints of [0, 30]; DEFAULT 0."""
-    poor, good = _pts(service, 0, 1, 4, 0), _pts(service, 1, 0, 4, 1, 6, 1, 9, 0)
-    excellent = _pts(service, 6, 0, 9, 1)
-    rancid = float(np.clip(min((food + 1) / 1, (4 - food) / 4), 0, 1))
-    w1, w2, w3 = max(poor, rancid), good, 0.8 * min(excellent, 1 - rancid)
-    x = (np.arange(cells) + 0.5) * 30 / cells
-    y = np.maximum.reduce([np.minimum(w1, _pts(x, 0, 0, 5, 1, 10, 0)),
-                           np.minimum(w2, _pts(x, 10, 0, 15, 1, 20, 0)),
-                           np.minimum(w3, _pts(x, 20, 0, 25, 1, 30, 0))])
-    return float((x * y).sum() / y.sum()) if y.sum() else 0.0
+def fcl_oracle(level: float, inflow: float, cells: int) -> float:
+    """valve.fcl by hand: max-min, COG over ``cells`` midpoints of [0, 100]; DEFAULT 40."""
+    level = min(max(level, 0.0), 5.0)                  # RANGE := (0 .. 5)
+    low, ok = _pts(level, 0, 1, 1.5, 1, 2.5, 0), _pts(level, 1.5, 0, 2.5, 1, 3.5, 0)
+    high = _pts(level, 2.5, 0, 4, 1)
+    draining = float(np.clip(min((inflow + 3) / 1, (0.5 - inflow) / 2.5), 0, 1))
+    filling = _pts(inflow, 0, 0, 1.5, 1, 2, 1)         # no RANGE: the points' own ends
+    w_open = min(high, filling)
+    w_half = max(ok, 0.5 * min(high, 1 - draining))   # rules 2 and 4, ACCU MAX
+    w_shut = 0.7 * max(low, draining)
+    x = (np.arange(cells) + 0.5) * 100 / cells
+    y = np.maximum.reduce([np.minimum(w_shut, _pts(x, 0, 0, 10, 1, 30, 0)),
+                           np.minimum(w_half, _pts(x, 30, 0, 50, 1, 70, 0)),
+                           np.minimum(w_open, _pts(x, 60, 0, 85, 1, 100, 0))])
+    return float((x * y).sum() / y.sum()) if y.sum() else 40.0
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_fcl_matches_a_hand_implementation(backend):
-    ctl = compile_file(DATA / "tip.fcl")
+    ctl = compile_file(DATA / "valve.fcl")
     rng = np.random.default_rng(10)
-    service, food = rng.uniform(-1, 11, 100), rng.uniform(-2, 11, 100)
-    got = _eval(ctl, backend, {"service": service, "food": food})["tip"]
-    want = [fcl_oracle(s, f, 1000) for s, f in zip(service, food)]
-    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * 30)
-    # the stated approximation: IEC's exact COG (a 200,000-cell integral) within 1e-5 x 30
-    exact = [fcl_oracle(s, f, 200_000) for s, f in zip(service[:10], food[:10])]
-    np.testing.assert_allclose(got[:10], exact, rtol=0, atol=1e-5 * 30)
+    level, inflow = rng.uniform(-1, 6, 100), rng.uniform(-4, 3, 100)
+    got = _eval(ctl, backend, {"level": level, "inflow": inflow})["valve"]
+    want = [fcl_oracle(v, q, 1000) for v, q in zip(level, inflow)]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * 100)
+    # the stated approximation: IEC's exact COG (a 200,000-cell integral) within 1e-5 x 100
+    exact = [fcl_oracle(v, q, 200_000) for v, q in zip(level[:10], inflow[:10])]
+    np.testing.assert_allclose(got[:10], exact, rtol=0, atol=1e-5 * 100)
+    # DEFAULT := 40 where no rule fires: the level sets cover its RANGE, so only NaN
+    # inputs (which fire nothing) reach it
+    nan = _eval(ctl, backend, {"level": np.array([math.nan]), "inflow": np.array([math.nan])})
+    assert nan["valve"][0] == 40.0
 
 
 @pytest.mark.parametrize("name,text,expected", [

@@ -114,9 +114,9 @@ DATA = ROOT / "tests" / "data" / "interchange"
 
 
 @pytest.mark.parametrize("source,target", [
-    ("tip_mamdani.fis", "fis"), ("tip.fcl", "fcl"),
-    ("tip.fcl", "fll"), ("tip_sugeno.fll", "fll"),
-    ("dimmer_chained.fll", "fll"),
+    ("tip_mamdani.fis", "fis"), ("valve.fcl", "fcl"),
+    ("valve.fcl", "fll"), ("tip_sugeno.fll", "fll"),
+    ("pump_chained.fll", "fll"), ("fan_mamdani.fll", "fll"),
 ])
 def test_hand_written_engines_round_trip_through_every_format(tmp_path, source, target):
     """source -> fbdsl -> export --to target -> import: the same outputs on in-range rows
