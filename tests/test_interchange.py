@@ -380,3 +380,28 @@ def test_term_heights_import_and_scale_the_membership():
     assert membership(ctl.input("x").sets[0], 2.5) == 0.25      # 0.5 * 0.5
     with pytest.raises(FbdslError, match="height 1.5"):
         import_text(text.replace("0 5 10 0.5", "0 5 10 1.5"), "h.fll")
+
+
+@pytest.mark.parametrize("name,text,where", [
+    ("w.fll", ("Engine: w\nInputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\n"
+               "  term: spare Triangle 0 0.2 0.4\nOutputVariable: y\n  range: 0 1\n"
+               "  aggregation: Maximum\n  defuzzifier: Centroid 100\n"
+               "  term: b Triangle 0 0.5 1\nRuleBlock:\n  implication: Minimum\n"
+               "  rule: if x is a then y is b\n"), "5:9"),
+    ("w.fcl", ("FUNCTION_BLOCK f\nVAR_INPUT\n x : REAL;\nEND_VAR\nVAR_OUTPUT\n y : REAL;\n"
+               "END_VAR\nFUZZIFY x\n TERM a := (0, 0) (1, 1);\n TERM spare := (0, 1) (1, 0);\n"
+               " RANGE := (0 .. 1);\nEND_FUZZIFY\nDEFUZZIFY y\n TERM b := (0, 0) (1, 1);\n"
+               " METHOD : COG;\n DEFAULT := 0;\n RANGE := (0 .. 1);\nEND_DEFUZZIFY\n"
+               "RULEBLOCK r\n AND : MIN;\n ACT : MIN;\n ACCU : MAX;\n"
+               " RULE 1 : IF x IS a THEN y IS b;\nEND_RULEBLOCK\nEND_FUNCTION_BLOCK\n"), "10:2"),
+])
+def test_warnings_of_an_imported_file_point_at_the_source(tmp_path, name, text, where):
+    """A warning about the imported text (an unused set) is shown at the source's term,
+    as errors are, not at a line of text the user never saw."""
+    path = tmp_path / name
+    path.write_text(text)
+    comp = check_file(path)
+    assert comp.controller is not None
+    rendered = comp.diagnostics.render()
+    assert f"{path}:{where}: warning: set 'spare' of 'x' is not used" in rendered, rendered
+    assert "TERM spare" in rendered or "term: spare" in rendered

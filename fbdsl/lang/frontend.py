@@ -190,13 +190,11 @@ def _compile_imported(text: str, display: str, overrides: Overrides | None) -> C
     except FbdslError as err:
         return Compilation(None, Diagnostics(list(err.diagnostics), dict(err.sources)))
     comp = compile_source(imported.rules, f"{display} (imported)", overrides)
-    if comp.diagnostics.errors:
-        diags = Diagnostics(imported.relocate(comp.diagnostics.errors), {display: text})
+    diags = Diagnostics(imported.relocate(comp.diagnostics.items), {display: text})
+    if comp.diagnostics.errors or comp.controller is None:
         return Compilation(None, diags)
-    if comp.controller is not None:
-        ctl = imported.with_source_names(comp.controller)
-        comp.controller = replace(ctl, name=controller_name(display))
-    return comp
+    ctl = imported.with_source_names(comp.controller)
+    return Compilation(replace(ctl, name=controller_name(display)), diags)
 
 
 def compile_file(path: str | os.PathLike[str],
