@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import platform
 import subprocess
 import sys
 from pathlib import Path
@@ -128,8 +129,16 @@ def test_edges_drop_only_unreachable_divisions():
     assert_batch_equals_step(ctl, n=200) if have_cc() else None
 
 
+#: The host's vectors, and on x86-64 the baseline (SSE2) and AVX2 targets whatever this
+#: host has: without AVX-512's masked division the loop vectorises only because
+#: build.CFLAGS assumes no FP traps.
+TARGETS = [cbuild.NATIVE_FLAGS, *([("-march=x86-64",), ("-march=x86-64-v3",)]
+                                  if platform.machine() in ("x86_64", "AMD64") else [])]
+
+
 @needs_cc
-def test_koala_block_loop_vectorises_with_gcc(tmp_path):
+@pytest.mark.parametrize("target", TARGETS, ids=" ".join)
+def test_koala_block_loop_vectorises_with_gcc(tmp_path, target):
     cc = cbuild.compiler()
     version = subprocess.run([*cc, "--version"], capture_output=True, text=True,
                              check=False).stdout
@@ -138,7 +147,7 @@ def test_koala_block_loop_vectorises_with_gcc(tmp_path):
     files = c_backend.generate(compile_file(KOALA))
     for name, text in files.items():
         (tmp_path / name).write_text(text)
-    flags = [*cbuild.CFLAGS, *cbuild.NATIVE_FLAGS, "-fopt-info-vec-optimized", "-c"]
+    flags = [*cbuild.CFLAGS, *target, "-fopt-info-vec-optimized", "-c"]
     proc = subprocess.run([*cc, *flags, "koala_fb.c"], cwd=tmp_path, capture_output=True,
                           text=True, check=False)
     assert proc.returncode == 0, proc.stderr

@@ -12,8 +12,9 @@ controller, a :class:`~fbdsl.evaluator.StatefulEvaluator` (:class:`CMachine`) wh
   a changed compiler or controller never reuses a stale library.  Libraries are written
   to a temporary name and renamed into place, so concurrent builds and interrupted ones
   never leave a half-written library; only the ``MAX_CACHED`` most recently used are kept.
-* Flags: ``-std=c99 -O2 -fPIC -ffp-contract=off -fno-fast-math`` always (no fused
-  multiply-add, so the double build reproduces the reference bit for bit), plus
+* Flags: ``-std=c99 -O2 -fPIC -ffp-contract=off -fno-fast-math -fno-trapping-math``
+  always (no fused multiply-add, so the double build reproduces the reference bit for
+  bit; no FP traps assumed, so the block loop's guarded divisions if-convert), plus
   ``-march=native`` when the compiler takes it (the batch's block loop vectorises with the
   host's widest vectors; the cache key then includes the host CPU's model and flags).
 * ``$FBDSL_SANITIZE`` (e.g. ``address,undefined``) or ``load(..., sanitize=...)`` adds
@@ -44,11 +45,19 @@ from fbdsl.backends import c as c_backend
 from fbdsl.backends.c import writer as c_writer
 from fbdsl.evaluator import as_batch
 
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-ffp-contract=off", "-fno-fast-math")
+#: ``-fno-trapping-math``: the memberships select between a quotient and a constant
+#: (``x >= b ? 0.0 : (b - x) / (b - a)``); with trapping math on, gcc keeps the division
+#: inside a branch (it could raise a flag the select would not), so without AVX-512's
+#: masked division the block loop does not vectorise (koala_fb on an AVX2 target ran
+#: 3-4x slower per thread without it).  It changes no value (IEEE results, not exception flags,
+#: are what fbdsl defines; -fno-fast-math and no FMA contraction keep every rounding).
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-ffp-contract=off", "-fno-fast-math",
+          "-fno-trapping-math")
 #: Added when the compiler accepts them (dropped, once per process, when it does not):
-#: the host's vector units, so step_batch's block loop vectorises with masked selects
-#: (AVX2/AVX-512 on x86).  Exact IEEE vector operations, FMA contraction still off: the
-#: results are the same bits.  The cache key includes this host's CPU model and flags.
+#: the host's vector units, so step_batch's block loop vectorises with the widest
+#: vectors (SSE2 at least, AVX2/AVX-512 on newer x86).  Exact IEEE vector operations, FMA
+#: contraction still off: the results are the same bits.  The cache key includes this
+#: host's CPU model and flags.
 NATIVE_FLAGS = ("-march=native",)
 SANITIZE_EXTRA = ("-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
 #: Compiled libraries kept in the cache (least recently used ones are deleted beyond it).
