@@ -8,6 +8,7 @@ own source text, not from the server's modules.
 from __future__ import annotations
 
 import math
+import os
 import random
 import re
 from pathlib import Path
@@ -464,3 +465,28 @@ def test_fuzzed_edits_never_break_the_server(client):
     assert isinstance(diags, list)
     assert _errors_logged(client) == []
     assert client.proc.poll() is None
+
+
+@pytest.mark.parametrize("target", ["fifo", "/dev/stdin", "/dev/zero", "adir"])
+def test_a_hostile_include_target_is_refused_as_check_refuses_it(client, tmp_path, target):
+    """The server reads included files with the front end's reader: a FIFO (which would
+    block it), its own stdin (its JSON-RPC input), an endless device and a directory each
+    get fbdsl check's error at the include line, and the server answers on."""
+    os.mkfifo(tmp_path / "fifo")
+    (tmp_path / "adir").mkdir()
+    main = tmp_path / "main.rules"
+    text = (f'input x in [0, 1] {{ A = triangle(0, 0.5, 1) }}\ninclude "{target}"\n'
+            'output o in [0, 1] { P = triangle(0, 0.5, 1) }\nif x is A then o is P\n')
+    main.write_text(text)
+    client.open(main.as_uri(), text)
+    diags = client.diagnostics(main.as_uri(), timeout=20)
+    (want,) = check_file(main).diagnostics.errors
+    (got,) = diags
+    assert got["message"].startswith(f"cannot include '{target}': not a regular file"), got
+    if target != "/dev/stdin":        # the server's stdin is a pipe, this process's not
+        assert got["message"] == want.message
+    assert diags[0]["range"]["start"] == {"line": 1, "character": 0}
+    hover = client.request("textDocument/hover", {"textDocument": {"uri": main.as_uri()},
+                                                   "position": {"line": 0, "character": 20}},
+                           timeout=20)
+    assert hover is not None and "triangle" in str(hover)

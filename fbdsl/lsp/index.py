@@ -18,13 +18,13 @@ import dataclasses
 import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from fbdsl import ir
 from fbdsl.diagnostics import FbdslError, Span
 from fbdsl.lang import syntax as S
 from fbdsl.lang.parse import parse_text
 from fbdsl.lang.shapes import SHAPES
+from fbdsl.lang.sources import SourceError, read_source
 
 SENSORS = "<sensors>"
 MAX_INCLUDED_BYTES = 4_000_000     # an included file larger than this is not indexed
@@ -336,12 +336,12 @@ def _parse_included(path: str, text: str) -> tuple[object, ...] | None:
 
 
 def _read_included(path: str) -> str | None:
+    """An included file's text through the front end's reader (a regular file of bounded
+    size, opened without blocking: never a FIFO, a device or the server's own stdin), or
+    None where the front end would refuse it (its diagnostic says why)."""
     try:
-        p = Path(path)
-        if p.stat().st_size > MAX_INCLUDED_BYTES:
-            return None
-        return p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError, ValueError):
+        return read_source(path, MAX_INCLUDED_BYTES)
+    except SourceError:
         return None
 
 

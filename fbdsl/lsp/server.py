@@ -30,6 +30,7 @@ from pygls.uris import from_fs_path, to_fs_path
 from fbdsl import ir
 from fbdsl.diagnostics import Span
 from fbdsl.lang.frontend import Compilation
+from fbdsl.lang.sources import SourceError, read_source
 from fbdsl.lsp import complete, hover, symbols
 from fbdsl.lsp.analysis import Placed, compile_document, place
 from fbdsl.lsp.index import ChunkCache, Index, Symbol, build_index
@@ -184,10 +185,9 @@ class FbdslServer(LanguageServer):
         for d in self.docs.values():
             if d.path == path:
                 return d.lines
-        try:
-            with open(path, encoding="utf-8") as f:
-                return Lines(f.read(1_000_000), self.encoding())
-        except (OSError, UnicodeDecodeError, ValueError):
+        try:   # the front end's bounded, non-blocking reader of regular files
+            return Lines(read_source(path), self.encoding())
+        except SourceError:
             return Lines("", self.encoding())
 
     def location(self, doc: Document | None, span: Span) -> T.Location:
