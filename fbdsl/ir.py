@@ -79,6 +79,8 @@ class Hedge(Enum):
     SOMEWHAT = "somewhat"  # sqrt(mu)
     EXTREMELY = "extremely"  # 2 mu**2 if mu <= 0.5 else 1 - 2 (1 - mu)**2
     SELDOM = "seldom"      # sqrt(mu / 2) if mu <= 0.5 else 1 - sqrt((1 - mu) / 2)
+    ANY = "any"            # 1 whatever the value: ``x is any`` (fuzzylite's Any); only ever
+                           # the last (innermost) hedge of an Is, whose set is then ""
 
 
 # The t-norms (conjunction, implication) and s-norms (disjunction, aggregation) share their
@@ -332,12 +334,19 @@ class Command:
 
 @dataclass(frozen=True, slots=True)
 class Is:
-    """``var is [hedge ...] set``; hedges are applied right to left (innermost first)."""
+    """``var is [hedge ...] set``; hedges are applied right to left (innermost first).
+    ``var is [hedge ...] any`` has ``Hedge.ANY`` as its last hedge and no set (``""``): its
+    degree is the other hedges applied to 1, whatever the variable's value (NaN too)."""
 
     var: str
     set: str
     hedges: tuple[Hedge, ...]
     span: Span
+
+    @property
+    def any(self) -> bool:
+        """Whether this is ``var is [hedges] any`` (it reads no set and no value)."""
+        return bool(self.hedges) and self.hedges[-1] is Hedge.ANY
 
 
 @dataclass(frozen=True, slots=True)
@@ -578,8 +587,8 @@ CondNode = Node[Union[Var, ScopedVar, Degree]]  # noqa: UP007
 
 def tested_inputs(a: Antecedent) -> tuple[str, ...]:
     """The variable names an antecedent tests, each once, in order of first appearance
-    (inputs; outputs too where a chained rule tests an output's set).  Iterative: any
-    depth."""
+    (inputs; outputs too where a chained rule tests an output's set; not the variables
+    only tested with ``any``, which reads no value).  Iterative: any depth."""
     return tuple(dict.fromkeys(leaf.var for leaf in antecedent_leaves(a)))
 
 
@@ -684,8 +693,9 @@ def antecedent_nodes(a: Antecedent) -> list[Antecedent]:
 
 
 def antecedent_leaves(a: Antecedent) -> list[Is]:
-    """The ``var is set`` tests of an antecedent, left to right."""
-    return [n for n in antecedent_nodes(a) if isinstance(n, Is)]
+    """The ``var is set`` tests of an antecedent, left to right: those that read a set
+    (``var is any`` reads none, and is left out: see ``antecedent_nodes``)."""
+    return [n for n in antecedent_nodes(a) if isinstance(n, Is) and not n.any]
 
 
 def antecedent_key(a: Antecedent) -> object:

@@ -58,7 +58,8 @@ def antecedent_text(a: ir.Antecedent) -> str:
 
     def visit(node: ir.Antecedent, kids: list[str]) -> str:
         if isinstance(node, ir.Is):
-            return " ".join([node.var, "is", *(h.value for h in node.hedges), node.set])
+            words = [node.var, "is", *(h.value for h in node.hedges), node.set]
+            return " ".join(w for w in words if w)     # ``x is any`` has no set
         if isinstance(node, ir.Not):
             return f"not ({kids[0]})"
         word = " and " if isinstance(node, ir.And) else " or "

@@ -285,6 +285,10 @@ def _extended(rng: random.Random) -> str:
             if chained and name == "y1" and rng.random() < 0.7:   # y1's rules test y0
                 test = f"y0 is {rng.choice(['', 'very ', 'not '])}{rng.choice(out_sets['y0'])}"
                 ante = rng.choice([test, f"({ante}) and {test}", f"{test} or ({ante})"])
+            if rng.random() < 0.3:     # fuzzylite's Any: 1 whatever the value (NaN too)
+                tested = crisp + (["y0"] if chained and name == "y1" else [])
+                test = f"{rng.choice(tested)} is {rng.choice(['', 'very ', 'not ', 'seldom '])}any"
+                ante = rng.choice([test, f"({ante}) and {test}", f"{test} or ({ante})"])
             weight = f" with {_num(rng.random())}" if rng.random() < 0.3 else ""
             out.append(f"if {ante} then {name} is {rng.choice(out_sets[name])}{weight}")
     return "\n".join(out) + "\n"

@@ -23,7 +23,7 @@ def _support(fs: ir.FuzzySet) -> tuple[float, float] | None:
 def _conjoined(a: ir.Antecedent) -> list[ir.Is]:
     """The plain (un-negated) tests that must all hold for an ``and`` antecedent."""
     if isinstance(a, ir.Is):
-        return [a]
+        return [] if a.any else [a]     # ``x is any`` requires nothing
     if isinstance(a, ir.And):
         return [t for op in a.operands for t in _conjoined(op)]
     return []

@@ -370,8 +370,10 @@ class _Build(Transformer_NonRecursive):
                 *hedges_then_set: ir.Hedge | Token) -> S.Cond:
         *hedges, set_ = hedges_then_set
         assert isinstance(set_, Token)
-        cond = S.IsCond(self._name(var), self._name(set_),
-                        tuple(h for h in hedges if isinstance(h, ir.Hedge)), self._sp(meta))
+        words = tuple(h for h in hedges if isinstance(h, ir.Hedge))
+        if set_.type == "ANY":      # `x is any`: the Any hedge, innermost, and no set
+            words += (ir.Hedge.ANY,)
+        cond = S.IsCond(self._name(var), self._name(set_), words, self._sp(meta))
         return S.NotCond(cond, self._sp(meta)) if negated is not None else cond
 
     def not_cond(self, meta: Meta, operand: S.Cond) -> S.NotCond:

@@ -30,7 +30,7 @@ from fbdsl.lang.parse import parser, statement_keywords
 _MAX_FILES = 200
 _EXPR_AFTER = {"=", "(", ",", "[", "+", "-", "*", "/", "<", "<=", ">", ">=", ":", "with",
                "nan", "default", "dwell", "after", "samples", "sampled", "when", "at"}
-_HEDGES = {"not", "very", "somewhat"}
+_HEDGES = {"not", "very", "somewhat", "extremely", "seldom"}
 
 
 @dataclass(frozen=True, slots=True)

@@ -181,6 +181,9 @@ def _builtin(name: str) -> str:
         note = " (degrees)" if name in ("cos", "sin") else ""
         return _code([f"{name}({', '.join(FUNCTION_PARAMS[name])})"]) + \
             f"\n\nbuilt-in function{note}"
+    if name == "any":
+        return ("`x is any`: the degree is 1 whatever x is (NaN too), with the hedges before "
+                "`any` applied to it (`x is not any` is 0); fuzzylite's Any hedge")
     if name == "angle":
         return "`angle`: the sensor's distributive angle α in degrees (in a `sensors` block)"
     return f"`{name}`"

@@ -81,7 +81,7 @@ def keywords() -> frozenset[str]:
 
 def operator_keywords() -> frozenset[str]:
     """Keywords that combine conditions or modify a test (highlighted as operators)."""
-    return frozenset({"and", "or", "not", "is", "very", "somewhat"}) & keywords()
+    return frozenset({"and", "or", "not", "is", "very", "somewhat", "any"}) & keywords()
 
 
 def builtin_names() -> frozenset[str]:

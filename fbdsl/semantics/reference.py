@@ -40,6 +40,8 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
 4. **Antecedents.**  Hedges apply innermost first (the ``hedges`` tuple right to left):
    very = mu**2, somewhat = sqrt(mu), extremely = 2mu² if mu <= 0.5 else 1-2(1-mu)²,
    seldom = sqrt(mu/2) if mu <= 0.5 else 1-sqrt((1-mu)/2) (sqrt: NaN below zero).
+   ``x is [hedges] any`` (fuzzylite's Any) reads no set and no value: Any gives 1 and the
+   other hedges apply to it (so it is 1; ``x is not any`` is 0), a NaN ``x`` included.
    not = 1 - v; and = the conjunction folded left to right, or = the disjunction
    (``T_NORMS``, ``S_NORMS``: min, product, bounded_difference max(0, a+b-1), drastic
    (min(a,b) if max(a,b) == 1 else 0), einstein ab/(2-(a+b-ab)), hamacher (0 if a+b == 0
@@ -48,7 +50,7 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    (a+b)/(1+ab), hamacher (1 if ab == 1 else (a+b-2ab)/(1-ab)), nilpotent (max(a,b) if
    a+b < 1 else 1), normalized_sum (a+b)/max(1, a+b), sum a+b).
 5. **Firing degree** of a rule = ``weight * antecedent degree`` (0 when it tests a NaN
-   input, see item 1).  A rule may test an output's set (chained rules, fuzzylite's
+   input, see item 1; ``x is any`` does not test x).  A rule may test an output's set (chained rules, fuzzylite's
    semantics): ``y is S`` is then the activation of S, the fold from 0 of the firing degrees
    of the rules concluding ``y is S`` with the aggregation (``sum`` for the weighted
    defuzzifiers; ``chain_aggregation``).  Lowering orders the rules so that every rule
@@ -369,6 +371,7 @@ HEDGES: dict[ir.Hedge, Callable[[float], float]] = {
     ir.Hedge.EXTREMELY: lambda mu: 2.0 * (mu * mu) if mu <= 0.5
     else 1.0 - 2.0 * ((1.0 - mu) * (1.0 - mu)),
     ir.Hedge.SELDOM: lambda mu: sqrt(mu / 2.0) if mu <= 0.5 else 1.0 - sqrt((1.0 - mu) / 2.0),
+    ir.Hedge.ANY: lambda mu: 1.0,
 }
 
 Norm = Callable[[float, float], float]
@@ -413,7 +416,9 @@ def degree(ctl: ir.Controller, ante: ir.Antecedent, values: Mapping[str, float],
     of an output's set reads its ``activation`` (chained rules, item 5)."""
     ops = ctl.operators
     if isinstance(ante, ir.Is):
-        if ante.var in values:
+        if ante.any:                # `x is any`: Any's 1, whatever x is (the value unread)
+            mu = math.nan
+        elif ante.var in values:
             mu = membership(_set(ctl.input(ante.var).sets, ante.set), values[ante.var])
         else:
             mu = (activation or {}).get((ante.var, ante.set), 0.0)

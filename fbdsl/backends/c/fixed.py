@@ -274,8 +274,8 @@ class Generator:
     def antecedent(self, a: ir.Antecedent, mu: Mapping[tuple[str, str], str]) -> str:
         """The Q30 degree of an antecedent as a C expression over the memberships."""
         if isinstance(a, ir.Is):
-            value = mu[a.var, a.set]
-            for hedge in reversed(a.hedges):
+            value = lit(fr.ONE) if a.any else mu[a.var, a.set]   # `x is any`: exactly one
+            for hedge in reversed(a.hedges[:-1] if a.any else a.hedges):
                 fmt, helper = _lookup(FX_HEDGE, hedge, "hedge")
                 self.use(helper)
                 value = fmt.format(value)

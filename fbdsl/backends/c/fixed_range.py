@@ -351,8 +351,8 @@ def degree_error(a: ir.Antecedent, ops: ir.Operators, mu: Mapping[tuple[str, str
     """Bound on the error of an antecedent's degree (Q30 rounding included)."""
     q = 0.5 * 2.0 ** -DEG_FRAC
     if isinstance(a, ir.Is):
-        e = mu[a.var, a.set]
-        for hedge in reversed(a.hedges):
+        e = 0.0 if a.any else mu[a.var, a.set]     # `x is any`: exactly one
+        for hedge in reversed(a.hedges[:-1] if a.any else a.hedges):
             e = min(1.0, _HEDGE_ERROR[hedge](e))
         return e
     if isinstance(a, ir.Not):

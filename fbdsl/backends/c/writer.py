@@ -546,8 +546,8 @@ class StepWriter:
 
         def visit(node: ir.Antecedent, kids: list[tuple[str, int]]) -> tuple[str, int]:
             if isinstance(node, ir.Is):
-                value, depth = mu[node.var, node.set], 0
-                for hedge in reversed(node.hedges):
+                value, depth = (self.lit(1.0) if node.any else mu[node.var, node.set]), 0
+                for hedge in reversed(node.hedges[:-1] if node.any else node.hedges):
                     form = lookup(HEDGE_C, hedge, "hedge")
                     if form.text.count("{0}") > 1:
                         value = self.bind(value, "h")

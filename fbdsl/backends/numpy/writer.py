@@ -292,6 +292,7 @@ HEDGES: dict[ir.Hedge, Callable[[str], str]] = {
                                     f"1.0 - 2.0 * ((1.0 - {mu}) * (1.0 - {mu})))"),
     ir.Hedge.SELDOM: lambda mu: (f"np.where({mu} <= 0.5, np.sqrt({mu} / 2.0), "
                                  f"1.0 - np.sqrt((1.0 - {mu}) / 2.0))"),
+    ir.Hedge.ANY: lambda mu: f"np.ones_like({mu})",
 }
 
 
@@ -606,6 +607,11 @@ class BlockWriter:
         or_render = OR_OPS.get(self.ops.or_op)
 
         def visit(node: ir.Antecedent, kids: list[tuple[str, int]]) -> tuple[str, int]:
+            if isinstance(node, ir.Is) and node.any:   # Any's 1 (reference.degree)
+                mu, depth = self.names[self.ctl.crisp_inputs[0].name], 0
+                for hedge in reversed(node.hedges):
+                    mu, depth = nest(code, HEDGES[hedge](mu), depth + 1)
+                return mu, depth
             if isinstance(node, ir.Is) and node.var in self.output_names:
                 first = self.names[self.ctl.crisp_inputs[0].name]   # chained: activation
                 mu, depth = self.activation.get((node.var, node.set),

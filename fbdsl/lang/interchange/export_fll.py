@@ -106,13 +106,13 @@ def _term(fs: ir.FuzzySet, out: ir.Output | None, ctl: ir.Controller,
 
 
 def _antecedent(a: ir.Antecedent) -> str:
-    if isinstance(a, ir.Is):
-        return " ".join([a.var, "is", *(h.value for h in a.hedges), a.set])
+    if isinstance(a, ir.Is):     # `x is [hedges] any`: Any is the last hedge, no set
+        return " ".join(w for w in [a.var, "is", *(h.value for h in a.hedges), a.set] if w)
     if isinstance(a, ir.Not):
         inner = a.operand
         if isinstance(inner, ir.Is):
-            return " ".join([inner.var, "is", "not", *(h.value for h in inner.hedges),
-                             inner.set])
+            return " ".join(w for w in [inner.var, "is", "not",
+                                        *(h.value for h in inner.hedges), inner.set] if w)
         raise ExportError("'not (...)' over a compound condition has no FLL form (fuzzylite "
                           "negates single propositions only)")
     word = " and " if isinstance(a, ir.And) else " or "

@@ -563,15 +563,14 @@ class Writer:
 
     def _expr(self, x: M.Expr, outputs: set[str], top: bool = False) -> str:
         if isinstance(x, M.Prop):
-            if x.var in outputs and self.last_conclusion.get(x.var, -1) > self.current:
+            is_any = x.term is None           # `x is [hedges] any`: reads no value
+            if x.var in outputs and not is_any and \
+                    self.last_conclusion.get(x.var, -1) > self.current:
                 self.fail(f"output '{x.var}' is tested before the last rule concluding it: "
                           "fuzzylite reads a partial activation there, fbdsl orders chained "
                           "rules by dependency", x.span)
                 raise ImportFailed
-            if "any" in x.hedges:
-                self.fail("the hedge 'any' is not supported by fbdsl", x.span)
-                raise ImportFailed
-            hedges = list(x.hedges)
+            hedges = list(x.hedges[:-1] if is_any else x.hedges)
             negate = bool(hedges) and hedges[0] == "not"
             if "not" in hedges[1:]:
                 self.fail("hedge 'not' after another hedge is not supported by fbdsl "
@@ -581,7 +580,10 @@ class Writer:
             if any(h not in HEDGES for h in words):
                 self.fail(f"hedge(s) {', '.join(words)} not supported by fbdsl", x.span)
                 raise ImportFailed
-            term = self._term_of(x)
+            if is_any and x.var not in self.terms:
+                self.fail(f"undefined variable '{x.var}'", x.span)
+                raise ImportFailed
+            term = "any" if is_any else self._term_of(x)
             return " ".join([self.var[x.var], "is", *(["not"] if negate else []), *words, term])
         if x.op == "not":
             return f"not ({self._expr(x.operands[0], outputs)})"
