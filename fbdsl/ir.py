@@ -35,6 +35,12 @@ class Shape(Enum):
     Takagi-Sugeno consequents (output sets of a weighted defuzzifier only): CONSTANT (v,);
     LINEAR (c_1, ..., c_n, k) with ``FuzzySet.vars`` naming the n inputs: the value
     ``k + sum(c_i * x_i)`` over the inputs' values.
+
+    FUNCTION (no parameters): ``FuzzySet.expr``, an expression over ``Var("x")`` (the
+    set's argument, FUNCTION_ARG) and the inputs ``FuzzySet.vars`` names (fuzzylite's
+    Function term).  As an input's set or a sampled output's set, its membership at x is
+    the expression's value (a NaN value is membership 0); as a weighted defuzzifier's
+    consequent it is a value, the expression at x = the rule's firing degree.
     """
 
     TRIANGLE = "triangle"
@@ -60,6 +66,11 @@ class Shape(Enum):
     GAUSSIAN_PRODUCT = "gaussian_product"
     CONSTANT = "constant"
     LINEAR = "linear"
+    FUNCTION = "function"
+
+
+#: The name a FUNCTION set's expression calls its argument by.
+FUNCTION_ARG = "x"
 
 
 PIECEWISE_LINEAR = frozenset(
@@ -247,9 +258,17 @@ Node = Union[Num, Leaf_co, "Neg[Leaf_co]", "BinOp[Leaf_co]", "Call[Leaf_co]"]
 #: An ordinary expression (constants, derived inputs, commands): its leaves are Var.
 Expr = Node[Var]
 
-#: Functions usable in expressions, with their arity.  Trigonometric functions take degrees.
+#: Functions usable in expressions, with their arity.  ``cos``/``sin`` take degrees; the
+#: ``*_rad`` ones (fuzzylite's, whose formulas use radians) take and give radians.  Each is
+#: C's libm function of that name (IEEE: NaN or ±inf, never an error), except ``round``
+#: (half to even, C's ``rint``: NumPy's and so fuzzylite's) and ``mod`` (the remainder with
+#: the divisor's sign, NumPy's and fuzzylite's ``%``); semantics in the reference's FUNCTIONS.
 FUNCTIONS: dict[str, int] = {
     "min": 2, "max": 2, "abs": 1, "sqrt": 1, "exp": 1, "cos": 1, "sin": 1, "clamp": 3,
+    "pow": 2, "log": 1, "log10": 1, "log1p": 1, "floor": 1, "ceil": 1, "round": 1,
+    "fmod": 2, "mod": 2, "sinh": 1, "cosh": 1, "tanh": 1, "asinh": 1, "acosh": 1,
+    "atanh": 1, "sin_rad": 1, "cos_rad": 1, "tan_rad": 1, "asin_rad": 1, "acos_rad": 1,
+    "atan_rad": 1, "atan2_rad": 2,
 }
 
 # ----------------------------------------------------------------------------- fuzzy sets
@@ -262,8 +281,10 @@ class FuzzySet:
     params: tuple[float, ...]
     span: Span
     family: str | None = None  # the family it was instantiated from, for `explain`
-    vars: tuple[str, ...] = ()  # LINEAR: the inputs its coefficients multiply
+    vars: tuple[str, ...] = ()  # LINEAR: the inputs its coefficients multiply; FUNCTION:
+                                # the inputs its expression reads
     height: float = 1.0         # the membership is height * shape(x) (``... height h``)
+    expr: Expr | None = None    # FUNCTION: the formula over Var(FUNCTION_ARG) and ``vars``
 
 
 @dataclass(frozen=True, slots=True)
@@ -725,9 +746,14 @@ def derived_closure(inputs: tuple[Input, ...], used: set[str]) -> set[str]:
 def used_inputs(ctl: Controller) -> set[str]:
     """The names of the inputs a controller's rules and commands read, directly or
     through derived inputs."""
-    used = {leaf.var for r in ctl.rules for leaf in antecedent_leaves(r.antecedent)}
+    leaves = [leaf for r in ctl.rules for leaf in antecedent_leaves(r.antecedent)]
+    used = {leaf.var for leaf in leaves}
+    for leaf in leaves:                      # an input's function set reads other inputs
+        inp = next((i for i in ctl.inputs if i.name == leaf.var), None)
+        fs = next((s for s in inp.sets if s.name == leaf.set), None) if inp else None
+        used |= set(fs.vars) if fs is not None else set()
     used |= {v for c in ctl.commands for v in expr_vars(c.expr)}
-    for r in ctl.rules:                       # linear consequents read inputs too
+    for r in ctl.rules:                       # linear and function consequents read inputs
         out = next((o for o in ctl.outputs if o.name == r.output), None)
         fs = next((s for s in out.sets if s.name == r.set), None) if out else None
         used |= set(fs.vars) if fs is not None else set()

@@ -21,7 +21,7 @@ from fbdsl.lang import syntax as S
 from fbdsl.lang.exprs import CurveDef, Resolver
 from fbdsl.lang.linear import NotLinear, linear_form
 from fbdsl.lang.lower_modes import LoadSub, is_switching, lower_machine
-from fbdsl.lang.shapes import LINEAR, UNIVERSE_LIMIT, build_shape, check_universe
+from fbdsl.lang.shapes import FUNCTION, LINEAR, UNIVERSE_LIMIT, build_shape, check_universe
 from fbdsl.semantics.machine import COMPARE
 
 DEFAULT_SAMPLES = 1000
@@ -269,9 +269,34 @@ class Lowering:
         return ir.FuzzySet(sd.name.text, ir.Shape.LINEAR, tuple(values), sd.span,
                            vars=tuple(coefs))
 
+    def _function(self, sd: S.SetDef) -> ir.FuzzySet | None:
+        """``NAME = function(expr)``: a formula over x (the set's argument) and the inputs,
+        constants and curves folded (ir.Shape.FUNCTION)."""
+        call = sd.shape
+        if len(call.args) != 1 or isinstance(call.args[0], S.PointArg):
+            self.diags.error("function takes one expression over x and the inputs, e.g. "
+                             "function(1 - x*x / 100)", call.span)
+            return None
+        if sd.height is not None:
+            self.diags.error("a function set has no height: scale its formula", sd.height.span)
+            return None
+        arg = ir.FUNCTION_ARG
+        if arg in self.kinds:
+            self.diags.error(f"inside function(...) '{arg}' is the set's argument: rename the "
+                             f"{self.kinds[arg]} '{arg}' ({self.decls[arg].span})", call.span)
+            return None
+        scope = {n: "input" for n, k in self.kinds.items() if k in ("input", "sensor")}
+        expr = self.resolver.lower(call.args[0], {**scope, arg: "argument"}, "a function set")
+        if expr is None:
+            return None
+        reads = tuple(dict.fromkeys(v for v in ir.expr_vars(expr) if v != arg))
+        return ir.FuzzySet(sd.name.text, ir.Shape.FUNCTION, (), sd.span, vars=reads, expr=expr)
+
     def _set(self, sd: S.SetDef, local: Mapping[str, float],
              output: bool = False) -> ir.FuzzySet | None:
         call, family = sd.shape, None
+        if call.func.text == FUNCTION and call.func.text not in self.families:
+            return self._function(sd)
         if call.func.text == LINEAR and call.func.text not in self.families:
             if not output:
                 self.diags.error("linear is a Takagi-Sugeno consequent: it can only be a set "
@@ -547,9 +572,9 @@ class Lowering:
         method_word = "sampled" if method_word == "inclusive" else method_word
         sets = {(o.name, s.name): s for o in outputs for s in o.sets}
         used = [sets[(r.output, r.set)] for r in rules if (r.output, r.set) in sets]
-        if ops.defuzz in ir.WEIGHTED:
+        if ops.defuzz in ir.WEIGHTED:      # a function consequent is a value there
             smooth = [s for s in used if s.shape not in ir.CLOSED_FORM_AREA
-                      and s.shape not in ir.TAKAGI_SUGENO]
+                      and s.shape not in ir.TAKAGI_SUGENO and s.shape is not ir.Shape.FUNCTION]
             for s in dict.fromkeys(smooth):
                 self.diags.error(f"consequent '{s.name}' ({s.shape.value}) has no closed-form "
                                  f"centroid for {ops.defuzz.value}: use a constant, linear, "

@@ -43,6 +43,8 @@ SHAPES: dict[str, tuple[ir.Shape, int | None]] = {
 
 #: ``linear(expr)``: a Takagi-Sugeno consequent, lowered with the inputs in scope.
 LINEAR = "linear"
+#: ``function(expr)``: a formula over x and the inputs (ir.Shape.FUNCTION).
+FUNCTION = "function"
 
 _PARAM_NAMES = {
     ir.Shape.TRIANGLE: "a <= b <= c",
@@ -90,7 +92,8 @@ def build_shape(diags: Diagnostics, call: S.ShapeCall, fold: Fold) -> tuple[ir.S
     """Fold a shape call's arguments and check arity and ordering; None after an error."""
     fname = call.func.text
     if fname not in SHAPES:
-        diags.error(f"unknown shape '{fname}'{diags.suggest(fname, SHAPES, [LINEAR])}",
+        diags.error(f"unknown shape '{fname}'"
+                    f"{diags.suggest(fname, SHAPES, [LINEAR, FUNCTION])}",
                     call.func.span)
         return None
     shape, arity = SHAPES[fname]

@@ -155,9 +155,103 @@ def sin_deg(x: float) -> float:
     return math.sin(math.radians(x)) if math.isfinite(x) else math.nan
 
 
+def _ieee(f: Callable[..., float], domain: float = math.nan) -> Callable[..., float]:
+    """``f`` (a math function) with C's IEEE results where Python raises: an overflow gives
+    ±inf (the sign of the exact result, found from ``f`` at the argument's sign), a domain
+    error ``domain`` (NaN; a pole such as log(0) is handled by the caller)."""
+
+    def g(*args: float) -> float:
+        if any(math.isnan(a) for a in args):
+            return math.nan
+        try:
+            return f(*args)
+        except OverflowError:
+            return math.copysign(math.inf, f(math.copysign(1.0, args[0])))
+        except ValueError:
+            return domain
+
+    return g
+
+
+def log(x: float) -> float:
+    """Natural logarithm: -inf at 0, NaN below."""
+    return -math.inf if x == 0.0 else _ieee(math.log)(x)
+
+
+def log10(x: float) -> float:
+    """Common logarithm: -inf at 0, NaN below."""
+    return -math.inf if x == 0.0 else _ieee(math.log10)(x)
+
+
+def log1p(x: float) -> float:
+    """log(1 + x): -inf at -1, NaN below."""
+    return -math.inf if x == -1.0 else _ieee(math.log1p)(x)
+
+
+def atanh(x: float) -> float:
+    """Inverse hyperbolic tangent: ±inf at ±1, NaN beyond."""
+    return math.copysign(math.inf, x) if abs(x) == 1.0 else _ieee(math.atanh)(x)
+
+
+def _integral(f: Callable[[float], float]) -> Callable[[float], float]:
+    """floor/ceil/round to a float as C does: inf and NaN pass, a zero result keeps the
+    argument's sign (ceil(-0.5) is -0)."""
+
+    def g(x: float) -> float:
+        if not math.isfinite(x):
+            return x
+        r = float(f(x))
+        return math.copysign(0.0, x) if r == 0.0 else r
+
+    return g
+
+
+def fmod(a: float, b: float) -> float:
+    """C's fmod: the remainder of a / b truncated, with a's sign; NaN for b == 0 or an
+    infinite a, a itself for an infinite b."""
+    if math.isnan(a) or math.isnan(b) or math.isinf(a) or b == 0.0:
+        return math.nan
+    return a if math.isinf(b) else math.fmod(a, b)
+
+
+def mod(a: float, b: float) -> float:
+    """The remainder with the divisor's sign (NumPy's remainder, fuzzylite's ``%``):
+    ``r = fmod(a, b)``, plus b where r is non-zero and its sign differs from b's; a zero
+    remainder has b's sign; NaN for b == 0."""
+    r = fmod(a, b)
+    if math.isnan(r) or b == 0.0:
+        return math.nan
+    if r != 0.0:
+        return r + b if (b < 0.0) != (r < 0.0) else r
+    return math.copysign(0.0, b)
+
+
+def pow_(a: float, b: float) -> float:
+    """C's pow (Annex F): an overflow is ±inf (negative for a negative base and an odd
+    integer exponent), 0 to a negative power ±inf, a negative base to a non-integer NaN."""
+    odd = math.isfinite(b) and b == math.floor(b) and math.fmod(b, 2.0) != 0.0
+    try:
+        return math.pow(a, b)
+    except OverflowError:
+        return -math.inf if a < 0.0 and odd else math.inf
+    except ValueError:
+        if a == 0.0:
+            return math.copysign(math.inf, a) if odd else math.inf
+        return math.nan
+
+
 FUNCTIONS: dict[str, Callable[..., float]] = {
     "min": fmin, "max": fmax, "abs": abs, "sqrt": sqrt, "exp": exp,
     "cos": cos_deg, "sin": sin_deg, "clamp": clamp,
+    "pow": pow_, "log": log, "log10": log10, "log1p": log1p,
+    "floor": _integral(math.floor), "ceil": _integral(math.ceil),
+    "round": _integral(round),       # Python rounds half to even, as C's rint
+    "fmod": fmod, "mod": mod,
+    "sinh": _ieee(math.sinh), "cosh": _ieee(math.cosh), "tanh": _ieee(math.tanh),
+    "asinh": _ieee(math.asinh), "acosh": _ieee(math.acosh), "atanh": atanh,
+    "sin_rad": _ieee(math.sin), "cos_rad": _ieee(math.cos), "tan_rad": _ieee(math.tan),
+    "asin_rad": _ieee(math.asin), "acos_rad": _ieee(math.acos), "atan_rad": _ieee(math.atan),
+    "atan2_rad": _ieee(math.atan2),
 }
 
 BINARY: dict[str, Callable[[float, float], float]] = {
@@ -301,9 +395,22 @@ def _smooth(shape: ir.Shape, p: tuple[float, ...], x: float) -> float:
 # ----------------------------------------------------------------------------- memberships
 
 
-def membership(fs: ir.FuzzySet, x: float) -> float:
+def function_value(fs: ir.FuzzySet, x: float, values: Mapping[str, float]) -> float:
+    """A FUNCTION set's formula at ``x`` over the (sanitized) input ``values``."""
+    assert fs.expr is not None
+    return eval_expr(fs.expr, {**{v: values[v] for v in fs.vars}, ir.FUNCTION_ARG: x})
+
+
+def membership(fs: ir.FuzzySet, x: float, values: Mapping[str, float] | None = None) -> float:
     """The membership degree of ``x`` in ``fs`` (semantics item 3): ``height * shape(x)``
-    for a set with a height other than 1."""
+    for a set with a height other than 1; a function set's formula (over the input
+    ``values`` it reads), 0 where it is NaN."""
+    if fs.shape is ir.Shape.FUNCTION:
+        if fs.vars and values is None:
+            raise ValueError(f"function set '{fs.name}' reads {', '.join(fs.vars)}: its "
+                             "membership needs their values")
+        mu = function_value(fs, x, values or {})
+        return 0.0 if math.isnan(mu) else mu
     mu = _shape_membership(fs, x)
     return mu if fs.height == 1.0 else fs.height * mu
 
@@ -419,7 +526,8 @@ def degree(ctl: ir.Controller, ante: ir.Antecedent, values: Mapping[str, float],
         if ante.any:                # `x is any`: Any's 1, whatever x is (the value unread)
             mu = math.nan
         elif ante.var in values:
-            mu = membership(_set(ctl.input(ante.var).sets, ante.set), values[ante.var])
+            mu = membership(_set(ctl.input(ante.var).sets, ante.set), values[ante.var],
+                            values)
         else:
             mu = (activation or {}).get((ante.var, ante.set), 0.0)
         for hedge in reversed(ante.hedges):
@@ -458,9 +566,10 @@ def _grid(fs: ir.FuzzySet, out: ir.Output, n: int, inclusive: bool) -> tuple[flo
 
 
 def _aggregate(ops: ir.Operators, out: ir.Output, fired: list[tuple[ir.FuzzySet, float]],
-               xs: list[float]) -> list[float]:
+               xs: list[float], values: Values) -> list[float]:
     imp, agg = IMPLICATION[ops.implication], AGGREGATION[ops.aggregation]
-    grids = [(_grid(fs, out, len(xs), ops.inclusive), w) for fs, w in fired]
+    grids = [(tuple(membership(fs, x, values) for x in xs) if fs.vars else
+              _grid(fs, out, len(xs), ops.inclusive), w) for fs, w in fired]
     values = []
     for k in range(len(xs)):
         acc = 0.0
@@ -491,7 +600,7 @@ def _centroid_exact(ops: ir.Operators, out: ir.Output,
 def _centroid_sampled(ops: ir.Operators, out: ir.Output,
                       fired: Fired, values: Values) -> float | None:
     _, xs = _cells(out, ops.samples, ops.inclusive)
-    agg = _aggregate(ops, out, fired, xs)
+    agg = _aggregate(ops, out, fired, xs, values)
     num = total = 0.0
     for x, a in zip(xs, agg):
         num += x * a
@@ -502,7 +611,7 @@ def _centroid_sampled(ops: ir.Operators, out: ir.Output,
 def _bisector(ops: ir.Operators, out: ir.Output,
               fired: Fired, values: Values) -> float | None:
     dx, xs = _cells(out, ops.samples)
-    agg = _aggregate(ops, out, fired, xs)
+    agg = _aggregate(ops, out, fired, xs, values)
     cumulative, c = [], 0.0
     for a in agg:
         c += a
@@ -521,7 +630,7 @@ def _bisector(ops: ir.Operators, out: ir.Output,
 def _bisector_nearest(ops: ir.Operators, out: ir.Output,
                       fired: Fired, values: Values) -> float | None:
     _, xs = _cells(out, ops.samples, ops.inclusive)
-    agg = _aggregate(ops, out, fired, xs)
+    agg = _aggregate(ops, out, fired, xs, values)
     cumulative, c = [], 0.0
     for a in agg:
         c += a
@@ -537,10 +646,10 @@ def _bisector_nearest(ops: ir.Operators, out: ir.Output,
     return sum(nearest) / len(nearest)
 
 
-def _maxima(ops: ir.Operators, out: ir.Output, fired: Fired) -> list[float]:
+def _maxima(ops: ir.Operators, out: ir.Output, fired: Fired, values: Values) -> list[float]:
     """The cell midpoints where the aggregate is highest (none when it is zero)."""
     _, xs = _cells(out, ops.samples, ops.inclusive)
-    agg = _aggregate(ops, out, fired, xs)
+    agg = _aggregate(ops, out, fired, xs, values)
     top = agg[0]
     for a in agg[1:]:
         top = fmax(top, a)
@@ -551,25 +660,30 @@ def _maxima(ops: ir.Operators, out: ir.Output, fired: Fired) -> list[float]:
 
 def _mean_of_maxima(ops: ir.Operators, out: ir.Output,
                     fired: Fired, values: Values) -> float | None:
-    at_top = _maxima(ops, out, fired)
+    at_top = _maxima(ops, out, fired, values)
     return sum(at_top) / len(at_top) if at_top else None
 
 
 def _smallest_of_maxima(ops: ir.Operators, out: ir.Output,
                         fired: Fired, values: Values) -> float | None:
-    at_top = _maxima(ops, out, fired)
+    at_top = _maxima(ops, out, fired, values)
     return at_top[0] if at_top else None
 
 
 def _largest_of_maxima(ops: ir.Operators, out: ir.Output,
                        fired: Fired, values: Values) -> float | None:
-    at_top = _maxima(ops, out, fired)
+    at_top = _maxima(ops, out, fired, values)
     return at_top[-1] if at_top else None
 
 
-def consequent_value(fs: ir.FuzzySet, out: ir.Output, values: Values) -> float:
-    """``p_i`` of a weighted defuzzifier: a constant's or linear consequent's value, else
-    the set's centroid over the output's universe (semantics item 6)."""
+def consequent_value(fs: ir.FuzzySet, out: ir.Output, values: Values,
+                     w: float = math.nan) -> float:
+    """``p_i`` of a weighted defuzzifier: a constant's or linear consequent's value, a
+    function consequent's formula at x = the firing degree ``w`` (fuzzylite's
+    ``term.membership(w)``), else the set's centroid over the output's universe
+    (semantics item 6)."""
+    if fs.shape is ir.Shape.FUNCTION:
+        return function_value(fs, w, values)
     if fs.shape is ir.Shape.CONSTANT:
         return fs.params[0]
     if fs.shape is ir.Shape.LINEAR:
@@ -584,7 +698,7 @@ def _weighted_sums(out: ir.Output, fired: Fired, values: Values) -> tuple[float,
     num = den = 0.0
     for fs, w in fired:
         if w != 0.0:            # an unfired rule adds nothing, not 0 * NaN
-            num += w * consequent_value(fs, out, values)
+            num += w * consequent_value(fs, out, values, w)
             den += w
     return num, den
 

@@ -13,6 +13,9 @@ def evaluate(fll: str, inputs: dict) -> dict:
     engine = fl.FllImporter().from_string(fll)
     scalar = any(b.activation is not None and type(b.activation).__name__ != "General"
                  for b in engine.rule_blocks)
+    # An output's Function term reading inputs broadcasts rows against samples: per row.
+    scalar |= any(type(t).__name__ == "Function" for o in engine.output_variables
+                  for t in o.terms)
     if not scalar:      # vectorized: all rows at once
         for name, values in inputs.items():
             engine.input_variable(name).value = np.asarray(values, dtype=float)
@@ -21,7 +24,7 @@ def evaluate(fll: str, inputs: dict) -> dict:
                 for o in engine.output_variables}
     rows = len(next(iter(inputs.values()))) if inputs else 1
     out: dict = {o.name: [] for o in engine.output_variables}
-    for k in range(rows):   # activation methods other than General need one row at a time
+    for k in range(rows):   # one row at a time
         for name, values in inputs.items():
             engine.input_variable(name).value = float(values[k])
         engine.process()

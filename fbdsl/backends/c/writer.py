@@ -223,6 +223,7 @@ HELPERS: dict[str, tuple[str, ...]] = {
     "fb_s_nilpotent": ("fb_max",),
     "fb_s_normalized_sum": ("fb_max",),
     "fb_activate_rank": (),
+    "fb_mod": (),
 }
 
 
@@ -311,6 +312,15 @@ FUNCTION_C: dict[str, Form] = {
     "exp": Form("{exp}({0})", math_h=True),
     "cos": Form("{cos}({0} * {deg})", math_h=True),
     "sin": Form("{sin}({0} * {deg})", math_h=True),
+    "round": Form("{rint}({0})", math_h=True),      # half to even (the default rounding)
+    "mod": Form("fb_mod({0}, {1})", ("fb_mod",), math_h=True),
+    **{f: Form(f"{{{f}}}({', '.join(f'{{{k}}}' for k in range(n))})", math_h=True)
+       for f, n in (("pow", 2), ("log", 1), ("log10", 1), ("log1p", 1), ("floor", 1),
+                    ("ceil", 1), ("fmod", 2), ("sinh", 1), ("cosh", 1), ("tanh", 1),
+                    ("asinh", 1), ("acosh", 1), ("atanh", 1))},
+    **{f"{f}_rad": Form(f"{{{f}}}({', '.join(f'{{{k}}}' for k in range(n))})", math_h=True)
+       for f, n in (("sin", 1), ("cos", 1), ("tan", 1), ("asin", 1), ("acos", 1),
+                    ("atan", 1), ("atan2", 2))},
 }
 
 #: Hedges over the inner degree (``very`` mentions it twice: the writer binds a compound
@@ -360,9 +370,13 @@ AGGREGATION_C: dict[ir.Aggregation, Form] = {
 }
 
 #: <math.h> function names per real type.
+#: libm functions the expressions and shapes call, by the real type (float: the f forms).
+LIBM = ("sqrt", "exp", "cos", "sin", "pow", "rint", "log", "log10", "log1p", "floor", "ceil",
+        "fmod", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh", "tan", "asin", "acos",
+        "atan", "atan2")
 MATH_C: dict[str, dict[str, str]] = {
-    "double": {"sqrt": "sqrt", "exp": "exp", "cos": "cos", "sin": "sin", "pow": "pow"},
-    "float": {"sqrt": "sqrtf", "exp": "expf", "cos": "cosf", "sin": "sinf", "pow": "powf"},
+    "double": {f: f for f in LIBM},
+    "float": {f: f + "f" for f in LIBM},
 }
 
 #: Expressions nested deeper than this are split: the inner part goes to a local first
@@ -510,8 +524,25 @@ class StepWriter:
         return ir.fold_expr(e, visit)[0]
 
     # -------------------------------------------------------------- memberships
+    def function_value(self, fs: ir.FuzzySet, x: str) -> str:
+        """A function set's formula with its argument at ``x``, bound to a local."""
+        assert fs.expr is not None
+        saved = self.var.get(ir.FUNCTION_ARG)
+        self.var[ir.FUNCTION_ARG] = x
+        try:
+            return self.bind(self.expr(fs.expr), "fv")
+        finally:
+            if saved is None:
+                del self.var[ir.FUNCTION_ARG]
+            else:
+                self.var[ir.FUNCTION_ARG] = saved
+
     def membership(self, fs: ir.FuzzySet, x: str, table_id: str) -> str:
-        """The membership of set ``fs`` at ``x``: its shape's call, times its height."""
+        """The membership of set ``fs`` at ``x``: its shape's call, times its height (a
+        function set: its formula, 0 where it is NaN)."""
+        if fs.shape is ir.Shape.FUNCTION:
+            v = self.function_value(fs, x)
+            return f"({v} != {v} ? {self.zero()} : {v})"
         call = self._shape_call(fs, x, table_id)
         return call if fs.height == 1.0 else f"({self.lit(fs.height)} * {call})"
 
@@ -810,7 +841,14 @@ class StepWriter:
         self.emit(f"{R} den = {z};")
         linear = False
         for f, fs in fired:
-            if fs.shape is ir.Shape.LINEAR:
+            if fs.shape is ir.Shape.FUNCTION:     # its value at x = the firing degree
+                linear = True
+                self.emit(f"if ({f} != {z}) {{")
+                with self.indented():
+                    self.emit(f"num += {f} * {self.function_value(fs, f)};"
+                              f"  /* {comment_text(fs.name)} */")
+                self.emit("}")
+            elif fs.shape is ir.Shape.LINEAR:
                 linear = True
                 value = self.lit(fs.params[-1])
                 for c, v in zip(fs.params, fs.vars):
@@ -1065,7 +1103,7 @@ def helper_literals(real: str) -> dict[str, str]:
     lit = {"z": 0.0, "one": 1.0, "two": 2.0, "six": 6.0, "h": 0.5, "half_turn": 180.0,
            "turn": 360.0}
     out = {k: c_literal(v, real) for k, v in lit.items()}
-    out.update({name: MATH_C[real][name] for name in ("exp", "sqrt", "pow", "cos")})
+    out.update({name: MATH_C[real][name] for name in ("exp", "sqrt", "pow", "cos", "fmod")})
     return out
 
 

@@ -384,6 +384,17 @@ FUNCTIONS: dict[str, Callable[..., str]] = {
     "exp": lambda w, x: f"np.exp({x})",
     "cos": lambda w, x: f"np.cos({x} * {lit(DEG)})",
     "sin": lambda w, x: f"np.sin({x} * {lit(DEG)})",
+    "pow": lambda w, a, b: f"np.power({a}, {b})",
+    "round": lambda w, x: f"np.rint({x})",
+    "mod": lambda w, a, b: f"np.remainder({a}, {b})",
+    **{f: (lambda name: lambda w, *a: f"np.{name}({', '.join(a)})")(f) for f in (
+        "log", "log10", "log1p", "floor", "ceil", "fmod", "sinh", "cosh", "tanh")},
+    **{f: (lambda name: lambda w, *a: f"np.arc{name}({', '.join(a)})")(f) for f in (
+        "asinh", "acosh", "atanh")},
+    **{f"{f}_rad": (lambda name: lambda w, *a: f"np.{name}({', '.join(a)})")(f) for f in (
+        "sin", "cos", "tan")},
+    **{f"a{f}_rad": (lambda name: lambda w, *a: f"np.arc{name}({', '.join(a)})")(f)
+       for f in ("sin", "cos", "tan", "tan2")},
 }
 
 BINARY: dict[str, str] = {"+": "+", "-": "-", "*": "*", "/": "/"}
@@ -590,14 +601,25 @@ class BlockWriter:
         if key not in self.memberships:
             inp = self.ctl.input(var)
             fs = next(s for s in inp.sets if s.name == set_name)
-            if fs.shape not in SHAPES:
+            if fs.shape not in SHAPES and fs.shape is not ir.Shape.FUNCTION:
                 raise unsupported(fs)
             name = f"mu{len(self.memberships)}"
             self.memberships[key] = name
             self.require(SHAPE_HELPERS.get(fs.shape, ()))
-            self.code.emit(f"{name} = {shape_text(fs, self.names[var])}"
-                        f"  # {var} is {set_name}")
+            text = (self.function(fs, self.names[var], self.names) if fs.expr is not None
+                    else shape_text(fs, self.names[var]))
+            self.code.emit(f"{name} = {text}  # {var} is {set_name}")
         return self.memberships[key]
+
+    def function(self, fs: ir.FuzzySet, x: str, names: Mapping[str, str],
+                 nan_is: str | None = "0.0") -> str:
+        """A function set's formula with its argument ``x`` (reference.membership: NaN is
+        membership 0; ``nan_is`` None keeps it, for a consequent's value)."""
+        assert fs.expr is not None
+        value = self.code.bind(expr(self.code, fs.expr, {**names, ir.FUNCTION_ARG: x}), "fv")
+        if not any(isinstance(n, ir.Var) for n in ir.expr_nodes(fs.expr)):
+            value = self.code.bind(f"np.full(np.shape({x}), {value})", "fv")
+        return value if nan_is is None else f"np.where(np.isnan({value}), {nan_is}, {value})"
 
     def antecedent(self, a: ir.Antecedent) -> str:
         """The degree of ``a`` (iteratively: any depth; over-deep nesting goes to
@@ -759,6 +781,14 @@ class BlockWriter:
         acc = "0.0"
         for fs, d in fired:
             key = (out.name, fs.name)
+            if fs.expr is not None:     # a function set: its grid, in the block (rows, N)
+                names = {v: f"{self.names[v]}[:, None]" for v in fs.vars}
+                self.code.emit(f"fg = {self.function(fs, f'{xs}[None, :]', names)}"
+                               f"  # {out.name} is {fs.name}")
+                self.code.emit(f"imp = {IMPLICATIONS[self.ops.implication](self.code, f'{d}[:, None]', 'fg')}")
+                self.code.emit(f"agg = {AGGREGATIONS[self.ops.aggregation](self.code, acc, 'imp')}")
+                acc = "agg"
+                continue
             if key not in self.grids:
                 self.grids[key] = g = f"G{self.prefix}{len(self.grids)}"
                 self.require(SHAPE_HELPERS.get(fs.shape, ()))
@@ -902,11 +932,14 @@ def _weighted(block: BlockWriter, out: ir.Output, fired: list[tuple[ir.FuzzySet,
         raise unsupported(block.ops)
     terms = []
     for fs, d in fired:
-        if fs.shape is ir.Shape.LINEAR:
+        if fs.shape is ir.Shape.FUNCTION:   # its value at x = the firing degree
+            z = block.function(fs, d, block.names, nan_is=None)
+            terms.append(f"np.where({d} != 0.0, {d} * {z}, 0.0)")
+        elif fs.shape is ir.Shape.LINEAR:
             terms.append(f"np.where({d} != 0.0, {d} * {_value(block, fs, out)}, 0.0)")
         else:
             terms.append(f"{d} * {_value(block, fs, out)}")
-    linear = any(fs.shape is ir.Shape.LINEAR for fs, _ in fired)
+    linear = any(fs.shape in (ir.Shape.LINEAR, ir.Shape.FUNCTION) for fs, _ in fired)
     code = block.code
     return f"({code.sum(terms, 'num')})", code.sum([d for _, d in fired], "den"), linear
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 from lark import Transformer, Tree, UnexpectedInput, v_args
 
 from fbdsl.diagnostics import Diagnostics, Span
+from fbdsl.lang.interchange import fll_formula
 from fbdsl.lang.interchange import model as M
 from fbdsl.lang.interchange.located import ImportFailed, grammar, number, syntax_error, words
 
@@ -108,10 +109,16 @@ def _term(value: str, span: Span, diags: Diagnostics) -> M.Term:
         diags.error("expected 'term: NAME Class parameters...'", span)
         raise ImportFailed
     (name, _), (kind, kspan) = parts[0], parts[1]
-    if kind == "Function":
-        diags.error("term class 'Function' (a membership written as a formula) is not "
-                    "supported by fbdsl", kspan)
-        raise ImportFailed
+    if kind == "Function":              # the rest of the line is the formula
+        start = kspan.end_col - span.col
+        rest = value[start:]
+        text = rest.strip()
+        if not text:
+            diags.error(f"Function term '{name}' needs a formula", kspan)
+            raise ImportFailed
+        col = span.col + start + (len(rest) - len(rest.lstrip()))
+        at = Span(span.file, span.line, col, span.line, col + len(text))
+        return M.Term(name, kind, (), span, formula=fll_formula.parse(text, at, diags))
     params = tuple(number(w, s, diags, f"term '{name}'") for w, s in parts[2:])
     return M.Term(name, kind, params, span)
 

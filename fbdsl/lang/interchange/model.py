@@ -13,12 +13,26 @@ from fbdsl.diagnostics import Span
 
 
 @dataclass(frozen=True, slots=True)
+class Formula:
+    """A node of a Function term's formula, in the source's vocabulary: ``op`` is "num"
+    (``value`` the number), "name" (``value`` a variable's or an arity-0 function's
+    name), "call" (``value`` the function's name, ``args``), "neg", "pos", "not" (one
+    operand) or one of ``+ - * / % ^`` (two)."""
+
+    op: str
+    args: tuple[Formula, ...]
+    value: float | str
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
 class Term:
     name: str
     kind: str                   # the source's class name, e.g. "Triangle", "trimf"
     params: tuple[float, ...]
     span: Span
     height: float = 1.0
+    formula: Formula | None = None   # kind "Function": the membership as a formula of x
 
 
 @dataclass

@@ -42,6 +42,24 @@ INTEGRAL = {
 }
 WEIGHTED = {"WeightedAverage": "weighted_average", "WeightedSum": "weighted_sum"}
 TAKAGI_SUGENO = ("Constant", "Linear")
+#: fuzzylite's weighted defuzzifiers read these as values (infer_type: TakagiSugeno).
+VALUE_TERMS = (*TAKAGI_SUGENO, "Function")
+#: fuzzylite's formula functions -> (fbdsl function, arity).  fuzzylite's trigonometry is in
+#: radians (NumPy's), fbdsl's sin/cos in degrees: they map to the *_rad functions, which
+#: are libm's own, so nothing is converted.  ``pi`` is a constant; ``^``/``**`` is pow, ``%``
+#: mod (NumPy's remainder), ``~``/``.-`` a minus.
+FORMULA_FUNCTIONS = {
+    "min": ("min", 2), "max": ("max", 2), "abs": ("abs", 1), "fabs": ("abs", 1),
+    "sqrt": ("sqrt", 1), "exp": ("exp", 1), "pow": ("pow", 2), "log": ("log", 1),
+    "log10": ("log10", 1), "log1p": ("log1p", 1), "floor": ("floor", 1),
+    "ceil": ("ceil", 1), "round": ("round", 1), "fmod": ("fmod", 2), "sinh": ("sinh", 1),
+    "cosh": ("cosh", 1), "tanh": ("tanh", 1), "asinh": ("asinh", 1), "acosh": ("acosh", 1),
+    "atanh": ("atanh", 1), "sin": ("sin_rad", 1), "cos": ("cos_rad", 1),
+    "tan": ("tan_rad", 1), "asin": ("asin_rad", 1), "acos": ("acos_rad", 1),
+    "atan": ("atan_rad", 1), "atan2": ("atan2_rad", 2),
+}
+#: fuzzylite formula functions fbdsl does not have (comparisons and logic give booleans).
+FORMULA_UNSUPPORTED = ("gt", "ge", "eq", "neq", "le", "lt", "and", "or")
 HEDGES = ("very", "somewhat", "extremely", "seldom")
 
 #: Term class -> (fbdsl shape, number of parameters).  Triangle, Trapezoid, Ramp, Discrete
@@ -357,6 +375,83 @@ class Writer:
         text = " + ".join(parts).replace("+ -", "- ")
         return f"linear({text})", ()
 
+    def _function(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
+        """A Function term: its formula as fbdsl's ``function(...)``, whose argument x is
+        bound where fuzzylite binds it (the input's value, the output's sample, or a
+        weighted defuzzifier's firing degree)."""
+        assert t.formula is not None
+        if "x" in self.var:
+            self.fail(f"Function term '{t.name}': the engine has a variable named 'x', which "
+                      "fuzzylite's Function reserves for its argument (it fails to evaluate)",
+                      t.span)
+            return None
+        try:
+            return f"function({self._formula(t.formula)})", ()
+        except ImportFailed:
+            return None
+
+    def _formula(self, f: M.Formula) -> str:
+        """fbdsl expression text of a formula (recursive: parsing bounds its depth)."""
+        if f.op == "num":
+            assert isinstance(f.value, float)
+            if not math.isfinite(f.value):
+                self.fail(f"number {f.value} in a formula is out of range", f.span)
+                raise ImportFailed
+            return num(f.value)
+        if f.op == "name":
+            return self._formula_name(str(f.value), f.span)
+        if f.op == "call":
+            return self._formula_call(f)
+        if f.op == "not":
+            self.fail("logical not (!) in a formula is not supported by fbdsl", f.span)
+            raise ImportFailed
+        args = [self._formula(a) for a in f.args]
+        if f.op == "neg":
+            return f"(-{args[0]})"
+        if f.op == "pos":
+            return args[0]
+        if f.op == "^":
+            return f"pow({args[0]}, {args[1]})"
+        if f.op == "%":
+            return f"mod({args[0]}, {args[1]})"
+        return f"({args[0]} {f.op} {args[1]})"
+
+    def _formula_name(self, name: str, span: Span) -> str:
+        if name == "x":
+            return "x"
+        if name == "pi":
+            return num(math.pi)
+        if name in FORMULA_FUNCTIONS or name in FORMULA_UNSUPPORTED:
+            self.fail(f"'{name}' is a function in fuzzylite formulas: call it, {name}(...)",
+                      span)
+            raise ImportFailed
+        if name in {o.name for o in self.e.outputs}:
+            self.fail(f"formula reads output '{name}': fuzzylite gives it the value of the "
+                      "previous evaluation (state), and fbdsl controllers are stateless", span)
+            raise ImportFailed
+        if name not in self.inputs:
+            self.fail(f"unknown variable '{name}' in a formula (x or an input variable)", span)
+            raise ImportFailed
+        return self.var[name]
+
+    def _formula_call(self, f: M.Formula) -> str:
+        name = str(f.value)
+        if name == "pi" and not f.args:
+            return num(math.pi)
+        if name in FORMULA_UNSUPPORTED:
+            self.fail(f"formula function '{name}' (a comparison or logic, giving booleans) is "
+                      "not supported by fbdsl", f.span)
+            raise ImportFailed
+        if name not in FORMULA_FUNCTIONS:
+            self.fail(f"unknown function '{name}' in a formula", f.span)
+            raise ImportFailed
+        fb, arity = FORMULA_FUNCTIONS[name]
+        if len(f.args) != arity:
+            self.fail(f"'{name}' takes {arity} argument{'s' if arity > 1 else ''}, got "
+                      f"{len(f.args)}", f.span)
+            raise ImportFailed
+        return f"{fb}({', '.join(self._formula(a) for a in f.args)})"
+
     def _arity(self, t: M.Term, n: int) -> tuple[float, ...] | None:
         if len(t.params) not in (n, n + 1):
             self.fail(f"term '{t.name}' ({t.kind}) takes {n} parameters, got "
@@ -378,7 +473,8 @@ class Writer:
     def _settings(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
         lines: list[str] = []
         outs = self.e.outputs
-        ts = [o for o in outs if o.terms and all(t.kind in TAKAGI_SUGENO for t in o.terms)]
+        ts = [o for o in outs if o.terms and all(t.kind in VALUE_TERMS for t in o.terms)
+              and (o.defuzzifier in WEIGHTED or any(t.kind in TAKAGI_SUGENO for t in o.terms))]
         mixed = [o for o in outs if o not in ts and any(t.kind in TAKAGI_SUGENO
                                                         for t in o.terms)]
         for o in mixed:
@@ -507,6 +603,16 @@ class Writer:
         """fbdsl's weighted defuzzifiers add every activation (fuzzylite's UnboundedSum
         grouping); another aggregation matters only where two rules conclude one term."""
         for o in ts:
+            functions = {t.name for t in o.terms if t.kind == "Function"}
+            concluded = [c for b in blocks for r in b.rules for c in r.consequents
+                         if c.var == o.name and c.term in functions]
+            twice = next((c for k, c in enumerate(concluded)
+                          if c.term in {d.term for d in concluded[:k]}), None)
+            if twice is not None:
+                self.fail(f"Function term '{twice.term}' of '{o.name}' is concluded by several "
+                          "rules: fuzzylite evaluates it once, at their summed activation, "
+                          "fbdsl once per rule (conclude it from one rule)", twice.span)
+                return
             if o.aggregation in (None, "UnboundedSum"):
                 continue
             seen: set[str] = set()
@@ -610,7 +716,7 @@ class Writer:
 _SPECIAL: dict[str, Callable[[Writer, M.Term], tuple[str, Sequence[float]] | None]] = {
     "Triangle": Writer._triangle, "Trapezoid": Writer._trapezoid, "Ramp": Writer._ramp,
     "Discrete": Writer._discrete, "Constant": Writer._constant, "Linear": Writer._linear,
-    "Singleton": Writer._singleton,
+    "Singleton": Writer._singleton, "Function": Writer._function,
 }
 
 
