@@ -217,6 +217,34 @@ def random_rules(seed: int | random.Random, extended: bool = False) -> str:
     return "\n".join(out) + "\n"
 
 
+def _function(rng: random.Random, lo: float, hi: float, others: list[str],
+              consequent: bool = False) -> str:
+    """A ``function(...)`` set over x (in [lo, hi]; a consequent's x is a firing degree in
+    [0, 1]) and maybe another input; no min/max (pyfuzzylite's formulas take Python's, which
+    fail on its vectorized samples) and non-negative as a fuzzy set."""
+    c, w = _num(rng.uniform(lo, hi)), _num(rng.uniform(0.1, 0.6) * (hi - lo))
+    v = rng.choice(others) if others else "x"
+    a = _num(rng.uniform(-2, 2))
+    if consequent:
+        return "function(" + rng.choice([
+            f"{a} * x + {c}", f"{c} - pow(x, 2) * {a} + 0.01 * {v}",
+            f"exp(x) * {a} + sin_rad({v} / {w})", f"{c} + mod(x * 7, 1) - log1p(x)"]) + ")"
+    return "function(" + rng.choice([
+        f"exp(-pow((x - {c}) / {w}, 2))", f"1 / (1 + pow((x - {c}) / {w}, 2))",
+        f"pow(sin_rad((x - {c}) / {w}), 2)", f"abs(cos((x - {c}) * 90 / {w}))",
+        f"exp(-abs(x - {c}) / {w}) * (1 + tanh({v} / {w})) / 2",
+        f"mod(abs(x - {c}), {w}) / {w}", f"log1p(abs(x - {c}) / {w}) / (1 + sqrt(abs(x)))",
+    ]) + ")"
+
+
+def _with_functions(rng: random.Random, block: str, lo: float, hi: float,
+                    others: list[str]) -> str:
+    """``block`` with some of its sets made function sets."""
+    return "\n".join(line.split(" = ")[0] + " = " + _function(rng, lo, hi, others)
+                      if " = " in line and rng.random() < 0.25 else line
+                      for line in block.split("\n"))
+
+
 def _extended(rng: random.Random) -> str:
     out: list[str] = ["# random controller, interchange constructs (tests/rulegen.py)"]
 
@@ -232,7 +260,8 @@ def _extended(rng: random.Random) -> str:
         opts = " unclamped" if rng.random() < 0.4 else ""
         nan = " nan skip" if rng.random() < 0.5 else f" nan {_num(rng.uniform(lo, hi))}"
         block, sets[name] = _setblock(rng, lo, hi, shapes, rng.randint(1, 3))
-        out.append(f"input {name} in [{_num(lo)}, {_num(hi)}]{opts}{nan} {heights(block)}")
+        block = _with_functions(rng, heights(block), lo, hi, [c for c in crisp if c != name])
+        out.append(f"input {name} in [{_num(lo)}, {_num(hi)}]{opts}{nan} {block}")
     out.append(f"conjunction {rng.choice(T_NORMS)}")
     out.append(f"disjunction {rng.choice(S_NORMS)}")
     kind = rng.choice(["ts", "ts", "sampled"])
@@ -256,7 +285,9 @@ def _extended(rng: random.Random) -> str:
             names = [f"S{k}" for k in range(rng.randint(1, 3))]
             body = []
             for n in names:
-                if rng.random() < 0.4:
+                if rng.random() < 0.2:
+                    body.append(f"    {n} = {_function(rng, lo, hi, crisp, consequent=True)}")
+                elif rng.random() < 0.4:
                     body.append(f"    {n} = constant({_num(rng.uniform(lo, hi))})")
                 else:
                     terms = " + ".join(f"{_num(rng.uniform(-3, 3))} * {v}"
@@ -267,7 +298,7 @@ def _extended(rng: random.Random) -> str:
         else:
             fuzzy = tuple(s for s in shapes if s != "singleton")
             block, out_sets[name] = _setblock(rng, lo, hi, fuzzy, rng.randint(1, 3))
-            block = heights(block)
+            block = _with_functions(rng, heights(block), lo, hi, crisp)
         out.append(f"output {name} in [{_num(lo)}, {_num(hi)}]{opts} default {default} {block}")
     chained = len(outputs) == 2 and rng.random() < 0.5
     if not chained and rng.random() < 0.5:

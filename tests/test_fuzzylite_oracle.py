@@ -7,7 +7,9 @@ fuzzylite propagates a NaN membership where fbdsl's ``nan skip`` fires no rule).
 
 Left out, as fragile at the last bit between two correct implementations (fbdsl's
 gaussian is exp(-0.5 z^2), fuzzylite's exp(-d^2 / 2s^2), which differ by an ulp): the
-drastic and nilpotent norms (exact comparisons with 1), and the maxima-based defuzzifiers
+drastic and nilpotent norms (exact comparisons with 1), the hamacher s-norm ((a + b - 2ab) /
+(1 - ab) cancels catastrophically next to its a*b == 1 case: 1 or 1 + 1e-16 or 1 gives 1 or
+2), and the maxima-based defuzzifiers
 (mean/smallest/largest of maxima, fuzzylite's bisector) over an arithmetic aggregation (anything but max), whose plateaus tie or not
 depending on rounding.  Those combinations run through every fbdsl backend in
 tests/test_interchange_equivalence.py."""
@@ -48,7 +50,8 @@ def test_fuzzylite_evaluates_exported_controllers_like_fbdsl(tmp_path):
         norms = {ops.and_op.value, ops.or_op.value, ops.implication.value,
                  ops.aggregation.value}
         if (ops.defuzz in tie_fragile and ops.aggregation is not ir.Aggregation.MAX) or \
-                norms & {"drastic", "nilpotent"}:
+                norms & {"drastic", "nilpotent"} or "hamacher" in (ops.or_op.value,
+                                                                   ops.aggregation.value):
             continue
         try:
             fll = export(ctl)

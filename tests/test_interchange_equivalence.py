@@ -55,7 +55,8 @@ def test_extended_files_cover_every_new_construct():
                  "clamped", "default nan", " and y0 is",
                  "activation proportional", "activation highest", "activation lowest",
                  "activation first", "activation last", "activation threshold", " inclusive",
-                 " height ", " is any", " is not any", " is very any", "y0 is any"):
+                 " height ", " is any", " is not any", " is very any", "y0 is any",
+                 "function(exp", "function(pow(sin_rad", "mod(", "log1p(", "tanh("):
         assert word in texts, word
     assert np.isfinite(len(texts))
 

@@ -178,9 +178,15 @@ def _builtin(name: str) -> str:
         what = f"\n\n{name.upper()} ({m.group(1).rstrip('.')}" if m else ""
         return _code([f"{name}({', '.join(SHAPE_PARAMS[name])})"]) + what
     if name in FUNCTION_PARAMS:
-        note = " (degrees)" if name in ("cos", "sin") else ""
+        note = (" (degrees)" if name in ("cos", "sin") else " (radians)" if
+                name.endswith("_rad") else " (half to even)" if name == "round" else
+                " (the remainder with the divisor's sign)" if name == "mod" else "")
         return _code([f"{name}({', '.join(FUNCTION_PARAMS[name])})"]) + \
             f"\n\nbuilt-in function{note}"
+    if name == "function":
+        return _code(["function(expr)"]) + ("\n\na membership given as a formula of `x` and "
+                                             "the inputs (fuzzylite's Function); as a weighted "
+                                             "defuzzifier's consequent, x is the firing degree")
     if name == "any":
         return ("`x is any`: the degree is 1 whatever x is (NaN too), with the hedges before "
                 "`any` applied to it (`x is not any` is 0); fuzzylite's Any hedge")

@@ -24,7 +24,7 @@ from fbdsl import ir
 from fbdsl.diagnostics import FbdslError, Span
 from fbdsl.lang import syntax as S
 from fbdsl.lang.parse import parse_text
-from fbdsl.lang.shapes import SHAPES
+from fbdsl.lang.shapes import FUNCTION, SHAPES
 
 SENSORS = "<sensors>"
 MAX_INCLUDED_BYTES = 4_000_000     # an included file larger than this is not indexed
@@ -300,7 +300,8 @@ class _Builder:
                 key = ("builtin", n.func) if n.func in ir.FUNCTIONS else ("name", n.func)
                 self.add(key, n.span, False)
             elif isinstance(n, S.ShapeCall):
-                key = ("builtin", n.func.text) if n.func.text in SHAPES else (
+                builtin = n.func.text in SHAPES or n.func.text == FUNCTION
+                key = ("builtin", n.func.text) if builtin else (
                     "name", n.func.text)
                 self.add(key, n.func.span, False)
             elif isinstance(n, S.IsCond):

@@ -49,6 +49,12 @@ SHAPE_PARAMS: dict[str, tuple[str, ...]] = {
 FUNCTION_PARAMS: dict[str, tuple[str, ...]] = {
     "min": ("a", "b"), "max": ("a", "b"), "abs": ("x",), "sqrt": ("x",), "exp": ("x",),
     "cos": ("degrees",), "sin": ("degrees",), "clamp": ("x", "lo", "hi"),
+    "pow": ("base", "exponent"), "log": ("x",), "log10": ("x",), "log1p": ("x",),
+    "floor": ("x",), "ceil": ("x",), "round": ("x",), "fmod": ("a", "b"), "mod": ("a", "b"),
+    "sinh": ("x",), "cosh": ("x",), "tanh": ("x",), "asinh": ("x",), "acosh": ("x",),
+    "atanh": ("x",), "sin_rad": ("radians",), "cos_rad": ("radians",),
+    "tan_rad": ("radians",), "asin_rad": ("x",), "acos_rad": ("x",), "atan_rad": ("x",),
+    "atan2_rad": ("y", "x"),
 }
 
 #: Words that are names to the grammar but have a fixed meaning to lowering.

@@ -75,10 +75,74 @@ def check_exportable(ctl: ir.Controller, fmt: str) -> None:
                           f"results computed from the outputs) cannot be expressed in {fmt}")
 
 
+#: fbdsl functions -> fuzzylite's formula functions (their own libm names, radians).
+FORMULA_CALLS = {
+    **{f: f for f in ("min", "max", "abs", "sqrt", "exp", "pow", "log", "log10", "log1p",
+                      "floor", "ceil", "round", "fmod", "sinh", "cosh", "tanh", "asinh",
+                      "acosh", "atanh")},
+    **{f"{f}_rad": f for f in ("sin", "cos", "tan", "asin", "acos", "atan", "atan2")},
+}
+#: Words a fuzzylite formula reads as functions or operators, never as a variable.
+FORMULA_WORDS = frozenset(FORMULA_CALLS.values()) | {
+    "fabs", "pi", "gt", "ge", "eq", "neq", "le", "lt", "and", "or"}
+DEG = repr(math.pi / 180.0)      # math.radians' factor: cos(x * DEG) is fbdsl's cos(x)
+
+
+def _formula_num(v: float) -> str:
+    """A number in fuzzylite's formula syntax: positional (its tokenizer splits ``1e-5`` at
+    the minus) and shortest round-trip; a negative one as ``~`` (its negation)."""
+    if not math.isfinite(v):
+        raise ExportError(f"a function set's formula has the constant {v}: fuzzylite "
+                          "formulas have finite numbers only")
+    import numpy as np
+
+    text = np.format_float_positional(abs(v), unique=True, trim="-")
+    return f"(~ {text})" if math.copysign(1.0, v) < 0 else text
+
+
+def formula(e: ir.Expr, names: frozenset[str]) -> str:
+    """A function set's expression in fuzzylite's formula syntax (fully parenthesized, so
+    its precedence cannot matter; iterative: any depth)."""
+
+    def visit(node: ir.CondNode, kids: list[str]) -> str:
+        if isinstance(node, ir.Num):
+            return _formula_num(node.value)
+        if isinstance(node, ir.Var):
+            if node.name in FORMULA_WORDS and node.name in names:
+                raise ExportError(f"input '{node.name}' is named like a fuzzylite formula "
+                                  "function: a formula cannot read it")
+            return node.name
+        if isinstance(node, ir.Neg):
+            return f"(~ {kids[0]})"
+        if isinstance(node, ir.BinOp):
+            return f"({kids[0]} {node.op} {kids[1]})"
+        if isinstance(node, ir.Call):
+            if node.func == "mod":
+                return f"({kids[0]} % {kids[1]})"
+            if node.func in ("sin", "cos"):          # fbdsl's take degrees
+                return f"{node.func}(({kids[0]} * {DEG}))"
+            if node.func == "clamp":
+                lo, hi = node.args[1], node.args[2]
+                if not (isinstance(lo, ir.Num) and isinstance(hi, ir.Num) and
+                        lo.value <= hi.value):
+                    raise ExportError("clamp(...) in a function set's formula needs constant "
+                                      "bounds lo <= hi to be written for fuzzylite")
+                return f"min(max({kids[0]}, {kids[1]}), {kids[2]})"
+            if node.func in FORMULA_CALLS:
+                return f"{FORMULA_CALLS[node.func]}({', '.join(kids)})"
+        raise ExportError(f"{node!r} has no fuzzylite formula form")
+
+    return ir.fold_expr(e, visit)
+
+
 def _term(fs: ir.FuzzySet, out: ir.Output | None, ctl: ir.Controller,
           weighted: bool) -> tuple[str, str]:
     """``(FLL term, comment)``."""
     p, shape = fs.params, fs.shape
+    if shape is ir.Shape.FUNCTION:
+        assert fs.expr is not None
+        names = frozenset(i.name for i in ctl.inputs)
+        return f"Function {formula(fs.expr, names)}", ""
     if weighted and out is not None and shape not in (ir.Shape.CONSTANT, ir.Shape.LINEAR):
         value = setmath.centroid(fs, out.lo, out.hi)
         return (f"Constant {num(value)}",
@@ -133,6 +197,16 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
         raise ExportError("fbdsl's bisector interpolates inside a cell; fuzzylite's Bisector "
                           "is 'defuzzify bisector_nearest': use that to export")
     weighted = ops.defuzz in ir.WEIGHTED
+    if weighted:
+        seen: set[tuple[str, str]] = set()
+        for rule in ctl.rules:
+            key = (rule.output, rule.set)
+            fs = next(s for s in ctl.output(rule.output).sets if s.name == rule.set)
+            if fs.shape is ir.Shape.FUNCTION and key in seen:
+                raise ExportError(f"function consequent '{rule.set}' of '{rule.output}' is "
+                                  "concluded by several rules: fuzzylite evaluates it once, at "
+                                  "their summed activation, fbdsl once per rule")
+            seen.add(key)
     if ops.method is ir.Method.EXACT:
         res = resolution
         notes.append(f"fbdsl's exact centroid is fuzzylite's Centroid sampled at {res} "
