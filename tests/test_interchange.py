@@ -124,7 +124,9 @@ def test_imported_text_is_readable_rules():
 
 BROKEN = [
     ("InputVariable: x\n  range: 0 1\n  term: a Function x*x\n",
-     "3:11: error: term class 'Function'"),
+     "3:9: error: Function term 'a': the engine has a variable named 'x'"),
+    ("InputVariable: v\n  range: 0 1\n  term: a Blob 1 2\n",
+     "3:9: error: term class 'Blob' is not supported"),
     ("InputVariable: x\n  range: 0 one\n", "2:12: error: range: expected a number, got 'one'"),
     (("InputVariable: x\n  range: 0 1\n  term: a Triangle 0 0.5 1\nOutputVariable: y\n"
      "  range: 0 1\n  lock-previous: true\n  aggregation: Maximum\n  defuzzifier: Centroid\n"
