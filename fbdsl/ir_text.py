@@ -75,9 +75,20 @@ def rule_text(rule: ir.Rule, number: Callable[[float], str] = repr) -> str:
 
 
 def set_text(var: str, fs: ir.FuzzySet) -> str:
-    """``var is set: shape(params)``."""
-    params = ", ".join(repr(p) for p in fs.params)
-    return f"{var} is {fs.name}: {fs.shape.value}({params})"
+    """``var is set: shape(params)`` (a function set: ``function(formula)``)."""
+    return f"{var} is {fs.name}: {fs.shape.value}({shape_args(fs, repr)})"
+
+
+def shape_args(fs: ir.FuzzySet, number: Callable[[float], str]) -> str:
+    """The text between a set's parentheses: its folded parameters through ``number``
+    (points as ``(x, y)`` pairs), or a function set's formula."""
+    if fs.shape is ir.Shape.FUNCTION:
+        assert fs.expr is not None
+        return expr_text(fs.expr, number, minimal=True)
+    if fs.shape is ir.Shape.POINTS:
+        return ", ".join(f"({number(x)}, {number(y)})"
+                         for x, y in zip(fs.params[0::2], fs.params[1::2]))
+    return ", ".join(number(p) for p in fs.params)
 
 
 def condition_text(c: ir.Condition, number: Callable[[float], str] = repr) -> str:

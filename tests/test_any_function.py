@@ -250,6 +250,18 @@ def test_function_sets_in_the_language_fold_constants_and_read_inputs():
     assert ir.used_inputs(ctl) == {"a", "b"}
 
 
+def test_explain_hover_and_c_comments_show_the_folded_formula():
+    from fbdsl.backends.c import controller as c_controller
+    from fbdsl.lsp import hover
+    from fbdsl.tools.explain import describe
+    ctl = compile_text(FUNCTION_RULES, "<fn>")
+    near = "function(exp(-((x - 5) / 2) * ((x - 5) / 2)) * (1 + b) / 2)"
+    assert f"      near = {near}" in describe(ctl)
+    assert hover.set_text(ctl.input("a").sets[0]) == f"near = {near}"
+    c_text = "".join(c_controller.generate(ctl, "double").values())
+    assert "/* a is near: function(exp(-((x - 5.0) / 2.0) * ((x - 5.0) / 2.0))" in c_text
+
+
 @pytest.mark.parametrize("backend", ["numpy", "c"])
 def test_function_sets_equal_the_reference_on_every_backend(backend):
     ctl = compile_text(FUNCTION_RULES, "<fn>")

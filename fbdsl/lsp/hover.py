@@ -11,7 +11,7 @@ import re
 
 from fbdsl import ir
 from fbdsl.diagnostics import Span
-from fbdsl.ir_text import antecedent_text, expr_text
+from fbdsl.ir_text import antecedent_text, expr_text, shape_args
 from fbdsl.lang import syntax as S
 from fbdsl.lsp.index import SENSORS, Index, Occurrence, Symbol, contains
 from fbdsl.lsp.words import FUNCTION_PARAMS, SHAPE_PARAMS
@@ -32,13 +32,8 @@ def _code(lines: list[str]) -> str:
 
 def set_text(fs: ir.FuzzySet) -> str:
     """``NAME = shape(p, ...)`` with folded parameters, and the family it came from."""
-    if fs.shape is ir.Shape.POINTS:
-        args = ", ".join(f"({_fmt(x)}, {_fmt(y)})" for x, y in zip(fs.params[0::2],
-                                                                   fs.params[1::2]))
-    else:
-        args = ", ".join(_fmt(p) for p in fs.params)
     origin = f"   from {fs.family}" if fs.family else ""
-    return f"{fs.name} = {fs.shape.value}({args}){origin}"
+    return f"{fs.name} = {fs.shape.value}({shape_args(fs, _fmt)}){origin}"
 
 
 def rule_text(r: ir.Rule) -> str:

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from fbdsl import ir
-from fbdsl.ir_text import antecedent_text, condition_text
+from fbdsl.ir_text import antecedent_text, condition_text, shape_args
 
 
 def _fmt(x: float) -> str:
@@ -20,13 +20,8 @@ def _fmt(x: float) -> str:
 
 
 def _set(fs: ir.FuzzySet) -> str:
-    if fs.shape is ir.Shape.POINTS:
-        pts = zip(fs.params[0::2], fs.params[1::2])
-        args = ", ".join(f"({_fmt(x)}, {_fmt(y)})" for x, y in pts)
-    else:
-        args = ", ".join(_fmt(p) for p in fs.params)
     origin = f"   [from {fs.family}]" if fs.family else ""
-    return f"{fs.name} = {fs.shape.value}({args}){origin}"
+    return f"{fs.name} = {fs.shape.value}({shape_args(fs, _fmt)}){origin}"
 
 
 def describe(ctl: ir.Controller) -> list[str]:
