@@ -13,6 +13,9 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    ``sqrt(x<0)`` is NaN, ``exp`` overflows to inf, ``cos``/``sin`` take degrees (NaN for
    ±inf).  ``min(a, b) = b if b < a else a``, ``max(a, b) = b if b > a else a``,
    ``clamp(x, lo, hi) = lo if x < lo else (hi if x > hi else x)`` (NaN passes through).
+   The other ``FUNCTIONS`` are C's libm (Annex F: NaN or ±inf, never an exception), except
+   ``round`` (half to even, C's ``rint``) and ``mod`` (the remainder with the divisor's
+   sign, NumPy's); the ``*_rad`` trigonometry takes radians.
 3. **Memberships** (``membership``): triangle(a,b,c) is 0 if x<a or x>c, (x-a)/(b-a) if
    x<b, 1 if x==b, (c-x)/(c-b) if x>b; trapezoid(a,b,c,d) is 0 if x<a or x>d, (x-a)/(b-a)
    if x<b, 1 if b<=x<=c, (d-x)/(d-c) if x>c; left_shoulder(a,b) is 1 if x<=a, 0 if x>=b,
@@ -35,7 +38,10 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    r=(hi-lo)/2, c=lo+r: sqrt(max(0, r²-(x-c)²))/r on [lo, hi], else 0;
    gaussian_product(ma,sa,mb,sb) = g_a*g_b with g_a = exp(-0.5*((x-ma)/sa)**2) if x<ma
    else 1, g_b = exp(-0.5*((x-mb)/sb)**2) if x>mb else 1.  A set with ``height h``
-   (fuzzylite's term height) has membership ``h * shape(x)``.  Every ``exp`` is the overflow-
+   (fuzzylite's term height) has membership ``h * shape(x)``.  A function set (fuzzylite's
+   Function term) has membership ``expr`` at ``x`` over the sanitized inputs it reads
+   (item 1), as it is (not clamped into [0, 1]), and 0 where ``expr`` is NaN; an output's
+   function set is evaluated at each sample (item 6).  Every ``exp`` is the overflow-
    safe one above and every square is ``z*z``.
 4. **Antecedents.**  Hedges apply innermost first (the ``hedges`` tuple right to left):
    very = mu**2, somewhat = sqrt(mu), extremely = 2mu² if mu <= 0.5 else 1-2(1-mu)²,
@@ -78,14 +84,16 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
      ``agg_k == m``; smallest_of_maxima / largest_of_maxima: the first / last such ``x_k``.
    * DIRECT weighted average: ``sum(w_i*p_i) / sum(w_i)`` with ``p_i`` the set's
      centroid over the universe (a singleton: its value; ``setmath.centroid``), a
-     constant's value, or a linear consequent's ``k + sum(c_j*x_j)`` over the input values
-     of item 1; weighted sum: ``sum(w_i*p_i)`` (when ``sum(w_i) != 0``).  Both sums skip
-     the rules with ``w_i == 0`` (so an unfired rule's NaN ``p_i`` is not read).
+     constant's value, a linear consequent's ``k + sum(c_j*x_j)`` over the input values
+     of item 1, or a function consequent's ``expr`` at ``x = w_i`` (fuzzylite's
+     ``term.membership(w)``, NaN as it is); weighted sum: ``sum(w_i*p_i)`` (when
+     ``sum(w_i) != 0``).  Both sums skip the rules with ``w_i == 0`` (so an unfired rule's NaN ``p_i`` is not read).
 
    A zero denominator (``S == 0``, ``m == 0``, ``sum(w_i*A_i) == 0``, ``sum(w_i) == 0``)
-   gives the output's ``default``, as does a NaN weighted value (a linear consequent over
-   a NaN input).  An output without rules is its default.  Then an output with ``clamped``
-   (``Output.clamp``) is clamped to its universe.
+   gives the output's ``default``, as does a NaN weighted value (a linear or function
+   consequent over a NaN input, a function consequent's NaN).  An output without rules is
+   its default.  Then an output with ``clamped`` (``Output.clamp``) is clamped to its
+   universe.
 7. **Commands**: ``clamp(expr, lo, hi)`` with the clamp above, over the sanitized inputs
    and the outputs.  Results are ``Controller.result_names``.
 """
