@@ -56,8 +56,8 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    (a+b)/(1+ab), hamacher (1 if ab == 1 else (a+b-2ab)/(1-ab)), nilpotent (max(a,b) if
    a+b < 1 else 1), normalized_sum (a+b)/max(1, a+b), sum a+b).
 5. **Firing degree** of a rule = ``weight * antecedent degree`` (0 when it tests a NaN
-   input, see item 1; ``x is any`` does not test x).  A rule may test an output's set (chained rules, fuzzylite's
-   semantics): ``y is S`` is then the activation of S, the fold from 0 of the firing degrees
+   input, see item 1; ``x is any`` does not test x).  A rule may test an output's set
+   (chained rules, fuzzylite's semantics): ``y is S`` is then the activation of S, the fold from 0 of the firing degrees
    of the rules concluding ``y is S`` with the aggregation (``sum`` for the weighted
    defuzzifiers; ``chain_aggregation``).  Lowering orders the rules so that every rule
    concluding an output comes before the rules testing it (a cycle is an error), so the
@@ -87,7 +87,8 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
      constant's value, a linear consequent's ``k + sum(c_j*x_j)`` over the input values
      of item 1, or a function consequent's ``expr`` at ``x = w_i`` (fuzzylite's
      ``term.membership(w)``, NaN as it is); weighted sum: ``sum(w_i*p_i)`` (when
-     ``sum(w_i) != 0``).  Both sums skip the rules with ``w_i == 0`` (so an unfired rule's NaN ``p_i`` is not read).
+     ``sum(w_i) != 0``).  Both sums skip the rules with ``w_i == 0`` (so an unfired
+     rule's NaN ``p_i`` is not read).
 
    A zero denominator (``S == 0``, ``m == 0``, ``sum(w_i*A_i) == 0``, ``sum(w_i) == 0``)
    gives the output's ``default``, as does a NaN weighted value (a linear or function
