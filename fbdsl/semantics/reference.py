@@ -57,12 +57,12 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    a+b < 1 else 1), normalized_sum (a+b)/max(1, a+b), sum a+b).
 5. **Firing degree** of a rule = ``weight * antecedent degree`` (0 when it tests a NaN
    input, see item 1; ``x is any`` does not test x).  A rule may test an output's set
-   (chained rules, fuzzylite's semantics): ``y is S`` is then the activation of S, the fold from 0 of the firing degrees
-   of the rules concluding ``y is S`` with the aggregation (``sum`` for the weighted
-   defuzzifiers; ``chain_aggregation``).  Lowering orders the rules so that every rule
-   concluding an output comes before the rules testing it (a cycle is an error), so the
-   fold over the rules before the testing one is the whole activation.  Then the
-   activation method (``activate``, ``ir.Activation``) decides which rules fire.
+   (chained rules, fuzzylite's semantics): ``y is S`` is then the activation of S, the fold
+   from 0 of the firing degrees of the rules concluding ``y is S`` with the aggregation
+   (``sum`` for the weighted defuzzifiers; ``chain_aggregation``).  Lowering orders the
+   rules so that every rule concluding an output comes before the rules testing it (a cycle
+   is an error), so the fold over the rules before the testing one is the whole activation.
+   Then the activation method (``activate``, ``ir.Activation``) decides which rules fire.
 6. **Defuzzification** per output, over its own rules in IR order (``_defuzzify``):
 
    * centroid, EXACT (aggregation sum): product implication gives
