@@ -407,3 +407,53 @@ def test_pyfuzzylite_agrees_with_the_hand_implementations(tmp_path):
         assert "error" not in got, (name, got)
         want = [oracle(*vals) for vals in zip(*rows.values())]
         np.testing.assert_allclose(got[out], want, rtol=0, atol=1e-12 * 100, err_msg=name)
+
+
+HYBRID_RULES = """
+input a in [0, 10] {
+    near = function(exp(-pow((x - 5) / 2, 2)) * (1 + b) / 2)  lo = left_shoulder(0, 5) }
+input b in [0, 1] { s = triangle(0, 0.5, 1) }
+output y in [0, 10] lock previous default 5 {
+    low = function(pow(sin_rad(x / 4), 2) * b)  high = triangle(5, 8, 10) }
+output z in [-5, 20] default 0 defuzzify weighted_average {
+    k = function(3 * x + a - b)  c = constant(2) }
+defuzzify centroid sampled 200
+if a is near then y is low and z is k
+if a is lo or b is s then y is high and z is c
+if a is very any then z is c with 0.5
+"""
+
+
+@pytest.mark.skipif(not ORACLE, reason="FBDSL_FUZZYLITE_PYTHON not set "
+                    "(.ci/run sets up the pyfuzzylite venv)")
+def test_function_sets_in_a_hybrid_engine_with_lock_previous_equal_pyfuzzylite(tmp_path):
+    """Function sets next to the merged features: a sampled output (with lock previous)
+    and a Takagi-Sugeno output with its own defuzzifier, exported to FLL; pyfuzzylite row
+    by row equals fbdsl's reference, the FLL import equals it on every backend."""
+    import json
+    from fbdsl.lang.interchange import import_text
+    ctl = compile_text(HYBRID_RULES, "<hybrid>")
+    fll = export(ctl)
+    assert "defuzzifier: WeightedAverage\n" in fll and "lock-previous: true" in fll
+    rng = np.random.default_rng(23)
+    rows = {"a": rng.uniform(-1, 11, 80), "b": rng.uniform(-0.1, 1.1, 80)}
+    rows["a"][::9] = 5.0 + 60.0          # beyond the range, clamped: 'a is lo' fires alone
+    (tmp_path / "in.json").write_text(json.dumps(
+        [{"fll": fll, "inputs": {k: v.tolist() for k, v in rows.items()}}]))
+    script = Path(__file__).resolve().parent / "oracle" / "fuzzylite_eval.py"
+    subprocess.run([ORACLE, str(script), str(tmp_path / "in.json"),
+                    str(tmp_path / "out.json")], check=True)
+    got = json.loads((tmp_path / "out.json").read_text())[0]
+    assert "error" not in got, got
+    want = ReferenceEvaluator(ctl).evaluate(rows)
+    unlocked = ReferenceEvaluator(compile_text(HYBRID_RULES.replace("lock previous ", ""),
+                                               "<unlocked>")).evaluate(rows)
+    assert (unlocked["y"] != want["y"]).any()        # some rows keep the previous value
+    for name in ("y", "z"):
+        np.testing.assert_allclose(got[name], want[name], rtol=0, atol=1e-9 * 25, err_msg=name)
+    back = compile_text(import_text(fll, "hybrid.fll"), "hybrid.rules")
+    for backend in BACKENDS:
+        again = _eval(back, backend, rows)
+        for name in ("y", "z"):
+            np.testing.assert_allclose(again[name], want[name], rtol=0, atol=1e-9 * 25,
+                                       err_msg=(backend, name))

@@ -49,7 +49,8 @@ def test_fuzzylite_evaluates_exported_controllers_like_fbdsl(tmp_path):
         ops = ctl.operators
         norms = {ops.and_op.value, ops.or_op.value, ops.implication.value,
                  ops.aggregation.value}
-        if (ops.defuzz in tie_fragile and ops.aggregation is not ir.Aggregation.MAX) or \
+        defuzz = {ir.output_operators(ops, o).defuzz for o in ctl.outputs}
+        if (defuzz & tie_fragile and ops.aggregation is not ir.Aggregation.MAX) or \
                 norms & {"drastic", "nilpotent"} or "hamacher" in (ops.or_op.value,
                                                                    ops.aggregation.value):
             continue
@@ -63,6 +64,10 @@ def test_fuzzylite_evaluates_exported_controllers_like_fbdsl(tmp_path):
         cases.append({"fll": fll, "inputs": rows})
         controllers.append((seed, ctl))
     assert len(cases) > 30
+    kinds = [ir.output_operators(ctl.operators, o) for _, ctl in controllers
+             for o in ctl.outputs]
+    assert sum(k.method is ir.Method.TSUKAMOTO for k in kinds) > 10    # Tsukamoto outputs
+    assert sum(o.defuzz is not None for _, ctl in controllers for o in ctl.outputs) > 10
     (tmp_path / "in.json").write_text(json.dumps(cases))
     subprocess.run([ORACLE, str(SCRIPT), str(tmp_path / "in.json"), str(tmp_path / "out.json")],
                    check=True)
@@ -72,7 +77,9 @@ def test_fuzzylite_evaluates_exported_controllers_like_fbdsl(tmp_path):
         want = ReferenceEvaluator(ctl).evaluate(case["inputs"])
         for out in ctl.outputs:
             w, g = np.asarray(want[out.name]), np.asarray(got[out.name])
-            close = (np.abs(w - g) <= 1e-6 * (out.hi - out.lo)) | (np.isnan(w) & np.isnan(g))
+            with np.errstate(invalid="ignore"):    # Tsukamoto can reach ±inf in both
+                close = (w == g) | (np.abs(w - g) <= 1e-6 * (out.hi - out.lo)) | \
+                    (np.isnan(w) & np.isnan(g))
             assert close.all(), (seed, out.name, w[~close], g[~close], case["fll"])
 
 
@@ -93,7 +100,8 @@ def test_fuzzylite_keeps_previous_values_like_fbdsl_on_sequences(tmp_path):
         ops = ctl.operators
         norms = {ops.and_op.value, ops.or_op.value, ops.implication.value,
                  ops.aggregation.value}
-        if ops.defuzz not in ir.WEIGHTED and ops.defuzz is not ir.Defuzz.CENTROID or \
+        defuzz = {ir.output_operators(ops, o).defuzz for o in ctl.outputs}
+        if not defuzz <= ir.WEIGHTED | {ir.Defuzz.CENTROID} or \
                 norms & {"drastic", "nilpotent"}:
             continue
         try:
@@ -116,12 +124,14 @@ def test_fuzzylite_keeps_previous_values_like_fbdsl_on_sequences(tmp_path):
     results = json.loads((tmp_path / "out.json").read_text())
 
     def agree(ctl, want, got):
-        return all(((np.abs(np.asarray(want[o.name]) - np.asarray(got[o.name]))
-                     <= 1e-6 * (o.hi - o.lo)) | (np.isnan(want[o.name])
-                                                 & np.isnan(got[o.name]))).all()
+        def close(w, g, o):
+            with np.errstate(invalid="ignore"):    # Tsukamoto can reach ±inf in both
+                return (w == g) | (np.abs(w - g) <= 1e-6 * (o.hi - o.lo)) | \
+                    (np.isnan(w) & np.isnan(g))
+        return all(close(np.asarray(want[o.name]), np.asarray(got[o.name]), o).all()
                    for o in ctl.outputs)
 
-    compared = held = 0
+    compared = held = tsukamoto = own = 0
     for k, (seed, ctl, plain) in enumerate(controllers):
         locked, unlocked = results[2 * k], results[2 * k + 1]
         assert "error" not in locked and "error" not in unlocked, (seed, locked, unlocked)
@@ -130,7 +140,11 @@ def test_fuzzylite_keeps_previous_values_like_fbdsl_on_sequences(tmp_path):
         if not agree(plain, free, unlocked):
             continue
         compared += 1
+        tsukamoto += sum(ir.output_operators(ctl.operators, o).method is ir.Method.TSUKAMOTO
+                         for o in ctl.outputs)
+        own += sum(o.defuzz is not None for o in ctl.outputs)
         held += sum(int(np.isnan(free[o.name]).sum()) for o in ctl.outputs)
         want = ReferenceEvaluator(ctl).evaluate(rows)
         assert agree(ctl, want, locked), (seed, want, locked, cases[2 * k]["fll"])
     assert compared > 30 and held > 100, (compared, held)   # the lock step is exercised
+    assert tsukamoto > 5 and own > 5, (tsukamoto, own)     # on Tsukamoto and hybrid outputs

@@ -57,7 +57,8 @@ def test_extended_files_cover_every_new_construct():
                  "activation first", "activation last", "activation threshold", " inclusive",
                  " height ", " is any", " is not any", " is very any", "y0 is any",
                  "function(exp", "function(pow(sin_rad", "mod(", "log1p(", "tanh(",
-                 " lock previous "):
+                 " tsukamoto", "weighted_sum tsukamoto", " default nan defuzzify ",
+                 "right_shoulder(", " lock previous "):
         assert word in texts, word
     assert np.isfinite(len(texts))
 
