@@ -55,7 +55,9 @@ def test_extended_files_cover_every_new_construct():
                  "clamped", "default nan", " and y0 is",
                  "activation proportional", "activation highest", "activation lowest",
                  "activation first", "activation last", "activation threshold", " inclusive",
-                 " height ", " tsukamoto", "weighted_sum tsukamoto", " default nan defuzzify ",
+                 " height ", " is any", " is not any", " is very any", "y0 is any",
+                 "function(exp", "function(pow(sin_rad", "mod(", "log1p(", "tanh(",
+                 " tsukamoto", "weighted_sum tsukamoto", " default nan defuzzify ",
                  "right_shoulder(", " lock previous "):
         assert word in texts, word
     assert np.isfinite(len(texts))

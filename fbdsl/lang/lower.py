@@ -21,7 +21,7 @@ from fbdsl.lang import syntax as S
 from fbdsl.lang.exprs import CurveDef, Resolver
 from fbdsl.lang.linear import NotLinear, linear_form
 from fbdsl.lang.lower_modes import LoadSub, is_switching, lower_machine
-from fbdsl.lang.shapes import LINEAR, UNIVERSE_LIMIT, build_shape, check_universe
+from fbdsl.lang.shapes import FUNCTION, LINEAR, UNIVERSE_LIMIT, build_shape, check_universe
 from fbdsl.semantics.machine import COMPARE
 
 DEFAULT_SAMPLES = 1000
@@ -278,9 +278,34 @@ class Lowering:
         return ir.FuzzySet(sd.name.text, ir.Shape.LINEAR, tuple(values), sd.span,
                            vars=tuple(coefs))
 
+    def _function(self, sd: S.SetDef) -> ir.FuzzySet | None:
+        """``NAME = function(expr)``: a formula over x (the set's argument) and the inputs,
+        constants and curves folded (ir.Shape.FUNCTION)."""
+        call = sd.shape
+        if len(call.args) != 1 or isinstance(call.args[0], S.PointArg):
+            self.diags.error("function takes one expression over x and the inputs, e.g. "
+                             "function(1 - x*x / 100)", call.span)
+            return None
+        if sd.height is not None:
+            self.diags.error("a function set has no height: scale its formula", sd.height.span)
+            return None
+        arg = ir.FUNCTION_ARG
+        if arg in self.kinds:
+            self.diags.error(f"inside function(...) '{arg}' is the set's argument: rename the "
+                             f"{self.kinds[arg]} '{arg}' ({self.decls[arg].span})", call.span)
+            return None
+        scope = {n: "input" for n, k in self.kinds.items() if k in ("input", "sensor")}
+        expr = self.resolver.lower(call.args[0], {**scope, arg: "argument"}, "a function set")
+        if expr is None:
+            return None
+        reads = tuple(dict.fromkeys(v for v in ir.expr_vars(expr) if v != arg))
+        return ir.FuzzySet(sd.name.text, ir.Shape.FUNCTION, (), sd.span, vars=reads, expr=expr)
+
     def _set(self, sd: S.SetDef, local: Mapping[str, float],
              output: bool = False) -> ir.FuzzySet | None:
         call, family = sd.shape, None
+        if call.func.text == FUNCTION and call.func.text not in self.families:
+            return self._function(sd)
         if call.func.text == LINEAR and call.func.text not in self.families:
             if not output:
                 self.diags.error("linear is a Takagi-Sugeno consequent: it can only be a set "
@@ -629,9 +654,9 @@ class Lowering:
                                  "Tsukamoto inference needs left_shoulder, right_shoulder, "
                                  "arc, concave, sigmoid, s_shape or z_shape sets", s.span)
             return None if bent else replace(ops, method=ir.Method.TSUKAMOTO)
-        if ops.defuzz in ir.WEIGHTED:
+        if ops.defuzz in ir.WEIGHTED:      # a function consequent is a value there
             smooth = [s for s in used if s.shape not in ir.CLOSED_FORM_AREA
-                      and s.shape not in ir.TAKAGI_SUGENO]
+                      and s.shape not in ir.TAKAGI_SUGENO and s.shape is not ir.Shape.FUNCTION]
             for s in dict.fromkeys(smooth):
                 self.diags.error(f"consequent '{s.name}' ({s.shape.value}) has no closed-form "
                                  f"centroid for {ops.defuzz.value}: use a constant, linear, "
@@ -764,6 +789,8 @@ class Lowering:
                     self.diags.error(f"undefined input '{var}'{self.diags.suggest(var, inputs)}",
                                      c.var.span)
                 return None
+            if c.hedges and c.hedges[-1] is ir.Hedge.ANY:     # `x is any`: no set
+                return ir.Is(var, "", c.hedges, c.span)
             names = [s.name for s in (inputs[var] if var in inputs else outputs[var]).sets]
             if set_ not in names:
                 if (var, set_) in self.failed_sets:

@@ -11,7 +11,7 @@ import re
 
 from fbdsl import ir
 from fbdsl.diagnostics import Span
-from fbdsl.ir_text import antecedent_text, expr_text
+from fbdsl.ir_text import antecedent_text, expr_text, shape_args
 from fbdsl.lang import syntax as S
 from fbdsl.lsp.index import SENSORS, Index, Occurrence, Symbol, contains
 from fbdsl.lsp.words import FUNCTION_PARAMS, SHAPE_PARAMS
@@ -32,13 +32,8 @@ def _code(lines: list[str]) -> str:
 
 def set_text(fs: ir.FuzzySet) -> str:
     """``NAME = shape(p, ...)`` with folded parameters, and the family it came from."""
-    if fs.shape is ir.Shape.POINTS:
-        args = ", ".join(f"({_fmt(x)}, {_fmt(y)})" for x, y in zip(fs.params[0::2],
-                                                                   fs.params[1::2]))
-    else:
-        args = ", ".join(_fmt(p) for p in fs.params)
     origin = f"   from {fs.family}" if fs.family else ""
-    return f"{fs.name} = {fs.shape.value}({args}){origin}"
+    return f"{fs.name} = {fs.shape.value}({shape_args(fs, _fmt)}){origin}"
 
 
 def rule_text(r: ir.Rule) -> str:
@@ -178,9 +173,18 @@ def _builtin(name: str) -> str:
         what = f"\n\n{name.upper()} ({m.group(1).rstrip('.')}" if m else ""
         return _code([f"{name}({', '.join(SHAPE_PARAMS[name])})"]) + what
     if name in FUNCTION_PARAMS:
-        note = " (degrees)" if name in ("cos", "sin") else ""
+        note = (" (degrees)" if name in ("cos", "sin") else " (radians)" if
+                name.endswith("_rad") else " (half to even)" if name == "round" else
+                " (the remainder with the divisor's sign)" if name == "mod" else "")
         return _code([f"{name}({', '.join(FUNCTION_PARAMS[name])})"]) + \
             f"\n\nbuilt-in function{note}"
+    if name == "function":
+        return _code(["function(expr)"]) + ("\n\na membership given as a formula of `x` and "
+                                             "the inputs (fuzzylite's Function); as a weighted "
+                                             "defuzzifier's consequent, x is the firing degree")
+    if name == "any":
+        return ("`x is any`: the degree is 1 whatever x is (NaN too), with the hedges before "
+                "`any` applied to it (`x is not any` is 0); fuzzylite's Any hedge")
     if name == "angle":
         return "`angle`: the sensor's distributive angle α in degrees (in a `sensors` block)"
     return f"`{name}`"

@@ -23,7 +23,7 @@ from fbdsl import ir
 from fbdsl.diagnostics import FbdslError, Span
 from fbdsl.lang import syntax as S
 from fbdsl.lang.parse import parse_text
-from fbdsl.lang.shapes import SHAPES
+from fbdsl.lang.shapes import FUNCTION, SHAPES
 from fbdsl.lang.sources import SourceError, read_source
 
 SENSORS = "<sensors>"
@@ -300,13 +300,17 @@ class _Builder:
                 key = ("builtin", n.func) if n.func in ir.FUNCTIONS else ("name", n.func)
                 self.add(key, n.span, False)
             elif isinstance(n, S.ShapeCall):
-                key = ("builtin", n.func.text) if n.func.text in SHAPES else (
+                builtin = n.func.text in SHAPES or n.func.text == FUNCTION
+                key = ("builtin", n.func.text) if builtin else (
                     "name", n.func.text)
                 self.add(key, n.func.span, False)
             elif isinstance(n, S.IsCond):
                 self.add(("name", n.var.text), n.var.span, False)
-                self.add(("set", self.ix.owner(n.var.text), n.set.text), n.set.span, False,
-                         n.var.text)
+                if n.hedges[-1:] == (ir.Hedge.ANY,):      # `x is any` names no set
+                    self.add(("builtin", "any"), n.set.span, False)
+                else:
+                    self.add(("set", self.ix.owner(n.var.text), n.set.text), n.set.span,
+                             False, n.var.text)
                 continue
             elif isinstance(n, S.Consequent):
                 self.add(("name", n.output.text), n.output.span, False)

@@ -15,6 +15,9 @@ def evaluate(fll: str, inputs: dict, chunks: list | None = None) -> dict:
     engine = fl.FllImporter().from_string(fll)
     scalar = any(b.activation is not None and type(b.activation).__name__ != "General"
                  for b in engine.rule_blocks)
+    # An output's Function term reading inputs broadcasts rows against samples: per row.
+    scalar |= any(type(t).__name__ == "Function" for o in engine.output_variables
+                  for t in o.terms)
     if not scalar:      # vectorized: all rows at once, or chunk by chunk
         rows = len(next(iter(inputs.values()))) if inputs else 1
         out: dict = {o.name: [] for o in engine.output_variables}
@@ -30,7 +33,7 @@ def evaluate(fll: str, inputs: dict, chunks: list | None = None) -> dict:
         return out
     rows = len(next(iter(inputs.values()))) if inputs else 1
     out: dict = {o.name: [] for o in engine.output_variables}
-    for k in range(rows):   # activation methods other than General need one row at a time
+    for k in range(rows):   # one row at a time (its state carries over, as in chunks)
         for name, values in inputs.items():
             engine.input_variable(name).value = float(values[k])
         engine.process()

@@ -42,6 +42,24 @@ INTEGRAL = {
 }
 WEIGHTED = {"WeightedAverage": "weighted_average", "WeightedSum": "weighted_sum"}
 TAKAGI_SUGENO = ("Constant", "Linear")
+#: fuzzylite's weighted defuzzifiers read these as values (infer_type: TakagiSugeno).
+VALUE_TERMS = (*TAKAGI_SUGENO, "Function")
+#: fuzzylite's formula functions -> (fbdsl function, arity).  fuzzylite's trigonometry is in
+#: radians (NumPy's), fbdsl's sin/cos in degrees: they map to the *_rad functions, which
+#: are libm's own, so nothing is converted.  ``pi`` is a constant; ``^``/``**`` is pow, ``%``
+#: mod (NumPy's remainder), ``~``/``.-`` a minus.
+FORMULA_FUNCTIONS = {
+    "min": ("min", 2), "max": ("max", 2), "abs": ("abs", 1), "fabs": ("abs", 1),
+    "sqrt": ("sqrt", 1), "exp": ("exp", 1), "pow": ("pow", 2), "log": ("log", 1),
+    "log10": ("log10", 1), "log1p": ("log1p", 1), "floor": ("floor", 1),
+    "ceil": ("ceil", 1), "round": ("round", 1), "fmod": ("fmod", 2), "sinh": ("sinh", 1),
+    "cosh": ("cosh", 1), "tanh": ("tanh", 1), "asinh": ("asinh", 1), "acosh": ("acosh", 1),
+    "atanh": ("atanh", 1), "sin": ("sin_rad", 1), "cos": ("cos_rad", 1),
+    "tan": ("tan_rad", 1), "asin": ("asin_rad", 1), "acos": ("acos_rad", 1),
+    "atan": ("atan_rad", 1), "atan2": ("atan2_rad", 2),
+}
+#: fuzzylite formula functions fbdsl does not have (comparisons and logic give booleans).
+FORMULA_UNSUPPORTED = ("gt", "ge", "eq", "neq", "le", "lt", "and", "or")
 #: fuzzylite's monotonic terms (``Term.is_monotonic``): Tsukamoto's consequents.
 MONOTONIC = ("Ramp", "Arc", "Concave", "Sigmoid", "SShape", "ZShape")
 HEDGES = ("very", "somewhat", "extremely", "seldom")
@@ -360,6 +378,83 @@ class Writer:
         text = " + ".join(parts).replace("+ -", "- ")
         return f"linear({text})", ()
 
+    def _function(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
+        """A Function term: its formula as fbdsl's ``function(...)``, whose argument x is
+        bound where fuzzylite binds it (the input's value, the output's sample, or a
+        weighted defuzzifier's firing degree)."""
+        assert t.formula is not None
+        if "x" in self.var:
+            self.fail(f"Function term '{t.name}': the engine has a variable named 'x', which "
+                      "fuzzylite's Function reserves for its argument (it fails to evaluate)",
+                      t.span)
+            return None
+        try:
+            return f"function({self._formula(t.formula)})", ()
+        except ImportFailed:
+            return None
+
+    def _formula(self, f: M.Formula) -> str:
+        """fbdsl expression text of a formula (recursive: parsing bounds its depth)."""
+        if f.op == "num":
+            assert isinstance(f.value, float)
+            if not math.isfinite(f.value):
+                self.fail(f"number {f.value} in a formula is out of range", f.span)
+                raise ImportFailed
+            return num(f.value)
+        if f.op == "name":
+            return self._formula_name(str(f.value), f.span)
+        if f.op == "call":
+            return self._formula_call(f)
+        if f.op == "not":
+            self.fail("logical not (!) in a formula is not supported by fbdsl", f.span)
+            raise ImportFailed
+        args = [self._formula(a) for a in f.args]
+        if f.op == "neg":
+            return f"(-{args[0]})"
+        if f.op == "pos":
+            return args[0]
+        if f.op == "^":
+            return f"pow({args[0]}, {args[1]})"
+        if f.op == "%":
+            return f"mod({args[0]}, {args[1]})"
+        return f"({args[0]} {f.op} {args[1]})"
+
+    def _formula_name(self, name: str, span: Span) -> str:
+        if name == "x":
+            return "x"
+        if name == "pi":
+            return num(math.pi)
+        if name in FORMULA_FUNCTIONS or name in FORMULA_UNSUPPORTED:
+            self.fail(f"'{name}' is a function in fuzzylite formulas: call it, {name}(...)",
+                      span)
+            raise ImportFailed
+        if name in {o.name for o in self.e.outputs}:
+            self.fail(f"formula reads output '{name}': fuzzylite gives it the value of the "
+                      "previous evaluation (state), which an fbdsl function set cannot read", span)
+            raise ImportFailed
+        if name not in self.inputs:
+            self.fail(f"unknown variable '{name}' in a formula (x or an input variable)", span)
+            raise ImportFailed
+        return self.var[name]
+
+    def _formula_call(self, f: M.Formula) -> str:
+        name = str(f.value)
+        if name == "pi" and not f.args:
+            return num(math.pi)
+        if name in FORMULA_UNSUPPORTED:
+            self.fail(f"formula function '{name}' (a comparison or logic, giving booleans) is "
+                      "not supported by fbdsl", f.span)
+            raise ImportFailed
+        if name not in FORMULA_FUNCTIONS:
+            self.fail(f"unknown function '{name}' in a formula", f.span)
+            raise ImportFailed
+        fb, arity = FORMULA_FUNCTIONS[name]
+        if len(f.args) != arity:
+            self.fail(f"'{name}' takes {arity} argument{'s' if arity > 1 else ''}, got "
+                      f"{len(f.args)}", f.span)
+            raise ImportFailed
+        return f"{fb}({', '.join(self._formula(a) for a in f.args)})"
+
     def _arity(self, t: M.Term, n: int) -> tuple[float, ...] | None:
         if len(t.params) not in (n, n + 1):
             self.fail(f"term '{t.name}' ({t.kind}) takes {n} parameters, got "
@@ -381,7 +476,8 @@ class Writer:
     def _settings(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
         lines: list[str] = []
         outs = self.e.outputs
-        ts = [o for o in outs if o.terms and all(t.kind in TAKAGI_SUGENO for t in o.terms)]
+        ts = [o for o in outs if o.terms and all(t.kind in VALUE_TERMS for t in o.terms)
+              and (o.defuzzifier in WEIGHTED or any(t.kind in TAKAGI_SUGENO for t in o.terms))]
         mixed = [o for o in outs if o not in ts and any(t.kind in TAKAGI_SUGENO
                                                         for t in o.terms)]
         for o in mixed:
@@ -521,9 +617,10 @@ class Writer:
     def _weighted(self, o: M.Output, blocks: Sequence[M.RuleBlock]) -> str | None:
         """WeightedAverage / WeightedSum with pyfuzzylite's type (``WeightedDefuzzifier``):
         TakagiSugeno evaluates each term at the activation degree (a Constant's or Linear's
-        value; any other term's membership of the degree, which fbdsl cannot express);
-        Tsukamoto inverts each (monotonic) term; Automatic infers one of them from the
-        concluded terms (Constant/Linear: TakagiSugeno, monotonic: Tsukamoto, others:
+        value, a Function's formula at x = the degree, fbdsl's function consequent; any
+        other term's membership of the degree, which fbdsl cannot express); Tsukamoto
+        inverts each (monotonic) term; Automatic infers one of them from the concluded
+        terms (Constant/Linear/Function: TakagiSugeno, monotonic: Tsukamoto, others:
         membership of the degree)."""
         word = WEIGHTED[o.defuzzifier]  # type: ignore[index]
         terms = self._concluded(o, blocks)
@@ -555,7 +652,7 @@ class Writer:
                           bent[0].span)
                 return None
             return f"{word} tsukamoto"
-        fuzzy = [t for t in terms if t.kind not in TAKAGI_SUGENO]
+        fuzzy = [t for t in terms if t.kind not in VALUE_TERMS]
         if fuzzy:
             t = fuzzy[0]
             self.fail(f"{o.defuzzifier} over term '{t.name}' ({t.kind}) of '{o.name}' "
@@ -587,6 +684,16 @@ class Writer:
         """fbdsl's weighted defuzzifiers add every activation (fuzzylite's UnboundedSum
         grouping); another aggregation matters only where two rules conclude one term."""
         for o in ts:
+            functions = {t.name for t in o.terms if t.kind == "Function"}
+            concluded = [c for b in blocks for r in b.rules for c in r.consequents
+                         if c.var == o.name and c.term in functions]
+            twice = next((c for k, c in enumerate(concluded)
+                          if c.term in {d.term for d in concluded[:k]}), None)
+            if twice is not None:
+                self.fail(f"Function term '{twice.term}' of '{o.name}' is concluded by several "
+                          "rules: fuzzylite evaluates it once, at their summed activation, "
+                          "fbdsl once per rule (conclude it from one rule)", twice.span)
+                return
             if o.aggregation in (None, "UnboundedSum"):
                 continue
             seen: set[str] = set()
@@ -643,15 +750,14 @@ class Writer:
 
     def _expr(self, x: M.Expr, outputs: set[str], top: bool = False) -> str:
         if isinstance(x, M.Prop):
-            if x.var in outputs and self.last_conclusion.get(x.var, -1) > self.current:
+            is_any = x.term is None           # `x is [hedges] any`: reads no value
+            if x.var in outputs and not is_any and \
+                    self.last_conclusion.get(x.var, -1) > self.current:
                 self.fail(f"output '{x.var}' is tested before the last rule concluding it: "
                           "fuzzylite reads a partial activation there, fbdsl orders chained "
                           "rules by dependency", x.span)
                 raise ImportFailed
-            if "any" in x.hedges:
-                self.fail("the hedge 'any' is not supported by fbdsl", x.span)
-                raise ImportFailed
-            hedges = list(x.hedges)
+            hedges = list(x.hedges[:-1] if is_any else x.hedges)
             negate = bool(hedges) and hedges[0] == "not"
             if "not" in hedges[1:]:
                 self.fail("hedge 'not' after another hedge is not supported by fbdsl "
@@ -661,7 +767,10 @@ class Writer:
             if any(h not in HEDGES for h in words):
                 self.fail(f"hedge(s) {', '.join(words)} not supported by fbdsl", x.span)
                 raise ImportFailed
-            term = self._term_of(x)
+            if is_any and x.var not in self.terms:
+                self.fail(f"undefined variable '{x.var}'", x.span)
+                raise ImportFailed
+            term = "any" if is_any else self._term_of(x)
             return " ".join([self.var[x.var], "is", *(["not"] if negate else []), *words, term])
         if x.op == "not":
             return f"not ({self._expr(x.operands[0], outputs)})"
@@ -688,7 +797,7 @@ class Writer:
 _SPECIAL: dict[str, Callable[[Writer, M.Term], tuple[str, Sequence[float]] | None]] = {
     "Triangle": Writer._triangle, "Trapezoid": Writer._trapezoid, "Ramp": Writer._ramp,
     "Discrete": Writer._discrete, "Constant": Writer._constant, "Linear": Writer._linear,
-    "Singleton": Writer._singleton,
+    "Singleton": Writer._singleton, "Function": Writer._function,
 }
 
 
@@ -702,7 +811,7 @@ def _positions(shape: str, p: Sequence[float]) -> Sequence[float]:
 
 def _weighted_type(kind: str) -> str:
     """pyfuzzylite's ``WeightedDefuzzifier.infer_type`` of one term class."""
-    if kind in TAKAGI_SUGENO:
+    if kind in VALUE_TERMS:
         return "TakagiSugeno"
     return "Tsukamoto" if kind in MONOTONIC else "Automatic"
 
