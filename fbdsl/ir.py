@@ -35,6 +35,12 @@ class Shape(Enum):
     Takagi-Sugeno consequents (output sets of a weighted defuzzifier only): CONSTANT (v,);
     LINEAR (c_1, ..., c_n, k) with ``FuzzySet.vars`` naming the n inputs: the value
     ``k + sum(c_i * x_i)`` over the inputs' values.
+
+    FUNCTION (no parameters): ``FuzzySet.expr``, an expression over ``Var("x")`` (the
+    set's argument, FUNCTION_ARG) and the inputs ``FuzzySet.vars`` names (fuzzylite's
+    Function term).  As an input's set or a sampled output's set, its membership at x is
+    the expression's value (a NaN value is membership 0); as a weighted defuzzifier's
+    consequent it is a value, the expression at x = the rule's firing degree.
     """
 
     TRIANGLE = "triangle"
@@ -60,6 +66,11 @@ class Shape(Enum):
     GAUSSIAN_PRODUCT = "gaussian_product"
     CONSTANT = "constant"
     LINEAR = "linear"
+    FUNCTION = "function"
+
+
+#: The name a FUNCTION set's expression calls its argument by.
+FUNCTION_ARG = "x"
 
 
 PIECEWISE_LINEAR = frozenset(
@@ -73,12 +84,23 @@ TAKAGI_SUGENO = frozenset({Shape.CONSTANT, Shape.LINEAR})
 #: Shapes whose area and moment have a closed form (``setmath.area_moment``).
 CLOSED_FORM_AREA = PIECEWISE_LINEAR | {Shape.GAUSSIAN, Shape.SINGLETON}
 
+#: Monotonic shapes, the consequents of Tsukamoto inference (``Method.TSUKAMOTO``): each has
+#: an inverse ``z = mu^-1(w)`` in closed form (``reference.tsukamoto``).  fuzzylite's
+#: monotonic terms: Ramp (fbdsl's left_shoulder / right_shoulder), Arc, Concave, Sigmoid,
+#: SShape, ZShape.
+TSUKAMOTO_SHAPES = frozenset(
+    {Shape.LEFT_SHOULDER, Shape.RIGHT_SHOULDER, Shape.ARC, Shape.CONCAVE, Shape.SIGMOID,
+     Shape.S_SHAPE, Shape.Z_SHAPE}
+)
+
 
 class Hedge(Enum):
     VERY = "very"          # mu ** 2
     SOMEWHAT = "somewhat"  # sqrt(mu)
     EXTREMELY = "extremely"  # 2 mu**2 if mu <= 0.5 else 1 - 2 (1 - mu)**2
     SELDOM = "seldom"      # sqrt(mu / 2) if mu <= 0.5 else 1 - sqrt((1 - mu) / 2)
+    ANY = "any"            # 1 whatever the value: ``x is any`` (fuzzylite's Any); only ever
+                           # the last (innermost) hedge of an Is, whose set is then ""
 
 
 # The t-norms (conjunction, implication) and s-norms (disjunction, aggregation) share their
@@ -138,6 +160,8 @@ class Defuzz(Enum):
     LARGEST_OF_MAXIMA = "largest_of_maxima"
     WEIGHTED_AVERAGE = "weighted_average"  # sum(w_i * p_i) / sum(w_i), p_i = set's centroid
     WEIGHTED_SUM = "weighted_sum"          # sum(w_i * p_i)
+    # With Method.TSUKAMOTO the sums run over the sets (w_S: the sum of its rules' degrees)
+    # and p_S is the set's inverse at w_S (reference item 6).
 
 
 #: Defuzzifiers computed without sampling the universe (Method.DIRECT).
@@ -174,6 +198,7 @@ class Method(Enum):
     EXACT = "exact"        # closed form (centroid with sum aggregation and product/min)
     SAMPLED = "sampled"    # ``samples`` midpoint cells over the output universe
     DIRECT = "direct"      # weighted average: no universe sampling at all
+    TSUKAMOTO = "tsukamoto"  # weighted, p_i = the monotonic set's inverse at w_i (asked for)
 
 
 class Side(Enum):
@@ -245,9 +270,17 @@ Node = Union[Num, Leaf_co, "Neg[Leaf_co]", "BinOp[Leaf_co]", "Call[Leaf_co]"]
 #: An ordinary expression (constants, derived inputs, commands): its leaves are Var.
 Expr = Node[Var]
 
-#: Functions usable in expressions, with their arity.  Trigonometric functions take degrees.
+#: Functions usable in expressions, with their arity.  ``cos``/``sin`` take degrees; the
+#: ``*_rad`` ones (fuzzylite's, whose formulas use radians) take and give radians.  Each is
+#: C's libm function of that name (IEEE: NaN or ±inf, never an error), except ``round``
+#: (half to even, C's ``rint``: NumPy's and so fuzzylite's) and ``mod`` (the remainder with
+#: the divisor's sign, NumPy's and fuzzylite's ``%``); semantics in the reference's FUNCTIONS.
 FUNCTIONS: dict[str, int] = {
     "min": 2, "max": 2, "abs": 1, "sqrt": 1, "exp": 1, "cos": 1, "sin": 1, "clamp": 3,
+    "pow": 2, "log": 1, "log10": 1, "log1p": 1, "floor": 1, "ceil": 1, "round": 1,
+    "fmod": 2, "mod": 2, "sinh": 1, "cosh": 1, "tanh": 1, "asinh": 1, "acosh": 1,
+    "atanh": 1, "sin_rad": 1, "cos_rad": 1, "tan_rad": 1, "asin_rad": 1, "acos_rad": 1,
+    "atan_rad": 1, "atan2_rad": 2,
 }
 
 # ----------------------------------------------------------------------------- fuzzy sets
@@ -260,8 +293,10 @@ class FuzzySet:
     params: tuple[float, ...]
     span: Span
     family: str | None = None  # the family it was instantiated from, for `explain`
-    vars: tuple[str, ...] = ()  # LINEAR: the inputs its coefficients multiply
+    vars: tuple[str, ...] = ()  # LINEAR: the inputs its coefficients multiply; FUNCTION:
+                                # the inputs its expression reads
     height: float = 1.0         # the membership is height * shape(x) (``... height h``)
+    expr: Expr | None = None    # FUNCTION: the formula over Var(FUNCTION_ARG) and ``vars``
 
 
 @dataclass(frozen=True, slots=True)
@@ -301,12 +336,26 @@ class Input:
 
 
 @dataclass(frozen=True, slots=True)
+class OutputDefuzz:
+    """An output's own defuzzifier (``output y ... defuzzify weighted_average {``): it
+    replaces the controller's ``Operators`` fields of the same names for that output
+    (a hybrid engine: a Mamdani output and a Takagi-Sugeno one).  Read it only through
+    :func:`output_operators`."""
+
+    defuzz: Defuzz
+    method: Method
+    samples: int
+    inclusive: bool = False
+
+
+@dataclass(frozen=True, slots=True)
 class Output:
     """A fuzzy output variable, defuzzified over its universe ``[lo, hi]``.  ``default``
     may be NaN (``default nan``); ``clamp`` (``clamped``) clamps the value to the universe
-    (a Takagi-Sugeno value can leave it).  ``lock_previous`` (``lock previous``): where
-    no rule fires the output keeps the value it had at the previous step (state; the
-    reference's item 8), and only before it has one takes ``default``."""
+    (a Takagi-Sugeno value can leave it).  ``defuzz``: its own defuzzifier, None for the
+    controller's (see :func:`output_operators`).  ``lock_previous`` (``lock previous``):
+    where no rule fires the output keeps the value it had at the previous step (state;
+    the reference's item 8), and only before it has one takes ``default``."""
 
     name: str
     lo: float
@@ -316,6 +365,7 @@ class Output:
     span: Span
     side: Side | None = None
     clamp: bool = False
+    defuzz: OutputDefuzz | None = None
     lock_previous: bool = False
 
 
@@ -335,12 +385,19 @@ class Command:
 
 @dataclass(frozen=True, slots=True)
 class Is:
-    """``var is [hedge ...] set``; hedges are applied right to left (innermost first)."""
+    """``var is [hedge ...] set``; hedges are applied right to left (innermost first).
+    ``var is [hedge ...] any`` has ``Hedge.ANY`` as its last hedge and no set (``""``): its
+    degree is the other hedges applied to 1, whatever the variable's value (NaN too)."""
 
     var: str
     set: str
     hedges: tuple[Hedge, ...]
     span: Span
+
+    @property
+    def any(self) -> bool:
+        """Whether this is ``var is [hedges] any`` (it reads no set and no value)."""
+        return bool(self.hedges) and self.hedges[-1] is Hedge.ANY
 
 
 @dataclass(frozen=True, slots=True)
@@ -385,6 +442,18 @@ class Operators:
     samples: int           # midpoint cells for Method.SAMPLED
     inclusive: bool = False  # SAMPLED: ``samples`` points lo..hi inclusive, not cell midpoints
     activation: ActivationMethod = ActivationMethod()
+
+
+def output_operators(ops: Operators, out: Output) -> Operators:
+    """The operators output ``out`` is defuzzified with: the controller's ``ops`` with its
+    own defuzzifier (``Output.defuzz``) in place of the controller's, if it has one.  The
+    one answer to "which defuzzifier, method and samples does this output use": every
+    backend asks here."""
+    d = out.defuzz
+    if d is None:
+        return ops
+    return replace(ops, defuzz=d.defuzz, method=d.method, samples=d.samples,
+                   inclusive=d.inclusive)
 
 
 @dataclass(frozen=True, slots=True)
@@ -588,8 +657,8 @@ CondNode = Node[Union[Var, ScopedVar, Degree]]  # noqa: UP007
 
 def tested_inputs(a: Antecedent) -> tuple[str, ...]:
     """The variable names an antecedent tests, each once, in order of first appearance
-    (inputs; outputs too where a chained rule tests an output's set).  Iterative: any
-    depth."""
+    (inputs; outputs too where a chained rule tests an output's set; not the variables
+    only tested with ``any``, which reads no value).  Iterative: any depth."""
     return tuple(dict.fromkeys(leaf.var for leaf in antecedent_leaves(a)))
 
 
@@ -694,8 +763,9 @@ def antecedent_nodes(a: Antecedent) -> list[Antecedent]:
 
 
 def antecedent_leaves(a: Antecedent) -> list[Is]:
-    """The ``var is set`` tests of an antecedent, left to right."""
-    return [n for n in antecedent_nodes(a) if isinstance(n, Is)]
+    """The ``var is set`` tests of an antecedent, left to right: those that read a set
+    (``var is any`` reads none, and is left out: see ``antecedent_nodes``)."""
+    return [n for n in antecedent_nodes(a) if isinstance(n, Is) and not n.any]
 
 
 def antecedent_key(a: Antecedent) -> object:
@@ -725,9 +795,14 @@ def derived_closure(inputs: tuple[Input, ...], used: set[str]) -> set[str]:
 def used_inputs(ctl: Controller) -> set[str]:
     """The names of the inputs a controller's rules and commands read, directly or
     through derived inputs."""
-    used = {leaf.var for r in ctl.rules for leaf in antecedent_leaves(r.antecedent)}
+    leaves = [leaf for r in ctl.rules for leaf in antecedent_leaves(r.antecedent)]
+    used = {leaf.var for leaf in leaves}
+    for leaf in leaves:                      # an input's function set reads other inputs
+        inp = next((i for i in ctl.inputs if i.name == leaf.var), None)
+        fs = next((s for s in inp.sets if s.name == leaf.set), None) if inp else None
+        used |= set(fs.vars) if fs is not None else set()
     used |= {v for c in ctl.commands for v in expr_vars(c.expr)}
-    for r in ctl.rules:                       # linear consequents read inputs too
+    for r in ctl.rules:                       # linear and function consequents read inputs
         out = next((o for o in ctl.outputs if o.name == r.output), None)
         fs = next((s for s in out.sets if s.name == r.set), None) if out else None
         used |= set(fs.vars) if fs is not None else set()

@@ -43,6 +43,9 @@ T_NORMS = ("min", "product", "bounded_difference", "drastic", "einstein", "hamac
            "nilpotent")
 S_NORMS = ("max", "probsum", "bounded_sum", "drastic", "einstein", "hamacher", "nilpotent",
            "normalized_sum")
+#: Tsukamoto's consequents (ir.TSUKAMOTO_SHAPES).
+MONOTONIC = ("left_shoulder", "right_shoulder", "arc", "concave", "sigmoid", "s_shape",
+             "z_shape")
 
 
 def _smooth(rng: random.Random, shape: str, lo: float, hi: float) -> str:
@@ -154,7 +157,8 @@ def _defuzzify(rng: random.Random, aggregation: str, implication: str) -> tuple[
 def random_rules(seed: int | random.Random, extended: bool = False) -> str:
     """The text of a small random controller that compiles without errors; ``extended``
     also uses the interchange constructs (smooth shapes, every norm and hedge, the new
-    defuzzifiers, Takagi-Sugeno consequents, per-variable options)."""
+    defuzzifiers, Takagi-Sugeno and Tsukamoto consequents, outputs with their own
+    defuzzifier, per-variable options)."""
     rng = seed if isinstance(seed, random.Random) else random.Random(seed)
     if extended:
         return _extended(rng)
@@ -220,6 +224,34 @@ def random_rules(seed: int | random.Random, extended: bool = False) -> str:
     return "\n".join(out) + "\n"
 
 
+def _function(rng: random.Random, lo: float, hi: float, others: list[str],
+              consequent: bool = False) -> str:
+    """A ``function(...)`` set over x (in [lo, hi]; a consequent's x is a firing degree in
+    [0, 1]) and maybe another input; no min/max (pyfuzzylite's formulas take Python's, which
+    fail on its vectorized samples) and non-negative as a fuzzy set."""
+    c, w = _num(rng.uniform(lo, hi)), _num(rng.uniform(0.1, 0.6) * (hi - lo))
+    v = rng.choice(others) if others else "x"
+    a = _num(rng.uniform(-2, 2))
+    if consequent:
+        return "function(" + rng.choice([
+            f"{a} * x + {c}", f"{c} - pow(x, 2) * {a} + 0.01 * {v}",
+            f"exp(x) * {a} + sin_rad({v} / {w})", f"{c} + mod(x * 7, 1) - log1p(x)"]) + ")"
+    return "function(" + rng.choice([
+        f"exp(-pow((x - {c}) / {w}, 2))", f"1 / (1 + pow((x - {c}) / {w}, 2))",
+        f"pow(sin_rad((x - {c}) / {w}), 2)", f"abs(cos((x - {c}) * 90 / {w}))",
+        f"exp(-abs(x - {c}) / {w}) * (1 + tanh({v} / {w})) / 2",
+        f"mod(abs(x - {c}), {w}) / {w}", f"log1p(abs(x - {c}) / {w}) / (1 + sqrt(abs(x)))",
+    ]) + ")"
+
+
+def _with_functions(rng: random.Random, block: str, lo: float, hi: float,
+                    others: list[str]) -> str:
+    """``block`` with some of its sets made function sets."""
+    return "\n".join(line.split(" = ")[0] + " = " + _function(rng, lo, hi, others)
+                      if " = " in line and rng.random() < 0.25 else line
+                      for line in block.split("\n"))
+
+
 def _extended(rng: random.Random) -> str:
     out: list[str] = ["# random controller, interchange constructs (tests/rulegen.py)"]
 
@@ -235,32 +267,50 @@ def _extended(rng: random.Random) -> str:
         opts = " unclamped" if rng.random() < 0.4 else ""
         nan = " nan skip" if rng.random() < 0.5 else f" nan {_num(rng.uniform(lo, hi))}"
         block, sets[name] = _setblock(rng, lo, hi, shapes, rng.randint(1, 3))
-        out.append(f"input {name} in [{_num(lo)}, {_num(hi)}]{opts}{nan} {heights(block)}")
+        block = _with_functions(rng, heights(block), lo, hi, [c for c in crisp if c != name])
+        out.append(f"input {name} in [{_num(lo)}, {_num(hi)}]{opts}{nan} {block}")
     out.append(f"conjunction {rng.choice(T_NORMS)}")
     out.append(f"disjunction {rng.choice(S_NORMS)}")
-    kind = rng.choice(["ts", "ts", "sampled"])
-    if kind == "ts":
-        out.append(f"defuzzify {rng.choice(['weighted_average', 'weighted_sum'])}")
-    else:
-        out.append(f"implication {rng.choice(T_NORMS)}")
-        out.append(f"aggregation {rng.choice(S_NORMS + ('sum',))}")
+
+    def defuzzify(kind: str) -> str:
+        """The words after ``defuzzify`` for one kind of output."""
+        if kind == "ts":
+            return rng.choice(["weighted_average", "weighted_sum"])
+        if kind == "tsukamoto":
+            return f"{rng.choice(['weighted_average', 'weighted_sum'])} tsukamoto"
         defuzz = rng.choice(["centroid sampled", "bisector samples", "bisector_nearest samples",
                              "mean_of_maxima samples", "smallest_of_maxima samples",
                              "largest_of_maxima samples"])
         inclusive = " inclusive" if rng.random() < 0.3 and "bisector " not in defuzz else ""
-        out.append(f"defuzzify {defuzz} {rng.randint(5, 120)}{inclusive}")
+        return f"{defuzz} {rng.randint(5, 120)}{inclusive}"
+
+    kinds = ("ts", "ts", "sampled", "tsukamoto")
+    kind = rng.choice(kinds)
     outputs = [f"y{k}" for k in range(rng.randint(1, 2))]
+    # An output may have its own defuzzifier (a hybrid controller), of any kind.
+    own = {name: rng.choice(kinds) for name in outputs if rng.random() < 0.35}
+    if "sampled" in (kind, *own.values()):
+        out.append(f"implication {rng.choice(T_NORMS)}")
+        out.append(f"aggregation {rng.choice(S_NORMS + ('sum',))}")
+    out.append(f"defuzzify {defuzzify(kind)}")
     out_sets: dict[str, list[str]] = {}
     heads: dict[str, int] = {}
     for name in outputs:
         lo, hi = _universe(rng)
         default = "nan" if rng.random() < 0.5 else _num(rng.uniform(lo, hi))
         opts = " clamped" if rng.random() < 0.5 else ""
-        if kind == "ts":
+        out_kind = own.get(name, kind)
+        after = f" defuzzify {defuzzify(out_kind)}" if name in own else ""
+        if out_kind == "tsukamoto":
+            block, out_sets[name] = _setblock(rng, lo, hi, MONOTONIC, rng.randint(1, 3))
+            block = heights(block)
+        elif out_kind == "ts":
             names = [f"S{k}" for k in range(rng.randint(1, 3))]
             body = []
             for n in names:
-                if rng.random() < 0.4:
+                if rng.random() < 0.2:
+                    body.append(f"    {n} = {_function(rng, lo, hi, crisp, consequent=True)}")
+                elif rng.random() < 0.4:
                     body.append(f"    {n} = constant({_num(rng.uniform(lo, hi))})")
                 else:
                     terms = " + ".join(f"{_num(rng.uniform(-3, 3))} * {v}"
@@ -271,9 +321,10 @@ def _extended(rng: random.Random) -> str:
         else:
             fuzzy = tuple(s for s in shapes if s != "singleton")
             block, out_sets[name] = _setblock(rng, lo, hi, fuzzy, rng.randint(1, 3))
-            block = heights(block)
+            block = _with_functions(rng, heights(block), lo, hi, crisp)
         heads[name] = len(out)
-        out.append(f"output {name} in [{_num(lo)}, {_num(hi)}]{opts} default {default} {block}")
+        out.append(f"output {name} in [{_num(lo)}, {_num(hi)}]{opts} default {default}{after} "
+                   f"{block}")
     chained = len(outputs) == 2 and rng.random() < 0.5
     if not chained and rng.random() < 0.5:
         out.append("activation " + rng.choice([
@@ -289,6 +340,10 @@ def _extended(rng: random.Random) -> str:
                 ante = ante.replace(old, new)
             if chained and name == "y1" and rng.random() < 0.7:   # y1's rules test y0
                 test = f"y0 is {rng.choice(['', 'very ', 'not '])}{rng.choice(out_sets['y0'])}"
+                ante = rng.choice([test, f"({ante}) and {test}", f"{test} or ({ante})"])
+            if rng.random() < 0.3:     # fuzzylite's Any: 1 whatever the value (NaN too)
+                tested = crisp + (["y0"] if chained and name == "y1" else [])
+                test = f"{rng.choice(tested)} is {rng.choice(['', 'very ', 'not ', 'seldom '])}any"
                 ante = rng.choice([test, f"({ante}) and {test}", f"{test} or ({ante})"])
             weight = f" with {_num(rng.random())}" if rng.random() < 0.3 else ""
             out.append(f"if {ante} then {name} is {rng.choice(out_sets[name])}{weight}")

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fbdsl import ir
 from fbdsl.lang.frontend import compile_text
 from fbdsl.lang.interchange import import_text
 from fbdsl.lang.interchange.export_fll import ExportError, export
@@ -35,6 +36,10 @@ def _round_trip(seed: int):
     return ctl, compile_text(import_text(fll, f"r{seed}.fll"), f"<rt{seed}>")
 
 
+def _output_ops(ctl: ir.Controller) -> list[ir.Operators]:
+    return [ir.output_operators(ctl.operators, o) for o in ctl.outputs]
+
+
 def test_import_of_export_evaluates_the_same():
     exported = 0
     for seed in SEEDS:
@@ -52,7 +57,8 @@ def test_import_of_export_evaluates_the_same():
             nan_rows = np.zeros(len(w), bool)
             if not all(i.nan_skip for i in ctl.crisp_inputs):
                 nan_rows[-1] = True          # the documented NaN difference (nan value)
-            close = (np.abs(w - g) <= 1e-9 * (out.hi - out.lo)) | (np.isnan(w) & np.isnan(g))
+            close = (w == g) | (np.abs(w - g) <= 1e-9 * (out.hi - out.lo)) | \
+                (np.isnan(w) & np.isnan(g))          # w == g: the same ±inf (Tsukamoto)
             assert (close | nan_rows).all(), (seed, out.name, w[~close], g[~close])
     assert exported >= len(SEEDS) // 3      # most files are exportable
 
@@ -61,13 +67,16 @@ def test_import_of_export_keeps_sets_rules_and_operators():
     seen = 0
     for seed in SEEDS:
         ctl, back = _round_trip(seed)
-        if back is None or ctl.operators.defuzz.value.startswith("weighted"):
+        if back is None or any(o.defuzz in ir.WEIGHTED and o.method is not ir.Method.TSUKAMOTO
+                               for o in _output_ops(ctl)):
             continue   # weighted outputs export fuzzy sets as Constant centroids
         seen += 1
         assert back.operators.and_op == ctl.operators.and_op
         assert back.operators.or_op == ctl.operators.or_op
-        assert back.operators.samples == ctl.operators.samples
         assert back.operators.activation == ctl.operators.activation
+        for a, b in zip(_output_ops(ctl), _output_ops(back)):   # each output's defuzzifier
+            assert (a.defuzz, a.method, a.samples, a.inclusive) == \
+                (b.defuzz, b.method, b.samples, b.inclusive)
         for a, b in zip((*ctl.inputs, *ctl.outputs), (*back.inputs, *back.outputs)):
             assert a.name == b.name and (a.lo, a.hi) == (b.lo, b.hi)
             assert [s.name for s in a.sets] == [s.name for s in b.sets]
@@ -106,9 +115,9 @@ DATA = ROOT / "tests" / "data" / "interchange"
 
 
 @pytest.mark.parametrize("source,target", [
-    ("tip_mamdani.fis", "fis"), ("tip.fcl", "fcl"),
-    ("tip.fcl", "fll"), ("tip_sugeno.fll", "fll"),
-    ("dimmer_chained.fll", "fll"),
+    ("tip_mamdani.fis", "fis"), ("valve.fcl", "fcl"),
+    ("valve.fcl", "fll"), ("tip_sugeno.fll", "fll"),
+    ("pump_chained.fll", "fll"), ("fan_mamdani.fll", "fll"),
 ])
 def test_hand_written_engines_round_trip_through_every_format(tmp_path, source, target):
     """source -> fbdsl -> export --to target -> import: the same outputs on in-range rows

@@ -140,7 +140,7 @@ def _too_deep(tree: Tree, filename: str) -> Diagnostic | None:
 
 @dataclass(frozen=True, slots=True)
 class _Method:
-    """``exact`` or ``sampled N`` after ``defuzzify centroid``."""
+    """``exact``, ``sampled N [inclusive]`` or ``tsukamoto`` after ``defuzzify NAME``."""
 
     word: str
     samples: ir.Expr | None
@@ -315,11 +315,14 @@ class _Build(Transformer_NonRecursive):
 
     def output(self, meta: Meta, name: Token, side: S.Name | None, universe: S.Range,
                options: frozenset[str], default: ir.Expr | None,
-               sets: SetsOrLike) -> S.OutputDecl:
+               defuzz: S.Setting | None, sets: SetsOrLike) -> S.OutputDecl:
         like = sets if isinstance(sets, S.Name) else None
         setdefs = sets if isinstance(sets, tuple) else ()
         return S.OutputDecl(self._name(name), side, universe, default, setdefs, like,
-                            self._sp(meta), options)
+                            self._sp(meta), options, defuzz)
+
+    def output_defuzz(self, meta: Meta, value: Token, method: _Method | None) -> S.Setting:
+        return self.defuzzify(meta, value, method)
 
     def command(self, meta: Meta, name: Token, expr: ir.Expr,
                 clamp: S.Range | None) -> S.CommandDecl:
@@ -343,6 +346,9 @@ class _Build(Transformer_NonRecursive):
 
     def exact(self, meta: Meta) -> _Method:
         return _Method("exact", None)
+
+    def tsukamoto(self, meta: Meta) -> _Method:
+        return _Method("tsukamoto", None)
 
     def sampled(self, meta: Meta, samples: ir.Expr, inclusive: Token | None) -> _Method:
         return _Method("inclusive" if inclusive is not None else "sampled", samples)
@@ -373,8 +379,10 @@ class _Build(Transformer_NonRecursive):
                 *hedges_then_set: ir.Hedge | Token) -> S.Cond:
         *hedges, set_ = hedges_then_set
         assert isinstance(set_, Token)
-        cond = S.IsCond(self._name(var), self._name(set_),
-                        tuple(h for h in hedges if isinstance(h, ir.Hedge)), self._sp(meta))
+        words = tuple(h for h in hedges if isinstance(h, ir.Hedge))
+        if set_.type == "ANY":      # `x is any`: the Any hedge, innermost, and no set
+            words += (ir.Hedge.ANY,)
+        cond = S.IsCond(self._name(var), self._name(set_), words, self._sp(meta))
         return S.NotCond(cond, self._sp(meta)) if negated is not None else cond
 
     def not_cond(self, meta: Meta, operand: S.Cond) -> S.NotCond:

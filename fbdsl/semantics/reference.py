@@ -13,6 +13,9 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    ``sqrt(x<0)`` is NaN, ``exp`` overflows to inf, ``cos``/``sin`` take degrees (NaN for
    ±inf).  ``min(a, b) = b if b < a else a``, ``max(a, b) = b if b > a else a``,
    ``clamp(x, lo, hi) = lo if x < lo else (hi if x > hi else x)`` (NaN passes through).
+   The other ``FUNCTIONS`` are C's libm (Annex F: NaN or ±inf, never an exception), except
+   ``round`` (half to even, C's ``rint``) and ``mod`` (the remainder with the divisor's
+   sign, NumPy's); the ``*_rad`` trigonometry takes radians.
 3. **Memberships** (``membership``): triangle(a,b,c) is 0 if x<a or x>c, (x-a)/(b-a) if
    x<b, 1 if x==b, (c-x)/(c-b) if x>b; trapezoid(a,b,c,d) is 0 if x<a or x>d, (x-a)/(b-a)
    if x<b, 1 if b<=x<=c, (d-x)/(d-c) if x>c; left_shoulder(a,b) is 1 if x<=a, 0 if x>=b,
@@ -35,11 +38,16 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    r=(hi-lo)/2, c=lo+r: sqrt(max(0, r²-(x-c)²))/r on [lo, hi], else 0;
    gaussian_product(ma,sa,mb,sb) = g_a*g_b with g_a = exp(-0.5*((x-ma)/sa)**2) if x<ma
    else 1, g_b = exp(-0.5*((x-mb)/sb)**2) if x>mb else 1.  A set with ``height h``
-   (fuzzylite's term height) has membership ``h * shape(x)``.  Every ``exp`` is the overflow-
+   (fuzzylite's term height) has membership ``h * shape(x)``.  A function set (fuzzylite's
+   Function term) has membership ``expr`` at ``x`` over the sanitized inputs it reads
+   (item 1), as it is (not clamped into [0, 1]), and 0 where ``expr`` is NaN; an output's
+   function set is evaluated at each sample (item 6).  Every ``exp`` is the overflow-
    safe one above and every square is ``z*z``.
 4. **Antecedents.**  Hedges apply innermost first (the ``hedges`` tuple right to left):
    very = mu**2, somewhat = sqrt(mu), extremely = 2mu² if mu <= 0.5 else 1-2(1-mu)²,
    seldom = sqrt(mu/2) if mu <= 0.5 else 1-sqrt((1-mu)/2) (sqrt: NaN below zero).
+   ``x is [hedges] any`` (fuzzylite's Any) reads no set and no value: Any gives 1 and the
+   other hedges apply to it (so it is 1; ``x is not any`` is 0), a NaN ``x`` included.
    not = 1 - v; and = the conjunction folded left to right, or = the disjunction
    (``T_NORMS``, ``S_NORMS``: min, product, bounded_difference max(0, a+b-1), drastic
    (min(a,b) if max(a,b) == 1 else 0), einstein ab/(2-(a+b-ab)), hamacher (0 if a+b == 0
@@ -48,14 +56,17 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    (a+b)/(1+ab), hamacher (1 if ab == 1 else (a+b-2ab)/(1-ab)), nilpotent (max(a,b) if
    a+b < 1 else 1), normalized_sum (a+b)/max(1, a+b), sum a+b).
 5. **Firing degree** of a rule = ``weight * antecedent degree`` (0 when it tests a NaN
-   input, see item 1).  A rule may test an output's set (chained rules, fuzzylite's
-   semantics): ``y is S`` is then the activation of S, the fold from 0 of the firing degrees
-   of the rules concluding ``y is S`` with the aggregation (``sum`` for the weighted
-   defuzzifiers; ``chain_aggregation``).  Lowering orders the rules so that every rule
-   concluding an output comes before the rules testing it (a cycle is an error), so the
-   fold over the rules before the testing one is the whole activation.  Then the
-   activation method (``activate``, ``ir.Activation``) decides which rules fire.
-6. **Defuzzification** per output, over its own rules in IR order (``_defuzzify``):
+   input, see item 1; ``x is any`` does not test x).  A rule may test an output's set
+   (chained rules, fuzzylite's semantics): ``y is S`` is then the activation of S, the fold
+   from 0 of the firing degrees of the rules concluding ``y is S`` with the aggregation
+   (``sum`` where ``y``'s defuzzifier is a weighted one; ``chain_aggregation``).  Lowering
+   orders the rules so that every rule concluding an output comes before the rules testing
+   it (a cycle is an error), so the fold over the rules before the testing one is the whole
+   activation.  Then the activation method (``activate``, ``ir.Activation``) decides which
+   rules fire.
+6. **Defuzzification** per output, over its own rules in IR order, with the output's
+   operators (``ir.output_operators``: its own defuzzifier if it has one, else the
+   controller's):
 
    * centroid, EXACT (aggregation sum): product implication gives
      ``sum(w_i*M_i) / sum(w_i*A_i)`` with ``A_i, M_i`` the area and moment of set i over
@@ -76,14 +87,27 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
      ``agg_k == m``; smallest_of_maxima / largest_of_maxima: the first / last such ``x_k``.
    * DIRECT weighted average: ``sum(w_i*p_i) / sum(w_i)`` with ``p_i`` the set's
      centroid over the universe (a singleton: its value; ``setmath.centroid``), a
-     constant's value, or a linear consequent's ``k + sum(c_j*x_j)`` over the input values
-     of item 1; weighted sum: ``sum(w_i*p_i)`` (when ``sum(w_i) != 0``).  Both sums skip
-     the rules with ``w_i == 0`` (so an unfired rule's NaN ``p_i`` is not read).
+     constant's value, a linear consequent's ``k + sum(c_j*x_j)`` over the input values
+     of item 1, or a function consequent's ``expr`` at ``x = w_i`` (fuzzylite's
+     ``term.membership(w)``, NaN as it is); weighted sum: ``sum(w_i*p_i)`` (when
+     ``sum(w_i) != 0``).  Both sums skip the rules with ``w_i == 0`` (so an unfired
+     rule's NaN ``p_i`` is not read).
+
+   * TSUKAMOTO (``defuzzify weighted_average tsukamoto``, fuzzylite's Tsukamoto type):
+     the sums run over the output's sets that rules conclude, each once, in order of the
+     first rule concluding it: ``w_S`` = the sum (from 0.0, in rule order) of those rules'
+     degrees, zero included, and ``z_S = tsukamoto(S, w_S)``, the set's inverse at
+     ``w_S`` (``tsukamoto``: pyfuzzylite's formulas, IEEE throughout, so no clamping to
+     the set's range: ``w_S`` above the height gives NaN where a square root or logarithm
+     of a negative appears, and a sigmoid or concave set at ``w_S == 0`` gives ±inf and
+     ``0 * inf`` NaN); weighted average ``sum(w_S*z_S) / sum(w_S)``, weighted sum
+     ``sum(w_S*z_S)`` (when ``sum(w_S) != 0``).
 
    A zero denominator (``S == 0``, ``m == 0``, ``sum(w_i*A_i) == 0``, ``sum(w_i) == 0``)
-   gives the output's ``default``, as does a NaN weighted value (a linear consequent over
-   a NaN input).  An output without rules is its default.  Then an output with ``clamped``
-   (``Output.clamp``) is clamped to its universe.
+   gives the output's ``default``, as does a NaN weighted value (a linear or function
+   consequent over a NaN input, a function consequent's NaN).  An output without rules is
+   its default.  Then an output with ``clamped`` (``Output.clamp``) is clamped to its
+   universe.
 7. **Commands**: ``clamp(expr, lo, hi)`` with the clamp above, over the sanitized inputs
    and the outputs.  Results are ``Controller.result_names``.
 8. **Lock previous** (``Output.lock_previous``; fuzzylite's ``lock-previous``, FCL's
@@ -158,6 +182,13 @@ def exp(x: float) -> float:
         return math.inf
 
 
+def log(x: float) -> float:
+    """IEEE natural logarithm: -inf at 0, NaN below zero (and for NaN), inf at inf."""
+    if x > 0.0:
+        return math.log(x)
+    return -math.inf if x == 0.0 else math.nan
+
+
 def cos_deg(x: float) -> float:
     """Cosine of ``x`` degrees; NaN for ±inf."""
     return math.cos(math.radians(x)) if math.isfinite(x) else math.nan
@@ -168,9 +199,103 @@ def sin_deg(x: float) -> float:
     return math.sin(math.radians(x)) if math.isfinite(x) else math.nan
 
 
+def _ieee(f: Callable[..., float], domain: float = math.nan) -> Callable[..., float]:
+    """``f`` (a math function) with C's IEEE results where Python raises: an overflow gives
+    ±inf (the sign of the exact result, found from ``f`` at the argument's sign), a domain
+    error ``domain`` (NaN; a pole such as log(0) is handled by the caller)."""
+
+    def g(*args: float) -> float:
+        if any(math.isnan(a) for a in args):
+            return math.nan
+        try:
+            return f(*args)
+        except OverflowError:
+            return math.copysign(math.inf, f(math.copysign(1.0, args[0])))
+        except ValueError:
+            return domain
+
+    return g
+
+
+def log(x: float) -> float:
+    """Natural logarithm: -inf at 0, NaN below."""
+    return -math.inf if x == 0.0 else _ieee(math.log)(x)
+
+
+def log10(x: float) -> float:
+    """Common logarithm: -inf at 0, NaN below."""
+    return -math.inf if x == 0.0 else _ieee(math.log10)(x)
+
+
+def log1p(x: float) -> float:
+    """log(1 + x): -inf at -1, NaN below."""
+    return -math.inf if x == -1.0 else _ieee(math.log1p)(x)
+
+
+def atanh(x: float) -> float:
+    """Inverse hyperbolic tangent: ±inf at ±1, NaN beyond."""
+    return math.copysign(math.inf, x) if abs(x) == 1.0 else _ieee(math.atanh)(x)
+
+
+def _integral(f: Callable[[float], float]) -> Callable[[float], float]:
+    """floor/ceil/round to a float as C does: inf and NaN pass, a zero result keeps the
+    argument's sign (ceil(-0.5) is -0)."""
+
+    def g(x: float) -> float:
+        if not math.isfinite(x):
+            return x
+        r = float(f(x))
+        return math.copysign(0.0, x) if r == 0.0 else r
+
+    return g
+
+
+def fmod(a: float, b: float) -> float:
+    """C's fmod: the remainder of a / b truncated, with a's sign; NaN for b == 0 or an
+    infinite a, a itself for an infinite b."""
+    if math.isnan(a) or math.isnan(b) or math.isinf(a) or b == 0.0:
+        return math.nan
+    return a if math.isinf(b) else math.fmod(a, b)
+
+
+def mod(a: float, b: float) -> float:
+    """The remainder with the divisor's sign (NumPy's remainder, fuzzylite's ``%``):
+    ``r = fmod(a, b)``, plus b where r is non-zero and its sign differs from b's; a zero
+    remainder has b's sign; NaN for b == 0."""
+    r = fmod(a, b)
+    if math.isnan(r) or b == 0.0:
+        return math.nan
+    if r != 0.0:
+        return r + b if (b < 0.0) != (r < 0.0) else r
+    return math.copysign(0.0, b)
+
+
+def pow_(a: float, b: float) -> float:
+    """C's pow (Annex F): an overflow is ±inf (negative for a negative base and an odd
+    integer exponent), 0 to a negative power ±inf, a negative base to a non-integer NaN."""
+    odd = math.isfinite(b) and b == math.floor(b) and math.fmod(b, 2.0) != 0.0
+    try:
+        return math.pow(a, b)
+    except OverflowError:
+        return -math.inf if a < 0.0 and odd else math.inf
+    except ValueError:
+        if a == 0.0:
+            return math.copysign(math.inf, a) if odd else math.inf
+        return math.nan
+
+
 FUNCTIONS: dict[str, Callable[..., float]] = {
     "min": fmin, "max": fmax, "abs": abs, "sqrt": sqrt, "exp": exp,
     "cos": cos_deg, "sin": sin_deg, "clamp": clamp,
+    "pow": pow_, "log": log, "log10": log10, "log1p": log1p,
+    "floor": _integral(math.floor), "ceil": _integral(math.ceil),
+    "round": _integral(round),       # Python rounds half to even, as C's rint
+    "fmod": fmod, "mod": mod,
+    "sinh": _ieee(math.sinh), "cosh": _ieee(math.cosh), "tanh": _ieee(math.tanh),
+    "asinh": _ieee(math.asinh), "acosh": _ieee(math.acosh), "atanh": atanh,
+    "sin_rad": _ieee(math.sin), "cos_rad": _ieee(math.cos), "tan_rad": _ieee(math.tan),
+    "asin_rad": _ieee(math.asin), "acos_rad": _ieee(math.acos), "atan_rad": _ieee(math.atan),
+    "atan2_rad": _ieee(math.atan2),
 }
 
 BINARY: dict[str, Callable[[float, float], float]] = {
@@ -314,9 +439,22 @@ def _smooth(shape: ir.Shape, p: tuple[float, ...], x: float) -> float:
 # ----------------------------------------------------------------------------- memberships
 
 
-def membership(fs: ir.FuzzySet, x: float) -> float:
+def function_value(fs: ir.FuzzySet, x: float, values: Mapping[str, float]) -> float:
+    """A FUNCTION set's formula at ``x`` over the (sanitized) input ``values``."""
+    assert fs.expr is not None
+    return eval_expr(fs.expr, {**{v: values[v] for v in fs.vars}, ir.FUNCTION_ARG: x})
+
+
+def membership(fs: ir.FuzzySet, x: float, values: Mapping[str, float] | None = None) -> float:
     """The membership degree of ``x`` in ``fs`` (semantics item 3): ``height * shape(x)``
-    for a set with a height other than 1."""
+    for a set with a height other than 1; a function set's formula (over the input
+    ``values`` it reads), 0 where it is NaN."""
+    if fs.shape is ir.Shape.FUNCTION:
+        if fs.vars and values is None:
+            raise ValueError(f"function set '{fs.name}' reads {', '.join(fs.vars)}: its "
+                             "membership needs their values")
+        mu = function_value(fs, x, values or {})
+        return 0.0 if math.isnan(mu) else mu
     mu = _shape_membership(fs, x)
     return mu if fs.height == 1.0 else fs.height * mu
 
@@ -384,6 +522,7 @@ HEDGES: dict[ir.Hedge, Callable[[float], float]] = {
     ir.Hedge.EXTREMELY: lambda mu: 2.0 * (mu * mu) if mu <= 0.5
     else 1.0 - 2.0 * ((1.0 - mu) * (1.0 - mu)),
     ir.Hedge.SELDOM: lambda mu: sqrt(mu / 2.0) if mu <= 0.5 else 1.0 - sqrt((1.0 - mu) / 2.0),
+    ir.Hedge.ANY: lambda mu: 1.0,
 }
 
 Norm = Callable[[float, float], float]
@@ -428,8 +567,11 @@ def degree(ctl: ir.Controller, ante: ir.Antecedent, values: Mapping[str, float],
     of an output's set reads its ``activation`` (chained rules, item 5)."""
     ops = ctl.operators
     if isinstance(ante, ir.Is):
-        if ante.var in values:
-            mu = membership(_set(ctl.input(ante.var).sets, ante.set), values[ante.var])
+        if ante.any:                # `x is any`: Any's 1, whatever x is (the value unread)
+            mu = math.nan
+        elif ante.var in values:
+            mu = membership(_set(ctl.input(ante.var).sets, ante.set), values[ante.var],
+                            values)
         else:
             mu = (activation or {}).get((ante.var, ante.set), 0.0)
         for hedge in reversed(ante.hedges):
@@ -468,9 +610,10 @@ def _grid(fs: ir.FuzzySet, out: ir.Output, n: int, inclusive: bool) -> tuple[flo
 
 
 def _aggregate(ops: ir.Operators, out: ir.Output, fired: list[tuple[ir.FuzzySet, float]],
-               xs: list[float]) -> list[float]:
+               xs: list[float], values: Values) -> list[float]:
     imp, agg = IMPLICATION[ops.implication], AGGREGATION[ops.aggregation]
-    grids = [(_grid(fs, out, len(xs), ops.inclusive), w) for fs, w in fired]
+    grids = [(tuple(membership(fs, x, values) for x in xs) if fs.vars else
+              _grid(fs, out, len(xs), ops.inclusive), w) for fs, w in fired]
     values = []
     for k in range(len(xs)):
         acc = 0.0
@@ -501,7 +644,7 @@ def _centroid_exact(ops: ir.Operators, out: ir.Output,
 def _centroid_sampled(ops: ir.Operators, out: ir.Output,
                       fired: Fired, values: Values) -> float | None:
     _, xs = _cells(out, ops.samples, ops.inclusive)
-    agg = _aggregate(ops, out, fired, xs)
+    agg = _aggregate(ops, out, fired, xs, values)
     num = total = 0.0
     for x, a in zip(xs, agg):
         num += x * a
@@ -512,7 +655,7 @@ def _centroid_sampled(ops: ir.Operators, out: ir.Output,
 def _bisector(ops: ir.Operators, out: ir.Output,
               fired: Fired, values: Values) -> float | None:
     dx, xs = _cells(out, ops.samples)
-    agg = _aggregate(ops, out, fired, xs)
+    agg = _aggregate(ops, out, fired, xs, values)
     cumulative, c = [], 0.0
     for a in agg:
         c += a
@@ -531,7 +674,7 @@ def _bisector(ops: ir.Operators, out: ir.Output,
 def _bisector_nearest(ops: ir.Operators, out: ir.Output,
                       fired: Fired, values: Values) -> float | None:
     _, xs = _cells(out, ops.samples, ops.inclusive)
-    agg = _aggregate(ops, out, fired, xs)
+    agg = _aggregate(ops, out, fired, xs, values)
     cumulative, c = [], 0.0
     for a in agg:
         c += a
@@ -547,10 +690,10 @@ def _bisector_nearest(ops: ir.Operators, out: ir.Output,
     return sum(nearest) / len(nearest)
 
 
-def _maxima(ops: ir.Operators, out: ir.Output, fired: Fired) -> list[float]:
+def _maxima(ops: ir.Operators, out: ir.Output, fired: Fired, values: Values) -> list[float]:
     """The cell midpoints where the aggregate is highest (none when it is zero)."""
     _, xs = _cells(out, ops.samples, ops.inclusive)
-    agg = _aggregate(ops, out, fired, xs)
+    agg = _aggregate(ops, out, fired, xs, values)
     top = agg[0]
     for a in agg[1:]:
         top = fmax(top, a)
@@ -561,25 +704,30 @@ def _maxima(ops: ir.Operators, out: ir.Output, fired: Fired) -> list[float]:
 
 def _mean_of_maxima(ops: ir.Operators, out: ir.Output,
                     fired: Fired, values: Values) -> float | None:
-    at_top = _maxima(ops, out, fired)
+    at_top = _maxima(ops, out, fired, values)
     return sum(at_top) / len(at_top) if at_top else None
 
 
 def _smallest_of_maxima(ops: ir.Operators, out: ir.Output,
                         fired: Fired, values: Values) -> float | None:
-    at_top = _maxima(ops, out, fired)
+    at_top = _maxima(ops, out, fired, values)
     return at_top[0] if at_top else None
 
 
 def _largest_of_maxima(ops: ir.Operators, out: ir.Output,
                        fired: Fired, values: Values) -> float | None:
-    at_top = _maxima(ops, out, fired)
+    at_top = _maxima(ops, out, fired, values)
     return at_top[-1] if at_top else None
 
 
-def consequent_value(fs: ir.FuzzySet, out: ir.Output, values: Values) -> float:
-    """``p_i`` of a weighted defuzzifier: a constant's or linear consequent's value, else
-    the set's centroid over the output's universe (semantics item 6)."""
+def consequent_value(fs: ir.FuzzySet, out: ir.Output, values: Values,
+                     w: float = math.nan) -> float:
+    """``p_i`` of a weighted defuzzifier: a constant's or linear consequent's value, a
+    function consequent's formula at x = the firing degree ``w`` (fuzzylite's
+    ``term.membership(w)``), else the set's centroid over the output's universe
+    (semantics item 6)."""
+    if fs.shape is ir.Shape.FUNCTION:
+        return function_value(fs, w, values)
     if fs.shape is ir.Shape.CONSTANT:
         return fs.params[0]
     if fs.shape is ir.Shape.LINEAR:
@@ -590,11 +738,88 @@ def consequent_value(fs: ir.FuzzySet, out: ir.Output, values: Values) -> float:
     return setmath.centroid(fs, out.lo, out.hi)
 
 
+def tsukamoto(fs: ir.FuzzySet, y: float) -> float:
+    """The inverse of a monotonic set at degree ``y`` (Tsukamoto's ``z``), pyfuzzylite's
+    formulas operation for operation with ``h`` the set's height (semantics item 6):
+    right_shoulder(a, b) (fuzzylite's Ramp(a, b)) ``a + (b - a) * y / h``; left_shoulder(a,
+    b) (Ramp(b, a)) ``b + (a - b) * y / h``; arc(s, e) with ``r = e - s``, ``c = s + r``:
+    ``c - sqrt(r*r - (y*r/h)**2)`` if s < e else ``c + sqrt(...)``; concave(i, e)
+    ``h * (i - e) / y + 2 * e - i``; sigmoid(i, s) ``i + log(h / y - 1) / -s``;
+    s_shape(s, e) ``s + (e - s) * sqrt(y / (2h))`` if y <= h/2 else
+    ``e - (e - s) * sqrt((h - y) / (2h))``; z_shape(s, e) ``e - (e - s) * sqrt(y / (2h))``
+    if y <= h/2 else ``s + (e - s) * sqrt((h - y) / (2h))``.  IEEE: no exception, no clamp."""
+    p, h = fs.params, fs.height
+    shape = fs.shape
+    if shape is ir.Shape.RIGHT_SHOULDER:
+        a, b = p
+        return a + (b - a) * y / h
+    if shape is ir.Shape.LEFT_SHOULDER:
+        a, b = p
+        return b + (a - b) * y / h
+    if shape is ir.Shape.ARC:
+        s, e = p
+        r = e - s
+        c = s + r
+        t = y * r / h
+        root = sqrt(r * r - t * t)
+        return c - root if s < e else c + root
+    if shape is ir.Shape.CONCAVE:
+        i, e = p
+        return div(h * (i - e), y) + 2.0 * e - i
+    if shape is ir.Shape.SIGMOID:
+        i, s = p
+        return i + div(log(div(h, y) - 1.0), -s)
+    if shape is ir.Shape.S_SHAPE:
+        s, e = p
+        if y <= h / 2.0:
+            return s + (e - s) * sqrt(y / (2.0 * h))
+        return e - (e - s) * sqrt((h - y) / (2.0 * h))
+    if shape is ir.Shape.Z_SHAPE:
+        s, e = p
+        if y <= h / 2.0:
+            return e - (e - s) * sqrt(y / (2.0 * h))
+        return s + (e - s) * sqrt((h - y) / (2.0 * h))
+    raise NotImplementedError(f"reference: {shape.value} has no Tsukamoto inverse")
+
+
+def tsukamoto_groups(fired: Fired) -> list[tuple[ir.FuzzySet, float]]:
+    """The sets of Tsukamoto's sums, each once in order of its first rule, with ``w_S``,
+    the sum from 0.0 of its rules' degrees (semantics item 6)."""
+    groups: dict[str, tuple[ir.FuzzySet, float]] = {}
+    for fs, w in fired:
+        total = groups[fs.name][1] if fs.name in groups else 0.0
+        groups[fs.name] = (fs, total + w)
+    return list(groups.values())
+
+
+def _tsukamoto_sums(fired: Fired) -> tuple[float, float]:
+    num = den = 0.0
+    for fs, w in tsukamoto_groups(fired):
+        num += w * tsukamoto(fs, w)     # w == 0 included: 0 * inf is NaN, as fuzzylite's
+        den += w
+    return num, den
+
+
+def _tsukamoto_average(ops: ir.Operators, out: ir.Output,
+                       fired: Fired, values: Values) -> float | None:
+    num, den = _tsukamoto_sums(fired)
+    if den == 0.0:
+        return None
+    value = num / den
+    return None if math.isnan(value) else value
+
+
+def _tsukamoto_sum(ops: ir.Operators, out: ir.Output,
+                   fired: Fired, values: Values) -> float | None:
+    num, den = _tsukamoto_sums(fired)
+    return None if den == 0.0 or math.isnan(num) else num
+
+
 def _weighted_sums(out: ir.Output, fired: Fired, values: Values) -> tuple[float, float]:
     num = den = 0.0
     for fs, w in fired:
         if w != 0.0:            # an unfired rule adds nothing, not 0 * NaN
-            num += w * consequent_value(fs, out, values)
+            num += w * consequent_value(fs, out, values, w)
             den += w
     return num, den
 
@@ -627,11 +852,14 @@ DEFUZZIFIERS: dict[tuple[ir.Defuzz, ir.Method], Defuzzifier] = {
     (ir.Defuzz.LARGEST_OF_MAXIMA, ir.Method.SAMPLED): _largest_of_maxima,
     (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.DIRECT): _weighted_average,
     (ir.Defuzz.WEIGHTED_SUM, ir.Method.DIRECT): _weighted_sum,
+    (ir.Defuzz.WEIGHTED_AVERAGE, ir.Method.TSUKAMOTO): _tsukamoto_average,
+    (ir.Defuzz.WEIGHTED_SUM, ir.Method.TSUKAMOTO): _tsukamoto_sum,
 }
 
 
 def defuzzifier(ops: ir.Operators) -> Defuzzifier:
-    """The implementation of the controller's defuzzifier; fails loudly on a bad pairing."""
+    """The implementation of the defuzzifier of ``ops`` (an output's: ``ir.output_operators``);
+    fails loudly on a bad pairing."""
     try:
         return DEFUZZIFIERS[ops.defuzz, ops.method]
     except KeyError:
@@ -679,21 +907,22 @@ def trace(ctl: ir.Controller, inputs: Mapping[str, float],
         raw = float(inputs[inp.name]) if inp.expr is None else eval_expr(inp.expr, values)
         values[inp.name] = sanitize(inp, raw)
     activation: dict[tuple[str, str], float] = {}
-    chain = chain_aggregation(ctl.operators)
+    out_ops = {out.name: ir.output_operators(ctl.operators, out) for out in ctl.outputs}
     fired_degrees = []
     for rule in ctl.rules:
         w = _firing(ctl, rule, values, activation)
         key = (rule.output, rule.set)
+        chain = chain_aggregation(out_ops[rule.output])
         activation[key] = chain(activation.get(key, 0.0), w)
         fired_degrees.append(w)
     degrees = activate(ctl.operators.activation, fired_degrees)
-    defuzz = defuzzifier(ctl.operators)
     outputs: dict[str, float] = {}
     defaulted: dict[str, bool] = {}
     for out in ctl.outputs:
         fired = [(_set(out.sets, r.set), w) for r, w in zip(ctl.rules, degrees)
                  if r.output == out.name]
-        value = defuzz(ctl.operators, out, fired, values) if fired else None
+        ops = out_ops[out.name]
+        value = defuzzifier(ops)(ops, out, fired, values) if fired else None
         if out.lock_previous:
             pre = math.nan if value is None else value
             prev = math.nan if previous is None else previous.get(out.name, math.nan)
@@ -742,8 +971,9 @@ def activate(method: ir.ActivationMethod, d: list[float]) -> tuple[float, ...]:
 
 
 def chain_aggregation(ops: ir.Operators) -> Norm:
-    """How the activations of one output set add up where a rule tests it (item 5): the
-    aggregation, or a plain sum for the weighted defuzzifiers (which add activations)."""
+    """How the activations of one output set add up where a rule tests it (item 5), with
+    that output's operators (``ir.output_operators``): the aggregation, or a plain sum for
+    the weighted defuzzifiers (which add activations)."""
     return S_NORMS["sum"] if ops.defuzz in ir.WEIGHTED else AGGREGATION[ops.aggregation]
 
 

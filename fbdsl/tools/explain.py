@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from fbdsl import ir
-from fbdsl.ir_text import antecedent_text, condition_text
+from fbdsl.ir_text import antecedent_text, condition_text, shape_args
 
 
 def _fmt(x: float) -> str:
@@ -20,20 +20,19 @@ def _fmt(x: float) -> str:
 
 
 def _set(fs: ir.FuzzySet) -> str:
-    if fs.shape is ir.Shape.POINTS:
-        pts = zip(fs.params[0::2], fs.params[1::2])
-        args = ", ".join(f"({_fmt(x)}, {_fmt(y)})" for x, y in pts)
-    else:
-        args = ", ".join(_fmt(p) for p in fs.params)
     origin = f"   [from {fs.family}]" if fs.family else ""
-    return f"{fs.name} = {fs.shape.value}({args}){origin}"
+    return f"{fs.name} = {fs.shape.value}({shape_args(fs, _fmt)}){origin}"
+
+
+def _method(ops: ir.Operators) -> str:
+    return ops.method.value + (f", {ops.samples} samples" if ops.method is
+                               ir.Method.SAMPLED else "")
 
 
 def describe(ctl: ir.Controller) -> list[str]:
     """The static part: operators, sensors with a_alpha/b_alpha, variables, expanded rules."""
     ops = ctl.operators
-    method = ops.method.value + (f", {ops.samples} samples" if ops.method is
-                                 ir.Method.SAMPLED else "")
+    method = _method(ops)
     lines = [f"controller {ctl.name}",
              (f"  conjunction {ops.and_op.value}, disjunction {ops.or_op.value}, implication "
              f"{ops.implication.value}, aggregation {ops.aggregation.value}, defuzzify "
@@ -61,8 +60,11 @@ def describe(ctl: ir.Controller) -> list[str]:
     lines.append("outputs")
     for out in ctl.outputs:
         side = f" side {out.side.value}" if out.side else ""
+        own = ir.output_operators(ops, out)
+        defuzz = (f", defuzzify {own.defuzz.value} ({_method(own)})" if out.defuzz is not None
+                  else "")
         lines.append(f"  {out.name}{side} in [{_fmt(out.lo)}, {_fmt(out.hi)}] default "
-                     f"{_fmt(out.default)}")
+                     f"{_fmt(out.default)}{defuzz}")
         lines += [f"      {_set(fs)}" for fs in out.sets]
     lines.append(f"rules ({len(ctl.rules)} after expanding connections)")
     for k, r in enumerate(ctl.rules):

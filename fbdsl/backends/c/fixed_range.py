@@ -351,8 +351,8 @@ def degree_error(a: ir.Antecedent, ops: ir.Operators, mu: Mapping[tuple[str, str
     """Bound on the error of an antecedent's degree (Q30 rounding included)."""
     q = 0.5 * 2.0 ** -DEG_FRAC
     if isinstance(a, ir.Is):
-        e = mu[a.var, a.set]
-        for hedge in reversed(a.hedges):
+        e = 0.0 if a.any else mu[a.var, a.set]     # `x is any`: exactly one
+        for hedge in reversed(a.hedges[:-1] if a.any else a.hedges):
             e = min(1.0, _HEDGE_ERROR[hedge](e))
         return e
     if isinstance(a, ir.Not):
@@ -451,9 +451,13 @@ def _consequent(fs: ir.FuzzySet, out: ir.Output) -> float:
 def ratio(ctl: ir.Controller, out: ir.Output, fired: list[int], w_err: Mapping[int, float]
           ) -> Ratio:
     """Plan one output's defuzzification and bound its error."""
-    ops = ctl.operators
+    ops = ir.output_operators(ctl.operators, out)
     key = (ops.defuzz, ops.method)
     sets = {s.name: s for s in out.sets}
+    if ops.method is ir.Method.TSUKAMOTO:
+        raise refuse(f"output '{out.name}': Tsukamoto inference ({ops.defuzz.value} "
+                     "tsukamoto) inverts its sets with square roots and logarithms: no "
+                     "integer form with a stated error bound", out.span)
     if key == (ir.Defuzz.CENTROID, ir.Method.EXACT):
         if ops.aggregation is not ir.Aggregation.SUM or \
                 ops.implication is not ir.Implication.PRODUCT:

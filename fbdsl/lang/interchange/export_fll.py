@@ -4,7 +4,8 @@ Exported from the lowered IR, so set families are already one set per sensor and
 Braitenberg connections already rules (the header says so).  What FLL cannot say is an
 :class:`ExportError` naming the construct; what it says differently is translated with a
 comment: an exact centroid becomes ``Centroid`` at a stated resolution, a weighted average
-over fuzzy sets becomes Constant terms at the sets' centroids, and a NaN input (fbdsl's
+over fuzzy sets becomes Constant terms at the sets' centroids (Tsukamoto's keeps the sets,
+``WeightedAverage Tsukamoto``; an output's own defuzzifier is its own), and a NaN input (fbdsl's
 ``nan`` value, where the file has no ``nan skip``) fires no rule in fuzzylite.
 """
 
@@ -75,10 +76,88 @@ def check_exportable(ctl: ir.Controller, fmt: str) -> None:
                           f"results computed from the outputs) cannot be expressed in {fmt}")
 
 
+#: fbdsl functions -> fuzzylite's formula functions (their own libm names, radians).
+FORMULA_CALLS = {
+    **{f: f for f in ("min", "max", "abs", "sqrt", "exp", "pow", "log", "log10", "log1p",
+                      "floor", "ceil", "round", "fmod", "sinh", "cosh", "tanh", "asinh",
+                      "acosh", "atanh")},
+    **{f"{f}_rad": f for f in ("sin", "cos", "tan", "asin", "acos", "atan", "atan2")},
+}
+#: Words a fuzzylite formula reads as functions or operators, never as a variable.
+FORMULA_WORDS = frozenset(FORMULA_CALLS.values()) | {
+    "fabs", "pi", "gt", "ge", "eq", "neq", "le", "lt", "and", "or"}
+DEG = repr(math.pi / 180.0)      # math.radians' factor: cos(x * DEG) is fbdsl's cos(x)
+
+
+def _formula_num(v: float) -> str:
+    """A number in fuzzylite's formula syntax: positional (its tokenizer splits ``1e-5`` at
+    the minus) and shortest round-trip; a negative one as ``~`` (its negation)."""
+    if not math.isfinite(v):
+        raise ExportError(f"a function set's formula has the constant {v}: fuzzylite "
+                          "formulas have finite numbers only")
+    import numpy as np
+
+    text = np.format_float_positional(abs(v), unique=True, trim="-")
+    return f"(~ {text})" if math.copysign(1.0, v) < 0 else text
+
+
+def formula(e: ir.Expr, names: frozenset[str]) -> str:
+    """A function set's expression in fuzzylite's formula syntax (fully parenthesized, so
+    its precedence cannot matter; iterative: any depth)."""
+
+    def visit(node: ir.CondNode, kids: list[str]) -> str:
+        if isinstance(node, ir.Num):
+            return _formula_num(node.value)
+        if isinstance(node, ir.Var):
+            if node.name in FORMULA_WORDS and node.name in names:
+                raise ExportError(f"input '{node.name}' is named like a fuzzylite formula "
+                                  "function: a formula cannot read it")
+            return node.name
+        if isinstance(node, ir.Neg):
+            return f"(~ {kids[0]})"
+        if isinstance(node, ir.BinOp):
+            return f"({kids[0]} {node.op} {kids[1]})"
+        if isinstance(node, ir.Call):
+            if node.func == "mod":
+                return f"({kids[0]} % {kids[1]})"
+            if node.func in ("sin", "cos"):          # fbdsl's take degrees
+                return f"{node.func}(({kids[0]} * {DEG}))"
+            if node.func == "clamp":
+                lo, hi = node.args[1], node.args[2]
+                if not (isinstance(lo, ir.Num) and isinstance(hi, ir.Num) and
+                        lo.value <= hi.value):
+                    raise ExportError("clamp(...) in a function set's formula needs constant "
+                                      "bounds lo <= hi to be written for fuzzylite")
+                return f"min(max({kids[0]}, {kids[1]}), {kids[2]})"
+            if node.func in FORMULA_CALLS:
+                return f"{FORMULA_CALLS[node.func]}({', '.join(kids)})"
+        raise ExportError(f"{node!r} has no fuzzylite formula form")
+
+    return ir.fold_expr(e, visit)
+
+
+def check_one_defuzzifier(ctl: ir.Controller, fmt: str) -> None:
+    """FIS and FCL exports write the controller's one defuzzifier for every output, and
+    neither format has Tsukamoto inference."""
+    for out in ctl.outputs:
+        ops = ir.output_operators(ctl.operators, out)
+        if ops.method is ir.Method.TSUKAMOTO:
+            raise ExportError(f"output '{out.name}' uses Tsukamoto inference ({ops.defuzz.value} "
+                              f"tsukamoto): {fmt} has none (export to FLL instead)")
+        if ops != ctl.operators:
+            raise ExportError(f"output '{out.name}' has its own defuzzifier "
+                              f"({ops.defuzz.value}): the {fmt} export writes one for every "
+                              "output (export to FLL instead)")
+
+
 def _term(fs: ir.FuzzySet, out: ir.Output | None, ctl: ir.Controller,
           weighted: bool) -> tuple[str, str]:
     """``(FLL term, comment)``."""
     p, shape = fs.params, fs.shape
+    if shape is ir.Shape.FUNCTION:
+        assert fs.expr is not None
+        names = frozenset(i.name for i in ctl.inputs)
+        return f"Function {formula(fs.expr, names)}", ""
     if weighted and out is not None and shape not in (ir.Shape.CONSTANT, ir.Shape.LINEAR):
         value = setmath.centroid(fs, out.lo, out.hi)
         return (f"Constant {num(value)}",
@@ -105,14 +184,32 @@ def _term(fs: ir.FuzzySet, out: ir.Output | None, ctl: ir.Controller,
     return SHAPES[shape] + " " + " ".join(num(v) for v in p), ""
 
 
+def _check_monotonic(fs: ir.FuzzySet, activation: ir.ActivationMethod) -> None:
+    """A Tsukamoto consequent must stay one of fuzzylite's monotonic terms (a shoulder with
+    a vertical edge becomes a Discrete term, which fuzzylite cannot invert), and mean the
+    same: fuzzylite leaves the rules an activation method does not trigger out of the
+    sums, fbdsl counts them at degree 0, which differs where the inverse at 0 is infinite."""
+    if fs.shape in (ir.Shape.LEFT_SHOULDER, ir.Shape.RIGHT_SHOULDER) and \
+            not fs.params[0] < fs.params[1]:
+        raise ExportError(f"Tsukamoto consequent '{fs.name}' ({fs.shape.value} with a "
+                          "vertical edge) has no monotonic fuzzylite term (Ramp needs "
+                          "start != end)")
+    if activation.kind is not ir.Activation.GENERAL and \
+            fs.shape in (ir.Shape.SIGMOID, ir.Shape.CONCAVE):
+        raise ExportError(f"activation {activation.kind.value} with Tsukamoto consequent "
+                          f"'{fs.name}' ({fs.shape.value}): fuzzylite leaves untriggered "
+                          "rules out of the sum, fbdsl counts them at degree 0, whose "
+                          "inverse is infinite here")
+
+
 def _antecedent(a: ir.Antecedent) -> str:
-    if isinstance(a, ir.Is):
-        return " ".join([a.var, "is", *(h.value for h in a.hedges), a.set])
+    if isinstance(a, ir.Is):     # `x is [hedges] any`: Any is the last hedge, no set
+        return " ".join(w for w in [a.var, "is", *(h.value for h in a.hedges), a.set] if w)
     if isinstance(a, ir.Not):
         inner = a.operand
         if isinstance(inner, ir.Is):
-            return " ".join([inner.var, "is", "not", *(h.value for h in inner.hedges),
-                             inner.set])
+            return " ".join(w for w in [inner.var, "is", "not",
+                                        *(h.value for h in inner.hedges), inner.set] if w)
         raise ExportError("'not (...)' over a compound condition has no FLL form (fuzzylite "
                           "negates single propositions only)")
     word = " and " if isinstance(a, ir.And) else " or "
@@ -126,19 +223,31 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
     check_exportable(ctl, "FLL")
     ops = ctl.operators
     notes: list[str] = []
-    if ops.inclusive:
-        raise ExportError("'sampled N inclusive' (samples at both ends) has no fuzzylite "
-                          "defuzzifier (fuzzylite samples cell midpoints)")
-    if ops.defuzz is ir.Defuzz.BISECTOR:
-        raise ExportError("fbdsl's bisector interpolates inside a cell; fuzzylite's Bisector "
-                          "is 'defuzzify bisector_nearest': use that to export")
-    weighted = ops.defuzz in ir.WEIGHTED
-    if ops.method is ir.Method.EXACT:
-        res = resolution
-        notes.append(f"fbdsl's exact centroid is fuzzylite's Centroid sampled at {res} "
+    out_ops = {out.name: ir.output_operators(ops, out) for out in ctl.outputs}
+    for oops in (ops, *out_ops.values()):
+        if oops.inclusive:
+            raise ExportError("'sampled N inclusive' (samples at both ends) has no fuzzylite "
+                              "defuzzifier (fuzzylite samples cell midpoints)")
+        if oops.defuzz is ir.Defuzz.BISECTOR:
+            raise ExportError("fbdsl's bisector interpolates inside a cell; fuzzylite's "
+                              "Bisector is 'defuzzify bisector_nearest': use that to export")
+    for out in ctl.outputs:
+        oops = out_ops[out.name]
+        if oops.defuzz not in ir.WEIGHTED or oops.method is ir.Method.TSUKAMOTO:
+            continue
+        concluded: set[str] = set()
+        for rule in (r for r in ctl.rules if r.output == out.name):
+            fs = next(s for s in out.sets if s.name == rule.set)
+            if fs.shape is ir.Shape.FUNCTION and rule.set in concluded:
+                raise ExportError(f"function consequent '{rule.set}' of '{out.name}' is "
+                                  "concluded by several rules: fuzzylite evaluates it once, at "
+                                  "their summed activation, fbdsl once per rule")
+            concluded.add(rule.set)
+    if any(o.method is ir.Method.EXACT for o in out_ops.values()):
+        notes.append(f"fbdsl's exact centroid is fuzzylite's Centroid sampled at {resolution} "
                      "cell midpoints here (within about 1e-6 of the range).")
-    else:
-        res = ops.samples
+    all_weighted = all(o.defuzz in ir.WEIGHTED for o in out_ops.values()) and \
+        (bool(ctl.outputs) or ops.defuzz in ir.WEIGHTED)
     if any(not i.nan_skip for i in ctl.crisp_inputs):
         notes.append("NaN inputs differ: fbdsl replaces them by the input's nan value, "
                      "fuzzylite fires no rule testing them.")
@@ -157,20 +266,28 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
             term += "" if fs.height == 1.0 else f" {num(fs.height)}"
             lines.append(f"  term: {fs.name} {term}" + (f"  # {comment(note)}" if note else ""))
     for out in ctl.outputs:
-        defuzz = DEFUZZ.get(ops.defuzz)
+        oops = out_ops[out.name]
+        defuzz = DEFUZZ.get(oops.defuzz)
         if defuzz is None:   # pragma: no cover - every other member is handled above
-            raise ExportError(f"defuzzifier {ops.defuzz.value} has no FLL form")
+            raise ExportError(f"defuzzifier {oops.defuzz.value} has no FLL form")
+        weighted = oops.defuzz in ir.WEIGHTED
+        tsukamoto = oops.method is ir.Method.TSUKAMOTO
+        res = resolution if oops.method is ir.Method.EXACT else oops.samples
         agg = "none" if weighted else S_NORMS[ops.aggregation.value]
+        param = (" Tsukamoto" if tsukamoto else "") if weighted else f" {res}"
         lines += [f"OutputVariable: {out.name}", "  enabled: true",
                   f"  range: {num(out.lo)} {num(out.hi)}",
                   f"  lock-range: {'true' if out.clamp else 'false'}",
                   f"  aggregation: {agg}",
-                  f"  defuzzifier: {defuzz}" + ("" if weighted else f" {res}"),
+                  f"  defuzzifier: {defuzz}{param}",
                   f"  default: {num(out.default)}",
                   f"  lock-previous: {'true' if out.lock_previous else 'false'}"]
+        used = {r.set for r in ctl.rules if r.output == out.name}
         for fs in out.sets:
-            term, note = _term(fs, out, ctl, weighted)
-            if fs.height != 1.0 and not weighted:
+            if tsukamoto and fs.name in used:
+                _check_monotonic(fs, ops.activation)
+            term, note = _term(fs, out, ctl, weighted and not tsukamoto)
+            if fs.height != 1.0 and not (weighted and not tsukamoto):
                 term += f" {num(fs.height)}"
             lines.append(f"  term: {fs.name} {term}" + (f"  # {comment(note)}" if note else ""))
     act = ops.activation
@@ -184,7 +301,7 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
     lines += ["RuleBlock: rules", "  enabled: true",
               f"  conjunction: {T_NORMS[ops.and_op.value]}",
               f"  disjunction: {S_NORMS[ops.or_op.value]}",
-              f"  implication: {'none' if weighted else T_NORMS[ops.implication.value]}",
+              f"  implication: {'none' if all_weighted else T_NORMS[ops.implication.value]}",
               f"  activation: {activation}"]
     for rule in ctl.rules:
         weight = "" if rule.weight == 1.0 else f" with {num(rule.weight)}"

@@ -42,6 +42,26 @@ INTEGRAL = {
 }
 WEIGHTED = {"WeightedAverage": "weighted_average", "WeightedSum": "weighted_sum"}
 TAKAGI_SUGENO = ("Constant", "Linear")
+#: fuzzylite's weighted defuzzifiers read these as values (infer_type: TakagiSugeno).
+VALUE_TERMS = (*TAKAGI_SUGENO, "Function")
+#: fuzzylite's formula functions -> (fbdsl function, arity).  fuzzylite's trigonometry is in
+#: radians (NumPy's), fbdsl's sin/cos in degrees: they map to the *_rad functions, which
+#: are libm's own, so nothing is converted.  ``pi`` is a constant; ``^``/``**`` is pow, ``%``
+#: mod (NumPy's remainder), ``~``/``.-`` a minus.
+FORMULA_FUNCTIONS = {
+    "min": ("min", 2), "max": ("max", 2), "abs": ("abs", 1), "fabs": ("abs", 1),
+    "sqrt": ("sqrt", 1), "exp": ("exp", 1), "pow": ("pow", 2), "log": ("log", 1),
+    "log10": ("log10", 1), "log1p": ("log1p", 1), "floor": ("floor", 1),
+    "ceil": ("ceil", 1), "round": ("round", 1), "fmod": ("fmod", 2), "sinh": ("sinh", 1),
+    "cosh": ("cosh", 1), "tanh": ("tanh", 1), "asinh": ("asinh", 1), "acosh": ("acosh", 1),
+    "atanh": ("atanh", 1), "sin": ("sin_rad", 1), "cos": ("cos_rad", 1),
+    "tan": ("tan_rad", 1), "asin": ("asin_rad", 1), "acos": ("acos_rad", 1),
+    "atan": ("atan_rad", 1), "atan2": ("atan2_rad", 2),
+}
+#: fuzzylite formula functions fbdsl does not have (comparisons and logic give booleans).
+FORMULA_UNSUPPORTED = ("gt", "ge", "eq", "neq", "le", "lt", "and", "or")
+#: fuzzylite's monotonic terms (``Term.is_monotonic``): Tsukamoto's consequents.
+MONOTONIC = ("Ramp", "Arc", "Concave", "Sigmoid", "SShape", "ZShape")
 HEDGES = ("very", "somewhat", "extremely", "seldom")
 
 #: Term class -> (fbdsl shape, number of parameters).  Triangle, Trapezoid, Ramp, Discrete
@@ -111,6 +131,7 @@ class Writer:
         self.inputs = [v.name for v in engine.inputs]
         self.pending_height: str | None = ""     # `` height h`` of the term being read
         self.marks: list[tuple[str, Span]] = []   # generated line -> the source construct
+        self.own_defuzz: dict[str, str] = {}     # output -> its own defuzzify words
         self.origins: dict[int, Span] = {}          # line number -> the source construct
 
     def mark(self, line: str, span: Span | None) -> str:
@@ -221,8 +242,10 @@ class Writer:
                           f"[{v.lo:g}, {v.hi:g}] (fbdsl needs it inside, or nan)", v.span)
             opts = (" clamped" if v.lock_range else "") + (" overhang" if overhang else "") \
                 + (" lock previous" if v.lock_previous else "")
-            head = self.mark(f"output {self.var[v.name]} in {uni}{opts} default {default} {{",
-                             v.span)
+            own = self.own_defuzz.get(v.name)
+            opts_after = f" defuzzify {own}" if own else ""
+            head = self.mark(f"output {self.var[v.name]} in {uni}{opts} default {default}"
+                             f"{opts_after} {{", v.span)
             out += [*_described(v), head, *sets, "}"]
         return out
 
@@ -355,6 +378,83 @@ class Writer:
         text = " + ".join(parts).replace("+ -", "- ")
         return f"linear({text})", ()
 
+    def _function(self, t: M.Term) -> tuple[str, Sequence[float]] | None:
+        """A Function term: its formula as fbdsl's ``function(...)``, whose argument x is
+        bound where fuzzylite binds it (the input's value, the output's sample, or a
+        weighted defuzzifier's firing degree)."""
+        assert t.formula is not None
+        if "x" in self.var:
+            self.fail(f"Function term '{t.name}': the engine has a variable named 'x', which "
+                      "fuzzylite's Function reserves for its argument (it fails to evaluate)",
+                      t.span)
+            return None
+        try:
+            return f"function({self._formula(t.formula)})", ()
+        except ImportFailed:
+            return None
+
+    def _formula(self, f: M.Formula) -> str:
+        """fbdsl expression text of a formula (recursive: parsing bounds its depth)."""
+        if f.op == "num":
+            assert isinstance(f.value, float)
+            if not math.isfinite(f.value):
+                self.fail(f"number {f.value} in a formula is out of range", f.span)
+                raise ImportFailed
+            return num(f.value)
+        if f.op == "name":
+            return self._formula_name(str(f.value), f.span)
+        if f.op == "call":
+            return self._formula_call(f)
+        if f.op == "not":
+            self.fail("logical not (!) in a formula is not supported by fbdsl", f.span)
+            raise ImportFailed
+        args = [self._formula(a) for a in f.args]
+        if f.op == "neg":
+            return f"(-{args[0]})"
+        if f.op == "pos":
+            return args[0]
+        if f.op == "^":
+            return f"pow({args[0]}, {args[1]})"
+        if f.op == "%":
+            return f"mod({args[0]}, {args[1]})"
+        return f"({args[0]} {f.op} {args[1]})"
+
+    def _formula_name(self, name: str, span: Span) -> str:
+        if name == "x":
+            return "x"
+        if name == "pi":
+            return num(math.pi)
+        if name in FORMULA_FUNCTIONS or name in FORMULA_UNSUPPORTED:
+            self.fail(f"'{name}' is a function in fuzzylite formulas: call it, {name}(...)",
+                      span)
+            raise ImportFailed
+        if name in {o.name for o in self.e.outputs}:
+            self.fail(f"formula reads output '{name}': fuzzylite gives it the value of the "
+                      "previous evaluation (state), which an fbdsl function set cannot read", span)
+            raise ImportFailed
+        if name not in self.inputs:
+            self.fail(f"unknown variable '{name}' in a formula (x or an input variable)", span)
+            raise ImportFailed
+        return self.var[name]
+
+    def _formula_call(self, f: M.Formula) -> str:
+        name = str(f.value)
+        if name == "pi" and not f.args:
+            return num(math.pi)
+        if name in FORMULA_UNSUPPORTED:
+            self.fail(f"formula function '{name}' (a comparison or logic, giving booleans) is "
+                      "not supported by fbdsl", f.span)
+            raise ImportFailed
+        if name not in FORMULA_FUNCTIONS:
+            self.fail(f"unknown function '{name}' in a formula", f.span)
+            raise ImportFailed
+        fb, arity = FORMULA_FUNCTIONS[name]
+        if len(f.args) != arity:
+            self.fail(f"'{name}' takes {arity} argument{'s' if arity > 1 else ''}, got "
+                      f"{len(f.args)}", f.span)
+            raise ImportFailed
+        return f"{fb}({', '.join(self._formula(a) for a in f.args)})"
+
     def _arity(self, t: M.Term, n: int) -> tuple[float, ...] | None:
         if len(t.params) not in (n, n + 1):
             self.fail(f"term '{t.name}' ({t.kind}) takes {n} parameters, got "
@@ -376,51 +476,35 @@ class Writer:
     def _settings(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
         lines: list[str] = []
         outs = self.e.outputs
-        ts = [o for o in outs if o.terms and all(t.kind in TAKAGI_SUGENO for t in o.terms)]
+        ts = [o for o in outs if o.terms and all(t.kind in VALUE_TERMS for t in o.terms)
+              and (o.defuzzifier in WEIGHTED or any(t.kind in TAKAGI_SUGENO for t in o.terms))]
         mixed = [o for o in outs if o not in ts and any(t.kind in TAKAGI_SUGENO
                                                         for t in o.terms)]
         for o in mixed:
             self.fail(f"output '{o.name}' mixes Takagi-Sugeno (Constant/Linear) and fuzzy "
                       "terms", o.span)
-        mamdani = [o for o in outs if o not in ts and o not in mixed]
-        if ts and mamdani:
-            self.fail(f"a hybrid engine (Takagi-Sugeno output '{ts[0].name}' and Mamdani "
-                      f"output '{mamdani[0].name}') needs one defuzzifier per output; fbdsl "
-                      "has one per controller", mamdani[0].span)
-            return lines
-        defuzz = {(o.defuzzifier, o.resolution) for o in outs}
-        if len(defuzz) > 1:
-            self.fail("outputs use different defuzzifiers; fbdsl has one per controller",
-                      outs[1].defuzzifier_span or outs[1].span)
-            return lines
         if not outs:
             self.fail("the engine has no output variable", self.e.span)
             return lines
-        first = outs[0]
-        where = first.defuzzifier_span or first.span
-        if first.defuzzifier is None:
-            self.fail(f"output '{first.name}' has no defuzzifier", where)
-            return lines
-        if ts:
-            if first.defuzzifier not in WEIGHTED:
-                self.fail(f"Takagi-Sugeno output '{first.name}' needs WeightedAverage or "
-                          f"WeightedSum, got {first.defuzzifier}", where)
+        specs: dict[str, str] = {}
+        for o in outs:
+            spec = self._defuzzifier(o, o in ts, blocks)
+            if spec is None:
                 return lines
-            self._ts_aggregation(ts, blocks)
-            lines.append(f"defuzzify {WEIGHTED[first.defuzzifier]}")
-        else:
-            if first.defuzzifier in WEIGHTED:
-                self.fail(f"{first.defuzzifier} over fuzzy (not Constant/Linear) terms is "
-                          "Tsukamoto inference, which fbdsl does not support", where)
-                return lines
-            if first.defuzzifier not in INTEGRAL:
-                self.fail(f"defuzzifier '{first.defuzzifier}' is not supported by fbdsl", where)
-                return lines
-            aggs = {o.aggregation for o in mamdani}
+            specs[o.name] = spec
+        weighted = [o for o in outs if o.defuzzifier in WEIGHTED]
+        integral = [o for o in outs if o not in weighted]
+        if weighted:
+            self._ts_aggregation(weighted, blocks)
+            self._tsukamoto_activation([o for o in weighted
+                                        if specs[o.name].endswith(" tsukamoto")], blocks)
+        if integral:
+            aggs = {o.aggregation for o in integral}
             if len(aggs) > 1:
                 self.fail("outputs use different aggregations; fbdsl has one per controller",
-                          mamdani[1].aggregation_span or mamdani[1].span)
+                          integral[1].aggregation_span or integral[1].span)
                 return lines
+            first = integral[0]
             agg = first.aggregation
             if agg is None or agg not in AGGREGATIONS:
                 self.fail(f"output '{first.name}' needs an aggregation fbdsl knows (one of "
@@ -431,8 +515,11 @@ class Writer:
             imp = self._block_setting(blocks, "implication", T_NORMS, needed=True)
             if imp is not None:
                 lines.append(f"implication {imp}")
-            lines.append(f"defuzzify {INTEGRAL[first.defuzzifier]} {first.resolution}"
-                         + (" inclusive" if first.inclusive else ""))
+        # The first output's defuzzifier is the controller's; an output with another one
+        # says so itself (a hybrid engine: ``output y ... defuzzify weighted_average {``).
+        lines.append(f"defuzzify {specs[outs[0].name]}")
+        self.own_defuzz = {name: spec for name, spec in specs.items()
+                           if spec != specs[outs[0].name]}
         for key, table, word in (("conjunction", T_NORMS, "and"),
                                  ("disjunction", S_NORMS, "or")):
             used = [b for b in blocks if any(_uses(r.antecedent, word) for r in b.rules)]
@@ -501,10 +588,112 @@ class Writer:
             return None
         return table[value]
 
+    def _defuzzifier(self, o: M.Output, ts: bool, blocks: Sequence[M.RuleBlock]) -> str | None:
+        """Output ``o``'s fbdsl ``defuzzify`` words (``centroid sampled 100``,
+        ``weighted_average tsukamoto``), or None after an error."""
+        where = o.defuzzifier_span or o.span
+        if o.defuzzifier is None:
+            self.fail(f"output '{o.name}' has no defuzzifier", where)
+            return None
+        if o.defuzzifier in WEIGHTED:
+            return self._weighted(o, blocks)
+        if ts:
+            self.fail(f"Takagi-Sugeno output '{o.name}' needs WeightedAverage or "
+                      f"WeightedSum, got {o.defuzzifier}", where)
+            return None
+        if o.defuzzifier not in INTEGRAL:
+            self.fail(f"defuzzifier '{o.defuzzifier}' is not supported by fbdsl", where)
+            return None
+        return (f"{INTEGRAL[o.defuzzifier]} {o.resolution}"
+                + (" inclusive" if o.inclusive else ""))
+
+    def _concluded(self, o: M.Output, blocks: Sequence[M.RuleBlock]) -> list[M.Term]:
+        """The terms of ``o`` that rules conclude (what fuzzylite's weighted defuzzifiers
+        see: every rule of a General activation adds its consequent's term), each once."""
+        names = {c.term for b in blocks for r in b.rules for c in r.consequents
+                 if c.var == o.name}
+        return [t for t in o.terms if t.name in names]
+
+    def _weighted(self, o: M.Output, blocks: Sequence[M.RuleBlock]) -> str | None:
+        """WeightedAverage / WeightedSum with pyfuzzylite's type (``WeightedDefuzzifier``):
+        TakagiSugeno evaluates each term at the activation degree (a Constant's or Linear's
+        value, a Function's formula at x = the degree, fbdsl's function consequent; any
+        other term's membership of the degree, which fbdsl cannot express); Tsukamoto
+        inverts each (monotonic) term; Automatic infers one of them from the concluded
+        terms (Constant/Linear/Function: TakagiSugeno, monotonic: Tsukamoto, others:
+        membership of the degree)."""
+        word = WEIGHTED[o.defuzzifier]  # type: ignore[index]
+        terms = self._concluded(o, blocks)
+        kind = o.weighted_type
+        where = o.weighted_type_span or o.defuzzifier_span or o.span
+        if kind is None:        # FIS, FCL: no types; the consequents must be values
+            fuzzy = [t for t in terms if t.kind not in TAKAGI_SUGENO]
+            if fuzzy:
+                self.fail(f"{o.defuzzifier} over fuzzy (not Constant/Linear) term "
+                          f"'{fuzzy[0].name}' of '{o.name}' is not supported by fbdsl",
+                          fuzzy[0].span)
+                return None
+            return word
+        if kind == "Automatic":
+            inferred = {t.kind: _weighted_type(t.kind) for t in terms}
+            if len(set(inferred.values())) > 1:
+                found = ", ".join(f"{k}: {v}" for k, v in sorted(inferred.items()))
+                self.fail(f"{o.defuzzifier} of '{o.name}' infers one type from the terms "
+                          f"rules conclude, and they differ ({found}): fuzzylite raises an "
+                          "error", where)
+                return None
+            kind = next(iter(inferred.values()), "TakagiSugeno")
+        if kind == "Tsukamoto":
+            bent = [t for t in terms if t.kind not in MONOTONIC]
+            if bent:
+                self.fail(f"term '{bent[0].name}' ({bent[0].kind}) of '{o.name}' is not "
+                          f"monotonic: {o.defuzzifier} Tsukamoto needs "
+                          f"{', '.join(MONOTONIC)} terms (fuzzylite raises an error)",
+                          bent[0].span)
+                return None
+            return f"{word} tsukamoto"
+        fuzzy = [t for t in terms if t.kind not in VALUE_TERMS]
+        if fuzzy:
+            t = fuzzy[0]
+            self.fail(f"{o.defuzzifier} over term '{t.name}' ({t.kind}) of '{o.name}' "
+                      "evaluates the term's membership at the activation degree "
+                      "(fuzzylite's z = mu(w) for terms neither Takagi-Sugeno nor "
+                      "monotonic), which fbdsl does not support", t.span)
+            return None
+        return word
+
+    def _tsukamoto_activation(self, outs: Sequence[M.Output],
+                              blocks: Sequence[M.RuleBlock]) -> None:
+        """fuzzylite leaves the rules an activation method does not trigger out of the
+        Tsukamoto sums, fbdsl counts them at degree 0: the same unless a set's inverse at
+        0 is infinite (Sigmoid, Concave), where 0 * inf makes fbdsl's value NaN."""
+        special = [b for b in blocks if b.activation not in (None, "General")]
+        if not special:
+            return
+        for o in outs:
+            for t in self._concluded(o, blocks):
+                if t.kind in ("Sigmoid", "Concave"):
+                    self.fail(f"activation '{special[0].activation}' with Tsukamoto output "
+                              f"'{o.name}' over {t.kind} term '{t.name}': fuzzylite leaves "
+                              "untriggered rules out of the sum, fbdsl counts them at "
+                              "degree 0 (whose inverse is infinite here); use General",
+                              special[0].spans.get("activation", special[0].span))
+                    return
+
     def _ts_aggregation(self, ts: Sequence[M.Output], blocks: Sequence[M.RuleBlock]) -> None:
         """fbdsl's weighted defuzzifiers add every activation (fuzzylite's UnboundedSum
         grouping); another aggregation matters only where two rules conclude one term."""
         for o in ts:
+            functions = {t.name for t in o.terms if t.kind == "Function"}
+            concluded = [c for b in blocks for r in b.rules for c in r.consequents
+                         if c.var == o.name and c.term in functions]
+            twice = next((c for k, c in enumerate(concluded)
+                          if c.term in {d.term for d in concluded[:k]}), None)
+            if twice is not None:
+                self.fail(f"Function term '{twice.term}' of '{o.name}' is concluded by several "
+                          "rules: fuzzylite evaluates it once, at their summed activation, "
+                          "fbdsl once per rule (conclude it from one rule)", twice.span)
+                return
             if o.aggregation in (None, "UnboundedSum"):
                 continue
             seen: set[str] = set()
@@ -561,15 +750,14 @@ class Writer:
 
     def _expr(self, x: M.Expr, outputs: set[str], top: bool = False) -> str:
         if isinstance(x, M.Prop):
-            if x.var in outputs and self.last_conclusion.get(x.var, -1) > self.current:
+            is_any = x.term is None           # `x is [hedges] any`: reads no value
+            if x.var in outputs and not is_any and \
+                    self.last_conclusion.get(x.var, -1) > self.current:
                 self.fail(f"output '{x.var}' is tested before the last rule concluding it: "
                           "fuzzylite reads a partial activation there, fbdsl orders chained "
                           "rules by dependency", x.span)
                 raise ImportFailed
-            if "any" in x.hedges:
-                self.fail("the hedge 'any' is not supported by fbdsl", x.span)
-                raise ImportFailed
-            hedges = list(x.hedges)
+            hedges = list(x.hedges[:-1] if is_any else x.hedges)
             negate = bool(hedges) and hedges[0] == "not"
             if "not" in hedges[1:]:
                 self.fail("hedge 'not' after another hedge is not supported by fbdsl "
@@ -579,7 +767,10 @@ class Writer:
             if any(h not in HEDGES for h in words):
                 self.fail(f"hedge(s) {', '.join(words)} not supported by fbdsl", x.span)
                 raise ImportFailed
-            term = self._term_of(x)
+            if is_any and x.var not in self.terms:
+                self.fail(f"undefined variable '{x.var}'", x.span)
+                raise ImportFailed
+            term = "any" if is_any else self._term_of(x)
             return " ".join([self.var[x.var], "is", *(["not"] if negate else []), *words, term])
         if x.op == "not":
             return f"not ({self._expr(x.operands[0], outputs)})"
@@ -606,7 +797,7 @@ class Writer:
 _SPECIAL: dict[str, Callable[[Writer, M.Term], tuple[str, Sequence[float]] | None]] = {
     "Triangle": Writer._triangle, "Trapezoid": Writer._trapezoid, "Ramp": Writer._ramp,
     "Discrete": Writer._discrete, "Constant": Writer._constant, "Linear": Writer._linear,
-    "Singleton": Writer._singleton,
+    "Singleton": Writer._singleton, "Function": Writer._function,
 }
 
 
@@ -616,6 +807,13 @@ def _positions(shape: str, p: Sequence[float]) -> Sequence[float]:
     from fbdsl.lang.shapes import breakpoints
 
     return breakpoints(FB_SHAPES[shape][0], tuple(p))
+
+
+def _weighted_type(kind: str) -> str:
+    """pyfuzzylite's ``WeightedDefuzzifier.infer_type`` of one term class."""
+    if kind in VALUE_TERMS:
+        return "TakagiSugeno"
+    return "Tsukamoto" if kind in MONOTONIC else "Automatic"
 
 
 def _uses(x: M.Expr, op: str) -> bool:
