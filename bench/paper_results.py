@@ -116,6 +116,9 @@ def period_sweep(seeds: Sequence[int], backend: str, workers: int) -> str:
 
 OFFSETS = (0, 60, 120)          # mm, the box's centre to the left of the robot's axis
 ANGLES = (0, 20)                # deg, the box turned counter-clockwise
+#: (lateral mm, angle deg) standard deviations of a random placement per insertion:
+#: issue 12's review saw F–B deadlock in front of the box at 60 mm / 15°.
+JITTERS = ((30, 7.5), (60, 15))
 K_ENVELOPE = 3
 
 
@@ -152,7 +155,38 @@ def envelope(seeds: Sequence[int], backend: str, workers: int) -> str:
                 lines.append(f"| {off} | {ang} | {name} | {ok}/{len(seeds)} | {stuck} | "
                              f"{_fmt(q)} | {g:+.1f} |")
                 log(lines[-1])
+    lines += ["", "## Random placement", "",
+              ("Each insertion's box placed with a random lateral offset and angle (normal, "
+               "standard deviations `lateral_jitter_mm`, `angle_jitter_deg`; drawn from the "
+               "run's seed), centred as usual. *stuck speed*: over the runs that did not reach "
+               "the goal, the largest wheel speed magnitude in their last 10 s, mm/s (near 0: "
+               "every one of them is deadlocked with both motors stopped)."), "",
+              "| jitter mm | jitter ° | controller | success | deadlocked | time s | growth s "
+              "| stuck speed |",
+              "|---|---|---|---|---|---|---|---|"]
+    for side, turn in JITTERS:
+        ins = dataclasses.replace(base.insertions, lateral_jitter_mm=float(side),
+                                  angle_jitter_deg=float(turn))
+        sc = dataclasses.replace(base, insertions=ins)
+        for name in (FB, TYPICAL, FAITHFUL):
+            res = _runs(name, [sc] * len(seeds), seeds, backend, workers)
+            t = [r.metrics["time_s"] for r in res]
+            ok = sum(r.metrics["success"] for r in res)
+            stuck = [r for r in res if not r.metrics["reached"]]
+            q = _ci(t, idx)
+            g = float(np.mean(t) - np.mean(k0[name]))
+            crawl = (f"{max(_last_speed(r, 10.0) for r in stuck):.1f}" if stuck else "–")
+            lines.append(f"| {side} | {turn:g} | {name} | {ok}/{len(seeds)} | {len(stuck)} | "
+                         f"{_fmt(q)} | {g:+.1f} | {crawl} |")
+            log(lines[-1])
     return "\n".join(lines) + "\n"
+
+
+def _last_speed(run, seconds: float) -> float:
+    """The largest |wheel speed| (mm/s) over the run's last ``seconds``."""
+    end = run.trajectory[-1]["t"]
+    return max(max(abs(p["v_left"]), abs(p["v_right"]))
+               for p in run.trajectory if p["t"] >= end - seconds)
 
 
 # ----------------------------------------------------------------------------- figures
