@@ -84,3 +84,24 @@ def test_table_has_every_figure():
     text = table(doc)
     assert "c n/a us" in text and "470" in text and "0.500 s" in text
     assert "numpy 60.0, c 100.0" in text and "batched simulation: n/a" in text
+
+
+def test_every_target_row_has_its_limit_as_a_ratio():
+    """Issue 14 item 4: each figure beside its target and the limit it is measured
+    against, both as ratios of figures from the same run."""
+    from fbdsl.backends.c.build import THREADS
+    from fbdsl.tools.bench import target_rows
+
+    big = str(SIZES[-1])
+    doc = {"eval": {"c": {big: 6e7}, "numpy": {big: 1.5e7}}, "load_avg": 0.5,
+           "sim": {"c": 600.0, "batch_robot_s_per_wall_s": 1200.0, "batch_workers": 2},
+           "limits": {"c_single_thread": {"generated": 3e7, "limit": 4e7, "ratio": 0.75,
+                                          "same_bits": True}},
+           "lsp_ms": {"warm": {"hover": {"median": 2.0, "max": 20.0}},
+                      "after_edit": {"hover": {"median": 9.0, "max": 50.0}}}}
+    text = "\n".join(target_rows(doc))
+    assert f"1.50 of 4e+07 evals/s; {6e7 / (4e7 * THREADS):.2f} of the hand-folded" in text
+    assert "0.75 x the hand-folded branch-free kernel's 40,000,000" in text
+    assert "1.25 of 1.2e+07 evals/s; 0.50 of C's one thread in this run" in text
+    assert "1.20 of 1,000 robot-s per wall s; 1.00 of one robot's C rate x 2" in text
+    assert "slowest answer: 50 ms = 0.50 of the 100 ms budget" in text

@@ -310,6 +310,7 @@ def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = No
         else:
             say(f"sim batch of {robots} robots in 'static', {default_workers(robots)} worker "
                 f"process(es): {rate:.0f} robot-s per wall s")
+        result["sim"]["batch_workers"] = default_workers(robots)
     else:
         rate = None
         why("batched simulation: C backend unavailable")
@@ -382,6 +383,8 @@ KOALA_LIMIT_C = Path(__file__).resolve().parent.parent.parent / "bench" / "koala
 
 #: The figures' targets (issue 14), printed beside each measured figure.
 TARGETS = {"c_1e6": 4e7, "numpy_1e6": 1.2e7, "batch_robot_s": 1000.0}
+#: Issue 16: every language-server answer within this, for improved_fuzzy.rules.
+LSP_TARGET_MS = 100.0
 
 
 def koala_limit_library(tmp: Path) -> tuple[Any, str]:
@@ -471,9 +474,13 @@ def target_rows(result: dict[str, Any]) -> list[str]:
     load = result.get("load_avg")
     lines = [f"targets (ratio = measured / target; load average {load:.1f} during the run)"
              if load is not None else "targets (ratio = measured / target)"]
-    lines.append(f"  C N={big}, threads: {ratio(c_rate, TARGETS['c_1e6'])} of "
-                 f"{TARGETS['c_1e6']:.0e} evals/s")
+    from fbdsl.backends.c.build import THREADS
+
     vs = (result.get("limits") or {}).get("c_single_thread")
+    lines.append(f"  C N={big}, {THREADS} thread(s): {ratio(c_rate, TARGETS['c_1e6'])} of "
+                 f"{TARGETS['c_1e6']:.0e} evals/s; "
+                 + (f"{ratio(c_rate, vs['limit'] * THREADS)} of the hand-folded kernel's "
+                    f"one-thread rate x {THREADS}" if vs else "hand-folded limit n/a"))
     if vs:
         lines.append(f"  C N={big}, one thread: {vs['generated']:,.0f} evals/s = "
                      f"{vs['ratio']:.2f} x the hand-folded branch-free kernel's "
@@ -482,7 +489,19 @@ def target_rows(result: dict[str, Any]) -> list[str]:
     else:
         lines.append("  C one thread vs the hand-folded kernel: n/a")
     lines.append(f"  NumPy N={big}: {ratio(np_rate, TARGETS['numpy_1e6'])} of "
-                 f"{TARGETS['numpy_1e6']:.1e} evals/s")
+                 f"{TARGETS['numpy_1e6']:.1e} evals/s; "
+                 + (f"{ratio(np_rate, vs['generated'])} of C's one thread in this run"
+                    if vs else "C one thread n/a"))
+    sim = result.get("sim", {})
+    single, workers = sim.get("c"), sim.get("batch_workers")
     lines.append(f"  batched simulation: {ratio(batch, TARGETS['batch_robot_s'])} of "
-                 f"{TARGETS['batch_robot_s']:,.0f} robot-s per wall s")
+                 f"{TARGETS['batch_robot_s']:,.0f} robot-s per wall s; "
+                 + (f"{ratio(batch, single * workers)} of one robot's C rate x {workers} "
+                    "worker(s) (no per-world overhead)" if single and workers
+                    else "single-robot limit n/a"))
+    lsp = result.get("lsp_ms")
+    if lsp:
+        worst = max(v["max"] for part in ("warm", "after_edit") for v in lsp[part].values())
+        lines.append(f"  language server, slowest answer: {worst:.0f} ms = "
+                     f"{worst / LSP_TARGET_MS:.2f} of the {LSP_TARGET_MS:.0f} ms budget")
     return lines
