@@ -57,7 +57,7 @@ def test_json_shape(bench):
     assert all(_number_or_null(v) for v in doc["latency_us"].values())
     assert _number_or_null(doc["c_instructions_per_step"])
     assert _number_or_null(doc["compile_s"])
-    assert set(doc["sim"]) == {"numpy", "c", "batch_robot_s_per_wall_s"}
+    assert set(doc["sim"]) == {"numpy", "c", "batch_robot_s_per_wall_s", "batch_workers"}
     assert all(_number_or_null(v) for v in doc["sim"].values())
     assert doc["eval"]["numpy"]["1000000"] is not None and doc["sim"]["numpy"] is not None
 

@@ -124,14 +124,17 @@ def test_every_shape_parses():
         "SP = sigmoid_product(2, 3, -3, 7) SK = spike(5, 2) SS = s_shape(1, 4) "
         "ZS = z_shape(1, 4) A = arc(2, 6) SE = semi_ellipse(1, 9) "
         "GP = gaussian_product(3, 1, 5, 2) }\n"
+        "input u in [0, 10] { FN = function(x / 10) }\n"
         "output o in [0, 1] { Q = singleton(0.2) K = constant(0.5) N = linear(x / 20) }\n"
         "defuzzify weighted_average\n"
         "if x is T or x is Z or x is L or x is R or x is B or x is G or x is S or x is P "
         "then o is Q\n"
         "if x is BE or x is CO or x is CC or x is PI or x is SG or x is SD or x is SP "
-        "or x is SK or x is SS or x is ZS or x is A or x is SE or x is GP then o is K\n"
+        "or x is SK or x is SS or x is ZS or x is A or x is SE or x is GP or u is FN "
+        "then o is K\n"
         "if x is T then o is N\n")
-    assert {s.shape for s in ctl.input("x").sets} == set(ir.Shape) - ir.TAKAGI_SUGENO
+    assert ({s.shape for s in (*ctl.input("x").sets, *ctl.input("u").sets)}
+            == set(ir.Shape) - ir.TAKAGI_SUGENO)
     assert ctl.operators.method is ir.Method.DIRECT
     assert ctl.output("o").sets[2].params == (0.05, 0.0)
     assert ctl.output("o").sets[2].vars == ("x",)

@@ -90,8 +90,9 @@ def test_block_is_straight_line(koala):
 
 
 def test_tables_cover_every_enum_member():
-    # a linear consequent is a value of the inputs (the weighted defuzzifiers render it)
-    assert set(nw.SHAPES) == set(ir.Shape) - {ir.Shape.LINEAR}
+    # a linear consequent is a value of the inputs (the weighted defuzzifiers render it);
+    # a function set is its own expression, rendered by the expression writer
+    assert set(nw.SHAPES) == set(ir.Shape) - {ir.Shape.LINEAR, ir.Shape.FUNCTION}
     assert set(nw.HEDGES) == set(ir.Hedge)
     assert set(nw.AND_OPS) == set(ir.AndOp)
     assert set(nw.OR_OPS) == set(ir.OrOp)
