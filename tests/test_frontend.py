@@ -116,7 +116,7 @@ def test_hedges_not_and_or_and_multiple_consequents():
 
 def test_every_shape_parses():
     ctl = compile_text(
-        "input x in [0, 10] { T = triangle(0, 1, 2) Z = trapezoid(1, 2, 3, 4) "
+        "input v in [0, 10] { T = triangle(0, 1, 2) Z = trapezoid(1, 2, 3, 4) "
         "L = left_shoulder(1, 2) R = right_shoulder(3, 4) B = rectangle(4, 5) "
         "G = gaussian(5, 1) S = singleton(6) P = points((0, 0), (5, 1), (10, 0)) "
         "BE = bell(5, 2, 3) CO = cosine(5, 4) CC = concave(3, 6) PI = pi_shape(1, 3, 5, 8) "
@@ -125,19 +125,19 @@ def test_every_shape_parses():
         "ZS = z_shape(1, 4) A = arc(2, 6) SE = semi_ellipse(1, 9) "
         "GP = gaussian_product(3, 1, 5, 2) }\n"
         "input u in [0, 10] { FN = function(x / 10) }\n"
-        "output o in [0, 1] { Q = singleton(0.2) K = constant(0.5) N = linear(x / 20) }\n"
+        "output o in [0, 1] { Q = singleton(0.2) K = constant(0.5) N = linear(v / 20) }\n"
         "defuzzify weighted_average\n"
-        "if x is T or x is Z or x is L or x is R or x is B or x is G or x is S or x is P "
+        "if v is T or v is Z or v is L or v is R or v is B or v is G or v is S or v is P "
         "then o is Q\n"
-        "if x is BE or x is CO or x is CC or x is PI or x is SG or x is SD or x is SP "
-        "or x is SK or x is SS or x is ZS or x is A or x is SE or x is GP or u is FN "
+        "if v is BE or v is CO or v is CC or v is PI or v is SG or v is SD or v is SP "
+        "or v is SK or v is SS or v is ZS or v is A or v is SE or v is GP or u is FN "
         "then o is K\n"
-        "if x is T then o is N\n")
-    assert ({s.shape for s in (*ctl.input("x").sets, *ctl.input("u").sets)}
+        "if v is T then o is N\n")
+    assert ({s.shape for s in (*ctl.input("v").sets, *ctl.input("u").sets)}
             == set(ir.Shape) - ir.TAKAGI_SUGENO)
     assert ctl.operators.method is ir.Method.DIRECT
     assert ctl.output("o").sets[2].params == (0.05, 0.0)
-    assert ctl.output("o").sets[2].vars == ("x",)
+    assert ctl.output("o").sets[2].vars == ("v",)
 
 
 @pytest.mark.parametrize("setting,method", [
