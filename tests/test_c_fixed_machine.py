@@ -166,3 +166,34 @@ def test_harness_switching_runs_like_the_c_backend(name: str) -> None:
     assert np.hypot(a["x"] - b["x"], a["y"] - b["y"]) < 5.0
     switches = fx.to_json()["switches"]
     assert switches and switches == c.to_json()["switches"]
+
+
+@pytest.mark.parametrize("name", SWITCHING)
+def test_machine_at_its_input_extremes_under_ubsan(name: str, tmp_path: Path) -> None:
+    """The fixed-point mode machines under UBSan (as the stateless units are in
+    test_c_fixed.py): one machine stepped through 3,000 rows that put every input at the
+    int32 extremes and its universe's ends ±1 30% of the time — no undefined behaviour
+    (overflow, shifts), and the same integers as the build without the sanitizer."""
+    from fbdsl.backends.c.fixed_range import input_format
+    from test_c_fixed import integer_rows
+
+    ctl = controller(name)
+    fixed_machine.write(ctl, tmp_path)
+    fracs = {i.name: input_format(i, 0.0).frac for i in ctl.crisp_inputs}
+    csv_in = to_csv(integer_rows(ctl, fracs, 3000, seed=11))
+    outs = []
+    for extra in ((), ("-fsanitize=undefined", "-fno-sanitize-recover=all", "-g")):
+        exe = tmp_path / f"drv{len(extra)}"
+        subprocess.run([*cbuild.compiler(), *STRICT, "-O2", *extra, "-DFBDSL_STATEFUL", "-I",
+                        str(tmp_path), f"-DFBDSL_CONTROLLER={name}_fixed", str(DRIVER),
+                        str(tmp_path / f"{name}_fixed.c"), "-o", str(exe)], check=True,
+                       capture_output=True, text=True)
+        proc = subprocess.run([str(exe)], input=csv_in, capture_output=True, text=True,
+                              check=False)
+        assert proc.returncode == 0 and "runtime error" not in proc.stderr, proc.stderr[:2000]
+        outs.append(read_csv(proc.stdout))
+    plain, sanitized = outs
+    assert set(plain) == set(sanitized) and len(plain["mode"]) == 3000
+    for key in plain:
+        assert np.array_equal(plain[key], sanitized[key]), key
+    assert len(set(plain["mode"].tolist())) > 1          # the extremes do switch modes
