@@ -331,8 +331,13 @@ def test_harness_runs_like_the_c_backend(name: str, scenario: str) -> None:
     assert fx.metrics["success"] and c.metrics["success"]
     for key in ("success", "collisions", "time_s"):
         assert fx.metrics[key] == c.metrics[key], key
-    a, b = c.trajectory[-1], fx.trajectory[-1]
-    assert np.hypot(a["x"] - b["x"], a["y"] - b["y"]) < 5.0
+    # the wheel commands are rounded to the motor controllers' resolution, so the
+    # fixed-point error (<= 5.4e-5 mm/s for koala_fb) leaves the same commands and the
+    # same path, sample for sample (to the trajectory's 0.1 um rounding)
+    assert len(c.trajectory) == len(fx.trajectory)
+    for a, b in zip(c.trajectory, fx.trajectory):
+        assert (a["x"], a["y"], a["v_left"], a["v_right"]) == \
+            (b["x"], b["y"], b["v_left"], b["v_right"]), a["t"]
 
 
 def partition_rules(seed: int) -> str:
