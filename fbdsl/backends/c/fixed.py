@@ -95,14 +95,14 @@ class Field:
     doc: str
 
 
-class Generator:
-    """Renders one controller's fixed-point step from its :class:`~fr.Plan` (public: the
-    machine generator runs one per mode)."""
+class FixedStepWriter:
+    """Writes one controller's fixed-point step from its :class:`~fr.Plan` (public:
+    :class:`~fbdsl.backends.c.fixed_machine.FixedMachineWriter` runs one per mode)."""
 
-    def __init__(self, p: fr.Plan, tables: dict[tuple, tuple[str, str]] | None = None,
+    def __init__(self, plan: fr.Plan, tables: dict[tuple, tuple[str, str]] | None = None,
                  helpers: set[str] | None = None, api_frac: Mapping[str, int] | None = None):
-        self.p = p
-        self.ctl = p.ctl
+        self.plan = plan
+        self.ctl = plan.ctl
         self.lines: list[str] = []
         # Shared by every mode of a switching controller (one unit, one set of each).
         self.helpers: set[str] = helpers if helpers is not None else set()
@@ -165,7 +165,7 @@ class Generator:
         """A local (or literal) holding ``e`` in its analysed format."""
         if self.leaf is not None and isinstance(e, ir.ScopedVar | ir.Degree):
             return self.leaf(e)
-        v = self.p.exprs.value(e)
+        v = self.plan.exprs.value(e)
         if isinstance(e, ir.Num):
             return lit(fr.quantize(e.value, v.frac))
         if isinstance(e, ir.Var):
@@ -175,7 +175,7 @@ class Generator:
         if isinstance(e, ir.BinOp):
             return self._binop(e, v)
         if isinstance(e, ir.Call):
-            args = [(self.expr(a), self.p.exprs.value(a)) for a in e.args]
+            args = [(self.expr(a), self.plan.exprs.value(a)) for a in e.args]
             helper = FX_FUNCTION.get(e.func)
             if helper is None:
                 raise unsupported(f"function {e.func}")
@@ -187,7 +187,7 @@ class Generator:
 
     def _binop(self, e: ir.BinOp, v: fr.Fixed) -> str:
         if e.op in "+-":
-            a, b = self.p.exprs.value(e.left), self.p.exprs.value(e.right)
+            a, b = self.plan.exprs.value(e.left), self.plan.exprs.value(e.right)
             x, y = self.expr(e.left), self.expr(e.right)
             top = max(a.frac, b.frac)
             text = f"{up(x, top - a.frac)} {e.op} {up(y, top - b.frac)}"
@@ -199,20 +199,20 @@ class Generator:
         if k is not None:
             c = k if e.op == "*" else 1.0 / k
             fk = fr.constant_format(c)
-            a = self.p.exprs.value(operand)
+            a = self.plan.exprs.value(operand)
             text = f"(int64_t){self.expr(operand)} * {lit(fr.quantize(c, fk))}"
             return self.temp(self.rescale(text, a.frac + fk, v.frac), v,
                              f"times {c!r} (Q{fk})")
         if e.op != "*":
             raise unsupported(f"operator {e.op}")
-        a, b = self.p.exprs.value(e.left), self.p.exprs.value(e.right)
+        a, b = self.plan.exprs.value(e.left), self.plan.exprs.value(e.right)
         text = f"(int64_t){self.expr(e.left)} * {self.expr(e.right)}"
         return self.temp(self.rescale(text, a.frac + b.frac, v.frac), v, "product")
 
     # -------------------------------------------------------------- inputs
     def inputs(self, members_in: Mapping[str, str], only: set[str] | None = None) -> None:
         """``const x<k>``: the sanitized inputs the plan uses (or ``only`` these)."""
-        ctl, p = self.ctl, self.p
+        ctl, p = self.ctl, self.plan
         used = p.used if only is None else only
         if not any(i.name in used for i in ctl.crisp_inputs):
             self.emit("(void)in;")
@@ -254,12 +254,12 @@ class Generator:
     def memberships(self) -> dict[tuple[str, str], str]:
         """``const m<k>_<s>``: the Q30 memberships the rules use; (input, set) -> local."""
         mu: dict[tuple[str, str], str] = {}
-        if self.p.memberships:
+        if self.plan.memberships:
             self.emit()
             self.emit("/* Memberships (Q30) of the input sets the rules use. */")
         for k, inp in enumerate(self.ctl.inputs):
             for s, fs in enumerate(inp.sets):
-                m = self.p.memberships.get((inp.name, fs.name))
+                m = self.plan.memberships.get((inp.name, fs.name))
                 if m is None:
                     continue
                 local = f"m{k}_{s}"
@@ -313,9 +313,9 @@ class Generator:
     def output(self, j: int, out: ir.Output, firing: list[str]) -> None:
         """``const o<j>``: one output by its centroid (or its default without rules)."""
         self.emit()
-        r = self.p.outputs.get(out.name)
+        r = self.plan.outputs.get(out.name)
         if r is None:
-            v = self.p.inputs[out.name]
+            v = self.plan.inputs[out.name]
             self.emit(f"const int32_t o{j} = {lit(fr.quantize(out.default, v.frac))};"
                       f"  /* {comment_text(out.name)}: no rules, default (Q{v.frac}) */")
             return
@@ -350,7 +350,7 @@ class Generator:
             self.use("fx_clamp32")
             self.emit("/* Commands: clamp(expr, lo, hi). */")
             for c in ctl.commands:
-                v, res = self.p.exprs.value(c.expr), self.p.results[c.name]
+                v, res = self.plan.exprs.value(c.expr), self.plan.results[c.name]
                 lo, hi = fr.universe_bounds(res.lo, res.hi, res.frac)
                 raw = self.rescale64(f"(int64_t){self.expr(c.expr)}", v.frac, res.frac)
                 self.emit(f"{to(c.name)} = fx_clamp32({raw}, {lit(lo)}, {lit(hi)});"
@@ -404,18 +404,18 @@ def generate(ctl: ir.Controller) -> dict[str, str]:
     Raises :class:`~fbdsl.backends.c.fixed_range.FixedPointError` (located) for a construct
     without an integer form."""
     p = fr.plan(ctl)
-    gen = Generator(p)
+    writer = FixedStepWriter(p)
     prefix = fixed_prefix(ctl)
     crisp = [i.name for i in ctl.crisp_inputs]
     results = list(ctl.result_names)
     members_in, members_out = members(ctl)
-    body = gen.body(members_in, members_out)
+    body = writer.body(members_in, members_out)
     inputs = [Field(members_in[n], comment_text(f"{n}: Q{p.inputs[n].frac}")) for n in crisp]
     outputs = [Field(members_out[n], comment_text(
         f"{n}: Q{p.results[n].frac}, error <= {fr.error_text(p.results[n].err)}"))
         for n in results]
     module = environment().get_template("fixed_helpers.c.j2").make_module({})
-    helpers = [str(getattr(module, h)()).strip("\n") for h in FX_HELPERS if h in gen.helpers]
+    helpers = [str(getattr(module, h)()).strip("\n") for h in FX_HELPERS if h in writer.helpers]
     code = {
         "prefix": prefix,
         "guard": header_guard(prefix),
@@ -432,7 +432,7 @@ def generate(ctl: ir.Controller) -> dict[str, str]:
         "output_fracs": ", ".join(str(p.results[n].frac) for n in results),
         "formats": _formats(p),
         "helpers": helpers,
-        "tables": [text for _, text in gen.tables.values()],
+        "tables": [text for _, text in writer.tables.values()],
         "body": body,
         "batch_in": [f"x.{f.member} = in[{prefix}_IN_{f.member}][i];" for f in inputs]
         or ["x.fbdsl_no_inputs = 0;"],

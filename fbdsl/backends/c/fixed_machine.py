@@ -28,7 +28,7 @@ from pathlib import Path
 from fbdsl import ir
 from fbdsl.backends.c import fixed
 from fbdsl.backends.c import fixed_range as fr
-from fbdsl.backends.c.fixed import Field, Generator, Namespace, environment, lit, up
+from fbdsl.backends.c.fixed import Field, FixedStepWriter, Namespace, environment, lit, up
 from fbdsl.backends.c.writer import c_string, comment_text, header_guard, mangle, members, prefix_of
 
 #: Timers saturate at this many times the largest dwell/after (and at least 1 s).
@@ -110,16 +110,16 @@ def _reads(m: ir.Machine) -> dict[int, list[str]]:
 
 def plan(ctl: ir.Controller) -> MachinePlan:
     """Range-analyse a switching controller; raises :class:`~fr.FixedPointError`."""
-    m = ctl.machine
-    if m is None:
+    machine = ctl.machine
+    if machine is None:
         raise ValueError(f"controller '{ctl.name}' has no modes")
     _check_inputs(ctl)
-    reads = _reads(m)
+    reads = _reads(machine)
     api = {i.name: fr.input_format(i, 0.0).frac for i in ctl.crisp_inputs}
     modes = {md.id: fr.plan(md.controller, api, reads.get(md.id, ()))
-             for md in m.modes if md.controller is not None}
+             for md in machine.modes if md.controller is not None}
     env: dict[str, fr.Fixed] = {}
-    by_name = {md.name: md for md in m.modes}
+    by_name = {md.name: md for md in machine.modes}
 
     def leaf(node: object) -> fr.Fixed:
         """The format of a condition's ScopedVar or Degree leaf."""
@@ -138,19 +138,19 @@ def plan(ctl: ir.Controller) -> MachinePlan:
 
     exprs = fr.ExprAnalysis(env, leaf=leaf)
     raw = {}
-    for inp in m.inputs:
+    for inp in machine.inputs:
         if inp.expr is None:
             env[inp.name] = fr.input_format(inp, 0.0)
         else:
             raw[inp.name] = v = exprs.value(inp.expr)
             env[inp.name] = fr.input_format(inp, v.err + 2.0 ** -v.frac)
-    for t in m.transitions:
+    for t in machine.transitions:
         for node in ir.condition_nodes(t.condition):
             exprs.value(node)  # type: ignore[arg-type]
-    own = fr.Plan(ctl, {i.name for i in m.inputs}, env, raw, {}, {}, {}, {}, exprs)
+    own = fr.Plan(ctl, {i.name for i in machine.inputs}, env, raw, {}, {}, {}, {}, exprs)
     dt = ctl.input("dt")
-    top = max([1.0, *(md.dwell for md in m.modes), *(t.after for t in m.transitions)])
-    for md in m.modes:
+    top = max([1.0, *(md.dwell for md in machine.modes), *(t.after for t in machine.transitions)])
+    for md in machine.modes:
         if md.kind is ir.ModeKind.TURN_GO:
             tg, res = md.turn_go, modes[md.id].results
             assert tg is not None
@@ -159,61 +159,65 @@ def plan(ctl: ir.Controller) -> MachinePlan:
     cap = TIME_CAP_FACTOR * top
     if (cap + max(abs(dt.lo), abs(dt.hi))) * TICKS_PER_S > fr.LIMIT:
         raise fr.refuse(f"timers up to {cap:g} s do not fit 32-bit microsecond ticks",
-                        m.span)
+                        machine.span)
     # What each driving mode gives as wheel speeds: (result, or None for +-turn_speed).
     speeds: list[tuple[fr.Fixed | None, float]] = []
-    for md in m.modes:
+    for md in machine.modes:
         if md.kind is ir.ModeKind.DIRECT:
             speeds += [(modes[md.id].results[n], 0.0) for n in ("v_left", "v_right")]
         elif md.kind is ir.ModeKind.TURN_GO:
             assert md.turn_go is not None
             speeds += [(modes[md.id].results["speed"], 0.0), (None, md.turn_go.turn_speed)]
     maxabs = max([1.0, *(max(abs(v.lo), abs(v.hi)) if v else w for v, w in speeds)])
-    v_frac = fr.frac_for(maxabs + 1.0, m.span, "a wheel speed")
+    v_frac = fr.frac_for(maxabs + 1.0, machine.span, "a wheel speed")
     lo = min([0.0, *(v.lo if v else -w for v, w in speeds)])
     hi = max([0.0, *(v.hi if v else w for v, w in speeds)])
     err = max([0.0, *(v.err + fr.rounding(v.frac, v_frac) if v else
                       abs(fr.quantize(w, v_frac) * 2.0 ** -v_frac - w) for v, w in speeds)])
     results = {name: fr.Fixed(v_frac, lo, hi, err) for name in ("v_left", "v_right")}
-    results["mode"] = fr.Fixed(0, 0.0, float(len(m.modes) - 1), 0.0)
-    angle_frac = fr.frac_for(3.0 * 180.0 + 1.0, m.span, "a heading difference")
+    results["mode"] = fr.Fixed(0, 0.0, float(len(machine.modes) - 1), 0.0)
+    angle_frac = fr.frac_for(3.0 * 180.0 + 1.0, machine.span, "a heading difference")
     return MachinePlan(ctl, own, ticks(cap), modes, reads,
                        v_frac, results, angle_frac)
 
 
-class _MachineGen:
-    """Renders the machine's step around the modes' fixed-point steps."""
+class FixedMachineWriter:
+    """Writes the fixed-point C of one switching controller (as
+    :class:`fbdsl.backends.c.machine.MachineWriter` does in floating point): the per-mode
+    run and read functions and the machine's step around them."""
 
-    def __init__(self, mp: MachinePlan):
-        self.mp = mp
-        self.ctl = mp.ctl
-        m = mp.ctl.machine
-        assert m is not None
-        self.m = m
+    def __init__(self, machine_plan: MachinePlan):
+        self.plan = machine_plan
+        self.ctl = machine_plan.ctl
+        machine = self.ctl.machine
+        assert machine is not None
+        self.machine = machine
+        # Shared by every mode's step writer: one unit, one set of tables and helpers.
         self.tables: dict[tuple, tuple[str, str]] = {}
         self.helpers: set[str] = {"fx_clamp32"}
         self.functions: list[str] = []
-        self.members_in, _ = members(mp.ctl)
-        self.state = mangle([v.name for v in m.state])
-        self.gen = Generator(mp.own, self.tables, self.helpers)
-        self.gen.leaf = self.leaf
+        self.members_in, _ = members(self.ctl)
+        self.state_members = mangle([v.name for v in machine.state])
+        #: the machine's own step: its inputs, transition conditions, driving
+        self.step = FixedStepWriter(machine_plan.own, self.tables, self.helpers)
+        self.step.leaf = self.leaf
 
     def s(self, name: str) -> str:
         """The C lvalue of a state variable."""
-        return f"s->{self.state[name]}"
+        return f"s->{self.state_members[name]}"
 
-    def _sub(self, mid: int) -> Generator:
-        """A generator for mode ``mid``'s controller (its inputs have the API's formats:
+    def mode_writer(self, mid: int) -> FixedStepWriter:
+        """A step writer for mode ``mid``'s controller (its inputs have the API's formats:
         checked by the plan)."""
-        return Generator(self.mp.modes[mid], self.tables, self.helpers)
+        return FixedStepWriter(self.plan.modes[mid], self.tables, self.helpers)
 
     def run_function(self, md: ir.Mode) -> None:
         """``fx_run_<id>``: mode ``md``'s controller step into ``r[]``."""
         sub = md.controller
         assert sub is not None
-        g = self._sub(md.id)
+        writer = self.mode_writer(md.id)
         _, mo = members(sub)
-        body = g.body(self.members_in_for(sub), mo, sink="r[{index}]")
+        body = writer.body(self.members_in_for(sub), mo, sink="r[{index}]")
         doc = (f"/* Mode {comment_text(md.name)}: its controller's step; r[] = "
                f"{comment_text(', '.join(sub.result_names))}. */")
         self.functions.append("\n".join([
@@ -228,42 +232,42 @@ class _MachineGen:
         """``fx_read_<id>``: the sanitized inputs of mode ``md`` its conditions read."""
         sub = md.controller
         assert sub is not None
-        g = self._sub(md.id)
+        writer = self.mode_writer(md.id)
         needed = ir.derived_closure(sub.inputs, set(names))
-        g.inputs(self.members_in_for(sub), needed)
+        writer.inputs(self.members_in_for(sub), needed)
         for k, name in enumerate(names):
-            g.emit(f"x[{k}] = {g.var[name]};")
+            writer.emit(f"x[{k}] = {writer.var[name]};")
         self.functions.append("\n".join([
             f"/* Mode {comment_text(md.name)}: the sanitized inputs its conditions read. */",
             f"static void fx_read_{md.id}(const PREFIX_inputs *in, int32_t *x)", "{",
-            *g.lines, "}"]))
+            *writer.lines, "}"]))
 
     # -------------------------------------------------------------- conditions
     def leaf(self, node: object) -> str:
         """The C text of a ScopedVar or Degree leaf of a condition."""
-        by_name = {md.name: md for md in self.m.modes}
+        by_name = {md.name: md for md in self.machine.modes}
         if isinstance(node, ir.ScopedVar):
             if node.scope is None:
-                return self.gen.var[node.name]
+                return self.step.var[node.name]
             mid = by_name[node.scope].id
-            return f"rd{mid}[{self.mp.reads[mid].index(node.name)}]"
+            return f"rd{mid}[{self.plan.reads[mid].index(node.name)}]"
         assert isinstance(node, ir.Degree)
         md = by_name[node.scope]
-        sub = self.mp.modes[md.id]
-        g = self._sub(md.id)
+        sub = self.plan.modes[md.id]
+        writer = self.mode_writer(md.id)
         mu = {}
         for lf in ir.antecedent_leaves(node.antecedent):
             fs = next(s for s in sub.ctl.input(lf.var).sets if s.name == lf.set)
-            x = f"rd{md.id}[{self.mp.reads[md.id].index(lf.var)}]"
-            mu[lf.var, lf.set] = g.membership(fr.membership(fs, sub.inputs[lf.var]), x,
-                                              f"{lf.var} is {lf.set} ({md.name})")
-        return g.antecedent(node.antecedent, mu)
+            x = f"rd{md.id}[{self.plan.reads[md.id].index(lf.var)}]"
+            mu[lf.var, lf.set] = writer.membership(fr.membership(fs, sub.inputs[lf.var]), x,
+                                                   f"{lf.var} is {lf.set} ({md.name})")
+        return writer.antecedent(node.antecedent, mu)
 
     def condition(self, c: ir.Condition) -> str:
         """A transition condition as a C truth value (operands aligned in 64 bits)."""
         if isinstance(c, ir.Compare):
-            a, b = self.mp.own.exprs.value(c.left), self.mp.own.exprs.value(c.right)
-            x, y = self.gen.expr(c.left), self.gen.expr(c.right)
+            a, b = self.plan.own.exprs.value(c.left), self.plan.own.exprs.value(c.right)
+            x, y = self.step.expr(c.left), self.step.expr(c.right)
             top = max(a.frac, b.frac)
             return f"({up(x, top - a.frac)} {FX_COMPARE[c.op]} {up(y, top - b.frac)})"
         if c.op == "not":
@@ -273,189 +277,193 @@ class _MachineGen:
     # -------------------------------------------------------------- the step
     def body(self) -> list[str]:
         """The machine's step: own inputs, transitions of the current mode, driving."""
-        g, m, mp = self.gen, self.m, self.mp
-        own = {"dt"} | {n.name for t in m.transitions for n in ir.condition_nodes(t.condition)
+        step, machine = self.step, self.machine
+        own = {"dt"} | {n.name for t in machine.transitions
+                        for n in ir.condition_nodes(t.condition)
                         if isinstance(n, ir.ScopedVar) and n.scope is None}
-        own |= {md.turn_go.heading for md in m.modes if md.turn_go is not None}
-        own = ir.derived_closure(m.inputs, own)
-        g.inputs(self.members_in, own)
-        dtf = mp.own.inputs["dt"]
-        dt = g.rescale(f"(int64_t){g.var['dt']} * {TICKS_PER_S}", dtf.frac, 0)
-        g.emit(f"const int32_t dt = {dt};  /* microseconds */")
-        g.emit("int fired = -1;")
-        g.emit("int32_t v_left = 0;")
-        g.emit("int32_t v_right = 0;")
-        cap = lit(mp.time_cap)
+        own |= {md.turn_go.heading for md in machine.modes if md.turn_go is not None}
+        own = ir.derived_closure(machine.inputs, own)
+        step.inputs(self.members_in, own)
+        dtf = self.plan.own.inputs["dt"]
+        dt = step.rescale(f"(int64_t){step.var['dt']} * {TICKS_PER_S}", dtf.frac, 0)
+        step.emit(f"const int32_t dt = {dt};  /* microseconds */")
+        step.emit("int fired = -1;")
+        step.emit("int32_t v_left = 0;")
+        step.emit("int32_t v_right = 0;")
+        cap = lit(self.plan.time_cap)
         tadd = f"fx_clamp32((int64_t){{0}} + dt, (-{cap}), {cap})"
-        g.emit(f"{self.s('time_in_mode')} = {tadd.format(self.s('time_in_mode'))};")
-        g.emit("/* Transitions out of the current mode: holds in declaration order, the "
-               "first that may fire wins. */")
-        g.emit("switch (s->mode) {")
-        for md in m.modes:
-            outgoing = [(k, t) for k, t in enumerate(m.transitions) if t.source == md.id]
+        step.emit(f"{self.s('time_in_mode')} = {tadd.format(self.s('time_in_mode'))};")
+        step.emit("/* Transitions out of the current mode: holds in declaration order, the "
+                  "first that may fire wins. */")
+        step.emit("switch (s->mode) {")
+        for md in machine.modes:
+            outgoing = [(k, t) for k, t in enumerate(machine.transitions) if t.source == md.id]
             if md.kind is ir.ModeKind.HALT or not outgoing:
                 continue
-            g.emit(f"case {md.id}: {{  /* {comment_text(md.name)} */")
+            step.emit(f"case {md.id}: {{  /* {comment_text(md.name)} */")
             needed = sorted({mid for _, t in outgoing for mid in self._modes_read(t)})
             for mid in needed:
-                g.emit(f"int32_t rd{mid}[{len(mp.reads[mid])}];", 2)
-                g.emit(f"fx_read_{mid}(in, rd{mid});", 2)
+                step.emit(f"int32_t rd{mid}[{len(self.plan.reads[mid])}];", 2)
+                step.emit(f"fx_read_{mid}(in, rd{mid});", 2)
             for k, t in outgoing:
                 hold = self.s(f"hold_{k}")
-                g.emit("{", 2)
-                g.emit(f"const int ok = {self.condition(t.condition)};", 3)
-                g.emit(f"{hold} = ok ? {tadd.format(hold)} : 0;", 3)
+                step.emit("{", 2)
+                step.emit(f"const int ok = {self.condition(t.condition)};", 3)
+                step.emit(f"{hold} = ok ? {tadd.format(hold)} : 0;", 3)
                 tests = ["fired < 0", "ok"]
                 if t.after > 0.0:
                     tests.append(f"{hold} >= {lit(ticks(t.after))}")
-                if m.modes[t.target].kind is not ir.ModeKind.HALT and md.dwell > 0.0:
+                if machine.modes[t.target].kind is not ir.ModeKind.HALT and md.dwell > 0.0:
                     tests.append(f"{self.s('time_in_mode')} >= "
                                  f"{lit(ticks(md.dwell))}")
-                g.emit(f"if ({' && '.join(tests)}) {{", 3)
-                g.emit(f"fired = {t.target};  /* -> {comment_text(m.modes[t.target].name)} */",
-                       4)
-                g.emit("}", 3)
-                g.emit("}", 2)
-            g.emit("break;", 2)
-            g.emit("}", 1)
-        g.emit("default:")
-        g.emit("break;", 2)
-        g.emit("}")
-        g.emit("if (fired >= 0) {")
-        g.emit("s->mode = fired;", 2)
-        g.emit(f"{self.s('time_in_mode')} = 0;", 2)
-        for k in range(len(m.transitions)):
-            g.emit(f"{self.s(f'hold_{k}')} = 0;", 2)
+                step.emit(f"if ({' && '.join(tests)}) {{", 3)
+                target = comment_text(machine.modes[t.target].name)
+                step.emit(f"fired = {t.target};  /* -> {target} */", 4)
+                step.emit("}", 3)
+                step.emit("}", 2)
+            step.emit("break;", 2)
+            step.emit("}", 1)
+        step.emit("default:")
+        step.emit("break;", 2)
+        step.emit("}")
+        step.emit("if (fired >= 0) {")
+        step.emit("s->mode = fired;", 2)
+        step.emit(f"{self.s('time_in_mode')} = 0;", 2)
+        for k in range(len(machine.transitions)):
+            step.emit(f"{self.s(f'hold_{k}')} = 0;", 2)
         for name in ir.TURN_GO_STATE:
-            if name in self.state:
-                g.emit(f"{self.s(name)} = 0;", 2)
-        g.emit("}")
-        g.emit("/* The (new) mode drives. */")
-        g.emit("switch (s->mode) {")
-        for md in m.modes:
+            if name in self.state_members:
+                step.emit(f"{self.s(name)} = 0;", 2)
+        step.emit("}")
+        step.emit("/* The (new) mode drives. */")
+        step.emit("switch (s->mode) {")
+        for md in machine.modes:
             if md.kind is ir.ModeKind.TURN_GO:
                 self.turn_go(md)
             if md.kind is not ir.ModeKind.DIRECT:
                 continue
-            p = mp.modes[md.id]
+            p = self.plan.modes[md.id]
             names = list(p.ctl.result_names)
-            g.emit(f"case {md.id}: {{  /* {comment_text(md.name)} */")
-            g.emit(f"int32_t r[{len(names)}];", 2)
-            g.emit(f"fx_run_{md.id}(in, r);", 2)
+            step.emit(f"case {md.id}: {{  /* {comment_text(md.name)} */")
+            step.emit(f"int32_t r[{len(names)}];", 2)
+            step.emit(f"fx_run_{md.id}(in, r);", 2)
             for v in ("v_left", "v_right"):
                 f = p.results[v].frac
-                g.emit(f"{v} = {g.rescale(f'(int64_t)r[{names.index(v)}]', f, mp.v_frac)};", 2)
-            g.emit("break;", 2)
-            g.emit("}")
-        g.emit("default:  /* halt, or no mode's id: 0, 0 */")
-        g.emit("break;", 2)
-        g.emit("}")
-        g.emit("out->v_left = v_left;")
-        g.emit("out->v_right = v_right;")
-        g.emit("out->mode = s->mode;")
-        return g.lines
+                speed = step.rescale(f"(int64_t)r[{names.index(v)}]", f, self.plan.v_frac)
+                step.emit(f"{v} = {speed};", 2)
+            step.emit("break;", 2)
+            step.emit("}")
+        step.emit("default:  /* halt, or no mode's id: 0, 0 */")
+        step.emit("break;", 2)
+        step.emit("}")
+        step.emit("out->v_left = v_left;")
+        step.emit("out->v_right = v_right;")
+        step.emit("out->mode = s->mode;")
+        return step.lines
 
     def turn_go(self, md: ir.Mode) -> None:
         """The watch-turn-go executor around mode ``md``'s controller (ir.Machine's text)."""
-        g, mp, s = self.gen, self.mp, self.s
-        tg, p = md.turn_go, mp.modes[md.id]
+        step, s = self.step, self.s
+        tg, p = md.turn_go, self.plan.modes[md.id]
         assert tg is not None
-        A, V = mp.angle_frac, mp.v_frac
+        A, V = self.plan.angle_frac, self.plan.v_frac
         names = list(p.ctl.result_names)
         sf, vf = p.results["steer"], p.results["speed"]
-        hf = mp.own.inputs[tg.heading]
-        cap = lit(mp.time_cap)
+        hf = self.plan.own.inputs[tg.heading]
+        cap = lit(self.plan.time_cap)
         half, full = lit(fr.quantize(180.0, A)), lit(fr.quantize(360.0, A))
         ts = lit(fr.quantize(tg.turn_speed, V))
 
         def turn(err: str, depth: int) -> None:
             """turn(e): wheels at -w, w with w = +-turn_speed by the sign of e."""
-            g.emit(f"v_left = {err} > 0 ? (-{ts}) : {ts};", depth)
-            g.emit("v_right = -v_left;", depth)
+            step.emit(f"v_left = {err} > 0 ? (-{ts}) : {ts};", depth)
+            step.emit("v_right = -v_left;", depth)
 
-        heading = f"(int64_t){g.var[tg.heading]} * {lit(1 << (A - hf.frac))}" \
-            if A > hf.frac else g.rescale64(f"(int64_t){g.var[tg.heading]}", hf.frac, A)
-        g.emit(f"case {md.id}: {{  /* {comment_text(md.name)}: watch-turn-go */")
-        g.emit("int32_t r[2];", 2)
-        g.emit("int64_t steer;", 2)
-        g.emit("int going;", 2)
-        g.emit(f"const int64_t heading = {heading};  /* Q{A} degrees */", 2)
-        g.emit(f"if ({s('tg_phase')} == 1) {{  /* turning in place */", 2)
-        g.emit(f"int64_t err = (int64_t){s('tg_target')} - heading;", 3)
-        g.emit(f"while (err > {half}) {{", 3)
-        g.emit(f"err -= {full};", 4)
-        g.emit("}", 3)
-        g.emit(f"while (err <= -{half}) {{", 3)
-        g.emit(f"err += {full};", 4)
-        g.emit("}", 3)
-        g.emit(f"{s('tg_turn_left')} = fx_clamp32((int64_t){s('tg_turn_left')} - dt, "
-               f"(-{cap}), {cap});", 3)
+        heading = f"(int64_t){step.var[tg.heading]} * {lit(1 << (A - hf.frac))}" \
+            if A > hf.frac else step.rescale64(f"(int64_t){step.var[tg.heading]}", hf.frac, A)
+        step.emit(f"case {md.id}: {{  /* {comment_text(md.name)}: watch-turn-go */")
+        step.emit("int32_t r[2];", 2)
+        step.emit("int64_t steer;", 2)
+        step.emit("int going;", 2)
+        step.emit(f"const int64_t heading = {heading};  /* Q{A} degrees */", 2)
+        step.emit(f"if ({s('tg_phase')} == 1) {{  /* turning in place */", 2)
+        step.emit(f"int64_t err = (int64_t){s('tg_target')} - heading;", 3)
+        step.emit(f"while (err > {half}) {{", 3)
+        step.emit(f"err -= {full};", 4)
+        step.emit("}", 3)
+        step.emit(f"while (err <= -{half}) {{", 3)
+        step.emit(f"err += {full};", 4)
+        step.emit("}", 3)
+        step.emit(f"{s('tg_turn_left')} = fx_clamp32((int64_t){s('tg_turn_left')} - dt, "
+                  f"(-{cap}), {cap});", 3)
         tol = lit(fr.quantize(tg.tolerance, A))
-        g.emit(f"if ((err < 0 ? -err : err) > {tol} && {s('tg_turn_left')} > 0) {{", 3)
+        step.emit(f"if ((err < 0 ? -err : err) > {tol} && {s('tg_turn_left')} > 0) {{", 3)
         turn("err", 4)
-        g.emit("break;", 4)
-        g.emit("}", 3)
-        g.emit(f"{s('tg_phase')} = 0;", 3)
-        g.emit(f"{s('tg_go_left')} = {s('tg_blocked')} != 0 ? "
-               f"{lit(ticks(tg.go_step))} : 0;", 3)
-        g.emit("}", 2)
-        g.emit(f"fx_run_{md.id}(in, r);", 2)
+        step.emit("break;", 4)
+        step.emit("}", 3)
+        step.emit(f"{s('tg_phase')} = 0;", 3)
+        step.emit(f"{s('tg_go_left')} = {s('tg_blocked')} != 0 ? "
+                  f"{lit(ticks(tg.go_step))} : 0;", 3)
+        step.emit("}", 2)
+        step.emit(f"fx_run_{md.id}(in, r);", 2)
         speed = f"r[{names.index('speed')}]"
-        g.emit(f"steer = (int64_t)r[{names.index('steer')}];  /* Q{sf.frac} degrees */", 2)
-        g.emit(f"going = {s('tg_go_left')} > 0 && {speed} > 0;", 2)
-        g.emit(f"{s('tg_go_left')} = fx_clamp32((int64_t){s('tg_go_left')} - dt, (-{cap}), "
-               f"{cap});", 2)
+        step.emit(f"steer = (int64_t)r[{names.index('steer')}];  /* Q{sf.frac} degrees */", 2)
+        step.emit(f"going = {s('tg_go_left')} > 0 && {speed} > 0;", 2)
+        step.emit(f"{s('tg_go_left')} = fx_clamp32((int64_t){s('tg_go_left')} - dt, (-{cap}), "
+                  f"{cap});", 2)
         db = lit(fr.quantize(tg.deadband, sf.frac))
-        g.emit(f"if (!going && (steer < 0 ? -steer : steer) > {db}) {{", 2)
-        g.emit(f"{s('tg_phase')} = 1;", 3)
-        target = g.rescale64("steer", sf.frac, A) if sf.frac >= A else \
+        step.emit(f"if (!going && (steer < 0 ? -steer : steer) > {db}) {{", 2)
+        step.emit(f"{s('tg_phase')} = 1;", 3)
+        target = step.rescale64("steer", sf.frac, A) if sf.frac >= A else \
             f"steer * {lit(1 << (A - sf.frac))}"
-        g.emit(f"{s('tg_target')} = (int32_t)(heading + {target});", 3)
-        g.emit(f"{s('tg_blocked')} = {speed} <= 0;", 3)
+        step.emit(f"{s('tg_target')} = (int32_t)(heading + {target});", 3)
+        step.emit(f"{s('tg_blocked')} = {speed} <= 0;", 3)
         k = 2.0 / tg.turn_rate * TICKS_PER_S          # ticks per degree of steer
         fk = fr.constant_format(k)
-        left = g.rescale64(f"(steer < 0 ? -steer : steer) * {lit(fr.quantize(k, fk))}",
+        left = step.rescale64(f"(steer < 0 ? -steer : steer) * {lit(fr.quantize(k, fk))}",
                            sf.frac + fk, 0)
-        g.emit(f"{s('tg_turn_left')} = fx_clamp32({left} + {lit(ticks(0.5))}, "
-               f"(-{cap}), {cap});", 3)
+        step.emit(f"{s('tg_turn_left')} = fx_clamp32({left} + {lit(ticks(0.5))}, "
+                  f"(-{cap}), {cap});", 3)
         turn("steer", 3)
-        g.emit("} else {", 2)
-        g.emit(f"v_left = {g.rescale(f'(int64_t){speed}', vf.frac, V)};", 3)
-        g.emit("v_right = v_left;", 3)
-        g.emit("}", 2)
-        g.emit("break;", 2)
-        g.emit("}")
+        step.emit("} else {", 2)
+        step.emit(f"v_left = {step.rescale(f'(int64_t){speed}', vf.frac, V)};", 3)
+        step.emit("v_right = v_left;", 3)
+        step.emit("}", 2)
+        step.emit("break;", 2)
+        step.emit("}")
 
     def _modes_read(self, t: ir.Transition) -> set[int]:
-        by_name = {md.name: md.id for md in self.m.modes}
+        """The ids of the modes whose inputs or degrees ``t``'s condition reads."""
+        by_name = {md.name: md.id for md in self.machine.modes}
         out = set()
         for node in ir.condition_nodes(t.condition):
-            if isinstance(node, ir.ScopedVar) and node.scope is not None or isinstance(node, ir.Degree):
+            if (isinstance(node, ir.ScopedVar) and node.scope is not None
+                    or isinstance(node, ir.Degree)):
                 out.add(by_name[node.scope])
         return out
 
 
 def generate(ctl: ir.Controller) -> dict[str, str]:
     """The fixed-point unit of a switching controller, ``{"<name>_fixed.h", ".c"}``."""
-    mp = plan(ctl)
-    m = ctl.machine
-    assert m is not None
-    mg = _MachineGen(mp)
-    for md in m.modes:
+    machine_plan = plan(ctl)
+    machine = ctl.machine
+    assert machine is not None
+    writer = FixedMachineWriter(machine_plan)
+    for md in machine.modes:
         if md.controller is not None:
-            mg.run_function(md)
-    for mid, names in mp.reads.items():
-        mg.read_function(m.modes[mid], names)
-    body = mg.body()
+            writer.run_function(md)
+    for mid, names in machine_plan.reads.items():
+        writer.read_function(machine.modes[mid], names)
+    body = writer.body()
     prefix = fixed.fixed_prefix(ctl)
     crisp = [i.name for i in ctl.crisp_inputs]
     members_in, members_out = members(ctl)
     api = {n: fr.input_format(ctl.input(n), 0.0).frac for n in crisp}
-    state_frac = {v.name: mp.state_frac(v.name) for v in m.state}
+    state_frac = {v.name: machine_plan.state_frac(v.name) for v in machine.state}
+    results = machine_plan.results
     module = environment().get_template("fixed_helpers.c.j2").make_module({})
     helpers = [str(getattr(module, h)()).strip("\n") for h in fixed.FX_HELPERS
-               if h in mg.helpers]
-    fields = Field
+               if h in writer.helpers]
     code = {
         "prefix": prefix,
         "guard": header_guard(prefix),
@@ -463,28 +471,29 @@ def generate(ctl: ir.Controller) -> dict[str, str]:
                   f"(switching controller {comment_text(ctl.name)}, fixed point). Do not "
                   "edit: edit the .rules files and regenerate.",
         "header_name": f"{prefix}.h",
-        "inputs": [fields(members_in[n], comment_text(f"{n}: Q{api[n]}")) for n in crisp],
-        "outputs": [fields(members_out[n], comment_text(
-            f"{n}: Q{mp.results[n].frac}, error <= {fr.error_text(mp.results[n].err)}"
+        "inputs": [Field(members_in[n], comment_text(f"{n}: Q{api[n]}")) for n in crisp],
+        "outputs": [Field(members_out[n], comment_text(
+            f"{n}: Q{results[n].frac}, error <= {fr.error_text(results[n].err)}"
             if n != "mode" else "mode: the mode id")) for n in ctl.result_names],
-        "state": [fields(mg.state[v.name], comment_text(
+        "state": [Field(writer.state_members[v.name], comment_text(
             f"{v.name}: " + STATE_DOC.get(v.name, "microseconds")))
-            for v in m.state],
-        "state_init": [f"s->{mg.state[v.name]} = "
-                       f"{lit(fr.quantize(v.initial, state_frac[v.name]))};" for v in m.state],
-        "modes": [fields(mangle([md.name for md in m.modes])[md.name],
-                         comment_text(f"{md.name}: {md.kind.value}")) for md in m.modes],
+            for v in machine.state],
+        "state_init": [f"s->{writer.state_members[v.name]} = "
+                       f"{lit(fr.quantize(v.initial, state_frac[v.name]))};"
+                       for v in machine.state],
+        "modes": [Field(mangle([md.name for md in machine.modes])[md.name],
+                        comment_text(f"{md.name}: {md.kind.value}")) for md in machine.modes],
         "input_names": [c_string(n) for n in crisp],
         "output_names": [c_string(n) for n in ctl.result_names],
-        "state_names": [c_string(v.name) for v in m.state],
-        "mode_names": [c_string(md.name) for md in m.modes],
+        "state_names": [c_string(v.name) for v in machine.state],
+        "mode_names": [c_string(md.name) for md in machine.modes],
         "input_fracs": ", ".join(str(api[n]) for n in crisp),
-        "output_fracs": ", ".join(str(mp.results[n].frac) for n in ctl.result_names),
-        "state_fracs": ", ".join(str(state_frac[v.name]) for v in m.state),
-        "time_cap": f"{mp.time_cap / TICKS_PER_S:g}",
+        "output_fracs": ", ".join(str(results[n].frac) for n in ctl.result_names),
+        "state_fracs": ", ".join(str(state_frac[v.name]) for v in machine.state),
+        "time_cap": f"{machine_plan.time_cap / TICKS_PER_S:g}",
         "helpers": helpers,
-        "tables": [text for _, text in mg.tables.values()],
-        "functions": [f.replace("PREFIX_", f"{prefix}_") for f in mg.functions],
+        "tables": [text for _, text in writer.tables.values()],
+        "functions": [f.replace("PREFIX_", f"{prefix}_") for f in writer.functions],
         "body": body,
         "batch_in": [f"x.{members_in[n]} = in[{prefix}_IN_{members_in[n]}][i];" for n in crisp],
         "batch_out": [f"out[{prefix}_OUT_{members_out[n]}][i] = y.{members_out[n]};"
@@ -518,16 +527,17 @@ def describe_unit(ctl: ir.Controller) -> str:
     """What the fixed-point analysis decided, for ``fbdsl explain --real fixed``."""
     if ctl.machine is None:
         return fr.describe(fr.plan(ctl))
-    mp = plan(ctl)
+    machine_plan = plan(ctl)
     head = (f"fixed-point plan of switching controller '{ctl.name}': times in integer "
-            f"microseconds (saturating at {mp.time_cap / TICKS_PER_S:g} s), wheel speeds "
-            f"Q{mp.v_frac}, headings Q{mp.angle_frac}")
+            f"microseconds (saturating at {machine_plan.time_cap / TICKS_PER_S:g} s), "
+            f"wheel speeds Q{machine_plan.v_frac}, headings Q{machine_plan.angle_frac}")
     lines = [head]
     for md in ctl.machine.modes:
-        if md.id in mp.modes:
+        if md.id in machine_plan.modes:
             lines.append(f"mode {md.name}:")
-            lines += ["  " + line for line in fr.describe(mp.modes[md.id]).splitlines()]
+            mode_text = fr.describe(machine_plan.modes[md.id])
+            lines += ["  " + line for line in mode_text.splitlines()]
     lines.append("results and worst-case absolute error (any mode):")
-    for name, v in mp.results.items():
+    for name, v in machine_plan.results.items():
         lines.append(f"  {name}: Q{v.frac}, error <= {fr.error_text(v.err)}")
     return "\n".join(lines)
