@@ -44,19 +44,19 @@ def _span(file: str, node: Tree | Token) -> Span:
 
 class _Reader:
     def __init__(self, file: str, diags: Diagnostics):
-        self.f = file
-        self.d = diags
+        self.file = file
+        self.diags = diags
 
     def fail(self, message: str, span: Span) -> None:
-        self.d.error(message, span)
+        self.diags.error(message, span)
         raise ImportFailed
 
     def num(self, tok: Token) -> float:
-        return number(str(tok), _span(self.f, tok), self.d, "number")
+        return number(str(tok), _span(self.file, tok), self.diags, "number")
 
     def term(self, node: Tree) -> M.Term:
         name_tok, mf = node.children
-        name, span = str(name_tok), _span(self.f, node)
+        name, span = str(name_tok), _span(self.file, node)
         if mf.data == "points":
             values: list[float] = []
             for p in mf.children:
@@ -68,11 +68,11 @@ class _Reader:
         key = str(func).upper()
         if key not in FUNCTIONS:
             self.fail(f"membership function '{func}' is not supported by fbdsl",
-                      _span(self.f, func))
+                      _span(self.file, func))
         cls, arity = FUNCTIONS[key]
         params = tuple(self.num(a) for a in args)
         if len(params) != arity:
-            self.fail(f"{func} takes {arity} parameters, got {len(params)}", _span(self.f, func))
+            self.fail(f"{func} takes {arity} parameters, got {len(params)}", _span(self.file, func))
         if cls == "GBell":              # jFuzzyLogic gbell a b mean: width a, slope b
             cls, params = "Bell", (params[2], params[0], params[1])
         elif cls == "SigmoidFCL":       # jFuzzyLogic sigm gain center
@@ -97,10 +97,10 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
     except UnexpectedInput as err:
         diags.items.append(syntax_error(err, Span(file, 1, 1)))
         raise ImportFailed from None
-    r = _Reader(file, diags)
+    reader = _Reader(file, diags)
     fb = tree.children[0]
     if len(tree.children) > 1:
-        r.fail("one FUNCTION_BLOCK per file, please", _span(file, tree.children[1]))
+        reader.fail("one FUNCTION_BLOCK per file, please", _span(file, tree.children[1]))
     name = str(fb.children[0]) if fb.children[0] is not None else "fcl"
     engine = M.Engine(name, file, FORMAT, _span(file, fb), notes=NOTES)
     declared: dict[str, tuple[M.Variable, tuple[float, float] | None]] = {}
@@ -114,7 +114,7 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
                     else M.Variable(str(vname), span)
                 given = None
                 if rng is not None:
-                    given = (r.num(rng.children[0]), r.num(rng.children[1]))
+                    given = (reader.num(rng.children[0]), reader.num(rng.children[1]))
                 declared[str(vname)] = (var, given)
                 (engine.outputs if part.data == "var_output" else engine.inputs).append(var)
     accu: tuple[str, Span] | None = None
@@ -122,27 +122,28 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
         if part.data in ("fuzzify", "defuzzify"):
             vname = str(part.children[0])
             if vname not in declared:
-                r.fail(f"'{vname}' is not declared in VAR_INPUT / VAR_OUTPUT",
-                       _span(file, part.children[0]))
+                reader.fail(f"'{vname}' is not declared in VAR_INPUT / VAR_OUTPUT",
+                            _span(file, part.children[0]))
             var, given = declared[vname]
             if (part.data == "defuzzify") != isinstance(var, M.Output):
-                r.fail(f"'{vname}' is {'an output' if isinstance(var, M.Output) else 'an input'}"
-                       f"; use {'DEFUZZIFY' if isinstance(var, M.Output) else 'FUZZIFY'}",
-                       _span(file, part.children[0]))
+                kind = "an output" if isinstance(var, M.Output) else "an input"
+                reader.fail(f"'{vname}' is {kind}"
+                            f"; use {'DEFUZZIFY' if isinstance(var, M.Output) else 'FUZZIFY'}",
+                            _span(file, part.children[0]))
             for item in part.children[1:]:
                 if item.data == "term":
-                    var.terms.append(r.term(item))
+                    var.terms.append(reader.term(item))
                 elif item.data == "range_item":
-                    given = (r.num(item.children[0]), r.num(item.children[1]))
+                    given = (reader.num(item.children[0]), reader.num(item.children[1]))
                 elif item.data == "method":
-                    _method(r, var, item)  # type: ignore[arg-type]
+                    _method(reader, var, item)  # type: ignore[arg-type]
                 elif item.data == "default":
                     tok = item.children[0]
                     if str(tok).upper() == "NC":    # no change: lock previous, and
                         var.lock_previous = True    # nothing to keep before a first value
                         var.default = math.nan      # type: ignore[attr-defined]
                         continue
-                    var.default = r.num(tok)  # type: ignore[attr-defined]
+                    var.default = reader.num(tok)  # type: ignore[attr-defined]
                 elif item.data == "accu":
                     accu = (str(item.children[0]).upper(), _span(file, item))
             declared[vname] = (var, given)
@@ -152,16 +153,16 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
             block = M.RuleBlock(str(part.children[0] or "rules"), _span(file, part))
             for item in part.children[1:]:
                 if item.data == "operator":
-                    accu = _operator(r, block, item, accu)
+                    accu = _operator(reader, block, item, accu)
                 else:
-                    block.rules.append(_rule(r, item))
+                    block.rules.append(_rule(reader, item))
             engine.blocks.append(block)
     for out in engine.outputs:
         assert isinstance(out, M.Output)
         if accu is not None:
             if accu[0] not in S_NORMS:
-                r.fail(f"ACCU {accu[0]} is not supported by fbdsl (MAX, ASUM or BSUM)",
-                       accu[1])
+                reader.fail(f"ACCU {accu[0]} is not supported by fbdsl (MAX, ASUM or BSUM)",
+                            accu[1])
             out.aggregation, out.aggregation_span = S_NORMS[accu[0]], accu[1]
         if out.defuzzifier == "WeightedAverage":     # COGS: singletons are values
             out.terms = [M.Term(t.name, "Constant", t.params, t.span)
@@ -171,37 +172,37 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
     return engine
 
 
-def _method(r: _Reader, var: M.Output, item: Tree) -> None:
+def _method(reader: _Reader, var: M.Output, item: Tree) -> None:
     tok = item.children[0]
     key = str(tok).upper()
     if key not in METHODS:
-        r.fail(f"METHOD {tok} is not supported by fbdsl (COG, COGS, COA, LM, RM, MM)",
-               _span(r.f, tok))
-    var.defuzzifier, var.defuzzifier_span = METHODS[key], _span(r.f, item)
+        reader.fail(f"METHOD {tok} is not supported by fbdsl (COG, COGS, COA, LM, RM, MM)",
+                    _span(reader.file, tok))
+    var.defuzzifier, var.defuzzifier_span = METHODS[key], _span(reader.file, item)
     var.resolution = None if key == "COGS" else RESOLUTION
 
 
-def _operator(r: _Reader, block: M.RuleBlock, item: Tree,
+def _operator(reader: _Reader, block: M.RuleBlock, item: Tree,
               accu: tuple[str, Span] | None) -> tuple[str, Span] | None:
     op_tok, value_tok = item.children
-    op, value, span = str(op_tok).upper(), str(value_tok).upper(), _span(r.f, item)
+    op, value, span = str(op_tok).upper(), str(value_tok).upper(), _span(reader.file, item)
     if op == "ACCU":
         return value, span
     table = S_NORMS if op == "OR" else T_NORMS
     if value not in table:
-        r.fail(f"{op} {value} is not supported by fbdsl (one of {', '.join(table)})", span)
+        reader.fail(f"{op} {value} is not supported by fbdsl (one of {', '.join(table)})", span)
     key = {"AND": "conjunction", "OR": "disjunction", "ACT": "implication"}[op]
     setattr(block, key, table[value])
     block.spans[key] = span
     return accu
 
 
-class _Cond:
-    def __init__(self, r: _Reader):
-        self.r = r
+class _ConditionReader:
+    def __init__(self, reader: _Reader):
+        self.reader = reader
 
     def __call__(self, node: Tree) -> M.Expr:
-        span = _span(self.r.f, node)
+        span = _span(self.reader.file, node)
         if node.data == "prop":
             var, neg, term = node.children
             return M.Prop(str(var), ("not",) if neg is not None else (), str(term), span)
@@ -214,16 +215,16 @@ class _Cond:
         return M.Op(op, tuple(self(c) for c in node.children), span)
 
 
-def _rule(r: _Reader, node: Tree) -> M.Rule:
+def _rule(reader: _Reader, node: Tree) -> M.Rule:
     _number, cond, *rest = node.children
     weight = 1.0
     if rest and isinstance(rest[-1], Tree) and rest[-1].data == "weight":
-        weight = r.num(rest[-1].children[0])
+        weight = reader.num(rest[-1].children[0])
         rest = rest[:-1]
     rest = [c for c in rest if c is not None]
-    cons = tuple(M.Prop(str(c.children[0]), (), str(c.children[1]), _span(r.f, c))
+    cons = tuple(M.Prop(str(c.children[0]), (), str(c.children[1]), _span(reader.file, c))
                  for c in rest)
-    ante = _Cond(r)(cond)
+    ante = _ConditionReader(reader)(cond)
     if not math.isfinite(weight):
-        r.fail("rule weight must be finite", _span(r.f, node))
-    return M.Rule(ante, cons, weight, _span(r.f, node))
+        reader.fail("rule weight must be finite", _span(reader.file, node))
+    return M.Rule(ante, cons, weight, _span(reader.file, node))

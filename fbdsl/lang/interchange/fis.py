@@ -45,11 +45,11 @@ def _span(file: str, tok: Token) -> Span:
 
 class _Reader:
     def __init__(self, file: str, diags: Diagnostics):
-        self.f = file
-        self.d = diags
+        self.file = file
+        self.diags = diags
 
     def fail(self, message: str, span: Span) -> None:
-        self.d.error(message, span)
+        self.diags.error(message, span)
         raise ImportFailed
 
     def value(self, node: Tree | Token) -> object:
@@ -57,9 +57,9 @@ class _Reader:
             return str(node.children[0])[1:-1]
         if isinstance(node, Tree) and node.data == "number":
             tok = node.children[0]
-            return number(str(tok), _span(self.f, tok), self.d, "value")
+            return number(str(tok), _span(self.file, tok), self.diags, "value")
         if isinstance(node, Tree) and node.data == "vector":
-            return tuple(number(str(t), _span(self.f, t), self.d, "vector")
+            return tuple(number(str(t), _span(self.file, t), self.diags, "vector")
                          for t in node.children)
         return node
 
@@ -67,7 +67,7 @@ class _Reader:
         out: dict[str, tuple[object, Span]] = {}
         for entry in section.children[1:]:
             key, value = entry.children
-            out[str(key)] = (value, _span(self.f, key))
+            out[str(key)] = (value, _span(self.file, key))
         return out
 
     def text(self, entries: dict, key: str, where: Span, default: str | None = None) -> str:
@@ -86,13 +86,13 @@ class _Reader:
         name = self.text(entries, key, where, default)
         span = entries[key][1] if key in entries else where
         if name not in table:
-            self.d.error(f"{key} '{name}' is not supported by fbdsl (one of "
-                         f"{', '.join(table)})", span)
+            self.diags.error(f"{key} '{name}' is not supported by fbdsl (one of "
+                             f"{', '.join(table)})", span)
             return None, span
         return table[name], span
 
     def variable(self, section: Tree, output: bool, n_inputs: int) -> M.Variable:
-        head = _span(self.f, section.children[0])
+        head = _span(self.file, section.children[0])
         entries = self.entries(section)
         name = self.text(entries, "Name", head)
         var: M.Variable = M.Output(name, head) if output else M.Variable(name, head)
@@ -114,8 +114,9 @@ class _Reader:
             self.fail("expected 'name':'type',[parameters]", span)
         name_tok, kind_tok, *params = node.children  # type: ignore[union-attr]
         name, kind = str(name_tok)[1:-1], str(kind_tok)[1:-1]
-        kspan = _span(self.f, kind_tok)
-        values = tuple(number(str(t), _span(self.f, t), self.d, f"MF '{name}'") for t in params)
+        kspan = _span(self.file, kind_tok)
+        values = tuple(number(str(t), _span(self.file, t), self.diags, f"MF '{name}'")
+                       for t in params)
         if kind == "linear":
             return M.Term(name, "Linear", values, kspan)
         if kind not in MFS:
@@ -133,36 +134,36 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
     except UnexpectedInput as err:
         diags.items.append(syntax_error(err, Span(file, 1, 1)))
         raise ImportFailed from None
-    r = _Reader(file, diags)
+    reader = _Reader(file, diags)
     sections = {str(s.children[0]): s for s in tree.children}
     if "System" not in sections:
-        r.fail("missing [System] section", Span(file, 1, 1))
+        reader.fail("missing [System] section", Span(file, 1, 1))
     system = sections["System"]
     sspan = _span(file, system.children[0])
-    entries = r.entries(system)
-    engine = M.Engine(r.text(entries, "Name", sspan, "fis"), file, FORMAT, sspan, notes=NOTES)
-    kind = r.text(entries, "Type", sspan, "mamdani")
+    entries = reader.entries(system)
+    engine = M.Engine(reader.text(entries, "Name", sspan, "fis"), file, FORMAT, sspan, notes=NOTES)
+    kind = reader.text(entries, "Type", sspan, "mamdani")
     if kind not in ("mamdani", "sugeno"):
-        r.fail(f"Type '{kind}' is not supported by fbdsl (mamdani or sugeno)",
-               entries["Type"][1])
+        reader.fail(f"Type '{kind}' is not supported by fbdsl (mamdani or sugeno)",
+                    entries["Type"][1])
     k = 1
     while f"Input{k}" in sections:
-        engine.inputs.append(r.variable(sections[f"Input{k}"], False, 0))
+        engine.inputs.append(reader.variable(sections[f"Input{k}"], False, 0))
         k += 1
     k = 1
     while f"Output{k}" in sections:
-        engine.outputs.append(r.variable(sections[f"Output{k}"], True, len(engine.inputs)))
+        engine.outputs.append(reader.variable(sections[f"Output{k}"], True, len(engine.inputs)))
         k += 1
     block = M.RuleBlock("rules", sspan)
-    block.conjunction, block.spans["conjunction"] = r.method(entries, "AndMethod", T_NORMS,
-                                                             sspan, "min")
-    block.disjunction, block.spans["disjunction"] = r.method(entries, "OrMethod", S_NORMS,
-                                                             sspan, "max")
-    imp, block.spans["implication"] = r.method(entries, "ImpMethod", T_NORMS, sspan, "min")
+    block.conjunction, block.spans["conjunction"] = reader.method(entries, "AndMethod", T_NORMS,
+                                                                  sspan, "min")
+    block.disjunction, block.spans["disjunction"] = reader.method(entries, "OrMethod", S_NORMS,
+                                                                  sspan, "max")
+    imp, block.spans["implication"] = reader.method(entries, "ImpMethod", T_NORMS, sspan, "min")
     block.implication = imp if kind == "mamdani" else None
-    agg, agg_span = r.method(entries, "AggMethod", S_NORMS, sspan, "max")
-    defuzz, dspan = r.method(entries, "DefuzzMethod", DEFUZZ, sspan,
-                             "centroid" if kind == "mamdani" else "wtaver")
+    agg, agg_span = reader.method(entries, "AggMethod", S_NORMS, sspan, "max")
+    defuzz, dspan = reader.method(entries, "DefuzzMethod", DEFUZZ, sspan,
+                                  "centroid" if kind == "mamdani" else "wtaver")
     for out in engine.outputs:
         assert isinstance(out, M.Output)
         out.aggregation = agg if kind == "mamdani" else None
@@ -174,7 +175,7 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
     engine.blocks.append(block)
     if "Rules" in sections:
         for node in sections["Rules"].children[1:]:
-            rule = _rule(r, node, engine)
+            rule = _rule(reader, node, engine)
             if rule is not None:
                 block.rules.append(rule)
     if diags.errors:
@@ -182,47 +183,48 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
     return engine
 
 
-def _index(r: _Reader, tok: Token) -> int:
+def _index(reader: _Reader, tok: Token) -> int:
     """A membership function index of a rule line (0: not tested, negative: not)."""
-    value = number(str(tok), _span(r.f, tok), r.d, "rule")
+    value = number(str(tok), _span(reader.file, tok), reader.diags, "rule")
     if not (abs(value) < 1e9 and value == int(value)):
-        r.fail(f"a rule index must be an integer, got {tok}", _span(r.f, tok))
+        reader.fail(f"a rule index must be an integer, got {tok}", _span(reader.file, tok))
     return int(value)
 
 
-def _rule(r: _Reader, node: Tree, engine: M.Engine) -> M.Rule | None:
+def _rule(reader: _Reader, node: Tree, engine: M.Engine) -> M.Rule | None:
     ante_t, cons_t, weight_t, conn_t = node.children
-    span = _span(r.f, ante_t.children[0])
-    ins = [_index(r, t) for t in ante_t.children]
-    outs = [_index(r, t) for t in cons_t.children]
-    weight = number(str(weight_t), _span(r.f, weight_t), r.d, "rule weight")
+    span = _span(reader.file, ante_t.children[0])
+    ins = [_index(reader, t) for t in ante_t.children]
+    outs = [_index(reader, t) for t in cons_t.children]
+    weight = number(str(weight_t), _span(reader.file, weight_t), reader.diags, "rule weight")
     conn = str(conn_t)
     if len(ins) != len(engine.inputs) or len(outs) != len(engine.outputs):
-        r.fail(f"rule needs {len(engine.inputs)} input and {len(engine.outputs)} output "
-               f"indices, got {len(ins)} and {len(outs)}", span)
+        reader.fail(f"rule needs {len(engine.inputs)} input and {len(engine.outputs)} output "
+                    f"indices, got {len(ins)} and {len(outs)}", span)
     if conn not in ("1", "2"):
-        r.fail(f"rule connection must be 1 (and) or 2 (or), got {conn}", _span(r.f, conn_t))
+        reader.fail(f"rule connection must be 1 (and) or 2 (or), got {conn}",
+                    _span(reader.file, conn_t))
     props: list[M.Expr] = []
     for var, k in zip(engine.inputs, ins):
         if k == 0:
             continue
         if abs(k) > len(var.terms):
-            r.fail(f"rule refers to MF{abs(k)} of '{var.name}', which has "
-                   f"{len(var.terms)}", span)
+            reader.fail(f"rule refers to MF{abs(k)} of '{var.name}', which has "
+                        f"{len(var.terms)}", span)
         props.append(M.Prop(var.name, ("not",) if k < 0 else (), var.terms[abs(k) - 1].name,
                             span))
     if not props:
-        r.fail("rule tests no input (all indices 0)", span)
+        reader.fail("rule tests no input (all indices 0)", span)
     cons = []
     for var, k in zip(engine.outputs, outs):
         if k < 0:
-            r.fail(f"a negated consequent (output index {k}) is not supported by fbdsl", span)
+            reader.fail(f"a negated consequent (output index {k}) is not supported by fbdsl", span)
         if k > len(var.terms):
-            r.fail(f"rule refers to MF{k} of '{var.name}', which has {len(var.terms)}", span)
+            reader.fail(f"rule refers to MF{k} of '{var.name}', which has {len(var.terms)}", span)
         if k:
             cons.append(M.Prop(var.name, (), var.terms[k - 1].name, span))
     if not cons:
-        r.fail("rule concludes nothing (all output indices 0)", span)
+        reader.fail("rule concludes nothing (all output indices 0)", span)
     ante = props[0] if len(props) == 1 else M.Op("and" if conn == "1" else "or",
                                                  tuple(props), span)
     return M.Rule(ante, tuple(cons), weight, span)

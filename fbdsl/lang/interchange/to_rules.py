@@ -123,8 +123,8 @@ class Writer:
     """One engine's translation; ``text()`` is the .rules file."""
 
     def __init__(self, engine: M.Engine, diags: Diagnostics):
-        self.e = engine
-        self.d = diags
+        self.engine = engine
+        self.diags = diags
         self.names = Names()
         self.var: dict[str, str] = {}
         self.terms: dict[str, dict[str, str]] = {}
@@ -141,17 +141,17 @@ class Writer:
         return line
 
     def fail(self, message: str, span: Span) -> None:
-        self.d.error(message, span)
+        self.diags.error(message, span)
 
     # ------------------------------------------------------------------ driver
     def text(self) -> str:
-        e = self.e
-        blocks = [b for b in e.blocks if b.enabled]
-        for v in (*e.inputs, *e.outputs):
+        engine = self.engine
+        blocks = [b for b in engine.blocks if b.enabled]
+        for v in (*engine.inputs, *engine.outputs):
             if not v.enabled:
                 self.fail(f"variable '{v.name}' is disabled (enabled: false): fbdsl has no "
                           "disabled variables; remove it from the source", v.span)
-        for v in (*e.inputs, *e.outputs):
+        for v in (*engine.inputs, *engine.outputs):
             if v.name in self.var:
                 self.fail(f"duplicate variable '{v.name}'", v.span)
                 continue
@@ -161,7 +161,7 @@ class Writer:
         settings = self._settings(blocks)
         body += self._outputs()
         rules = self._rules(blocks)
-        if self.d.errors:
+        if self.diags.errors:
             raise ImportFailed
         lines = [*self._header(blocks), "", *settings, "", *body, "", *rules]
         marks = iter(self.marks)
@@ -173,14 +173,14 @@ class Writer:
         return "\n".join(lines) + "\n"
 
     def _header(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
-        e = self.e
-        source = _comment(os.path.basename(e.source))
-        out = [(f"# Imported by `fbdsl import` from {source} ({e.format}), "
-               f"engine '{_comment(e.name)}'.")]
-        if e.description:
-            out.append(f"# {_comment(e.description)}")
-        out += ["#", *(f"# {line}" for line in e.notes)]
-        skipped = [b for b in e.blocks if not b.enabled]
+        engine = self.engine
+        source = _comment(os.path.basename(engine.source))
+        out = [(f"# Imported by `fbdsl import` from {source} ({engine.format}), "
+               f"engine '{_comment(engine.name)}'.")]
+        if engine.description:
+            out.append(f"# {_comment(engine.description)}")
+        out += ["#", *(f"# {line}" for line in engine.notes)]
+        skipped = [b for b in engine.blocks if not b.enabled]
         for b in skipped:
             out.append(f"# Rule block '{_comment(b.name)}' is disabled in the source and not "
                        "imported.")
@@ -217,7 +217,7 @@ class Writer:
 
     def _inputs(self) -> list[str]:
         out = []
-        for v in self.e.inputs:
+        for v in self.engine.inputs:
             uni = self._universe(v)
             sets, overhang = self._sets(v, output=False)
             if uni is None:
@@ -229,7 +229,7 @@ class Writer:
 
     def _outputs(self) -> list[str]:
         out = []
-        for v in self.e.outputs:
+        for v in self.engine.outputs:
             uni = self._universe(v)
             if not v.terms:
                 self.fail(f"output '{v.name}' has no terms", v.span)
@@ -428,7 +428,7 @@ class Writer:
             self.fail(f"'{name}' is a function in fuzzylite formulas: call it, {name}(...)",
                       span)
             raise ImportFailed
-        if name in {o.name for o in self.e.outputs}:
+        if name in {o.name for o in self.engine.outputs}:
             self.fail(f"formula reads output '{name}': fuzzylite gives it the value of the "
                       "previous evaluation (state), which an fbdsl function set cannot read", span)
             raise ImportFailed
@@ -475,7 +475,7 @@ class Writer:
     # ------------------------------------------------------------------ operators
     def _settings(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
         lines: list[str] = []
-        outs = self.e.outputs
+        outs = self.engine.outputs
         ts = [o for o in outs if o.terms and all(t.kind in VALUE_TERMS for t in o.terms)
               and (o.defuzzifier in WEIGHTED or any(t.kind in TAKAGI_SUGENO for t in o.terms))]
         mixed = [o for o in outs if o not in ts and any(t.kind in TAKAGI_SUGENO
@@ -484,7 +484,7 @@ class Writer:
             self.fail(f"output '{o.name}' mixes Takagi-Sugeno (Constant/Linear) and fuzzy "
                       "terms", o.span)
         if not outs:
-            self.fail("the engine has no output variable", self.e.span)
+            self.fail("the engine has no output variable", self.engine.span)
             return lines
         specs: dict[str, str] = {}
         for o in outs:
@@ -712,7 +712,7 @@ class Writer:
     # ------------------------------------------------------------------ rules
     def _rules(self, blocks: Sequence[M.RuleBlock]) -> list[str]:
         lines: list[str] = []
-        outputs = {o.name for o in self.e.outputs}
+        outputs = {o.name for o in self.engine.outputs}
         order = [r for b in blocks for r in b.rules]
         self.last_conclusion = {c.var: k for k, r in enumerate(order) for c in r.consequents}
         self.position = {id(r): k for k, r in enumerate(order)}
