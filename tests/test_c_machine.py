@@ -4,7 +4,7 @@ Its equality with the reference in double (closed loops, hypothesis sequences, r
 switching files, wrap edges, rules/) is tests/test_machine_equivalence.py, shared with the
 NumPy backend.  Here: the float build within its documented bound, the generated wrap equals
 the reference's, every rules/ switching file compiles with warnings as errors (double and
-float), freestanding C and C++, the StatefulEvaluator protocol, `fbdsl compile --target c`,
+float), freestanding C and C++, the C state's initial values, `fbdsl compile --target c`,
 and the shared equivalence runs under -fsanitize=address,undefined.
 
 The standalone CSV driver (fbdsl/backends/c/driver/fbdsl_driver.c) is stateless-only: it
@@ -279,28 +279,13 @@ def test_step_runs_only_the_active_mode():
 # ----------------------------------------------------------------------------- the evaluator
 
 
-def test_stateful_evaluator_protocol():
+def test_c_machine_initial_state_is_new_state():
+    # What only the C machine has (the protocol itself is test_machine_equivalence.py's).
     ctl = switch()
     fast = evaluator(ctl, "c")
     assert isinstance(fast, cbuild.CMachine)
-    assert fast.backend == "c" and fast.controller is ctl
     s = fast.new_state(3)
-    assert list(s) == [v.name for v in ctl.machine.state]
-    assert all(a.dtype == np.float64 and a.shape == (3,) for a in s.values())
     assert fast.initial_c_state() == {k: float(v[0]) for k, v in s.items()}
-    with pytest.raises(TypeError, match="new_state"):
-        fast.evaluate({"dt": 0.1})
-    with pytest.raises(KeyError, match="heading, x"):
-        fast.step(s, {"dt": 0.1, "dist": 50.0, "phi": 0.0})
-    before = {k: v.copy() for k, v in s.items()}
-    arrays = {k: id(v) for k, v in s.items()}
-    out = fast.step(s, {"dt": 0.1, "dist": [50.0], "heading": 0.0, "x": 10.0,
-                        "phi": np.zeros(3)})
-    assert {k: id(v) for k, v in s.items()} == arrays              # mutated in place
-    assert (s["time_in_mode"] == before["time_in_mode"] + 0.1).all()
-    assert all(v.shape == (3,) and v.dtype == np.float64 for v in out.values())
-    out["mode"][:] = 7.0
-    assert (s["mode"] == 0.0).all()                                  # results are copies
 
 
 def test_tables_cover_every_member_and_bad_nodes_fail_loudly():

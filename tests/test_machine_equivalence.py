@@ -8,9 +8,9 @@ within 1e-9 (relative to max(1, |value|)), on: seeded closed-loop runs of
 tests/data/modes/switch.rules and of the typical navigator as the harness drives it (its
 one-mode watch-turn-go machine), hypothesis input sequences (NaN, ±inf, out of range, set
 edges), random switching files from tests/machinegen.py, the shipped switching controllers
-in rules/, and the watch-turn-go wrap edges.  What only one backend has (NumPy's source
-layout, C's float build, warnings, sanitizers) stays in test_numpy_machine.py and
-test_c_machine.py.
+in rules/, and the watch-turn-go wrap edges; and the StatefulEvaluator protocol both
+implement.  What only one backend has (NumPy's source layout, C's float build and initial
+state, warnings, sanitizers) stays in test_numpy_machine.py and test_c_machine.py.
 """
 
 from __future__ import annotations
@@ -259,6 +259,31 @@ def test_after_an_avoidance_turn_the_robot_goes_for_go_step(backend):
     straight = [k for k, w in enumerate(wheels) if k > 3 and w == (50.0, 50.0)]
     assert straight == list(range(4, 4 + len(straight))) and 9 <= len(straight) <= 11
     assert wheels[4 + len(straight)] == (-100.0, 100.0)         # then it turns again
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_stateful_evaluator_protocol(backend):
+    # fbdsl.evaluator.StatefulEvaluator: state arrays of the rows, mutated in place by
+    # step(), results copied out; evaluate() refuses, missing inputs are named.
+    ctl = switch()
+    fast = evaluator(ctl, backend)
+    assert fast.backend == backend and fast.controller is ctl
+    s = fast.new_state(3)
+    assert list(s) == [v.name for v in ctl.machine.state]
+    assert all(a.dtype == np.float64 and a.shape == (3,) for a in s.values())
+    with pytest.raises(TypeError, match="new_state"):
+        fast.evaluate({"dt": 0.1})
+    with pytest.raises(KeyError, match="heading, x"):
+        fast.step(s, {"dt": 0.1, "dist": 50.0, "phi": 0.0})
+    before = {k: v.copy() for k, v in s.items()}
+    arrays = {k: id(v) for k, v in s.items()}
+    out = fast.step(s, {"dt": 0.1, "dist": [50.0], "heading": 0.0, "x": 10.0,
+                        "phi": np.zeros(3)})
+    assert {k: id(v) for k, v in s.items()} == arrays              # mutated in place
+    assert (s["time_in_mode"] == before["time_in_mode"] + 0.1).all()
+    assert all(v.shape == (3,) and v.dtype == np.float64 for v in out.values())
+    out["mode"][:] = 7.0
+    assert (s["mode"] == 0.0).all()                                  # results are copies
 
 
 # ----------------------------------------------------------------------------- random files

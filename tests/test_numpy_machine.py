@@ -3,8 +3,8 @@
 Its equality with the reference (closed loops, hypothesis sequences, random switching
 files, wrap edges, rules/) is tests/test_machine_equivalence.py, shared with the C backend.
 Here: the generated wrap, signed zeros, blocks skipped when no row needs them, slicing of
-big batches, the StatefulEvaluator protocol, the tables, deterministic source, what the
-machine generator covers, and `fbdsl compile`.
+big batches, the tables, deterministic source, what the machine generator covers, and
+`fbdsl compile`.
 """
 
 from __future__ import annotations
@@ -197,29 +197,7 @@ def test_big_batches_run_in_slices(tmp_path):
     run_both(ctl, "numpy", sub, len(rows), "sampled slices")
 
 
-# ----------------------------------------------------------------------------- the evaluator
-
-
-def test_stateful_evaluator_protocol():
-    ctl = switch()
-    fast = evaluator(ctl, "numpy")
-    assert fast.backend == "numpy" and fast.controller is ctl
-    s = fast.new_state(3)
-    assert list(s) == [v.name for v in ctl.machine.state]
-    assert all(a.dtype == np.float64 and a.shape == (3,) for a in s.values())
-    with pytest.raises(TypeError, match="new_state"):
-        fast.evaluate({"dt": 0.1})
-    with pytest.raises(KeyError, match="heading, x"):
-        fast.step(s, {"dt": 0.1, "dist": 50.0, "phi": 0.0})
-    before = {k: v.copy() for k, v in s.items()}
-    arrays = {k: id(v) for k, v in s.items()}
-    out = fast.step(s, {"dt": 0.1, "dist": [50.0], "heading": 0.0, "x": 10.0,
-                        "phi": np.zeros(3)})
-    assert {k: id(v) for k, v in s.items()} == arrays              # mutated in place
-    assert (s["time_in_mode"] == before["time_in_mode"] + 0.1).all()
-    assert all(v.shape == (3,) and v.dtype == np.float64 for v in out.values())
-    out["mode"][:] = 7.0
-    assert (s["mode"] == 0.0).all()                                  # results are copies
+# ----------------------------------------------------------------------------- the tables
 
 
 def test_tables_cover_every_member_and_bad_nodes_fail_loudly():
