@@ -11,6 +11,7 @@
  *
  * FBDSL_CONTROLLER names the controller (the prefix of its identifiers); the header is
  * FBDSL_CONTROLLER.h unless -DFBDSL_CONTROLLER_HEADER='"path/name.h"' says otherwise.
+ * The CSV reading it shares with fbdsl_fixed_driver.c is fbdsl_csv.h, next to this file.
  *
  * Input (stdin): a header line naming the columns -- every controller input must appear,
  * in any order; other columns are ignored -- then one row of numbers per line.  Fields
@@ -31,55 +32,10 @@
 #error "define FBDSL_CONTROLLER as the controller name, e.g. -DFBDSL_CONTROLLER=koala_fb"
 #endif
 
-#define FB_CAT_(a, b) a##b
-#define FB_CAT(a, b) FB_CAT_(a, b)
-#define FB(suffix) FB_CAT(FBDSL_CONTROLLER, suffix)
-#define FB_STR_(x) #x
-#define FB_STR(x) FB_STR_(x)
-
-#ifndef FBDSL_CONTROLLER_HEADER
-#define FBDSL_CONTROLLER_HEADER FB_STR(FBDSL_CONTROLLER.h)
-#endif
+#include "fbdsl_csv.h"
 #include FBDSL_CONTROLLER_HEADER
 
-#define MAX_LINE 65536
-#define MAX_COLUMNS 4096
-
 typedef FB(_real) real;
-
-/* Split line (modified in place) at commas; strips the line end; returns the count. */
-static int split(char *line, char **fields, int max_fields)
-{
-    int n = 0;
-    char *p = line;
-    line[strcspn(line, "\r\n")] = '\0';
-    for (;;) {
-        char *comma = strchr(p, ',');
-        if (n == max_fields) {
-            return -1;
-        }
-        fields[n++] = p;
-        if (comma == NULL) {
-            return n;
-        }
-        *comma = '\0';
-        p = comma + 1;
-    }
-}
-
-/* The field without surrounding blanks (modified in place). */
-static char *trim(char *s)
-{
-    char *end;
-    while (*s == ' ' || *s == '\t') {
-        ++s;
-    }
-    end = s + strlen(s);
-    while (end > s && (end[-1] == ' ' || end[-1] == '\t')) {
-        *--end = '\0';
-    }
-    return s;
-}
 
 static int parse(const char *field, real *value)
 {
@@ -117,37 +73,23 @@ int main(void)
     const real *in[FB(_NUM_INPUTS) + 1];
     real *out[FB(_NUM_OUTPUTS) + 1];
     long lineno = 1;
-    int n, j, c;
+    int n, j;
 #if FB(_HAS_STATE)
     FB(_state) state;
     FB(_init)(&state);
 #endif
 
-    if (fgets(line, sizeof line, stdin) == NULL) {
-        fprintf(stderr, "fbdsl_driver: no header line on stdin\n");
+    if (!read_header(line, MAX_LINE, fields, FB(_input_names), FB(_NUM_INPUTS), column_of,
+                     "fbdsl_driver")) {
         return 2;
     }
-    n = split(line, fields, MAX_COLUMNS);
     for (j = 0; j < FB(_NUM_INPUTS); ++j) {
-        column_of[j] = -1;
-        for (c = 0; c < n; ++c) {
-            if (strcmp(trim(fields[c]), FB(_input_names)[j]) == 0) {
-                column_of[j] = c;
-                break;
-            }
-        }
-        if (column_of[j] < 0) {
-            fprintf(stderr, "fbdsl_driver: line 1: no column for input '%s'\n",
-                    FB(_input_names)[j]);
-            return 2;
-        }
         in[j] = &values[j];
     }
     for (j = 0; j < FB(_NUM_OUTPUTS); ++j) {
         out[j] = &results[j];
-        fputs(FB(_output_names)[j], stdout);
-        fputs(j + 1 == FB(_NUM_OUTPUTS) ? "\n" : ",", stdout);
     }
+    print_names(FB(_output_names), FB(_NUM_OUTPUTS));
     while (fgets(line, sizeof line, stdin) != NULL) {
         ++lineno;
         if (strchr(line, '\n') == NULL && !feof(stdin)) {

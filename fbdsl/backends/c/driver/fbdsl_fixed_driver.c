@@ -19,6 +19,7 @@
  * A switching controller (NAME_state, NAME_init): build with -DFBDSL_STATEFUL; the rows
  * are then consecutive steps of one machine (initialized once; N must be 1).
  * Exit status: 0; 2 with a message on stderr for a bad header or row.
+ * The CSV reading it shares with fbdsl_driver.c is fbdsl_csv.h, next to this file.
  */
 #include <errno.h>
 #include <stdint.h>
@@ -30,38 +31,8 @@
 #error "define FBDSL_CONTROLLER as the controller prefix, e.g. -DFBDSL_CONTROLLER=koala_fb_fixed"
 #endif
 
-#define FB_CAT_(a, b) a##b
-#define FB_CAT(a, b) FB_CAT_(a, b)
-#define FB(suffix) FB_CAT(FBDSL_CONTROLLER, suffix)
-#define FB_STR_(x) #x
-#define FB_STR(x) FB_STR_(x)
-
-#ifndef FBDSL_CONTROLLER_HEADER
-#define FBDSL_CONTROLLER_HEADER FB_STR(FBDSL_CONTROLLER.h)
-#endif
+#include "fbdsl_csv.h"
 #include FBDSL_CONTROLLER_HEADER
-
-#define MAX_LINE 65536
-#define MAX_COLUMNS 4096
-
-static int split(char *line, char **fields, int max_fields)
-{
-    int n = 0;
-    char *p = line;
-    line[strcspn(line, "\r\n")] = '\0';
-    for (;;) {
-        char *comma = strchr(p, ',');
-        if (n == max_fields) {
-            return -1;
-        }
-        fields[n++] = p;
-        if (comma == NULL) {
-            return n;
-        }
-        *comma = '\0';
-        p = comma + 1;
-    }
-}
 
 static int parse(const char *field, int32_t *value)
 {
@@ -90,19 +61,6 @@ static int parse(const char *field, int32_t *value)
     return 1;
 }
 
-static const char *trim(char *s)
-{
-    char *end;
-    while (*s == ' ' || *s == '\t') {
-        ++s;
-    }
-    end = s + strlen(s);
-    while (end > s && (end[-1] == ' ' || end[-1] == '\t')) {
-        *--end = '\0';
-    }
-    return s;
-}
-
 int main(int argc, char **argv)
 {
     static char line[MAX_LINE];
@@ -113,37 +71,23 @@ int main(int argc, char **argv)
     const int32_t *in[FB(_NUM_INPUTS) + 1];
     int32_t *out[FB(_NUM_OUTPUTS) + 1];
     long lineno = 1, repeat = argc > 1 ? strtol(argv[1], NULL, 10) : 1, r;
-    int n, j, c;
+    int n, j;
 #ifdef FBDSL_STATEFUL
     FB(_state) state;
     FB(_init)(&state);
 #endif
 
-    if (fgets(line, sizeof line, stdin) == NULL) {
-        fprintf(stderr, "fbdsl_fixed_driver: no header line on stdin\n");
+    if (!read_header(line, MAX_LINE, fields, FB(_input_names), FB(_NUM_INPUTS), column_of,
+                     "fbdsl_fixed_driver")) {
         return 2;
     }
-    n = split(line, fields, MAX_COLUMNS);
     for (j = 0; j < FB(_NUM_INPUTS); ++j) {
-        column_of[j] = -1;
-        for (c = 0; c < n; ++c) {
-            if (strcmp(trim(fields[c]), FB(_input_names)[j]) == 0) {
-                column_of[j] = c;
-                break;
-            }
-        }
-        if (column_of[j] < 0) {
-            fprintf(stderr, "fbdsl_fixed_driver: line 1: no column for input '%s'\n",
-                    FB(_input_names)[j]);
-            return 2;
-        }
         in[j] = &values[j];
     }
     for (j = 0; j < FB(_NUM_OUTPUTS); ++j) {
         out[j] = &results[j];
-        fputs(FB(_output_names)[j], stdout);
-        fputs(j + 1 == FB(_NUM_OUTPUTS) ? "\n" : ",", stdout);
     }
+    print_names(FB(_output_names), FB(_NUM_OUTPUTS));
     while (fgets(line, sizeof line, stdin) != NULL) {
         ++lineno;
         if (line[strspn(line, " \t\r\n")] == '\0') {
