@@ -12,6 +12,7 @@ Without a RANGE the universe spans the terms' points.
 from __future__ import annotations
 
 import math
+from typing import NoReturn
 
 from lark import Token, Tree, UnexpectedInput
 
@@ -47,7 +48,7 @@ class _Reader:
         self.file = file
         self.diags = diags
 
-    def fail(self, message: str, span: Span) -> None:
+    def fail(self, message: str, span: Span) -> NoReturn:
         self.diags.error(message, span)
         raise ImportFailed
 
@@ -130,20 +131,24 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
                 reader.fail(f"'{vname}' is {kind}"
                             f"; use {'DEFUZZIFY' if isinstance(var, M.Output) else 'FUZZIFY'}",
                             _span(file, part.children[0]))
-            for item in part.children[1:]:
+            for item in (i for i in part.children[1:] if isinstance(i, Tree)):
                 if item.data == "term":
                     var.terms.append(reader.term(item))
-                elif item.data == "range_item":
+                    continue
+                if item.data == "range_item":
                     given = (reader.num(item.children[0]), reader.num(item.children[1]))
-                elif item.data == "method":
-                    _method(reader, var, item)  # type: ignore[arg-type]
+                    continue
+                # METHOD, DEFAULT and ACCU stand in DEFUZZIFY only (fcl.lark): an output's.
+                assert isinstance(var, M.Output), item.data
+                if item.data == "method":
+                    _method(reader, var, item)
                 elif item.data == "default":
                     tok = item.children[0]
                     if str(tok).upper() == "NC":    # no change: lock previous, and
                         var.lock_previous = True    # nothing to keep before a first value
-                        var.default = math.nan      # type: ignore[attr-defined]
+                        var.default = math.nan
                         continue
-                    var.default = reader.num(tok)  # type: ignore[attr-defined]
+                    var.default = reader.num(tok)
                 elif item.data == "accu":
                     accu = (str(item.children[0]).upper(), _span(file, item))
             declared[vname] = (var, given)
@@ -151,11 +156,11 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
     for part in parts:
         if part.data == "ruleblock":
             block = M.RuleBlock(str(part.children[0] or "rules"), _span(file, part))
-            for item in part.children[1:]:
-                if item.data == "operator":
-                    accu = _operator(reader, block, item, accu)
+            for statement in part.children[1:]:
+                if statement.data == "operator":
+                    accu = _operator(reader, block, statement, accu)
                 else:
-                    block.rules.append(_rule(reader, item))
+                    block.rules.append(_rule(reader, statement))
             engine.blocks.append(block)
     for out in engine.outputs:
         assert isinstance(out, M.Output)

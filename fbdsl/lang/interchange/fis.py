@@ -9,6 +9,8 @@ including both ends of the range; when no rule fires an output is the middle of 
 
 from __future__ import annotations
 
+from typing import NoReturn
+
 from lark import Token, Tree, UnexpectedInput
 
 from fbdsl.diagnostics import Diagnostics, Span
@@ -48,7 +50,7 @@ class _Reader:
         self.file = file
         self.diags = diags
 
-    def fail(self, message: str, span: Span) -> None:
+    def fail(self, message: str, span: Span) -> NoReturn:
         self.diags.error(message, span)
         raise ImportFailed
 
@@ -79,7 +81,7 @@ class _Reader:
         v = self.value(value)
         if not isinstance(v, str):
             self.fail(f"{key} must be a quoted string", span)
-        return v  # type: ignore[return-value]
+        return v
 
     def method(self, entries: dict, key: str, table: dict[str, str], where: Span,
                default: str) -> tuple[str | None, Span]:
@@ -101,7 +103,7 @@ class _Reader:
             values = self.value(rng)
             if not isinstance(values, tuple) or len(values) != 2:
                 self.fail("Range must be [lo hi]", rspan)
-            var.lo, var.hi = values  # type: ignore[misc]
+            var.lo, var.hi = values
         k = 1
         while f"MF{k}" in entries:
             node, span = entries[f"MF{k}"]
@@ -112,7 +114,7 @@ class _Reader:
     def mf(self, node: Tree | Token, span: Span, n_inputs: int) -> M.Term:
         if not (isinstance(node, Tree) and node.data == "mf"):
             self.fail("expected 'name':'type',[parameters]", span)
-        name_tok, kind_tok, *params = node.children  # type: ignore[union-attr]
+        name_tok, kind_tok, *params = node.children
         name, kind = str(name_tok)[1:-1], str(kind_tok)[1:-1]
         kspan = _span(self.file, kind_tok)
         values = tuple(number(str(t), _span(self.file, t), self.diags, f"MF '{name}'")

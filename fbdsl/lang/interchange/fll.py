@@ -22,6 +22,8 @@ WEIGHTED = ("WeightedAverage", "WeightedSum")
 #: pyfuzzylite's WeightedDefuzzifier.Type names (the parameter of a weighted defuzzifier).
 WEIGHTED_TYPES = ("TakagiSugeno", "Tsukamoto", "Automatic")
 SECTIONS = ("Engine", "InputVariable", "OutputVariable", "RuleBlock")
+#: What the lines of a section describe (an ``OutputVariable`` is an ``M.Output``).
+Section = M.Engine | M.Variable | M.RuleBlock
 NOTES = (
     "The source's semantics, kept: an input is clamped to its range only where the source",
     "locks it ('unclamped' otherwise), a NaN input fires no rule ('nan skip'), an output",
@@ -141,7 +143,7 @@ def _rule(value: str, span: Span, diags: Diagnostics) -> M.Rule:
 def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
     """Parse FLL text into an engine; raises ImportFailed after reporting errors."""
     engine = M.Engine("engine", file, FORMAT, Span(file, 1, 1), notes=NOTES)
-    current: object = None
+    current: Section | None = None
     for key, value, kspan, vspan in _lines(text, file, diags):
         try:
             current = _line(engine, current, key, value, kspan, vspan, diags)
@@ -152,8 +154,8 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
     return engine
 
 
-def _line(engine: M.Engine, current: object, key: str, value: str, kspan: Span,
-          vspan: Span, diags: Diagnostics) -> object:
+def _line(engine: M.Engine, current: Section | None, key: str, value: str, kspan: Span,
+          vspan: Span, diags: Diagnostics) -> Section:
     if key == "Engine":
         engine.name, engine.span = value or engine.name, kspan
         return engine
@@ -174,7 +176,7 @@ def _line(engine: M.Engine, current: object, key: str, value: str, kspan: Span,
                     kspan)
         raise ImportFailed
     if key == "description":
-        current.description = value  # type: ignore[attr-defined]
+        current.description = value
         return current
     if isinstance(current, M.Variable):
         _variable(current, key, value, kspan, vspan, diags)

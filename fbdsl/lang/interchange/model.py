@@ -102,6 +102,7 @@ class RuleBlock:
     activation: str | None = None
     enabled: bool = True
     spans: dict[str, Span] = field(default_factory=dict)   # setting -> where it was set
+    description: str = ""
 
 
 @dataclass

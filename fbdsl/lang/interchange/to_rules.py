@@ -596,7 +596,7 @@ class Writer:
             self.fail(f"output '{o.name}' has no defuzzifier", where)
             return None
         if o.defuzzifier in WEIGHTED:
-            return self._weighted(o, blocks)
+            return self._weighted(o, WEIGHTED[o.defuzzifier], blocks)
         if ts:
             self.fail(f"Takagi-Sugeno output '{o.name}' needs WeightedAverage or "
                       f"WeightedSum, got {o.defuzzifier}", where)
@@ -614,15 +614,14 @@ class Writer:
                  if c.var == o.name}
         return [t for t in o.terms if t.name in names]
 
-    def _weighted(self, o: M.Output, blocks: Sequence[M.RuleBlock]) -> str | None:
-        """WeightedAverage / WeightedSum with pyfuzzylite's type (``WeightedDefuzzifier``):
+    def _weighted(self, o: M.Output, word: str, blocks: Sequence[M.RuleBlock]) -> str | None:
+        """WeightedAverage / WeightedSum (fbdsl's ``word``) with pyfuzzylite's type (``WeightedDefuzzifier``):
         TakagiSugeno evaluates each term at the activation degree (a Constant's or Linear's
         value, a Function's formula at x = the degree, fbdsl's function consequent; any
         other term's membership of the degree, which fbdsl cannot express); Tsukamoto
         inverts each (monotonic) term; Automatic infers one of them from the concluded
         terms (Constant/Linear/Function: TakagiSugeno, monotonic: Tsukamoto, others:
         membership of the degree)."""
-        word = WEIGHTED[o.defuzzifier]  # type: ignore[index]
         terms = self._concluded(o, blocks)
         kind = o.weighted_type
         where = o.weighted_type_span or o.defuzzifier_span or o.span
@@ -743,10 +742,10 @@ class Writer:
         if terms is None:
             self.fail(f"undefined variable '{p.var}'", p.span)
             raise ImportFailed
-        if p.term not in terms:
+        if p.term is None or p.term not in terms:
             self.fail(f"undefined term '{p.term}' of '{p.var}'", p.span)
             raise ImportFailed
-        return terms[p.term]  # type: ignore[index]
+        return terms[p.term]
 
     def _expr(self, x: M.Expr, outputs: set[str], top: bool = False) -> str:
         if isinstance(x, M.Prop):
