@@ -689,6 +689,8 @@ def expr_nodes(e: CondNode) -> list[CondNode]:
 
 
 T = TypeVar("T")
+#: The node type of one tree :func:`_fold` walks (expressions, antecedents).
+N = TypeVar("N")
 
 
 def _expr_children(e: CondNode) -> tuple[CondNode, ...]:
@@ -711,10 +713,9 @@ def _antecedent_children(a: Antecedent) -> tuple[Antecedent, ...]:
     raise TypeError(f"not an antecedent node: {a!r}")
 
 
-def _fold(root: object, children: Callable[[object], tuple[object, ...]],
-          visit: Callable[[object, list[T]], T]) -> T:
+def _fold(root: N, children: Callable[[N], tuple[N, ...]], visit: Callable[[N, list[T]], T]) -> T:
     results: list[T] = []
-    stack: list[tuple[object, bool]] = [(root, False)]
+    stack: list[tuple[N, bool]] = [(root, False)]
     while stack:
         node, expanded = stack.pop()
         kids = children(node)
@@ -733,12 +734,12 @@ def fold_expr(e: CondNode, visit: Callable[[CondNode, list[T]], T]) -> T:
     """``visit(node, [the results of its operands])`` for every node of ``e``, operands
     first and left to right (the order a recursive renderer visits them), without
     recursion: an expression of any depth folds."""
-    return _fold(e, _expr_children, visit)  # type: ignore[arg-type]
+    return _fold(e, _expr_children, visit)
 
 
 def fold_antecedent(a: Antecedent, visit: Callable[[Antecedent, list[T]], T]) -> T:
     """:func:`fold_expr` for antecedents (``Not``/``And``/``Or`` over ``Is`` leaves)."""
-    return _fold(a, _antecedent_children, visit)  # type: ignore[arg-type]
+    return _fold(a, _antecedent_children, visit)
 
 
 def expr_vars(e: CondNode) -> list[str]:

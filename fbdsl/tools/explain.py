@@ -10,9 +10,13 @@ and what one step from the initial state does (:func:`fbdsl.semantics.machine.st
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 from fbdsl import ir
 from fbdsl.ir_text import antecedent_text, condition_text, shape_args
+
+if TYPE_CHECKING:      # for annotations: the functions import the machine where they run
+    from fbdsl.semantics.machine import Scope
 
 
 def _fmt(x: float) -> str:
@@ -152,15 +156,15 @@ def describe_machine(ctl: ir.Controller) -> list[str]:
     return lines
 
 
-def _truth(c: ir.Condition, scope: object, indent: str) -> list[str]:
+def _truth(c: ir.Condition, scope: Scope, indent: str) -> list[str]:
     """Each comparison of a condition with the values of both sides and its truth."""
     from fbdsl.semantics.machine import holds, value
 
     if isinstance(c, ir.Compare):
-        left, right = value(c.left, scope), value(c.right, scope)  # type: ignore[arg-type]
+        left, right = value(c.left, scope), value(c.right, scope)
         return [(f"{indent}{_cond(c)}:  {_fmt(left)} {c.op} {_fmt(right)} -> "
-                 f"{str(holds(c, scope)).lower()}")]  # type: ignore[arg-type]
-    out = [f"{indent}{c.op}: {str(holds(c, scope)).lower()}"]  # type: ignore[arg-type]
+                 f"{str(holds(c, scope)).lower()}")]
+    out = [f"{indent}{c.op}: {str(holds(c, scope)).lower()}"]
     for p in c.operands:
         out += _truth(p, scope, indent + "  ")
     return out

@@ -36,7 +36,7 @@ import math
 import os
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Sequence
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
@@ -157,14 +157,18 @@ def auto_chunk(total: int, seeds: int, workers: int) -> int:
     return max(2, min(seeds, -(-total // (4 * workers))))
 
 
-def local_results(tasks: Sequence[Any], workers: int) -> Iterator[tuple[int, int, Any]]:
+#: What the executors yield, (task, world, result); a generator, so closing() stops one.
+Results = Generator[tuple[int, int, Any], None, None]
+
+
+def local_results(tasks: Sequence[Any], workers: int) -> Results:
     """(task, world, result) from worker processes on this machine."""
     from fbdsl.sim.batch import iter_tasks
 
     return iter_tasks(tasks, workers)
 
 
-def dask_results(tasks: Sequence[Any], scheduler: str) -> Iterator[tuple[int, int, Any]]:
+def dask_results(tasks: Sequence[Any], scheduler: str) -> Results:
     """(task, world, result) from a Dask cluster: every task submitted at once, results
     taken as they complete.  The cluster runs the same :func:`fbdsl.sim.batch.run_task`."""
     try:
@@ -386,10 +390,11 @@ def sweep(rules: str, scenario: Any, grid: dict[str, list[str]], seeds: int, out
         if not tasks:
             return 0
         if executor == "dask":
-            results = dask_results(tasks, scheduler)  # type: ignore[arg-type]
+            assert scheduler is not None        # checked before anything ran
+            results = dask_results(tasks, scheduler)
         else:
             results = local_results(tasks, min(nworkers, len(tasks)))
-        with closing(results):   # type: ignore[type-var]
+        with closing(results):
             for k, i, res in results:
                 writer.row(runs[k][i], res.metrics)
                 written += 1

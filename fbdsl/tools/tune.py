@@ -39,7 +39,7 @@ import os
 import shlex
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Sequence
 from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -172,7 +172,7 @@ class TrialRunner:
         got: list[dict[int, Any]] = [{} for _ in live]
         start = time.monotonic()
         try:
-            with closing(self._results(tasks)) as results:   # type: ignore[type-var]
+            with closing(self._results(tasks)) as results:
                 for k, i, res in results:
                     got[k][i] = res
                     if len(got[k]) == len(worlds):
@@ -186,14 +186,16 @@ class TrialRunner:
             if keep_results:
                 cand.results = ordered
 
-    def _results(self, tasks: Sequence[Any]) -> Iterator[tuple[int, int, Any]]:
+    def _results(self, tasks: Sequence[Any]) -> Generator[tuple[int, int, Any], None, None]:
         from fbdsl.tools.sweep import dask_results, local_results
 
         if not tasks:
-            return iter(())
+            return
         if self.cfg.executor == "dask":
-            return dask_results(tasks, self.cfg.scheduler)  # type: ignore[arg-type]
-        return local_results(tasks, min(self.workers, len(tasks)))
+            assert self.cfg.scheduler is not None       # tune() checked it
+            yield from dask_results(tasks, self.cfg.scheduler)
+        else:
+            yield from local_results(tasks, min(self.workers, len(tasks)))
 
 
 def check_scheduler(address: str) -> None:
@@ -429,7 +431,8 @@ def tune(cfg: TuneConfig) -> dict[str, Any]:
     constants = dict(ctl.constants)
     original = {p.name: constants[p.name] for p in params}
     if cfg.executor == "dask":
-        check_scheduler(cfg.scheduler)  # type: ignore[arg-type]
+        assert cfg.scheduler is not None                # checked above
+        check_scheduler(cfg.scheduler)
     runner = TrialRunner(cfg, scenarios, constraints)
     study = open_study(cfg.study_path, cfg.resume, study_settings(cfg, params))
     report_path = Path(cfg.report)

@@ -146,7 +146,7 @@ def plan(ctl: ir.Controller) -> MachinePlan:
             env[inp.name] = fr.input_format(inp, v.err + 2.0 ** -v.frac)
     for t in machine.transitions:
         for node in ir.condition_nodes(t.condition):
-            exprs.value(node)  # type: ignore[arg-type]
+            exprs.value(node)
     own = fr.Plan(ctl, {i.name for i in machine.inputs}, env, raw, {}, {}, {}, {}, exprs)
     dt = ctl.input("dt")
     top = max([1.0, *(md.dwell for md in machine.modes), *(t.after for t in machine.transitions)])

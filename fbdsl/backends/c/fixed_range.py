@@ -148,20 +148,21 @@ def constant_value(e: ir.Expr) -> float | None:
 
 @dataclass
 class ExprAnalysis:
-    """Formats of every expression node of one controller (keyed by the node)."""
+    """Formats of every expression node of one controller (keyed by the node), and of
+    transition conditions' expressions when ``leaf`` gives their ScopedVar/Degree leaves."""
 
     env: dict[str, Fixed]
     nodes: dict[object, Fixed] = field(default_factory=dict)
     #: formats of the leaves only transition conditions have (ScopedVar, Degree)
-    leaf: Callable[[object], Fixed] | None = None
+    leaf: Callable[[ir.ScopedVar | ir.Degree], Fixed] | None = None
 
-    def value(self, e: ir.Expr) -> Fixed:
+    def value(self, e: ir.CondNode) -> Fixed:
         """The format of ``e`` (computed once per node)."""
         if e not in self.nodes:
             self.nodes[e] = self._value(e)
         return self.nodes[e]
 
-    def _value(self, e: ir.Expr) -> Fixed:
+    def _value(self, e: ir.CondNode) -> Fixed:
         if isinstance(e, ir.Num):
             f = frac_for(abs(e.value), e.span, "a constant")
             return Fixed(f, e.value, e.value, abs(quantize(e.value, f) * 2.0 ** -f - e.value))

@@ -306,7 +306,7 @@ class MachineWriter:
         """A condition expression out of mode ``src`` as C (constants folded)."""
         step = self.step
         if not ir.reads_values(e):
-            return self.lit(reference.eval_expr(e, {}))  # type: ignore[arg-type]
+            return self.lit(reference.eval_expr(e, {}))
 
         def leaf(node: object) -> str:
             """This file's input, or what a mode's read function stored for ``src``."""
@@ -324,8 +324,8 @@ class MachineWriter:
         if isinstance(c, ir.Compare):
             op = lookup(COMPARE_C, c.op, "comparison")
             if not (ir.reads_values(c.left) or ir.reads_values(c.right)):
-                value = COMPARE[c.op](reference.eval_expr(c.left, {}),  # type: ignore[arg-type]
-                                      reference.eval_expr(c.right, {}))  # type: ignore[arg-type]
+                value = COMPARE[c.op](reference.eval_expr(c.left, {}),
+                                      reference.eval_expr(c.right, {}))
                 return "1" if value else "0"
             return f"({self.cexpr(c.left, src)} {op} {self.cexpr(c.right, src)})"
         if isinstance(c, ir.BoolOp):
