@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 from fbdsl import ir
 from fbdsl.diagnostics import Diagnostics, Span
+from fbdsl.lang.syntax import DegreeExpr
 from fbdsl.semantics.reference import BINARY, FUNCTIONS
 
 # One definition of every function's numeric semantics: the reference interpreter's.
@@ -180,9 +181,9 @@ class Resolver:
 
     # ------------------------------------------------------------------ errors
     def _not_here(self, e: object) -> None:
-        if type(e).__name__ == "DegreeExpr":
+        if isinstance(e, DegreeExpr):
             self.diags.error("degree(...) can only be used in transition conditions",
-                             e.span)  # type: ignore[attr-defined]
+                             e.span)
             raise _Failed
 
     def _arity(self, e: ir.Call, n: int) -> None:

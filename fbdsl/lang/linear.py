@@ -8,12 +8,13 @@ why the expression is not linear in the inputs.
 from __future__ import annotations
 
 from fbdsl import ir
+from fbdsl.diagnostics import Span
 
 
 class NotLinear(Exception):
     """The expression is not an affine function of the variables; ``span`` says where."""
 
-    def __init__(self, message: str, span: object):
+    def __init__(self, message: str, span: Span | None):
         super().__init__(message)
         self.span = span
 

@@ -268,7 +268,7 @@ class Lowering:
         try:
             coefs, k = linear_form(expr)
         except NotLinear as err:
-            self.diags.error(f"linear consequent: {err}", err.span or call.span)  # type: ignore
+            self.diags.error(f"linear consequent: {err}", err.span or call.span)
             return None
         values = (*coefs.values(), k)
         if not all(math.isfinite(v) for v in values):
@@ -458,8 +458,8 @@ class Lowering:
         fallback = min(max(0.0, lo), hi)
         self._options(st, {"unclamped", "overhang"}, f"input '{name}'")
         nan_skip = st.nan is S.NAN_SKIP
-        nan = self._in_universe(None if nan_skip else st.nan, lo, hi,  # type: ignore[arg-type]
-                                f"nan value of '{name}'", fallback)
+        nan_expr = None if isinstance(st.nan, S.KeywordValue) else st.nan   # (nan skip)
+        nan = self._in_universe(nan_expr, lo, hi, f"nan value of '{name}'", fallback)
         setdefs = self._like(st.like, S.InputDecl) if st.like else st.sets
         sets = self._sets(setdefs, name, lo, hi, {}, overhang="overhang" in st.options)
         if st.expr is not None and expr is None:
@@ -483,11 +483,10 @@ class Lowering:
         lo, hi = uni
         fallback = 0.0 if lo <= 0.0 <= hi else (lo + hi) / 2
         self._options(st, {"clamped", "overhang", "lock previous"}, f"output '{name}'")
-        if st.default is S.DEFAULT_NAN:
+        if isinstance(st.default, S.KeywordValue):      # S.DEFAULT_NAN, the only one here
             default = math.nan
         else:
-            default = self._in_universe(st.default, lo, hi,  # type: ignore[arg-type]
-                                        f"default of '{name}'", fallback)
+            default = self._in_universe(st.default, lo, hi, f"default of '{name}'", fallback)
         setdefs = self._like(st.like, S.OutputDecl) if st.like else st.sets
         sets = self._sets(setdefs, name, lo, hi, {}, overhang="overhang" in st.options,
                           output=True)
@@ -541,10 +540,10 @@ class Lowering:
                 ok = False
                 continue
             members[st.key] = member
-        defuzz = chosen.get("defuzzify")
+        defuzz, defuzz_member = chosen.get("defuzzify"), members.get("defuzzify")
         inclusive = False
-        if defuzz is not None and "defuzzify" in members:
-            checked = self._defuzz_options(defuzz, members["defuzzify"])  # type: ignore[arg-type]
+        if defuzz is not None and isinstance(defuzz_member, ir.Defuzz):   # (when it is known)
+            checked = self._defuzz_options(defuzz, defuzz_member)
             ok = ok and checked is not None
             samples, inclusive = checked or (None, False)
         if not ok:

@@ -118,15 +118,17 @@ def build_shape(diags: Diagnostics, call: S.ShapeCall, fold: Fold) -> tuple[ir.S
                 ok = False
             values += [x, y]
         return (shape, tuple(values)) if ok else None
-    if len(call.args) != arity or any(isinstance(a, S.PointArg) for a in call.args):
+    numbers = [a for a in call.args if not isinstance(a, S.PointArg)]
+    if len(call.args) != arity or len(numbers) != len(call.args):
         s = "" if arity == 1 else "s"
         diags.error(f"{fname} takes {arity} number{s}, got {len(call.args)} argument"
                     f"{'' if len(call.args) == 1 else 's'}", call.span)
         return None
-    folded = [fold(a) for a in call.args]  # type: ignore[arg-type]
-    if any(v is None for v in folded):
+    folded = [fold(a) for a in numbers]
+    values = [v for v in folded if v is not None]
+    if len(values) != len(folded):
         return None
-    params = tuple(float(v) for v in folded)  # type: ignore[arg-type]
+    params = tuple(float(v) for v in values)
     if shape is ir.Shape.GAUSSIAN:
         if params[1] <= 0:
             diags.error(f"gaussian sigma must be positive, got {params[1]:g}",
