@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from lark.exceptions import LarkError
 
+from fbdsl.lang import syntax as S
 from fbdsl.lsp.index import SENSORS, Index
 from fbdsl.lsp.tokens import Token, tokenize
 from fbdsl.lsp.words import (
@@ -110,9 +111,14 @@ def _sets(ix: Index | None, var: str) -> list[Item]:
         if syms or ("name", var) in ix.symbols:
             break
         syms, where = sub.sets_of(var), sub
-    return [Item(s.name, "set", f"set of {'the sensors' if s.owner == SENSORS else s.owner}: "
-                 f"{where.text_of(s.statement.shape.span)}", rank=0)  # type: ignore[attr-defined]
-            for s in syms]
+    items = []
+    for s in syms:
+        sd = s.statement
+        assert isinstance(sd, S.SetDef)          # a set's symbol holds its definition
+        owner = "the sensors" if s.owner == SENSORS else s.owner
+        items.append(Item(s.name, "set", f"set of {owner}: {where.text_of(sd.shape.span)}",
+                          rank=0))
+    return items
 
 
 def _shapes(ix: Index | None) -> list[Item]:
@@ -120,7 +126,9 @@ def _shapes(ix: Index | None) -> list[Item]:
              for n, p in SHAPE_PARAMS.items()]
     if ix is not None:
         for s in ix.of_kind("family"):
-            p = (s.statement.param.text,)  # type: ignore[attr-defined]
+            family = s.statement
+            assert isinstance(family, S.Family)
+            p = (family.param.text,)
             items.append(Item(s.name, "family", f"family {s.name}({p[0]})",
                               _snippet(s.name, p), True, rank=0))
     return items

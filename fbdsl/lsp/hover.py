@@ -96,7 +96,7 @@ def _variable_text(ix: Index, sym: Symbol, ctl: ir.Controller | None) -> str:
     st = sym.statement
     var = _variable(ctl, sym.name)
     if var is None:
-        return _code([_short_source(ix, st.span)])  # type: ignore[attr-defined]
+        return _code([_short_source(ix, st.span)])
     side = f" side {var.side.value}" if var.side is not None else ""
     if isinstance(var, ir.Input):
         derived = f" = {expr_text(var.expr, _fmt, minimal=True)}" if var.expr is not None \
@@ -119,7 +119,7 @@ def _set(ix: Index, occ: Occurrence, sym: Symbol | None, ctl: ir.Controller | No
     _, owner, name = occ.key
     where = "the sensors block" if owner == SENSORS else f"'{owner}'"
     if ctl is None:
-        src = ix.text_of(sym.statement.span) if sym is not None else name  # type: ignore
+        src = ix.text_of(sym.statement.span) if sym is not None else name
         return _code([f"set of {where}: {src}"])
     if owner == SENSORS:
         names = [occ.via] if occ.via and _variable(ctl, occ.via) else [
@@ -220,7 +220,7 @@ def _name(ix: Index, occ: Occurrence, ctl: ir.Controller | None, path: str) -> s
     if kind == "file":
         return f"file `{sym.name}`"
     if sym.kind == "parameter":
-        return f"parameter `{sym.name}` of `{ix.text_of(sym.statement.span).split('=')[0]}`"  # type: ignore
+        return f"parameter `{sym.name}` of `{ix.text_of(sym.statement.span).split('=')[0]}`"
     if sym.kind == "constant":
         text = _constant(ix, sym, ctl)
     elif sym.kind == "sensor":
@@ -228,7 +228,7 @@ def _name(ix: Index, occ: Occurrence, ctl: ir.Controller | None, path: str) -> s
     elif sym.kind in ("input", "output"):
         text = _variable_text(ix, sym, ctl)
     else:
-        text = _code([_short_source(ix, sym.statement.span)])  # type: ignore[attr-defined]
+        text = _code([_short_source(ix, sym.statement.span)])
         if sym.kind == "family" and ctl is not None:
             made = [f"{i.name}: {set_text(fs)}" for i in ctl.inputs for fs in i.sets
                     if fs.family and fs.family.startswith(sym.name + "(")]
@@ -254,7 +254,8 @@ def _sensors_table(ctl: ir.Controller | None) -> str | None:
     return _code(lines) if lines else None
 
 
-def _statement(ix: Index, st: object, ctl: ir.Controller | None, path: str) -> str | None:
+def _statement(ix: Index, st: S.Statement, ctl: ir.Controller | None, path: str
+               ) -> str | None:
     name = getattr(st, "name", None)
     if isinstance(st, S.SensorsDecl):
         return _sensors_table(ctl)
@@ -303,7 +304,7 @@ def hover(ix: Index, ctl: ir.Controller | None, path: str, line: int,
         if text is not None:
             return text, occ.span
     for st in ix.statements.get(path, ()):
-        span = st.span  # type: ignore[attr-defined]
+        span = st.span
         if contains(span, line, col):
             text = _statement(ix, st, ctl, path)
             return (text, span) if text is not None else None

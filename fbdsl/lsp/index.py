@@ -31,7 +31,8 @@ MAX_INCLUDED_BYTES = 4_000_000     # an included file larger than this is not in
 
 Key = tuple[str, ...]
 
-_KIND = {
+#: The kind of symbol each declaration (a class of S.Declaration) defines.
+_KIND: dict[type, str] = {
     S.Const: "constant", S.Curve: "curve", S.Family: "family", S.SensorDecl: "sensor",
     S.InputDecl: "input", S.OutputDecl: "output", S.CommandDecl: "command",
 }
@@ -53,7 +54,8 @@ class Symbol:
     kind: str              # constant | curve | family | sensor | input | output | command |
     name: str              # set | mode | file | parameter
     span: Span             # the name (a file: its first character)
-    statement: object      # the AST node (SetDef for a set, Include/ModeDecl for a file)
+    statement: S.Statement | S.SetDef   # the AST node (SetDef for a set, Include/ModeDecl
+    #                                     for a file)
     owner: str | None = None   # a set's variable (SENSORS for the sensors block)
 
 
@@ -62,11 +64,11 @@ class Index:
     """Definitions and occurrences of one document and everything it includes."""
 
     path: str
-    statements: dict[str, tuple[object, ...]] = field(default_factory=dict)  # file -> AST
+    statements: dict[str, tuple[S.Statement, ...]] = field(default_factory=dict)  # file -> AST
     texts: dict[str, str] = field(default_factory=dict)
     symbols: dict[Key, Symbol] = field(default_factory=dict)
     occurrences: list[Occurrence] = field(default_factory=list)
-    decls: dict[str, object] = field(default_factory=dict)   # global name -> statement
+    decls: dict[str, S.Declaration] = field(default_factory=dict)   # global name -> statement
     broken: int = 0        # the document's statements that do not parse (left out)
     modes: list[tuple[str, Index]] = field(default_factory=list)   # a switching file's
     #                                      modes that use a file, each with that file's index
@@ -169,8 +171,9 @@ def _children(node: object) -> Iterator[object]:
         return
     names = _FIELDS.get(type(node))
     if names is None:
-        is_node = dataclasses.is_dataclass(node) and not isinstance(node, type)
-        names = tuple(f.name for f in dataclasses.fields(node)) if is_node else ()  # type: ignore[arg-type]
+        names = ()
+        if dataclasses.is_dataclass(node) and not isinstance(node, type):
+            names = tuple(f.name for f in dataclasses.fields(node))
         _FIELDS[type(node)] = names
     for name in names:
         yield getattr(node, name)
@@ -185,7 +188,7 @@ class _Builder:
 
     # ---------------------------------------------------------------- files
     def load(self, path: str, text: str, stack: tuple[str, ...],
-             chunks: ChunkCache | None = None) -> list[object]:
+             chunks: ChunkCache | None = None) -> list[S.Statement]:
         if chunks is not None:
             stmts, self.ix.broken = chunks.parse(path, text)
         else:
@@ -195,7 +198,7 @@ class _Builder:
             stmts = parsed
         self.ix.texts[path] = text
         self.ix.statements[path] = stmts
-        out: list[object] = []
+        out: list[S.Statement] = []
         for st in stmts:
             out.append(st)
             if isinstance(st, S.Include):
@@ -210,25 +213,24 @@ class _Builder:
                     out += self.load(target, inner, (*stack, real))
         return out
 
-    def define_file(self, target: str, st: object) -> None:
+    def define_file(self, target: str, st: S.Statement) -> None:
         key = ("file", target)
         if key not in self.ix.symbols:
             self.ix.symbols[key] = Symbol(key, "file", target, Span(target, 1, 1), st)
 
-    def define(self, key: Key, kind: str, name: S.Name, st: object,
+    def define(self, key: Key, kind: str, name: S.Name, st: S.Statement | S.SetDef,
                owner: str | None = None) -> None:
         self.add(key, name.span, True)
         if key not in self.ix.symbols:
             self.ix.symbols[key] = Symbol(key, kind, name.text, name.span, st, owner)
 
     # ---------------------------------------------------------------- definitions
-    def declare(self, stmts: list[object]) -> None:
+    def declare(self, stmts: list[S.Statement]) -> None:
         for st in stmts:
-            kind = _KIND.get(type(st))
-            if kind is not None:
-                name = st.name  # type: ignore[attr-defined]
+            if isinstance(st, S.Declaration):
+                name = st.name
                 self.ix.decls.setdefault(name.text, st)
-                self.define(("name", name.text), kind, name, st)
+                self.define(("name", name.text), _KIND[type(st)], name, st)
             if isinstance(st, (S.InputDecl, S.OutputDecl)):
                 for sd in st.sets:
                     self.define(("set", st.name.text, sd.name.text), "set", sd.name, sd,
@@ -243,7 +245,7 @@ class _Builder:
                             st.param, st)
 
     # ---------------------------------------------------------------- references
-    def refer(self, stmts: list[object]) -> None:
+    def refer(self, stmts: list[S.Statement]) -> None:
         for st in stmts:
             local: dict[str, Key] = {}
             if isinstance(st, (S.Curve, S.Family)):
@@ -252,7 +254,7 @@ class _Builder:
                 local = {"angle": ("builtin", "angle")}
             self.statement(st, local)
 
-    def statement(self, st: object, local: dict[str, Key]) -> None:
+    def statement(self, st: S.Statement, local: dict[str, Key]) -> None:
         ix = self.ix
         if isinstance(st, (S.InputDecl, S.OutputDecl)) and st.like is not None:
             self.add(("name", st.like.text), st.like.span, False)
@@ -322,11 +324,11 @@ class _Builder:
             stack.extend(_children(n))
 
 
-_INCLUDED: dict[tuple[str, str], tuple[object, ...] | None] = {}
+_INCLUDED: dict[tuple[str, str], tuple[S.Statement, ...] | None] = {}
 _INCLUDED_MAX = 64
 
 
-def _parse_included(path: str, text: str) -> tuple[object, ...] | None:
+def _parse_included(path: str, text: str) -> tuple[S.Statement, ...] | None:
     """An included file's statements (None: it does not parse), cached by its text."""
     key = (path, text)
     if key not in _INCLUDED:
@@ -359,16 +361,16 @@ class ChunkCache:
     the document's.  A chunk that does not parse is left out (and counted)."""
 
     def __init__(self) -> None:
-        self.previous: dict[tuple[int, int, str], tuple[object, ...] | None] = {}
+        self.previous: dict[tuple[int, int, str], tuple[S.Statement, ...] | None] = {}
 
-    def parse(self, path: str, text: str) -> tuple[tuple[object, ...], int]:
+    def parse(self, path: str, text: str) -> tuple[tuple[S.Statement, ...], int]:
         """The statements of ``text`` that parse, and how many chunks did not."""
         from fbdsl.lsp.tokens import keyword_starts
         from fbdsl.lang.parse import statement_keywords
 
         starts = keyword_starts(text, statement_keywords())
-        current: dict[tuple[int, int, str], tuple[object, ...] | None] = {}
-        out: list[object] = []
+        current: dict[tuple[int, int, str], tuple[S.Statement, ...] | None] = {}
+        out: list[S.Statement] = []
         broken = 0
         if not _blank(text[:starts[0][0]] if starts else text):
             broken += 1      # text before the first statement

@@ -36,7 +36,7 @@ def outline(ix: Index) -> list[Outline]:
     """The outline of the indexed document, in source order."""
     out = []
     for st in ix.statements.get(ix.path, ()):
-        span = st.span  # type: ignore[attr-defined]
+        span = st.span
         name = getattr(st, "name", None)
         if isinstance(st, (S.Const, S.CommandDecl)):
             kind = "constant" if isinstance(st, S.Const) else "command"
