@@ -21,7 +21,7 @@ import traceback
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import Any
 
 from lsprotocol import types as T
 from pygls.lsp.server import LanguageServer
@@ -36,7 +36,8 @@ from fbdsl.lsp.analysis import Placed, compile_document, place
 from fbdsl.lsp.index import ChunkCache, Index, Symbol, build_index
 from fbdsl.lsp.positions import UTF8, UTF16, UTF32, Lines
 
-F = TypeVar("F", bound=Callable[..., Any])
+#: A request or notification handler: (the server, the message's params) -> the reply.
+Handler = Callable[["FbdslServer", Any], Any]
 log = logging.getLogger("fbdsl.lsp")
 
 _SEVERITY = {"error": T.DiagnosticSeverity.Error, "warning": T.DiagnosticSeverity.Warning,
@@ -129,10 +130,10 @@ class Document:
         return self.good_controller, False
 
 
-def guarded(default: Any = None) -> Callable[[F], F]:
+def guarded(default: Any = None) -> Callable[[Handler], Handler]:
     """Decorate a handler: any exception is logged to the client, ``default`` returned."""
 
-    def wrap(fn: F) -> F:
+    def wrap(fn: Handler) -> Handler:
         @functools.wraps(fn)
         def inner(ls: FbdslServer, params: Any) -> Any:
             try:
@@ -140,7 +141,7 @@ def guarded(default: Any = None) -> Callable[[F], F]:
             except Exception as exc:  # noqa: BLE001 - the server outlives handler bugs
                 ls.log_error(fn.__name__, exc)
                 return default() if callable(default) else default
-        return inner  # type: ignore[return-value]
+        return inner
     return wrap
 
 

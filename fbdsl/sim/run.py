@@ -201,8 +201,9 @@ class WorldRun:
             mover.trigger(t, robot.xy)
         self.insertions.update(t, world, robot)
         command, dt = self.command, self.dt
-        if self.core is not None and world.direct_step():
-            self._advance_core(command, dt)
+        core = self.core
+        if core is not None and world.direct_step():
+            self._advance_core(core, command, dt)
             return
         # Bound methods and the wheel lists hoisted out of the substep loop (the same
         # calls in the same order: this loop is the batch's innermost Python).
@@ -219,7 +220,8 @@ class WorldRun:
         self.tick += 1
         self.t = self.tick * self.period
 
-    def _advance_core(self, command: tuple[float, float], dt: float) -> None:
+    def _advance_core(self, core: physics_core.Core, command: tuple[float, float],
+                      dt: float) -> None:
         """:meth:`advance`'s substeps in ``physics_core.c``: the state is copied in, the
         substeps run in C (movers, when there are, set their velocities between them),
         the state is copied back."""
@@ -231,7 +233,7 @@ class WorldRun:
         s[6], s[7], s[8] = odo.x, odo.y, odo.theta
         s[9], s[10] = battery.energy_j, battery.idle_j
         table, space, body, control = self._core_args
-        advance, k = self.core.advance, self._core_k  # type: ignore[union-attr]
+        advance, k = core.advance, self._core_k
         cl, cr = command
         movers, shape = world.movers, robot.shape
         world.space._locked = True
