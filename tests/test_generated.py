@@ -1,4 +1,5 @@
-"""generated/ is exactly what `fbdsl compile rules/*.rules --target all` writes today.
+"""generated/ is exactly what `fbdsl compile rules/*.rules --target all` writes today, in
+this process or in another with other hash seeds (every backend, stateless and switching).
 
 A stale or stray file in generated/ fails here: regenerate with
 ``fbdsl compile rules/*.rules --target all --out generated``.
@@ -6,6 +7,9 @@ A stale or stray file in generated/ fails here: regenerate with
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -39,3 +43,16 @@ def test_generated_file_is_fresh(fresh, name):
     assert (GENERATED / name).read_bytes() == (fresh / name).read_bytes(), (
         f"generated/{name} is stale: run fbdsl compile rules/*.rules --target all "
         "--out generated")
+
+
+@pytest.mark.parametrize("seed", ["1", "2"])
+def test_generated_does_not_depend_on_the_process(tmp_path, seed):
+    # Another PYTHONHASHSEED orders sets and dicts of names otherwise: nothing may show it.
+    env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(ROOT)}
+    subprocess.run([sys.executable, "-m", "fbdsl", "compile", *map(str, RULES), "--target",
+                    "all", "--out", str(tmp_path), "-q"], env=env, check=True,
+                   capture_output=True, text=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in
+                                                                GENERATED.iterdir())
+    for p in sorted(tmp_path.iterdir()):
+        assert p.read_bytes() == (GENERATED / p.name).read_bytes(), (seed, p.name)

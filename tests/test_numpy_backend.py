@@ -6,10 +6,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import itertools
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -49,17 +46,6 @@ def test_generated_source_is_deterministic(koala):
     first = nb.generate(koala)
     assert nb.generate(koala) == first
     assert nb.generate(compile_file(str(KOALA))) == first       # a fresh compile, too
-
-
-def test_generated_source_does_not_depend_on_the_process(koala):
-    code = ("import sys; from fbdsl.lang.frontend import compile_file; "
-            "from fbdsl.backends.numpy import generate; "
-            f"sys.stdout.write(generate(compile_file({str(KOALA)!r})))")
-    for seed in ("1", "2"):
-        env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(ROOT)}
-        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                             text=True, check=True).stdout
-        assert out == nb.generate(koala)
 
 
 def test_header_names_the_controller_without_paths_or_timestamps(koala):

@@ -12,9 +12,7 @@ from __future__ import annotations
 import functools
 import importlib.util
 import math
-import os
 import re
-import subprocess
 import sys
 from pathlib import Path
 
@@ -233,14 +231,7 @@ def test_source_is_deterministic_and_self_describing():
     for name in ("def _block_drive(", "def _block_turn(", "def new_state(", "def step("):
         assert src.count(name) == 1
     assert "STATE = " + repr(tuple(v.name for v in switch().machine.state)) in src
-    code = ("import sys; from fbdsl.lang.frontend import compile_file; "
-            "from fbdsl.backends.numpy import generate; "
-            f"sys.stdout.write(generate(compile_file({str(SWITCH)!r})))")
-    for seed in ("1", "2"):
-        env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(ROOT)}
-        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                             text=True, check=True).stdout
-        assert out == src
+    # (the same in another process: tests/test_generated.py, for rules/' switching files)
 
 
 def test_step_has_no_loops_over_rows_or_transitions():
