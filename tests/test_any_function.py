@@ -21,6 +21,9 @@ from fbdsl.lang.frontend import compile_file, compile_text
 from fbdsl.lang.interchange.export_fll import export
 from fbdsl.semantics.reference import ReferenceEvaluator
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from strict_c import compile_c
+
 DATA = Path(__file__).resolve().parent / "data" / "interchange"
 BACKENDS = ["ref", "numpy", "c"]
 
@@ -200,21 +203,11 @@ def test_function_sugeno_fll_matches_a_hand_implementation(backend):
 def test_function_engines_build_as_strict_c(tmp_path, real):
     """The C of every hand-written engine builds with every warning (double and float) and
     the float build stays close to the reference."""
-    import shutil
-
     from fbdsl.backends.c import controller as c_controller
 
-    cc = shutil.which("cc") or shutil.which("gcc")
-    assert cc is not None
-    warnings = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow",
-                "-Wconversion", "-Wdouble-promotion"]
     for name in ("function_mamdani", "function_sugeno", "any_hedge"):
         ctl = compile_file(DATA / f"{name}.fll")
-        for file, text in c_controller.generate(ctl, real).items():
-            (tmp_path / file).write_text(text)
-        source = tmp_path / f"{c_controller.prefix_of(ctl)}.c"
-        run = subprocess.run([cc, *warnings, "-c", str(source), "-o", str(tmp_path / "o.o")],
-                             capture_output=True, text=True, check=False)
+        run = compile_c(c_controller.generate(ctl, real), tmp_path)
         assert run.returncode == 0, (name, run.stderr[:2000])
         ev = evaluator(ctl, "c", real=real)
         rng = np.random.default_rng(5)

@@ -44,16 +44,15 @@ from fbdsl.backends.c import writer as c_writer
 from fbdsl.lang.frontend import compile_file, compile_text
 from fbdsl.semantics.reference import ReferenceEvaluator
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from strict_c import WARNINGS, compile_c  # the issue's warning set; no -Wno-... is needed
+
 ROOT = Path(__file__).resolve().parent.parent
 RULES = ROOT / "rules"
 GENERATED = ROOT / "generated"
 KOALA = RULES / "koala_fb.rules"
 FLOAT_BOUND = 2e-6
 DOUBLE_BOUND = 1e-9
-
-#: The issue's warning set; no -Wno-... is needed.
-WARNINGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow",
-            "-Wconversion", "-Wdouble-promotion"]
 
 FEATURES = """\
 # Every shape, hedge, operator and expression function, for the C backend tests.
@@ -139,14 +138,6 @@ def stateless_rules_files() -> list[Path]:
 
 def cc() -> list[str]:
     return cbuild.compiler()
-
-
-def compile_c(files: dict[str, str], tmp: Path, flags: list[str]) -> subprocess.CompletedProcess:
-    for name, text in files.items():
-        (tmp / name).write_text(text)
-    sources = [str(tmp / n) for n in files if n.endswith(".c")]
-    return subprocess.run([*cc(), *flags, "-c", *sources], cwd=tmp, capture_output=True,
-                          text=True, check=False)
 
 
 def widths(ctl: ir.Controller) -> dict[str, float]:

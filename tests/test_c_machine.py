@@ -37,13 +37,12 @@ from fbdsl.semantics.machine import COMPARE, ReferenceMachine, wrap_deg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machinegen import random_machine
+from strict_c import WARNINGS, compile_c
 from test_machine_equivalence import rules_steps
 
 ROOT = Path(__file__).resolve().parent.parent
 SWITCH = ROOT / "tests" / "data" / "modes" / "switch.rules"
 RULES = sorted((ROOT / "rules").glob("*.rules"))
-WARNINGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow",
-            "-Wconversion", "-Wdouble-promotion"]
 #: --real float: wheel speeds within this fraction of the wheel speed range (REAL_NOTES).
 FLOAT_BOUND = 2e-6
 
@@ -175,14 +174,6 @@ def test_float_build_gives_the_modes_and_the_documented_bound(name):
 # ----------------------------------------------------------------------------- compiling
 
 
-def _compile(files: dict[str, str], tmp: Path, flags: list[str]) -> subprocess.CompletedProcess:
-    for name, text in files.items():
-        (tmp / name).write_text(text)
-    src = next(n for n in files if n.endswith(".c"))
-    return subprocess.run([*cbuild.compiler(), *flags, "-c", src, "-o", "out.o"], cwd=tmp,
-                          capture_output=True, text=True, check=False)
-
-
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_every_switching_file_compiles_with_warnings_as_errors(real, tmp_path):
     paths = [*switching_rules(), SWITCH]
@@ -191,7 +182,7 @@ def test_every_switching_file_compiles_with_warnings_as_errors(real, tmp_path):
         d = tmp_path / str(k)
         d.mkdir()
         files = c_backend.generate(compile_file(path), real)
-        proc = _compile(files, d, WARNINGS)
+        proc = compile_c(files, d, WARNINGS)
         assert proc.returncode == 0, f"{path.name} ({real}):\n{proc.stderr}"
         assert proc.stderr == "", proc.stderr
         src = next(t for n, t in files.items() if n.endswith(".c"))
@@ -211,13 +202,13 @@ def test_random_switching_files_compile_with_warnings_as_errors(tmp_path):
         for real in ("double", "float"):
             d = tmp_path / f"{seed}-{real}"
             d.mkdir()
-            proc = _compile(c_backend.generate(ctl, real), d, WARNINGS)
+            proc = compile_c(c_backend.generate(ctl, real), d, WARNINGS)
             assert proc.returncode == 0, f"seed {seed} ({real}):\n{proc.stderr}"
 
 
 def test_freestanding_and_cplusplus(tmp_path):
     files = c_backend.generate(compile_file(SWITCH))
-    proc = _compile(files, tmp_path, [*WARNINGS, "-ffreestanding", "-fno-pic", "-fno-pie"])
+    proc = compile_c(files, tmp_path, [*WARNINGS, "-ffreestanding", "-fno-pic", "-fno-pie"])
     assert proc.returncode == 0, proc.stderr
     import shutil
 

@@ -22,6 +22,7 @@ from fbdsl.semantics.reference import ReferenceEvaluator
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from rulegen import input_batches, random_rules
+from strict_c import compile_c
 from test_equivalence import assert_equivalent
 
 #: Random files per backend (the C backend compiles each one).
@@ -66,21 +67,9 @@ def test_extended_files_cover_every_new_construct():
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_generated_c_of_interchange_constructs_builds_with_every_warning(tmp_path, real):
     """Every construct's C, for both real types, under the issue's warning set."""
-    import shutil
-    import subprocess
-
     from fbdsl.backends.c import controller as c_controller
 
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:   # pragma: no cover - the CI image has gcc
-        pytest.fail("no C compiler")
-    warnings = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow",
-                "-Wconversion", "-Wdouble-promotion"]
     for seed in range(12):
         ctl = compile_text(random_rules(seed, extended=True), f"x{seed}.rules")
-        for name, text in c_controller.generate(ctl, real).items():
-            (tmp_path / name).write_text(text)
-        source = tmp_path / f"{c_controller.prefix_of(ctl)}.c"
-        run = subprocess.run([cc, *warnings, "-c", str(source), "-o", str(tmp_path / "o.o")],
-                             capture_output=True, text=True, check=False)
+        run = compile_c(c_controller.generate(ctl, real), tmp_path)
         assert run.returncode == 0, (seed, run.stderr[:2000])

@@ -34,6 +34,7 @@ from fbdsl.tools.csv_eval import evaluate_stream
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from rulegen import input_batches, random_rules
+from strict_c import compile_c
 from test_equivalence import assert_equivalent
 
 NAN = math.nan
@@ -242,13 +243,7 @@ def test_generated_c_builds_with_every_warning_and_has_the_state_api(tmp_path, r
                  "void hold_step(hold_state *s, const hold_inputs *in,",
                  "void hold_step_batch(hold_state *s, size_t n,", "#define hold_HAS_STATE 1"):
         assert text in header, text
-    for name, text in files.items():
-        (tmp_path / name).write_text(text)
-    warnings = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow",
-                "-Wconversion", "-Wdouble-promotion"]
-    run = subprocess.run([*cbuild.compiler(), *warnings, "-c", str(tmp_path / "hold.c"),
-                          "-o", str(tmp_path / "hold.o")], capture_output=True, text=True,
-                         check=False)
+    run = compile_c(files, tmp_path)
     assert run.returncode == 0, run.stderr
 
 
