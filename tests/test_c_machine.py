@@ -279,22 +279,11 @@ def test_c_machine_initial_state_is_new_state():
     assert fast.initial_c_state() == {k: float(v[0]) for k, v in s.items()}
 
 
-def test_tables_cover_every_member_and_bad_nodes_fail_loudly():
+def test_tables_cover_every_member():
+    # (a node without an entry fails loudly: test_machine_equivalence.py, both backends)
     assert set(c_machine.MODE_KINDS) == set(ir.ModeKind)
     assert set(c_machine.COMPARE_C) == set(COMPARE)
     assert set(c_machine.BOOL_C) == {"and", "or", "not"}
-    import dataclasses
-
-    ctl = switch()
-    m = ctl.machine
-    t0 = m.transitions[0]
-    bad = ir.Compare("==", t0.condition.left, t0.condition.right, t0.condition.span)
-    broken = dataclasses.replace(ctl, machine=dataclasses.replace(
-        m, transitions=(dataclasses.replace(t0, condition=bad), *m.transitions[1:])))
-    with pytest.raises(NotImplementedError, match="c backend.*comparison =="):
-        c_backend.generate(broken)
-    with pytest.raises(NotImplementedError, match="c backend.*mode machine"):
-        c_backend.generate(dataclasses.replace(ctl, machine=object()))
 
 
 def test_fbdsl_compile_target_c_writes_header_and_source(tmp_path):

@@ -8,13 +8,15 @@ within 1e-9 (relative to max(1, |value|)), on: seeded closed-loop runs of
 tests/data/modes/switch.rules and of the typical navigator as the harness drives it (its
 one-mode watch-turn-go machine), hypothesis input sequences (NaN, ±inf, out of range, set
 edges), random switching files from tests/machinegen.py, the shipped switching controllers
-in rules/, and the watch-turn-go wrap edges; and the StatefulEvaluator protocol both
-implement.  What only one backend has (NumPy's source layout, C's float build and initial
-state, warnings, sanitizers) stays in test_numpy_machine.py and test_c_machine.py.
+in rules/, and the watch-turn-go wrap edges; and what both backends promise alike (the
+StatefulEvaluator protocol, a loud failure for a node outside their tables).  What only
+one backend has (NumPy's source layout, C's float build and initial state, warnings,
+sanitizers, each backend's tables) stays in test_numpy_machine.py and test_c_machine.py.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import sys
 import tempfile
@@ -26,7 +28,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fbdsl import ir
+from fbdsl.backends import c as c_backend
 from fbdsl.backends import evaluator
+from fbdsl.backends import numpy as nb
 from fbdsl.backends.c import build as cbuild
 from fbdsl.lang.frontend import compile_file, compile_text
 from fbdsl.lang.lower_modes import turn_go_machine
@@ -284,6 +288,27 @@ def test_stateful_evaluator_protocol(backend):
     assert all(v.shape == (3,) and v.dtype == np.float64 for v in out.values())
     out["mode"][:] = 7.0
     assert (s["mode"] == 0.0).all()                                  # results are copies
+
+
+#: Per backend: its generator, and what its error names for a comparison it has no entry for.
+GENERATORS = {"numpy": (nb.generate, "Compare"), "c": (c_backend.generate, "comparison ==")}
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_node_without_a_table_entry_fails_loudly(backend):
+    # Each backend's tables cover the IR's vocabulary (its own test file checks that); a
+    # node outside it fails naming the backend and the node, never silently.
+    generate, node = GENERATORS[backend]
+    ctl = switch()
+    m = ctl.machine
+    t0 = m.transitions[0]
+    bad = ir.Compare("==", t0.condition.left, t0.condition.right, t0.condition.span)
+    broken = dataclasses.replace(ctl, machine=dataclasses.replace(
+        m, transitions=(dataclasses.replace(t0, condition=bad), *m.transitions[1:])))
+    with pytest.raises(NotImplementedError, match=f"{backend} backend.*{node}"):
+        generate(broken)
+    with pytest.raises(NotImplementedError, match=f"{backend} backend.*mode machine"):
+        generate(dataclasses.replace(ctl, machine=object()))
 
 
 # ----------------------------------------------------------------------------- random files

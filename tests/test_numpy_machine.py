@@ -198,23 +198,11 @@ def test_big_batches_run_in_slices(tmp_path):
 # ----------------------------------------------------------------------------- the tables
 
 
-def test_tables_cover_every_member_and_bad_nodes_fail_loudly():
+def test_tables_cover_every_member():
+    # (a node without an entry fails loudly: test_machine_equivalence.py, both backends)
     assert set(nm.MODE_KINDS) == set(ir.ModeKind)
     assert set(nm.COMPARE_OPS) == set(COMPARE)
     assert set(nm.BOOL_OPS) == {"and", "or", "not"}
-    ctl = switch()
-    m = ctl.machine
-    t0 = m.transitions[0]
-    bad = ir.Compare("==", t0.condition.left, t0.condition.right, t0.condition.span)
-    broken = ctl.__class__(**{f: getattr(ctl, f) for f in ctl.__dataclass_fields__} | {
-        "machine": m.__class__(**{f: getattr(m, f) for f in m.__dataclass_fields__} | {
-            "transitions": (t0.__class__(t0.source, t0.target, bad, t0.after, t0.span),
-                            *m.transitions[1:])})})
-    with pytest.raises(NotImplementedError, match="numpy backend.*Compare"):
-        nb.generate(broken)
-    import dataclasses
-    with pytest.raises(NotImplementedError, match="numpy backend.*mode machine"):
-        nb.generate(dataclasses.replace(ctl, machine=object()))
 
 
 # ----------------------------------------------------------------------------- the source
