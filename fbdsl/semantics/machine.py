@@ -60,7 +60,7 @@ class Scope:
     def __init__(self, ctl: ir.Controller, inputs: Mapping[str, float]):
         m = ctl.machine
         assert m is not None
-        self.m = m
+        self.machine = m
         self.inputs = inputs
         self.own: dict[str, float] = {}
         for i in m.inputs:     # crisp inputs, then derived ones (semantics item 1)
@@ -77,7 +77,7 @@ class Scope:
         return self._traces[mode.name]
 
     def mode(self, name: str) -> ir.Mode:
-        return next(md for md in self.m.modes if md.name == name)
+        return next(md for md in self.machine.modes if md.name == name)
 
 
 def value(e: ir.CondExpr, scope: Scope) -> float:

@@ -208,7 +208,7 @@ class MachineWriter:
         for md in m.modes:
             if md.kind not in MODE_KINDS:
                 raise unsupported(md.kind)
-        self.ctl, self.m, self.real = ctl, m, real
+        self.ctl, self.machine, self.real = ctl, m, real
         # naming
         self.prefix = prefix_of(ctl)
         self.members_in, self.members_out = members(ctl)
@@ -219,13 +219,13 @@ class MachineWriter:
         self.distinct_reads = name_reads(self.reads, self.mode_names)
         # emitting state
         self.step = StepWriter(ctl, real)          # the step: own inputs, helpers, conditions
-        self.writers: list[StepWriter] = [self.step]
+        self.step_writers: list[StepWriter] = [self.step]   # its own and every mode's
         self.functions: list[list[str]] = []
         self.run: dict[int, tuple[str, str, dict[str, str]]] = {}  # id -> fn, type, members
 
     def mode(self, name: str) -> ir.Mode:
         """The mode named ``name``."""
-        return next(md for md in self.m.modes if md.name == name)
+        return next(md for md in self.machine.modes if md.name == name)
 
     def lit(self, value: float) -> str:
         """``value`` as an exact literal of the real type."""
@@ -238,7 +238,7 @@ class MachineWriter:
     # -- the per-mode functions
     def functions_text(self) -> list[list[str]]:
         """Emit every mode's run function, then every distinct reads function."""
-        for md in self.m.modes:
+        for md in self.machine.modes:
             if md.controller is not None:
                 self._run_function(md)
         for rd in self.distinct_reads:
@@ -251,7 +251,7 @@ class MachineWriter:
         R, P = self.real, self.prefix
         tag = f"{md.id}_{self.mode_names[md.name]}"
         writer = StepWriter(sub, R, tag=f"m{md.id}_")
-        self.writers.append(writer)
+        self.step_writers.append(writer)
         res_members = mangle(list(sub.result_names))
         body = writer.body(self.members_in, res_members)
         fn, typ = f"fb_run_{tag}", f"fb_results_{tag}"
@@ -274,7 +274,7 @@ class MachineWriter:
         sub = rd.mode.controller
         assert sub is not None
         writer = StepWriter(sub, self.real, tag=f"m{rd.mode.id}_")
-        self.writers.append(writer)
+        self.step_writers.append(writer)
         leaves = [leaf for a in rd.antecedents.values() for leaf in ir.antecedent_leaves(a)]
         used = {k[1] for k in rd.keys if isinstance(k, tuple) and k[0] == "input"}
         used |= {leaf.var for leaf in leaves}
@@ -336,7 +336,7 @@ class MachineWriter:
     # -- the step
     def own_inputs(self) -> None:
         """Sanitized locals for this file's inputs the step reads (dt always)."""
-        step, m = self.step, self.m
+        step, m = self.step, self.machine
         used = {"dt"}
         used |= {md.turn_go.heading for md in m.modes if md.turn_go is not None}
         used |= {n.name for t in m.transitions for n in ir.condition_nodes(t.condition)
@@ -359,7 +359,7 @@ class MachineWriter:
 
     def step_body(self) -> list[str]:
         """Emit the body of ``<name>_step``; its lines."""
-        step, m = self.step, self.m
+        step, m = self.step, self.machine
         self.own_inputs()
         dt = step.var["dt"]
         sources = [md for md in m.modes if md.kind is not ir.ModeKind.HALT
@@ -377,7 +377,7 @@ class MachineWriter:
 
     def transitions(self, sources: list[ir.Mode], dt: str) -> None:
         """Emit the transitions out of the current mode and the switch."""
-        step, m, z = self.step, self.m, self.lit(0.0)
+        step, m, z = self.step, self.machine, self.lit(0.0)
         step.emit()
         step.emit("/* Transitions out of the current mode: every hold updated in declaration "
                   "order, the first")
@@ -400,7 +400,7 @@ class MachineWriter:
         step.emit("}")
 
     def _transitions_from(self, md: ir.Mode, dt: str, z: str) -> None:
-        step, m = self.step, self.m
+        step, m = self.step, self.machine
         reads = [rd for (src, _), rd in self.reads.items() if src == md.id]
         for rd in reads:
             step.emit(f"{self.real} {rd.array}[{len(rd.keys)}];")
@@ -433,10 +433,10 @@ class MachineWriter:
         step.emit(f"out->{self.members_out['v_left']} = {self.lit(0.0)};")
         step.emit(f"out->{self.members_out['v_right']} = {self.lit(0.0)};")
         first = True
-        for md in self.m.modes:
+        for md in self.machine.modes:
             if md.kind is ir.ModeKind.HALT:
                 step.emit(f"/* mode {comment_text(md.name)} ({md.id}) halts: 0, 0 */")
-        for md in self.m.modes:
+        for md in self.machine.modes:
             if md.kind is ir.ModeKind.HALT:
                 continue
             word = "if" if first else "} else if"
@@ -558,25 +558,25 @@ def _state_doc(v: ir.StateVar) -> str:
 
 def code(ctl: ir.Controller, real: str) -> MachineCode:
     """The C text pieces of switching controller ``ctl`` for the templates."""
-    gen = MachineWriter(ctl, real)
-    m = gen.m
-    prefix = gen.prefix
-    functions = gen.functions_text()
-    body = gen.step_body()
+    writer = MachineWriter(ctl, real)
+    m = writer.machine
+    prefix = writer.prefix
+    functions = writer.functions_text()
+    body = writer.step_body()
     crisp = [i.name for i in ctl.crisp_inputs]
-    inputs = [Field(gen.members_in[n], comment_text(input_doc(ctl.input(n)))) for n in crisp]
+    inputs = [Field(writer.members_in[n], comment_text(input_doc(ctl.input(n)))) for n in crisp]
     outputs = [
-        Field(gen.members_out["v_left"], "left wheel speed of the active mode"),
-        Field(gen.members_out["v_right"], "right wheel speed of the active mode"),
-        Field(gen.members_out["mode"], f"the active mode's id ({prefix}_MODE_...)"),
+        Field(writer.members_out["v_left"], "left wheel speed of the active mode"),
+        Field(writer.members_out["v_right"], "right wheel speed of the active mode"),
+        Field(writer.members_out["mode"], f"the active mode's id ({prefix}_MODE_...)"),
     ]
-    state = [Field(gen.state_members[v.name], comment_text(_state_doc(v))) for v in m.state]
-    modes = [Field(gen.mode_names[md.name], comment_text(f"{md.name} ({md.kind.value})"))
+    state = [Field(writer.state_members[v.name], comment_text(_state_doc(v))) for v in m.state]
+    modes = [Field(writer.mode_names[md.name], comment_text(f"{md.name} ({md.kind.value})"))
              for md in m.modes]
-    helpers = helper_functions(real, set().union(*(w.helpers for w in gen.writers)))
+    helpers = helper_functions(real, set().union(*(w.helpers for w in writer.step_writers)))
     tables: dict[str, str] = {}
-    for writer in gen.writers:
-        for name, text in writer.tables.items():
+    for step_writer in writer.step_writers:
+        for name, text in step_writer.tables.items():
             tables.setdefault(name, text)
     source = comment_text(Path(ctl.span.file).name)
     return MachineCode(
@@ -596,11 +596,11 @@ def code(ctl: ir.Controller, real: str) -> MachineCode:
         output_names=[c_string(n) for n in ir.Machine.RESULTS],
         state_names=[c_string(v.name) for v in m.state],
         mode_names=[c_string(md.name) for md in m.modes],
-        needs_math=any(w.needs_math for w in gen.writers),
+        needs_math=any(w.needs_math for w in writer.step_writers),
         helpers=helpers,
         tables=list(tables.values()),
         functions=functions,
-        init=[f"s->{gen.state_members[v.name]} = {c_literal(v.initial, real)};"
+        init=[f"s->{writer.state_members[v.name]} = {c_literal(v.initial, real)};"
               for v in m.state],
         body=body,
         batch_in=[f"x.{f.member} = in[{prefix}_IN_{f.member}][i];" for f in inputs],
