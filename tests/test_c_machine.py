@@ -4,7 +4,7 @@ Its equality with the reference in double (closed loops, hypothesis sequences, r
 switching files, wrap edges, rules/) is tests/test_machine_equivalence.py, shared with the
 NumPy backend.  Here: the float build within its documented bound, the generated wrap equals
 the reference's, every rules/ switching file compiles with warnings as errors (double and
-float), freestanding C and C++, the StatefulEvaluator protocol, `fbdsl compile --target c`,
+float), freestanding C and C++, the C state's initial values, `fbdsl compile --target c`,
 and the shared equivalence runs under -fsanitize=address,undefined.
 
 The standalone CSV driver (fbdsl/backends/c/driver/fbdsl_driver.c) is stateless-only: it
@@ -37,13 +37,12 @@ from fbdsl.semantics.machine import COMPARE, ReferenceMachine, wrap_deg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machinegen import random_machine
+from strict_c import WARNINGS, compile_c
 from test_machine_equivalence import rules_steps
 
 ROOT = Path(__file__).resolve().parent.parent
 SWITCH = ROOT / "tests" / "data" / "modes" / "switch.rules"
 RULES = sorted((ROOT / "rules").glob("*.rules"))
-WARNINGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow",
-            "-Wconversion", "-Wdouble-promotion"]
 #: --real float: wheel speeds within this fraction of the wheel speed range (REAL_NOTES).
 FLOAT_BOUND = 2e-6
 
@@ -175,14 +174,6 @@ def test_float_build_gives_the_modes_and_the_documented_bound(name):
 # ----------------------------------------------------------------------------- compiling
 
 
-def _compile(files: dict[str, str], tmp: Path, flags: list[str]) -> subprocess.CompletedProcess:
-    for name, text in files.items():
-        (tmp / name).write_text(text)
-    src = next(n for n in files if n.endswith(".c"))
-    return subprocess.run([*cbuild.compiler(), *flags, "-c", src, "-o", "out.o"], cwd=tmp,
-                          capture_output=True, text=True, check=False)
-
-
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_every_switching_file_compiles_with_warnings_as_errors(real, tmp_path):
     paths = [*switching_rules(), SWITCH]
@@ -191,7 +182,7 @@ def test_every_switching_file_compiles_with_warnings_as_errors(real, tmp_path):
         d = tmp_path / str(k)
         d.mkdir()
         files = c_backend.generate(compile_file(path), real)
-        proc = _compile(files, d, WARNINGS)
+        proc = compile_c(files, d, WARNINGS)
         assert proc.returncode == 0, f"{path.name} ({real}):\n{proc.stderr}"
         assert proc.stderr == "", proc.stderr
         src = next(t for n, t in files.items() if n.endswith(".c"))
@@ -211,13 +202,13 @@ def test_random_switching_files_compile_with_warnings_as_errors(tmp_path):
         for real in ("double", "float"):
             d = tmp_path / f"{seed}-{real}"
             d.mkdir()
-            proc = _compile(c_backend.generate(ctl, real), d, WARNINGS)
+            proc = compile_c(c_backend.generate(ctl, real), d, WARNINGS)
             assert proc.returncode == 0, f"seed {seed} ({real}):\n{proc.stderr}"
 
 
 def test_freestanding_and_cplusplus(tmp_path):
     files = c_backend.generate(compile_file(SWITCH))
-    proc = _compile(files, tmp_path, [*WARNINGS, "-ffreestanding", "-fno-pic", "-fno-pie"])
+    proc = compile_c(files, tmp_path, [*WARNINGS, "-ffreestanding", "-fno-pic", "-fno-pie"])
     assert proc.returncode == 0, proc.stderr
     import shutil
 
@@ -279,46 +270,20 @@ def test_step_runs_only_the_active_mode():
 # ----------------------------------------------------------------------------- the evaluator
 
 
-def test_stateful_evaluator_protocol():
+def test_c_machine_initial_state_is_new_state():
+    # What only the C machine has (the protocol itself is test_machine_equivalence.py's).
     ctl = switch()
     fast = evaluator(ctl, "c")
     assert isinstance(fast, cbuild.CMachine)
-    assert fast.backend == "c" and fast.controller is ctl
     s = fast.new_state(3)
-    assert list(s) == [v.name for v in ctl.machine.state]
-    assert all(a.dtype == np.float64 and a.shape == (3,) for a in s.values())
     assert fast.initial_c_state() == {k: float(v[0]) for k, v in s.items()}
-    with pytest.raises(TypeError, match="new_state"):
-        fast.evaluate({"dt": 0.1})
-    with pytest.raises(KeyError, match="heading, x"):
-        fast.step(s, {"dt": 0.1, "dist": 50.0, "phi": 0.0})
-    before = {k: v.copy() for k, v in s.items()}
-    arrays = {k: id(v) for k, v in s.items()}
-    out = fast.step(s, {"dt": 0.1, "dist": [50.0], "heading": 0.0, "x": 10.0,
-                        "phi": np.zeros(3)})
-    assert {k: id(v) for k, v in s.items()} == arrays              # mutated in place
-    assert (s["time_in_mode"] == before["time_in_mode"] + 0.1).all()
-    assert all(v.shape == (3,) and v.dtype == np.float64 for v in out.values())
-    out["mode"][:] = 7.0
-    assert (s["mode"] == 0.0).all()                                  # results are copies
 
 
-def test_tables_cover_every_member_and_bad_nodes_fail_loudly():
+def test_tables_cover_every_member():
+    # (a node without an entry fails loudly: test_machine_equivalence.py, both backends)
     assert set(c_machine.MODE_KINDS) == set(ir.ModeKind)
     assert set(c_machine.COMPARE_C) == set(COMPARE)
     assert set(c_machine.BOOL_C) == {"and", "or", "not"}
-    import dataclasses
-
-    ctl = switch()
-    m = ctl.machine
-    t0 = m.transitions[0]
-    bad = ir.Compare("==", t0.condition.left, t0.condition.right, t0.condition.span)
-    broken = dataclasses.replace(ctl, machine=dataclasses.replace(
-        m, transitions=(dataclasses.replace(t0, condition=bad), *m.transitions[1:])))
-    with pytest.raises(NotImplementedError, match="c backend.*comparison =="):
-        c_backend.generate(broken)
-    with pytest.raises(NotImplementedError, match="c backend.*mode machine"):
-        c_backend.generate(dataclasses.replace(ctl, machine=object()))
 
 
 def test_fbdsl_compile_target_c_writes_header_and_source(tmp_path):

@@ -3,8 +3,8 @@
 Its equality with the reference (closed loops, hypothesis sequences, random switching
 files, wrap edges, rules/) is tests/test_machine_equivalence.py, shared with the C backend.
 Here: the generated wrap, signed zeros, blocks skipped when no row needs them, slicing of
-big batches, the StatefulEvaluator protocol, the tables, deterministic source, what the
-machine generator covers, and `fbdsl compile`.
+big batches, the tables, deterministic source, what the machine generator covers, and
+`fbdsl compile`.
 """
 
 from __future__ import annotations
@@ -12,9 +12,7 @@ from __future__ import annotations
 import functools
 import importlib.util
 import math
-import os
 import re
-import subprocess
 import sys
 from pathlib import Path
 
@@ -197,48 +195,14 @@ def test_big_batches_run_in_slices(tmp_path):
     run_both(ctl, "numpy", sub, len(rows), "sampled slices")
 
 
-# ----------------------------------------------------------------------------- the evaluator
+# ----------------------------------------------------------------------------- the tables
 
 
-def test_stateful_evaluator_protocol():
-    ctl = switch()
-    fast = evaluator(ctl, "numpy")
-    assert fast.backend == "numpy" and fast.controller is ctl
-    s = fast.new_state(3)
-    assert list(s) == [v.name for v in ctl.machine.state]
-    assert all(a.dtype == np.float64 and a.shape == (3,) for a in s.values())
-    with pytest.raises(TypeError, match="new_state"):
-        fast.evaluate({"dt": 0.1})
-    with pytest.raises(KeyError, match="heading, x"):
-        fast.step(s, {"dt": 0.1, "dist": 50.0, "phi": 0.0})
-    before = {k: v.copy() for k, v in s.items()}
-    arrays = {k: id(v) for k, v in s.items()}
-    out = fast.step(s, {"dt": 0.1, "dist": [50.0], "heading": 0.0, "x": 10.0,
-                        "phi": np.zeros(3)})
-    assert {k: id(v) for k, v in s.items()} == arrays              # mutated in place
-    assert (s["time_in_mode"] == before["time_in_mode"] + 0.1).all()
-    assert all(v.shape == (3,) and v.dtype == np.float64 for v in out.values())
-    out["mode"][:] = 7.0
-    assert (s["mode"] == 0.0).all()                                  # results are copies
-
-
-def test_tables_cover_every_member_and_bad_nodes_fail_loudly():
+def test_tables_cover_every_member():
+    # (a node without an entry fails loudly: test_machine_equivalence.py, both backends)
     assert set(nm.MODE_KINDS) == set(ir.ModeKind)
     assert set(nm.COMPARE_OPS) == set(COMPARE)
     assert set(nm.BOOL_OPS) == {"and", "or", "not"}
-    ctl = switch()
-    m = ctl.machine
-    t0 = m.transitions[0]
-    bad = ir.Compare("==", t0.condition.left, t0.condition.right, t0.condition.span)
-    broken = ctl.__class__(**{f: getattr(ctl, f) for f in ctl.__dataclass_fields__} | {
-        "machine": m.__class__(**{f: getattr(m, f) for f in m.__dataclass_fields__} | {
-            "transitions": (t0.__class__(t0.source, t0.target, bad, t0.after, t0.span),
-                            *m.transitions[1:])})})
-    with pytest.raises(NotImplementedError, match="numpy backend.*Compare"):
-        nb.generate(broken)
-    import dataclasses
-    with pytest.raises(NotImplementedError, match="numpy backend.*mode machine"):
-        nb.generate(dataclasses.replace(ctl, machine=object()))
 
 
 # ----------------------------------------------------------------------------- the source
@@ -255,14 +219,7 @@ def test_source_is_deterministic_and_self_describing():
     for name in ("def _block_drive(", "def _block_turn(", "def new_state(", "def step("):
         assert src.count(name) == 1
     assert "STATE = " + repr(tuple(v.name for v in switch().machine.state)) in src
-    code = ("import sys; from fbdsl.lang.frontend import compile_file; "
-            "from fbdsl.backends.numpy import generate; "
-            f"sys.stdout.write(generate(compile_file({str(SWITCH)!r})))")
-    for seed in ("1", "2"):
-        env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(ROOT)}
-        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                             text=True, check=True).stdout
-        assert out == src
+    # (the same in another process: tests/test_generated.py, for rules/' switching files)
 
 
 def test_step_has_no_loops_over_rows_or_transitions():
