@@ -32,8 +32,9 @@ def bench():
 
 def test_json_shape(bench):
     doc, _ = bench
-    assert set(doc) == {"eval", "latency_us", "c_instructions_per_step", "cpu32", "compile_s",
-                        "sim", "lsp_ms", "load_avg", "limits"}
+    assert set(doc) == {"controller", "eval", "latency_us", "c_instructions_per_step", "cpu32",
+                        "compile_s", "sim", "lsp_ms", "load_avg", "limits"}
+    assert doc["controller"] == "koala_fb"
     if doc["cpu32"] is not None:
         for kind in ("fixed", "double_soft_float"):
             assert all(_number_or_null(v) for v in doc["cpu32"][kind].values())
@@ -105,3 +106,24 @@ def test_every_target_row_has_its_limit_as_a_ratio():
     assert "1.25 of 1.2e+07 evals/s; 0.50 of C's one thread in this run" in text
     assert "1.20 of 1,000 robot-s per wall s; 1.00 of one robot's C rate x 2" in text
     assert "slowest answer: 50 ms = 0.50 of the 100 ms budget" in text
+
+
+def test_a_switching_controller_is_measured_as_machines(tmp_path):
+    """fbdsl bench RULES on a switching file (it crashed: evaluate() on a state machine):
+    the eval rows are steps of as many machines, callgrind counts the step with a state."""
+    from fbdsl.backends import evaluator
+    from fbdsl.lang.frontend import compile_file
+    from fbdsl.tools.bench import c_instructions_per_step, eval_rate, koala_rows, latency_us
+
+    ctl = compile_file(ROOT / "rules" / "koala_fb_wall.rules")
+    rows = koala_rows(ctl, 2000)
+    for backend in ("ref", "numpy", "c"):
+        ev = evaluator(ctl, backend)
+        rows_b = {k: v[:50] for k, v in rows.items()} if backend == "ref" else rows
+        assert eval_rate(ev, rows_b, repeat=1, budget_s=1.0) > 0
+        if backend != "ref":
+            assert latency_us(ev, rows, calls=10) > 0
+    count, reason = c_instructions_per_step(ctl, steps=50)
+    assert count is not None or "valgrind" in reason, reason
+    if count is not None:
+        assert count > 0

@@ -52,23 +52,38 @@ def _best_time(fn: Callable[[], object], repeat: int, budget_s: float) -> float:
     return min(times)
 
 
+def _call(ev: Any, n: int) -> Callable[[dict[str, Any]], object]:
+    """One evaluation of ``n`` rows: ``evaluate``, or for a switching controller (a
+    :class:`~fbdsl.evaluator.StatefulEvaluator`) one ``step`` of ``n`` machines."""
+    if hasattr(ev, "new_state"):
+        state = ev.new_state(n)
+        return lambda rows: ev.step(state, rows)
+    return ev.evaluate
+
+
 def eval_rate(ev: Any, rows: dict[str, np.ndarray], repeat: int = 5,
               budget_s: float = 5.0) -> float:
-    """Evaluations per second of one batched ``evaluate`` call over ``rows``."""
+    """Evaluations per second of one batched call over ``rows`` (a switching controller:
+    one step of as many independent machines)."""
     n = len(next(iter(rows.values())))
-    ev.evaluate({k: v[:1] for k, v in rows.items()})  # warm-up (compile, caches)
-    return n / _best_time(lambda: ev.evaluate(rows), repeat, budget_s)
+    _call(ev, 1)({k: v[:1] for k, v in rows.items()})  # warm-up (compile, caches)
+    call = _call(ev, n)
+    return n / _best_time(lambda: call(rows), repeat, budget_s)
 
 
 def latency_us(ev: Any, rows: dict[str, np.ndarray], calls: int = 2000) -> float:
-    """Microseconds of one single-row ``evaluate`` call from Python (best of 5 loops)."""
-    row = {k: float(v[0]) for k, v in rows.items()}
-    ev.evaluate(row)
+    """Microseconds of one single-row call from Python (best of 5 loops)."""
+    if hasattr(ev, "new_state"):      # one machine, one row of arrays per step
+        row: dict[str, Any] = {k: v[:1].copy() for k, v in rows.items()}
+    else:
+        row = {k: float(v[0]) for k, v in rows.items()}
+    call = _call(ev, 1)
+    call(row)
     per = []
     for _ in range(5):
         t0 = time.perf_counter()
         for _ in range(calls):
-            ev.evaluate(row)
+            call(row)
         per.append((time.perf_counter() - t0) / calls)
     return min(per) * 1e6
 
@@ -80,9 +95,10 @@ int main(void) {{
     {name}_outputs out;
     volatile double sink = 0.0;
     unsigned s = 12345u;
+    {state_decl}
     for (int k = 0; k < {steps}; ++k) {{
 {assign}
-        {name}_step(&in, &out);
+        {name}_step({state_arg}&in, &out);
         sink += (double)out.{first};
     }}
     return sink > 1e300;
@@ -91,7 +107,8 @@ int main(void) {{
 
 
 def c_instructions_per_step(ctl: ir.Controller, steps: int = 2000) -> tuple[float | None, str]:
-    """Instructions inside ``<name>_step`` per call, counted by callgrind (or why not)."""
+    """Instructions inside ``<name>_step`` per call, counted by callgrind (or why not); a
+    switching controller's rows are consecutive steps of one machine."""
     if shutil.which("valgrind") is None:
         return None, "valgrind is not installed: no instruction count"
     from fbdsl.backends import c as c_backend
@@ -110,8 +127,10 @@ def c_instructions_per_step(ctl: ir.Controller, steps: int = 2000) -> tuple[floa
     with tempfile.TemporaryDirectory() as tmp:
         for fname, text in files.items():
             Path(tmp, fname).write_text(text)
+        state = ({"state_decl": f"{cname}_state st; {cname}_init(&st);", "state_arg": "&st, "}
+                 if ctl.machine is not None else {"state_decl": "", "state_arg": ""})
         Path(tmp, "main.c").write_text(_CALLGRIND_MAIN.format(
-            name=cname, steps=steps, assign="\n".join(lines), first=first))
+            name=cname, steps=steps, assign="\n".join(lines), first=first, **state))
         exe = Path(tmp, "bench")
         cc = compiler()
         build = subprocess.run([*cc, "-std=c99", "-O2", "-ffp-contract=off", "-o", str(exe),
@@ -223,7 +242,8 @@ def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = No
 
     say = log or (lambda s: None)
     ctl = compile_file(rules)
-    result: dict[str, Any] = {"eval": {}, "latency_us": {}, "c_instructions_per_step": None,
+    result: dict[str, Any] = {"controller": ctl.name, "eval": {}, "latency_us": {},
+                              "c_instructions_per_step": None,
                               "cpu32": None, "compile_s": None, "sim": {}}
     big = koala_rows(ctl, SIZES[-1])
     evs: dict[str, Any] = {}
@@ -383,6 +403,8 @@ KOALA_LIMIT_C = Path(__file__).resolve().parent.parent.parent / "bench" / "koala
 
 #: The figures' targets (issue 14), printed beside each measured figure.
 TARGETS = {"c_1e6": 4e7, "numpy_1e6": 1.2e7, "batch_robot_s": 1000.0}
+#: The controller the targets are stated for (the shipped Koala F-B navigator).
+TARGET_CONTROLLER = "koala_fb"
 #: Issue 16: every language-server answer within this, for improved_fuzzy.rules.
 LSP_TARGET_MS = 100.0
 
@@ -467,6 +489,9 @@ def target_rows(result: dict[str, Any]) -> list[str]:
     def ratio(v: float | None, ref: float | None) -> str:
         return "n/a" if v is None or not ref else f"{v / ref:.2f}"
 
+    if result.get("controller", TARGET_CONTROLLER) != TARGET_CONTROLLER:
+        return [f"targets: issue 14's are {TARGET_CONTROLLER}'s (run fbdsl bench without "
+                "RULES)"]
     big = str(SIZES[-1])
     c_rate = result["eval"].get("c", {}).get(big)
     np_rate = result["eval"].get("numpy", {}).get(big)
