@@ -17,6 +17,7 @@ import pytest
 
 from fbdsl.lang.frontend import check_file, compile_source
 from fbdsl.lsp.client import Client
+from test_fuzz import DEEP, _rules_with, mutate
 
 pytest.importorskip("pygls")
 
@@ -406,35 +407,15 @@ def test_document_symbols(client, small):
 
 # ----------------------------------------------------------------------------- fuzz
 
-TOKENS = ["(", ")", "{", "}", "[", "]", ",", "=", "->", "*", "/", "-", "+", ":", "#", '"',
-          "if", "then", "is", "and", "or", "not", "very", "with", "connect", "area", "include",
-          "const", "input", "output", "sensor", "sensors", "family", "curve", "table", "side",
-          "mode", "uses", "transition", "when", "degree", "clamp", "nan", "like", "NEAR", "V0",
-          "phi", "0", "-1", "1e400", "180", "\n", " ", "\t", "é", "\x00", "😀", "\r\n",
-          "\u2028", '"../nowhere"', "(" * 300, "include \"koala_fb.rules\""]
-
-
-def _mutate(rng: random.Random, text: str) -> str:
-    for _ in range(rng.randint(1, 4)):
-        n = max(len(text), 1)
-        i = rng.randrange(n)
-        kind = rng.choice(["delete", "insert", "dup_line", "drop_line", "truncate"])
-        if kind == "delete":
-            text = text[:i] + text[i + rng.randint(1, 40):]
-        elif kind == "insert":
-            text = text[:i] + rng.choice(TOKENS) + text[i:]
-        elif kind == "truncate":
-            text = text[:i]
-        else:
-            lines = text.split("\n")
-            k = rng.randrange(len(lines))
-            lines[k:k + 1] = [lines[k]] * (2 if kind == "dup_line" else 0)
-            text = "\n".join(lines)
-    return text
-
-
-def test_fuzzed_edits_never_break_the_server(client):
+def test_fuzzed_edits_never_break_the_server(client, tmp_path):
+    """The hardening fuzz's inputs (tests/test_fuzz.py: its mutator and tokens, its deeply
+    nested files, its hostile include targets) and character soup, sent as edits, each
+    followed by every kind of request: the server answers them all and logs no error."""
     rng = random.Random(16)
+    os.mkfifo(tmp_path / "fifo")
+    hostile = [f'include "{t}"\n' + _rules_with("if x is A then y is P")
+               for t in (str(tmp_path / "fifo"), "/dev/zero", "/dev/stdin", "/proc/self/environ",
+                         str(tmp_path), "a\x00b.rules", "missing.rules")]
     path = RULES / "improved_fuzzy.rules"
     source = path.read_text()
     uri = path.as_uri()
@@ -449,22 +430,30 @@ def test_fuzzed_edits_never_break_the_server(client):
                            for _ in range(rng.randrange(300)))
             text = text.encode("utf-8", "replace").decode("utf-8", "replace")
         else:
-            text = _mutate(rng, rng.choice(sources))
+            text = mutate(rng.choice(sources), rng)
         client.change(uri, text, version)
-        lines = text.split("\n")
-        line = rng.randrange(len(lines) + 2)
-        pos = {"line": line, "character": rng.randrange(200)}
-        doc = {"textDocument": {"uri": uri}, "position": pos}
-        client.request("textDocument/hover", doc)
-        client.request("textDocument/definition", doc)
-        client.request("textDocument/completion", doc)
-        client.request("textDocument/references", {**doc, "context": {
-            "includeDeclaration": True}})
-        client.request("textDocument/documentSymbol", {"textDocument": {"uri": uri}})
+        _every_request(client, uri, text, rng)
+    for text in [*DEEP.values(), *hostile]:
+        version += 1
+        client.change(uri, text, version)
+        _every_request(client, uri, text, rng)
     diags = client.diagnostics(uri, version=version)
     assert isinstance(diags, list)
     assert _errors_logged(client) == []
     assert client.proc.poll() is None
+
+
+def _every_request(client, uri: str, text: str, rng: random.Random) -> None:
+    lines = text.split("\n")
+    line = rng.randrange(len(lines) + 2)
+    pos = {"line": line, "character": rng.randrange(200)}
+    doc = {"textDocument": {"uri": uri}, "position": pos}
+    client.request("textDocument/hover", doc)
+    client.request("textDocument/definition", doc)
+    client.request("textDocument/completion", doc)
+    client.request("textDocument/references", {**doc, "context": {
+        "includeDeclaration": True}})
+    client.request("textDocument/documentSymbol", {"textDocument": {"uri": uri}})
 
 
 @pytest.mark.parametrize("target", ["fifo", "/dev/stdin", "/dev/zero", "adir"])
