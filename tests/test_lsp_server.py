@@ -298,6 +298,25 @@ def test_definition(client, small):
     assert loc["range"]["start"] == _pos(SMALL, "dV_left")
     (loc,) = _definition(client, small, _pos(SMALL, "very FAR", delta=5))
     assert loc["range"]["start"] == _pos(SMALL, "FAR")
+    (loc,) = _definition(client, small, _pos(SMALL, "if phi", delta=3))       # an input
+    assert loc["range"]["start"] == _pos(SMALL, "phi in")
+    (loc,) = _definition(client, small, _pos(SMALL, "and dV_right", delta=4))  # an output
+    assert loc["range"]["start"] == _pos(SMALL, "dV_right side")
+
+
+def test_references_of_an_input_and_a_set(client, small):
+    def refs(needle: str, delta: int) -> list[dict]:
+        return client.request("textDocument/references", {
+            "textDocument": {"uri": small}, "position": _pos(SMALL, needle, delta=delta),
+            "context": {"includeDeclaration": True}})
+
+    starts = sorted((r["range"]["start"]["line"], r["range"]["start"]["character"])
+                    for r in refs("if phi", 3))
+    code = SMALL.split("\n")
+    want = sorted((k, m.start()) for k, line in enumerate(code)
+                  for m in re.finditer(r"\bphi\b", line.split("#")[0]))
+    assert starts == want and len(want) == 2                   # declaration and the rule
+    assert len(refs("-> NB crossed", 3)) == 3                  # NB = ..., two connects
 
 
 def test_definition_across_files(client):
