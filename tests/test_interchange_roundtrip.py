@@ -57,8 +57,9 @@ def test_import_of_export_evaluates_the_same():
             nan_rows = np.zeros(len(w), bool)
             if not all(i.nan_skip for i in ctl.crisp_inputs):
                 nan_rows[-1] = True          # the documented NaN difference (nan value)
-            close = (w == g) | (np.abs(w - g) <= 1e-9 * (out.hi - out.lo)) | \
-                (np.isnan(w) & np.isnan(g))          # w == g: the same ±inf (Tsukamoto)
+            with np.errstate(invalid="ignore"):      # inf - inf where both are ±inf
+                close = (w == g) | (np.abs(w - g) <= 1e-9 * (out.hi - out.lo)) | \
+                    (np.isnan(w) & np.isnan(g))      # w == g: the same ±inf (Tsukamoto)
             assert (close | nan_rows).all(), (seed, out.name, w[~close], g[~close])
     assert exported >= len(SEEDS) // 3      # most files are exportable
 
