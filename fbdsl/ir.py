@@ -429,6 +429,9 @@ class Rule:
     weight: float
     span: Span
     origin: str            # human-readable provenance, e.g. "connection: L0 (area I) crossed"
+    # ``then y is [hedges] S``: applied to the firing degree after the weight and the
+    # activation method, right to left (innermost first), as in an antecedent; never ANY
+    hedges: tuple[Hedge, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)

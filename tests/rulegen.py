@@ -326,6 +326,7 @@ def _extended(rng: random.Random) -> str:
         out.append(f"output {name} in [{_num(lo)}, {_num(hi)}]{opts} default {default}{after} "
                    f"{block}")
     chained = len(outputs) == 2 and rng.random() < 0.5
+    rule_lines: list[tuple[int, str]] = []
     if not chained and rng.random() < 0.5:
         out.append("activation " + rng.choice([
             "general", "proportional", f"highest {rng.randint(1, 3)}",
@@ -346,6 +347,7 @@ def _extended(rng: random.Random) -> str:
                 test = f"{rng.choice(tested)} is {rng.choice(['', 'very ', 'not ', 'seldom '])}any"
                 ante = rng.choice([test, f"({ante}) and {test}", f"{test} or ({ante})"])
             weight = f" with {_num(rng.random())}" if rng.random() < 0.3 else ""
+            rule_lines.append((len(out), name))
             out.append(f"if {ante} then {name} is {rng.choice(out_sets[name])}{weight}")
     # Drawn last, so every other draw (and the rest of the file) is what it was before
     # 'lock previous' existed: some outputs keep their previous value (state).
@@ -353,7 +355,16 @@ def _extended(rng: random.Random) -> str:
         if rng.random() < 0.3:
             out[heads[name]] = out[heads[name]].replace(" default ", " lock previous default ",
                                                         1)
+    # Drawn after those (the rest of the file unchanged): some consequents get hedges,
+    # applied to the firing degree (``then y is very S``).
+    for line, name in rule_lines:
+        if rng.random() < 0.25:
+            words = " ".join(rng.choice(HEDGE_WORDS) for _ in range(rng.randint(1, 2)))
+            out[line] = out[line].replace(f" then {name} is ", f" then {name} is {words} ", 1)
     return "\n".join(out) + "\n"
+
+
+HEDGE_WORDS = ("very", "somewhat", "extremely", "seldom")
 
 
 def rules_files() -> st.SearchStrategy[str]:

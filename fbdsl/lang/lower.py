@@ -843,11 +843,21 @@ class Lowering:
         outs = {o.name: o for o in outputs}
         ante = self.lower_antecedent(st.antecedent, ins, outs, chained=True)
         weight = self._weight(st.weight)
-        ok = [self._consequent(c.output, c.set, outs, ins) for c in st.consequents]
+        ok = [c.any is None and self._consequent(c.output, c.set, outs, ins)
+              for c in st.consequents]
+        for c in st.consequents:
+            if c.negated is not None:
+                self.diags.error("'not' in a consequent: a rule concludes 'y is [hedges] S'; "
+                                 "negate the antecedent instead", c.negated)
+                ok.append(False)
+            if c.any is not None:
+                self.diags.error("'any' in a consequent: a rule concludes a set of its output",
+                                 c.any)
+                ok.append(False)
         if ante is None or weight is None or not all(ok):
             return []
         return [ir.Rule(ante, c.output.text, c.set.text, weight, c.span,
-                        f"rule at line {st.span.line}") for c in st.consequents]
+                        f"rule at line {st.span.line}", c.hedges) for c in st.consequents]
 
     def _connect(self, st: S.ConnectDecl, inputs: Sequence[ir.Input],
                  outputs: Sequence[ir.Output], sensors: Sequence[ir.Sensor]) -> list[ir.Rule]:

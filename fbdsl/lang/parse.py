@@ -394,8 +394,14 @@ class _Build(Transformer_NonRecursive):
     def or_cond(self, meta: Meta, *operands: S.Cond) -> S.OrCond:
         return S.OrCond(operands, self._sp(meta))
 
-    def consequent(self, meta: Meta, output: Token, set_: Token) -> S.Consequent:
-        return S.Consequent(self._name(output), self._name(set_), self._sp(meta))
+    def consequent(self, meta: Meta, output: Token, negated: Token | None,
+                   *hedges_then_set: ir.Hedge | Token) -> S.Consequent:
+        *hedges, set_ = hedges_then_set
+        assert isinstance(set_, Token)
+        words = tuple(h for h in hedges if isinstance(h, ir.Hedge))
+        return S.Consequent(self._name(output), self._name(set_), self._sp(meta), words,
+                            _span(self.filename, negated) if negated is not None else None,
+                            _span(self.filename, set_) if set_.type == "ANY" else None)
 
     def rule(self, meta: Meta, antecedent: S.Cond,
              *consequents_then_weight: S.Consequent | ir.Expr | None) -> S.RuleDecl:

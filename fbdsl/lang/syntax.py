@@ -206,6 +206,9 @@ class Consequent:
     output: Name
     set: Name
     span: Span
+    hedges: tuple[Hedge, ...] = ()   # applied to the firing degree, innermost (last) first
+    negated: Span | None = None      # `then y is not S`: refused by lowering
+    any: Span | None = None          # `then y is any`: refused by lowering
 
 
 @dataclass(frozen=True, slots=True)

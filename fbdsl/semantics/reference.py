@@ -63,7 +63,12 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    orders the rules so that every rule concluding an output comes before the rules testing
    it (a cycle is an error), so the fold over the rules before the testing one is the whole
    activation.  Then the activation method (``activate``, ``ir.Activation``) decides which
-   rules fire.
+   rules fire; it ranks and tests the degrees ``W*A`` as they are.  Last, a consequent's
+   hedges (``then y is very S``, ``ir.Rule.hedges``) apply to the degree the activation
+   method left, right to left as in an antecedent: ``f = h1(h2(...(W*A)))``, each
+   consequent its own (fuzzylite's Consequent.modify).  Every hedge maps 0 to 0, so a
+   rule the method drops stays at 0.  The activation of a set that another rule tests is
+   the fold of the hedged degrees ``h(W*A)`` (what the output receives).
 6. **Defuzzification** per output, over its own rules in IR order, with the output's
    operators (``ir.output_operators``: its own defuzzifier if it has one, else the
    controller's):
@@ -913,9 +918,10 @@ def trace(ctl: ir.Controller, inputs: Mapping[str, float],
         w = _firing(ctl, rule, values, activation)
         key = (rule.output, rule.set)
         chain = chain_aggregation(out_ops[rule.output])
-        activation[key] = chain(activation.get(key, 0.0), w)
+        activation[key] = chain(activation.get(key, 0.0), consequent_hedges(rule, w))
         fired_degrees.append(w)
-    degrees = activate(ctl.operators.activation, fired_degrees)
+    degrees = tuple(consequent_hedges(r, d) for r, d in
+                    zip(ctl.rules, activate(ctl.operators.activation, fired_degrees)))
     outputs: dict[str, float] = {}
     defaulted: dict[str, bool] = {}
     for out in ctl.outputs:
@@ -975,6 +981,13 @@ def chain_aggregation(ops: ir.Operators) -> Norm:
     that output's operators (``ir.output_operators``): the aggregation, or a plain sum for
     the weighted defuzzifiers (which add activations)."""
     return S_NORMS["sum"] if ops.defuzz in ir.WEIGHTED else AGGREGATION[ops.aggregation]
+
+
+def consequent_hedges(rule: ir.Rule, w: float) -> float:
+    """A consequent's hedges applied to the degree ``w`` (item 5), innermost first."""
+    for hedge in reversed(rule.hedges):
+        w = HEDGES[hedge](w)
+    return w
 
 
 def _firing(ctl: ir.Controller, rule: ir.Rule, values: Values,

@@ -555,7 +555,7 @@ class BlockWriter:
         holding the results, in ``result_names`` order (the caller emits the return)."""
         w = self.code
         self.inputs()
-        degrees = self.activate(self.rules())
+        degrees = self.hedged(self.activate(self.rules()))
         self.outputs(degrees)
         w.emit("# results")
         results = []
@@ -688,6 +688,8 @@ class BlockWriter:
             degrees.append(name)
             key = (rule.output, rule.set)
             if key in tested:
+                if rule.hedges:     # the output receives the hedged degree (reference item 5)
+                    name = self.consequent(rule, name, f"hw{k}")
                 ops = self.out_ops(self.ctl.output(rule.output))
                 chain = (AGGREGATIONS[ir.Aggregation.SUM] if ops.defuzz in ir.WEIGHTED
                          else AGGREGATIONS[ops.aggregation])
@@ -696,6 +698,22 @@ class BlockWriter:
                        f"  # activation of {rule.output} is {rule.set}")
                 self.activation[key] = act
         return degrees
+
+    def consequent(self, rule: ir.Rule, degree: str, name: str) -> str:
+        """Emit ``name`` = the rule's consequent hedges applied to ``degree`` (the
+        antecedent's HEDGES, innermost first); its name."""
+        mu, depth = degree, 0
+        for hedge in reversed(rule.hedges):
+            if hedge not in HEDGES or hedge is ir.Hedge.ANY:
+                raise unsupported(hedge)
+            mu, depth = nest(self.code, HEDGES[hedge](mu), depth + 1)
+        self.code.emit(f"{name} = {mu}  # consequent hedges of {rule.output} is {rule.set}")
+        return name
+
+    def hedged(self, degrees: list[str]) -> list[str]:
+        """The degrees after each rule's consequent hedges (reference item 5)."""
+        return [self.consequent(r, d, f"h{d}") if r.hedges else d
+                for r, d in zip(self.ctl.rules, degrees)]
 
     def activate(self, degrees: list[str]) -> list[str]:
         """The activation method (reference.activate): unfired rules get degree 0."""
