@@ -275,11 +275,7 @@ class FixedStepWriter:
         """The Q30 degree of an antecedent as a C expression over the memberships."""
         if isinstance(a, ir.Is):
             value = lit(fr.ONE) if a.any else mu[a.var, a.set]   # `x is any`: exactly one
-            for hedge in reversed(a.hedges[:-1] if a.any else a.hedges):
-                fmt, helper = _lookup(FX_HEDGE, hedge, "hedge")
-                self.use(helper)
-                value = fmt.format(value)
-            return value
+            return self.hedge(value, a.hedges[:-1] if a.any else a.hedges)
         if isinstance(a, ir.Not):
             return f"({lit(fr.ONE)} - {self.antecedent(a.operand, mu)})"
         if isinstance(a, ir.And | ir.Or):
@@ -293,6 +289,15 @@ class FixedStepWriter:
             return acc
         raise unsupported(a)
 
+    def hedge(self, value: str, hedges: tuple[ir.Hedge, ...]) -> str:
+        """``hedges`` over the Q30 degree ``value``, innermost (last) first (an
+        antecedent's and a consequent's alike)."""
+        for hedge in reversed(hedges):
+            fmt, helper = _lookup(FX_HEDGE, hedge, "hedge")
+            self.use(helper)
+            value = fmt.format(value)
+        return value
+
     def firing(self, mu: Mapping[tuple[str, str], str]) -> list[str]:
         """``f[r]``: every rule's firing degree (weight times antecedent), Q30."""
         if self.ctl.rules:
@@ -305,6 +310,7 @@ class FixedStepWriter:
             if rule.weight != 1.0:
                 self.use("fx_mul")
                 degree = f"fx_mul({lit(fr.quantize(rule.weight, fr.DEG_FRAC))}, {degree})"
+            degree = self.hedge(degree, rule.hedges)    # a consequent's hedges, last
             self.emit(f"f[{r}] = {degree};  /* {comment_text(rule.origin)} */")
             names.append(f"f[{r}]")
         return names

@@ -406,7 +406,8 @@ def activation_floor(ctl: ir.Controller, out: ir.Output, weights: Mapping[int, f
     groups: dict[str, list[tuple[float, ir.FuzzySet]]] = {}
     for i, rule in enumerate(ctl.rules):
         a = rule.antecedent
-        if rule.output != out.name or not isinstance(a, ir.Is) or a.hedges:
+        if (rule.output != out.name or not isinstance(a, ir.Is) or a.hedges
+                or rule.hedges):        # a consequent's very lowers the degree
             continue
         fs = next(s for s in ctl.input(a.var).sets if s.name == a.set)
         if fs.shape not in ir.PIECEWISE_LINEAR:
@@ -570,6 +571,12 @@ def plan(ctl: ir.Controller, api_frac: Mapping[str, int] | None = None,
         if rule.weight != 1.0:
             wq = quantize(rule.weight, DEG_FRAC) * 2.0 ** -DEG_FRAC
             e = rule.weight * e + abs(wq - rule.weight) + 0.5 * 2.0 ** -DEG_FRAC
+        for hedge in reversed(rule.hedges):     # a consequent's hedges, innermost first
+            if hedge not in _HEDGE_ERROR:
+                raise refuse(f"consequent hedge '{hedge.value}' has no integer form with an "
+                             "error bound in the fixed-point backend (very and somewhat do)",
+                             rule.span)
+            e = min(1.0, _HEDGE_ERROR[hedge](e))
         rule_err[i] = min(1.0, e)
     outputs: dict[str, Ratio] = {}
     for out in ctl.outputs:

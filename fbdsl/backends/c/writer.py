@@ -576,13 +576,8 @@ class StepWriter:
 
         def visit(node: ir.Antecedent, kids: list[tuple[str, int]]) -> tuple[str, int]:
             if isinstance(node, ir.Is):
-                value, depth = (self.lit(1.0) if node.any else mu[node.var, node.set]), 0
-                for hedge in reversed(node.hedges[:-1] if node.any else node.hedges):
-                    form = lookup(HEDGE_C, hedge, "hedge")
-                    if form.text.count("{0}") > 1:
-                        value = self.bind(value, "h")
-                    value, depth = self._nest(self.fill(form, value), depth + 1)
-                return value, depth
+                value = self.lit(1.0) if node.any else mu[node.var, node.set]
+                return self.hedge(value, node.hedges[:-1] if node.any else node.hedges)
             if isinstance(node, ir.Not):
                 return self._nest(self.fill(NOT_C, kids[0][0]), kids[0][1] + 1)
             form = (lookup(AND_C, ops.and_op, "and operator") if isinstance(node, ir.And)
@@ -593,6 +588,24 @@ class StepWriter:
             return acc, depth
 
         return ir.fold_antecedent(a, visit)[0]
+
+    def hedge(self, value: str, hedges: tuple[ir.Hedge, ...]) -> tuple[str, int]:
+        """``hedges`` applied to the degree ``value``, innermost (last) first: the text and
+        its nesting depth (an antecedent's ``very S`` and a consequent's alike)."""
+        depth = 0
+        for hedge in reversed(hedges):
+            form = lookup(HEDGE_C, hedge, "hedge")
+            if form.text.count("{0}") > 1:
+                value = self.bind(value, "h")
+            value, depth = self._nest(self.fill(form, value), depth + 1)
+        return value, depth
+
+    def consequent(self, rule: ir.Rule, degree: str, name: str) -> str:
+        """Emit ``const <real> name`` = the rule's consequent hedges applied to ``degree``
+        (reference item 5); its name."""
+        value, _ = self.hedge(degree, rule.hedges)
+        self.emit(f"const {self.real} {name} = {value};  /* consequent hedges */")
+        return name
 
     # -------------------------------------------------------------- the step body
     def source(self, member: str) -> str:
@@ -717,8 +730,11 @@ class StepWriter:
                 ops = self.out_ops(ctl.outputs[outputs[rule.output]])
                 chain_op = ir.Aggregation.SUM if ops.defuzz in ir.WEIGHTED else ops.aggregation
                 chain_form = lookup(AGGREGATION_C, chain_op, "aggregation")
-                self.emit(f"{act} = {self.fill(chain_form, act, f'f{r}')};")
-        return self.activate(names)
+                fed = self.consequent(rule, f"f{r}", f"hf{r}") if rule.hedges else f"f{r}"
+                self.emit(f"{act} = {self.fill(chain_form, act, fed)};")
+        degrees = self.activate(names)
+        return [self.consequent(rule, d, f"g{r}") if rule.hedges else d
+                for r, (rule, d) in enumerate(zip(ctl.rules, degrees))]
 
     def activate(self, names: list[str]) -> list[str]:
         """The activation method (reference.activate): unfired rules get degree 0."""
