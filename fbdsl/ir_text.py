@@ -71,7 +71,12 @@ def antecedent_text(a: ir.Antecedent) -> str:
 def rule_text(rule: ir.Rule, number: Callable[[float], str] = repr) -> str:
     """``antecedent -> output is set [with weight]``."""
     w = "" if rule.weight == 1.0 else f" with {number(rule.weight)}"
-    return f"{antecedent_text(rule.antecedent)} -> {rule.output} is {rule.set}{w}"
+    return f"{antecedent_text(rule.antecedent)} -> {consequent_text(rule)}{w}"
+
+
+def consequent_text(rule: ir.Rule) -> str:
+    """``output is [hedges] set``."""
+    return " ".join([rule.output, "is", *(h.value for h in rule.hedges), rule.set])
 
 
 def set_text(var: str, fs: ir.FuzzySet) -> str:

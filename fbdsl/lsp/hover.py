@@ -11,7 +11,7 @@ import re
 
 from fbdsl import ir
 from fbdsl.diagnostics import Span
-from fbdsl.ir_text import antecedent_text, expr_text, shape_args
+from fbdsl.ir_text import antecedent_text, consequent_text, expr_text, shape_args
 from fbdsl.lang import syntax as S
 from fbdsl.lsp.index import SENSORS, Index, Occurrence, Symbol, contains
 from fbdsl.lsp.words import FUNCTION_PARAMS, SHAPE_PARAMS
@@ -39,7 +39,7 @@ def set_text(fs: ir.FuzzySet) -> str:
 def rule_text(r: ir.Rule) -> str:
     """One expanded rule as source-like text."""
     w = "" if r.weight == 1.0 else f" with {_fmt(r.weight)}"
-    return f"if {antecedent_text(r.antecedent)} then {r.output} is {r.set}{w}"
+    return f"if {antecedent_text(r.antecedent)} then {consequent_text(r)}{w}"
 
 
 def _variable(ctl: ir.Controller | None, name: str) -> ir.Input | ir.Output | None:

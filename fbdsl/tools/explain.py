@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 from fbdsl import ir
-from fbdsl.ir_text import antecedent_text, condition_text, shape_args
+from fbdsl.ir_text import antecedent_text, condition_text, consequent_text, shape_args
 
 if TYPE_CHECKING:      # for annotations: the functions import the machine where they run
     from fbdsl.semantics.machine import Scope
@@ -73,7 +73,7 @@ def describe(ctl: ir.Controller) -> list[str]:
     lines.append(f"rules ({len(ctl.rules)} after expanding connections)")
     for k, r in enumerate(ctl.rules):
         w = "" if r.weight == 1.0 else f" with {_fmt(r.weight)}"
-        lines.append(f"  #{k:<3} if {antecedent_text(r.antecedent)} then {r.output} is {r.set}{w}"
+        lines.append(f"  #{k:<3} if {antecedent_text(r.antecedent)} then {consequent_text(r)}{w}"
                      f"    [{r.origin}]")
     return lines
 
@@ -97,7 +97,7 @@ def explain(ctl: ir.Controller, inputs: Mapping[str, float] | None = None) -> st
             f"{k}={_fmt(v)}" for k, v in t.inputs.items())]
         for k, (r, deg) in enumerate(zip(ctl.rules, t.degrees)):
             if deg > 0:
-                lines.append(f"  #{k:<3} fires {_fmt(deg):<10} {r.output} is {r.set}")
+                lines.append(f"  #{k:<3} fires {_fmt(deg):<10} {consequent_text(r)}")
         fired = sum(1 for d in t.degrees if d > 0)
         lines.append(f"  ({fired} of {len(ctl.rules)} rules fire)")
         for name, value in t.outputs.items():

@@ -86,6 +86,11 @@ def export(ctl: ir.Controller) -> str:
         raise ExportError(f"defuzzifier {ops.defuzz.value} has no FCL method")
     if ops.activation.kind is not ir.Activation.GENERAL:
         raise ExportError("FCL fires every rule: no activation methods")
+    for r in ctl.rules:
+        if r.hedges:
+            raise ExportError(f"{r.span}: the consequent of this rule has hedges "
+                              f"({' '.join(h.value for h in r.hedges)}), which FCL "
+                              "consequents cannot carry")
     outputs = {o.name for o in ctl.outputs}
     if any(t.var in outputs for r in ctl.rules for t in ir.antecedent_leaves(r.antecedent)):
         raise ExportError("chained rules (rules testing outputs) have no FCL form")

@@ -100,6 +100,11 @@ def export(ctl: ir.Controller) -> str:
             raise ExportError(f"{what} {value.value} has no MATLAB method")
     if ops.activation.kind is not ir.Activation.GENERAL:
         raise ExportError("MATLAB fires every rule: no activation methods")
+    for r in ctl.rules:
+        if r.hedges:
+            raise ExportError(f"{r.span}: the consequent of this rule has hedges "
+                              f"({' '.join(h.value for h in r.hedges)}), which MATLAB "
+                              "consequents cannot carry")
     if any(t.var in {o.name for o in ctl.outputs} for r in ctl.rules
            for t in ir.antecedent_leaves(r.antecedent)):
         raise ExportError("chained rules (rules testing outputs) have no MATLAB form")

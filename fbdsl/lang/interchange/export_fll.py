@@ -305,6 +305,7 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
               f"  activation: {activation}"]
     for rule in ctl.rules:
         weight = "" if rule.weight == 1.0 else f" with {num(rule.weight)}"
-        lines.append(f"  rule: if {_antecedent(rule.antecedent)} then {rule.output} is "
-                     f"{rule.set}{weight}")
+        # One conclusion per rule: fuzzylite's hedges accumulate over a rule's conclusions.
+        then = " ".join([rule.output, "is", *(h.value for h in rule.hedges), rule.set])
+        lines.append(f"  rule: if {_antecedent(rule.antecedent)} then {then}{weight}")
     return "\n".join(lines) + "\n"

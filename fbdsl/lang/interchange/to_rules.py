@@ -731,7 +731,13 @@ class Writer:
         try:
             self.current = self.position[id(r)]
             ante = self._expr(r.antecedent, outputs, top=True)
-            cons = [self._consequent(c, outputs) for c in r.consequents]
+            # fuzzylite's Consequent.modify reassigns the degree in its loop over the
+            # conclusions, so conclusion k receives the hedges of conclusions 1..k: each
+            # gets that composed list (the latest outermost).
+            cons, composed = [], []
+            for c in r.consequents:
+                composed = [*c.hedges, *composed]
+                cons.append(self._consequent(c, outputs, composed))
         except ImportFailed:
             return None
         weight = "" if r.weight == 1.0 else f" with {num(r.weight)}"
@@ -781,16 +787,23 @@ class Writer:
             parts.append(text if isinstance(operand, M.Prop) or same_left else f"({text})")
         return f" {x.op} ".join(parts)
 
-    def _consequent(self, c: M.Prop, outputs: set[str]) -> str:
+    def _consequent(self, c: M.Prop, outputs: set[str], hedges: Sequence[str]) -> str:
+        """``y is [hedges] S`` (``hedges``: the conclusion's own and those before it, see
+        ``_rule``)."""
         if c.var not in outputs:
             self.fail(f"'{c.var}' is not an output variable; a rule concludes about outputs",
                       c.span)
             raise ImportFailed
-        if c.hedges:
-            self.fail(f"hedges in a consequent ({' '.join(c.hedges)}) are not supported by "
-                      "fbdsl", c.span)
+        if c.term is None or "any" in c.hedges:
+            self.fail("'any' in a consequent is not supported by fbdsl (a rule concludes a "
+                      "term of its output)", c.span)
             raise ImportFailed
-        return f"{self.var[c.var]} is {self._term_of(c)}"
+        wrong = [h for h in c.hedges if h not in HEDGES]
+        if wrong:
+            self.fail(f"hedge(s) {', '.join(wrong)} in a consequent not supported by fbdsl"
+                      " (very, somewhat, extremely and seldom are)", c.span)
+            raise ImportFailed
+        return " ".join([self.var[c.var], "is", *hedges, self._term_of(c)])
 
 
 _SPECIAL: dict[str, Callable[[Writer, M.Term], tuple[str, Sequence[float]] | None]] = {
