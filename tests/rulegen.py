@@ -198,6 +198,7 @@ def random_rules(seed: int | random.Random, extended: bool = False) -> str:
     outputs = [f"y{k}" for k in range(rng.randint(1, 2))]
     out_sets: dict[str, list[str]] = {}
     heads: dict[str, int] = {}
+    rule_lines: list[int] = []
     for name in outputs:
         lo, hi = _universe(rng)
         default = _num(rng.choice([lo, hi, rng.uniform(lo, hi)]))
@@ -211,6 +212,7 @@ def random_rules(seed: int | random.Random, extended: bool = False) -> str:
                 then += f" and {other[0]} is {rng.choice(out_sets[other[0]])}"
             weight = f" with {_num(rng.choice([0.5, 1.0, rng.random()]))}" \
                 if rng.random() < 0.3 else ""
+            rule_lines.append(len(out))
             out.append(f"if {_antecedent(rng, sets)} then {then}{weight}")
     if rng.random() < 0.6:
         for k, name in enumerate(outputs):
@@ -221,6 +223,16 @@ def random_rules(seed: int | random.Random, extended: bool = False) -> str:
                 lo, hi = _universe(rng)
                 clamp = f" clamp [{_num(lo)}, {_num(hi)}]"
             out.append(f"command c{k} = {expr}{clamp}")
+    # Drawn last (the rest of the file is what it was before): some consequents get the
+    # classic hedges, on the firing degree (``then y is very S``).
+    for line in rule_lines:
+        if rng.random() < 0.2:
+            hedged = out[line].split(" then ", 1)
+            conclusions = hedged[1].split(" and ")
+            k = rng.randrange(len(conclusions))
+            word = rng.choice(["very", "somewhat"])
+            conclusions[k] = conclusions[k].replace(" is ", f" is {word} ", 1)
+            out[line] = hedged[0] + " then " + " and ".join(conclusions)
     return "\n".join(out) + "\n"
 
 

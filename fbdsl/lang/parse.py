@@ -399,9 +399,11 @@ class _Build(Transformer_NonRecursive):
         *hedges, set_ = hedges_then_set
         assert isinstance(set_, Token)
         words = tuple(h for h in hedges if isinstance(h, ir.Hedge))
+        any_ = next((t for t in (*hedges, set_) if isinstance(t, Token) and t.type == "ANY"),
+                    None)
         return S.Consequent(self._name(output), self._name(set_), self._sp(meta), words,
                             _span(self.filename, negated) if negated is not None else None,
-                            _span(self.filename, set_) if set_.type == "ANY" else None)
+                            _span(self.filename, any_) if any_ is not None else None)
 
     def rule(self, meta: Meta, antecedent: S.Cond,
              *consequents_then_weight: S.Consequent | ir.Expr | None) -> S.RuleDecl:
