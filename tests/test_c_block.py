@@ -157,6 +157,49 @@ def test_koala_block_loop_vectorises_with_gcc(tmp_path, target):
         proc.stderr
 
 
+def hedged_consequents(words: tuple[str, ...]) -> ir.Controller:
+    """rules/wall_follow.rules with the words put in its consequents in turn (``then y is
+    very S``: hedges on the firing degree)."""
+    import itertools
+    import re
+
+    path = ROOT / "rules" / "wall_follow.rules"
+    cycle = itertools.cycle(words)
+    text = re.sub(r"\bthen (\w+) is ", lambda m: f"then {m.group(1)} is {next(cycle)} ",
+                  path.read_text())
+    ctl = compile_text(text, str(path))
+    assert all(r.hedges for r in ctl.rules if r.origin.startswith("rule"))
+    return ctl
+
+
+@needs_cc
+def test_consequent_hedges_batch_equals_step_bit_for_bit():
+    assert_batch_equals_step(hedged_consequents(("very", "somewhat", "extremely", "seldom")),
+                             n=300)
+
+
+@needs_cc
+def test_consequent_hedges_keep_the_block_loop_vectorised_with_gcc(tmp_path):
+    """very and extremely (the hedges without a libm call: sqrt's errno stops gcc, in an
+    antecedent as in a consequent) keep the block loop vectorised."""
+    cc = cbuild.compiler()
+    version = subprocess.run([*cc, "--version"], capture_output=True, text=True,
+                             check=False).stdout
+    if "gcc" not in version.lower() and "free software foundation" not in version.lower():
+        pytest.skip("the -fopt-info-vec check is gcc's")
+    files = c_backend.generate(hedged_consequents(("very", "extremely")))
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    flags = [*cbuild.CFLAGS, *cbuild.NATIVE_FLAGS, "-fopt-info-vec-optimized", "-c"]
+    proc = subprocess.run([*cc, *flags, "wall_follow.c"], cwd=tmp_path, capture_output=True,
+                          text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    line = next(i for i, t in enumerate(files["wall_follow.c"].splitlines(), 1)
+                if t.strip().startswith("for (i = 0; i < 64; ++i)"))
+    assert f"wall_follow.c:{line}:" in proc.stderr and "loop vectorized" in proc.stderr, \
+        proc.stderr
+
+
 @needs_cc
 def test_hand_folded_bench_kernel_equals_the_batch(tmp_path):
     from fbdsl.tools.bench import koala_limit_library
