@@ -383,6 +383,8 @@ def test_completion(client, tmp_path):
     assert {"dV_left", "dV_right"} <= set(got) and "phi" not in got
     got = _labels(client, uri, SMALL + "if L0 is NEAR then dV_right is ", 4)
     assert {"NB", "PS"} <= set(got)                  # dV_right's sets come via like
+    assert {"very", "somewhat", "extremely", "seldom"} <= set(got)   # consequent hedges
+    assert not {"not", "any"} & set(got)             # parsed only to be refused there
     got = _labels(client, uri, SMALL + "if ", 5)
     assert {"phi", "L0", "L4", "not"} <= set(got) and "dV_left" not in got
     got = _labels(client, uri, SMALL + "\n", 6)

@@ -277,8 +277,12 @@ def complete(text: str, offset: int, ix: Index | None, path: str) -> list[Item]:
         if at_line_start:
             items += [Item(k, "keyword", "statement", rank=6) for k in sorted(heads)]
         return items
+    toks = [t.text for t in stmt]
+    # The grammar parses `then y is not S` and `then y is any` only to refuse them:
+    # a consequent is offered hedges and sets.
+    refused = {"not", "any"} if "then" in toks and _set_var(toks) is not None else set()
     for term in sorted(accepts):
-        if term in words:
+        if term in words and words[term] not in refused:
             kw = words[term]
             items.append(Item(kw, "keyword", "statement" if kw in heads else "keyword",
                               rank=6 if kw in heads else 5))

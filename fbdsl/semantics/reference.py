@@ -880,7 +880,8 @@ class Trace:
     """Everything one evaluation computed, for ``fbdsl explain`` and debugging."""
 
     inputs: dict[str, float]           # sanitized values, derived inputs included
-    degrees: tuple[float, ...]         # firing degree of each rule, in ``ctl.rules`` order
+    degrees: tuple[float, ...]         # each rule's degree into its output (after the
+                                       # activation method and consequent hedges), in order
     outputs: dict[str, float]          # defuzzified output values
     defaulted: dict[str, bool]         # True where the output's default applied
     commands: dict[str, float]
