@@ -12,19 +12,25 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from fbdsl import ir
+from fbdsl.backends import c as c_backend
 from fbdsl.backends import evaluator
+from fbdsl.backends.c import fixed as c_fixed
 from fbdsl.backends.c import fixed_range as fr
 from fbdsl.cli import main
 from fbdsl.diagnostics import FbdslError
 from fbdsl.lang.frontend import compile_text
 from fbdsl.lang.interchange import export_fcl, export_fis, export_fll, import_text
 from fbdsl.lang.interchange.export_fll import ExportError
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from strict_c import compile_c
 
 BACKENDS = ["ref", "numpy", "c"]
 
@@ -319,3 +325,15 @@ def test_explain_and_hover_texts_show_the_hedges():
 def test_the_readme_states_the_meaning():
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     assert "then y is very S" in readme
+
+
+STRICT = [(t, r) for t in ("TWO", "RANKED", "THRESHOLD", "CHAINED", "FIXED")
+          for r in ("double", "float")] + [("FIXED", "fixed")]
+
+
+@pytest.mark.parametrize("name,real", STRICT)
+def test_generated_c_builds_under_the_strict_warnings(tmp_path, name, real):
+    ctl = compile_text(globals()[name], "hedged.rules")
+    files = c_fixed.generate(ctl) if real == "fixed" else c_backend.generate(ctl, real=real)
+    proc = compile_c(files, tmp_path)
+    assert proc.returncode == 0, proc.stderr
