@@ -11,7 +11,7 @@ Numeric semantics of every node are defined once, by ``fbdsl.semantics.reference
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Generic, TypeVar, Union
 
@@ -190,6 +190,8 @@ class ActivationMethod:
     rules: int = 1             # FIRST, LAST, HIGHEST, LOWEST
     threshold: float = 0.0     # FIRST, LAST, THRESHOLD
     compare: str = ">"         # THRESHOLD: one of < <= > >=
+    # where the file declares it (None: the default); not part of the meaning
+    span: Span | None = field(default=None, compare=False)
 
 
 class Method(Enum):

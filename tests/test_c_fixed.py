@@ -209,6 +209,12 @@ REFUSED = [
     (("input x in [0, 10]\ninput d = sqrt(x) in [0, 4] { A = triangle(0, 2, 4) }\n"
       "output y in [0, 1] default 0 { L = triangle(0, 0, 1) }\nif d is A then y is L\n"),
      2, "function 'sqrt'"),
+    # the fixed-point step fires every rule: an activation method would give other values
+    # (with 'highest 1' it computed 4.4 where the reference gives 2)
+    (("input x in [0, 10] { A = triangle(0, 5, 10) B = triangle(2, 6, 10) }\n"
+      "output y in [0, 10] { P = triangle(0, 2, 4) Q = triangle(6, 8, 10) }\n"
+      "activation highest 1\nif x is A then y is P\nif x is B then y is Q\n"), 3,
+     "activation highest"),
 ]
 
 

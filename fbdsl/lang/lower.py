@@ -738,7 +738,7 @@ class Lowering:
             self.diags.error("an activation method other than general cannot be combined "
                              "with chained rules (rules testing outputs)", st.span)
             return None
-        return ir.ActivationMethod(kind, n, threshold, st.compare or ">")
+        return ir.ActivationMethod(kind, n, threshold, st.compare or ">", span=st.span)
 
     def _chain_order(self, rules: list[ir.Rule], outputs: Sequence[ir.Output]) -> list[ir.Rule]:
         """Rules concluding an output before the rules that test it (stable otherwise); a

@@ -456,6 +456,11 @@ def ratio(ctl: ir.Controller, out: ir.Output, fired: list[int], w_err: Mapping[i
     ops = ir.output_operators(ctl.operators, out)
     key = (ops.defuzz, ops.method)
     sets = {s.name: s for s in out.sets}
+    activation = ctl.operators.activation
+    if activation.kind is not ir.Activation.GENERAL:
+        raise refuse(f"activation {activation.kind.value}: the fixed-point step fires every "
+                     "rule (it has no ranking or threshold of the firing degrees)",
+                     activation.span or ctl.span)
     if ops.method is ir.Method.TSUKAMOTO:
         raise refuse(f"output '{out.name}': Tsukamoto inference ({ops.defuzz.value} "
                      "tsukamoto) inverts its sets with square roots and logarithms: no "
