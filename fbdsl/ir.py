@@ -355,7 +355,8 @@ class Output:
     """A fuzzy output variable, defuzzified over its universe ``[lo, hi]``.  ``default``
     may be NaN (``default nan``); ``clamp`` (``clamped``) clamps the value to the universe
     (a Takagi-Sugeno value can leave it).  ``defuzz``: its own defuzzifier, None for the
-    controller's (see :func:`output_operators`).  ``lock_previous`` (``lock previous``):
+    controller's (see :func:`output_operators`); ``aggregation`` likewise (``output y ...
+    aggregation sum {``).  ``lock_previous`` (``lock previous``):
     where no rule fires the output keeps the value it had at the previous step (state;
     the reference's item 8), and only before it has one takes ``default``."""
 
@@ -369,6 +370,7 @@ class Output:
     clamp: bool = False
     defuzz: OutputDefuzz | None = None
     lock_previous: bool = False
+    aggregation: Aggregation | None = None   # its own ``aggregation``; None: the controller's
 
 
 @dataclass(frozen=True, slots=True)
@@ -450,10 +452,13 @@ class Operators:
 
 
 def output_operators(ops: Operators, out: Output) -> Operators:
-    """The operators output ``out`` is defuzzified with: the controller's ``ops`` with its
-    own defuzzifier (``Output.defuzz``) in place of the controller's, if it has one.  The
-    one answer to "which defuzzifier, method and samples does this output use": every
+    """The operators output ``out`` is aggregated and defuzzified with: the controller's
+    ``ops`` with its own aggregation (``Output.aggregation``) and its own defuzzifier
+    (``Output.defuzz``) in place of the controller's, where it has them.  The one answer
+    to "which aggregation, defuzzifier, method and samples does this output use": every
     backend asks here."""
+    if out.aggregation is not None:
+        ops = replace(ops, aggregation=out.aggregation)
     d = out.defuzz
     if d is None:
         return ops

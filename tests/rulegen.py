@@ -203,6 +203,7 @@ def random_rules(seed: int | random.Random, extended: bool = False) -> str:
         lo, hi = _universe(rng)
         default = _num(rng.choice([lo, hi, rng.uniform(lo, hi)]))
         block, out_sets[name] = _setblock(rng, lo, hi, out_shapes, rng.randint(1, 3))
+        heads[name] = len(out)
         out.append(f"output {name} in [{_num(lo)}, {_num(hi)}] default {default} {block}")
     for name in outputs:
         for _ in range(rng.randint(1, 4)):
@@ -233,7 +234,22 @@ def random_rules(seed: int | random.Random, extended: bool = False) -> str:
             word = rng.choice(["very", "somewhat"])
             conclusions[k] = conclusions[k].replace(" is ", f" is {word} ", 1)
             out[line] = hedged[0] + " then " + " and ".join(conclusions)
+    # Drawn after those (the rest of the file unchanged): some outputs have their own
+    # aggregation (fuzzylite's per-output one); with 'centroid exact' only sum keeps the
+    # closed form, so such a controller's outputs may only restate it.
+    for name in outputs:
+        if rng.random() < 0.25:
+            agg = "sum" if defuzzify.endswith("exact") else \
+                rng.choice(["sum", "max", "bounded_sum", "probsum"])
+            out[heads[name]] = _own_aggregation(out[heads[name]], agg)
     return "\n".join(out) + "\n"
+
+
+def _own_aggregation(head: str, agg: str) -> str:
+    """An output line with ``aggregation agg`` before its own defuzzify or its set block."""
+    at = head.find(" defuzzify ")
+    at = head.find(" {") if at < 0 else at
+    return f"{head[:at]} aggregation {agg}{head[at:]}"
 
 
 def _function(rng: random.Random, lo: float, hi: float, others: list[str],
@@ -373,6 +389,12 @@ def _extended(rng: random.Random) -> str:
         if rng.random() < 0.25:
             words = " ".join(rng.choice(HEDGE_WORDS) for _ in range(rng.randint(1, 2)))
             out[line] = out[line].replace(f" then {name} is ", f" then {name} is {words} ", 1)
+    # Drawn after those (the rest of the file unchanged): some fuzzy outputs have their
+    # own aggregation (fuzzylite's per-output one).
+    for name in outputs:
+        if own.get(name, kind) == "sampled" and rng.random() < 0.35:
+            out[heads[name]] = _own_aggregation(out[heads[name]],
+                                                rng.choice(S_NORMS + ("sum",)))
     return "\n".join(out) + "\n"
 
 

@@ -495,9 +495,19 @@ class Lowering:
             if own is None:
                 return None
             self._own_defuzz[name] = (own, st.defuzz)
+        aggregation = None
+        if st.aggregation is not None:
+            aggregation = _enum_by_value(ir.Aggregation, st.aggregation.value.text)
+            if aggregation is None:
+                word, options = st.aggregation.value.text, [m.value for m in ir.Aggregation]
+                self.diags.error(f"unknown aggregation '{word}' for output '{name}'"
+                                 f"{self.diags.suggest(word, options)}; choose from "
+                                 f"{', '.join(options)}", st.aggregation.value.span)
+                return None
         return ir.Output(name, lo, hi, default, tuple(sets), st.span, side,
                          clamp="clamped" in st.options,
-                         lock_previous="lock previous" in st.options)
+                         lock_previous="lock previous" in st.options,
+                         aggregation=aggregation)
 
     def _command(self, st: S.CommandDecl, inputs: Sequence[ir.Input],
                  outputs: Sequence[ir.Output]) -> ir.Command | None:
@@ -616,25 +626,34 @@ class Lowering:
                         rules: Sequence[ir.Rule], defuzz: S.Setting | None
                         ) -> tuple[ir.Operators, list[ir.Output]] | None:
         """The controller's operators with the method chosen for the outputs that use its
-        defuzzifier, and the outputs with their own defuzzifier's method chosen the same
-        way over their own rules (``ir.OutputDefuzz``)."""
+        defuzzifier and aggregation, and the outputs with their own defuzzifier or their
+        own aggregation with the method chosen the same way over their own rules, with
+        their own operators (``ir.OutputDefuzz``; an output with only its own aggregation
+        gets one only where its method differs from the controller's: ``aggregation max``
+        on a controller whose centroid is exact by ``aggregation sum`` samples it)."""
         own = {o.name: st for o in outputs
                if (st := self._own_defuzz.get(o.name)) is not None}
-        shared = [o for o in outputs if o.name not in own]
+        shared = [o for o in outputs if o.name not in own and o.aggregation is None]
         chosen = self._method(ops, shared, rules, defuzz)
         lowered, ok = [], chosen is not None
         for out in outputs:
-            if out.name not in own:
+            if out.name not in own and out.aggregation is None:
                 lowered.append(out)
                 continue
-            base, st = own[out.name]
-            mine = self._method(replace(ops, defuzz=base.defuzz, samples=base.samples,
-                                        inclusive=base.inclusive), [out], rules, st)
+            mine_ops = replace(ops, aggregation=out.aggregation or ops.aggregation)
+            setting = defuzz
+            if out.name in own:
+                base, setting = own[out.name]
+                mine_ops = replace(mine_ops, defuzz=base.defuzz, samples=base.samples,
+                                   inclusive=base.inclusive)
+            mine = self._method(mine_ops, [out], rules, setting)
             if mine is None:
                 ok = False
                 continue
-            lowered.append(replace(out, defuzz=ir.OutputDefuzz(
-                mine.defuzz, mine.method, mine.samples, mine.inclusive)))
+            if out.name in own or (chosen is not None and mine.method is not chosen.method):
+                out = replace(out, defuzz=ir.OutputDefuzz(
+                    mine.defuzz, mine.method, mine.samples, mine.inclusive))
+            lowered.append(out)
         return (chosen, lowered) if ok and chosen is not None else None
 
     def _method(self, ops: ir.Operators, outputs: Sequence[ir.Output],

@@ -315,11 +315,15 @@ class _Build(Transformer_NonRecursive):
 
     def output(self, meta: Meta, name: Token, side: S.Name | None, universe: S.Range,
                options: frozenset[str], default: ir.Expr | None,
-               defuzz: S.Setting | None, sets: SetsOrLike) -> S.OutputDecl:
+               aggregation: S.Setting | None, defuzz: S.Setting | None,
+               sets: SetsOrLike) -> S.OutputDecl:
         like = sets if isinstance(sets, S.Name) else None
         setdefs = sets if isinstance(sets, tuple) else ()
         return S.OutputDecl(self._name(name), side, universe, default, setdefs, like,
-                            self._sp(meta), options, defuzz)
+                            self._sp(meta), options, defuzz, aggregation)
+
+    def output_agg(self, meta: Meta, value: Token) -> S.Setting:
+        return self.aggregation(meta, value)
 
     def output_defuzz(self, meta: Meta, value: Token, method: _Method | None) -> S.Setting:
         return self.defuzzify(meta, value, method)

@@ -138,6 +138,7 @@ class OutputDecl:
     span: Span
     options: frozenset[str] = frozenset()
     defuzz: Setting | None = None               # its own ``defuzzify NAME [method]``
+    aggregation: Setting | None = None          # its own ``aggregation NAME``
 
 
 @dataclass(frozen=True, slots=True)

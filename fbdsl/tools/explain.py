@@ -67,8 +67,9 @@ def describe(ctl: ir.Controller) -> list[str]:
         own = ir.output_operators(ops, out)
         defuzz = (f", defuzzify {own.defuzz.value} ({_method(own)})" if out.defuzz is not None
                   else "")
+        agg = f", aggregation {own.aggregation.value}" if out.aggregation is not None else ""
         lines.append(f"  {out.name}{side} in [{_fmt(out.lo)}, {_fmt(out.hi)}] default "
-                     f"{_fmt(out.default)}{defuzz}")
+                     f"{_fmt(out.default)}{agg}{defuzz}")
         lines += [f"      {_set(fs)}" for fs in out.sets]
     lines.append(f"rules ({len(ctl.rules)} after expanding connections)")
     for k, r in enumerate(ctl.rules):

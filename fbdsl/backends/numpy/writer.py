@@ -799,9 +799,11 @@ class BlockWriter:
         return name, dx
 
     def aggregate(self, out: ir.Output, fired: list[tuple[ir.FuzzySet, str]]) -> str:
-        """Emit the aggregated implied sets of one output on its cells, shape (rows, N)."""
-        for op, table in ((self.ops.implication, IMPLICATIONS),
-                          (self.ops.aggregation, AGGREGATIONS)):
+        """Emit the aggregated implied sets of one output on its cells, shape (rows, N),
+        with that output's operators (its own aggregation, if it has one)."""
+        ops = self.out_ops(out)
+        for op, table in ((ops.implication, IMPLICATIONS),
+                          (ops.aggregation, AGGREGATIONS)):
             if op not in table:
                 raise unsupported(op)
         xs, _ = self.grid(out)
@@ -812,8 +814,8 @@ class BlockWriter:
                 names = {v: f"{self.names[v]}[:, None]" for v in fs.vars}
                 self.code.emit(f"fg = {self.function(fs, f'{xs}[None, :]', names)}"
                                f"  # {out.name} is {fs.name}")
-                self.code.emit(f"imp = {IMPLICATIONS[self.ops.implication](self.code, f'{d}[:, None]', 'fg')}")
-                self.code.emit(f"agg = {AGGREGATIONS[self.ops.aggregation](self.code, acc, 'imp')}")
+                self.code.emit(f"imp = {IMPLICATIONS[ops.implication](self.code, f'{d}[:, None]', 'fg')}")
+                self.code.emit(f"agg = {AGGREGATIONS[ops.aggregation](self.code, acc, 'imp')}")
                 acc = "agg"
                 continue
             if key not in self.grids:
@@ -823,8 +825,8 @@ class BlockWriter:
                                       f"  # {out.name} is {fs.name}")
             g = self.grids[key]
             # Fixed names, rebound rule after rule: one (rows, N) accumulator stays alive.
-            self.code.emit(f"imp = {IMPLICATIONS[self.ops.implication](self.code, f'{d}[:, None]', g)}")
-            self.code.emit(f"agg = {AGGREGATIONS[self.ops.aggregation](self.code, acc, 'imp')}")
+            self.code.emit(f"imp = {IMPLICATIONS[ops.implication](self.code, f'{d}[:, None]', g)}")
+            self.code.emit(f"agg = {AGGREGATIONS[ops.aggregation](self.code, acc, 'imp')}")
             acc = "agg"
         return acc
 

@@ -137,13 +137,17 @@ def formula(e: ir.Expr, names: frozenset[str]) -> str:
 
 
 def check_one_defuzzifier(ctl: ir.Controller, fmt: str) -> None:
-    """FIS and FCL exports write the controller's one defuzzifier for every output, and
-    neither format has Tsukamoto inference."""
+    """FIS and FCL exports write the controller's one defuzzifier and one aggregation for
+    every output, and neither format has Tsukamoto inference."""
     for out in ctl.outputs:
         ops = ir.output_operators(ctl.operators, out)
         if ops.method is ir.Method.TSUKAMOTO:
             raise ExportError(f"output '{out.name}' uses Tsukamoto inference ({ops.defuzz.value} "
                               f"tsukamoto): {fmt} has none (export to FLL instead)")
+        if ops.aggregation is not ctl.operators.aggregation:
+            raise ExportError(f"output '{out.name}' has its own aggregation "
+                              f"({ops.aggregation.value}): the {fmt} export writes the "
+                              "controller's one for every output (export to FLL instead)")
         if ops != ctl.operators:
             raise ExportError(f"output '{out.name}' has its own defuzzifier "
                               f"({ops.defuzz.value}): the {fmt} export writes one for every "
@@ -273,7 +277,7 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
         weighted = oops.defuzz in ir.WEIGHTED
         tsukamoto = oops.method is ir.Method.TSUKAMOTO
         res = resolution if oops.method is ir.Method.EXACT else oops.samples
-        agg = "none" if weighted else S_NORMS[ops.aggregation.value]
+        agg = "none" if weighted else S_NORMS[oops.aggregation.value]
         param = (" Tsukamoto" if tsukamoto else "") if weighted else f" {res}"
         lines += [f"OutputVariable: {out.name}", "  enabled: true",
                   f"  range: {num(out.lo)} {num(out.hi)}",

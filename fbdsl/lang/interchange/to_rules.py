@@ -132,6 +132,7 @@ class Writer:
         self.pending_height: str | None = ""     # `` height h`` of the term being read
         self.marks: list[tuple[str, Span]] = []   # generated line -> the source construct
         self.own_defuzz: dict[str, str] = {}     # output -> its own defuzzify words
+        self.own_aggregation: dict[str, str] = {}   # output -> its own aggregation word
         self.origins: dict[int, Span] = {}          # line number -> the source construct
 
     def mark(self, line: str, span: Span | None) -> str:
@@ -244,6 +245,8 @@ class Writer:
                 + (" lock previous" if v.lock_previous else "")
             own = self.own_defuzz.get(v.name)
             opts_after = f" defuzzify {own}" if own else ""
+            if (agg := self.own_aggregation.get(v.name)) is not None:
+                opts_after = f" aggregation {agg}{opts_after}"
             head = self.mark(f"output {self.var[v.name]} in {uni}{opts} default {default}"
                              f"{opts_after} {{", v.span)
             out += [*_described(v), head, *sets, "}"]
@@ -499,19 +502,18 @@ class Writer:
             self._tsukamoto_activation([o for o in weighted
                                         if specs[o.name].endswith(" tsukamoto")], blocks)
         if integral:
-            aggs = {o.aggregation for o in integral}
-            if len(aggs) > 1:
-                self.fail("outputs use different aggregations; fbdsl has one per controller",
-                          integral[1].aggregation_span or integral[1].span)
-                return lines
+            for o in integral:
+                if o.aggregation is None or o.aggregation not in AGGREGATIONS:
+                    self.fail(f"output '{o.name}' needs an aggregation fbdsl knows (one of "
+                              f"{', '.join(AGGREGATIONS)}), got {o.aggregation or 'none'}",
+                              o.aggregation_span or o.span)
+                    return lines
+            # The first fuzzy output's aggregation is the controller's; an output with
+            # another one says so itself (``output y ... aggregation sum {``).
             first = integral[0]
-            agg = first.aggregation
-            if agg is None or agg not in AGGREGATIONS:
-                self.fail(f"output '{first.name}' needs an aggregation fbdsl knows (one of "
-                          f"{', '.join(AGGREGATIONS)}), got {agg or 'none'}",
-                          first.aggregation_span or first.span)
-                return lines
-            lines.append(f"aggregation {AGGREGATIONS[agg]}")
+            lines.append(f"aggregation {AGGREGATIONS[first.aggregation]}")
+            self.own_aggregation = {o.name: AGGREGATIONS[o.aggregation] for o in integral
+                                    if o.aggregation != first.aggregation}
             imp = self._block_setting(blocks, "implication", T_NORMS, needed=True)
             if imp is not None:
                 lines.append(f"implication {imp}")
