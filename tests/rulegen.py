@@ -392,7 +392,7 @@ def _extended(rng: random.Random) -> str:
     # Drawn after those (the rest of the file unchanged): some fuzzy outputs have their
     # own aggregation (fuzzylite's per-output one).
     for name in outputs:
-        if own.get(name, kind) == "sampled" and rng.random() < 0.35:
+        if own.get(name, kind) == "sampled" and rng.random() < 0.6:
             out[heads[name]] = _own_aggregation(out[heads[name]],
                                                 rng.choice(S_NORMS + ("sum",)))
     return "\n".join(out) + "\n"

@@ -47,12 +47,12 @@ def test_fuzzylite_evaluates_exported_controllers_like_fbdsl(tmp_path):
     for seed in range(200):
         ctl = compile_text(random_rules(seed, extended=True), f"<r{seed}>")
         ops = ctl.operators
-        norms = {ops.and_op.value, ops.or_op.value, ops.implication.value,
-                 ops.aggregation.value}
-        defuzz = {ir.output_operators(ops, o).defuzz for o in ctl.outputs}
-        if (defuzz & tie_fragile and ops.aggregation is not ir.Aggregation.MAX) or \
-                norms & {"drastic", "nilpotent"} or "hamacher" in (ops.or_op.value,
-                                                                   ops.aggregation.value):
+        own = [ir.output_operators(ops, o) for o in ctl.outputs]   # each output's aggregation
+        aggs = {o.aggregation.value for o in own} | {ops.aggregation.value}
+        norms = {ops.and_op.value, ops.or_op.value, ops.implication.value, *aggs}
+        if any(o.defuzz in tie_fragile and o.aggregation is not ir.Aggregation.MAX
+               for o in own) or norms & {"drastic", "nilpotent"} or \
+                "hamacher" in {ops.or_op.value, *aggs}:
             continue
         try:
             fll = export(ctl)
@@ -99,7 +99,7 @@ def test_fuzzylite_keeps_previous_values_like_fbdsl_on_sequences(tmp_path):
         ctl = compile_text(text.replace(" default ", " lock previous default "), f"<l{seed}>")
         ops = ctl.operators
         norms = {ops.and_op.value, ops.or_op.value, ops.implication.value,
-                 ops.aggregation.value}
+                 *(ir.output_operators(ops, o).aggregation.value for o in ctl.outputs)}
         defuzz = {ir.output_operators(ops, o).defuzz for o in ctl.outputs}
         if not defuzz <= ir.WEIGHTED | {ir.Defuzz.CENTROID} or \
                 norms & {"drastic", "nilpotent"}:
