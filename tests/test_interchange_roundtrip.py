@@ -65,7 +65,7 @@ def test_import_of_export_evaluates_the_same():
 
 
 def test_import_of_export_keeps_sets_rules_and_operators():
-    seen = 0
+    seen = own_aggregation = 0
     for seed in SEEDS:
         ctl, back = _round_trip(seed)
         if back is None or any(o.defuzz in ir.WEIGHTED and o.method is not ir.Method.TSUKAMOTO
@@ -78,6 +78,9 @@ def test_import_of_export_keeps_sets_rules_and_operators():
         for a, b in zip(_output_ops(ctl), _output_ops(back)):   # each output's defuzzifier
             assert (a.defuzz, a.method, a.samples, a.inclusive) == \
                 (b.defuzz, b.method, b.samples, b.inclusive)
+            if a.defuzz not in ir.WEIGHTED:     # (the weighted ones add, whatever it says)
+                assert a.aggregation == b.aggregation      # each output's own, if any
+                own_aggregation += a.aggregation is not ctl.operators.aggregation
         for a, b in zip((*ctl.inputs, *ctl.outputs), (*back.inputs, *back.outputs)):
             assert a.name == b.name and (a.lo, a.hi) == (b.lo, b.hi)
             assert [s.name for s in a.sets] == [s.name for s in b.sets]
@@ -88,6 +91,7 @@ def test_import_of_export_keeps_sets_rules_and_operators():
         assert [(r.output, r.set, r.weight) for r in ctl.rules] == \
             [(r.output, r.set, r.weight) for r in back.rules]
     assert seen > 10
+    assert own_aggregation > 0      # outputs whose aggregation is not the controller's
 
 
 def test_export_errors_are_clear_and_exit_2(tmp_path):
