@@ -58,8 +58,8 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
 5. **Firing degree** of a rule = ``weight * antecedent degree`` (0 when it tests a NaN
    input, see item 1; ``x is any`` does not test x).  A rule may test an output's set
    (chained rules, fuzzylite's semantics): ``y is S`` is then the activation of S, the fold
-   from 0 of the firing degrees of the rules concluding ``y is S`` with the aggregation
-   (``sum`` where ``y``'s defuzzifier is a weighted one; ``chain_aggregation``).  Lowering
+   from 0 of the firing degrees of the rules concluding ``y is S`` with ``y``'s aggregation
+   (its own, ``output y ... aggregation NAME``, else the controller's; ``sum`` where ``y``'s defuzzifier is a weighted one; ``chain_aggregation``).  Lowering
    orders the rules so that every rule concluding an output comes before the rules testing
    it (a cycle is an error), so the fold over the rules before the testing one is the whole
    activation.  Then the activation method (``activate``, ``ir.Activation``) decides which
@@ -70,8 +70,8 @@ fast backend is tested against it.  For one row of crisp inputs it computes:
    rule the method drops stays at 0.  The activation of a set that another rule tests is
    the fold of the hedged degrees ``h(W*A)`` (what the output receives).
 6. **Defuzzification** per output, over its own rules in IR order, with the output's
-   operators (``ir.output_operators``: its own defuzzifier if it has one, else the
-   controller's):
+   operators (``ir.output_operators``: its own aggregation and defuzzifier where it has
+   them, else the controller's; AGG below is the output's aggregation):
 
    * centroid, EXACT (aggregation sum): product implication gives
      ``sum(w_i*M_i) / sum(w_i*A_i)`` with ``A_i, M_i`` the area and moment of set i over
