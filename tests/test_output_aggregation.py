@@ -192,3 +192,17 @@ def test_pyfuzzylite_evaluates_the_engine_like_fbdsl(tmp_path):
         assert "error" not in got, got
         for name in ("vent", "heater"):
             np.testing.assert_allclose(got[name], want[name], rtol=0, atol=1e-9)
+
+
+def test_cli_import_writes_the_option_and_explain_shows_it(tmp_path):
+    out = tmp_path / "greenhouse.rules"
+    run = subprocess.run([sys.executable, "-m", "fbdsl", "import", str(ENGINE), "-o", str(out)],
+                         capture_output=True, text=True, check=False)
+    assert run.returncode == 0, run.stderr
+    assert " aggregation probsum defuzzify centroid sampled 100 {" in out.read_text()
+    assert compile_file(out).outputs[1].aggregation is ir.Aggregation.PROBSUM
+    run = subprocess.run([sys.executable, "-m", "fbdsl", "explain", str(out)],
+                         capture_output=True, text=True, check=False)
+    assert run.returncode == 0, run.stderr
+    assert "  heater in [0, 1] default 0, aggregation probsum, defuzzify centroid" in run.stdout
+    assert "  vent in [0, 100] default nan\n" in run.stdout
