@@ -150,7 +150,8 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
                         continue
                     var.default = reader.num(tok)
                 elif item.data == "accu":
-                    accu = (str(item.children[0]).upper(), _span(file, item))
+                    accu = _one_accu(reader, accu,
+                                     (str(item.children[0]).upper(), _span(file, item)))
             declared[vname] = (var, given)
             _universe(var, given)
     for part in parts:
@@ -192,7 +193,7 @@ def _operator(reader: _Reader, block: M.RuleBlock, item: Tree,
     op_tok, value_tok = item.children
     op, value, span = str(op_tok).upper(), str(value_tok).upper(), _span(reader.file, item)
     if op == "ACCU":
-        return value, span
+        return _one_accu(reader, accu, (value, span))
     table = S_NORMS if op == "OR" else T_NORMS
     if value not in table:
         reader.fail(f"{op} {value} is not supported by fbdsl (one of {', '.join(table)})", span)
@@ -200,6 +201,17 @@ def _operator(reader: _Reader, block: M.RuleBlock, item: Tree,
     setattr(block, key, table[value])
     block.spans[key] = span
     return accu
+
+
+def _one_accu(reader: _Reader, accu: tuple[str, Span] | None,
+              new: tuple[str, Span]) -> tuple[str, Span]:
+    """The one ACCU the import applies to every output: a second, different one (in another
+    RULEBLOCK or DEFUZZIFY) is a located error, never silently the last one read."""
+    if accu is not None and accu[0] != new[0]:
+        reader.fail(f"ACCU {new[0]} differs from ACCU {accu[0]} at {accu[1]}: fbdsl's FCL "
+                    "import applies one ACCU to every output", new[1])
+        return accu
+    return new
 
 
 class _ConditionReader:
