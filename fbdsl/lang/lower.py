@@ -497,12 +497,9 @@ class Lowering:
             self._own_defuzz[name] = (own, st.defuzz)
         aggregation = None
         if st.aggregation is not None:
-            aggregation = _enum_by_value(ir.Aggregation, st.aggregation.value.text)
+            aggregation = self._member(ir.Aggregation, st.aggregation.value, "aggregation",
+                                       f" for output '{name}'")
             if aggregation is None:
-                word, options = st.aggregation.value.text, [m.value for m in ir.Aggregation]
-                self.diags.error(f"unknown aggregation '{word}' for output '{name}'"
-                                 f"{self.diags.suggest(word, options)}; choose from "
-                                 f"{', '.join(options)}", st.aggregation.value.span)
                 return None
         return ir.Output(name, lo, hi, default, tuple(sets), st.span, side,
                          clamp="clamped" in st.options,
@@ -540,13 +537,8 @@ class Lowering:
                 ok = False
                 continue
             chosen[st.key] = st
-            enum = _SETTINGS[st.key]
-            member = _enum_by_value(enum, st.value.text)
+            member = self._member(_SETTINGS[st.key], st.value, st.key)
             if member is None:
-                options = [m.value for m in enum]
-                self.diags.error(f"unknown {st.key} '{st.value.text}'"
-                                 f"{self.diags.suggest(st.value.text, options)}; choose from "
-                                 f"{', '.join(options)}", st.value.span)
                 ok = False
                 continue
             members[st.key] = member
@@ -602,17 +594,24 @@ class Lowering:
             ok = False
         return (samples, inclusive) if ok else None
 
+    def _member(self, enum: type[E], word: S.Name, key: str, where: str = "") -> E | None:
+        """The member of ``enum`` named by ``word``; else a located error that suggests the
+        nearest name and lists them all (every keyword-valued setting says it alike)."""
+        member = _enum_by_value(enum, word.text)
+        if member is None:
+            options = [m.value for m in enum]
+            self.diags.error(f"unknown {key} '{word.text}'{where}"
+                             f"{self.diags.suggest(word.text, options)}; choose from "
+                             f"{', '.join(options)}", word.span)
+        return member
+
     def _output_defuzz(self, st: S.Setting | None, what: str) -> ir.Operators | None:
         """An output's own ``defuzzify`` checked, as operators holding only its defuzz,
         samples and inclusive (the method is chosen later, by ``_method``)."""
         if st is None:
             return None
-        member = _enum_by_value(ir.Defuzz, st.value.text)
+        member = self._member(ir.Defuzz, st.value, "defuzzify", f" for {what}")
         if member is None:
-            options = [m.value for m in ir.Defuzz]
-            self.diags.error(f"unknown defuzzify '{st.value.text}' for {what}"
-                             f"{self.diags.suggest(st.value.text, options)}; choose from "
-                             f"{', '.join(options)}", st.value.span)
             return None
         checked = self._defuzz_options(st, member)
         if checked is None:
@@ -715,12 +714,8 @@ class Lowering:
             self.diags.error(f"'activation' is set twice (first at {decls[0].span})",
                              extra.span)
         st = decls[0]
-        kind = _enum_by_value(ir.Activation, st.kind.text)
+        kind = self._member(ir.Activation, st.kind, "activation")
         if kind is None:
-            options = [m.value for m in ir.Activation]
-            self.diags.error(f"unknown activation '{st.kind.text}'"
-                             f"{self.diags.suggest(st.kind.text, options)}; choose from "
-                             f"{', '.join(options)}", st.kind.span)
             return None
         counted = (ir.Activation.FIRST, ir.Activation.LAST, ir.Activation.HIGHEST,
                    ir.Activation.LOWEST)
