@@ -124,6 +124,18 @@ def test_a_switching_controller_is_measured_as_machines(tmp_path):
         if backend != "ref":
             assert latency_us(ev, rows, calls=10) > 0
     count, reason = c_instructions_per_step(ctl, steps=50)
-    assert count is not None or "valgrind" in reason, reason
+    assert count is not None or "not installed" in reason, reason
     if count is not None:
         assert count > 0
+
+
+def test_a_lock_previous_controller_is_measured_with_its_state(tmp_path):
+    """Its C step takes a state too (the callgrind driver failed to build without it)."""
+    from fbdsl.lang.frontend import compile_text
+    from fbdsl.tools.bench import c_instructions_per_step
+
+    ctl = compile_text("input x in [0, 1] { A = triangle(0, 0.5, 1) }\n"
+                       "output y in [0, 1] lock previous { P = triangle(0, 0.5, 1) }\n"
+                       "if x is A then y is P\n", filename="locked.rules")
+    count, reason = c_instructions_per_step(ctl, steps=50)
+    assert count is not None or "not installed" in reason, reason

@@ -206,3 +206,29 @@ def test_cli_import_writes_the_option_and_explain_shows_it(tmp_path):
     assert run.returncode == 0, run.stderr
     assert "  heater in [0, 1] default 0, aggregation probsum, defuzzify centroid" in run.stdout
     assert "  vent in [0, 100] default nan\n" in run.stdout
+
+
+FCL_TWO_ACCU = ("FUNCTION_BLOCK f\nVAR_INPUT x : REAL; END_VAR\n"
+                "VAR_OUTPUT y : REAL; z : REAL; END_VAR\n"
+                "FUZZIFY x\nTERM a := (0, 1) (1, 0);\nTERM b := (0, 0) (1, 1);\n"
+                "RANGE := (0 .. 1);\nEND_FUZZIFY\n"
+                "DEFUZZIFY y\nTERM p := (0, 0) (0.5, 1) (1, 0);\nMETHOD : COG;\nACCU : MAX;\n"
+                "DEFAULT := 0;\nRANGE := (0 .. 1);\nEND_DEFUZZIFY\n"
+                "DEFUZZIFY z\nTERM q := (0, 0) (0.5, 1) (1, 0);\nMETHOD : COG;\nACCU : BSUM;\n"
+                "DEFAULT := 0;\nRANGE := (0 .. 1);\nEND_DEFUZZIFY\n"
+                "RULEBLOCK r\nAND : MIN;\nACT : MIN;\n"
+                "RULE 1 : IF x IS a THEN y IS p;\nRULE 2 : IF x IS b THEN y IS p;\n"
+                "RULE 3 : IF x IS a THEN z IS q;\nRULE 4 : IF x IS b THEN z IS q;\n"
+                "END_RULEBLOCK\nEND_FUNCTION_BLOCK\n")
+
+
+def test_fcl_accu_in_a_defuzzify_is_that_outputs_aggregation(tmp_path):
+    """IEC's ACCU inside DEFUZZIFY belongs to that output: y accumulates with max, z with
+    a bounded sum (it was one ACCU for every output, and two different ones an error)."""
+    from fbdsl.lang.frontend import compile_file
+
+    path = tmp_path / "two.fcl"
+    path.write_text(FCL_TWO_ACCU)
+    ctl = compile_file(path)
+    y, z = (ir.output_operators(ctl.operators, o).aggregation for o in ctl.outputs)
+    assert (y, z) == (ir.Aggregation.MAX, ir.Aggregation.BOUNDED_SUM)

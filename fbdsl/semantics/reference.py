@@ -187,13 +187,6 @@ def exp(x: float) -> float:
         return math.inf
 
 
-def log(x: float) -> float:
-    """IEEE natural logarithm: -inf at 0, NaN below zero (and for NaN), inf at inf."""
-    if x > 0.0:
-        return math.log(x)
-    return -math.inf if x == 0.0 else math.nan
-
-
 def cos_deg(x: float) -> float:
     """Cosine of ``x`` degrees; NaN for ±inf."""
     return math.cos(math.radians(x)) if math.isfinite(x) else math.nan
@@ -222,24 +215,28 @@ def _ieee(f: Callable[..., float], domain: float = math.nan) -> Callable[..., fl
     return g
 
 
+_LOG, _LOG10, _LOG1P, _ATANH = (_ieee(f) for f in (math.log, math.log10, math.log1p,
+                                                    math.atanh))
+
+
 def log(x: float) -> float:
-    """Natural logarithm: -inf at 0, NaN below."""
-    return -math.inf if x == 0.0 else _ieee(math.log)(x)
+    """Natural logarithm: -inf at 0, NaN below zero (and for NaN), inf at inf."""
+    return -math.inf if x == 0.0 else _LOG(x)
 
 
 def log10(x: float) -> float:
     """Common logarithm: -inf at 0, NaN below."""
-    return -math.inf if x == 0.0 else _ieee(math.log10)(x)
+    return -math.inf if x == 0.0 else _LOG10(x)
 
 
 def log1p(x: float) -> float:
     """log(1 + x): -inf at -1, NaN below."""
-    return -math.inf if x == -1.0 else _ieee(math.log1p)(x)
+    return -math.inf if x == -1.0 else _LOG1P(x)
 
 
 def atanh(x: float) -> float:
     """Inverse hyperbolic tangent: ±inf at ±1, NaN beyond."""
-    return math.copysign(math.inf, x) if abs(x) == 1.0 else _ieee(math.atanh)(x)
+    return math.copysign(math.inf, x) if abs(x) == 1.0 else _ATANH(x)
 
 
 def _integral(f: Callable[[float], float]) -> Callable[[float], float]:

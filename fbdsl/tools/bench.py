@@ -127,8 +127,10 @@ def c_instructions_per_step(ctl: ir.Controller, steps: int = 2000) -> tuple[floa
     with tempfile.TemporaryDirectory() as tmp:
         for fname, text in files.items():
             Path(tmp, fname).write_text(text)
+        # a switching controller and one with 'lock previous' outputs both take a state
         state = ({"state_decl": f"{cname}_state st; {cname}_init(&st);", "state_arg": "&st, "}
-                 if ctl.machine is not None else {"state_decl": "", "state_arg": ""})
+                 if ctl.machine is not None or ctl.locked_outputs
+                 else {"state_decl": "", "state_arg": ""})
         Path(tmp, "main.c").write_text(_CALLGRIND_MAIN.format(
             name=cname, steps=steps, assign="\n".join(lines), first=first, **state))
         exe = Path(tmp, "bench")
@@ -317,6 +319,9 @@ def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = No
         except ImportError as exc:
             why(f"simulator unavailable: {exc}")
             rate = None
+        except ValueError as exc:      # the harness refuses this controller (ExecutorError)
+            why(f"simulation: {exc}")
+            rate = None
         result["sim"][backend] = rate
         if rate is not None:
             say(f"sim static {backend:<5} {rate:.1f} x real time")
@@ -324,13 +329,17 @@ def run(rules: Path, quick: bool = False, log: Callable[[str], None] | None = No
     if "c" in evs:
         from fbdsl.sim.batch import default_workers
 
-        rate, reason = batch_sim_rate(ctl, robots)
+        workers = default_workers(robots)
+        try:
+            rate, reason = batch_sim_rate(ctl, robots)
+        except ValueError as exc:      # the harness refuses this controller (ExecutorError)
+            rate, reason = None, f"batched simulation: {exc}"
         if rate is None:
             why(reason)
         else:
-            say(f"sim batch of {robots} robots in 'static', {default_workers(robots)} worker "
+            say(f"sim batch of {robots} robots in 'static', {workers} worker "
                 f"process(es): {rate:.0f} robot-s per wall s")
-        result["sim"]["batch_workers"] = default_workers(robots)
+        result["sim"]["batch_workers"] = workers
     else:
         rate = None
         why("batched simulation: C backend unavailable")

@@ -258,10 +258,13 @@ class CEvaluator(_Loaded):
         self.Outputs = type("Outputs", (ctypes.Structure,),
                             {"_fields_": [(members_out[n], creal) for n in self._out_names]})
         locked = [members_out[o.name] for o in ctl.locked_outputs]
-        self.State = type("State", (ctypes.Structure,), {"_fields_": [
-            (f"prev_{m}", creal) for m in locked] or [("fbdsl_no_state", creal)]})
-        self._state = self.State() if locked else None
-        lead = [ctypes.POINTER(self.State)] if locked else []
+        self._state = None
+        lead: list = []
+        if locked:      # 'lock previous' outputs: the header's NAME_state
+            self.State = type("State", (ctypes.Structure,), {"_fields_": [
+                (f"prev_{m}", creal) for m in locked]})
+            self._state = self.State()
+            lead = [ctypes.POINTER(self.State)]
         self._step = getattr(self.lib, f"{self.prefix}_step")
         self._step.argtypes = [*lead, ctypes.POINTER(self.Inputs),
                                ctypes.POINTER(self.Outputs)]

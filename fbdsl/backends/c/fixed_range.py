@@ -456,11 +456,6 @@ def ratio(ctl: ir.Controller, out: ir.Output, fired: list[int], w_err: Mapping[i
     ops = ir.output_operators(ctl.operators, out)
     key = (ops.defuzz, ops.method)
     sets = {s.name: s for s in out.sets}
-    activation = ctl.operators.activation
-    if activation.kind is not ir.Activation.GENERAL:
-        raise refuse(f"activation {activation.kind.value}: the fixed-point step fires every "
-                     "rule (it has no ranking or threshold of the firing degrees)",
-                     activation.span or ctl.span)
     if ops.method is ir.Method.TSUKAMOTO:
         raise refuse(f"output '{out.name}': Tsukamoto inference ({ops.defuzz.value} "
                      "tsukamoto) inverts its sets with square roots and logarithms: no "
@@ -539,10 +534,16 @@ def plan(ctl: ir.Controller, api_frac: Mapping[str, int] | None = None,
 
     ``api_frac``: crisp inputs that arrive in another format than their own (a mode of a
     switching controller); ``keep``: inputs to sanitize even if no rule reads them."""
-    for out in ctl.locked_outputs:
+    if ctl.locked_outputs:
+        out = ctl.locked_outputs[0]
         raise refuse(f"output '{out.name}' has 'lock previous' (state carried between "
                      "steps), which the fixed-point backend does not implement (the "
                      "double and float C backends do)", out.span)
+    activation = ctl.operators.activation
+    if ctl.rules and activation.kind is not ir.Activation.GENERAL:
+        raise refuse(f"activation {activation.kind.value}: the fixed-point step fires every "
+                     "rule (it has no ranking or threshold of the firing degrees)",
+                     activation.span or ctl.span)
     if ctl.machine is not None:
         raise refuse(f"switching controller '{ctl.name}': plan it with fixed_machine",
                      ctl.machine.span)

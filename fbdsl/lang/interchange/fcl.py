@@ -118,7 +118,8 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
                     given = (reader.num(rng.children[0]), reader.num(rng.children[1]))
                 declared[str(vname)] = (var, given)
                 (engine.outputs if part.data == "var_output" else engine.inputs).append(var)
-    accu: tuple[str, Span] | None = None
+    accu: tuple[str, Span] | None = None              # a RULEBLOCK's, for every output
+    own: dict[str, tuple[str, Span]] = {}              # a DEFUZZIFY's, for its output
     for part in parts:
         if part.data in ("fuzzify", "defuzzify"):
             vname = str(part.children[0])
@@ -150,8 +151,7 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
                         continue
                     var.default = reader.num(tok)
                 elif item.data == "accu":
-                    accu = _one_accu(reader, accu,
-                                     (str(item.children[0]).upper(), _span(file, item)))
+                    own[vname] = (str(item.children[0]).upper(), _span(file, item))
             declared[vname] = (var, given)
             _universe(var, given)
     for part in parts:
@@ -165,11 +165,12 @@ def read(text: str, file: str, diags: Diagnostics) -> M.Engine:
             engine.blocks.append(block)
     for out in engine.outputs:
         assert isinstance(out, M.Output)
-        if accu is not None:
-            if accu[0] not in S_NORMS:
-                reader.fail(f"ACCU {accu[0]} is not supported by fbdsl (MAX, ASUM or BSUM)",
-                            accu[1])
-            out.aggregation, out.aggregation_span = S_NORMS[accu[0]], accu[1]
+        mine = own.get(out.name, accu)
+        if mine is not None:
+            if mine[0] not in S_NORMS:
+                reader.fail(f"ACCU {mine[0]} is not supported by fbdsl (MAX, ASUM or BSUM)",
+                            mine[1])
+            out.aggregation, out.aggregation_span = S_NORMS[mine[0]], mine[1]
         if out.defuzzifier == "WeightedAverage":     # COGS: singletons are values
             out.terms = [M.Term(t.name, "Constant", t.params, t.span)
                          if t.kind == "Singleton" else t for t in out.terms]
@@ -205,12 +206,13 @@ def _operator(reader: _Reader, block: M.RuleBlock, item: Tree,
 
 def _one_accu(reader: _Reader, accu: tuple[str, Span] | None,
               new: tuple[str, Span]) -> tuple[str, Span]:
-    """The one ACCU the import applies to every output: a second, different one (in another
-    RULEBLOCK or DEFUZZIFY) is a located error, never silently the last one read."""
+    """The one RULEBLOCK ACCU the import applies to every output without its own (in its
+    DEFUZZIFY): a second, different one is a located error, never silently the last one
+    read (which outputs a block's ACCU covers is not tracked)."""
     if accu is not None and accu[0] != new[0]:
         reader.fail(f"ACCU {new[0]} differs from ACCU {accu[0]} at {accu[1]}: fbdsl's FCL "
-                    "import applies one ACCU to every output", new[1])
-        return accu
+                    "import applies one RULEBLOCK ACCU to every output (give an output its "
+                    "own in its DEFUZZIFY)", new[1])
     return new
 
 
