@@ -466,6 +466,13 @@ def output_operators(ops: Operators, out: Output) -> Operators:
                    inclusive=d.inclusive)
 
 
+def chain_aggregation(ops: Operators) -> Aggregation:
+    """How the activations of one output set add up where a rule tests it (reference item
+    5), given that output's operators (:func:`output_operators`): its aggregation, or a
+    plain sum for the weighted defuzzifiers (which add activations)."""
+    return Aggregation.SUM if ops.defuzz in WEIGHTED else ops.aggregation
+
+
 @dataclass(frozen=True, slots=True)
 class ConstSite:
     """Where a constant of the file (or an include) is defined, for tools that edit it:

@@ -978,7 +978,7 @@ def chain_aggregation(ops: ir.Operators) -> Norm:
     """How the activations of one output set add up where a rule tests it (item 5), with
     that output's operators (``ir.output_operators``): the aggregation, or a plain sum for
     the weighted defuzzifiers (which add activations)."""
-    return S_NORMS["sum"] if ops.defuzz in ir.WEIGHTED else AGGREGATION[ops.aggregation]
+    return AGGREGATION[ir.chain_aggregation(ops)]
 
 
 def consequent_hedges(rule: ir.Rule, w: float) -> float:

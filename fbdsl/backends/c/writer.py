@@ -728,8 +728,7 @@ class StepWriter:
             if (rule.output, rule.set) in mu and rule.output in outputs:
                 act = mu[rule.output, rule.set]
                 ops = self.out_ops(ctl.outputs[outputs[rule.output]])
-                chain_op = ir.Aggregation.SUM if ops.defuzz in ir.WEIGHTED else ops.aggregation
-                chain_form = lookup(AGGREGATION_C, chain_op, "aggregation")
+                chain_form = lookup(AGGREGATION_C, ir.chain_aggregation(ops), "aggregation")
                 fed = self.consequent(rule, f"f{r}", f"hf{r}") if rule.hedges else f"f{r}"
                 self.emit(f"{act} = {self.fill(chain_form, act, fed)};")
         degrees = self.activate(names)

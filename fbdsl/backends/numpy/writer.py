@@ -691,8 +691,7 @@ class BlockWriter:
                 if rule.hedges:     # the output receives the hedged degree (reference item 5)
                     name = self.consequent(rule, name, f"hw{k}")
                 ops = self.out_ops(self.ctl.output(rule.output))
-                chain = (AGGREGATIONS[ir.Aggregation.SUM] if ops.defuzz in ir.WEIGHTED
-                         else AGGREGATIONS[ops.aggregation])
+                chain = AGGREGATIONS[ir.chain_aggregation(ops)]
                 act = f"act{k}"
                 w.emit(f"{act} = {chain(w, self.activation.get(key, '0.0'), name)}"
                        f"  # activation of {rule.output} is {rule.set}")
