@@ -802,7 +802,7 @@ class Lowering:
                     self.diags.error(f"undefined input '{var}'{self.diags.suggest(var, inputs)}",
                                      c.var.span)
                 return None
-            if c.hedges and c.hedges[-1] is ir.Hedge.ANY:     # `x is any`: no set
+            if c.any:     # `x is any`: no set
                 return ir.Is(var, "", c.hedges, c.span)
             names = [s.name for s in (inputs[var] if var in inputs else outputs[var]).sets]
             if set_ not in names:

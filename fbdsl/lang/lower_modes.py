@@ -332,7 +332,7 @@ def _cexpr(lowering: FileLowering, e: S.Expr, mode: ir.Mode, own: dict[str, ir.I
             if m.controller is None:
                 return False
             ins = {i.name: i for i in m.controller.inputs}
-            return all(t.var.text in ins and (t.hedges[-1:] == (ir.Hedge.ANY,) or t.set.text
+            return all(t.var.text in ins and (t.any or t.set.text
                                                in [s.name for s in ins[t.var.text].sets])
                        for t in tests)
 

@@ -180,6 +180,11 @@ class IsCond:
     hedges: tuple[Hedge, ...]
     span: Span
 
+    @property
+    def any(self) -> bool:
+        """Whether this is ``var is [hedges] any`` (as :attr:`fbdsl.ir.Is.any`)."""
+        return bool(self.hedges) and self.hedges[-1] is Hedge.ANY
+
 
 @dataclass(frozen=True, slots=True)
 class NotCond:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from lark.exceptions import LarkError
 
+from fbdsl import ir
 from fbdsl.lang import syntax as S
 from fbdsl.lsp.index import SENSORS, Index
 from fbdsl.lsp.tokens import Token, tokenize
@@ -31,7 +32,7 @@ from fbdsl.lang.parse import parser, statement_keywords
 _MAX_FILES = 200
 _EXPR_AFTER = {"=", "(", ",", "[", "+", "-", "*", "/", "<", "<=", ">", ">=", ":", "with",
                "nan", "default", "dwell", "after", "samples", "sampled", "when", "at"}
-_HEDGES = {"not", "very", "somewhat", "extremely", "seldom"}
+_HEDGES = {"not", *(h.value for h in ir.Hedge if h is not ir.Hedge.ANY)}
 
 
 @dataclass(frozen=True, slots=True)

@@ -308,7 +308,7 @@ class _Builder:
                 self.add(key, n.func.span, False)
             elif isinstance(n, S.IsCond):
                 self.add(("name", n.var.text), n.var.span, False)
-                if n.hedges[-1:] == (ir.Hedge.ANY,):      # `x is any` names no set
+                if n.any:      # `x is any` names no set
                     self.add(("builtin", "any"), n.set.span, False)
                 else:
                     self.add(("set", self.ix.owner(n.var.text), n.set.text), n.set.span,

@@ -87,7 +87,7 @@ def keywords() -> frozenset[str]:
 
 def operator_keywords() -> frozenset[str]:
     """Keywords that combine conditions or modify a test (highlighted as operators)."""
-    return frozenset({"and", "or", "not", "is", "very", "somewhat", "any"}) & keywords()
+    return frozenset({"and", "or", "not", "is", *(h.value for h in ir.Hedge)}) & keywords()
 
 
 def builtin_names() -> frozenset[str]:

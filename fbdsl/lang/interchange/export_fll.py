@@ -15,6 +15,7 @@ import math
 import re
 
 from fbdsl import ir
+from fbdsl.ir_text import consequent_text
 from fbdsl.semantics import setmath
 
 DEFAULT_RESOLUTION = 1000
@@ -310,6 +311,6 @@ def export(ctl: ir.Controller, resolution: int = DEFAULT_RESOLUTION) -> str:
     for rule in ctl.rules:
         weight = "" if rule.weight == 1.0 else f" with {num(rule.weight)}"
         # One conclusion per rule: fuzzylite's hedges accumulate over a rule's conclusions.
-        then = " ".join([rule.output, "is", *(h.value for h in rule.hedges), rule.set])
-        lines.append(f"  rule: if {_antecedent(rule.antecedent)} then {then}{weight}")
+        lines.append(f"  rule: if {_antecedent(rule.antecedent)} then "
+                     f"{consequent_text(rule)}{weight}")
     return "\n".join(lines) + "\n"

@@ -62,7 +62,7 @@ FORMULA_FUNCTIONS = {
 FORMULA_UNSUPPORTED = ("gt", "ge", "eq", "neq", "le", "lt", "and", "or")
 #: fuzzylite's monotonic terms (``Term.is_monotonic``): Tsukamoto's consequents.
 MONOTONIC = ("Ramp", "Arc", "Concave", "Sigmoid", "SShape", "ZShape")
-HEDGES = ("very", "somewhat", "extremely", "seldom")
+HEDGES = tuple(h.value for h in ir.Hedge if h is not ir.Hedge.ANY)
 
 #: Term class -> (fbdsl shape, number of parameters).  Triangle, Trapezoid, Ramp, Discrete
 #: and the Takagi-Sugeno terms are mapped by hand below.
