@@ -11,7 +11,7 @@ import numpy as np
 INPUTS = ('L0', 'L1', 'L2', 'L3', 'L4', 'L5', 'L6', 'L7', 'R0', 'R1', 'R2', 'R3', 'R4', 'R5', 'R6', 'R7', 'goal_dist', 'phi')
 RESULTS = ('steer', 'speed')
 BLOCK = 16384  # rows per block
-WORK = (28, 2)  # float64 and bool work rows of a block
+WORK = (29, 2)  # float64 and bool work rows of a block
 
 
 
@@ -104,7 +104,7 @@ def _select(out, mask, a, b, bits):
 def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7, x_goal_dist, x_phi):
     """Evaluate one block of rows (float64 arrays of one length) in the work rows `work`
     (from _work, of that length); returns work rows holding the results."""
-    r_0, r_1, r_2, r_3, r_4, r_5, r_6, r_7, r_8, r_9, r_10, r_11, r_12, r_13, r_14, r_15, r_16, r_17, r_18, r_19, r_20, r_21, r_22, r_23, r_24, r_25, r_26, r_27, m_0, m_1, q_0, q_1, s_0 = work
+    r_0, r_1, r_2, r_3, r_4, r_5, r_6, r_7, r_8, r_9, r_10, r_11, r_12, r_13, r_14, r_15, r_16, r_17, r_18, r_19, r_20, r_21, r_22, r_23, r_24, r_25, r_26, r_27, r_28, m_0, m_1, q_0, q_1, s_0 = work
     k_0, k_1, k_2, k_3, k_4, k_5, k_6, k_7, k_8, k_9, k_10, k_11, k_12, k_13, k_14, k_15, k_16, k_17, k_18, k_19, k_20, k_21, k_22, k_23, k_24, k_25, k_26, k_27, k_28, k_29, k_30, k_31, k_32, k_33, k_34, k_35, k_36, k_37 = _K
     # x_L7 = np.fmin(x_L7, 1.0)
     np.fmin(x_L7, q_0, out=r_0)
@@ -116,79 +116,44 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     # x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
     np.less(r_0, k_0, out=m_0)
     np.copyto(r_0, k_0, where=m_0)
-    # x_R2 = np.fmin(x_R2, 1.0)
-    np.fmin(x_R2, q_0, out=r_0)
-    # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
+    # x_R5 = np.fmin(x_R5, 1.0)
+    np.fmin(x_R5, q_0, out=r_0)
+    # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
     np.less(r_0, k_0, out=m_0)
     np.copyto(r_0, k_0, where=m_0)
-    # x_L2 = np.fmin(x_L2, 1.0)
-    np.fmin(x_L2, q_0, out=r_1)
-    # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
+    # x_R4 = np.fmin(x_R4, 1.0)
+    np.fmin(x_R4, q_0, out=r_1)
+    # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
     np.less(r_1, k_0, out=m_0)
     np.copyto(r_1, k_0, where=m_0)
-    # t4 = np.where(x_R2 < x_L2, x_R2, x_L2)
+    # x_right = np.where(x_R5 < x_R4, x_R5, x_R4)  # derived
     np.less(r_0, r_1, out=m_0)
     _select(r_2, m_0, r_0, r_1, s_0)
-    # x_R1 = np.fmin(x_R1, 1.0)
-    np.fmin(x_R1, q_0, out=r_3)
-    # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
-    np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
-    # x_L1 = np.fmin(x_L1, 1.0)
-    np.fmin(x_L1, q_0, out=r_4)
-    # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
-    np.less(r_4, k_0, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
-    # t2 = np.where(x_R1 < x_L1, x_R1, x_L1)
-    np.less(r_3, r_4, out=m_0)
-    _select(r_4, m_0, r_3, r_4, s_0)
-    # x_R0 = np.fmin(x_R0, 1.0)
-    np.fmin(x_R0, q_0, out=r_3)
-    # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
-    np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
-    # inputs: NaN -> the nan value, then clamp to the universe
-    # x_L0 = np.fmin(x_L0, 1.0)
-    np.fmin(x_L0, q_0, out=r_5)
-    # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
-    np.less(r_5, k_0, out=m_0)
-    np.copyto(r_5, k_0, where=m_0)
-    # t1 = np.where(x_R0 < x_L0, x_R0, x_L0)
-    np.less(r_3, r_5, out=m_0)
-    _select(r_5, m_0, r_3, r_5, s_0)
-    # t3 = np.where(t2 < t1, t2, t1)
-    np.less(r_4, r_5, out=m_0)
-    _select(r_5, m_0, r_4, r_5, s_0)
-    # x_front = np.where(t4 < t3, t4, t3)  # derived
-    np.less(r_2, r_5, out=m_0)
-    _select(r_5, m_0, r_2, r_5, s_0)
-    # x_front = np.where(np.isnan(x_front), 0.0, x_front)
-    np.isnan(r_5, out=m_0)
-    np.copyto(r_5, k_0, where=m_0)
-    # x_front = np.where(x_front < 0.0, 0.0, x_front)
-    np.less(r_5, k_0, out=m_0)
-    np.copyto(r_5, k_0, where=m_0)
-    # x_front = np.fmin(x_front, 1.0)
-    # x_front_left = x_L3  # derived
-    np.fmin(r_5, q_0, out=r_2)
-    # firing degrees: weight * antecedent
-    # mu0 = np.clip((x_front - 0.5) / 0.09999999999999998, 0.0, 1.0)  # front is FAR
-    np.subtract(r_2, k_11, out=r_3)
-    np.divide(r_3, k_10, out=r_3)
-    np.clip(r_3, k_0, k_5, out=r_4)
+    # x_right = np.where(np.isnan(x_right), 0.0, x_right)
+    np.isnan(r_2, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # x_right = np.where(x_right < 0.0, 0.0, x_right)
+    np.less(r_2, k_0, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # x_right = np.fmin(x_right, 1.0)
+    np.fmin(r_2, q_0, out=r_3)
+    # mu2 = np.clip((0.9 - x_right) / 0.09999999999999998, 0.0, 1.0)  # right is BLOCKED
+    np.subtract(k_9, r_3, out=r_2)
+    np.divide(r_2, k_10, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_4)
     # x_L5 = np.fmin(x_L5, 1.0)
-    np.fmin(x_L5, q_0, out=r_3)
+    np.fmin(x_L5, q_0, out=r_2)
     # x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
-    np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    np.less(r_2, k_0, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
     # x_L4 = np.fmin(x_L4, 1.0)
     np.fmin(x_L4, q_0, out=r_5)
     # x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
     np.less(r_5, k_0, out=m_0)
     np.copyto(r_5, k_0, where=m_0)
     # x_left = np.where(x_L5 < x_L4, x_L5, x_L4)  # derived
-    np.less(r_3, r_5, out=m_0)
-    _select(r_6, m_0, r_3, r_5, s_0)
+    np.less(r_2, r_5, out=m_0)
+    _select(r_6, m_0, r_2, r_5, s_0)
     # x_left = np.where(np.isnan(x_left), 0.0, x_left)
     np.isnan(r_6, out=m_0)
     np.copyto(r_6, k_0, where=m_0)
@@ -201,87 +166,124 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     np.subtract(k_9, r_7, out=r_6)
     np.divide(r_6, k_10, out=r_6)
     np.clip(r_6, k_0, k_5, out=r_8)
-    # w0 = 0.1 * np.minimum(np.minimum(mu0, mu1), mu2)  # -> steer is Z
-    np.minimum(r_4, r_8, out=r_6)
-    # x_R5 = np.fmin(x_R5, 1.0)
-    np.fmin(x_R5, q_0, out=r_9)
-    # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
+    # x_R2 = np.fmin(x_R2, 1.0)
+    np.fmin(x_R2, q_0, out=r_6)
+    # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
+    np.less(r_6, k_0, out=m_0)
+    np.copyto(r_6, k_0, where=m_0)
+    # x_L2 = np.fmin(x_L2, 1.0)
+    np.fmin(x_L2, q_0, out=r_9)
+    # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
     np.less(r_9, k_0, out=m_0)
     np.copyto(r_9, k_0, where=m_0)
-    # x_R4 = np.fmin(x_R4, 1.0)
-    np.fmin(x_R4, q_0, out=r_10)
-    # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
-    np.less(r_10, k_0, out=m_0)
-    np.copyto(r_10, k_0, where=m_0)
-    # x_right = np.where(x_R5 < x_R4, x_R5, x_R4)  # derived
-    np.less(r_9, r_10, out=m_0)
-    _select(r_11, m_0, r_9, r_10, s_0)
-    # x_right = np.where(np.isnan(x_right), 0.0, x_right)
-    np.isnan(r_11, out=m_0)
-    np.copyto(r_11, k_0, where=m_0)
-    # x_right = np.where(x_right < 0.0, 0.0, x_right)
+    # t4 = np.where(x_R2 < x_L2, x_R2, x_L2)
+    np.less(r_6, r_9, out=m_0)
+    _select(r_10, m_0, r_6, r_9, s_0)
+    # x_R1 = np.fmin(x_R1, 1.0)
+    np.fmin(x_R1, q_0, out=r_11)
+    # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
     np.less(r_11, k_0, out=m_0)
     np.copyto(r_11, k_0, where=m_0)
-    # x_right = np.fmin(x_right, 1.0)
-    np.fmin(r_11, q_0, out=r_12)
-    # mu2 = np.clip((0.9 - x_right) / 0.09999999999999998, 0.0, 1.0)  # right is BLOCKED
-    np.subtract(k_9, r_12, out=r_11)
+    # x_L1 = np.fmin(x_L1, 1.0)
+    np.fmin(x_L1, q_0, out=r_12)
+    # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
+    np.less(r_12, k_0, out=m_0)
+    np.copyto(r_12, k_0, where=m_0)
+    # t2 = np.where(x_R1 < x_L1, x_R1, x_L1)
+    np.less(r_11, r_12, out=m_0)
+    _select(r_12, m_0, r_11, r_12, s_0)
+    # x_R0 = np.fmin(x_R0, 1.0)
+    np.fmin(x_R0, q_0, out=r_11)
+    # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
+    np.less(r_11, k_0, out=m_0)
+    np.copyto(r_11, k_0, where=m_0)
+    # inputs: NaN -> the nan value, then clamp to the universe
+    # x_L0 = np.fmin(x_L0, 1.0)
+    np.fmin(x_L0, q_0, out=r_13)
+    # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
+    np.less(r_13, k_0, out=m_0)
+    np.copyto(r_13, k_0, where=m_0)
+    # t1 = np.where(x_R0 < x_L0, x_R0, x_L0)
+    np.less(r_11, r_13, out=m_0)
+    _select(r_13, m_0, r_11, r_13, s_0)
+    # t3 = np.where(t2 < t1, t2, t1)
+    np.less(r_12, r_13, out=m_0)
+    _select(r_13, m_0, r_12, r_13, s_0)
+    # x_front = np.where(t4 < t3, t4, t3)  # derived
+    np.less(r_10, r_13, out=m_0)
+    _select(r_13, m_0, r_10, r_13, s_0)
+    # x_front = np.where(np.isnan(x_front), 0.0, x_front)
+    np.isnan(r_13, out=m_0)
+    np.copyto(r_13, k_0, where=m_0)
+    # x_front = np.where(x_front < 0.0, 0.0, x_front)
+    np.less(r_13, k_0, out=m_0)
+    np.copyto(r_13, k_0, where=m_0)
+    # x_front = np.fmin(x_front, 1.0)
+    # x_front_left = x_L3  # derived
+    np.fmin(r_13, q_0, out=r_10)
+    # firing degrees: weight * antecedent
+    # mu0 = np.clip((x_front - 0.5) / 0.09999999999999998, 0.0, 1.0)  # front is FAR
+    np.subtract(r_10, k_11, out=r_11)
     np.divide(r_11, k_10, out=r_11)
-    np.clip(r_11, k_0, k_5, out=r_13)
-    np.minimum(r_6, r_13, out=r_11)  # w0
-    np.multiply(k_12, r_11, out=r_6)  # w0
-    # y_steer = np.where(den8 != 0.0, (w0 * 0.0 + w1 * (-10.0) + w2 * 10.0 + w3 * 0.0 + w4 * 15.0 + w5 * (-15.0) + w6 * 0.0 + w7 * 20.0 + w8 * 45.0 + w9 * 90.0 + w10 * 135.0 + w11 * 180.0 + w12 * (-20.0) + w13 * (-45.0) + w14 * (-90.0) + w15 * (-135.0) + w16 * (-180.0) + w17 * 0.0 + w18 * 0.0 + w19 * (-45.0) + w20 * 45.0 + w21 * 45.0 + w22 * (-45.0) + w23 * 0.0) / np.where(den8 != 0.0, den8, 1.0), 0.0)
-    np.multiply(r_6, k_0, out=r_14)
-    # mu3 = np.clip((0.2 - x_left_gap) / 0.1, 0.0, 1.0)  # left_gap is NEARER
-    np.subtract(k_13, r_7, out=r_15)
-    np.divide(r_15, k_12, out=r_15)
-    np.clip(r_15, k_0, k_5, out=r_16)
-    # w1 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu1), mu2), mu3), mu4)  # -> steer is CN
-    np.minimum(r_11, r_16, out=r_15)
+    np.clip(r_11, k_0, k_5, out=r_12)
+    # t8 = np.where(mu1 < mu0, mu1, mu0)
+    np.less(r_8, r_12, out=m_0)
+    _select(r_11, m_0, r_8, r_12, s_0)
+    # w0 = 0.1 * np.where(mu2 < t8, mu2, t8)  # -> steer is Z
+    np.less(r_4, r_11, out=m_0)
+    _select(r_11, m_0, r_4, r_11, s_0)
+    np.multiply(k_12, r_11, out=r_13)
+    # y_steer = np.where(den106 != 0.0, (w0 * 0.0 + w1 * (-10.0) + w2 * 10.0 + w3 * 0.0 + w4 * 15.0 + w5 * (-15.0) + w6 * 0.0 + w7 * 20.0 + w8 * 45.0 + w9 * 90.0 + w10 * 135.0 + w11 * 180.0 + w12 * (-20.0) + w13 * (-45.0) + w14 * (-90.0) + w15 * (-135.0) + w16 * (-180.0) + w17 * 0.0 + w18 * 0.0 + w19 * (-45.0) + w20 * 45.0 + w21 * 45.0 + w22 * (-45.0) + w23 * 0.0) / np.where(den106 != 0.0, den106, 1.0), 0.0)
+    np.multiply(r_13, k_0, out=r_14)
     # x_left_skew = ((x_L5 - x_L4) * np.where(t6 < 0.0, 0.0, np.where(t6 > 1.0, 1.0, t6)))  # derived
-    np.subtract(r_3, r_5, out=r_16)
+    np.subtract(r_2, r_5, out=r_15)
     # t6 = ((0.9 - np.where(x_L5 > x_L4, x_L5, x_L4)) / 0.09999999999999998)
-    np.greater(r_3, r_5, out=m_0)
-    _select(r_17, m_0, r_3, r_5, s_0)
-    np.subtract(k_9, r_17, out=r_17)
-    np.divide(r_17, k_10, out=r_17)
-    np.less(r_17, k_0, out=m_0)  # x_left_skew
-    np.greater(r_17, k_5, out=m_1)  # x_left_skew
-    _select(r_17, m_1, k_5, r_17, s_0)  # x_left_skew
-    _select(r_17, m_0, k_0, r_17, s_0)  # x_left_skew
-    np.multiply(r_16, r_17, out=r_16)  # x_left_skew
+    np.greater(r_2, r_5, out=m_0)
+    _select(r_16, m_0, r_2, r_5, s_0)
+    np.subtract(k_9, r_16, out=r_16)
+    np.divide(r_16, k_10, out=r_16)
+    np.less(r_16, k_0, out=m_0)  # x_left_skew
+    np.greater(r_16, k_5, out=m_1)  # x_left_skew
+    _select(r_16, m_1, k_5, r_16, s_0)  # x_left_skew
+    _select(r_16, m_0, k_0, r_16, s_0)  # x_left_skew
+    np.multiply(r_15, r_16, out=r_15)  # x_left_skew
     # x_left_skew = np.clip(np.where(np.isnan(x_left_skew), 0.0, x_left_skew), (-1.0), 1.0)
-    np.isnan(r_16, out=m_0)
-    np.copyto(r_16, k_0, where=m_0)
-    np.clip(r_16, k_4, k_5, out=r_17)
+    np.isnan(r_15, out=m_0)
+    np.copyto(r_15, k_0, where=m_0)
+    np.clip(r_15, k_4, k_5, out=r_16)
     # mu4 = np.clip((x_left_skew - 0.08) / 0.06999999999999999, 0.0, 1.0)  # left_skew is TOWARD
-    np.subtract(r_17, k_14, out=r_17)
-    np.divide(r_17, k_15, out=r_17)
-    np.clip(r_17, k_0, k_5, out=r_16)
-    np.minimum(r_15, r_16, out=r_17)  # w1
+    # t9 = np.where(mu1 < mu0, mu1, mu0)
+    # t10 = np.where(mu2 < t9, mu2, t9)
+    np.subtract(r_16, k_14, out=r_16)
+    np.divide(r_16, k_15, out=r_16)
+    np.clip(r_16, k_0, k_5, out=r_15)
+    # mu3 = np.clip((0.2 - x_left_gap) / 0.1, 0.0, 1.0)  # left_gap is NEARER
+    np.subtract(k_13, r_7, out=r_16)
+    np.divide(r_16, k_12, out=r_16)
+    np.clip(r_16, k_0, k_5, out=r_17)
+    # t11 = np.where(mu3 < t10, mu3, t10)
+    np.less(r_17, r_11, out=m_0)
+    _select(r_16, m_0, r_17, r_11, s_0)
+    # w1 = np.where(mu4 < t11, mu4, t11)  # -> steer is CN
+    np.less(r_15, r_16, out=m_0)
+    _select(r_16, m_0, r_15, r_16, s_0)
     # output steer: weighted_average (direct)
-    # den8 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9 + w10 + w11 + w12 + w13 + w14 + w15 + w16 + w17 + w18 + w19 + w20 + w21 + w22 + w23
-    np.add(r_6, r_17, out=r_6)
-    np.multiply(r_17, k_35, out=r_17)  # y_steer
-    np.add(r_14, r_17, out=r_14)  # y_steer
-    # mu5 = np.clip((0.2 - x_right_gap) / 0.1, 0.0, 1.0)  # right_gap is NEARER
-    np.subtract(k_13, r_12, out=r_15)
-    np.divide(r_15, k_12, out=r_15)
-    np.clip(r_15, k_0, k_5, out=r_16)
-    # w2 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu1), mu2), mu5), mu6)  # -> steer is CP
-    np.minimum(r_11, r_16, out=r_15)
+    # den106 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9 + w10 + w11 + w12 + w13 + w14 + w15 + w16 + w17 + w18 + w19 + w20 + w21 + w22 + w23
+    np.add(r_13, r_16, out=r_13)
+    np.multiply(r_16, k_35, out=r_16)  # y_steer
+    np.add(r_14, r_16, out=r_14)  # y_steer
     # x_right_skew = ((x_R5 - x_R4) * np.where(t7 < 0.0, 0.0, np.where(t7 > 1.0, 1.0, t7)))  # derived
-    np.subtract(r_9, r_10, out=r_11)
+    np.subtract(r_0, r_1, out=r_15)
     # t7 = ((0.9 - np.where(x_R5 > x_R4, x_R5, x_R4)) / 0.09999999999999998)
-    np.greater(r_9, r_10, out=m_0)
-    _select(r_16, m_0, r_9, r_10, s_0)
+    np.greater(r_0, r_1, out=m_0)
+    _select(r_16, m_0, r_0, r_1, s_0)
     np.subtract(k_9, r_16, out=r_16)
     np.divide(r_16, k_10, out=r_16)
     np.less(r_16, k_0, out=m_0)  # x_right_skew
     np.greater(r_16, k_5, out=m_1)  # x_right_skew
     _select(r_16, m_1, k_5, r_16, s_0)  # x_right_skew
     _select(r_16, m_0, k_0, r_16, s_0)  # x_right_skew
-    np.multiply(r_11, r_16, out=r_11)  # x_right_skew
+    np.multiply(r_15, r_16, out=r_15)  # x_right_skew
     # x_right_skew = np.clip(np.where(np.isnan(x_right_skew), 0.0, x_right_skew), (-1.0), 1.0)
     # x_left_gap = np.where(x_L5 < x_L4, x_L5, x_L4)  # derived
     # x_left_gap = np.where(np.isnan(x_left_gap), 0.0, x_left_gap)
@@ -291,481 +293,667 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     # x_right_gap = np.where(np.isnan(x_right_gap), 0.0, x_right_gap)
     # x_right_gap = np.where(x_right_gap < 0.0, 0.0, x_right_gap)
     # x_right_gap = np.fmin(x_right_gap, 1.0)
-    np.isnan(r_11, out=m_0)
-    np.copyto(r_11, k_0, where=m_0)
-    np.clip(r_11, k_4, k_5, out=r_16)
+    np.isnan(r_15, out=m_0)
+    np.copyto(r_15, k_0, where=m_0)
+    np.clip(r_15, k_4, k_5, out=r_16)
     # mu6 = np.clip((x_right_skew - 0.08) / 0.06999999999999999, 0.0, 1.0)  # right_skew is TOWARD
+    # t12 = np.where(mu1 < mu0, mu1, mu0)
+    # t13 = np.where(mu2 < t12, mu2, t12)
     np.subtract(r_16, k_14, out=r_16)
     np.divide(r_16, k_15, out=r_16)
-    np.clip(r_16, k_0, k_5, out=r_11)
-    np.minimum(r_15, r_11, out=r_16)  # w2
-    np.add(r_6, r_16, out=r_6)  # den8
-    np.multiply(r_16, k_36, out=r_16)  # y_steer
-    np.add(r_14, r_16, out=r_14)  # y_steer
-    # x_goal_dist = np.fmin(x_goal_dist, 10000.0)
-    np.fmin(x_goal_dist, q_1, out=r_11)
-    # x_goal_dist = np.where(x_goal_dist < 0.0, 0.0, x_goal_dist)
-    np.less(r_11, k_0, out=m_0)
-    np.copyto(r_11, k_0, where=m_0)
-    # mu7 = np.clip((x_goal_dist - 400.0) / 100.0, 0.0, 1.0)  # goal_dist is AWAY
-    np.subtract(r_11, k_16, out=r_15)
-    np.divide(r_15, k_17, out=r_15)
-    np.clip(r_15, k_0, k_5, out=r_16)
-    # w3 = np.minimum(np.minimum(np.minimum(mu7, np.square(mu0)), mu8), (1.0 - np.minimum(mu1, mu2)))  # -> steer is Z
-    np.square(r_4, out=r_15)
-    np.minimum(r_16, r_15, out=r_17)
+    np.clip(r_16, k_0, k_5, out=r_15)
+    # mu5 = np.clip((0.2 - x_right_gap) / 0.1, 0.0, 1.0)  # right_gap is NEARER
+    np.subtract(k_13, r_3, out=r_16)
+    np.divide(r_16, k_12, out=r_16)
+    np.clip(r_16, k_0, k_5, out=r_17)
+    # t14 = np.where(mu5 < t13, mu5, t13)
+    np.less(r_17, r_11, out=m_0)
+    _select(r_11, m_0, r_17, r_11, s_0)
+    # w2 = np.where(mu6 < t14, mu6, t14)  # -> steer is CP
+    np.less(r_15, r_11, out=m_0)
+    _select(r_11, m_0, r_15, r_11, s_0)
+    np.add(r_13, r_11, out=r_13)  # den106
+    np.multiply(r_11, k_36, out=r_11)  # y_steer
+    np.add(r_14, r_11, out=r_14)  # y_steer
+    # t18 = (1.0 - np.where(mu2 < mu1, mu2, mu1))
+    np.less(r_4, r_8, out=m_0)
+    _select(r_11, m_0, r_4, r_8, s_0)
+    np.subtract(k_5, r_11, out=r_11)
     # x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
     # x_bearing = x_phi  # derived
     np.isnan(x_phi, out=m_0)
-    np.copyto(r_16, x_phi)
-    np.copyto(r_16, k_0, where=m_0)
-    np.clip(r_16, k_1, k_2, out=r_18)
+    np.copyto(r_15, x_phi)
+    np.copyto(r_15, k_0, where=m_0)
+    np.clip(r_15, k_1, k_2, out=r_16)
     # mu8 = np.maximum(np.minimum((x_phi - (-15.0)) / 15.0, (15.0 - x_phi) / 15.0), 0.0)  # phi is Z
-    np.subtract(r_18, k_18, out=r_16)
-    np.divide(r_16, k_19, out=r_16)
-    np.subtract(k_19, r_18, out=r_19)
-    np.divide(r_19, k_19, out=r_19)
-    np.minimum(r_16, r_19, out=r_20)
-    np.maximum(r_20, k_0, out=r_16)
-    np.minimum(r_17, r_16, out=r_19)  # w3
-    np.minimum(r_8, r_13, out=r_16)  # w3
-    np.subtract(k_5, r_16, out=r_16)  # w3
-    np.minimum(r_19, r_16, out=r_20)  # w3
-    np.add(r_6, r_20, out=r_6)  # den8
-    np.multiply(r_20, k_0, out=r_20)  # y_steer
-    np.add(r_14, r_20, out=r_14)  # y_steer
-    # mu9 = np.clip((x_phi - 0.0) / 15.0, 0.0, 1.0)  # phi is P
-    np.subtract(r_18, k_0, out=r_19)
-    np.divide(r_19, k_19, out=r_19)
+    np.subtract(r_16, k_18, out=r_15)
+    np.divide(r_15, k_19, out=r_15)
+    np.subtract(k_19, r_16, out=r_17)
+    np.divide(r_17, k_19, out=r_17)
+    np.minimum(r_15, r_17, out=r_18)
+    np.maximum(r_18, k_0, out=r_15)
+    # t15 = np.square(mu0)
+    np.square(r_12, out=r_17)
+    # x_goal_dist = np.fmin(x_goal_dist, 10000.0)
+    np.fmin(x_goal_dist, q_1, out=r_18)
+    # x_goal_dist = np.where(x_goal_dist < 0.0, 0.0, x_goal_dist)
+    np.less(r_18, k_0, out=m_0)
+    np.copyto(r_18, k_0, where=m_0)
+    # mu7 = np.clip((x_goal_dist - 400.0) / 100.0, 0.0, 1.0)  # goal_dist is AWAY
+    np.subtract(r_18, k_16, out=r_19)
+    np.divide(r_19, k_17, out=r_19)
     np.clip(r_19, k_0, k_5, out=r_20)
-    # w4 = np.minimum(np.minimum(np.minimum(np.minimum(np.minimum(mu7, np.square(mu0)), mu9), mu10), mu11), mu12)  # -> steer is P
-    np.minimum(r_17, r_20, out=r_19)
-    # x_L3 = np.fmin(x_L3, 1.0)
-    np.fmin(x_L3, q_0, out=r_21)
-    # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
-    np.less(r_21, k_0, out=m_0)
-    np.copyto(r_21, k_0, where=m_0)
-    # x_escape = ((((((x_L2 + x_L3) + x_L4) + x_R5) + x_R6) - ((((x_R2 + x_R3) + x_R4) + x_L5) + x_L6)) + (0.3 * np.where(t5 < (-1.0), (-1.0), np.where(t5 > 1.0, 1.0, t5))))  # derived
-    np.add(r_1, r_21, out=r_1)
-    np.add(r_1, r_5, out=r_1)
-    np.add(r_1, r_9, out=r_1)
-    # x_front_left = np.where(np.isnan(x_front_left), 0.0, x_front_left)
-    np.isnan(r_21, out=m_0)
-    np.copyto(r_21, k_0, where=m_0)
-    # x_front_left = np.where(x_front_left < 0.0, 0.0, x_front_left)
-    np.less(r_21, k_0, out=m_0)
-    np.copyto(r_21, k_0, where=m_0)
-    # x_front_left = np.fmin(x_front_left, 1.0)
-    # x_front_right = x_R3  # derived
-    np.fmin(r_21, q_0, out=r_5)
-    # mu10 = np.clip((x_front_left - 0.8) / 0.09999999999999998, 0.0, 1.0)  # front_left is CLEAR
-    np.subtract(r_5, k_20, out=r_21)
-    np.divide(r_21, k_10, out=r_21)
-    np.clip(r_21, k_0, k_5, out=r_22)
-    np.minimum(r_19, r_22, out=r_21)  # w4
+    # t16 = np.where(t15 < mu7, t15, mu7)
+    np.less(r_17, r_20, out=m_0)
+    _select(r_20, m_0, r_17, r_20, s_0)
+    # t17 = np.where(mu8 < t16, mu8, t16)
+    np.less(r_15, r_20, out=m_0)
+    _select(r_19, m_0, r_15, r_20, s_0)
+    # w3 = np.where(t18 < t17, t18, t17)  # -> steer is Z
+    np.less(r_11, r_19, out=m_0)
+    _select(r_19, m_0, r_11, r_19, s_0)
+    np.add(r_13, r_19, out=r_13)  # den106
+    np.multiply(r_19, k_0, out=r_19)  # y_steer
+    np.add(r_14, r_19, out=r_14)  # y_steer
+    # x_R6 = np.fmin(x_R6, 1.0)
+    np.fmin(x_R6, q_0, out=r_15)
+    # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
+    np.less(r_15, k_0, out=m_0)
+    np.copyto(r_15, k_0, where=m_0)
+    # x_rear_right = np.where(x_R6 < x_R5, x_R6, x_R5)  # derived
+    np.less(r_15, r_0, out=m_0)
+    _select(r_19, m_0, r_15, r_0, s_0)
+    # x_rear_right = np.where(np.isnan(x_rear_right), 0.0, x_rear_right)
+    np.isnan(r_19, out=m_0)
+    np.copyto(r_19, k_0, where=m_0)
+    # x_rear_right = np.where(x_rear_right < 0.0, 0.0, x_rear_right)
+    np.less(r_19, k_0, out=m_0)
+    np.copyto(r_19, k_0, where=m_0)
+    # x_rear_right = np.fmin(x_rear_right, 1.0)
+    np.fmin(r_19, q_0, out=r_21)
+    # mu12 = np.clip((x_rear_right - 0.3) / 0.2, 0.0, 1.0)  # rear_right is OK
+    # t19 = np.square(mu0)
+    # t20 = np.where(t19 < mu7, t19, mu7)
+    np.subtract(r_21, k_6, out=r_19)
+    np.divide(r_19, k_13, out=r_19)
+    np.clip(r_19, k_0, k_5, out=r_22)
     # mu11 = np.clip((x_left - 0.8) / 0.09999999999999998, 0.0, 1.0)  # left is CLEAR
     np.subtract(r_7, k_20, out=r_19)
     np.divide(r_19, k_10, out=r_19)
     np.clip(r_19, k_0, k_5, out=r_23)
-    np.minimum(r_21, r_23, out=r_19)  # w4
-    # x_R6 = np.fmin(x_R6, 1.0)
-    np.fmin(x_R6, q_0, out=r_21)
-    # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
-    np.less(r_21, k_0, out=m_0)
-    np.copyto(r_21, k_0, where=m_0)
-    np.add(r_1, r_21, out=r_1)  # x_escape
-    # x_rear_right = np.where(x_R6 < x_R5, x_R6, x_R5)  # derived
-    np.less(r_21, r_9, out=m_0)
-    _select(r_9, m_0, r_21, r_9, s_0)
-    # x_rear_right = np.where(np.isnan(x_rear_right), 0.0, x_rear_right)
-    np.isnan(r_9, out=m_0)
-    np.copyto(r_9, k_0, where=m_0)
-    # x_rear_right = np.where(x_rear_right < 0.0, 0.0, x_rear_right)
-    np.less(r_9, k_0, out=m_0)
-    np.copyto(r_9, k_0, where=m_0)
-    # x_rear_right = np.fmin(x_rear_right, 1.0)
-    np.fmin(r_9, q_0, out=r_21)
-    # mu12 = np.clip((x_rear_right - 0.3) / 0.2, 0.0, 1.0)  # rear_right is OK
-    np.subtract(r_21, k_6, out=r_9)
-    np.divide(r_9, k_13, out=r_9)
-    np.clip(r_9, k_0, k_5, out=r_24)
-    np.minimum(r_19, r_24, out=r_9)  # w4
-    np.add(r_6, r_9, out=r_6)  # den8
-    np.multiply(r_9, k_19, out=r_9)  # y_steer
-    np.add(r_14, r_9, out=r_14)  # y_steer
-    # mu13 = np.clip((0.0 - x_phi) / 15.0, 0.0, 1.0)  # phi is N
-    np.subtract(k_0, r_18, out=r_9)
-    np.divide(r_9, k_19, out=r_9)
-    np.clip(r_9, k_0, k_5, out=r_19)
-    # w5 = np.minimum(np.minimum(np.minimum(np.minimum(np.minimum(mu7, np.square(mu0)), mu13), mu14), mu15), mu16)  # -> steer is N
-    np.minimum(r_17, r_19, out=r_9)
-    # x_R3 = np.fmin(x_R3, 1.0)
-    np.fmin(x_R3, q_0, out=r_17)
-    # x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
-    np.less(r_17, k_0, out=m_0)
-    np.copyto(r_17, k_0, where=m_0)
-    np.add(r_0, r_17, out=r_0)  # x_escape
-    np.add(r_0, r_10, out=r_0)  # x_escape
-    np.add(r_0, r_3, out=r_0)  # x_escape
-    # x_front_right = np.where(np.isnan(x_front_right), 0.0, x_front_right)
-    np.isnan(r_17, out=m_0)
-    np.copyto(r_17, k_0, where=m_0)
-    # x_front_right = np.where(x_front_right < 0.0, 0.0, x_front_right)
-    np.less(r_17, k_0, out=m_0)
-    np.copyto(r_17, k_0, where=m_0)
-    # x_front_right = np.fmin(x_front_right, 1.0)
-    np.fmin(r_17, q_0, out=r_10)
-    # mu14 = np.clip((x_front_right - 0.8) / 0.09999999999999998, 0.0, 1.0)  # front_right is CLEAR
-    np.subtract(r_10, k_20, out=r_17)
-    np.divide(r_17, k_10, out=r_17)
-    np.clip(r_17, k_0, k_5, out=r_25)
-    np.minimum(r_9, r_25, out=r_17)  # w5
-    # mu15 = np.clip((x_right - 0.8) / 0.09999999999999998, 0.0, 1.0)  # right is CLEAR
-    np.subtract(r_12, k_20, out=r_9)
-    np.divide(r_9, k_10, out=r_9)
-    np.clip(r_9, k_0, k_5, out=r_26)
-    np.minimum(r_17, r_26, out=r_9)  # w5
+    # x_L3 = np.fmin(x_L3, 1.0)
+    np.fmin(x_L3, q_0, out=r_19)
+    # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
+    np.less(r_19, k_0, out=m_0)
+    np.copyto(r_19, k_0, where=m_0)
+    # x_escape = ((((((x_L2 + x_L3) + x_L4) + x_R5) + x_R6) - ((((x_R2 + x_R3) + x_R4) + x_L5) + x_L6)) + (0.3 * np.where(t5 < (-1.0), (-1.0), np.where(t5 > 1.0, 1.0, t5))))  # derived
+    np.add(r_9, r_19, out=r_9)
+    np.add(r_9, r_5, out=r_9)
+    np.add(r_9, r_0, out=r_9)
+    np.add(r_9, r_15, out=r_9)
+    # x_front_left = np.where(np.isnan(x_front_left), 0.0, x_front_left)
+    np.isnan(r_19, out=m_0)
+    np.copyto(r_19, k_0, where=m_0)
+    # x_front_left = np.where(x_front_left < 0.0, 0.0, x_front_left)
+    np.less(r_19, k_0, out=m_0)
+    np.copyto(r_19, k_0, where=m_0)
+    # x_front_left = np.fmin(x_front_left, 1.0)
+    # x_front_right = x_R3  # derived
+    np.fmin(r_19, q_0, out=r_0)
+    # mu10 = np.clip((x_front_left - 0.8) / 0.09999999999999998, 0.0, 1.0)  # front_left is CLEAR
+    np.subtract(r_0, k_20, out=r_5)
+    np.divide(r_5, k_10, out=r_5)
+    np.clip(r_5, k_0, k_5, out=r_15)
+    # mu9 = np.clip((x_phi - 0.0) / 15.0, 0.0, 1.0)  # phi is P
+    np.subtract(r_16, k_0, out=r_5)
+    np.divide(r_5, k_19, out=r_5)
+    np.clip(r_5, k_0, k_5, out=r_19)
+    # t21 = np.where(mu9 < t20, mu9, t20)
+    np.less(r_19, r_20, out=m_0)
+    _select(r_5, m_0, r_19, r_20, s_0)
+    # t22 = np.where(mu10 < t21, mu10, t21)
+    np.less(r_15, r_5, out=m_0)
+    _select(r_5, m_0, r_15, r_5, s_0)
+    # t23 = np.where(mu11 < t22, mu11, t22)
+    np.less(r_23, r_5, out=m_0)
+    _select(r_5, m_0, r_23, r_5, s_0)
+    # w4 = np.where(mu12 < t23, mu12, t23)  # -> steer is P
+    np.less(r_22, r_5, out=m_0)
+    _select(r_5, m_0, r_22, r_5, s_0)
+    np.add(r_13, r_5, out=r_13)  # den106
+    np.multiply(r_5, k_19, out=r_5)  # y_steer
+    np.add(r_14, r_5, out=r_14)  # y_steer
     # x_L6 = np.fmin(x_L6, 1.0)
-    np.fmin(x_L6, q_0, out=r_17)
+    np.fmin(x_L6, q_0, out=r_5)
     # x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
-    np.less(r_17, k_0, out=m_0)
-    np.copyto(r_17, k_0, where=m_0)
-    np.add(r_0, r_17, out=r_0)  # x_escape
-    np.subtract(r_1, r_0, out=r_1)  # x_escape
+    np.less(r_5, k_0, out=m_0)
+    np.copyto(r_5, k_0, where=m_0)
     # x_rear_left = np.where(x_L6 < x_L5, x_L6, x_L5)  # derived
-    np.less(r_17, r_3, out=m_0)
-    _select(r_3, m_0, r_17, r_3, s_0)
+    np.less(r_5, r_2, out=m_0)
+    _select(r_24, m_0, r_5, r_2, s_0)
     # x_rear_left = np.where(np.isnan(x_rear_left), 0.0, x_rear_left)
-    np.isnan(r_3, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    np.isnan(r_24, out=m_0)
+    np.copyto(r_24, k_0, where=m_0)
     # x_rear_left = np.where(x_rear_left < 0.0, 0.0, x_rear_left)
-    np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
+    np.less(r_24, k_0, out=m_0)
+    np.copyto(r_24, k_0, where=m_0)
     # x_rear_left = np.fmin(x_rear_left, 1.0)
-    np.fmin(r_3, q_0, out=r_0)
+    np.fmin(r_24, q_0, out=r_25)
     # mu16 = np.clip((x_rear_left - 0.3) / 0.2, 0.0, 1.0)  # rear_left is OK
-    np.subtract(r_0, k_6, out=r_3)
-    np.divide(r_3, k_13, out=r_3)
-    np.clip(r_3, k_0, k_5, out=r_17)
-    np.minimum(r_9, r_17, out=r_3)  # w5
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_18, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
-    # mu17 = np.clip((500.0 - x_goal_dist) / 100.0, 0.0, 1.0)  # goal_dist is NEAR
-    np.subtract(k_21, r_11, out=r_11)
-    np.divide(r_11, k_17, out=r_11)
-    np.clip(r_11, k_0, k_5, out=r_3)
-    # w6 = np.minimum(np.minimum(mu17, np.square(mu0)), mu18)  # -> steer is Z
-    np.minimum(r_3, r_15, out=r_9)
+    # t24 = np.square(mu0)
+    # t25 = np.where(t24 < mu7, t24, mu7)
+    np.subtract(r_25, k_6, out=r_24)
+    np.divide(r_24, k_13, out=r_24)
+    np.clip(r_24, k_0, k_5, out=r_26)
+    # mu15 = np.clip((x_right - 0.8) / 0.09999999999999998, 0.0, 1.0)  # right is CLEAR
+    np.subtract(r_3, k_20, out=r_24)
+    np.divide(r_24, k_10, out=r_24)
+    np.clip(r_24, k_0, k_5, out=r_27)
+    # x_R3 = np.fmin(x_R3, 1.0)
+    np.fmin(x_R3, q_0, out=r_24)
+    # x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
+    np.less(r_24, k_0, out=m_0)
+    np.copyto(r_24, k_0, where=m_0)
+    np.add(r_6, r_24, out=r_6)  # x_escape
+    np.add(r_6, r_1, out=r_6)  # x_escape
+    np.add(r_6, r_2, out=r_6)  # x_escape
+    np.add(r_6, r_5, out=r_6)  # x_escape
+    np.subtract(r_9, r_6, out=r_9)  # x_escape
+    # x_front_right = np.where(np.isnan(x_front_right), 0.0, x_front_right)
+    np.isnan(r_24, out=m_0)
+    np.copyto(r_24, k_0, where=m_0)
+    # x_front_right = np.where(x_front_right < 0.0, 0.0, x_front_right)
+    np.less(r_24, k_0, out=m_0)
+    np.copyto(r_24, k_0, where=m_0)
+    # x_front_right = np.fmin(x_front_right, 1.0)
+    np.fmin(r_24, q_0, out=r_1)
+    # mu14 = np.clip((x_front_right - 0.8) / 0.09999999999999998, 0.0, 1.0)  # front_right is CLEAR
+    np.subtract(r_1, k_20, out=r_2)
+    np.divide(r_2, k_10, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_5)
+    # mu13 = np.clip((0.0 - x_phi) / 15.0, 0.0, 1.0)  # phi is N
+    np.subtract(k_0, r_16, out=r_2)
+    np.divide(r_2, k_19, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_6)
+    # t26 = np.where(mu13 < t25, mu13, t25)
+    np.less(r_6, r_20, out=m_0)
+    _select(r_20, m_0, r_6, r_20, s_0)
+    # t27 = np.where(mu14 < t26, mu14, t26)
+    np.less(r_5, r_20, out=m_0)
+    _select(r_20, m_0, r_5, r_20, s_0)
+    # t28 = np.where(mu15 < t27, mu15, t27)
+    np.less(r_27, r_20, out=m_0)
+    _select(r_20, m_0, r_27, r_20, s_0)
+    # w5 = np.where(mu16 < t28, mu16, t28)  # -> steer is N
+    np.less(r_26, r_20, out=m_0)
+    _select(r_20, m_0, r_26, r_20, s_0)
+    np.add(r_13, r_20, out=r_13)  # den106
+    np.multiply(r_20, k_18, out=r_20)  # y_steer
+    np.add(r_14, r_20, out=r_14)  # y_steer
     # x_bearing = np.clip(np.where(np.isnan(x_bearing), 0.0, x_bearing), (-180.0), 180.0)
-    np.isnan(r_18, out=m_0)
-    np.copyto(r_3, r_18)
-    np.copyto(r_3, k_0, where=m_0)
-    np.clip(r_3, k_1, k_2, out=r_11)
+    np.isnan(r_16, out=m_0)
+    np.copyto(r_2, r_16)
+    np.copyto(r_2, k_0, where=m_0)
+    np.clip(r_2, k_1, k_2, out=r_20)
     # mu18 = np.maximum(np.minimum((x_bearing - (-20.0)) / 20.0, (20.0 - x_bearing) / 20.0), 0.0)  # bearing is B0
-    np.subtract(r_11, k_22, out=r_3)
-    np.divide(r_3, k_23, out=r_3)
-    np.subtract(k_23, r_11, out=r_15)
-    np.divide(r_15, k_23, out=r_15)
-    np.minimum(r_3, r_15, out=r_27)
-    np.maximum(r_27, k_0, out=r_3)
-    np.minimum(r_9, r_3, out=r_15)  # w6
-    np.add(r_6, r_15, out=r_6)  # den8
-    np.multiply(r_15, k_0, out=r_15)  # y_steer
-    np.add(r_14, r_15, out=r_14)  # y_steer
+    # t29 = np.square(mu0)
+    np.subtract(r_20, k_22, out=r_2)
+    np.divide(r_2, k_23, out=r_2)
+    np.subtract(k_23, r_20, out=r_24)
+    np.divide(r_24, k_23, out=r_24)
+    np.minimum(r_2, r_24, out=r_28)
+    np.maximum(r_28, k_0, out=r_2)
+    # mu17 = np.clip((500.0 - x_goal_dist) / 100.0, 0.0, 1.0)  # goal_dist is NEAR
+    np.subtract(k_21, r_18, out=r_18)
+    np.divide(r_18, k_17, out=r_18)
+    np.clip(r_18, k_0, k_5, out=r_24)
+    # t30 = np.where(t29 < mu17, t29, mu17)
+    np.less(r_17, r_24, out=m_0)
+    _select(r_24, m_0, r_17, r_24, s_0)
+    # w6 = np.where(mu18 < t30, mu18, t30)  # -> steer is Z
+    np.less(r_2, r_24, out=m_0)
+    _select(r_17, m_0, r_2, r_24, s_0)
+    np.add(r_13, r_17, out=r_13)  # den106
+    np.multiply(r_17, k_0, out=r_17)  # y_steer
+    np.add(r_14, r_17, out=r_14)  # y_steer
     # mu19 = np.maximum(np.minimum((x_bearing - 0.0) / 20.0, (45.0 - x_bearing) / 25.0), 0.0)  # bearing is B20P
-    np.subtract(r_11, k_0, out=r_3)
-    np.divide(r_3, k_23, out=r_3)
-    np.subtract(k_24, r_11, out=r_15)
-    np.divide(r_15, k_25, out=r_15)
-    np.minimum(r_3, r_15, out=r_27)
-    np.maximum(r_27, k_0, out=r_3)
-    # w7 = np.minimum(np.minimum(np.minimum(np.minimum(np.minimum(mu17, np.square(mu0)), mu19), mu10), mu11), mu12)  # -> steer is S20P
-    np.minimum(r_9, r_3, out=r_15)
-    np.minimum(r_15, r_22, out=r_3)
-    np.minimum(r_3, r_23, out=r_15)
-    np.minimum(r_15, r_24, out=r_3)
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_23, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
+    # t31 = np.square(mu0)
+    # t32 = np.where(t31 < mu17, t31, mu17)
+    np.subtract(r_20, k_0, out=r_2)
+    np.divide(r_2, k_23, out=r_2)
+    np.subtract(k_24, r_20, out=r_17)
+    np.divide(r_17, k_25, out=r_17)
+    np.minimum(r_2, r_17, out=r_18)
+    np.maximum(r_18, k_0, out=r_2)
+    # t33 = np.where(mu19 < t32, mu19, t32)
+    np.less(r_2, r_24, out=m_0)
+    _select(r_17, m_0, r_2, r_24, s_0)
+    # t34 = np.where(mu10 < t33, mu10, t33)
+    np.less(r_15, r_17, out=m_0)
+    _select(r_17, m_0, r_15, r_17, s_0)
+    # t35 = np.where(mu11 < t34, mu11, t34)
+    np.less(r_23, r_17, out=m_0)
+    _select(r_17, m_0, r_23, r_17, s_0)
+    # w7 = np.where(mu12 < t35, mu12, t35)  # -> steer is S20P
+    np.less(r_22, r_17, out=m_0)
+    _select(r_17, m_0, r_22, r_17, s_0)
+    np.add(r_13, r_17, out=r_13)  # den106
+    np.multiply(r_17, k_23, out=r_17)  # y_steer
+    np.add(r_14, r_17, out=r_14)  # y_steer
     # mu20 = np.maximum(np.minimum((x_bearing - 20.0) / 25.0, (90.0 - x_bearing) / 45.0), 0.0)  # bearing is B45P
-    np.subtract(r_11, k_23, out=r_3)
-    np.divide(r_3, k_25, out=r_3)
-    np.subtract(k_26, r_11, out=r_15)
-    np.divide(r_15, k_24, out=r_15)
-    np.minimum(r_3, r_15, out=r_27)
-    np.maximum(r_27, k_0, out=r_3)
-    # w8 = np.minimum(np.minimum(np.minimum(np.minimum(np.minimum(mu17, np.square(mu0)), mu20), mu10), mu11), mu12)  # -> steer is P45
-    np.minimum(r_9, r_3, out=r_15)
-    np.minimum(r_15, r_22, out=r_3)
-    np.minimum(r_3, r_23, out=r_15)
-    np.minimum(r_15, r_24, out=r_3)
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_24, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
+    # t36 = np.square(mu0)
+    # t37 = np.where(t36 < mu17, t36, mu17)
+    np.subtract(r_20, k_23, out=r_2)
+    np.divide(r_2, k_25, out=r_2)
+    np.subtract(k_26, r_20, out=r_17)
+    np.divide(r_17, k_24, out=r_17)
+    np.minimum(r_2, r_17, out=r_18)
+    np.maximum(r_18, k_0, out=r_2)
+    # t38 = np.where(mu20 < t37, mu20, t37)
+    np.less(r_2, r_24, out=m_0)
+    _select(r_17, m_0, r_2, r_24, s_0)
+    # t39 = np.where(mu10 < t38, mu10, t38)
+    np.less(r_15, r_17, out=m_0)
+    _select(r_17, m_0, r_15, r_17, s_0)
+    # t40 = np.where(mu11 < t39, mu11, t39)
+    np.less(r_23, r_17, out=m_0)
+    _select(r_17, m_0, r_23, r_17, s_0)
+    # w8 = np.where(mu12 < t40, mu12, t40)  # -> steer is P45
+    np.less(r_22, r_17, out=m_0)
+    _select(r_17, m_0, r_22, r_17, s_0)
+    np.add(r_13, r_17, out=r_13)  # den106
+    np.multiply(r_17, k_24, out=r_17)  # y_steer
+    np.add(r_14, r_17, out=r_14)  # y_steer
     # mu21 = np.maximum(np.minimum((x_bearing - 45.0) / 45.0, (135.0 - x_bearing) / 45.0), 0.0)  # bearing is B90P
-    np.subtract(r_11, k_24, out=r_3)
-    np.divide(r_3, k_24, out=r_3)
-    np.subtract(k_27, r_11, out=r_15)
-    np.divide(r_15, k_24, out=r_15)
-    np.minimum(r_3, r_15, out=r_27)
-    np.maximum(r_27, k_0, out=r_3)
-    # w9 = np.minimum(np.minimum(np.minimum(np.minimum(np.minimum(mu17, np.square(mu0)), mu21), mu10), mu11), mu12)  # -> steer is S90P
-    np.minimum(r_9, r_3, out=r_15)
-    np.minimum(r_15, r_22, out=r_3)
-    np.minimum(r_3, r_23, out=r_15)
-    np.minimum(r_15, r_24, out=r_3)
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_26, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
+    # t41 = np.square(mu0)
+    # t42 = np.where(t41 < mu17, t41, mu17)
+    np.subtract(r_20, k_24, out=r_2)
+    np.divide(r_2, k_24, out=r_2)
+    np.subtract(k_27, r_20, out=r_17)
+    np.divide(r_17, k_24, out=r_17)
+    np.minimum(r_2, r_17, out=r_18)
+    np.maximum(r_18, k_0, out=r_2)
+    # t43 = np.where(mu21 < t42, mu21, t42)
+    np.less(r_2, r_24, out=m_0)
+    _select(r_17, m_0, r_2, r_24, s_0)
+    # t44 = np.where(mu10 < t43, mu10, t43)
+    np.less(r_15, r_17, out=m_0)
+    _select(r_17, m_0, r_15, r_17, s_0)
+    # t45 = np.where(mu11 < t44, mu11, t44)
+    np.less(r_23, r_17, out=m_0)
+    _select(r_17, m_0, r_23, r_17, s_0)
+    # w9 = np.where(mu12 < t45, mu12, t45)  # -> steer is S90P
+    np.less(r_22, r_17, out=m_0)
+    _select(r_17, m_0, r_22, r_17, s_0)
+    np.add(r_13, r_17, out=r_13)  # den106
+    np.multiply(r_17, k_26, out=r_17)  # y_steer
+    np.add(r_14, r_17, out=r_14)  # y_steer
     # mu22 = np.maximum(np.minimum((x_bearing - 90.0) / 45.0, (180.0 - x_bearing) / 45.0), 0.0)  # bearing is B135P
-    np.subtract(r_11, k_26, out=r_3)
-    np.divide(r_3, k_24, out=r_3)
-    np.subtract(k_2, r_11, out=r_15)
-    np.divide(r_15, k_24, out=r_15)
-    np.minimum(r_3, r_15, out=r_27)
-    np.maximum(r_27, k_0, out=r_3)
-    # w10 = np.minimum(np.minimum(np.minimum(np.minimum(np.minimum(mu17, np.square(mu0)), mu22), mu10), mu11), mu12)  # -> steer is S135P
-    np.minimum(r_9, r_3, out=r_15)
-    np.minimum(r_15, r_22, out=r_3)
-    np.minimum(r_3, r_23, out=r_15)
-    np.minimum(r_15, r_24, out=r_3)
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_27, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
+    # t46 = np.square(mu0)
+    # t47 = np.where(t46 < mu17, t46, mu17)
+    np.subtract(r_20, k_26, out=r_2)
+    np.divide(r_2, k_24, out=r_2)
+    np.subtract(k_2, r_20, out=r_17)
+    np.divide(r_17, k_24, out=r_17)
+    np.minimum(r_2, r_17, out=r_18)
+    np.maximum(r_18, k_0, out=r_2)
+    # t48 = np.where(mu22 < t47, mu22, t47)
+    np.less(r_2, r_24, out=m_0)
+    _select(r_17, m_0, r_2, r_24, s_0)
+    # t49 = np.where(mu10 < t48, mu10, t48)
+    np.less(r_15, r_17, out=m_0)
+    _select(r_17, m_0, r_15, r_17, s_0)
+    # t50 = np.where(mu11 < t49, mu11, t49)
+    np.less(r_23, r_17, out=m_0)
+    _select(r_17, m_0, r_23, r_17, s_0)
+    # w10 = np.where(mu12 < t50, mu12, t50)  # -> steer is S135P
+    np.less(r_22, r_17, out=m_0)
+    _select(r_17, m_0, r_22, r_17, s_0)
+    np.add(r_13, r_17, out=r_13)  # den106
+    np.multiply(r_17, k_27, out=r_17)  # y_steer
+    np.add(r_14, r_17, out=r_14)  # y_steer
     # mu23 = np.where(x_bearing > 180.0, 0.0, np.maximum((x_bearing - 135.0) / 45.0, 0.0))  # bearing is B180P
-    np.greater(r_11, k_2, out=m_0)
-    np.subtract(r_11, k_27, out=r_3)
-    np.divide(r_3, k_24, out=r_3)
-    np.maximum(r_3, k_0, out=r_15)
-    _select(r_15, m_0, k_0, r_15, s_0)
-    # w11 = np.minimum(np.minimum(np.minimum(np.minimum(np.minimum(mu17, np.square(mu0)), mu23), mu10), mu11), mu12)  # -> steer is S180P
-    np.minimum(r_9, r_15, out=r_3)
-    np.minimum(r_3, r_22, out=r_15)
-    np.minimum(r_15, r_23, out=r_3)
-    np.minimum(r_3, r_24, out=r_15)
-    np.add(r_6, r_15, out=r_6)  # den8
-    np.multiply(r_15, k_2, out=r_15)  # y_steer
-    np.add(r_14, r_15, out=r_14)  # y_steer
+    # t51 = np.square(mu0)
+    # t52 = np.where(t51 < mu17, t51, mu17)
+    np.greater(r_20, k_2, out=m_0)
+    np.subtract(r_20, k_27, out=r_2)
+    np.divide(r_2, k_24, out=r_2)
+    np.maximum(r_2, k_0, out=r_17)
+    _select(r_17, m_0, k_0, r_17, s_0)
+    # t53 = np.where(mu23 < t52, mu23, t52)
+    np.less(r_17, r_24, out=m_0)
+    _select(r_2, m_0, r_17, r_24, s_0)
+    # t54 = np.where(mu10 < t53, mu10, t53)
+    np.less(r_15, r_2, out=m_0)
+    _select(r_2, m_0, r_15, r_2, s_0)
+    # t55 = np.where(mu11 < t54, mu11, t54)
+    np.less(r_23, r_2, out=m_0)
+    _select(r_2, m_0, r_23, r_2, s_0)
+    # w11 = np.where(mu12 < t55, mu12, t55)  # -> steer is S180P
+    np.less(r_22, r_2, out=m_0)
+    _select(r_2, m_0, r_22, r_2, s_0)
+    np.add(r_13, r_2, out=r_13)  # den106
+    np.multiply(r_2, k_2, out=r_2)  # y_steer
+    np.add(r_14, r_2, out=r_14)  # y_steer
     # mu24 = np.maximum(np.minimum((x_bearing - (-45.0)) / 25.0, (0.0 - x_bearing) / 20.0), 0.0)  # bearing is B20N
-    np.subtract(r_11, k_28, out=r_3)
-    np.divide(r_3, k_25, out=r_3)
-    np.subtract(k_0, r_11, out=r_15)
-    np.divide(r_15, k_23, out=r_15)
-    np.minimum(r_3, r_15, out=r_23)
-    np.maximum(r_23, k_0, out=r_3)
-    # w12 = np.minimum(np.minimum(np.minimum(np.minimum(np.minimum(mu17, np.square(mu0)), mu24), mu14), mu15), mu16)  # -> steer is S20N
-    np.minimum(r_9, r_3, out=r_15)
-    np.minimum(r_15, r_25, out=r_3)
-    np.minimum(r_3, r_26, out=r_15)
-    np.minimum(r_15, r_17, out=r_3)
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_22, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
+    # t56 = np.square(mu0)
+    # t57 = np.where(t56 < mu17, t56, mu17)
+    np.subtract(r_20, k_28, out=r_2)
+    np.divide(r_2, k_25, out=r_2)
+    np.subtract(k_0, r_20, out=r_17)
+    np.divide(r_17, k_23, out=r_17)
+    np.minimum(r_2, r_17, out=r_18)
+    np.maximum(r_18, k_0, out=r_2)
+    # t58 = np.where(mu24 < t57, mu24, t57)
+    np.less(r_2, r_24, out=m_0)
+    _select(r_17, m_0, r_2, r_24, s_0)
+    # t59 = np.where(mu14 < t58, mu14, t58)
+    np.less(r_5, r_17, out=m_0)
+    _select(r_17, m_0, r_5, r_17, s_0)
+    # t60 = np.where(mu15 < t59, mu15, t59)
+    np.less(r_27, r_17, out=m_0)
+    _select(r_17, m_0, r_27, r_17, s_0)
+    # w12 = np.where(mu16 < t60, mu16, t60)  # -> steer is S20N
+    np.less(r_26, r_17, out=m_0)
+    _select(r_17, m_0, r_26, r_17, s_0)
+    np.add(r_13, r_17, out=r_13)  # den106
+    np.multiply(r_17, k_22, out=r_17)  # y_steer
+    np.add(r_14, r_17, out=r_14)  # y_steer
     # mu25 = np.maximum(np.minimum((x_bearing - (-90.0)) / 45.0, ((-20.0) - x_bearing) / 25.0), 0.0)  # bearing is B45N
-    np.subtract(r_11, k_29, out=r_3)
-    np.divide(r_3, k_24, out=r_3)
-    np.subtract(k_22, r_11, out=r_15)
-    np.divide(r_15, k_25, out=r_15)
-    np.minimum(r_3, r_15, out=r_23)
-    np.maximum(r_23, k_0, out=r_3)
-    # w13 = np.minimum(np.minimum(np.minimum(np.minimum(np.minimum(mu17, np.square(mu0)), mu25), mu14), mu15), mu16)  # -> steer is N45
-    np.minimum(r_9, r_3, out=r_15)
-    np.minimum(r_15, r_25, out=r_3)
-    np.minimum(r_3, r_26, out=r_15)
-    np.minimum(r_15, r_17, out=r_3)
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_28, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
+    # t61 = np.square(mu0)
+    # t62 = np.where(t61 < mu17, t61, mu17)
+    np.subtract(r_20, k_29, out=r_2)
+    np.divide(r_2, k_24, out=r_2)
+    np.subtract(k_22, r_20, out=r_17)
+    np.divide(r_17, k_25, out=r_17)
+    np.minimum(r_2, r_17, out=r_18)
+    np.maximum(r_18, k_0, out=r_2)
+    # t63 = np.where(mu25 < t62, mu25, t62)
+    np.less(r_2, r_24, out=m_0)
+    _select(r_17, m_0, r_2, r_24, s_0)
+    # t64 = np.where(mu14 < t63, mu14, t63)
+    np.less(r_5, r_17, out=m_0)
+    _select(r_17, m_0, r_5, r_17, s_0)
+    # t65 = np.where(mu15 < t64, mu15, t64)
+    np.less(r_27, r_17, out=m_0)
+    _select(r_17, m_0, r_27, r_17, s_0)
+    # w13 = np.where(mu16 < t65, mu16, t65)  # -> steer is N45
+    np.less(r_26, r_17, out=m_0)
+    _select(r_17, m_0, r_26, r_17, s_0)
+    np.add(r_13, r_17, out=r_13)  # den106
+    np.multiply(r_17, k_28, out=r_17)  # y_steer
+    np.add(r_14, r_17, out=r_14)  # y_steer
     # mu26 = np.maximum(np.minimum((x_bearing - (-135.0)) / 45.0, ((-45.0) - x_bearing) / 45.0), 0.0)  # bearing is B90N
-    np.subtract(r_11, k_30, out=r_3)
-    np.divide(r_3, k_24, out=r_3)
-    np.subtract(k_28, r_11, out=r_15)
-    np.divide(r_15, k_24, out=r_15)
-    np.minimum(r_3, r_15, out=r_23)
-    np.maximum(r_23, k_0, out=r_3)
-    # w14 = np.minimum(np.minimum(np.minimum(np.minimum(np.minimum(mu17, np.square(mu0)), mu26), mu14), mu15), mu16)  # -> steer is S90N
-    np.minimum(r_9, r_3, out=r_15)
-    np.minimum(r_15, r_25, out=r_3)
-    np.minimum(r_3, r_26, out=r_15)
-    np.minimum(r_15, r_17, out=r_3)
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_29, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
+    # t66 = np.square(mu0)
+    # t67 = np.where(t66 < mu17, t66, mu17)
+    np.subtract(r_20, k_30, out=r_2)
+    np.divide(r_2, k_24, out=r_2)
+    np.subtract(k_28, r_20, out=r_17)
+    np.divide(r_17, k_24, out=r_17)
+    np.minimum(r_2, r_17, out=r_18)
+    np.maximum(r_18, k_0, out=r_2)
+    # t68 = np.where(mu26 < t67, mu26, t67)
+    np.less(r_2, r_24, out=m_0)
+    _select(r_17, m_0, r_2, r_24, s_0)
+    # t69 = np.where(mu14 < t68, mu14, t68)
+    np.less(r_5, r_17, out=m_0)
+    _select(r_17, m_0, r_5, r_17, s_0)
+    # t70 = np.where(mu15 < t69, mu15, t69)
+    np.less(r_27, r_17, out=m_0)
+    _select(r_17, m_0, r_27, r_17, s_0)
+    # w14 = np.where(mu16 < t70, mu16, t70)  # -> steer is S90N
+    np.less(r_26, r_17, out=m_0)
+    _select(r_17, m_0, r_26, r_17, s_0)
+    np.add(r_13, r_17, out=r_13)  # den106
+    np.multiply(r_17, k_29, out=r_17)  # y_steer
+    np.add(r_14, r_17, out=r_14)  # y_steer
     # mu27 = np.maximum(np.minimum((x_bearing - (-180.0)) / 45.0, ((-90.0) - x_bearing) / 45.0), 0.0)  # bearing is B135N
-    np.subtract(r_11, k_1, out=r_3)
-    np.divide(r_3, k_24, out=r_3)
-    np.subtract(k_29, r_11, out=r_15)
-    np.divide(r_15, k_24, out=r_15)
-    np.minimum(r_3, r_15, out=r_23)
-    np.maximum(r_23, k_0, out=r_3)
-    # w15 = np.minimum(np.minimum(np.minimum(np.minimum(np.minimum(mu17, np.square(mu0)), mu27), mu14), mu15), mu16)  # -> steer is S135N
-    np.minimum(r_9, r_3, out=r_15)
-    np.minimum(r_15, r_25, out=r_3)
-    np.minimum(r_3, r_26, out=r_15)
-    np.minimum(r_15, r_17, out=r_3)
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_30, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
+    # t71 = np.square(mu0)
+    # t72 = np.where(t71 < mu17, t71, mu17)
+    np.subtract(r_20, k_1, out=r_2)
+    np.divide(r_2, k_24, out=r_2)
+    np.subtract(k_29, r_20, out=r_17)
+    np.divide(r_17, k_24, out=r_17)
+    np.minimum(r_2, r_17, out=r_18)
+    np.maximum(r_18, k_0, out=r_2)
+    # t73 = np.where(mu27 < t72, mu27, t72)
+    np.less(r_2, r_24, out=m_0)
+    _select(r_17, m_0, r_2, r_24, s_0)
+    # t74 = np.where(mu14 < t73, mu14, t73)
+    np.less(r_5, r_17, out=m_0)
+    _select(r_17, m_0, r_5, r_17, s_0)
+    # t75 = np.where(mu15 < t74, mu15, t74)
+    np.less(r_27, r_17, out=m_0)
+    _select(r_17, m_0, r_27, r_17, s_0)
+    # w15 = np.where(mu16 < t75, mu16, t75)  # -> steer is S135N
+    np.less(r_26, r_17, out=m_0)
+    _select(r_17, m_0, r_26, r_17, s_0)
+    np.add(r_13, r_17, out=r_13)  # den106
+    np.multiply(r_17, k_30, out=r_17)  # y_steer
+    np.add(r_14, r_17, out=r_14)  # y_steer
     # mu28 = np.where(x_bearing < (-180.0), 0.0, np.maximum(((-135.0) - x_bearing) / 45.0, 0.0))  # bearing is B180N
-    np.less(r_11, k_1, out=m_0)
-    np.subtract(k_30, r_11, out=r_11)
-    np.divide(r_11, k_24, out=r_11)
-    np.maximum(r_11, k_0, out=r_3)
-    _select(r_3, m_0, k_0, r_3, s_0)
-    # w16 = np.minimum(np.minimum(np.minimum(np.minimum(np.minimum(mu17, np.square(mu0)), mu28), mu14), mu15), mu16)  # -> steer is S180N
-    np.minimum(r_9, r_3, out=r_11)
-    np.minimum(r_11, r_25, out=r_3)
-    np.minimum(r_3, r_26, out=r_9)
-    np.minimum(r_9, r_17, out=r_3)
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_1, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
-    # w17 = np.minimum(np.minimum(np.minimum(mu0, mu9), np.maximum(np.maximum(mu29, mu1), mu30)), (1.0 - np.minimum(mu1, mu2)))  # -> steer is Z
-    np.minimum(r_4, r_20, out=r_3)
-    # mu29 = np.clip((0.9 - x_front_left) / 0.09999999999999998, 0.0, 1.0)  # front_left is BLOCKED
-    np.subtract(k_9, r_5, out=r_9)
-    np.divide(r_9, k_10, out=r_9)
-    np.clip(r_9, k_0, k_5, out=r_11)
-    np.maximum(r_11, r_8, out=r_9)  # w17
+    # t76 = np.square(mu0)
+    # t77 = np.where(t76 < mu17, t76, mu17)
+    np.less(r_20, k_1, out=m_0)
+    np.subtract(k_30, r_20, out=r_20)
+    np.divide(r_20, k_24, out=r_20)
+    np.maximum(r_20, k_0, out=r_2)
+    _select(r_2, m_0, k_0, r_2, s_0)
+    # t78 = np.where(mu28 < t77, mu28, t77)
+    np.less(r_2, r_24, out=m_0)
+    _select(r_24, m_0, r_2, r_24, s_0)
+    # t79 = np.where(mu14 < t78, mu14, t78)
+    np.less(r_5, r_24, out=m_0)
+    _select(r_24, m_0, r_5, r_24, s_0)
+    # t80 = np.where(mu15 < t79, mu15, t79)
+    np.less(r_27, r_24, out=m_0)
+    _select(r_24, m_0, r_27, r_24, s_0)
+    # w16 = np.where(mu16 < t80, mu16, t80)  # -> steer is S180N
+    np.less(r_26, r_24, out=m_0)
+    _select(r_24, m_0, r_26, r_24, s_0)
+    np.add(r_13, r_24, out=r_13)  # den106
+    np.multiply(r_24, k_1, out=r_24)  # y_steer
+    np.add(r_14, r_24, out=r_14)  # y_steer
     # mu30 = np.clip((0.5 - x_rear_right) / 0.2, 0.0, 1.0)  # rear_right is CLOSE
     np.subtract(k_11, r_21, out=r_21)
     np.divide(r_21, k_13, out=r_21)
-    np.clip(r_21, k_0, k_5, out=r_8)
-    np.maximum(r_9, r_8, out=r_15)  # w17
-    np.minimum(r_3, r_15, out=r_9)  # w17
-    np.minimum(r_9, r_16, out=r_3)  # w17
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_0, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
-    # w18 = np.minimum(np.minimum(np.minimum(mu0, mu13), np.maximum(np.maximum(mu31, mu2), mu32)), (1.0 - np.minimum(mu1, mu2)))  # -> steer is Z
-    np.minimum(r_4, r_19, out=r_3)
-    # mu31 = np.clip((0.9 - x_front_right) / 0.09999999999999998, 0.0, 1.0)  # front_right is BLOCKED
-    np.subtract(k_9, r_10, out=r_9)
-    np.divide(r_9, k_10, out=r_9)
-    np.clip(r_9, k_0, k_5, out=r_15)
-    np.maximum(r_15, r_13, out=r_9)  # w18
+    np.clip(r_21, k_0, k_5, out=r_2)
+    # mu29 = np.clip((0.9 - x_front_left) / 0.09999999999999998, 0.0, 1.0)  # front_left is BLOCKED
+    np.subtract(k_9, r_0, out=r_17)
+    np.divide(r_17, k_10, out=r_17)
+    np.clip(r_17, k_0, k_5, out=r_18)
+    # t81 = np.where(mu1 > mu29, mu1, mu29)
+    np.greater(r_8, r_18, out=m_0)
+    _select(r_17, m_0, r_8, r_18, s_0)
+    # t83 = np.where(mu30 > t81, mu30, t81)
+    np.greater(r_2, r_17, out=m_0)
+    _select(r_17, m_0, r_2, r_17, s_0)
+    # t82 = np.where(mu9 < mu0, mu9, mu0)
+    np.less(r_19, r_12, out=m_0)
+    _select(r_8, m_0, r_19, r_12, s_0)
+    # t84 = np.where(t83 < t82, t83, t82)
+    # t85 = (1.0 - np.where(mu2 < mu1, mu2, mu1))
+    np.less(r_17, r_8, out=m_0)
+    _select(r_8, m_0, r_17, r_8, s_0)
+    # w17 = np.where(t85 < t84, t85, t84)  # -> steer is Z
+    np.less(r_11, r_8, out=m_0)
+    _select(r_8, m_0, r_11, r_8, s_0)
+    np.add(r_13, r_8, out=r_13)  # den106
+    np.multiply(r_8, k_0, out=r_8)  # y_steer
+    np.add(r_14, r_8, out=r_14)  # y_steer
     # mu32 = np.clip((0.5 - x_rear_left) / 0.2, 0.0, 1.0)  # rear_left is CLOSE
-    np.subtract(k_11, r_0, out=r_0)
-    np.divide(r_0, k_13, out=r_0)
-    np.clip(r_0, k_0, k_5, out=r_13)
-    np.maximum(r_9, r_13, out=r_0)  # w18
-    np.minimum(r_3, r_0, out=r_9)  # w18
-    np.minimum(r_9, r_16, out=r_0)  # w18
-    np.add(r_6, r_0, out=r_6)  # den8
-    np.multiply(r_0, k_0, out=r_0)  # y_steer
-    np.add(r_14, r_0, out=r_14)  # y_steer
+    np.subtract(k_11, r_25, out=r_25)
+    np.divide(r_25, k_13, out=r_25)
+    np.clip(r_25, k_0, k_5, out=r_8)
+    # mu31 = np.clip((0.9 - x_front_right) / 0.09999999999999998, 0.0, 1.0)  # front_right is BLOCKED
+    np.subtract(k_9, r_1, out=r_17)
+    np.divide(r_17, k_10, out=r_17)
+    np.clip(r_17, k_0, k_5, out=r_19)
+    # t86 = np.where(mu2 > mu31, mu2, mu31)
+    np.greater(r_4, r_19, out=m_0)
+    _select(r_17, m_0, r_4, r_19, s_0)
+    # t88 = np.where(mu32 > t86, mu32, t86)
+    np.greater(r_8, r_17, out=m_0)
+    _select(r_17, m_0, r_8, r_17, s_0)
+    # t87 = np.where(mu13 < mu0, mu13, mu0)
+    np.less(r_6, r_12, out=m_0)
+    _select(r_4, m_0, r_6, r_12, s_0)
+    # t89 = np.where(t88 < t87, t88, t87)
+    # t90 = (1.0 - np.where(mu2 < mu1, mu2, mu1))
+    np.less(r_17, r_4, out=m_0)
+    _select(r_4, m_0, r_17, r_4, s_0)
+    # w18 = np.where(t90 < t89, t90, t89)  # -> steer is Z
+    np.less(r_11, r_4, out=m_0)
+    _select(r_4, m_0, r_11, r_4, s_0)
+    np.add(r_13, r_4, out=r_13)  # den106
+    np.multiply(r_4, k_0, out=r_4)  # y_steer
+    np.add(r_14, r_4, out=r_14)  # y_steer
     # mu33 = np.clip((0.45 - x_front_left) / 0.2, 0.0, 1.0)  # front_left is NEAR
-    np.subtract(k_31, r_5, out=r_5)
-    np.divide(r_5, k_13, out=r_5)
-    np.clip(r_5, k_0, k_5, out=r_0)
-    # w19 = np.minimum(np.minimum(np.minimum(mu0, mu33), mu14), (1.0 - np.minimum(mu1, mu2)))  # -> steer is N45
-    np.minimum(r_4, r_0, out=r_3)
-    np.minimum(r_3, r_25, out=r_0)
-    np.minimum(r_0, r_16, out=r_3)
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_28, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
+    np.subtract(k_31, r_0, out=r_0)
+    np.divide(r_0, k_13, out=r_0)
+    np.clip(r_0, k_0, k_5, out=r_4)
+    # t91 = np.where(mu33 < mu0, mu33, mu0)
+    np.less(r_4, r_12, out=m_0)
+    _select(r_0, m_0, r_4, r_12, s_0)
+    # t92 = np.where(mu14 < t91, mu14, t91)
+    # t93 = (1.0 - np.where(mu2 < mu1, mu2, mu1))
+    np.less(r_5, r_0, out=m_0)
+    _select(r_0, m_0, r_5, r_0, s_0)
+    # w19 = np.where(t93 < t92, t93, t92)  # -> steer is N45
+    np.less(r_11, r_0, out=m_0)
+    _select(r_0, m_0, r_11, r_0, s_0)
+    np.add(r_13, r_0, out=r_13)  # den106
+    np.multiply(r_0, k_28, out=r_0)  # y_steer
+    np.add(r_14, r_0, out=r_14)  # y_steer
     # mu34 = np.clip((0.45 - x_front_right) / 0.2, 0.0, 1.0)  # front_right is NEAR
-    np.subtract(k_31, r_10, out=r_10)
-    np.divide(r_10, k_13, out=r_10)
-    np.clip(r_10, k_0, k_5, out=r_0)
-    # w20 = np.minimum(np.minimum(np.minimum(mu0, mu34), mu10), (1.0 - np.minimum(mu1, mu2)))  # -> steer is P45
-    np.minimum(r_4, r_0, out=r_3)
-    np.minimum(r_3, r_22, out=r_0)
-    np.minimum(r_0, r_16, out=r_3)
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_24, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
-    # mu35 = np.clip((0.6 - x_front) / 0.09999999999999998, 0.0, 1.0)  # front is NEAR
-    np.subtract(k_32, r_2, out=r_2)
-    np.divide(r_2, k_10, out=r_2)
-    np.clip(r_2, k_0, k_5, out=r_0)
-    # y_speed = np.where(den9 != 0.0, (w24 * 60.0 + w25 * 30.0 + w26 * 0.0) / np.where(den9 != 0.0, den9, 1.0), 0.0)
-    # results
-    np.multiply(r_0, k_0, out=r_2)
-    # t5 = (x_phi / 30.0)
-    np.divide(r_18, k_3, out=r_18)
-    np.less(r_18, k_4, out=m_0)  # x_escape
-    np.greater(r_18, k_5, out=m_1)  # x_escape
-    _select(r_18, m_1, k_5, r_18, s_0)  # x_escape
-    _select(r_18, m_0, k_4, r_18, s_0)  # x_escape
-    np.multiply(k_6, r_18, out=r_18)  # x_escape
-    np.add(r_1, r_18, out=r_1)  # x_escape
-    # x_escape = np.clip(np.where(np.isnan(x_escape), 0.0, x_escape), (-6.0), 6.0)
-    np.isnan(r_1, out=m_0)
-    np.copyto(r_1, k_0, where=m_0)
-    np.clip(r_1, k_7, k_8, out=r_3)
-    # mu36 = np.clip((x_escape - (-0.05)) / 0.1, 0.0, 1.0)  # escape is LEFT
-    np.subtract(r_3, k_33, out=r_1)
-    np.divide(r_1, k_12, out=r_1)
-    np.clip(r_1, k_0, k_5, out=r_5)
-    # w21 = np.minimum(np.minimum(np.minimum(mu35, mu36), mu37), mu12)  # -> steer is P45
-    np.minimum(r_0, r_5, out=r_1)
-    # mu37 = np.clip((x_left - 0.3) / 0.2, 0.0, 1.0)  # left is OPEN
-    np.subtract(r_7, k_6, out=r_5)
-    np.divide(r_5, k_13, out=r_5)
-    np.clip(r_5, k_0, k_5, out=r_9)
-    np.minimum(r_1, r_9, out=r_5)  # w21
-    np.minimum(r_5, r_24, out=r_1)  # w21
-    np.add(r_6, r_1, out=r_6)  # den8
+    np.subtract(k_31, r_1, out=r_1)
+    np.divide(r_1, k_13, out=r_1)
+    np.clip(r_1, k_0, k_5, out=r_0)
+    # t94 = np.where(mu34 < mu0, mu34, mu0)
+    np.less(r_0, r_12, out=m_0)
+    _select(r_1, m_0, r_0, r_12, s_0)
+    # t95 = np.where(mu10 < t94, mu10, t94)
+    # t96 = (1.0 - np.where(mu2 < mu1, mu2, mu1))
+    np.less(r_15, r_1, out=m_0)
+    _select(r_1, m_0, r_15, r_1, s_0)
+    # w20 = np.where(t96 < t95, t96, t95)  # -> steer is P45
+    np.less(r_11, r_1, out=m_0)
+    _select(r_1, m_0, r_11, r_1, s_0)
+    np.add(r_13, r_1, out=r_13)  # den106
     np.multiply(r_1, k_24, out=r_1)  # y_steer
     np.add(r_14, r_1, out=r_14)  # y_steer
-    # mu38 = np.clip((0.05 - x_escape) / 0.1, 0.0, 1.0)  # escape is RIGHT
-    np.subtract(k_34, r_3, out=r_3)
-    np.divide(r_3, k_12, out=r_3)
-    np.clip(r_3, k_0, k_5, out=r_1)
-    # w22 = np.minimum(np.minimum(np.minimum(mu35, mu38), mu39), mu16)  # -> steer is N45
-    np.minimum(r_0, r_1, out=r_3)
+    # mu37 = np.clip((x_left - 0.3) / 0.2, 0.0, 1.0)  # left is OPEN
+    np.subtract(r_7, k_6, out=r_0)
+    np.divide(r_0, k_13, out=r_0)
+    np.clip(r_0, k_0, k_5, out=r_1)
+    # t5 = (x_phi / 30.0)
+    np.divide(r_16, k_3, out=r_16)
+    np.less(r_16, k_4, out=m_0)  # x_escape
+    np.greater(r_16, k_5, out=m_1)  # x_escape
+    _select(r_16, m_1, k_5, r_16, s_0)  # x_escape
+    _select(r_16, m_0, k_4, r_16, s_0)  # x_escape
+    np.multiply(k_6, r_16, out=r_16)  # x_escape
+    np.add(r_9, r_16, out=r_9)  # x_escape
+    # x_escape = np.clip(np.where(np.isnan(x_escape), 0.0, x_escape), (-6.0), 6.0)
+    np.isnan(r_9, out=m_0)
+    np.copyto(r_9, k_0, where=m_0)
+    np.clip(r_9, k_7, k_8, out=r_0)
+    # mu36 = np.clip((x_escape - (-0.05)) / 0.1, 0.0, 1.0)  # escape is LEFT
+    np.subtract(r_0, k_33, out=r_4)
+    np.divide(r_4, k_12, out=r_4)
+    np.clip(r_4, k_0, k_5, out=r_6)
+    # mu35 = np.clip((0.6 - x_front) / 0.09999999999999998, 0.0, 1.0)  # front is NEAR
+    np.subtract(k_32, r_10, out=r_10)
+    np.divide(r_10, k_10, out=r_10)
+    np.clip(r_10, k_0, k_5, out=r_4)
+    # y_speed = np.where(den107 != 0.0, (w24 * 60.0 + w25 * 30.0 + w26 * 0.0) / np.where(den107 != 0.0, den107, 1.0), 0.0)
+    # results
+    np.multiply(r_4, k_0, out=r_9)
+    # t97 = np.where(mu36 < mu35, mu36, mu35)
+    np.less(r_6, r_4, out=m_0)
+    _select(r_10, m_0, r_6, r_4, s_0)
+    # t98 = np.where(mu37 < t97, mu37, t97)
+    np.less(r_1, r_10, out=m_0)
+    _select(r_10, m_0, r_1, r_10, s_0)
+    # w21 = np.where(mu12 < t98, mu12, t98)  # -> steer is P45
+    np.less(r_22, r_10, out=m_0)
+    _select(r_10, m_0, r_22, r_10, s_0)
+    np.add(r_13, r_10, out=r_13)  # den106
+    np.multiply(r_10, k_24, out=r_10)  # y_steer
+    np.add(r_14, r_10, out=r_14)  # y_steer
     # mu39 = np.clip((x_right - 0.3) / 0.2, 0.0, 1.0)  # right is OPEN
-    np.subtract(r_12, k_6, out=r_1)
+    np.subtract(r_3, k_6, out=r_1)
     np.divide(r_1, k_13, out=r_1)
-    np.clip(r_1, k_0, k_5, out=r_5)
-    np.minimum(r_3, r_5, out=r_1)  # w22
-    np.minimum(r_1, r_17, out=r_3)  # w22
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_28, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
+    np.clip(r_1, k_0, k_5, out=r_6)
+    # mu38 = np.clip((0.05 - x_escape) / 0.1, 0.0, 1.0)  # escape is RIGHT
+    np.subtract(k_34, r_0, out=r_0)
+    np.divide(r_0, k_12, out=r_0)
+    np.clip(r_0, k_0, k_5, out=r_1)
+    # t99 = np.where(mu38 < mu35, mu38, mu35)
+    np.less(r_1, r_4, out=m_0)
+    _select(r_0, m_0, r_1, r_4, s_0)
+    # t100 = np.where(mu39 < t99, mu39, t99)
+    np.less(r_6, r_0, out=m_0)
+    _select(r_0, m_0, r_6, r_0, s_0)
+    # w22 = np.where(mu16 < t100, mu16, t100)  # -> steer is N45
+    np.less(r_26, r_0, out=m_0)
+    _select(r_0, m_0, r_26, r_0, s_0)
+    np.add(r_13, r_0, out=r_13)  # den106
+    np.multiply(r_0, k_28, out=r_0)  # y_steer
+    np.add(r_14, r_0, out=r_14)  # y_steer
+    # mu41 = np.clip((0.5 - x_right) / 0.2, 0.0, 1.0)  # right is CLOSE
+    np.subtract(k_11, r_3, out=r_3)
+    np.divide(r_3, k_13, out=r_3)
+    np.clip(r_3, k_0, k_5, out=r_0)
+    # t103 = np.where(mu32 > mu41, mu32, mu41)
+    np.greater(r_8, r_0, out=m_0)
+    _select(r_0, m_0, r_8, r_0, s_0)
     # mu40 = np.clip((0.5 - x_left) / 0.2, 0.0, 1.0)  # left is CLOSE
     np.subtract(k_11, r_7, out=r_7)
     np.divide(r_7, k_13, out=r_7)
     np.clip(r_7, k_0, k_5, out=r_1)
-    # w23 = np.minimum(np.minimum(mu35, np.maximum(mu40, mu30)), np.maximum(mu41, mu32))  # -> steer is Z
-    np.maximum(r_1, r_8, out=r_3)
-    np.minimum(r_0, r_3, out=r_1)
-    # mu41 = np.clip((0.5 - x_right) / 0.2, 0.0, 1.0)  # right is CLOSE
-    np.subtract(k_11, r_12, out=r_12)
-    np.divide(r_12, k_13, out=r_12)
-    np.clip(r_12, k_0, k_5, out=r_3)
-    np.maximum(r_3, r_13, out=r_5)  # w23
-    np.minimum(r_1, r_5, out=r_3)  # w23
-    np.add(r_6, r_3, out=r_6)  # den8
-    np.multiply(r_3, k_0, out=r_3)  # y_steer
-    np.add(r_14, r_3, out=r_14)  # y_steer
-    np.not_equal(r_6, k_0, out=m_0)  # y_steer
-    _select(r_1, m_0, r_6, k_5, s_0)  # y_steer
-    np.divide(r_14, r_1, out=r_14)  # y_steer
-    _select(r_1, m_0, r_14, k_0, s_0)  # y_steer
-    # w24 = np.minimum(np.minimum(mu0, mu10), mu14)  # -> speed is FAST
-    np.minimum(r_4, r_22, out=r_3)
-    np.minimum(r_3, r_25, out=r_5)
-    np.multiply(r_5, k_37, out=r_3)  # y_speed
-    # w25 = np.minimum(mu0, np.maximum(mu29, mu31))  # -> speed is SLOW
+    # t101 = np.where(mu30 > mu40, mu30, mu40)
+    np.greater(r_2, r_1, out=m_0)
+    _select(r_1, m_0, r_2, r_1, s_0)
+    # t102 = np.where(t101 < mu35, t101, mu35)
+    np.less(r_1, r_4, out=m_0)
+    _select(r_2, m_0, r_1, r_4, s_0)
+    # w23 = np.where(t103 < t102, t103, t102)  # -> steer is Z
+    np.less(r_0, r_2, out=m_0)
+    _select(r_2, m_0, r_0, r_2, s_0)
+    np.add(r_13, r_2, out=r_13)  # den106
+    np.multiply(r_2, k_0, out=r_2)  # y_steer
+    np.add(r_14, r_2, out=r_14)  # y_steer
+    np.not_equal(r_13, k_0, out=m_0)  # y_steer
+    _select(r_0, m_0, r_13, k_5, s_0)  # y_steer
+    np.divide(r_14, r_0, out=r_14)  # y_steer
+    _select(r_0, m_0, r_14, k_0, s_0)  # y_steer
+    # t104 = np.where(mu10 < mu0, mu10, mu0)
+    np.less(r_15, r_12, out=m_0)
+    _select(r_1, m_0, r_15, r_12, s_0)
+    # w24 = np.where(mu14 < t104, mu14, t104)  # -> speed is FAST
+    np.less(r_5, r_1, out=m_0)
+    _select(r_1, m_0, r_5, r_1, s_0)
+    np.multiply(r_1, k_37, out=r_2)  # y_speed
+    # t105 = np.where(mu31 > mu29, mu31, mu29)
+    np.greater(r_19, r_18, out=m_0)
+    _select(r_18, m_0, r_19, r_18, s_0)
+    # w25 = np.where(t105 < mu0, t105, mu0)  # -> speed is SLOW
     # w26 = mu35  # -> speed is STOP
-    np.maximum(r_11, r_15, out=r_6)
-    np.minimum(r_4, r_6, out=r_7)
+    np.less(r_18, r_12, out=m_0)
+    _select(r_12, m_0, r_18, r_12, s_0)
     # output speed: weighted_average (direct)
-    # den9 = w24 + w25 + w26
-    np.add(r_5, r_7, out=r_5)
-    np.add(r_5, r_0, out=r_5)
-    np.multiply(r_7, k_3, out=r_7)  # y_speed
-    np.add(r_3, r_7, out=r_3)  # y_speed
-    np.add(r_3, r_2, out=r_3)  # y_speed
-    np.not_equal(r_5, k_0, out=m_0)  # y_speed
-    _select(r_0, m_0, r_5, k_5, s_0)  # y_speed
-    np.divide(r_3, r_0, out=r_3)  # y_speed
-    _select(r_0, m_0, r_3, k_0, s_0)  # y_speed
-    return (r_1, r_0)
+    # den107 = w24 + w25 + w26
+    np.add(r_1, r_12, out=r_1)
+    np.add(r_1, r_4, out=r_1)
+    np.multiply(r_12, k_3, out=r_12)  # y_speed
+    np.add(r_2, r_12, out=r_2)  # y_speed
+    np.add(r_2, r_9, out=r_2)  # y_speed
+    np.not_equal(r_1, k_0, out=m_0)  # y_speed
+    _select(r_3, m_0, r_1, k_5, s_0)  # y_speed
+    np.divide(r_2, r_3, out=r_2)  # y_speed
+    _select(r_1, m_0, r_2, k_0, s_0)  # y_speed
+    return (r_0, r_1)
 
 
 def evaluate(inputs):

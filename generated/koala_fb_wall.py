@@ -157,7 +157,11 @@ def _block_fb(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, 
     c_v_left = np.clip((60.0 + y_dV_left), (-500.0), 500.0)  # NaN passes through
     c_v_right = np.clip((60.0 + y_dV_right), (-500.0), 500.0)  # NaN passes through
     # what the transition conditions read
-    deg0 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(mu0, mu4), mu1), mu5), mu2), mu6)  # degree
+    t4 = np.where(mu4 > mu0, mu4, mu0)
+    t5 = np.where(mu1 > t4, mu1, t4)
+    t6 = np.where(mu5 > t5, mu5, t5)
+    t7 = np.where(mu2 > t6, mu2, t6)
+    deg0 = np.where(mu6 > t7, mu6, t7)  # degree
     return (c_v_left, c_v_right, deg0)
 
 
@@ -212,7 +216,11 @@ def _reads_fb(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, 
     mu3 = np.clip((0.9909661170793733 - x_R1) / 0.3963864468317494, 0.0, 1.0)  # R1 is NEAR
     mu4 = np.clip((0.9798752629550547 - x_L2) / 0.3919501051820219, 0.0, 1.0)  # L2 is NEAR
     mu5 = np.clip((0.9798752629550547 - x_R2) / 0.3919501051820219, 0.0, 1.0)  # R2 is NEAR
-    deg0 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(mu0, mu1), mu2), mu3), mu4), mu5)  # degree
+    t2 = np.where(mu1 > mu0, mu1, mu0)
+    t3 = np.where(mu2 > t2, mu2, t2)
+    t4 = np.where(mu3 > t3, mu3, t3)
+    t5 = np.where(mu4 > t4, mu4, t4)
+    deg0 = np.where(mu5 > t5, mu5, t5)  # degree
     return (deg0,)
 
 
@@ -273,46 +281,72 @@ def _block_wall(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2
     mu0 = np.clip((x_goal_side - (-10.0)) / 20.0, 0.0, 1.0)  # goal_side is LEFT
     mu1 = np.clip((0.3333333333333333 - x_left_wall) / 0.15, 0.0, 1.0)  # left_wall is NEAR
     mu2 = np.clip((0.0 - x_left_skew) / 0.15, 0.0, 1.0)  # left_skew is TOWARD
-    w0 = np.minimum(np.minimum(mu0, mu1), mu2)  # -> turn is RB
+    t3 = np.where(mu1 < mu0, mu1, mu0)
+    w0 = np.where(mu2 < t3, mu2, t3)  # -> turn is RB
     mu3 = np.maximum(np.minimum((x_left_skew - (-0.15)) / 0.15, (0.15 - x_left_skew) / 0.15), 0.0)  # left_skew is PAR
-    w1 = np.minimum(np.minimum(mu0, mu1), mu3)  # -> turn is RS
+    t4 = np.where(mu1 < mu0, mu1, mu0)
+    w1 = np.where(mu3 < t4, mu3, t4)  # -> turn is RS
     mu4 = np.clip((x_left_skew - 0.0) / 0.15, 0.0, 1.0)  # left_skew is AWAY
-    w2 = np.minimum(np.minimum(mu0, mu1), mu4)  # -> turn is Z
+    t5 = np.where(mu1 < mu0, mu1, mu0)
+    w2 = np.where(mu4 < t5, mu4, t5)  # -> turn is Z
     mu5 = np.maximum(np.minimum((x_left_wall - 0.18333333333333332) / 0.15, (0.4833333333333333 - x_left_wall) / 0.14999999999999997), 0.0)  # left_wall is OK
-    w3 = np.minimum(np.minimum(mu0, mu5), mu2)  # -> turn is RS
-    w4 = np.minimum(np.minimum(mu0, mu5), mu3)  # -> turn is Z
-    w5 = np.minimum(np.minimum(mu0, mu5), mu4)  # -> turn is LS
+    t6 = np.where(mu5 < mu0, mu5, mu0)
+    w3 = np.where(mu2 < t6, mu2, t6)  # -> turn is RS
+    t7 = np.where(mu5 < mu0, mu5, mu0)
+    w4 = np.where(mu3 < t7, mu3, t7)  # -> turn is Z
+    t8 = np.where(mu5 < mu0, mu5, mu0)
+    w5 = np.where(mu4 < t8, mu4, t8)  # -> turn is LS
     mu6 = np.clip((x_left_wall - 0.3333333333333333) / 0.14999999999999997, 0.0, 1.0)  # left_wall is FAR
     mu7 = np.clip((0.95 - x_left_wall) / 0.1499999999999999, 0.0, 1.0)  # left_wall is SEEN
-    w6 = np.minimum(np.minimum(np.minimum(mu0, mu6), mu7), mu2)  # -> turn is Z
-    w7 = np.minimum(np.minimum(np.minimum(mu0, mu6), mu7), mu3)  # -> turn is LS
-    w8 = np.minimum(np.minimum(np.minimum(mu0, mu6), mu7), mu4)  # -> turn is LB
+    t9 = np.where(mu6 < mu0, mu6, mu0)
+    t10 = np.where(mu7 < t9, mu7, t9)
+    w6 = np.where(mu2 < t10, mu2, t10)  # -> turn is Z
+    t11 = np.where(mu6 < mu0, mu6, mu0)
+    t12 = np.where(mu7 < t11, mu7, t11)
+    w7 = np.where(mu3 < t12, mu3, t12)  # -> turn is LS
+    t13 = np.where(mu6 < mu0, mu6, mu0)
+    t14 = np.where(mu7 < t13, mu7, t13)
+    w8 = np.where(mu4 < t14, mu4, t14)  # -> turn is LB
     mu8 = np.clip((10.0 - x_goal_side) / 20.0, 0.0, 1.0)  # goal_side is RIGHT
     mu9 = np.clip((0.3333333333333333 - x_right_wall) / 0.15, 0.0, 1.0)  # right_wall is NEAR
     mu10 = np.clip((0.0 - x_right_skew) / 0.15, 0.0, 1.0)  # right_skew is TOWARD
-    w9 = np.minimum(np.minimum(mu8, mu9), mu10)  # -> turn is LB
+    t15 = np.where(mu9 < mu8, mu9, mu8)
+    w9 = np.where(mu10 < t15, mu10, t15)  # -> turn is LB
     mu11 = np.maximum(np.minimum((x_right_skew - (-0.15)) / 0.15, (0.15 - x_right_skew) / 0.15), 0.0)  # right_skew is PAR
-    w10 = np.minimum(np.minimum(mu8, mu9), mu11)  # -> turn is LS
+    t16 = np.where(mu9 < mu8, mu9, mu8)
+    w10 = np.where(mu11 < t16, mu11, t16)  # -> turn is LS
     mu12 = np.clip((x_right_skew - 0.0) / 0.15, 0.0, 1.0)  # right_skew is AWAY
-    w11 = np.minimum(np.minimum(mu8, mu9), mu12)  # -> turn is Z
+    t17 = np.where(mu9 < mu8, mu9, mu8)
+    w11 = np.where(mu12 < t17, mu12, t17)  # -> turn is Z
     mu13 = np.maximum(np.minimum((x_right_wall - 0.18333333333333332) / 0.15, (0.4833333333333333 - x_right_wall) / 0.14999999999999997), 0.0)  # right_wall is OK
-    w12 = np.minimum(np.minimum(mu8, mu13), mu10)  # -> turn is LS
-    w13 = np.minimum(np.minimum(mu8, mu13), mu11)  # -> turn is Z
-    w14 = np.minimum(np.minimum(mu8, mu13), mu12)  # -> turn is RS
+    t18 = np.where(mu13 < mu8, mu13, mu8)
+    w12 = np.where(mu10 < t18, mu10, t18)  # -> turn is LS
+    t19 = np.where(mu13 < mu8, mu13, mu8)
+    w13 = np.where(mu11 < t19, mu11, t19)  # -> turn is Z
+    t20 = np.where(mu13 < mu8, mu13, mu8)
+    w14 = np.where(mu12 < t20, mu12, t20)  # -> turn is RS
     mu14 = np.clip((x_right_wall - 0.3333333333333333) / 0.14999999999999997, 0.0, 1.0)  # right_wall is FAR
     mu15 = np.clip((0.95 - x_right_wall) / 0.1499999999999999, 0.0, 1.0)  # right_wall is SEEN
-    w15 = np.minimum(np.minimum(np.minimum(mu8, mu14), mu15), mu10)  # -> turn is Z
-    w16 = np.minimum(np.minimum(np.minimum(mu8, mu14), mu15), mu11)  # -> turn is RS
-    w17 = np.minimum(np.minimum(np.minimum(mu8, mu14), mu15), mu12)  # -> turn is RB
-    w18 = np.minimum((1.0 - mu7), (1.0 - mu15))  # -> turn is Z
+    t21 = np.where(mu14 < mu8, mu14, mu8)
+    t22 = np.where(mu15 < t21, mu15, t21)
+    w15 = np.where(mu10 < t22, mu10, t22)  # -> turn is Z
+    t23 = np.where(mu14 < mu8, mu14, mu8)
+    t24 = np.where(mu15 < t23, mu15, t23)
+    w16 = np.where(mu11 < t24, mu11, t24)  # -> turn is RS
+    t25 = np.where(mu14 < mu8, mu14, mu8)
+    t26 = np.where(mu15 < t25, mu15, t25)
+    w17 = np.where(mu12 < t26, mu12, t26)  # -> turn is RB
+    t27 = (1.0 - mu7)
+    t28 = (1.0 - mu15)
+    w18 = np.where(t28 < t27, t28, t27)  # -> turn is Z
     # output turn: weighted_average (direct)
-    den3 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9 + w10 + w11 + w12 + w13 + w14 + w15 + w16 + w17 + w18
-    y_turn = np.where(den3 != 0.0, (w0 * (-21.0) + w1 * (-9.0) + w2 * 0.0 + w3 * (-9.0) + w4 * 0.0 + w5 * 9.0 + w6 * 0.0 + w7 * 9.0 + w8 * 21.0 + w9 * 21.0 + w10 * 9.0 + w11 * 0.0 + w12 * 9.0 + w13 * 0.0 + w14 * (-9.0) + w15 * 0.0 + w16 * (-9.0) + w17 * (-21.0) + w18 * 0.0) / np.where(den3 != 0.0, den3, 1.0), 0.0)
+    den29 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9 + w10 + w11 + w12 + w13 + w14 + w15 + w16 + w17 + w18
+    y_turn = np.where(den29 != 0.0, (w0 * (-21.0) + w1 * (-9.0) + w2 * 0.0 + w3 * (-9.0) + w4 * 0.0 + w5 * 9.0 + w6 * 0.0 + w7 * 9.0 + w8 * 21.0 + w9 * 21.0 + w10 * 9.0 + w11 * 0.0 + w12 * 9.0 + w13 * 0.0 + w14 * (-9.0) + w15 * 0.0 + w16 * (-9.0) + w17 * (-21.0) + w18 * 0.0) / np.where(den29 != 0.0, den29, 1.0), 0.0)
     # results
     c_v_left = np.clip((60.0 - y_turn), (-500.0), 500.0)  # NaN passes through
     c_v_right = np.clip((60.0 + y_turn), (-500.0), 500.0)  # NaN passes through
     # what the transition conditions read
-    deg0 = np.minimum(mu7, mu15)  # degree
+    deg0 = np.where(mu15 < mu7, mu15, mu7)  # degree
     return (c_v_left, c_v_right, deg0)
 
 
@@ -370,7 +404,7 @@ def _reads_wall(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2
     x_right_skew = np.clip(np.where(np.isnan(x_right_skew), 0.0, x_right_skew), (-1.0), 1.0)
     mu0 = np.clip((0.95 - x_left_wall) / 0.1499999999999999, 0.0, 1.0)  # left_wall is SEEN
     mu1 = np.clip((0.95 - x_right_wall) / 0.1499999999999999, 0.0, 1.0)  # right_wall is SEEN
-    deg0 = np.minimum(mu0, mu1)  # degree
+    deg0 = np.where(mu1 < mu0, mu1, mu0)  # degree
     return (deg0,)
 
 

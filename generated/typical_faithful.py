@@ -139,46 +139,76 @@ def _block_turn(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2
     # firing degrees: weight * antecedent
     mu0 = np.clip((x_front - 0.55) / 0.19999999999999996, 0.0, 1.0)  # front is FAR
     mu1 = np.maximum(np.minimum((x_phi - (-22.5)) / 22.5, (22.5 - x_phi) / 22.5), 0.0)  # phi is Z
-    w0 = np.minimum(mu0, mu1)  # -> steer is Z
+    w0 = np.where(mu1 < mu0, mu1, mu0)  # -> steer is Z
     mu2 = np.maximum(np.minimum((x_phi - 0.0) / 22.5, (45.0 - x_phi) / 22.5), 0.0)  # phi is PS
     mu3 = np.clip((x_front_left - 0.7) / 0.20000000000000007, 0.0, 1.0)  # front_left is CLEAR
     mu4 = np.clip((x_left - 0.7) / 0.20000000000000007, 0.0, 1.0)  # left is CLEAR
     mu5 = np.clip((x_rear_right - 0.3) / 0.2, 0.0, 1.0)  # rear_right is OK
-    w1 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu2), mu3), mu4), mu5)  # -> steer is PS
+    t6 = np.where(mu2 < mu0, mu2, mu0)
+    t7 = np.where(mu3 < t6, mu3, t6)
+    t8 = np.where(mu4 < t7, mu4, t7)
+    w1 = np.where(mu5 < t8, mu5, t8)  # -> steer is PS
     mu6 = np.clip((x_phi - 22.5) / 22.5, 0.0, 1.0)  # phi is PB
-    w2 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu6), mu3), mu4), mu5)  # -> steer is PB
+    t9 = np.where(mu6 < mu0, mu6, mu0)
+    t10 = np.where(mu3 < t9, mu3, t9)
+    t11 = np.where(mu4 < t10, mu4, t10)
+    w2 = np.where(mu5 < t11, mu5, t11)  # -> steer is PB
     mu7 = np.maximum(np.minimum((x_phi - (-45.0)) / 22.5, (0.0 - x_phi) / 22.5), 0.0)  # phi is NS
     mu8 = np.clip((x_front_right - 0.7) / 0.20000000000000007, 0.0, 1.0)  # front_right is CLEAR
     mu9 = np.clip((x_right - 0.7) / 0.20000000000000007, 0.0, 1.0)  # right is CLEAR
     mu10 = np.clip((x_rear_left - 0.3) / 0.2, 0.0, 1.0)  # rear_left is OK
-    w3 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu7), mu8), mu9), mu10)  # -> steer is NS
+    t12 = np.where(mu7 < mu0, mu7, mu0)
+    t13 = np.where(mu8 < t12, mu8, t12)
+    t14 = np.where(mu9 < t13, mu9, t13)
+    w3 = np.where(mu10 < t14, mu10, t14)  # -> steer is NS
     mu11 = np.clip(((-22.5) - x_phi) / 22.5, 0.0, 1.0)  # phi is NB
-    w4 = np.minimum(np.minimum(np.minimum(np.minimum(mu0, mu11), mu8), mu9), mu10)  # -> steer is NB
+    t15 = np.where(mu11 < mu0, mu11, mu0)
+    t16 = np.where(mu8 < t15, mu8, t15)
+    t17 = np.where(mu9 < t16, mu9, t16)
+    w4 = np.where(mu10 < t17, mu10, t17)  # -> steer is NB
     mu12 = np.clip((0.9 - x_front_left) / 0.20000000000000007, 0.0, 1.0)  # front_left is BLOCKED
-    w5 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu6)), mu12)  # -> steer is Z
+    t18 = np.where(mu6 > mu2, mu6, mu2)
+    t19 = np.where(t18 < mu0, t18, mu0)
+    w5 = np.where(mu12 < t19, mu12, t19)  # -> steer is Z
     mu13 = np.clip((0.9 - x_left) / 0.20000000000000007, 0.0, 1.0)  # left is BLOCKED
-    w6 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu6)), mu13)  # -> steer is Z
+    t20 = np.where(mu6 > mu2, mu6, mu2)
+    t21 = np.where(t20 < mu0, t20, mu0)
+    w6 = np.where(mu13 < t21, mu13, t21)  # -> steer is Z
     mu14 = np.clip((0.9 - x_front_right) / 0.20000000000000007, 0.0, 1.0)  # front_right is BLOCKED
-    w7 = np.minimum(np.minimum(mu0, np.maximum(mu7, mu11)), mu14)  # -> steer is Z
+    t22 = np.where(mu11 > mu7, mu11, mu7)
+    t23 = np.where(t22 < mu0, t22, mu0)
+    w7 = np.where(mu14 < t23, mu14, t23)  # -> steer is Z
     mu15 = np.clip((0.9 - x_right) / 0.20000000000000007, 0.0, 1.0)  # right is BLOCKED
-    w8 = np.minimum(np.minimum(mu0, np.maximum(mu7, mu11)), mu15)  # -> steer is Z
+    t24 = np.where(mu11 > mu7, mu11, mu7)
+    t25 = np.where(t24 < mu0, t24, mu0)
+    w8 = np.where(mu15 < t25, mu15, t25)  # -> steer is Z
     mu16 = np.clip((0.5 - x_rear_right) / 0.2, 0.0, 1.0)  # rear_right is CLOSE
-    w9 = np.minimum(np.minimum(mu0, np.maximum(mu2, mu6)), mu16)  # -> steer is Z
+    t26 = np.where(mu6 > mu2, mu6, mu2)
+    t27 = np.where(t26 < mu0, t26, mu0)
+    w9 = np.where(mu16 < t27, mu16, t27)  # -> steer is Z
     mu17 = np.clip((0.5 - x_rear_left) / 0.2, 0.0, 1.0)  # rear_left is CLOSE
-    w10 = np.minimum(np.minimum(mu0, np.maximum(mu7, mu11)), mu17)  # -> steer is Z
+    t28 = np.where(mu11 > mu7, mu11, mu7)
+    t29 = np.where(t28 < mu0, t28, mu0)
+    w10 = np.where(mu17 < t29, mu17, t29)  # -> steer is Z
     mu18 = np.clip((0.55 - x_front_left) / 0.20000000000000007, 0.0, 1.0)  # front_left is NEAR
-    w11 = np.minimum(np.minimum(np.minimum(mu0, mu18), mu8), mu10)  # -> steer is NS
+    t30 = np.where(mu18 < mu0, mu18, mu0)
+    t31 = np.where(mu8 < t30, mu8, t30)
+    w11 = np.where(mu10 < t31, mu10, t31)  # -> steer is NS
     mu19 = np.clip((0.55 - x_front_right) / 0.20000000000000007, 0.0, 1.0)  # front_right is NEAR
-    w12 = np.minimum(np.minimum(np.minimum(mu0, mu19), mu3), mu5)  # -> steer is PS
+    t32 = np.where(mu19 < mu0, mu19, mu0)
+    t33 = np.where(mu3 < t32, mu3, t32)
+    w12 = np.where(mu5 < t33, mu5, t33)  # -> steer is PS
     mu20 = np.clip((0.75 - x_front) / 0.19999999999999996, 0.0, 1.0)  # front is NEAR
     mu21 = np.clip((x_escape - (-0.05)) / 0.1, 0.0, 1.0)  # escape is LEFT
-    w13 = np.minimum(np.minimum(mu20, mu21), mu5)  # -> steer is PB
+    t34 = np.where(mu21 < mu20, mu21, mu20)
+    w13 = np.where(mu5 < t34, mu5, t34)  # -> steer is PB
     mu22 = np.clip((0.05 - x_escape) / 0.1, 0.0, 1.0)  # escape is RIGHT
-    w14 = np.minimum(np.minimum(mu20, mu22), mu10)  # -> steer is NB
-    w15 = np.maximum(mu20, mu0)  # -> speed is STOP
+    t35 = np.where(mu22 < mu20, mu22, mu20)
+    w14 = np.where(mu10 < t35, mu10, t35)  # -> steer is NB
+    w15 = np.where(mu0 > mu20, mu0, mu20)  # -> speed is STOP
     # output steer: weighted_average (direct)
-    den6 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9 + w10 + w11 + w12 + w13 + w14
-    y_steer = np.where(den6 != 0.0, (w0 * 0.0 + w1 * 22.5 + w2 * 45.0 + w3 * (-22.5) + w4 * (-45.0) + w5 * 0.0 + w6 * 0.0 + w7 * 0.0 + w8 * 0.0 + w9 * 0.0 + w10 * 0.0 + w11 * (-22.5) + w12 * 22.5 + w13 * 45.0 + w14 * (-45.0)) / np.where(den6 != 0.0, den6, 1.0), 0.0)
+    den36 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9 + w10 + w11 + w12 + w13 + w14
+    y_steer = np.where(den36 != 0.0, (w0 * 0.0 + w1 * 22.5 + w2 * 45.0 + w3 * (-22.5) + w4 * (-45.0) + w5 * 0.0 + w6 * 0.0 + w7 * 0.0 + w8 * 0.0 + w9 * 0.0 + w10 * 0.0 + w11 * (-22.5) + w12 * 22.5 + w13 * 45.0 + w14 * (-45.0)) / np.where(den36 != 0.0, den36, 1.0), 0.0)
     # output speed: weighted_average (direct)
     y_speed = np.where(w15 != 0.0, (w15 * 0.0) / np.where(w15 != 0.0, w15, 1.0), 0.0)
     # results
@@ -236,12 +266,12 @@ def _block_go(x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, 
     # firing degrees: weight * antecedent
     mu0 = np.clip((0.55 - x_front) / 0.15000000000000002, 0.0, 1.0)  # front is NEAR
     mu1 = np.clip((0.45 - x_corner) / 0.15000000000000002, 0.0, 1.0)  # corner is NEAR
-    w0 = np.maximum(mu0, mu1)  # -> speed is STOP
+    w0 = np.where(mu1 > mu0, mu1, mu0)  # -> speed is STOP
     mu2 = np.maximum(np.minimum((x_front - 0.4) / 0.15000000000000002, (0.85 - x_front) / 0.29999999999999993), 0.0)  # front is MID
     mu3 = np.clip((x_corner - 0.3) / 0.15000000000000002, 0.0, 1.0)  # corner is FAR
-    w1 = np.minimum(mu2, mu3)  # -> speed is SLOW
+    w1 = np.where(mu3 < mu2, mu3, mu2)  # -> speed is SLOW
     mu4 = np.clip((x_front - 0.55) / 0.29999999999999993, 0.0, 1.0)  # front is FAR
-    w2 = np.minimum(mu4, mu3)  # -> speed is FAST
+    w2 = np.where(mu3 < mu4, mu3, mu4)  # -> speed is FAST
     # output speed: weighted_average (direct)
     den5 = w0 + w1 + w2
     y_speed = np.where(den5 != 0.0, (w0 * 0.0 + w1 * 30.0 + w2 * 60.0) / np.where(den5 != 0.0, den5, 1.0), 0.0)

@@ -11,7 +11,7 @@ import numpy as np
 INPUTS = ('L0', 'L1', 'L2', 'L3', 'L4', 'L5', 'L6', 'L7', 'R0', 'R1', 'R2', 'R3', 'R4', 'R5', 'R6', 'R7', 'phi')
 RESULTS = ('steer', 'speed')
 BLOCK = 16384  # rows per block
-WORK = (21, 2)  # float64 and bool work rows of a block
+WORK = (22, 2)  # float64 and bool work rows of a block
 
 
 
@@ -89,7 +89,7 @@ def _select(out, mask, a, b, bits):
 def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R2, x_R3, x_R4, x_R5, x_R6, x_R7, x_phi):
     """Evaluate one block of rows (float64 arrays of one length) in the work rows `work`
     (from _work, of that length); returns work rows holding the results."""
-    r_0, r_1, r_2, r_3, r_4, r_5, r_6, r_7, r_8, r_9, r_10, r_11, r_12, r_13, r_14, r_15, r_16, r_17, r_18, r_19, r_20, m_0, m_1, q_0, s_0 = work
+    r_0, r_1, r_2, r_3, r_4, r_5, r_6, r_7, r_8, r_9, r_10, r_11, r_12, r_13, r_14, r_15, r_16, r_17, r_18, r_19, r_20, r_21, m_0, m_1, q_0, s_0 = work
     k_0, k_1, k_2, k_3, k_4, k_5, k_6, k_7, k_8, k_9, k_10, k_11, k_12, k_13, k_14, k_15, k_16, k_17, k_18, k_19, k_20, k_21, k_22, k_23 = _K
     # x_L7 = np.fmin(x_L7, 1.0)
     np.fmin(x_L7, q_0, out=r_0)
@@ -101,391 +101,452 @@ def _block(work, x_L0, x_L1, x_L2, x_L3, x_L4, x_L5, x_L6, x_L7, x_R0, x_R1, x_R
     # x_R7 = np.where(x_R7 < 0.0, 0.0, x_R7)
     np.less(r_0, k_0, out=m_0)
     np.copyto(r_0, k_0, where=m_0)
-    # x_R2 = np.fmin(x_R2, 1.0)
-    np.fmin(x_R2, q_0, out=r_0)
-    # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
-    np.less(r_0, k_0, out=m_0)
-    np.copyto(r_0, k_0, where=m_0)
-    # x_L2 = np.fmin(x_L2, 1.0)
-    np.fmin(x_L2, q_0, out=r_1)
-    # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
-    np.less(r_1, k_0, out=m_0)
-    np.copyto(r_1, k_0, where=m_0)
-    # t4 = np.where(x_R2 < x_L2, x_R2, x_L2)
-    np.less(r_0, r_1, out=m_0)
-    _select(r_2, m_0, r_0, r_1, s_0)
-    # x_R1 = np.fmin(x_R1, 1.0)
-    np.fmin(x_R1, q_0, out=r_3)
-    # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
-    np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
-    # x_L1 = np.fmin(x_L1, 1.0)
-    np.fmin(x_L1, q_0, out=r_4)
-    # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
-    np.less(r_4, k_0, out=m_0)
-    np.copyto(r_4, k_0, where=m_0)
-    # t2 = np.where(x_R1 < x_L1, x_R1, x_L1)
-    np.less(r_3, r_4, out=m_0)
-    _select(r_4, m_0, r_3, r_4, s_0)
-    # x_R0 = np.fmin(x_R0, 1.0)
-    np.fmin(x_R0, q_0, out=r_3)
-    # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
-    np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
-    # inputs: NaN -> the nan value, then clamp to the universe
-    # x_L0 = np.fmin(x_L0, 1.0)
-    np.fmin(x_L0, q_0, out=r_5)
-    # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
-    np.less(r_5, k_0, out=m_0)
-    np.copyto(r_5, k_0, where=m_0)
-    # t1 = np.where(x_R0 < x_L0, x_R0, x_L0)
-    np.less(r_3, r_5, out=m_0)
-    _select(r_5, m_0, r_3, r_5, s_0)
-    # t3 = np.where(t2 < t1, t2, t1)
-    np.less(r_4, r_5, out=m_0)
-    _select(r_5, m_0, r_4, r_5, s_0)
-    # x_front = np.where(t4 < t3, t4, t3)  # derived
-    np.less(r_2, r_5, out=m_0)
-    _select(r_5, m_0, r_2, r_5, s_0)
-    # x_front = np.where(np.isnan(x_front), 0.0, x_front)
-    np.isnan(r_5, out=m_0)
-    np.copyto(r_5, k_0, where=m_0)
-    # x_front = np.where(x_front < 0.0, 0.0, x_front)
-    np.less(r_5, k_0, out=m_0)
-    np.copyto(r_5, k_0, where=m_0)
-    # x_front = np.fmin(x_front, 1.0)
-    # x_front_left = x_L3  # derived
-    np.fmin(r_5, q_0, out=r_2)
-    # firing degrees: weight * antecedent
-    # mu0 = np.clip((x_front - 0.5) / 0.09999999999999998, 0.0, 1.0)  # front is FAR
-    np.subtract(r_2, k_9, out=r_3)
-    np.divide(r_3, k_10, out=r_3)
-    np.clip(r_3, k_0, k_5, out=r_4)
-    # w0 = np.minimum(np.square(mu0), mu1)  # -> steer is Z
-    np.square(r_4, out=r_3)
     # x_phi = np.clip(np.where(np.isnan(x_phi), 0.0, x_phi), (-180.0), 180.0)
     np.isnan(x_phi, out=m_0)
-    np.copyto(r_5, x_phi)
-    np.copyto(r_5, k_0, where=m_0)
-    np.clip(r_5, k_1, k_2, out=r_6)
+    np.copyto(r_0, x_phi)
+    np.copyto(r_0, k_0, where=m_0)
+    np.clip(r_0, k_1, k_2, out=r_1)
     # mu1 = np.maximum(np.minimum((x_phi - (-15.0)) / 15.0, (15.0 - x_phi) / 15.0), 0.0)  # phi is Z
-    np.subtract(r_6, k_11, out=r_5)
-    np.divide(r_5, k_12, out=r_5)
-    np.subtract(k_12, r_6, out=r_7)
-    np.divide(r_7, k_12, out=r_7)
-    np.minimum(r_5, r_7, out=r_8)
-    np.maximum(r_8, k_0, out=r_5)
-    np.minimum(r_3, r_5, out=r_7)  # w0
-    # y_steer = np.where(den6 != 0.0, (w0 * 0.0 + w1 * 15.0 + w2 * (-15.0) + w3 * 0.0 + w4 * 0.0 + w5 * (-45.0) + w6 * 45.0 + w7 * 45.0 + w8 * (-45.0) + w9 * 0.0) / np.where(den6 != 0.0, den6, 1.0), 0.0)
-    np.multiply(r_7, k_0, out=r_5)
-    # mu2 = np.clip((x_phi - 0.0) / 15.0, 0.0, 1.0)  # phi is P
-    np.subtract(r_6, k_0, out=r_8)
-    np.divide(r_8, k_12, out=r_8)
-    np.clip(r_8, k_0, k_5, out=r_9)
-    # w1 = np.minimum(np.minimum(np.minimum(np.minimum(np.square(mu0), mu2), mu3), mu4), mu5)  # -> steer is P
-    np.minimum(r_3, r_9, out=r_8)
-    # x_L3 = np.fmin(x_L3, 1.0)
-    np.fmin(x_L3, q_0, out=r_10)
-    # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
-    np.less(r_10, k_0, out=m_0)
-    np.copyto(r_10, k_0, where=m_0)
-    # x_escape = ((((((x_L2 + x_L3) + x_L4) + x_R5) + x_R6) - ((((x_R2 + x_R3) + x_R4) + x_L5) + x_L6)) + (0.3 * np.where(t5 < (-1.0), (-1.0), np.where(t5 > 1.0, 1.0, t5))))  # derived
-    np.add(r_1, r_10, out=r_1)
-    # x_front_left = np.where(np.isnan(x_front_left), 0.0, x_front_left)
-    np.isnan(r_10, out=m_0)
-    np.copyto(r_10, k_0, where=m_0)
-    # x_front_left = np.where(x_front_left < 0.0, 0.0, x_front_left)
-    np.less(r_10, k_0, out=m_0)
-    np.copyto(r_10, k_0, where=m_0)
-    # x_front_left = np.fmin(x_front_left, 1.0)
-    # x_front_right = x_R3  # derived
-    np.fmin(r_10, q_0, out=r_11)
-    # mu3 = np.clip((x_front_left - 0.8) / 0.09999999999999998, 0.0, 1.0)  # front_left is CLEAR
-    np.subtract(r_11, k_13, out=r_10)
-    np.divide(r_10, k_10, out=r_10)
-    np.clip(r_10, k_0, k_5, out=r_12)
-    np.minimum(r_8, r_12, out=r_10)  # w1
-    # x_L5 = np.fmin(x_L5, 1.0)
-    np.fmin(x_L5, q_0, out=r_8)
-    # x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
+    np.subtract(r_1, k_11, out=r_0)
+    np.divide(r_0, k_12, out=r_0)
+    np.subtract(k_12, r_1, out=r_2)
+    np.divide(r_2, k_12, out=r_2)
+    np.minimum(r_0, r_2, out=r_3)
+    np.maximum(r_3, k_0, out=r_0)
+    # x_R2 = np.fmin(x_R2, 1.0)
+    np.fmin(x_R2, q_0, out=r_2)
+    # x_R2 = np.where(x_R2 < 0.0, 0.0, x_R2)
+    np.less(r_2, k_0, out=m_0)
+    np.copyto(r_2, k_0, where=m_0)
+    # x_L2 = np.fmin(x_L2, 1.0)
+    np.fmin(x_L2, q_0, out=r_3)
+    # x_L2 = np.where(x_L2 < 0.0, 0.0, x_L2)
+    np.less(r_3, k_0, out=m_0)
+    np.copyto(r_3, k_0, where=m_0)
+    # t4 = np.where(x_R2 < x_L2, x_R2, x_L2)
+    np.less(r_2, r_3, out=m_0)
+    _select(r_4, m_0, r_2, r_3, s_0)
+    # x_R1 = np.fmin(x_R1, 1.0)
+    np.fmin(x_R1, q_0, out=r_5)
+    # x_R1 = np.where(x_R1 < 0.0, 0.0, x_R1)
+    np.less(r_5, k_0, out=m_0)
+    np.copyto(r_5, k_0, where=m_0)
+    # x_L1 = np.fmin(x_L1, 1.0)
+    np.fmin(x_L1, q_0, out=r_6)
+    # x_L1 = np.where(x_L1 < 0.0, 0.0, x_L1)
+    np.less(r_6, k_0, out=m_0)
+    np.copyto(r_6, k_0, where=m_0)
+    # t2 = np.where(x_R1 < x_L1, x_R1, x_L1)
+    np.less(r_5, r_6, out=m_0)
+    _select(r_6, m_0, r_5, r_6, s_0)
+    # x_R0 = np.fmin(x_R0, 1.0)
+    np.fmin(x_R0, q_0, out=r_5)
+    # x_R0 = np.where(x_R0 < 0.0, 0.0, x_R0)
+    np.less(r_5, k_0, out=m_0)
+    np.copyto(r_5, k_0, where=m_0)
+    # inputs: NaN -> the nan value, then clamp to the universe
+    # x_L0 = np.fmin(x_L0, 1.0)
+    np.fmin(x_L0, q_0, out=r_7)
+    # x_L0 = np.where(x_L0 < 0.0, 0.0, x_L0)
+    np.less(r_7, k_0, out=m_0)
+    np.copyto(r_7, k_0, where=m_0)
+    # t1 = np.where(x_R0 < x_L0, x_R0, x_L0)
+    np.less(r_5, r_7, out=m_0)
+    _select(r_7, m_0, r_5, r_7, s_0)
+    # t3 = np.where(t2 < t1, t2, t1)
+    np.less(r_6, r_7, out=m_0)
+    _select(r_7, m_0, r_6, r_7, s_0)
+    # x_front = np.where(t4 < t3, t4, t3)  # derived
+    np.less(r_4, r_7, out=m_0)
+    _select(r_7, m_0, r_4, r_7, s_0)
+    # x_front = np.where(np.isnan(x_front), 0.0, x_front)
+    np.isnan(r_7, out=m_0)
+    np.copyto(r_7, k_0, where=m_0)
+    # x_front = np.where(x_front < 0.0, 0.0, x_front)
+    np.less(r_7, k_0, out=m_0)
+    np.copyto(r_7, k_0, where=m_0)
+    # x_front = np.fmin(x_front, 1.0)
+    # x_front_left = x_L3  # derived
+    np.fmin(r_7, q_0, out=r_4)
+    # firing degrees: weight * antecedent
+    # mu0 = np.clip((x_front - 0.5) / 0.09999999999999998, 0.0, 1.0)  # front is FAR
+    np.subtract(r_4, k_9, out=r_5)
+    np.divide(r_5, k_10, out=r_5)
+    np.clip(r_5, k_0, k_5, out=r_6)
+    # t6 = np.square(mu0)
+    np.square(r_6, out=r_5)
+    # w0 = np.where(mu1 < t6, mu1, t6)  # -> steer is Z
+    np.less(r_0, r_5, out=m_0)
+    _select(r_7, m_0, r_0, r_5, s_0)
+    # y_steer = np.where(den32 != 0.0, (w0 * 0.0 + w1 * 15.0 + w2 * (-15.0) + w3 * 0.0 + w4 * 0.0 + w5 * (-45.0) + w6 * 45.0 + w7 * 45.0 + w8 * (-45.0) + w9 * 0.0) / np.where(den32 != 0.0, den32, 1.0), 0.0)
+    np.multiply(r_7, k_0, out=r_0)
+    # x_R6 = np.fmin(x_R6, 1.0)
+    np.fmin(x_R6, q_0, out=r_8)
+    # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
     np.less(r_8, k_0, out=m_0)
     np.copyto(r_8, k_0, where=m_0)
+    # x_R5 = np.fmin(x_R5, 1.0)
+    np.fmin(x_R5, q_0, out=r_9)
+    # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
+    np.less(r_9, k_0, out=m_0)
+    np.copyto(r_9, k_0, where=m_0)
+    # x_rear_right = np.where(x_R6 < x_R5, x_R6, x_R5)  # derived
+    np.less(r_8, r_9, out=m_0)
+    _select(r_10, m_0, r_8, r_9, s_0)
+    # x_rear_right = np.where(np.isnan(x_rear_right), 0.0, x_rear_right)
+    np.isnan(r_10, out=m_0)
+    np.copyto(r_10, k_0, where=m_0)
+    # x_rear_right = np.where(x_rear_right < 0.0, 0.0, x_rear_right)
+    np.less(r_10, k_0, out=m_0)
+    np.copyto(r_10, k_0, where=m_0)
+    # x_rear_right = np.fmin(x_rear_right, 1.0)
+    np.fmin(r_10, q_0, out=r_11)
+    # mu5 = np.clip((x_rear_right - 0.3) / 0.2, 0.0, 1.0)  # rear_right is OK
+    # t7 = np.square(mu0)
+    np.subtract(r_11, k_6, out=r_10)
+    np.divide(r_10, k_14, out=r_10)
+    np.clip(r_10, k_0, k_5, out=r_12)
+    # x_L5 = np.fmin(x_L5, 1.0)
+    np.fmin(x_L5, q_0, out=r_10)
+    # x_L5 = np.where(x_L5 < 0.0, 0.0, x_L5)
+    np.less(r_10, k_0, out=m_0)
+    np.copyto(r_10, k_0, where=m_0)
     # x_L4 = np.fmin(x_L4, 1.0)
     np.fmin(x_L4, q_0, out=r_13)
     # x_L4 = np.where(x_L4 < 0.0, 0.0, x_L4)
     np.less(r_13, k_0, out=m_0)
     np.copyto(r_13, k_0, where=m_0)
-    np.add(r_1, r_13, out=r_1)  # x_escape
     # x_left = np.where(x_L5 < x_L4, x_L5, x_L4)  # derived
-    np.less(r_8, r_13, out=m_0)
-    _select(r_13, m_0, r_8, r_13, s_0)
+    np.less(r_10, r_13, out=m_0)
+    _select(r_14, m_0, r_10, r_13, s_0)
     # x_left = np.where(np.isnan(x_left), 0.0, x_left)
-    np.isnan(r_13, out=m_0)
-    np.copyto(r_13, k_0, where=m_0)
+    np.isnan(r_14, out=m_0)
+    np.copyto(r_14, k_0, where=m_0)
     # x_left = np.where(x_left < 0.0, 0.0, x_left)
+    np.less(r_14, k_0, out=m_0)
+    np.copyto(r_14, k_0, where=m_0)
+    # x_left = np.fmin(x_left, 1.0)
+    np.fmin(r_14, q_0, out=r_15)
+    # mu4 = np.clip((x_left - 0.8) / 0.09999999999999998, 0.0, 1.0)  # left is CLEAR
+    np.subtract(r_15, k_13, out=r_14)
+    np.divide(r_14, k_10, out=r_14)
+    np.clip(r_14, k_0, k_5, out=r_16)
+    # x_L3 = np.fmin(x_L3, 1.0)
+    np.fmin(x_L3, q_0, out=r_14)
+    # x_L3 = np.where(x_L3 < 0.0, 0.0, x_L3)
+    np.less(r_14, k_0, out=m_0)
+    np.copyto(r_14, k_0, where=m_0)
+    # x_escape = ((((((x_L2 + x_L3) + x_L4) + x_R5) + x_R6) - ((((x_R2 + x_R3) + x_R4) + x_L5) + x_L6)) + (0.3 * np.where(t5 < (-1.0), (-1.0), np.where(t5 > 1.0, 1.0, t5))))  # derived
+    np.add(r_3, r_14, out=r_3)
+    np.add(r_3, r_13, out=r_3)
+    np.add(r_3, r_9, out=r_3)
+    np.add(r_3, r_8, out=r_3)
+    # x_front_left = np.where(np.isnan(x_front_left), 0.0, x_front_left)
+    np.isnan(r_14, out=m_0)
+    np.copyto(r_14, k_0, where=m_0)
+    # x_front_left = np.where(x_front_left < 0.0, 0.0, x_front_left)
+    np.less(r_14, k_0, out=m_0)
+    np.copyto(r_14, k_0, where=m_0)
+    # x_front_left = np.fmin(x_front_left, 1.0)
+    # x_front_right = x_R3  # derived
+    np.fmin(r_14, q_0, out=r_8)
+    # mu3 = np.clip((x_front_left - 0.8) / 0.09999999999999998, 0.0, 1.0)  # front_left is CLEAR
+    np.subtract(r_8, k_13, out=r_13)
+    np.divide(r_13, k_10, out=r_13)
+    np.clip(r_13, k_0, k_5, out=r_14)
+    # mu2 = np.clip((x_phi - 0.0) / 15.0, 0.0, 1.0)  # phi is P
+    np.subtract(r_1, k_0, out=r_13)
+    np.divide(r_13, k_12, out=r_13)
+    np.clip(r_13, k_0, k_5, out=r_17)
+    # t8 = np.where(mu2 < t7, mu2, t7)
+    np.less(r_17, r_5, out=m_0)
+    _select(r_13, m_0, r_17, r_5, s_0)
+    # t9 = np.where(mu3 < t8, mu3, t8)
+    np.less(r_14, r_13, out=m_0)
+    _select(r_13, m_0, r_14, r_13, s_0)
+    # t10 = np.where(mu4 < t9, mu4, t9)
+    np.less(r_16, r_13, out=m_0)
+    _select(r_13, m_0, r_16, r_13, s_0)
+    # w1 = np.where(mu5 < t10, mu5, t10)  # -> steer is P
+    np.less(r_12, r_13, out=m_0)
+    _select(r_13, m_0, r_12, r_13, s_0)
+    # output steer: weighted_average (direct)
+    # den32 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9
+    np.add(r_7, r_13, out=r_7)
+    np.multiply(r_13, k_12, out=r_13)  # y_steer
+    np.add(r_0, r_13, out=r_0)  # y_steer
+    # x_L6 = np.fmin(x_L6, 1.0)
+    np.fmin(x_L6, q_0, out=r_13)
+    # x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
     np.less(r_13, k_0, out=m_0)
     np.copyto(r_13, k_0, where=m_0)
-    # x_left = np.fmin(x_left, 1.0)
-    np.fmin(r_13, q_0, out=r_14)
-    # mu4 = np.clip((x_left - 0.8) / 0.09999999999999998, 0.0, 1.0)  # left is CLEAR
-    np.subtract(r_14, k_13, out=r_13)
-    np.divide(r_13, k_10, out=r_13)
-    np.clip(r_13, k_0, k_5, out=r_15)
-    np.minimum(r_10, r_15, out=r_13)  # w1
-    # x_R6 = np.fmin(x_R6, 1.0)
-    np.fmin(x_R6, q_0, out=r_10)
-    # x_R6 = np.where(x_R6 < 0.0, 0.0, x_R6)
-    np.less(r_10, k_0, out=m_0)
-    np.copyto(r_10, k_0, where=m_0)
-    # x_R5 = np.fmin(x_R5, 1.0)
-    np.fmin(x_R5, q_0, out=r_15)
-    # x_R5 = np.where(x_R5 < 0.0, 0.0, x_R5)
-    np.less(r_15, k_0, out=m_0)
-    np.copyto(r_15, k_0, where=m_0)
-    np.add(r_1, r_15, out=r_1)  # x_escape
-    np.add(r_1, r_10, out=r_1)  # x_escape
-    # x_rear_right = np.where(x_R6 < x_R5, x_R6, x_R5)  # derived
-    np.less(r_10, r_15, out=m_0)
-    _select(r_16, m_0, r_10, r_15, s_0)
-    # x_rear_right = np.where(np.isnan(x_rear_right), 0.0, x_rear_right)
+    # x_rear_left = np.where(x_L6 < x_L5, x_L6, x_L5)  # derived
+    np.less(r_13, r_10, out=m_0)
+    _select(r_16, m_0, r_13, r_10, s_0)
+    # x_rear_left = np.where(np.isnan(x_rear_left), 0.0, x_rear_left)
     np.isnan(r_16, out=m_0)
     np.copyto(r_16, k_0, where=m_0)
-    # x_rear_right = np.where(x_rear_right < 0.0, 0.0, x_rear_right)
+    # x_rear_left = np.where(x_rear_left < 0.0, 0.0, x_rear_left)
     np.less(r_16, k_0, out=m_0)
     np.copyto(r_16, k_0, where=m_0)
-    # x_rear_right = np.fmin(x_rear_right, 1.0)
-    np.fmin(r_16, q_0, out=r_10)
-    # mu5 = np.clip((x_rear_right - 0.3) / 0.2, 0.0, 1.0)  # rear_right is OK
-    np.subtract(r_10, k_6, out=r_16)
+    # x_rear_left = np.fmin(x_rear_left, 1.0)
+    np.fmin(r_16, q_0, out=r_18)
+    # mu9 = np.clip((x_rear_left - 0.3) / 0.2, 0.0, 1.0)  # rear_left is OK
+    # t11 = np.square(mu0)
+    np.subtract(r_18, k_6, out=r_16)
     np.divide(r_16, k_14, out=r_16)
-    np.clip(r_16, k_0, k_5, out=r_17)
-    np.minimum(r_13, r_17, out=r_16)  # w1
-    # output steer: weighted_average (direct)
-    # den6 = w0 + w1 + w2 + w3 + w4 + w5 + w6 + w7 + w8 + w9
-    np.add(r_7, r_16, out=r_7)
-    np.multiply(r_16, k_12, out=r_16)  # y_steer
-    np.add(r_5, r_16, out=r_5)  # y_steer
-    # mu6 = np.clip((0.0 - x_phi) / 15.0, 0.0, 1.0)  # phi is N
-    np.subtract(k_0, r_6, out=r_13)
-    np.divide(r_13, k_12, out=r_13)
-    np.clip(r_13, k_0, k_5, out=r_16)
-    # w2 = np.minimum(np.minimum(np.minimum(np.minimum(np.square(mu0), mu6), mu7), mu8), mu9)  # -> steer is N
-    np.minimum(r_3, r_16, out=r_13)
+    np.clip(r_16, k_0, k_5, out=r_19)
+    # x_R4 = np.fmin(x_R4, 1.0)
+    np.fmin(x_R4, q_0, out=r_16)
+    # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
+    np.less(r_16, k_0, out=m_0)
+    np.copyto(r_16, k_0, where=m_0)
+    # x_right = np.where(x_R5 < x_R4, x_R5, x_R4)  # derived
+    np.less(r_9, r_16, out=m_0)
+    _select(r_20, m_0, r_9, r_16, s_0)
+    # x_right = np.where(np.isnan(x_right), 0.0, x_right)
+    np.isnan(r_20, out=m_0)
+    np.copyto(r_20, k_0, where=m_0)
+    # x_right = np.where(x_right < 0.0, 0.0, x_right)
+    np.less(r_20, k_0, out=m_0)
+    np.copyto(r_20, k_0, where=m_0)
+    # x_right = np.fmin(x_right, 1.0)
+    np.fmin(r_20, q_0, out=r_9)
+    # mu8 = np.clip((x_right - 0.8) / 0.09999999999999998, 0.0, 1.0)  # right is CLEAR
+    np.subtract(r_9, k_13, out=r_20)
+    np.divide(r_20, k_10, out=r_20)
+    np.clip(r_20, k_0, k_5, out=r_21)
     # x_R3 = np.fmin(x_R3, 1.0)
-    np.fmin(x_R3, q_0, out=r_3)
+    np.fmin(x_R3, q_0, out=r_20)
     # x_R3 = np.where(x_R3 < 0.0, 0.0, x_R3)
-    np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
-    np.add(r_0, r_3, out=r_0)  # x_escape
+    np.less(r_20, k_0, out=m_0)
+    np.copyto(r_20, k_0, where=m_0)
+    np.add(r_2, r_20, out=r_2)  # x_escape
+    np.add(r_2, r_16, out=r_2)  # x_escape
+    np.add(r_2, r_10, out=r_2)  # x_escape
+    np.add(r_2, r_13, out=r_2)  # x_escape
+    np.subtract(r_3, r_2, out=r_3)  # x_escape
     # x_front_right = np.where(np.isnan(x_front_right), 0.0, x_front_right)
+    np.isnan(r_20, out=m_0)
+    np.copyto(r_20, k_0, where=m_0)
+    # x_front_right = np.where(x_front_right < 0.0, 0.0, x_front_right)
+    np.less(r_20, k_0, out=m_0)
+    np.copyto(r_20, k_0, where=m_0)
+    # x_front_right = np.fmin(x_front_right, 1.0)
+    np.fmin(r_20, q_0, out=r_2)
+    # mu7 = np.clip((x_front_right - 0.8) / 0.09999999999999998, 0.0, 1.0)  # front_right is CLEAR
+    np.subtract(r_2, k_13, out=r_10)
+    np.divide(r_10, k_10, out=r_10)
+    np.clip(r_10, k_0, k_5, out=r_13)
+    # mu6 = np.clip((0.0 - x_phi) / 15.0, 0.0, 1.0)  # phi is N
+    np.subtract(k_0, r_1, out=r_10)
+    np.divide(r_10, k_12, out=r_10)
+    np.clip(r_10, k_0, k_5, out=r_16)
+    # t12 = np.where(mu6 < t11, mu6, t11)
+    np.less(r_16, r_5, out=m_0)
+    _select(r_5, m_0, r_16, r_5, s_0)
+    # t13 = np.where(mu7 < t12, mu7, t12)
+    np.less(r_13, r_5, out=m_0)
+    _select(r_5, m_0, r_13, r_5, s_0)
+    # t14 = np.where(mu8 < t13, mu8, t13)
+    np.less(r_21, r_5, out=m_0)
+    _select(r_5, m_0, r_21, r_5, s_0)
+    # w2 = np.where(mu9 < t14, mu9, t14)  # -> steer is N
+    np.less(r_19, r_5, out=m_0)
+    _select(r_5, m_0, r_19, r_5, s_0)
+    np.add(r_7, r_5, out=r_7)  # den32
+    np.multiply(r_5, k_11, out=r_5)  # y_steer
+    np.add(r_0, r_5, out=r_0)  # y_steer
+    # mu12 = np.clip((0.5 - x_rear_right) / 0.2, 0.0, 1.0)  # rear_right is CLOSE
+    np.subtract(k_9, r_11, out=r_11)
+    np.divide(r_11, k_14, out=r_11)
+    np.clip(r_11, k_0, k_5, out=r_5)
+    # mu11 = np.clip((0.9 - x_left) / 0.09999999999999998, 0.0, 1.0)  # left is BLOCKED
+    np.subtract(k_15, r_15, out=r_10)
+    np.divide(r_10, k_10, out=r_10)
+    np.clip(r_10, k_0, k_5, out=r_11)
+    # mu10 = np.clip((0.9 - x_front_left) / 0.09999999999999998, 0.0, 1.0)  # front_left is BLOCKED
+    np.subtract(k_15, r_8, out=r_10)
+    np.divide(r_10, k_10, out=r_10)
+    np.clip(r_10, k_0, k_5, out=r_20)
+    # t15 = np.where(mu11 > mu10, mu11, mu10)
+    np.greater(r_11, r_20, out=m_0)
+    _select(r_10, m_0, r_11, r_20, s_0)
+    # t17 = np.where(mu12 > t15, mu12, t15)
+    np.greater(r_5, r_10, out=m_0)
+    _select(r_10, m_0, r_5, r_10, s_0)
+    # t16 = np.where(mu2 < mu0, mu2, mu0)
+    np.less(r_17, r_6, out=m_0)
+    _select(r_11, m_0, r_17, r_6, s_0)
+    # w3 = np.where(t17 < t16, t17, t16)  # -> steer is Z
+    np.less(r_10, r_11, out=m_0)
+    _select(r_11, m_0, r_10, r_11, s_0)
+    np.add(r_7, r_11, out=r_7)  # den32
+    np.multiply(r_11, k_0, out=r_11)  # y_steer
+    np.add(r_0, r_11, out=r_0)  # y_steer
+    # mu15 = np.clip((0.5 - x_rear_left) / 0.2, 0.0, 1.0)  # rear_left is CLOSE
+    np.subtract(k_9, r_18, out=r_18)
+    np.divide(r_18, k_14, out=r_18)
+    np.clip(r_18, k_0, k_5, out=r_10)
+    # mu14 = np.clip((0.9 - x_right) / 0.09999999999999998, 0.0, 1.0)  # right is BLOCKED
+    np.subtract(k_15, r_9, out=r_11)
+    np.divide(r_11, k_10, out=r_11)
+    np.clip(r_11, k_0, k_5, out=r_17)
+    # mu13 = np.clip((0.9 - x_front_right) / 0.09999999999999998, 0.0, 1.0)  # front_right is BLOCKED
+    np.subtract(k_15, r_2, out=r_11)
+    np.divide(r_11, k_10, out=r_11)
+    np.clip(r_11, k_0, k_5, out=r_18)
+    # t18 = np.where(mu14 > mu13, mu14, mu13)
+    np.greater(r_17, r_18, out=m_0)
+    _select(r_11, m_0, r_17, r_18, s_0)
+    # t20 = np.where(mu15 > t18, mu15, t18)
+    np.greater(r_10, r_11, out=m_0)
+    _select(r_11, m_0, r_10, r_11, s_0)
+    # t19 = np.where(mu6 < mu0, mu6, mu0)
+    np.less(r_16, r_6, out=m_0)
+    _select(r_17, m_0, r_16, r_6, s_0)
+    # w4 = np.where(t20 < t19, t20, t19)  # -> steer is Z
+    np.less(r_11, r_17, out=m_0)
+    _select(r_17, m_0, r_11, r_17, s_0)
+    np.add(r_7, r_17, out=r_7)  # den32
+    np.multiply(r_17, k_0, out=r_17)  # y_steer
+    np.add(r_0, r_17, out=r_0)  # y_steer
+    # mu16 = np.clip((0.45 - x_front_left) / 0.2, 0.0, 1.0)  # front_left is NEAR
+    np.subtract(k_16, r_8, out=r_8)
+    np.divide(r_8, k_14, out=r_8)
+    np.clip(r_8, k_0, k_5, out=r_11)
+    # t21 = np.where(mu16 < mu0, mu16, mu0)
+    np.less(r_11, r_6, out=m_0)
+    _select(r_8, m_0, r_11, r_6, s_0)
+    # w5 = np.where(mu7 < t21, mu7, t21)  # -> steer is N45
+    np.less(r_13, r_8, out=m_0)
+    _select(r_8, m_0, r_13, r_8, s_0)
+    np.add(r_7, r_8, out=r_7)  # den32
+    np.multiply(r_8, k_21, out=r_8)  # y_steer
+    np.add(r_0, r_8, out=r_0)  # y_steer
+    # mu17 = np.clip((0.45 - x_front_right) / 0.2, 0.0, 1.0)  # front_right is NEAR
+    np.subtract(k_16, r_2, out=r_2)
+    np.divide(r_2, k_14, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_8)
+    # t22 = np.where(mu17 < mu0, mu17, mu0)
+    np.less(r_8, r_6, out=m_0)
+    _select(r_2, m_0, r_8, r_6, s_0)
+    # w6 = np.where(mu3 < t22, mu3, t22)  # -> steer is P45
+    np.less(r_14, r_2, out=m_0)
+    _select(r_2, m_0, r_14, r_2, s_0)
+    np.add(r_7, r_2, out=r_7)  # den32
+    np.multiply(r_2, k_22, out=r_2)  # y_steer
+    np.add(r_0, r_2, out=r_0)  # y_steer
+    # mu20 = np.clip((x_left - 0.3) / 0.2, 0.0, 1.0)  # left is OPEN
+    np.subtract(r_15, k_6, out=r_2)
+    np.divide(r_2, k_14, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_8)
+    # t5 = (x_phi / 30.0)
+    np.divide(r_1, k_3, out=r_1)
+    np.less(r_1, k_4, out=m_0)  # x_escape
+    np.greater(r_1, k_5, out=m_1)  # x_escape
+    _select(r_1, m_1, k_5, r_1, s_0)  # x_escape
+    _select(r_1, m_0, k_4, r_1, s_0)  # x_escape
+    np.multiply(k_6, r_1, out=r_1)  # x_escape
+    np.add(r_3, r_1, out=r_3)  # x_escape
+    # x_escape = np.clip(np.where(np.isnan(x_escape), 0.0, x_escape), (-6.0), 6.0)
     np.isnan(r_3, out=m_0)
     np.copyto(r_3, k_0, where=m_0)
-    # x_front_right = np.where(x_front_right < 0.0, 0.0, x_front_right)
-    np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
-    # x_front_right = np.fmin(x_front_right, 1.0)
-    np.fmin(r_3, q_0, out=r_18)
-    # mu7 = np.clip((x_front_right - 0.8) / 0.09999999999999998, 0.0, 1.0)  # front_right is CLEAR
-    np.subtract(r_18, k_13, out=r_3)
-    np.divide(r_3, k_10, out=r_3)
-    np.clip(r_3, k_0, k_5, out=r_19)
-    np.minimum(r_13, r_19, out=r_3)  # w2
-    # x_R4 = np.fmin(x_R4, 1.0)
-    np.fmin(x_R4, q_0, out=r_13)
-    # x_R4 = np.where(x_R4 < 0.0, 0.0, x_R4)
-    np.less(r_13, k_0, out=m_0)
-    np.copyto(r_13, k_0, where=m_0)
-    np.add(r_0, r_13, out=r_0)  # x_escape
-    np.add(r_0, r_8, out=r_0)  # x_escape
-    # x_right = np.where(x_R5 < x_R4, x_R5, x_R4)  # derived
-    np.less(r_15, r_13, out=m_0)
-    _select(r_13, m_0, r_15, r_13, s_0)
-    # x_right = np.where(np.isnan(x_right), 0.0, x_right)
-    np.isnan(r_13, out=m_0)
-    np.copyto(r_13, k_0, where=m_0)
-    # x_right = np.where(x_right < 0.0, 0.0, x_right)
-    np.less(r_13, k_0, out=m_0)
-    np.copyto(r_13, k_0, where=m_0)
-    # x_right = np.fmin(x_right, 1.0)
-    np.fmin(r_13, q_0, out=r_15)
-    # mu8 = np.clip((x_right - 0.8) / 0.09999999999999998, 0.0, 1.0)  # right is CLEAR
-    np.subtract(r_15, k_13, out=r_13)
-    np.divide(r_13, k_10, out=r_13)
-    np.clip(r_13, k_0, k_5, out=r_20)
-    np.minimum(r_3, r_20, out=r_13)  # w2
-    # x_L6 = np.fmin(x_L6, 1.0)
-    np.fmin(x_L6, q_0, out=r_3)
-    # x_L6 = np.where(x_L6 < 0.0, 0.0, x_L6)
-    np.less(r_3, k_0, out=m_0)
-    np.copyto(r_3, k_0, where=m_0)
-    np.add(r_0, r_3, out=r_0)  # x_escape
-    np.subtract(r_1, r_0, out=r_1)  # x_escape
-    # x_rear_left = np.where(x_L6 < x_L5, x_L6, x_L5)  # derived
-    np.less(r_3, r_8, out=m_0)
-    _select(r_8, m_0, r_3, r_8, s_0)
-    # x_rear_left = np.where(np.isnan(x_rear_left), 0.0, x_rear_left)
-    np.isnan(r_8, out=m_0)
-    np.copyto(r_8, k_0, where=m_0)
-    # x_rear_left = np.where(x_rear_left < 0.0, 0.0, x_rear_left)
-    np.less(r_8, k_0, out=m_0)
-    np.copyto(r_8, k_0, where=m_0)
-    # x_rear_left = np.fmin(x_rear_left, 1.0)
-    np.fmin(r_8, q_0, out=r_0)
-    # mu9 = np.clip((x_rear_left - 0.3) / 0.2, 0.0, 1.0)  # rear_left is OK
-    np.subtract(r_0, k_6, out=r_3)
+    np.clip(r_3, k_7, k_8, out=r_1)
+    # mu19 = np.clip((x_escape - (-0.05)) / 0.1, 0.0, 1.0)  # escape is LEFT
+    np.subtract(r_1, k_18, out=r_2)
+    np.divide(r_2, k_19, out=r_2)
+    np.clip(r_2, k_0, k_5, out=r_3)
+    # mu18 = np.clip((0.6 - x_front) / 0.09999999999999998, 0.0, 1.0)  # front is NEAR
+    np.subtract(k_17, r_4, out=r_4)
+    np.divide(r_4, k_10, out=r_4)
+    np.clip(r_4, k_0, k_5, out=r_2)
+    # y_speed = np.where(den33 != 0.0, (w10 * 60.0 + w11 * 30.0 + w12 * 0.0) / np.where(den33 != 0.0, den33, 1.0), 0.0)
+    # results
+    np.multiply(r_2, k_0, out=r_4)
+    # t23 = np.where(mu19 < mu18, mu19, mu18)
+    np.less(r_3, r_2, out=m_0)
+    _select(r_11, m_0, r_3, r_2, s_0)
+    # t24 = np.where(mu20 < t23, mu20, t23)
+    np.less(r_8, r_11, out=m_0)
+    _select(r_11, m_0, r_8, r_11, s_0)
+    # w7 = np.where(mu5 < t24, mu5, t24)  # -> steer is P45
+    np.less(r_12, r_11, out=m_0)
+    _select(r_11, m_0, r_12, r_11, s_0)
+    np.add(r_7, r_11, out=r_7)  # den32
+    np.multiply(r_11, k_22, out=r_11)  # y_steer
+    np.add(r_0, r_11, out=r_0)  # y_steer
+    # mu22 = np.clip((x_right - 0.3) / 0.2, 0.0, 1.0)  # right is OPEN
+    np.subtract(r_9, k_6, out=r_3)
     np.divide(r_3, k_14, out=r_3)
     np.clip(r_3, k_0, k_5, out=r_8)
-    np.minimum(r_13, r_8, out=r_3)  # w2
-    np.add(r_7, r_3, out=r_7)  # den6
-    np.multiply(r_3, k_11, out=r_3)  # y_steer
-    np.add(r_5, r_3, out=r_5)  # y_steer
-    # w3 = np.minimum(np.minimum(mu0, mu2), np.maximum(np.maximum(mu10, mu11), mu12))  # -> steer is Z
-    np.minimum(r_4, r_9, out=r_3)
-    # mu10 = np.clip((0.9 - x_front_left) / 0.09999999999999998, 0.0, 1.0)  # front_left is BLOCKED
-    np.subtract(k_15, r_11, out=r_9)
-    np.divide(r_9, k_10, out=r_9)
-    np.clip(r_9, k_0, k_5, out=r_13)
-    # mu11 = np.clip((0.9 - x_left) / 0.09999999999999998, 0.0, 1.0)  # left is BLOCKED
-    np.subtract(k_15, r_14, out=r_9)
-    np.divide(r_9, k_10, out=r_9)
-    np.clip(r_9, k_0, k_5, out=r_20)
-    np.maximum(r_13, r_20, out=r_9)  # w3
-    # mu12 = np.clip((0.5 - x_rear_right) / 0.2, 0.0, 1.0)  # rear_right is CLOSE
-    np.subtract(k_9, r_10, out=r_10)
-    np.divide(r_10, k_14, out=r_10)
-    np.clip(r_10, k_0, k_5, out=r_20)
-    np.maximum(r_9, r_20, out=r_10)  # w3
-    np.minimum(r_3, r_10, out=r_9)  # w3
-    np.add(r_7, r_9, out=r_7)  # den6
-    np.multiply(r_9, k_0, out=r_9)  # y_steer
-    np.add(r_5, r_9, out=r_5)  # y_steer
-    # w4 = np.minimum(np.minimum(mu0, mu6), np.maximum(np.maximum(mu13, mu14), mu15))  # -> steer is Z
-    np.minimum(r_4, r_16, out=r_3)
-    # mu13 = np.clip((0.9 - x_front_right) / 0.09999999999999998, 0.0, 1.0)  # front_right is BLOCKED
-    np.subtract(k_15, r_18, out=r_9)
-    np.divide(r_9, k_10, out=r_9)
-    np.clip(r_9, k_0, k_5, out=r_10)
-    # mu14 = np.clip((0.9 - x_right) / 0.09999999999999998, 0.0, 1.0)  # right is BLOCKED
-    np.subtract(k_15, r_15, out=r_9)
-    np.divide(r_9, k_10, out=r_9)
-    np.clip(r_9, k_0, k_5, out=r_16)
-    np.maximum(r_10, r_16, out=r_9)  # w4
-    # mu15 = np.clip((0.5 - x_rear_left) / 0.2, 0.0, 1.0)  # rear_left is CLOSE
-    np.subtract(k_9, r_0, out=r_0)
-    np.divide(r_0, k_14, out=r_0)
-    np.clip(r_0, k_0, k_5, out=r_16)
-    np.maximum(r_9, r_16, out=r_0)  # w4
-    np.minimum(r_3, r_0, out=r_9)  # w4
-    np.add(r_7, r_9, out=r_7)  # den6
-    np.multiply(r_9, k_0, out=r_9)  # y_steer
-    np.add(r_5, r_9, out=r_5)  # y_steer
-    # mu16 = np.clip((0.45 - x_front_left) / 0.2, 0.0, 1.0)  # front_left is NEAR
-    np.subtract(k_16, r_11, out=r_11)
-    np.divide(r_11, k_14, out=r_11)
-    np.clip(r_11, k_0, k_5, out=r_0)
-    # w5 = np.minimum(np.minimum(mu0, mu16), mu7)  # -> steer is N45
-    np.minimum(r_4, r_0, out=r_3)
-    np.minimum(r_3, r_19, out=r_0)
-    np.add(r_7, r_0, out=r_7)  # den6
-    np.multiply(r_0, k_21, out=r_0)  # y_steer
-    np.add(r_5, r_0, out=r_5)  # y_steer
-    # mu17 = np.clip((0.45 - x_front_right) / 0.2, 0.0, 1.0)  # front_right is NEAR
-    np.subtract(k_16, r_18, out=r_18)
-    np.divide(r_18, k_14, out=r_18)
-    np.clip(r_18, k_0, k_5, out=r_0)
-    # w6 = np.minimum(np.minimum(mu0, mu17), mu3)  # -> steer is P45
-    np.minimum(r_4, r_0, out=r_3)
-    np.minimum(r_3, r_12, out=r_0)
-    np.add(r_7, r_0, out=r_7)  # den6
-    np.multiply(r_0, k_22, out=r_0)  # y_steer
-    np.add(r_5, r_0, out=r_5)  # y_steer
-    # mu18 = np.clip((0.6 - x_front) / 0.09999999999999998, 0.0, 1.0)  # front is NEAR
-    np.subtract(k_17, r_2, out=r_2)
-    np.divide(r_2, k_10, out=r_2)
-    np.clip(r_2, k_0, k_5, out=r_0)
-    # y_speed = np.where(den7 != 0.0, (w10 * 60.0 + w11 * 30.0 + w12 * 0.0) / np.where(den7 != 0.0, den7, 1.0), 0.0)
-    # results
-    np.multiply(r_0, k_0, out=r_2)
-    # t5 = (x_phi / 30.0)
-    np.divide(r_6, k_3, out=r_6)
-    np.less(r_6, k_4, out=m_0)  # x_escape
-    np.greater(r_6, k_5, out=m_1)  # x_escape
-    _select(r_6, m_1, k_5, r_6, s_0)  # x_escape
-    _select(r_6, m_0, k_4, r_6, s_0)  # x_escape
-    np.multiply(k_6, r_6, out=r_6)  # x_escape
-    np.add(r_1, r_6, out=r_1)  # x_escape
-    # x_escape = np.clip(np.where(np.isnan(x_escape), 0.0, x_escape), (-6.0), 6.0)
-    np.isnan(r_1, out=m_0)
-    np.copyto(r_1, k_0, where=m_0)
-    np.clip(r_1, k_7, k_8, out=r_3)
-    # mu19 = np.clip((x_escape - (-0.05)) / 0.1, 0.0, 1.0)  # escape is LEFT
-    np.subtract(r_3, k_18, out=r_1)
-    np.divide(r_1, k_19, out=r_1)
-    np.clip(r_1, k_0, k_5, out=r_6)
-    # w7 = np.minimum(np.minimum(np.minimum(mu18, mu19), mu20), mu5)  # -> steer is P45
-    np.minimum(r_0, r_6, out=r_1)
-    # mu20 = np.clip((x_left - 0.3) / 0.2, 0.0, 1.0)  # left is OPEN
-    np.subtract(r_14, k_6, out=r_6)
-    np.divide(r_6, k_14, out=r_6)
-    np.clip(r_6, k_0, k_5, out=r_9)
-    np.minimum(r_1, r_9, out=r_6)  # w7
-    np.minimum(r_6, r_17, out=r_1)  # w7
-    np.add(r_7, r_1, out=r_7)  # den6
-    np.multiply(r_1, k_22, out=r_1)  # y_steer
-    np.add(r_5, r_1, out=r_5)  # y_steer
     # mu21 = np.clip((0.05 - x_escape) / 0.1, 0.0, 1.0)  # escape is RIGHT
-    np.subtract(k_20, r_3, out=r_3)
-    np.divide(r_3, k_19, out=r_3)
-    np.clip(r_3, k_0, k_5, out=r_1)
-    # w8 = np.minimum(np.minimum(np.minimum(mu18, mu21), mu22), mu9)  # -> steer is N45
-    np.minimum(r_0, r_1, out=r_3)
-    # mu22 = np.clip((x_right - 0.3) / 0.2, 0.0, 1.0)  # right is OPEN
-    np.subtract(r_15, k_6, out=r_1)
-    np.divide(r_1, k_14, out=r_1)
-    np.clip(r_1, k_0, k_5, out=r_6)
-    np.minimum(r_3, r_6, out=r_1)  # w8
-    np.minimum(r_1, r_8, out=r_3)  # w8
-    np.add(r_7, r_3, out=r_7)  # den6
-    np.multiply(r_3, k_21, out=r_3)  # y_steer
-    np.add(r_5, r_3, out=r_5)  # y_steer
-    # mu23 = np.clip((0.5 - x_left) / 0.2, 0.0, 1.0)  # left is CLOSE
-    np.subtract(k_9, r_14, out=r_14)
-    np.divide(r_14, k_14, out=r_14)
-    np.clip(r_14, k_0, k_5, out=r_1)
-    # w9 = np.minimum(np.minimum(mu18, np.maximum(mu23, mu12)), np.maximum(mu24, mu15))  # -> steer is Z
-    np.maximum(r_1, r_20, out=r_3)
-    np.minimum(r_0, r_3, out=r_1)
+    np.subtract(k_20, r_1, out=r_1)
+    np.divide(r_1, k_19, out=r_1)
+    np.clip(r_1, k_0, k_5, out=r_3)
+    # t25 = np.where(mu21 < mu18, mu21, mu18)
+    np.less(r_3, r_2, out=m_0)
+    _select(r_1, m_0, r_3, r_2, s_0)
+    # t26 = np.where(mu22 < t25, mu22, t25)
+    np.less(r_8, r_1, out=m_0)
+    _select(r_1, m_0, r_8, r_1, s_0)
+    # w8 = np.where(mu9 < t26, mu9, t26)  # -> steer is N45
+    np.less(r_19, r_1, out=m_0)
+    _select(r_1, m_0, r_19, r_1, s_0)
+    np.add(r_7, r_1, out=r_7)  # den32
+    np.multiply(r_1, k_21, out=r_1)  # y_steer
+    np.add(r_0, r_1, out=r_0)  # y_steer
     # mu24 = np.clip((0.5 - x_right) / 0.2, 0.0, 1.0)  # right is CLOSE
+    np.subtract(k_9, r_9, out=r_9)
+    np.divide(r_9, k_14, out=r_9)
+    np.clip(r_9, k_0, k_5, out=r_1)
+    # t29 = np.where(mu15 > mu24, mu15, mu24)
+    np.greater(r_10, r_1, out=m_0)
+    _select(r_1, m_0, r_10, r_1, s_0)
+    # mu23 = np.clip((0.5 - x_left) / 0.2, 0.0, 1.0)  # left is CLOSE
     np.subtract(k_9, r_15, out=r_15)
     np.divide(r_15, k_14, out=r_15)
     np.clip(r_15, k_0, k_5, out=r_3)
-    np.maximum(r_3, r_16, out=r_6)  # w9
-    np.minimum(r_1, r_6, out=r_3)  # w9
-    np.add(r_7, r_3, out=r_7)  # den6
-    np.multiply(r_3, k_0, out=r_3)  # y_steer
-    np.add(r_5, r_3, out=r_5)  # y_steer
+    # t27 = np.where(mu12 > mu23, mu12, mu23)
+    np.greater(r_5, r_3, out=m_0)
+    _select(r_3, m_0, r_5, r_3, s_0)
+    # t28 = np.where(t27 < mu18, t27, mu18)
+    np.less(r_3, r_2, out=m_0)
+    _select(r_5, m_0, r_3, r_2, s_0)
+    # w9 = np.where(t29 < t28, t29, t28)  # -> steer is Z
+    np.less(r_1, r_5, out=m_0)
+    _select(r_5, m_0, r_1, r_5, s_0)
+    np.add(r_7, r_5, out=r_7)  # den32
+    np.multiply(r_5, k_0, out=r_5)  # y_steer
+    np.add(r_0, r_5, out=r_0)  # y_steer
     np.not_equal(r_7, k_0, out=m_0)  # y_steer
     _select(r_1, m_0, r_7, k_5, s_0)  # y_steer
-    np.divide(r_5, r_1, out=r_5)  # y_steer
-    _select(r_1, m_0, r_5, k_0, s_0)  # y_steer
-    # w10 = np.minimum(np.minimum(mu0, mu3), mu7)  # -> speed is FAST
-    np.minimum(r_4, r_12, out=r_3)
-    np.minimum(r_3, r_19, out=r_5)
-    np.multiply(r_5, k_23, out=r_3)  # y_speed
-    # w11 = np.minimum(mu0, np.maximum(mu10, mu13))  # -> speed is SLOW
+    np.divide(r_0, r_1, out=r_0)  # y_steer
+    _select(r_1, m_0, r_0, k_0, s_0)  # y_steer
+    # t30 = np.where(mu3 < mu0, mu3, mu0)
+    np.less(r_14, r_6, out=m_0)
+    _select(r_0, m_0, r_14, r_6, s_0)
+    # w10 = np.where(mu7 < t30, mu7, t30)  # -> speed is FAST
+    np.less(r_13, r_0, out=m_0)
+    _select(r_0, m_0, r_13, r_0, s_0)
+    np.multiply(r_0, k_23, out=r_3)  # y_speed
+    # t31 = np.where(mu13 > mu10, mu13, mu10)
+    np.greater(r_18, r_20, out=m_0)
+    _select(r_20, m_0, r_18, r_20, s_0)
+    # w11 = np.where(t31 < mu0, t31, mu0)  # -> speed is SLOW
     # w12 = mu18  # -> speed is STOP
-    np.maximum(r_13, r_10, out=r_6)
-    np.minimum(r_4, r_6, out=r_7)
+    np.less(r_20, r_6, out=m_0)
+    _select(r_6, m_0, r_20, r_6, s_0)
     # output speed: weighted_average (direct)
-    # den7 = w10 + w11 + w12
-    np.add(r_5, r_7, out=r_5)
-    np.add(r_5, r_0, out=r_5)
-    np.multiply(r_7, k_3, out=r_7)  # y_speed
-    np.add(r_3, r_7, out=r_3)  # y_speed
-    np.add(r_3, r_2, out=r_3)  # y_speed
-    np.not_equal(r_5, k_0, out=m_0)  # y_speed
-    _select(r_0, m_0, r_5, k_5, s_0)  # y_speed
-    np.divide(r_3, r_0, out=r_3)  # y_speed
+    # den33 = w10 + w11 + w12
+    np.add(r_0, r_6, out=r_0)
+    np.add(r_0, r_2, out=r_0)
+    np.multiply(r_6, k_3, out=r_6)  # y_speed
+    np.add(r_3, r_6, out=r_3)  # y_speed
+    np.add(r_3, r_4, out=r_3)  # y_speed
+    np.not_equal(r_0, k_0, out=m_0)  # y_speed
+    _select(r_2, m_0, r_0, k_5, s_0)  # y_speed
+    np.divide(r_3, r_2, out=r_3)  # y_speed
     _select(r_0, m_0, r_3, k_0, s_0)  # y_speed
     return (r_1, r_0)
 

@@ -450,3 +450,23 @@ def test_function_sets_in_a_hybrid_engine_with_lock_previous_equal_pyfuzzylite(t
         for name in ("y", "z"):
             np.testing.assert_allclose(again[name], want[name], rtol=0, atol=1e-9 * 25,
                                        err_msg=(backend, name))
+
+
+@pytest.mark.parametrize("backend", ["numpy", "c"])
+def test_a_nan_degree_from_a_hedged_function_set_is_dropped_by_or_as_the_reference_does(
+        backend):
+    """A function set's value beyond [0, 1] makes `seldom` NaN (sqrt of a negative);
+    `or` and `and` are the reference's max/min (b if b > a else a), so a NaN second
+    operand is dropped, in every backend (NumPy's np.maximum/np.minimum propagated it:
+    found by the lock-previous property test)."""
+    from fbdsl.backends import evaluator as make
+
+    ctl = compile_text("input u in [0, 1] { F = function(1 + x) T = triangle(0, 0, 1) }\n"
+                       "output y in [0, 10] default 0 { P = constant(10) }\n"
+                       "defuzzify weighted_sum\n"
+                       "if u is T or u is seldom F then y is P\n"
+                       "if u is T and u is seldom F then y is P\n", "nan_or.rules")
+    rows = {"u": np.array([0.0, 0.25, 1.0])}
+    want = ReferenceEvaluator(ctl).evaluate(rows)["y"]
+    assert np.isfinite(want).all()                    # the NaN is dropped, not propagated
+    np.testing.assert_array_equal(make(ctl, backend).evaluate(rows)["y"], want)

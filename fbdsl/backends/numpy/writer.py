@@ -297,7 +297,9 @@ HEDGES: dict[ir.Hedge, Callable[[str], str]] = {
 
 
 AND_OPS: dict[ir.AndOp, Binary] = {
-    ir.AndOp.MIN: lambda w, a, b: f"np.minimum({a}, {b})",
+    # the reference's min/max (b if b < a else a): np.minimum would propagate a NaN degree
+    # (a hedge of a function set's value beyond [0, 1]) that the reference and C drop
+    ir.AndOp.MIN: lambda w, a, b: _min(w, a, b),
     ir.AndOp.PRODUCT: lambda w, a, b: f"({a} * {b})",
 }
 
@@ -335,7 +337,7 @@ S_NORMS: dict[str, Binary] = {
 AND_OPS.update({m: T_NORMS[m.value] for m in ir.AndOp if m.value in T_NORMS})
 
 OR_OPS: dict[ir.OrOp, Binary] = {
-    ir.OrOp.MAX: lambda w, a, b: f"np.maximum({a}, {b})",
+    ir.OrOp.MAX: lambda w, a, b: _max(w, a, b),
     ir.OrOp.PROBSUM: _probsum,
     **{m: S_NORMS[m.value] for m in ir.OrOp if m.value in S_NORMS},
 }
